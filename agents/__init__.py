@@ -1,0 +1,1 @@
+"""The two robot agents (gesturer, observer) and the pure planning library they share."""

@@ -1,0 +1,24 @@
+"""The one place that says which modules are pure and what they must not import.
+
+Pure modules (planning, models, perception, dialogue policies) take time and randomness as
+arguments and do no I/O on the bus, so the same code runs live and offline from a recording.
+tests/test_import_rules.py enforces this list.
+"""
+
+PURE_PACKAGES: tuple[str, ...] = (
+    "agents.planning",
+    "agents.observer.perception",
+    "protocol.messages",
+    "protocol.keys",
+    "protocol.codec",
+    "protocol.version",
+)
+
+# pybullet_data is allowed: a data-only package (mesh files and their path), no engine.
+FORBIDDEN_IN_PURE: tuple[str, ...] = (
+    "zenoh",
+    "mcap",
+    "pybullet",
+    "protocol.zenoh_bus",
+    "protocol.cli",
+)

@@ -1,0 +1,122 @@
+"""Start, watch and stop OS processes: used by the demo, the conformance kit and the tests.
+
+Every process is started in its own process group with its output in a log file, waited
+for by polling a condition against a deadline (never a fixed sleep), and stopped by SIGTERM,
+then SIGKILL after a grace period, so nothing is left behind.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+
+def free_tcp_port() -> int:
+    """A TCP port on 127.0.0.1 that was free a moment ago (the OS picks it)."""
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as sock:
+        sock.bind(("127.0.0.1", 0))
+        return sock.getsockname()[1]
+
+
+def anchoring_command(*args: str) -> list[str]:
+    """``anchoring ARGS`` run with this interpreter (no reliance on PATH)."""
+    return [sys.executable, "-m", "anchoring.cli", *args]
+
+
+class ManagedProcess:
+    """One child process whose combined stdout/stderr goes to ``log_path``."""
+
+    def __init__(
+        self, name: str, argv: Sequence[str], log_path: Path, env: dict[str, str] | None = None, cwd: Path | None = None
+    ) -> None:
+        self.name = name
+        self.argv = list(argv)
+        self.log_path = log_path
+        log_path.parent.mkdir(parents=True, exist_ok=True)
+        self._log = open(log_path, "wb")  # noqa: SIM115 - closed in stop()
+        self.popen = subprocess.Popen(
+            self.argv,
+            stdin=subprocess.DEVNULL,
+            stdout=self._log,
+            stderr=subprocess.STDOUT,
+            env={**os.environ, **(env or {})},
+            start_new_session=True,
+            cwd=cwd,
+        )
+
+    @property
+    def pid(self) -> int:
+        return self.popen.pid
+
+    def output(self) -> str:
+        try:
+            return self.log_path.read_text(encoding="utf-8", errors="replace")
+        except OSError:
+            return ""
+
+    def alive(self) -> bool:
+        return self.popen.poll() is None
+
+    def wait_for(self, condition: Callable[[], bool], timeout_s: float, what: str) -> None:
+        """Poll ``condition`` until true; fail with the log tail if the process dies or time runs out."""
+        deadline = time.monotonic() + timeout_s
+        while not condition():
+            if not self.alive():
+                raise RuntimeError(f"{self.name} exited ({self.popen.returncode}) before {what}:\n{self.output()[-3000:]}")
+            if time.monotonic() > deadline:
+                raise TimeoutError(f"{self.name}: no {what} within {timeout_s} s:\n{self.output()[-3000:]}")
+            time.sleep(0.02)
+
+    def wait_for_output(self, text: str, timeout_s: float) -> None:
+        self.wait_for(lambda: text in self.output(), timeout_s, repr(text))
+
+    def kill(self, sig: int = signal.SIGKILL) -> None:
+        """Send ``sig`` to the whole process group (no grace)."""
+        if self.alive():
+            try:
+                os.killpg(self.popen.pid, sig)
+            except ProcessLookupError:
+                pass
+
+    def stop(self, grace_s: float = 10.0) -> int:
+        """SIGTERM, wait up to ``grace_s``, then SIGKILL; returns the exit code."""
+        if self.alive():
+            self.kill(signal.SIGTERM)
+            try:
+                self.popen.wait(timeout=grace_s)
+            except subprocess.TimeoutExpired:
+                self.kill(signal.SIGKILL)
+                self.popen.wait()
+        else:
+            self.popen.wait()
+        # a killed leader may leave children in its group
+        try:
+            os.killpg(self.popen.pid, signal.SIGKILL)
+        except (ProcessLookupError, PermissionError):
+            pass
+        self._log.close()
+        return self.popen.returncode
+
+    def __enter__(self) -> ManagedProcess:
+        return self
+
+    def __exit__(self, *_exc: object) -> None:
+        self.stop()
+
+
+def start_router(log_dir: Path, port: int | None = None, timeout_s: float = 20.0) -> tuple[ManagedProcess, str]:
+    """An ``anchoring router`` on 127.0.0.1, ready to accept; returns it and its endpoint."""
+    endpoint = f"tcp/127.0.0.1:{port or free_tcp_port()}"
+    router = ManagedProcess("router", anchoring_command("router", "--listen", endpoint), log_dir / "router.log")
+    try:
+        router.wait_for_output("router ready", timeout_s)
+    except Exception:
+        router.stop()
+        raise
+    return router, endpoint

@@ -1,0 +1,1 @@
+"""The v1 wire contract: message models, key expressions, codec, and the Bus interface."""

@@ -1,0 +1,153 @@
+"""Encode models to bytes plus a Zenoh encoding string; decode bytes back, or one typed error.
+
+The encoding is ``application/json;<schema name>``. ``decode`` never raises anything but
+DecodeError, whose ``code`` is one of ProtocolError's codes, so a node can always answer bad
+input with a typed ProtocolError (docs/protocol.md, P-7.x).
+"""
+
+from __future__ import annotations
+
+import json
+from typing import Any
+
+from pydantic import ValidationError
+
+from protocol.messages import FAMILIES, MESSAGE_MODELS, ErrorCode, Family, Message, WireModel
+from protocol.version import SUPPORTED_PROTOCOL_VERSIONS
+
+JSON_MIME = "application/json"
+MAX_PAYLOAD_BYTES = 16 * 1024 * 1024
+"""Largest payload accepted (a 640 x 480 RGB-D frame is well under 2 MiB)."""
+
+
+class DecodeError(ValueError):
+    """Why a payload is not a valid message: ``code``, a human ``detail``, and a field path."""
+
+    def __init__(self, code: ErrorCode, detail: str, field_path: str = "", schema_name: str = "") -> None:
+        super().__init__(f"{code}: {detail}" + (f" (at {field_path})" if field_path else ""))
+        self.code: ErrorCode = code
+        self.detail = detail
+        self.field_path = field_path
+        self.schema_name = schema_name
+
+
+def encoding_for(model: type[WireModel] | WireModel) -> str:
+    return f"{JSON_MIME};{model.SCHEMA_NAME}"
+
+
+def encode(message: WireModel) -> tuple[bytes, str]:
+    """The JSON bytes of ``message`` and its Zenoh encoding string."""
+    return message.model_dump_json().encode("utf-8"), encoding_for(message)
+
+
+def schema_name_from_encoding(encoding: str | None) -> str | None:
+    """``application/json;anchoring.ShowRequest`` -> ``anchoring.ShowRequest``; else None."""
+    if not encoding:
+        return None
+    mime, _, schema = encoding.partition(";")
+    if mime.strip() != JSON_MIME or not schema.strip():
+        return None
+    return schema.strip()
+
+
+def _path(loc: tuple[Any, ...]) -> str:
+    text = ""
+    for part in loc:
+        text += f"[{part}]" if isinstance(part, int) else (f".{part}" if text else str(part))
+    return text
+
+
+def _check_version(document: Any) -> None:
+    header = document.get("header") if isinstance(document, dict) else None
+    version = header.get("protocol_version") if isinstance(header, dict) else None
+    if isinstance(version, int) and not isinstance(version, bool) and version not in SUPPORTED_PROTOCOL_VERSIONS:
+        raise DecodeError(
+            "unsupported_version",
+            f"protocol version {version} not supported (supported: {sorted(SUPPORTED_PROTOCOL_VERSIONS)})",
+            "header.protocol_version",
+        )
+
+
+def _model_for(document: Any, encoding: str | None, family: Family | None) -> type[WireModel]:
+    schema_name = schema_name_from_encoding(encoding)
+    if schema_name is None and isinstance(document, dict) and isinstance(document.get("kind"), str):
+        schema_name = f"anchoring.{document['kind']}"
+    if schema_name is None:
+        raise DecodeError("unknown_schema", "no schema named: neither a JSON encoding with a schema nor a 'kind'")
+    model = MESSAGE_MODELS.get(schema_name)
+    if model is None:
+        raise DecodeError("unknown_schema", f"unknown schema {schema_name!r}", schema_name=schema_name)
+    if family is not None and not family.accepts(model):
+        raise DecodeError(
+            "wrong_key", f"{schema_name} is not carried on {family.name} keys", schema_name=schema_name
+        )
+    if issubclass(model, Message) and isinstance(document, dict) and document.get("kind") not in (
+        None,
+        model.SCHEMA_NAME.removeprefix("anchoring."),
+    ):
+        raise DecodeError("invalid", f"kind {document.get('kind')!r} contradicts the encoding {schema_name}", "kind")
+    return model
+
+
+def _decode_fast(data: bytes, encoding: str | None, family: str | Family | None) -> WireModel | None:
+    """The common case in one parse: the encoding names a schema the key may carry, and it validates.
+
+    Anything else returns None, and the careful path below finds out what exactly is wrong.
+    """
+    model = MESSAGE_MODELS.get(schema_name_from_encoding(encoding) or "")
+    if model is None:
+        return None
+    family_obj = FAMILIES.get(family) if isinstance(family, str) else family
+    if family is not None and (family_obj is None or not family_obj.accepts(model)):
+        return None
+    try:
+        message = model.model_validate_json(data, strict=True)
+    except ValidationError:
+        return None
+    if isinstance(message, Message) and message.header.protocol_version not in SUPPORTED_PROTOCOL_VERSIONS:
+        return None
+    return message
+
+
+def decode(payload: bytes | bytearray | memoryview, encoding: str | None = None, family: str | Family | None = None) -> WireModel:
+    """Decode one payload. ``family`` (a FAMILIES name) restricts what the key may carry.
+
+    Raises DecodeError and nothing else.
+    """
+    try:
+        data = bytes(payload)
+        if len(data) > MAX_PAYLOAD_BYTES:
+            raise DecodeError("too_large", f"{len(data)} bytes, more than {MAX_PAYLOAD_BYTES}")
+        fast = _decode_fast(data, encoding, family)
+        if fast is not None:
+            return fast
+        try:
+            document = json.loads(data)
+        except (ValueError, RecursionError) as error:
+            raise DecodeError("not_json", f"not JSON: {error}"[:300]) from None
+        if not isinstance(document, dict):
+            raise DecodeError("invalid", f"a message is a JSON object, not {type(document).__name__}")
+        _check_version(document)
+        family_obj = FAMILIES.get(family) if isinstance(family, str) else family
+        if isinstance(family, str) and family_obj is None:
+            raise DecodeError("wrong_key", f"no message family {family!r}")
+        model = _model_for(document, encoding, family_obj)
+        validator = family_obj.adapter if family_obj and model in family_obj.anchoring_models else None
+        try:
+            if validator is not None:
+                return validator.validate_json(data, strict=True)
+            return model.model_validate_json(data, strict=True)
+        except ValidationError as error:
+            first = error.errors(include_url=False)[0]
+            loc = first["loc"]
+            if validator is not None and loc and loc[0] == document.get("kind"):
+                loc = loc[1:]  # the union adapter prefixes the discriminator tag
+            count = error.error_count()
+            more = f" (and {count - 1} more)" if count > 1 else ""
+            raise DecodeError(
+                "invalid", f"{model.SCHEMA_NAME}: {first['msg']}{more}", _path(loc), model.SCHEMA_NAME
+            ) from None
+    except DecodeError:
+        raise
+    except Exception as error:  # the promise is one error type, whatever the input
+        raise DecodeError("invalid", f"undecodable: {type(error).__name__}: {error}"[:300]) from None

@@ -1,0 +1,179 @@
+"""Every wire message of protocol v1, and the message families a key family may carry.
+
+``MESSAGE_MODELS`` maps each schema name to its model; ``FAMILIES`` says which models are
+allowed on which key family, and each family has one discriminated-union adapter that
+decodes any of its anchoring messages by their ``kind``.
+"""
+
+from dataclasses import dataclass, field
+from functools import cached_property
+from typing import Annotated, Union
+
+from pydantic import Field, TypeAdapter
+
+from protocol.messages.agents import AgentInfo, InfoRequest, Role
+from protocol.messages.base import Base64Bytes, Header, Message, WireModel
+from protocol.messages.errors import ErrorCode, ProtocolError
+from protocol.messages.foxglove import FOXGLOVE_TOP_LEVEL, CompressedImage, Grid, Log, PointCloud, SceneUpdate
+from protocol.messages.geometry import PlanarPose, Point2D
+from protocol.messages.link import (
+    Arm,
+    ConversationEnd,
+    GestureStart,
+    ObservationFailure,
+    ObservationResult,
+    PleasePoint,
+    PointingDone,
+    ReadyToPoint,
+    RefusalReason,
+    Replan,
+    ShowReply,
+    ShowRequest,
+)
+from protocol.messages.tasks import TaskRequest, TaskResult
+from protocol.messages.viz import PlanSummary
+from protocol.messages.world import (
+    CameraFrame,
+    CameraRequest,
+    Clock,
+    ExperimenterResult,
+    FollowPath,
+    IdleUntil,
+    JointState,
+    MotionState,
+    MoveJoints,
+    MoveObjects,
+    ObjectPlacement,
+    PickRequest,
+    PickResult,
+    PositioningPose,
+    ShuffleObjects,
+    TickAck,
+    TruthBody,
+    TruthEvent,
+    TruthState,
+)
+
+
+@dataclass(frozen=True)
+class Family:
+    """The messages one key family may carry (docs/protocol.md, "Keys")."""
+
+    name: str
+    models: tuple[type[WireModel], ...]
+    description: str = field(default="", compare=False)
+
+    def accepts(self, model: type[WireModel]) -> bool:
+        return model in self.models
+
+    @cached_property
+    def anchoring_models(self) -> tuple[type[Message], ...]:
+        return tuple(m for m in self.models if issubclass(m, Message))
+
+    @cached_property
+    def adapter(self) -> TypeAdapter:
+        """One adapter for the family's anchoring messages, discriminated by ``kind``."""
+        models = self.anchoring_models
+        if len(models) == 1:
+            return TypeAdapter(models[0])
+        return TypeAdapter(Annotated[Union[models], Field(discriminator="kind")])  # noqa: UP007
+
+
+LINK_MODELS: tuple[type[Message], ...] = (
+    ShowRequest,
+    ShowReply,
+    ReadyToPoint,
+    PleasePoint,
+    GestureStart,
+    PointingDone,
+    ObservationResult,
+    Replan,
+    ConversationEnd,
+    ProtocolError,
+)
+
+FAMILIES: dict[str, Family] = {
+    family.name: family
+    for family in (
+        Family("clock", (Clock,), "world -> all: simulation time at every tick"),
+        Family("lockstep", (TickAck, IdleUntil), "agent -> world: lockstep acknowledgements"),
+        Family("ips", (PositioningPose,), "world -> all: noisy robot poses"),
+        Family("camera", (CameraRequest, CameraFrame, ProtocolError), "queryable on world: render a frame"),
+        Family("cmd", (FollowPath, MoveJoints), "agent -> world: motion and joint commands"),
+        Family("state", (MotionState, JointState, ProtocolError), "world -> agent: command progress"),
+        Family("pick", (PickRequest, PickResult, ProtocolError), "queryable on world: pick up"),
+        Family("truth", (TruthState, TruthEvent), "world -> recorder: ground truth"),
+        Family(
+            "experimenter",
+            (MoveObjects, ShuffleObjects, ExperimenterResult, ProtocolError),
+            "queryable on world: move objects between tasks",
+        ),
+        Family("link", LINK_MODELS, "agent -> agent: the anchoring dialogue"),
+        Family("tasks", (TaskRequest, TaskResult, ProtocolError), "operator <-> observer: tasks"),
+        Family("info", (InfoRequest, AgentInfo, ProtocolError), "queryable on each agent"),
+        Family("viz", (PlanSummary, *FOXGLOVE_TOP_LEVEL), "agent -> recorder: plans, maps, detections"),
+        Family("log", (Log,), "agent -> recorder: log records"),
+    )
+}
+
+MESSAGE_MODELS: dict[str, type[WireModel]] = {
+    model.SCHEMA_NAME: model for family in FAMILIES.values() for model in family.models
+}
+"""Every top-level wire model by schema name (the name in the Zenoh encoding)."""
+
+__all__ = [
+    "FAMILIES",
+    "LINK_MODELS",
+    "MESSAGE_MODELS",
+    "AgentInfo",
+    "Arm",
+    "Base64Bytes",
+    "CameraFrame",
+    "CameraRequest",
+    "Clock",
+    "CompressedImage",
+    "ConversationEnd",
+    "ErrorCode",
+    "ExperimenterResult",
+    "Family",
+    "FollowPath",
+    "GestureStart",
+    "Grid",
+    "Header",
+    "IdleUntil",
+    "InfoRequest",
+    "JointState",
+    "Log",
+    "Message",
+    "MotionState",
+    "MoveJoints",
+    "MoveObjects",
+    "ObjectPlacement",
+    "ObservationFailure",
+    "ObservationResult",
+    "PickRequest",
+    "PickResult",
+    "PlanSummary",
+    "PlanarPose",
+    "PleasePoint",
+    "Point2D",
+    "PointCloud",
+    "PointingDone",
+    "PositioningPose",
+    "ProtocolError",
+    "ReadyToPoint",
+    "RefusalReason",
+    "Replan",
+    "Role",
+    "SceneUpdate",
+    "ShowReply",
+    "ShowRequest",
+    "ShuffleObjects",
+    "TaskRequest",
+    "TaskResult",
+    "TickAck",
+    "TruthBody",
+    "TruthEvent",
+    "TruthState",
+    "WireModel",
+]

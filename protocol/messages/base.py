@@ -1,0 +1,66 @@
+"""Base of every wire model: frozen, strict about extra fields, finite numbers, one header.
+
+Bytes travel as base64 strings in JSON (DESIGN.md, "Messages"). Identifiers (agent ids,
+symbols) are single key-expression chunks so they can be used inside key expressions.
+"""
+
+import base64
+import binascii
+from typing import Annotated, Any, ClassVar, Literal
+
+from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, PlainSerializer, WithJsonSchema
+
+from protocol.version import PROTOCOL_VERSION
+
+
+def _b64_decode(value: Any) -> bytes:
+    if isinstance(value, (bytes, bytearray, memoryview)):
+        return bytes(value)
+    if isinstance(value, str):
+        try:
+            return base64.b64decode(value, validate=True)
+        except (binascii.Error, ValueError) as error:
+            raise ValueError(f"not valid base64: {error}") from None
+    raise ValueError("expected base64 text")
+
+
+Base64Bytes = Annotated[
+    bytes,
+    BeforeValidator(_b64_decode),
+    PlainSerializer(lambda data: base64.b64encode(data).decode("ascii"), return_type=str, when_used="json"),
+    WithJsonSchema({"type": "string", "contentEncoding": "base64"}),
+]
+"""Raw bytes in Python, standard base64 (no line breaks) in JSON."""
+
+IDENTIFIER_PATTERN = r"^[a-z][a-z0-9_\-]{0,63}$"
+AgentId = Annotated[str, Field(pattern=IDENTIFIER_PATTERN, description="agent id, one key-expression chunk")]
+Symbol = Annotated[str, Field(pattern=IDENTIFIER_PATTERN, description="symbolic object name, e.g. 'car'")]
+ConversationId = Annotated[str, Field(pattern=r"^[A-Za-z0-9_\-]{0,64}$", max_length=64)]
+NonNegativeInt = Annotated[int, Field(ge=0)]
+StampNs = Annotated[int, Field(ge=0, description="simulation time, nanoseconds")]
+
+
+class WireModel(BaseModel):
+    """Frozen, no unknown fields, no NaN or infinity anywhere on the wire."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
+
+    SCHEMA_NAME: ClassVar[str]
+
+
+class Header(WireModel):
+    """Carried by every anchoring message (not by the bare Foxglove visualization schemas)."""
+
+    SCHEMA_NAME: ClassVar[str] = "anchoring.Header"
+
+    sender: AgentId
+    conversation_id: ConversationId = Field("", description="dialogue conversation, '' outside one")
+    seq: NonNegativeInt = Field(description="per-sender sequence number, increasing by one")
+    stamp_ns: StampNs
+    protocol_version: Literal[PROTOCOL_VERSION] = PROTOCOL_VERSION  # type: ignore[valid-type]
+
+
+class Message(WireModel):
+    """An anchoring message: a header, and a ``kind`` that names its schema in JSON."""
+
+    header: Header

@@ -1,0 +1,264 @@
+"""Foxglove's well-known JSON schemas, field for field, so a recording opens in Foxglove as is.
+
+Only the schemas the system uses, and of those only the fields it uses; field names and
+meanings are Foxglove's (https://docs.foxglove.dev/docs/visualization/message-schemas).
+These are carried bare on visualization keys, without the anchoring header: their
+``timestamp`` is the simulation time and the sender is the key's agent segment.
+"""
+
+from typing import Annotated, ClassVar, Literal
+
+from pydantic import Field
+
+from protocol.messages.base import Base64Bytes, NonNegativeInt, WireModel
+
+
+class Time(WireModel):
+    SCHEMA_NAME: ClassVar[str] = "foxglove.Time"
+    sec: NonNegativeInt
+    nsec: Annotated[int, Field(ge=0, lt=1_000_000_000)]
+
+    @classmethod
+    def from_ns(cls, stamp_ns: int) -> "Time":
+        return cls(sec=stamp_ns // 1_000_000_000, nsec=stamp_ns % 1_000_000_000)
+
+    def to_ns(self) -> int:
+        return self.sec * 1_000_000_000 + self.nsec
+
+
+class Vector3(WireModel):
+    """A vector in metres (or unitless for scale)."""
+
+    SCHEMA_NAME: ClassVar[str] = "foxglove.Vector3"
+    x: float
+    y: float
+    z: float
+
+
+class Vector2(WireModel):
+    SCHEMA_NAME: ClassVar[str] = "foxglove.Vector2"
+    x: float
+    y: float
+
+
+class Quaternion(WireModel):
+    SCHEMA_NAME: ClassVar[str] = "foxglove.Quaternion"
+    x: float = 0.0
+    y: float = 0.0
+    z: float = 0.0
+    w: float = 1.0
+
+
+class Pose(WireModel):
+    """A position in metres and an orientation, in the parent frame."""
+
+    SCHEMA_NAME: ClassVar[str] = "foxglove.Pose"
+    position: Vector3
+    orientation: Quaternion
+
+
+class Color(WireModel):
+    SCHEMA_NAME: ClassVar[str] = "foxglove.Color"
+    r: Annotated[float, Field(ge=0.0, le=1.0)]
+    g: Annotated[float, Field(ge=0.0, le=1.0)]
+    b: Annotated[float, Field(ge=0.0, le=1.0)]
+    a: Annotated[float, Field(ge=0.0, le=1.0)] = 1.0
+
+
+class CompressedImage(WireModel):
+    """An encoded image; ``format`` is "png" here (16-bit PNG for depth in millimetres)."""
+
+    SCHEMA_NAME: ClassVar[str] = "foxglove.CompressedImage"
+    timestamp: Time
+    frame_id: str
+    data: Base64Bytes
+    format: Literal["png", "jpeg", "webp"]
+
+
+class CameraCalibration(WireModel):
+    """Pinhole intrinsics: K row-major 3x3 in pixels; P the 3x4 projection; no distortion."""
+
+    SCHEMA_NAME: ClassVar[str] = "foxglove.CameraCalibration"
+    timestamp: Time
+    frame_id: str
+    width: Annotated[int, Field(ge=1, le=16384)]
+    height: Annotated[int, Field(ge=1, le=16384)]
+    distortion_model: str = ""
+    D: list[float] = []
+    K: Annotated[list[float], Field(min_length=9, max_length=9)]
+    R: Annotated[list[float], Field(min_length=9, max_length=9)] = [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]
+    P: Annotated[list[float], Field(min_length=12, max_length=12)]
+
+
+class PackedElementField(WireModel):
+    """One field of a packed binary element; ``type`` is Foxglove's NumericType enum (7 = FLOAT32)."""
+
+    SCHEMA_NAME: ClassVar[str] = "foxglove.PackedElementField"
+    name: str
+    offset: NonNegativeInt
+    type: Annotated[int, Field(ge=0, le=8)]
+
+
+class Grid(WireModel):
+    """A 2-D grid of packed cells (cost maps), little-endian; cell (0, 0) at ``pose``."""
+
+    SCHEMA_NAME: ClassVar[str] = "foxglove.Grid"
+    timestamp: Time
+    frame_id: str
+    pose: Pose
+    column_count: Annotated[int, Field(ge=1)]
+    cell_size: Vector2
+    row_stride: Annotated[int, Field(ge=1)]
+    cell_stride: Annotated[int, Field(ge=1)]
+    fields: list[PackedElementField]
+    data: Base64Bytes
+
+
+class PointCloud(WireModel):
+    """Packed points (x, y, z float32 and optional colour), little-endian, in ``frame_id``."""
+
+    SCHEMA_NAME: ClassVar[str] = "foxglove.PointCloud"
+    timestamp: Time
+    frame_id: str
+    pose: Pose
+    point_stride: Annotated[int, Field(ge=1)]
+    fields: list[PackedElementField]
+    data: Base64Bytes
+
+
+class Log(WireModel):
+    """A log line; ``level`` is Foxglove's LogLevel (1 DEBUG, 2 INFO, 3 WARNING, 4 ERROR, 5 FATAL)."""
+
+    SCHEMA_NAME: ClassVar[str] = "foxglove.Log"
+    timestamp: Time
+    level: Annotated[int, Field(ge=0, le=5)]
+    message: str
+    name: str
+    file: str = ""
+    line: NonNegativeInt = 0
+
+
+class FrameTransform(WireModel):
+    SCHEMA_NAME: ClassVar[str] = "foxglove.FrameTransform"
+    timestamp: Time
+    parent_frame_id: str
+    child_frame_id: str
+    translation: Vector3
+    rotation: Quaternion
+
+
+class FrameTransforms(WireModel):
+    SCHEMA_NAME: ClassVar[str] = "foxglove.FrameTransforms"
+    transforms: list[FrameTransform]
+
+
+class Duration(WireModel):
+    SCHEMA_NAME: ClassVar[str] = "foxglove.Duration"
+    sec: int
+    nsec: Annotated[int, Field(ge=0, lt=1_000_000_000)]
+
+
+class ArrowPrimitive(WireModel):
+    SCHEMA_NAME: ClassVar[str] = "foxglove.ArrowPrimitive"
+    pose: Pose
+    shaft_length: Annotated[float, Field(ge=0.0)]
+    shaft_diameter: Annotated[float, Field(ge=0.0)]
+    head_length: Annotated[float, Field(ge=0.0)]
+    head_diameter: Annotated[float, Field(ge=0.0)]
+    color: Color
+
+
+class CubePrimitive(WireModel):
+    SCHEMA_NAME: ClassVar[str] = "foxglove.CubePrimitive"
+    pose: Pose
+    size: Vector3
+    color: Color
+
+
+class SpherePrimitive(WireModel):
+    SCHEMA_NAME: ClassVar[str] = "foxglove.SpherePrimitive"
+    pose: Pose
+    size: Vector3
+    color: Color
+
+
+class CylinderPrimitive(WireModel):
+    SCHEMA_NAME: ClassVar[str] = "foxglove.CylinderPrimitive"
+    pose: Pose
+    size: Vector3
+    bottom_scale: Annotated[float, Field(ge=0.0)] = 1.0
+    top_scale: Annotated[float, Field(ge=0.0)] = 1.0
+    color: Color
+
+
+class LinePrimitive(WireModel):
+    """``type``: 0 LINE_STRIP, 1 LINE_LOOP, 2 LINE_LIST."""
+
+    SCHEMA_NAME: ClassVar[str] = "foxglove.LinePrimitive"
+    type: Annotated[int, Field(ge=0, le=2)]
+    pose: Pose
+    thickness: Annotated[float, Field(ge=0.0)]
+    scale_invariant: bool = False
+    points: list[Vector3]
+    color: Color
+    colors: list[Color] = []
+    indices: list[NonNegativeInt] = []
+
+
+class TextPrimitive(WireModel):
+    SCHEMA_NAME: ClassVar[str] = "foxglove.TextPrimitive"
+    pose: Pose
+    billboard: bool = True
+    font_size: Annotated[float, Field(gt=0.0)]
+    scale_invariant: bool = True
+    color: Color
+    text: str
+
+
+class KeyValuePair(WireModel):
+    SCHEMA_NAME: ClassVar[str] = "foxglove.KeyValuePair"
+    key: str
+    value: str
+
+
+class SceneEntity(WireModel):
+    SCHEMA_NAME: ClassVar[str] = "foxglove.SceneEntity"
+    timestamp: Time
+    frame_id: str
+    id: str
+    lifetime: Duration = Duration(sec=0, nsec=0)
+    frame_locked: bool = False
+    metadata: list[KeyValuePair] = []
+    arrows: list[ArrowPrimitive] = []
+    cubes: list[CubePrimitive] = []
+    spheres: list[SpherePrimitive] = []
+    cylinders: list[CylinderPrimitive] = []
+    lines: list[LinePrimitive] = []
+    texts: list[TextPrimitive] = []
+
+
+class SceneEntityDeletion(WireModel):
+    """``type``: 0 MATCHING_ID, 1 ALL."""
+
+    SCHEMA_NAME: ClassVar[str] = "foxglove.SceneEntityDeletion"
+    timestamp: Time
+    type: Annotated[int, Field(ge=0, le=1)]
+    id: str = ""
+
+
+class SceneUpdate(WireModel):
+    SCHEMA_NAME: ClassVar[str] = "foxglove.SceneUpdate"
+    deletions: list[SceneEntityDeletion] = []
+    entities: list[SceneEntity] = []
+
+
+FOXGLOVE_TOP_LEVEL: tuple[type[WireModel], ...] = (
+    CompressedImage,
+    CameraCalibration,
+    Grid,
+    PointCloud,
+    Log,
+    FrameTransforms,
+    SceneUpdate,
+)
+"""The Foxglove schemas that are published as messages of their own."""

@@ -1,0 +1,140 @@
+"""JSON Schemas of every wire model, exported to files and checked against the code.
+
+The committed files under protocol/schemas/ make every change to the wire a visible diff;
+tests/protocol/test_schemas.py fails when the code and the files disagree.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from protocol.messages import MESSAGE_MODELS
+from protocol.version import PROTOCOL_VERSION
+
+COMMITTED_SCHEMA_DIR = Path(__file__).parent / "schemas"
+
+
+def schema_documents() -> dict[str, str]:
+    """File name -> JSON text of each model's schema (what a receiver accepts)."""
+    documents = {}
+    for name, model in sorted(MESSAGE_MODELS.items()):
+        schema = model.model_json_schema(mode="validation")
+        schema = {"$schema": "https://json-schema.org/draft/2020-12/schema", "$id": name,
+                  "x-protocol-version": PROTOCOL_VERSION, **schema}
+        documents[f"{name}.json"] = json.dumps(schema, indent=2, sort_keys=True) + "\n"
+    return documents
+
+
+def schema_for(schema_name: str) -> str:
+    """The JSON Schema text of one schema name (what the recorder embeds in MCAP)."""
+    return schema_documents()[f"{schema_name}.json"]
+
+
+def export_schemas(directory: Path) -> list[Path]:
+    directory.mkdir(parents=True, exist_ok=True)
+    written = []
+    for file_name, text in schema_documents().items():
+        path = directory / file_name
+        path.write_text(text, encoding="utf-8")
+        written.append(path)
+    return written
+
+
+def diff_schemas(directory: Path) -> list[str]:
+    """Human-readable differences between the code's schemas and the files in ``directory``."""
+    expected = schema_documents()
+    problems = []
+    present = {p.name for p in directory.glob("*.json")} if directory.is_dir() else set()
+    for file_name, text in expected.items():
+        path = directory / file_name
+        if file_name not in present:
+            problems.append(f"missing: {path}")
+        elif path.read_text(encoding="utf-8") != text:
+            problems.append(f"differs: {path}")
+    for file_name in sorted(present - expected.keys()):
+        problems.append(f"not in the code: {directory / file_name}")
+    return problems
+
+
+REFERENCE_BEGIN = "<!-- BEGIN GENERATED MESSAGE REFERENCE (anchoring schemas reference --write docs/protocol.md) -->"
+REFERENCE_END = "<!-- END GENERATED MESSAGE REFERENCE -->"
+
+
+def _type_text(prop: dict) -> str:
+    if "const" in prop:
+        return f"`{json.dumps(prop['const'])}`"
+    if "enum" in prop:
+        return " \\| ".join(f"`{json.dumps(v)}`" for v in prop["enum"])
+    if "$ref" in prop:
+        return prop["$ref"].rsplit("/", 1)[-1]
+    if "anyOf" in prop:
+        return " \\| ".join(_type_text(p) for p in prop["anyOf"])
+    kind = prop.get("type", "any")
+    if kind == "array":
+        if "prefixItems" in prop:
+            return "[" + ", ".join(_type_text(p) for p in prop["prefixItems"]) + "]"
+        return f"list of {_type_text(prop.get('items', {}))}"
+    if kind == "string" and prop.get("contentEncoding") == "base64":
+        return "bytes (base64)"
+    return kind
+
+
+def _constraints_text(prop: dict) -> str:
+    parts = []
+    for key, symbol in (("minimum", ">="), ("exclusiveMinimum", ">"), ("maximum", "<="), ("exclusiveMaximum", "<")):
+        if key in prop:
+            parts.append(f"{symbol} {prop[key]}")
+    for key in ("minItems", "maxItems", "minLength", "maxLength"):
+        if key in prop:
+            parts.append(f"{key} {prop[key]}")
+    if "pattern" in prop:
+        parts.append(f"pattern `{prop['pattern']}`")
+    for option in prop.get("anyOf", []):
+        inner = _constraints_text(option)
+        if inner:
+            parts.append(inner)
+    return ", ".join(parts)
+
+
+def _fields_table(schema: dict) -> list[str]:
+    required = set(schema.get("required", []))
+    lines = ["| field | type | required / default | constraints | meaning |", "|---|---|---|---|---|"]
+    for name, prop in schema.get("properties", {}).items():
+        need = "required" if name in required else f"default `{json.dumps(prop.get('default'))}`"
+        description = (prop.get("description") or "").replace("|", "\\|").replace("\n", " ")
+        lines.append(f"| `{name}` | {_type_text(prop)} | {need} | {_constraints_text(prop)} | {description} |")
+    return lines
+
+
+def message_reference_markdown() -> str:
+    """Every key family, its messages, and every field of every message, from the code."""
+    from protocol.messages import FAMILIES
+
+    out = [REFERENCE_BEGIN, "", "### Families", "", "| family | messages | carried |", "|---|---|---|"]
+    for family in FAMILIES.values():
+        names = ", ".join(f"`{m.SCHEMA_NAME}`" for m in family.models)
+        out.append(f"| `{family.name}` | {names} | {family.description} |")
+    out.append("")
+    nested: dict[str, dict] = {}
+    for name, model in sorted(MESSAGE_MODELS.items()):
+        schema = model.model_json_schema(mode="validation")
+        nested.update(schema.get("$defs", {}))
+        doc = " ".join((model.__doc__ or "").split())
+        out += [f"### `{name}`", "", doc, "", *_fields_table(schema), ""]
+    out += ["### Nested types", ""]
+    for name in sorted(nested):
+        if f"`anchoring.{name}`" in "".join(out) or f"`foxglove.{name}`" in "".join(out):
+            continue
+        doc = " ".join((nested[name].get("description") or "").split())
+        out += [f"#### {name}", "", doc, "", *_fields_table(nested[name]), ""]
+    out.append(REFERENCE_END)
+    return "\n".join(out) + "\n"
+
+
+def replace_reference(document: str) -> str:
+    """``document`` with its generated block replaced by the current reference."""
+    start, end = document.find(REFERENCE_BEGIN), document.find(REFERENCE_END)
+    if start < 0 or end < 0:
+        raise ValueError("no generated message reference block in the document")
+    return document[:start] + message_reference_markdown() + document[end + len(REFERENCE_END) + 1 :]

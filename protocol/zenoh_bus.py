@@ -1,0 +1,192 @@
+"""The Bus over Eclipse Zenoh: one session per process, opened after start, closed on exit.
+
+Zenoh's callbacks run on Zenoh's threads: they only copy the sample into an inbox and ring
+the doorbell (see protocol/bus.py). Queries are kept, answered by the node's thread, then
+dropped explicitly, as zenoh-python asks (Query.drop), so the querier is not left waiting.
+"""
+
+from __future__ import annotations
+
+import threading
+from pathlib import Path
+
+import zenoh
+
+from protocol.bus import (
+    Bus,
+    IncomingRequest,
+    Inbox,
+    PresenceEvent,
+    PresenceToken,
+    PresenceWatcher,
+    Received,
+    ReplyResult,
+    RequestServer,
+    Subscription,
+    wall_ns,
+)
+from protocol.bus_config import BusConfig, to_zenoh_json5
+from protocol.codec import DecodeError, decode
+from protocol.keys import Keys
+
+
+def zenoh_config(config: BusConfig) -> zenoh.Config:
+    """A zenoh.Config from a BusConfig (a native JSON5 file first, our fields over it)."""
+    if config.zenoh_config_file is not None:
+        path = Path(config.zenoh_config_file)
+        if not path.is_file():
+            raise FileNotFoundError(f"Zenoh config file not found: {path}")
+        native = zenoh.Config.from_file(str(path))
+    else:
+        native = zenoh.Config()
+    for key, value in to_zenoh_json5(config).items():
+        native.insert_json5(key, value)
+    return native
+
+
+def _encoding_text(encoding: zenoh.Encoding | None) -> str | None:
+    if encoding is None:
+        return None
+    text = str(encoding)
+    return text or None
+
+
+class _ZenohIncomingRequest(IncomingRequest):
+    def __init__(self, query: zenoh.Query) -> None:
+        self._query = query
+        self.key = str(query.key_expr)
+        self.payload = query.payload.to_bytes() if query.payload is not None else None
+        self.encoding = _encoding_text(query.encoding)
+        self._finished = False
+        self._lock = threading.Lock()
+
+    def reply_raw(self, payload: bytes, encoding: str) -> None:
+        with self._lock:
+            if self._finished:
+                raise RuntimeError("reply after finish")
+            self._query.reply(self._query.key_expr, payload, encoding=zenoh.Encoding(encoding))
+
+    def finish(self) -> None:
+        with self._lock:
+            if not self._finished:
+                self._finished = True
+                self._query.drop()
+
+
+class ZenohBus(Bus):
+    """A Bus over one Zenoh session. Use as a context manager; ``close`` is idempotent."""
+
+    def __init__(self, config: BusConfig | None = None) -> None:
+        config = config or BusConfig()
+        super().__init__(Keys(config.root))
+        self.config = config
+        self.session = zenoh.open(zenoh_config(config))
+        self._declared: list[object] = []
+        self._publishers: dict[str, zenoh.Publisher] = {}
+        self._encodings: dict[str, zenoh.Encoding] = {}
+        self._lock = threading.Lock()
+        self._closed = False
+
+    def publish_raw(self, key: str, payload: bytes, encoding: str | None) -> None:
+        publisher = self._publishers.get(key)
+        if publisher is None:
+            with self._lock:
+                publisher = self._publishers.get(key) or self.session.declare_publisher(key)
+                self._publishers[key] = publisher
+        if encoding is None:
+            publisher.put(payload)
+            return
+        zenoh_encoding = self._encodings.get(encoding)
+        if zenoh_encoding is None:
+            zenoh_encoding = self._encodings.setdefault(encoding, zenoh.Encoding(encoding))
+        publisher.put(payload, encoding=zenoh_encoding)
+
+    def subscribe(self, key_expr: str, capacity: int = 1024) -> Subscription:
+        inbox: Inbox[Received] = Inbox(capacity, self.doorbell)
+
+        def on_sample(sample: zenoh.Sample) -> None:
+            inbox.put(
+                Received(str(sample.key_expr), sample.payload.to_bytes(), _encoding_text(sample.encoding), wall_ns())
+            )
+
+        subscriber = self.session.declare_subscriber(key_expr, on_sample)
+        self._declared.append(subscriber)
+        return Subscription(key_expr, inbox, lambda: self._undeclare(subscriber))
+
+    def serve(self, key_expr: str, capacity: int = 64) -> RequestServer:
+        inbox: Inbox[IncomingRequest] = Inbox(capacity, self.doorbell)
+
+        def on_query(query: zenoh.Query) -> None:
+            inbox.put(_ZenohIncomingRequest(query))
+
+        queryable = self.session.declare_queryable(key_expr, on_query)
+        self._declared.append(queryable)
+        return RequestServer(key_expr, inbox, lambda: self._undeclare(queryable))
+
+    def request_raw(
+        self, key: str, payload: bytes | None, encoding: str | None, timeout_s: float
+    ) -> list[ReplyResult]:
+        kwargs: dict[str, object] = {"timeout": timeout_s}
+        if payload is not None:
+            kwargs["payload"] = payload
+            if encoding is not None:
+                kwargs["encoding"] = zenoh.Encoding(encoding)
+        results: list[ReplyResult] = []
+        for reply in self.session.get(key, **kwargs):
+            if reply.ok is not None:
+                sample = reply.ok
+                try:
+                    message = decode(sample.payload.to_bytes(), _encoding_text(sample.encoding))
+                    results.append(ReplyResult(str(sample.key_expr), message))
+                except DecodeError as error:
+                    results.append(ReplyResult(str(sample.key_expr), None, error))
+            else:
+                text = reply.err.payload.to_string() if reply.err is not None else "unknown error"
+                if text == "Timeout":
+                    continue  # as on every Bus: a timeout is the absence of further replies
+                results.append(ReplyResult(key, None, DecodeError("internal", f"reply error: {text}"[:300])))
+        return results
+
+    def declare_presence(self, agent_id: str) -> PresenceToken:
+        key = self.keys.presence(agent_id)
+        token = self.session.liveliness().declare_token(key)
+        self._declared.append(token)
+        return PresenceToken(key, lambda: self._undeclare(token))
+
+    def watch_presence(self, key_expr: str, capacity: int = 256) -> PresenceWatcher:
+        inbox: Inbox[PresenceEvent] = Inbox(capacity, self.doorbell)
+        keys = self.keys
+
+        def on_token(sample: zenoh.Sample) -> None:
+            key = str(sample.key_expr)
+            inbox.put(PresenceEvent(key, keys.agent_of(key), sample.kind == zenoh.SampleKind.PUT, wall_ns()))
+
+        subscriber = self.session.liveliness().declare_subscriber(key_expr, on_token, history=True)
+        self._declared.append(subscriber)
+        return PresenceWatcher(key_expr, inbox, lambda: self._undeclare(subscriber))
+
+    def _undeclare(self, entity: object) -> None:
+        with self._lock:
+            if entity not in self._declared:
+                return
+            self._declared.remove(entity)
+        entity.undeclare()  # type: ignore[attr-defined]
+
+    def close(self) -> None:
+        with self._lock:
+            if self._closed:
+                return
+            self._closed = True
+            declared, self._declared = self._declared, []
+            publishers, self._publishers = list(self._publishers.values()), {}
+        for entity in reversed(declared):
+            try:
+                entity.undeclare()  # type: ignore[attr-defined]
+            except Exception:  # noqa: BLE001 - best effort at shutdown; the session close follows
+                pass
+        for publisher in publishers:
+            try:
+                publisher.undeclare()
+            except Exception:  # noqa: BLE001
+                pass
+        self.session.close()

@@ -1,0 +1,1 @@
+"""Recorder, replay and offline analysis of sessions (MCAP in and out)."""

@@ -1,0 +1,41 @@
+"""The `anchoring` entry point: subcommands listed, versions printed, errors as exit codes."""
+
+import json
+import subprocess
+import sys
+
+from anchoring.cli import build_parser, main
+
+
+def _subcommands() -> set[str]:
+    parser = build_parser()
+    (action,) = [a for a in parser._actions if a.dest == "command"]
+    return set(action.choices)
+
+
+def test_help_lists_the_foundation_subcommands():
+    assert {"router", "schemas", "version", "echo", "bench"} <= _subcommands()
+    result = subprocess.run([sys.executable, "-m", "anchoring.cli", "--help"], capture_output=True, text=True, check=True)
+    for name in ("router", "schemas", "version", "echo", "bench"):
+        assert name in result.stdout
+
+
+def test_version_json(capsys):
+    assert main(["version", "--json"]) == 0
+    info = json.loads(capsys.readouterr().out)
+    assert info["protocol"] == 1
+
+
+def test_schemas_check_passes_on_the_committed_files(capsys):
+    assert main(["schemas", "check"]) == 0
+
+
+def test_schemas_check_fails_on_a_stale_directory(tmp_path, capsys):
+    assert main(["schemas", "export", str(tmp_path)]) == 0
+    (tmp_path / "anchoring.Clock.json").write_text("{}")
+    assert main(["schemas", "check", str(tmp_path)]) == 1
+
+
+def test_no_subcommand_prints_help(capsys):
+    assert main([]) == 2
+    assert "COMMAND" in capsys.readouterr().out

@@ -1,0 +1,1 @@
+"""The world simulator: pybullet bodies, cameras, clock, positioning and ground truth."""
