@@ -20,5 +20,8 @@ def _version(args: argparse.Namespace) -> int:
 
 
 def register(registry) -> None:
+    from anchoring.demo import register_demo
+
+    register_demo(registry)
     parser = registry.add("version", "print the package and protocol versions", _version)
     parser.add_argument("--json", action="store_true")

@@ -8,6 +8,7 @@ input with a typed ProtocolError (docs/protocol.md, P-7.x).
 from __future__ import annotations
 
 import json
+from functools import lru_cache
 from typing import Any
 
 from pydantic import ValidationError
@@ -89,16 +90,25 @@ def _model_for(document: Any, encoding: str | None, family: Family | None) -> ty
     return model
 
 
-def _decode_fast(data: bytes, encoding: str | None, family: str | Family | None) -> WireModel | None:
-    """The common case in one parse: the encoding names a schema the key may carry, and it validates.
-
-    Anything else returns None, and the careful path below finds out what exactly is wrong.
-    """
+@lru_cache(maxsize=4096)
+def _fast_model(encoding: str | None, family: str | Family | None) -> type[WireModel] | None:
+    """The model an encoding names, if the family may carry it (cached: a node sees few encodings)."""
     model = MESSAGE_MODELS.get(schema_name_from_encoding(encoding) or "")
     if model is None:
         return None
     family_obj = FAMILIES.get(family) if isinstance(family, str) else family
     if family is not None and (family_obj is None or not family_obj.accepts(model)):
+        return None
+    return model
+
+
+def _decode_fast(data: bytes, encoding: str | None, family: str | Family | None) -> WireModel | None:
+    """The common case in one parse: the encoding names a schema the key may carry, and it validates.
+
+    Anything else returns None, and the careful path below finds out what exactly is wrong.
+    """
+    model = _fast_model(encoding, family)
+    if model is None:
         return None
     try:
         message = model.model_validate_json(data, strict=True)
