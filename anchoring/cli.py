@@ -22,6 +22,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "agents.planning.cli",
     "agents.gesturer.cli",
     "agents.observer.cli",
+    "recordings.cli",
 )
 
 Handler = Callable[[argparse.Namespace], int]

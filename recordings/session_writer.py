@@ -1,0 +1,142 @@
+"""Write one session to MCAP: a channel per key, JSON messages under their JSON Schemas.
+
+Follows the mcap library's own conventions: schemas are registered lazily, the first time
+a message of that schema name is written; message encoding ``json``, schema encoding
+``jsonschema``; log time = receive time, publish time = the message's own stamp. Chunks are
+finished at least every ``flush_period_s`` of wall time, so a killed recorder loses at most
+about that much. A payload that does not decode is still written, raw, on its key, on a
+second channel of that topic flagged ``anchoring.undecodable``; nothing is dropped.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from collections import Counter
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import BinaryIO
+
+from mcap.writer import CompressionType, Writer
+
+from protocol.bus import Received
+from protocol.codec import DecodeError, decode, schema_name_from_encoding
+from protocol.messages import Message
+from protocol.schemas import schema_documents
+
+UNDECODABLE_FLAG = "anchoring.undecodable"
+ENCODING_KEY = "anchoring.encoding"
+PROFILE = "anchoring"
+
+
+def message_stamp_ns(message: object) -> int | None:
+    """The simulation-time stamp a message carries: its header, or a Foxglove timestamp."""
+    if isinstance(message, Message):
+        return message.header.stamp_ns
+    timestamp = getattr(message, "timestamp", None)
+    if timestamp is not None and hasattr(timestamp, "to_ns"):
+        return timestamp.to_ns()
+    return None
+
+
+@dataclass
+class WriteStats:
+    messages: int = 0
+    bytes: int = 0
+    undecodable: int = 0
+    per_key: Counter = field(default_factory=Counter)
+
+
+class SessionWriter:
+    """An open MCAP file for one session. ``close`` writes the summary and footer."""
+
+    def __init__(self, stream: BinaryIO, chunk_size_bytes: int = 256 * 1024, flush_period_s: float = 0.5,
+                 clock=time.monotonic) -> None:
+        self._stream = stream
+        self._writer = Writer(stream, chunk_size=chunk_size_bytes, compression=CompressionType.ZSTD)
+        self._writer.start(profile=PROFILE, library="anchoring")
+        self._schema_texts = schema_documents()
+        self._schemas: dict[str, int] = {}
+        self._channels: dict[tuple[str, str, bool], int] = {}
+        self._sequence = 0
+        self._flush_period_s = flush_period_s
+        self._clock = clock
+        self._last_flush = clock()
+        self.stats = WriteStats()
+        self._closed = False
+
+    @classmethod
+    def create(cls, path: Path, **kwargs) -> SessionWriter:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        return cls(open(path, "wb"), **kwargs)  # noqa: SIM115 - closed in close()
+
+    def _schema_id(self, schema_name: str) -> int:
+        if schema_name not in self._schemas:
+            data = self._schema_texts[f"{schema_name}.json"].encode("utf-8")
+            self._schemas[schema_name] = self._writer.register_schema(schema_name, "jsonschema", data)
+        return self._schemas[schema_name]
+
+    def _channel_id(self, key: str, schema_name: str, undecodable: bool, encoding: str | None) -> int:
+        channel_key = (key, schema_name, undecodable)
+        if channel_key not in self._channels:
+            metadata = {ENCODING_KEY: encoding or ""}
+            if undecodable:
+                metadata[UNDECODABLE_FLAG] = "true"
+                schema_id = 0
+            else:
+                schema_id = self._schema_id(schema_name)
+            self._channels[channel_key] = self._writer.register_channel(
+                topic=key, message_encoding="json" if not undecodable else "", schema_id=schema_id, metadata=metadata
+            )
+        return self._channels[channel_key]
+
+    def write(self, sample: Received) -> None:
+        """Record one received sample, decodable or not."""
+        try:
+            message = decode(sample.payload, sample.encoding)
+            schema_name = message.SCHEMA_NAME
+            stamp = message_stamp_ns(message)
+            undecodable = False
+        except DecodeError:
+            schema_name = schema_name_from_encoding(sample.encoding) or ""
+            stamp = None
+            undecodable = True
+        channel = self._channel_id(sample.key, schema_name if not undecodable else "", undecodable, sample.encoding)
+        self._writer.add_message(
+            channel_id=channel,
+            log_time=sample.received_wall_ns,
+            data=sample.payload,
+            publish_time=stamp if stamp is not None else sample.received_wall_ns,
+            sequence=self._sequence,
+        )
+        self._sequence += 1
+        self.stats.messages += 1
+        self.stats.bytes += len(sample.payload)
+        self.stats.undecodable += undecodable
+        self.stats.per_key[sample.key] += 1
+        self.maybe_flush()
+
+    def maybe_flush(self) -> None:
+        """Finish the current chunk if it has been open for ``flush_period_s``."""
+        now = self._clock()
+        if now - self._last_flush >= self._flush_period_s:
+            self._writer.flush()
+            self._last_flush = now
+
+    def add_metadata(self, name: str, values: dict[str, str]) -> None:
+        self._writer.add_metadata(name, {k: str(v) for k, v in values.items()})
+
+    def add_attachment(self, name: str, media_type: str, data: bytes, wall_ns: int) -> None:
+        self._writer.add_attachment(create_time=wall_ns, log_time=wall_ns, name=name, media_type=media_type, data=data)
+
+    def close(self, stats_metadata: bool = True) -> None:
+        if self._closed:
+            return
+        self._closed = True
+        if stats_metadata:
+            self.add_metadata("anchoring.recorder.stats", {
+                "messages": str(self.stats.messages), "bytes": str(self.stats.bytes),
+                "undecodable": str(self.stats.undecodable), "per_key": json.dumps(dict(self.stats.per_key)),
+            })
+        self._writer.finish()
+        self._stream.close()

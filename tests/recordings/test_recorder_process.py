@@ -1,0 +1,112 @@
+"""The recorder as its own process: clean close on SIGTERM, a readable file after SIGKILL,
+and a replay of its file that gives the same messages in the same order."""
+
+import threading
+import time
+
+import pytest
+
+from anchoring.processes import ManagedProcess, anchoring_command, start_router
+from protocol.bus_config import BusConfig
+from protocol.messages import Header, PleasePoint
+from protocol.zenoh_bus import ZenohBus
+from recordings.reader import read_recording
+from recordings.replay import replay, select_messages
+from recordings.validate import validate_recording
+
+pytestmark = pytest.mark.process
+
+
+def _message(seq: int) -> PleasePoint:
+    return PleasePoint(header=Header(sender="observer", conversation_id="c1", seq=seq, stamp_ns=seq * 1000), round=1, attempt=1)
+
+
+def _start_recorder(tmp_path, endpoint, name="session.mcap"):
+    out = tmp_path / name
+    recorder = ManagedProcess("recorder", anchoring_command("record", "--out", str(out), "--connect", endpoint),
+                              tmp_path / f"{name}.log")
+    recorder.wait_for_output("recorder ready", 30.0)
+    return recorder, out
+
+
+def _wait_for_recorder(bus) -> None:
+    """The recorder declares its token after its subscriber: once seen, recording is routed."""
+    watcher = bus.watch_presence(bus.keys.presence("recorder"))
+    deadline = time.monotonic() + 30.0
+    while time.monotonic() < deadline:
+        event = watcher.get(timeout_s=0.1)
+        if event is not None and event.alive:
+            watcher.close()
+            return
+    raise TimeoutError("recorder token not seen")
+
+
+@pytest.fixture
+def router(tmp_path):
+    process, endpoint = start_router(tmp_path)
+    yield endpoint
+    process.stop()
+
+
+def test_sigterm_writes_a_complete_valid_file_and_replay_matches(router, tmp_path):
+    recorder, out = _start_recorder(tmp_path, router)
+    with ZenohBus(BusConfig(mode="client", connect=[router])) as bus:
+        key = bus.keys.link("gesturer")
+        sent = [_message(seq) for seq in range(200)]
+        _wait_for_recorder(bus)
+        for message in sent:
+            bus.publish(key, message)
+        bus.publish_raw(key, b"garbage", None)
+    assert recorder.stop() == 0
+    recording = read_recording(out)
+    assert recording.complete and recording.error is None
+    ours = [m for m in recording.messages if m.key == "anchoring/link/gesturer"]
+    payloads = [m.data for m in ours if not m.undecodable]
+    sent_bytes = [m.model_dump_json().encode() for m in sent]
+    assert payloads == sent_bytes  # every message, in order
+    assert ours[-1].undecodable and ours[-1].data == b"garbage"
+    assert validate_recording(recording).ok
+    assert "dropped 0" in recorder.output()
+
+    # replay into a subscriber: the same messages, in the same order
+    with ZenohBus(BusConfig(mode="client", connect=[router])) as listener, \
+            ZenohBus(BusConfig(mode="client", connect=[router])) as player:
+        subscription = listener.subscribe("anchoring/link/gesturer", capacity=10_000)
+        probe = listener.subscribe("anchoring/link/probe")
+        while probe.get(timeout_s=0.05) is None:  # until the listener's routes exist
+            player.publish(player.keys.link("probe"), _message(0))
+        selected = select_messages(recording, "anchoring/link/gesturer", 0.0)
+        stats = replay(selected, player, threading.Event(), rate=None)
+        assert stats.published == len(selected)
+        received = []
+        deadline = time.monotonic() + 30.0
+        while len(received) < len(selected) and time.monotonic() < deadline:
+            sample = subscription.get(timeout_s=0.5)
+            if sample is not None:
+                received.append((sample.payload, sample.encoding))
+    assert received == [(m.data, m.encoding) for m in selected]
+
+
+def test_sigkill_leaves_a_file_readable_up_to_about_the_last_second(router, tmp_path):
+    recorder, out = _start_recorder(tmp_path, router, "killed.mcap")
+    with ZenohBus(BusConfig(mode="client", connect=[router])) as bus:
+        key = bus.keys.link("gesturer")
+        probe = bus.subscribe(key)
+        _wait_for_recorder(bus)
+        published_at = []
+        start = time.monotonic()
+        seq = 0
+        while time.monotonic() - start < 3.0:  # a steady stream, as a live session gives
+            bus.publish(key, _message(seq))
+            published_at.append(time.time_ns())
+            seq += 1
+            probe.get(timeout_s=0.01)
+        recorder.kill()
+        killed_ns = time.time_ns()
+    recorder.stop()
+    recording = read_recording(out)
+    assert not recording.complete
+    assert recording.messages, recording.error
+    last_ns = recording.messages[-1].log_time_ns
+    assert killed_ns - last_ns < 1.5e9, f"lost {(killed_ns - last_ns) / 1e9:.2f} s"
+    assert len(recording.messages) >= 0.4 * seq
