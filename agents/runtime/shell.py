@@ -1,0 +1,136 @@
+"""AgentShell: the bus side every agent node needs, in one place.
+
+- headers with the sender's increasing ``seq`` and the current simulation stamp (P-2.2);
+- the liveliness token and the info queryable (P-3.1, P-3.3);
+- wake-counting subscriptions for the lockstep rule (P-4.4): every sample taken from a wake
+  key counts, malformed ones included;
+- the clock, acknowledgements and idle declarations (P-4.5 to P-4.7);
+- typed error replies for bad link input (P-7.2) and a foxglove.Log stream.
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+from protocol.bus import Bus, Received, Subscription
+from protocol.codec import DecodeError
+from protocol.messages import AgentInfo, Clock, Header, IdleUntil, Log, ProtocolError, Role, TickAck, WireModel
+from protocol.messages.foxglove import Time
+from protocol.version import PROTOCOL_VERSION, SUPPORTED_PROTOCOL_VERSIONS
+
+LOG_LEVELS = {"debug": 1, "info": 2, "warning": 3, "error": 4, "fatal": 5}
+
+
+@dataclass
+class WakeInbox:
+    """A subscription on a wake key: ``take`` drains it and counts what it took."""
+
+    subscription: Subscription
+    counter: Callable[[int], None]
+
+    def take(self) -> list[Received]:
+        samples = self.subscription.drain()
+        if samples:
+            self.counter(len(samples))
+        return samples
+
+
+@dataclass
+class AgentShell:
+    """One agent's presence on the bus. ``open`` declares everything; ``close`` undoes it."""
+
+    bus: Bus
+    agent_id: str
+    role: Role
+    symbols: Callable[[], list[str]] = lambda: []
+    implementation: str = "anchoring"
+    seq: int = 0
+    wake_seen: int = 0
+    tick: int = -1
+    now_ns: int = 0
+    counters: Counter = field(default_factory=Counter)
+
+    def open(self) -> None:
+        keys = self.bus.keys
+        self._clock = self.bus.subscribe(keys.clock(), capacity=1)
+        self._info = self.bus.serve(keys.info(self.agent_id))
+        self._token = self.bus.declare_presence(self.agent_id)
+
+    def close(self) -> None:
+        for handle in (self._token, self._info, self._clock):
+            handle.close()
+
+    # -- outgoing ----------------------------------------------------------------------------
+    def header(self, conversation_id: str = "") -> Header:
+        """The next header: this agent's next ``seq``, stamped with the current simulation time."""
+        header = Header(sender=self.agent_id, conversation_id=conversation_id, seq=self.seq, stamp_ns=self.now_ns)
+        self.seq += 1
+        return header
+
+    def publish(self, key: str, message: WireModel) -> None:
+        self.bus.publish(key, message)
+        self.counters["published"] += 1
+
+    def log(self, level: str, text: str) -> None:
+        record = Log(timestamp=Time.from_ns(self.now_ns), level=LOG_LEVELS[level], message=text, name=self.agent_id)
+        self.bus.publish(self.bus.keys.log(self.agent_id), record)
+
+    def reply_error(self, sample: Received, error: DecodeError, to_agent: str | None) -> None:
+        """Answer bad link input with a ProtocolError (never an error with an error, P-7.3)."""
+        self.counters[f"bad_input.{error.code}"] += 1
+        self.log("warning", f"bad input on {sample.key}: {error}")
+        if to_agent is None or error.schema_name == ProtocolError.SCHEMA_NAME:
+            return
+        self.publish(self.bus.keys.link(to_agent), ProtocolError(
+            header=self.header(), code=error.code, detail=error.detail[:500], field_path=error.field_path,
+            in_reply_to_schema=error.schema_name))
+
+    # -- incoming ----------------------------------------------------------------------------
+    def wake_inbox(self, key_expr: str, capacity: int = 1024) -> WakeInbox:
+        return WakeInbox(self.bus.subscribe(key_expr, capacity), self._count_wakes)
+
+    def _count_wakes(self, count: int) -> None:
+        self.wake_seen += count
+
+    def update_clock(self) -> bool:
+        """Take the newest Clock; True when the tick moved on."""
+        moved = False
+        for sample in self._clock.drain():
+            try:
+                clock = sample.decode("clock")
+            except DecodeError:
+                self.counters["bad_input.clock"] += 1
+                continue
+            if isinstance(clock, Clock) and clock.tick >= self.tick:
+                moved = moved or clock.tick > self.tick
+                self.tick, self.now_ns = clock.tick, clock.sim_time_ns
+        return moved
+
+    def serve_info(self, busy: bool) -> None:
+        for request in self._info.drain():
+            with request:
+                try:
+                    request.decode("info")
+                except DecodeError as error:
+                    request.reply(ProtocolError(header=self.header(), code=error.code, detail=error.detail[:500],
+                                                field_path=error.field_path))
+                    continue
+                request.reply(AgentInfo(header=self.header(), agent_id=self.agent_id, role=self.role,
+                                        protocol_version=PROTOCOL_VERSION,
+                                        supported_versions=sorted(SUPPORTED_PROTOCOL_VERSIONS),
+                                        symbols=sorted(self.symbols()), busy=busy, implementation=self.implementation))
+
+    # -- lockstep ----------------------------------------------------------------------------
+    def ack(self) -> None:
+        """Done with the current tick (P-4.5); publish it after everything decided at this tick."""
+        if self.tick >= 0:
+            self.publish(self.bus.keys.lockstep(self.agent_id),
+                         TickAck(header=self.header(), tick=self.tick, wake_seen=self.wake_seen))
+
+    def idle_until(self, until_ns: int | None) -> None:
+        """No tick needed before ``until_ns`` (None: before the next wake message) (P-4.7)."""
+        if self.tick >= 0:
+            self.publish(self.bus.keys.lockstep(self.agent_id),
+                         IdleUntil(header=self.header(), tick=self.tick, until_ns=until_ns, wake_seen=self.wake_seen))

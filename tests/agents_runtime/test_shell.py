@@ -1,0 +1,85 @@
+"""AgentShell on a MemoryBus: headers, presence, info, wake counting, lockstep messages, errors."""
+
+import threading
+
+from protocol.codec import DecodeError
+from protocol.memory_bus import MemoryBus, MemoryNetwork
+from protocol.messages import AgentInfo, Clock, Header, IdleUntil, ProtocolError, ShowRequest, TickAck
+from agents.runtime.shell import AgentShell
+
+
+def _world_clock(bus, tick):
+    bus.publish(bus.keys.clock(), Clock(header=Header(sender="world", seq=tick, stamp_ns=tick * 50_000_000),
+                                        tick=tick, sim_time_ns=tick * 50_000_000, tick_period_ns=50_000_000))
+
+
+def test_headers_count_up_and_carry_sim_time():
+    net = MemoryNetwork()
+    world, agent_bus = MemoryBus(net), MemoryBus(net)
+    shell = AgentShell(agent_bus, "gesturer", "gesturer")
+    shell.open()
+    _world_clock(world, 3)
+    assert shell.update_clock() and shell.tick == 3
+    first, second = shell.header("c1"), shell.header("c1")
+    assert (first.seq, second.seq) == (0, 1)
+    assert first.stamp_ns == 150_000_000 and first.conversation_id == "c1"
+    assert not shell.update_clock()  # no new tick
+
+
+def test_presence_and_info():
+    net = MemoryNetwork()
+    agent_bus, client = MemoryBus(net), MemoryBus(net)
+    shell = AgentShell(agent_bus, "gesturer", "gesturer", symbols=lambda: ["mug", "car"])
+    watcher = client.watch_presence(client.keys.presence_all())
+    shell.open()
+    assert [e.agent_id for e in watcher.drain()] == ["gesturer"]
+    thread = threading.Thread(target=lambda: client_replies.extend(client.request(client.keys.info("gesturer"), None, 5.0)))
+    client_replies: list = []
+    thread.start()
+    while thread.is_alive():
+        shell.serve_info(busy=False)
+        thread.join(0.01)
+    (reply,) = client_replies
+    assert isinstance(reply.message, AgentInfo) and reply.message.symbols == ["car", "mug"]
+    shell.close()
+    assert [e.alive for e in watcher.drain()] == [False]
+
+
+def test_wake_messages_are_counted_and_reported_in_acks():
+    net = MemoryNetwork()
+    world, observer, agent_bus = MemoryBus(net), MemoryBus(net), MemoryBus(net)
+    shell = AgentShell(agent_bus, "gesturer", "gesturer")
+    shell.open()
+    link = shell.wake_inbox(agent_bus.keys.link("gesturer"))
+    acks = world.subscribe(world.keys.lockstep_all())
+    _world_clock(world, 1)
+    shell.update_clock()
+    request = ShowRequest(header=Header(sender="observer", conversation_id="c1", seq=0, stamp_ns=0), symbol="car")
+    observer.publish(observer.keys.link("gesturer"), request)
+    observer.publish_raw(observer.keys.link("gesturer"), b"junk", None)  # malformed counts too (P-4.4)
+    assert len(link.take()) == 2
+    shell.ack()
+    shell.idle_until(None)
+    ack, idle = [s.decode("lockstep") for s in acks.drain()]
+    assert isinstance(ack, TickAck) and (ack.tick, ack.wake_seen) == (1, 2)
+    assert isinstance(idle, IdleUntil) and (idle.until_ns, idle.wake_seen) == (None, 2)
+
+
+def test_bad_link_input_is_answered_with_a_typed_error_but_errors_are_not():
+    net = MemoryNetwork()
+    agent_bus, peer = MemoryBus(net), MemoryBus(net)
+    shell = AgentShell(agent_bus, "gesturer", "gesturer")
+    shell.open()
+    inbox = peer.subscribe(peer.keys.link("observer"))
+    sample_error = DecodeError("invalid", "bad symbol", "symbol", "anchoring.ShowRequest")
+    shell.reply_error(_received(), sample_error, "observer")
+    (error,) = [s.decode("link") for s in inbox.drain()]
+    assert isinstance(error, ProtocolError) and (error.code, error.field_path) == ("invalid", "symbol")
+    shell.reply_error(_received(), DecodeError("invalid", "x", "", ProtocolError.SCHEMA_NAME), "observer")
+    assert inbox.drain() == []  # P-7.3
+
+
+def _received():
+    from protocol.bus import Received
+
+    return Received("anchoring/link/gesturer", b"", None, 0)
