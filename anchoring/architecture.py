@@ -8,10 +8,20 @@ tests/test_import_rules.py enforces this list.
 PURE_PACKAGES: tuple[str, ...] = (
     "agents.planning",
     "agents.observer.perception",
+    "agents.gesturer.policy",
+    "agents.gesturer.policy_types",
+    "agents.gesturer.ik",
+    "agents.gesturer.perception",
     "protocol.messages",
     "protocol.keys",
     "protocol.codec",
     "protocol.version",
+    "world_sim.kinematics",
+    "world_sim.camera",
+    "world_sim.motion",
+    "world_sim.lockstep",
+    "world_sim.layout",
+    "world_sim.results",
 )
 
 # pybullet_data is allowed: a data-only package (mesh files and their path), no engine.
