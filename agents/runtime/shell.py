@@ -44,6 +44,7 @@ class AgentShell:
     bus: Bus
     agent_id: str
     role: Role
+    wake_keys: dict[str, str] = field(default_factory=dict)
     symbols: Callable[[], list[str]] = lambda: []
     implementation: str = "anchoring"
     seq: int = 0
@@ -53,14 +54,21 @@ class AgentShell:
     counters: Counter = field(default_factory=Counter)
 
     def open(self) -> None:
+        """Subscribe to the clock and every wake key, serve info, and only then appear (P-4.4)."""
         keys = self.bus.keys
         self._clock = self.bus.subscribe(keys.clock(), capacity=1)
+        self.wake = {name: WakeInbox(self.bus.subscribe(expr, 4096), self._count_wakes)
+                     for name, expr in self.wake_keys.items()}
         self._info = self.bus.serve(keys.info(self.agent_id))
         self._token = self.bus.declare_presence(self.agent_id)
 
     def close(self) -> None:
-        for handle in (self._token, self._info, self._clock):
+        for handle in (self._token, self._info, self._clock, *(w.subscription for w in self.wake.values())):
             handle.close()
+
+    def take(self, name: str) -> list[Received]:
+        """Everything that arrived on wake key ``name``, counted for the lockstep."""
+        return self.wake[name].take()
 
     # -- outgoing ----------------------------------------------------------------------------
     def header(self, conversation_id: str = "") -> Header:
@@ -88,15 +96,13 @@ class AgentShell:
             in_reply_to_schema=error.schema_name))
 
     # -- incoming ----------------------------------------------------------------------------
-    def wake_inbox(self, key_expr: str, capacity: int = 1024) -> WakeInbox:
-        return WakeInbox(self.bus.subscribe(key_expr, capacity), self._count_wakes)
-
     def _count_wakes(self, count: int) -> None:
         self.wake_seen += count
 
     def update_clock(self) -> bool:
-        """Take the newest Clock; True when the tick moved on."""
-        moved = False
+        """Take the newest Clock. True when one arrived: a new tick, or a re-sent one that must be
+        answered again (P-4.10)."""
+        answered = False
         for sample in self._clock.drain():
             try:
                 clock = sample.decode("clock")
@@ -104,9 +110,9 @@ class AgentShell:
                 self.counters["bad_input.clock"] += 1
                 continue
             if isinstance(clock, Clock) and clock.tick >= self.tick:
-                moved = moved or clock.tick > self.tick
                 self.tick, self.now_ns = clock.tick, clock.sim_time_ns
-        return moved
+                answered = True
+        return answered
 
     def serve_info(self, busy: bool) -> None:
         for request in self._info.drain():

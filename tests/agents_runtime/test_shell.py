@@ -23,7 +23,9 @@ def test_headers_count_up_and_carry_sim_time():
     first, second = shell.header("c1"), shell.header("c1")
     assert (first.seq, second.seq) == (0, 1)
     assert first.stamp_ns == 150_000_000 and first.conversation_id == "c1"
-    assert not shell.update_clock()  # no new tick
+    assert not shell.update_clock()  # nothing new
+    _world_clock(world, 3)
+    assert shell.update_clock() and shell.tick == 3  # a re-sent tick is answered again (P-4.10)
 
 
 def test_presence_and_info():
@@ -48,16 +50,15 @@ def test_presence_and_info():
 def test_wake_messages_are_counted_and_reported_in_acks():
     net = MemoryNetwork()
     world, observer, agent_bus = MemoryBus(net), MemoryBus(net), MemoryBus(net)
-    shell = AgentShell(agent_bus, "gesturer", "gesturer")
+    shell = AgentShell(agent_bus, "gesturer", "gesturer", wake_keys={"link": agent_bus.keys.link("gesturer")})
     shell.open()
-    link = shell.wake_inbox(agent_bus.keys.link("gesturer"))
     acks = world.subscribe(world.keys.lockstep_all())
     _world_clock(world, 1)
     shell.update_clock()
     request = ShowRequest(header=Header(sender="observer", conversation_id="c1", seq=0, stamp_ns=0), symbol="car")
     observer.publish(observer.keys.link("gesturer"), request)
     observer.publish_raw(observer.keys.link("gesturer"), b"junk", None)  # malformed counts too (P-4.4)
-    assert len(link.take()) == 2
+    assert len(shell.take("link")) == 2
     shell.ack()
     shell.idle_until(None)
     ack, idle = [s.decode("lockstep") for s in acks.drain()]
