@@ -1,0 +1,453 @@
+"""The observer's task and dialogue policy as a pure state machine (docs/protocol.md Section 5
+and 9, paper Sec. VI and Figs. 10-11).
+
+``step(state, event, now_ns) -> (new_state, intents)``: no I/O, no clock, no randomness. A
+task is planned in PDDL (agents/observer/tasks/) from what the observer knows; the plan is
+executed step by step: the gesturer's steps through the anchoring dialogue, the observer's
+own (detect by model, pick up) through intents whose results come back as events. A failed
+step refutes the belief it rested on and the task is replanned, a bounded number of times.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+from agents.observer import policy_io as io
+from agents.observer.policy_state import Conversation, ObserverState, Phase, TaskProgress, seconds_ns
+from agents.observer.tasks.execution import StepKind, interpret
+from agents.observer.tasks.planner import plan_task
+from agents.observer.tasks.problem import Fact, Knowledge
+from protocol.messages import (
+    ConversationEnd,
+    GestureStart,
+    Header,
+    ObservationResult,
+    PleasePoint,
+    PointingDone,
+    ProtocolError,
+    ReadyToPoint,
+    Replan,
+    ShowReply,
+    ShowRequest,
+    TaskResult,
+)
+
+Outcome = tuple[ObserverState, list[io.Intent]]
+RECENT_TASKS = 16  # finished task ids remembered so a repeated TaskRequest is not run twice
+
+
+def step(state: ObserverState, event: io.Event, now_ns: int) -> Outcome:
+    """Advance the observer by one event at simulation time ``now_ns``."""
+    if isinstance(event, io.TaskRequested):
+        return _on_task(state, event, now_ns)
+    if isinstance(event, io.LinkReceived):
+        return _on_link(state, event.message, now_ns)
+    if isinstance(event, io.TimerFired):
+        return _on_timer(state, now_ns)
+    if isinstance(event, io.ObservationPoseReached):
+        return _on_pose_reached(state, event, now_ns)
+    if isinstance(event, io.GestureObserved):
+        return _on_gesture_observed(state, event, now_ns)
+    if isinstance(event, io.DetectionDone):
+        return _on_detection(state, event, now_ns)
+    if isinstance(event, io.PickDone):
+        return _on_pick(state, event, now_ns)
+    if isinstance(event, io.PeerPresent):
+        gesturers = dict(state.gesturers) | {event.agent_id: event.symbols}  # a newcomer is least preferred
+        return replace(state, gesturers=tuple(gesturers.items())), []
+    if isinstance(event, io.PeerLost):
+        return _on_peer_lost(state, event.agent_id, now_ns)
+    raise TypeError(f"not an observer policy event: {event!r}")
+
+
+# ----------------------------------------------------------------------------- helpers
+
+def _header(state: ObserverState, now_ns: int, conversation_id: str = "") -> Header:
+    return Header(sender=state.agent_id, conversation_id=conversation_id, seq=0, stamp_ns=now_ns)
+
+
+def _to_gesturer(state: ObserverState, now_ns: int, cls, **fields) -> io.SendLink:
+    conversation = state.conversation
+    return io.SendLink(conversation.gesturer_id, cls(header=_header(state, now_ns, conversation.conversation_id), **fields))
+
+
+def _log(level: int, text: str) -> io.LogLine:
+    return io.LogLine(level, text)
+
+
+def _wait(state: ObserverState, phase: Phase, now_ns: int, timeout_s: float | None, **changes) -> ObserverState:
+    deadline = None if timeout_s is None else now_ns + seconds_ns(timeout_s)
+    return replace(state, phase=phase, deadline_ns=deadline, **changes)
+
+
+def _request(state: ObserverState) -> tuple[ObserverState, int]:
+    """A new request id for an intent the node answers; only its answer is awaited."""
+    request_id = state.requests_issued + 1
+    return replace(state, requests_issued=request_id, pending_request_id=request_id), request_id
+
+
+def _answers_pending(state: ObserverState, event, phase: Phase) -> bool:
+    return state.phase is phase and event.request_id == state.pending_request_id
+
+
+def _finish_task(state: ObserverState, now_ns: int, outcome: str, reason: str = "") -> Outcome:
+    task = state.task
+    result = TaskResult(
+        header=_header(state, now_ns), task_id=task.request.task_id, symbol=task.request.symbol,
+        outcome=outcome, reason=reason, used_gesture=task.used_gesture, attempts=task.attempts,
+        rounds=task.rounds, sim_time_s=max(0, now_ns - task.started_ns) / 1e9,
+        picked_body_handle=task.picked_body_handle if outcome == "succeeded" else None)
+    level = 2 if outcome == "succeeded" else 3
+    new_state = replace(state, task=None, conversation=None, phase=Phase.IDLE, deadline_ns=None,
+                        pending_request_id=None,
+                        recent_task_ids=(*state.recent_task_ids, task.request.task_id)[-RECENT_TASKS:])
+    return new_state, [io.SendTaskResult(result), _log(level, f"task {task.request.task_id} {outcome} {reason}".strip())]
+
+
+# ----------------------------------------------------------------------------- tasks
+
+def _on_task(state: ObserverState, event: io.TaskRequested, now_ns: int) -> Outcome:
+    """Tasks are told apart by ``task_id``, not by seq: every ``anchoring task`` command is a
+    new operator process whose seq starts at 0 again (P-2.2)."""
+    request = event.request
+    running = state.task.request.task_id if state.task is not None else None
+    if request.task_id == running or request.task_id in state.recent_task_ids:
+        return state, [_log(1, f"ignored repeated TaskRequest {request.task_id}")]
+    if state.task is not None:
+        rejection = TaskResult(header=_header(state, now_ns), task_id=request.task_id, symbol=request.symbol,
+                               outcome="rejected", reason=f"busy with task {state.task.request.task_id}",
+                               used_gesture=False, attempts=0, rounds=0, sim_time_s=0.0)
+        return state, [io.SendTaskResult(rejection)]
+    state = replace(state, task=TaskProgress(request=request, started_ns=now_ns))
+    return _replan(state, now_ns, first=True)
+
+
+def _knowledge(state: ObserverState) -> Knowledge:
+    return Knowledge(observer_id=state.agent_id, symbol=state.task.request.symbol,
+                     anchored_symbols=state.anchored_symbols, gesturers=state.gesturers,
+                     refuted=state.task.refuted)
+
+
+def _replan(state: ObserverState, now_ns: int, first: bool = False) -> Outcome:
+    task = state.task
+    try:
+        plan = plan_task(_knowledge(state), state.domain_text)
+    except ValueError as error:
+        return _finish_task(state, now_ns, "rejected" if first else "failed", str(error))
+    if not plan.found:
+        reason = task.last_failure or f"no plan: {task.request.symbol!r} is not anchored and no gesturer can show it"
+        return _finish_task(state, now_ns, "failed", reason)
+    state = replace(state, task=replace(task, plan=plan.steps, step_index=0))
+    state, intents = _execute_next(state, now_ns)
+    return state, [_log(2, f"plan for {task.request.task_id}: {plan.pddl() or '(goal holds)'}"), *intents]
+
+
+def _step_failed(state: ObserverState, now_ns: int, refutes: Fact | None, reason: str) -> Outcome:
+    task = state.task
+    refuted = task.refuted | {refutes} if refutes is not None else task.refuted
+    task = replace(task, refuted=refuted, replans=task.replans + 1, last_failure=reason, object_xy_m=None)
+    state = replace(state, task=task, conversation=None, phase=Phase.IDLE, deadline_ns=None,
+                    pending_request_id=None)
+    if task.replans > state.limits.max_task_replans:
+        return _finish_task(state, now_ns, "failed", f"{reason} (replanned {state.limits.max_task_replans} times)")
+    new_state, intents = _replan(state, now_ns)
+    return new_state, [_log(3, f"step failed: {reason}; replanning"), *intents]
+
+
+def _execute_next(state: ObserverState, now_ns: int) -> Outcome:
+    task = state.task
+    if task.step_index >= len(task.plan):
+        return _finish_task(state, now_ns, "succeeded")
+    meaning = interpret(task.plan, task.step_index, state.agent_id)
+    limits = state.limits
+    if meaning.kind is StepKind.DETECT_BY_MODEL:
+        state, request_id = _request(state)
+        return (_wait(state, Phase.DETECTING, now_ns, limits.detection_timeout_s),
+                [io.DetectByModel(request_id, meaning.symbol)])
+    if meaning.kind is StepKind.PICK_UP:
+        state, request_id = _request(state)
+        return (_wait(state, Phase.PICKING, now_ns, limits.pick_timeout_s),
+                [io.PickUp(request_id, meaning.symbol, task.object_xy_m)])
+    if meaning.kind is StepKind.ASK_GESTURER:
+        number = state.conversations_started + 1
+        conversation = Conversation(f"{state.agent_id}-{number}", meaning.gesturer_id, meaning.symbol)
+        state = _wait(state, Phase.REQUESTING, now_ns, limits.show_reply_timeout_s, conversation=conversation,
+                      conversations_started=number,
+                      task=replace(task, used_gesture=True, rounds=task.rounds + 1))
+        return state, [_to_gesturer(state, now_ns, ShowRequest, symbol=meaning.symbol)]
+    return _step_failed(state, now_ns, None, f"cannot execute plan step {task.plan[task.step_index].pddl()}")
+
+
+def _dialogue_refutes(state: ObserverState) -> Fact:
+    conversation = state.conversation
+    return Fact("object-anchored", conversation.symbol, conversation.gesturer_id)
+
+
+def _dialogue_failed(state: ObserverState, now_ns: int, reason: str, notify: str | None) -> Outcome:
+    """End the conversation (with ConversationEnd(``notify``) unless None) and replan."""
+    intents = [_to_gesturer(state, now_ns, ConversationEnd, symbol=state.conversation.symbol, outcome=notify,
+                            reason=reason)] if notify else []
+    new_state, more = _step_failed(state, now_ns, _dialogue_refutes(state), reason)
+    return new_state, intents + more
+
+
+# ----------------------------------------------------------------------------- link
+
+def _accept_seq(state: ObserverState, sender: str, seq: int) -> tuple[bool, ObserverState]:
+    """P-5.11: a seq not above the last accepted one from that sender is a duplicate."""
+    last = state.seq_of(sender)
+    if last is not None and seq <= last:
+        return False, state
+    return True, replace(state, last_seq=tuple(sorted((dict(state.last_seq) | {sender: seq}).items())))
+
+
+def _out_of_order(state: ObserverState, message, now_ns: int, why: str) -> Outcome:
+    """P-5.12: answer with ProtocolError(out_of_order) and otherwise ignore."""
+    error = ProtocolError(header=_header(state, now_ns, message.header.conversation_id), code="out_of_order",
+                          detail=f"{message.kind} not expected: {why}", in_reply_to_schema=message.SCHEMA_NAME,
+                          in_reply_to_seq=message.header.seq)
+    return state, [io.SendLink(message.header.sender, error)]
+
+
+def _on_link(state: ObserverState, message: io.LinkMessage, now_ns: int) -> Outcome:
+    accepted, state = _accept_seq(state, message.header.sender, message.header.seq)
+    if not accepted:
+        return state, [_log(1, f"ignored duplicate {message.kind} seq {message.header.seq} from {message.header.sender}")]
+    if isinstance(message, ProtocolError):  # P-7.3: never answered
+        return state, [_log(3, f"{message.header.sender} reported {message.code}: {message.detail}")]
+    if isinstance(message, ShowRequest):  # an observer shows nothing
+        reply = ShowReply(header=_header(state, now_ns, message.header.conversation_id), symbol=message.symbol,
+                          accepted=False, reason="unknown_symbol", detail="an observer does not show objects")
+        return state, [io.SendLink(message.header.sender, reply)]
+    conversation = state.conversation
+    if (conversation is None or message.header.conversation_id != conversation.conversation_id
+            or message.header.sender != conversation.gesturer_id):
+        return state, [_log(1, f"ignored {message.kind} of conversation {message.header.conversation_id!r}")]
+    if _is_stale(state, message):
+        return state, [_log(1, f"ignored stale {message.kind} of an older round or attempt")]
+    if isinstance(message, ConversationEnd):
+        reason = f"gesturer ended the conversation: {message.outcome} {message.reason}".strip()
+        cancel = [io.CancelMotion()] if state.phase is Phase.RELOCATING else []
+        new_state, intents = _step_failed(state, now_ns, _dialogue_refutes(state), reason)
+        return new_state, cancel + intents
+    handler = _EXPECTED.get((state.phase, type(message)))
+    if handler is None or not _is_current(conversation, message):
+        return _out_of_order(state, message, now_ns, f"observer is {state.phase.value} in round "
+                                                     f"{conversation.round}, attempt {conversation.attempt}")
+    return handler(state, message, now_ns)
+
+
+def _is_stale(state: ObserverState, message) -> bool:
+    """P-5.11: of an older round or attempt, or of a step of this one already acted on."""
+    conversation, phase = state.conversation, state.phase
+    if isinstance(message, ReadyToPoint):
+        return message.round < conversation.round or (message.round == conversation.round
+                                                      and phase is not Phase.WAITING_READY)
+    if isinstance(message, (GestureStart, PointingDone)):
+        position = (message.round, message.attempt)
+        current = (conversation.round, conversation.attempt)
+        if position == current and isinstance(message, GestureStart):
+            return phase is Phase.OBSERVING
+        if position == current:
+            return conversation.pointing_done
+        return position < current
+    return False
+
+
+def _is_current(conversation: Conversation, message) -> bool:
+    if isinstance(message, ReadyToPoint):
+        return message.round == conversation.round and message.symbol == conversation.symbol
+    if isinstance(message, (GestureStart, PointingDone)):
+        return (message.round, message.attempt) == (conversation.round, conversation.attempt)
+    if isinstance(message, ShowReply):
+        return message.symbol == conversation.symbol
+    return True
+
+
+def _on_show_reply(state: ObserverState, message: ShowReply, now_ns: int) -> Outcome:
+    if message.accepted:
+        return _wait(state, Phase.WAITING_READY, now_ns, state.limits.ready_timeout_s), []
+    reason = f"gesturer {message.header.sender} refused {message.symbol!r}: {message.reason} {message.detail}".strip()
+    return _step_failed(state, now_ns, _dialogue_refutes(state), reason)
+
+
+def _on_ready(state: ObserverState, message: ReadyToPoint, now_ns: int) -> Outcome:
+    conversation = replace(state.conversation, arm=message.arm, attempt=1)
+    state, request_id = _request(state)
+    state = _wait(state, Phase.RELOCATING, now_ns, state.limits.relocation_timeout_s, conversation=conversation)
+    return state, [io.PlanObservation(request_id, conversation.gesturer_id, conversation.symbol, message.arm,
+                                      message.round)]
+
+
+def _on_gesture_start(state: ObserverState, message: GestureStart, now_ns: int) -> Outcome:
+    conversation = state.conversation
+    state, request_id = _request(state)
+    state = _wait(state, Phase.OBSERVING, now_ns, state.limits.pointing_done_timeout_s)
+    return state, [io.ObserveGesture(request_id, conversation.gesturer_id, conversation.symbol, message.arm,
+                                     message.round, message.attempt, message.hold_s)]
+
+
+def _on_pointing_done(state: ObserverState, message: PointingDone, now_ns: int) -> Outcome:
+    conversation = state.conversation
+    if message.symbol != conversation.symbol:  # it points at something else: not our object
+        state = replace(state, conversation=replace(conversation, pointing_done=True, perception_success=False,
+                                                    perception_failure="ambiguous"))
+        return _conclude_attempt(state, now_ns)
+    state = replace(state, conversation=replace(conversation, pointing_done=True))
+    if conversation.perception_success is not None:
+        return _conclude_attempt(state, now_ns)
+    return _wait(state, Phase.OBSERVING, now_ns, state.limits.perception_timeout_s), []
+
+
+_EXPECTED = {
+    (Phase.REQUESTING, ShowReply): _on_show_reply,
+    (Phase.WAITING_READY, ReadyToPoint): _on_ready,
+    (Phase.AWAITING_GESTURE, GestureStart): _on_gesture_start,
+    (Phase.OBSERVING, PointingDone): _on_pointing_done,
+}
+
+
+# ----------------------------------------------------------------------------- attempts
+
+def _conclude_attempt(state: ObserverState, now_ns: int) -> Outcome:
+    """Send ObservationResult and go on: anchored, next attempt, next round, or failed."""
+    conversation = state.conversation
+    success = bool(conversation.perception_success)
+    failure = None if success else (conversation.perception_failure or "no_gesture_seen")
+    intents: list[io.Intent] = [_to_gesturer(state, now_ns, ObservationResult, round=conversation.round,
+                                             attempt=conversation.attempt, success=success, failure_reason=failure)]
+    if success:
+        task = state.task
+        intents += [io.StoreModel(conversation.symbol, conversation.perception_model, conversation.gesturer_id, now_ns),
+                    _to_gesturer(state, now_ns, ConversationEnd, symbol=conversation.symbol, outcome="anchored")]
+        end = interpret(task.plan, task.step_index, state.agent_id).dialogue_end
+        own_anchor = Fact("object-anchored", conversation.symbol, state.agent_id)  # a new model: usable again
+        state = replace(state, conversation=None, anchored_symbols=state.anchored_symbols | {conversation.symbol},
+                        task=replace(task, step_index=end + 1, object_xy_m=conversation.perception_xy_m,
+                                     refuted=task.refuted - {own_anchor}))
+        state, more = _execute_next(state, now_ns)
+        return state, intents + more
+    intents.append(_log(3, f"attempt {conversation.attempt} of round {conversation.round} failed: {failure}"))
+    return _next_attempt(state, now_ns, failure, intents)
+
+
+def _next_attempt(state: ObserverState, now_ns: int, failure: str, intents: list[io.Intent]) -> Outcome:
+    conversation, limits, task = state.conversation, state.limits, state.task
+    if conversation.attempt < limits.attempts_per_round:
+        return _please_point(state, now_ns, replace(conversation, attempt=conversation.attempt + 1), intents)
+    if conversation.round < limits.max_rounds:
+        conversation = replace(_fresh_attempt(conversation), round=conversation.round + 1, attempt=1, arm=None)
+        state = _wait(state, Phase.WAITING_READY, now_ns, limits.ready_timeout_s, conversation=conversation,
+                      task=replace(task, rounds=task.rounds + 1))
+        return state, intents + [_to_gesturer(state, now_ns, Replan, round=conversation.round,
+                                              reason=f"{limits.attempts_per_round} attempts failed, last: {failure}")]
+    reason = f"no successful observation in {limits.max_rounds} rounds (last: {failure})"
+    new_state, more = _dialogue_failed(state, now_ns, reason, notify="failed")
+    return new_state, intents + more
+
+
+def _fresh_attempt(conversation: Conversation) -> Conversation:
+    return replace(conversation, pointing_done=False, perception_success=None, perception_failure=None,
+                   perception_model=None, perception_xy_m=None)
+
+
+def _please_point(state: ObserverState, now_ns: int, conversation: Conversation,
+                  intents: list[io.Intent]) -> Outcome:
+    conversation = _fresh_attempt(conversation)
+    state = _wait(state, Phase.AWAITING_GESTURE, now_ns, state.limits.gesture_start_timeout_s,
+                  conversation=conversation, task=replace(state.task, attempts=state.task.attempts + 1))
+    return state, intents + [_to_gesturer(state, now_ns, PleasePoint, round=conversation.round,
+                                          attempt=conversation.attempt)]
+
+
+# ----------------------------------------------------------------------------- local results
+
+def _on_pose_reached(state: ObserverState, event: io.ObservationPoseReached, now_ns: int) -> Outcome:
+    if not _answers_pending(state, event, Phase.RELOCATING):
+        return state, [_log(1, f"ignored ObservationPoseReached of request {event.request_id}")]
+    if event.success:
+        return _please_point(state, now_ns, state.conversation, [])
+    return _round_lost(state, now_ns, f"observation pose not reached: {event.reason}")
+
+
+def _round_lost(state: ObserverState, now_ns: int, reason: str) -> Outcome:
+    """No attempt is possible from here: a new round (both relocate), or the dialogue fails."""
+    conversation = state.conversation
+    state = replace(state, conversation=replace(conversation, attempt=state.limits.attempts_per_round))
+    return _next_attempt(state, now_ns, reason, [_log(3, reason)])
+
+
+def _on_gesture_observed(state: ObserverState, event: io.GestureObserved, now_ns: int) -> Outcome:
+    conversation = state.conversation
+    if not _answers_pending(state, event, Phase.OBSERVING) or conversation.perception_success is not None:
+        return state, [_log(1, f"ignored perception result of request {event.request_id}")]
+    success = event.success and event.model is not None
+    failure = None if success else (event.failure_reason or "no_gesture_seen")
+    state = replace(state, conversation=replace(conversation, perception_success=success, perception_failure=failure,
+                                                perception_model=event.model, perception_xy_m=event.object_xy_m))
+    if state.conversation.pointing_done:
+        return _conclude_attempt(state, now_ns)
+    return state, []
+
+
+def _on_detection(state: ObserverState, event: io.DetectionDone, now_ns: int) -> Outcome:
+    if not _answers_pending(state, event, Phase.DETECTING):
+        return state, [_log(1, f"ignored DetectionDone of request {event.request_id}")]
+    task = state.task
+    meaning = interpret(task.plan, task.step_index, state.agent_id)
+    if not event.found:
+        return _step_failed(state, now_ns, meaning.refutes,
+                            f"stored model did not find {meaning.symbol!r} {event.detail}".strip())
+    state = replace(state, task=replace(task, step_index=task.step_index + 1, object_xy_m=event.object_xy_m))
+    new_state, intents = _execute_next(state, now_ns)
+    return new_state, [io.RecordMatch(meaning.symbol, event.model_index, now_ns), *intents]
+
+
+def _on_pick(state: ObserverState, event: io.PickDone, now_ns: int) -> Outcome:
+    if not _answers_pending(state, event, Phase.PICKING):
+        return state, [_log(1, f"ignored PickDone of request {event.request_id}")]
+    task = state.task
+    if not event.success:
+        return _step_failed(state, now_ns, None, f"pick-up failed: {event.reason}")
+    state = replace(state, task=replace(task, step_index=task.step_index + 1, picked_body_handle=event.body_handle))
+    return _execute_next(state, now_ns)
+
+
+# ----------------------------------------------------------------------------- time and peers
+
+def _on_timer(state: ObserverState, now_ns: int) -> Outcome:
+    if state.deadline_ns is None or now_ns < state.deadline_ns:
+        return state, []
+    phase, limits = state.phase, state.limits
+    if phase is Phase.REQUESTING:
+        return _dialogue_failed(state, now_ns, f"no ShowReply within {limits.show_reply_timeout_s:g} s", "aborted")
+    if phase is Phase.WAITING_READY:
+        return _dialogue_failed(state, now_ns, f"no ReadyToPoint within {limits.ready_timeout_s:g} s", "aborted")
+    if phase is Phase.RELOCATING:
+        new_state, intents = _round_lost(state, now_ns, f"observation pose not reached within "
+                                                        f"{limits.relocation_timeout_s:g} s")
+        return new_state, [io.CancelMotion(), *intents]
+    if phase in (Phase.AWAITING_GESTURE, Phase.OBSERVING):  # P-5.10: the attempt failed with timeout
+        conversation = replace(state.conversation, perception_success=False, perception_failure="timeout")
+        return _conclude_attempt(replace(state, conversation=conversation), now_ns)
+    if phase is Phase.DETECTING:
+        meaning = interpret(state.task.plan, state.task.step_index, state.agent_id)
+        return _step_failed(state, now_ns, meaning.refutes, f"detection took over {limits.detection_timeout_s:g} s")
+    if phase is Phase.PICKING:
+        return _step_failed(state, now_ns, None, f"pick-up took over {limits.pick_timeout_s:g} s")
+    return replace(state, deadline_ns=None), []
+
+
+def _on_peer_lost(state: ObserverState, agent_id: str, now_ns: int) -> Outcome:
+    """P-5.13: the conversation ends locally as aborted, nothing is sent, the task fails."""
+    gesturers = tuple((g, s) for g, s in state.gesturers if g != agent_id)
+    # a peer that comes back is a new process whose seq starts at 0 again (P-2.2)
+    last_seq = tuple((sender, seq) for sender, seq in state.last_seq if sender != agent_id)
+    state = replace(state, gesturers=gesturers, last_seq=last_seq)
+    conversation = state.conversation
+    if conversation is None or conversation.gesturer_id != agent_id:
+        return state, []
+    intents: list[io.Intent] = [io.CancelMotion()] if state.phase is Phase.RELOCATING else []
+    new_state, more = _finish_task(state, now_ns, "failed", f"gesturer {agent_id} lost during the dialogue "
+                                                            f"({state.phase.value}, round {conversation.round})")
+    return new_state, intents + more

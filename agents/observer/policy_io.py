@@ -1,0 +1,239 @@
+"""Typed inputs (events) and outputs (intents) of the observer's dialogue policy.
+
+A node turns what it receives into events, calls ``policy.step`` and carries out the intents
+in order. Messages inside intents are complete wire models whose ``header.seq`` is 0: the
+node's outbox assigns the real sequence number (P-2.2 counts every message of the sender on
+any key, lockstep acknowledgements included, which the policy does not see) and publishes
+``intent.stamped(seq)``.
+
+Every intent the node answers with an event carries a ``request_id`` that the event must
+echo, so a late answer to an abandoned request (a drive of a round given up) is recognised
+and ignored. Units: simulation time in ns, lengths in metres, world frame.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+from agents.observer.anchor_model import ModelPayload
+from protocol.messages import (
+    Arm,
+    ConversationEnd,
+    GestureStart,
+    ObservationFailure,
+    ObservationResult,
+    PleasePoint,
+    PointingDone,
+    ProtocolError,
+    ReadyToPoint,
+    Replan,
+    ShowReply,
+    ShowRequest,
+    TaskRequest,
+    TaskResult,
+)
+from protocol.messages.base import Message
+
+LinkMessage = (ShowRequest | ShowReply | ReadyToPoint | PleasePoint | GestureStart | PointingDone
+               | ObservationResult | Replan | ConversationEnd | ProtocolError)
+
+
+def with_seq(message: Message, seq: int) -> Message:
+    """``message`` with ``header.seq`` set (the node's outbox numbering)."""
+    return message.model_copy(update={"header": message.header.model_copy(update={"seq": seq})})
+
+
+# ----------------------------------------------------------------------------- events
+
+@dataclass(frozen=True)
+class TaskRequested:
+    """An operator's TaskRequest, decoded from ``{r}/tasks/{oa}``."""
+
+    request: TaskRequest
+
+
+@dataclass(frozen=True)
+class LinkReceived:
+    """A decoded message from ``{r}/link/{oa}``; its sender is ``message.header.sender``."""
+
+    message: LinkMessage
+
+
+@dataclass(frozen=True)
+class TimerFired:
+    """Simulation time moved on; the node sends it when ``now_ns >= state.deadline_ns`` (or
+    at every tick: it is harmless before the deadline)."""
+
+
+@dataclass(frozen=True)
+class ObservationPoseReached:
+    """The observation pose was planned and driven to (``success``), or not, and why."""
+
+    request_id: int
+    success: bool
+    reason: str = ""
+
+
+@dataclass(frozen=True)
+class GestureObserved:
+    """Perception's verdict on the gesture of (round, attempt).
+
+    On success ``model`` is the pointed object's model and ``object_xy_m`` its floor position
+    (world frame, metres) from the observer's own cloud; on failure ``failure_reason`` says why.
+    """
+
+    request_id: int
+    success: bool
+    failure_reason: ObservationFailure | None = None
+    model: ModelPayload | None = None
+    object_xy_m: tuple[float, float] | None = None
+    detail: str = ""
+
+
+@dataclass(frozen=True)
+class DetectionDone:
+    """Result of detecting ``symbol`` with the stored models (paper Fig. 11): ``found`` with the
+    object's floor position and which stored model matched, or not."""
+
+    request_id: int
+    found: bool
+    object_xy_m: tuple[float, float] | None = None
+    model_index: int | None = None
+    distance: float | None = None
+    detail: str = ""
+
+
+@dataclass(frozen=True)
+class PickDone:
+    """Result of driving to the object and asking the world to pick it (P-6.4)."""
+
+    request_id: int
+    success: bool
+    body_handle: str | None = None
+    reason: str = ""
+
+
+@dataclass(frozen=True)
+class PeerPresent:
+    """A gesturer's liveliness token appeared (or its AgentInfo arrived): ``symbols`` it can
+    show, None when not known yet."""
+
+    agent_id: str
+    symbols: frozenset[str] | None = None
+
+
+@dataclass(frozen=True)
+class PeerLost:
+    """An agent's liveliness token disappeared (P-3.2)."""
+
+    agent_id: str
+
+
+Event = (TaskRequested | LinkReceived | TimerFired | ObservationPoseReached | GestureObserved
+         | DetectionDone | PickDone | PeerPresent | PeerLost)
+
+
+# ----------------------------------------------------------------------------- intents
+
+@dataclass(frozen=True)
+class SendLink:
+    """Publish ``message`` on ``{r}/link/{to_agent_id}`` (after ``with_seq``)."""
+
+    to_agent_id: str
+    message: LinkMessage
+
+    def stamped(self, seq: int) -> LinkMessage:
+        return with_seq(self.message, seq)
+
+
+@dataclass(frozen=True)
+class SendTaskResult:
+    """Publish ``result`` on ``{r}/tasks/{oa}/result`` (after ``with_seq``)."""
+
+    result: TaskResult
+
+    def stamped(self, seq: int) -> TaskResult:
+        return with_seq(self.result, seq)
+
+
+@dataclass(frozen=True)
+class PlanObservation:
+    """Plan the observation pose for the gesture of ``gesturer_id`` with ``arm`` (GA pose from
+    the positioning system, eq 13), drive there, face the gesturer; then report
+    ObservationPoseReached."""
+
+    request_id: int
+    gesturer_id: str
+    symbol: str
+    arm: Arm
+    round: int
+
+
+@dataclass(frozen=True)
+class ObserveGesture:
+    """Observe the gesture that starts now (GestureStart) and is held ``hold_s``; then report
+    GestureObserved for (round, attempt)."""
+
+    request_id: int
+    gesturer_id: str
+    symbol: str
+    arm: Arm
+    round: int
+    attempt: int
+    hold_s: float
+
+
+@dataclass(frozen=True)
+class CancelMotion:
+    """Stop any drive in progress (the conversation that needed it is over)."""
+
+
+@dataclass(frozen=True)
+class StoreModel:
+    """Add ``model`` to the anchor store under ``symbol`` (atomically, before anything else
+    relies on it)."""
+
+    symbol: str
+    model: ModelPayload
+    anchored_from: str
+    anchored_at_ns: int
+
+
+@dataclass(frozen=True)
+class RecordMatch:
+    """Count one successful detection of ``symbol`` by its stored model ``model_index``."""
+
+    symbol: str
+    model_index: int | None
+    matched_at_ns: int
+
+
+@dataclass(frozen=True)
+class DetectByModel:
+    """Find ``symbol`` in the observer's own cloud with its stored models; report DetectionDone."""
+
+    request_id: int
+    symbol: str
+
+
+@dataclass(frozen=True)
+class PickUp:
+    """Drive to the object at ``object_xy_m`` (world, metres) and ask the world to pick it;
+    report PickDone."""
+
+    request_id: int
+    symbol: str
+    object_xy_m: tuple[float, float] | None
+
+
+@dataclass(frozen=True)
+class LogLine:
+    """A log record for ``{r}/{oa}/log`` (Foxglove levels: 1 debug, 2 info, 3 warning, 4 error)."""
+
+    level: Literal[1, 2, 3, 4]
+    text: str
+
+
+Intent = (SendLink | SendTaskResult | PlanObservation | ObserveGesture | CancelMotion | StoreModel
+          | RecordMatch | DetectByModel | PickUp | LogLine)

@@ -1,0 +1,137 @@
+"""The observer policy's state: limits, the task in progress, the open conversation.
+
+All frozen; ``policy.step`` returns a new state and never mutates the old one, so a node (or
+a test, or a replay) can keep any snapshot.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from enum import Enum
+
+from agents.observer.anchor_model import ModelPayload
+from agents.observer.tasks.planner import PlanStep, domain_pddl
+from agents.observer.tasks.problem import Fact
+from protocol.messages import Arm, ObservationFailure, TaskRequest
+
+NS_PER_S = 1_000_000_000
+
+
+class Phase(Enum):
+    """What the observer waits for (docs/protocol.md, "State machine of the observer")."""
+
+    IDLE = "idle"
+    REQUESTING = "requesting"          # ShowRequest sent, waiting for ShowReply
+    WAITING_READY = "waiting_ready"    # accepted or Replan sent, waiting for ReadyToPoint
+    RELOCATING = "relocating"          # driving to the observation pose
+    AWAITING_GESTURE = "awaiting_gesture"  # PleasePoint sent, waiting for GestureStart
+    OBSERVING = "observing"            # GestureStart seen, waiting for PointingDone and perception
+    DETECTING = "detecting"            # detecting the symbol with the stored model
+    PICKING = "picking"                # driving to the object and picking it
+
+
+@dataclass(frozen=True)
+class DialogueLimits:
+    """Attempts, rounds and deadlines (simulation seconds) of docs/protocol.md Section 5, plus
+    the observer's own local deadlines."""
+
+    attempts_per_round: int = 3
+    max_rounds: int = 3
+    show_reply_timeout_s: float = 10.0
+    ready_timeout_s: float = 900.0
+    gesture_start_timeout_s: float = 30.0
+    pointing_done_timeout_s: float = 60.0
+    perception_timeout_s: float = 60.0
+    relocation_timeout_s: float = 600.0
+    detection_timeout_s: float = 120.0
+    pick_timeout_s: float = 600.0
+    max_task_replans: int = 3
+
+    def __post_init__(self) -> None:
+        if self.attempts_per_round < 1 or self.max_rounds < 1 or self.max_task_replans < 0:
+            raise ValueError("attempts_per_round and max_rounds must be >= 1, max_task_replans >= 0")
+        for name, value in vars(self).items():
+            if name.endswith("_s") and not value > 0:
+                raise ValueError(f"{name} must be > 0 s, got {value}")
+
+
+def seconds_ns(seconds: float) -> int:
+    return int(round(seconds * NS_PER_S))
+
+
+@dataclass(frozen=True)
+class Conversation:
+    """The open anchoring dialogue with one gesturer."""
+
+    conversation_id: str
+    gesturer_id: str
+    symbol: str
+    round: int = 1
+    attempt: int = 1
+    arm: Arm | None = None
+    pointing_done: bool = False
+    perception_success: bool | None = None
+    perception_failure: ObservationFailure | None = None
+    perception_model: ModelPayload | None = None
+    perception_xy_m: tuple[float, float] | None = None
+
+
+@dataclass(frozen=True)
+class TaskProgress:
+    """The task being executed: its plan, where execution is, and what it has cost so far."""
+
+    request: TaskRequest
+    started_ns: int
+    plan: tuple[PlanStep, ...] = ()
+    step_index: int = 0
+    refuted: frozenset[Fact] = frozenset()
+    replans: int = 0
+    used_gesture: bool = False
+    attempts: int = 0
+    rounds: int = 0
+    object_xy_m: tuple[float, float] | None = None
+    picked_body_handle: str | None = None
+    last_failure: str = ""
+
+
+@dataclass(frozen=True)
+class ObserverState:
+    """Everything the observer policy knows; build the first one with ``initial_state``."""
+
+    agent_id: str
+    limits: DialogueLimits
+    domain_text: str = field(repr=False)
+    anchored_symbols: frozenset[str] = frozenset()
+    gesturers: tuple[tuple[str, frozenset[str] | None], ...] = ()
+    phase: Phase = Phase.IDLE
+    deadline_ns: int | None = None
+    task: TaskProgress | None = None
+    conversation: Conversation | None = None
+    conversations_started: int = 0
+    requests_issued: int = 0
+    pending_request_id: int | None = None
+    last_seq: tuple[tuple[str, int], ...] = ()
+    recent_task_ids: tuple[str, ...] = ()
+
+    def seq_of(self, sender: str) -> int | None:
+        return dict(self.last_seq).get(sender)
+
+    @property
+    def busy(self) -> bool:
+        return self.task is not None
+
+
+def initial_state(agent_id: str, limits: DialogueLimits | None = None,
+                  anchored_symbols: frozenset[str] | set[str] = frozenset(),
+                  gesturers: dict[str, frozenset[str] | None] | None = None,
+                  domain_text: str | None = None) -> ObserverState:
+    """A fresh, idle observer; ``anchored_symbols`` from the anchor store, ``gesturers`` those
+    present in order of preference (id -> symbols they can show, None when unknown). Reads the shipped PDDL domain
+    when ``domain_text`` is not given (the only file read; ``step`` itself does no I/O)."""
+    return ObserverState(
+        agent_id=agent_id,
+        limits=limits or DialogueLimits(),
+        domain_text=domain_text if domain_text is not None else domain_pddl(),
+        anchored_symbols=frozenset(anchored_symbols),
+        gesturers=tuple((gesturers or {}).items()),
+    )

@@ -1,0 +1,185 @@
+"""The observer's settings: one pydantic model, loaded from file, environment and flags.
+
+Precedence, lowest first: defaults, a YAML/JSON file (``--config``), environment variables,
+then command-line flags. Environment variables are ``ANCHORING_OBSERVER_<FIELD>`` with ``__``
+between nested names (``ANCHORING_OBSERVER_DIALOGUE__READY_TIMEOUT_S=300``,
+``ANCHORING_OBSERVER_STORE_PATH=/var/lib/oa.json``); values are parsed as YAML scalars. The
+bus section follows protocol/bus_config.py (``ANCHORING_ZENOH_*`` and ``--mode``/``--connect``
+flags), layered the same way over the file's ``bus:`` mapping.
+
+Nothing is read at import time; ``load_settings`` does the reading.
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Annotated, Any
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+
+from agents.observer.policy_state import DialogueLimits
+from protocol.bus_config import BusConfig, add_bus_arguments, load_bus_config
+
+ENV_PREFIX = "ANCHORING_OBSERVER_"
+DEFAULT_MODEL_DIR = Path(__file__).resolve().parent / "models"
+AgentIdField = Annotated[str, Field(pattern=r"^[a-z][a-z0-9_\-]{0,63}$")]
+Positive = Annotated[float, Field(gt=0.0)]
+
+
+class SettingsError(ValueError):
+    """Settings that cannot be used; the message names the source and the field."""
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class DialogueSettings(_Strict):
+    """Attempts, rounds and deadlines in simulation seconds (docs/protocol.md Section 5 table,
+    P-5.7 to P-5.10), plus the observer's own local deadlines and its replanning bound."""
+
+    attempts_per_round: Annotated[int, Field(ge=1, le=100)] = 3
+    max_rounds: Annotated[int, Field(ge=1, le=100)] = 3
+    show_reply_timeout_s: Positive = 10.0
+    ready_timeout_s: Positive = 900.0
+    gesture_start_timeout_s: Positive = 30.0
+    pointing_done_timeout_s: Positive = 60.0
+    perception_timeout_s: Positive = 60.0
+    relocation_timeout_s: Positive = 600.0
+    detection_timeout_s: Positive = 120.0
+    pick_timeout_s: Positive = 600.0
+    max_task_replans: Annotated[int, Field(ge=0, le=100)] = 3
+
+
+class ObserverSettings(_Strict):
+    """Everything configurable about an observer process. Speeds in m/s and rad/s, times in
+    simulation seconds. ``store_path`` None: ``out/observer/<agent_id>-anchors.json``."""
+
+    agent_id: AgentIdField = "observer"
+    gesturer_ids: list[AgentIdField] = Field(default_factory=lambda: ["gesturer"],
+                                             description="gesturers to ask, in order of preference")
+    store_path: Path | None = None
+    model_dir: Path = DEFAULT_MODEL_DIR
+    linear_speed_m_s: Annotated[float, Field(gt=0.0, le=5.0)] = 0.5
+    angular_speed_rad_s: Annotated[float, Field(gt=0.0, le=10.0)] = 1.0
+    dialogue: DialogueSettings = DialogueSettings()
+    bus: BusConfig = BusConfig()
+
+    def resolved_store_path(self) -> Path:
+        return self.store_path if self.store_path is not None else Path("out") / "observer" / f"{self.agent_id}-anchors.json"
+
+    def dialogue_limits(self) -> DialogueLimits:
+        """The pure policy's limits."""
+        return DialogueLimits(**self.dialogue.model_dump())
+
+
+def _set_path(values: dict[str, Any], path: list[str], value: Any, name: str) -> None:
+    for part in path[:-1]:
+        values = values.setdefault(part, {})
+        if not isinstance(values, dict):
+            raise SettingsError(f"environment: {name} goes through a non-mapping field")
+    values[path[-1]] = value
+
+
+def _merge(base: dict[str, Any], top: Mapping[str, Any]) -> dict[str, Any]:
+    merged = dict(base)
+    for key, value in top.items():
+        if isinstance(value, Mapping) and isinstance(merged.get(key), dict):
+            merged[key] = _merge(merged[key], value)
+        else:
+            merged[key] = value
+    return merged
+
+
+def _problems(error: ValidationError) -> str:
+    return "; ".join(f"{'.'.join(map(str, e['loc']))}: {e['msg']}" for e in error.errors())
+
+
+def load_settings(
+    file: Path | None = None,
+    env: Mapping[str, str] | None = None,
+    overrides: Mapping[str, Any] | None = None,
+    bus_overrides: Mapping[str, Any] | None = None,
+    bus_file: Path | None = None,
+) -> ObserverSettings:
+    """Defaults < ``file`` < ``env`` < ``overrides`` (None values skipped; nested mappings
+    merge); SettingsError if bad. The bus: ``file``'s ``bus:`` < ``bus_file`` <
+    ANCHORING_ZENOH_* < ``bus_overrides``."""
+    values: dict[str, Any] = {}
+    if file is not None:
+        try:
+            document = yaml.safe_load(Path(file).read_text(encoding="utf-8"))
+        except (OSError, yaml.YAMLError) as error:
+            raise SettingsError(f"{file}: cannot read observer settings: {error}") from None
+        if document is not None and not isinstance(document, dict):
+            raise SettingsError(f"{file}: observer settings are a mapping")
+        values = dict(document or {})
+    for name, raw in sorted((env or {}).items()):
+        if name.startswith(ENV_PREFIX) and raw != "":
+            path = name[len(ENV_PREFIX):].lower().split("__")
+            if path[0] == "bus":
+                raise SettingsError(f"environment: {name}: set the bus with ANCHORING_ZENOH_* variables")
+            try:
+                parsed = yaml.safe_load(raw)
+            except yaml.YAMLError as error:
+                raise SettingsError(f"environment: {name}: not a YAML scalar ({error})") from None
+            _set_path(values, path, parsed, name)
+    values = _merge(values, {k: v for k, v in (overrides or {}).items() if v is not None})
+    file_bus = values.pop("bus", None) or {}
+    if not isinstance(file_bus, dict):
+        raise SettingsError("bus: must be a mapping")
+    try:
+        if bus_file is not None:
+            file_bus = _merge(file_bus, load_bus_config(bus_file).model_dump(exclude_unset=True))
+        env_bus = load_bus_config(None, env or {}, None)
+        layered = _merge(dict(file_bus), env_bus.model_dump(include=env_bus.model_fields_set))
+        bus = load_bus_config(None, None, _merge(layered, {k: v for k, v in (bus_overrides or {}).items()
+                                                           if v is not None}))
+        return ObserverSettings.model_validate({**values, "bus": bus})
+    except ValidationError as error:
+        raise SettingsError(f"observer settings: {_problems(error)}") from None
+    except ValueError as error:
+        raise SettingsError(str(error)) from None
+
+
+def add_settings_arguments(parser: argparse.ArgumentParser) -> None:
+    """The flags of ``anchoring observer`` (with the bus flags of protocol/bus_config.py)."""
+    parser.add_argument("--config", type=Path, help="YAML/JSON file with ObserverSettings fields")
+    parser.add_argument("--agent-id", help="this observer's agent id (default observer)")
+    parser.add_argument("--gesturer", action="append", dest="gesturer_ids", metavar="ID",
+                        help="a gesturer to ask (repeatable; default gesturer)")
+    parser.add_argument("--store", type=Path, dest="store_path", help="anchor store file")
+    parser.add_argument("--model-dir", type=Path, help="directory of the perception model files")
+    parser.add_argument("--linear-speed", type=float, dest="linear_speed_m_s", help="driving speed, m/s")
+    parser.add_argument("--angular-speed", type=float, dest="angular_speed_rad_s", help="turning speed, rad/s")
+    parser.add_argument("--attempts", type=int, dest="attempts_per_round", help="gesture attempts per round (3)")
+    parser.add_argument("--rounds", type=int, dest="max_rounds", help="relocation rounds per conversation (3)")
+    add_bus_arguments(parser)
+
+
+def settings_from_args(args: argparse.Namespace, env: Mapping[str, str]) -> ObserverSettings:
+    dialogue = {name: getattr(args, name, None) for name in ("attempts_per_round", "max_rounds")}
+    return load_settings(
+        getattr(args, "config", None),
+        env,
+        {
+            "agent_id": getattr(args, "agent_id", None),
+            "gesturer_ids": getattr(args, "gesturer_ids", None),
+            "store_path": getattr(args, "store_path", None),
+            "model_dir": getattr(args, "model_dir", None),
+            "linear_speed_m_s": getattr(args, "linear_speed_m_s", None),
+            "angular_speed_rad_s": getattr(args, "angular_speed_rad_s", None),
+            "dialogue": {k: v for k, v in dialogue.items() if v is not None},
+        },
+        {
+            "mode": getattr(args, "mode", None),
+            "connect": getattr(args, "connect", None),
+            "listen": getattr(args, "listen", None),
+            "root": getattr(args, "root", None),
+            "zenoh_config_file": getattr(args, "zenoh_config", None),
+        },
+        getattr(args, "bus_config", None),
+    )
