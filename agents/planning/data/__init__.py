@@ -1,0 +1,1 @@
+"""Data files of the planning package (the synthetic detection model)."""
