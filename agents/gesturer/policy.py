@@ -1,0 +1,597 @@
+"""The gesturer's side of the anchoring dialogue as a pure state machine (docs/protocol.md §5).
+
+``GesturerPolicy(config).step(state, event, now_ns) -> (state, intents)`` is the whole
+behaviour: no bus, no clock, no I/O. A node feeds it events (agents/gesturer/policy_types.py)
+and executes the intents it returns, in order; the same code runs on MemoryBus in tests, on
+Zenoh live, and offline from a recording.
+
+States follow the spec's gesturer state machine, with "preparing" split into its steps:
+
+    idle -> locating [-> search_turning -> locating]* -> planning -> driving -> locating (confirm)
+         -> ready -> raising -> holding -> retracting -> ready -> ... -> idle
+
+Rules and the statements they implement:
+
+- ShowRequest: refused ``unknown_symbol`` for a symbol without a model, ``busy`` while another
+  conversation is open, ``shutting_down`` while stopping; otherwise the GA looks (turning to
+  search when the target is not in view) and answers accepted once it sees the target, or
+  refused ``not_found`` after the search turns or the reply budget (P-5.2).
+- Accepted: plan the pointing pose from what was seen, drive, re-detect there; re-plan if
+  the target moved or was not confirmed; then ReadyToPoint with the arm on the target's side,
+  or ConversationEnd(failed) with the reason (P-5.3).
+- PleasePoint: GestureStart, raise the arm, hold ``hold_s``, PointingDone, retract (P-5.5);
+  the next attempt's PleasePoint or a Replan that comes during the retract waits for it.
+- ObservationResult is recorded; the observer drives repeats (P-5.7) and Replan(round + 1)
+  relocates the GA for a new round (P-5.8). ConversationEnd from the peer ends it (P-5.9).
+- Deadlines in simulation time, per step of the spec's table (P-5.10): the GA ends the
+  conversation with ConversationEnd(aborted) naming the step it waited for, or (failed) when
+  its own preparation overran.
+- Duplicates (``header.seq`` not above the last one taken in from that sender, whatever was
+  done with it), other conversations and older (round, attempt) are ignored without an
+  answer (P-5.11). A ShowRequest with a new seq of the conversation already open is a
+  request whose reply was missed: the ShowReply is repeated (P-5.2), nothing restarts.
+- A message of the open conversation not expected now gets ProtocolError(out_of_order) and
+  is otherwise ignored (P-5.12). A ProtocolError is never answered (P-7.3).
+- Peer lost: retract, stop, idle, nothing sent (P-5.13). One conversation at a time (P-5.14).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+
+from agents.gesturer.ik import ArmSolution, BasePose, arm_move_duration_s, solve_pointing
+from agents.gesturer.policy_types import (
+    PREPARING_PHASES,
+    ArmFinished,
+    CaptureAndLocate,
+    Conversation,
+    ConversationClosed,
+    Drive,
+    Event,
+    GesturerState,
+    Intent,
+    LinkReceived,
+    Located,
+    LocatePurpose,
+    LogLine,
+    MotionFinished,
+    MoveArm,
+    PeerLost,
+    Phase,
+    PlanComputed,
+    PlanPointingPose,
+    PolicyConfig,
+    SendLink,
+    ShutdownRequested,
+    Sighting,
+    StopMotion,
+    Tick,
+    TurnInPlace,
+)
+from protocol.messages import (
+    ConversationEnd,
+    GestureStart,
+    Header,
+    Message,
+    ObservationResult,
+    PleasePoint,
+    PointingDone,
+    ProtocolError,
+    ReadyToPoint,
+    Replan,
+    ShowReply,
+    ShowRequest,
+)
+
+NS_PER_S = 1_000_000_000
+
+DEBUG, INFO, WARNING = 1, 2, 3
+
+
+def _ns(seconds: float) -> int:
+    return int(round(seconds * NS_PER_S))
+
+
+class _Step:
+    """One call of ``step``: the state being rewritten and the intents emitted so far."""
+
+    def __init__(self, config: PolicyConfig, state: GesturerState, now_ns: int) -> None:
+        self.config = config
+        self.state = state
+        self.now_ns = now_ns
+        self.intents: list[Intent] = []
+
+    # -- small builders -------------------------------------------------------------------------
+    def set(self, **changes: object) -> None:
+        self.state = replace(self.state, **changes)
+
+    def conv(self, **changes: object) -> None:
+        assert self.state.conversation is not None
+        self.state = replace(self.state, conversation=replace(self.state.conversation, **changes))
+
+    def new_id(self) -> int:
+        value = self.state.next_id
+        self.set(next_id=value + 1)
+        return value
+
+    def log(self, level: int, text: str) -> None:
+        self.intents.append(LogLine(level, text))
+
+    def header(self, conversation_id: str) -> Header:
+        return Header(sender=self.config.agent_id, conversation_id=conversation_id, seq=0, stamp_ns=self.now_ns)
+
+    def send(self, receiver_id: str, message: Message) -> None:
+        self.intents.append(SendLink(receiver_id, message))
+
+    def send_peer(self, cls: type[Message], **fields: object) -> None:
+        conv = self.state.conversation
+        assert conv is not None
+        self.send(conv.peer_id, cls(header=self.header(conv.conversation_id), **fields))
+
+    def deadline(self, seconds: float, step: str) -> None:
+        self.set(deadline_ns=self.now_ns + _ns(seconds), deadline_step=step)
+
+    def accept_seq(self, message: Message) -> None:
+        seqs = dict(self.state.last_seq)
+        seqs[message.header.sender] = message.header.seq
+        self.set(last_seq=tuple(sorted(seqs.items())))
+
+    def out_of_order(self, message: Message, detail: str) -> None:
+        """P-5.12: answer, and otherwise ignore."""
+        self.send(
+            message.header.sender,
+            ProtocolError(
+                header=self.header(message.header.conversation_id),
+                code="out_of_order",
+                detail=detail,
+                field_path="kind",
+                in_reply_to_schema=message.SCHEMA_NAME,
+                in_reply_to_seq=message.header.seq,
+            ),
+        )
+        self.log(WARNING, f"out of order from {message.header.sender}: {message.kind}: {detail}")
+
+    # -- arm and base ---------------------------------------------------------------------------
+    def retract(self) -> None:
+        """Send the arm to rest if it may be out (P-5.5, P-5.13)."""
+        if not self.state.arm_out or self.state.retract_id is not None:
+            return
+        conv = self.state.conversation
+        solution = conv.solution if conv is not None else None
+        side = solution.arm if solution is not None else self.config.preferred_arm
+        arm = self.config.body.arm(side)
+        start = solution.positions_rad if solution is not None else arm.rest_joints_rad
+        # Interrupted mid-raise, the arm is between rest and the solution: this is the longest move.
+        duration_s = arm_move_duration_s(arm, start, arm.rest_joints_rad, self.config.arm_speed_rad_s)
+        command_id = self.new_id()
+        self.intents.append(
+            MoveArm(command_id, side, arm.joint_names, tuple(arm.rest_joints_rad), duration_s, "retract")
+        )
+        self.set(
+            retract_id=command_id,
+            retract_deadline_ns=self.now_ns + _ns(duration_s + self.config.timeouts.retract_margin_s),
+        )
+
+    def stop_if_moving(self) -> None:
+        if self.state.phase in (Phase.SEARCH_TURNING, Phase.DRIVING):
+            self.intents.append(StopMotion(self.new_id()))
+
+    def locate(self, purpose: LocatePurpose) -> None:
+        conv = self.state.conversation
+        assert conv is not None
+        request_id = self.new_id()
+        self.intents.append(CaptureAndLocate(request_id, conv.symbol, purpose))
+        self.set(phase=Phase.LOCATING, pending_id=request_id, locate_purpose=purpose)
+
+    # -- ending ---------------------------------------------------------------------------------
+    def close(self, outcome: str, reason: str, send_end: bool) -> None:
+        """End the open conversation here: stop, retract, optionally tell the peer, go idle."""
+        conv = self.state.conversation
+        assert conv is not None
+        self.stop_if_moving()
+        self.retract()
+        if send_end:
+            self.send_peer(ConversationEnd, symbol=conv.symbol, outcome=outcome, reason=reason)
+        self.intents.append(ConversationClosed(conv.peer_id, conv.conversation_id, conv.symbol, outcome, reason))  # type: ignore[arg-type]
+        self.log(INFO, f"conversation {conv.conversation_id} with {conv.peer_id} ended: {outcome} {reason}".rstrip())
+        self.set(
+            phase=Phase.IDLE,
+            conversation=None,
+            pending_id=None,
+            deadline_ns=None,
+            deadline_step="",
+            hold_until_ns=None,
+        )
+
+    def refuse_open(self, reason: str, detail: str) -> None:
+        """Refuse the open conversation's own ShowRequest (not_found after the search)."""
+        conv = self.state.conversation
+        assert conv is not None
+        self.send_peer(ShowReply, symbol=conv.symbol, accepted=False, reason=reason, detail=detail)
+        self.conv(replied=True)
+        self.stop_if_moving()
+        self.intents.append(ConversationClosed(conv.peer_id, conv.conversation_id, conv.symbol, "refused", f"{reason}: {detail}"))
+        self.log(INFO, f"refused {conv.symbol!r} to {conv.peer_id}: {reason}: {detail}")
+        self.set(phase=Phase.IDLE, conversation=None, pending_id=None, deadline_ns=None, deadline_step="")
+
+
+class GesturerPolicy:
+    """The pure dialogue policy of a gesturer with ``config``; see the module docstring."""
+
+    def __init__(self, config: PolicyConfig) -> None:
+        if config.max_attempts < 1 or config.max_rounds < 1:
+            raise ValueError("max_attempts and max_rounds must be at least 1")
+        if not 0.0 < config.timeouts.show_reply_budget_s <= config.timeouts.show_reply_s:
+            raise ValueError("timeouts.show_reply_budget_s must be in (0, show_reply_s]")
+        if not config.hold_s < config.timeouts.pointing_done_s:
+            raise ValueError("hold_s must be shorter than timeouts.pointing_done_s")
+        self.config = config
+
+    def initial_state(self) -> GesturerState:
+        return GesturerState()
+
+    def next_wake_ns(self, state: GesturerState) -> int | None:
+        """The earliest simulation time at which the policy needs a Tick without any message
+        (for IdleUntil, P-4.7); None when only a message or a command result can wake it.
+        A deadline fires strictly after its time, so the wake is one nanosecond later."""
+        times = [t + 1 for t in (state.deadline_ns, state.retract_deadline_ns) if t is not None]
+        if state.hold_until_ns is not None:
+            times.append(state.hold_until_ns)
+        return min(times) if times else None
+
+    def step(self, state: GesturerState, event: Event, now_ns: int) -> tuple[GesturerState, tuple[Intent, ...]]:
+        """Advance by one event at simulation time ``now_ns``; return the new state and intents."""
+        s = _Step(self.config, state, now_ns)
+        self._timers(s)
+        if isinstance(event, LinkReceived):
+            self._on_link(s, event.message)
+        elif isinstance(event, Located):
+            self._on_located(s, event)
+        elif isinstance(event, PlanComputed):
+            self._on_plan(s, event)
+        elif isinstance(event, MotionFinished):
+            self._on_motion(s, event)
+        elif isinstance(event, ArmFinished):
+            self._on_arm(s, event)
+        elif isinstance(event, PeerLost):
+            self._on_peer_lost(s, event.agent_id)
+        elif isinstance(event, ShutdownRequested):
+            s.set(shutting_down=True)
+            if s.state.conversation is not None:
+                s.close("aborted", "gesturer shutting down", send_end=True)
+        elif not isinstance(event, Tick):
+            raise TypeError(f"not a gesturer policy event: {event!r}")
+        self._timers(s)
+        return s.state, tuple(s.intents)
+
+    # -- time -----------------------------------------------------------------------------------
+    def _timers(self, s: _Step) -> None:
+        """Hold end, retract watchdog and dialogue deadlines (P-5.10), in simulation time."""
+        st = s.state
+        if st.retract_deadline_ns is not None and s.now_ns > st.retract_deadline_ns:
+            s.log(WARNING, "arm retract not confirmed in time; treating the arm as at rest")
+            s.set(retract_id=None, retract_deadline_ns=None, arm_out=False)
+            self._after_retract(s)
+        if s.state.phase is Phase.HOLDING and s.state.hold_until_ns is not None and s.now_ns >= s.state.hold_until_ns:
+            self._finish_hold(s)
+        st = s.state
+        if st.conversation is not None and st.deadline_ns is not None and s.now_ns > st.deadline_ns:
+            self._on_deadline(s, st.deadline_step)
+
+    def _on_deadline(self, s: _Step, step: str) -> None:
+        t = s.config.timeouts
+        if step == "show_reply":
+            s.refuse_open("not_found", f"target not seen within {t.show_reply_budget_s:g} s of looking")
+        elif step == "ready_to_point":
+            s.close("failed", f"no pointing pose reached within {t.ready_to_point_s:g} s (ReadyToPoint, step 3)", send_end=True)
+        elif step == "pointing_done":
+            s.close("aborted", f"arm did not reach the pointing pose in time (PointingDone, step 6, {t.pointing_done_s:g} s)", send_end=True)
+        elif step == "please_point":
+            s.close("aborted", f"no PleasePoint within {t.please_point_s:g} s of ReadyToPoint (step 4)", send_end=True)
+        elif step == "observation_result":
+            s.close("aborted", f"no ObservationResult within {t.observation_result_s:g} s of PointingDone (step 7)", send_end=True)
+        else:
+            s.close("aborted", f"no PleasePoint, Replan or ConversationEnd within {t.after_result_s:g} s of ObservationResult (step 7)", send_end=True)
+
+    # -- link messages --------------------------------------------------------------------------
+    def _on_link(self, s: _Step, message: Message) -> None:
+        sender = message.header.sender
+        last = s.state.seq_of(sender)
+        if last is not None and message.header.seq <= last:
+            s.log(DEBUG, f"duplicate {message.kind} from {sender} (seq {message.header.seq} <= {last}) ignored")
+            return
+        # Every message taken in counts, answered out of order or ignored as stale alike, so a
+        # repeated copy of it is never answered twice.
+        s.accept_seq(message)
+        if isinstance(message, ProtocolError):
+            s.log(WARNING, f"ProtocolError from {sender}: {message.code}: {message.detail}")  # P-7.3: never answered
+            return
+        if isinstance(message, ShowRequest):
+            self._on_show_request(s, message)
+            return
+        conv = s.state.conversation
+        if conv is None or sender != conv.peer_id or message.header.conversation_id != conv.conversation_id:
+            s.log(DEBUG, f"{message.kind} of another conversation ({sender}, {message.header.conversation_id!r}) ignored")
+            return
+        if isinstance(message, ConversationEnd):
+            s.close(message.outcome, f"peer: {message.reason}".rstrip(": "), send_end=False)
+        elif isinstance(message, PleasePoint):
+            self._on_please_point(s, message)
+        elif isinstance(message, ObservationResult):
+            self._on_observation(s, message)
+        elif isinstance(message, Replan):
+            self._on_replan(s, message)
+        else:
+            s.out_of_order(message, f"{message.kind} is not a message a gesturer takes")
+
+    def _on_show_request(self, s: _Step, message: ShowRequest) -> None:
+        """P-5.2, P-5.14."""
+        sender, cid = message.header.sender, message.header.conversation_id
+        conv = s.state.conversation
+        if conv is not None and conv.peer_id == sender and conv.conversation_id == cid:
+            # A new request (its seq is new) of the open conversation: the observer missed the
+            # reply. Every ShowRequest gets a ShowReply (P-5.2): repeat it if it went out; if
+            # not, the one still to come answers both.
+            if conv.replied:
+                s.send_peer(ShowReply, symbol=conv.symbol, accepted=True)
+            s.log(INFO, f"repeated ShowRequest of {cid} from {sender}")
+            return
+        if not cid:
+            s.send(sender, ProtocolError(header=s.header(""), code="invalid", detail="a ShowRequest needs a conversation id (P-5.1)",
+                                         field_path="header.conversation_id", in_reply_to_schema=message.SCHEMA_NAME,
+                                         in_reply_to_seq=message.header.seq))
+            return
+
+        def refuse(reason: str, detail: str) -> None:
+            s.send(sender, ShowReply(header=s.header(cid), symbol=message.symbol, accepted=False, reason=reason, detail=detail))
+            s.log(INFO, f"refused {message.symbol!r} to {sender} ({cid}): {reason}")
+
+        if s.state.shutting_down:
+            refuse("shutting_down", "the gesturer is stopping")
+        elif message.symbol not in s.config.known_symbols:
+            refuse("unknown_symbol", f"no model for {message.symbol!r}; known: {', '.join(sorted(s.config.known_symbols))}")
+        elif conv is not None:
+            refuse("busy", f"in conversation {conv.conversation_id} with {conv.peer_id}")
+        else:
+            s.set(conversation=Conversation(peer_id=sender, conversation_id=cid, symbol=message.symbol, request_seq=message.header.seq))
+            s.deadline(s.config.timeouts.show_reply_budget_s, "show_reply")
+            s.log(INFO, f"ShowRequest {message.symbol!r} from {sender} ({cid}): looking")
+            s.locate("find")
+
+    def _on_please_point(self, s: _Step, message: PleasePoint) -> None:
+        conv = s.state.conversation
+        assert conv is not None
+        phase = s.state.phase
+        if message.round < conv.round or (message.round == conv.round and message.attempt <= conv.attempt):
+            s.log(DEBUG, f"stale PleasePoint round {message.round} attempt {message.attempt} ignored")  # P-5.11
+            return
+        if phase in PREPARING_PHASES:
+            s.out_of_order(message, f"PleasePoint before ReadyToPoint of round {conv.round}")
+        elif message.round > conv.round:
+            s.out_of_order(message, f"PleasePoint for round {message.round}; the current round is {conv.round}")
+        elif message.attempt != conv.attempt + 1 or message.attempt > s.config.max_attempts:
+            s.out_of_order(message, f"PleasePoint attempt {message.attempt}; expected {conv.attempt + 1} of at most {s.config.max_attempts}")
+        elif phase in (Phase.RAISING, Phase.HOLDING):
+            s.out_of_order(message, f"PleasePoint while attempt {conv.attempt} is still being pointed")
+        elif phase is Phase.RETRACTING or s.state.retract_id is not None:
+            self._defer(s, message)
+        else:
+            self._point(s, message)
+
+    def _point(self, s: _Step, message: PleasePoint) -> None:
+        """P-5.5: GestureStart, then the arm."""
+        conv = s.state.conversation
+        assert conv is not None and conv.solution is not None
+        solution = conv.solution
+        arm = s.config.body.arm(solution.arm)
+        s.conv(attempt=message.attempt, result_seen=False, last_success=None, deferred=None)
+        s.send_peer(GestureStart, symbol=conv.symbol, arm=solution.arm, round=conv.round, attempt=message.attempt, hold_s=s.config.hold_s)
+        duration_s = arm_move_duration_s(arm, arm.rest_joints_rad, solution.positions_rad, s.config.arm_speed_rad_s)
+        command_id = s.new_id()
+        s.intents.append(MoveArm(command_id, solution.arm, solution.joint_names, solution.positions_rad, duration_s, "point"))
+        s.set(phase=Phase.RAISING, pending_id=command_id, arm_out=True)
+        s.deadline(s.config.timeouts.pointing_done_s - s.config.hold_s, "pointing_done")
+
+    def _finish_hold(self, s: _Step) -> None:
+        """P-5.5: PointingDone after the hold, then retract."""
+        conv = s.state.conversation
+        assert conv is not None
+        s.send_peer(PointingDone, symbol=conv.symbol, round=conv.round, attempt=conv.attempt)
+        s.set(phase=Phase.RETRACTING, hold_until_ns=None, pending_id=None)
+        s.deadline(s.config.timeouts.observation_result_s, "observation_result")
+        s.retract()
+
+    def _on_observation(self, s: _Step, message: ObservationResult) -> None:
+        conv = s.state.conversation
+        assert conv is not None
+        key, current = (message.round, message.attempt), (conv.round, conv.attempt)
+        if key < current or (key == current and conv.result_seen):
+            s.log(DEBUG, f"stale ObservationResult round {message.round} attempt {message.attempt} ignored")
+            return
+        if key > current or s.state.phase not in (Phase.RETRACTING, Phase.READY) or conv.attempt == 0:
+            s.out_of_order(message, f"ObservationResult for round {message.round} attempt {message.attempt} before its PointingDone")
+            return
+        s.conv(result_seen=True, last_success=message.success)
+        outcome = "success" if message.success else f"failed ({message.failure_reason})"
+        s.log(INFO, f"observation round {message.round} attempt {message.attempt}: {outcome}")
+        s.deadline(s.config.timeouts.after_result_s, "after_result")
+
+    def _on_replan(self, s: _Step, message: Replan) -> None:
+        conv = s.state.conversation
+        assert conv is not None
+        if message.round <= conv.round:
+            s.log(DEBUG, f"stale Replan round {message.round} ignored")
+            return
+        if message.round != conv.round + 1 or message.round > s.config.max_rounds:
+            s.out_of_order(message, f"Replan to round {message.round}; expected {conv.round + 1} of at most {s.config.max_rounds}")
+        elif s.state.phase is Phase.RETRACTING:
+            self._defer(s, message)
+        elif s.state.phase is Phase.READY:
+            self._replan(s, message)
+        else:
+            s.out_of_order(message, f"Replan while {s.state.phase.value}")
+
+    def _replan(self, s: _Step, message: Replan) -> None:
+        """P-5.8: a new round; look again and relocate, avoiding the pose that failed."""
+        conv = s.state.conversation
+        assert conv is not None
+        avoid = conv.avoid + ((conv.base,) if conv.base is not None else ())
+        s.conv(round=message.round, attempt=0, result_seen=False, last_success=None, search_turns=0, replans=0,
+               avoid=avoid, solution=None, deferred=None)
+        s.log(INFO, f"Replan: round {message.round} ({message.reason})".replace(" ()", ""))
+        s.deadline(s.config.timeouts.ready_to_point_s, "ready_to_point")
+        s.locate("find")
+
+    def _on_peer_lost(self, s: _Step, agent_id: str) -> None:
+        """P-5.13: end locally, send nothing. A restarted peer starts its seq anew."""
+        s.set(last_seq=tuple((a, q) for a, q in s.state.last_seq if a != agent_id))
+        conv = s.state.conversation
+        if conv is not None and conv.peer_id == agent_id:
+            s.close("aborted", f"peer {agent_id} lost", send_end=False)
+
+    # -- command results ------------------------------------------------------------------------
+    def _expected(self, s: _Step, phase: Phase, answer_id: int, what: str) -> bool:
+        if s.state.phase is phase and s.state.pending_id == answer_id and s.state.conversation is not None:
+            return True
+        s.log(DEBUG, f"{what} {answer_id} not awaited (phase {s.state.phase.value}) ignored")
+        return False
+
+    def _on_located(self, s: _Step, event: Located) -> None:
+        if not self._expected(s, Phase.LOCATING, event.request_id, "Located"):
+            return
+        conv = s.state.conversation
+        assert conv is not None
+        s.conv(base=event.base)
+        purpose = s.state.locate_purpose
+        if purpose == "confirm":
+            self._confirm(s, event)
+        elif event.sighting is not None:
+            if not conv.replied:
+                s.send_peer(ShowReply, symbol=conv.symbol, accepted=True)
+                s.conv(replied=True)
+                s.deadline(s.config.timeouts.ready_to_point_s, "ready_to_point")
+                s.log(INFO, f"accepted {conv.symbol!r}: target seen at {np.round(event.sighting.target_xyz_m, 3).tolist()}")
+            self._plan(s, event.base, event.sighting)
+        elif conv.search_turns < s.config.max_search_turns:
+            command_id = s.new_id()
+            s.intents.append(TurnInPlace(command_id, event.base.yaw_rad + s.config.search_turn_rad,
+                                         s.config.angular_speed_rad_s, s.config.linear_speed_m_s))
+            s.conv(search_turns=conv.search_turns + 1)
+            s.set(phase=Phase.SEARCH_TURNING, pending_id=command_id)
+        elif not conv.replied:
+            s.refuse_open("not_found", f"{conv.symbol!r} not seen after {conv.search_turns} search turns")
+        else:
+            s.close("failed", f"not_found: {conv.symbol!r} not seen after {conv.search_turns} search turns", send_end=True)
+
+    def _confirm(self, s: _Step, event: Located) -> None:
+        """Re-detection at the pointing pose: point, or re-plan if the target moved or is gone."""
+        conv = s.state.conversation
+        assert conv is not None and conv.sighting is not None
+        if event.sighting is None:
+            self._replan_locally(s, event.base, conv.sighting, "target not confirmed at the pointing pose")
+            return
+        moved_m = float(np.linalg.norm(event.sighting.target_xyz_m - conv.sighting.target_xyz_m))
+        if moved_m > s.config.confirm_tolerance_m:
+            self._replan_locally(s, event.base, event.sighting, f"target {moved_m:.2f} m from where it was planned")
+            return
+        solution = solve_pointing(s.config.body, event.base, event.sighting.target_xyz_m, s.config.preferred_arm, s.config.arm_side_tie_m)
+        if not isinstance(solution, ArmSolution):
+            self._replan_locally(s, event.base, event.sighting, f"unreachable: {solution.detail}", avoid_here=True)
+            return
+        predicted = None if conv.plan is None else min(1.0, max(0.0, conv.plan.predicted_success))
+        s.conv(sighting=event.sighting, solution=solution)
+        s.send_peer(ReadyToPoint, symbol=conv.symbol, arm=solution.arm, round=conv.round, predicted_success=predicted)
+        s.set(phase=Phase.READY, pending_id=None)
+        s.deadline(s.config.timeouts.please_point_s, "please_point")
+        s.log(INFO, f"ReadyToPoint round {conv.round} with the {solution.arm} arm, joints "
+                    f"{[round(math.degrees(q), 1) for q in solution.positions_rad]} deg")
+
+    def _replan_locally(self, s: _Step, base: BasePose, sighting: Sighting, why: str, avoid_here: bool = False) -> None:
+        """Within a round, up to ``max_replans_per_round`` times; then give up (P-5.3)."""
+        conv = s.state.conversation
+        assert conv is not None
+        if conv.replans >= s.config.max_replans_per_round:
+            s.close("failed", f"{why}; gave up after {conv.replans} re-plans", send_end=True)
+            return
+        s.log(INFO, f"re-planning: {why}")
+        s.conv(replans=conv.replans + 1, avoid=conv.avoid + ((base,) if avoid_here else ()))
+        self._plan(s, base, sighting)
+
+    def _plan(self, s: _Step, base: BasePose, sighting: Sighting) -> None:
+        conv = s.state.conversation
+        assert conv is not None
+        request_id = s.new_id()
+        s.conv(sighting=sighting)
+        s.intents.append(PlanPointingPose(request_id, conv.symbol, conv.round, base, sighting, conv.avoid))
+        s.set(phase=Phase.PLANNING, pending_id=request_id)
+
+    def _on_plan(self, s: _Step, event: PlanComputed) -> None:
+        if not self._expected(s, Phase.PLANNING, event.request_id, "PlanComputed"):
+            return
+        if event.plan is None:
+            s.close("failed", f"no pointing pose: {event.reason}", send_end=True)  # P-5.3
+            return
+        s.conv(plan=event.plan)
+        command_id = s.new_id()
+        s.intents.append(Drive(command_id, event.plan.waypoints_xy_m, event.plan.goal.yaw_rad,
+                               s.config.linear_speed_m_s, s.config.angular_speed_rad_s))
+        s.set(phase=Phase.DRIVING, pending_id=command_id)
+
+    def _on_motion(self, s: _Step, event: MotionFinished) -> None:
+        phase = s.state.phase
+        if phase is Phase.SEARCH_TURNING and self._expected(s, phase, event.command_id, "MotionFinished"):
+            s.locate("search")
+        elif phase is Phase.DRIVING and self._expected(s, phase, event.command_id, "MotionFinished"):
+            if event.status == "arrived":
+                s.locate("confirm")
+                return
+            conv = s.state.conversation
+            assert conv is not None
+            if conv.replans >= s.config.max_replans_per_round:
+                s.close("failed", f"path {event.status}: {event.reason}; gave up after {conv.replans} re-plans", send_end=True)
+                return
+            s.log(INFO, f"path {event.status} ({event.reason}); looking again to re-plan")
+            s.conv(replans=conv.replans + 1)
+            s.locate("find")
+        elif phase not in (Phase.SEARCH_TURNING, Phase.DRIVING):
+            s.log(DEBUG, f"MotionFinished {event.command_id} not awaited (phase {phase.value}) ignored")
+
+    def _on_arm(self, s: _Step, event: ArmFinished) -> None:
+        if event.command_id == s.state.retract_id:
+            if event.status == "rejected":
+                s.log(WARNING, f"arm retract rejected: {event.reason}")
+            s.set(retract_id=None, retract_deadline_ns=None, arm_out=event.status == "rejected")
+            self._after_retract(s)
+            return
+        if not self._expected(s, Phase.RAISING, event.command_id, "ArmFinished"):
+            return
+        if event.status == "rejected":
+            s.close("failed", f"pointing arm motion rejected: {event.reason}", send_end=True)
+            return
+        # The hold's end is known, so no deadline runs while holding.
+        s.set(phase=Phase.HOLDING, pending_id=None, hold_until_ns=s.now_ns + _ns(s.config.hold_s), deadline_ns=None, deadline_step="")
+
+    def _defer(self, s: _Step, message: Message) -> None:
+        """Act on ``message`` once the arm is at rest, soon enough that GestureStart still
+        goes out within its deadline (P-5.5, table step 4) even if the retract is never
+        confirmed."""
+        s.conv(deferred=message)
+        latest_ns = s.now_ns + _ns(s.config.timeouts.gesture_start_s / 2.0)
+        current = s.state.retract_deadline_ns
+        s.set(retract_deadline_ns=latest_ns if current is None else min(current, latest_ns))
+
+    def _after_retract(self, s: _Step) -> None:
+        """pointing --arm retracted--> ready; then act on what waited for the retract."""
+        if s.state.phase is Phase.RETRACTING:
+            s.set(phase=Phase.READY)
+        conv = s.state.conversation
+        if s.state.phase is not Phase.READY or conv is None:
+            return
+        deferred = conv.deferred
+        if isinstance(deferred, PleasePoint):
+            self._point(s, deferred)
+        elif isinstance(deferred, Replan):
+            self._replan(s, deferred)

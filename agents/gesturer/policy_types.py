@@ -1,0 +1,363 @@
+"""Typed inputs and outputs of the gesturer's dialogue policy (agents/gesturer/policy.py).
+
+Events are what a node feeds the policy (a decoded link message, a timer tick, perception,
+planning, motion and arm results, peer loss); intents are what the policy asks the node to do
+(send a link message, capture and locate, plan, drive, move the arm, stop, log). Every intent
+that the node answers carries the ``command_id`` or ``request_id`` its answering event must
+echo, so a late answer to an old request is recognised and ignored.
+
+Units: simulation time in nanoseconds (``_ns``), durations in seconds (``_s``), lengths in
+metres, angles in radians, world frame (z up, yaw counter-clockwise from +x).
+"""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+
+from agents.gesturer.ik import ArmSolution, BasePose
+from protocol.messages import Message
+from world_sim.kinematics import GesturerBody, default_gesturer_body
+
+# -- configuration -----------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class DialogueTimeouts:
+    """Deadlines in simulation seconds (docs/protocol.md Section 5 table, P-5.10).
+
+    ``show_reply_budget_s`` is how long the GA may look (and turn to search) before it must
+    answer a ShowRequest; it is below ``show_reply_s`` (10 s, P-5.2) so the reply is in time.
+    ``after_result_s`` is the wait for the observer's next step after an ObservationResult
+    (PleasePoint, Replan or ConversationEnd); the spec's table leaves it open ("see below"),
+    and the observer may relocate within it, so it gets the relocation deadline.
+    ``retract_margin_s`` bounds how long a retract may run beyond its commanded duration
+    before the GA proceeds as if it were done (a lost JointState must not wedge it).
+    """
+
+    show_reply_s: float = 10.0
+    show_reply_budget_s: float = 8.0
+    ready_to_point_s: float = 900.0
+    please_point_s: float = 900.0
+    gesture_start_s: float = 30.0
+    pointing_done_s: float = 60.0
+    observation_result_s: float = 60.0
+    after_result_s: float = 900.0
+    retract_margin_s: float = 30.0
+
+
+@dataclass(frozen=True)
+class PolicyConfig:
+    """Everything the policy needs to know besides its state. Built from GesturerSettings."""
+
+    agent_id: str
+    known_symbols: frozenset[str]
+    body: GesturerBody = field(default_factory=default_gesturer_body)
+    hold_s: float = 3.0
+    arm_speed_rad_s: float = 1.0
+    preferred_arm: str = "right"
+    arm_side_tie_m: float = 0.02
+    linear_speed_m_s: float = 0.4
+    angular_speed_rad_s: float = 0.5
+    max_attempts: int = 3
+    max_rounds: int = 3
+    search_turn_rad: float = 1.0
+    max_search_turns: int = 5
+    max_replans_per_round: int = 2
+    confirm_tolerance_m: float = 0.15
+    timeouts: DialogueTimeouts = field(default_factory=DialogueTimeouts)
+
+
+# -- what perception and planning hand back ----------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Sighting:
+    """The target as the GA saw it: all detected object centroids (n, 3) in the world, metres,
+    ``target_index`` the one that is the requested symbol."""
+
+    objects_xyz_m: np.ndarray
+    target_index: int
+
+    @property
+    def target_xyz_m(self) -> np.ndarray:
+        return self.objects_xyz_m[self.target_index]
+
+
+@dataclass(frozen=True)
+class PlannedPose:
+    """A pointing plan (Planning core, expected-time objective): the path and where it ends."""
+
+    waypoints_xy_m: tuple[tuple[float, float], ...]
+    goal: BasePose
+    predicted_success: float
+    t_total_s: float
+
+
+# -- events ------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class LinkReceived:
+    """A decoded message from ``{r}/link/{me}``; the sender is ``message.header.sender``."""
+
+    message: Message
+
+
+@dataclass(frozen=True)
+class Tick:
+    """Simulation time moved on (a Clock); deadlines are checked against ``now_ns``."""
+
+
+@dataclass(frozen=True)
+class Located:
+    """Answer to CaptureAndLocate: the GA's pose at capture (positioning system) and the
+    target's sighting, or None when the target was not in view.
+
+    ``base`` is what IK points from at the confirm step: its yaw error goes straight into the
+    pointing direction (2 deg sigma in the demo), so a node should average a few positioning
+    readings taken while standing still rather than use one.
+    """
+
+    request_id: int
+    base: BasePose
+    sighting: Sighting | None
+
+
+@dataclass(frozen=True)
+class PlanComputed:
+    """Answer to PlanPointingPose: the plan, or None with ``reason``."""
+
+    request_id: int
+    plan: PlannedPose | None
+    reason: str = ""
+
+
+MotionStatus = Literal["arrived", "blocked", "preempted", "rejected"]
+
+
+@dataclass(frozen=True)
+class MotionFinished:
+    """The terminal MotionState of a Drive or TurnInPlace command."""
+
+    command_id: int
+    status: MotionStatus
+    reason: str = ""
+
+
+@dataclass(frozen=True)
+class ArmFinished:
+    """The terminal JointState of a MoveArm command ("done" or "rejected")."""
+
+    command_id: int
+    status: Literal["done", "rejected"]
+    reason: str = ""
+
+
+@dataclass(frozen=True)
+class PeerLost:
+    """A liveliness token disappeared (P-3.2)."""
+
+    agent_id: str
+
+
+@dataclass(frozen=True)
+class ShutdownRequested:
+    """The node is stopping (SIGINT/SIGTERM): refuse new requests, end the open conversation."""
+
+
+Event = LinkReceived | Tick | Located | PlanComputed | MotionFinished | ArmFinished | PeerLost | ShutdownRequested
+
+# -- intents -----------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class SendLink:
+    """Publish ``message`` on ``{r}/link/{receiver_id}``.
+
+    Its header has the right sender, conversation id and stamp but ``seq = 0``: the node owns
+    the per-sender sequence counter (P-2.2, shared with its lockstep and command messages) and
+    publishes ``intent.stamped(seq)``.
+    """
+
+    receiver_id: str
+    message: Message
+
+    def stamped(self, seq: int) -> Message:
+        header = self.message.header.model_copy(update={"seq": seq})
+        return self.message.model_copy(update={"header": header})
+
+
+LocatePurpose = Literal["find", "search", "confirm"]
+
+
+@dataclass(frozen=True)
+class CaptureAndLocate:
+    """Capture the GA camera, detect and localize the known objects, answer with Located.
+
+    ``purpose``: "find" on a request, "search" after a search turn, "confirm" at the pointing pose.
+    """
+
+    request_id: int
+    symbol: str
+    purpose: LocatePurpose
+
+
+@dataclass(frozen=True)
+class TurnInPlace:
+    """FollowPath with no waypoints and ``final_yaw_rad``; answer with MotionFinished."""
+
+    command_id: int
+    final_yaw_rad: float
+    angular_speed_rad_s: float
+    linear_speed_m_s: float
+
+
+@dataclass(frozen=True)
+class PlanPointingPose:
+    """Plan where to point from (Planning core) from ``sighting`` seen at ``base``; answer with
+    PlanComputed. ``avoid`` are pointing poses of earlier rounds that failed: the planner
+    should not return to them (a new round relocates, P-5.8)."""
+
+    request_id: int
+    symbol: str
+    round: int
+    base: BasePose
+    sighting: Sighting
+    avoid: tuple[BasePose, ...]
+
+
+@dataclass(frozen=True)
+class Drive:
+    """FollowPath through ``waypoints_xy_m`` ending at ``final_yaw_rad``; answer with MotionFinished."""
+
+    command_id: int
+    waypoints_xy_m: tuple[tuple[float, float], ...]
+    final_yaw_rad: float
+    linear_speed_m_s: float
+    angular_speed_rad_s: float
+
+
+@dataclass(frozen=True)
+class StopMotion:
+    """Pre-empt any running path: FollowPath with no waypoints and no final yaw; no answer awaited."""
+
+    command_id: int
+
+
+ArmPurpose = Literal["point", "retract"]
+
+
+@dataclass(frozen=True)
+class MoveArm:
+    """MoveJoints ``joint_names`` to ``positions_rad`` over ``duration_s``; answer with ArmFinished."""
+
+    command_id: int
+    arm: str
+    joint_names: tuple[str, ...]
+    positions_rad: tuple[float, ...]
+    duration_s: float
+    purpose: ArmPurpose
+
+
+@dataclass(frozen=True)
+class ConversationClosed:
+    """The open conversation is over here (sent or received ConversationEnd, deadline, peer lost)."""
+
+    peer_id: str
+    conversation_id: str
+    symbol: str
+    outcome: Literal["anchored", "failed", "refused", "aborted"]
+    reason: str
+
+
+@dataclass(frozen=True)
+class LogLine:
+    """A line for the agent's log stream; ``level`` is Foxglove's (1 debug .. 4 error)."""
+
+    level: int
+    text: str
+
+
+Intent = SendLink | CaptureAndLocate | TurnInPlace | PlanPointingPose | Drive | StopMotion | MoveArm | ConversationClosed | LogLine
+
+# -- state -------------------------------------------------------------------------------------
+
+
+class Phase(enum.Enum):
+    """Where the gesturer is in docs/protocol.md's state machine (sub-steps of "preparing")."""
+
+    IDLE = "idle"
+    LOCATING = "locating"  # preparing: capture + detect (find, search or confirm)
+    SEARCH_TURNING = "search_turning"  # preparing: turning to look for the target
+    PLANNING = "planning"  # preparing: pointing-pose plan requested
+    DRIVING = "driving"  # preparing: following the planned path
+    READY = "ready"  # ReadyToPoint sent; waiting for PleasePoint / results / Replan / end
+    RAISING = "raising"  # pointing: GestureStart sent, arm moving to the target
+    HOLDING = "holding"  # pointing: arm held at the target for hold_s
+    RETRACTING = "retracting"  # pointing: PointingDone sent, arm returning to rest
+
+
+PREPARING_PHASES = frozenset({Phase.LOCATING, Phase.SEARCH_TURNING, Phase.PLANNING, Phase.DRIVING})
+POINTING_PHASES = frozenset({Phase.RAISING, Phase.HOLDING, Phase.RETRACTING})
+
+
+@dataclass(frozen=True)
+class Conversation:
+    """The one open conversation (P-5.14) and its progress.
+
+    ``attempt`` is the last attempt pointed in ``round`` (0 before the first); ``result_seen``
+    whether its ObservationResult arrived. ``replied`` is False until the ShowReply went out.
+    ``deferred`` holds a PleasePoint or Replan that arrived while the arm was retracting.
+    """
+
+    peer_id: str
+    conversation_id: str
+    symbol: str
+    request_seq: int
+    round: int = 1
+    attempt: int = 0
+    result_seen: bool = False
+    last_success: bool | None = None
+    replied: bool = False
+    search_turns: int = 0
+    replans: int = 0
+    base: BasePose | None = None
+    sighting: Sighting | None = None
+    plan: PlannedPose | None = None
+    solution: ArmSolution | None = None
+    avoid: tuple[BasePose, ...] = ()
+    deferred: Message | None = None
+
+
+@dataclass(frozen=True)
+class GesturerState:
+    """The whole state of the policy: immutable, replaced on every step.
+
+    ``last_seq`` maps sender -> the last header.seq accepted from it (P-5.11);
+    ``pending_id`` is the request or command id the current phase waits for;
+    ``deadline_ns``/``deadline_step`` the next deadline of the current phase (P-5.10);
+    ``hold_until_ns`` ends HOLDING; ``locate_purpose`` what the pending CaptureAndLocate is for;
+    ``arm_out`` is True while the arm is not known at rest, ``retract_id`` the running retract
+    and ``retract_deadline_ns`` when to stop waiting for it.
+    """
+
+    phase: Phase = Phase.IDLE
+    conversation: Conversation | None = None
+    last_seq: tuple[tuple[str, int], ...] = ()
+    next_id: int = 1
+    pending_id: int | None = None
+    deadline_ns: int | None = None
+    deadline_step: str = ""
+    hold_until_ns: int | None = None
+    locate_purpose: LocatePurpose = "find"
+    arm_out: bool = False
+    retract_id: int | None = None
+    retract_deadline_ns: int | None = None
+    shutting_down: bool = False
+
+    def seq_of(self, sender: str) -> int | None:
+        return dict(self.last_seq).get(sender)

@@ -1,0 +1,243 @@
+"""The gesturer's settings: one pydantic model, loaded from file, environment and flags.
+
+Precedence, lowest first: defaults, a YAML/JSON file (``--config``), environment variables,
+then command-line flags. Environment variables are ``ANCHORING_GESTURER_<FIELD>`` with ``__``
+between nested names (``ANCHORING_GESTURER_TIMEOUTS__PLEASE_POINT_S=120``,
+``ANCHORING_GESTURER_HOLD_S=2.5``); values are parsed as YAML scalars. The bus section follows
+protocol/bus_config.py (its own ``ANCHORING_ZENOH_*`` variables and ``--mode``/``--connect``
+flags), layered the same way over the file's ``bus:`` mapping.
+
+Nothing is read at import time; ``load_settings`` does the reading.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+from agents.gesturer.pointing_pose import SceneParams
+from agents.gesturer.policy_types import DialogueTimeouts, PolicyConfig
+from agents.planning.gesture_plan import PointingParams
+from agents.planning.lattice import MotionParams
+from protocol.bus_config import BusConfig, add_bus_arguments, load_bus_config
+from world_sim.kinematics import GesturerBody, default_gesturer_body
+
+ENV_PREFIX = "ANCHORING_GESTURER_"
+DEFAULT_MODEL_DIR = Path(__file__).resolve().parent / "models"
+
+Positive = Annotated[float, Field(gt=0.0)]
+
+
+class SettingsError(ValueError):
+    """Settings that cannot be used; the message names the source and the field."""
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class TimeoutSettings(_Strict):
+    """Dialogue deadlines, simulation seconds (docs/protocol.md Section 5 table, P-5.10)."""
+
+    show_reply_s: Positive = 10.0
+    show_reply_budget_s: Positive = 8.0
+    ready_to_point_s: Positive = 900.0
+    please_point_s: Positive = 900.0
+    gesture_start_s: Positive = 30.0
+    pointing_done_s: Positive = 60.0
+    observation_result_s: Positive = 60.0
+    after_result_s: Positive = 900.0
+    retract_margin_s: Positive = 30.0
+
+    @model_validator(mode="after")
+    def _budget(self) -> TimeoutSettings:
+        if self.show_reply_budget_s > self.show_reply_s:
+            raise ValueError("show_reply_budget_s: must not exceed show_reply_s (the reply must be in time, P-5.2)")
+        return self
+
+
+class GesturerSettings(_Strict):
+    """Everything configurable about a gesturer process. Speeds in m/s and rad/s, times in
+    simulation seconds, kappa the planner's vMF concentration (dimensionless, paper: 65)."""
+
+    agent_id: Annotated[str, Field(pattern=r"^[a-z][a-z0-9_\-]{0,63}$")] = "gesturer"
+    model_dir: Path = DEFAULT_MODEL_DIR
+    known_symbols: list[str] | None = Field(None, description="None: every model file in model_dir")
+    linear_speed_m_s: Annotated[float, Field(gt=0.0, le=5.0)] = 0.4
+    angular_speed_rad_s: Annotated[float, Field(gt=0.0, le=10.0)] = 0.5
+    kappa: Positive = 65.0
+    hold_s: Annotated[float, Field(ge=0.0, le=60.0)] = 3.0
+    arm_speed_rad_s: Annotated[float, Field(gt=0.0, le=2.0)] = 1.0
+    preferred_arm: Literal["left", "right"] = "right"
+    arm_side_tie_m: Annotated[float, Field(ge=0.0)] = 0.02
+    max_attempts: Annotated[int, Field(ge=1, le=100)] = 3
+    max_rounds: Annotated[int, Field(ge=1, le=100)] = 3
+    search_turn_rad: Annotated[float, Field(gt=0.0, le=math.pi)] = 1.0
+    max_search_turns: Annotated[int, Field(ge=0, le=100)] = 5
+    max_replans_per_round: Annotated[int, Field(ge=0, le=100)] = 2
+    confirm_tolerance_m: Positive = 0.15
+    workspace_m: tuple[float, float, float, float] | None = Field(
+        None, description="x_min, x_max, y_min, y_max of the GA's map; None: the scenario's workspace")
+    planning_resolution_m: Positive = 0.1
+    footprint_radius_m: Positive = 0.15
+    object_radius_m: Positive = 0.1
+    t_detect_s: Annotated[float, Field(ge=0.0)] = 1.0
+    timeouts: TimeoutSettings = TimeoutSettings()
+    bus: BusConfig = BusConfig()
+
+    @model_validator(mode="after")
+    def _hold(self) -> GesturerSettings:
+        if not self.hold_s < self.timeouts.pointing_done_s:
+            raise ValueError("hold_s: must be shorter than timeouts.pointing_done_s")
+        return self
+
+    def scene_params(self, workspace_m: tuple[float, float, float, float] | None = None,
+                     body: GesturerBody | None = None) -> SceneParams:
+        """The planner's inputs; ``workspace_m`` (x_min, x_max, y_min, y_max) when the settings
+        have none (the node passes the scenario's bounds: a map, not ground truth of objects)."""
+        bounds = self.workspace_m or workspace_m
+        if bounds is None:
+            raise SettingsError("workspace_m: the GA needs its map's bounds (settings or scenario)")
+        body = body or default_gesturer_body()
+        arm_time_s = 2.0 * math.radians(90.0) / self.arm_speed_rad_s  # raise from hanging, and retract
+        return SceneParams(
+            *bounds,
+            resolution_m=self.planning_resolution_m,
+            footprint_radius_m=self.footprint_radius_m,
+            object_radius_m=self.object_radius_m,
+            pointing=PointingParams(
+                motion=MotionParams(v_mps=self.linear_speed_m_s, w_radps=self.angular_speed_rad_s),
+                kappa=self.kappa,
+                shoulder_height_m=body.shoulder_height_m,
+                t_detect_s=self.t_detect_s,
+                t_arm_s=arm_time_s + self.hold_s,
+            ),
+        )
+
+    def policy_config(self, known_symbols: frozenset[str], body: GesturerBody | None = None) -> PolicyConfig:
+        """The pure policy's configuration; ``known_symbols`` those with a loaded model."""
+        return PolicyConfig(
+            agent_id=self.agent_id,
+            known_symbols=frozenset(known_symbols),
+            body=body or default_gesturer_body(),
+            hold_s=self.hold_s,
+            arm_speed_rad_s=self.arm_speed_rad_s,
+            preferred_arm=self.preferred_arm,
+            arm_side_tie_m=self.arm_side_tie_m,
+            linear_speed_m_s=self.linear_speed_m_s,
+            angular_speed_rad_s=self.angular_speed_rad_s,
+            max_attempts=self.max_attempts,
+            max_rounds=self.max_rounds,
+            search_turn_rad=self.search_turn_rad,
+            max_search_turns=self.max_search_turns,
+            max_replans_per_round=self.max_replans_per_round,
+            confirm_tolerance_m=self.confirm_tolerance_m,
+            timeouts=DialogueTimeouts(**self.timeouts.model_dump()),
+        )
+
+
+def _set_path(values: dict[str, Any], path: list[str], value: Any) -> None:
+    for name in path[:-1]:
+        values = values.setdefault(name, {})
+        if not isinstance(values, dict):
+            raise SettingsError(f"environment: {'.'.join(path)} goes through a non-mapping field")
+    values[path[-1]] = value
+
+
+def _merge(base: dict[str, Any], top: Mapping[str, Any]) -> dict[str, Any]:
+    merged = dict(base)
+    for key, value in top.items():
+        if isinstance(value, Mapping) and isinstance(merged.get(key), dict):
+            merged[key] = _merge(merged[key], value)
+        else:
+            merged[key] = value
+    return merged
+
+
+def load_settings(
+    file: Path | None = None,
+    env: Mapping[str, str] | None = None,
+    overrides: Mapping[str, Any] | None = None,
+    bus_overrides: Mapping[str, Any] | None = None,
+    bus_file: Path | None = None,
+) -> GesturerSettings:
+    """Defaults < ``file`` < ``env`` < ``overrides`` (None values skipped); SettingsError if bad.
+
+    The bus: ``file``'s ``bus:`` mapping < ``bus_file`` (``--bus-config``) < ANCHORING_ZENOH_*
+    < ``bus_overrides``.
+    """
+    values: dict[str, Any] = {}
+    if file is not None:
+        try:
+            document = yaml.safe_load(Path(file).read_text(encoding="utf-8"))
+        except (OSError, yaml.YAMLError) as error:
+            raise SettingsError(f"{file}: cannot read gesturer settings: {error}") from None
+        if document is not None and not isinstance(document, dict):
+            raise SettingsError(f"{file}: gesturer settings are a mapping")
+        values = dict(document or {})
+    for name, raw in (env or {}).items():
+        if name.startswith(ENV_PREFIX) and raw != "":
+            path = name[len(ENV_PREFIX):].lower().split("__")
+            if path[0] == "bus":
+                raise SettingsError(f"environment: {name}: set the bus with ANCHORING_ZENOH_* variables")
+            _set_path(values, path, yaml.safe_load(raw))
+    values = _merge(values, {k: v for k, v in (overrides or {}).items() if v is not None})
+    file_bus = values.pop("bus", None) or {}
+    if not isinstance(file_bus, dict):
+        raise SettingsError("bus: must be a mapping")
+    if bus_file is not None:
+        try:
+            file_bus = _merge(file_bus, load_bus_config(bus_file).model_dump(exclude_unset=True))
+        except ValueError as error:
+            raise SettingsError(str(error)) from None
+    try:
+        env_bus = load_bus_config(None, env or {}, None)
+        layered = _merge(dict(file_bus), env_bus.model_dump(include=env_bus.model_fields_set))
+        bus = load_bus_config(None, None, _merge(layered, {k: v for k, v in (bus_overrides or {}).items() if v is not None}))
+        return GesturerSettings.model_validate({**values, "bus": bus})
+    except ValidationError as error:
+        problems = "; ".join(f"{'.'.join(map(str, e['loc']))}: {e['msg']}" for e in error.errors())
+        raise SettingsError(f"gesturer settings: {problems}") from None
+    except ValueError as error:
+        raise SettingsError(str(error)) from None
+
+
+def add_settings_arguments(parser: argparse.ArgumentParser) -> None:
+    """The flags of ``anchoring gesturer`` (with the bus flags of protocol/bus_config.py)."""
+    parser.add_argument("--config", type=Path, help="YAML/JSON file with GesturerSettings fields")
+    parser.add_argument("--agent-id", help="this gesturer's agent id (default gesturer)")
+    parser.add_argument("--model-dir", type=Path, help="directory of the detector's <symbol>.npz models")
+    parser.add_argument("--kappa", type=float, help="vMF concentration of the pointing model (default 65)")
+    parser.add_argument("--hold-s", type=float, help="how long the arm holds the pointing pose (sim s)")
+    parser.add_argument("--linear-speed", type=float, dest="linear_speed_m_s", help="driving speed, m/s")
+    parser.add_argument("--angular-speed", type=float, dest="angular_speed_rad_s", help="turning speed, rad/s")
+    add_bus_arguments(parser)
+
+
+def settings_from_args(args: argparse.Namespace, env: Mapping[str, str]) -> GesturerSettings:
+    return load_settings(
+        getattr(args, "config", None),
+        env,
+        {
+            "agent_id": getattr(args, "agent_id", None),
+            "model_dir": getattr(args, "model_dir", None),
+            "kappa": getattr(args, "kappa", None),
+            "hold_s": getattr(args, "hold_s", None),
+            "linear_speed_m_s": getattr(args, "linear_speed_m_s", None),
+            "angular_speed_rad_s": getattr(args, "angular_speed_rad_s", None),
+        },
+        {
+            "mode": getattr(args, "mode", None),
+            "connect": getattr(args, "connect", None),
+            "listen": getattr(args, "listen", None),
+            "root": getattr(args, "root", None),
+            "zenoh_config_file": getattr(args, "zenoh_config", None),
+        },
+        getattr(args, "bus_config", None),
+    )

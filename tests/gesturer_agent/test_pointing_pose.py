@@ -1,0 +1,87 @@
+"""From a sighting to a pointing pose with the Planning core, and the policy run on real plans.
+
+The sightings here are built from the demo scenario's layout: the test plays a perfect
+detector. The agent's code gets only the sighting, never the scenario's objects.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from agents.gesturer.ik import BasePose, angle_to_target_rad, target_side
+from agents.gesturer.pointing_pose import SceneParams, plan_pointing_pose, planning_grid
+from agents.gesturer.policy_types import PlanPointingPose, PolicyConfig, Sighting
+from agents.gesturer.settings import GesturerSettings
+from agents.planning.pointing import success_probability
+from protocol.messages import ObservationResult, PleasePoint, ShowRequest
+from tests.gesturer_agent.harness import Harness
+from world_sim.scenario import load_scenario
+
+DEMO = load_scenario(Path(__file__).resolve().parents[2] / "scenarios" / "demo.yaml")
+WS = DEMO.workspace
+PARAMS = GesturerSettings().scene_params((WS.x_min_m, WS.x_max_m, WS.y_min_m, WS.y_max_m))
+START = BasePose(DEMO.gesturer.start.x_m, DEMO.gesturer.start.y_m, DEMO.gesturer.start.yaw_rad)
+SYMBOLS = [o.symbol for o in DEMO.objects]
+OBJECTS = np.array([[o.pose.x_m, o.pose.y_m, o.height_m / 2.0] for o in DEMO.objects])
+
+
+def request(target: int, avoid=(), base=START) -> PlanPointingPose:
+    return PlanPointingPose(1, SYMBOLS[target], 1, base, Sighting(OBJECTS, target), tuple(avoid))
+
+
+@pytest.mark.parametrize("target", range(len(SYMBOLS)))
+def test_every_demo_object_gets_a_free_pose_better_than_staying(target):
+    event, plan = plan_pointing_pose(request(target), PARAMS)
+    assert event.plan is not None and plan is not None, event.reason
+    goal = event.plan.goal
+    grid = planning_grid(PARAMS, OBJECTS)
+    assert not grid.occupied[grid.spec.cell_of(goal.x_m, goal.y_m)]
+    assert event.plan.waypoints_xy_m[-1] == pytest.approx((goal.x_m, goal.y_m))
+    # it faces the target and its success is eq 3 from that pose at shoulder height
+    target_xy = OBJECTS[target, :2]
+    assert math.cos(goal.yaw_rad - math.atan2(target_xy[1] - goal.y_m, target_xy[0] - goal.x_m)) > 0.999
+    origin = np.array([goal.x_m, goal.y_m, PARAMS.pointing.shoulder_height_m])
+    p_goal = float(success_probability(origin, OBJECTS, target, PARAMS.pointing.kappa))
+    assert event.plan.predicted_success == pytest.approx(p_goal)
+    assert event.plan.t_total_s <= plan.stay.t_total_s + 1e-9
+
+
+def test_avoided_pose_and_observer_are_kept_clear():
+    first, _ = plan_pointing_pose(request(0), PARAMS)
+    goal = first.plan.goal
+    again, _ = plan_pointing_pose(request(0, avoid=[goal]), PARAMS)
+    assert math.hypot(again.plan.goal.x_m - goal.x_m, again.plan.goal.y_m - goal.y_m) > PARAMS.avoid_radius_m
+    near_observer, _ = plan_pointing_pose(request(0), PARAMS, observer_xy_m=(goal.x_m, goal.y_m))
+    assert math.hypot(near_observer.plan.goal.x_m - goal.x_m, near_observer.plan.goal.y_m - goal.y_m) > 0.5
+
+
+def test_no_reachable_pose_is_a_reason_not_a_crash():
+    small_map = SceneParams(-0.3, 0.3, -0.3, 0.3, resolution_m=0.1)
+    event, plan = plan_pointing_pose(request(0, base=BasePose(5.0, 5.0, 0.0)), small_map)  # GA off its map
+    assert event.plan is None and plan is None and "outside" in event.reason
+
+
+def test_policy_with_real_plans_points_at_each_demo_object():
+    for target, symbol in enumerate(SYMBOLS):
+        def plan_with_core(intent):
+            return plan_pointing_pose(intent, PARAMS)[0]
+
+        h = Harness(PolicyConfig(agent_id="gesturer", known_symbols=frozenset(SYMBOLS)),
+                    locate=lambda intent, n, t=target: Sighting(OBJECTS, t))
+        h.base = START
+        h.plan_answer = plan_with_core
+        h.say(ShowRequest, symbol=symbol)
+        h.advance(200.0)
+        assert h.kinds() == ["ShowReply", "ReadyToPoint"], (symbol, h.kinds())
+        h.say(PleasePoint, round=1, attempt=1)
+        h.advance(15.0)
+        h.say(ObservationResult, round=1, attempt=1, success=True)
+        solution = h.state.conversation.solution
+        arm = h.policy.config.body.arm(solution.arm)
+        assert angle_to_target_rad(arm, h.base, solution.positions_rad, OBJECTS[target]) < 1e-9
+        side = target_side(h.base, OBJECTS[target], h.policy.config.arm_side_tie_m)
+        assert solution.arm == (side or h.policy.config.preferred_arm)
