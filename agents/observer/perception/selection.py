@@ -1,0 +1,104 @@
+"""Which object the pointing ray picks (paper Sec. V-A, with the pointing model of eq 3).
+
+Each candidate j gets the angle theta_j between the ray and the direction from the hand to
+its centroid; a von Mises-Fisher kernel exp(kappa cos theta_j) normalized over the candidates
+gives P(j | ray). The pick is refused ("ambiguous") when the best candidate's probability is
+below a minimum (two objects nearly on the same ray) or its angle above a maximum (the ray
+points at nothing the observer sees).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from enum import Enum
+
+import numpy as np
+from scipy.special import softmax
+
+from agents.observer.perception.gesture import PointingRay
+
+
+@dataclass(frozen=True)
+class SelectionParams:
+    """kappa: vMF concentration (the paper's calibrated pointing accuracy, 65).
+    min_probability: below it the pick is ambiguous. max_angle_rad: a candidate farther
+    than this from the ray is not what was pointed at."""
+
+    kappa: float = 65.0
+    min_probability: float = 0.6
+    max_angle_rad: float = float(np.deg2rad(15.0))
+
+    def __post_init__(self) -> None:
+        if self.kappa <= 0.0:
+            raise ValueError(f"kappa must be positive, got {self.kappa}")
+        if not 0.0 < self.min_probability <= 1.0:
+            raise ValueError(f"min_probability must be in (0, 1], got {self.min_probability}")
+        if not 0.0 < self.max_angle_rad <= np.pi:
+            raise ValueError(f"max_angle_rad must be in (0, pi], got {self.max_angle_rad}")
+
+
+class SelectionStatus(str, Enum):
+    SELECTED = "selected"
+    AMBIGUOUS = "ambiguous"
+
+
+class AmbiguityReason(str, Enum):
+    """Why a pick was refused."""
+
+    NO_CANDIDATES = "no_candidates"
+    LOW_PROBABILITY = "low_probability"
+    ANGLE_TOO_LARGE = "angle_too_large"
+
+
+@dataclass(frozen=True)
+class Selection:
+    """index / runner_up_index refer to the candidate list given (None when there is none).
+    The best candidate and its probability are reported even when ambiguous, for diagnosis.
+    probabilities, angles_rad: (M,) per candidate."""
+
+    status: SelectionStatus
+    reason: AmbiguityReason | None
+    index: int | None
+    probability: float
+    angle_rad: float
+    runner_up_index: int | None
+    runner_up_probability: float
+    probabilities: np.ndarray
+    angles_rad: np.ndarray
+
+    @property
+    def selected(self) -> bool:
+        return self.status is SelectionStatus.SELECTED
+
+
+def select_pointed(ray: PointingRay, centroids_m: np.ndarray, params: SelectionParams) -> Selection:
+    """P(candidate | ray) over (M, 3) centroids, and the pick or the reason there is none."""
+    centroids_m = np.asarray(centroids_m, dtype=np.float64).reshape(-1, 3)
+    if centroids_m.shape[0] == 0:
+        empty = np.zeros(0)
+        return Selection(
+            SelectionStatus.AMBIGUOUS, AmbiguityReason.NO_CANDIDATES, None, 0.0, float("nan"), None, 0.0, empty, empty
+        )
+    angles = ray.angles_to_rad(centroids_m)
+    probabilities = softmax(params.kappa * np.cos(angles))
+    order = np.argsort(-probabilities, kind="stable")
+    best = int(order[0])
+    runner_up = int(order[1]) if order.shape[0] > 1 else None
+    runner_up_probability = float(probabilities[runner_up]) if runner_up is not None else 0.0
+    reason = None
+    if angles[best] > params.max_angle_rad:
+        reason = AmbiguityReason.ANGLE_TOO_LARGE
+    elif probabilities[best] < params.min_probability:
+        reason = AmbiguityReason.LOW_PROBABILITY
+    status = SelectionStatus.SELECTED if reason is None else SelectionStatus.AMBIGUOUS
+    return Selection(
+        status,
+        reason,
+        best,
+        float(probabilities[best]),
+        float(angles[best]),
+        runner_up,
+        runner_up_probability,
+        probabilities,
+        angles,
+    )

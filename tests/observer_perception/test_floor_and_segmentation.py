@@ -1,0 +1,88 @@
+"""Floor refinement and the split into object candidates and the gesturer's body."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from agents.observer.perception.cloud import ColouredCloud, frame_to_cloud
+from agents.observer.perception.floor import FloorParams, FloorPlane, refine_floor, remove_floor
+from agents.observer.perception.segmentation import PlanarPose, SegmentationParams, segment_scene
+from tests.observer_perception.synthetic import axis_box, gesturer_boxes, look_at, render
+
+
+def _tilted_floor(tilt_rad: float, offset_m: float, rng: np.random.Generator) -> ColouredCloud:
+    xy = rng.uniform(-1.5, 1.5, (5000, 2))
+    z = np.tan(tilt_rad) * xy[:, 0] + offset_m + rng.normal(0, 0.002, 5000)
+    points = np.column_stack([xy, z])
+    return ColouredCloud(points, np.full_like(points, 0.5))
+
+
+def test_ransac_recovers_a_slightly_tilted_floor():
+    rng = np.random.default_rng(3)
+    cloud = _tilted_floor(np.deg2rad(2.0), 0.01, rng)
+    plane = refine_floor(cloud, FloorPlane.world_floor(), FloorParams(), np.random.default_rng(0))
+    assert plane.refined
+    assert np.degrees(np.arccos(plane.normal[2])) == pytest.approx(2.0, abs=0.3)
+    assert np.abs(plane.height_m(cloud.points_m)).mean() < 0.004
+
+
+def test_refinement_that_strays_from_the_prior_is_rejected():
+    rng = np.random.default_rng(4)
+    steep = _tilted_floor(np.deg2rad(25.0), 0.0, rng)
+    plane = refine_floor(steep, FloorPlane.world_floor(), FloorParams(band_m=1.0), np.random.default_rng(0))
+    assert not plane.refined and np.allclose(plane.normal, [0, 0, 1])
+
+
+def test_refinement_is_a_function_of_the_generator():
+    cloud = _tilted_floor(np.deg2rad(1.0), 0.005, np.random.default_rng(5))
+    a = refine_floor(cloud, FloorPlane.world_floor(), FloorParams(), np.random.default_rng(11))
+    b = refine_floor(cloud, FloorPlane.world_floor(), FloorParams(), np.random.default_rng(11))
+    assert np.array_equal(a.normal, b.normal) and a.offset_m == b.offset_m
+
+
+def test_floor_removal_keeps_what_stands_on_it(intrinsics):
+    frame = render([axis_box([0.0, 0.0, 0.05], [0.1, 0.1, 0.1], [255, 0, 0])], look_at([1, 0, 0.8], [0, 0, 0]), intrinsics)
+    cloud = frame_to_cloud(frame, 0.1, 5.0)
+    kept = remove_floor(cloud, FloorPlane.world_floor(), 0.015)
+    assert len(kept) > 50
+    assert kept.points_m[:, 2].min() > 0.015
+    assert np.all(kept.rgb[:, 0] > 0.9)
+
+
+def test_gesturer_is_told_from_objects_by_its_reported_pose(intrinsics):
+    rng = np.random.default_rng(0)
+    objects = [
+        axis_box([0.5, -0.35, 0.05], [0.1, 0.1, 0.1], [200, 30, 30]),
+        axis_box([0.45, 0.35, 0.04], [0.08, 0.08, 0.08], [30, 200, 30]),
+    ]
+    frame = render(objects + gesturer_boxes(0.0, 0.0, 0.0, None), look_at([1.4, 0.0, 0.7], [0.2, 0, 0.1]), intrinsics, rng)
+    cloud = frame_to_cloud(frame, 0.4, 3.5)
+    # The reported pose is off by a few centimetres, as the positioning system's is.
+    seg = segment_scene(cloud, PlanarPose(0.03, -0.02, 0.05), SegmentationParams(), np.random.default_rng(0))
+    assert seg.ga_body is not None
+    assert seg.ga_body.max_corner_m[2] > 0.55
+    assert len(seg.objects) == 2
+    # Only the faces towards the camera are seen, so centroids sit a little towards it.
+    centroids = np.array(sorted((c.centroid_m for c in seg.objects), key=lambda c: c[1]))
+    assert np.allclose(centroids[:, 1], [-0.35, 0.35], atol=0.04)
+    assert np.allclose(centroids[:, 0], [0.5, 0.45], atol=0.06)
+    unknown = segment_scene(cloud, None, SegmentationParams(), np.random.default_rng(0))
+    assert unknown.ga_body is None
+
+
+def test_floating_fragment_is_no_object_but_an_object_cut_by_the_image_edge_is(intrinsics):
+    floating = axis_box([0.6, 0.0, 0.3], [0.06, 0.06, 0.06], [200, 30, 30])
+    standing = axis_box([0.6, 0.4, 0.05], [0.1, 0.1, 0.1], [30, 200, 30])
+    cam2world = look_at([1.6, 0.2, 0.7], [0.5, 0.2, 0.2])
+    frame = render([floating, standing], cam2world, intrinsics)
+    cloud = frame_to_cloud(frame, 0.4, 3.5)
+    seg = segment_scene(cloud, None, SegmentationParams(), np.random.default_rng(0), frame=frame)
+    assert len(seg.objects) == 1 and seg.objects[0].centroid_m[1] > 0.3
+    # Tilted up so the image's lower edge cuts a tall standing box: only its top is seen.
+    tall = axis_box([0.6, 0.4, 0.15], [0.1, 0.1, 0.3], [30, 200, 30])
+    frame = render([tall], look_at([1.3, 0.4, 0.5], [0.6, 0.4, 0.45]), intrinsics)
+    cloud = frame_to_cloud(frame, 0.4, 3.5)
+    kept = segment_scene(cloud, None, SegmentationParams(), np.random.default_rng(0), frame=frame)
+    assert len(kept.objects) == 1 and kept.objects[0].min_corner_m[2] > 0.06
+    assert not segment_scene(cloud, None, SegmentationParams(), np.random.default_rng(0)).objects

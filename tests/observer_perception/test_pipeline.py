@@ -1,0 +1,74 @@
+"""The whole observation on synthetic frames: gesture, pointed object, its colour model."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from agents.observer.perception.object_model import ObjectModel, histogram_distance, rg_histogram
+from agents.observer.perception.pipeline import ObservationOutcome, match_objects, observe_gesture
+from agents.observer.perception.segmentation import PlanarPose
+from tests.observer_perception.scenes import BLUE, GREEN, RED, YELLOW, default_objects, gesture_frames, observer_camera
+from tests.observer_perception.synthetic import axis_box, look_at
+
+GA_POSE = PlanarPose(0.02, -0.01, 0.03)  # as the positioning system reports it: a little off
+
+
+def _observe(objects, target_m, arm, cam2world, intrinsics, params, seed=0):
+    before, during = gesture_frames(objects, target_m, arm, cam2world, intrinsics, seed)
+    return observe_gesture(before, during, GA_POSE, params, np.random.default_rng(seed))
+
+
+def test_pointed_object_is_selected_and_modelled(intrinsics, params):
+    objects = default_objects()
+    result = _observe(objects, objects[0].centre_m, "right", observer_camera(1.2, -60.0), intrinsics, params)
+    assert result.outcome is ObservationOutcome.SUCCESS
+    assert np.linalg.norm(result.target.centroid_m[:2] - objects[0].centre_m[:2]) < 0.06
+    assert result.selection.probability >= params.selection.min_probability
+    assert result.histogram.shape == (params.object_model.bins,) * 2
+    assert np.isclose(result.histogram.sum(), 1.0)
+    assert result.frames_seen == result.frames_total == 2
+    red = rg_histogram(np.tile(np.array(RED) / 255.0, (10, 1)), params.object_model.bins)
+    assert histogram_distance(result.histogram, red) < params.object_model.theta
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_two_objects_on_nearly_the_same_ray_are_ambiguous(seed, intrinsics, params):
+    # Two small boxes side by side 1.2 m out, the arm aimed between them: each is ~2.5 deg
+    # off the ray, closer together than the pointing accuracy (kappa = 65) resolves.
+    heading = -0.5
+    along = np.array([np.cos(heading), np.sin(heading)])
+    across = np.array([-np.sin(heading), np.cos(heading)])
+    aim = np.array([0.0, -0.15]) + 1.2 * along
+    objects = [
+        axis_box(np.r_[aim + 0.05 * across, 0.03], [0.05, 0.05, 0.06], RED),
+        axis_box(np.r_[aim - 0.05 * across, 0.03], [0.05, 0.05, 0.06], BLUE),
+        axis_box([0.6, 0.3, 0.04], [0.08, 0.08, 0.08], GREEN),
+    ]
+    cam2world = look_at([0.2, -1.6, 1.1], [0.8, -0.4, 0.1])
+    result = _observe(objects, np.r_[aim, 0.03], "right", cam2world, intrinsics, params, seed)
+    assert result.outcome is ObservationOutcome.AMBIGUOUS, result.outcome
+    assert result.target is None and result.histogram is None
+    assert result.selection.runner_up_probability > 0.3
+    # Either box alone on that ray would be picked.
+    alone = _observe(objects[::2], objects[0].centre_m, "right", cam2world, intrinsics, params, seed)
+    assert alone.outcome is ObservationOutcome.SUCCESS
+
+
+def test_pointing_where_no_object_is_seen_is_target_not_in_view(intrinsics, params):
+    objects = default_objects()
+    result = _observe(objects, np.array([0.0, 1.6, 0.0]), "left", observer_camera(1.2, -30.0), intrinsics, params)
+    assert result.outcome is ObservationOutcome.TARGET_NOT_IN_VIEW, result.outcome
+    assert result.detection.seen
+
+
+def test_stored_model_finds_its_object_among_others(intrinsics, params):
+    objects = default_objects()
+    first = _observe(objects, objects[0].centre_m, "right", observer_camera(1.2, -60.0), intrinsics, params)
+    second = _observe(objects, objects[1].centre_m, "left", observer_camera(1.3, 40.0), intrinsics, params, seed=3)
+    model = ObjectModel("car", first.histogram)
+    search = match_objects(second.objects, [model], params)
+    assert search.found
+    assert np.linalg.norm(search.target.centroid_m[:2] - objects[0].centre_m[:2]) < 0.08
+    other = ObjectModel("ball", rg_histogram(np.tile(np.array(YELLOW) / 255.0, (5, 1)), params.object_model.bins))
+    assert not match_objects(second.objects, [other], params).found

@@ -1,0 +1,63 @@
+"""Pointed-object selection: vMF over candidates, minimum probability, maximum angle."""
+
+from __future__ import annotations
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from agents.observer.perception.gesture import PointingRay
+from agents.observer.perception.selection import AmbiguityReason, SelectionParams, SelectionStatus, select_pointed
+
+RAY = PointingRay(origin_m=np.array([0.15, -0.2, 0.35]), direction=np.array([0.0, -1.0, -1.0]) / np.sqrt(2), shoulder_end_m=np.zeros(3))
+
+
+def _on_ray(distance_m: float, sideways_deg: float = 0.0) -> np.ndarray:
+    """A point ``distance_m`` along the ray, turned ``sideways_deg`` about the vertical."""
+    angle = np.deg2rad(sideways_deg)
+    turn = np.array([[np.cos(angle), -np.sin(angle), 0], [np.sin(angle), np.cos(angle), 0], [0, 0, 1]])
+    return RAY.origin_m + distance_m * (turn @ RAY.direction)
+
+
+def test_the_object_on_the_ray_is_selected_with_its_runner_up():
+    centroids = np.array([_on_ray(0.4, 25.0), _on_ray(0.45), _on_ray(0.3, -30.0)])
+    result = select_pointed(RAY, centroids, SelectionParams())
+    assert result.status is SelectionStatus.SELECTED and result.index == 1
+    assert result.probability > 0.9 and result.angle_rad < 1e-6
+    assert result.runner_up_index == 0
+    assert result.runner_up_probability == result.probabilities[0]
+
+
+def test_two_objects_on_nearly_the_same_ray_are_ambiguous():
+    centroids = np.array([_on_ray(0.35, 1.0), _on_ray(0.6, -1.5)])
+    result = select_pointed(RAY, centroids, SelectionParams())
+    assert result.status is SelectionStatus.AMBIGUOUS and result.reason is AmbiguityReason.LOW_PROBABILITY
+    assert 0.3 < result.probability < 0.6
+    assert {result.index, result.runner_up_index} == {0, 1}
+
+
+def test_a_lone_object_far_off_the_ray_is_not_a_pick():
+    result = select_pointed(RAY, np.array([_on_ray(0.5, 40.0)]), SelectionParams())
+    assert result.status is SelectionStatus.AMBIGUOUS and result.reason is AmbiguityReason.ANGLE_TOO_LARGE
+    assert result.probability == 1.0
+
+
+def test_no_candidates_is_not_a_pick():
+    result = select_pointed(RAY, np.zeros((0, 3)), SelectionParams())
+    assert not result.selected and result.reason is AmbiguityReason.NO_CANDIDATES and result.index is None
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    offsets=st.lists(st.tuples(st.floats(0.1, 1.5), st.floats(-80, 80)), min_size=1, max_size=8),
+    kappa=st.floats(1.0, 200.0),
+)
+def test_probabilities_form_a_distribution_ordered_by_angle(offsets, kappa):
+    centroids = np.array([_on_ray(d, a) for d, a in offsets])
+    result = select_pointed(RAY, centroids, SelectionParams(kappa=kappa))
+    assert np.isclose(result.probabilities.sum(), 1.0)
+    assert np.all(result.probabilities >= 0.0)
+    # The pick is the candidate nearest the ray (up to rounding among near-ties).
+    assert result.angle_rad == result.angles_rad[result.index]
+    assert result.angle_rad <= result.angles_rad.min() + 1e-6
+    assert result.probability == result.probabilities.max()
