@@ -3,7 +3,7 @@
 Two OS processes on loopback (this one and a peer spawned from it), Zenoh peer mode, one
 session each. Both paths do their work on an application thread, the way nodes must:
 - raw: zenoh-python's default FIFO channel, ``recv()`` on the app thread, bytes echoed back;
-- bus: Bus.subscribe inbox, decode to the pydantic model, build a reply, encode, publish.
+- bus: Bus.subscribe inbox, decode to the pydantic model, encode it again, publish.
 A third number, raw with the echo inside the Zenoh callback, shows the floor of the transport.
 Blocks of raw and bus round trips alternate so drift on a shared machine hits both alike.
 """
@@ -67,9 +67,8 @@ def run_peer(connect: str, root: str, stop: threading.Event) -> None:
         while not stop.is_set():
             seen = bus.wait_for_input(0.2, seen)
             for sample in bus_ping.drain():
-                ping = sample.decode("link")
-                reply = ping.model_copy(update={"header": ping.header.model_copy(update={"sender": PEER_ID})})
-                bus.publish(keys.bench("bus-pong"), reply)
+                # decoded and encoded again, as the raw path echoes its bytes
+                bus.publish(keys.bench("bus-pong"), sample.decode("link"))
             for sample in flood.drain():
                 message = sample.decode()
                 if isinstance(message, TickAck):

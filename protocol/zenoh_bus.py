@@ -105,6 +105,7 @@ class ZenohBus(Bus):
         inbox: Inbox[Received] = Inbox(capacity, self.doorbell)
 
         def on_sample(sample: zenoh.Sample) -> None:
+            # copied out here: zenoh's sample buffers are not ours to keep past the callback
             inbox.put(
                 Received(str(sample.key_expr), sample.payload.to_bytes(), _encoding_text(sample.encoding), wall_ns())
             )
