@@ -21,7 +21,9 @@ COMMAND_MODULES: tuple[str, ...] = (
     "world_sim.cli",
     "agents.planning.cli",
     "agents.gesturer.cli",
+    "agents.gesturer.node_cli",
     "agents.observer.cli",
+    "agents.observer.node_cli",
     "recordings.cli",
 )
 

@@ -128,6 +128,13 @@ class WorldNode:
         self._pick = {a: self.bus.serve(keys.pick(a)) for a in self.world.agent_ids}
         self._experimenter = self.bus.serve(keys.experimenter())
         self._opened = True
+        if self._started:
+            self._publish_first_tick()
+
+    def _publish_first_tick(self) -> None:
+        """Tick 0's positioning, truth and Clock. With ``wait_for`` they go out only once all
+        those agents are present, so every one of them has the same readings from tick 0 on:
+        a reading published before an agent subscribed would be seen by it on some runs only."""
         self._publish_ips()
         self._publish_truth()
         self._publish_clock()
@@ -170,6 +177,11 @@ class WorldNode:
         return False
 
     def handle_inputs(self) -> None:
+        # Reports first, wakes and commands after: an agent publishes its link messages and
+        # commands before its report (P-4.6), so everything that preceded a report taken here
+        # is in the inboxes drained below. Draining reports last would race: a report that
+        # arrived between the two drains would be taken without the wake that came before it.
+        reports = self._lockstep_sub.drain()
         for event in self._presence.drain():
             if event.agent_id is None:
                 continue
@@ -182,6 +194,8 @@ class WorldNode:
                 self.lockstep.disappeared(event.agent_id)
         if not self._started and self.settings.wait_for <= self._present:
             self._started = True
+            if self._opened:
+                self._publish_first_tick()
         for sample in self._link_sub.drain():
             receiver = self.keys.agent_of(sample.key)
             if receiver is not None:
@@ -192,7 +206,7 @@ class WorldNode:
                 self.lockstep.wake(agent)
         for sample in self._cmd_sub.drain():
             self._safely(self._on_command, sample)
-        for sample in self._lockstep_sub.drain():
+        for sample in reports:
             self._safely(self._on_lockstep, sample)
         for agent, server in self._camera.items():
             for request in server.drain():

@@ -7,6 +7,7 @@ import time
 import pytest
 
 from anchoring.processes import ManagedProcess, anchoring_command, start_router
+from protocol.bus import poll_until
 from protocol.bus_config import BusConfig
 from protocol.messages import Header, PleasePoint
 from protocol.zenoh_bus import ZenohBus
@@ -50,13 +51,18 @@ def router(tmp_path):
 
 def test_sigterm_writes_a_complete_valid_file_and_replay_matches(router, tmp_path):
     recorder, out = _start_recorder(tmp_path, router)
-    with ZenohBus(BusConfig(mode="client", connect=[router])) as bus:
+    with ZenohBus(BusConfig(mode="client", connect=[router])) as bus, \
+            ZenohBus(BusConfig(mode="client", connect=[router])) as listener:
         key = bus.keys.link("gesturer")
+        heard = listener.subscribe(key, capacity=1000)
         sent = [_message(seq) for seq in range(200)]
         _wait_for_recorder(bus)
         for message in sent:
             bus.publish(key, message)
         bus.publish_raw(key, b"garbage", None)
+        # Closing a session may drop what it has not flushed yet: wait until a second
+        # subscriber of the router has everything before closing the publisher.
+        assert poll_until(lambda: heard.inbox.received >= 201, 30.0)
     assert recorder.stop() == 0
     recording = read_recording(out)
     assert recording.complete and recording.error is None

@@ -1,0 +1,200 @@
+"""Detector model files: one small versioned ``.npz`` per object class.
+
+A class model is a mixture of viewpoint-specific deformable part models (the paper trains
+"a small number of DPM models from distinct viewpoints"). Each view has a root filter on a
+pyramid level, part filters on the level with cells of half the size, quadratic deformation
+costs per part (eq 2), a bias, and a bounding-box regressor. The class carries a calibrated
+score threshold and the object's height (localization needs it).
+
+The file holds the arrays plus one JSON metadata string with ``format_version``; reading a
+file of another version raises ``ModelVersionError`` telling what to do.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from agents.gesturer.perception.features import N_CHANNELS
+
+MODEL_FORMAT_VERSION = 1
+PART_SHAPE = (4, 4)
+"""All part filters are 4 x 4 cells at the part level, so one level's parts batch together."""
+PART_RADIUS = 2
+"""Parts move at most this many part-level cells from their anchor in each axis (one root cell)."""
+
+
+class ModelFileError(ValueError):
+    """A model file that cannot be read or is inconsistent; the message names the file."""
+
+
+class ModelVersionError(ModelFileError):
+    """A model file written by another format version of this code."""
+
+
+@dataclass(frozen=True)
+class PartFilter:
+    """``weights`` (4, 4, N_CHANNELS); ``anchor_rc`` is the part's top-left cell at the part
+    level relative to twice the root's top-left cell. Placing it ``d = (dy, dx)`` cells away
+    from the anchor costs ``quad_yx . d**2 + lin_yx . d`` (``quad_yx`` > 0)."""
+
+    weights: np.ndarray
+    anchor_rc: tuple[int, int]
+    quad_yx: tuple[float, float]
+    lin_yx: tuple[float, float]
+
+
+@dataclass(frozen=True)
+class ViewModel:
+    """One viewpoint: ``root`` (rows, cols, N_CHANNELS) filter, parts, bias and a box regressor.
+
+    ``box_regression`` (1 + 2 * n_parts, 4) maps [1, part-centre offsets / root size] to the
+    edges' offsets (x0, y0, x1, y1) / root size; all zeros means the root box is used as is.
+    """
+
+    root: np.ndarray
+    parts: tuple[PartFilter, ...]
+    bias: float
+    box_regression: np.ndarray
+
+    @property
+    def root_shape(self) -> tuple[int, int]:
+        return int(self.root.shape[0]), int(self.root.shape[1])
+
+
+@dataclass(frozen=True)
+class ClassModel:
+    """All views of one object class, with the search range and the calibrated threshold.
+
+    ``root_levels`` is the inclusive range of pyramid levels searched for roots at the training
+    image width ``train_width_px``; other widths shift it by log2(width / train_width_px).
+    """
+
+    symbol: str
+    views: tuple[ViewModel, ...]
+    threshold: float
+    height_m: float
+    root_levels: tuple[int, int]
+    train_width_px: int
+    base_cell_px: float = 2.0
+    phases: int = 2
+    info: dict = field(default_factory=dict)
+
+
+def save_model(model: ClassModel, path: str | Path) -> Path:
+    """Write ``model`` to ``path`` (a ``.npz``); returns the path written."""
+    path = Path(path)
+    arrays: dict[str, np.ndarray] = {}
+    views_meta = []
+    for v, view in enumerate(model.views):
+        arrays[f"v{v}_root"] = view.root.astype(np.float32)
+        arrays[f"v{v}_box_regression"] = view.box_regression.astype(np.float32)
+        for p, part in enumerate(view.parts):
+            arrays[f"v{v}_p{p}"] = part.weights.astype(np.float32)
+        views_meta.append(
+            {
+                "bias": float(view.bias),
+                "parts": [
+                    {"anchor_rc": list(part.anchor_rc), "quad_yx": list(part.quad_yx), "lin_yx": list(part.lin_yx)}
+                    for part in view.parts
+                ],
+            }
+        )
+    meta = {
+        "format_version": MODEL_FORMAT_VERSION,
+        "symbol": model.symbol,
+        "threshold": float(model.threshold),
+        "height_m": float(model.height_m),
+        "root_levels": list(model.root_levels),
+        "train_width_px": int(model.train_width_px),
+        "base_cell_px": float(model.base_cell_px),
+        "phases": int(model.phases),
+        "n_channels": N_CHANNELS,
+        "views": views_meta,
+        "info": model.info,
+    }
+    arrays["meta"] = np.frombuffer(json.dumps(meta).encode("utf-8"), dtype=np.uint8)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with path.open("wb") as handle:
+        np.savez_compressed(handle, **arrays)
+    return path
+
+
+def load_model(path: str | Path) -> ClassModel:
+    """Read a model file; ModelVersionError on another format version, ModelFileError otherwise."""
+    path = Path(path)
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            arrays = {key: data[key] for key in data.files}
+    except (OSError, ValueError) as error:
+        raise ModelFileError(f"{path}: not a readable detector model file ({error})") from None
+    if "meta" not in arrays:
+        raise ModelFileError(f"{path}: no metadata; not a detector model file")
+    try:
+        meta = json.loads(arrays["meta"].tobytes().decode("utf-8"))
+    except (UnicodeDecodeError, json.JSONDecodeError) as error:
+        raise ModelFileError(f"{path}: metadata is not JSON ({error})") from None
+    version = meta.get("format_version")
+    if version != MODEL_FORMAT_VERSION:
+        raise ModelVersionError(
+            f"{path}: detector model format version {version!r}, but this code reads version "
+            f"{MODEL_FORMAT_VERSION}; retrain with `anchoring train-detector --scenario S --out DIR`"
+        )
+    if meta.get("n_channels") != N_CHANNELS:
+        raise ModelFileError(f"{path}: {meta.get('n_channels')} feature channels, this code computes {N_CHANNELS}")
+    try:
+        views = []
+        for v, view_meta in enumerate(meta["views"]):
+            parts = tuple(
+                PartFilter(
+                    weights=arrays[f"v{v}_p{p}"],
+                    anchor_rc=(int(pm["anchor_rc"][0]), int(pm["anchor_rc"][1])),
+                    quad_yx=(float(pm["quad_yx"][0]), float(pm["quad_yx"][1])),
+                    lin_yx=(float(pm["lin_yx"][0]), float(pm["lin_yx"][1])),
+                )
+                for p, pm in enumerate(view_meta["parts"])
+            )
+            views.append(
+                ViewModel(
+                    root=arrays[f"v{v}_root"],
+                    parts=parts,
+                    bias=float(view_meta["bias"]),
+                    box_regression=arrays[f"v{v}_box_regression"],
+                )
+            )
+        return ClassModel(
+            symbol=str(meta["symbol"]),
+            views=tuple(views),
+            threshold=float(meta["threshold"]),
+            height_m=float(meta["height_m"]),
+            root_levels=(int(meta["root_levels"][0]), int(meta["root_levels"][1])),
+            train_width_px=int(meta["train_width_px"]),
+            base_cell_px=float(meta["base_cell_px"]),
+            phases=int(meta["phases"]),
+            info=dict(meta.get("info", {})),
+        )
+    except (KeyError, IndexError, TypeError, ValueError) as error:
+        raise ModelFileError(f"{path}: inconsistent model file ({error!r})") from None
+
+
+def load_models(directory: str | Path, symbols: list[str] | None = None) -> dict[str, ClassModel]:
+    """Load ``<symbol>.npz`` for each symbol (or every ``*.npz``) in ``directory``."""
+    directory = Path(directory)
+    paths = (
+        [directory / f"{symbol}.npz" for symbol in symbols]
+        if symbols is not None
+        else sorted(directory.glob("*.npz"))
+    )
+    missing = [str(path) for path in paths if not path.exists()]
+    if missing:
+        raise ModelFileError(f"no detector model file: {', '.join(missing)}")
+    models = [load_model(path) for path in paths]
+    return {model.symbol: model for model in models}
+
+
+def shipped_models_dir() -> Path:
+    """The directory of the models trained for the demo scenario (agents/gesturer/models)."""
+    return Path(__file__).resolve().parent.parent / "models"

@@ -1,0 +1,194 @@
+"""Where the observer drives: obstacle maps from its own cloud, the observation heading, and
+the approach pose for a pick. Pure (numpy and the Planning core); poses are world-frame
+(x_m, y_m, yaw_rad), lengths in metres.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from agents.observer.perception.frames import RgbdFrame
+from agents.observer.perception.segmentation import Cluster
+from agents.planning.grid import Disc, GridSpec, OccupancyGrid, build_occupancy
+from agents.planning.lattice import MotionParams, Pose, motion_field, wrap_angle_rad
+
+
+@dataclass(frozen=True)
+class DriveParams:
+    """The observer's geometry for driving and picking.
+
+    ``workspace_m``: (x_min, x_max, y_min, y_max) of the floor the robot may use (the demo
+    scenario's; the scenario is the world's, so the observer is told, not the file read).
+    ``footprint_radius_m``: the base's half diagonal (0.58 x 0.38 m). ``gesturer_radius_m``:
+    the GA's footprint, for its no-go buffer. ``pick_distance_m``: the band of centre-to-object
+    distances the approach aims at, inside the world's 0.2-0.75 m reach and outside the base's
+    front (0.29 m plus the object's half size). ``max_gesturer_offset_rad``: how far the
+    observation heading may turn from facing the GA (the calibration turned it at most 15 deg;
+    beyond about 25 deg the GA leaves the 57 deg field of view)."""
+
+    workspace_m: tuple[float, float, float, float] = (-2.0, 2.0, -2.0, 2.0)
+    resolution_m: float = 0.1
+    footprint_radius_m: float = 0.35
+    gesturer_radius_m: float = 0.15
+    safety_margin_m: float = 0.05
+    min_object_radius_m: float = 0.05
+    pick_distance_m: tuple[float, float] = (0.42, 0.70)
+    pick_reach_m: tuple[float, float] = (0.2, 0.75)
+    pick_half_angle_rad: float = math.radians(35.0)
+    max_gesturer_offset_rad: float = math.radians(15.0)
+    max_view_offset_rad: float = math.radians(22.0)
+    min_observation_distance_m: float = 0.85
+    blind_radius_m: float = 0.85
+    pointing_area_radius_m: float = 1.6
+
+
+def blind_zones(objects: Sequence[Disc], gesturer_pose: Pose, params: DriveParams) -> list[Disc]:
+    """No-go discs that keep the observer far enough from the objects the GA may point at.
+
+    The OA's camera looks down 15 deg only: it sees no floor within about 0.77 m of the camera
+    (0.22 m ahead of the base centre), so from closer an object is out of view and the
+    gesture's target cannot be found (docs/perception_observer.md, section 8). The
+    observation planner's FOV model is horizontal only, so the node adds these zones around
+    every object seen within ``pointing_area_radius_m`` of the GA and in its front half-plane
+    (the GA points forward). Hand-written: no library models a sensor's blind zone on a
+    planning grid."""
+    gx, gy, gyaw = gesturer_pose
+    return [Disc(d.x_m, d.y_m, params.blind_radius_m) for d in objects
+            if math.dist((d.x_m, d.y_m), (gx, gy)) <= params.pointing_area_radius_m
+            and (d.x_m - gx) * math.cos(gyaw) + (d.y_m - gy) * math.sin(gyaw) > 0.0]
+
+
+def seen_empty(frame: RgbdFrame, disc: Disc, min_range_m: float, max_range_m: float,
+               height_m: float = 0.04, beyond_m: float = 0.03, margin_px: int = 8) -> bool:
+    """Whether ``frame`` shows floor, not an object, where ``disc`` was remembered: the
+    point ``height_m`` above its centre projects inside the image (``margin_px`` in from the
+    border), within the depth range, and the depth there reaches ``beyond_m`` past that point
+    (the floor behind it), so neither the object nor anything in front of it is there. Hand-written free-space
+    carving for one point per obstacle; open3d's voxel carving needs a volume this does not."""
+    world2cam = np.linalg.inv(frame.cam2world)
+    point = world2cam @ np.array([disc.x_m, disc.y_m, height_m, 1.0])
+    z_m = float(point[2])
+    if not min_range_m <= z_m <= max_range_m:
+        return False
+    k = frame.intrinsics
+    u = k.fx_px * point[0] / z_m + k.cx_px
+    v = k.fy_px * point[1] / z_m + k.cy_px
+    if not (margin_px <= u < k.width_px - margin_px and margin_px <= v < k.height_px - margin_px):
+        return False
+    seen_m = float(frame.depth_m[int(v), int(u)])
+    return seen_m > 0.0 and seen_m >= z_m + beyond_m
+
+
+def cluster_disc(cluster: Cluster, min_radius_m: float) -> Disc:
+    """The cluster's floor footprint: centroid and the farthest point's horizontal distance."""
+    centre = cluster.centroid_m[:2]
+    radius = float(np.max(np.hypot(*(cluster.points_m[:, :2] - centre).T))) if cluster.point_count else 0.0
+    return Disc(float(centre[0]), float(centre[1]), max(radius, min_radius_m))
+
+
+def grid_spec(params: DriveParams) -> GridSpec:
+    """Cells where the robot's centre may go: the workspace shrunk by the footprint."""
+    x0, x1, y0, y1 = params.workspace_m
+    inset = params.footprint_radius_m
+    return GridSpec.from_bounds(x0 + inset, x1 - inset, y0 + inset, y1 - inset, params.resolution_m)
+
+
+def occupancy(objects: Sequence[Disc], gesturer_xy_m: tuple[float, float] | None, params: DriveParams,
+              extra_no_go: Sequence[Disc] = ()) -> OccupancyGrid:
+    """Objects grown by the footprint plus margin, and the GA's no-go buffer (both footprints
+    plus margin), as the Planning core's scenes do."""
+    no_go = list(extra_no_go)
+    if gesturer_xy_m is not None:
+        no_go.append(Disc(gesturer_xy_m[0], gesturer_xy_m[1],
+                          params.gesturer_radius_m + params.footprint_radius_m + params.safety_margin_m))
+    return build_occupancy(grid_spec(params), objects, params.footprint_radius_m + params.safety_margin_m, no_go)
+
+
+def free_start(grid: OccupancyGrid, start: Pose, radius_m: float = 0.25) -> OccupancyGrid:
+    """The grid with the cells within ``radius_m`` of the start freed: the robot stands there,
+    so it is not inside an obstacle (a noisy cloud or pose, or an object met in the blind zone,
+    can put the start inside an inflated disc) and must be able to leave."""
+    x_m, y_m = grid.spec.cell_centers_m()
+    near = np.hypot(x_m - start[0], y_m - start[1]) <= max(radius_m, grid.spec.resolution_m)
+    return OccupancyGrid(grid.spec, grid.occupied & ~near)
+
+
+def observation_yaw(observer_xy_m: tuple[float, float], gesturer_xy_m: tuple[float, float], beta_rad: float,
+                    max_offset_rad: float) -> float:
+    """The planner's beta, turned back towards the GA so that it stays in view."""
+    towards = math.atan2(gesturer_xy_m[1] - observer_xy_m[1], gesturer_xy_m[0] - observer_xy_m[0])
+    offset = float(wrap_angle_rad(beta_rad - towards))
+    return float(wrap_angle_rad(towards + max(-max_offset_rad, min(max_offset_rad, offset))))
+
+
+def observation_no_go(gesturer_xy_m: tuple[float, float], params: DriveParams) -> Disc:
+    """Closer than this to the GA the gesture is hardly ever seen: the GA is then nearer than
+    the Kinect's 0.4 m minimum range or only partly in view (calibration, d <= 0.5 m: 0 of all
+    trials; docs/perception_observer.md), and the arm is seen foreshortened."""
+    return Disc(gesturer_xy_m[0], gesturer_xy_m[1], params.min_observation_distance_m)
+
+
+def cells_keeping_gesturer_in_view(x_m: np.ndarray, y_m: np.ndarray, beta_rad: np.ndarray,
+                                   gesturer_xy_m: tuple[float, float], max_offset_rad: float) -> np.ndarray:
+    """(ny, nx) bool: cells whose best heading beta (the FOV-overlap table's) is within
+    ``max_offset_rad`` of facing the GA. Elsewhere the GA's sector and the GA itself do not
+    fit into the 57 deg field of view together, and a gesture nobody sees points at nothing."""
+    towards = np.arctan2(gesturer_xy_m[1] - y_m, gesturer_xy_m[0] - x_m)
+    return np.abs(wrap_angle_rad(beta_rad - towards)) <= max_offset_rad
+
+
+def waypoints(path: Sequence[Pose], min_step_m: float = 0.02) -> list[tuple[float, float]]:
+    """The path's positions for FollowPath: without the first pose (the start cell's centre,
+    a detour of up to half a cell from where the robot really stands) and without repeats
+    (the lattice's turns in place; the world turns towards each waypoint by itself)."""
+    points: list[tuple[float, float]] = []
+    last = (path[0][0], path[0][1]) if path else None
+    for x, y, _ in path[1:]:
+        if math.dist(last, (x, y)) > min_step_m:
+            points.append((float(x), float(y)))
+            last = (x, y)
+    return points
+
+
+@dataclass(frozen=True)
+class Approach:
+    """A drive to a pose facing the object: ``path`` of poses, the goal, its time (s)."""
+
+    path: list[Pose]
+    goal: Pose
+    t_motion_s: float
+
+
+def pick_approach(grid: OccupancyGrid, start: Pose, target_xy_m: tuple[float, float], params: DriveParams,
+                  motion: MotionParams, others: Sequence[Disc] = ()) -> Approach | None:
+    """The quickest reachable pose at a pick distance from the target, facing it, from which
+    none of the ``others`` (known objects) would be picked instead: the world picks the
+    nearest object in reach and within the half angle (with 5 cm and 5 deg to spare here).
+    None if there is no such pose."""
+    spec = grid.spec
+    x_m, y_m = spec.cell_centers_m()
+    distance = np.hypot(x_m - target_xy_m[0], y_m - target_xy_m[1])
+    lo, hi = params.pick_distance_m
+    band = (distance >= lo) & (distance <= hi) & grid.free
+    facing = np.arctan2(target_xy_m[1] - y_m, target_xy_m[0] - x_m)
+    for other in others:
+        d_other = np.hypot(x_m - other.x_m, y_m - other.y_m)
+        bearing = np.arctan2(other.y_m - y_m, other.x_m - x_m)
+        in_cone = np.abs(wrap_angle_rad(bearing - facing)) <= params.pick_half_angle_rad + math.radians(5.0)
+        in_reach = (d_other >= params.pick_reach_m[0] - 0.05) & (d_other <= params.pick_reach_m[1] + 0.05)
+        band &= ~(in_cone & in_reach & (d_other <= distance + 0.05))
+    if not band.any():
+        return None
+    field = motion_field(free_start(grid, start), start, motion)
+    t_motion, t_turn, heading = field.best_arrival(facing)
+    cost = np.where(band, t_motion + t_turn, np.inf)
+    iy, ix = np.unravel_index(int(np.argmin(cost)), cost.shape)
+    if not np.isfinite(cost[iy, ix]):
+        return None
+    yaw = float(facing[iy, ix])
+    path = field.path_to(int(iy), int(ix), int(heading[iy, ix]), yaw)
+    return Approach(path, (float(x_m[iy, ix]), float(y_m[iy, ix]), yaw), float(cost[iy, ix]))

@@ -1,0 +1,121 @@
+"""The observer's side of the world's services: camera, motion, pick and positioning.
+
+A thin shell over the bus: it turns wire messages into the perception's and planner's types
+(RgbdFrame, PlanarPose) and back, and nothing else. Requests block the node's thread; that is
+what lockstep wants (P-4.8): the tick is not acknowledged while a reply is awaited, so
+simulation time stands still meanwhile. Never reads truth (P-1.6).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from agents.observer.perception.frames import PinholeIntrinsics, RgbdFrame
+from agents.observer.perception.segmentation import PlanarPose
+from agents.runtime.shell import AgentShell
+from protocol.codec import DecodeError
+from protocol.messages import CameraFrame, CameraRequest, FollowPath, PickRequest, PickResult, PositioningPose
+from protocol.messages.geometry import Point2D
+from world_sim.camera import decode_depth_png_mm, decode_rgb_png
+
+
+class WorldLinkError(RuntimeError):
+    """A world service did not answer as the protocol says; the message says which and why."""
+
+
+def frame_from_message(message: CameraFrame, stamp_ns: int) -> RgbdFrame:
+    """Decode a CameraFrame (RGB PNG, 16-bit depth PNG in ``depth_unit_m``) to an RgbdFrame."""
+    if message.depth is None:
+        raise WorldLinkError("camera frame without depth: the observer needs an RGB-D camera")
+    rgb = decode_rgb_png(message.rgb.data)
+    depth_m = decode_depth_png_mm(message.depth.data)  # metres, assuming millimetre units
+    if message.depth_unit_m != 0.001:
+        depth_m = depth_m * np.float32(message.depth_unit_m / 0.001)
+    calibration = message.calibration
+    k = np.asarray(calibration.K, dtype=float).reshape(3, 3)
+    intrinsics = PinholeIntrinsics(calibration.width, calibration.height, k[0, 0], k[1, 1], k[0, 2], k[1, 2])
+    pose = message.cam2world
+    cam2world = np.eye(4)
+    q = pose.orientation
+    cam2world[:3, :3] = Rotation.from_quat([q.x, q.y, q.z, q.w]).as_matrix()
+    cam2world[:3, 3] = [pose.position.x, pose.position.y, pose.position.z]
+    return RgbdFrame.from_arrays(rgb, depth_m, intrinsics, cam2world, stamp_ns)
+
+
+@dataclass
+class WorldLink:
+    """Camera, motion and pick of robot ``shell.agent_id``, and the positioning poses of the
+    robots it cares about (latest-wins inboxes: only the newest pose matters)."""
+
+    shell: AgentShell
+    tracked_ids: tuple[str, ...]
+    request_timeout_s: float = 30.0
+    poses: dict[str, PlanarPose] = field(default_factory=dict)
+    command_id: int = 0
+
+    def open(self) -> None:
+        bus = self.shell.bus
+        self._ips = {agent: bus.subscribe(bus.keys.ips(agent), capacity=1) for agent in self.tracked_ids}
+
+    def close(self) -> None:
+        for subscription in self._ips.values():
+            subscription.close()
+
+    def update_poses(self) -> None:
+        for agent, subscription in self._ips.items():
+            for sample in subscription.drain():
+                try:
+                    message = sample.decode("ips")
+                except DecodeError:
+                    self.shell.counters["bad_input.ips"] += 1
+                    continue
+                if isinstance(message, PositioningPose) and message.agent_id == agent:
+                    self.poses[agent] = PlanarPose(message.pose.x_m, message.pose.y_m, message.pose.yaw_rad)
+
+    def pose_of(self, agent_id: str) -> PlanarPose | None:
+        """The latest positioning pose of ``agent_id`` (None before the first one)."""
+        self.update_poses()
+        return self.poses.get(agent_id)
+
+    def capture(self) -> RgbdFrame:
+        """One RGB-D frame of the own camera, rendered at the current tick (P-4.8)."""
+        keys = self.shell.bus.keys
+        replies = self.shell.bus.request(keys.camera(self.shell.agent_id),
+                                         CameraRequest(header=self.shell.header(), include_depth=True),
+                                         self.request_timeout_s)
+        frames = [r.message for r in replies if isinstance(r.message, CameraFrame)]
+        if not frames:
+            problems = "; ".join(str(r.error or r.message) for r in replies) or "no reply"
+            raise WorldLinkError(f"camera request failed: {problems}")
+        self.shell.counters["camera_frames"] += 1
+        return frame_from_message(frames[0], self.shell.now_ns)
+
+    def follow_path(self, waypoints_xy_m: list[tuple[float, float]], final_yaw_rad: float | None,
+                    linear_speed_m_s: float, angular_speed_rad_s: float) -> int:
+        """Send a FollowPath (pre-empting any running one); returns its command id."""
+        self.command_id += 1
+        self.shell.publish(self.shell.bus.keys.cmd_path(self.shell.agent_id), FollowPath(
+            header=self.shell.header(), command_id=self.command_id,
+            waypoints=[Point2D(x_m=float(x), y_m=float(y)) for x, y in waypoints_xy_m],
+            final_yaw_rad=None if final_yaw_rad is None else float(final_yaw_rad),
+            linear_speed_m_s=linear_speed_m_s, angular_speed_rad_s=angular_speed_rad_s))
+        return self.command_id
+
+    def stop(self, linear_speed_m_s: float, angular_speed_rad_s: float) -> int:
+        """Pre-empt the running path with an empty one: the robot stays where it is."""
+        return self.follow_path([], None, linear_speed_m_s, angular_speed_rad_s)
+
+    def pick(self) -> PickResult:
+        """Ask the world to pick the object in reach; a ProtocolError reply becomes a failed result."""
+        self.command_id += 1
+        request = PickRequest(header=self.shell.header(), command_id=self.command_id)
+        replies = self.shell.bus.request(self.shell.bus.keys.pick(self.shell.agent_id), request, self.request_timeout_s)
+        for reply in replies:
+            if isinstance(reply.message, PickResult):
+                return reply.message
+        problems = "; ".join(str(r.error or r.message) for r in replies) or "no reply"
+        return PickResult(header=request.header, command_id=self.command_id, success=False,
+                          reason=f"pick request failed: {problems}"[:500])

@@ -1,0 +1,277 @@
+"""One anchoring session end to end: every process on loopback, the scenario's tasks, a summary.
+
+Starts a Zenoh router, the recorder, the world, the gesturer and the observer as separate OS
+processes; plays the operator (sends the scenario's tasks to the observer one after another,
+asks the world's experimenter to shuffle between them); shows progress from the dialogue as it
+happens; judges from ground truth whether the right object was picked; then stops every
+process (recorder last, so the file holds everything) and reports. Any process that dies on
+its own makes the session fail.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable
+
+from anchoring.processes import ManagedProcess, anchoring_command, start_router
+
+TASK_WALL_TIMEOUT_S = 600.0
+STARTUP_WALL_TIMEOUT_S = 120.0
+TRUTH_WAIT_S = 10.0
+OPERATOR_ID = "operator"
+
+
+@dataclass
+class SessionConfig:
+    scenario_path: Path
+    rate: str = "max"
+    out_dir: Path = Path("out/demo")
+    gesturer_args: list[str] = field(default_factory=list)
+    observer_args: list[str] = field(default_factory=list)
+
+
+@dataclass
+class TaskOutcome:
+    symbol: str
+    success: bool
+    used_gesture: bool
+    attempts: int
+    rounds: int
+    sim_time_s: float
+    picked_correct: bool | None
+    picked_symbol: str | None
+    reason: str = ""
+
+
+def _describe(message) -> str:
+    """A short human line for a dialogue message."""
+    fields = message.model_dump(exclude={"header", "kind"})
+    inner = ", ".join(f"{k}={v}" for k, v in fields.items() if v not in (None, "", [], {}))
+    return f"{message.header.sender} {message.kind}({inner})"
+
+
+class SessionRunner:
+    """Owns the processes of one session; ``run`` returns the summary dict."""
+
+    def __init__(self, config: SessionConfig, say: Callable[[str], None]) -> None:
+        from world_sim.scenario import load_scenario
+
+        self.config = config
+        self.say = say
+        self.scenario = load_scenario(config.scenario_path)
+        self.processes: list[ManagedProcess] = []
+        stamp = time.strftime("%Y%m%d-%H%M%S")
+        self.mcap_path = config.out_dir / f"{self.scenario.name}-{stamp}.mcap"
+
+    # -- processes -------------------------------------------------------------------------------
+    def _start(self, name: str, *args: str) -> ManagedProcess:
+        process = ManagedProcess(name, anchoring_command(*args), self.config.out_dir / f"{name}.log")
+        self.processes.append(process)
+        return process
+
+    def _crashed(self) -> list[str]:
+        return [f"{p.name} exited with {p.popen.returncode}" for p in self.processes if not p.alive()]
+
+    def _stop_all(self) -> dict[str, int]:
+        codes = {}
+        order = ["observer", "gesturer", "world", "recorder", "router"]
+        for name in order:
+            for process in self.processes:
+                if process.name == name:
+                    codes[name] = process.stop()
+        return codes
+
+    # -- the session -----------------------------------------------------------------------------
+    def run(self) -> dict:
+        from protocol.bus_config import BusConfig
+        from protocol.zenoh_bus import ZenohBus
+
+        scenario = self.scenario
+        gid, oid = scenario.gesturer.agent_id, scenario.observer.agent_id
+        self.config.out_dir.mkdir(parents=True, exist_ok=True)
+        started = time.monotonic()
+        router, endpoint = start_router(self.config.out_dir)
+        self.processes.append(router)
+        outcomes: list[TaskOutcome] = []
+        sim_time_s = 0.0
+        error: str | None = None
+        operator: _Operator | None = None
+        try:
+            recorder = self._start("recorder", "record", "--out", str(self.mcap_path),
+                                   "--scenario", str(self.config.scenario_path), "--connect", endpoint)
+            recorder.wait_for_output("recorder ready", STARTUP_WALL_TIMEOUT_S)
+            self._start("world", "world", "--scenario", str(self.config.scenario_path), "--rate", self.config.rate,
+                        "--wait-for", f"{gid},{oid},{OPERATOR_ID}", "--connect", endpoint)
+            self._start("gesturer", "gesturer", "--scenario", str(self.config.scenario_path), "--connect", endpoint,
+                        *self.config.gesturer_args)
+            self._start("observer", "observer", "--connect", endpoint, *self.config.observer_args)
+            with ZenohBus(BusConfig(mode="client", connect=[endpoint])) as bus:
+                operator = _Operator(bus, self.say, self._crashed)
+                operator.wait_for_agents([gid, oid], STARTUP_WALL_TIMEOUT_S)
+                self.say(f"all processes up (router, recorder, world, {gid}, {oid}); running {len(scenario.tasks)} tasks")
+                for index, task in enumerate(scenario.tasks):
+                    if task.action == "shuffle":
+                        operator.shuffle(scenario.seed + task.seed_offset)
+                        continue
+                    outcome = operator.run_task(oid, f"task-{index}", task.symbol, TASK_WALL_TIMEOUT_S)
+                    outcomes.append(outcome)
+                    if not outcome.success:
+                        break
+                operator.pump()
+                operator.close()
+        except Exception as failure:  # noqa: BLE001 - reported in the summary; processes are stopped below
+            error = f"{type(failure).__name__}: {failure}"
+            self.say(f"session failed: {error}")
+        finally:
+            if operator is not None:
+                sim_time_s = operator.sim_time_ns / 1e9
+            crashed_before_stop = self._crashed()
+            codes = self._stop_all()
+        unclean = {name: code for name, code in codes.items() if code != 0}
+        success = bool(outcomes) and all(o.success and o.picked_correct for o in outcomes) \
+            and len(outcomes) == sum(t.action == "pick_up" for t in scenario.tasks) \
+            and not crashed_before_stop and not unclean and error is None
+        return {
+            "success": success,
+            "scenario": str(self.config.scenario_path),
+            "wall_time_s": round(time.monotonic() - started, 2),
+            "sim_time_s": round(sim_time_s, 3),
+            "mcap": str(self.mcap_path),
+            "tasks": [o.__dict__ for o in outcomes],
+            "crashed": crashed_before_stop,
+            "exit_codes": codes,
+            "logs": str(self.config.out_dir),
+            "error": error,
+        }
+
+
+class _Operator:
+    """The session's operator on the bus: tasks to the observer, shuffles, progress, truth.
+
+    It is a lockstep participant (P-4.3): the world waits for it from tick 0, and it acts
+    (sends a task, asks for a shuffle) only at a tick it has not yet acknowledged, so every
+    task starts at the same simulation time on every run and machine.
+    """
+
+    def __init__(self, bus, say: Callable[[str], None], crashed: Callable[[], list[str]]) -> None:
+        from agents.runtime.shell import AgentShell
+
+        self.bus = bus
+        self.say = say
+        self.crashed = crashed
+        keys = bus.keys
+        self.shell = AgentShell(bus, OPERATOR_ID, "operator", wake_keys={"tasks": keys.task(OPERATOR_ID)})
+        self.link = bus.subscribe(keys.link_all(), capacity=10_000)
+        self.results = bus.subscribe(keys.tasks_all(), capacity=1000)
+        self.truth = bus.subscribe(keys.truth_events(), capacity=1000)
+        self.presence = bus.watch_presence(keys.presence_all())
+        self.shell.open()
+
+    @property
+    def sim_time_ns(self) -> int:
+        return self.shell.now_ns
+
+    def close(self) -> None:
+        self.shell.close()
+
+    def pump(self) -> None:
+        """Progress lines; fail fast when a process has died."""
+        self.shell.take("tasks")
+        for sample in self.link.drain():
+            try:
+                message = sample.decode("link")
+            except Exception:  # noqa: BLE001 - progress display only; the recorder keeps the bytes
+                continue
+            self.say(f"[{message.header.stamp_ns / 1e9:8.2f} s] {_describe(message)}")
+        dead = self.crashed()
+        if dead:
+            raise RuntimeError("process died: " + "; ".join(dead))
+
+    def next_tick(self, deadline: float, waiting_for: str) -> None:
+        """Acknowledge the current tick (if any) and wait for the next Clock."""
+        self.shell.ack()
+        while True:
+            seen = self.bus.doorbell.rings
+            if self.shell.update_clock():
+                return
+            self.pump()
+            if time.monotonic() > deadline:
+                raise TimeoutError(f"no clock tick while waiting for {waiting_for}")
+            self.bus.wait_for_input(0.1, seen)
+
+    def wait_for_agents(self, agent_ids: list[str], timeout_s: float) -> None:
+        """Until every agent's token is present and the world's first tick has come."""
+        present: set[str] = set()
+        deadline = time.monotonic() + timeout_s
+        while not set(agent_ids) <= present:
+            if time.monotonic() > deadline:
+                raise TimeoutError(f"agents not up: {sorted(set(agent_ids) - present)}")
+            event = self.presence.get(timeout_s=0.1)
+            if event is not None and event.alive and event.agent_id:
+                present.add(event.agent_id)
+            self.pump()
+        if self.shell.tick < 0:
+            self.next_tick(deadline, "the world's first tick")
+
+    def shuffle(self, seed: int) -> None:
+        """The experimenter moves the objects, answered at this (unacknowledged) tick (P-4.8)."""
+        from protocol.messages import ExperimenterResult, ShuffleObjects
+
+        self.pump()
+        replies = self.bus.request(self.bus.keys.experimenter(), ShuffleObjects(header=self.shell.header(), seed=seed), 60.0)
+        result = next((r.message for r in replies if isinstance(r.message, ExperimenterResult)), None)
+        if result is None or not result.ok:
+            raise RuntimeError(f"shuffle failed: {result.reason if result else replies}")
+        self.say(f"experimenter shuffled the objects (seed {seed})")
+
+    def run_task(self, observer_id: str, task_id: str, symbol: str, timeout_s: float) -> TaskOutcome:
+        from protocol.messages import TaskRequest, TaskResult, TruthEvent
+
+        self.pump()
+        for _ in self.truth.drain():
+            pass
+        self.shell.publish(self.bus.keys.task(observer_id),
+                           TaskRequest(header=self.shell.header(), task_id=task_id, action="pick_up", symbol=symbol))
+        self.say(f"task {task_id}: {observer_id}, pick up {symbol!r}")
+        deadline = time.monotonic() + timeout_s
+        result = None
+        picked: str | None = None
+        while result is None:
+            self.next_tick(deadline, f"the result of {task_id}")
+            for sample in self.results.drain():
+                if sample.key != self.bus.keys.task_result(observer_id):
+                    continue
+                message = sample.decode("tasks")
+                if isinstance(message, TaskResult) and message.task_id == task_id:
+                    result = message
+        success = result.outcome == "succeeded"
+        # The world's truth event and the observer's result travel on different keys from
+        # different processes, so the result may overtake the event: wait for it a little,
+        # without acknowledging the tick, so no simulation time passes meanwhile.
+        truth_deadline = time.monotonic() + (TRUTH_WAIT_S if success else 0.0)
+        while True:
+            sample = self.truth.get(timeout_s=0.05)
+            if sample is not None:
+                event = sample.decode("truth")
+                if isinstance(event, TruthEvent) and event.event == "pick" and event.agent_id == observer_id:
+                    picked = event.symbol
+            elif picked is not None or time.monotonic() > truth_deadline:
+                break
+        correct = (picked == symbol) if success else None
+        self.say(f"task {task_id}: {result.outcome}, gesture {'used' if result.used_gesture else 'not used'}, "
+                 f"{result.attempts} attempts, {result.rounds} rounds, {result.sim_time_s:.1f} s sim; "
+                 f"picked {picked!r} ({'right' if correct else 'WRONG' if correct is False else 'n/a'} object, from truth)")
+        return TaskOutcome(symbol=symbol, success=success, used_gesture=result.used_gesture, attempts=result.attempts,
+                           rounds=result.rounds, sim_time_s=result.sim_time_s, picked_correct=correct,
+                           picked_symbol=picked, reason=result.reason)
+
+
+def write_summary(summary: dict, path: Path | None) -> str:
+    text = json.dumps(summary, indent=2)
+    if path is not None:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(text + "\n", encoding="utf-8")
+    return text

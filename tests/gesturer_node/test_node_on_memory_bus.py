@@ -1,0 +1,140 @@
+"""The gesturer node with the world node on one MemoryBus (threads), a scripted observer.
+
+Invariants over everything the gesturer published (P-2.2 seq, simulation stamps, lockstep
+reports), the same run twice gives the same messages, and a peer lost mid-gesture leaves
+the GA idle with its arm back at rest (checked from truth).
+"""
+
+from __future__ import annotations
+
+import threading
+from pathlib import Path
+
+import pytest
+
+from agents.gesturer.node import GesturerNode
+from agents.gesturer.perception.model import load_models
+from agents.gesturer.policy_types import Phase
+from agents.gesturer.scripted_observer import ScriptedObserver
+from agents.gesturer.settings import load_settings
+from protocol.codec import decode
+from protocol.messages import ConversationEnd, IdleUntil, Message, ObservationResult, PleasePoint, ShowRequest, TickAck
+from tests.world_sim.world_sim_helpers import NodeThread
+from world_sim.kinematics import default_gesturer_body
+from world_sim.node import NodeSettings
+from world_sim.scenario import load_scenario
+
+DEMO = Path(__file__).resolve().parents[2] / "scenarios" / "demo.yaml"
+
+
+class Run:
+    """World + gesturer threads on one network, an observer, and a tap on every key."""
+
+    def __init__(self) -> None:
+        scenario = load_scenario(DEMO)
+        self.world = NodeThread(scenario, NodeSettings(wait_for=frozenset({"gesturer", "observer"}))).start()
+        settings = load_settings()
+        models = load_models(settings.model_dir)
+        tap_bus = self.world.client()
+        self.tap = tap_bus.subscribe(tap_bus.keys.everything(), capacity=1_000_000)
+        self.node = GesturerNode(self.world.client(), settings.policy_config(frozenset(models)), models,
+                                 settings.scene_params((-2.0, 2.0, -2.0, 2.0)))
+        self.node.open()
+        self.stop = threading.Event()
+        self.thread = threading.Thread(target=self.node.run, args=(self.stop,), daemon=True)
+        self.thread.start()
+        self.observer = ScriptedObserver(self.world.client()).open()
+
+    def close(self) -> None:
+        self.stop.set()
+        self.thread.join(20.0)
+        assert not self.thread.is_alive()
+        self.node.close()
+        try:
+            self.observer.close()
+        except Exception:  # noqa: BLE001 - already closed by a test
+            pass
+        self.world.stop()
+
+    def gesturer_messages(self) -> list[tuple[str, Message]]:
+        out = []
+        for sample in self.tap.drain():
+            message = decode(sample.payload, sample.encoding)
+            if isinstance(message, Message) and message.header.sender == "gesturer":
+                out.append((sample.key, message))
+        return out
+
+
+@pytest.fixture
+def run():
+    started = Run()
+    yield started
+    started.close()
+
+
+def _show_and_point(observer: ScriptedObserver, cid: str, symbol: str = "car") -> None:
+    observer.send(ShowRequest, cid, symbol=symbol)
+    assert observer.wait_message("ShowReply", 60.0).accepted
+    observer.wait_message("ReadyToPoint", 60.0)
+    observer.send(PleasePoint, cid, round=1, attempt=1)
+    observer.wait_message("GestureStart", 60.0)
+
+
+def _conversation(run: Run) -> list[tuple[str, str, int]]:
+    observer, cid = run.observer, "observer-1"
+    _show_and_point(observer, cid)
+    observer.wait_message("PointingDone", 60.0)
+    observer.send(ObservationResult, cid, round=1, attempt=1, success=True)
+    observer.send(ConversationEnd, cid, symbol="car", outcome="anchored")
+    observer.wait_for(lambda: not run.node.busy and run.node.state.retract_id is None, 60.0, "idle")
+    messages = run.gesturer_messages()
+    seqs = [m.header.seq for _, m in messages]
+    # P-2.2: one counter for everything it sends; camera requests and info replies use it too
+    assert seqs[0] == 0 and all(a < b for a, b in zip(seqs, seqs[1:])), seqs
+    stamps = [m.header.stamp_ns for _, m in messages]
+    assert stamps == sorted(stamps), "stamps are simulation time and never go back"
+    reports = [m for _, m in messages if isinstance(m, (TickAck, IdleUntil))]
+    assert reports and all(r.wake_seen <= s.wake_seen for r, s in zip(reports, reports[1:]))
+    assert all(r.tick <= s.tick for r, s in zip(reports, reports[1:]))
+    kinds = [m.kind for key, m in messages if key.endswith("/link/observer")]
+    assert kinds == ["ShowReply", "ReadyToPoint", "GestureStart", "PointingDone"], kinds
+    return [(key, m.kind, m.header.stamp_ns) for key, m in messages if not isinstance(m, (TickAck, IdleUntil))]
+
+
+def test_happy_path_invariants_and_same_run_twice():
+    first = Run()
+    try:
+        trace_a = _conversation(first)
+    finally:
+        first.close()
+    second = Run()
+    try:
+        trace_b = _conversation(second)
+    finally:
+        second.close()
+    assert trace_a == trace_b, "the same scenario gives the same messages at the same simulation times"
+
+
+def test_peer_lost_mid_gesture_retracts_and_idles(run):
+    observer = run.observer
+    _show_and_point(observer, "observer-2")
+    observer.wait_for(lambda: run.node.state.phase is Phase.HOLDING, 60.0, "the arm held at the target")
+    observer.close()  # the observer's token disappears (P-3.2, P-5.13)
+    tap = run.world.client()
+    truth_sub = tap.subscribe(tap.keys.truth_state(), capacity=10_000)
+    rest = {name: value for side in ("left", "right")
+            for name, value in zip(default_gesturer_body().arm(side).joint_names, default_gesturer_body().arm(side).rest_joints_rad)}
+
+    def at_rest() -> bool:
+        for sample in truth_sub.drain():
+            truth = sample.decode("truth")
+            joints = dict(zip(truth.joint_names, truth.joint_positions_rad))
+            if not run.node.busy and all(abs(joints[n] - v) < 1e-6 for n, v in rest.items()):
+                return True
+        return False
+
+    from protocol.bus import poll_until
+
+    assert poll_until(at_rest, 60.0), "arm not back at rest after the peer was lost"
+    sent = [m.kind for key, m in run.gesturer_messages() if key.endswith("/link/observer")]
+    assert "ConversationEnd" not in sent, "nothing is sent to a lost peer"

@@ -1,0 +1,146 @@
+"""In-process harness: the world on a MemoryBus thread, the observer node and a scripted
+gesturer on threads of their own, and an operator that sends tasks and reads truth."""
+
+from __future__ import annotations
+
+import threading
+import time
+from dataclasses import dataclass, field
+from functools import lru_cache
+from pathlib import Path
+
+from agents.observer.anchor_store import AnchorStore
+from agents.observer.executor import Resources, load_resources
+from agents.observer.node import ObserverNode
+from agents.observer.settings import load_settings
+from protocol.messages import Header, TaskRequest, TaskResult, TruthState
+from tests.world_sim.world_sim_helpers import NodeThread
+from world_sim.node import NodeSettings
+from world_sim.scenario import load_scenario
+
+from .scripted_gesturer import ScriptedGesturer
+
+ROOT = Path(__file__).resolve().parents[2]
+DEMO = ROOT / "scenarios" / "demo.yaml"
+# A pointing pose from which the car and the duck are about 20 deg apart (from the GA's start
+# they lie on one ray); the GA faces the car.
+POINTING_POSE = (-0.65, 0.27, -0.39)
+
+
+@lru_cache(maxsize=1)
+def resources() -> Resources:
+    """Loaded once per test session: the GP takes seconds."""
+    return load_resources(ROOT / "agents" / "observer" / "models")
+
+
+def car_xyz(scenario) -> tuple[float, float, float]:
+    car = next(o for o in scenario.objects if o.symbol == "car")
+    return (car.pose.x_m, car.pose.y_m, car.size_m[2] / 2)
+
+
+class Runner:
+    """Runs ``target(stop)`` on a daemon thread; ``stop()`` joins it and re-raises its error."""
+
+    def __init__(self, target, name: str) -> None:
+        self._stop = threading.Event()
+        self._error: BaseException | None = None
+        self._target = target
+        self._thread = threading.Thread(target=self._run, name=name, daemon=True)
+        self._thread.start()
+
+    def _run(self) -> None:
+        try:
+            self._target(self._stop)
+        except BaseException as error:  # surfaced by stop()
+            self._error = error
+
+    def stop(self) -> None:
+        self._stop.set()
+        self._thread.join(20.0)
+        assert not self._thread.is_alive(), f"{self._thread.name} did not stop"
+        if self._error is not None:
+            raise self._error
+
+
+@dataclass
+class Session:
+    """World + observer (+ gesturer when asked) on one MemoryNetwork."""
+
+    store_path: Path
+    with_gesturer: bool = True
+    runners: list[Runner] = field(default_factory=list)
+
+    def __enter__(self) -> Session:
+        self.scenario = load_scenario(DEMO)
+        # The first tick waits for the operator too: it appears only after sending its first
+        # task, so the whole session (task included) runs in lockstep from tick 0.
+        waits = frozenset({"observer", "operator"} | ({"gesturer"} if self.with_gesturer else set()))
+        self.world = NodeThread(self.scenario, NodeSettings(rate=None, wait_for=waits), seed=self.scenario.seed).start()
+        self.operator_token = None
+        self.operator = self.world.client()
+        self.results = self.operator.subscribe(self.operator.keys.task_result("observer"), capacity=64)
+        self.truth = self.operator.subscribe(self.operator.keys.truth_state(), capacity=1)
+        if self.with_gesturer:
+            self.gesturer = ScriptedGesturer(self.world.client(), POINTING_POSE, car_xyz(self.scenario))
+            self.runners.append(Runner(self.gesturer.run, "gesturer"))
+        self.start_observer()
+        return self
+
+    def start_observer(self) -> None:
+        settings = load_settings(None, {}, {"store_path": self.store_path})
+        self.store = AnchorStore.open(self.store_path, "observer")
+        self.node = ObserverNode(self.world.client(), settings, self.store, resources())
+        self.node.open()
+
+        def run(stop: threading.Event) -> None:
+            try:
+                self.node.run(stop, poll_s=0.02)
+            finally:
+                self.node.close()
+
+        self.observer_runner = Runner(run, "observer")
+
+    def stop_observer(self) -> None:
+        self.observer_runner.stop()
+
+    def task(self, task_id: str, symbol: str = "car", timeout_s: float = 240.0) -> TaskResult:
+        """Send a pick-up task (once the observer is present) and wait for its result."""
+        presence = self.operator.watch_presence(self.operator.keys.presence("observer"))
+        assert presence.get(10.0) is not None, "the observer did not appear"
+        presence.close()
+        self.operator.publish(self.operator.keys.task("observer"), TaskRequest(
+            header=Header(sender="operator", seq=0, stamp_ns=0), task_id=task_id, action="pick_up", symbol=symbol))
+        if self.operator_token is None:
+            self.operator_token = self.operator.declare_presence("operator")  # releases the first tick
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            sample = self.results.get(0.5)
+            if sample is not None:
+                message = sample.decode("tasks")
+                if isinstance(message, TaskResult) and message.task_id == task_id:
+                    return message
+        raise TimeoutError(f"no TaskResult for {task_id} within {timeout_s} s")
+
+    def carried_symbol(self) -> str | None:
+        """From truth: the symbol of the object the observer carries (None: nothing)."""
+        deadline = time.monotonic() + 10.0
+        while time.monotonic() < deadline:
+            sample = self.truth.get(0.5)
+            if sample is not None:
+                truth = sample.decode("truth")
+                if isinstance(truth, TruthState):
+                    return next((b.symbol for b in truth.bodies if b.held_by == "observer"), None)
+        raise TimeoutError("no truth state")
+
+    def __exit__(self, *exc) -> None:
+        errors = []
+        for runner in [self.observer_runner, *self.runners]:
+            try:
+                runner.stop()
+            except BaseException as error:  # noqa: BLE001 - report all, stop all
+                errors.append(error)
+        if self.operator_token is not None:
+            self.operator_token.close()
+        self.world.stop()
+        if errors and exc[0] is None:
+            raise errors[0]

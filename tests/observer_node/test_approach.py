@@ -1,0 +1,94 @@
+"""The observer's driving geometry (agents/observer/approach.py): pure, no bus."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from agents.observer.approach import (
+    DriveParams,
+    blind_zones,
+    cluster_disc,
+    observation_yaw,
+    occupancy,
+    pick_approach,
+    waypoints,
+)
+from agents.observer.perception.segmentation import Cluster
+from agents.planning.grid import Disc
+from agents.planning.lattice import MotionParams
+
+PARAMS = DriveParams()
+MOTION = MotionParams(v_mps=0.5, w_radps=1.0)
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.floats(-3.0, 3.0), st.floats(-3.0, 3.0), st.floats(-math.pi, math.pi))
+def test_observation_yaw_keeps_the_gesturer_within_the_offset(ox, oy, beta):
+    ga = (0.3, -0.2)
+    if math.dist((ox, oy), ga) < 1e-3:
+        return
+    yaw = observation_yaw((ox, oy), ga, beta, PARAMS.max_gesturer_offset_rad)
+    towards = math.atan2(ga[1] - oy, ga[0] - ox)
+    offset = abs(math.remainder(yaw - towards, math.tau))
+    assert offset <= PARAMS.max_gesturer_offset_rad + 1e-9
+    if abs(math.remainder(beta - towards, math.tau)) <= PARAMS.max_gesturer_offset_rad:
+        assert abs(math.remainder(yaw - beta, math.tau)) < 1e-9  # beta is kept when the GA stays in view
+
+
+def test_cluster_disc_covers_every_point():
+    rng = np.random.default_rng(3)
+    points = np.column_stack([rng.normal(0.5, 0.04, 200), rng.normal(-0.2, 0.03, 200), rng.uniform(0, 0.1, 200)])
+    disc = cluster_disc(Cluster(points, np.full_like(points, 0.5)), 0.05)
+    assert np.all(np.hypot(points[:, 0] - disc.x_m, points[:, 1] - disc.y_m) <= disc.radius_m + 1e-12)
+
+
+def test_blind_zones_only_in_front_of_and_near_the_gesturer():
+    objects = [Disc(0.5, 0.0, 0.1), Disc(1.9, 1.9, 0.1), Disc(-0.5, 0.2, 0.1)]  # in front, far, behind
+    zones = blind_zones(objects, (0.0, 0.0, 0.0), PARAMS)
+    assert [(z.x_m, z.y_m) for z in zones] == [(0.5, 0.0)] and zones[0].radius_m == PARAMS.blind_radius_m
+
+
+def test_waypoints_drop_the_start_cell_and_repeats():
+    path = [(0.05, 0.05, 0.0), (0.05, 0.05, 1.0), (0.5, 0.5, 1.0), (0.5, 0.5, 2.0), (0.5, 1.0, 2.0)]
+    assert waypoints(path) == [(0.5, 0.5), (0.5, 1.0)]
+
+
+@settings(max_examples=8, deadline=None)
+@given(st.floats(-1.0, 1.0), st.floats(-1.0, 1.0))
+def test_pick_approach_ends_in_reach_facing_the_target_and_off_obstacles(tx, ty):
+    start = (1.2, -1.2, 2.0)
+    obstacles = [Disc(0.0, 0.6, 0.08), Disc(-0.6, -0.4, 0.08)]
+    obstacles = [d for d in obstacles if math.dist((d.x_m, d.y_m), (tx, ty)) > 0.5]
+    grid = occupancy(obstacles, None, PARAMS, [Disc(tx, ty, PARAMS.pick_distance_m[0] - 0.1)])
+    approach = pick_approach(grid, start, (tx, ty), PARAMS, MOTION)
+    assert approach is not None
+    gx, gy, gyaw = approach.goal
+    distance = math.dist((gx, gy), (tx, ty))
+    assert PARAMS.pick_distance_m[0] <= distance <= PARAMS.pick_distance_m[1]  # inside the world's 0.2-0.75 m reach
+    bearing = math.atan2(ty - gy, tx - gx)
+    assert abs(math.remainder(bearing - gyaw, math.tau)) < math.radians(1.0)  # well inside +-35 deg
+    for x, y, _ in approach.path[1:]:
+        for d in obstacles:
+            assert math.dist((x, y), (d.x_m, d.y_m)) > d.radius_m + PARAMS.footprint_radius_m
+
+
+def test_pick_approach_none_when_boxed_in():
+    wall = [Disc(x, y, 0.1) for x in np.arange(-1.6, 1.7, 0.2) for y in (0.0,)]
+    grid = occupancy(wall, None, PARAMS)
+    assert pick_approach(grid, (0.0, -1.0, 0.0), (0.0, 1.0), PARAMS, MOTION) is None
+
+
+def test_pick_approach_never_stands_where_a_neighbour_would_be_picked_instead():
+    target, neighbour = (0.0, 0.0), Disc(0.1, 0.24, 0.08)  # the demo's car and duck
+    grid = occupancy([neighbour], None, PARAMS, [Disc(*target, PARAMS.pick_distance_m[0] - 0.1)])
+    approach = pick_approach(grid, (1.2, -1.2, 2.0), target, PARAMS, MOTION, [neighbour])
+    assert approach is not None
+    gx, gy, gyaw = approach.goal
+    d_target = math.dist((gx, gy), target)
+    d_other = math.dist((gx, gy), (neighbour.x_m, neighbour.y_m))
+    off = abs(math.remainder(math.atan2(neighbour.y_m - gy, neighbour.x_m - gx) - gyaw, math.tau))
+    assert d_other > d_target or off > PARAMS.pick_half_angle_rad or d_other > PARAMS.pick_reach_m[1]

@@ -1,0 +1,78 @@
+"""The observer node on a MemoryBus with the world node and a scripted gesturer (all
+lockstep participants): the first pick-up of ``car`` goes through the gesture dialogue, the
+anchor store survives a restart, and after a shuffle a second pick-up with no gesturer
+present finds the car by its stored model. What was picked is judged from truth only."""
+
+from __future__ import annotations
+
+import math
+
+from agents.observer.anchor_store import AnchorStore
+from protocol.bus import poll_until
+from protocol.messages import AgentInfo, Header, InfoRequest, MoveObjects, ObjectPlacement, PlanSummary
+from protocol.messages.geometry import PlanarPose
+from protocol.messages.foxglove import Grid, PointCloud, SceneUpdate
+
+from .harness import Session
+
+
+def _info(session) -> AgentInfo:
+    replies = session.operator.request(session.operator.keys.info("observer"),
+                                       InfoRequest(header=Header(sender="operator", seq=0, stamp_ns=0)), 10.0)
+    assert len(replies) == 1 and isinstance(replies[0].message, AgentInfo), replies
+    return replies[0].message
+
+
+def test_gesture_then_stored_model_after_restart_and_shuffle(tmp_path):
+    store_path = tmp_path / "anchors.json"
+    with Session(store_path) as session:
+        viz = session.operator.subscribe(session.operator.keys.viz_all("observer"), capacity=4096)
+        assert _info(session).symbols == []
+
+        first = session.task("first")
+        assert first.outcome == "succeeded", first
+        assert first.used_gesture and first.attempts >= 1 and first.rounds >= 1
+        assert 0.0 < first.sim_time_s < 600.0
+        assert session.carried_symbol() == "car"  # from truth
+        assert _info(session).symbols == ["car"]
+        kinds = {type(s.decode("viz")).__name__ for s in viz.drain()}
+        assert {Grid.__name__, PlanSummary.__name__, PointCloud.__name__, SceneUpdate.__name__} <= kinds
+
+        # the dialogue as the gesturer saw it: one conversation, ended as anchored
+        kinds_to_gesturer = [type(m).__name__ for m in session.gesturer.received]
+        assert kinds_to_gesturer[0] == "ShowRequest" and kinds_to_gesturer[-1] == "ConversationEnd"
+        assert session.gesturer.received[-1].outcome == "anchored"
+
+        # the gesturer leaves; the observer is restarted and still knows the car
+        session.runners.pop().stop()
+        session.stop_observer()
+        assert AnchorStore.open(store_path, "observer").symbols() == ["car"]
+        session.start_observer()
+        assert poll_until(lambda: _info(session).symbols == ["car"], 10.0)
+
+        # The experimenter puts the car (it rides on the observer's tray) somewhere else. The
+        # place is chosen so that the way there does not pass an object the restarted observer
+        # cannot see: its camera is blind within about 1 m (docs/observer.md, "Limits"), and
+        # the duck stands 0.7 m in front of it after the first pick.
+        before = session.world.world.object_pose("car")
+        placement = ObjectPlacement(symbol="car", pose=PlanarPose(x_m=0.4, y_m=-1.6, yaw_rad=1.0))
+        replies = session.operator.request(session.operator.keys.experimenter(), MoveObjects(
+            header=Header(sender="operator", seq=0, stamp_ns=0), placements=[placement]), 10.0)
+        assert replies and replies[0].message.ok, replies
+        after = session.world.world.object_pose("car")
+        assert math.dist((before.x_m, before.y_m), (after.x_m, after.y_m)) > 0.5
+        assert session.carried_symbol() is None
+
+        second = session.task("second")
+        assert second.outcome == "succeeded", second
+        assert not second.used_gesture and second.attempts == 0
+        assert session.carried_symbol() == "car"  # from truth
+        records = AnchorStore.open(store_path, "observer").models("car")
+        assert len(records) == 1 and records[0].match_count == 1 and records[0].anchored_from == "gesturer"
+
+
+def test_task_for_an_unknown_symbol_without_gesturer_fails_cleanly(tmp_path):
+    with Session(tmp_path / "anchors.json", with_gesturer=False) as session:
+        result = session.task("lonely", "teddy", timeout_s=120.0)
+        assert result.outcome == "failed" and result.used_gesture
+        assert session.carried_symbol() is None
