@@ -49,7 +49,8 @@ class TaskOutcome:
 def _describe(message) -> str:
     """A short human line for a dialogue message."""
     fields = message.model_dump(exclude={"header", "kind"})
-    inner = ", ".join(f"{k}={v}" for k, v in fields.items() if v not in (None, "", [], {}))
+    inner = ", ".join(f"{k}={v:.3g}" if isinstance(v, float) else f"{k}={v}"
+                      for k, v in fields.items() if v not in (None, "", [], {}))
     return f"{message.header.sender} {message.kind}({inner})"
 
 
@@ -104,7 +105,7 @@ class SessionRunner:
                                    "--scenario", str(self.config.scenario_path), "--connect", endpoint)
             recorder.wait_for_output("recorder ready", STARTUP_WALL_TIMEOUT_S)
             self._start("world", "world", "--scenario", str(self.config.scenario_path), "--rate", self.config.rate,
-                        "--wait-for", f"{gid},{oid},{OPERATOR_ID}", "--connect", endpoint)
+                        "--wait-for", f"{gid},{oid},{OPERATOR_ID}", "--lockstep", f"{gid},{oid},{OPERATOR_ID}", "--connect", endpoint)
             self._start("gesturer", "gesturer", "--scenario", str(self.config.scenario_path), "--connect", endpoint,
                         *self.config.gesturer_args)
             self._start("observer", "observer", "--connect", endpoint, *self.config.observer_args)
@@ -112,16 +113,19 @@ class SessionRunner:
                 operator = _Operator(bus, self.say, self._crashed)
                 operator.wait_for_agents([gid, oid], STARTUP_WALL_TIMEOUT_S)
                 self.say(f"all processes up (router, recorder, world, {gid}, {oid}); running {len(scenario.tasks)} tasks")
-                for index, task in enumerate(scenario.tasks):
+                for task in scenario.tasks:
                     if task.action == "shuffle":
                         operator.shuffle(scenario.seed + task.seed_offset)
                         continue
-                    outcome = operator.run_task(oid, f"task-{index}", task.symbol, TASK_WALL_TIMEOUT_S)
+                    outcome = operator.run_task(oid, f"task-{len(outcomes) + 1}", task.symbol, TASK_WALL_TIMEOUT_S)
                     outcomes.append(outcome)
                     if not outcome.success:
                         break
                 operator.pump()
                 operator.close()
+        except KeyboardInterrupt:
+            error = "interrupted (Ctrl-C); every process stopped, the recording closed"
+            self.say(error)
         except Exception as failure:  # noqa: BLE001 - reported in the summary; processes are stopped below
             error = f"{type(failure).__name__}: {failure}"
             self.say(f"session failed: {error}")

@@ -1,7 +1,13 @@
 """The Bus over Eclipse Zenoh: one session per process, opened after start, closed on exit.
 
 Zenoh's callbacks run on Zenoh's threads: they only copy the sample into an inbox and ring
-the doorbell (see protocol/bus.py). Queries are kept, answered by the node's thread, then
+the doorbell (see protocol/bus.py).
+
+Subscriptions under the root share one Zenoh subscriber on ``{root}/**`` and are fanned out
+here. Separate Zenoh subscribers do not keep the order of one sender's messages across them
+(measured: about 1 in 200 pairs of a command and the acknowledgement published after it
+arrived the other way round), and the lockstep rule P-4.6 needs that order; one subscriber
+keeps it (0 of 2000). Queries are kept, answered by the node's thread, then
 dropped explicitly, as zenoh-python asks (Query.drop), so the querier is not left waiting.
 """
 
@@ -51,6 +57,46 @@ def _encoding_text(encoding: zenoh.Encoding | None) -> str | None:
     return text or None
 
 
+def _received(sample: zenoh.Sample) -> Received:
+    # copied out here: zenoh's sample buffers are not ours to keep past the callback
+    return Received(str(sample.key_expr), sample.payload.to_bytes(), _encoding_text(sample.encoding), wall_ns())
+
+
+class _FanOut:
+    """Local subscriptions behind the session's one root subscriber, matched per key (cached)."""
+
+    def __init__(self) -> None:
+        self._lock = threading.Lock()
+        self._entries: tuple[tuple[zenoh.KeyExpr, Inbox[Received]], ...] = ()
+        self._matches: dict[str, tuple[Inbox[Received], ...]] = {}
+
+    def add(self, key_expr: str, inbox: Inbox[Received]) -> tuple[zenoh.KeyExpr, Inbox[Received]]:
+        entry = (zenoh.KeyExpr(key_expr), inbox)
+        with self._lock:
+            self._entries = (*self._entries, entry)
+            self._matches = {}
+        return entry
+
+    def remove(self, entry: tuple[zenoh.KeyExpr, Inbox[Received]]) -> None:
+        with self._lock:
+            self._entries = tuple(e for e in self._entries if e is not entry)
+            self._matches = {}
+
+    def on_sample(self, sample: zenoh.Sample) -> None:
+        key = str(sample.key_expr)
+        inboxes = self._matches.get(key)
+        if inboxes is None:
+            with self._lock:
+                concrete = zenoh.KeyExpr(key)
+                inboxes = tuple(inbox for expr, inbox in self._entries if expr.intersects(concrete))
+                self._matches[key] = inboxes
+        if not inboxes:
+            return
+        received = _received(sample)
+        for inbox in inboxes:
+            inbox.put(received)
+
+
 class _ZenohIncomingRequest(IncomingRequest):
     def __init__(self, query: zenoh.Query) -> None:
         self._query = query
@@ -86,6 +132,8 @@ class ZenohBus(Bus):
         self._encodings: dict[str, zenoh.Encoding] = {}
         self._lock = threading.Lock()
         self._closed = False
+        self._fan_out = _FanOut()
+        self._root_subscriber: zenoh.Subscriber | None = None
 
     def publish_raw(self, key: str, payload: bytes, encoding: str | None) -> None:
         publisher = self._publishers.get(key)
@@ -103,12 +151,16 @@ class ZenohBus(Bus):
 
     def subscribe(self, key_expr: str, capacity: int = 1024) -> Subscription:
         inbox: Inbox[Received] = Inbox(capacity, self.doorbell)
+        if zenoh.KeyExpr(f"{self.keys.root}/**").includes(zenoh.KeyExpr(key_expr)):
+            entry = self._fan_out.add(key_expr, inbox)
+            if self._root_subscriber is None:
+                with self._lock:
+                    if self._root_subscriber is None:
+                        self._root_subscriber = self.session.declare_subscriber(f"{self.keys.root}/**", self._fan_out.on_sample)
+            return Subscription(key_expr, inbox, lambda: self._fan_out.remove(entry))
 
         def on_sample(sample: zenoh.Sample) -> None:
-            # copied out here: zenoh's sample buffers are not ours to keep past the callback
-            inbox.put(
-                Received(str(sample.key_expr), sample.payload.to_bytes(), _encoding_text(sample.encoding), wall_ns())
-            )
+            inbox.put(_received(sample))
 
         subscriber = self.session.declare_subscriber(key_expr, on_sample)
         self._declared.append(subscriber)
@@ -179,6 +231,9 @@ class ZenohBus(Bus):
                 return
             self._closed = True
             declared, self._declared = self._declared, []
+            if self._root_subscriber is not None:
+                declared.insert(0, self._root_subscriber)
+                self._root_subscriber = None
             publishers, self._publishers = list(self._publishers.values()), {}
         for entity in reversed(declared):
             try:

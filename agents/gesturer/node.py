@@ -25,8 +25,6 @@ again (P-4.10). Every stamp is simulation time; the wall clock only bounds waits
 
 from __future__ import annotations
 
-import json
-import re
 import threading
 import time
 from collections import deque
@@ -61,6 +59,7 @@ from agents.gesturer.policy_types import (
     Tick,
     TurnInPlace,
 )
+from agents.runtime.payload import sender_of
 from agents.runtime.shell import AgentShell
 from protocol.bus import Bus, Received
 from protocol.codec import DecodeError
@@ -79,7 +78,6 @@ from protocol.messages import (
 
 LEVEL_NAMES = {1: "debug", 2: "info", 3: "warning", 4: "error", 5: "fatal"}
 TERMINAL_MOTION = frozenset({"arrived", "blocked", "preempted", "rejected"})
-_AGENT_ID = re.compile(r"^[a-z][a-z0-9_\-]{0,63}$")
 
 
 @dataclass(frozen=True)
@@ -102,18 +100,6 @@ class NodeOptions:
     def __post_init__(self) -> None:
         if self.positioning_samples < 1:
             raise ValueError("positioning_samples must be at least 1")
-
-
-def sender_of(payload: bytes) -> str | None:
-    """The ``header.sender`` of a payload that failed to decode, if one can be read (P-7.2:
-    the error goes to ``link/{sender}``); None when there is no plausible agent id."""
-    try:
-        document = json.loads(payload)
-    except (ValueError, UnicodeDecodeError):
-        return None
-    header = document.get("header") if isinstance(document, dict) else None
-    sender = header.get("sender") if isinstance(header, dict) else None
-    return sender if isinstance(sender, str) and _AGENT_ID.match(sender) else None
 
 
 class GesturerNode:

@@ -51,7 +51,7 @@ def blind_zones(objects: Sequence[Disc], gesturer_pose: Pose, params: DriveParam
 
     The OA's camera looks down 15 deg only: it sees no floor within about 0.77 m of the camera
     (0.22 m ahead of the base centre), so from closer an object is out of view and the
-    gesture's target cannot be found (docs/perception_observer.md, section 8). The
+    gesture's target cannot be found (docs/perception.md, observer part, section 8). The
     observation planner's FOV model is horizontal only, so the node adds these zones around
     every object seen within ``pointing_area_radius_m`` of the GA and in its front half-plane
     (the GA points forward). Hand-written: no library models a sensor's blind zone on a
@@ -128,7 +128,7 @@ def observation_yaw(observer_xy_m: tuple[float, float], gesturer_xy_m: tuple[flo
 def observation_no_go(gesturer_xy_m: tuple[float, float], params: DriveParams) -> Disc:
     """Closer than this to the GA the gesture is hardly ever seen: the GA is then nearer than
     the Kinect's 0.4 m minimum range or only partly in view (calibration, d <= 0.5 m: 0 of all
-    trials; docs/perception_observer.md), and the arm is seen foreshortened."""
+    trials; docs/perception.md, observer part), and the arm is seen foreshortened."""
     return Disc(gesturer_xy_m[0], gesturer_xy_m[1], params.min_observation_distance_m)
 
 

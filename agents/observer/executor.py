@@ -67,6 +67,9 @@ class Resources:
     scan_step_rad: float = math.radians(50.0)
 
 
+PICKED_RADIUS_M = 0.15  # obstacles this close to a picked object's centre were that object
+
+
 @dataclass
 class _Drive:
     request_id: int
@@ -111,6 +114,8 @@ class Executor:
     log: Callable[[str, str], None]
     activity: _Drive | _Watch | None = None
     known_objects: list[Disc] = field(default_factory=list)
+    latest_view: list[Disc] = field(default_factory=list)  # the objects of the newest view only
+    contacts: list[Disc] = field(default_factory=list)  # unseen obstacles a drive ran into
     timings_ms: dict[str, float] = field(default_factory=dict)
 
     # -- entry points -------------------------------------------------------------------------
@@ -389,11 +394,18 @@ class Executor:
         me = self.world.pose_of(self.world.shell.agent_id)
         drive = self.resources.drive
         ga = self._gesturer_pose()
-        obstacles = [d for d in self.known_objects if math.dist((d.x_m, d.y_m), target_xy_m) > 0.15]
         target_zone = Disc(target_xy_m[0], target_xy_m[1], drive.pick_distance_m[0] - 0.1)
-        grid = occupancy(obstacles, None if ga is None else (ga.x_m, ga.y_m), drive, [target_zone])
         motion = MotionParams(v_mps=self.linear_speed_m_s, w_radps=self.angular_speed_rad_s)
-        approach = pick_approach(grid, (me.x_m, me.y_m, me.yaw_rad), target_xy_m, drive, motion, obstacles)
+        # Everything remembered first; if that leaves no way, only what the newest view showed
+        # plus what the base touched: older memories may be objects the experimenter moved
+        # away from the camera's blind zone, and a drive into a real one is blocked by the
+        # world and remembered as a contact, so the next plan goes round it.
+        for remembered in (self.known_objects, self.latest_view + self.contacts):
+            obstacles = [d for d in remembered if math.dist((d.x_m, d.y_m), target_xy_m) > 0.15]
+            grid = occupancy(obstacles, None if ga is None else (ga.x_m, ga.y_m), drive, [target_zone])
+            approach = pick_approach(grid, (me.x_m, me.y_m, me.yaw_rad), target_xy_m, drive, motion, obstacles)
+            if approach is not None:
+                break
         if approach is None:
             seen = ", ".join(f"({d.x_m:.2f}, {d.y_m:.2f}, r {d.radius_m:.2f})" for d in obstacles)
             return (f"no reachable pose next to ({target_xy_m[0]:.2f}, {target_xy_m[1]:.2f}); obstacles {seen}; "
@@ -407,6 +419,12 @@ class Executor:
         result = self.world.pick()
         self.log("info" if result.success else "warning",
                  f"pick {drive.symbol!r}: {'picked ' + str(result.body_handle) if result.success else result.reason}")
+        if result.success and drive.target_xy_m is not None:
+            # It is in the gripper now: its old place is free (and in the camera's blind
+            # zone from here, so no later view would clear it).
+            for name in ("known_objects", "latest_view"):
+                setattr(self, name, [d for d in getattr(self, name)
+                                     if math.dist((d.x_m, d.y_m), drive.target_xy_m) > PICKED_RADIUS_M])
         return io.PickDone(drive.request_id, result.success, result.body_handle, result.reason)
 
     def _drive_failed(self, drive: _Drive, reason: str) -> list[io.Event]:
@@ -443,7 +461,9 @@ class Executor:
         if me is None:
             return
         ahead = 0.29 + 0.08  # base half length plus a small object's radius
-        self.known_objects.append(Disc(me.x_m + ahead * math.cos(me.yaw_rad), me.y_m + ahead * math.sin(me.yaw_rad), 0.08))
+        contact = Disc(me.x_m + ahead * math.cos(me.yaw_rad), me.y_m + ahead * math.sin(me.yaw_rad), 0.08)
+        self.known_objects.append(contact)
+        self.contacts.append(contact)
         self.log("warning", "drive blocked by something unseen; remembered as an obstacle ahead")
 
     def _remember(self, clusters: tuple[Cluster, ...] | list[Cluster], frame: RgbdFrame) -> None:
@@ -455,6 +475,7 @@ class Executor:
                 if all(math.dist((d.x_m, d.y_m), (f.x_m, f.y_m)) > d.radius_m + f.radius_m for f in fresh)
                 and not seen_empty(frame, d, params.min_range_m, params.max_range_m)]
         self.known_objects = kept + fresh
+        self.latest_view = fresh
 
 
 def _failure(intent: io.Intent, reason: str) -> io.Event:

@@ -12,8 +12,8 @@ still while the observer looks and thinks.
 
 from __future__ import annotations
 
-import json
 import threading
+import time
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -27,20 +27,14 @@ from agents.observer.policy import step
 from agents.observer.policy_state import ObserverState, initial_state
 from agents.observer.settings import ObserverSettings
 from agents.observer.world_link import WorldLink
+from agents.runtime.payload import sender_of, stamp_of
 from agents.runtime.shell import AgentShell
 from protocol.bus import Bus, Received
 from protocol.codec import DecodeError
-from protocol.keys import check_agent_id
 from protocol.messages import MotionState, ProtocolError, TaskRequest, WireModel
 
 
-def _sender_of(payload: bytes) -> str | None:
-    """The header's sender of an undecodable message, when it can be read (to answer it)."""
-    try:
-        sender = json.loads(payload)["header"]["sender"]
-        return check_agent_id(sender) if isinstance(sender, str) else None
-    except (ValueError, KeyError, TypeError):
-        return None
+CATCH_UP_WALL_S = 2.0
 
 
 @dataclass
@@ -94,10 +88,12 @@ class ObserverNode:
     def poll(self) -> None:
         """Everything that arrived since the last pass, in a fixed order, then the report."""
         clocked = self.shell.update_clock()
+        tasks, link, state = self.shell.take("tasks"), self.shell.take("link"), self.shell.take("state")
+        clocked |= self._catch_up_clock(tasks + link + state)
         woken = self._take_presence()
-        woken |= self._take_tasks()
-        woken |= self._take_link()
-        woken |= self._take_motion()
+        woken |= self._take_tasks(tasks)
+        woken |= self._take_link(link)
+        woken |= self._take_motion(state)
         self._drain()
         if self.state.deadline_ns is not None and self.shell.now_ns >= self.state.deadline_ns:
             self._events.append(io.TimerFired())
@@ -122,8 +118,24 @@ class ObserverNode:
                 changed = True
         return changed
 
-    def _take_tasks(self) -> bool:
-        samples = self.shell.take("tasks")
+    def _catch_up_clock(self, samples: list[Received]) -> bool:
+        """Wait for the Clock of the newest stamp taken in. The world publishes a tick's state
+        messages just before that tick's Clock, and a peer may already be at a tick this
+        node has not seen: acting on them at the older time would stamp (and time) the
+        reaction by which of the two arrived first. True if the clock moved. The wall-clock
+        bound only guards against a peer's bogus future stamp."""
+        newest_ns = max((stamp_of(sample.payload) for sample in samples), default=0)
+        moved = False
+        deadline = time.monotonic() + CATCH_UP_WALL_S
+        while self.shell.now_ns < newest_ns and time.monotonic() < deadline:
+            seen = self.bus.doorbell.rings
+            if self.shell.update_clock():
+                moved = True
+                continue
+            self.bus.wait_for_input(0.05, seen)
+        return moved
+
+    def _take_tasks(self, samples: list[Received]) -> bool:
         for sample in samples:
             try:
                 message = sample.decode("tasks")
@@ -142,21 +154,19 @@ class ObserverNode:
                 header=self.shell.header(), code=error.code, detail=error.detail[:500], field_path=error.field_path,
                 in_reply_to_schema=error.schema_name))
 
-    def _take_link(self) -> bool:
-        samples = self.shell.take("link")
+    def _take_link(self, samples: list[Received]) -> bool:
         for sample in samples:
             try:
                 message = sample.decode("link")
             except DecodeError as error:
-                self.shell.reply_error(sample, error, _sender_of(sample.payload))
+                self.shell.reply_error(sample, error, sender_of(sample.payload))
                 continue
             self._events.append(io.LinkReceived(message))
             self._drain()  # the policy sees the message first, so the executor acts on the current step
             self._events.extend(self.executor.on_link(message))
         return bool(samples)
 
-    def _take_motion(self) -> bool:
-        samples = self.shell.take("state")
+    def _take_motion(self, samples: list[Received]) -> bool:
         for sample in samples:
             try:
                 message = sample.decode("state")

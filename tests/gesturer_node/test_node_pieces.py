@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 
 from agents.gesturer.ik import BasePose
 from agents.gesturer.locate import FrameError, SeenObject, average_pose, decode_frame, sighting_of
-from agents.gesturer.node import sender_of
+from agents.runtime.payload import sender_of
 from agents.gesturer.plan_in_view import VIEW_MARGIN_M, ViewLimit, plan_in_view, view_limit
 from agents.gesturer.plan_viz import plan_grids, plan_summary
 from agents.gesturer.pointing_pose import SceneParams

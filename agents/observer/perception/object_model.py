@@ -5,7 +5,7 @@ brightness; the 2-D histogram over [0, 1]^2 is normalized to unit sum and compar
 distance. A symbol may own several models (re-anchoring adds one when the first no longer
 finds the object); a cluster matches a symbol when its distance to any of them is at most
 theta. The bin count and theta are chosen from measured distance distributions
-(`anchoring calibrate`, docs/perception_observer.md) and shipped in agents/observer/models/.
+(`anchoring calibrate`, docs/perception.md, observer part) and shipped in agents/observer/models/.
 """
 
 from __future__ import annotations

@@ -1,0 +1,110 @@
+"""Issue 5's "Done when": the shipped models detect and localize every demo object from the
+GA's start pose and from the pointing pose its planner picks.
+
+Rendered through world_sim's World (the GA's own camera, its DIRECT pybullet client), not the
+bus. The pipeline is the node's, without the node: the start-pose frame -> the detector and
+floor localization (agents/gesturer/locate.py) -> the sighting -> the planner the node uses
+(plan_in_view, with the observer's start pose as a no-go disc and the view limit measured from
+the frame) -> the GA put at the plan's goal -> a new frame -> the target detected again. Truth
+(object centroids from the world) is read by the test only, to score the localization.
+
+Known failures of the shipped models are marked ``xfail(strict=True)``: they are real misses
+(docs/perception.md, "The demo poses"), and a model that fixes one makes the test fail until
+the mark is removed.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+
+import numpy as np
+import pytest
+
+from agents.gesturer.ik import BasePose
+from agents.gesturer.locate import DecodedFrame, seen_objects, sighting_of
+from agents.gesturer.perception.model import load_models, shipped_models_dir
+from agents.gesturer.plan_in_view import plan_in_view, view_limit
+from agents.gesturer.policy_types import PlanPointingPose
+from agents.gesturer.settings import load_settings
+from world_sim.scenario import load_scenario
+from world_sim.sim import World
+
+SCENARIO = "scenarios/demo.yaml"
+LOC_TOLERANCE_M = 0.10
+"""Per object: twice the goal on the median (5 cm at 2 m); the planner's objects are 0.25 m apart or more."""
+
+SYMBOLS = tuple(load_scenario(SCENARIO).gesturer.known_symbols)
+
+START_MISSES = {
+    "mug": "mug at 2.2 m in plain view scores 1.12, under its threshold 1.21 (detected at 640 x 480: 1.30)",
+}
+PLANNED_MISSES = {
+    "mug": "not detected from the start pose, so nothing to plan from",
+    "block": "at the planned pose the block model's best proposal (1.23) is on the red car, 1.3 m from the block",
+}
+
+
+def _marked(misses: dict[str, str]) -> list:
+    return [pytest.param(s, marks=pytest.mark.xfail(strict=True, reason=misses[s])) if s in misses else s
+            for s in SYMBOLS]
+
+
+@pytest.fixture(scope="module")
+def scenario():
+    return load_scenario(SCENARIO)
+
+
+@pytest.fixture(scope="module")
+def models(scenario):
+    return load_models(shipped_models_dir(), list(scenario.gesturer.known_symbols))
+
+
+@pytest.fixture(scope="module")
+def world(scenario):
+    with World.from_scenario(scenario) as w:
+        yield w
+
+
+def _look(world: World, models, pose: BasePose):
+    """Put the GA at ``pose``, render its camera, detect and localize every known object."""
+    world.set_robot_pose(world.gesturer_id, pose.x_m, pose.y_m, pose.yaw_rad, check=False)
+    frame = world.render(world.gesturer_id)
+    decoded = DecodedFrame(frame.rgb, frame.intrinsics.matrix, frame.cam2world, 0)
+    return decoded, seen_objects(decoded, models)
+
+
+def _error_m(world: World, seen, symbol: str) -> float:
+    found = {o.symbol: o for o in seen}
+    assert symbol in found, f"{symbol} not detected (found {sorted(found)})"
+    return float(np.linalg.norm(found[symbol].centroid_m[:2] - world.object_centroid_world(symbol)[:2]))
+
+
+def _start(scenario) -> BasePose:
+    start = scenario.gesturer.start
+    return BasePose(start.x_m, start.y_m, start.yaw_rad)
+
+
+@pytest.mark.parametrize("symbol", _marked(START_MISSES))
+def test_detected_and_localized_from_the_start_pose(world, models, scenario, symbol):
+    _, seen = _look(world, models, _start(scenario))
+    assert _error_m(world, seen, symbol) < LOC_TOLERANCE_M
+
+
+@pytest.mark.parametrize("symbol", _marked(PLANNED_MISSES))
+def test_detected_and_localized_from_the_planned_pose(world, models, scenario, symbol):
+    base = _start(scenario)
+    frame, seen = _look(world, models, base)
+    sighting = sighting_of(seen, symbol)
+    assert sighting is not None, f"{symbol} not detected from the start pose"
+    workspace = scenario.workspace
+    settings = load_settings(None, {k: v for k, v in os.environ.items() if not k.startswith("ANCHORING_GESTURER_")})
+    scene = settings.scene_params((workspace.x_min_m, workspace.x_max_m, workspace.y_min_m, workspace.y_max_m))
+    observer = (scenario.observer.start.x_m, scenario.observer.start.y_m)
+    limit = view_limit(frame.camera_matrix, frame.rgb.shape[0], frame.cam2world, base)
+    computed, _ = plan_in_view(PlanPointingPose(1, symbol, 1, base, sighting, ()), scene, observer, limit)
+    assert computed.plan is not None, computed.reason
+    goal = computed.plan.goal
+    assert math.hypot(goal.x_m - base.x_m, goal.y_m - base.y_m) > 0.05, "the planner kept the start pose"
+    _, seen_there = _look(world, models, goal)
+    assert _error_m(world, seen_there, symbol) < LOC_TOLERANCE_M

@@ -1,0 +1,95 @@
+"""End to end: `anchoring demo` runs router, recorder, world, gesturer and observer as OS
+processes on loopback, and what it reports is checked against the recording's truth.
+
+Two runs with the same seed must agree message for message on the dialogue: the lockstep
+(docs/protocol.md section 4) makes the session independent of the machine's timing.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from recordings.reader import read_recording
+from recordings.validate import validate_recording
+
+pytestmark = pytest.mark.process
+
+MAX_ATTEMPTS = 3  # one round's limit; the demo scenario should never need a second round
+DEMO_TIMEOUT_S = 300
+
+
+def _run_demo(out_dir: Path) -> tuple[dict, str]:
+    summary_path = out_dir / "summary.json"
+    result = subprocess.run(
+        [sys.executable, "-m", "anchoring.cli", "demo", "--out", str(out_dir), "--summary-json", str(summary_path)],
+        capture_output=True, text=True, timeout=DEMO_TIMEOUT_S,
+    )
+    output = result.stdout + result.stderr
+    assert summary_path.exists(), output
+    summary = json.loads(summary_path.read_text())
+    assert result.returncode == (0 if summary["success"] else 1), output
+    return summary, output
+
+
+def _picks_from_truth(path: Path) -> list[str]:
+    """The symbols the observer picked, in order, from the world's truth events."""
+    picks = []
+    for message in read_recording(path).messages:
+        if message.key.endswith("/world/truth/events"):
+            event = json.loads(message.data)
+            if event.get("event") == "pick":
+                picks.append(event["symbol"])
+    return picks
+
+
+def _dialogue(path: Path) -> list[tuple[str, dict]]:
+    """Every link message with its header but ``seq``: a sender's seq also counts its lockstep
+    answers to clocks the world re-sends after a wall-clock pause (P-4.10), so it is the one
+    field that may differ between runs."""
+    messages = []
+    for m in read_recording(path).messages:
+        if "/link/" in m.key:
+            document = json.loads(m.data)
+            document["header"].pop("seq")
+            messages.append((m.key, document))
+    return messages
+
+
+@pytest.fixture(scope="module")
+def two_runs(tmp_path_factory):
+    return [_run_demo(tmp_path_factory.mktemp(f"demo{i}")) for i in (1, 2)]
+
+
+def test_demo_anchors_then_finds_the_car_again_judged_from_truth(two_runs):
+    (summary, output), _ = two_runs
+    assert summary["success"] is True, output
+    assert [t["symbol"] for t in summary["tasks"]] == ["car", "car"]
+    first, second = summary["tasks"]
+    assert first["used_gesture"] and 1 <= first["attempts"] <= MAX_ATTEMPTS and first["rounds"] == 1
+    assert not second["used_gesture"] and second["attempts"] == 0
+    assert all(t["success"] and t["picked_correct"] for t in summary["tasks"])
+    assert summary["crashed"] == [] and set(summary["exit_codes"].values()) == {0}
+    assert summary["wall_time_s"] > 0 and summary["sim_time_s"] >= first["sim_time_s"] + second["sim_time_s"]
+    assert "demo SUCCEEDED" in output
+
+
+def test_the_recording_is_valid_and_agrees_with_the_summary(two_runs):
+    (summary, _), _ = two_runs
+    recording = read_recording(summary["mcap"])
+    assert recording.complete and recording.error is None
+    assert validate_recording(recording).ok
+    assert _picks_from_truth(Path(summary["mcap"])) == [t["symbol"] for t in summary["tasks"]]
+
+
+def test_two_runs_with_the_same_seed_have_the_same_dialogue(two_runs):
+    (first, _), (second, _) = two_runs
+    assert [(t["success"], t["attempts"], t["sim_time_s"]) for t in first["tasks"]] == \
+        [(t["success"], t["attempts"], t["sim_time_s"]) for t in second["tasks"]]
+    one, two = _dialogue(Path(first["mcap"])), _dialogue(Path(second["mcap"]))
+    assert len(one) >= 8
+    assert one == two  # same senders, conversations, stamps and contents, in the same order
