@@ -1,14 +1,18 @@
-# The same processes as the embedded demo, one container each, around a Zenoh router.
-# Every service reaches the router through configuration only (ANCHORING_ZENOH_CONNECT).
-# The gesturer, observer and recorder services join when their issues land.
-x-agent: &agent
+# The demo session as a deployment: the same processes as `anchoring demo`, one container
+# each, around a Zenoh router. Every service reaches the router through configuration only
+# (ANCHORING_ZENOH_CONNECT); none names another's address. The world waits for the two
+# agents and the operator and keeps them in lockstep, as in the embedded demo.
+#
+#   docker compose up --build        # then: docker compose logs -f operator
+#   recordings land in the `recordings` volume (/data/recordings), anchors in `anchors`.
+x-service: &service
   image: anchoring:latest
   environment:
     ANCHORING_ZENOH_MODE: client
     ANCHORING_ZENOH_CONNECT: tcp/router:7447
   depends_on:
     router:
-      condition: service_started
+      condition: service_healthy
 
 services:
   router:
@@ -17,7 +21,66 @@ services:
     command: ["router", "--listen", "tcp/0.0.0.0:7447"]
     ports:
       - "127.0.0.1:7447:7447"
+    healthcheck:
+      test: ["CMD", "anchoring", "health", "--connect", "tcp/127.0.0.1:7447"]
+      interval: 5s
+      timeout: 10s
+      retries: 12
+
+  recorder:
+    <<: *service
+    command: ["record", "--out", "/data/recordings/demo.mcap", "--scenario", "scenarios/demo.yaml"]
+    volumes:
+      - recordings:/data/recordings
+    stop_signal: SIGTERM
+    healthcheck:
+      test: ["CMD", "anchoring", "health", "recorder"]
+      interval: 5s
+      timeout: 10s
+      retries: 12
 
   world:
-    <<: *agent
-    command: ["world", "--scenario", "scenarios/demo.yaml", "--rate", "1.0"]
+    <<: *service
+    command: ["world", "--scenario", "scenarios/demo.yaml", "--rate", "1.0",
+              "--wait-for", "gesturer,observer,operator", "--lockstep", "gesturer,observer,operator"]
+    healthcheck:
+      test: ["CMD", "anchoring", "health", "--clock"]
+      interval: 5s
+      timeout: 10s
+      retries: 60
+
+  gesturer:
+    <<: *service
+    command: ["gesturer", "--scenario", "scenarios/demo.yaml"]
+    healthcheck:
+      test: ["CMD", "anchoring", "health", "gesturer"]
+      interval: 5s
+      timeout: 10s
+      retries: 24
+
+  observer:
+    <<: *service
+    command: ["observer", "--store", "/data/anchors/anchors.json"]
+    volumes:
+      - anchors:/data/anchors
+    healthcheck:
+      test: ["CMD", "anchoring", "health", "observer"]
+      interval: 5s
+      timeout: 10s
+      retries: 24
+
+  operator:
+    <<: *service
+    command: ["operate", "--scenario", "scenarios/demo.yaml"]
+    depends_on:
+      recorder:
+        condition: service_healthy
+      gesturer:
+        condition: service_healthy
+      observer:
+        condition: service_healthy
+    restart: "no"
+
+volumes:
+  recordings:
+  anchors:

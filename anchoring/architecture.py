@@ -28,6 +28,7 @@ PURE_PACKAGES: tuple[str, ...] = (
     "world_sim.lockstep",
     "world_sim.layout",
     "world_sim.results",
+    "world_sim.scene_viz",
 )
 
 # pybullet_data is allowed: a data-only package (mesh files and their path), no engine.

@@ -17,6 +17,8 @@ from anchoring import package_version
 
 COMMAND_MODULES: tuple[str, ...] = (
     "anchoring.commands",
+    "anchoring.operate",
+    "anchoring.health",
     "protocol.cli",
     "world_sim.cli",
     "agents.planning.cli",

@@ -99,7 +99,7 @@ class SessionRunner:
         outcomes: list[TaskOutcome] = []
         sim_time_s = 0.0
         error: str | None = None
-        operator: _Operator | None = None
+        operator: Operator | None = None
         try:
             recorder = self._start("recorder", "record", "--out", str(self.mcap_path),
                                    "--scenario", str(self.config.scenario_path), "--connect", endpoint)
@@ -110,18 +110,10 @@ class SessionRunner:
                         *self.config.gesturer_args)
             self._start("observer", "observer", "--connect", endpoint, *self.config.observer_args)
             with ZenohBus(BusConfig(mode="client", connect=[endpoint])) as bus:
-                operator = _Operator(bus, self.say, self._crashed)
+                operator = Operator(bus, self.say, self._crashed)
                 operator.wait_for_agents([gid, oid], STARTUP_WALL_TIMEOUT_S)
                 self.say(f"all processes up (router, recorder, world, {gid}, {oid}); running {len(scenario.tasks)} tasks")
-                for task in scenario.tasks:
-                    if task.action == "shuffle":
-                        operator.shuffle(scenario.seed + task.seed_offset)
-                        continue
-                    outcome = operator.run_task(oid, f"task-{len(outcomes) + 1}", task.symbol, TASK_WALL_TIMEOUT_S)
-                    outcomes.append(outcome)
-                    if not outcome.success:
-                        break
-                operator.pump()
+                operator.run_scenario_tasks(scenario, outcomes)
                 operator.close()
         except KeyboardInterrupt:
             error = "interrupted (Ctrl-C); every process stopped, the recording closed"
@@ -152,7 +144,7 @@ class SessionRunner:
         }
 
 
-class _Operator:
+class Operator:
     """The session's operator on the bus: tasks to the observer, shuffles, progress, truth.
 
     It is a lockstep participant (P-4.3): the world waits for it from tick 0, and it acts
@@ -219,6 +211,23 @@ class _Operator:
             self.pump()
         if self.shell.tick < 0:
             self.next_tick(deadline, "the world's first tick")
+
+    def run_scenario_tasks(self, scenario, outcomes: list[TaskOutcome] | None = None) -> list[TaskOutcome]:
+        """The scenario's tasks in order (pick-ups to its observer, shuffles to the world's
+        experimenter), stopping at the first failed pick-up. ``outcomes`` collects them as
+        they end, so a caller interrupted midway still has the finished ones."""
+        outcomes = [] if outcomes is None else outcomes
+        for task in scenario.tasks:
+            if task.action == "shuffle":
+                self.shuffle(scenario.seed + task.seed_offset)
+                continue
+            outcome = self.run_task(scenario.observer.agent_id, f"task-{len(outcomes) + 1}", task.symbol,
+                                    TASK_WALL_TIMEOUT_S)
+            outcomes.append(outcome)
+            if not outcome.success:
+                break
+        self.pump()
+        return outcomes
 
     def shuffle(self, seed: int) -> None:
         """The experimenter moves the objects, answered at this (unacknowledged) tick (P-4.8)."""

@@ -90,6 +90,14 @@ class Keys:
     def experimenter(self) -> str:
         return f"{self.root}/world/experimenter"
 
+    def world_scene(self) -> str:
+        """The world's bodies as foxglove.SceneUpdate (from truth, for viewers and the recorder)."""
+        return f"{self.root}/world/scene"
+
+    def world_tf(self) -> str:
+        """The robots' frames as foxglove.FrameTransforms (from truth, for viewers and the recorder)."""
+        return f"{self.root}/world/tf"
+
     # -- between agents -----------------------------------------------------------------------
     def link(self, receiver_id: str) -> str:
         return f"{self.root}/link/{self._agent(receiver_id)}"
@@ -154,6 +162,8 @@ class Keys:
                 return "truth"
             case ["world", "experimenter"]:
                 return "experimenter"
+            case ["world", "scene" | "tf"]:
+                return "viz"
             case ["world", _, "camera"]:
                 return "camera"
             case ["world", _, "pick"]:
@@ -183,7 +193,7 @@ class Keys:
         match parts:
             case ["world", "lockstep" | "ips", agent]:
                 return agent
-            case ["world", "clock" | "experimenter"] | ["world", "truth", *_]:
+            case ["world", "clock" | "experimenter" | "scene" | "tf"] | ["world", "truth", *_]:
                 return None
             case ["world", agent, *_]:
                 return agent

@@ -1,4 +1,4 @@
-"""Recording subcommands: `record`, `info`, `validate`, `replay`."""
+"""Recording subcommands: `record`, `info`, `validate`, `replay`, `analyze`, `evaluate`."""
 
 from __future__ import annotations
 
@@ -103,6 +103,37 @@ def _replay(args: argparse.Namespace) -> int:
     return 0
 
 
+def _analyze(args: argparse.Namespace) -> int:
+    from recordings.analyze import analyze_recording, report_text
+
+    recording = _read(args.file)
+    if recording is None:
+        return 2
+    out = Path(args.out) if args.out else Path(args.file).with_suffix("").parent / (Path(args.file).stem + "-analysis")
+    report = analyze_recording(recording, None if args.no_figures else out)
+    if args.no_figures and args.out:
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "report.json").write_text(json.dumps(report, indent=2) + "\n", encoding="utf-8")
+    print(json.dumps(report, indent=2) if args.json else report_text(report), end="\n" if args.json else "")
+    if not args.no_figures or args.out:
+        print(f"report: {out / 'report.json'}", file=sys.stderr)
+    return 0
+
+
+def _evaluate(args: argparse.Namespace) -> int:
+    from recordings.evaluate import evaluate_recording, evaluation_text
+
+    recording = _read(args.file)
+    if recording is None:
+        return 2
+    report = evaluate_recording(recording, seed=args.seed, store_path=args.store)
+    if args.out:
+        Path(args.out).parent.mkdir(parents=True, exist_ok=True)
+        Path(args.out).write_text(json.dumps(report, indent=2) + "\n", encoding="utf-8")
+    print(json.dumps(report, indent=2) if args.json else evaluation_text(report), end="\n" if args.json else "")
+    return 0 if report["same_decisions"] else 1
+
+
 def register(registry) -> None:
     record = registry.add("record", "record every message under the root to one MCAP file", _record)
     record.add_argument("--out", required=True, help="MCAP file to write")
@@ -125,3 +156,18 @@ def register(registry) -> None:
     replay.add_argument("--loop", action="store_true")
     replay.add_argument("--start-paused", action="store_true", help="wait for SIGUSR1 before publishing")
     add_bus_arguments(replay)
+
+    analyze = registry.add("analyze", "report and figures of one session: outcome from truth, times, predictions, messages",
+                           _analyze)
+    analyze.add_argument("file", metavar="FILE")
+    analyze.add_argument("--out", metavar="DIR", help="where report.json and the figures go (default: FILE-analysis/)")
+    analyze.add_argument("--json", action="store_true", help="print the whole report as JSON")
+    analyze.add_argument("--no-figures", action="store_true", help="skip the figures (report.json only with --out)")
+
+    evaluate = registry.add("evaluate", "re-run the observer's perception on a recording and compare with truth and "
+                            "with what it decided (exit 1 when a decision differs)", _evaluate)
+    evaluate.add_argument("file", metavar="FILE")
+    evaluate.add_argument("--store", metavar="ANCHORS_JSON", help="an anchor store with models for detections")
+    evaluate.add_argument("--seed", type=int, default=0, help="seed of the perception's randomness (RANSAC)")
+    evaluate.add_argument("--out", metavar="FILE", help="also write the report as JSON")
+    evaluate.add_argument("--json", action="store_true", help="print the whole report as JSON")

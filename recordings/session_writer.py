@@ -36,6 +36,9 @@ def message_stamp_ns(message: object) -> int | None:
     timestamp = getattr(message, "timestamp", None)
     if timestamp is not None and hasattr(timestamp, "to_ns"):
         return timestamp.to_ns()
+    # foxglove.SceneUpdate and foxglove.FrameTransforms carry their stamps on their parts.
+    for part in (*getattr(message, "entities", ()), *getattr(message, "deletions", ()), *getattr(message, "transforms", ())):
+        return part.timestamp.to_ns()
     return None
 
 

@@ -1,16 +1,11 @@
 """docker-compose.yml is valid (Debian's docker-compose parses it offline) and every service
 runs a real `anchoring` subcommand, connected to the router through configuration only."""
 
-import shutil
-import subprocess
-from pathlib import Path
-
 import pytest
-import yaml
 
 from anchoring.cli import build_parser
 
-REPO = Path(__file__).resolve().parents[1]
+from .compose_config import compose_config
 
 
 def _subcommands() -> set[str]:
@@ -20,18 +15,33 @@ def _subcommands() -> set[str]:
 
 @pytest.fixture(scope="module")
 def config() -> dict:
-    if shutil.which("docker-compose") is None:
-        pytest.fail("docker-compose is missing: `make test` installs it (tools/ensure-system-libs.sh docker-compose)")
-    result = subprocess.run(["docker-compose", "-f", str(REPO / "docker-compose.yml"), "config"],
-                            capture_output=True, text=True, timeout=120, cwd=REPO)
-    assert result.returncode == 0, result.stderr
-    return yaml.safe_load(result.stdout)
+    return compose_config()
 
 
 def test_every_service_command_is_an_anchoring_subcommand(config):
     commands = _subcommands()
     for name, service in config["services"].items():
         assert service["command"][0] in commands, f"{name}: {service['command']}"
+        build_parser().parse_args(service["command"])  # every flag exists (argparse exits otherwise)
+    healthchecks = [service["healthcheck"]["test"] for service in config["services"].values() if "healthcheck" in service]
+    for test in healthchecks:
+        assert test[:2] == ["CMD", "anchoring"], test
+        build_parser().parse_args(test[2:])
+
+
+def test_the_demo_session_is_deployed_with_recordings_on_a_volume(config):
+    services = config["services"]
+    assert {"router", "recorder", "world", "gesturer", "observer", "operator"} <= set(services)
+    for name in ("router", "recorder", "world", "gesturer", "observer"):
+        assert "healthcheck" in services[name], name
+    world = services["world"]["command"]
+    assert world[world.index("--scenario") + 1] == "scenarios/demo.yaml"
+    assert "operator" in world[world.index("--lockstep") + 1].split(",")
+    record = services["recorder"]["command"]
+    out = record[record.index("--out") + 1]
+    assert any(out.startswith(volume.split(":")[1] if isinstance(volume, str) else volume["target"])
+               for volume in services["recorder"]["volumes"])
+    assert "recordings" in config["volumes"]
 
 
 def test_services_reach_the_router_by_configuration(config):

@@ -93,3 +93,51 @@ def test_two_runs_with_the_same_seed_have_the_same_dialogue(two_runs):
     one, two = _dialogue(Path(first["mcap"])), _dialogue(Path(second["mcap"]))
     assert len(one) >= 8
     assert one == two  # same senders, conversations, stamps and contents, in the same order
+
+
+def _children_of(pid: int) -> list[int]:
+    """Processes whose parent is ``pid`` (from /proc: the demo starts each directly)."""
+    children = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        if int(fields[1]) == pid:
+            children.append(int(stat.parent.name))
+    return children
+
+
+def _alive(pid: int) -> bool:
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return False
+    return state != "Z"
+
+
+def test_ctrl_c_stops_every_process_and_leaves_a_readable_recording(tmp_path):
+    import signal
+
+    from protocol.bus import poll_until
+
+    log_path = tmp_path / "demo.log"
+    with open(log_path, "wb") as log:
+        demo = subprocess.Popen([sys.executable, "-m", "anchoring.cli", "demo", "--rate", "1", "--out", str(tmp_path)],
+                                stdout=log, stderr=subprocess.STDOUT)
+    try:
+        assert poll_until(lambda: "ShowRequest" in log_path.read_text(), 120.0), log_path.read_text()
+        children = _children_of(demo.pid)
+        assert len(children) == 5, children  # router, recorder, world, gesturer, observer
+        demo.send_signal(signal.SIGINT)
+        assert demo.wait(timeout=60) == 1
+    finally:
+        if demo.poll() is None:
+            demo.kill()
+            demo.wait()
+    assert not [pid for pid in children if _alive(pid)]
+    output = log_path.read_text()
+    assert "interrupted" in output, output
+    (mcap,) = tmp_path.glob("*/*.mcap")
+    recording = read_recording(mcap)
+    assert recording.complete and any("/link/" in m.key for m in recording.messages)

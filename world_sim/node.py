@@ -61,6 +61,7 @@ from world_sim import sim as core
 from world_sim.errors import UnknownAgentError, WorldError
 from world_sim.lockstep import Lockstep, LockstepReport
 from world_sim.scenario import Scenario, ShuffleTask
+from world_sim.scene_viz import SceneViz
 
 SENDER = "world"
 CLOCK_RESEND_WALL_S = 0.5
@@ -313,7 +314,14 @@ class WorldNode:
         for obj in truth["objects"]:
             bodies.append(TruthBody(handle=obj["handle"], body_kind="object", symbol=obj["symbol"], x_m=obj["x_m"], y_m=obj["y_m"], z_m=obj["z_m"], yaw_rad=obj["yaw_rad"], held_by=obj["carried_by"]))
         joints = truth["robots"][self.world.gesturer_id]["joints_rad"]
-        self.bus.publish(self.keys.truth_state(), TruthState(header=self._header(), bodies=bodies, joint_names=list(joints), joint_positions_rad=list(joints.values())))
+        state = TruthState(header=self._header(), bodies=bodies, joint_names=list(joints), joint_positions_rad=list(joints.values()))
+        self.bus.publish(self.keys.truth_state(), state)
+        if getattr(self, "_scene_viz", None) is None:  # Foxglove view of the truth (world_sim/scene_viz.py)
+            self._scene_viz = SceneViz(self.world.scenario, self.world.gesturer_body, self.world.observer_body)
+        scene, transforms = self._scene_viz.update(state)
+        for key, message in ((self.keys.world_scene(), scene), (self.keys.world_tf(), transforms)):
+            if message is not None:
+                self.bus.publish(key, message)
 
     def _publish_state(self, agent: str, message) -> None:
         key = self.keys.state_motion(agent) if isinstance(message, MotionState) else self.keys.state_joints(agent)

@@ -31,7 +31,7 @@ from protocol.messages.link import (
     ShowRequest,
 )
 from protocol.messages.tasks import TaskRequest, TaskResult
-from protocol.messages.viz import PlanSummary
+from protocol.messages.viz import PerceptionInput, PlanSummary
 from protocol.messages.world import (
     CameraFrame,
     CameraRequest,
@@ -111,7 +111,7 @@ FAMILIES: dict[str, Family] = {
         Family("link", LINK_MODELS, "agent -> agent: the anchoring dialogue"),
         Family("tasks", (TaskRequest, TaskResult, ProtocolError), "operator <-> observer: tasks"),
         Family("info", (InfoRequest, AgentInfo, ProtocolError), "queryable on each agent"),
-        Family("viz", (PlanSummary, *FOXGLOVE_TOP_LEVEL), "agent -> recorder: plans, maps, detections"),
+        Family("viz", (PlanSummary, PerceptionInput, *FOXGLOVE_TOP_LEVEL), "agent -> recorder: plans, maps, detections"),
         Family("log", (Log,), "agent -> recorder: log records"),
     )
 }
@@ -153,6 +153,7 @@ __all__ = [
     "ObservationResult",
     "PickRequest",
     "PickResult",
+    "PerceptionInput",
     "PlanSummary",
     "PlanarPose",
     "PleasePoint",

@@ -6,6 +6,7 @@ from pydantic import Field
 
 from protocol.messages.base import Message, Symbol
 from protocol.messages.geometry import PlanarPose, Point2D
+from protocol.messages.world import CameraFrame
 
 
 class PlanSummary(Message):
@@ -25,3 +26,29 @@ class PlanSummary(Message):
     max_success_goal: PlanarPose | None = None
     max_success: Annotated[float, Field(ge=0.0, le=1.0)] | None = None
     plan_time_ms: Annotated[float, Field(ge=0.0)] = 0.0
+
+
+class PerceptionInput(Message):
+    """What one perception decision of the observer ran on and what it decided, so that
+    `anchoring evaluate` can re-run the pure perception on it offline (camera replies are
+    query answers, which the recorder does not see).
+
+    ``step`` "gesture": ``frames_before`` the reference frames (taken at GestureStart),
+    ``frames_during`` the frames taken once the arm was held (PointingDone). ``step``
+    "detection": one look for ``symbol`` by its stored models, the frame in ``frames_during``.
+    ``ga_pose`` is the gesturer's positioning pose perception was given (None when unknown);
+    ``decision`` the observer's outcome (an ObservationOutcome value, or "found" / "not_found")
+    and ``selected_xy_m`` the centre of the object it chose, if any.
+    """
+
+    SCHEMA_NAME: ClassVar[str] = "anchoring.PerceptionInput"
+    kind: Literal["PerceptionInput"] = "PerceptionInput"
+    step: Literal["gesture", "detection"]
+    symbol: Symbol
+    round: Annotated[int, Field(ge=1)] | None = None
+    attempt: Annotated[int, Field(ge=1)] | None = None
+    ga_pose: PlanarPose | None = None
+    frames_before: Annotated[list[CameraFrame], Field(max_length=16)] = []
+    frames_during: Annotated[list[CameraFrame], Field(min_length=1, max_length=16)]
+    decision: Annotated[str, Field(max_length=64)]
+    selected_xy_m: Point2D | None = None

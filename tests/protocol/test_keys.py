@@ -20,6 +20,8 @@ def _all_keys(keys: Keys, agent: str) -> dict[str, str]:
         "truth_state": keys.truth_state(),
         "truth_events": keys.truth_events(),
         "experimenter": keys.experimenter(),
+        "world_scene": keys.world_scene(),
+        "world_tf": keys.world_tf(),
         "link": keys.link(agent),
         "task": keys.task(agent),
         "task_result": keys.task_result(agent),
@@ -69,7 +71,9 @@ def test_family_and_agent_of_every_key():
             assert family is None  # liveliness tokens carry no messages
             continue
         assert family is not None, name
-        if name not in ("clock", "truth_state", "truth_events", "experimenter"):
+        if name in ("world_scene", "world_tf"):
+            assert family == "viz" and keys.agent_of(key) is None, name
+        if name not in ("clock", "truth_state", "truth_events", "experimenter", "world_scene", "world_tf"):
             assert keys.agent_of(key) == "observer", name
 
 
