@@ -38,6 +38,19 @@ def _human_summary(summary: dict) -> str:
     return "\n".join(lines)
 
 
+def _analyze(mcap: Path, out_dir: Path) -> str:
+    """`anchoring analyze` on the session's recording; where its report went, or why not."""
+    from recordings.analyze import analyze_recording
+    from recordings.reader import read_recording
+
+    _say("analyzing the recording (anchoring analyze)")
+    try:
+        analyze_recording(read_recording(mcap), out_dir)
+    except Exception as error:  # noqa: BLE001 - the session's outcome stands; say why there is no analysis
+        return f"failed: {type(error).__name__}: {error}"
+    return str(out_dir / "report.json")
+
+
 def demo_command(args: argparse.Namespace) -> int:
     from anchoring.session import SessionConfig, SessionRunner, write_summary
     from world_sim.scenario import ScenarioError
@@ -51,6 +64,8 @@ def demo_command(args: argparse.Namespace) -> int:
         return 2
     _say(f"scenario {args.scenario}, rate {args.rate}; logs, recording and anchors in {session_dir}")
     summary = runner.run()
+    if not args.no_analysis and Path(summary["mcap"]).exists():
+        summary["analysis"] = _analyze(Path(summary["mcap"]), session_dir / "analysis")
     text = write_summary(summary, Path(args.summary_json) if args.summary_json else session_dir / "summary.json")
     if args.json:
         print(text)
@@ -67,3 +82,4 @@ def register_demo(registry) -> None:
     parser.add_argument("--out", default="out/demo", help="a folder per session goes here (out/demo)")
     parser.add_argument("--summary-json", metavar="PATH", help="write the summary here (default: the session folder)")
     parser.add_argument("--json", action="store_true", help="print the summary as JSON instead of text")
+    parser.add_argument("--no-analysis", action="store_true", help="skip `anchoring analyze` of the recording")

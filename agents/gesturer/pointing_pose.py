@@ -21,6 +21,7 @@ from agents.gesturer.ik import BasePose
 from agents.gesturer.policy_types import PlanComputed, PlannedPose, PlanPointingPose
 from agents.planning.gesture_plan import PointingParams, PointingPlan, plan_pointing
 from agents.planning.grid import Disc, GridSpec, OccupancyGrid, build_occupancy
+from agents.planning.lattice import path_waypoints
 from world_sim.kinematics import default_gesturer_body
 
 
@@ -65,10 +66,7 @@ def planning_grid(params: SceneParams, objects_xyz_m: np.ndarray, avoid: tuple[B
 
 def planned_pose(plan: PointingPlan) -> PlannedPose:
     """The plan's optimum as FollowPath input: the positions where the path turns, after the start."""
-    points: list[tuple[float, float]] = []
-    for x_m, y_m, _ in plan.path[1:]:
-        if not points or math.hypot(x_m - points[-1][0], y_m - points[-1][1]) > 1e-9:
-            points.append((float(x_m), float(y_m)))
+    points = path_waypoints(plan.path)
     best = plan.best
     return PlannedPose(tuple(points), BasePose(best.x_m, best.y_m, best.yaw_rad), float(best.success), float(best.t_total_s))
 

@@ -14,7 +14,7 @@ import numpy as np
 from agents.observer.perception.frames import RgbdFrame
 from agents.observer.perception.segmentation import Cluster
 from agents.planning.grid import Disc, GridSpec, OccupancyGrid, build_occupancy
-from agents.planning.lattice import MotionParams, Pose, motion_field, wrap_angle_rad
+from agents.planning.lattice import MotionParams, Pose, motion_field, path_waypoints, wrap_angle_rad
 
 
 @dataclass(frozen=True)
@@ -23,7 +23,11 @@ class DriveParams:
 
     ``workspace_m``: (x_min, x_max, y_min, y_max) of the floor the robot may use (the demo
     scenario's; the scenario is the world's, so the observer is told, not the file read).
-    ``footprint_radius_m``: the base's half diagonal (0.58 x 0.38 m). ``gesturer_radius_m``:
+    ``footprint_radius_m``: the base's half diagonal (0.58 x 0.38 m), for free driving;
+    ``base_half_length_m``/``base_half_width_m``: the base as a box, for the pose it picks
+    from; ``approach_radius_m``: the disc used for the drive to that pose (between the half
+    width and the half diagonal: near objects it drives mostly straight, and a touch is
+    stopped by the world and remembered as a contact). ``gesturer_radius_m``:
     the GA's footprint, for its no-go buffer. ``pick_distance_m``: the band of centre-to-object
     distances the approach aims at, inside the world's 0.2-0.75 m reach and outside the base's
     front (0.29 m plus the object's half size). ``max_gesturer_offset_rad``: how far the
@@ -33,10 +37,13 @@ class DriveParams:
     workspace_m: tuple[float, float, float, float] = (-2.0, 2.0, -2.0, 2.0)
     resolution_m: float = 0.1
     footprint_radius_m: float = 0.35
+    base_half_length_m: float = 0.29
+    base_half_width_m: float = 0.19
+    approach_radius_m: float = 0.27
     gesturer_radius_m: float = 0.15
     safety_margin_m: float = 0.05
     min_object_radius_m: float = 0.05
-    pick_distance_m: tuple[float, float] = (0.42, 0.70)
+    pick_distance_m: tuple[float, float] = (0.42, 0.72)
     pick_reach_m: tuple[float, float] = (0.2, 0.75)
     pick_half_angle_rad: float = math.radians(35.0)
     max_gesturer_offset_rad: float = math.radians(15.0)
@@ -63,24 +70,31 @@ def blind_zones(objects: Sequence[Disc], gesturer_pose: Pose, params: DriveParam
 
 
 def seen_empty(frame: RgbdFrame, disc: Disc, min_range_m: float, max_range_m: float,
-               height_m: float = 0.04, beyond_m: float = 0.03, margin_px: int = 8) -> bool:
-    """Whether ``frame`` shows floor, not an object, where ``disc`` was remembered: the
-    point ``height_m`` above its centre projects inside the image (``margin_px`` in from the
-    border), within the depth range, and the depth there reaches ``beyond_m`` past that point
-    (the floor behind it), so neither the object nor anything in front of it is there. Hand-written free-space
-    carving for one point per obstacle; open3d's voxel carving needs a volume this does not."""
-    world2cam = np.linalg.inv(frame.cam2world)
-    point = world2cam @ np.array([disc.x_m, disc.y_m, height_m, 1.0])
-    z_m = float(point[2])
-    if not min_range_m <= z_m <= max_range_m:
+               heights_m: tuple[float, ...] = (0.03, 0.08), beyond_m: float = 0.02, margin_px: int = 8) -> bool:
+    """Whether ``frame`` shows only floor where ``disc`` was remembered: every sample point of
+    the disc's volume (its centre and eight points on a ring at 0.7 of its radius, at each of
+    ``heights_m``) projects inside the image (``margin_px`` in from the border) within the
+    depth range, and the depth at each reaches ``beyond_m`` past the point (the floor behind
+    it). Any sample hidden, outside the view or hit by a surface keeps the memory: a hollow
+    mug seen from above shows depth beyond its centre, but not beyond its rim. Hand-written
+    free-space carving for a few points per obstacle; open3d's voxel carving needs a volume
+    grid this does not."""
+    angles = np.linspace(0.0, 2.0 * math.pi, 8, endpoint=False)
+    ring = 0.7 * disc.radius_m
+    xy = np.vstack([[disc.x_m, disc.y_m], np.column_stack([disc.x_m + ring * np.cos(angles), disc.y_m + ring * np.sin(angles)])])
+    points = np.array([[x, y, h, 1.0] for h in heights_m for x, y in xy])
+    camera = (np.linalg.inv(frame.cam2world) @ points.T).T
+    z_m = camera[:, 2]
+    if not np.all((z_m >= min_range_m) & (z_m <= max_range_m)):
         return False
     k = frame.intrinsics
-    u = k.fx_px * point[0] / z_m + k.cx_px
-    v = k.fy_px * point[1] / z_m + k.cy_px
-    if not (margin_px <= u < k.width_px - margin_px and margin_px <= v < k.height_px - margin_px):
+    u = k.fx_px * camera[:, 0] / z_m + k.cx_px
+    v = k.fy_px * camera[:, 1] / z_m + k.cy_px
+    inside = (u >= margin_px) & (u < k.width_px - margin_px) & (v >= margin_px) & (v < k.height_px - margin_px)
+    if not np.all(inside):
         return False
-    seen_m = float(frame.depth_m[int(v), int(u)])
-    return seen_m > 0.0 and seen_m >= z_m + beyond_m
+    seen_m = frame.depth_m[v.astype(int), u.astype(int)]
+    return bool(np.all((seen_m > 0.0) & (seen_m >= z_m + beyond_m)))
 
 
 def cluster_disc(cluster: Cluster, min_radius_m: float) -> Disc:
@@ -98,14 +112,30 @@ def grid_spec(params: DriveParams) -> GridSpec:
 
 
 def occupancy(objects: Sequence[Disc], gesturer_xy_m: tuple[float, float] | None, params: DriveParams,
-              extra_no_go: Sequence[Disc] = ()) -> OccupancyGrid:
-    """Objects grown by the footprint plus margin, and the GA's no-go buffer (both footprints
-    plus margin), as the Planning core's scenes do."""
+              extra_no_go: Sequence[Disc] = (), radius_m: float | None = None) -> OccupancyGrid:
+    """Objects grown by the robot's disc (``radius_m``, default the footprint) plus margin, and
+    the GA's no-go buffer (both footprints plus margin), as the Planning core's scenes do."""
+    radius_m = params.footprint_radius_m if radius_m is None else radius_m
     no_go = list(extra_no_go)
     if gesturer_xy_m is not None:
         no_go.append(Disc(gesturer_xy_m[0], gesturer_xy_m[1],
-                          params.gesturer_radius_m + params.footprint_radius_m + params.safety_margin_m))
-    return build_occupancy(grid_spec(params), objects, params.footprint_radius_m + params.safety_margin_m, no_go)
+                          params.gesturer_radius_m + radius_m + params.safety_margin_m))
+    return build_occupancy(grid_spec(params), objects, radius_m + params.safety_margin_m, no_go)
+
+
+def box_clear(x_m: np.ndarray, y_m: np.ndarray, yaw_rad: np.ndarray, discs: Sequence[Disc], params: DriveParams) -> np.ndarray:
+    """Per cell: the base as a box (half length and width plus the safety margin) at (x, y)
+    facing ``yaw_rad`` touches none of ``discs``. Hand-written: distance from a disc centre to
+    an oriented rectangle, vectorized over the grid."""
+    clear = np.ones(np.shape(x_m), dtype=bool)
+    cos, sin = np.cos(yaw_rad), np.sin(yaw_rad)
+    for disc in discs:
+        dx, dy = disc.x_m - x_m, disc.y_m - y_m
+        along, across = dx * cos + dy * sin, -dx * sin + dy * cos
+        out_l = np.maximum(np.abs(along) - params.base_half_length_m, 0.0)
+        out_w = np.maximum(np.abs(across) - params.base_half_width_m, 0.0)
+        clear &= np.hypot(out_l, out_w) > disc.radius_m + params.safety_margin_m
+    return clear
 
 
 def free_start(grid: OccupancyGrid, start: Pose, radius_m: float = 0.25) -> OccupancyGrid:
@@ -141,19 +171,6 @@ def cells_keeping_gesturer_in_view(x_m: np.ndarray, y_m: np.ndarray, beta_rad: n
     return np.abs(wrap_angle_rad(beta_rad - towards)) <= max_offset_rad
 
 
-def waypoints(path: Sequence[Pose], min_step_m: float = 0.02) -> list[tuple[float, float]]:
-    """The path's positions for FollowPath: without the first pose (the start cell's centre,
-    a detour of up to half a cell from where the robot really stands) and without repeats
-    (the lattice's turns in place; the world turns towards each waypoint by itself)."""
-    points: list[tuple[float, float]] = []
-    last = (path[0][0], path[0][1]) if path else None
-    for x, y, _ in path[1:]:
-        if math.dist(last, (x, y)) > min_step_m:
-            points.append((float(x), float(y)))
-            last = (x, y)
-    return points
-
-
 @dataclass(frozen=True)
 class Approach:
     """A drive to a pose facing the object: ``path`` of poses, the goal, its time (s)."""
@@ -165,7 +182,8 @@ class Approach:
 
 def pick_approach(grid: OccupancyGrid, start: Pose, target_xy_m: tuple[float, float], params: DriveParams,
                   motion: MotionParams, others: Sequence[Disc] = ()) -> Approach | None:
-    """The quickest reachable pose at a pick distance from the target, facing it, from which
+    """The quickest reachable pose at a pick distance from the target, facing it, where the
+    base as a box touches none of the ``others`` (box_clear), and from which
     none of the ``others`` (known objects) would be picked instead: the world picks the
     nearest object in reach and within the half angle (with 5 cm and 5 deg to spare here).
     None if there is no such pose."""
@@ -173,8 +191,8 @@ def pick_approach(grid: OccupancyGrid, start: Pose, target_xy_m: tuple[float, fl
     x_m, y_m = spec.cell_centers_m()
     distance = np.hypot(x_m - target_xy_m[0], y_m - target_xy_m[1])
     lo, hi = params.pick_distance_m
-    band = (distance >= lo) & (distance <= hi) & grid.free
     facing = np.arctan2(target_xy_m[1] - y_m, target_xy_m[0] - x_m)
+    band = (distance >= lo) & (distance <= hi) & grid.free & box_clear(x_m, y_m, facing, others, params)
     for other in others:
         d_other = np.hypot(x_m - other.x_m, y_m - other.y_m)
         bearing = np.arctan2(other.y_m - y_m, other.x_m - x_m)

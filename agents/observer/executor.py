@@ -33,7 +33,6 @@ from agents.observer.approach import (
     observation_yaw,
     occupancy,
     pick_approach,
-    waypoints,
 )
 from agents.observer.perception.cloud import frame_to_cloud
 from agents.observer.perception.frames import RgbdFrame
@@ -46,9 +45,9 @@ from agents.observer.world_link import WorldLink, WorldLinkError
 from agents.planning.detection_gp import DetectionModel
 from agents.planning.fov import FovTable
 from agents.planning.grid import Disc
-from agents.planning.lattice import MotionParams
+from agents.planning.lattice import MotionParams, path_waypoints
 from agents.planning.observation_plan import ObservationParams, plan_observation
-from protocol.messages import MotionState, PlanSummary, PointingDone
+from protocol.messages import CameraFrame, MotionState, PerceptionInput, PlanSummary, PointingDone
 from protocol.messages.geometry import PlanarPose as WirePose
 from protocol.messages.geometry import Point2D
 
@@ -98,6 +97,7 @@ class _Watch:
     round: int
     attempt: int
     before: list[RgbdFrame]
+    before_wire: list[CameraFrame] = field(default_factory=list)
 
 
 @dataclass
@@ -227,7 +227,7 @@ class Executor:
             self.log("info", f"observation pose round {intent.round}: ({best.x_m:.2f}, {best.y_m:.2f}, "
                              f"{math.degrees(yaw):.0f} deg; planner beta {math.degrees(best.yaw_rad):.0f} deg), "
                              f"P(D and O) {best.success:.2f}, t_total {best.t_total_s:.1f} s")
-        return _Route(waypoints(path), yaw)
+        return _Route(path_waypoints(path), yaw)
 
     # -- driving: plan, turn towards the way and look, plan again, go ------------------------------
     def _turn_and_look(self, drive: _Drive) -> list[io.Event]:
@@ -296,7 +296,8 @@ class Executor:
         # At GestureStart the arm has not moved yet (P-5.5), and the gesturer has finished any
         # retract; a frame from the arrival at the pose could show an arm still coming down.
         before = [self.world.capture()]
-        self.activity = _Watch(intent.request_id, intent.gesturer_id, intent.symbol, intent.round, intent.attempt, before)
+        self.activity = _Watch(intent.request_id, intent.gesturer_id, intent.symbol, intent.round, intent.attempt, before,
+                               [self.world.last_frame_message])
         return []
 
     def _observe(self, watch: _Watch, during: RgbdFrame) -> io.GestureObserved:
@@ -313,6 +314,9 @@ class Executor:
         self.publish_viz("perception/cloud", cloud_message(cloud.points_m, cloud.rgb, now, self.rng))
         ray = None if result.detection.ray is None else (result.detection.ray.origin_m, result.detection.ray.direction)
         selected = result.selection.index if result.outcome is ObservationOutcome.SUCCESS else None
+        self._publish_input("gesture", watch.symbol, ga, watch.before_wire, result.outcome.value,
+                            result.target.centroid_m if result.outcome is ObservationOutcome.SUCCESS else None,
+                            watch.round, watch.attempt)
         label = f"{watch.symbol} (round {watch.round}, attempt {watch.attempt})"
         self.publish_viz("perception/gesture", scene_message(now, "gesture", result.objects, selected, ray, label))
         detail = (f"{result.outcome.value}; seen in {result.frames_seen}/{result.frames_total} frames, "
@@ -356,6 +360,8 @@ class Executor:
         search = find_object_by_models(frame, models, ga, self.resources.perception, self.rng)
         self.timings_ms["detection"] = (time.perf_counter() - began) * 1e3
         self._remember(search.objects, frame)
+        self._publish_input("detection", drive.symbol, ga, [], "found" if search.found else "not_found",
+                            search.target.centroid_m if search.found else None)
         now = self.world.shell.now_ns
         self.publish_viz("perception/detection", scene_message(now, "detection", search.objects, search.index,
                                                                label=drive.symbol if search.found else ""))
@@ -402,7 +408,8 @@ class Executor:
         # world and remembered as a contact, so the next plan goes round it.
         for remembered in (self.known_objects, self.latest_view + self.contacts):
             obstacles = [d for d in remembered if math.dist((d.x_m, d.y_m), target_xy_m) > 0.15]
-            grid = occupancy(obstacles, None if ga is None else (ga.x_m, ga.y_m), drive, [target_zone])
+            grid = occupancy(obstacles, None if ga is None else (ga.x_m, ga.y_m), drive, [target_zone],
+                             drive.approach_radius_m)
             approach = pick_approach(grid, (me.x_m, me.y_m, me.yaw_rad), target_xy_m, drive, motion, obstacles)
             if approach is not None:
                 break
@@ -413,7 +420,7 @@ class Executor:
         if announce:
             self.log("info", f"driving to pick {symbol!r}: goal ({approach.goal[0]:.2f}, {approach.goal[1]:.2f}, "
                              f"{math.degrees(approach.goal[2]):.0f} deg), {approach.t_motion_s:.1f} s")
-        return _Route(waypoints(approach.path), approach.goal[2])
+        return _Route(path_waypoints(approach.path), approach.goal[2])
 
     def _pick(self, drive: _Drive) -> io.PickDone:
         result = self.world.pick()
@@ -453,6 +460,20 @@ class Executor:
         cloud = segmentation.above_floor
         self.publish_viz("perception/cloud", cloud_message(cloud.points_m, cloud.rgb, now, self.rng))
         return list(self.known_objects)
+
+    def _publish_input(self, step: str, symbol: str, ga: PlanarPose | None, before: list[CameraFrame], decision: str,
+                       selected_m: np.ndarray | None, round_: int | None = None, attempt: int | None = None) -> None:
+        """What this decision ran on (the wire frames, the GA pose) and what it decided, so
+        `anchoring evaluate` can re-run the perception on a recording; the newest frame taken
+        is the one perceived (``during``)."""
+        self.publish_viz("perception/input", PerceptionInput(
+            header=self.world.shell.header(), step=step, symbol=symbol, round=round_, attempt=attempt,
+            ga_pose=None if ga is None else WirePose(x_m=ga.x_m, y_m=ga.y_m, yaw_rad=ga.yaw_rad),
+            frames_before=before, frames_during=[self.world.last_frame_message], decision=decision,
+            selected_xy_m=None if selected_m is None else Point2D(x_m=float(selected_m[0]), y_m=float(selected_m[1]))))
+        # The same frame as Foxglove's own image and calibration schemas, for the Image and 3D panels.
+        self.publish_viz("camera/rgb", self.world.last_frame_message.rgb)
+        self.publish_viz("camera/calibration", self.world.last_frame_message.calibration)
 
     def _remember_contact(self) -> None:
         """A blocked drive touched something unseen (the camera's blind zone): remember an

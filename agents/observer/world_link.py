@@ -55,6 +55,7 @@ class WorldLink:
     request_timeout_s: float = 30.0
     poses: dict[str, PlanarPose] = field(default_factory=dict)
     command_id: int = 0
+    last_frame_message: CameraFrame | None = None  # the newest frame as it came, for PerceptionInput
 
     def open(self) -> None:
         bus = self.shell.bus
@@ -91,6 +92,7 @@ class WorldLink:
             problems = "; ".join(str(r.error or r.message) for r in replies) or "no reply"
             raise WorldLinkError(f"camera request failed: {problems}")
         self.shell.counters["camera_frames"] += 1
+        self.last_frame_message = frames[0]
         return frame_from_message(frames[0], self.shell.now_ns)
 
     def follow_path(self, waypoints_xy_m: list[tuple[float, float]], final_yaw_rad: float | None,

@@ -186,6 +186,21 @@ class MotionField:
         return _compress(poses)
 
 
+def path_waypoints(path: list[Pose], min_step_m: float = 0.02) -> list[tuple[float, float]]:
+    """A lattice path's positions for a FollowPath command (metres): without the first pose,
+    which is the start cell's centre (up to half a cell from where the robot really stands:
+    driving there first can mean turning round and back, seconds the plan never counted), and
+    without repeats closer than ``min_step_m`` (the lattice's turns in place; the robot turns
+    towards each waypoint by itself)."""
+    points: list[tuple[float, float]] = []
+    last = (path[0][0], path[0][1]) if path else None
+    for x_m, y_m, _ in path[1:]:
+        if math.dist(last, (x_m, y_m)) > min_step_m:
+            points.append((float(x_m), float(y_m)))
+            last = (x_m, y_m)
+    return points
+
+
 def _compress(poses: list[Pose]) -> list[Pose]:
     """Merge runs of straight moves along one yaw, and runs of turns in one direction whose
     total stays below half a turn (so the merged turn is still the short way round); drop

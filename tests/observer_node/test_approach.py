@@ -9,17 +9,19 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from agents.observer.approach import (
+    box_clear,
+    seen_empty,
     DriveParams,
     blind_zones,
     cluster_disc,
     observation_yaw,
     occupancy,
     pick_approach,
-    waypoints,
 )
+from agents.observer.perception.frames import PinholeIntrinsics, RgbdFrame
 from agents.observer.perception.segmentation import Cluster
 from agents.planning.grid import Disc
-from agents.planning.lattice import MotionParams
+from agents.planning.lattice import MotionParams, path_waypoints
 
 PARAMS = DriveParams()
 MOTION = MotionParams(v_mps=0.5, w_radps=1.0)
@@ -54,7 +56,7 @@ def test_blind_zones_only_in_front_of_and_near_the_gesturer():
 
 def test_waypoints_drop_the_start_cell_and_repeats():
     path = [(0.05, 0.05, 0.0), (0.05, 0.05, 1.0), (0.5, 0.5, 1.0), (0.5, 0.5, 2.0), (0.5, 1.0, 2.0)]
-    assert waypoints(path) == [(0.5, 0.5), (0.5, 1.0)]
+    assert path_waypoints(path) == [(0.5, 0.5), (0.5, 1.0)]
 
 
 @settings(max_examples=8, deadline=None)
@@ -92,3 +94,45 @@ def test_pick_approach_never_stands_where_a_neighbour_would_be_picked_instead():
     d_other = math.dist((gx, gy), (neighbour.x_m, neighbour.y_m))
     off = abs(math.remainder(math.atan2(neighbour.y_m - gy, neighbour.x_m - gx) - gyaw, math.tau))
     assert d_other > d_target or off > PARAMS.pick_half_angle_rad or d_other > PARAMS.pick_reach_m[1]
+
+
+def test_box_clear_uses_the_base_box_not_its_disc():
+    x, y = np.zeros(1), np.zeros(1)
+    beside = [Disc(0.0, 0.32, 0.05)]  # 0.13 m outside the long side, inside the half diagonal
+    assert box_clear(x, y, np.zeros(1), beside, PARAMS)[0]
+    assert not box_clear(x, y, np.full(1, math.pi / 2), beside, PARAMS)[0]  # now it is ahead, 0.03 m off
+
+
+def _floor_frame(box: tuple[float, float, float] | None = None) -> RgbdFrame:
+    """A camera 0.5 m up looking along +x, 25 deg down, seeing a flat floor (depth computed
+    exactly), and optionally a box (x, y, half size) drawn as a flat wall at its front."""
+    k = PinholeIntrinsics.from_hfov(160, 120, math.radians(57.0))
+    tilt = math.radians(25.0)
+    forward = np.array([math.cos(tilt), 0.0, -math.sin(tilt)])
+    right = np.array([0.0, -1.0, 0.0])
+    down = np.cross(forward, right)
+    cam2world = np.eye(4)
+    cam2world[:3, :3] = np.column_stack([right, down, forward])
+    cam2world[:3, 3] = [0.0, 0.0, 0.5]
+    u, v = np.meshgrid(np.arange(k.width_px), np.arange(k.height_px))
+    rays = np.stack([(u - k.cx_px) / k.fx_px, (v - k.cy_px) / k.fy_px, np.ones_like(u, dtype=float)], axis=-1)
+    world_rays = rays @ cam2world[:3, :3].T
+    depth = np.where(world_rays[..., 2] < 0, -0.5 / np.minimum(world_rays[..., 2], -1e-9), 0.0)
+    if box is not None:
+        bx, by, half = box
+        t_wall = (bx - half) / world_rays[..., 0]  # where each ray meets the box's front plane
+        hit = world_rays[..., 0] > 0
+        hy, hz = t_wall * world_rays[..., 1], 0.5 + t_wall * world_rays[..., 2]
+        hit &= (np.abs(hy - by) <= half) & (hz >= 0.0) & (hz <= 2 * half) & (t_wall < depth)
+        depth = np.where(hit, t_wall, depth)
+    rgb = np.zeros((k.height_px, k.width_px, 3), dtype=np.uint8)
+    return RgbdFrame(rgb, depth.astype(np.float32), k, cam2world, 0)
+
+
+def test_seen_empty_only_where_the_view_shows_floor_behind_the_whole_disc():
+    disc = Disc(1.6, 0.0, 0.07)
+    assert seen_empty(_floor_frame(), disc, 0.4, 4.0)
+    assert not seen_empty(_floor_frame(box=(1.6, 0.0, 0.07)), disc, 0.4, 4.0)  # it is still there
+    assert not seen_empty(_floor_frame(box=(1.2, 0.0, 0.15)), disc, 0.4, 4.0)  # hidden behind another
+    assert not seen_empty(_floor_frame(), Disc(0.3, 0.0, 0.07), 0.4, 4.0)  # below the view: unknown
+    assert not seen_empty(_floor_frame(), Disc(1.6, 2.0, 0.07), 0.4, 4.0)  # beside the view: unknown

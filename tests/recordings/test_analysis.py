@@ -7,6 +7,7 @@ truth alone, tells the same story as the session's own summary.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import subprocess
@@ -129,22 +130,34 @@ def test_analyze_cli_and_a_truncated_copy(session, tmp_path):
     assert truncated["recovery"]["recovered_bytes"] <= len(data) * 2 // 3
 
 
-def test_evaluate_on_the_session_reruns_the_selection(session):
+def test_evaluate_on_the_session_reruns_the_observers_perception(session):
     report = evaluate_recording(read_recording(session["mcap"]))
-    assert report["mode"] == "scene"  # camera replies are not recorded (see docs/recordings.md)
+    assert report["mode"] == "frames"  # the observer publishes what each decision ran on
     analysis_gestures = sum(len(c["observations"]) for t in analyze_recording(read_recording(session["mcap"]))["tasks"]
                             for c in t["conversations"])
     assert len(report["gestures"]) == analysis_gestures
     for row in report["gestures"]:
-        if row["re_run"] is not None:
-            assert row["re_run"]["step"] == "selection"
-            assert row["same_outcome"] and row["same_object"], row
-            if row["re_run"]["ray_error_deg"] is not None:
-                assert 0.0 <= row["re_run"]["ray_error_deg"] <= 180.0
+        assert row["same_outcome"] and row["same_object"], row
+        if row["re_run"]["ray_error_deg"] is not None:
+            assert 0.0 <= row["re_run"]["ray_error_deg"] <= 180.0
     assert report["same_decisions"]
     result = _anchoring("evaluate", session["mcap"])
     assert result.returncode == 0, result.stdout + result.stderr
-    assert "mode:     scene" in result.stdout
+    assert "mode:     frames" in result.stdout
+
+
+def test_evaluate_without_recorded_frames_reruns_the_selection(session, tmp_path):
+    """Older recordings (no PerceptionInput): only the selection step runs again."""
+    recording = read_recording(session["mcap"])
+    kept = [m for m in recording.messages if not m.key.endswith("/viz/perception/input")]
+    assert len(kept) < len(recording.messages)
+    report = evaluate_recording(dataclasses.replace(recording, messages=kept))
+    assert report["mode"] == "scene"
+    for row in report["gestures"]:
+        if row["re_run"] is not None:
+            assert row["re_run"]["step"] == "selection"
+            assert row["same_outcome"] and row["same_object"], row
+    assert report["same_decisions"]
 
 
 @pytest.fixture(scope="module")
