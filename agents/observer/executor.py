@@ -38,7 +38,13 @@ from agents.observer.perception.cloud import frame_to_cloud
 from agents.observer.perception.frames import RgbdFrame
 from agents.observer.perception.object_model import ObjectModel
 from agents.observer.perception.params import PerceptionParams
-from agents.observer.perception.pipeline import ObservationOutcome, find_object_by_models, observe_gesture
+from agents.observer.perception.pipeline import (
+    ObservationOutcome,
+    find_object_by_models,
+    look_along_ray,
+    observe_gesture,
+    ray_floor_point,
+)
 from agents.observer.perception.segmentation import Cluster, PlanarPose
 from agents.observer.viz import cloud_message, grid_message, scene_message
 from agents.observer.world_link import WorldLink, WorldLinkError
@@ -67,13 +73,14 @@ class Resources:
 
 
 PICKED_RADIUS_M = 0.15  # obstacles this close to a picked object's centre were that object
+RAY_LOOK_MIN_TURN_RAD = math.radians(10.0)  # a smaller turn would show the same view
 
 
 @dataclass
 class _Drive:
     request_id: int
     command_id: int
-    kind: str  # "observation", "scan", "pick"
+    kind: str  # "observation", "scan", "pick", "ray_look", "ray_return"
     symbol: str = ""
     gesturer_id: str = ""
     views_left: int = 0
@@ -81,6 +88,8 @@ class _Drive:
     target_xy_m: tuple[float, float] | None = None
     plan: Callable[[bool], _Route | str] | None = None
     looking: bool = False
+    watch: _Watch | None = None  # kind "ray_look": the gesture whose target lay outside the view
+    observation: object | None = None  # ... what its first look gave; "ray_return": the event to report
 
 
 @dataclass(frozen=True)
@@ -156,6 +165,13 @@ class Executor:
             if state.status != "arrived":
                 if state.status == "blocked":
                     self._remember_contact()
+                if drive.kind == "ray_return":
+                    self.activity = None
+                    return [drive.observation]
+                if drive.kind == "ray_look":  # turn back, then report (as after a failed second look)
+                    failed = io.GestureObserved(drive.request_id, False, "target_not_in_view",
+                                                detail=f"turning to look along the ray: {state.status}")
+                    return self._turn_back(drive, failed)
                 return self._drive_failed(drive, f"drive {state.status}: {state.reason}".strip())
             if drive.looking:
                 self._look(self._gesturer_pose())
@@ -165,6 +181,12 @@ class Executor:
                 return [io.ObservationPoseReached(drive.request_id, True)]
             if drive.kind == "scan":
                 return self._scan_view(drive)
+            if drive.kind == "ray_look":
+                self.activity = None
+                return self._look_along_ray(drive)
+            if drive.kind == "ray_return":
+                self.activity = None
+                return [drive.observation]
             self.activity = None
             return [self._pick(drive)]
         except WorldLinkError as error:
@@ -181,9 +203,10 @@ class Executor:
         self.activity = None
         try:
             during = self.world.capture()
+            observed = self._observe(watch, during)
         except WorldLinkError as error:
             return [io.GestureObserved(watch.request_id, False, "no_gesture_seen", detail=f"world: {error}")]
-        return [self._observe(watch, during)]
+        return [] if observed is None else [observed]
 
     # -- observation pose -----------------------------------------------------------------------
     def _plan_observation(self, intent: io.PlanObservation) -> list[io.Event]:
@@ -300,7 +323,9 @@ class Executor:
                                [self.world.last_frame_message])
         return []
 
-    def _observe(self, watch: _Watch, during: RgbdFrame) -> io.GestureObserved:
+    def _observe(self, watch: _Watch, during: RgbdFrame) -> io.GestureObserved | None:
+        """The gesture's outcome; None when the target lay outside the view and the robot
+        turned to look along the ray (the outcome follows on arrival, _look_along_ray)."""
         ga = self.world.pose_of(watch.gesturer_id)
         if ga is None:
             return io.GestureObserved(watch.request_id, False, "no_gesture_seen", detail="no positioning pose of the gesturer")
@@ -312,14 +337,55 @@ class Executor:
         now = self.world.shell.now_ns
         cloud = frame_to_cloud(during, params.min_range_m, params.max_range_m, params.stride_px(during.intrinsics.width_px))
         self.publish_viz("perception/cloud", cloud_message(cloud.points_m, cloud.rgb, now, self.rng))
-        ray = None if result.detection.ray is None else (result.detection.ray.origin_m, result.detection.ray.direction)
-        selected = result.selection.index if result.outcome is ObservationOutcome.SUCCESS else None
         self._publish_input("gesture", watch.symbol, ga, watch.before_wire, result.outcome.value,
                             result.target.centroid_m if result.outcome is ObservationOutcome.SUCCESS else None,
                             watch.round, watch.attempt)
+        if result.outcome is ObservationOutcome.TARGET_NOT_IN_VIEW and self._turn_along_ray(watch, result):
+            return None
+        return self._conclude(watch, result, "")
+
+    def _turn_along_ray(self, watch: _Watch, result) -> bool:
+        """Turn towards where the measured ray meets the floor, if that is off the current
+        heading: the pointed object may lie outside a view chosen to keep the GA in sight."""
+        me = self.world.pose_of(self.world.shell.agent_id)
+        floor = None if result.detection.ray is None else ray_floor_point(result.detection.ray)
+        if me is None or floor is None:
+            return False
+        heading = math.atan2(floor[1] - me.y_m, floor[0] - me.x_m)
+        if abs(math.remainder(heading - me.yaw_rad, math.tau)) < RAY_LOOK_MIN_TURN_RAD:
+            return False
+        self.log("info", f"gesture round {watch.round} attempt {watch.attempt}: ray seen, no candidate in view; "
+                         f"turning to look where it meets the floor ({floor[0]:.2f}, {floor[1]:.2f})")
+        drive = _Drive(watch.request_id, -1, "ray_look", watch.symbol, watch.gesturer_id, scan_yaw_rad=me.yaw_rad,
+                       watch=watch, observation=result)
+        drive.command_id = self.world.follow_path([], heading, self.linear_speed_m_s, self.angular_speed_rad_s)
+        self.activity = drive
+        return True
+
+    def _look_along_ray(self, drive: _Drive) -> list[io.Event]:
+        """The second look; on failure turn back to the observation heading first, so the
+        next attempt sees the GA from where the plan put the robot."""
+        frame = self.world.capture()
+        params = self.resources.perception
+        result = look_along_ray(drive.observation, frame, self._gesturer_pose(), params, self.rng)
+        self._remember(result.objects, frame)
+        observed = self._conclude(drive.watch, result, "second look along the ray: ")
+        return [observed] if observed.success else self._turn_back(drive, observed)
+
+    def _turn_back(self, drive: _Drive, observed: io.GestureObserved) -> list[io.Event]:
+        back = _Drive(drive.request_id, -1, "ray_return", drive.symbol, drive.gesturer_id, observation=observed)
+        back.command_id = self.world.follow_path([], drive.scan_yaw_rad, self.linear_speed_m_s, self.angular_speed_rad_s)
+        self.activity = back
+        return []
+
+    def _conclude(self, watch: _Watch, result, prefix: str) -> io.GestureObserved:
+        """Visualize, log and report a gesture observation's outcome (and its model on success)."""
+        now = self.world.shell.now_ns
+        ray = None if result.detection.ray is None else (result.detection.ray.origin_m, result.detection.ray.direction)
+        selected = result.selection.index if result.outcome is ObservationOutcome.SUCCESS else None
         label = f"{watch.symbol} (round {watch.round}, attempt {watch.attempt})"
         self.publish_viz("perception/gesture", scene_message(now, "gesture", result.objects, selected, ray, label))
-        detail = (f"{result.outcome.value}; seen in {result.frames_seen}/{result.frames_total} frames, "
+        detail = (f"{prefix}{result.outcome.value}; seen in {result.frames_seen}/{result.frames_total} frames, "
                   f"confidence {result.detection.confidence:.2f}")
         if result.selection is not None:
             sel = result.selection

@@ -72,3 +72,38 @@ def test_stored_model_finds_its_object_among_others(intrinsics, params):
     assert np.linalg.norm(search.target.centroid_m[:2] - objects[0].centre_m[:2]) < 0.08
     other = ObjectModel("ball", rg_histogram(np.tile(np.array(YELLOW) / 255.0, (5, 1)), params.object_model.bins))
     assert not match_objects(second.objects, [other], params).found
+
+
+def test_a_target_outside_the_first_view_is_found_by_a_second_look_along_the_ray(intrinsics, params):
+    """The arm is seen but the pointed box lies outside the frame; after turning towards
+    where the ray meets the floor, the same ray selects it among the new frame's candidates."""
+    from agents.observer.perception.pipeline import look_along_ray, ray_floor_point
+    from tests.observer_perception.synthetic import render
+
+    objects = default_objects()
+    far = axis_box([1.2, -1.3, 0.05], [0.1, 0.1, 0.1], YELLOW)  # off to the side of the first view
+    first_view = observer_camera(1.2, -60.0)
+    first = _observe(objects + [far], far.centre_m, "right", first_view, intrinsics, params)
+    assert first.outcome is ObservationOutcome.TARGET_NOT_IN_VIEW
+    floor = ray_floor_point(first.detection.ray)
+    assert floor is not None and np.linalg.norm(floor[:2] - far.centre_m[:2]) < 0.4
+    eye = first_view[:3, 3]
+    second_view = look_at(eye, [floor[0], floor[1], 0.0])
+    frame = render(objects + [far], second_view, intrinsics, np.random.default_rng(3))
+    second = look_along_ray(first, frame, GA_POSE, params, np.random.default_rng(3))
+    assert second.outcome is ObservationOutcome.SUCCESS
+    assert np.linalg.norm(second.target.centroid_m[:2] - far.centre_m[:2]) < 0.06
+
+
+def test_ray_floor_point_is_none_for_a_level_or_rising_ray():
+    from agents.observer.perception.gesture import PointingRay
+    from agents.observer.perception.pipeline import ray_floor_point
+
+    def ray(direction):
+        direction = np.asarray(direction, dtype=float) / np.linalg.norm(direction)
+        return PointingRay(np.array([0.0, 0.0, 0.4]), direction, np.array([-0.2, 0.0, 0.5]))
+
+    assert np.allclose(ray_floor_point(ray([0.8, 0.0, -0.6])), [0.4 / 0.6 * 0.8, 0.0, 0.0])
+    assert ray_floor_point(ray([1.0, 0.0, 0.0])) is None  # level
+    assert ray_floor_point(ray([1.0, 0.0, 0.2])) is None  # rising
+    assert ray_floor_point(ray([1.0, 0.0, -0.05])) is None  # meets the floor 8 m away

@@ -104,7 +104,37 @@ def observe_gesture(
             ObservationOutcome.NO_GESTURE_SEEN, detection, None, segmentation.objects, None, None, 0, len(results)
         )
     segmentation, detection = max(seen, key=lambda pair: pair[1].confidence)
-    centroids = np.array([c.centroid_m for c in segmentation.objects]).reshape(-1, 3)
+    return _select(detection, segmentation.objects, params, len(seen), len(results))
+
+
+def look_along_ray(
+    observation: GestureObservation,
+    frame: RgbdFrame,
+    ga_pose: PlanarPose | None,
+    params: PerceptionParams,
+    rng: np.random.Generator,
+) -> GestureObservation:
+    """A second look for the pointed object, once the observer has turned towards where the
+    ray it measured meets the floor: the ray stays (world frame, the arm need not be in
+    view any more), the candidates are this frame's. For a gesture whose target lay outside
+    the first view (``TARGET_NOT_IN_VIEW``)."""
+    if observation.detection.ray is None:
+        raise ValueError("look_along_ray: the observation has no pointing ray")
+    segmentation = perceive(frame, ga_pose, params, rng)
+    return _select(observation.detection, segmentation.objects, params, observation.frames_seen, observation.frames_total)
+
+
+def ray_floor_point(ray, max_distance_m: float = 4.0) -> np.ndarray | None:
+    """Where the pointing ray meets the floor (z = 0), metres, world frame; None when it
+    points level or up, or meets the floor farther than ``max_distance_m``."""
+    if ray.direction[2] >= -1e-6:
+        return None
+    t_m = -ray.origin_m[2] / ray.direction[2]
+    return None if t_m > max_distance_m else ray.origin_m + t_m * ray.direction
+
+
+def _select(detection, objects, params: PerceptionParams, frames_seen: int, frames_total: int) -> GestureObservation:
+    centroids = np.array([c.centroid_m for c in objects]).reshape(-1, 3)
     selection = select_pointed(detection.ray, centroids, params.selection)
     if not selection.selected:
         outcome = (
@@ -112,14 +142,12 @@ def observe_gesture(
             if selection.reason is AmbiguityReason.LOW_PROBABILITY
             else ObservationOutcome.TARGET_NOT_IN_VIEW
         )
-        return GestureObservation(
-            outcome, detection, selection, segmentation.objects, None, None, len(seen), len(results)
-        )
-    target = segmentation.objects[selection.index]
+        return GestureObservation(outcome, detection, selection, objects, None, None, frames_seen, frames_total)
+    target = objects[selection.index]
     model = params.object_model
     histogram = rg_histogram(target.rgb, model.bins, model.min_intensity)
     return GestureObservation(
-        ObservationOutcome.SUCCESS, detection, selection, segmentation.objects, target, histogram, len(seen), len(results)
+        ObservationOutcome.SUCCESS, detection, selection, objects, target, histogram, frames_seen, frames_total
     )
 
 
