@@ -18,24 +18,20 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
-import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from agents.gesturer.pointing_pose import SceneParams
 from agents.gesturer.policy_types import DialogueTimeouts, PolicyConfig
 from agents.planning.gesture_plan import PointingParams
 from agents.planning.lattice import MotionParams
-from protocol.bus_config import BusConfig, add_bus_arguments, load_bus_config
+from agents.runtime.settings import SettingsError, bus_flags, load_layered
+from protocol.bus_config import BusConfig, add_bus_arguments
 from world_sim.kinematics import GesturerBody, default_gesturer_body
 
 ENV_PREFIX = "ANCHORING_GESTURER_"
 DEFAULT_MODEL_DIR = Path(__file__).resolve().parent / "models"
 
 Positive = Annotated[float, Field(gt=0.0)]
-
-
-class SettingsError(ValueError):
-    """Settings that cannot be used; the message names the source and the field."""
 
 
 class _Strict(BaseModel):
@@ -142,24 +138,6 @@ class GesturerSettings(_Strict):
         )
 
 
-def _set_path(values: dict[str, Any], path: list[str], value: Any) -> None:
-    for name in path[:-1]:
-        values = values.setdefault(name, {})
-        if not isinstance(values, dict):
-            raise SettingsError(f"environment: {'.'.join(path)} goes through a non-mapping field")
-    values[path[-1]] = value
-
-
-def _merge(base: dict[str, Any], top: Mapping[str, Any]) -> dict[str, Any]:
-    merged = dict(base)
-    for key, value in top.items():
-        if isinstance(value, Mapping) and isinstance(merged.get(key), dict):
-            merged[key] = _merge(merged[key], value)
-        else:
-            merged[key] = value
-    return merged
-
-
 def load_settings(
     file: Path | None = None,
     env: Mapping[str, str] | None = None,
@@ -167,45 +145,10 @@ def load_settings(
     bus_overrides: Mapping[str, Any] | None = None,
     bus_file: Path | None = None,
 ) -> GesturerSettings:
-    """Defaults < ``file`` < ``env`` < ``overrides`` (None values skipped); SettingsError if bad.
-
-    The bus: ``file``'s ``bus:`` mapping < ``bus_file`` (``--bus-config``) < ANCHORING_ZENOH_*
-    < ``bus_overrides``.
-    """
-    values: dict[str, Any] = {}
-    if file is not None:
-        try:
-            document = yaml.safe_load(Path(file).read_text(encoding="utf-8"))
-        except (OSError, yaml.YAMLError) as error:
-            raise SettingsError(f"{file}: cannot read gesturer settings: {error}") from None
-        if document is not None and not isinstance(document, dict):
-            raise SettingsError(f"{file}: gesturer settings are a mapping")
-        values = dict(document or {})
-    for name, raw in (env or {}).items():
-        if name.startswith(ENV_PREFIX) and raw != "":
-            path = name[len(ENV_PREFIX):].lower().split("__")
-            if path[0] == "bus":
-                raise SettingsError(f"environment: {name}: set the bus with ANCHORING_ZENOH_* variables")
-            _set_path(values, path, yaml.safe_load(raw))
-    values = _merge(values, {k: v for k, v in (overrides or {}).items() if v is not None})
-    file_bus = values.pop("bus", None) or {}
-    if not isinstance(file_bus, dict):
-        raise SettingsError("bus: must be a mapping")
-    if bus_file is not None:
-        try:
-            file_bus = _merge(file_bus, load_bus_config(bus_file).model_dump(exclude_unset=True))
-        except ValueError as error:
-            raise SettingsError(str(error)) from None
-    try:
-        env_bus = load_bus_config(None, env or {}, None)
-        layered = _merge(dict(file_bus), env_bus.model_dump(include=env_bus.model_fields_set))
-        bus = load_bus_config(None, None, _merge(layered, {k: v for k, v in (bus_overrides or {}).items() if v is not None}))
-        return GesturerSettings.model_validate({**values, "bus": bus})
-    except ValidationError as error:
-        problems = "; ".join(f"{'.'.join(map(str, e['loc']))}: {e['msg']}" for e in error.errors())
-        raise SettingsError(f"gesturer settings: {problems}") from None
-    except ValueError as error:
-        raise SettingsError(str(error)) from None
+    """Defaults < ``file`` < ``env`` < ``overrides`` (None values skipped; nested mappings
+    merge); SettingsError if bad. The bus: ``file``'s ``bus:`` < ``bus_file`` <
+    ANCHORING_ZENOH_* < ``bus_overrides`` (agents/runtime/settings.py)."""
+    return load_layered(GesturerSettings, "gesturer", ENV_PREFIX, file, env, overrides, bus_overrides, bus_file)
 
 
 def add_settings_arguments(parser: argparse.ArgumentParser) -> None:
@@ -232,12 +175,6 @@ def settings_from_args(args: argparse.Namespace, env: Mapping[str, str]) -> Gest
             "linear_speed_m_s": getattr(args, "linear_speed_m_s", None),
             "angular_speed_rad_s": getattr(args, "angular_speed_rad_s", None),
         },
-        {
-            "mode": getattr(args, "mode", None),
-            "connect": getattr(args, "connect", None),
-            "listen": getattr(args, "listen", None),
-            "root": getattr(args, "root", None),
-            "zenoh_config_file": getattr(args, "zenoh_config", None),
-        },
+        bus_flags(args),
         getattr(args, "bus_config", None),
     )

@@ -17,20 +17,16 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Annotated, Any
 
-import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import BaseModel, ConfigDict, Field
 
 from agents.observer.policy_state import DialogueLimits
-from protocol.bus_config import BusConfig, add_bus_arguments, load_bus_config
+from agents.runtime.settings import SettingsError, bus_flags, load_layered
+from protocol.bus_config import BusConfig, add_bus_arguments
 
 ENV_PREFIX = "ANCHORING_OBSERVER_"
 DEFAULT_MODEL_DIR = Path(__file__).resolve().parent / "models"
 AgentIdField = Annotated[str, Field(pattern=r"^[a-z][a-z0-9_\-]{0,63}$")]
 Positive = Annotated[float, Field(gt=0.0)]
-
-
-class SettingsError(ValueError):
-    """Settings that cannot be used; the message names the source and the field."""
 
 
 class _Strict(BaseModel):
@@ -76,28 +72,6 @@ class ObserverSettings(_Strict):
         return DialogueLimits(**self.dialogue.model_dump())
 
 
-def _set_path(values: dict[str, Any], path: list[str], value: Any, name: str) -> None:
-    for part in path[:-1]:
-        values = values.setdefault(part, {})
-        if not isinstance(values, dict):
-            raise SettingsError(f"environment: {name} goes through a non-mapping field")
-    values[path[-1]] = value
-
-
-def _merge(base: dict[str, Any], top: Mapping[str, Any]) -> dict[str, Any]:
-    merged = dict(base)
-    for key, value in top.items():
-        if isinstance(value, Mapping) and isinstance(merged.get(key), dict):
-            merged[key] = _merge(merged[key], value)
-        else:
-            merged[key] = value
-    return merged
-
-
-def _problems(error: ValidationError) -> str:
-    return "; ".join(f"{'.'.join(map(str, e['loc']))}: {e['msg']}" for e in error.errors())
-
-
 def load_settings(
     file: Path | None = None,
     env: Mapping[str, str] | None = None,
@@ -107,42 +81,8 @@ def load_settings(
 ) -> ObserverSettings:
     """Defaults < ``file`` < ``env`` < ``overrides`` (None values skipped; nested mappings
     merge); SettingsError if bad. The bus: ``file``'s ``bus:`` < ``bus_file`` <
-    ANCHORING_ZENOH_* < ``bus_overrides``."""
-    values: dict[str, Any] = {}
-    if file is not None:
-        try:
-            document = yaml.safe_load(Path(file).read_text(encoding="utf-8"))
-        except (OSError, yaml.YAMLError) as error:
-            raise SettingsError(f"{file}: cannot read observer settings: {error}") from None
-        if document is not None and not isinstance(document, dict):
-            raise SettingsError(f"{file}: observer settings are a mapping")
-        values = dict(document or {})
-    for name, raw in sorted((env or {}).items()):
-        if name.startswith(ENV_PREFIX) and raw != "":
-            path = name[len(ENV_PREFIX):].lower().split("__")
-            if path[0] == "bus":
-                raise SettingsError(f"environment: {name}: set the bus with ANCHORING_ZENOH_* variables")
-            try:
-                parsed = yaml.safe_load(raw)
-            except yaml.YAMLError as error:
-                raise SettingsError(f"environment: {name}: not a YAML scalar ({error})") from None
-            _set_path(values, path, parsed, name)
-    values = _merge(values, {k: v for k, v in (overrides or {}).items() if v is not None})
-    file_bus = values.pop("bus", None) or {}
-    if not isinstance(file_bus, dict):
-        raise SettingsError("bus: must be a mapping")
-    try:
-        if bus_file is not None:
-            file_bus = _merge(file_bus, load_bus_config(bus_file).model_dump(exclude_unset=True))
-        env_bus = load_bus_config(None, env or {}, None)
-        layered = _merge(dict(file_bus), env_bus.model_dump(include=env_bus.model_fields_set))
-        bus = load_bus_config(None, None, _merge(layered, {k: v for k, v in (bus_overrides or {}).items()
-                                                           if v is not None}))
-        return ObserverSettings.model_validate({**values, "bus": bus})
-    except ValidationError as error:
-        raise SettingsError(f"observer settings: {_problems(error)}") from None
-    except ValueError as error:
-        raise SettingsError(str(error)) from None
+    ANCHORING_ZENOH_* < ``bus_overrides`` (agents/runtime/settings.py)."""
+    return load_layered(ObserverSettings, "observer", ENV_PREFIX, file, env, overrides, bus_overrides, bus_file)
 
 
 def add_settings_arguments(parser: argparse.ArgumentParser) -> None:
@@ -174,12 +114,6 @@ def settings_from_args(args: argparse.Namespace, env: Mapping[str, str]) -> Obse
             "angular_speed_rad_s": getattr(args, "angular_speed_rad_s", None),
             "dialogue": {k: v for k, v in dialogue.items() if v is not None},
         },
-        {
-            "mode": getattr(args, "mode", None),
-            "connect": getattr(args, "connect", None),
-            "listen": getattr(args, "listen", None),
-            "root": getattr(args, "root", None),
-            "zenoh_config_file": getattr(args, "zenoh_config", None),
-        },
+        bus_flags(args),
         getattr(args, "bus_config", None),
     )
