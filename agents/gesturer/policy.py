@@ -494,15 +494,24 @@ class GesturerPolicy:
             self._replan_locally(s, event.base, conv.sighting, "target not confirmed at the pointing pose")
             return
         moved_m = float(np.linalg.norm(event.sighting.target_xyz_m - conv.sighting.target_xyz_m))
-        if moved_m > s.config.confirm_tolerance_m:
+        sighting = event.sighting
+        if moved_m > s.config.confirm_tolerance_m and _on_another_object(conv.sighting, sighting.target_xyz_m,
+                                                                          s.config.confirm_tolerance_m):
+            # The detector's best proposal fell on an object it had seen beside the target
+            # before (a near look at one object can score like another): objects stand
+            # still during a conversation, so the earlier sighting stays the target.
+            s.log(WARNING, f"the re-detection of {conv.symbol!r} fell on another object seen before, "
+                           f"{moved_m:.2f} m from the target; pointing at the earlier sighting")
+            sighting = conv.sighting
+        elif moved_m > s.config.confirm_tolerance_m:
             self._replan_locally(s, event.base, event.sighting, f"target {moved_m:.2f} m from where it was planned")
             return
-        solution = solve_pointing(s.config.body, event.base, event.sighting.target_xyz_m, s.config.preferred_arm, s.config.arm_side_tie_m)
+        solution = solve_pointing(s.config.body, event.base, sighting.target_xyz_m, s.config.preferred_arm, s.config.arm_side_tie_m)
         if not isinstance(solution, ArmSolution):
-            self._replan_locally(s, event.base, event.sighting, f"unreachable: {solution.detail}", avoid_here=True)
+            self._replan_locally(s, event.base, sighting, f"unreachable: {solution.detail}", avoid_here=True)
             return
         predicted = None if conv.plan is None else min(1.0, max(0.0, conv.plan.predicted_success))
-        s.conv(sighting=event.sighting, solution=solution)
+        s.conv(sighting=sighting, solution=solution)
         s.send_peer(ReadyToPoint, symbol=conv.symbol, arm=solution.arm, round=conv.round, predicted_success=predicted)
         s.set(phase=Phase.READY, pending_id=None)
         s.deadline(s.config.timeouts.please_point_s, "please_point")
@@ -595,3 +604,9 @@ class GesturerPolicy:
             self._point(s, deferred)
         elif isinstance(deferred, Replan):
             self._replan(s, deferred)
+
+
+def _on_another_object(sighting: Sighting, xyz_m: np.ndarray, radius_m: float) -> bool:
+    """Whether ``xyz_m`` lies within ``radius_m`` of an object of ``sighting`` other than its target."""
+    others = np.delete(sighting.objects_xyz_m, sighting.target_index, axis=0)
+    return bool(others.size) and bool(np.min(np.linalg.norm(others - xyz_m, axis=1)) <= radius_m)

@@ -289,6 +289,20 @@ def test_target_moved_at_pointing_pose_triggers_replan():
     assert h.kinds() == ["ShowReply", "ReadyToPoint"]
 
 
+def test_a_confirm_that_falls_on_another_seen_object_keeps_the_earlier_sighting():
+    """At the pointing pose the detector's best proposal lies on the object beside the target
+    (as the block model once fired on the car): objects stand still, so it points at the
+    target where it was first seen instead of re-planning towards the other object."""
+    confused = OBJECTS_XYZ_M.copy()
+    confused[0] = OBJECTS_XYZ_M[1] + [0.02, 0.0, 0.0]  # "the target" now on object 1
+    h = Harness(locate=lambda intent, n: Sighting(OBJECTS_XYZ_M if n == 1 else confused, 0))
+    h.say(ShowRequest, symbol="car")
+    h.advance(30.0)
+    assert len(h.plan_calls) == 1
+    assert h.kinds() == ["ShowReply", "ReadyToPoint"]
+    assert np.allclose(h.state.conversation.sighting.target_xyz_m, OBJECTS_XYZ_M[0])
+
+
 def test_no_sighting_at_pointing_pose_gives_up_after_replans_p5_3():
     h = Harness(locate=lambda intent, n: Sighting(OBJECTS_XYZ_M, 0) if intent.purpose == "find" else None)
     h.say(ShowRequest, symbol="car")
