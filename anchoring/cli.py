@@ -88,6 +88,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         return int(handler(args) or 0)
     except KeyboardInterrupt:
         return 130
+    except RuntimeError as error:
+        if type(error).__name__ != "BusUnavailable":  # protocol.zenoh_bus, not imported here (--help stays fast)
+            raise
+        print(f"anchoring {args.command}: {error}", file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":

@@ -36,6 +36,10 @@ from protocol.codec import DecodeError, decode
 from protocol.keys import Keys
 
 
+class BusUnavailable(RuntimeError):
+    """No session could be opened (in client mode: no router at the configured endpoints)."""
+
+
 def zenoh_config(config: BusConfig) -> zenoh.Config:
     """A zenoh.Config from a BusConfig (a native JSON5 file first, our fields over it)."""
     if config.zenoh_config_file is not None:
@@ -126,7 +130,14 @@ class ZenohBus(Bus):
         config = config or BusConfig()
         super().__init__(Keys(config.root))
         self.config = config
-        self.session = zenoh.open(zenoh_config(config))
+        try:
+            self.session = zenoh.open(zenoh_config(config))
+        except zenoh.ZError as error:
+            where = f"connect {', '.join(config.connect)}" if config.connect else "no endpoint"
+            raise BusUnavailable(
+                f"cannot open a Zenoh session ({config.mode}, {where}): {str(error).split('  at ')[0].rstrip('!. ')}. "
+                "Is a router running there (`anchoring router`)? Set the endpoint with --connect or "
+                "ANCHORING_ZENOH_CONNECT.") from None
         self._declared: list[object] = []
         self._publishers: dict[str, zenoh.Publisher] = {}
         self._encodings: dict[str, zenoh.Encoding] = {}

@@ -39,3 +39,15 @@ def test_schemas_check_fails_on_a_stale_directory(tmp_path, capsys):
 def test_no_subcommand_prints_help(capsys):
     assert main([]) == 2
     assert "COMMAND" in capsys.readouterr().out
+
+
+def test_a_command_without_a_router_says_what_to_start():
+    from pathlib import Path
+
+    from anchoring.processes import free_tcp_port
+
+    golden = Path(__file__).resolve().parent / "data" / "golden.mcap"
+    result = subprocess.run([sys.executable, "-m", "anchoring.cli", "replay", str(golden), "--rate", "max",
+                             "--connect", f"tcp/127.0.0.1:{free_tcp_port()}"], capture_output=True, text=True, timeout=60)
+    assert result.returncode == 1
+    assert "Is a router running there" in result.stderr and "Traceback" not in result.stderr
