@@ -22,7 +22,7 @@ def _train(args: argparse.Namespace) -> int:
         return 2
     plan = TrainPlan(train_images=args.train_images, validation_images=args.validation_images,
                      seed=args.seed, workers=args.workers,
-                     symbols=tuple(args.symbols.split(",")) if args.symbols else None)
+                     symbols=tuple(args.symbols.split(",")) if args.symbols else None, svm_c=args.svm_c)
     try:
         summary = train_models(scenario, args.out, plan, log=lambda line: print(line, file=sys.stderr, flush=True))
     except ValueError as error:
@@ -57,11 +57,12 @@ def register(registry) -> None:
     train = registry.add("train-detector", "render a scenario's known objects and train the GA's detector models", _train)
     train.add_argument("--scenario", required=True, help="scenario YAML whose gesturer.known_symbols are trained")
     train.add_argument("--out", required=True, help="directory for the <symbol>.npz model files")
-    train.add_argument("--train-images", type=int, default=400, help="rendered training images (default 400; mirrored copies are added)")
-    train.add_argument("--validation-images", type=int, default=120, help="rendered images for threshold calibration")
+    train.add_argument("--train-images", type=int, default=500, help="rendered training images (default 500; mirrored copies are added)")
+    train.add_argument("--validation-images", type=int, default=300, help="rendered images for threshold calibration (default 300)")
     train.add_argument("--seed", type=int, default=0)
     train.add_argument("--workers", type=int, default=2, help="classes trained in parallel processes")
     train.add_argument("--symbols", default=None, help="comma-separated subset of the known symbols (default: all)")
+    train.add_argument("--svm-c", type=float, default=None, help="the linear SVM's C (default: TrainingConfig.svm_c, 0.01)")
     bench = registry.add_bench("detector", "detector AP, localization error and speed on a held-out rendered set", _bench)
     bench.add_argument("--scenario", default="scenarios/demo.yaml")
     bench.add_argument("--models", default=shipped, help="model directory (default: the shipped models)")

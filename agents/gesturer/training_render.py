@@ -151,12 +151,14 @@ def render_samples(
 class TrainPlan:
     """How much to render. Seeds of training, validation and test sets never overlap."""
 
-    train_images: int = 400
-    validation_images: int = 120
+    train_images: int = 500
+    validation_images: int = 300
     seed: int = 0
     workers: int = 2
     symbols: tuple[str, ...] | None = None
     """Train only these known symbols (default: all of ``gesturer.known_symbols``)."""
+    svm_c: float | None = None
+    """The SVM's C (default: ``TrainingConfig.svm_c``)."""
 
 
 _WORKER_DATA: dict = {}
@@ -171,10 +173,11 @@ def _train_one(job: tuple) -> tuple[str, object]:
     """Worker entry point: train one class (pure code) and return its model."""
     from agents.gesturer.perception.training import TrainingConfig, train_class
 
-    symbol, height_m, seed = job
+    symbol, height_m, seed, svm_c = job
     images, validation = _WORKER_DATA["images"], _WORKER_DATA["validation"]
     lines: list[str] = []
-    model = train_class(symbol, images, validation, height_m, np.random.default_rng(seed), TrainingConfig(),
+    config = TrainingConfig() if svm_c is None else TrainingConfig(svm_c=svm_c)
+    model = train_class(symbol, images, validation, height_m, np.random.default_rng(seed), config,
                         progress=lines.append)
     return symbol, (model, lines)
 
@@ -205,7 +208,7 @@ def train_models(scenario: Scenario, out_dir, plan: TrainPlan = TrainPlan(), log
     train = [s.image for s in render_samples(scenario, plan.train_images, np.random.default_rng([plan.seed, 1]), symbols=known, progress=report)]
     validation = [s.image for s in render_samples(scenario, plan.validation_images, np.random.default_rng([plan.seed, 2]), symbols=known, progress=report)]
     heights = {o.symbol: o.size_m[2] for o in scenario.objects}
-    jobs = [(s, heights[s], plan.seed * 1000 + k) for k, s in enumerate(symbols)]
+    jobs = [(s, heights[s], plan.seed * 1000 + k, plan.svm_c) for k, s in enumerate(symbols)]
     models = {}
     if plan.workers > 1:
         with ProcessPoolExecutor(max_workers=plan.workers, initializer=_init_worker, initargs=(train, validation)) as pool:

@@ -8,9 +8,9 @@ floor localization (agents/gesturer/locate.py) -> the sighting -> the planner th
 the frame) -> the GA put at the plan's goal -> a new frame -> the target detected again. Truth
 (object centroids from the world) is read by the test only, to score the localization.
 
-Known failures of the shipped models are marked ``xfail(strict=True)``: they are real misses
-(docs/perception.md, "The demo poses"), and a model that fixes one makes the test fail until
-the mark is removed.
+Known failures of the shipped models go into ``START_MISSES``/``PLANNED_MISSES`` and are marked
+``xfail(strict=True)``: real misses (docs/perception.md, "The demo poses"); a model that fixes
+one makes the test fail until the mark is removed. The models shipped now miss none.
 """
 
 from __future__ import annotations
@@ -36,13 +36,10 @@ LOC_TOLERANCE_M = 0.10
 
 SYMBOLS = tuple(load_scenario(SCENARIO).gesturer.known_symbols)
 
-START_MISSES = {
-    "mug": "mug at 2.2 m in plain view scores 1.12, under its threshold 1.21 (detected at 640 x 480: 1.30)",
-}
-PLANNED_MISSES = {
-    "mug": "not detected from the start pose, so nothing to plan from",
-    "block": "at the planned pose the block model's best proposal (1.23) is on the red car, 1.3 m from the block",
-}
+START_MISSES: dict[str, str] = {}
+"""symbol -> reason, for objects the shipped models miss from the start pose (none now)."""
+PLANNED_MISSES: dict[str, str] = {}
+"""symbol -> reason, for objects missed from the planned pose (none now)."""
 
 
 def _marked(misses: dict[str, str]) -> list:

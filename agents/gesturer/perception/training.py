@@ -11,9 +11,11 @@ The recipe follows Felzenszwalb et al.'s DPM training, cut to what a few minutes
 4. Latent rounds: each positive takes the best-scoring view, level and placement among root
    windows overlapping its box by IoU >= 0.6, with part placements from the distance
    transform; negatives are the highest-scoring windows of the current model on a fresh
-   random half of the images, away from the class's box (hard negatives, cached across
-   rounds, capped), plus the best windows of the current model on other known objects (the
-   confusions that matter most). Training images are used with their mirror images. One scikit-learn
+   random three quarters of the images, away from the class's box (hard negatives, cached
+   across rounds, capped), plus the best windows of the current model on other known objects
+   (every other known object is a negative for the class: the confusions that matter most),
+   any window overlapping the other object's box by IoU >= 0.3 and the class's own box by
+   at most 0.3, so a window on part of a larger object counts too. Training images are used with their mirror images. One scikit-learn
    LinearSVC is fitted on the mixture's block vectors so the views' scores are comparable.
 5. A ridge regressor from part placements to box edges per view; the score threshold is
    calibrated on held-out images (the threshold maximizing TPR - FPR of top-1 detections).
@@ -82,13 +84,18 @@ class TrainingConfig:
     initial_quad: float = 0.1
     min_quad: float = 0.01
     mirror: bool = True
-    mining_fraction: float = 0.5
-    other_object_negatives_per_positive: int = 2
+    mining_fraction: float = 0.75
+    """Share of the images searched for hard negatives in each latent round (a fresh draw each round)."""
+    other_object_negatives_per_positive: int = 3
+    """Windows on other known objects added as negatives each round, per positive."""
+    other_object_min_iou: float = 0.3
+    """A negative on another object is the current model's best window overlapping that object's
+    box by at least this IoU (and the class's own box by at most ``negative_max_iou``). Lower
+    than ``min_positive_iou``: the confusions that matter are often windows on part of a larger
+    object (the block model on the car's body)."""
     min_view_positives: int = 20
     """A view that wins fewer positives in the last round is dropped (a dead mixture component
     would still score, with no box regressor fitted)."""
-    """Windows on other known objects added as negatives each round, per positive."""
-    """Share of the images searched for hard negatives in each latent round (a fresh draw each round)."""
     base_cell_px: float = 2.0
     phases: int = 2
 
@@ -188,9 +195,11 @@ def _view_vector(view: ViewModel, feats: tuple[np.ndarray, np.ndarray], row: int
 
 
 def _best_placement(features: _Features, box: Box, views: list[ViewModel], levels: list[int],
-                    config: TrainingConfig) -> tuple | None:
+                    config: TrainingConfig, min_iou: float | None = None, avoid: Box | None = None) -> tuple | None:
     """Best-scoring (score, view, level, row, col, parts) among root windows overlapping ``box``
-    by IoU >= ``config.min_positive_iou``, parts placed by the bounded transform."""
+    by IoU >= ``min_iou`` (default ``config.min_positive_iou``) and, if ``avoid`` is given,
+    overlapping ``avoid`` by IoU <= ``config.negative_max_iou``; parts placed by the bounded transform."""
+    min_iou = config.min_positive_iou if min_iou is None else min_iou
     best = None
     for level in levels:
         padded = features.padded(level)
@@ -201,7 +210,10 @@ def _best_placement(features: _Features, box: Box, views: list[ViewModel], level
             response = correlate(padded[0], view.root[None])[0]
             if response.size == 0:
                 continue
-            rows, cols = np.nonzero(_iou_grid(box, *response.shape, view.root_shape, cell, PAD_CELLS) >= config.min_positive_iou)
+            allowed = _iou_grid(box, *response.shape, view.root_shape, cell, PAD_CELLS) >= min_iou
+            if avoid is not None:
+                allowed &= _iou_grid(avoid, *response.shape, view.root_shape, cell, PAD_CELLS) <= config.negative_max_iou
+            rows, cols = np.nonzero(allowed)
             if rows.size == 0:
                 continue
             part_score, chosen = part_scores_at(padded[1], view.parts, anchors_for(view, rows, cols))
@@ -352,7 +364,11 @@ def train_class(
             features = feats_of(index, levels)
             for (box, is_positive), guess in zip(work[index], guesses):
                 near = [lvl for lvl in levels if abs(lvl - guess) <= 1]
-                best = _best_placement(features, box, views, near, config)
+                if is_positive:
+                    best = _best_placement(features, box, views, near, config)
+                else:
+                    best = _best_placement(features, box, views, near, config, config.other_object_min_iou,
+                                           images[index].boxes.get(symbol))
                 if best is None:
                     continue
                 _, v, level, r, c, chosen = best
