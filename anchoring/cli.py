@@ -27,6 +27,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "agents.observer.cli",
     "agents.observer.node_cli",
     "recordings.cli",
+    "conformance.cli",
 )
 
 Handler = Callable[[argparse.Namespace], int]

@@ -1,0 +1,190 @@
+"""What a run needs around the implementation under test (IUT): a Zenoh router (or an
+existing one), the world simulator with the kit's participants in its lockstep, the kit's
+bus, and the IUT itself when the kit starts it (``--spawn``), restarted if it dies.
+
+The scenario is the real one (default scenarios/demo.yaml), rewritten only to give the
+robot the IUT plays the IUT's agent id and the other robot the kit's.
+"""
+
+from __future__ import annotations
+
+import shlex
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import yaml
+
+from anchoring.processes import ManagedProcess, anchoring_command, start_router
+from conformance.kit import Kit, Participant
+
+ROOT = Path(__file__).resolve().parents[1]
+DEMO_SCENARIO = ROOT / "scenarios" / "demo.yaml"
+STARTUP_WALL_S = 120.0
+
+
+@dataclass
+class RunOptions:
+    role: str
+    agent_id: str
+    spawn: str | None = None
+    connect: str | None = None
+    cases: str | None = None
+    report_dir: Path = Path("out/conformance")
+    scenario: Path = DEMO_SCENARIO
+    implementation: str | None = None  # the name in the report (default: the spawn command)
+    wall_scale: float = 1.0
+    restart: bool = True  # restart a spawned IUT that died, so later cases can run
+
+    @property
+    def name(self) -> str:
+        if self.implementation:
+            return self.implementation
+        if self.spawn:
+            return " ".join(shlex.split(self.spawn)[:4])
+        return f"{self.role} {self.agent_id}"
+
+
+def kit_ids(role: str, iut_id: str) -> dict[str, str]:
+    """The agent ids the kit plays: the other robot, a second peer, the operator."""
+    def fresh(name: str) -> str:
+        return name if name != iut_id else f"kit-{name}"
+
+    if role == "gesturer":
+        return {"peer": fresh("observer"), "peer2": fresh("observer2"), "operator": fresh("operator")}
+    return {"peer": fresh("gesturer"), "peer2": fresh("gesturer2"), "operator": fresh("operator")}
+
+
+@dataclass
+class Deployment:
+    options: RunOptions
+    log_dir: Path
+    processes: list[ManagedProcess] = field(default_factory=list)
+    iut: ManagedProcess | None = None
+    endpoint: str = ""
+    kit: Kit | None = None
+    scenario_path: Path | None = None
+    iut_starts: int = 0
+    expected_exit: bool = False  # a case stopped the IUT on purpose
+
+    def start(self) -> None:
+        from protocol.bus_config import BusConfig
+        from protocol.zenoh_bus import ZenohBus
+
+        options = self.options
+        self.log_dir.mkdir(parents=True, exist_ok=True)
+        self.ids = kit_ids(options.role, options.agent_id)
+        self.scenario_path = self._write_scenario()
+        if options.connect:
+            self.endpoint = options.connect
+        else:
+            router, self.endpoint = start_router(self.log_dir)
+            self.processes.append(router)
+        lockstep = ",".join([options.agent_id, self.ids["peer"], self.ids["peer2"]])
+        world = ManagedProcess("world", anchoring_command(
+            "world", "--scenario", str(self.scenario_path), "--rate", "max", "--lockstep", lockstep,
+            "--wait-for", lockstep, "--mode", "client", "--connect", self.endpoint), self.log_dir / "world.log")
+        self.processes.append(world)
+        world.wait_for_output("ready", STARTUP_WALL_S)
+        bus = ZenohBus(BusConfig(mode="client", connect=[self.endpoint]))
+        self.kit = Kit(bus, wall_scale=options.wall_scale)
+        peer_role = "observer" if options.role == "gesturer" else "gesturer"
+        symbols = tuple(self.scenario["gesturer"].get("known_symbols", [])) if peer_role == "gesturer" else ()
+        self.kit.add(self.ids["peer"], peer_role, symbols)
+        self.kit.add(self.ids["peer2"], peer_role, symbols)
+        self.kit.watch_log(options.agent_id)
+        self.kit.open()
+        if options.spawn:
+            self.start_iut()
+        self.wait_present(STARTUP_WALL_S)
+
+    def _write_scenario(self) -> Path:
+        document = yaml.safe_load(Path(self.options.scenario).read_text(encoding="utf-8"))
+        mine, other = ("gesturer", "observer") if self.options.role == "gesturer" else ("observer", "gesturer")
+        document.setdefault(mine, {})["agent_id"] = self.options.agent_id
+        document.setdefault(other, {})["agent_id"] = self.ids["peer"]
+        self.scenario = document
+        path = self.log_dir / "scenario.yaml"
+        path.write_text(yaml.safe_dump(document, sort_keys=False), encoding="utf-8")
+        return path
+
+    # -- the implementation under test --------------------------------------------------------
+    def spawn_argv(self) -> list[str]:
+        values = {"endpoint": self.endpoint, "agent_id": self.options.agent_id, "scenario": str(self.scenario_path),
+                  "python": sys.executable, "store": str(self.log_dir / f"store-{self.iut_starts}.json"),
+                  "peer_id": self.ids["peer"], "log_dir": str(self.log_dir)}
+        argv = [part.format(**values) for part in shlex.split(self.options.spawn or "")]
+        if argv and argv[0] == "anchoring":  # this interpreter's package, whatever PATH says
+            argv = anchoring_command(*argv[1:])
+        return argv
+
+    def start_iut(self) -> None:
+        self.iut_starts += 1
+        env = {"ANCHORING_ZENOH_MODE": "client", "ANCHORING_ZENOH_CONNECT": self.endpoint, "PYTHONUNBUFFERED": "1"}
+        self.iut = ManagedProcess("iut", self.spawn_argv(), self.log_dir / f"iut-{self.iut_starts}.log", env=env, cwd=ROOT)
+
+    def iut_alive(self) -> bool:
+        return self.iut is None or self.iut.alive()
+
+    def present(self) -> bool:
+        from protocol.bus import poll_until
+
+        assert self.kit is not None
+        keys = self.kit.bus.keys
+        watcher = self.kit.bus.watch_presence(keys.presence(self.options.agent_id))
+        try:
+            return poll_until(lambda: any(e.alive for e in watcher.drain()), 2.0)
+        finally:
+            watcher.close()
+
+    def wait_present(self, timeout_s: float) -> None:
+        """Until the IUT's liveliness token is there (P-3.1) and the world's first tick came."""
+        assert self.kit is not None
+        keys = self.kit.bus.keys
+        watcher = self.kit.bus.watch_presence(keys.presence(self.options.agent_id))
+        deadline = time.monotonic() + timeout_s * self.options.wall_scale
+        try:
+            while not any(e.alive for e in watcher.drain()):
+                if self.iut is not None and not self.iut.alive():
+                    raise RuntimeError(f"the implementation exited ({self.iut.popen.returncode}) before it appeared:\n"
+                                       f"{self.iut.output()[-3000:]}")
+                if time.monotonic() > deadline:
+                    raise TimeoutError(f"no liveliness token {keys.presence(self.options.agent_id)} within {timeout_s} s")
+                self.kit.pump()
+                self.kit.bus.wait_for_input(0.1)
+        finally:
+            watcher.close()
+        self.kit.wait_for(lambda: self.kit.now_ns >= 0 and all(p.shell.tick >= 0 for p in self.kit.participants.values()),
+                          "the world's first tick", timeout_s)
+
+    def restart_iut(self) -> None:
+        if self.iut is not None:
+            self.iut.stop()
+        self.start_iut()
+        self.wait_present(STARTUP_WALL_S)
+
+    @property
+    def peer(self) -> Participant:
+        assert self.kit is not None
+        return self.kit.participants[self.ids["peer"]]
+
+    @property
+    def peer2(self) -> Participant:
+        assert self.kit is not None
+        return self.kit.participants[self.ids["peer2"]]
+
+    def logs(self) -> str:
+        procs = self.processes + ([self.iut] if self.iut else [])
+        return "\n".join(f"--- {p.name}\n{p.output()[-2000:]}" for p in procs)
+
+    def stop(self) -> None:
+        try:
+            if self.kit is not None:
+                self.kit.close()
+                self.kit.bus.close()
+        finally:
+            if self.iut is not None:
+                self.iut.stop()
+            for process in reversed(self.processes):
+                process.stop()
