@@ -41,6 +41,7 @@ from protocol.messages import (
 )
 
 ROLE = "gesturer"
+LARGE_SETTLE_WALL_S = 60.0  # wall seconds the clock is held for the answer to a 16 MiB payload
 SYMBOL = "car"  # in the demo scenario's known symbols
 UNKNOWN = "unicorn"
 SHOW_REPLY_S, READY_S, GESTURE_START_S, POINTING_DONE_S, RESULT_S = 10.0, 900.0, 30.0, 60.0, 900.0
@@ -207,11 +208,16 @@ def repeated_show(ctx):
 
 # -- 3: malformed input -------------------------------------------------------------------------
 
-def _malformed(ctx, doc, encoding, codes, what, field_hint=None):
-    """Send a broken message; expect a ProtocolError, no ShowReply, and a live GA."""
+def _malformed(ctx, doc, encoding, codes, what, field_hint=None, settle_wall_s=0.0):
+    """Send a broken message; expect a ProtocolError, no ShowReply, and a live GA.
+    ``settle_wall_s``: first hold the clock up to that long (wall) for the answer. A payload
+    Zenoh sends in fragments may arrive after smaller messages published after it, so the
+    world may count its wake late; the answer belongs to this tick anyway (P-4.6)."""
     peer = ctx.peer
     mark = peer.mark()
     send_document(ctx, peer, ctx.iut_id, doc, encoding, note=what if isinstance(doc, bytes) and len(doc) > 2000 else "")
+    if settle_wall_s:
+        ctx.kit.settle(lambda: peer.find(of_kind("ProtocolError", ctx.iut_id), mark) is not None, settle_wall_s)
     expect_error(ctx, peer, mark, codes, what, field_hint)
     answered = [e for e in peer.since(mark) if e.kind == "ShowReply"]
     ctx.check(not answered, f"{what} was acted on: ShowReply {[e.raw[:200] for e in answered]}")
@@ -296,7 +302,7 @@ def kind_contradicts(ctx):
 def too_large(ctx):
     doc = _show_doc(ctx, pad="x" * (16 * 1024 * 1024 + 1024))
     _malformed(ctx, json.dumps(doc).encode(), "application/json;anchoring.ShowRequest", ("too_large",),
-               "a 16 MiB + 1 KiB ShowRequest")
+               "a 16 MiB + 1 KiB ShowRequest", settle_wall_s=LARGE_SETTLE_WALL_S)
 
 
 @case(ROLE, "3.12", "link: a message without encoding MAY be decoded by its kind", ["P-2.1"])

@@ -273,6 +273,20 @@ class Kit:
                                                 f"participant that does not acknowledge stalls the clock)")
             seen = self.bus.wait_for_input(0.05, seen)
 
+    def settle(self, condition: Callable[[], bool], wall_timeout_s: float) -> bool:
+        """Take what arrives, the clock held (no report), until ``condition`` holds or the
+        wall timeout passes; True if it held."""
+        self.hold()
+        deadline = time.monotonic() + wall_timeout_s * self.wall_scale
+        while True:
+            seen = self.bus.doorbell.rings
+            self.pump()
+            if condition():
+                return True
+            if time.monotonic() > deadline:
+                return False
+            self.bus.wait_for_input(0.05, seen)
+
     def run_for(self, sim_s: float, wall_timeout_s: float = 60.0) -> None:
         """Let ``sim_s`` of simulation time pass (everything arriving meanwhile is taken)."""
         until = self.now_ns + int(sim_s * NS_PER_S)

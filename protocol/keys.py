@@ -75,6 +75,10 @@ class Keys:
     def state_all(self, agent_id: str) -> str:
         return f"{self.root}/world/{self._agent(agent_id)}/state/**"
 
+    def state_any(self) -> str:
+        """Every robot's state keys (the world counts what others publish there as wakes, P-4.4)."""
+        return f"{self.root}/world/*/state/**"
+
     def pick(self, agent_id: str) -> str:
         return f"{self.root}/world/{self._agent(agent_id)}/pick"
 

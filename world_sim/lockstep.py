@@ -9,8 +9,9 @@ world publishes ``Clock(tick=k)`` and may then advance to ``k + 1`` only when ev
    stamp of tick ``k`` (A needs no tick before ``until_ns``; the tick at or after it is
    waited for like any other).
 2. **Nothing unread.** That message's ``wake_seen`` is at least the number of *wake messages*
-   the world knows were sent to A: every message the world published on A's state keys
-   (``world/A/state/**``) and every message it saw on ``link/A`` and ``tasks/A``. An agent
+   the world knows were sent to A: every message on A's state keys (``world/A/state/**``:
+   the world's own, counted as it publishes them, and any other process's it sees there) and
+   every message it saw on ``link/A`` and ``tasks/A``. An agent
    counts each message it consumes on those keys and reports the total. So a message sent to
    A at tick k is handled by A at tick k, whether it arrived before or after A's first ack.
 

@@ -22,6 +22,7 @@ import os
 import sys
 import threading
 import time
+from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -29,7 +30,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from protocol.bus import Bus, IncomingRequest
-from protocol.codec import DecodeError
+from protocol.codec import DecodeError, encode
 from protocol.keys import check_agent_id
 from protocol.messages import (
     CameraFrame,
@@ -65,6 +66,7 @@ from world_sim.scene_viz import SceneViz
 
 SENDER = "world"
 CLOCK_RESEND_WALL_S = 0.5
+OWN_STATE_MEMORY = 10_000  # own state messages not yet seen back on the subscription
 PROGRESS_HZ = 1.0  # "moving" MotionState / JointState while a command runs (each is a wake message)
 
 
@@ -125,6 +127,8 @@ class WorldNode:
         self._link_sub = self.bus.subscribe(keys.link_all(), capacity=4096)
         self._tasks_sub = self.bus.subscribe(keys.tasks_all(), capacity=4096)
         self._cmd_sub = self.bus.subscribe(keys.cmd_all(), capacity=4096)
+        self._state_sub = self.bus.subscribe(keys.state_any(), capacity=4096)
+        self._own_state: dict[str, deque[bytes]] = {}
         self._camera = {a: self.bus.serve(keys.camera(a)) for a in self.world.agent_ids}
         self._pick = {a: self.bus.serve(keys.pick(a)) for a in self.world.agent_ids}
         self._experimenter = self.bus.serve(keys.experimenter())
@@ -143,7 +147,7 @@ class WorldNode:
     def close(self) -> None:
         if not self._opened:
             return
-        for handle in (self._presence, self._lockstep_sub, self._link_sub, self._tasks_sub, self._cmd_sub, self._experimenter, *self._camera.values(), *self._pick.values()):
+        for handle in (self._presence, self._lockstep_sub, self._link_sub, self._tasks_sub, self._cmd_sub, self._state_sub, self._experimenter, *self._camera.values(), *self._pick.values()):
             try:
                 handle.close()
             except Exception:  # noqa: BLE001 - closing must not mask the reason we stop
@@ -205,6 +209,7 @@ class WorldNode:
             agent = self.keys.agent_of(sample.key)
             if agent is not None and sample.key == self._task_key(agent):
                 self.lockstep.wake(agent)
+        self._count_foreign_state()
         for sample in self._cmd_sub.drain():
             self._safely(self._on_command, sample)
         for sample in reports:
@@ -327,8 +332,25 @@ class WorldNode:
         key = self.keys.state_motion(agent) if isinstance(message, MotionState) else self.keys.state_joints(agent)
         if isinstance(message, ProtocolError):
             key = self.keys.state_motion(agent)
-        self.bus.publish(key, message)
+        payload, encoding = encode(message)
+        self._own_state.setdefault(key, deque(maxlen=OWN_STATE_MEMORY)).append(payload)
+        self.bus.publish_raw(key, payload, encoding)
         self.lockstep.wake(agent)
+
+    def _count_foreign_state(self) -> None:
+        """P-4.4 counts every message on ``world/A/state/**`` as a wake for A, also those
+        another process publishes there (a test kit's garbage, say): A counts them, so the
+        world must too, or A's reports run ahead of the world's count and stop holding the
+        clock for later wakes. The world's own come back here as well, in order; they were
+        counted when published and are recognized by their bytes."""
+        for sample in self._state_sub.drain():
+            own = self._own_state.get(sample.key)
+            if own and own[0] == sample.payload:
+                own.popleft()
+                continue
+            agent = self.keys.agent_of(sample.key)
+            if agent is not None:
+                self.lockstep.wake(agent)
 
     def _publish_events(self) -> None:
         for event in self.world.drain_events():

@@ -74,9 +74,6 @@ def test_minimal_example_passes_what_it_implements(tmp_path):
 
 @pytest.mark.process
 @pytest.mark.slow
-@pytest.mark.skip(reason="issue 10 open: in cases 5.3, 6.1 and 9.2 (a new conversation right after one that "
-                         "ended with the arm raised) our gesturer's ShowReply, stamped 1.8 s sim after the request, "
-                         "reaches the kit only after the kit's 10 s deadline; not yet understood")
 def test_project_gesturer_passes(tmp_path):
     report = _run(tmp_path, "anchoring gesturer --scenario {scenario} --connect {endpoint}", "gesturer")
     assert not report.failed, [(r.case_id, r.reason) for r in report.failed]
