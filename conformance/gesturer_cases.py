@@ -298,7 +298,10 @@ def kind_contradicts(ctx):
                "a ShowRequest sent with the encoding of PleasePoint")
 
 
-@case(ROLE, "3.11", "link: a payload over 16 MiB gets ProtocolError(too_large)", ["P-7.1", "P-7.2"])
+@case(ROLE, "3.11", "link: a payload over 16 MiB gets ProtocolError(too_large)", ["P-7.1", "P-7.2"],
+      opt_in="Zenoh's default congestion control may drop a 16 MiB sample for one subscriber and not "
+             "another; when the world counted it and the implementation never got it, the world waits for "
+             "that wake for ever and every later case fails")
 def too_large(ctx):
     doc = _show_doc(ctx, pad="x" * (16 * 1024 * 1024 + 1024))
     _malformed(ctx, json.dumps(doc).encode(), "application/json;anchoring.ShowRequest", ("too_large",),

@@ -29,6 +29,7 @@ class Case:
     statements: tuple[str, ...]
     run: Callable[[Any], None]
     needs_spawn: bool = False  # needs a process the kit started (signals, restarts)
+    opt_in: str = ""  # why it runs only when --cases names it exactly (excluded otherwise)
 
     @property
     def sort_key(self) -> tuple[int, int]:
@@ -39,7 +40,8 @@ class Case:
 _CASES: dict[tuple[str, str], Case] = {}
 
 
-def case(role: str, case_id: str, title: str, statements: tuple[str, ...] | list[str], needs_spawn: bool = False):
+def case(role: str, case_id: str, title: str, statements: tuple[str, ...] | list[str], needs_spawn: bool = False,
+         opt_in: str = ""):
     """Decorator: register ``fn(ctx)`` as case ``case_id`` of ``role``."""
     if role not in ROLES or not _ID.match(case_id):
         raise ValueError(f"bad case {role} {case_id}")
@@ -50,7 +52,7 @@ def case(role: str, case_id: str, title: str, statements: tuple[str, ...] | list
     def register(fn: Callable[[Any], None]) -> Callable[[Any], None]:
         if (role, case_id) in _CASES:
             raise ValueError(f"case {role} {case_id} registered twice")
-        _CASES[(role, case_id)] = Case(role, case_id, title, tuple(statements), fn, needs_spawn)
+        _CASES[(role, case_id)] = Case(role, case_id, title, tuple(statements), fn, needs_spawn, opt_in)
         return fn
 
     return register

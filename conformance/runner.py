@@ -125,6 +125,9 @@ def run(options: RunOptions, progress: Callable[[str], None] = lambda _line: Non
             if case.needs_spawn and not options.spawn:
                 report.excluded[case.case_id] = "needs an implementation started by the kit (--spawn)"
                 continue
+            if case.opt_in and case.case_id not in (options.cases or "").split(","):
+                report.excluded[case.case_id] = f"{case.opt_in} (run it with --cases {case.case_id})"
+                continue
             if not deployment.iut_alive():
                 if options.spawn and options.restart:
                     progress(f"restarting the implementation before {case.case_id}")
