@@ -141,3 +141,22 @@ def test_ctrl_c_stops_every_process_and_leaves_a_readable_recording(tmp_path):
     (mcap,) = tmp_path.glob("*/*.mcap")
     recording = read_recording(mcap)
     assert recording.complete and any("/link/" in m.key for m in recording.messages)
+
+
+@pytest.mark.parametrize("seed", [3, 4])
+def test_the_demo_succeeds_with_other_seeds(tmp_path, seed):
+    """Other positioning noise and another shuffle (seeds that once put an object in the
+    observer's blind zone and broke the second task): both tasks still end with the car."""
+    scenario = tmp_path / f"demo-seed-{seed}.yaml"
+    text = (Path(__file__).resolve().parents[1] / "scenarios" / "demo.yaml").read_text(encoding="utf-8")
+    assert "\nseed: 7\n" in text
+    scenario.write_text(text.replace("\nseed: 7\n", f"\nseed: {seed}\n"), encoding="utf-8")
+    summary_path = tmp_path / "summary.json"
+    result = subprocess.run(
+        [sys.executable, "-m", "anchoring.cli", "demo", "--scenario", str(scenario), "--out", str(tmp_path / "out"),
+         "--summary-json", str(summary_path), "--no-analysis"],
+        capture_output=True, text=True, timeout=DEMO_TIMEOUT_S,
+    )
+    summary = json.loads(summary_path.read_text())
+    assert summary["success"] is True, result.stdout[-3000:]
+    assert [t["picked_correct"] for t in summary["tasks"]] == [True, True]

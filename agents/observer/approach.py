@@ -39,7 +39,7 @@ class DriveParams:
     footprint_radius_m: float = 0.35
     base_half_length_m: float = 0.29
     base_half_width_m: float = 0.19
-    approach_radius_m: float = 0.27
+    approach_radius_m: float = 0.31
     gesturer_radius_m: float = 0.15
     safety_margin_m: float = 0.05
     min_object_radius_m: float = 0.05
