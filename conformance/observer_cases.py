@@ -1,2 +1,45 @@
-"""Cases for an implementation of the observer (OA). None yet: the kit's scripted gesturer
-and operator for this role are still to be written (docs/conformance.md, "Not done yet")."""
+"""Cases for an implementation of the observer (OA): presence, introspection and the handling
+of malformed input on its link key. The kit plays the gesturer (``peer``) and sends; the
+statements checked are the same as the gesturer's, so the cases that do not depend on the
+role are the gesturer's own case functions registered again for this role. The dialogue
+cases (the kit as a gesturer that really moves its arm in the world) are not written yet
+(docs/conformance.md, "Not done yet")."""
+
+from __future__ import annotations
+
+from conformance import gesturer_cases as shared
+from conformance.common import info
+from conformance.registry import case, registered
+from protocol.messages import AgentInfo
+
+ROLE = "observer"
+
+_SHARED = (  # (case id, the gesturer case function): role-independent checks
+    ("1.3", shared.info_malformed), ("1.4", shared.presence),
+    ("3.1", shared.not_json), ("3.2", shared.not_object), ("3.3", shared.unknown_schema),
+    ("3.4", shared.wrong_family), ("3.5", shared.missing_field), ("3.6", shared.extra_field),
+    ("3.7", shared.wrong_type), ("3.8", shared.no_coercion), ("3.9", shared.non_finite),
+    ("3.10", shared.kind_contradicts), ("3.14", shared.error_not_answered),
+    ("4.1", shared.unsupported_version), ("4.2", shared.version_first),
+)
+
+
+def _register_shared() -> None:
+    for case_id, function in _SHARED:
+        original = registered("gesturer", case_id)
+        case(ROLE, case_id, original.title, original.statements)(function)
+
+
+@case(ROLE, "1.1", "info queryable answers an empty request with AgentInfo (role observer)", ["P-3.3", "P-8.2"])
+def info_empty(ctx):
+    replies = info(ctx, None, None)
+    infos = [r.message for r in replies if isinstance(r.message, AgentInfo)]
+    ctx.check(len(replies) == 1 and len(infos) == 1, f"{len(replies)} replies, {len(infos)} AgentInfo; expected one AgentInfo")
+    if infos:
+        message = infos[0]
+        ctx.check(message.role == "observer", f"role {message.role!r}, expected 'observer'")
+        ctx.check(message.agent_id == ctx.iut_id, f"agent_id {message.agent_id!r}, expected {ctx.iut_id!r}")
+        ctx.check(1 in message.supported_versions, f"supported_versions {message.supported_versions} lacks 1 (P-8.2)")
+
+
+_register_shared()

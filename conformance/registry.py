@@ -58,6 +58,11 @@ def case(role: str, case_id: str, title: str, statements: tuple[str, ...] | list
     return register
 
 
+def registered(role: str, case_id: str) -> Case:
+    """One registered case (KeyError if there is none)."""
+    return _CASES[(role, case_id)]
+
+
 def cases_of(role: str) -> list[Case]:
     """Every registered case of ``role`` in id order (imports the case modules)."""
     import conformance.gesturer_cases  # noqa: F401 - registers

@@ -77,3 +77,16 @@ def test_minimal_example_passes_what_it_implements(tmp_path):
 def test_project_gesturer_passes(tmp_path):
     report = _run(tmp_path, "anchoring gesturer --scenario {scenario} --connect {endpoint}", "gesturer")
     assert not report.failed, [(r.case_id, r.reason) for r in report.failed]
+
+
+@pytest.mark.process
+@pytest.mark.slow
+def test_project_observer_passes(tmp_path):
+    from conformance.deployment import RunOptions
+    from conformance.runner import run
+
+    options = RunOptions(role="observer", agent_id="observer", report_dir=tmp_path, implementation="observer",
+                         spawn="anchoring observer --gesturer {peer_id} --store {store} --connect {endpoint}")
+    report = run(options, log_dir=tmp_path / "observer")
+    assert len(report.results) >= 16
+    assert not report.failed, [(r.case_id, r.reason) for r in report.failed]
