@@ -202,8 +202,9 @@ class GesturerNode:
         self._drain_events()
         self._service_locate()
         self.shell.serve_info(self.busy)
-        if (new_clock or self.shell.wake_seen != wakes_before) and not self._waiting:
-            self._report()  # not while a counted message still waits for its tick
+        if (new_clock or due or self.shell.wake_seen != wakes_before) and not self._waiting:
+            self._report()  # not while a counted message still waits for its tick; once it is
+            # released (even by the wall-clock fallback, with no new Clock) the report is owed
 
     def _report(self) -> None:
         if self._locate is not None:

@@ -36,10 +36,10 @@ def _workspace(args: argparse.Namespace) -> tuple[float, float, float, float] | 
 
 def _run(args: argparse.Namespace) -> int:
     from agents.gesturer.node import GesturerNode, NodeOptions
+    from agents.runtime.serve import serve_node
     from agents.gesturer.perception.model import ModelFileError, load_models
     from agents.gesturer.settings import SettingsError, settings_from_args
     from protocol.shutdown import stop_on_signals
-    from protocol.zenoh_bus import ZenohBus
     from world_sim.scenario import ScenarioError
 
     def log(text: str) -> None:
@@ -53,22 +53,11 @@ def _run(args: argparse.Namespace) -> int:
     except (SettingsError, ScenarioError, ModelFileError, ValueError) as error:
         print(f"gesturer: {error}", file=sys.stderr)
         return 2
-    stop = stop_on_signals()
-    try:
-        bus = ZenohBus(settings.bus)
-    except Exception as error:  # noqa: BLE001 - zenoh raises its own ZError; say what to check
-        print(f"gesturer: cannot open the bus ({settings.bus.mode}, connect {settings.bus.connect}): {error}", file=sys.stderr)
-        return 1
-    with bus:
-        node = GesturerNode(bus, settings.policy_config(frozenset(models)), models, scene, options, progress=log)
-        node.open()
-        log(f"{settings.agent_id} serving symbols {', '.join(sorted(models))}, root {bus.keys.root!r}; ready")
-        try:
-            node.run(stop)
-        finally:
-            node.close()
-        log(f"stopped at t = {node.shell.now_ns / 1e9:.2f} s sim; {dict(node.shell.counters)}")
-    return 0
+    return serve_node(
+        settings.bus, stop_on_signals(),
+        lambda bus: GesturerNode(bus, settings.policy_config(frozenset(models)), models, scene, options, progress=log),
+        lambda bus: f"{settings.agent_id} serving symbols {', '.join(sorted(models))}, root {bus.keys.root!r}; ready",
+        log)
 
 
 def _bench(args: argparse.Namespace) -> int:

@@ -14,9 +14,9 @@ def _observer(args: argparse.Namespace) -> int:
     from agents.observer.anchor_store import AnchorStore, AnchorStoreError
     from agents.observer.executor import load_resources
     from agents.observer.node import ObserverNode
+    from agents.runtime.serve import serve_node
     from agents.observer.settings import SettingsError, settings_from_args
     from protocol.shutdown import stop_on_signals
-    from protocol.zenoh_bus import ZenohBus
 
     def log(text: str) -> None:
         print(f"observer: {text}", file=sys.stderr, flush=True)
@@ -40,21 +40,11 @@ def _observer(args: argparse.Namespace) -> int:
         return 2
     log(f"models loaded in {time.monotonic() - began:.1f} s; anchored: {store.symbols() or 'nothing'} "
         f"({store.path})")
-    try:
-        bus = ZenohBus(settings.bus)
-    except Exception as error:  # noqa: BLE001 - zenoh raises its own ZError; say what to check
-        log(f"cannot open the bus ({settings.bus.mode}, connect {settings.bus.connect}): {error}")
-        return 1
-    with bus:
-        node = ObserverNode(bus, settings, store, resources, seed=args.seed, echo=None if args.quiet else log)
-        node.open()
-        log(f"agent {settings.agent_id!r}, gesturers {settings.gesturer_ids}, root {bus.keys.root!r}; ready")
-        try:
-            node.run(stop)
-        finally:
-            node.close()
-        log(f"stopped at t = {node.shell.now_ns / 1e9:.2f} s sim; {dict(node.shell.counters)}")
-    return 0
+    return serve_node(
+        settings.bus, stop,
+        lambda bus: ObserverNode(bus, settings, store, resources, seed=args.seed, echo=None if args.quiet else log),
+        lambda bus: f"agent {settings.agent_id!r}, gesturers {settings.gesturer_ids}, root {bus.keys.root!r}; ready",
+        log)
 
 
 def _task(args: argparse.Namespace) -> int:
