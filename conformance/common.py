@@ -27,28 +27,10 @@ def of_kind(kind: str, sender: str | None = None, conversation_id: str | None = 
     return match
 
 
-def expect(ctx, peer: Participant, match: Callable[[Inbound], bool], what: str, within_s: float,
-           since: int = 0, wall_s: float = 120.0) -> Any:
-    """The first unconsumed message that matches, arriving within ``within_s`` simulated seconds
-    from now (plus a tick of slack); FAILED otherwise."""
-    start_ns = peer.now_ns
-    found: list[Inbound] = []
-
-    def arrived() -> bool:
-        entry = peer.find(match, since)
-        if entry is not None:
-            found.append(entry)
-        return entry is not None
-
-    if not ctx.kit.wait_for(arrived, what, wall_s, start_ns + ns(within_s + TICK_SLACK_S)):
-        ctx.fail(f"no {what} within {within_s:g} s of simulation time")
-    peer.consumed.add(found[0].index)
-    return found[0].message
-
-
-def maybe(ctx, peer: Participant, match: Callable[[Inbound], bool], what: str, within_s: float,
-          since: int = 0, wall_s: float = 120.0) -> Any | None:
-    """Like expect, but None instead of FAILED when nothing comes."""
+def _await(ctx, peer: Participant, match: Callable[[Inbound], bool], what: str, within_s: float,
+           since: int, wall_s: float) -> Inbound | None:
+    """The first unconsumed matching entry within ``within_s`` simulated seconds from now
+    (plus a tick of slack), marked consumed; None when none came."""
     start_ns = peer.now_ns
     found: list[Inbound] = []
 
@@ -61,7 +43,24 @@ def maybe(ctx, peer: Participant, match: Callable[[Inbound], bool], what: str, w
     if not ctx.kit.wait_for(arrived, what, wall_s, start_ns + ns(within_s + TICK_SLACK_S)):
         return None
     peer.consumed.add(found[0].index)
-    return found[0].message
+    return found[0]
+
+
+def expect(ctx, peer: Participant, match: Callable[[Inbound], bool], what: str, within_s: float,
+           since: int = 0, wall_s: float = 120.0) -> Any:
+    """The first unconsumed message that matches, arriving within ``within_s`` simulated seconds
+    from now (plus a tick of slack); FAILED otherwise."""
+    entry = _await(ctx, peer, match, what, within_s, since, wall_s)
+    if entry is None:
+        ctx.fail(f"no {what} within {within_s:g} s of simulation time")
+    return entry.message
+
+
+def maybe(ctx, peer: Participant, match: Callable[[Inbound], bool], what: str, within_s: float,
+          since: int = 0, wall_s: float = 120.0) -> Any | None:
+    """Like expect, but None instead of FAILED when nothing comes."""
+    entry = _await(ctx, peer, match, what, within_s, since, wall_s)
+    return None if entry is None else entry.message
 
 
 def expect_error(ctx, peer: Participant, since: int, codes: tuple[str, ...], what: str,
