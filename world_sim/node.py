@@ -110,6 +110,7 @@ class WorldNode:
         self._ips_every = max(1, round(scenario.tick_hz / scenario.positioning.rate_hz))
         self._progress_every = max(1, round(scenario.tick_hz / PROGRESS_HZ))
         self._started = not settings.wait_for
+        self._scene_viz = SceneViz(world.scenario, world.gesturer_body, world.observer_body)  # Foxglove view of truth
         self._wall_origin: float | None = None
         self._sim_origin_ns = 0
         self._last_clock_wall = 0.0
@@ -321,8 +322,6 @@ class WorldNode:
         joints = truth["robots"][self.world.gesturer_id]["joints_rad"]
         state = TruthState(header=self._header(), bodies=bodies, joint_names=list(joints), joint_positions_rad=list(joints.values()))
         self.bus.publish(self.keys.truth_state(), state)
-        if getattr(self, "_scene_viz", None) is None:  # Foxglove view of the truth (world_sim/scene_viz.py)
-            self._scene_viz = SceneViz(self.world.scenario, self.world.gesturer_body, self.world.observer_body)
         scene, transforms = self._scene_viz.update(state)
         for key, message in ((self.keys.world_scene(), scene), (self.keys.world_tf(), transforms)):
             if message is not None:

@@ -19,9 +19,9 @@ import numpy as np
 
 from agents.gesturer.ik import BasePose
 from agents.gesturer.perception.localization import LocalizationError, intersect_plane_z, pixel_ray
-from agents.gesturer.pointing_pose import SceneParams, planned_pose, planning_grid
+from agents.gesturer.pointing_pose import SceneParams, plan_on_grid, planning_grid
 from agents.gesturer.policy_types import PlanComputed, PlanPointingPose
-from agents.planning.gesture_plan import PointingPlan, plan_pointing
+from agents.planning.gesture_plan import PointingPlan
 from agents.planning.grid import OccupancyGrid
 
 VIEW_MARGIN_M = 0.15
@@ -59,11 +59,4 @@ def plan_in_view(intent: PlanPointingPose, params: SceneParams, observer_xy_m: t
             x_m, y_m = grid.spec.cell_centers_m()
             too_near = (x_m - target_x) ** 2 + (y_m - target_y) ** 2 <= radius_m**2
             grid = OccupancyGrid(grid.spec, grid.occupied | too_near)
-    start = (intent.base.x_m, intent.base.y_m, intent.base.yaw_rad)
-    try:
-        plan = plan_pointing(grid, start, sighting.objects_xyz_m, sighting.target_index, params.pointing)
-    except ValueError as error:
-        return PlanComputed(intent.request_id, None, str(error)), None
-    if not math.isfinite(plan.best.t_total_s):
-        return PlanComputed(intent.request_id, None, "no reachable pose with a chance of success"), None
-    return PlanComputed(intent.request_id, planned_pose(plan)), plan
+    return plan_on_grid(intent, grid, params)

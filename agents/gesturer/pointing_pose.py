@@ -75,8 +75,14 @@ def plan_pointing_pose(intent: PlanPointingPose, params: SceneParams,
                        observer_xy_m: tuple[float, float] | None = None) -> tuple[PlanComputed, PointingPlan | None]:
     """Answer a PlanPointingPose: the event for the policy, and the full plan (maps for
     visualization as foxglove.Grid, the max-success and stay baselines), None if it failed."""
+    grid = planning_grid(params, intent.sighting.objects_xyz_m, intent.avoid, observer_xy_m)
+    return plan_on_grid(intent, grid, params)
+
+
+def plan_on_grid(intent: PlanPointingPose, grid: OccupancyGrid,
+                 params: SceneParams) -> tuple[PlanComputed, PointingPlan | None]:
+    """``plan_pointing_pose`` over a given occupancy grid (a caller's extra no-go cells)."""
     sighting = intent.sighting
-    grid = planning_grid(params, sighting.objects_xyz_m, intent.avoid, observer_xy_m)
     start = (intent.base.x_m, intent.base.y_m, intent.base.yaw_rad)
     try:
         plan = plan_pointing(grid, start, sighting.objects_xyz_m, sighting.target_index, params.pointing)
