@@ -84,16 +84,20 @@ class ScriptedObserver:
         else:
             self.shell.idle_until(None)
 
-    def wait_for(self, condition: Callable[[], bool], timeout_s: float, what: str) -> None:
+    def wait_for(self, condition: Callable[[], bool], timeout_s: float, what: str, *, every_tick: bool = False) -> None:
         """Let simulation time run until ``condition`` holds (wall-clock bound), then hold it.
 
         The condition is checked before the lockstep report of what was just taken, and
         nothing is reported once it holds: the world stays at the tick of the message that
         satisfied it (its wake is not yet reported), so what the test sends next is seen at
         that tick, whatever the machine's speed (P-4.6: decisions before the acknowledgement).
+
+        A condition on another thread's state that holds only for a while (a phase) needs
+        ``every_tick``: the observer then acknowledges tick by tick instead of idling, so the
+        world cannot run past a window of two ticks or more between two checks.
         """
         deadline = time.monotonic() + timeout_s
-        self.holding = False
+        self.holding = every_tick
         self._report()
         seen = self.bus.doorbell.rings
         while True:

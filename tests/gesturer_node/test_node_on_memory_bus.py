@@ -118,7 +118,8 @@ def test_happy_path_invariants_and_same_run_twice():
 def test_peer_lost_mid_gesture_retracts_and_idles(run):
     observer = run.observer
     _show_and_point(observer, "observer-2")
-    observer.wait_for(lambda: run.node.state.phase is Phase.HOLDING, 60.0, "the arm held at the target")
+    observer.wait_for(lambda: run.node.state.phase is Phase.HOLDING, 60.0, "the arm held at the target",
+                      every_tick=True)
     observer.close()  # the observer's token disappears (P-3.2, P-5.13)
     tap = run.world.client()
     truth_sub = tap.subscribe(tap.keys.truth_state(), capacity=10_000)
