@@ -58,6 +58,7 @@ from protocol.messages.geometry import PlanarPose as WirePose
 from protocol.messages.geometry import Point2D
 
 TERMINAL = ("arrived", "blocked", "preempted", "rejected")
+MAX_LOOKS = 3  # turn-and-look steps before one drive
 
 
 @dataclass(frozen=True)
@@ -88,6 +89,7 @@ class _Drive:
     target_xy_m: tuple[float, float] | None = None
     plan: Callable[[bool], _Route | str] | None = None
     looking: bool = False
+    looks: int = 0  # turn-and-look steps taken before this drive
     watch: _Watch | None = None  # kind "ray_look": the gesture whose target lay outside the view
     observation: object | None = None  # ... what its first look gave; "ray_return": the event to report
 
@@ -175,7 +177,7 @@ class Executor:
                 return self._drive_failed(drive, f"drive {state.status}: {state.reason}".strip())
             if drive.looking:
                 self._look(self._gesturer_pose())
-                return self._go(drive)
+                return self._turn_and_look(drive)
             if drive.kind == "observation":
                 self.activity = None
                 return [io.ObservationPoseReached(drive.request_id, True)]
@@ -255,17 +257,20 @@ class Executor:
     # -- driving: plan, turn towards the way and look, plan again, go ------------------------------
     def _turn_and_look(self, drive: _Drive) -> list[io.Event]:
         """The camera sees only what is ahead: before a drive the robot turns towards its
-        first leg and looks, so that obstacles off to the side of its start heading are known."""
+        first leg and looks, so that obstacles off to the side of its start heading are known.
+        What it sees may change the plan and so the first leg: it turns and looks again, up to
+        MAX_LOOKS times, until the leg it is about to drive is one it has looked along."""
         route = drive.plan(False)
         if isinstance(route, str):
             return self._drive_failed(drive, route)
         me = self.world.pose_of(self.world.shell.agent_id)
-        if not route.points or math.dist(route.points[0], (me.x_m, me.y_m)) < 0.05:
+        if not route.points or math.dist(route.points[0], (me.x_m, me.y_m)) < 0.05 or drive.looks >= MAX_LOOKS:
             return self._go(drive)
         heading = math.atan2(route.points[0][1] - me.y_m, route.points[0][0] - me.x_m)
         if abs(math.remainder(heading - me.yaw_rad, math.tau)) < math.radians(10.0):
             return self._go(drive)
         drive.looking = True
+        drive.looks += 1
         drive.command_id = self.world.follow_path([], heading, self.linear_speed_m_s, self.angular_speed_rad_s)
         self.activity = drive
         return []

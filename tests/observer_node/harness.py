@@ -68,6 +68,7 @@ class Session:
 
     store_path: Path
     with_gesturer: bool = True
+    pointing_pose: tuple[float, float, float] = POINTING_POSE
     runners: list[Runner] = field(default_factory=list)
 
     def __enter__(self) -> Session:
@@ -81,7 +82,7 @@ class Session:
         self.results = self.operator.subscribe(self.operator.keys.task_result("observer"), capacity=64)
         self.truth = self.operator.subscribe(self.operator.keys.truth_state(), capacity=1)
         if self.with_gesturer:
-            self.gesturer = ScriptedGesturer(self.world.client(), POINTING_POSE, car_xyz(self.scenario))
+            self.gesturer = ScriptedGesturer(self.world.client(), self.pointing_pose, car_xyz(self.scenario))
             self.runners.append(Runner(self.gesturer.run, "gesturer"))
         self.start_observer()
         return self

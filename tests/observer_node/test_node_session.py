@@ -76,3 +76,13 @@ def test_task_for_an_unknown_symbol_without_gesturer_fails_cleanly(tmp_path):
         result = session.task("lonely", "teddy", timeout_s=120.0)
         assert result.outcome == "failed" and result.used_gesture
         assert session.carried_symbol() is None
+
+
+def test_looks_again_when_what_it_saw_changes_the_first_leg(tmp_path):
+    """With the GA here, the plan made from the start view leads west; the look that way
+    changes it to a way north past the block, which no view had shown yet. Without a second
+    look the drive ran into the block and all three rounds failed on it (measured)."""
+    with Session(tmp_path / "anchors.json", pointing_pose=(-0.658, 0.239, -0.35)) as session:
+        result = session.task("first")
+    assert result.outcome == "succeeded", result
+    assert (result.rounds, result.attempts) == (1, 1), result
