@@ -14,7 +14,7 @@ import numpy as np
 from agents.observer.perception.frames import RgbdFrame
 from agents.observer.perception.segmentation import Cluster
 from agents.planning.grid import Disc, GridSpec, OccupancyGrid, build_occupancy
-from agents.planning.lattice import MotionParams, Pose, motion_field, path_waypoints, wrap_angle_rad
+from agents.planning.lattice import MotionParams, Pose, motion_field, wrap_angle_rad
 
 
 @dataclass(frozen=True)
@@ -145,6 +145,19 @@ def free_start(grid: OccupancyGrid, start: Pose, radius_m: float = 0.25) -> Occu
     x_m, y_m = grid.spec.cell_centers_m()
     near = np.hypot(x_m - start[0], y_m - start[1]) <= max(radius_m, grid.spec.resolution_m)
     return OccupancyGrid(grid.spec, grid.occupied & ~near)
+
+
+def leavable_occupancy(objects: Sequence[Disc], gesturer_xy_m: tuple[float, float], params: DriveParams,
+                       zones: Sequence[Disc], start: Pose, leave_m: float) -> OccupancyGrid:
+    """Occupancy for planning from ``start`` when the robot may stand inside a no-go area:
+    the GA's buffer and ``zones`` (areas to avoid, not to collide with) are freed within
+    ``leave_m`` of the start so the robot can leave them; the grown objects only within
+    0.25 m (the robot stands there, a noisy pose may put it inside one). Freeing the objects
+    as far as the zones put real obstacles near the start out of the plan, and the drive ran
+    into them (a mug 0.3 m away, measured in the conformance kit's runs)."""
+    solid = free_start(occupancy(objects, None, params), start, 0.25)
+    avoid = free_start(occupancy([], gesturer_xy_m, params, zones), start, leave_m)
+    return OccupancyGrid(solid.spec, solid.occupied | avoid.occupied)
 
 
 def observation_yaw(observer_xy_m: tuple[float, float], gesturer_xy_m: tuple[float, float], beta_rad: float,

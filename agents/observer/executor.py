@@ -29,7 +29,7 @@ from agents.observer.approach import (
     observation_no_go,
     cells_keeping_gesturer_in_view,
     cluster_disc,
-    free_start,
+    leavable_occupancy,
     observation_yaw,
     occupancy,
     pick_approach,
@@ -233,7 +233,7 @@ class Executor:
         zones = blind_zones(objects, (ga.x_m, ga.y_m, ga.yaw_rad), drive) + near_ga
         # Standing inside a zone, the robot may leave it; then fewer zones if nothing is left.
         for zones, leave_m in ((zones, 0.25), (zones, drive.blind_radius_m), (near_ga, drive.blind_radius_m), ([], 0.25)):
-            grid = free_start(occupancy(objects, (ga.x_m, ga.y_m), drive, zones), start, leave_m)
+            grid = leavable_occupancy(objects, (ga.x_m, ga.y_m), drive, zones, start, leave_m)
             try:
                 plan = plan_observation(grid, start, (ga.x_m, ga.y_m, ga.yaw_rad), intent.arm,
                                         self.resources.detection_model, self.resources.fov_table,

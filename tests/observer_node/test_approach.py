@@ -14,6 +14,7 @@ from agents.observer.approach import (
     DriveParams,
     blind_zones,
     cluster_disc,
+    leavable_occupancy,
     observation_yaw,
     occupancy,
     pick_approach,
@@ -52,6 +53,20 @@ def test_blind_zones_only_in_front_of_and_near_the_gesturer():
     objects = [Disc(0.5, 0.0, 0.1), Disc(1.9, 1.9, 0.1), Disc(-0.5, 0.2, 0.1)]  # in front, far, behind
     zones = blind_zones(objects, (0.0, 0.0, 0.0), PARAMS)
     assert [(z.x_m, z.y_m) for z in zones] == [(0.5, 0.0)] and zones[0].radius_m == PARAMS.blind_radius_m
+
+
+def test_leaving_a_zone_frees_the_zone_not_the_objects_near_the_start():
+    start = (0.1, -0.7, 1.7)
+    mug = Disc(0.6, -0.52, 0.08)  # 0.53 m from the start: its grown disc reaches 0.30 m from it
+    zone = Disc(0.0, -0.6, PARAMS.blind_radius_m)  # the robot stands inside it
+    grid = leavable_occupancy([mug], (-1.5, 1.5), PARAMS, [zone], start, PARAMS.blind_radius_m)
+    x_m, y_m = grid.spec.cell_centers_m()
+    from_start = np.hypot(x_m - start[0], y_m - start[1])
+    in_zone = np.hypot(x_m - zone.x_m, y_m - zone.y_m) <= zone.radius_m
+    grown_mug = np.hypot(x_m - mug.x_m, y_m - mug.y_m) <= mug.radius_m + PARAMS.footprint_radius_m + PARAMS.safety_margin_m
+    assert not grid.occupied[in_zone & (from_start <= PARAMS.blind_radius_m) & ~grown_mug].any()
+    assert grid.occupied[grown_mug & (from_start > 0.25)].all()  # a drive there would hit the mug
+    assert grid.occupied[in_zone & (from_start > PARAMS.blind_radius_m + 0.05)].all()
 
 
 def test_waypoints_drop_the_start_cell_and_repeats():
