@@ -67,6 +67,8 @@ class Deployment:
     scenario_path: Path | None = None
     iut_starts: int = 0
     expected_exit: bool = False  # a case stopped the IUT on purpose
+    task_results: list = field(default_factory=list)  # TaskResults (or DecodeErrors) from an observer under test
+    anchored: set[str] = field(default_factory=set)  # symbols an observer under test has stored this run
 
     def start(self) -> None:
         from protocol.bus_config import BusConfig
@@ -81,7 +83,8 @@ class Deployment:
         else:
             router, self.endpoint = start_router(self.log_dir)
             self.processes.append(router)
-        lockstep = ",".join([options.agent_id, self.ids["peer"], self.ids["peer2"]])
+        played = [self.ids["peer"], self.ids["peer2"]] + ([self.ids["operator"]] if options.role == "observer" else [])
+        lockstep = ",".join([options.agent_id, *played])
         world = ManagedProcess("world", anchoring_command(
             "world", "--scenario", str(self.scenario_path), "--rate", "max", "--lockstep", lockstep,
             "--wait-for", lockstep, "--mode", "client", "--connect", self.endpoint), self.log_dir / "world.log")
@@ -94,10 +97,52 @@ class Deployment:
         self.kit.add(self.ids["peer"], peer_role, symbols)
         self.kit.add(self.ids["peer2"], peer_role, symbols)
         self.kit.watch_log(options.agent_id)
+        if options.role == "observer":
+            self._play_gesturer_and_operator()
         self.kit.open()
         if options.spawn:
             self.start_iut()
         self.wait_present(STARTUP_WALL_S)
+
+    def _play_gesturer_and_operator(self) -> None:
+        """For an observer under test: the peer drives the GA's robot, the operator sends tasks
+        and the kit collects TaskResults (not a wake key: it watches them)."""
+        from conformance.gesturer_play import PlayedGesturer
+        from protocol.codec import DecodeError, decode
+        from protocol.messages import PositioningPose, TaskResult
+
+        assert self.kit is not None
+        keys = self.kit.bus.keys
+        self.kit.add(self.ids["operator"], "operator")
+        self.gesturer = PlayedGesturer.from_scenario(self.peer, self.scenario)
+
+        def on_positioning(sample) -> None:
+            try:
+                message = decode(sample.payload, sample.encoding, "ips")
+            except DecodeError:
+                return
+            if isinstance(message, PositioningPose):
+                self.gesturer.on_positioning(message)
+
+        def on_result(sample) -> None:
+            try:
+                message = decode(sample.payload, sample.encoding, "tasks")
+            except DecodeError as error:
+                self.kit.record(self.kit.now_ns, "<-", sample.key, "undecodable", str(error))
+                self.task_results.append(error)
+                return
+            self.kit.record(message.header.stamp_ns if hasattr(message, "header") else self.kit.now_ns, "<-",
+                            sample.key, getattr(message, "kind", "?"), message.model_dump_json()[:400])
+            if isinstance(message, TaskResult):
+                self.task_results.append(message)
+
+        self.kit.watch(keys.ips(self.ids["peer"]), on_positioning)
+        self.kit.watch(keys.task_result(self.options.agent_id), on_result)
+
+    @property
+    def operator(self) -> Participant:
+        assert self.kit is not None
+        return self.kit.participants[self.ids["operator"]]
 
     def _write_scenario(self) -> Path:
         document = yaml.safe_load(Path(self.options.scenario).read_text(encoding="utf-8"))

@@ -5,10 +5,10 @@ The kit speaks only the wire protocol: it encodes and decodes with protocol/ (th
 own codec, strict as docs/protocol.md), but assumes nothing about how the IUT is built.
 
 Time. Every kit participant takes part in the lockstep (P-4.x) through AgentShell. While a
-case waits (``Kit.wait_for``) the participants report IdleUntil(null), so simulation time runs
-as fast as the IUT lets it; between waits they *hold*: the tick at which the awaited message
-arrived is not acknowledged until the case has sent what it decided at that tick (P-4.6), so
-what the case sends next is seen by the IUT at that tick, whatever the machine's speed.
+case waits (``Kit.wait_for``) the participants report IdleUntil(the wait's simulation-time
+bound, or null), so simulation time runs as fast as the IUT lets it, up to that bound; between
+waits they *hold* the world at the tick the wait ended at (IdleUntil(now)), so what the case
+sends next is seen by the IUT at that tick, whatever the machine's speed (P-4.6).
 Every wait is bounded twice: in simulation time (what the spec's deadlines are about) and in
 wall-clock time (so a stalled IUT ends a case as FAILED instead of hanging the run).
 """
@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 
 from agents.runtime.shell import AgentShell
@@ -26,6 +27,7 @@ from protocol.codec import DecodeError, decode, encode
 from protocol.messages import Message, MotionState, WireModel
 
 NS_PER_S = 1_000_000_000
+CATCH_UP_WALL_S = 5.0  # how long the kit waits for a tick's Clock it knows is coming
 
 
 @dataclass
@@ -78,6 +80,7 @@ class Participant:
         self.consumed: set[int] = set()
         self.present = False
         self.reported_wake = 0
+        self.newest_stamp_ns = 0  # of what it took in; its tick's Clock may still be on its way (P-4.12)
 
     def open(self) -> None:
         self.shell.open()
@@ -112,19 +115,21 @@ class Participant:
                 except DecodeError as problem:
                     message, error = None, problem
                 entry = Inbound(sample.key, sample.payload, sample.encoding, message, error, self.shell.now_ns, len(self.inbox))
+                if isinstance(message, Message):
+                    self.newest_stamp_ns = max(self.newest_stamp_ns, message.header.stamp_ns)
                 self.inbox.append(entry)
                 self.kit.record_in(entry)
         self.shell.serve_info(busy=False)
         return clocked or took
 
-    def report(self, holding: bool) -> None:
+    def report(self, holding: bool, until_ns: int | None = None) -> None:
+        """Holding: IdleUntil(now), which keeps the world at the current tick (P-4.5: an
+        until_ns not after the tick's stamp does not let it advance), so whatever the case sends
+        next is taken in at this tick. Waiting: IdleUntil(``until_ns``), null for "wake me"."""
         if not self.present:
             return
         self.reported_wake = self.shell.wake_seen
-        if holding:
-            self.shell.ack()
-        else:
-            self.shell.idle_until(None)
+        self.shell.idle_until(self.now_ns if holding else until_ns)
 
     def mark(self) -> int:
         return len(self.inbox)
@@ -159,7 +164,10 @@ class Participant:
         """Publish, then acknowledge the tick it was decided at (P-4.6)."""
         self.kit.bus.publish_raw(key, payload, encoding)
         self.kit.record(self.now_ns, "->", key, (encoding or "no encoding").split(";")[-1], note or short_json(payload))
-        self.report(holding=self.kit.holding)
+        if self.kit.batching is not None:
+            self.kit.batching.add(self.agent_id)
+        else:
+            self.report(holding=self.kit.holding, until_ns=self.kit.until_ns)
 
 
 @dataclass
@@ -170,8 +178,23 @@ class Kit:
     participants: dict[str, Participant] = field(default_factory=dict)
     transcript: list[TranscriptLine] = field(default_factory=list)
     holding: bool = True
+    until_ns: int | None = None  # while waiting: the simulation time the wait ends at (None: no bound)
     wall_scale: float = 1.0  # multiplies every wall-clock bound (slow machines)
     watched: list = field(default_factory=list)  # (subscription, handler(Received))
+    batching: set[str] | None = None  # agents that published inside ``batch()``, reported at its end
+
+    @contextmanager
+    def batch(self):
+        """Publish several messages at one tick: each participant that publishes inside the
+        block acknowledges once, after the last of them (P-4.6). Without it the first publish's
+        acknowledgement could let the world take the second at the next tick."""
+        self.batching = set()
+        try:
+            yield
+        finally:
+            published, self.batching = self.batching, None
+            for agent_id in published:
+                self.participants[agent_id].report(holding=self.holding, until_ns=self.until_ns)
 
     def watch(self, key_expr: str, handler) -> None:
         """Hand every sample on ``key_expr`` to ``handler`` at each pump (not a wake key)."""
@@ -236,14 +259,17 @@ class Kit:
 
     def report(self) -> None:
         for participant in self.participants.values():
-            participant.report(self.holding)
+            participant.report(self.holding, self.until_ns)
 
     def hold(self) -> None:
-        """Stop simulation time at (about) the current tick: a participant with a wake message
-        it has not reported yet blocks the world already (the world waits for it to be
-        reported); the others acknowledge their current tick, so the world goes at most one
-        tick further and waits for the next acknowledgement."""
+        """Stop simulation time at the current tick: a participant with a wake message it has
+        not reported yet blocks the world already (the world waits for it to be reported); the
+        others report IdleUntil(now). A wait that ended on its simulation time bound stopped the
+        world at that tick (every participant reported IdleUntil(bound)); one that ended on a
+        wake message stopped it at the wake's tick; only one that ended on something else (a
+        watched key) finds the world wherever it ran to meanwhile."""
         self.holding = True
+        self.until_ns = None
         for participant in self.participants.values():
             if participant.present and participant.shell.wake_seen <= participant.reported_wake:
                 participant.report(holding=True)
@@ -254,11 +280,13 @@ class Kit:
         ``sim_until_ns`` (False); then hold the clock. A wall-clock timeout ends the case FAILED."""
         deadline = time.monotonic() + wall_timeout_s * self.wall_scale
         self.holding = False
+        self.until_ns = sim_until_ns
         self.report()
         seen = self.bus.doorbell.rings
         while True:
             news = self.pump()
             if condition():
+                self.catch_up()
                 self.hold()
                 return True
             if sim_until_ns is not None and self.now_ns >= sim_until_ns:
@@ -272,6 +300,55 @@ class Kit:
                                                 f"time (simulation at {self.now_ns / NS_PER_S:.2f} s; a lockstep "
                                                 f"participant that does not acknowledge stalls the clock)")
             seen = self.bus.wait_for_input(0.05, seen)
+
+    def catch_up(self, wall_timeout_s: float = CATCH_UP_WALL_S) -> None:
+        """Until every participant has the Clock of the newest stamp it took in: the world
+        publishes a tick's messages before its Clock, so a message stamped later than the
+        participant's tick means that Clock is on its way (P-4.12), and what the case sends
+        next is stamped the same on every run."""
+        behind = lambda: any(p.present and p.now_ns < p.newest_stamp_ns for p in self.participants.values())  # noqa: E731
+        deadline = time.monotonic() + wall_timeout_s * self.wall_scale
+        while behind() and time.monotonic() < deadline:
+            seen = self.bus.doorbell.rings
+            self.pump()
+            if behind():
+                self.bus.wait_for_input(0.05, seen)
+
+    def step_until(self, condition: Callable[[], bool], what: str, wall_timeout_s: float = 60.0,
+                   sim_until_ns: int | None = None) -> bool:
+        """Like ``wait_for``, for a condition on something that is not a wake message of the kit
+        (a watched key, such as a TaskResult): simulation time moves one tick at a time (every
+        participant acknowledges each tick) and the condition is checked when a new tick has
+        come, so the world is at most a tick or two past what the condition saw (Zenoh may
+        deliver a message on one key after a later one on another)."""
+        deadline = time.monotonic() + wall_timeout_s * self.wall_scale
+        self.holding, self.until_ns = True, None
+        tick = self.now_ns
+        self._ack_all()
+        seen = self.bus.doorbell.rings
+        while True:
+            news = self.pump()
+            if self.now_ns > tick:
+                tick = self.now_ns
+                if condition():
+                    self.hold()
+                    return True
+                if sim_until_ns is not None and self.now_ns >= sim_until_ns:
+                    self.hold()
+                    return False
+            if news:
+                self._ack_all()
+            if time.monotonic() > deadline:
+                self.hold()
+                raise CaseEnded(Verdict.FAILED, f"no {what} within {wall_timeout_s * self.wall_scale:g} s of wall-clock "
+                                                f"time (simulation at {self.now_ns / NS_PER_S:.2f} s)")
+            seen = self.bus.wait_for_input(0.05, seen)
+
+    def _ack_all(self) -> None:
+        for participant in self.participants.values():
+            if participant.present:
+                participant.reported_wake = participant.shell.wake_seen
+                participant.shell.ack()
 
     def settle(self, condition: Callable[[], bool], wall_timeout_s: float) -> bool:
         """Take what arrives, the clock held (no report), until ``condition`` holds or the

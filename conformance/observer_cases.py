@@ -1,13 +1,15 @@
-"""Cases for an implementation of the observer (OA): presence, introspection and the handling
-of malformed input on its link key. The kit plays the gesturer (``peer``) and sends; the
-statements checked are the same as the gesturer's, so the cases that do not depend on the
-role are the gesturer's own case functions registered again for this role. The dialogue
-cases (the kit as a gesturer that really moves its arm in the world) are not written yet
-(docs/conformance.md, "Not done yet")."""
+"""Cases for an implementation of the observer (OA). The kit plays the operator that sends
+tasks and the gesturer (``peer``) that answers, drives its robot and really moves its arm in
+the world (conformance/gesturer_play.py), so the observer under test watches real gestures.
+
+Presence, introspection and the handling of malformed input check the same statements as
+the gesturer's cases, so those case functions are registered again for this role; the
+dialogue cases (groups 2 and 5 to 10) are the observer's own (observer_dialogue_cases.py)."""
 
 from __future__ import annotations
 
 from conformance import gesturer_cases as shared
+from conformance import observer_dialogue_cases  # noqa: F401 - registers the dialogue cases
 from conformance.common import info
 from conformance.registry import case, registered
 from protocol.messages import AgentInfo
@@ -20,14 +22,14 @@ _SHARED = (  # (case id, the gesturer case function): role-independent checks
     ("3.4", shared.wrong_family), ("3.5", shared.missing_field), ("3.6", shared.extra_field),
     ("3.7", shared.wrong_type), ("3.8", shared.no_coercion), ("3.9", shared.non_finite),
     ("3.10", shared.kind_contradicts), ("3.14", shared.error_not_answered),
-    ("4.1", shared.unsupported_version), ("4.2", shared.version_first),
+    ("4.1", shared.unsupported_version), ("4.2", shared.version_first), ("11.1", shared.sigterm),
 )
 
 
 def _register_shared() -> None:
     for case_id, function in _SHARED:
         original = registered("gesturer", case_id)
-        case(ROLE, case_id, original.title, original.statements)(function)
+        case(ROLE, case_id, original.title, original.statements, needs_spawn=original.needs_spawn)(function)
 
 
 @case(ROLE, "1.1", "info queryable answers an empty request with AgentInfo (role observer)", ["P-3.3", "P-8.2"])

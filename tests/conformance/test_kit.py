@@ -19,9 +19,16 @@ from conformance.verdicts import CaseResult, Findings, Verdict
 
 def test_every_case_cites_statements_of_the_spec():
     text = open("docs/protocol.md", encoding="utf-8").read()
-    for case in cases_of("gesturer"):
-        for statement in case.statements:
-            assert f"**{statement}**" in text, (case.case_id, statement)
+    for role in ("gesturer", "observer"):
+        for case in cases_of(role):
+            for statement in case.statements:
+                assert f"**{statement}**" in text, (role, case.case_id, statement)
+
+
+def test_the_observer_role_has_the_dialogue_cases_the_issue_names():
+    ids = {c.case_id for c in cases_of("observer")}
+    # happy path, refusals, duplicates/stale, out of order, timeouts, peer loss, limits, two tasks
+    assert {"2.1", "2.2", "5.1", "5.2", "6.1", "7.1", "7.2", "8.1", "8.2", "9.1", "9.2", "10.1"} <= ids
 
 
 def test_selection_by_patterns():
@@ -88,5 +95,26 @@ def test_project_observer_passes(tmp_path):
     options = RunOptions(role="observer", agent_id="observer", report_dir=tmp_path, implementation="observer",
                          spawn="anchoring observer --gesturer {peer_id} --store {store} --connect {endpoint}")
     report = run(options, log_dir=tmp_path / "observer")
-    assert len(report.results) >= 16
+    assert [r.case_id for r in report.results] == [c.case_id for c in cases_of("observer")]
     assert not report.failed, [(r.case_id, r.reason) for r in report.failed]
+    assert report.verdicts()["2.1"] == "OK", "the kit's gesture was not anchored"
+
+
+@pytest.mark.process
+@pytest.mark.slow
+def test_a_misconfigured_observer_fails_exactly_the_cases_it_should(tmp_path):
+    """Our observer with four attempts per round, two rounds and a 5 s ShowReply timeout
+    breaks P-5.7/P-5.8 (no Replan after the third failed attempt), P-5.9 (gives up after two
+    rounds) and P-5.10 (ends before the 10 s deadline); the happy path still passes."""
+    from conformance.deployment import RunOptions
+    from conformance.runner import run
+
+    config = tmp_path / "observer.yaml"
+    config.write_text("dialogue: {show_reply_timeout_s: 5.0}\n", encoding="utf-8")
+    options = RunOptions(role="observer", agent_id="observer", report_dir=tmp_path, implementation="misconfigured",
+                         cases="2.1,7.1,9.1,9.2",
+                         spawn=f"anchoring observer --config {config} --attempts 4 --rounds 2 --gesturer {{peer_id}} "
+                               "--store {store} --connect {endpoint}")
+    report = run(options, log_dir=tmp_path / "misconfigured")
+    assert report.verdicts() == {"2.1": "OK", "7.1": "FAILED", "9.1": "FAILED", "9.2": "FAILED"}, \
+        [(r.case_id, r.verdict.value, r.reason[:200]) for r in report.results]
