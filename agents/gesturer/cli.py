@@ -1,6 +1,7 @@
 """Subcommands of this package for the `anchoring` CLI (see anchoring/cli.py).
 
-- ``anchoring train-detector --scenario S --out DIR``: render, train and write detector models.
+- ``anchoring train-detector --scenario S --out DIR``: render, train and write detector models
+  (``--colour-only MODELS`` fits only the colour stage onto existing HOG stages).
 - ``anchoring bench detector [--json]``: AP, localization error and speed on a held-out set.
 """
 
@@ -12,6 +13,7 @@ import sys
 
 
 def _train(args: argparse.Namespace) -> int:
+    from agents.gesturer.perception.model import ModelFileError
     from agents.gesturer.training_render import TrainPlan, train_models
     from world_sim.scenario import ScenarioError, load_scenario
 
@@ -22,10 +24,11 @@ def _train(args: argparse.Namespace) -> int:
         return 2
     plan = TrainPlan(train_images=args.train_images, validation_images=args.validation_images,
                      seed=args.seed, workers=args.workers,
-                     symbols=tuple(args.symbols.split(",")) if args.symbols else None, svm_c=args.svm_c)
+                     symbols=tuple(args.symbols.split(",")) if args.symbols else None, svm_c=args.svm_c,
+                     colour_images=args.colour_images, colour_only_from=args.colour_only)
     try:
         summary = train_models(scenario, args.out, plan, log=lambda line: print(line, file=sys.stderr, flush=True))
-    except ValueError as error:
+    except (ValueError, ModelFileError) as error:
         print(f"train-detector: {error}", file=sys.stderr)
         return 2
     print(json.dumps(summary, indent=2))
@@ -63,6 +66,10 @@ def register(registry) -> None:
     train.add_argument("--workers", type=int, default=2, help="classes trained in parallel processes")
     train.add_argument("--symbols", default=None, help="comma-separated subset of the known symbols (default: all)")
     train.add_argument("--svm-c", type=float, default=None, help="the linear SVM's C (default: TrainingConfig.svm_c, 0.01)")
+    train.add_argument("--colour-images", type=int, default=600, help="rendered images the colour stage is fitted on (default 600)")
+    train.add_argument("--colour-only", default=None, metavar="DIR",
+                       help="no HOG training: fit only the colour stage onto the HOG stages of DIR's model files "
+                            "(format 1 or 2, e.g. the shipped ones) and write complete models to --out")
     bench = registry.add_bench("detector", "detector AP, localization error and speed on a held-out rendered set", _bench)
     bench.add_argument("--scenario", default="scenarios/demo.yaml")
     bench.add_argument("--models", default=shipped, help="model directory (default: the shipped models)")

@@ -159,6 +159,13 @@ class TrainPlan:
     """Train only these known symbols (default: all of ``gesturer.known_symbols``)."""
     svm_c: float | None = None
     """The SVM's C (default: ``TrainingConfig.svm_c``)."""
+    colour_images: int = 600
+    """Rendered images (a stream of their own) the colour stage is fitted on."""
+    colour_c: float = 1.0
+    """The colour stage's logistic-regression C."""
+    colour_only_from: str | None = None
+    """Fit only the colour stage onto the HOG stages of the model files in this directory
+    (format version 1 or 2; no HOG training)."""
 
 
 _WORKER_DATA: dict = {}
@@ -183,9 +190,13 @@ def _train_one(job: tuple) -> tuple[str, object]:
 
 
 def train_models(scenario: Scenario, out_dir, plan: TrainPlan = TrainPlan(), log: Callable[[str], None] = print) -> dict:
-    """Render, train every known symbol of the scenario, write ``<symbol>.npz`` into ``out_dir``."""
+    """Render, train every known symbol of the scenario, write ``<symbol>.npz`` into ``out_dir``.
+
+    Streams of ``plan.seed``: 1 HOG training, 2 validation (thresholds), 4 colour stage.
+    With ``plan.colour_only_from`` the HOG stages are read from there and only the colour
+    stage is fitted (and the thresholds recalibrated).
+    """
     import time
-    from concurrent.futures import ProcessPoolExecutor
     from pathlib import Path
 
     from agents.gesturer.perception.model import save_model
@@ -205,8 +216,40 @@ def train_models(scenario: Scenario, out_dir, plan: TrainPlan = TrainPlan(), log
             log(f"rendered {done}/{total} images ({time.perf_counter() - started:.0f} s)")
 
     known = list(scenario.gesturer.known_symbols)
-    train = [s.image for s in render_samples(scenario, plan.train_images, np.random.default_rng([plan.seed, 1]), symbols=known, progress=report)]
-    validation = [s.image for s in render_samples(scenario, plan.validation_images, np.random.default_rng([plan.seed, 2]), symbols=known, progress=report)]
+
+    def rendered(count: int, stream: int) -> list:
+        return [s.image for s in render_samples(scenario, count, np.random.default_rng([plan.seed, stream]), symbols=known, progress=report)]
+
+    validation = rendered(plan.validation_images, 2)
+    if plan.colour_only_from is not None:
+        from agents.gesturer.perception.model import load_models
+
+        models = load_models(plan.colour_only_from, symbols, hog_only=True)
+        log(f"read the HOG stages of {sorted(models)} from {plan.colour_only_from}")
+    else:
+        models = _train_hog(scenario, symbols, rendered(plan.train_images, 1), validation, plan, log, started)
+    models = _fit_colour(models, rendered(plan.colour_images, 4), validation, plan, log)
+    written = {}
+    for symbol, model in models.items():
+        written[symbol] = str(save_model(model, out_dir / f"{symbol}.npz"))
+    log(f"wrote {len(written)} models to {out_dir} in {time.perf_counter() - started:.0f} s")
+    return {"models": written, "train_s": time.perf_counter() - started}
+
+
+def _fit_colour(models: dict, images: list, validation: list, plan: TrainPlan, log: Callable[[str], None]) -> dict:
+    """The colour stage of every model (pure code in ``perception.colour_training``)."""
+    from agents.gesturer.perception.colour_training import fit_colour_stages
+
+    log(f"fitting the colour stage on {len(images)} images, thresholds on {len(validation)}")
+    return fit_colour_stages(models, images, validation, c=plan.colour_c, progress=log)
+
+
+def _train_hog(scenario: Scenario, symbols: list[str], train: list, validation: list, plan: TrainPlan,
+               log: Callable[[str], None], started: float) -> dict:
+    """The HOG stage of every symbol, trained in ``plan.workers`` processes."""
+    import time
+    from concurrent.futures import ProcessPoolExecutor
+
     heights = {o.symbol: o.size_m[2] for o in scenario.objects}
     jobs = [(s, heights[s], plan.seed * 1000 + k, plan.svm_c) for k, s in enumerate(symbols)]
     models = {}
@@ -225,11 +268,7 @@ def train_models(scenario: Scenario, out_dir, plan: TrainPlan = TrainPlan(), log
             models[symbol] = model
             for line in lines:
                 log(line)
-    written = {}
-    for symbol, model in models.items():
-        written[symbol] = str(save_model(model, out_dir / f"{symbol}.npz"))
-    log(f"wrote {len(written)} models to {out_dir} in {time.perf_counter() - started:.0f} s")
-    return {"models": written, "train_s": time.perf_counter() - started}
+    return models
 
 
 @dataclass(frozen=True)

@@ -11,8 +11,10 @@ computed once per image and shared by all classes; all root filters of one shape
 part filters of a level are correlated in one matrix product.
 
 Per class, the best few positions of each view and level become proposals, boxes are refined
-by the view's regressor, OpenCV's NMS removes duplicates, and the highest-scoring proposal is
-the class's detection if it clears the class's calibrated threshold.
+by the view's regressor, OpenCV's NMS removes duplicates; a class with a colour stage
+(``colour.py``, an addition to the paper) has its ``COLOUR_TOP_K`` best proposals rescored from
+their pixels. The highest-scoring proposal is the class's detection if it clears the class's
+calibrated threshold.
 """
 
 from __future__ import annotations
@@ -24,6 +26,7 @@ import cv2
 import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
 
+from agents.gesturer.perception.colour import COLOUR_TOP_K, colour_bins, proposal_features, weight_integral
 from agents.gesturer.perception.features import FeaturePyramid, build_pyramid
 from agents.gesturer.perception.gdt import bounded_gdt_2d, gdt_2d
 from agents.gesturer.perception.model import PART_RADIUS, PART_SHAPE, ClassModel, ViewModel
@@ -38,6 +41,8 @@ class Detection:
 
     ``root_rc`` is the root's padded cell at ``level``; ``parts_rc`` the parts' top-left cells
     in padded part-level coordinates (what training needs to rebuild the feature vector).
+    ``dpm_score`` is the HOG (DPM) score; ``score`` equals it unless the class has a colour
+    stage, whose log-odds it is then.
     """
 
     symbol: str
@@ -48,12 +53,14 @@ class Detection:
     above_threshold: bool
     root_rc: tuple[int, int] = (0, 0)
     parts_rc: tuple[tuple[int, int], ...] = ()
+    dpm_score: float = 0.0
 
 
 @dataclass(frozen=True)
 class DetectionResult:
     """``best``: per class, the top proposal if above its threshold. ``proposals``: every
-    class's proposals after NMS, best first, above threshold or not (for evaluation)."""
+    class's proposals after NMS, best first, above threshold or not (for evaluation); for a
+    class with a colour stage only the rescored ones, by their new score."""
 
     best: dict[str, Detection]
     proposals: dict[str, list[Detection]]
@@ -316,7 +323,7 @@ def detect(
         raise ValueError(f"detect: models disagree on the pyramid (base cell, phases): {sorted(pyramids)}")
     base_cell_px, n_phases = pyramids.pop()
     pyramid = build_pyramid(rgb, needed_levels(model_list, rgb.shape[1]), base_cell_px=base_cell_px, phases=n_phases)
-    return detect_in_pyramid(pyramid, model_list, per_level, pad)
+    return detect_in_pyramid(pyramid, model_list, per_level, pad, rgb)
 
 
 def needed_levels(models: list[ClassModel], image_width_px: int) -> list[int]:
@@ -327,9 +334,36 @@ def needed_levels(models: list[ClassModel], image_width_px: int) -> list[int]:
     })
 
 
+def rescore_by_colour(proposals: list[Detection], model: ClassModel, bins: np.ndarray,
+                      top_k: int = COLOUR_TOP_K) -> list[Detection]:
+    """The ``top_k`` best proposals of ``model``'s class rescored by its colour stage, best first.
+
+    ``bins`` is ``colour.colour_bins`` of the image. The new score is the colour stage's
+    log-odds; ``above_threshold`` compares it with the class threshold.
+    """
+    kept = proposals[:top_k]
+    if not kept or model.colour is None:
+        return proposals
+    integral = weight_integral(bins, model.colour.pixel_table)
+    features = proposal_features(integral, np.array([p.box_px for p in kept]), np.array([p.dpm_score for p in kept]))
+    scores = model.colour.score(features)
+    order = np.argsort(-scores, kind="stable")
+    return [
+        Detection(p.symbol, float(scores[k]), p.box_px, p.view, p.level, bool(scores[k] >= model.threshold),
+                  p.root_rc, p.parts_rc, p.dpm_score)
+        for k in order for p in (kept[k],)
+    ]
+
+
 def detect_in_pyramid(pyramid: FeaturePyramid, model_list: list[ClassModel], per_level: int = 3,
-                      pad: int = PAD_CELLS) -> DetectionResult:
-    """``detect`` on an already computed feature pyramid (training reuses it for its vectors)."""
+                      pad: int = PAD_CELLS, rgb: np.ndarray | None = None) -> DetectionResult:
+    """``detect`` on an already computed feature pyramid (training reuses it for its vectors).
+
+    ``rgb``, the image of the pyramid, is needed when a model has a colour stage.
+    """
+    coloured = [m for m in model_list if m.colour is not None]
+    if coloured and rgb is None:
+        raise ValueError(f"detect_in_pyramid: {coloured[0].symbol!r} has a colour stage; pass the rgb image")
     width = pyramid.image_shape[1]
     wanted: dict[int, list[tuple[ClassModel, int]]] = {}
     for model in model_list:
@@ -379,8 +413,12 @@ def detect_in_pyramid(pyramid: FeaturePyramid, model_list: list[ClassModel], per
                 score = float(totals[k])
                 raw[model.symbol].append(Detection(
                     model.symbol, score, tuple(float(x) for x in box), v, level, score >= model.threshold,
-                    (row, col), tuple((int(r), int(c)) for r, c in chosen_k[k]),
+                    (row, col), tuple((int(r), int(c)) for r, c in chosen_k[k]), score,
                 ))
     proposals = {symbol: nms(found) for symbol, found in raw.items()}
+    if coloured:
+        bins = colour_bins(rgb)
+        for model in coloured:
+            proposals[model.symbol] = rescore_by_colour(proposals[model.symbol], model, bins)
     best = {symbol: found[0] for symbol, found in proposals.items() if found and found[0].above_threshold}
     return DetectionResult(best=best, proposals=proposals)

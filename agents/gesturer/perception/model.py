@@ -6,8 +6,16 @@ pyramid level, part filters on the level with cells of half the size, quadratic 
 costs per part (eq 2), a bias, and a bounding-box regressor. The class carries a calibrated
 score threshold and the object's height (localization needs it).
 
+A class may also carry a colour stage (``colour.ColourStage``, an addition to the paper's
+detector) that rescores its best HOG proposals; with it, the threshold applies to the colour
+stage's score.
+
 The file holds the arrays plus one JSON metadata string with ``format_version``; reading a
-file of another version raises ``ModelVersionError`` telling what to do.
+file of a version this code does not know raises ``ModelVersionError`` telling what to do.
+Version 2 added the optional colour stage and nothing else: a version-1 file reads as a model
+without one (``READABLE_VERSIONS``). ``load_model(path, hog_only=True)`` drops the colour stage
+(and restores the HOG threshold), for ``anchoring train-detector --colour-only``, which fits a
+new colour stage onto existing HOG filters.
 """
 
 from __future__ import annotations
@@ -18,9 +26,12 @@ from pathlib import Path
 
 import numpy as np
 
+from agents.gesturer.perception.colour import FEATURE_NAMES, N_COLOUR_BINS, ColourStage
 from agents.gesturer.perception.features import N_CHANNELS
 
-MODEL_FORMAT_VERSION = 1
+MODEL_FORMAT_VERSION = 2
+READABLE_VERSIONS = (1, 2)
+"""Versions this code reads: 2 is 1 plus an optional colour stage (same HOG layout)."""
 PART_SHAPE = (4, 4)
 """All part filters are 4 x 4 cells at the part level, so one level's parts batch together."""
 PART_RADIUS = 2
@@ -82,6 +93,8 @@ class ClassModel:
     base_cell_px: float = 2.0
     phases: int = 2
     info: dict = field(default_factory=dict)
+    colour: ColourStage | None = None
+    """The colour stage rescoring the best proposals; None: HOG scores only."""
 
 
 def save_model(model: ClassModel, path: str | Path) -> Path:
@@ -103,6 +116,13 @@ def save_model(model: ClassModel, path: str | Path) -> Path:
                 ],
             }
         )
+    colour_meta = None
+    if model.colour is not None:
+        stage = model.colour
+        arrays["colour_pixel_table"] = np.asarray(stage.pixel_table, np.float32)
+        for name in ("mean", "scale", "weights"):
+            arrays[f"colour_{name}"] = np.asarray(getattr(stage, name), np.float64)
+        colour_meta = {"intercept": float(stage.intercept), "features": list(FEATURE_NAMES), "n_bins": N_COLOUR_BINS}
     meta = {
         "format_version": MODEL_FORMAT_VERSION,
         "symbol": model.symbol,
@@ -114,6 +134,7 @@ def save_model(model: ClassModel, path: str | Path) -> Path:
         "phases": int(model.phases),
         "n_channels": N_CHANNELS,
         "views": views_meta,
+        "colour": colour_meta,
         "info": model.info,
     }
     arrays["meta"] = np.frombuffer(json.dumps(meta).encode("utf-8"), dtype=np.uint8)
@@ -123,8 +144,12 @@ def save_model(model: ClassModel, path: str | Path) -> Path:
     return path
 
 
-def load_model(path: str | Path) -> ClassModel:
-    """Read a model file; ModelVersionError on another format version, ModelFileError otherwise."""
+def load_model(path: str | Path, hog_only: bool = False) -> ClassModel:
+    """Read a model file; ModelVersionError on another format version, ModelFileError otherwise.
+
+    ``hog_only``: read only the HOG stage; a colour stage is dropped and the threshold is the
+    HOG one (what ``--colour-only`` training starts from).
+    """
     path = Path(path)
     try:
         with np.load(path, allow_pickle=False) as data:
@@ -138,10 +163,10 @@ def load_model(path: str | Path) -> ClassModel:
     except (UnicodeDecodeError, json.JSONDecodeError) as error:
         raise ModelFileError(f"{path}: metadata is not JSON ({error})") from None
     version = meta.get("format_version")
-    if version != MODEL_FORMAT_VERSION:
+    if version not in READABLE_VERSIONS:
         raise ModelVersionError(
-            f"{path}: detector model format version {version!r}, but this code reads version "
-            f"{MODEL_FORMAT_VERSION}; retrain with `anchoring train-detector --scenario S --out DIR`"
+            f"{path}: detector model format version {version!r}, but this code reads versions "
+            f"{', '.join(map(str, READABLE_VERSIONS))}; retrain with `anchoring train-detector --scenario S --out DIR`"
         )
     if meta.get("n_channels") != N_CHANNELS:
         raise ModelFileError(f"{path}: {meta.get('n_channels')} feature channels, this code computes {N_CHANNELS}")
@@ -168,20 +193,42 @@ def load_model(path: str | Path) -> ClassModel:
         return ClassModel(
             symbol=str(meta["symbol"]),
             views=tuple(views),
-            threshold=float(meta["threshold"]),
+            threshold=_threshold(meta, hog_only),
             height_m=float(meta["height_m"]),
             root_levels=(int(meta["root_levels"][0]), int(meta["root_levels"][1])),
             train_width_px=int(meta["train_width_px"]),
             base_cell_px=float(meta["base_cell_px"]),
             phases=int(meta["phases"]),
             info=dict(meta.get("info", {})),
+            colour=None if hog_only else _colour_stage(meta.get("colour"), arrays, path),
         )
     except (KeyError, IndexError, TypeError, ValueError) as error:
         raise ModelFileError(f"{path}: inconsistent model file ({error!r})") from None
 
 
-def load_models(directory: str | Path, symbols: list[str] | None = None) -> dict[str, ClassModel]:
-    """Load ``<symbol>.npz`` for each symbol (or every ``*.npz``) in ``directory``."""
+def _threshold(meta: dict, hog_only: bool) -> float:
+    """The class threshold; for the HOG stage alone of a file with a colour stage, the HOG one."""
+    if hog_only and meta.get("colour") is not None:
+        return float(meta["info"]["hog_threshold"])
+    return float(meta["threshold"])
+
+
+def _colour_stage(colour_meta: dict | None, arrays: dict, path: Path) -> ColourStage | None:
+    if colour_meta is None:
+        return None
+    if list(colour_meta["features"]) != list(FEATURE_NAMES) or int(colour_meta["n_bins"]) != N_COLOUR_BINS:
+        raise ModelFileError(f"{path}: colour stage with features {colour_meta['features']} and "
+                             f"{colour_meta['n_bins']} bins; this code computes {list(FEATURE_NAMES)}, {N_COLOUR_BINS}")
+    return ColourStage(
+        pixel_table=arrays["colour_pixel_table"], mean=arrays["colour_mean"], scale=arrays["colour_scale"],
+        weights=arrays["colour_weights"], intercept=float(colour_meta["intercept"]),
+    )
+
+
+def load_models(directory: str | Path, symbols: list[str] | None = None,
+                hog_only: bool = False) -> dict[str, ClassModel]:
+    """Load ``<symbol>.npz`` for each symbol (or every ``*.npz``) in ``directory``
+    (``hog_only``: see ``load_model``)."""
     directory = Path(directory)
     paths = (
         [directory / f"{symbol}.npz" for symbol in symbols]
@@ -191,7 +238,7 @@ def load_models(directory: str | Path, symbols: list[str] | None = None) -> dict
     missing = [str(path) for path in paths if not path.exists()]
     if missing:
         raise ModelFileError(f"no detector model file: {', '.join(missing)}")
-    models = [load_model(path) for path in paths]
+    models = [load_model(path, hog_only) for path in paths]
     return {model.symbol: model for model in models}
 
 

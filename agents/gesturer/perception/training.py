@@ -465,13 +465,15 @@ def calibrate_threshold(model: ClassModel, validation: Sequence[LabelledImage]) 
         if model.symbol in image.difficult:
             continue
         found = detect(image.rgb, [model]).proposals[model.symbol]
-        if not found:
-            continue
-        top = found[0]
-        if model.symbol in image.boxes and iou(top.box_px, image.boxes[model.symbol]) >= 0.5:
-            true_scores.append(top.score)
-        else:
-            false_scores.append(top.score)
+        if found:
+            top_is_true = model.symbol in image.boxes and iou(found[0].box_px, image.boxes[model.symbol]) >= 0.5
+            (true_scores if top_is_true else false_scores).append(found[0].score)
+    return threshold_from_scores(true_scores, false_scores)
+
+
+def threshold_from_scores(true_scores: Sequence[float], false_scores: Sequence[float]) -> tuple[float, dict]:
+    """The threshold maximizing TPR - FPR of top-1 scores (true and false detections), moved
+    to the middle of the gap below it; with its validation statistics."""
     if not true_scores:
         return 0.0, {"calibration": "no true detections on the validation set; threshold 0"}
     candidates = np.unique(np.concatenate([true_scores, false_scores]))
