@@ -70,8 +70,10 @@ def plan_segments(
     final_yaw_rad: float | None,
     linear_mps: float,
     angular_rad_s: float,
+    reverse: bool = False,
 ) -> list[Segment]:
-    """Turn-in-place and straight segments through the waypoints, then the final heading."""
+    """Turn-in-place and straight segments through the waypoints, then the final heading.
+    ``reverse``: the robot turns its rear towards each waypoint and backs to it."""
     if linear_mps <= 0.0 or angular_rad_s <= 0.0:
         raise ValueError("speeds must be positive")
     segments: list[Segment] = []
@@ -81,6 +83,8 @@ def plan_segments(
         if distance < MIN_DRIVE_M:
             continue
         heading = math.atan2(y_m - here.y_m, x_m - here.x_m)
+        if reverse:
+            heading = wrap_angle(heading + math.pi)
         turn = abs(wrap_angle(heading - here.yaw_rad))
         if turn > 0.0:
             facing = Pose(here.x_m, here.y_m, heading)

@@ -57,6 +57,7 @@ from protocol.messages import (
     TruthState,
 )
 from protocol.messages.base import Header
+from protocol.messages.geometry import Point2D
 from protocol.messages.foxglove import CameraCalibration, Pose, Quaternion, Time, Vector3
 from world_sim import sim as core
 from world_sim.errors import UnknownAgentError, WorldError
@@ -381,7 +382,8 @@ class WorldNode:
         remaining = max(0.0, state.planned_m - state.driven_m)
         self._publish_state(
             state.agent_id,
-            MotionState(header=self._header(), command_id=int(state.command_id), status=status, progress=min(max(state.progress, 0.0), 1.0), distance_remaining_m=remaining, reason=reason),
+            MotionState(header=self._header(), command_id=int(state.command_id), status=status, progress=min(max(state.progress, 0.0), 1.0), distance_remaining_m=remaining, reason=reason,
+                        contact=None if state.contact_xy_m is None or status != "blocked" else Point2D(x_m=state.contact_xy_m[0], y_m=state.contact_xy_m[1])),
         )
 
     def _publish_joints(self, state: core.JointState) -> None:
@@ -426,6 +428,7 @@ class WorldNode:
                 self.world.command_path(
                     agent, message.command_id, [(p.x_m, p.y_m) for p in message.waypoints],
                     final_yaw_rad=message.final_yaw_rad, linear_mps=message.linear_speed_m_s, angular_rad_s=message.angular_speed_rad_s,
+                    reverse=message.reverse,
                 )
             elif isinstance(message, MoveJoints):
                 self.world.command_joints(agent, message.command_id, dict(zip(message.joint_names, message.positions_rad)), message.duration_s)

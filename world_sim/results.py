@@ -59,6 +59,7 @@ class MotionState:
     goal: Pose | None
     blocked_by: Literal["object", "robot"] | None = None
     planned_m: float = 0.0  # length of the whole path
+    contact_xy_m: tuple[float, float] | None = None  # blocked: where the base touched it (world frame)
 
 
 @dataclass(frozen=True)

@@ -371,9 +371,11 @@ class World:
         final_yaw_rad: float | None = None,
         linear_mps: float,
         angular_rad_s: float,
+        reverse: bool = False,
     ) -> float:
         """Follow waypoints: turn in place towards each, drive straight to it; then turn to
-        ``final_yaw_rad`` if given. Pre-empts a running path. Returns the planned duration (s).
+        ``final_yaw_rad`` if given. ``reverse``: turn the rear towards each and back to it.
+        Pre-empts a running path. Returns the planned duration (s).
 
         Refused (nothing changes): NaN or infinite numbers, non-positive speeds or speeds
         above the robot's maximum, more than 10 000 waypoints, waypoints that would put the
@@ -395,7 +397,7 @@ class World:
             raise InvalidCommandError(f"angular_rad_s must be in (0, {robot.max_angular_rad_s}], got {angular_rad_s}")
         for i, (x_m, y_m) in enumerate(points):
             self._check_in_workspace(agent_id, x_m, y_m, robot.footprint_radius_m, f"waypoints[{i}]")
-        segments = plan_segments(robot.pose, points, final_yaw_rad, float(linear_mps), float(angular_rad_s))
+        segments = plan_segments(robot.pose, points, final_yaw_rad, float(linear_mps), float(angular_rad_s), reverse)
         if robot.path is not None:
             self._emit_motion(robot, "preempted")
         plan = PathPlan(tuple(segments), robot.pose)
@@ -737,7 +739,17 @@ class World:
     def _touching(self, uid_a: int, uid_b: int) -> bool:
         return any(point[8] < 0.0 for point in self._client.getClosestPoints(uid_a, uid_b, 0.0))
 
-    def _motion_snapshot(self, robot: _RobotState, status: MotionStatus, blocked_by=None) -> MotionState:
+    def _contact_xy(self, robot: _RobotState) -> tuple[float, float] | None:
+        """Where the robot's geometry penetrates something (the deepest point on the robot), m."""
+        others = [o.uid for o in self._objects.values() if o.carried_by is None]
+        others += [r.uid for r in self._robots.values() if r is not robot]
+        points = [p for uid in others for p in self._client.getClosestPoints(robot.uid, uid, 0.0) if p[8] < 0.0]
+        if not points:
+            return None
+        deepest = min(points, key=lambda p: p[8])
+        return (float(deepest[5][0]), float(deepest[5][1]))
+
+    def _motion_snapshot(self, robot: _RobotState, status: MotionStatus, blocked_by=None, contact=None) -> MotionState:
         run = robot.path
         assert run is not None
         elapsed_s = (self.stamp_ns - run.start_ns) / NS_PER_S
@@ -745,11 +757,11 @@ class World:
         progress = 1.0 if duration == 0.0 else min(elapsed_s / duration, 1.0)
         return MotionState(
             robot.agent_id, run.command_id, status, progress, run.plan.driven_m(elapsed_s),
-            max(duration - elapsed_s, 0.0), run.plan.goal, blocked_by, run.plan.length_m,
+            max(duration - elapsed_s, 0.0), run.plan.goal, blocked_by, run.plan.length_m, contact,
         )
 
-    def _emit_motion(self, robot: _RobotState, status: MotionStatus, blocked_by=None) -> None:
-        state = self._motion_snapshot(robot, status, blocked_by)
+    def _emit_motion(self, robot: _RobotState, status: MotionStatus, blocked_by=None, contact=None) -> None:
+        state = self._motion_snapshot(robot, status, blocked_by, contact)
         robot.motion = state
         self._events.append(WorldEvent(self.stamp_ns, "motion", state))
 
@@ -767,9 +779,10 @@ class World:
         self._place_robot(robot)
         hit = self._collision(robot)
         if hit is not None:
+            contact = self._contact_xy(robot)
             robot.pose = old
             self._place_robot(robot)
-            self._emit_motion(robot, "blocked", hit)
+            self._emit_motion(robot, "blocked", hit, contact)
             robot.path = None
             return
         if elapsed_s >= run.plan.duration_s:

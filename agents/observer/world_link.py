@@ -96,14 +96,14 @@ class WorldLink:
         return frame_from_message(frames[0], self.shell.now_ns)
 
     def follow_path(self, waypoints_xy_m: list[tuple[float, float]], final_yaw_rad: float | None,
-                    linear_speed_m_s: float, angular_speed_rad_s: float) -> int:
+                    linear_speed_m_s: float, angular_speed_rad_s: float, reverse: bool = False) -> int:
         """Send a FollowPath (pre-empting any running one); returns its command id."""
         self.command_id += 1
         self.shell.publish(self.shell.bus.keys.cmd_path(self.shell.agent_id), FollowPath(
             header=self.shell.header(), command_id=self.command_id,
             waypoints=[Point2D(x_m=float(x), y_m=float(y)) for x, y in waypoints_xy_m],
             final_yaw_rad=None if final_yaw_rad is None else float(final_yaw_rad),
-            linear_speed_m_s=linear_speed_m_s, angular_speed_rad_s=angular_speed_rad_s))
+            linear_speed_m_s=linear_speed_m_s, angular_speed_rad_s=angular_speed_rad_s, reverse=reverse))
         return self.command_id
 
     def stop(self, linear_speed_m_s: float, angular_speed_rad_s: float) -> int:

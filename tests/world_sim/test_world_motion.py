@@ -74,6 +74,30 @@ def test_blocked_by_an_object(world):
     assert math.dist((pose.x_m, pose.y_m), (mug.x_m, mug.y_m)) > 0.3
     assert world.motion_state(agent).status == "blocked"
     assert world._collision(world._robot(agent)) is None  # it stopped before touching
+    contact = event.state.contact_xy_m  # the bumper: where the base met the mug
+    assert contact is not None and math.dist(contact, (mug.x_m, mug.y_m)) < 0.1
+
+
+def test_a_blocked_robot_can_back_away(world):
+    """In contact with an object ahead every turn sweeps a corner into it; reversing does not."""
+    agent = world.observer_id
+    mug = world.object_pose("mug")
+    world.command_path(agent, 2, [(mug.x_m, mug.y_m)], linear_mps=0.5, angular_rad_s=1.0)
+    assert _run_until_terminal(world, agent).state.status == "blocked"
+    stuck = world.robot_pose(agent)
+    behind = (stuck.x_m - 0.2 * math.cos(stuck.yaw_rad), stuck.y_m - 0.2 * math.sin(stuck.yaw_rad))
+    world.command_path(agent, 3, [behind], linear_mps=0.3, angular_rad_s=1.0, reverse=True)
+    assert _run_until_terminal(world, agent).state.status == "arrived"
+    pose = world.robot_pose(agent)
+    assert math.dist((pose.x_m, pose.y_m), behind) < 1e-9
+    assert abs(wrap_angle(pose.yaw_rad - stuck.yaw_rad)) < 1e-9  # backed straight: no turn
+
+
+def test_reverse_segments_turn_the_rear_towards_the_waypoint():
+    segments = plan_segments(Pose(0.0, 0.0, 0.0), [(0.0, 1.0)], None, 0.5, 1.0, reverse=True)
+    assert [s.kind for s in segments] == ["turn", "drive"]
+    assert segments[0].end.yaw_rad == pytest.approx(-math.pi / 2)
+    assert segments[1].end.as_tuple() == pytest.approx((0.0, 1.0, -math.pi / 2))
 
 
 def test_blocked_by_the_other_robot(world):
