@@ -160,6 +160,41 @@ def leavable_occupancy(objects: Sequence[Disc], gesturer_xy_m: tuple[float, floa
     return OccupancyGrid(solid.spec, solid.occupied | avoid.occupied)
 
 
+def way_back(start: Pose, waypoints_xy_m: Sequence[tuple[float, float]], me: Pose,
+             heading_tolerance_rad: float = math.radians(10.0), at_point_m: float = 0.05) -> tuple[str, float]:
+    """How to leave what a drive from ``start`` through the waypoints (turn in place towards
+    each, then straight, P-6.2) ran into at ``me``: the way it came was free. Driving straight
+    (its yaw is the leg's heading): ("back", heading), back straight up. Turning in place at
+    a leg's start: ("turn", the heading it turned from); at the route's end (the final turn):
+    ("turn", the last leg's heading). Poses (x_m, y_m, yaw_rad)."""
+    legs = []
+    here, before = (start[0], start[1]), start[2]
+    for point in waypoints_xy_m:
+        if math.dist(here, point) < 1e-6:
+            continue
+        heading = math.atan2(point[1] - here[1], point[0] - here[0])
+        legs.append((here, tuple(point), before, heading))
+        here, before = tuple(point), heading
+    if not legs:
+        return "turn", float(start[2])
+    position = np.array(me[:2])
+
+    def distance_m(leg) -> float:
+        a, b = np.array(leg[0]), np.array(leg[1])
+        t = float(np.clip((position - a) @ (b - a) / max(float((b - a) @ (b - a)), 1e-12), 0.0, 1.0))
+        return float(np.linalg.norm(position - (a + t * (b - a))))
+
+    index = min(range(len(legs)), key=lambda i: (round(distance_m(legs[i]), 6), -i))  # at a waypoint: the leg it starts
+    a, b, turned_from, heading = legs[index]
+    if abs(float(wrap_angle_rad(me[2] - heading))) <= heading_tolerance_rad:
+        return "back", heading
+    if math.dist(me[:2], a) <= at_point_m:
+        return "turn", turned_from
+    if index == len(legs) - 1 and math.dist(me[:2], b) <= at_point_m:
+        return "turn", heading
+    return "back", heading
+
+
 def observation_yaw(observer_xy_m: tuple[float, float], gesturer_xy_m: tuple[float, float], beta_rad: float,
                     max_offset_rad: float) -> float:
     """The planner's beta, turned back towards the GA so that it stays in view."""

@@ -30,6 +30,7 @@ from agents.observer.approach import (
     cells_keeping_gesturer_in_view,
     cluster_disc,
     leavable_occupancy,
+    way_back,
     observation_yaw,
     occupancy,
     pick_approach,
@@ -59,6 +60,23 @@ from protocol.messages.geometry import Point2D
 
 TERMINAL = ("arrived", "blocked", "preempted", "rejected")
 MAX_LOOKS = 3  # turn-and-look steps before one drive
+MAX_RECOVERIES = 2  # blocked drives it backs away from and plans again before giving up
+BACK_AWAY_M = 0.25
+MIN_BACK_AWAY_M = 0.05
+
+
+def _room_behind_m(me: PlanarPose, drive: DriveParams) -> float:
+    """How far (m) the base can back straight up before its footprint leaves the workspace."""
+    x0, x1, y0, y1 = drive.workspace_m
+    inset = drive.footprint_radius_m
+    c, s = -math.cos(me.yaw_rad), -math.sin(me.yaw_rad)
+    room = math.inf
+    for position, step, low, high in ((me.x_m, c, x0 + inset, x1 - inset), (me.y_m, s, y0 + inset, y1 - inset)):
+        if step > 1e-9:
+            room = min(room, (high - position) / step)
+        elif step < -1e-9:
+            room = min(room, (low - position) / step)
+    return max(room, 0.0)
 
 
 @dataclass(frozen=True)
@@ -90,6 +108,10 @@ class _Drive:
     plan: Callable[[bool], _Route | str] | None = None
     looking: bool = False
     looks: int = 0  # turn-and-look steps taken before this drive
+    backing: str = ""  # recovering from a blocked drive: "turn" (turning back), "reverse" (backing up)
+    recoveries: int = 0  # times it backed away and planned again
+    route_start: tuple[float, float, float] = (0.0, 0.0, 0.0)  # pose (x_m, y_m, yaw_rad) the drive began at
+    route_points: list[tuple[float, float]] = field(default_factory=list)
     watch: _Watch | None = None  # kind "ray_look": the gesture whose target lay outside the view
     observation: object | None = None  # ... what its first look gave; "ray_return": the event to report
 
@@ -164,9 +186,19 @@ class Executor:
         if not isinstance(drive, _Drive) or state.command_id != drive.command_id or state.status not in TERMINAL:
             return []
         try:
+            if drive.backing:
+                turned_back, drive.backing, drive.looks = drive.backing == "turn", "", 0
+                if state.status != "arrived":
+                    return self._drive_failed(drive, f"backing away from an obstacle: {state.status} {state.reason}".strip())
+                if turned_back:  # now the way it came is straight behind: back up for room to turn
+                    return self._back_up(drive)
+                self._look(self._gesturer_pose())  # free again: look, and plan round what it touched
+                return self._turn_and_look(drive)
             if state.status != "arrived":
                 if state.status == "blocked":
-                    self._remember_contact()
+                    self._remember_contact(state.contact)
+                    if drive.plan is not None and drive.route_points and drive.recoveries < MAX_RECOVERIES:
+                        return self._back_away(drive)
                 if drive.kind == "ray_return":
                     self.activity = None
                     return [drive.observation]
@@ -275,11 +307,45 @@ class Executor:
         self.activity = drive
         return []
 
+    def _back_away(self, drive: _Drive) -> list[io.Event]:
+        """After a blocked drive the base touches what it met, and every other move may sweep
+        a corner into it: it undoes a little of what it was doing, where it came from was free
+        (turning: turns back; driving: backs straight up, FollowPath reverse), then looks and
+        plans again with the contact known."""
+        me = self.world.pose_of(self.world.shell.agent_id)
+        how, yaw_rad = way_back(drive.route_start, drive.route_points, (me.x_m, me.y_m, me.yaw_rad))
+        drive.recoveries += 1
+        if how == "turn":
+            drive.backing = "turn"
+            drive.command_id = self.world.follow_path([], yaw_rad, self.linear_speed_m_s, self.angular_speed_rad_s)
+            self.activity = drive
+            self.log("warning", f"turning back to {math.degrees(yaw_rad):.0f} deg from what blocked the turn")
+            return []
+        return self._back_up(drive)
+
+    def _back_up(self, drive: _Drive) -> list[io.Event]:
+        """Back straight up BACK_AWAY_M (less at the workspace edge), so that turning in place
+        no longer sweeps a corner into what it touched."""
+        me = self.world.pose_of(self.world.shell.agent_id)
+        back_m = min(BACK_AWAY_M, _room_behind_m(me, self.resources.drive))
+        if back_m < MIN_BACK_AWAY_M:
+            self._look(self._gesturer_pose())
+            return self._turn_and_look(drive)  # no room behind: plan from here
+        behind = (me.x_m - back_m * math.cos(me.yaw_rad), me.y_m - back_m * math.sin(me.yaw_rad))
+        drive.backing = "reverse"
+        drive.command_id = self.world.follow_path([behind], None, self.linear_speed_m_s, self.angular_speed_rad_s,
+                                                  reverse=True)
+        self.activity = drive
+        self.log("warning", f"backing {back_m:.2f} m away from what blocked the drive; planning again")
+        return []
+
     def _go(self, drive: _Drive) -> list[io.Event]:
         drive.looking = False
         route = drive.plan(True)
         if isinstance(route, str):
             return self._drive_failed(drive, route)
+        me = self.world.pose_of(self.world.shell.agent_id)
+        drive.route_start, drive.route_points = (me.x_m, me.y_m, me.yaw_rad), list(route.points)
         drive.command_id = self.world.follow_path(route.points, route.final_yaw_rad, self.linear_speed_m_s,
                                                   self.angular_speed_rad_s)
         self.activity = drive
@@ -546,16 +612,32 @@ class Executor:
         self.publish_viz("camera/rgb", self.world.last_frame_message.rgb)
         self.publish_viz("camera/calibration", self.world.last_frame_message.calibration)
 
-    def _remember_contact(self) -> None:
+    def _remember_contact(self, contact: Point2D | None) -> None:
         """A blocked drive touched something unseen (the camera's blind zone): remember an
-        obstacle just ahead of the base's front, so the next plan goes round it."""
+        obstacle where the bumper says (a small object just beyond the contact point), or,
+        when the world gives no contact point, just ahead of the base's front, so the next
+        plan goes round it."""
         me = self.world.pose_of(self.world.shell.agent_id)
         if me is None:
             return
-        ahead = 0.29 + 0.08  # base half length plus a small object's radius
-        contact = Disc(me.x_m + ahead * math.cos(me.yaw_rad), me.y_m + ahead * math.sin(me.yaw_rad), 0.08)
-        self.known_objects.append(contact)
-        self.contacts.append(contact)
+        drive = self.resources.drive
+        radius_m = 0.08  # a small object's
+        if contact is not None:
+            away = math.atan2(contact.y_m - me.y_m, contact.x_m - me.x_m)
+            disc = Disc(contact.x_m + 0.05 * math.cos(away), contact.y_m + 0.05 * math.sin(away), 0.06)
+            self.known_objects.append(disc)
+            self.contacts.append(disc)
+            self.log("warning", f"drive blocked at ({contact.x_m:.2f}, {contact.y_m:.2f}); remembered as an obstacle there")
+            return
+        c, s = math.cos(me.yaw_rad), math.sin(me.yaw_rad)
+        # Driving forwards the base meets things with its front edge or a front corner; which
+        # one the world does not say, so all three places are remembered.
+        for along, across in ((drive.base_half_length_m + radius_m, 0.0),
+                              (drive.base_half_length_m + 0.04, drive.base_half_width_m + 0.03),
+                              (drive.base_half_length_m + 0.04, -drive.base_half_width_m - 0.03)):
+            contact = Disc(me.x_m + along * c - across * s, me.y_m + along * s + across * c, radius_m)
+            self.known_objects.append(contact)
+            self.contacts.append(contact)
         self.log("warning", "drive blocked by something unseen; remembered as an obstacle ahead")
 
     def _remember(self, clusters: tuple[Cluster, ...] | list[Cluster], frame: RgbdFrame) -> None:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -15,6 +16,7 @@ from agents.observer.approach import (
     blind_zones,
     cluster_disc,
     leavable_occupancy,
+    way_back,
     observation_yaw,
     occupancy,
     pick_approach,
@@ -151,3 +153,15 @@ def test_seen_empty_only_where_the_view_shows_floor_behind_the_whole_disc():
     assert not seen_empty(_floor_frame(box=(1.2, 0.0, 0.15)), disc, 0.4, 4.0)  # hidden behind another
     assert not seen_empty(_floor_frame(), Disc(0.3, 0.0, 0.07), 0.4, 4.0)  # below the view: unknown
     assert not seen_empty(_floor_frame(), Disc(1.6, 2.0, 0.07), 0.4, 4.0)  # beside the view: unknown
+
+
+def test_way_back_undoes_what_the_base_was_doing():
+    start = (0.0, 0.0, 0.0)
+    route = [(1.0, 0.0), (1.0, 1.0)]
+    assert way_back(start, route, (0.5, 0.0, 0.0))[0] == "back"  # driving the first leg
+    how, yaw = way_back(start, route, (1.0, 0.0, 0.8))  # turning at the first waypoint towards +y
+    assert how == "turn" and yaw == pytest.approx(0.0)
+    how, yaw = way_back((0.0, 0.0, 1.0), route, (0.0, 0.0, 0.5))  # turning from 1.0 rad towards the first leg
+    assert how == "turn" and yaw == pytest.approx(1.0)
+    how, yaw = way_back(start, [], (0.0, 0.0, 0.5))  # a turn in place only
+    assert how == "turn" and yaw == pytest.approx(0.0)

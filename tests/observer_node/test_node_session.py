@@ -86,3 +86,21 @@ def test_looks_again_when_what_it_saw_changes_the_first_leg(tmp_path):
         result = session.task("first")
     assert result.outcome == "succeeded", result
     assert (result.rounds, result.attempts) == (1, 1), result
+
+
+def test_backs_away_from_what_blocked_it_and_plans_again(tmp_path, monkeypatch):
+    """With one look only, the drive of the test above runs into the block it had not seen
+    (turning at a waypoint). Touching it, every move may sweep a corner into it: the observer
+    turns back, backs up (FollowPath reverse), remembers the block where the world's contact
+    point says, plans round it, and the round goes on (before: three rounds failed)."""
+    import agents.observer.executor as executor
+
+    monkeypatch.setattr(executor, "MAX_LOOKS", 1)
+    with Session(tmp_path / "anchors.json", pointing_pose=(-0.658, 0.239, -0.35)) as session:
+        logs = session.operator.subscribe(session.operator.keys.log("observer"), capacity=10_000)
+        result = session.task("first")
+        texts = [str(s.decode("log").message) for s in logs.drain()]
+    assert any("blocked at" in t for t in texts), "the drive was not blocked: the test no longer provokes a contact"
+    assert any("backing" in t for t in texts)
+    assert result.outcome == "succeeded", result
+    assert result.rounds == 1, result

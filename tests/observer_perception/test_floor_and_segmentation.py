@@ -7,7 +7,7 @@ import pytest
 
 from agents.observer.perception.cloud import ColouredCloud, frame_to_cloud
 from agents.observer.perception.floor import FloorParams, FloorPlane, refine_floor, remove_floor
-from agents.observer.perception.segmentation import PlanarPose, SegmentationParams, segment_scene
+from agents.observer.perception.segmentation import Cluster, PlanarPose, SegmentationParams, merge_fragments, segment_scene
 from tests.observer_perception.synthetic import axis_box, gesturer_boxes, look_at, render
 
 
@@ -86,3 +86,24 @@ def test_floating_fragment_is_no_object_but_an_object_cut_by_the_image_edge_is(i
     kept = segment_scene(cloud, None, SegmentationParams(), np.random.default_rng(0), frame=frame)
     assert len(kept.objects) == 1 and kept.objects[0].min_corner_m[2] > 0.06
     assert not segment_scene(cloud, None, SegmentationParams(), np.random.default_rng(0)).objects
+
+
+def _blob(centre, count, rng, spread_m=0.03):
+    points = np.asarray(centre, dtype=float) + rng.normal(0.0, spread_m, (count, 3))
+    return Cluster(points, np.full((count, 3), 0.5))
+
+
+def test_a_small_fragment_next_to_an_object_is_part_of_it_not_a_candidate():
+    rng = np.random.default_rng(0)
+    car = _blob((0.0, 0.0, 0.05), 300, rng)
+    fragment = _blob((0.15, 0.0, 0.05), 19, rng, 0.01)  # a few cm beyond the car's points
+    merged = merge_fragments([fragment, car], max_points=30, gap_m=0.1)
+    assert len(merged) == 1 and merged[0].point_count == 319
+
+
+def test_objects_close_together_and_a_lone_small_one_stay_apart():
+    rng = np.random.default_rng(1)
+    car, duck = _blob((0.0, 0.0, 0.05), 300, rng), _blob((0.2, 0.0, 0.05), 200, rng)
+    far_small = _blob((1.0, 1.0, 0.05), 20, rng, 0.01)
+    merged = merge_fragments([car, duck, far_small], max_points=30, gap_m=0.1)
+    assert [c.point_count for c in merged] == [300, 200, 20]

@@ -77,7 +77,10 @@ class SegmentationParams:
     floor (objects stand on the floor; a floating cluster is a fragment of something else,
     such as a hand cut off from its arm, unless the image border cuts the object off). The GA's body is every cluster with a point within
     ga_core_radius_m (horizontally) of the GA's reported position; the radius covers the
-    torso plus the positioning error."""
+    torso plus the positioning error. A candidate of at most fragment_max_points within
+    fragment_gap_m of a larger one is a piece of it (a dark or shadowed part the depth
+    split off; measured: 19 points 8 cm from the toy car, which made every gesture at the car
+    ambiguous) and is merged into it; real objects in view have hundreds of points."""
 
     voxel_m: float = 0.01
     cluster_tolerance_m: float = 0.025
@@ -86,7 +89,27 @@ class SegmentationParams:
     max_object_extent_m: float = 0.6
     max_object_base_m: float = 0.06
     ga_core_radius_m: float = 0.2
+    fragment_max_points: int = 30
+    fragment_gap_m: float = 0.1
     floor: FloorParams = field(default_factory=FloorParams)
+
+
+def merge_fragments(clusters: list[Cluster], max_points: int, gap_m: float) -> list[Cluster]:
+    """Clusters of at most ``max_points`` merged into the nearest larger cluster whose nearest
+    point is within ``gap_m`` (m); the rest as they are. Largest first."""
+    ordered = sorted(clusters, key=lambda c: -c.point_count)
+    large = [c for c in ordered if c.point_count > max_points]
+    if not large:
+        return ordered
+    trees = [cKDTree(c.points_m) for c in large]
+    pieces: list[list[Cluster]] = [[c] for c in large]
+    kept_small: list[Cluster] = []
+    for small in (c for c in ordered if c.point_count <= max_points):
+        gaps = [float(tree.query(small.points_m, k=1)[0].min()) for tree in trees]
+        nearest = int(np.argmin(gaps))
+        (pieces[nearest] if gaps[nearest] <= gap_m else kept_small).append(small)
+    merged = [Cluster(np.vstack([c.points_m for c in group]), np.vstack([c.rgb for c in group])) for group in pieces]
+    return sorted(merged + kept_small, key=lambda c: -c.point_count)
 
 
 @dataclass(frozen=True)
@@ -156,7 +179,7 @@ def segment_scene(
         if floating and (frame is None or not frame.touches_border(points)):
             continue
         objects.append(Cluster(points, above.rgb[member]))
-    objects.sort(key=lambda c: -c.point_count)
+    objects = merge_fragments(objects, params.fragment_max_points, params.fragment_gap_m)
     ga_body = None
     if body_parts:
         member = np.logical_or.reduce(body_parts)
