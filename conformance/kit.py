@@ -278,22 +278,41 @@ class Kit:
                  sim_until_ns: int | None = None) -> bool:
         """Let simulation time run until ``condition`` holds (True) or the simulation reaches
         ``sim_until_ns`` (False); then hold the clock. A wall-clock timeout ends the case FAILED."""
+        return self._wait(condition, what, wall_timeout_s, sim_until_ns, tick_by_tick=False)
+
+    def step_until(self, condition: Callable[[], bool], what: str, wall_timeout_s: float = 60.0,
+                   sim_until_ns: int | None = None) -> bool:
+        """Like ``wait_for``, for a condition on something that is not a wake message of the kit
+        (a watched key, such as a TaskResult): simulation time moves one tick at a time (every
+        participant acknowledges each tick) and the condition is checked when a new tick has
+        come, so the world is at most a tick or two past what the condition saw (Zenoh may
+        deliver a message on one key after a later one on another)."""
+        return self._wait(condition, what, wall_timeout_s, sim_until_ns, tick_by_tick=True)
+
+    def _wait(self, condition: Callable[[], bool], what: str, wall_timeout_s: float, sim_until_ns: int | None,
+              tick_by_tick: bool) -> bool:
         deadline = time.monotonic() + wall_timeout_s * self.wall_scale
-        self.holding = False
-        self.until_ns = sim_until_ns
-        self.report()
+        if tick_by_tick:
+            self.holding, self.until_ns, report = True, None, self._ack_all
+        else:
+            self.holding, self.until_ns, report = False, sim_until_ns, self.report
+        report()
+        tick = self.now_ns
         seen = self.bus.doorbell.rings
         while True:
             news = self.pump()
-            if condition():
-                self.catch_up()
-                self.hold()
-                return True
-            if sim_until_ns is not None and self.now_ns >= sim_until_ns:
-                self.hold()
-                return False
+            new_tick, tick = self.now_ns > tick, max(tick, self.now_ns)
+            if new_tick or not tick_by_tick:
+                if condition():
+                    if not tick_by_tick:
+                        self.catch_up()
+                    self.hold()
+                    return True
+                if sim_until_ns is not None and self.now_ns >= sim_until_ns:
+                    self.hold()
+                    return False
             if news:
-                self.report()
+                report()
             if time.monotonic() > deadline:
                 self.hold()
                 raise CaseEnded(Verdict.FAILED, f"no {what} within {wall_timeout_s * self.wall_scale:g} s of wall-clock "
@@ -313,36 +332,6 @@ class Kit:
             self.pump()
             if behind():
                 self.bus.wait_for_input(0.05, seen)
-
-    def step_until(self, condition: Callable[[], bool], what: str, wall_timeout_s: float = 60.0,
-                   sim_until_ns: int | None = None) -> bool:
-        """Like ``wait_for``, for a condition on something that is not a wake message of the kit
-        (a watched key, such as a TaskResult): simulation time moves one tick at a time (every
-        participant acknowledges each tick) and the condition is checked when a new tick has
-        come, so the world is at most a tick or two past what the condition saw (Zenoh may
-        deliver a message on one key after a later one on another)."""
-        deadline = time.monotonic() + wall_timeout_s * self.wall_scale
-        self.holding, self.until_ns = True, None
-        tick = self.now_ns
-        self._ack_all()
-        seen = self.bus.doorbell.rings
-        while True:
-            news = self.pump()
-            if self.now_ns > tick:
-                tick = self.now_ns
-                if condition():
-                    self.hold()
-                    return True
-                if sim_until_ns is not None and self.now_ns >= sim_until_ns:
-                    self.hold()
-                    return False
-            if news:
-                self._ack_all()
-            if time.monotonic() > deadline:
-                self.hold()
-                raise CaseEnded(Verdict.FAILED, f"no {what} within {wall_timeout_s * self.wall_scale:g} s of wall-clock "
-                                                f"time (simulation at {self.now_ns / NS_PER_S:.2f} s)")
-            seen = self.bus.wait_for_input(0.05, seen)
 
     def _ack_all(self) -> None:
         for participant in self.participants.values():

@@ -56,6 +56,15 @@ def await_show(ctx, symbol: str):
     return request
 
 
+def task_and_show(ctx):
+    """A task for a fresh symbol and the observer's ShowRequest for it:
+    (symbol, task_id, the ShowRequest, its conversation id)."""
+    symbol = fresh_symbol(ctx)
+    task_id = start_task(ctx, symbol)
+    request = await_show(ctx, symbol)
+    return symbol, task_id, request, request.header.conversation_id
+
+
 def accept(ctx, request, drive: bool = True, round_: int = 1) -> None:
     """ShowReply(accepted), drive to a pose that singles the object out, ReadyToPoint (P-5.3)."""
     cid = request.header.conversation_id
@@ -75,11 +84,9 @@ def ready(ctx, cid: str, symbol: str, round_: int) -> None:
 
 def open_dialogue(ctx, drive: bool = False):
     """A task for a fresh symbol, its ShowRequest accepted, ReadyToPoint(1) sent: (cid, symbol)."""
-    symbol = fresh_symbol(ctx)
-    start_task(ctx, symbol)
-    request = await_show(ctx, symbol)
+    symbol, _task_id, request, cid = task_and_show(ctx)
     accept(ctx, request, drive=drive)
-    return request.header.conversation_id, symbol
+    return cid, symbol
 
 
 def await_please_point(ctx, cid: str, round_: int, attempt: int, statement: str = "P-5.4"):

@@ -28,6 +28,7 @@ from conformance.observer_dialogue import (
     ready,
     sent_since,
     start_task,
+    task_and_show,
     task_results,
 )
 from conformance.registry import case
@@ -143,10 +144,7 @@ def _describe(message) -> str:
 @case(ROLE, "2.1", "happy path: task, show, ready, point, anchored, one task result",
       ["P-5.1", "P-5.4", "P-5.6", "P-5.9", "P-9.1"])
 def happy_path(ctx):
-    symbol = fresh_symbol(ctx)
-    task_id = start_task(ctx, symbol)
-    request = await_show(ctx, symbol)
-    cid = request.header.conversation_id
+    symbol, task_id, request, cid = task_and_show(ctx)
     accept(ctx, request, drive=True)
     outcome, results = play(ctx, cid, symbol, aim=lambda _r, _a: True)
     if outcome == "anchored":
@@ -166,10 +164,7 @@ def happy_path(ctx):
 
 
 def _refused(ctx, reason: str) -> None:
-    symbol = fresh_symbol(ctx)
-    task_id = start_task(ctx, symbol)
-    request = await_show(ctx, symbol)
-    cid = request.header.conversation_id
+    symbol, task_id, request, cid = task_and_show(ctx)
     mark = ctx.peer.mark()
     ctx.peer.send(ctx.iut_id, ShowReply, cid, symbol=symbol, accepted=False, reason=reason, detail="conformance kit")
     result = await_task_result(ctx, task_id, within_s=60.0)
@@ -209,10 +204,7 @@ def other_keys(ctx):
 
 @case(ROLE, "5.1", "a duplicated ReadyToPoint (same seq) gives one PleasePoint", ["P-5.11"])
 def duplicate_ready(ctx):
-    symbol = fresh_symbol(ctx)
-    start_task(ctx, symbol)
-    request = await_show(ctx, symbol)
-    cid = request.header.conversation_id
+    symbol, _task_id, request, cid = task_and_show(ctx)
     peer = ctx.peer
     mark = peer.mark()
     peer.send(ctx.iut_id, ShowReply, cid, symbol=symbol, accepted=True)
@@ -291,10 +283,7 @@ def _late(ctx, what: str, waited_s: float, deadline_s: float, statement: str = "
 
 @case(ROLE, "7.1", "no ShowReply: ConversationEnd(aborted) after 10 s, the task fails", ["P-5.10", "P-9.1"])
 def timeout_show_reply(ctx):
-    symbol = fresh_symbol(ctx)
-    task_id = start_task(ctx, symbol)
-    request = await_show(ctx, symbol)
-    cid = request.header.conversation_id
+    symbol, task_id, request, cid = task_and_show(ctx)
     end = _next_from_observer(ctx, cid, ("ConversationEnd",), "ConversationEnd after no ShowReply (P-5.10)",
                               SHOW_REPLY_S + 2 * DEADLINE_SLACK_S)
     _late(ctx, "ConversationEnd", (end.header.stamp_ns - request.header.stamp_ns) / 1e9, SHOW_REPLY_S)
@@ -335,10 +324,7 @@ def timeout_pointing_done(ctx):
 
 @case(ROLE, "7.4", "no ReadyToPoint after ShowReply: ConversationEnd(aborted) after 900 s", ["P-5.10"])
 def timeout_ready(ctx):
-    symbol = fresh_symbol(ctx)
-    task_id = start_task(ctx, symbol)
-    request = await_show(ctx, symbol)
-    cid = request.header.conversation_id
+    symbol, task_id, request, cid = task_and_show(ctx)
     reply = ctx.peer.send(ctx.iut_id, ShowReply, cid, symbol=symbol, accepted=True)
     end = _next_from_observer(ctx, cid, ("ConversationEnd", "PleasePoint"), "ConversationEnd after no ReadyToPoint (P-5.10)",
                               READY_S + 2 * DEADLINE_SLACK_S)
@@ -379,18 +365,14 @@ def _lost(ctx, task_id: str) -> None:
 
 @case(ROLE, "8.1", "gesturer lost after ReadyToPoint: the task fails, nothing is sent to it", ["P-3.2", "P-5.13"])
 def lost_when_ready(ctx):
-    symbol = fresh_symbol(ctx)
-    task_id = start_task(ctx, symbol)
-    accept(ctx, await_show(ctx, symbol), drive=False)
+    _symbol, task_id, request, _cid = task_and_show(ctx)
+    accept(ctx, request, drive=False)
     _lost(ctx, task_id)
 
 
 @case(ROLE, "8.2", "gesturer lost during the gesture: the task fails, nothing is sent to it", ["P-3.2", "P-5.13"])
 def lost_mid_gesture(ctx):
-    symbol = fresh_symbol(ctx)
-    task_id = start_task(ctx, symbol)
-    request = await_show(ctx, symbol)
-    cid = request.header.conversation_id
+    symbol, task_id, request, cid = task_and_show(ctx)
     accept(ctx, request, drive=False)
     r = first_please_point(ctx, cid, symbol).round
     gesturer = ctx.deployment.gesturer
@@ -408,17 +390,16 @@ def lost_mid_gesture(ctx):
       ["P-5.6", "P-5.7", "P-5.8"])
 def attempt_limit(ctx):
     cid, symbol = open_dialogue(ctx)
-    outcome, _results = play(ctx, cid, symbol, aim=lambda _r, _a: False, stop_at=(2, 1))
+    outcome, results = play(ctx, cid, symbol, aim=lambda _r, _a: False, stop_at=(2, 1))
     ctx.check(outcome == "stopped", f"the dialogue ended {outcome} before round 2")
+    if len(results) < ATTEMPTS:
+        ctx.informational(f"round 1 ended after {len(results)} observations (the observer's relocation failed)")
 
 
 @case(ROLE, "9.2", "three rounds of three failed attempts: ConversationEnd(failed), the task fails",
       ["P-5.8", "P-5.9", "P-9.1"])
 def round_limit(ctx):
-    symbol = fresh_symbol(ctx)
-    task_id = start_task(ctx, symbol)
-    request = await_show(ctx, symbol)
-    cid = request.header.conversation_id
+    symbol, task_id, request, cid = task_and_show(ctx)
     accept(ctx, request, drive=False)
     outcome, results = play(ctx, cid, symbol, aim=lambda _r, _a: False)
     ctx.check(outcome == "failed" and len(results) == ATTEMPTS * ROUNDS,
