@@ -112,7 +112,8 @@ class Gesturer:
 
     def put(self, key, kind, cid="", **fields):
         body = json.dumps({"header": self.header(cid), "kind": kind, **fields})
-        self.session.put(key, body, encoding=zenoh.Encoding(f"application/json;anchoring.{kind}"))
+        self.session.put(key, body, encoding=zenoh.Encoding(f"application/json;anchoring.{kind}"),
+                         congestion_control=zenoh.CongestionControl.BLOCK)  # P-1.9: lockstep messages
 
     def send(self, to, kind, cid=None, **fields):
         self.put(f"{self.root}/link/{to}", kind, self.conv["cid"] if cid is None else cid, **fields)

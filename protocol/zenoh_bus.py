@@ -123,6 +123,17 @@ class _ZenohIncomingRequest(IncomingRequest):
                 self._query.drop()
 
 
+LOCKSTEP_FAMILIES = frozenset({"clock", "lockstep", "link", "tasks", "state", "cmd"})
+
+
+def _congestion_control(family: str | None) -> zenoh.CongestionControl:
+    """P-1.9: what takes part in the lockstep waits for room rather than being dropped: a link
+    message the world counted but its receiver never got stalls the clock for good (measured:
+    the gesturer's ConversationEnd to the kit, lost on a loaded machine while the world ran
+    free). Sensor, truth and visualization streams may drop."""
+    return zenoh.CongestionControl.BLOCK if family in LOCKSTEP_FAMILIES else zenoh.CongestionControl.DROP
+
+
 class ZenohBus(Bus):
     """A Bus over one Zenoh session. Use as a context manager; ``close`` is idempotent."""
 
@@ -150,7 +161,8 @@ class ZenohBus(Bus):
         publisher = self._publishers.get(key)
         if publisher is None:
             with self._lock:
-                publisher = self._publishers.get(key) or self.session.declare_publisher(key)
+                publisher = self._publishers.get(key) or self.session.declare_publisher(
+                    key, congestion_control=_congestion_control(self.keys.family_of(key)))
                 self._publishers[key] = publisher
         if encoding is None:
             publisher.put(payload)
