@@ -52,6 +52,7 @@ def _analyze(mcap: Path, out_dir: Path) -> str:
 
 
 def demo_command(args: argparse.Namespace) -> int:
+    from anchoring.processes import sigterm_as_interrupt
     from anchoring.session import SessionConfig, SessionRunner, write_summary
     from world_sim.scenario import ScenarioError
 
@@ -63,7 +64,8 @@ def demo_command(args: argparse.Namespace) -> int:
         print(f"demo: {error}", file=sys.stderr)
         return 2
     _say(f"scenario {args.scenario}, rate {args.rate}; logs, recording and anchors in {session_dir}")
-    summary = runner.run()
+    with sigterm_as_interrupt():  # SIGTERM stops every process and closes the recording, as Ctrl-C does
+        summary = runner.run()
     if not args.no_analysis and Path(summary["mcap"]).exists():
         summary["analysis"] = _analyze(Path(summary["mcap"]), session_dir / "analysis")
     text = write_summary(summary, Path(args.summary_json) if args.summary_json else session_dir / "summary.json")

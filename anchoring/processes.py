@@ -14,7 +14,24 @@ import subprocess
 import sys
 import time
 from collections.abc import Callable, Sequence
+from contextlib import contextmanager
 from pathlib import Path
+
+
+def _interrupt(_signum, _frame) -> None:
+    raise KeyboardInterrupt
+
+
+@contextmanager
+def sigterm_as_interrupt():
+    """Inside, SIGTERM raises KeyboardInterrupt, as Ctrl-C does: a tool that started processes
+    (the demo, the conformance kit) then stops them all in its ``finally`` instead of dying
+    and leaving them running (measured: a timed-out kit left its world, router and gesturer)."""
+    previous = signal.signal(signal.SIGTERM, _interrupt)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 def free_tcp_port() -> int:

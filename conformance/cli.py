@@ -8,6 +8,7 @@ from pathlib import Path
 
 
 def _conformance(args: argparse.Namespace) -> int:
+    from anchoring.processes import sigterm_as_interrupt
     from conformance.deployment import DEMO_SCENARIO, RunOptions
     from conformance.registry import cases_of
     from conformance.runner import run
@@ -22,7 +23,8 @@ def _conformance(args: argparse.Namespace) -> int:
     options = RunOptions(role=args.role, agent_id=args.agent_id, spawn=args.spawn, connect=args.connect,
                          cases=args.cases, report_dir=Path(args.report), scenario=Path(args.scenario or DEMO_SCENARIO),
                          implementation=args.name, wall_scale=args.wall_scale)
-    report = run(options, progress=lambda line: print(line, file=sys.stderr, flush=True))
+    with sigterm_as_interrupt():
+        report = run(options, progress=lambda line: print(line, file=sys.stderr, flush=True))
     index, page = report.write(options.report_dir)
     counts = ", ".join(f"{k} {v}" for k, v in report.counts().items() if v)
     print(f"conformance {options.role} {options.name}: {counts or 'no cases run'}; "

@@ -16,6 +16,7 @@ import pytest
 
 from recordings.reader import read_recording
 from recordings.validate import validate_recording
+from tests.proc_tree import alive, children_of
 
 pytestmark = pytest.mark.process
 
@@ -95,28 +96,8 @@ def test_two_runs_with_the_same_seed_have_the_same_dialogue(two_runs):
     assert one == two  # same senders, conversations, stamps and contents, in the same order
 
 
-def _children_of(pid: int) -> list[int]:
-    """Processes whose parent is ``pid`` (from /proc: the demo starts each directly)."""
-    children = []
-    for stat in Path("/proc").glob("[0-9]*/stat"):
-        try:
-            fields = stat.read_text().rsplit(")", 1)[1].split()
-        except OSError:
-            continue
-        if int(fields[1]) == pid:
-            children.append(int(stat.parent.name))
-    return children
-
-
-def _alive(pid: int) -> bool:
-    try:
-        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
-    except OSError:
-        return False
-    return state != "Z"
-
-
-def test_ctrl_c_stops_every_process_and_leaves_a_readable_recording(tmp_path):
+@pytest.mark.parametrize("stop_signal", ["SIGINT", "SIGTERM"])
+def test_ctrl_c_or_sigterm_stops_every_process_and_leaves_a_readable_recording(tmp_path, stop_signal):
     import signal
 
     from protocol.bus import poll_until
@@ -127,15 +108,15 @@ def test_ctrl_c_stops_every_process_and_leaves_a_readable_recording(tmp_path):
                                 stdout=log, stderr=subprocess.STDOUT)
     try:
         assert poll_until(lambda: "ShowRequest" in log_path.read_text(), 120.0), log_path.read_text()
-        children = _children_of(demo.pid)
+        children = children_of(demo.pid)
         assert len(children) == 5, children  # router, recorder, world, gesturer, observer
-        demo.send_signal(signal.SIGINT)
+        demo.send_signal(getattr(signal, stop_signal))
         assert demo.wait(timeout=60) == 1
     finally:
         if demo.poll() is None:
             demo.kill()
             demo.wait()
-    assert not [pid for pid in children if _alive(pid)]
+    assert not [pid for pid in children if alive(pid)]
     output = log_path.read_text()
     assert "interrupted" in output, output
     (mcap,) = tmp_path.glob("*/*.mcap")

@@ -118,3 +118,32 @@ def test_a_misconfigured_observer_fails_exactly_the_cases_it_should(tmp_path):
     report = run(options, log_dir=tmp_path / "misconfigured")
     assert report.verdicts() == {"2.1": "OK", "7.1": "FAILED", "9.1": "FAILED", "9.2": "FAILED"}, \
         [(r.case_id, r.verdict.value, r.reason[:200]) for r in report.results]
+
+
+@pytest.mark.process
+def test_sigterm_stops_the_kit_and_every_process_it_started(tmp_path):
+    """A kit stopped by SIGTERM (a CI timeout, say) stops its router, world and implementation
+    first (it used to die at once and leave them running)."""
+    import signal
+    import subprocess
+    import sys
+
+    from protocol.bus import poll_until
+    from tests.proc_tree import alive, children_of
+
+    log_path = tmp_path / "kit.log"
+    with open(log_path, "wb") as log:
+        kit = subprocess.Popen([sys.executable, "-m", "anchoring.cli", "conformance", "--role", "gesturer",
+                                "--agent-id", "gesturer", "--cases", "7.2", "--report", str(tmp_path / "report"),
+                                "--spawn", "{python} examples/minimal_gesturer.py --agent-id {agent_id} --connect {endpoint}"],
+                               stdout=log, stderr=subprocess.STDOUT)
+    try:
+        assert poll_until(lambda: len(children_of(kit.pid)) >= 3, 120.0), log_path.read_text()  # router, world, IUT
+        children = children_of(kit.pid)
+        kit.send_signal(signal.SIGTERM)
+        assert kit.wait(timeout=60) == 130, log_path.read_text()
+    finally:
+        if kit.poll() is None:
+            kit.kill()
+            kit.wait()
+    assert not [pid for pid in children if alive(pid)]
