@@ -114,8 +114,8 @@ def test_sigkill_leaves_a_file_readable_up_to_about_the_last_second(router, tmp_
     assert not recording.complete
     assert recording.messages, recording.error
     last_ns = recording.messages[-1].log_time_ns
-    # The recorder writes a chunk about once a second of wall time; on a loaded machine its last
-    # write before the kill can be late by as much again (measured: 1.54 s lost with two busy
-    # loops on the two cores), so the bound is twice the chunk period and a margin.
+    # The recorder finishes a chunk at least every 0.5 s of wall time (--flush-period-s); on a
+    # loaded machine its loop falls behind by more (measured: 1.54 s lost with two busy loops
+    # on the two cores), so the bound leaves room for that: 3 s, still only the last chunks.
     assert killed_ns - last_ns < 3.0e9, f"lost {(killed_ns - last_ns) / 1e9:.2f} s"
     assert len(recording.messages) >= 0.4 * seq
