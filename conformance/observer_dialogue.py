@@ -183,10 +183,3 @@ def finish_task(ctx, task_id: str) -> None:
 def sent_since(ctx, mark: int, kind: str | None = None) -> list:
     """What the observer sent the kit's gesturer since ``mark`` (of ``kind``)."""
     return [e for e in ctx.peer.since(mark) if from_iut(ctx)(e) and (kind is None or e.kind == kind)]
-
-
-def no_more(ctx, cid: str, mark: int, kinds: tuple[str, ...], what: str, statement: str, sim_s: float = 5.0) -> None:
-    """Within ``sim_s`` nothing of ``kinds`` in the conversation comes; FAILED otherwise."""
-    ctx.kit.run_for(sim_s)
-    extra = [e for e in sent_since(ctx, mark) if e.kind in kinds and e.conversation_id == cid]
-    ctx.check(not extra, f"{what}: the observer sent {[e.kind for e in extra]} ({statement})")

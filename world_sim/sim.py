@@ -726,24 +726,22 @@ class World:
         if robot.carrying is not None:
             self._place_object(self._objects[robot.carrying])
 
+    def _obstacles(self, robot: _RobotState) -> list[tuple[Literal["object", "robot"], int]]:
+        """(kind, body uid) of everything the robot can run into: objects not carried, other robots."""
+        found: list[tuple[Literal["object", "robot"], int]] = [("object", o.uid) for o in self._objects.values() if o.carried_by is None]
+        return found + [("robot", r.uid) for r in self._robots.values() if r is not robot]
+
     def _collision(self, robot: _RobotState) -> Literal["object", "robot"] | None:
         """What the robot's geometry at its current placement penetrates, if anything."""
-        for obj in self._objects.values():
-            if obj.carried_by is None and self._touching(robot.uid, obj.uid):
-                return "object"
-        for other in self._robots.values():
-            if other is not robot and self._touching(robot.uid, other.uid):
-                return "robot"
-        return None
+        return next((kind for kind, uid in self._obstacles(robot) if self._touching(robot.uid, uid)), None)
 
     def _touching(self, uid_a: int, uid_b: int) -> bool:
         return any(point[8] < 0.0 for point in self._client.getClosestPoints(uid_a, uid_b, 0.0))
 
     def _contact_xy(self, robot: _RobotState) -> tuple[float, float] | None:
         """Where the robot's geometry penetrates something (the deepest point on the robot), m."""
-        others = [o.uid for o in self._objects.values() if o.carried_by is None]
-        others += [r.uid for r in self._robots.values() if r is not robot]
-        points = [p for uid in others for p in self._client.getClosestPoints(robot.uid, uid, 0.0) if p[8] < 0.0]
+        points = [p for _, uid in self._obstacles(robot) for p in self._client.getClosestPoints(robot.uid, uid, 0.0)
+                  if p[8] < 0.0]
         if not points:
             return None
         deepest = min(points, key=lambda p: p[8])
