@@ -1,6 +1,7 @@
 """Command-line entry point and project-wide metadata for the anchoring system."""
 
-from importlib.metadata import PackageNotFoundError, version as _dist_version
+from importlib.metadata import PackageNotFoundError
+from importlib.metadata import version as _dist_version
 
 
 def package_version() -> str:

@@ -68,9 +68,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--version", action="version", version=f"anchoring {package_version()}")
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND")
-    bench = subparsers.add_parser(
-        "bench", help="speed benchmarks, each measured against a baseline in the same run"
-    )
+    bench = subparsers.add_parser("bench", help="speed benchmarks, each measured against a baseline in the same run")
     bench_subparsers = bench.add_subparsers(dest="bench_target", metavar="TARGET", required=True)
     registry = CommandRegistry(subparsers, bench_subparsers, names=["bench"])
     for module_name in COMMAND_MODULES:

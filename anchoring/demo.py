@@ -21,14 +21,18 @@ def _say(text: str) -> None:
 
 
 def _human_summary(summary: dict) -> str:
-    lines = [f"demo {'SUCCEEDED' if summary['success'] else 'FAILED'}: {len(summary['tasks'])} task(s), "
-             f"{summary['wall_time_s']:.1f} s wall, {summary['sim_time_s']:.1f} s simulated"]
+    lines = [
+        f"demo {'SUCCEEDED' if summary['success'] else 'FAILED'}: {len(summary['tasks'])} task(s), "
+        f"{summary['wall_time_s']:.1f} s wall, {summary['sim_time_s']:.1f} s simulated"
+    ]
     for task in summary["tasks"]:
         judged = {True: "right object", False: "WRONG object", None: "nothing picked"}[task["picked_correct"]]
-        lines.append(f"  pick up {task['symbol']!r}: {'ok' if task['success'] else 'failed'}, "
-                     f"{'with' if task['used_gesture'] else 'without'} a gesture, {task['attempts']} attempt(s), "
-                     f"{task['rounds']} round(s), {task['sim_time_s']:.1f} s sim, {judged} (from truth)"
-                     + (f" - {task['reason']}" if task["reason"] else ""))
+        lines.append(
+            f"  pick up {task['symbol']!r}: {'ok' if task['success'] else 'failed'}, "
+            f"{'with' if task['used_gesture'] else 'without'} a gesture, {task['attempts']} attempt(s), "
+            f"{task['rounds']} round(s), {task['sim_time_s']:.1f} s sim, {judged} (from truth)"
+            + (f" - {task['reason']}" if task["reason"] else "")
+        )
     for problem in summary["crashed"] + ([summary["error"]] if summary["error"] else []):
         lines.append(f"  problem: {problem}")
     lines.append(f"  recording: {summary['mcap']}")
@@ -58,8 +62,15 @@ def demo_command(args: argparse.Namespace) -> int:
 
     session_dir = Path(args.out) / time.strftime("%Y%m%d-%H%M%S")
     try:
-        runner = SessionRunner(SessionConfig(scenario_path=Path(args.scenario), rate=args.rate, out_dir=session_dir,
-                                             observer_args=["--store", str(session_dir / "anchors.json")]), _say)
+        runner = SessionRunner(
+            SessionConfig(
+                scenario_path=Path(args.scenario),
+                rate=args.rate,
+                out_dir=session_dir,
+                observer_args=["--store", str(session_dir / "anchors.json")],
+            ),
+            _say,
+        )
     except (ScenarioError, OSError) as error:
         print(f"demo: {error}", file=sys.stderr)
         return 2
@@ -77,10 +88,13 @@ def demo_command(args: argparse.Namespace) -> int:
 
 
 def register_demo(registry) -> None:
-    parser = registry.add("demo", "run a whole anchoring session: router, recorder, world, gesturer, observer",
-                          demo_command)
+    parser = registry.add(
+        "demo", "run a whole anchoring session: router, recorder, world, gesturer, observer", demo_command
+    )
     parser.add_argument("--scenario", default="scenarios/demo.yaml", help="scenario file (scenarios/demo.yaml)")
-    parser.add_argument("--rate", default="max", help="real-time factor, e.g. 1, or 'max' (default: as fast as lockstep allows)")
+    parser.add_argument(
+        "--rate", default="max", help="real-time factor, e.g. 1, or 'max' (default: as fast as lockstep allows)"
+    )
     parser.add_argument("--out", default="out/demo", help="a folder per session goes here (out/demo)")
     parser.add_argument("--summary-json", metavar="PATH", help="write the summary here (default: the session folder)")
     parser.add_argument("--json", action="store_true", help="print the summary as JSON instead of text")

@@ -35,7 +35,9 @@ def _health(args: argparse.Namespace) -> int:
         while missing or (clock is not None and clock.inbox.received == 0):
             remaining_s = deadline - time.monotonic()
             if remaining_s <= 0:
-                what = sorted(missing) + (["the world's clock"] if clock is not None and clock.inbox.received == 0 else [])
+                what = sorted(missing) + (
+                    ["the world's clock"] if clock is not None and clock.inbox.received == 0 else []
+                )
                 print(f"health: not seen within {args.timeout_s:g} s: {', '.join(what)}", file=sys.stderr)
                 return 1
             event = presence.get(timeout_s=min(0.1, remaining_s))
@@ -47,7 +49,9 @@ def _health(args: argparse.Namespace) -> int:
 def register(registry) -> None:
     from protocol.bus_config import add_bus_arguments
 
-    parser = registry.add("health", "check the router, agents' presence and the world's clock (for healthchecks)", _health)
+    parser = registry.add(
+        "health", "check the router, agents' presence and the world's clock (for healthchecks)", _health
+    )
     parser.add_argument("agents", nargs="*", metavar="AGENT", help="agent ids whose liveliness token must be present")
     parser.add_argument("--clock", action="store_true", help="also wait for a Clock from the world")
     parser.add_argument("--timeout-s", type=float, default=5.0, help="wall seconds to wait (5)")

@@ -32,10 +32,12 @@ def _operate(args: argparse.Namespace) -> int:
         print(f"operate: {error}", file=sys.stderr)
         return 2
     with ZenohBus(config) as bus:
-        operator = Operator(bus, say, lambda: [])
+        operator = Operator(bus, say, list)
         try:
-            operator.wait_for_agents([scenario.gesturer.agent_id, scenario.observer.agent_id],
-                                     args.wait_for_agents_s or STARTUP_WALL_TIMEOUT_S)
+            operator.wait_for_agents(
+                [scenario.gesturer.agent_id, scenario.observer.agent_id],
+                args.wait_for_agents_s or STARTUP_WALL_TIMEOUT_S,
+            )
             outcomes = operator.run_scenario_tasks(scenario)
         except (TimeoutError, RuntimeError) as error:
             say(str(error))
@@ -52,5 +54,7 @@ def register(registry) -> None:
 
     parser = registry.add("operate", "run a scenario's tasks against a running world, gesturer and observer", _operate)
     parser.add_argument("--scenario", default="scenarios/demo.yaml", help="whose tasks to run (scenarios/demo.yaml)")
-    parser.add_argument("--wait-for-agents-s", type=float, default=None, help="wall seconds to wait for the agents (120)")
+    parser.add_argument(
+        "--wait-for-agents-s", type=float, default=None, help="wall seconds to wait for the agents (120)"
+    )
     add_bus_arguments(parser)

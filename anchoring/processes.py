@@ -14,7 +14,7 @@ import subprocess
 import sys
 import time
 from collections.abc import Callable, Sequence
-from contextlib import contextmanager
+from contextlib import contextmanager, suppress
 from pathlib import Path
 
 
@@ -85,7 +85,9 @@ class ManagedProcess:
         deadline = time.monotonic() + timeout_s
         while not condition():
             if not self.alive():
-                raise RuntimeError(f"{self.name} exited ({self.popen.returncode}) before {what}:\n{self.output()[-3000:]}")
+                raise RuntimeError(
+                    f"{self.name} exited ({self.popen.returncode}) before {what}:\n{self.output()[-3000:]}"
+                )
             if time.monotonic() > deadline:
                 raise TimeoutError(f"{self.name}: no {what} within {timeout_s} s:\n{self.output()[-3000:]}")
             time.sleep(0.02)
@@ -96,10 +98,8 @@ class ManagedProcess:
     def kill(self, sig: int = signal.SIGKILL) -> None:
         """Send ``sig`` to the whole process group (no grace)."""
         if self.alive():
-            try:
+            with suppress(ProcessLookupError):
                 os.killpg(self.popen.pid, sig)
-            except ProcessLookupError:
-                pass
 
     def stop(self, grace_s: float = 10.0) -> int:
         """SIGTERM, wait up to ``grace_s``, then SIGKILL; returns the exit code."""
@@ -113,10 +113,8 @@ class ManagedProcess:
         else:
             self.popen.wait()
         # a killed leader may leave children in its group
-        try:
+        with suppress(ProcessLookupError, PermissionError):
             os.killpg(self.popen.pid, signal.SIGKILL)
-        except (ProcessLookupError, PermissionError):
-            pass
         self._log.close()
         return self.popen.returncode
 

@@ -12,9 +12,9 @@ from __future__ import annotations
 
 import json
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable
 
 from anchoring.processes import ManagedProcess, anchoring_command, start_router
 
@@ -49,8 +49,9 @@ class TaskOutcome:
 def _describe(message) -> str:
     """A short human line for a dialogue message."""
     fields = message.model_dump(exclude={"header", "kind"})
-    inner = ", ".join(f"{k}={v:.3g}" if isinstance(v, float) else f"{k}={v}"
-                      for k, v in fields.items() if v not in (None, "", [], {}))
+    inner = ", ".join(
+        f"{k}={v:.3g}" if isinstance(v, float) else f"{k}={v}" for k, v in fields.items() if v not in (None, "", [], {})
+    )
     return f"{message.header.sender} {message.kind}({inner})"
 
 
@@ -101,18 +102,47 @@ class SessionRunner:
         error: str | None = None
         operator: Operator | None = None
         try:
-            recorder = self._start("recorder", "record", "--out", str(self.mcap_path),
-                                   "--scenario", str(self.config.scenario_path), "--connect", endpoint)
+            recorder = self._start(
+                "recorder",
+                "record",
+                "--out",
+                str(self.mcap_path),
+                "--scenario",
+                str(self.config.scenario_path),
+                "--connect",
+                endpoint,
+            )
             recorder.wait_for_output("recorder ready", STARTUP_WALL_TIMEOUT_S)
-            self._start("world", "world", "--scenario", str(self.config.scenario_path), "--rate", self.config.rate,
-                        "--wait-for", f"{gid},{oid},{OPERATOR_ID}", "--lockstep", f"{gid},{oid},{OPERATOR_ID}", "--connect", endpoint)
-            self._start("gesturer", "gesturer", "--scenario", str(self.config.scenario_path), "--connect", endpoint,
-                        *self.config.gesturer_args)
+            self._start(
+                "world",
+                "world",
+                "--scenario",
+                str(self.config.scenario_path),
+                "--rate",
+                self.config.rate,
+                "--wait-for",
+                f"{gid},{oid},{OPERATOR_ID}",
+                "--lockstep",
+                f"{gid},{oid},{OPERATOR_ID}",
+                "--connect",
+                endpoint,
+            )
+            self._start(
+                "gesturer",
+                "gesturer",
+                "--scenario",
+                str(self.config.scenario_path),
+                "--connect",
+                endpoint,
+                *self.config.gesturer_args,
+            )
             self._start("observer", "observer", "--connect", endpoint, *self.config.observer_args)
             with ZenohBus(BusConfig(mode="client", connect=[endpoint])) as bus:
                 operator = Operator(bus, self.say, self._crashed)
                 operator.wait_for_agents([gid, oid], STARTUP_WALL_TIMEOUT_S)
-                self.say(f"all processes up (router, recorder, world, {gid}, {oid}); running {len(scenario.tasks)} tasks")
+                self.say(
+                    f"all processes up (router, recorder, world, {gid}, {oid}); running {len(scenario.tasks)} tasks"
+                )
                 operator.run_scenario_tasks(scenario, outcomes)
                 operator.close()
         except KeyboardInterrupt:
@@ -127,9 +157,14 @@ class SessionRunner:
             crashed_before_stop = self._crashed()
             codes = self._stop_all()
         unclean = {name: code for name, code in codes.items() if code != 0}
-        success = bool(outcomes) and all(o.success and o.picked_correct for o in outcomes) \
-            and len(outcomes) == sum(t.action == "pick_up" for t in scenario.tasks) \
-            and not crashed_before_stop and not unclean and error is None
+        success = (
+            bool(outcomes)
+            and all(o.success and o.picked_correct for o in outcomes)
+            and len(outcomes) == sum(t.action == "pick_up" for t in scenario.tasks)
+            and not crashed_before_stop
+            and not unclean
+            and error is None
+        )
         return {
             "success": success,
             "scenario": str(self.config.scenario_path),
@@ -221,8 +256,9 @@ class Operator:
             if task.action == "shuffle":
                 self.shuffle(scenario.seed + task.seed_offset)
                 continue
-            outcome = self.run_task(scenario.observer.agent_id, f"task-{len(outcomes) + 1}", task.symbol,
-                                    TASK_WALL_TIMEOUT_S)
+            outcome = self.run_task(
+                scenario.observer.agent_id, f"task-{len(outcomes) + 1}", task.symbol, TASK_WALL_TIMEOUT_S
+            )
             outcomes.append(outcome)
             if not outcome.success:
                 break
@@ -234,7 +270,9 @@ class Operator:
         from protocol.messages import ExperimenterResult, ShuffleObjects
 
         self.pump()
-        replies = self.bus.request(self.bus.keys.experimenter(), ShuffleObjects(header=self.shell.header(), seed=seed), 60.0)
+        replies = self.bus.request(
+            self.bus.keys.experimenter(), ShuffleObjects(header=self.shell.header(), seed=seed), 60.0
+        )
         result = next((r.message for r in replies if isinstance(r.message, ExperimenterResult)), None)
         if result is None or not result.ok:
             raise RuntimeError(f"shuffle failed: {result.reason if result else replies}")
@@ -246,8 +284,10 @@ class Operator:
         self.pump()
         for _ in self.truth.drain():
             pass
-        self.shell.publish(self.bus.keys.task(observer_id),
-                           TaskRequest(header=self.shell.header(), task_id=task_id, action="pick_up", symbol=symbol))
+        self.shell.publish(
+            self.bus.keys.task(observer_id),
+            TaskRequest(header=self.shell.header(), task_id=task_id, action="pick_up", symbol=symbol),
+        )
         self.say(f"task {task_id}: {observer_id}, pick up {symbol!r}")
         deadline = time.monotonic() + timeout_s
         result = None
@@ -274,12 +314,22 @@ class Operator:
             elif picked is not None or time.monotonic() > truth_deadline:
                 break
         correct = (picked == symbol) if success else None
-        self.say(f"task {task_id}: {result.outcome}, gesture {'used' if result.used_gesture else 'not used'}, "
-                 f"{result.attempts} attempts, {result.rounds} rounds, {result.sim_time_s:.1f} s sim; "
-                 f"picked {picked!r} ({'right' if correct else 'WRONG' if correct is False else 'n/a'} object, from truth)")
-        return TaskOutcome(symbol=symbol, success=success, used_gesture=result.used_gesture, attempts=result.attempts,
-                           rounds=result.rounds, sim_time_s=result.sim_time_s, picked_correct=correct,
-                           picked_symbol=picked, reason=result.reason)
+        self.say(
+            f"task {task_id}: {result.outcome}, gesture {'used' if result.used_gesture else 'not used'}, "
+            f"{result.attempts} attempts, {result.rounds} rounds, {result.sim_time_s:.1f} s sim; "
+            f"picked {picked!r} ({'right' if correct else 'WRONG' if correct is False else 'n/a'} object, from truth)"
+        )
+        return TaskOutcome(
+            symbol=symbol,
+            success=success,
+            used_gesture=result.used_gesture,
+            attempts=result.attempts,
+            rounds=result.rounds,
+            sim_time_s=result.sim_time_s,
+            picked_correct=correct,
+            picked_symbol=picked,
+            reason=result.reason,
+        )
 
 
 def write_summary(summary: dict, path: Path | None) -> str:

@@ -15,20 +15,31 @@ SILENCE_S = 3.0  # how long the kit listens to show that nothing comes
 
 
 def ns(seconds: float) -> int:
-    return int(round(seconds * NS_PER_S))
+    return round(seconds * NS_PER_S)
 
 
-def of_kind(kind: str, sender: str | None = None, conversation_id: str | None = None,
-            where: Callable[[Any], bool] = lambda _m: True) -> Callable[[Inbound], bool]:
+def of_kind(
+    kind: str,
+    sender: str | None = None,
+    conversation_id: str | None = None,
+    where: Callable[[Any], bool] = lambda _m: True,
+) -> Callable[[Inbound], bool]:
     def match(entry: Inbound) -> bool:
         m = entry.message
-        return (isinstance(m, Message) and m.kind == kind and (sender is None or m.header.sender == sender)
-                and (conversation_id is None or m.header.conversation_id == conversation_id) and where(m))
+        return (
+            isinstance(m, Message)
+            and m.kind == kind
+            and (sender is None or m.header.sender == sender)
+            and (conversation_id is None or m.header.conversation_id == conversation_id)
+            and where(m)
+        )
+
     return match
 
 
-def _await(ctx, peer: Participant, match: Callable[[Inbound], bool], what: str, within_s: float,
-           since: int, wall_s: float) -> Inbound | None:
+def _await(
+    ctx, peer: Participant, match: Callable[[Inbound], bool], what: str, within_s: float, since: int, wall_s: float
+) -> Inbound | None:
     """The first unconsumed matching entry within ``within_s`` simulated seconds from now
     (plus a tick of slack), marked consumed; None when none came."""
     start_ns = peer.now_ns
@@ -46,8 +57,15 @@ def _await(ctx, peer: Participant, match: Callable[[Inbound], bool], what: str, 
     return found[0]
 
 
-def expect(ctx, peer: Participant, match: Callable[[Inbound], bool], what: str, within_s: float,
-           since: int = 0, wall_s: float = 120.0) -> Any:
+def expect(
+    ctx,
+    peer: Participant,
+    match: Callable[[Inbound], bool],
+    what: str,
+    within_s: float,
+    since: int = 0,
+    wall_s: float = 120.0,
+) -> Any:
     """The first unconsumed message that matches, arriving within ``within_s`` simulated seconds
     from now (plus a tick of slack); FAILED otherwise."""
     entry = _await(ctx, peer, match, what, within_s, since, wall_s)
@@ -56,19 +74,39 @@ def expect(ctx, peer: Participant, match: Callable[[Inbound], bool], what: str, 
     return entry.message
 
 
-def maybe(ctx, peer: Participant, match: Callable[[Inbound], bool], what: str, within_s: float,
-          since: int = 0, wall_s: float = 120.0) -> Any | None:
+def maybe(
+    ctx,
+    peer: Participant,
+    match: Callable[[Inbound], bool],
+    what: str,
+    within_s: float,
+    since: int = 0,
+    wall_s: float = 120.0,
+) -> Any | None:
     """Like expect, but None instead of FAILED when nothing comes."""
     entry = _await(ctx, peer, match, what, within_s, since, wall_s)
     return None if entry is None else entry.message
 
 
-def expect_error(ctx, peer: Participant, since: int, codes: tuple[str, ...], what: str,
-                 field_hint: str | None = None, statement: str = "P-7.2") -> ProtocolError:
+def expect_error(
+    ctx,
+    peer: Participant,
+    since: int,
+    codes: tuple[str, ...],
+    what: str,
+    field_hint: str | None = None,
+    statement: str = "P-7.2",
+) -> ProtocolError:
     """A ProtocolError to ``peer`` after ``since``: none is FAILED; another code or a field_path
     that does not point at the offending field is NON-STRICT (the error did come)."""
-    error = expect(ctx, peer, of_kind("ProtocolError", ctx.iut_id), f"ProtocolError for {what} ({statement})",
-                   ERROR_WITHIN_S, since)
+    error = expect(
+        ctx,
+        peer,
+        of_kind("ProtocolError", ctx.iut_id),
+        f"ProtocolError for {what} ({statement})",
+        ERROR_WITHIN_S,
+        since,
+    )
     if error.code not in codes:
         ctx.non_strict(f"ProtocolError code {error.code!r} for {what}; expected {' or '.join(codes)} ({statement})")
     if field_hint is not None and field_hint not in error.field_path:
@@ -76,15 +114,16 @@ def expect_error(ctx, peer: Participant, since: int, codes: tuple[str, ...], wha
     return error
 
 
-def silence(ctx, peer: Participant, since: int, match: Callable[[Inbound], bool] | None = None,
-            sim_s: float = SILENCE_S) -> list[Inbound]:
+def silence(
+    ctx, peer: Participant, since: int, match: Callable[[Inbound], bool] | None = None, sim_s: float = SILENCE_S
+) -> list[Inbound]:
     """Let ``sim_s`` pass; what arrived for ``peer`` since ``since`` (that matches) is returned."""
     ctx.kit.run_for(sim_s)
     return [e for e in peer.since(since) if e.index not in peer.consumed and (match is None or match(e))]
 
 
 def from_iut(ctx) -> Callable[[Inbound], bool]:
-    return lambda e: isinstance(e.message, Message) and e.message.header.sender == ctx.iut_id or e.error is not None
+    return lambda e: (isinstance(e.message, Message) and e.message.header.sender == ctx.iut_id) or e.error is not None
 
 
 def document(peer: Participant, kind: str, conversation_id: str = "", **fields: Any) -> dict[str, Any]:
@@ -92,7 +131,9 @@ def document(peer: Participant, kind: str, conversation_id: str = "", **fields: 
     return {"header": peer.header(conversation_id).model_dump(mode="json"), "kind": kind, **fields}
 
 
-def send_document(ctx, peer: Participant, to_agent: str, doc: Any, encoding: str | None = "auto", note: str = "") -> None:
+def send_document(
+    ctx, peer: Participant, to_agent: str, doc: Any, encoding: str | None = "auto", note: str = ""
+) -> None:
     payload = doc if isinstance(doc, bytes) else json.dumps(doc).encode("utf-8")
     if encoding == "auto":
         encoding = f"application/json;anchoring.{doc.get('kind', 'Unknown')}" if isinstance(doc, dict) else None
@@ -112,8 +153,10 @@ def agent_info(ctx, peer: Participant) -> AgentInfo:
     """The IUT's AgentInfo (FAILED when there is not exactly one)."""
     replies = info(ctx, *info_request(ctx, peer))
     infos = [r.message for r in replies if isinstance(r.message, AgentInfo)]
-    ctx.check(len(replies) == 1 and len(infos) == 1, f"the info queryable answered {len(replies)} replies, "
-                                                     f"{len(infos)} AgentInfo; expected one AgentInfo (P-3.3)")
+    ctx.check(
+        len(replies) == 1 and len(infos) == 1,
+        f"the info queryable answered {len(replies)} replies, {len(infos)} AgentInfo; expected one AgentInfo (P-3.3)",
+    )
     return infos[0]
 
 

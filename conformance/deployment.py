@@ -48,6 +48,7 @@ class RunOptions:
 
 def kit_ids(role: str, iut_id: str) -> dict[str, str]:
     """The agent ids the kit plays: the other robot, a second peer, the operator."""
+
     def fresh(name: str) -> str:
         return name if name != iut_id else f"kit-{name}"
 
@@ -85,9 +86,25 @@ class Deployment:
             self.processes.append(router)
         played = [self.ids["peer"], self.ids["peer2"]] + ([self.ids["operator"]] if options.role == "observer" else [])
         lockstep = ",".join([options.agent_id, *played])
-        world = ManagedProcess("world", anchoring_command(
-            "world", "--scenario", str(self.scenario_path), "--rate", "max", "--lockstep", lockstep,
-            "--wait-for", lockstep, "--mode", "client", "--connect", self.endpoint), self.log_dir / "world.log")
+        world = ManagedProcess(
+            "world",
+            anchoring_command(
+                "world",
+                "--scenario",
+                str(self.scenario_path),
+                "--rate",
+                "max",
+                "--lockstep",
+                lockstep,
+                "--wait-for",
+                lockstep,
+                "--mode",
+                "client",
+                "--connect",
+                self.endpoint,
+            ),
+            self.log_dir / "world.log",
+        )
         self.processes.append(world)
         world.wait_for_output("ready", STARTUP_WALL_S)
         bus = ZenohBus(BusConfig(mode="client", connect=[self.endpoint]))
@@ -131,8 +148,13 @@ class Deployment:
                 self.kit.record(self.kit.now_ns, "<-", sample.key, "undecodable", str(error))
                 self.task_results.append(error)
                 return
-            self.kit.record(message.header.stamp_ns if hasattr(message, "header") else self.kit.now_ns, "<-",
-                            sample.key, getattr(message, "kind", "?"), message.model_dump_json()[:400])
+            self.kit.record(
+                message.header.stamp_ns if hasattr(message, "header") else self.kit.now_ns,
+                "<-",
+                sample.key,
+                getattr(message, "kind", "?"),
+                message.model_dump_json()[:400],
+            )
             if isinstance(message, TaskResult):
                 self.task_results.append(message)
 
@@ -156,9 +178,15 @@ class Deployment:
 
     # -- the implementation under test --------------------------------------------------------
     def spawn_argv(self) -> list[str]:
-        values = {"endpoint": self.endpoint, "agent_id": self.options.agent_id, "scenario": str(self.scenario_path),
-                  "python": sys.executable, "store": str(self.log_dir / f"store-{self.iut_starts}.json"),
-                  "peer_id": self.ids["peer"], "log_dir": str(self.log_dir)}
+        values = {
+            "endpoint": self.endpoint,
+            "agent_id": self.options.agent_id,
+            "scenario": str(self.scenario_path),
+            "python": sys.executable,
+            "store": str(self.log_dir / f"store-{self.iut_starts}.json"),
+            "peer_id": self.ids["peer"],
+            "log_dir": str(self.log_dir),
+        }
         argv = [part.format(**values) for part in shlex.split(self.options.spawn or "")]
         if argv and argv[0] == "anchoring":  # this interpreter's package, whatever PATH says
             argv = anchoring_command(*argv[1:])
@@ -167,7 +195,9 @@ class Deployment:
     def start_iut(self) -> None:
         self.iut_starts += 1
         env = {"ANCHORING_ZENOH_MODE": "client", "ANCHORING_ZENOH_CONNECT": self.endpoint, "PYTHONUNBUFFERED": "1"}
-        self.iut = ManagedProcess("iut", self.spawn_argv(), self.log_dir / f"iut-{self.iut_starts}.log", env=env, cwd=ROOT)
+        self.iut = ManagedProcess(
+            "iut", self.spawn_argv(), self.log_dir / f"iut-{self.iut_starts}.log", env=env, cwd=ROOT
+        )
 
     def iut_alive(self) -> bool:
         return self.iut is None or self.iut.alive()
@@ -192,16 +222,23 @@ class Deployment:
         try:
             while not any(e.alive for e in watcher.drain()):
                 if self.iut is not None and not self.iut.alive():
-                    raise RuntimeError(f"the implementation exited ({self.iut.popen.returncode}) before it appeared:\n"
-                                       f"{self.iut.output()[-3000:]}")
+                    raise RuntimeError(
+                        f"the implementation exited ({self.iut.popen.returncode}) before it appeared:\n"
+                        f"{self.iut.output()[-3000:]}"
+                    )
                 if time.monotonic() > deadline:
-                    raise TimeoutError(f"no liveliness token {keys.presence(self.options.agent_id)} within {timeout_s} s")
+                    raise TimeoutError(
+                        f"no liveliness token {keys.presence(self.options.agent_id)} within {timeout_s} s"
+                    )
                 self.kit.pump()
                 self.kit.bus.wait_for_input(0.1)
         finally:
             watcher.close()
-        self.kit.wait_for(lambda: self.kit.now_ns >= 0 and all(p.shell.tick >= 0 for p in self.kit.participants.values()),
-                          "the world's first tick", timeout_s)
+        self.kit.wait_for(
+            lambda: self.kit.now_ns >= 0 and all(p.shell.tick >= 0 for p in self.kit.participants.values()),
+            "the world's first tick",
+            timeout_s,
+        )
 
     def restart_iut(self) -> None:
         if self.iut is not None:

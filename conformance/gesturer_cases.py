@@ -9,16 +9,16 @@ from __future__ import annotations
 
 import json
 import signal
+import subprocess
 
 from conformance.common import (
     SILENCE_S,
+    agent_info,
     document,
     expect,
     expect_error,
     from_iut,
     info,
-    info_request,
-    agent_info,
     maybe,
     ns,
     of_kind,
@@ -52,6 +52,7 @@ DEADLINE_SLACK_S = 10.0
 
 # -- dialogue helpers --------------------------------------------------------------------------
 
+
 def show(ctx, peer: Participant | None = None, symbol: str = SYMBOL, accepted: bool | None = True):
     """ShowRequest; the ShowReply within 10 s (P-5.2). Registers the cleanup that ends it."""
     peer = peer or ctx.peer
@@ -61,15 +62,22 @@ def show(ctx, peer: Participant | None = None, symbol: str = SYMBOL, accepted: b
     reply = expect(ctx, peer, of_kind("ShowReply", ctx.iut_id, cid), f"ShowReply to {cid} (P-5.2)", SHOW_REPLY_S)
     ctx.check(reply.symbol == symbol, f"ShowReply names {reply.symbol!r}, the request {symbol!r}")
     if accepted is not None:
-        ctx.check(reply.accepted == accepted,
-                  f"ShowReply accepted={reply.accepted} ({reply.reason}: {reply.detail}); expected accepted={accepted}")
+        ctx.check(
+            reply.accepted == accepted,
+            f"ShowReply accepted={reply.accepted} ({reply.reason}: {reply.detail}); expected accepted={accepted}",
+        )
     return cid, reply
 
 
 def ready(ctx, cid: str, round_: int = 1, peer: Participant | None = None):
     peer = peer or ctx.peer
-    message = expect(ctx, peer, of_kind("ReadyToPoint", ctx.iut_id, cid, lambda m: m.round == round_),
-                     f"ReadyToPoint(round {round_}) (P-5.3, P-5.8)", READY_S)
+    message = expect(
+        ctx,
+        peer,
+        of_kind("ReadyToPoint", ctx.iut_id, cid, lambda m: m.round == round_),
+        f"ReadyToPoint(round {round_}) (P-5.3, P-5.8)",
+        READY_S,
+    )
     ctx.check(message.symbol == SYMBOL, f"ReadyToPoint names {message.symbol!r}")
     return message
 
@@ -83,26 +91,40 @@ def point(ctx, cid: str, round_: int, attempt: int, success: bool | None = None)
     """PleasePoint -> GestureStart -> PointingDone (P-5.5); then ObservationResult if asked."""
     peer = ctx.peer
     peer.send(ctx.iut_id, PleasePoint, cid, round=round_, attempt=attempt)
-    at = (lambda m: (m.round, m.attempt) == (round_, attempt))
-    start = expect(ctx, peer, of_kind("GestureStart", ctx.iut_id, cid, at), f"GestureStart({round_}, {attempt}) (P-5.5)",
-                   GESTURE_START_S)
-    done = expect(ctx, peer, of_kind("PointingDone", ctx.iut_id, cid, at), f"PointingDone({round_}, {attempt}) (P-5.5)",
-                  POINTING_DONE_S)
+    at = lambda m: (m.round, m.attempt) == (round_, attempt)
+    start = expect(
+        ctx,
+        peer,
+        of_kind("GestureStart", ctx.iut_id, cid, at),
+        f"GestureStart({round_}, {attempt}) (P-5.5)",
+        GESTURE_START_S,
+    )
+    done = expect(
+        ctx,
+        peer,
+        of_kind("PointingDone", ctx.iut_id, cid, at),
+        f"PointingDone({round_}, {attempt}) (P-5.5)",
+        POINTING_DONE_S,
+    )
     ctx.check(done.symbol == SYMBOL, f"PointingDone names {done.symbol!r}, not {SYMBOL!r} (P-5.5)")
     held_ns = done.header.stamp_ns - start.header.stamp_ns
-    ctx.check(held_ns >= ns(start.hold_s), f"PointingDone {held_ns / 1e9:.2f} s after GestureStart, before its "
-                                           f"hold_s {start.hold_s:g} s (P-5.5)")
+    ctx.check(
+        held_ns >= ns(start.hold_s),
+        f"PointingDone {held_ns / 1e9:.2f} s after GestureStart, before its hold_s {start.hold_s:g} s (P-5.5)",
+    )
     if success is not None:
         fields = {"success": success} if success else {"success": False, "failure_reason": "no_gesture_seen"}
         peer.send(ctx.iut_id, ObservationResult, cid, round=round_, attempt=attempt, **fields)
     return start, done
 
 
-def end(ctx, cid: str, peer: Participant | None = None, outcome: str = "aborted", symbol: str = SYMBOL,
-        quiet: bool = False) -> None:
+def end(
+    ctx, cid: str, peer: Participant | None = None, outcome: str = "aborted", symbol: str = SYMBOL, quiet: bool = False
+) -> None:
     peer = peer or ctx.peer
-    if quiet and (not peer.present or any(isinstance(e.message, ConversationEnd) and e.conversation_id == cid
-                                          for e in peer.inbox)):
+    if quiet and (
+        not peer.present or any(isinstance(e.message, ConversationEnd) and e.conversation_id == cid for e in peer.inbox)
+    ):
         return  # already over (or the peer is gone)
     peer.send(ctx.iut_id, ConversationEnd, cid, symbol=symbol, outcome=outcome, reason="conformance case over")
     ctx.kit.run_for(0.5)
@@ -127,11 +149,14 @@ def no_error_or_answer(ctx, peer: Participant, since: int, what: str, statement:
 
 # -- 1: presence and introspection ----------------------------------------------------------------
 
+
 @case(ROLE, "1.1", "info queryable answers an empty request with AgentInfo", ["P-3.3", "P-8.2"])
 def info_empty(ctx):
     replies = info(ctx, None, None)
     infos = [r.message for r in replies if isinstance(r.message, AgentInfo)]
-    ctx.check(len(replies) == 1 and len(infos) == 1, f"{len(replies)} replies, {len(infos)} AgentInfo; expected one AgentInfo")
+    ctx.check(
+        len(replies) == 1 and len(infos) == 1, f"{len(replies)} replies, {len(infos)} AgentInfo; expected one AgentInfo"
+    )
     check_info(ctx, infos[0])
 
 
@@ -152,12 +177,19 @@ def check_info(ctx, message: AgentInfo) -> None:
 
 @case(ROLE, "1.3", "info queryable answers a malformed request with ProtocolError", ["P-3.3", "P-7.2"])
 def info_malformed(ctx):
-    for payload, encoding, what in ((b"{not json", "application/json;anchoring.InfoRequest", "not JSON"),
-                                    (json.dumps(document(ctx.peer, "InfoRequest", colour="red")).encode(),
-                                     "application/json;anchoring.InfoRequest", "an extra field")):
+    for payload, encoding, what in (
+        (b"{not json", "application/json;anchoring.InfoRequest", "not JSON"),
+        (
+            json.dumps(document(ctx.peer, "InfoRequest", colour="red")).encode(),
+            "application/json;anchoring.InfoRequest",
+            "an extra field",
+        ),
+    ):
         replies = info(ctx, payload, encoding, note=what)
-        ctx.check(len(replies) == 1 and isinstance(replies[0].message, ProtocolError),
-                  f"{what}: replies {[type(r.message).__name__ for r in replies]}; expected one ProtocolError (P-3.3)")
+        ctx.check(
+            len(replies) == 1 and isinstance(replies[0].message, ProtocolError),
+            f"{what}: replies {[type(r.message).__name__ for r in replies]}; expected one ProtocolError (P-3.3)",
+        )
 
 
 @case(ROLE, "1.4", "liveliness token is declared while it runs", ["P-3.1"])
@@ -167,8 +199,13 @@ def presence(ctx):
 
 # -- 2: the dialogue ------------------------------------------------------------------------------
 
-@case(ROLE, "2.1", "happy path: show, ready, point, anchored, idle again",
-      ["P-5.1", "P-5.2", "P-5.3", "P-5.5", "P-5.9", "P-2.2"])
+
+@case(
+    ROLE,
+    "2.1",
+    "happy path: show, ready, point, anchored, idle again",
+    ["P-5.1", "P-5.2", "P-5.3", "P-5.5", "P-5.9", "P-2.2"],
+)
 def happy_path(ctx):
     cid, _ = show(ctx)
     rtp = ready(ctx, cid)
@@ -178,8 +215,10 @@ def happy_path(ctx):
     ctx.peer.send(ctx.iut_id, ConversationEnd, cid, symbol=SYMBOL, outcome="anchored")
     extra = silence(ctx, ctx.peer, mark, from_iut(ctx))
     ctx.check(not extra, f"ConversationEnd(anchored) was answered with {[e.kind for e in extra]}")
-    ctx.check(busy_probe(ctx, ctx.peer2), "after ConversationEnd the gesturer is still busy (state machine: ready "
-                                          "--ConversationEnd--> idle)")
+    ctx.check(
+        busy_probe(ctx, ctx.peer2),
+        "after ConversationEnd the gesturer is still busy (state machine: ready --ConversationEnd--> idle)",
+    )
 
 
 @case(ROLE, "2.2", "ShowRequest for an unknown symbol is refused unknown_symbol", ["P-5.2"])
@@ -207,6 +246,7 @@ def repeated_show(ctx):
 
 
 # -- 3: malformed input -------------------------------------------------------------------------
+
 
 def _malformed(ctx, doc, encoding, codes, what, field_hint=None, settle_wall_s=0.0):
     """Send a broken message; expect a ProtocolError, no ShowReply, and a live GA.
@@ -254,10 +294,19 @@ def unknown_schema(ctx):
 
 @case(ROLE, "3.4", "link: a message of another key's family gets ProtocolError(wrong_key)", ["P-1.5", "P-7.2"])
 def wrong_family(ctx):
-    clock = Clock(header=Header(sender=ctx.peer.agent_id, seq=ctx.peer.header().seq, stamp_ns=0), tick=0, sim_time_ns=0,
-                  tick_period_ns=50_000_000)
-    _malformed(ctx, json.loads(clock.model_dump_json()), "application/json;anchoring.Clock", ("wrong_key",),
-               "a Clock on a link key")
+    clock = Clock(
+        header=Header(sender=ctx.peer.agent_id, seq=ctx.peer.header().seq, stamp_ns=0),
+        tick=0,
+        sim_time_ns=0,
+        tick_period_ns=50_000_000,
+    )
+    _malformed(
+        ctx,
+        json.loads(clock.model_dump_json()),
+        "application/json;anchoring.Clock",
+        ("wrong_key",),
+        "a Clock on a link key",
+    )
 
 
 @case(ROLE, "3.5", "link: a missing required field gets ProtocolError(invalid)", ["P-7.2"])
@@ -288,24 +337,45 @@ def no_coercion(ctx):
 def non_finite(ctx):
     doc = _show_doc(ctx)
     text = json.dumps(doc).replace(f'"stamp_ns": {doc["header"]["stamp_ns"]}', '"stamp_ns": Infinity')
-    _malformed(ctx, text.encode(), "application/json;anchoring.ShowRequest", ("invalid", "not_json"),
-               "a header.stamp_ns of Infinity")
+    _malformed(
+        ctx,
+        text.encode(),
+        "application/json;anchoring.ShowRequest",
+        ("invalid", "not_json"),
+        "a header.stamp_ns of Infinity",
+    )
 
 
 @case(ROLE, "3.10", "link: a kind that contradicts the encoding is rejected", ["P-2.1", "P-7.2"])
 def kind_contradicts(ctx):
-    _malformed(ctx, _show_doc(ctx), "application/json;anchoring.PleasePoint", ("invalid", "unknown_schema", "wrong_key"),
-               "a ShowRequest sent with the encoding of PleasePoint")
+    _malformed(
+        ctx,
+        _show_doc(ctx),
+        "application/json;anchoring.PleasePoint",
+        ("invalid", "unknown_schema", "wrong_key"),
+        "a ShowRequest sent with the encoding of PleasePoint",
+    )
 
 
-@case(ROLE, "3.11", "link: a payload over 16 MiB gets ProtocolError(too_large)", ["P-7.1", "P-7.2"],
-      opt_in="Zenoh's default congestion control may drop a 16 MiB sample for one subscriber and not "
-             "another; when the world counted it and the implementation never got it, the world waits for "
-             "that wake for ever and every later case fails")
+@case(
+    ROLE,
+    "3.11",
+    "link: a payload over 16 MiB gets ProtocolError(too_large)",
+    ["P-7.1", "P-7.2"],
+    opt_in="Zenoh's default congestion control may drop a 16 MiB sample for one subscriber and not "
+    "another; when the world counted it and the implementation never got it, the world waits for "
+    "that wake for ever and every later case fails",
+)
 def too_large(ctx):
     doc = _show_doc(ctx, pad="x" * (16 * 1024 * 1024 + 1024))
-    _malformed(ctx, json.dumps(doc).encode(), "application/json;anchoring.ShowRequest", ("too_large",),
-               "a 16 MiB + 1 KiB ShowRequest", settle_wall_s=LARGE_SETTLE_WALL_S)
+    _malformed(
+        ctx,
+        json.dumps(doc).encode(),
+        "application/json;anchoring.ShowRequest",
+        ("too_large",),
+        "a 16 MiB + 1 KiB ShowRequest",
+        settle_wall_s=LARGE_SETTLE_WALL_S,
+    )
 
 
 @case(ROLE, "3.12", "link: a message without encoding MAY be decoded by its kind", ["P-2.1"])
@@ -314,11 +384,20 @@ def no_encoding(ctx):
     doc = _show_doc(ctx)
     mark = peer.mark()
     send_document(ctx, peer, ctx.iut_id, doc, None)
-    reply = maybe(ctx, peer, lambda e: e.kind in ("ShowReply", "ProtocolError") and from_iut(ctx)(e),
-                  "an answer to a ShowRequest without encoding", 10.0, since=mark)
+    reply = maybe(
+        ctx,
+        peer,
+        lambda e: e.kind in ("ShowReply", "ProtocolError") and from_iut(ctx)(e),
+        "an answer to a ShowRequest without encoding",
+        10.0,
+        since=mark,
+    )
     survives(ctx, peer)
     if reply is None:
-        ctx.fail("a ShowRequest without encoding was neither decoded by kind nor answered with a ProtocolError (P-2.1, P-7.2)")
+        ctx.fail(
+            "a ShowRequest without encoding was neither decoded by kind nor answered with a ProtocolError"
+            " (P-2.1, P-7.2)"
+        )
     if isinstance(reply, ProtocolError):
         ctx.unimplemented(f"decoding by kind without an encoding (MAY, P-2.1): rejected with {reply.code}")
     ctx.check(reply.reason == "unknown_symbol", f"decoded by kind but refused {reply.reason!r}")
@@ -328,12 +407,17 @@ def no_encoding(ctx):
 def other_keys(ctx):
     keys = ctx.kit.bus.keys
     garbage = (b"{garbage", "application/json;anchoring.Clock")
-    for key in (keys.clock(), keys.ips(ctx.iut_id), keys.state_motion(ctx.iut_id), keys.state_joints(ctx.iut_id),
-                keys.task(ctx.iut_id)):
+    for key in (
+        keys.clock(),
+        keys.ips(ctx.iut_id),
+        keys.state_motion(ctx.iut_id),
+        keys.state_joints(ctx.iut_id),
+        keys.task(ctx.iut_id),
+    ):
         ctx.peer.publish_raw(key, *garbage)
     ctx.kit.run_for(SILENCE_S)
     survives(ctx, ctx.peer)
-    _cid, reply = show(ctx, symbol=UNKNOWN, accepted=False)  # and the dialogue still works
+    _cid, _reply = show(ctx, symbol=UNKNOWN, accepted=False)  # and the dialogue still works
 
 
 @case(ROLE, "3.14", "a ProtocolError is never answered with a ProtocolError", ["P-7.3"])
@@ -341,14 +425,20 @@ def error_not_answered(ctx):
     peer = ctx.peer
     mark = peer.mark()
     peer.send(ctx.iut_id, ProtocolError, "", code="invalid", detail="conformance: an unsolicited error")
-    send_document(ctx, peer, ctx.iut_id, document(peer, "ProtocolError", code="invalid", detail="x", colour="red"),
-                  "application/json;anchoring.ProtocolError")
+    send_document(
+        ctx,
+        peer,
+        ctx.iut_id,
+        document(peer, "ProtocolError", code="invalid", detail="x", colour="red"),
+        "application/json;anchoring.ProtocolError",
+    )
     extra = silence(ctx, peer, mark, from_iut(ctx))
     ctx.check(not extra, f"a ProtocolError was answered with {[e.kind for e in extra]} (P-7.3)")
     survives(ctx, peer)
 
 
 # -- 4: versions ----------------------------------------------------------------------------------
+
 
 @case(ROLE, "4.1", "an unsupported protocol version gets ProtocolError(unsupported_version)", ["P-8.1", "P-7.2"])
 def unsupported_version(ctx):
@@ -366,6 +456,7 @@ def version_first(ctx):
 
 
 # -- 5: duplicates and stale messages -------------------------------------------------------------
+
 
 @case(ROLE, "5.1", "a duplicated ShowRequest (same seq) is answered once", ["P-5.11"])
 def duplicate_show(ctx):
@@ -393,12 +484,20 @@ def duplicate_please_point(ctx):
     mark = peer.mark()
     for _ in range(2):
         peer.publish_raw(ctx.kit.bus.keys.link(ctx.iut_id), payload, "application/json;anchoring.PleasePoint")
-    expect(ctx, peer, of_kind("PointingDone", ctx.iut_id, cid), "PointingDone(1, 1)", GESTURE_START_S + POINTING_DONE_S,
-           since=mark)
+    expect(
+        ctx,
+        peer,
+        of_kind("PointingDone", ctx.iut_id, cid),
+        "PointingDone(1, 1)",
+        GESTURE_START_S + POINTING_DONE_S,
+        since=mark,
+    )
     extra = silence(ctx, peer, mark, lambda e: e.kind in ("GestureStart", "ProtocolError") and from_iut(ctx)(e))
     starts = [e for e in peer.since(mark) if e.kind == "GestureStart"]
     ctx.check(len(starts) == 1, f"{len(starts)} GestureStart for one PleasePoint sent twice (P-5.11)")
-    ctx.check(not [e for e in extra if e.kind == "ProtocolError"], "the copy was answered with a ProtocolError (P-5.11)")
+    ctx.check(
+        not [e for e in extra if e.kind == "ProtocolError"], "the copy was answered with a ProtocolError (P-5.11)"
+    )
 
 
 @case(ROLE, "5.3", "messages of an ended conversation are ignored", ["P-5.11"])
@@ -426,6 +525,7 @@ def stale_attempt(ctx):
 
 # -- 6: out of order ------------------------------------------------------------------------------
 
+
 @case(ROLE, "6.1", "PleasePoint before ReadyToPoint gets ProtocolError(out_of_order); the dialogue goes on", ["P-5.12"])
 def please_point_early(ctx):
     cid, _ = show(ctx)
@@ -450,32 +550,56 @@ def result_early(ctx):
     point(ctx, cid, 1, 1)  # the conversation goes on
 
 
-@case(ROLE, "6.3", "a message only a gesturer sends, sent to the gesturer, gets ProtocolError(out_of_order)", ["P-5.12"])
+@case(
+    ROLE, "6.3", "a message only a gesturer sends, sent to the gesturer, gets ProtocolError(out_of_order)", ["P-5.12"]
+)
 def gesturer_message_to_gesturer(ctx):
     cid, _ = open_ready(ctx)
     peer = ctx.peer
     mark = peer.mark()
-    send_document(ctx, peer, ctx.iut_id, document(peer, "GestureStart", cid, symbol=SYMBOL, arm="right", round=1,
-                                                  attempt=1, hold_s=1.0), "auto")
+    send_document(
+        ctx,
+        peer,
+        ctx.iut_id,
+        document(peer, "GestureStart", cid, symbol=SYMBOL, arm="right", round=1, attempt=1, hold_s=1.0),
+        "auto",
+    )
     expect_error(ctx, peer, mark, ("out_of_order",), "a GestureStart sent to the gesturer", statement="P-5.12")
     point(ctx, cid, 1, 1)
 
 
 # -- 7: timeouts ----------------------------------------------------------------------------------
 
+
 def _aborted_after(ctx, cid, since_ns: int, deadline_s: float, step: str) -> None:
     peer = ctx.peer
     remaining_s = deadline_s + DEADLINE_SLACK_S - (peer.now_ns - since_ns) / 1e9
-    message = maybe(ctx, peer, of_kind("ConversationEnd", ctx.iut_id, cid), f"ConversationEnd after {step}",
-                    remaining_s, wall_s=300.0)
+    message = maybe(
+        ctx,
+        peer,
+        of_kind("ConversationEnd", ctx.iut_id, cid),
+        f"ConversationEnd after {step}",
+        remaining_s,
+        wall_s=300.0,
+    )
     if message is None:
-        later = maybe(ctx, peer, of_kind("ConversationEnd", ctx.iut_id, cid), f"ConversationEnd after {step}",
-                      deadline_s, wall_s=300.0)
-        ctx.check(later is not None, f"no ConversationEnd within twice the {deadline_s:g} s deadline of {step} (P-5.10)")
+        later = maybe(
+            ctx,
+            peer,
+            of_kind("ConversationEnd", ctx.iut_id, cid),
+            f"ConversationEnd after {step}",
+            deadline_s,
+            wall_s=300.0,
+        )
+        ctx.check(
+            later is not None, f"no ConversationEnd within twice the {deadline_s:g} s deadline of {step} (P-5.10)"
+        )
         ctx.non_strict(f"ConversationEnd came more than {DEADLINE_SLACK_S:g} s after the {deadline_s:g} s deadline")
         message = later
     waited_s = (message.header.stamp_ns - since_ns) / 1e9
-    ctx.check(waited_s >= deadline_s, f"ended {waited_s:.1f} s after {step}, before the {deadline_s:g} s deadline (P-5.10)")
+    ctx.check(
+        waited_s >= deadline_s, f"ended {waited_s:.1f} s after {step}, before the {deadline_s:g} s deadline (P-5.10)"
+    )
     ctx.check(message.outcome == "aborted", f"outcome {message.outcome!r}, expected 'aborted' (P-5.10)")
     if not message.reason:
         ctx.non_strict("ConversationEnd(aborted) gives no reason naming the step (P-5.10)")
@@ -496,6 +620,7 @@ def timeout_please_point(ctx):
 
 # -- 8: peer loss ---------------------------------------------------------------------------------
 
+
 def _lost(ctx, cid: str) -> None:
     """The peer vanishes; the GA must become idle and send it nothing (P-5.13)."""
     peer = ctx.peer
@@ -513,15 +638,18 @@ def _lost(ctx, cid: str) -> None:
     ctx.check(not sent, f"sent {[e.kind for e in sent]} to the lost peer (P-5.13)")
 
 
-@case(ROLE, "8.1", "peer lost after ReadyToPoint: the gesturer is idle again and sends it nothing",
-      ["P-3.2", "P-5.13"])
+@case(ROLE, "8.1", "peer lost after ReadyToPoint: the gesturer is idle again and sends it nothing", ["P-3.2", "P-5.13"])
 def lost_when_ready(ctx):
     cid, _ = open_ready(ctx)
     _lost(ctx, cid)
 
 
-@case(ROLE, "8.2", "peer lost during the gesture: the gesturer stops, is idle again, sends it nothing",
-      ["P-3.2", "P-5.13"])
+@case(
+    ROLE,
+    "8.2",
+    "peer lost during the gesture: the gesturer stops, is idle again, sends it nothing",
+    ["P-3.2", "P-5.13"],
+)
 def lost_mid_gesture(ctx):
     cid, _ = open_ready(ctx)
     peer = ctx.peer
@@ -532,13 +660,18 @@ def lost_mid_gesture(ctx):
 
 # -- 9: limits --------------------------------------------------------------------------------------
 
+
 def _fail_round(ctx, cid, round_):
     for attempt in range(1, ATTEMPTS + 1):
         point(ctx, cid, round_, attempt, success=False)
 
 
-@case(ROLE, "9.1", "three failed attempts: a fourth PleasePoint is refused, Replan starts round 2",
-      ["P-5.7", "P-5.8", "P-5.12"])
+@case(
+    ROLE,
+    "9.1",
+    "three failed attempts: a fourth PleasePoint is refused, Replan starts round 2",
+    ["P-5.7", "P-5.8", "P-5.12"],
+)
 def attempt_limit(ctx):
     cid, _ = open_ready(ctx)
     _fail_round(ctx, cid, 1)
@@ -546,8 +679,10 @@ def attempt_limit(ctx):
     mark = peer.mark()
     peer.send(ctx.iut_id, PleasePoint, cid, round=1, attempt=ATTEMPTS + 1)
     expect_error(ctx, peer, mark, ("out_of_order",), f"PleasePoint attempt {ATTEMPTS + 1}", statement="P-5.7")
-    ctx.check(peer.find(of_kind("GestureStart", ctx.iut_id, cid), mark) is None,
-              f"pointed a {ATTEMPTS + 1}th time in one round (P-5.7)")
+    ctx.check(
+        peer.find(of_kind("GestureStart", ctx.iut_id, cid), mark) is None,
+        f"pointed a {ATTEMPTS + 1}th time in one round (P-5.7)",
+    )
     peer.send(ctx.iut_id, Replan, cid, round=2, reason="conformance: attempts used up")
     ready(ctx, cid, 2)
 
@@ -564,15 +699,22 @@ def round_limit(ctx):
     mark = peer.mark()
     peer.send(ctx.iut_id, Replan, cid, round=ROUNDS + 1, reason="conformance: beyond the round limit")
     expect_error(ctx, peer, mark, ("out_of_order",), f"Replan to round {ROUNDS + 1}", statement="P-5.8")
-    ctx.check(peer.find(of_kind("ReadyToPoint", ctx.iut_id, cid, lambda m: m.round > ROUNDS), mark) is None,
-              f"started a round {ROUNDS + 1} (P-5.8)")
+    ctx.check(
+        peer.find(of_kind("ReadyToPoint", ctx.iut_id, cid, lambda m: m.round > ROUNDS), mark) is None,
+        f"started a round {ROUNDS + 1} (P-5.8)",
+    )
     end(ctx, cid, outcome="failed")
 
 
 # -- 10: concurrency --------------------------------------------------------------------------------
 
-@case(ROLE, "10.1", "a second observer is refused busy while a conversation is open; the first goes on",
-      ["P-5.2", "P-5.14"])
+
+@case(
+    ROLE,
+    "10.1",
+    "a second observer is refused busy while a conversation is open; the first goes on",
+    ["P-5.2", "P-5.14"],
+)
 def two_observers(ctx):
     cid, _ = show(ctx)
     _cid2, reply = show(ctx, peer=ctx.peer2, accepted=False)
@@ -582,6 +724,7 @@ def two_observers(ctx):
 
 
 # -- 11: life cycle ---------------------------------------------------------------------------------
+
 
 @case(ROLE, "11.1", "SIGTERM: the session is closed, the token undeclared, exit status 0", ["P-1.7"], needs_spawn=True)
 def sigterm(ctx):
@@ -593,14 +736,16 @@ def sigterm(ctx):
         ctx.kit.note("sent SIGTERM")
         gone = []
         try:
-            iut.wait_for(lambda: bool(gone.extend(e for e in watcher.drain() if not e.alive) or gone), 20.0, "token gone")
+            iut.wait_for(
+                lambda: bool(gone.extend(e for e in watcher.drain() if not e.alive) or gone), 20.0, "token gone"
+            )
         except RuntimeError:
             pass  # exited: the token is gone with the session
         except TimeoutError:
             ctx.non_strict("the liveliness token was still there 20 s after SIGTERM (P-1.7)")
         try:
             iut.popen.wait(timeout=20.0)
-        except Exception:  # noqa: BLE001
+        except subprocess.TimeoutExpired:
             ctx.non_strict("still running 20 s after SIGTERM (P-1.7)")
             return
         if iut.popen.returncode != 0:

@@ -51,11 +51,17 @@ class PlayedGesturer:
         objects = {}
         for entry in scenario.get("objects", []):
             pose, size = entry["pose"], entry["size_m"]
-            objects[entry["symbol"]] = SceneObject(entry["symbol"], (float(pose["x_m"]), float(pose["y_m"]), float(size[2]) / 2.0))
+            objects[entry["symbol"]] = SceneObject(
+                entry["symbol"], (float(pose["x_m"]), float(pose["y_m"]), float(size[2]) / 2.0)
+            )
         start = scenario["gesturer"]["start"]
         area = scenario["workspace"]
-        return cls(peer, objects, Workspace(area["x_min_m"], area["x_max_m"], area["y_min_m"], area["y_max_m"]),
-                   (float(start["x_m"]), float(start["y_m"]), float(start.get("yaw_rad", 0.0))))
+        return cls(
+            peer,
+            objects,
+            Workspace(area["x_min_m"], area["x_max_m"], area["y_min_m"], area["y_max_m"]),
+            (float(start["x_m"]), float(start["y_m"]), float(start.get("yaw_rad", 0.0))),
+        )
 
     def on_positioning(self, message: PositioningPose) -> None:
         if message.agent_id == self.peer.agent_id:
@@ -75,16 +81,30 @@ class PlayedGesturer:
         goal = choose_pointing_pose(target.xyz_m[:2], others, self.pose[:2], self.workspace, distance_m=0.7)
         command_id = self._next_id()
         self.goals[command_id] = goal
-        self.peer.publish(ctx.kit.bus.keys.cmd_path(self.peer.agent_id), FollowPath(
-            header=self.peer.header(), command_id=command_id, waypoints=[Point2D(x_m=goal[0], y_m=goal[1])],
-            final_yaw_rad=goal[2], linear_speed_m_s=LINEAR_SPEED_M_S, angular_speed_rad_s=ANGULAR_SPEED_RAD_S))
+        self.peer.publish(
+            ctx.kit.bus.keys.cmd_path(self.peer.agent_id),
+            FollowPath(
+                header=self.peer.header(),
+                command_id=command_id,
+                waypoints=[Point2D(x_m=goal[0], y_m=goal[1])],
+                final_yaw_rad=goal[2],
+                linear_speed_m_s=LINEAR_SPEED_M_S,
+                angular_speed_rad_s=ANGULAR_SPEED_RAD_S,
+            ),
+        )
         return command_id
 
     def await_drive(self, ctx, command_id: int) -> None:
         goal = self.goals[command_id]
         terminal = ("arrived", "blocked", "preempted", "rejected")
-        state = self._await_state(ctx, "MotionState", command_id, lambda m: m.status in terminal, DRIVE_WALL_S,
-                                  f"the kit's drive to ({goal[0]:.2f}, {goal[1]:.2f})")
+        state = self._await_state(
+            ctx,
+            "MotionState",
+            command_id,
+            lambda m: m.status in terminal,
+            DRIVE_WALL_S,
+            f"the kit's drive to ({goal[0]:.2f}, {goal[1]:.2f})",
+        )
         if state.status == "arrived":
             self.pose = goal
         elif self.positioning:
@@ -102,16 +122,25 @@ class PlayedGesturer:
         direction_base = base2world[:3, :3].T @ direction_world
         yaw_rad, pitch_rad = arm_joints_for_direction(direction_base)
         if not all(joint.within(value) for joint, value in zip(arm.joints, (yaw_rad, pitch_rad))):
-            raise ValueError(f"the kit cannot point at {symbol} from {self.pose}: joints {yaw_rad:.2f}, {pitch_rad:.2f} rad")
+            raise ValueError(
+                f"the kit cannot point at {symbol} from {self.pose}: joints {yaw_rad:.2f}, {pitch_rad:.2f} rad"
+            )
         return yaw_rad, pitch_rad
 
     def command_arm(self, ctx, joints_rad: tuple[float, float]) -> int:
         """MoveJoints over RAISE_S (P-6.3); its command id."""
         arm = default_gesturer_body().arm(ARM)
         command_id = self._next_id()
-        self.peer.publish(ctx.kit.bus.keys.cmd_joints(self.peer.agent_id), MoveJoints(
-            header=self.peer.header(), command_id=command_id, joint_names=list(arm.joint_names),
-            positions_rad=[float(v) for v in joints_rad], duration_s=RAISE_S))
+        self.peer.publish(
+            ctx.kit.bus.keys.cmd_joints(self.peer.agent_id),
+            MoveJoints(
+                header=self.peer.header(),
+                command_id=command_id,
+                joint_names=list(arm.joint_names),
+                positions_rad=[float(v) for v in joints_rad],
+                duration_s=RAISE_S,
+            ),
+        )
         return command_id
 
     def await_arm(self, ctx, command_id: int, what: str) -> None:
@@ -131,13 +160,29 @@ class PlayedGesturer:
             self.move_arm(ctx, self.rest_joints(), "the kit's arm back at rest")
             self.arm_raised = False
 
-    def gesture(self, ctx, conversation_id: str, symbol: str, round_: int, attempt: int, aim: bool = True,
-                send_done: bool = True) -> tuple[GestureStart, PointingDone | None]:
+    def gesture(
+        self,
+        ctx,
+        conversation_id: str,
+        symbol: str,
+        round_: int,
+        attempt: int,
+        aim: bool = True,
+        send_done: bool = True,
+    ) -> tuple[GestureStart, PointingDone | None]:
         """GestureStart, arm raised at ``symbol`` (or left at rest when not ``aim``), held for
         HOLD_S, PointingDone, arm back at rest (P-5.5)."""
         with ctx.kit.batch():
-            start = self.peer.send(ctx.iut_id, GestureStart, conversation_id, symbol=symbol, arm=ARM, round=round_,
-                                   attempt=attempt, hold_s=HOLD_S)
+            start = self.peer.send(
+                ctx.iut_id,
+                GestureStart,
+                conversation_id,
+                symbol=symbol,
+                arm=ARM,
+                round=round_,
+                attempt=attempt,
+                hold_s=HOLD_S,
+            )
             command_id = self.command_arm(ctx, self.aim_joints(symbol)) if aim else None
         if command_id is not None:
             self.arm_raised = True
@@ -148,7 +193,9 @@ class PlayedGesturer:
         if not send_done:
             return start, None
         with ctx.kit.batch():
-            done = self.peer.send(ctx.iut_id, PointingDone, conversation_id, symbol=symbol, round=round_, attempt=attempt)
+            done = self.peer.send(
+                ctx.iut_id, PointingDone, conversation_id, symbol=symbol, round=round_, attempt=attempt
+            )
             command_id = self.command_arm(ctx, self.rest_joints()) if self.arm_raised else None
         if command_id is not None:
             self.await_arm(ctx, command_id, "the kit's arm back at rest")
@@ -168,4 +215,3 @@ class PlayedGesturer:
 
         ctx.kit.wait_for(arrived, what, wall_s)
         return found[0]
-

@@ -72,10 +72,14 @@ class Participant:
         keys = kit.bus.keys
         self.kit = kit
         self.agent_id = agent_id
-        self.shell = KitShell(kit.bus, agent_id, role,  # type: ignore[arg-type]
-                              wake_keys={"link": keys.link(agent_id), "state": keys.state_all(agent_id),
-                                         "tasks": keys.task(agent_id)},
-                              symbols=lambda: list(symbols), implementation="anchoring conformance kit")
+        self.shell = KitShell(
+            kit.bus,
+            agent_id,
+            role,  # type: ignore[arg-type]
+            wake_keys={"link": keys.link(agent_id), "state": keys.state_all(agent_id), "tasks": keys.task(agent_id)},
+            symbols=lambda: list(symbols),
+            implementation="anchoring conformance kit",
+        )
         self.inbox: list[Inbound] = []
         self.consumed: set[int] = set()
         self.present = False
@@ -114,7 +118,9 @@ class Participant:
                     message, error = decode(sample.payload, sample.encoding, family), None
                 except DecodeError as problem:
                     message, error = None, problem
-                entry = Inbound(sample.key, sample.payload, sample.encoding, message, error, self.shell.now_ns, len(self.inbox))
+                entry = Inbound(
+                    sample.key, sample.payload, sample.encoding, message, error, self.shell.now_ns, len(self.inbox)
+                )
                 if isinstance(message, Message):
                     self.newest_stamp_ns = max(self.newest_stamp_ns, message.header.stamp_ns)
                 self.inbox.append(entry)
@@ -202,6 +208,7 @@ class Kit:
 
     def watch_log(self, agent_id: str) -> None:
         """Put the agent's foxglove.Log lines into the transcript (they help to read a case)."""
+
         def on_log(sample) -> None:
             try:
                 record = decode(sample.payload, sample.encoding, "log")
@@ -209,6 +216,7 @@ class Kit:
                 return
             stamp_ns = record.timestamp.sec * NS_PER_S + record.timestamp.nsec
             self.record(stamp_ns, "..", sample.key, "log", str(record.message)[:300])
+
         self.watch(self.bus.keys.log(agent_id), on_log)
 
     def add(self, agent_id: str, role: str, symbols: tuple[str, ...] = ()) -> Participant:
@@ -238,12 +246,25 @@ class Kit:
         self.record(self.now_ns, "--", "", "note", text)
 
     def record_in(self, entry: Inbound) -> None:
-        if isinstance(entry.message, MotionState) and entry.message.status not in ("arrived", "blocked", "preempted", "rejected"):
+        if isinstance(entry.message, MotionState) and entry.message.status not in (
+            "arrived",
+            "blocked",
+            "preempted",
+            "rejected",
+        ):
             return
-        if entry.key.split("/")[-2:-1] == ["state"] and entry.message is not None and entry.kind == "JointState":
-            if getattr(entry.message, "status", "") not in ("done", "rejected"):
-                return
-        text = short_json(entry.raw) if entry.error is None else f"UNDECODABLE ({entry.error.code}: {entry.error.detail}) {short_json(entry.raw, 200)}"
+        if (
+            entry.key.split("/")[-2:-1] == ["state"]
+            and entry.message is not None
+            and entry.kind == "JointState"
+            and getattr(entry.message, "status", "") not in ("done", "rejected")
+        ):
+            return
+        text = (
+            short_json(entry.raw)
+            if entry.error is None
+            else f"UNDECODABLE ({entry.error.code}: {entry.error.detail}) {short_json(entry.raw, 200)}"
+        )
         stamp = entry.message.header.stamp_ns if isinstance(entry.message, Message) else entry.taken_ns
         self.record(stamp, "<-", entry.key, entry.kind, text)
 
@@ -274,14 +295,16 @@ class Kit:
             if participant.present and participant.shell.wake_seen <= participant.reported_wake:
                 participant.report(holding=True)
 
-    def wait_for(self, condition: Callable[[], bool], what: str, wall_timeout_s: float = 60.0,
-                 sim_until_ns: int | None = None) -> bool:
+    def wait_for(
+        self, condition: Callable[[], bool], what: str, wall_timeout_s: float = 60.0, sim_until_ns: int | None = None
+    ) -> bool:
         """Let simulation time run until ``condition`` holds (True) or the simulation reaches
         ``sim_until_ns`` (False); then hold the clock. A wall-clock timeout ends the case FAILED."""
         return self._wait(condition, what, wall_timeout_s, sim_until_ns, tick_by_tick=False)
 
-    def step_until(self, condition: Callable[[], bool], what: str, wall_timeout_s: float = 60.0,
-                   sim_until_ns: int | None = None) -> bool:
+    def step_until(
+        self, condition: Callable[[], bool], what: str, wall_timeout_s: float = 60.0, sim_until_ns: int | None = None
+    ) -> bool:
         """Like ``wait_for``, for a condition on something that is not a wake message of the kit
         (a watched key, such as a TaskResult): simulation time moves one tick at a time (every
         participant acknowledges each tick) and the condition is checked when a new tick has
@@ -289,8 +312,14 @@ class Kit:
         deliver a message on one key after a later one on another)."""
         return self._wait(condition, what, wall_timeout_s, sim_until_ns, tick_by_tick=True)
 
-    def _wait(self, condition: Callable[[], bool], what: str, wall_timeout_s: float, sim_until_ns: int | None,
-              tick_by_tick: bool) -> bool:
+    def _wait(
+        self,
+        condition: Callable[[], bool],
+        what: str,
+        wall_timeout_s: float,
+        sim_until_ns: int | None,
+        tick_by_tick: bool,
+    ) -> bool:
         deadline = time.monotonic() + wall_timeout_s * self.wall_scale
         if tick_by_tick:
             self.holding, self.until_ns, report = True, None, self._ack_all
@@ -315,9 +344,12 @@ class Kit:
                 report()
             if time.monotonic() > deadline:
                 self.hold()
-                raise CaseEnded(Verdict.FAILED, f"no {what} within {wall_timeout_s * self.wall_scale:g} s of wall-clock "
-                                                f"time (simulation at {self.now_ns / NS_PER_S:.2f} s; a lockstep "
-                                                f"participant that does not acknowledge stalls the clock)")
+                raise CaseEnded(
+                    Verdict.FAILED,
+                    f"no {what} within {wall_timeout_s * self.wall_scale:g} s of wall-clock "
+                    f"time (simulation at {self.now_ns / NS_PER_S:.2f} s; a lockstep "
+                    f"participant that does not acknowledge stalls the clock)",
+                )
             seen = self.bus.wait_for_input(0.05, seen)
 
     def catch_up(self, wall_timeout_s: float = CATCH_UP_WALL_S) -> None:
@@ -325,7 +357,7 @@ class Kit:
         publishes a tick's messages before its Clock, so a message stamped later than the
         participant's tick means that Clock is on its way (P-4.12), and what the case sends
         next is stamped the same on every run."""
-        behind = lambda: any(p.present and p.now_ns < p.newest_stamp_ns for p in self.participants.values())  # noqa: E731
+        behind = lambda: any(p.present and p.now_ns < p.newest_stamp_ns for p in self.participants.values())
         deadline = time.monotonic() + wall_timeout_s * self.wall_scale
         while behind() and time.monotonic() < deadline:
             seen = self.bus.doorbell.rings
@@ -359,14 +391,20 @@ class Kit:
         self.wait_for(lambda: False, f"{sim_s:g} s of simulation time", wall_timeout_s, until)
 
     # -- requests ---------------------------------------------------------------------------------
-    def request(self, key: str, payload: bytes | None, encoding: str | None, timeout_s: float = 10.0,
-                note: str = "") -> list[ReplyResult]:
+    def request(
+        self, key: str, payload: bytes | None, encoding: str | None, timeout_s: float = 10.0, note: str = ""
+    ) -> list[ReplyResult]:
         self.record(self.now_ns, "->", key, "query", note or (short_json(payload) if payload else "(empty payload)"))
         replies = self.bus.request_raw(key, payload, encoding, timeout_s * self.wall_scale)
         for reply in replies:
             if reply.message is not None:
-                self.record(self.now_ns, "<-", reply.key, reply.message.kind if isinstance(reply.message, Message) else "reply",
-                            reply.message.model_dump_json()[:400])
+                self.record(
+                    self.now_ns,
+                    "<-",
+                    reply.key,
+                    reply.message.kind if isinstance(reply.message, Message) else "reply",
+                    reply.message.model_dump_json()[:400],
+                )
             else:
                 self.record(self.now_ns, "<-", reply.key, "undecodable", str(reply.error))
         if not replies:

@@ -17,12 +17,22 @@ from protocol.messages import AgentInfo
 ROLE = "observer"
 
 _SHARED = (  # (case id, the gesturer case function): role-independent checks
-    ("1.3", shared.info_malformed), ("1.4", shared.presence),
-    ("3.1", shared.not_json), ("3.2", shared.not_object), ("3.3", shared.unknown_schema),
-    ("3.4", shared.wrong_family), ("3.5", shared.missing_field), ("3.6", shared.extra_field),
-    ("3.7", shared.wrong_type), ("3.8", shared.no_coercion), ("3.9", shared.non_finite),
-    ("3.10", shared.kind_contradicts), ("3.14", shared.error_not_answered),
-    ("4.1", shared.unsupported_version), ("4.2", shared.version_first), ("11.1", shared.sigterm),
+    ("1.3", shared.info_malformed),
+    ("1.4", shared.presence),
+    ("3.1", shared.not_json),
+    ("3.2", shared.not_object),
+    ("3.3", shared.unknown_schema),
+    ("3.4", shared.wrong_family),
+    ("3.5", shared.missing_field),
+    ("3.6", shared.extra_field),
+    ("3.7", shared.wrong_type),
+    ("3.8", shared.no_coercion),
+    ("3.9", shared.non_finite),
+    ("3.10", shared.kind_contradicts),
+    ("3.14", shared.error_not_answered),
+    ("4.1", shared.unsupported_version),
+    ("4.2", shared.version_first),
+    ("11.1", shared.sigterm),
 )
 
 
@@ -36,7 +46,9 @@ def _register_shared() -> None:
 def info_empty(ctx):
     replies = info(ctx, None, None)
     infos = [r.message for r in replies if isinstance(r.message, AgentInfo)]
-    ctx.check(len(replies) == 1 and len(infos) == 1, f"{len(replies)} replies, {len(infos)} AgentInfo; expected one AgentInfo")
+    ctx.check(
+        len(replies) == 1 and len(infos) == 1, f"{len(replies)} replies, {len(infos)} AgentInfo; expected one AgentInfo"
+    )
     if infos:
         message = infos[0]
         ctx.check(message.role == "observer", f"role {message.role!r}, expected 'observer'")

@@ -39,8 +39,10 @@ def start_task(ctx, symbol: str) -> str:
     """TaskRequest(pick_up, symbol) from the kit's operator (P-9.1); its cleanup finishes it."""
     operator: Participant = ctx.deployment.operator
     task_id = ctx.cid().replace("conf-", "task-")
-    operator.publish(ctx.kit.bus.keys.task(ctx.iut_id),
-                     TaskRequest(header=operator.header(), task_id=task_id, action="pick_up", symbol=symbol))
+    operator.publish(
+        ctx.kit.bus.keys.task(ctx.iut_id),
+        TaskRequest(header=operator.header(), task_id=task_id, action="pick_up", symbol=symbol),
+    )
     ctx.cleanup.append(lambda: finish_task(ctx, task_id))
     return task_id
 
@@ -48,7 +50,9 @@ def start_task(ctx, symbol: str) -> str:
 def await_show(ctx, symbol: str):
     """The observer's ShowRequest for ``symbol`` (P-5.1); its cleanup ends the conversation."""
     peer = ctx.peer
-    request = expect(ctx, peer, of_kind("ShowRequest", ctx.iut_id), "ShowRequest after the task (P-5.1)", TASK_TO_SHOW_S)
+    request = expect(
+        ctx, peer, of_kind("ShowRequest", ctx.iut_id), "ShowRequest after the task (P-5.1)", TASK_TO_SHOW_S
+    )
     cid = request.header.conversation_id
     ctx.check(bool(cid), "the ShowRequest has an empty conversation id (P-5.1)")
     ctx.check(request.symbol == symbol, f"ShowRequest names {request.symbol!r}, the task {symbol!r}")
@@ -90,10 +94,18 @@ def open_dialogue(ctx, drive: bool = False):
 
 
 def await_please_point(ctx, cid: str, round_: int, attempt: int, statement: str = "P-5.4"):
-    message = expect(ctx, ctx.peer, of_kind("PleasePoint", ctx.iut_id, cid), f"PleasePoint({round_}, {attempt}) ({statement})",
-                     PLEASE_POINT_S, wall_s=300.0)
-    ctx.check((message.round, message.attempt) == (round_, attempt),
-              f"PleasePoint({message.round}, {message.attempt}); expected ({round_}, {attempt}) ({statement})")
+    message = expect(
+        ctx,
+        ctx.peer,
+        of_kind("PleasePoint", ctx.iut_id, cid),
+        f"PleasePoint({round_}, {attempt}) ({statement})",
+        PLEASE_POINT_S,
+        wall_s=300.0,
+    )
+    ctx.check(
+        (message.round, message.attempt) == (round_, attempt),
+        f"PleasePoint({message.round}, {message.attempt}); expected ({round_}, {attempt}) ({statement})",
+    )
     return message
 
 
@@ -103,28 +115,46 @@ def first_please_point(ctx, cid: str, symbol: str, round_: int = 1, statement: s
     INFORMATIONAL and answered with ReadyToPoint(round + 1). Its round is the message's."""
     kinds = ("PleasePoint", "Replan")
     while True:
-        message = expect(ctx, ctx.peer, lambda e: from_iut(ctx)(e) and e.kind in kinds and e.conversation_id == cid,
-                         f"PleasePoint({round_}, 1) ({statement})", PLEASE_POINT_S, wall_s=300.0)
+        message = expect(
+            ctx,
+            ctx.peer,
+            lambda e: from_iut(ctx)(e) and e.kind in kinds and e.conversation_id == cid,
+            f"PleasePoint({round_}, 1) ({statement})",
+            PLEASE_POINT_S,
+            wall_s=300.0,
+        )
         if message.kind == "Replan" and message.round == round_ + 1 <= ROUNDS:
             ctx.informational(f"Replan({message.round}) instead of PleasePoint({round_}, 1): {message.reason}")
             round_ += 1
             ready(ctx, cid, symbol, round_)
             continue
-        ctx.check(message.kind == "PleasePoint" and (message.round, message.attempt) == (round_, 1),
-                  f"{message.kind}(round {message.round}, attempt {getattr(message, 'attempt', '-')}); "
-                  f"expected PleasePoint({round_}, 1) ({statement})")
+        ctx.check(
+            message.kind == "PleasePoint" and (message.round, message.attempt) == (round_, 1),
+            f"{message.kind}(round {message.round}, attempt {getattr(message, 'attempt', '-')}); "
+            f"expected PleasePoint({round_}, 1) ({statement})",
+        )
         return message
 
 
 def await_result(ctx, cid: str, round_: int, attempt: int):
     """ObservationResult(round, attempt) after PointingDone (P-5.6), its failure_reason checked."""
-    message = expect(ctx, ctx.peer, of_kind("ObservationResult", ctx.iut_id, cid),
-                     f"ObservationResult({round_}, {attempt}) (P-5.6)", RESULT_S, wall_s=300.0)
-    ctx.check((message.round, message.attempt) == (round_, attempt),
-              f"ObservationResult({message.round}, {message.attempt}); expected ({round_}, {attempt}) (P-5.6)")
+    message = expect(
+        ctx,
+        ctx.peer,
+        of_kind("ObservationResult", ctx.iut_id, cid),
+        f"ObservationResult({round_}, {attempt}) (P-5.6)",
+        RESULT_S,
+        wall_s=300.0,
+    )
+    ctx.check(
+        (message.round, message.attempt) == (round_, attempt),
+        f"ObservationResult({message.round}, {message.attempt}); expected ({round_}, {attempt}) (P-5.6)",
+    )
     if not message.success:
-        ctx.check(message.failure_reason in FAILURE_REASONS,
-                  f"a failed ObservationResult with failure_reason {message.failure_reason!r} (P-5.6)")
+        ctx.check(
+            message.failure_reason in FAILURE_REASONS,
+            f"a failed ObservationResult with failure_reason {message.failure_reason!r} (P-5.6)",
+        )
     return message
 
 
@@ -139,8 +169,9 @@ def _wait_result(ctx, task_id: str, within_s: float, wall_s: float) -> TaskResul
     by tick while it waits (the world cannot run far ahead) and goes on from a tick that
     depends only on the result's stamp: the same tick on every run."""
     until_ns = ctx.kit.now_ns + int(within_s * NS_PER_S)
-    if not ctx.kit.step_until(lambda: bool(task_results(ctx, task_id)), f"TaskResult of {task_id} (P-9.1)", wall_s,
-                              until_ns):
+    if not ctx.kit.step_until(
+        lambda: bool(task_results(ctx, task_id)), f"TaskResult of {task_id} (P-9.1)", wall_s, until_ns
+    ):
         return None
     result = task_results(ctx, task_id)[0]
     go_on_ns = math.ceil((result.header.stamp_ns + RESULT_SETTLE_S * NS_PER_S) / NS_PER_S) * NS_PER_S

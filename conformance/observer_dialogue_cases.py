@@ -21,8 +21,8 @@ from conformance.observer_dialogue import (
     await_result,
     await_show,
     await_task_result,
-    first_please_point,
     end_conversation,
+    first_please_point,
     fresh_symbol,
     open_dialogue,
     ready,
@@ -47,6 +47,7 @@ def _next_from_observer(ctx, cid: str, kinds: tuple[str, ...], what: str, within
     def match(entry) -> bool:
         message = entry.message
         return (from_iut(ctx)(entry) and entry.kind in kinds and entry.conversation_id == cid) if message else False
+
     return expect(ctx, ctx.peer, match, what, within_s, wall_s=300.0)
 
 
@@ -68,7 +69,7 @@ def play(ctx, cid: str, symbol: str, aim: Callable[[int, int], bool], stop_at: t
     expected = ("PleasePoint", 1, 1, "")
     step = _next_from_observer(ctx, cid, STEP_KINDS, "PleasePoint(1, 1) after ReadyToPoint (P-5.4)", PLEASE_POINT_S)
     while True:
-        kind, want_round, want_attempt, want_outcome = expected
+        kind, _want_round, want_attempt, want_outcome = expected
         relocating = kind == "PleasePoint" and want_attempt == 1
         if relocating and step.kind == "Replan" and step.round == round_ + 1 <= ROUNDS:
             ctx.informational(f"Replan({step.round}) instead of PleasePoint({round_}, 1): {step.reason}")
@@ -77,16 +78,20 @@ def play(ctx, cid: str, symbol: str, aim: Callable[[int, int], bool], stop_at: t
         elif relocating and step.kind == "ConversationEnd" and step.outcome == "failed" and round_ == ROUNDS:
             ctx.informational(f"ConversationEnd(failed) instead of PleasePoint({round_}, 1): {step.reason}")
             return "failed", results
-        ctx.check(_matches(step, expected), f"the observer sent {_describe(step)}; expected {_describe_expected(expected)} "
-                                   f"({_statement(expected, results)})")
+        ctx.check(
+            _matches(step, expected),
+            f"the observer sent {_describe(step)}; expected {_describe_expected(expected)} "
+            f"({_statement(expected, results)})",
+        )
         if kind == "ConversationEnd":
             return ("anchored" if want_outcome == "anchored" else "failed"), results
         if kind == "Replan":
             round_, attempt = round_ + 1, 1
             ready(ctx, cid, symbol, round_)  # the kit replans to the pose it has
             expected = ("PleasePoint", round_, 1, "")
-            step = _next_from_observer(ctx, cid, STEP_KINDS, f"PleasePoint({round_}, 1) after ReadyToPoint (P-5.8)",
-                                       PLEASE_POINT_S)
+            step = _next_from_observer(
+                ctx, cid, STEP_KINDS, f"PleasePoint({round_}, 1) after ReadyToPoint (P-5.8)", PLEASE_POINT_S
+            )
             continue
         if stop_at == (round_, attempt):
             return "stopped", results
@@ -102,7 +107,9 @@ def play(ctx, cid: str, symbol: str, aim: Callable[[int, int], bool], stop_at: t
             expected = ("Replan", round_ + 1, attempt, "")
         else:
             expected = ("ConversationEnd", round_, attempt, "failed")
-        step = _next_from_observer(ctx, cid, STEP_KINDS, f"{_describe_expected(expected)} ({_statement(expected, results)})")
+        step = _next_from_observer(
+            ctx, cid, STEP_KINDS, f"{_describe_expected(expected)} ({_statement(expected, results)})"
+        )
 
 
 def _matches(step, expected) -> bool:
@@ -117,7 +124,7 @@ def _matches(step, expected) -> bool:
 
 
 def _statement(expected, results) -> str:
-    kind, _round, _attempt, outcome = expected
+    kind, _round, _attempt, _outcome = expected
     if kind == "ConversationEnd":
         return "P-5.9"
     if kind == "Replan":
@@ -141,8 +148,13 @@ def _describe(message) -> str:
 
 # -- 2: the dialogue ------------------------------------------------------------------------------
 
-@case(ROLE, "2.1", "happy path: task, show, ready, point, anchored, one task result",
-      ["P-5.1", "P-5.4", "P-5.6", "P-5.9", "P-9.1"])
+
+@case(
+    ROLE,
+    "2.1",
+    "happy path: task, show, ready, point, anchored, one task result",
+    ["P-5.1", "P-5.4", "P-5.6", "P-5.9", "P-9.1"],
+)
 def happy_path(ctx):
     symbol, task_id, request, cid = task_and_show(ctx)
     accept(ctx, request, drive=True)
@@ -155,21 +167,28 @@ def happy_path(ctx):
     ctx.check(result.symbol == symbol, f"TaskResult names {result.symbol!r}, the task {symbol!r} (P-9.1)")
     ctx.check(result.used_gesture, "TaskResult says no gesture was used; the task went through the dialogue (P-9.1)")
     if outcome != "anchored":
-        ctx.non_strict(f"the kit pointed exactly at {symbol!r} {len(results)} times; the observer never anchored it "
-                       f"({[r.failure_reason for r in results]})")
+        ctx.non_strict(
+            f"the kit pointed exactly at {symbol!r} {len(results)} times; the observer never anchored it "
+            f"({[r.failure_reason for r in results]})"
+        )
     elif result.outcome != "succeeded":
         ctx.non_strict(f"anchored, but the task ended {result.outcome!r}: {result.reason}")
     ctx.kit.run_for(3.0)
-    ctx.check(len(task_results(ctx, task_id)) == 1, f"{len(task_results(ctx, task_id))} TaskResults for one task (P-9.1)")
+    ctx.check(
+        len(task_results(ctx, task_id)) == 1, f"{len(task_results(ctx, task_id))} TaskResults for one task (P-9.1)"
+    )
 
 
 def _refused(ctx, reason: str) -> None:
-    symbol, task_id, request, cid = task_and_show(ctx)
+    symbol, task_id, _request, cid = task_and_show(ctx)
     mark = ctx.peer.mark()
     ctx.peer.send(ctx.iut_id, ShowReply, cid, symbol=symbol, accepted=False, reason=reason, detail="conformance kit")
     result = await_task_result(ctx, task_id, within_s=60.0)
-    ctx.check(result.outcome == "failed", f"the task ended {result.outcome!r} after ShowReply refused {reason}; "
-                                          f"expected 'failed' (observer state machine, P-9.1)")
+    ctx.check(
+        result.outcome == "failed",
+        f"the task ended {result.outcome!r} after ShowReply refused {reason}; "
+        f"expected 'failed' (observer state machine, P-9.1)",
+    )
     ctx.kit.run_for(3.0)
     pointed = sent_since(ctx, mark, "PleasePoint")
     ctx.check(not pointed, f"PleasePoint after a refused ShowRequest ({reason})")
@@ -187,13 +206,19 @@ def refused_busy(ctx):
 
 # -- 3: malformed input on the other keys -----------------------------------------------------------
 
+
 @case(ROLE, "3.13", "malformed samples on the clock, positioning, state and task keys are survived", ["P-7.1"])
 def other_keys(ctx):
     keys = ctx.kit.bus.keys
     garbage = (b"{garbage", "application/json;anchoring.Clock")
     with ctx.kit.batch():
-        for key in (keys.clock(), keys.ips(ctx.iut_id), keys.state_motion(ctx.iut_id), keys.state_joints(ctx.iut_id),
-                    keys.task(ctx.iut_id)):
+        for key in (
+            keys.clock(),
+            keys.ips(ctx.iut_id),
+            keys.state_motion(ctx.iut_id),
+            keys.state_joints(ctx.iut_id),
+            keys.task(ctx.iut_id),
+        ):
             ctx.deployment.operator.publish_raw(key, *garbage)
     ctx.kit.run_for(3.0)
     survives(ctx, ctx.peer)
@@ -202,9 +227,10 @@ def other_keys(ctx):
 
 # -- 5: duplicates and stale messages -------------------------------------------------------------
 
+
 @case(ROLE, "5.1", "a duplicated ReadyToPoint (same seq) gives one PleasePoint", ["P-5.11"])
 def duplicate_ready(ctx):
-    symbol, _task_id, request, cid = task_and_show(ctx)
+    symbol, _task_id, _request, cid = task_and_show(ctx)
     peer = ctx.peer
     mark = peer.mark()
     peer.send(ctx.iut_id, ShowReply, cid, symbol=symbol, accepted=True)
@@ -255,7 +281,13 @@ def other_conversation(ctx):
 
 # -- 6: out of order ------------------------------------------------------------------------------
 
-@case(ROLE, "6.1", "PointingDone before any PleasePoint gets ProtocolError(out_of_order); the dialogue goes on", ["P-5.12"])
+
+@case(
+    ROLE,
+    "6.1",
+    "PointingDone before any PleasePoint gets ProtocolError(out_of_order); the dialogue goes on",
+    ["P-5.12"],
+)
 def pointing_done_early(ctx):
     cid, symbol = open_dialogue(ctx)
     mark = ctx.peer.mark()
@@ -264,7 +296,9 @@ def pointing_done_early(ctx):
     first_please_point(ctx, cid, symbol, statement="P-5.12")
 
 
-@case(ROLE, "6.2", "a message only an observer sends, sent to the observer, gets ProtocolError(out_of_order)", ["P-5.12"])
+@case(
+    ROLE, "6.2", "a message only an observer sends, sent to the observer, gets ProtocolError(out_of_order)", ["P-5.12"]
+)
 def observer_message_to_observer(ctx):
     cid, symbol = open_dialogue(ctx)
     mark = ctx.peer.mark()
@@ -275,17 +309,29 @@ def observer_message_to_observer(ctx):
 
 # -- 7: timeouts ----------------------------------------------------------------------------------
 
+
 def _late(ctx, what: str, waited_s: float, deadline_s: float, statement: str = "P-5.10") -> None:
-    ctx.check(waited_s >= deadline_s - 1e-6, f"{what} {waited_s:.2f} s after the step, before its {deadline_s:g} s deadline ({statement})")
+    ctx.check(
+        waited_s >= deadline_s - 1e-6,
+        f"{what} {waited_s:.2f} s after the step, before its {deadline_s:g} s deadline ({statement})",
+    )
     if waited_s > deadline_s + DEADLINE_SLACK_S:
-        ctx.non_strict(f"{what} {waited_s:.1f} s after the step, more than {DEADLINE_SLACK_S:g} s past its {deadline_s:g} s deadline")
+        ctx.non_strict(
+            f"{what} {waited_s:.1f} s after the step,"
+            f" more than {DEADLINE_SLACK_S:g} s past its {deadline_s:g} s deadline"
+        )
 
 
 @case(ROLE, "7.1", "no ShowReply: ConversationEnd(aborted) after 10 s, the task fails", ["P-5.10", "P-9.1"])
 def timeout_show_reply(ctx):
-    symbol, task_id, request, cid = task_and_show(ctx)
-    end = _next_from_observer(ctx, cid, ("ConversationEnd",), "ConversationEnd after no ShowReply (P-5.10)",
-                              SHOW_REPLY_S + 2 * DEADLINE_SLACK_S)
+    _symbol, task_id, request, cid = task_and_show(ctx)
+    end = _next_from_observer(
+        ctx,
+        cid,
+        ("ConversationEnd",),
+        "ConversationEnd after no ShowReply (P-5.10)",
+        SHOW_REPLY_S + 2 * DEADLINE_SLACK_S,
+    )
     _late(ctx, "ConversationEnd", (end.header.stamp_ns - request.header.stamp_ns) / 1e9, SHOW_REPLY_S)
     ctx.check(end.outcome == "aborted", f"outcome {end.outcome!r}, expected 'aborted' (P-5.10)")
     if not end.reason:
@@ -296,25 +342,44 @@ def timeout_show_reply(ctx):
 
 def _attempt_timed_out(ctx, cid: str, round_: int, since_ns: int, deadline_s: float, step: str) -> None:
     """P-5.10's exception: the attempt fails with `timeout` and the dialogue carries on (P-5.7)."""
-    result = _next_from_observer(ctx, cid, ("ObservationResult", "ConversationEnd"),
-                                 f"ObservationResult(timeout) after {step} (P-5.10)", deadline_s + 2 * DEADLINE_SLACK_S)
-    ctx.check(result.kind == "ObservationResult", f"the observer ended the conversation after {step}; "
-                                                  f"P-5.10 makes it a failed attempt")
+    result = _next_from_observer(
+        ctx,
+        cid,
+        ("ObservationResult", "ConversationEnd"),
+        f"ObservationResult(timeout) after {step} (P-5.10)",
+        deadline_s + 2 * DEADLINE_SLACK_S,
+    )
+    ctx.check(
+        result.kind == "ObservationResult",
+        f"the observer ended the conversation after {step}; P-5.10 makes it a failed attempt",
+    )
     _late(ctx, "ObservationResult(timeout)", (result.header.stamp_ns - since_ns) / 1e9, deadline_s)
-    ctx.check(not result.success and result.failure_reason == "timeout",
-              f"ObservationResult success={result.success} failure_reason={result.failure_reason!r}; "
-              f"expected a failure with 'timeout' (P-5.6, P-5.10)")
+    ctx.check(
+        not result.success and result.failure_reason == "timeout",
+        f"ObservationResult success={result.success} failure_reason={result.failure_reason!r}; "
+        f"expected a failure with 'timeout' (P-5.6, P-5.10)",
+    )
     await_please_point(ctx, cid, round_, 2, statement="P-5.7")
 
 
-@case(ROLE, "7.2", "no GestureStart after PleasePoint: the attempt fails with timeout after 30 s", ["P-5.10", "P-5.6", "P-5.7"])
+@case(
+    ROLE,
+    "7.2",
+    "no GestureStart after PleasePoint: the attempt fails with timeout after 30 s",
+    ["P-5.10", "P-5.6", "P-5.7"],
+)
 def timeout_gesture_start(ctx):
     cid, symbol = open_dialogue(ctx)
     asked = first_please_point(ctx, cid, symbol)
     _attempt_timed_out(ctx, cid, asked.round, asked.header.stamp_ns, GESTURE_START_S, "PleasePoint")
 
 
-@case(ROLE, "7.3", "GestureStart but no PointingDone: the attempt fails with timeout after 60 s", ["P-5.10", "P-5.6", "P-5.7"])
+@case(
+    ROLE,
+    "7.3",
+    "GestureStart but no PointingDone: the attempt fails with timeout after 60 s",
+    ["P-5.10", "P-5.6", "P-5.7"],
+)
 def timeout_pointing_done(ctx):
     cid, symbol = open_dialogue(ctx)
     r = first_please_point(ctx, cid, symbol).round
@@ -324,10 +389,15 @@ def timeout_pointing_done(ctx):
 
 @case(ROLE, "7.4", "no ReadyToPoint after ShowReply: ConversationEnd(aborted) after 900 s", ["P-5.10"])
 def timeout_ready(ctx):
-    symbol, task_id, request, cid = task_and_show(ctx)
+    symbol, task_id, _request, cid = task_and_show(ctx)
     reply = ctx.peer.send(ctx.iut_id, ShowReply, cid, symbol=symbol, accepted=True)
-    end = _next_from_observer(ctx, cid, ("ConversationEnd", "PleasePoint"), "ConversationEnd after no ReadyToPoint (P-5.10)",
-                              READY_S + 2 * DEADLINE_SLACK_S)
+    end = _next_from_observer(
+        ctx,
+        cid,
+        ("ConversationEnd", "PleasePoint"),
+        "ConversationEnd after no ReadyToPoint (P-5.10)",
+        READY_S + 2 * DEADLINE_SLACK_S,
+    )
     ctx.check(end.kind == "ConversationEnd", "PleasePoint without a ReadyToPoint (P-5.4)")
     _late(ctx, "ConversationEnd", (end.header.stamp_ns - reply.header.stamp_ns) / 1e9, READY_S)
     ctx.check(end.outcome == "aborted", f"outcome {end.outcome!r}, expected 'aborted' (P-5.10)")
@@ -335,6 +405,7 @@ def timeout_ready(ctx):
 
 
 # -- 8: peer loss ---------------------------------------------------------------------------------
+
 
 def _lost(ctx, task_id: str) -> None:
     """The gesturer vanishes: the task fails and nothing is sent to it (P-5.13)."""
@@ -386,8 +457,13 @@ def lost_mid_gesture(ctx):
 
 # -- 9: limits --------------------------------------------------------------------------------------
 
-@case(ROLE, "9.1", "three failed attempts: PleasePoint twice more, then Replan(2) and attempt 1 again",
-      ["P-5.6", "P-5.7", "P-5.8"])
+
+@case(
+    ROLE,
+    "9.1",
+    "three failed attempts: PleasePoint twice more, then Replan(2) and attempt 1 again",
+    ["P-5.6", "P-5.7", "P-5.8"],
+)
 def attempt_limit(ctx):
     cid, symbol = open_dialogue(ctx)
     outcome, results = play(ctx, cid, symbol, aim=lambda _r, _a: False, stop_at=(2, 1))
@@ -396,22 +472,33 @@ def attempt_limit(ctx):
         ctx.informational(f"round 1 ended after {len(results)} observations (the observer's relocation failed)")
 
 
-@case(ROLE, "9.2", "three rounds of three failed attempts: ConversationEnd(failed), the task fails",
-      ["P-5.8", "P-5.9", "P-9.1"])
+@case(
+    ROLE,
+    "9.2",
+    "three rounds of three failed attempts: ConversationEnd(failed), the task fails",
+    ["P-5.8", "P-5.9", "P-9.1"],
+)
 def round_limit(ctx):
     symbol, task_id, request, cid = task_and_show(ctx)
     accept(ctx, request, drive=False)
     outcome, results = play(ctx, cid, symbol, aim=lambda _r, _a: False)
-    ctx.check(outcome == "failed" and len(results) == ATTEMPTS * ROUNDS,
-              f"ended {outcome} after {len(results)} observations; expected failed after {ATTEMPTS * ROUNDS}")
+    ctx.check(
+        outcome == "failed" and len(results) == ATTEMPTS * ROUNDS,
+        f"ended {outcome} after {len(results)} observations; expected failed after {ATTEMPTS * ROUNDS}",
+    )
     result = await_task_result(ctx, task_id, within_s=60.0)
     ctx.check(result.outcome == "failed", f"the task ended {result.outcome!r}; expected 'failed' (P-5.9)")
 
 
 # -- 10: concurrency --------------------------------------------------------------------------------
 
-@case(ROLE, "10.1", "a second task while one runs: exactly one TaskResult each; one conversation at a time",
-      ["P-9.1", "P-5.14"])
+
+@case(
+    ROLE,
+    "10.1",
+    "a second task while one runs: exactly one TaskResult each; one conversation at a time",
+    ["P-9.1", "P-5.14"],
+)
 def two_tasks(ctx):
     symbol = fresh_symbol(ctx)
     first = start_task(ctx, symbol)

@@ -42,10 +42,16 @@ def _segment_clearance_m(a: np.ndarray, b: np.ndarray, points: np.ndarray) -> fl
     return float(np.min(np.linalg.norm(points - closest, axis=1)))
 
 
-def choose_pointing_pose(target_xy_m: tuple[float, float], others_xy_m: list[tuple[float, float]],
-                         start_xy_m: tuple[float, float], workspace: Workspace, distance_m: float = 0.75,
-                         clearance_m: float = 0.3, edge_margin_m: float = 0.3,
-                         candidates: int = 72) -> tuple[float, float, float]:
+def choose_pointing_pose(
+    target_xy_m: tuple[float, float],
+    others_xy_m: list[tuple[float, float]],
+    start_xy_m: tuple[float, float],
+    workspace: Workspace,
+    distance_m: float = 0.75,
+    clearance_m: float = 0.3,
+    edge_margin_m: float = 0.3,
+    candidates: int = 72,
+) -> tuple[float, float, float]:
     """(x_m, y_m, yaw_rad) at ``distance_m`` from the target, facing it.
 
     Raises ValueError when no candidate keeps ``clearance_m`` from every object and
@@ -58,8 +64,10 @@ def choose_pointing_pose(target_xy_m: tuple[float, float], others_xy_m: list[tup
     best: tuple[tuple[float, float, float], tuple[float, float, float]] | None = None
     for bearing in np.linspace(0.0, 2.0 * math.pi, candidates, endpoint=False):
         xy = target + distance_m * np.array([math.cos(bearing), math.sin(bearing)])
-        if not (workspace.x_min_m + edge_margin_m <= xy[0] <= workspace.x_max_m - edge_margin_m
-                and workspace.y_min_m + edge_margin_m <= xy[1] <= workspace.y_max_m - edge_margin_m):
+        if not (
+            workspace.x_min_m + edge_margin_m <= xy[0] <= workspace.x_max_m - edge_margin_m
+            and workspace.y_min_m + edge_margin_m <= xy[1] <= workspace.y_max_m - edge_margin_m
+        ):
             continue
         if len(everything) and float(np.min(np.linalg.norm(everything - xy, axis=1))) < clearance_m - 1e-9:
             continue
@@ -73,6 +81,8 @@ def choose_pointing_pose(target_xy_m: tuple[float, float], others_xy_m: list[tup
         if best is None or score > best[0]:
             best = (score, pose)
     if best is None:
-        raise ValueError(f"no pose {distance_m} m from {target_xy_m} keeps {clearance_m} m from every object "
-                         f"and {edge_margin_m} m from the workspace edge")
+        raise ValueError(
+            f"no pose {distance_m} m from {target_xy_m} keeps {clearance_m} m from every object "
+            f"and {edge_margin_m} m from the workspace edge"
+        )
     return best[1]

@@ -40,8 +40,14 @@ class Case:
 _CASES: dict[tuple[str, str], Case] = {}
 
 
-def case(role: str, case_id: str, title: str, statements: tuple[str, ...] | list[str], needs_spawn: bool = False,
-         opt_in: str = ""):
+def case(
+    role: str,
+    case_id: str,
+    title: str,
+    statements: tuple[str, ...] | list[str],
+    needs_spawn: bool = False,
+    opt_in: str = "",
+):
     """Decorator: register ``fn(ctx)`` as case ``case_id`` of ``role``."""
     if role not in ROLES or not _ID.match(case_id):
         raise ValueError(f"bad case {role} {case_id}")
@@ -65,7 +71,7 @@ def registered(role: str, case_id: str) -> Case:
 
 def cases_of(role: str) -> list[Case]:
     """Every registered case of ``role`` in id order (imports the case modules)."""
-    import conformance.gesturer_cases  # noqa: F401 - registers
+    import conformance.gesturer_cases
     import conformance.observer_cases  # noqa: F401 - registers
 
     return sorted((c for (r, _), c in _CASES.items() if r == role), key=lambda c: c.sort_key)

@@ -71,27 +71,44 @@ def _cell(text: str) -> str:
 
 
 def render_markdown(document: dict[str, Any]) -> str:
-    lines = ["# Anchoring protocol conformance report", "",
-             "Verdicts: OK, NON-STRICT (a SHOULD not met), INFORMATIONAL, UNIMPLEMENTED (optional feature "
-             "absent), FAILED (a MUST broken). Statements refer to docs/protocol.md.", ""]
+    lines = [
+        "# Anchoring protocol conformance report",
+        "",
+        "Verdicts: OK, NON-STRICT (a SHOULD not met), INFORMATIONAL, UNIMPLEMENTED (optional feature "
+        "absent), FAILED (a MUST broken). Statements refer to docs/protocol.md.",
+        "",
+    ]
     for name, impl in document["implementations"].items():
         counts = ", ".join(f"{k} {v}" for k, v in impl["counts"].items() if v)
-        lines += [f"## {name} ({impl['role']}, agent id `{impl['agent_id']}`)", "", f"Totals: {counts or 'no cases run'}", ""]
+        lines += [
+            f"## {name} ({impl['role']}, agent id `{impl['agent_id']}`)",
+            "",
+            f"Totals: {counts or 'no cases run'}",
+            "",
+        ]
         for note in impl.get("notes", []):
             lines.append(f"- {note}")
         lines += ["", "| case | title | statements | verdict | s | reason |", "|---|---|---|---|---|---|"]
         for case_id, result in impl["cases"].items():
-            lines.append(f"| [{case_id}](#{_anchor(name, case_id)}) | {_cell(result['title'])} | "
-                         f"{', '.join(result['statements'])} | **{result['verdict']}** | {result['duration_s']:.1f} | "
-                         f"{_cell(result['reason'])} |")
+            lines.append(
+                f"| [{case_id}](#{_anchor(name, case_id)}) | {_cell(result['title'])} | "
+                f"{', '.join(result['statements'])} | **{result['verdict']}** | {result['duration_s']:.1f} | "
+                f"{_cell(result['reason'])} |"
+            )
         if impl["excluded"]:
             lines += ["", "Excluded:", ""]
             lines += [f"- {case_id}: {why}" for case_id, why in impl["excluded"].items()]
         lines.append("")
         for case_id, result in impl["cases"].items():
-            lines += [f'<a id="{_anchor(name, case_id)}"></a>', f"### {name} {case_id}: {result['title']}", "",
-                      f"**{result['verdict']}** ({', '.join(result['statements'])}, {result['duration_s']:.1f} s) "
-                      f"{result['reason']}", "", "```"]
+            lines += [
+                f'<a id="{_anchor(name, case_id)}"></a>',
+                f"### {name} {case_id}: {result['title']}",
+                "",
+                f"**{result['verdict']}** ({', '.join(result['statements'])}, {result['duration_s']:.1f} s) "
+                f"{result['reason']}",
+                "",
+                "```",
+            ]
             for line in result.get("transcript", []):
                 lines.append(f"{line['sim_s']:9.3f} {line['dir']} {line['key']} {line['kind']} {line['text']}")
             lines += ["```", ""]

@@ -93,24 +93,38 @@ def run_case(case: Case, deployment: Deployment) -> CaseResult:
                 undo()
             except CaseEnded as ended:
                 kit.note(f"cleanup: {ended.reason}")
-            except Exception as error:  # noqa: BLE001
+            except Exception as error:  # noqa: BLE001 - a failed cleanup is noted; the verdicts stand
                 kit.note(f"cleanup failed: {type(error).__name__}: {error}")
     if not deployment.iut_alive() and not deployment.expected_exit:
         code = deployment.iut.popen.returncode if deployment.iut else None
-        ctx.findings.note(Verdict.FAILED, f"the implementation exited (code {code}) during the case (P-7.1); "
-                                          f"log tail: {deployment.iut.output()[-600:] if deployment.iut else ''}")
+        ctx.findings.note(
+            Verdict.FAILED,
+            f"the implementation exited (code {code}) during the case (P-7.1); "
+            f"log tail: {deployment.iut.output()[-600:] if deployment.iut else ''}",
+        )
     for participant in kit.participants.values():
         for entry in participant.since(marks[participant.agent_id]):
             if entry.error is not None and entry.key.startswith(kit.bus.keys.link(participant.agent_id)):
-                ctx.findings.note(Verdict.FAILED, f"the implementation sent an undecodable message on {entry.key} "
-                                                  f"({entry.error.code}: {entry.error.detail}) (P-1.1, P-1.5, P-2.3)")
+                ctx.findings.note(
+                    Verdict.FAILED,
+                    f"the implementation sent an undecodable message on {entry.key} "
+                    f"({entry.error.code}: {entry.error.detail}) (P-1.1, P-1.5, P-2.3)",
+                )
                 break
-    return CaseResult(case.case_id, case.title, case.statements, ctx.findings.verdict(), ctx.findings.reason() or "as specified",
-                      time.monotonic() - started, list(kit.transcript))
+    return CaseResult(
+        case.case_id,
+        case.title,
+        case.statements,
+        ctx.findings.verdict(),
+        ctx.findings.reason() or "as specified",
+        time.monotonic() - started,
+        list(kit.transcript),
+    )
 
 
-def run(options: RunOptions, progress: Callable[[str], None] = lambda _line: None,
-        log_dir: Path | None = None) -> Report:
+def run(
+    options: RunOptions, progress: Callable[[str], None] = lambda _line: None, log_dir: Path | None = None
+) -> Report:
     """Run the selected cases; write nothing (see Report.write)."""
     cases = select(cases_of(options.role), options.cases)
     report = Report(options.name, options.role, options.agent_id)
@@ -128,15 +142,16 @@ def run(options: RunOptions, progress: Callable[[str], None] = lambda _line: Non
             if case.opt_in and case.case_id not in (options.cases or "").split(","):
                 report.excluded[case.case_id] = f"{case.opt_in} (run it with --cases {case.case_id})"
                 continue
-            if not deployment.iut_alive():
-                if options.spawn and options.restart:
-                    progress(f"restarting the implementation before {case.case_id}")
-                    deployment.restart_iut()
-                    report.notes.append(f"the implementation was restarted before case {case.case_id}")
+            if not deployment.iut_alive() and options.spawn and options.restart:
+                progress(f"restarting the implementation before {case.case_id}")
+                deployment.restart_iut()
+                report.notes.append(f"the implementation was restarted before case {case.case_id}")
             result = run_case(case, deployment)
             report.results.append(result)
-            progress(f"{options.role} {case.case_id} {result.verdict.value:13} {result.duration_s:6.1f} s  {case.title}"
-                     + ("" if result.verdict is Verdict.OK else f"  -- {result.reason[:300]}"))
+            progress(
+                f"{options.role} {case.case_id} {result.verdict.value:13} {result.duration_s:6.1f} s  {case.title}"
+                + ("" if result.verdict is Verdict.OK else f"  -- {result.reason[:300]}")
+            )
     finally:
         deployment.stop()
     return report

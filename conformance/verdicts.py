@@ -49,7 +49,13 @@ class TranscriptLine:
     text: str
 
     def as_dict(self) -> dict[str, Any]:
-        return {"sim_s": round(self.sim_s, 3), "dir": self.direction, "key": self.key, "kind": self.kind, "text": self.text}
+        return {
+            "sim_s": round(self.sim_s, 3),
+            "dir": self.direction,
+            "key": self.key,
+            "kind": self.kind,
+            "text": self.text,
+        }
 
 
 def short_json(payload: bytes, limit: int = 400) -> str:
@@ -77,7 +83,9 @@ class Findings:
 
     def reason(self) -> str:
         worst = self.verdict()
-        ordered = [r for v, r in self.notes if v is worst] + [f"({v.value}) {r}" for v, r in self.notes if v is not worst]
+        ordered = [r for v, r in self.notes if v is worst] + [
+            f"({v.value}) {r}" for v, r in self.notes if v is not worst
+        ]
         return "; ".join(ordered)
 
 
@@ -93,8 +101,11 @@ class CaseResult:
 
     def as_dict(self, with_transcript: bool = True) -> dict[str, Any]:
         out: dict[str, Any] = {
-            "title": self.title, "verdict": self.verdict.value, "reason": self.reason,
-            "duration_s": round(self.duration_s, 3), "statements": list(self.statements),
+            "title": self.title,
+            "verdict": self.verdict.value,
+            "reason": self.reason,
+            "duration_s": round(self.duration_s, 3),
+            "statements": list(self.statements),
         }
         if with_transcript:
             out["transcript"] = [line.as_dict() for line in self.transcript]

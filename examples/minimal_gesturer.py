@@ -23,15 +23,32 @@ import zenoh
 
 HOLD_S, PREPARE_S, ATTEMPTS, ROUNDS = 2.0, 1.0, 3, 3
 DEADLINES_S = {"please_point": 900.0, "observation_result": 60.0, "after_result": 900.0}
-LINK_KINDS = {"ShowRequest", "ShowReply", "ReadyToPoint", "PleasePoint", "GestureStart", "PointingDone",
-              "ObservationResult", "Replan", "ConversationEnd", "ProtocolError"}
-FIELDS = {  # required fields and their JSON types, for the messages a gesturer takes (Section 10)
-    "ShowRequest": {"symbol": str}, "PleasePoint": {"round": int, "attempt": int},
-    "ObservationResult": {"round": int, "attempt": int, "success": bool}, "Replan": {"round": int},
-    "ConversationEnd": {"symbol": str, "outcome": str}, "ProtocolError": {"code": str, "detail": str},
+LINK_KINDS = {
+    "ShowRequest",
+    "ShowReply",
+    "ReadyToPoint",
+    "PleasePoint",
+    "GestureStart",
+    "PointingDone",
+    "ObservationResult",
+    "Replan",
+    "ConversationEnd",
+    "ProtocolError",
 }
-OPTIONAL = {"ObservationResult": {"failure_reason"}, "Replan": {"reason"}, "ConversationEnd": {"reason"},
-            "ProtocolError": {"field_path", "in_reply_to_schema", "in_reply_to_seq"}}
+FIELDS = {  # required fields and their JSON types, for the messages a gesturer takes (Section 10)
+    "ShowRequest": {"symbol": str},
+    "PleasePoint": {"round": int, "attempt": int},
+    "ObservationResult": {"round": int, "attempt": int, "success": bool},
+    "Replan": {"round": int},
+    "ConversationEnd": {"symbol": str, "outcome": str},
+    "ProtocolError": {"code": str, "detail": str},
+}
+OPTIONAL = {
+    "ObservationResult": {"failure_reason"},
+    "Replan": {"reason"},
+    "ConversationEnd": {"reason"},
+    "ProtocolError": {"field_path", "in_reply_to_schema", "in_reply_to_seq"},
+}
 HEADER = {"sender": str, "seq": int, "stamp_ns": int}
 ID = re.compile(r"^[a-z][a-z0-9_\-]{0,63}$")
 MAX_BYTES = 16 * 1024 * 1024
@@ -54,14 +71,20 @@ def parse(payload, encoding):
     try:
         doc = json.loads(payload, parse_constant=lambda c: (_ for _ in ()).throw(ValueError(c)))
     except ValueError as error:
-        raise Bad("not_json", str(error)[:200])
+        raise Bad("not_json", str(error)[:200]) from None
     if not isinstance(doc, dict):
         raise Bad("invalid", "not a JSON object")
     header = doc.get("header")
-    if isinstance(header, dict) and is_type(header.get("protocol_version", 1), int) and header.get("protocol_version", 1) != 1:
+    if (
+        isinstance(header, dict)
+        and is_type(header.get("protocol_version", 1), int)
+        and header.get("protocol_version", 1) != 1
+    ):
         raise Bad("unsupported_version", f"protocol version {header['protocol_version']}", "header.protocol_version")
     kind = doc.get("kind")
-    named = encoding[len("application/json;anchoring."):] if encoding.startswith("application/json;anchoring.") else None
+    named = (
+        encoding[len("application/json;anchoring.") :] if encoding.startswith("application/json;anchoring.") else None
+    )
     if named is None:
         raise Bad("unknown_schema", f"encoding {encoding!r} names no anchoring schema")
     if named not in LINK_KINDS and named not in ("Clock", "TickAck", "IdleUntil", "PositioningPose", "TaskRequest"):
@@ -74,7 +97,7 @@ def parse(payload, encoding):
         raise Bad("invalid", "no header", "header")
     for name, kind_type in HEADER.items():
         if not is_type(header.get(name), kind_type):
-            raise Bad("invalid", f"header.{name} missing or of the wrong type", f"header." + name)
+            raise Bad("invalid", f"header.{name} missing or of the wrong type", "header." + name)
     if set(header) - {"sender", "conversation_id", "seq", "stamp_ns", "protocol_version"}:
         raise Bad("invalid", "unknown header field", "header")
     required = FIELDS.get(kind, {})
@@ -99,8 +122,12 @@ class Gesturer:
         self.timer_ns = None  # the next thing to do at a simulated time
         for key in (f"{root}/link/{me}", f"{root}/world/{me}/state/**", f"{root}/tasks/{me}", f"{root}/world/clock"):
             # copy out in the callback: zenoh's sample buffers are not ours to keep after it
-            session.declare_subscriber(key, lambda s: self.inbox.put(
-                ("sample", (str(s.key_expr), s.payload.to_bytes(), str(s.encoding) if s.encoding else ""))))
+            session.declare_subscriber(
+                key,
+                lambda s: self.inbox.put(
+                    ("sample", (str(s.key_expr), s.payload.to_bytes(), str(s.encoding) if s.encoding else ""))
+                ),
+            )
         session.liveliness().declare_subscriber(f"{root}/agents/*", lambda s: self.inbox.put(("presence", s)))
         session.declare_queryable(f"{root}/agents/{me}/info", lambda q: self.inbox.put(("query", q)))
         self.token = session.liveliness().declare_token(f"{root}/agents/{me}")  # after the subscriptions (P-4.4)
@@ -108,25 +135,47 @@ class Gesturer:
     # -- out ------------------------------------------------------------------------------------
     def header(self, cid=""):
         self.seq += 1
-        return {"sender": self.me, "conversation_id": cid, "seq": self.seq - 1, "stamp_ns": self.now_ns, "protocol_version": 1}
+        return {
+            "sender": self.me,
+            "conversation_id": cid,
+            "seq": self.seq - 1,
+            "stamp_ns": self.now_ns,
+            "protocol_version": 1,
+        }
 
     def put(self, key, kind, cid="", **fields):
         body = json.dumps({"header": self.header(cid), "kind": kind, **fields})
-        self.session.put(key, body, encoding=zenoh.Encoding(f"application/json;anchoring.{kind}"),
-                         congestion_control=zenoh.CongestionControl.BLOCK)  # P-1.9: lockstep messages
+        self.session.put(
+            key,
+            body,
+            encoding=zenoh.Encoding(f"application/json;anchoring.{kind}"),
+            congestion_control=zenoh.CongestionControl.BLOCK,
+        )  # P-1.9: lockstep messages
 
     def send(self, to, kind, cid=None, **fields):
         self.put(f"{self.root}/link/{to}", kind, self.conv["cid"] if cid is None else cid, **fields)
 
     def error(self, to, code, detail, field_path="", seq=None, cid=""):
-        self.put(f"{self.root}/link/{to}", "ProtocolError", cid, code=code, detail=detail, field_path=field_path,
-                 in_reply_to_seq=seq)
+        self.put(
+            f"{self.root}/link/{to}",
+            "ProtocolError",
+            cid,
+            code=code,
+            detail=detail,
+            field_path=field_path,
+            in_reply_to_seq=seq,
+        )
 
     def report(self):
         if self.tick < 0:
             return
-        self.put(f"{self.root}/world/lockstep/{self.me}", "IdleUntil", tick=self.tick, until_ns=self.timer_ns,
-                 wake_seen=self.wake_seen)
+        self.put(
+            f"{self.root}/world/lockstep/{self.me}",
+            "IdleUntil",
+            tick=self.tick,
+            until_ns=self.timer_ns,
+            wake_seen=self.wake_seen,
+        )
 
     # -- the dialogue ---------------------------------------------------------------------------
     def on_link(self, msg):
@@ -140,13 +189,22 @@ class Gesturer:
         c = self.conv
         if kind == "ShowRequest":
             if not cid:
-                return self.error(sender, "invalid", "a ShowRequest needs a conversation id", "header.conversation_id", h["seq"])
+                return self.error(
+                    sender, "invalid", "a ShowRequest needs a conversation id", "header.conversation_id", h["seq"]
+                )
             if c and (c["peer"], c["cid"]) == (sender, cid):
                 return self.send(sender, "ShowReply", cid, symbol=c["symbol"], accepted=True)  # repeated (P-5.2)
             reason = "unknown_symbol" if msg["symbol"] not in self.symbols else "busy" if c else None
             if reason:
                 return self.send(sender, "ShowReply", cid, symbol=msg["symbol"], accepted=False, reason=reason)
-            self.conv = {"peer": sender, "cid": cid, "symbol": msg["symbol"], "round": 1, "attempt": 0, "step": "preparing"}
+            self.conv = {
+                "peer": sender,
+                "cid": cid,
+                "symbol": msg["symbol"],
+                "round": 1,
+                "attempt": 0,
+                "step": "preparing",
+            }
             self.send(sender, "ShowReply", symbol=msg["symbol"], accepted=True)
             self.timer_ns = self.now_ns + int(PREPARE_S * 1e9)
             return
@@ -158,9 +216,16 @@ class Gesturer:
             self.conv, self.timer_ns = None, None
         elif kind == "PleasePoint" and at <= now:
             return  # stale
-        elif kind == "PleasePoint" and c["step"] == "ready" and at == (c["round"], c["attempt"] + 1) and at[1] <= ATTEMPTS:
+        elif (
+            kind == "PleasePoint"
+            and c["step"] == "ready"
+            and at == (c["round"], c["attempt"] + 1)
+            and at[1] <= ATTEMPTS
+        ):
             c.update(attempt=at[1], step="pointing")
-            self.send(sender, "GestureStart", symbol=c["symbol"], arm="right", round=at[0], attempt=at[1], hold_s=HOLD_S)
+            self.send(
+                sender, "GestureStart", symbol=c["symbol"], arm="right", round=at[0], attempt=at[1], hold_s=HOLD_S
+            )
             self.timer_ns = self.now_ns + int(HOLD_S * 1e9)
         elif kind == "ObservationResult" and (at < now or (at == now and c.get("result_seen"))):
             return  # stale
@@ -173,8 +238,14 @@ class Gesturer:
             c.update(round=msg["round"], attempt=0, step="preparing", result_seen=False)
             self.timer_ns = self.now_ns + int(PREPARE_S * 1e9)
         else:
-            self.error(sender, "out_of_order", f"{kind} while {c['step']} in round {c['round']}, attempt {c['attempt']}",
-                       "kind", h["seq"], cid)
+            self.error(
+                sender,
+                "out_of_order",
+                f"{kind} while {c['step']} in round {c['round']}, attempt {c['attempt']}",
+                "kind",
+                h["seq"],
+                cid,
+            )
 
     def on_timer(self):
         c, self.timer_ns = self.conv, None
@@ -189,8 +260,13 @@ class Gesturer:
             self.send(c["peer"], "PointingDone", symbol=c["symbol"], round=c["round"], attempt=c["attempt"])
             self.timer_ns = self.now_ns + int(DEADLINES_S["observation_result"] * 1e9)
         else:  # a deadline of P-5.10
-            self.send(c["peer"], "ConversationEnd", symbol=c["symbol"], outcome="aborted",
-                      reason=f"no answer in round {c['round']}, attempt {c['attempt']} before the deadline")
+            self.send(
+                c["peer"],
+                "ConversationEnd",
+                symbol=c["symbol"],
+                outcome="aborted",
+                reason=f"no answer in round {c['round']}, attempt {c['attempt']} before the deadline",
+            )
             self.conv = None
 
     # -- the loop -------------------------------------------------------------------------------
@@ -202,15 +278,26 @@ class Gesturer:
                     try:
                         doc = json.loads(payload)
                     except ValueError:
-                        raise Bad("not_json", "not JSON")
+                        raise Bad("not_json", "not JSON") from None
                     if not isinstance(doc, dict) or doc.get("kind") != "InfoRequest" or set(doc) - {"header", "kind"}:
                         raise Bad("invalid", "not an InfoRequest")
-                kind, body = "AgentInfo", {"agent_id": self.me, "role": "gesturer", "protocol_version": 1,
-                                           "supported_versions": [1], "symbols": sorted(self.symbols)}
+                kind, body = (
+                    "AgentInfo",
+                    {
+                        "agent_id": self.me,
+                        "role": "gesturer",
+                        "protocol_version": 1,
+                        "supported_versions": [1],
+                        "symbols": sorted(self.symbols),
+                    },
+                )
             except Bad as bad:
                 kind, body = "ProtocolError", {"code": bad.code, "detail": bad.detail}
-            item.reply(item.key_expr, json.dumps({"header": self.header(), "kind": kind, **body}),
-                       encoding=zenoh.Encoding(f"application/json;anchoring.{kind}"))
+            item.reply(
+                item.key_expr,
+                json.dumps({"header": self.header(), "kind": kind, **body}),
+                encoding=zenoh.Encoding(f"application/json;anchoring.{kind}"),
+            )
             item.drop()
             return False
         if what == "presence":
@@ -243,8 +330,14 @@ class Gesturer:
                     sender, seq = header.get("sender"), header.get("seq")
                 except (ValueError, AttributeError):
                     sender, seq = None, None
-                if isinstance(sender, str) and ID.match(sender) and '"kind": "ProtocolError"' not in payload.decode("utf-8", "replace"):
-                    self.error(sender, bad.code, bad.detail, bad.field_path, seq if is_type(seq, int) and seq >= 0 else None)
+                if (
+                    isinstance(sender, str)
+                    and ID.match(sender)
+                    and '"kind": "ProtocolError"' not in payload.decode("utf-8", "replace")
+                ):
+                    self.error(
+                        sender, bad.code, bad.detail, bad.field_path, seq if is_type(seq, int) and seq >= 0 else None
+                    )
         return True
 
     def run(self, stop):

@@ -47,7 +47,8 @@ def run_peer(connect: str, root: str, stop: threading.Event) -> None:
         raw_ping = session.declare_subscriber(keys.bench("raw-ping"))
         raw_cb_pong = session.declare_publisher(keys.bench("rawcb-pong"))
         session.declare_subscriber(
-            keys.bench("rawcb-ping"), lambda sample: raw_cb_pong.put(sample.payload.to_bytes(), encoding=sample.encoding)
+            keys.bench("rawcb-ping"),
+            lambda sample: raw_cb_pong.put(sample.payload.to_bytes(), encoding=sample.encoding),
         )
         bus_ping = bus.subscribe(keys.bench("bus-ping"), capacity=1024)
         flood = bus.subscribe(keys.bench("flood"), capacity=1_000_000)
@@ -72,7 +73,11 @@ def run_peer(connect: str, root: str, stop: threading.Event) -> None:
             for sample in flood.drain():
                 message = sample.decode()
                 if isinstance(message, TickAck):
-                    done = TickAck(header=Header(sender=PEER_ID, seq=0, stamp_ns=0), tick=flood_count, wake_seen=flood.inbox.dropped)
+                    done = TickAck(
+                        header=Header(sender=PEER_ID, seq=0, stamp_ns=0),
+                        tick=flood_count,
+                        wake_seen=flood.inbox.dropped,
+                    )
                     bus.publish(keys.bench("flood-done"), done)
                     flood_count = 0
                 else:
@@ -141,7 +146,9 @@ def _warm_up(bus: ZenohBus, deadline_s: float) -> None:
     subscription.close()
 
 
-def run_bench_bus(round_trips: int = 2000, flood_messages: int = 20_000, blocks: int = 4) -> dict[str, float | int | str]:
+def run_bench_bus(
+    round_trips: int = 2000, flood_messages: int = 20_000, blocks: int = 4
+) -> dict[str, float | int | str]:
     port = free_tcp_port()
     endpoint = f"tcp/127.0.0.1:{port}"
     root = f"anchoring-bench-{port}"

@@ -53,7 +53,9 @@ def add_bus_arguments(parser: argparse.ArgumentParser) -> None:
     group = parser.add_argument_group("bus")
     group.add_argument("--bus-config", type=Path, help="YAML/JSON file with BusConfig fields")
     group.add_argument("--mode", choices=["peer", "client", "router"], help="Zenoh session mode")
-    group.add_argument("--connect", action="append", metavar="ENDPOINT", help=f"connect endpoint (default {DEFAULT_ENDPOINT})")
+    group.add_argument(
+        "--connect", action="append", metavar="ENDPOINT", help=f"connect endpoint (default {DEFAULT_ENDPOINT})"
+    )
     group.add_argument("--listen", action="append", metavar="ENDPOINT", help="listen endpoint")
     group.add_argument("--root", help=f"key-expression root (default {DEFAULT_ROOT})")
     group.add_argument("--zenoh-config", type=Path, help="native Zenoh JSON5 configuration file")

@@ -101,11 +101,15 @@ def register(registry) -> None:
     reference.set_defaults(handler=_schemas_reference)
 
     echo = registry.add("echo", "print decoded messages on KEYEXPR as they arrive", _echo)
-    echo.add_argument("key_expr", metavar="KEYEXPR", help="key expression, absolute or relative to the root (e.g. 'link/*')")
+    echo.add_argument(
+        "key_expr", metavar="KEYEXPR", help="key expression, absolute or relative to the root (e.g. 'link/*')"
+    )
     echo.add_argument("--count", type=int, help="stop after this many messages")
     echo.add_argument("--full", action="store_true", help="do not shorten long fields")
     add_bus_arguments(echo)
 
-    bench = registry.add_bench("bus", "round trip and throughput of Bus + codec vs raw Zenoh, two processes", _bench_bus)
+    bench = registry.add_bench(
+        "bus", "round trip and throughput of Bus + codec vs raw Zenoh, two processes", _bench_bus
+    )
     bench.add_argument("--round-trips", type=int, default=2000)
     bench.add_argument("--flood", type=int, default=20_000, help="messages in the one-way throughput run")

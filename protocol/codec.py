@@ -79,12 +79,15 @@ def _model_for(document: Any, encoding: str | None, family: Family | None) -> ty
     if model is None:
         raise DecodeError("unknown_schema", f"unknown schema {schema_name!r}", schema_name=schema_name)
     if family is not None and not family.accepts(model):
-        raise DecodeError(
-            "wrong_key", f"{schema_name} is not carried on {family.name} keys", schema_name=schema_name
+        raise DecodeError("wrong_key", f"{schema_name} is not carried on {family.name} keys", schema_name=schema_name)
+    if (
+        issubclass(model, Message)
+        and isinstance(document, dict)
+        and document.get("kind")
+        not in (
+            None,
+            model.SCHEMA_NAME.removeprefix("anchoring."),
         )
-    if issubclass(model, Message) and isinstance(document, dict) and document.get("kind") not in (
-        None,
-        model.SCHEMA_NAME.removeprefix("anchoring."),
     ):
         raise DecodeError("invalid", f"kind {document.get('kind')!r} contradicts the encoding {schema_name}", "kind")
     return model
@@ -119,7 +122,9 @@ def _decode_fast(data: bytes, encoding: str | None, family: str | Family | None)
     return message
 
 
-def decode(payload: bytes | bytearray | memoryview, encoding: str | None = None, family: str | Family | None = None) -> WireModel:
+def decode(
+    payload: bytes | bytearray | memoryview, encoding: str | None = None, family: str | Family | None = None
+) -> WireModel:
     """Decode one payload. ``family`` (a FAMILIES name) restricts what the key may carry.
 
     Raises DecodeError and nothing else.
@@ -159,5 +164,5 @@ def decode(payload: bytes | bytearray | memoryview, encoding: str | None = None,
             ) from None
     except DecodeError:
         raise
-    except Exception as error:  # the promise is one error type, whatever the input
+    except Exception as error:  # noqa: BLE001 - the promise is one error type, whatever the input
         raise DecodeError("invalid", f"undecodable: {type(error).__name__}: {error}"[:300]) from None

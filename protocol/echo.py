@@ -35,7 +35,9 @@ def format_sample(sample: Received, bus: Bus, full: bool = False) -> str:
     return f"{sample.key}  [{message.SCHEMA_NAME}]  {json.dumps(body if full else _shorten(body))}"
 
 
-def run_echo(bus: Bus, key_expr: str, stop: threading.Event, count: int | None, full: bool, out: TextIO = sys.stdout) -> int:
+def run_echo(
+    bus: Bus, key_expr: str, stop: threading.Event, count: int | None, full: bool, out: TextIO = sys.stdout
+) -> int:
     subscription = bus.subscribe(key_expr, capacity=10_000)
     printed = 0
     seen = bus.doorbell.rings

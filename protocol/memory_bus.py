@@ -17,8 +17,8 @@ import zenoh
 
 from protocol.bus import (
     Bus,
-    IncomingRequest,
     Inbox,
+    IncomingRequest,
     PresenceEvent,
     PresenceToken,
     PresenceWatcher,
@@ -132,9 +132,7 @@ class MemoryBus(Bus):
         self._owned.append(("servers", handle))
         return RequestServer(key_expr, inbox, lambda: self._remove("servers", handle))
 
-    def request_raw(
-        self, key: str, payload: bytes | None, encoding: str | None, timeout_s: float
-    ) -> list[ReplyResult]:
+    def request_raw(self, key: str, payload: bytes | None, encoding: str | None, timeout_s: float) -> list[ReplyResult]:
         self._check_open()
         with self.network.lock:
             targets = [inbox for expr, inbox in self.network.servers.values() if _intersects(expr, key)]
@@ -143,9 +141,7 @@ class MemoryBus(Bus):
             inbox.put(_MemoryIncomingRequest(key, payload, encoding, pending))
         deadline = time.monotonic() + timeout_s
         with pending.condition:
-            pending.condition.wait_for(
-                lambda: pending.remaining <= 0, timeout=max(0.0, deadline - time.monotonic())
-            )
+            pending.condition.wait_for(lambda: pending.remaining <= 0, timeout=max(0.0, deadline - time.monotonic()))
             return list(pending.replies)
 
     def declare_presence(self, agent_id: str) -> PresenceToken:

@@ -20,8 +20,12 @@ def schema_documents() -> dict[str, str]:
     documents = {}
     for name, model in sorted(MESSAGE_MODELS.items()):
         schema = model.model_json_schema(mode="validation")
-        schema = {"$schema": "https://json-schema.org/draft/2020-12/schema", "$id": name,
-                  "x-protocol-version": PROTOCOL_VERSION, **schema}
+        schema = {
+            "$schema": "https://json-schema.org/draft/2020-12/schema",
+            "$id": name,
+            "x-protocol-version": PROTOCOL_VERSION,
+            **schema,
+        }
         documents[f"{name}.json"] = json.dumps(schema, indent=2, sort_keys=True) + "\n"
     return documents
 

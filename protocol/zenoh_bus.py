@@ -13,6 +13,7 @@ dropped explicitly, as zenoh-python asks (Query.drop), so the querier is not lef
 
 from __future__ import annotations
 
+import contextlib
 import threading
 from pathlib import Path
 
@@ -20,8 +21,8 @@ import zenoh
 
 from protocol.bus import (
     Bus,
-    IncomingRequest,
     Inbox,
+    IncomingRequest,
     PresenceEvent,
     PresenceToken,
     PresenceWatcher,
@@ -148,7 +149,8 @@ class ZenohBus(Bus):
             raise BusUnavailable(
                 f"cannot open a Zenoh session ({config.mode}, {where}): {str(error).split('  at ')[0].rstrip('!. ')}. "
                 "Is a router running there (`anchoring router`)? Set the endpoint with --connect or "
-                "ANCHORING_ZENOH_CONNECT.") from None
+                "ANCHORING_ZENOH_CONNECT."
+            ) from None
         self._declared: list[object] = []
         self._publishers: dict[str, zenoh.Publisher] = {}
         self._encodings: dict[str, zenoh.Encoding] = {}
@@ -162,7 +164,8 @@ class ZenohBus(Bus):
         if publisher is None:
             with self._lock:
                 publisher = self._publishers.get(key) or self.session.declare_publisher(
-                    key, congestion_control=_congestion_control(self.keys.family_of(key)))
+                    key, congestion_control=_congestion_control(self.keys.family_of(key))
+                )
                 self._publishers[key] = publisher
         if encoding is None:
             publisher.put(payload)
@@ -179,7 +182,9 @@ class ZenohBus(Bus):
             if self._root_subscriber is None:
                 with self._lock:
                     if self._root_subscriber is None:
-                        self._root_subscriber = self.session.declare_subscriber(f"{self.keys.root}/**", self._fan_out.on_sample)
+                        self._root_subscriber = self.session.declare_subscriber(
+                            f"{self.keys.root}/**", self._fan_out.on_sample
+                        )
             return Subscription(key_expr, inbox, lambda: self._fan_out.remove(entry))
 
         def on_sample(sample: zenoh.Sample) -> None:
@@ -199,9 +204,7 @@ class ZenohBus(Bus):
         self._declared.append(queryable)
         return RequestServer(key_expr, inbox, lambda: self._undeclare(queryable))
 
-    def request_raw(
-        self, key: str, payload: bytes | None, encoding: str | None, timeout_s: float
-    ) -> list[ReplyResult]:
+    def request_raw(self, key: str, payload: bytes | None, encoding: str | None, timeout_s: float) -> list[ReplyResult]:
         kwargs: dict[str, object] = {"timeout": timeout_s}
         if payload is not None:
             kwargs["payload"] = payload
@@ -259,13 +262,9 @@ class ZenohBus(Bus):
                 self._root_subscriber = None
             publishers, self._publishers = list(self._publishers.values()), {}
         for entity in reversed(declared):
-            try:
+            with contextlib.suppress(Exception):  # best effort at shutdown; the session close follows
                 entity.undeclare()  # type: ignore[attr-defined]
-            except Exception:  # noqa: BLE001 - best effort at shutdown; the session close follows
-                pass
         for publisher in publishers:
-            try:
+            with contextlib.suppress(Exception):  # best effort at shutdown, as above
                 publisher.undeclare()
-            except Exception:  # noqa: BLE001
-                pass
         self.session.close()

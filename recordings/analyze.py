@@ -53,8 +53,12 @@ def _percentiles(values: list[float]) -> dict[str, float] | None:
     if not values:
         return None
     array = np.asarray(values, dtype=float)
-    return {"mean": round(float(array.mean()), 3), "p50": round(float(np.percentile(array, 50)), 3),
-            "p95": round(float(np.percentile(array, 95)), 3), "max": round(float(array.max()), 3)}
+    return {
+        "mean": round(float(array.mean()), 3),
+        "p50": round(float(np.percentile(array, 50)), 3),
+        "p95": round(float(np.percentile(array, 95)), 3),
+        "max": round(float(array.max()), 3),
+    }
 
 
 # -- truth helpers --------------------------------------------------------------------------------
@@ -69,9 +73,14 @@ def robot_tracks(data: SessionData) -> dict[str, list[tuple[int, float, float, f
     return dict(tracks)
 
 
-def path_length_m(track: list[tuple[int, float, float, float]], start_ns: int | None = None, end_ns: int | None = None) -> float:
-    points = [(x, y) for stamp, x, y, _ in track
-              if (start_ns is None or stamp >= start_ns) and (end_ns is None or stamp <= end_ns)]
+def path_length_m(
+    track: list[tuple[int, float, float, float]], start_ns: int | None = None, end_ns: int | None = None
+) -> float:
+    points = [
+        (x, y)
+        for stamp, x, y, _ in track
+        if (start_ns is None or stamp >= start_ns) and (end_ns is None or stamp <= end_ns)
+    ]
     return float(sum(math.dist(a, b) for a, b in zip(points, points[1:])))
 
 
@@ -79,8 +88,10 @@ def nearest_object(truth: TruthState | None, xy_m: tuple[float, float]) -> tuple
     """The symbol of the free object nearest ``xy_m`` in ``truth`` and its distance."""
     if truth is None:
         return None, None
-    best = min(((math.dist((b.x_m, b.y_m), xy_m), b.symbol) for b in truth.bodies if b.body_kind == "object"),
-               default=(None, None))
+    best = min(
+        ((math.dist((b.x_m, b.y_m), xy_m), b.symbol) for b in truth.bodies if b.body_kind == "object"),
+        default=(None, None),
+    )
     return best[1], None if best[0] is None else round(best[0], 3)
 
 
@@ -107,8 +118,13 @@ def scene_selection(scene: SceneUpdate) -> dict | None:
     if entity.lines and len(entity.lines[0].points) >= 2:
         a, b = entity.lines[0].points[0], entity.lines[0].points[-1]
         ray = ((a.x, a.y, a.z), (b.x, b.y, b.z))
-    return {"candidates_m": candidates, "selected_index": selected_index, "selected_xy_m": selected_xy, "ray_m": ray,
-            "label": entity.texts[0].text if entity.texts else ""}
+    return {
+        "candidates_m": candidates,
+        "selected_index": selected_index,
+        "selected_xy_m": selected_xy,
+        "ray_m": ray,
+        "label": entity.texts[0].text if entity.texts else "",
+    }
 
 
 # -- the dialogue -----------------------------------------------------------------------------------
@@ -118,14 +134,19 @@ def dialogue_rows(data: SessionData) -> list[dict]:
     rows = []
     for item in data.link:
         message = item.message
-        rows.append({
-            "sim_s": _s(item.stamp_ns - t0_sim), "wall_s": _s(item.log_ns - t0_wall),
-            "sender": message.header.sender, "receiver": data.keys.agent_of(item.key),
-            "kind": getattr(message, "kind", type(message).__name__),
-            "conversation_id": message.header.conversation_id,
-            "round": getattr(message, "round", None), "attempt": getattr(message, "attempt", None),
-            "detail": _detail(message),
-        })
+        rows.append(
+            {
+                "sim_s": _s(item.stamp_ns - t0_sim),
+                "wall_s": _s(item.log_ns - t0_wall),
+                "sender": message.header.sender,
+                "receiver": data.keys.agent_of(item.key),
+                "kind": getattr(message, "kind", type(message).__name__),
+                "conversation_id": message.header.conversation_id,
+                "round": getattr(message, "round", None),
+                "attempt": getattr(message, "attempt", None),
+                "detail": _detail(message),
+            }
+        )
     return rows
 
 
@@ -150,9 +171,17 @@ def conversation_report(data: SessionData, cid: str, items: list[Decoded], symbo
     outcome = end.message.outcome if end else "unfinished"
     attempts = sorted({(i.message.round, i.message.attempt) for i in items if isinstance(i.message, PleasePoint)})
     rounds = max((getattr(i.message, "round", 0) or 0 for i in items), default=0)
-    observations = [{"round": i.message.round, "attempt": i.message.attempt, "success": i.message.success,
-                     "failure_reason": i.message.failure_reason, "sim_s": _s(i.stamp_ns - data.sim_span_ns[0])}
-                    for i in items if isinstance(i.message, ObservationResult)]
+    observations = [
+        {
+            "round": i.message.round,
+            "attempt": i.message.attempt,
+            "success": i.message.success,
+            "failure_reason": i.message.failure_reason,
+            "sim_s": _s(i.stamp_ns - data.sim_span_ns[0]),
+        }
+        for i in items
+        if isinstance(i.message, ObservationResult)
+    ]
     report = {
         "conversation_id": cid,
         "symbol": next((i.message.symbol for i in items if isinstance(i.message, ShowRequest)), symbol),
@@ -163,8 +192,11 @@ def conversation_report(data: SessionData, cid: str, items: list[Decoded], symbo
         "observations": observations,
         "sim_time_to_end_s": _s(end.stamp_ns - first.stamp_ns) if end else None,
         "wall_time_to_end_s": _s(end.log_ns - first.log_ns) if end else None,
-        "sim_time_to_anchor_s": None, "wall_time_to_anchor_s": None,
-        "anchored_symbol_truth": None, "anchored_correct": None, "anchored_distance_m": None,
+        "sim_time_to_anchor_s": None,
+        "wall_time_to_anchor_s": None,
+        "anchored_symbol_truth": None,
+        "anchored_correct": None,
+        "anchored_distance_m": None,
     }
     if outcome == "anchored" and end is not None:
         report["sim_time_to_anchor_s"] = report["sim_time_to_end_s"]
@@ -172,9 +204,14 @@ def conversation_report(data: SessionData, cid: str, items: list[Decoded], symbo
         success = [i for i in items if isinstance(i.message, ObservationResult) and i.message.success]
         at_ns = success[-1].stamp_ns if success else end.stamp_ns
         observer = success[-1].message.header.sender if success else None
-        scenes = [d for d in data.viz if isinstance(d.message, SceneUpdate) and d.key.endswith("/viz/perception/gesture")
-                  and first.stamp_ns <= d.stamp_ns <= at_ns
-                  and (observer is None or data.keys.agent_of(d.key) == observer)]
+        scenes = [
+            d
+            for d in data.viz
+            if isinstance(d.message, SceneUpdate)
+            and d.key.endswith("/viz/perception/gesture")
+            and first.stamp_ns <= d.stamp_ns <= at_ns
+            and (observer is None or data.keys.agent_of(d.key) == observer)
+        ]
         selection = scene_selection(scenes[-1].message) if scenes else None
         if selection and selection["selected_xy_m"] is not None:
             anchored, distance = nearest_object(data.truth_at(at_ns), selection["selected_xy_m"])
@@ -187,18 +224,28 @@ def conversation_report(data: SessionData, cid: str, items: list[Decoded], symbo
 
 # -- tasks ------------------------------------------------------------------------------------------
 def task_reports(data: SessionData, tracks: dict[str, list]) -> list[dict]:
-    results = {(data.keys.agent_of(r.key), r.message.task_id): r for r in data.task_results if isinstance(r.message, TaskResult)}
+    results = {
+        (data.keys.agent_of(r.key), r.message.task_id): r
+        for r in data.task_results
+        if isinstance(r.message, TaskResult)
+    }
     reports = []
     t0 = data.sim_span_ns[0]
     for request in data.task_requests:
         task, agent = request.message, data.keys.agent_of(request.key)
         result = results.get((agent, task.task_id))
         end_ns = result.stamp_ns if result else (data.sim_span_ns[1] if data.clock else request.stamp_ns)
-        picks = [e for e in data.truth_events if e.message.event == "pick" and e.message.agent_id == agent
-                 and request.stamp_ns <= e.stamp_ns <= end_ns]
+        picks = [
+            e
+            for e in data.truth_events
+            if e.message.event == "pick" and e.message.agent_id == agent and request.stamp_ns <= e.stamp_ns <= end_ns
+        ]
         picked = picks[-1].message.symbol if picks else None
         report = {
-            "task_id": task.task_id, "agent": agent, "action": task.action, "symbol": task.symbol,
+            "task_id": task.task_id,
+            "agent": agent,
+            "action": task.action,
+            "symbol": task.symbol,
             "outcome": result.message.outcome if result else "no_result",
             "success": bool(result and result.message.outcome == "succeeded"),
             "reason": result.message.reason if result else "no TaskResult in the recording",
@@ -206,7 +253,8 @@ def task_reports(data: SessionData, tracks: dict[str, list]) -> list[dict]:
             "attempts": result.message.attempts if result else None,
             "rounds": result.message.rounds if result else None,
             "sim_time_s": result.message.sim_time_s if result else None,
-            "started_sim_s": _s(request.stamp_ns - t0), "ended_sim_s": _s(end_ns - t0),
+            "started_sim_s": _s(request.stamp_ns - t0),
+            "ended_sim_s": _s(end_ns - t0),
             "wall_time_s": _s(result.log_ns - request.log_ns) if result else None,
             "picked_symbol": picked,
             "picked_correct": None,
@@ -216,7 +264,9 @@ def task_reports(data: SessionData, tracks: dict[str, list]) -> list[dict]:
         if report["success"]:
             report["picked_correct"] = picked == task.symbol
         conversations = _conversations(data, request.stamp_ns, end_ns)
-        report["conversations"] = [conversation_report(data, cid, items, task.symbol) for cid, items in conversations.items()]
+        report["conversations"] = [
+            conversation_report(data, cid, items, task.symbol) for cid, items in conversations.items()
+        ]
         report["dialogue_attempts"] = sum(c["attempts"] for c in report["conversations"])
         report["dialogue_rounds"] = sum(c["rounds"] for c in report["conversations"])
         reports.append(report)
@@ -230,36 +280,54 @@ def prediction_reports(data: SessionData) -> list[dict]:
         plan = item.message
         agent = data.keys.agent_of(item.key) or plan.header.sender
         cid = plan.header.conversation_id
-        later = [i for i in data.link if i.stamp_ns >= item.stamp_ns and (not cid or i.message.header.conversation_id == cid)]
+        later = [
+            i for i in data.link if i.stamp_ns >= item.stamp_ns and (not cid or i.message.header.conversation_id == cid)
+        ]
         in_round = [i for i in later if getattr(i.message, "round", None) == plan.round]
         observations = [i for i in in_round if isinstance(i.message, ObservationResult)]
         success = next((i for i in observations if i.message.success), None)
-        round_end = success or next((i for i in later if isinstance(i.message, Replan | ConversationEnd)
-                                     and (not isinstance(i.message, Replan) or i.message.round > plan.round)), None)
+        round_end = success or next(
+            (
+                i
+                for i in later
+                if isinstance(i.message, Replan | ConversationEnd)
+                and (not isinstance(i.message, Replan) or i.message.round > plan.round)
+            ),
+            None,
+        )
         if plan.planner == "pointing":
             arrived = next((i for i in in_round if isinstance(i.message, ReadyToPoint)), None)
         else:
             arrived = next((i for i in in_round if isinstance(i.message, PleasePoint)), None)
         ready = next((i.message for i in in_round if isinstance(i.message, ReadyToPoint)), None)
-        reports.append({
-            "agent": agent, "planner": plan.planner, "symbol": plan.symbol, "round": plan.round,
-            "conversation_id": cid, "sim_s": _s(item.stamp_ns - data.sim_span_ns[0]),
-            "predicted_success": round(plan.predicted_success, 4),
-            "max_success": None if plan.max_success is None else round(plan.max_success, 4),
-            "ready_to_point_predicted_success": None if ready is None or ready.predicted_success is None
-            else round(ready.predicted_success, 4),
-            "predicted_t_total_s": round(plan.t_total_s, 3), "predicted_t_motion_s": round(plan.t_motion_s, 3),
-            "plan_time_ms": round(plan.plan_time_ms, 1),
-            "attempts_in_round": len(observations),
-            "succeeded_in_round": success is not None,
-            "first_attempt_succeeded": bool(observations) and observations[0].message.success,
-            "actual_motion_s": _s(arrived.stamp_ns - item.stamp_ns) if arrived else None,
-            "actual_total_s": _s(round_end.stamp_ns - item.stamp_ns) if round_end else None,
-            "start": plan.start.model_dump(), "goal": plan.goal.model_dump(),
-            "path": [(p.x_m, p.y_m) for p in plan.path],
-            "max_success_goal": plan.max_success_goal.model_dump() if plan.max_success_goal else None,
-            "stamp_ns": item.stamp_ns,
-        })
+        reports.append(
+            {
+                "agent": agent,
+                "planner": plan.planner,
+                "symbol": plan.symbol,
+                "round": plan.round,
+                "conversation_id": cid,
+                "sim_s": _s(item.stamp_ns - data.sim_span_ns[0]),
+                "predicted_success": round(plan.predicted_success, 4),
+                "max_success": None if plan.max_success is None else round(plan.max_success, 4),
+                "ready_to_point_predicted_success": None
+                if ready is None or ready.predicted_success is None
+                else round(ready.predicted_success, 4),
+                "predicted_t_total_s": round(plan.t_total_s, 3),
+                "predicted_t_motion_s": round(plan.t_motion_s, 3),
+                "plan_time_ms": round(plan.plan_time_ms, 1),
+                "attempts_in_round": len(observations),
+                "succeeded_in_round": success is not None,
+                "first_attempt_succeeded": bool(observations) and observations[0].message.success,
+                "actual_motion_s": _s(arrived.stamp_ns - item.stamp_ns) if arrived else None,
+                "actual_total_s": _s(round_end.stamp_ns - item.stamp_ns) if round_end else None,
+                "start": plan.start.model_dump(),
+                "goal": plan.goal.model_dump(),
+                "path": [(p.x_m, p.y_m) for p in plan.path],
+                "max_success_goal": plan.max_success_goal.model_dump() if plan.max_success_goal else None,
+                "stamp_ns": item.stamp_ns,
+            }
+        )
     return reports
 
 
@@ -272,9 +340,12 @@ def calibration(predictions: list[dict]) -> dict:
             continue
         predicted = np.array([p["predicted_success"] for p in rows])
         happened = np.array([1.0 if p["first_attempt_succeeded"] else 0.0 for p in rows])
-        out[planner] = {"plans": len(rows), "mean_predicted_success": round(float(predicted.mean()), 4),
-                        "first_attempt_success_rate": round(float(happened.mean()), 4),
-                        "brier": round(float(np.mean((predicted - happened) ** 2)), 4)}
+        out[planner] = {
+            "plans": len(rows),
+            "mean_predicted_success": round(float(predicted.mean()), 4),
+            "first_attempt_success_rate": round(float(happened.mean()), 4),
+            "brier": round(float(np.mean((predicted - happened) ** 2)), 4),
+        }
     return out
 
 
@@ -319,13 +390,19 @@ def analyze_recording(recording: Recording, out_dir: Path | None = None) -> dict
     report = {
         "file": str(recording.path),
         "recovery": {
-            "complete": recording.complete, "error": recording.error, "messages": len(recording.messages),
-            "recovered_bytes": recording.recovered_bytes, "total_bytes": recording.total_bytes,
+            "complete": recording.complete,
+            "error": recording.error,
+            "messages": len(recording.messages),
+            "recovered_bytes": recording.recovered_bytes,
+            "total_bytes": recording.total_bytes,
             "decode_failures": dict(data.decode_failures),
         },
         "session": {
-            "scenario": (data.scenario or {}).get("name"), "seed": (data.scenario or {}).get("seed"),
-            "sim_time_s": _s(sim1 - sim0), "wall_time_s": _s(wall1 - wall0), "ticks": len(data.clock),
+            "scenario": (data.scenario or {}).get("name"),
+            "seed": (data.scenario or {}).get("seed"),
+            "sim_time_s": _s(sim1 - sim0),
+            "wall_time_s": _s(wall1 - wall0),
+            "ticks": len(data.clock),
             "agents": sorted({r["sender"] for r in dialogue_rows(data)} | set(tracks)),
         },
         "success": bool(pick_tasks) and all(t["success"] and t["picked_correct"] for t in pick_tasks),
@@ -352,26 +429,38 @@ def report_text(report: dict) -> str:
     """A few human lines of the report (the JSON has everything)."""
     rec = report["recovery"]
     s = report["session"]
-    lines = [f"file:     {report['file']}",
-             "status:   " + ("complete" if rec["complete"] else
-                            f"TRUNCATED ({rec['error']}): recovered {rec['messages']} messages, "
-                            f"{rec['recovered_bytes']} of {rec['total_bytes']} bytes"),
-             f"session:  {s['scenario']} (seed {s['seed']}), {s['sim_time_s']} s sim, {s['wall_time_s']} s wall, "
-             f"{s['ticks']} ticks",
-             f"success:  {report['success']}"]
+    lines = [
+        f"file:     {report['file']}",
+        "status:   "
+        + (
+            "complete"
+            if rec["complete"]
+            else f"TRUNCATED ({rec['error']}): recovered {rec['messages']} messages, "
+            f"{rec['recovered_bytes']} of {rec['total_bytes']} bytes"
+        ),
+        f"session:  {s['scenario']} (seed {s['seed']}), {s['sim_time_s']} s sim, {s['wall_time_s']} s wall, "
+        f"{s['ticks']} ticks",
+        f"success:  {report['success']}",
+    ]
     for t in report["tasks"]:
-        lines.append(f"task {t['task_id']}: {t['action']} {t['symbol']!r}: {t['outcome']}, gesture "
-                     f"{'used' if t['used_gesture'] else 'not used'}, {t['attempts']} attempts, {t['rounds']} rounds, "
-                     f"{t['sim_time_s']} s sim; picked {t['picked_symbol']!r} (correct: {t['picked_correct']})")
+        lines.append(
+            f"task {t['task_id']}: {t['action']} {t['symbol']!r}: {t['outcome']}, gesture "
+            f"{'used' if t['used_gesture'] else 'not used'}, {t['attempts']} attempts, {t['rounds']} rounds, "
+            f"{t['sim_time_s']} s sim; picked {t['picked_symbol']!r} (correct: {t['picked_correct']})"
+        )
         for c in t["conversations"]:
-            lines.append(f"  conversation {c['conversation_id']}: {c['outcome']} after {c['attempts']} attempts, "
-                         f"{c['rounds']} rounds, {c['sim_time_to_end_s']} s sim / {c['wall_time_to_end_s']} s wall; "
-                         f"anchored by truth: {c['anchored_symbol_truth']!r} (correct: {c['anchored_correct']})")
+            lines.append(
+                f"  conversation {c['conversation_id']}: {c['outcome']} after {c['attempts']} attempts, "
+                f"{c['rounds']} rounds, {c['sim_time_to_end_s']} s sim / {c['wall_time_to_end_s']} s wall; "
+                f"anchored by truth: {c['anchored_symbol_truth']!r} (correct: {c['anchored_correct']})"
+            )
     for p in report["predictions"]:
-        lines.append(f"plan {p['agent']} {p['planner']} round {p['round']}: P {p['predicted_success']:.2f} "
-                     f"(first attempt {'succeeded' if p['first_attempt_succeeded'] else 'failed'}), t_total "
-                     f"{p['predicted_t_total_s']:.1f} s predicted / {p['actual_total_s']} s actual, t_motion "
-                     f"{p['predicted_t_motion_s']:.1f} s / {p['actual_motion_s']} s")
+        lines.append(
+            f"plan {p['agent']} {p['planner']} round {p['round']}: P {p['predicted_success']:.2f} "
+            f"(first attempt {'succeeded' if p['first_attempt_succeeded'] else 'failed'}), t_total "
+            f"{p['predicted_t_total_s']:.1f} s predicted / {p['actual_total_s']} s actual, t_motion "
+            f"{p['predicted_t_motion_s']:.1f} s / {p['actual_motion_s']} s"
+        )
     lines.append("distance: " + ", ".join(f"{a} {d:.2f} m" for a, d in report["distance_m"].items()))
     for figure in report["figures"]:
         lines.append(f"figure:   {figure}")

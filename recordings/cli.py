@@ -28,8 +28,11 @@ def _record(args: argparse.Namespace) -> int:
     stop = stop_on_signals()
     out = Path(args.out)
     writer = SessionWriter.create(out, flush_period_s=args.flush_period_s)
-    metadata = {"package_version": package_version(), "git_revision": git_revision(Path(__file__).resolve().parents[1]),
-                "started_wall_ns": str(time.time_ns())}
+    metadata = {
+        "package_version": package_version(),
+        "git_revision": git_revision(Path(__file__).resolve().parents[1]),
+        "started_wall_ns": str(time.time_ns()),
+    }
     if args.scenario:
         scenario_path = Path(args.scenario)
         metadata["scenario"] = str(scenario_path)
@@ -49,8 +52,11 @@ def _read(path: str):
         return None
     recording = read_recording(path)
     if not recording.complete:
-        print(f"{path}: truncated ({recording.error}); recovered {len(recording.messages)} messages, "
-              f"{recording.recovered_bytes} of {recording.total_bytes} bytes", file=sys.stderr)
+        print(
+            f"{path}: truncated ({recording.error}); recovered {len(recording.messages)} messages, "
+            f"{recording.recovered_bytes} of {recording.total_bytes} bytes",
+            file=sys.stderr,
+        )
     return recording
 
 
@@ -60,7 +66,10 @@ def _info(args: argparse.Namespace) -> int:
     recording = _read(args.file)
     if recording is None:
         return 2
-    print(json.dumps(info_dict(recording), indent=2) if args.json else info_text(recording), end="" if not args.json else "\n")
+    print(
+        json.dumps(info_dict(recording), indent=2) if args.json else info_text(recording),
+        end="" if not args.json else "\n",
+    )
     return 0
 
 
@@ -157,15 +166,20 @@ def register(registry) -> None:
     replay.add_argument("--start-paused", action="store_true", help="wait for SIGUSR1 before publishing")
     add_bus_arguments(replay)
 
-    analyze = registry.add("analyze", "report and figures of one session: outcome from truth, times, predictions, messages",
-                           _analyze)
+    analyze = registry.add(
+        "analyze", "report and figures of one session: outcome from truth, times, predictions, messages", _analyze
+    )
     analyze.add_argument("file", metavar="FILE")
     analyze.add_argument("--out", metavar="DIR", help="where report.json and the figures go (default: FILE-analysis/)")
     analyze.add_argument("--json", action="store_true", help="print the whole report as JSON")
     analyze.add_argument("--no-figures", action="store_true", help="skip the figures (report.json only with --out)")
 
-    evaluate = registry.add("evaluate", "re-run the observer's perception on a recording and compare with truth and "
-                            "with what it decided (exit 1 when a decision differs)", _evaluate)
+    evaluate = registry.add(
+        "evaluate",
+        "re-run the observer's perception on a recording and compare with truth and "
+        "with what it decided (exit 1 when a decision differs)",
+        _evaluate,
+    )
     evaluate.add_argument("file", metavar="FILE")
     evaluate.add_argument("--store", metavar="ANCHORS_JSON", help="an anchor store with models for detections")
     evaluate.add_argument("--seed", type=int, default=0, help="seed of the perception's randomness (RANSAC)")

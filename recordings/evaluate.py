@@ -23,6 +23,8 @@ exits 1 when one did not.
 from __future__ import annotations
 
 import math
+from pathlib import Path
+
 import numpy as np
 
 from protocol.messages import ObservationResult, PerceptionInput, TruthState
@@ -63,8 +65,11 @@ class _Truth:
         scenario = _scenario_model(data)
         self.scene = None
         if scenario is not None:
-            self.scene = SceneViz(scenario, default_gesturer_body(math.radians(scenario.gesturer.camera.pitch_deg)),
-                                  default_observer_body(math.radians(scenario.observer.camera.pitch_deg)))
+            self.scene = SceneViz(
+                scenario,
+                default_gesturer_body(math.radians(scenario.gesturer.camera.pitch_deg)),
+                default_observer_body(math.radians(scenario.observer.camera.pitch_deg)),
+            )
 
     def at(self, stamp_ns: int) -> TruthState | None:
         return self.data.truth_at(stamp_ns)
@@ -102,7 +107,9 @@ class _Truth:
             return {"selected_symbol_truth": None, "right_object": False, "distance_to_nearest_m": distance}
         return {"selected_symbol_truth": found, "right_object": found == symbol, "distance_to_nearest_m": distance}
 
-    def ray_checks(self, stamp_ns: int, origin: np.ndarray, direction: np.ndarray, symbol: str, selection_params) -> dict:
+    def ray_checks(
+        self, stamp_ns: int, origin: np.ndarray, direction: np.ndarray, symbol: str, selection_params
+    ) -> dict:
         from agents.observer.perception.gesture import PointingRay
         from agents.observer.perception.selection import select_pointed
 
@@ -140,14 +147,26 @@ def _evaluate_inputs(data: SessionData, truth: _Truth, params, seed: int, stored
     t0 = data.sim_span_ns[0]
     for item in data.perception_inputs:
         message: PerceptionInput = item.message
-        ga = None if message.ga_pose is None else PlanarPose(message.ga_pose.x_m, message.ga_pose.y_m, message.ga_pose.yaw_rad)
+        ga = (
+            None
+            if message.ga_pose is None
+            else PlanarPose(message.ga_pose.x_m, message.ga_pose.y_m, message.ga_pose.yaw_rad)
+        )
         before = [frame_from_message(f, f.header.stamp_ns) for f in message.frames_before]
         during = [frame_from_message(f, f.header.stamp_ns) for f in message.frames_during]
         recorded_xy = None if message.selected_xy_m is None else (message.selected_xy_m.x_m, message.selected_xy_m.y_m)
-        row = {"source": "frames", "sim_s": round((item.stamp_ns - t0) / 1e9, 3), "symbol": message.symbol,
-               "round": message.round, "attempt": message.attempt,
-               "recorded": {"outcome": message.decision, "selected_xy_m": recorded_xy,
-                            **truth.judge(item.stamp_ns, recorded_xy, message.symbol)}}
+        row = {
+            "source": "frames",
+            "sim_s": round((item.stamp_ns - t0) / 1e9, 3),
+            "symbol": message.symbol,
+            "round": message.round,
+            "attempt": message.attempt,
+            "recorded": {
+                "outcome": message.decision,
+                "selected_xy_m": recorded_xy,
+                **truth.judge(item.stamp_ns, recorded_xy, message.symbol),
+            },
+        }
         if message.step == "gesture":
             if ga is None or not before:
                 row["re_run"] = None
@@ -157,12 +176,24 @@ def _evaluate_inputs(data: SessionData, truth: _Truth, params, seed: int, stored
             result = observe_gesture(before, during, ga, params, rng)
             xy = None if result.target is None else _xy(result.target.centroid_m)
             outcome = result.outcome.value
-            row["re_run"] = {"outcome": outcome, "selected_xy_m": xy, "confidence": round(result.detection.confidence, 3),
-                             "frames_seen": result.frames_seen, "candidates": len(result.objects),
-                             **truth.judge(item.stamp_ns, xy, message.symbol)}
+            row["re_run"] = {
+                "outcome": outcome,
+                "selected_xy_m": xy,
+                "confidence": round(result.detection.confidence, 3),
+                "frames_seen": result.frames_seen,
+                "candidates": len(result.objects),
+                **truth.judge(item.stamp_ns, xy, message.symbol),
+            }
             if result.detection.ray is not None:
-                row["re_run"].update(truth.ray_checks(item.stamp_ns, result.detection.ray.origin_m,
-                                                      result.detection.ray.direction, message.symbol, params.selection))
+                row["re_run"].update(
+                    truth.ray_checks(
+                        item.stamp_ns,
+                        result.detection.ray.origin_m,
+                        result.detection.ray.direction,
+                        message.symbol,
+                        params.selection,
+                    )
+                )
             if result.outcome is ObservationOutcome.SUCCESS:
                 models.setdefault(message.symbol, []).append(ObjectModel(message.symbol, result.histogram))
             gestures.append(row)
@@ -170,14 +201,20 @@ def _evaluate_inputs(data: SessionData, truth: _Truth, params, seed: int, stored
             available = models.get(message.symbol, [])
             if not available:
                 row["re_run"] = None
-                row["note"] = f"not re-run: no model of {message.symbol!r} (none anchored in this recording; see --store)"
+                row["note"] = (
+                    f"not re-run: no model of {message.symbol!r} (none anchored in this recording; see --store)"
+                )
                 detections.append(row)
                 continue
             search = find_object_by_models(during[-1], available, ga, params, rng)
             xy = None if search.target is None else _xy(search.target.centroid_m)
             outcome = "found" if search.found else "not_found"
-            row["re_run"] = {"outcome": outcome, "selected_xy_m": xy, "candidates": len(search.objects),
-                             **truth.judge(item.stamp_ns, xy, message.symbol)}
+            row["re_run"] = {
+                "outcome": outcome,
+                "selected_xy_m": xy,
+                "candidates": len(search.objects),
+                **truth.judge(item.stamp_ns, xy, message.symbol),
+            }
             detections.append(row)
         rerun = row["re_run"]
         row["same_outcome"] = rerun["outcome"] == message.decision
@@ -207,27 +244,49 @@ def _evaluate_scenes(data: SessionData, truth: _Truth, params) -> tuple[list, li
         recorded_xy = _xy(selection["selected_xy_m"])
         if is_detection:
             symbol = selection["label"] or None
-            row = {"source": "scene", "sim_s": round((item.stamp_ns - t0) / 1e9, 3), "symbol": symbol,
-                   "recorded": {"outcome": "found" if recorded_xy else "not_found", "selected_xy_m": recorded_xy,
-                                "candidates": len(selection["candidates_m"]),
-                                **(truth.judge(item.stamp_ns, recorded_xy, symbol) if symbol else {})},
-                   "re_run": None, "note": "not re-run: the colour models need the frames (no PerceptionInput recorded)"}
+            row = {
+                "source": "scene",
+                "sim_s": round((item.stamp_ns - t0) / 1e9, 3),
+                "symbol": symbol,
+                "recorded": {
+                    "outcome": "found" if recorded_xy else "not_found",
+                    "selected_xy_m": recorded_xy,
+                    "candidates": len(selection["candidates_m"]),
+                    **(truth.judge(item.stamp_ns, recorded_xy, symbol) if symbol else {}),
+                },
+                "re_run": None,
+                "note": "not re-run: the colour models need the frames (no PerceptionInput recorded)",
+            }
             detections.append(row)
             continue
         answer = next((r for r in results if r.stamp_ns >= item.stamp_ns and r.message.header.sender == agent), None)
         symbol = selection["label"].split(" (")[0] if selection["label"] else None
         if symbol is None:  # not selected: the symbol is the conversation's
-            symbol = next((getattr(d.message, "symbol", None) for d in reversed(data.link)
-                           if d.stamp_ns <= item.stamp_ns and getattr(d.message, "symbol", None)), None)
+            symbol = next(
+                (
+                    getattr(d.message, "symbol", None)
+                    for d in reversed(data.link)
+                    if d.stamp_ns <= item.stamp_ns and getattr(d.message, "symbol", None)
+                ),
+                None,
+            )
         recorded_outcome = None
         if answer is not None:
             recorded_outcome = "success" if answer.message.success else (answer.message.failure_reason or "failed")
-        row = {"source": "scene", "sim_s": round((item.stamp_ns - t0) / 1e9, 3), "symbol": symbol,
-               "round": answer.message.round if answer else None, "attempt": answer.message.attempt if answer else None,
-               "recorded": {"outcome": recorded_outcome, "selected_xy_m": recorded_xy,
-                            "candidates": len(selection["candidates_m"]),
-                            **truth.judge(item.stamp_ns, recorded_xy, symbol or "")},
-               "re_run": None}
+        row = {
+            "source": "scene",
+            "sim_s": round((item.stamp_ns - t0) / 1e9, 3),
+            "symbol": symbol,
+            "round": answer.message.round if answer else None,
+            "attempt": answer.message.attempt if answer else None,
+            "recorded": {
+                "outcome": recorded_outcome,
+                "selected_xy_m": recorded_xy,
+                "candidates": len(selection["candidates_m"]),
+                **truth.judge(item.stamp_ns, recorded_xy, symbol or ""),
+            },
+            "re_run": None,
+        }
         if selection["ray_m"] is not None and selection["candidates_m"]:
             origin, end = (np.asarray(p, dtype=float) for p in selection["ray_m"])
             direction = (end - origin) / max(np.linalg.norm(end - origin), 1e-12)
@@ -235,15 +294,28 @@ def _evaluate_scenes(data: SessionData, truth: _Truth, params) -> tuple[list, li
             centres = np.asarray(selection["candidates_m"], dtype=float)
             chosen = select_pointed(ray, centres, params.selection)
             xy = _xy(centres[chosen.index]) if chosen.selected else None
-            rerun = {"step": "selection", "outcome": "success" if chosen.selected else (
-                "ambiguous" if chosen.reason is not None and chosen.reason.value == "low_probability" else "target_not_in_view"),
-                "selected_index": chosen.index if chosen.selected else None, "probability": round(chosen.probability, 3),
-                "selected_xy_m": xy, **truth.judge(item.stamp_ns, xy, symbol or "")}
+            rerun = {
+                "step": "selection",
+                "outcome": "success"
+                if chosen.selected
+                else (
+                    "ambiguous"
+                    if chosen.reason is not None and chosen.reason.value == "low_probability"
+                    else "target_not_in_view"
+                ),
+                "selected_index": chosen.index if chosen.selected else None,
+                "probability": round(chosen.probability, 3),
+                "selected_xy_m": xy,
+                **truth.judge(item.stamp_ns, xy, symbol or ""),
+            }
             rerun.update(truth.ray_checks(item.stamp_ns, origin, direction, symbol or "", params.selection))
             row["re_run"] = rerun
             row["same_outcome"] = recorded_outcome is None or rerun["outcome"] == recorded_outcome
-            row["same_object"] = (chosen.index == selection["selected_index"]) if chosen.selected and recorded_xy else \
-                (not chosen.selected and recorded_xy is None)
+            row["same_object"] = (
+                (chosen.index == selection["selected_index"])
+                if chosen.selected and recorded_xy
+                else (not chosen.selected and recorded_xy is None)
+            )
             row["note"] = "selection re-run on the recorded ray and the candidate boxes' centres (no frames recorded)"
         else:
             row["note"] = "not re-run: no pointing ray was seen"
@@ -271,21 +343,37 @@ def evaluate_recording(recording: Recording, seed: int = 0, store_path=None, par
     right = [r for r in rerun if r["re_run"].get("right_object") is not None]
     return {
         "file": str(recording.path),
-        "recovery": {"complete": recording.complete, "error": recording.error, "messages": len(recording.messages),
-                     "recovered_bytes": recording.recovered_bytes, "total_bytes": recording.total_bytes},
+        "recovery": {
+            "complete": recording.complete,
+            "error": recording.error,
+            "messages": len(recording.messages),
+            "recovered_bytes": recording.recovered_bytes,
+            "total_bytes": recording.total_bytes,
+        },
         "mode": mode,
         "perception_inputs": len(data.perception_inputs),
         "gestures": gestures,
         "detections": detections,
         "re_run": len(rerun),
         "same_decisions": not differing,
-        "differing": [{"sim_s": r["sim_s"], "symbol": r["symbol"], "recorded": r["recorded"]["outcome"],
-                       "re_run": r["re_run"]["outcome"]} for r in differing],
+        "differing": [
+            {
+                "sim_s": r["sim_s"],
+                "symbol": r["symbol"],
+                "recorded": r["recorded"]["outcome"],
+                "re_run": r["re_run"]["outcome"],
+            }
+            for r in differing
+        ],
         "re_run_right_object": sum(bool(r["re_run"]["right_object"]) for r in right),
         "re_run_judged": len(right),
         "recorded_right_object": sum(bool(r["recorded"].get("right_object")) for r in rows),
-        "params": {"selection_kappa": params.selection.kappa, "min_probability": params.selection.min_probability,
-                   "object_model_bins": params.object_model.bins, "theta": params.object_model.theta},
+        "params": {
+            "selection_kappa": params.selection.kappa,
+            "min_probability": params.selection.min_probability,
+            "object_model_bins": params.object_model.bins,
+            "theta": params.object_model.theta,
+        },
     }
 
 
@@ -296,7 +384,7 @@ def _stored_models(path) -> dict:
     from agents.observer.anchor_store import AnchorStore
     from agents.observer.perception.object_model import ObjectModel
 
-    document = json.loads(open(path, encoding="utf-8").read())
+    document = json.loads(Path(path).read_text(encoding="utf-8"))
     agent_id = (document.get("content") or document).get("agent_id", "observer")
     store = AnchorStore.open(path, agent_id)
     return {s: [ObjectModel(s, r.model.arrays["histogram"]) for r in store.models(s)] for s in store.symbols()}
@@ -304,25 +392,36 @@ def _stored_models(path) -> dict:
 
 def evaluation_text(report: dict) -> str:
     rec = report["recovery"]
-    lines = [f"file:     {report['file']}" + ("" if rec["complete"] else
-             f" (TRUNCATED: {rec['error']}; recovered {rec['messages']} messages, {rec['recovered_bytes']} of "
-             f"{rec['total_bytes']} bytes)"),
-             f"mode:     {report['mode']} ({report['perception_inputs']} PerceptionInput messages)"]
+    lines = [
+        f"file:     {report['file']}"
+        + (
+            ""
+            if rec["complete"]
+            else f" (TRUNCATED: {rec['error']}; recovered {rec['messages']} messages, {rec['recovered_bytes']} of "
+            f"{rec['total_bytes']} bytes)"
+        ),
+        f"mode:     {report['mode']} ({report['perception_inputs']} PerceptionInput messages)",
+    ]
     for kind in ("gestures", "detections"):
         for row in report[kind]:
             recorded, rerun = row["recorded"], row.get("re_run")
-            text = (f"{kind[:-1]} at {row['sim_s']} s sim, {row['symbol']!r}: recorded {recorded['outcome']} "
-                    f"({recorded.get('selected_symbol_truth')!r} by truth)")
+            text = (
+                f"{kind[:-1]} at {row['sim_s']} s sim, {row['symbol']!r}: recorded {recorded['outcome']} "
+                f"({recorded.get('selected_symbol_truth')!r} by truth)"
+            )
             if rerun:
-                text += (f"; re-run {rerun['outcome']} ({rerun.get('selected_symbol_truth')!r} by truth); "
-                         f"same decision: {bool(row.get('same_outcome') and row.get('same_object'))}")
+                text += (
+                    f"; re-run {rerun['outcome']} ({rerun.get('selected_symbol_truth')!r} by truth); "
+                    f"same decision: {bool(row.get('same_outcome') and row.get('same_object'))}"
+                )
                 if rerun.get("ray_error_deg") is not None:
                     text += f"; ray error {rerun['ray_error_deg']} deg"
             else:
                 text += f"; {row.get('note', 'not re-run')}"
             lines.append(text)
-    lines.append(f"re-run {report['re_run']} decision(s): "
-                 + ("all the same as recorded" if report["same_decisions"] else f"{len(report['differing'])} differ")
-                 + f"; right object by truth: {report['re_run_right_object']} of {report['re_run_judged']}")
+    lines.append(
+        f"re-run {report['re_run']} decision(s): "
+        + ("all the same as recorded" if report["same_decisions"] else f"{len(report['differing'])} differ")
+        + f"; right object by truth: {report['re_run_right_object']} of {report['re_run_judged']}"
+    )
     return "\n".join(lines) + "\n"
-

@@ -19,11 +19,11 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
 
-from protocol.messages import Grid, TaskRequest, TaskResult  # noqa: E402
-from recordings.session_data import SessionData  # noqa: E402
+from protocol.messages import Grid, TaskRequest, TaskResult
+from recordings.session_data import SessionData
 
 ROBOT_COLOURS = {"gesturer": "tab:blue", "observer": "tab:orange"}
 
@@ -50,13 +50,17 @@ def _draw_objects(ax, data: SessionData, stamp_ns: int) -> None:
     specs = data.object_specs()
     for body in truth.bodies:
         if body.body_kind == "object":
-            ax.scatter([body.x_m], [body.y_m], s=60, color=_object_colour(specs, body.symbol), edgecolor="black", zorder=4)
+            ax.scatter(
+                [body.x_m], [body.y_m], s=60, color=_object_colour(specs, body.symbol), edgecolor="black", zorder=4
+            )
             ax.annotate(body.symbol, (body.x_m, body.y_m), textcoords="offset points", xytext=(5, 5), fontsize=7)
 
 
 def _draw_tracks(ax, tracks: dict, start_ns: int | None = None, end_ns: int | None = None) -> None:
     for agent, track in sorted(tracks.items()):
-        points = [(x, y) for t, x, y, _ in track if (start_ns is None or t >= start_ns) and (end_ns is None or t <= end_ns)]
+        points = [
+            (x, y) for t, x, y, _ in track if (start_ns is None or t >= start_ns) and (end_ns is None or t <= end_ns)
+        ]
         if not points:
             continue
         xy = np.array(points)
@@ -88,7 +92,9 @@ def sequence_figure(data: SessionData, report: dict, path: Path) -> Path:
     for item in data.task_requests + data.task_results:
         m = item.message
         if isinstance(m, TaskRequest):
-            rows.append((item.stamp_ns, item.log_ns, m.header.sender, data.keys.agent_of(item.key), f"TaskRequest {m.symbol}"))
+            rows.append(
+                (item.stamp_ns, item.log_ns, m.header.sender, data.keys.agent_of(item.key), f"TaskRequest {m.symbol}")
+            )
         elif isinstance(m, TaskResult):
             rows.append((item.stamp_ns, item.log_ns, m.header.sender, "operator", f"TaskResult {m.outcome}"))
     rows.sort(key=lambda r: (r[0], r[1]))
@@ -102,7 +108,9 @@ def sequence_figure(data: SessionData, report: dict, path: Path) -> Path:
     for index, (stamp, _, sender, receiver, label) in enumerate(rows):
         y = -index
         a, b = lanes.get(sender, 0), lanes.get(receiver, lanes.get(sender, 0))
-        ax.annotate("", xy=(b, y), xytext=(a, y), arrowprops={"arrowstyle": "->", "color": "tab:blue" if a < b else "tab:red"})
+        ax.annotate(
+            "", xy=(b, y), xytext=(a, y), arrowprops={"arrowstyle": "->", "color": "tab:blue" if a < b else "tab:red"}
+        )
         ax.text((a + b) / 2, y + 0.12, label, ha="center", va="bottom", fontsize=7)
         ax.text(-0.6, y, f"{(stamp - t0) / 1e9:7.2f} s", ha="right", va="center", fontsize=7, family="monospace")
     ax.set_xticks(list(lanes.values()), list(lanes.keys()))
@@ -120,8 +128,11 @@ def sequence_figure(data: SessionData, report: dict, path: Path) -> Path:
 
 
 def _plan_grid(data: SessionData, agent: str, stamp_ns: int) -> tuple[str, Grid] | None:
-    candidates = [d for d in data.viz if isinstance(d.message, Grid) and data.keys.agent_of(d.key) == agent
-                  and d.stamp_ns == stamp_ns]
+    candidates = [
+        d
+        for d in data.viz
+        if isinstance(d.message, Grid) and data.keys.agent_of(d.key) == agent and d.stamp_ns == stamp_ns
+    ]
     if not candidates:
         return None
     preferred = sorted(candidates, key=lambda d: (not d.key.endswith(("t_total", "total_time")), d.key))[0]
@@ -157,16 +168,45 @@ def trajectories_figure(data: SessionData, report: dict, tracks: dict, path: Pat
         if plan["path"]:
             xy = np.array(plan["path"])
             ax.plot(xy[:, 0], xy[:, 1], ":", color="black", lw=1.2, label="planned path", zorder=4)
-        ax.scatter([plan["start"]["x_m"]], [plan["start"]["y_m"]], marker="o", color="white", edgecolor="black", zorder=6, label="start")
-        ax.scatter([plan["goal"]["x_m"]], [plan["goal"]["y_m"]], marker="*", s=160, color="red", edgecolor="black", zorder=6, label="goal")
+        ax.scatter(
+            [plan["start"]["x_m"]],
+            [plan["start"]["y_m"]],
+            marker="o",
+            color="white",
+            edgecolor="black",
+            zorder=6,
+            label="start",
+        )
+        ax.scatter(
+            [plan["goal"]["x_m"]],
+            [plan["goal"]["y_m"]],
+            marker="*",
+            s=160,
+            color="red",
+            edgecolor="black",
+            zorder=6,
+            label="goal",
+        )
         if plan["max_success_goal"]:
             g = plan["max_success_goal"]
-            ax.scatter([g["x_m"]], [g["y_m"]], marker="P", s=80, color="magenta", edgecolor="black", zorder=6, label="max-success goal")
+            ax.scatter(
+                [g["x_m"]],
+                [g["y_m"]],
+                marker="P",
+                s=80,
+                color="magenta",
+                edgecolor="black",
+                zorder=6,
+                label="max-success goal",
+            )
         _workspace_limits(ax, data)
-        ax.set_title(f"{plan['agent']} {plan['planner']} plan, round {plan['round']}: P {plan['predicted_success']:.2f}, "
-                     f"t_total {plan['predicted_t_total_s']:.1f} s (actual {end_s} s)", fontsize=8)
+        ax.set_title(
+            f"{plan['agent']} {plan['planner']} plan, round {plan['round']}: P {plan['predicted_success']:.2f}, "
+            f"t_total {plan['predicted_t_total_s']:.1f} s (actual {end_s} s)",
+            fontsize=8,
+        )
         ax.legend(fontsize=6, loc="upper right")
-    for ax in list(axes.flat)[len(plans):] if plans else []:
+    for ax in list(axes.flat)[len(plans) :] if plans else []:
         ax.axis("off")
     fig.tight_layout()
     fig.savefig(path, dpi=100)
@@ -193,7 +233,9 @@ def predictions_figure(report: dict, path: Path) -> Path:
     labels = [f"{p['agent']}\n{p['planner']} r{p['round']}" for p in plans]
     x = np.arange(len(plans))
     left.bar(x - 0.2, [p["predicted_success"] for p in plans], 0.4, label="predicted P(success)")
-    left.bar(x + 0.2, [1.0 if p["first_attempt_succeeded"] else 0.0 for p in plans], 0.4, label="first attempt succeeded")
+    left.bar(
+        x + 0.2, [1.0 if p["first_attempt_succeeded"] else 0.0 for p in plans], 0.4, label="first attempt succeeded"
+    )
     left.set_xticks(x, labels, fontsize=7)
     left.set_ylim(0, 1.05)
     left.legend(fontsize=7)

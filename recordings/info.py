@@ -3,13 +3,15 @@
 from __future__ import annotations
 
 from collections import defaultdict
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 
 from recordings.reader import Recording
 
 
 def info_dict(recording: Recording) -> dict:
-    per_key: dict[str, dict] = defaultdict(lambda: {"count": 0, "schema": "", "undecodable": 0, "first": None, "last": None})
+    per_key: dict[str, dict] = defaultdict(
+        lambda: {"count": 0, "schema": "", "undecodable": 0, "first": None, "last": None}
+    )
     for message in recording.messages:
         entry = per_key[message.key]
         entry["count"] += 1
@@ -24,8 +26,12 @@ def info_dict(recording: Recording) -> dict:
         entry = per_key[key]
         span_s = (entry["last"] - entry["first"]) / 1e9
         rate = (entry["count"] - 1) / span_s if entry["count"] > 1 and span_s > 0 else 0.0
-        keys[key] = {"messages": entry["count"], "schema": entry["schema"], "rate_hz": round(rate, 2),
-                     "undecodable": entry["undecodable"]}
+        keys[key] = {
+            "messages": entry["count"],
+            "schema": entry["schema"],
+            "rate_hz": round(rate, 2),
+            "undecodable": entry["undecodable"],
+        }
     return {
         "file": str(recording.path),
         "complete": recording.complete,
@@ -43,7 +49,7 @@ def info_dict(recording: Recording) -> dict:
 
 
 def _iso(ns: int) -> str:
-    return datetime.fromtimestamp(ns / 1e9, tz=timezone.utc).isoformat(timespec="milliseconds") if ns else "-"
+    return datetime.fromtimestamp(ns / 1e9, tz=UTC).isoformat(timespec="milliseconds") if ns else "-"
 
 
 def info_text(recording: Recording) -> str:
@@ -62,7 +68,10 @@ def info_text(recording: Recording) -> str:
     width = max((len(k) for k in info["keys"]), default=10)
     for key, entry in info["keys"].items():
         flag = f"  ({entry['undecodable']} undecodable)" if entry["undecodable"] else ""
-        lines.append(f"  {key:<{width}}  {entry['messages']:>7} msgs  {entry['rate_hz']:>8.2f} Hz  {entry['schema'] or '-'}{flag}")
+        lines.append(
+            f"  {key:<{width}}  {entry['messages']:>7} msgs  {entry['rate_hz']:>8.2f} Hz"
+            f"  {entry['schema'] or '-'}{flag}"
+        )
     for name, values in info["metadata"].items():
         lines.append(f"metadata {name}: " + ", ".join(f"{k}={v}" for k, v in sorted(values.items()) if k != "per_key"))
     return "\n".join(lines) + "\n"

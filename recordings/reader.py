@@ -62,16 +62,18 @@ def read_recording(path: str | Path) -> Recording:
                     if channel is None:
                         continue
                     schema = schemas_by_id.get(channel.schema_id)
-                    recording.messages.append(RecordedMessage(
-                        key=channel.topic,
-                        schema_name=schema.name if schema else "",
-                        encoding=channel.metadata.get(ENCODING_KEY) or None,
-                        log_time_ns=record.log_time,
-                        publish_time_ns=record.publish_time,
-                        sequence=record.sequence,
-                        data=bytes(record.data),
-                        undecodable=channel.metadata.get(UNDECODABLE_FLAG) == "true",
-                    ))
+                    recording.messages.append(
+                        RecordedMessage(
+                            key=channel.topic,
+                            schema_name=schema.name if schema else "",
+                            encoding=channel.metadata.get(ENCODING_KEY) or None,
+                            log_time_ns=record.log_time,
+                            publish_time_ns=record.publish_time,
+                            sequence=record.sequence,
+                            data=bytes(record.data),
+                            undecodable=channel.metadata.get(UNDECODABLE_FLAG) == "true",
+                        )
+                    )
                 elif isinstance(record, Metadata):
                     recording.metadata[record.name] = dict(record.metadata)
                 elif isinstance(record, Attachment):
@@ -80,7 +82,7 @@ def read_recording(path: str | Path) -> Recording:
                     recording.complete = True
                 recording.recovered_bytes = stream.tell()
         except Exception as error:  # noqa: BLE001 - a damaged file is reported, not raised
-            recording.error = f"{type(error).__name__}: {error}" or type(error).__name__
+            recording.error = f"{type(error).__name__}: {error}"
     if recording.complete:
         recording.recovered_bytes = recording.total_bytes
     return recording

@@ -42,8 +42,12 @@ def run_recorder(
             writer.maybe_flush()
             if time.monotonic() - last_report >= report_period_s:
                 last_report = time.monotonic()
-                print(f"recorder: {writer.stats.messages} messages, {writer.stats.bytes} bytes, "
-                      f"{subscription.inbox.dropped} dropped", file=report, flush=True)
+                print(
+                    f"recorder: {writer.stats.messages} messages, {writer.stats.bytes} bytes, "
+                    f"{subscription.inbox.dropped} dropped",
+                    file=report,
+                    flush=True,
+                )
         for sample in subscription.drain():
             writer.write(sample)
     finally:
@@ -52,10 +56,18 @@ def run_recorder(
         dropped = subscription.inbox.dropped
         writer.add_metadata("anchoring.recorder.drops", {"dropped": str(dropped)})
         writer.close()
-    result = {"messages": writer.stats.messages, "bytes": writer.stats.bytes,
-              "undecodable": writer.stats.undecodable, "dropped": dropped}
-    print(f"recorder: wrote {result['messages']} messages ({result['bytes']} bytes, "
-          f"{result['undecodable']} undecodable), dropped {dropped}", file=report, flush=True)
+    result = {
+        "messages": writer.stats.messages,
+        "bytes": writer.stats.bytes,
+        "undecodable": writer.stats.undecodable,
+        "dropped": dropped,
+    }
+    print(
+        f"recorder: wrote {result['messages']} messages ({result['bytes']} bytes, "
+        f"{result['undecodable']} undecodable), dropped {dropped}",
+        file=report,
+        flush=True,
+    )
     return result
 
 
@@ -63,7 +75,8 @@ def git_revision(repo: Path) -> str:
     import subprocess
 
     try:
-        return subprocess.run(["git", "rev-parse", "HEAD"], cwd=repo, capture_output=True, text=True,
-                              timeout=5, check=True).stdout.strip()
+        return subprocess.run(
+            ["git", "rev-parse", "HEAD"], cwd=repo, capture_output=True, text=True, timeout=5, check=True
+        ).stdout.strip()
     except (OSError, subprocess.SubprocessError):
         return "unknown"

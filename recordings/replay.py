@@ -30,7 +30,8 @@ def select_messages(recording: Recording, key_expr: str | None, start_offset_s: 
     start_ns = recording.messages[0].log_time_ns + int(start_offset_s * 1e9)
     selector = zenoh.KeyExpr(key_expr) if key_expr else None
     return [
-        m for m in recording.messages
+        m
+        for m in recording.messages
         if m.log_time_ns >= start_ns and (selector is None or selector.intersects(zenoh.KeyExpr(m.key)))
     ]
 

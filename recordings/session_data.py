@@ -31,8 +31,16 @@ from recordings.session_writer import message_stamp_ns
 
 DECODED_SCHEMAS = frozenset(
     {m.SCHEMA_NAME for m in LINK_MODELS}
-    | {TaskRequest.SCHEMA_NAME, TaskResult.SCHEMA_NAME, TruthEvent.SCHEMA_NAME, TruthState.SCHEMA_NAME,
-       PlanSummary.SCHEMA_NAME, PerceptionInput.SCHEMA_NAME, "foxglove.SceneUpdate", "foxglove.Grid"}
+    | {
+        TaskRequest.SCHEMA_NAME,
+        TaskResult.SCHEMA_NAME,
+        TruthEvent.SCHEMA_NAME,
+        TruthState.SCHEMA_NAME,
+        PlanSummary.SCHEMA_NAME,
+        PerceptionInput.SCHEMA_NAME,
+        "foxglove.SceneUpdate",
+        "foxglove.Grid",
+    }
 )
 """Schemas decoded up front; everything else is only counted (the clock, poses, lockstep...)."""
 
@@ -87,7 +95,9 @@ class SessionData:
 
     def object_specs(self) -> dict[str, dict]:
         """symbol -> the scenario's object entry (colour, shape, size), when the scenario is attached."""
-        return {o["symbol"]: o for o in (self.scenario or {}).get("objects", []) if isinstance(o, dict) and "symbol" in o}
+        return {
+            o["symbol"]: o for o in (self.scenario or {}).get("objects", []) if isinstance(o, dict) and "symbol" in o
+        }
 
 
 def _scenario_from(recording: Recording) -> dict | None:
@@ -146,8 +156,16 @@ def load_session(recording: Recording, keys: Keys | None = None) -> SessionData:
         elif keys.family_of(recorded.key) == "viz":
             data.viz.append(item)
     data.clock.sort()
-    for items in (data.truth, data.truth_events, data.link, data.task_requests, data.task_results, data.plans,
-                  data.viz, data.perception_inputs):
+    for items in (
+        data.truth,
+        data.truth_events,
+        data.link,
+        data.task_requests,
+        data.task_results,
+        data.plans,
+        data.viz,
+        data.perception_inputs,
+    ):
         items.sort(key=lambda d: (d.stamp_ns, d.log_ns))
     return data
 

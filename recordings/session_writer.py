@@ -37,7 +37,11 @@ def message_stamp_ns(message: object) -> int | None:
     if timestamp is not None and hasattr(timestamp, "to_ns"):
         return timestamp.to_ns()
     # foxglove.SceneUpdate and foxglove.FrameTransforms carry their stamps on their parts.
-    for part in (*getattr(message, "entities", ()), *getattr(message, "deletions", ()), *getattr(message, "transforms", ())):
+    for part in (
+        *getattr(message, "entities", ()),
+        *getattr(message, "deletions", ()),
+        *getattr(message, "transforms", ()),
+    ):
         return part.timestamp.to_ns()
     return None
 
@@ -53,8 +57,9 @@ class WriteStats:
 class SessionWriter:
     """An open MCAP file for one session. ``close`` writes the summary and footer."""
 
-    def __init__(self, stream: BinaryIO, chunk_size_bytes: int = 256 * 1024, flush_period_s: float = 0.5,
-                 clock=time.monotonic) -> None:
+    def __init__(
+        self, stream: BinaryIO, chunk_size_bytes: int = 256 * 1024, flush_period_s: float = 0.5, clock=time.monotonic
+    ) -> None:
         self._stream = stream
         self._writer = Writer(stream, chunk_size=chunk_size_bytes, compression=CompressionType.ZSTD)
         self._writer.start(profile=PROFILE, library="anchoring")
@@ -71,7 +76,7 @@ class SessionWriter:
     @classmethod
     def create(cls, path: Path, **kwargs) -> SessionWriter:
         path.parent.mkdir(parents=True, exist_ok=True)
-        return cls(open(path, "wb"), **kwargs)  # noqa: SIM115 - closed in close()
+        return cls(open(path, "wb"), **kwargs)
 
     def _schema_id(self, schema_name: str) -> int:
         if schema_name not in self._schemas:
@@ -137,9 +142,14 @@ class SessionWriter:
             return
         self._closed = True
         if stats_metadata:
-            self.add_metadata("anchoring.recorder.stats", {
-                "messages": str(self.stats.messages), "bytes": str(self.stats.bytes),
-                "undecodable": str(self.stats.undecodable), "per_key": json.dumps(dict(self.stats.per_key)),
-            })
+            self.add_metadata(
+                "anchoring.recorder.stats",
+                {
+                    "messages": str(self.stats.messages),
+                    "bytes": str(self.stats.bytes),
+                    "undecodable": str(self.stats.undecodable),
+                    "per_key": json.dumps(dict(self.stats.per_key)),
+                },
+            )
         self._writer.finish()
         self._stream.close()

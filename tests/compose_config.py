@@ -15,7 +15,12 @@ REPO = Path(__file__).resolve().parents[1]
 def compose_config() -> dict:
     if shutil.which("docker-compose") is None:
         pytest.fail("docker-compose is missing: `make test` installs it (tools/ensure-system-libs.sh docker-compose)")
-    result = subprocess.run(["docker-compose", "-f", str(REPO / "docker-compose.yml"), "config"],
-                            capture_output=True, text=True, timeout=120, cwd=REPO)
+    result = subprocess.run(
+        ["docker-compose", "-f", str(REPO / "docker-compose.yml"), "config"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        cwd=REPO,
+    )
     assert result.returncode == 0, result.stderr
     return yaml.safe_load(result.stdout)

@@ -15,7 +15,9 @@ def _subcommands() -> set[str]:
 
 def test_help_lists_the_foundation_subcommands():
     assert {"router", "schemas", "version", "echo", "bench"} <= _subcommands()
-    result = subprocess.run([sys.executable, "-m", "anchoring.cli", "--help"], capture_output=True, text=True, check=True)
+    result = subprocess.run(
+        [sys.executable, "-m", "anchoring.cli", "--help"], capture_output=True, text=True, check=True
+    )
     for name in ("router", "schemas", "version", "echo", "bench"):
         assert name in result.stdout
 
@@ -47,7 +49,21 @@ def test_a_command_without_a_router_says_what_to_start():
     from anchoring.processes import free_tcp_port
 
     golden = Path(__file__).resolve().parent / "data" / "golden.mcap"
-    result = subprocess.run([sys.executable, "-m", "anchoring.cli", "replay", str(golden), "--rate", "max",
-                             "--connect", f"tcp/127.0.0.1:{free_tcp_port()}"], capture_output=True, text=True, timeout=60)
+    result = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "anchoring.cli",
+            "replay",
+            str(golden),
+            "--rate",
+            "max",
+            "--connect",
+            f"tcp/127.0.0.1:{free_tcp_port()}",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert result.returncode == 1
     assert "Is a router running there" in result.stderr and "Traceback" not in result.stderr

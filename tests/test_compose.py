@@ -23,7 +23,9 @@ def test_every_service_command_is_an_anchoring_subcommand(config):
     for name, service in config["services"].items():
         assert service["command"][0] in commands, f"{name}: {service['command']}"
         build_parser().parse_args(service["command"])  # every flag exists (argparse exits otherwise)
-    healthchecks = [service["healthcheck"]["test"] for service in config["services"].values() if "healthcheck" in service]
+    healthchecks = [
+        service["healthcheck"]["test"] for service in config["services"].values() if "healthcheck" in service
+    ]
     for test in healthchecks:
         assert test[:2] == ["CMD", "anchoring"], test
         build_parser().parse_args(test[2:])
@@ -39,8 +41,10 @@ def test_the_demo_session_is_deployed_with_recordings_on_a_volume(config):
     assert "operator" in world[world.index("--lockstep") + 1].split(",")
     record = services["recorder"]["command"]
     out = record[record.index("--out") + 1]
-    assert any(out.startswith(volume.split(":")[1] if isinstance(volume, str) else volume["target"])
-               for volume in services["recorder"]["volumes"])
+    assert any(
+        out.startswith(volume.split(":")[1] if isinstance(volume, str) else volume["target"])
+        for volume in services["recorder"]["volumes"]
+    )
     assert "recordings" in config["volumes"]
 
 

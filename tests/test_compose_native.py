@@ -55,8 +55,9 @@ def test_the_compose_services_run_the_demo_tasks_natively(tmp_path):
         test = services[name]["healthcheck"]["test"][2:]
         env = env_of(name) if name != "router" else {}
         argv = _native([a.replace("127.0.0.1:7447", f"127.0.0.1:{port}") for a in test], tmp_path / "data")
-        return subprocess.run(argv, capture_output=True, timeout=60, cwd=REPO,
-                              env={**os.environ, **env}).returncode == 0
+        return (
+            subprocess.run(argv, capture_output=True, timeout=60, cwd=REPO, env={**os.environ, **env}).returncode == 0
+        )
 
     try:
         router = start("router", _native(router_argv, tmp_path / "data"), {})
@@ -75,7 +76,8 @@ def test_the_compose_services_run_the_demo_tasks_natively(tmp_path):
     finally:
         codes = {p.name: p.stop() for p in reversed(started)}
     assert {name: code for name, code in codes.items() if name != "operator"} == dict.fromkeys(
-        ("observer", "gesturer", "world", "recorder", "router"), 0)
+        ("observer", "gesturer", "world", "recorder", "router"), 0
+    )
     recording = read_recording(tmp_path / "data" / "recordings" / "demo.mcap")
     assert recording.complete
     assert any(m.key.endswith("/tasks/observer/result") for m in recording.messages)

@@ -28,7 +28,9 @@ def _run_demo(out_dir: Path) -> tuple[dict, str]:
     summary_path = out_dir / "summary.json"
     result = subprocess.run(
         [sys.executable, "-m", "anchoring.cli", "demo", "--out", str(out_dir), "--summary-json", str(summary_path)],
-        capture_output=True, text=True, timeout=DEMO_TIMEOUT_S,
+        capture_output=True,
+        text=True,
+        timeout=DEMO_TIMEOUT_S,
     )
     output = result.stdout + result.stderr
     assert summary_path.exists(), output
@@ -89,8 +91,9 @@ def test_the_recording_is_valid_and_agrees_with_the_summary(two_runs):
 
 def test_two_runs_with_the_same_seed_have_the_same_dialogue(two_runs):
     (first, _), (second, _) = two_runs
-    assert [(t["success"], t["attempts"], t["sim_time_s"]) for t in first["tasks"]] == \
-        [(t["success"], t["attempts"], t["sim_time_s"]) for t in second["tasks"]]
+    assert [(t["success"], t["attempts"], t["sim_time_s"]) for t in first["tasks"]] == [
+        (t["success"], t["attempts"], t["sim_time_s"]) for t in second["tasks"]
+    ]
     one, two = _dialogue(Path(first["mcap"])), _dialogue(Path(second["mcap"]))
     assert len(one) >= 8
     assert one == two  # same senders, conversations, stamps and contents, in the same order
@@ -104,8 +107,11 @@ def test_ctrl_c_or_sigterm_stops_every_process_and_leaves_a_readable_recording(t
 
     log_path = tmp_path / "demo.log"
     with open(log_path, "wb") as log:
-        demo = subprocess.Popen([sys.executable, "-m", "anchoring.cli", "demo", "--rate", "1", "--out", str(tmp_path)],
-                                stdout=log, stderr=subprocess.STDOUT)
+        demo = subprocess.Popen(
+            [sys.executable, "-m", "anchoring.cli", "demo", "--rate", "1", "--out", str(tmp_path)],
+            stdout=log,
+            stderr=subprocess.STDOUT,
+        )
     try:
         assert poll_until(lambda: "ShowRequest" in log_path.read_text(), 120.0), log_path.read_text()
         children = children_of(demo.pid)
@@ -134,9 +140,22 @@ def test_the_demo_succeeds_with_other_seeds(tmp_path, seed):
     scenario.write_text(text.replace("\nseed: 7\n", f"\nseed: {seed}\n"), encoding="utf-8")
     summary_path = tmp_path / "summary.json"
     result = subprocess.run(
-        [sys.executable, "-m", "anchoring.cli", "demo", "--scenario", str(scenario), "--out", str(tmp_path / "out"),
-         "--summary-json", str(summary_path), "--no-analysis"],
-        capture_output=True, text=True, timeout=DEMO_TIMEOUT_S,
+        [
+            sys.executable,
+            "-m",
+            "anchoring.cli",
+            "demo",
+            "--scenario",
+            str(scenario),
+            "--out",
+            str(tmp_path / "out"),
+            "--summary-json",
+            str(summary_path),
+            "--no-analysis",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=DEMO_TIMEOUT_S,
     )
     summary = json.loads(summary_path.read_text())
     assert summary["success"] is True, result.stdout[-3000:]

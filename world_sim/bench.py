@@ -53,7 +53,7 @@ def keep_moving(world: World, command_ids: dict[str, int]) -> None:
 
 def rtf_core(scenario: Scenario, sim_seconds: float) -> float:
     with World.from_scenario(scenario) as world:
-        ids = {agent: 0 for agent in SHUTTLES}
+        ids = dict.fromkeys(SHUTTLES, 0)
         ticks = int(sim_seconds * 1e9 / world.tick_ns)
         start = time.perf_counter()
         for _ in range(ticks):
@@ -64,7 +64,9 @@ def rtf_core(scenario: Scenario, sim_seconds: float) -> float:
         return ticks * world.tick_ns / 1e9 / wall
 
 
-def run_bench(scenario_path: Path = DEMO_SCENARIO, repeats: int = 15, sim_seconds: float = 60.0, progress=print) -> dict:
+def run_bench(
+    scenario_path: Path = DEMO_SCENARIO, repeats: int = 15, sim_seconds: float = 60.0, progress=print
+) -> dict:
     scenario = load_scenario(scenario_path)
     results: dict = {"scenario": scenario.name, "tick_hz": scenario.tick_hz}
     with World.from_scenario(scenario) as world:

@@ -139,7 +139,13 @@ def build_gesturer(client, body: GesturerBody) -> tuple[int, dict[str, int]]:
         joint_index[yaw_joint.name] = len(links) - 1
         # The capsule's length excludes its hemispherical caps, so the tip lands at length_m.
         cylinder_length = arm.length_m - 2.0 * arm.radius_m
-        stick = Part("capsule", (arm.radius_m, arm.radius_m, cylinder_length), (arm.length_m / 2.0, 0.0, 0.0), GA_WHITE, Z_TO_X_QUAT)
+        stick = Part(
+            "capsule",
+            (arm.radius_m, arm.radius_m, cylinder_length),
+            (arm.length_m / 2.0, 0.0, 0.0),
+            GA_WHITE,
+            Z_TO_X_QUAT,
+        )
         links.append(LinkSpec(f"{side}_arm", stick, len(links) - 1, (0.0, 0.0, 0.0), "revolute", pitch_joint.axis))
         joint_index[pitch_joint.name] = len(links) - 1
     uid = build_multibody(client, legs, links)
@@ -157,17 +163,45 @@ def build_observer(client, body: ObserverBody) -> int:
     sx, sy, sz = body.base_size_m
     base = Part("box", body.base_size_m, (0.0, 0.0, body.base_bottom_z_m + sz / 2.0), OA_BASE_RGB)
     links = [
-        LinkSpec("plate", Part("box", (sx * 0.96, sy * 0.9, 0.01), (0.0, 0.0, 0.0), OA_TOP_RGB), -1, (0.0, 0.0, body.top_z_m + 0.005), "fixed")
+        LinkSpec(
+            "plate",
+            Part("box", (sx * 0.96, sy * 0.9, 0.01), (0.0, 0.0, 0.0), OA_TOP_RGB),
+            -1,
+            (0.0, 0.0, body.top_z_m + 0.005),
+            "fixed",
+        )
     ]
     for ix, iy in ((1, 1), (1, -1), (-1, 1), (-1, -1)):
-        wheel = Part("cylinder", (body.wheel_radius_m, body.wheel_radius_m, body.wheel_width_m), (0.0, 0.0, 0.0), OA_BLACK, Z_TO_Y_QUAT)
-        xyz = (ix * (sx / 2.0 - body.wheel_radius_m - 0.02), iy * (sy / 2.0 - body.wheel_width_m / 2.0), body.wheel_radius_m)
+        wheel = Part(
+            "cylinder",
+            (body.wheel_radius_m, body.wheel_radius_m, body.wheel_width_m),
+            (0.0, 0.0, 0.0),
+            OA_BLACK,
+            Z_TO_Y_QUAT,
+        )
+        xyz = (
+            ix * (sx / 2.0 - body.wheel_radius_m - 0.02),
+            iy * (sy / 2.0 - body.wheel_width_m / 2.0),
+            body.wheel_radius_m,
+        )
         links.append(LinkSpec(f"wheel_{ix}_{iy}", wheel, -1, xyz, "fixed"))
-    mx, my, mz = body.mast_size_m
-    links.append(LinkSpec("mast", Part("box", body.mast_size_m, (0.0, 0.0, 0.0), OA_SILVER), -1, (body.mast_x_m, 0.0, body.top_z_m + mz / 2.0), "fixed"))
+    _mx, _my, mz = body.mast_size_m
+    links.append(
+        LinkSpec(
+            "mast",
+            Part("box", body.mast_size_m, (0.0, 0.0, 0.0), OA_SILVER),
+            -1,
+            (body.mast_x_m, 0.0, body.top_z_m + mz / 2.0),
+            "fixed",
+        )
+    )
     cam_x, _, cam_z = body.camera.xyz_m
     box_x = cam_x - body.camera_box_size_m[0] / 2.0 - 0.002
-    links.append(LinkSpec("kinect", Part("box", body.camera_box_size_m, (0.0, 0.0, 0.0), OA_BLACK), -1, (box_x, 0.0, cam_z), "fixed"))
+    links.append(
+        LinkSpec(
+            "kinect", Part("box", body.camera_box_size_m, (0.0, 0.0, 0.0), OA_BLACK), -1, (box_x, 0.0, cam_z), "fixed"
+        )
+    )
     return build_multibody(client, base, links)
 
 
@@ -212,10 +246,23 @@ def _build_toy_car(client, size_m: tuple[float, float, float], rgba) -> int:
     wheel_r = 0.3 * height
     wheel_w = 0.16 * width
     chassis_bottom, chassis_top = 0.35 * height, 0.68 * height
-    chassis = Part("box", (length, width - 2 * wheel_w, chassis_top - chassis_bottom), (0.0, 0.0, (chassis_bottom + chassis_top) / 2.0), rgba)
+    chassis = Part(
+        "box",
+        (length, width - 2 * wheel_w, chassis_top - chassis_bottom),
+        (0.0, 0.0, (chassis_bottom + chassis_top) / 2.0),
+        rgba,
+    )
     darker = (rgba[0] * 0.75, rgba[1] * 0.75, rgba[2] * 0.75, rgba[3])
     cabin_h = height - chassis_top
-    links = [LinkSpec("cabin", Part("box", (0.5 * length, 0.8 * (width - 2 * wheel_w), cabin_h), (0.0, 0.0, 0.0), darker), -1, (-0.08 * length, 0.0, chassis_top + cabin_h / 2.0), "fixed")]
+    links = [
+        LinkSpec(
+            "cabin",
+            Part("box", (0.5 * length, 0.8 * (width - 2 * wheel_w), cabin_h), (0.0, 0.0, 0.0), darker),
+            -1,
+            (-0.08 * length, 0.0, chassis_top + cabin_h / 2.0),
+            "fixed",
+        )
+    ]
     for ix in (1, -1):
         for iy in (1, -1):
             wheel = Part("cylinder", (wheel_r, wheel_r, wheel_w), (0.0, 0.0, 0.0), OA_BLACK, Z_TO_Y_QUAT)
@@ -238,12 +285,20 @@ def _build_mesh_object(client, spec: ObjectSpec) -> tuple[int, tuple[float, floa
     offset = (-centre[0] * scale, -centre[1] * scale, -low[2] * scale)
     mesh_scale = [scale] * 3
     collision = client.createCollisionShape(
-        shapeType=client.GEOM_MESH, fileName=str(path), meshScale=mesh_scale,
-        collisionFramePosition=offset, collisionFrameOrientation=quat,
+        shapeType=client.GEOM_MESH,
+        fileName=str(path),
+        meshScale=mesh_scale,
+        collisionFramePosition=offset,
+        collisionFrameOrientation=quat,
     )
     visual = client.createVisualShape(
-        shapeType=client.GEOM_MESH, fileName=str(path), meshScale=mesh_scale, rgbaColor=spec.color_rgba,
-        specularColor=(0.1, 0.1, 0.1), visualFramePosition=offset, visualFrameOrientation=quat,
+        shapeType=client.GEOM_MESH,
+        fileName=str(path),
+        meshScale=mesh_scale,
+        rgbaColor=spec.color_rgba,
+        specularColor=(0.1, 0.1, 0.1),
+        visualFramePosition=offset,
+        visualFrameOrientation=quat,
     )
     uid = client.createMultiBody(baseMass=0.0, baseCollisionShapeIndex=collision, baseVisualShapeIndex=visual)
     client.changeVisualShape(uid, -1, textureUniqueId=-1, rgbaColor=spec.color_rgba)
@@ -251,11 +306,19 @@ def _build_mesh_object(client, spec: ObjectSpec) -> tuple[int, tuple[float, floa
     return uid, actual  # type: ignore[return-value]
 
 
-def build_floor(client, x_range_m: tuple[float, float], y_range_m: tuple[float, float], rgba, border_m: float = 3.0) -> int:
+def build_floor(
+    client, x_range_m: tuple[float, float], y_range_m: tuple[float, float], rgba, border_m: float = 3.0
+) -> int:
     """A collision plane at z = 0 with a visible slab covering the workspace plus a border."""
     sx = x_range_m[1] - x_range_m[0] + 2 * border_m
     sy = y_range_m[1] - y_range_m[0] + 2 * border_m
     centre = ((x_range_m[0] + x_range_m[1]) / 2.0, (y_range_m[0] + y_range_m[1]) / 2.0, -0.005)
-    collision = client.createCollisionShape(shapeType=client.GEOM_PLANE, planeNormal=(0, 0, 1), collisionFramePosition=(0, 0, 0.005))
-    visual = client.createVisualShape(shapeType=client.GEOM_BOX, halfExtents=(sx / 2, sy / 2, 0.005), rgbaColor=rgba, specularColor=(0.0, 0.0, 0.0))
-    return client.createMultiBody(baseMass=0.0, baseCollisionShapeIndex=collision, baseVisualShapeIndex=visual, basePosition=centre)
+    collision = client.createCollisionShape(
+        shapeType=client.GEOM_PLANE, planeNormal=(0, 0, 1), collisionFramePosition=(0, 0, 0.005)
+    )
+    visual = client.createVisualShape(
+        shapeType=client.GEOM_BOX, halfExtents=(sx / 2, sy / 2, 0.005), rgbaColor=rgba, specularColor=(0.0, 0.0, 0.0)
+    )
+    return client.createMultiBody(
+        baseMass=0.0, baseCollisionShapeIndex=collision, baseVisualShapeIndex=visual, basePosition=centre
+    )

@@ -78,7 +78,9 @@ def gl_view_matrix(cam2world: np.ndarray) -> list[float]:
     return view.T.reshape(-1).tolist()
 
 
-def gl_projection_matrix(intrinsics: Intrinsics, near_m: float = RENDER_NEAR_M, far_m: float = RENDER_FAR_M) -> list[float]:
+def gl_projection_matrix(
+    intrinsics: Intrinsics, near_m: float = RENDER_NEAR_M, far_m: float = RENDER_FAR_M
+) -> list[float]:
     """pybullet's projection matrix (column-major) matching ``intrinsics`` (symmetric frustum)."""
     w, h = intrinsics.width_px, intrinsics.height_px
     projection = np.zeros((4, 4))
@@ -127,7 +129,9 @@ def pixel_to_optical(u: np.ndarray, v: np.ndarray, depth_m: np.ndarray, intrinsi
     return np.stack([x, y, z], axis=-1)
 
 
-def world_to_pixel(points_world: np.ndarray, cam2world: np.ndarray, intrinsics: Intrinsics) -> tuple[np.ndarray, np.ndarray]:
+def world_to_pixel(
+    points_world: np.ndarray, cam2world: np.ndarray, intrinsics: Intrinsics
+) -> tuple[np.ndarray, np.ndarray]:
     """Project world points (N, 3) to pixel coordinates (N, 2) and optical depths (N,)."""
     points = np.atleast_2d(np.asarray(points_world, dtype=np.float64))
     world2cam = np.linalg.inv(cam2world)

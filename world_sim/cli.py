@@ -49,7 +49,9 @@ def _bench(args: argparse.Namespace) -> int:
     from world_sim.bench import DEMO_SCENARIO, run_bench
 
     progress = (lambda _msg: None) if args.json else (lambda msg: print(msg, file=sys.stderr))
-    results = run_bench(Path(args.scenario) if args.scenario else DEMO_SCENARIO, sim_seconds=args.sim_seconds, progress=progress)
+    results = run_bench(
+        Path(args.scenario) if args.scenario else DEMO_SCENARIO, sim_seconds=args.sim_seconds, progress=progress
+    )
     if args.json:
         print(json.dumps(results))
     else:
@@ -64,9 +66,20 @@ def register(registry) -> None:
     parser.add_argument("--scenario", required=True, help="scenario YAML file (docs/scenarios.md)")
     parser.add_argument("--snapshot", metavar="PNG", help="write an overview image and exit (no bus)")
     parser.add_argument("--seed", type=int, default=None, help="override the scenario's seed")
-    parser.add_argument("--rate", type=_parse_rate, default=None, help="real-time factor, or 'max' (default: the scenario's)")
-    parser.add_argument("--lockstep", default="auto", help="agent ids the clock waits for, comma-separated; 'auto' (both robots, once present) or 'none'")
-    parser.add_argument("--wait-for", default="", metavar="IDS", help="agent ids whose presence the first tick waits for, comma-separated")
+    parser.add_argument(
+        "--rate", type=_parse_rate, default=None, help="real-time factor, or 'max' (default: the scenario's)"
+    )
+    parser.add_argument(
+        "--lockstep",
+        default="auto",
+        help="agent ids the clock waits for, comma-separated; 'auto' (both robots, once present) or 'none'",
+    )
+    parser.add_argument(
+        "--wait-for",
+        default="",
+        metavar="IDS",
+        help="agent ids whose presence the first tick waits for, comma-separated",
+    )
     parser.add_argument("--max-sim-s", type=float, default=None, help="stop after this much simulation time")
     try:
         from protocol.bus_config import add_bus_arguments

@@ -140,9 +140,7 @@ def default_gesturer_body(camera_pitch_rad: float | None = None) -> GesturerBody
     """The NAO-like GA; ``camera_pitch_rad`` overrides the head camera's down-tilt."""
     body = GesturerBody(arms={"left": _arm("left"), "right": _arm("right")})
     if camera_pitch_rad is not None:
-        body = GesturerBody(
-            arms=body.arms, camera=CameraMount(xyz_m=body.camera.xyz_m, pitch_rad=camera_pitch_rad)
-        )
+        body = GesturerBody(arms=body.arms, camera=CameraMount(xyz_m=body.camera.xyz_m, pitch_rad=camera_pitch_rad))
     return body
 
 

@@ -44,7 +44,10 @@ def layout_problem(
         if not workspace.contains_disc(pose.x_m, pose.y_m, r):
             return f"objects[{symbol!r}]: pose ({pose.x_m:.3f}, {pose.y_m:.3f}) outside the workspace"
         for other, other_pose in layout.items():
-            if other != symbol and math.hypot(pose.x_m - other_pose.x_m, pose.y_m - other_pose.y_m) < r + radii_m[other] + clearance_m:
+            if (
+                other != symbol
+                and math.hypot(pose.x_m - other_pose.x_m, pose.y_m - other_pose.y_m) < r + radii_m[other] + clearance_m
+            ):
                 return f"objects[{symbol!r}]: overlaps {other!r}"
         for robot in robots:
             if math.hypot(pose.x_m - robot.x_m, pose.y_m - robot.y_m) < r + robot.radius_m + clearance_m:

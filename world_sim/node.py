@@ -17,6 +17,7 @@ same scenario, seed and agent behaviour give the same messages at ``--rate 1`` a
 from __future__ import annotations
 
 import argparse
+import contextlib
 import math
 import os
 import sys
@@ -57,8 +58,8 @@ from protocol.messages import (
     TruthState,
 )
 from protocol.messages.base import Header
-from protocol.messages.geometry import Point2D
 from protocol.messages.foxglove import CameraCalibration, Pose, Quaternion, Time, Vector3
+from protocol.messages.geometry import Point2D
 from world_sim import sim as core
 from world_sim.errors import UnknownAgentError, WorldError
 from world_sim.lockstep import Lockstep, LockstepReport
@@ -98,7 +99,13 @@ def _error_reason(error: Exception) -> str:
 class WorldNode:
     """Serves one World on one Bus. Call :meth:`open`, then :meth:`poll` (or :meth:`run`)."""
 
-    def __init__(self, world: core.World, bus: Bus, settings: NodeSettings = NodeSettings(), wall_clock: Callable[[], float] = time.monotonic) -> None:
+    def __init__(
+        self,
+        world: core.World,
+        bus: Bus,
+        settings: NodeSettings = NodeSettings(),
+        wall_clock: Callable[[], float] = time.monotonic,
+    ) -> None:
         self.world = world
         self.bus = bus
         self.keys = bus.keys
@@ -149,11 +156,19 @@ class WorldNode:
     def close(self) -> None:
         if not self._opened:
             return
-        for handle in (self._presence, self._lockstep_sub, self._link_sub, self._tasks_sub, self._cmd_sub, self._state_sub, self._experimenter, *self._camera.values(), *self._pick.values()):
-            try:
+        for handle in (
+            self._presence,
+            self._lockstep_sub,
+            self._link_sub,
+            self._tasks_sub,
+            self._cmd_sub,
+            self._state_sub,
+            self._experimenter,
+            *self._camera.values(),
+            *self._pick.values(),
+        ):
+            with contextlib.suppress(Exception):  # closing must not mask the reason we stop
                 handle.close()
-            except Exception:  # noqa: BLE001 - closing must not mask the reason we stop
-                pass
         self._opened = False
 
     def run(self, stop: threading.Event, progress: Callable[[str], None] | None = None) -> None:
@@ -161,12 +176,19 @@ class WorldNode:
         last_report = self._wall()
         while not stop.is_set():
             self.poll(0.05)
-            if self.settings.exit_at_max_sim and self.settings.max_sim_ns is not None and self.world.stamp_ns >= self.settings.max_sim_ns:
+            if (
+                self.settings.exit_at_max_sim
+                and self.settings.max_sim_ns is not None
+                and self.world.stamp_ns >= self.settings.max_sim_ns
+            ):
                 break
             if progress is not None and self._wall() - last_report >= 10.0:
                 last_report = self._wall()
                 blocking = self.lockstep.blocking(self.world.tick_index, self.world.stamp_ns)
-                progress(f"world: t = {self.world.stamp_s:.1f} s sim, tick {self.world.tick_index}, participants {self.lockstep.participants}, waiting for {blocking or 'nobody'}")
+                progress(
+                    f"world: t = {self.world.stamp_s:.1f} s sim, tick {self.world.tick_index},"
+                    f" participants {self.lockstep.participants}, waiting for {blocking or 'nobody'}"
+                )
 
     # ------------------------------------------------------------------ one iteration
 
@@ -231,12 +253,19 @@ class WorldNode:
             handler(*args)
         except Exception as error:  # noqa: BLE001 - the process must survive any one input
             self.counters["internal_errors"] = self.counters.get("internal_errors", 0) + 1
-            print(f"world: internal error in {handler.__name__}: {type(error).__name__}: {error}", file=sys.stderr, flush=True)
+            print(
+                f"world: internal error in {handler.__name__}: {type(error).__name__}: {error}",
+                file=sys.stderr,
+                flush=True,
+            )
             if request is not None:
-                try:
-                    self._reply(request, ProtocolError(header=self._header(), code="internal", detail=f"{type(error).__name__}: {error}"))
-                except Exception:  # noqa: BLE001 - already answered or the requester is gone
-                    pass
+                with contextlib.suppress(Exception):  # already answered or the requester is gone
+                    self._reply(
+                        request,
+                        ProtocolError(
+                            header=self._header(), code="internal", detail=f"{type(error).__name__}: {error}"
+                        ),
+                    )
 
     def _task_key(self, agent: str) -> str | None:
         try:
@@ -308,8 +337,11 @@ class WorldNode:
             self.bus.publish(
                 self.keys.ips(agent),
                 PositioningPose(
-                    header=self._header(), agent_id=agent, pose=PlanarPose(x_m=pose.x_m, y_m=pose.y_m, yaw_rad=pose.yaw_rad),
-                    sigma_xy_m=spec.sigma_xy_m, sigma_yaw_rad=spec.sigma_yaw_rad,
+                    header=self._header(),
+                    agent_id=agent,
+                    pose=PlanarPose(x_m=pose.x_m, y_m=pose.y_m, yaw_rad=pose.yaw_rad),
+                    sigma_xy_m=spec.sigma_xy_m,
+                    sigma_yaw_rad=spec.sigma_yaw_rad,
                 ),
             )
 
@@ -317,11 +349,33 @@ class WorldNode:
         truth = self.world.truth()
         bodies = []
         for agent, robot in truth["robots"].items():
-            bodies.append(TruthBody(handle=f"robot-{agent}", body_kind=robot["role"], x_m=robot["x_m"], y_m=robot["y_m"], z_m=0.0, yaw_rad=robot["yaw_rad"]))
+            bodies.append(
+                TruthBody(
+                    handle=f"robot-{agent}",
+                    body_kind=robot["role"],
+                    x_m=robot["x_m"],
+                    y_m=robot["y_m"],
+                    z_m=0.0,
+                    yaw_rad=robot["yaw_rad"],
+                )
+            )
         for obj in truth["objects"]:
-            bodies.append(TruthBody(handle=obj["handle"], body_kind="object", symbol=obj["symbol"], x_m=obj["x_m"], y_m=obj["y_m"], z_m=obj["z_m"], yaw_rad=obj["yaw_rad"], held_by=obj["carried_by"]))
+            bodies.append(
+                TruthBody(
+                    handle=obj["handle"],
+                    body_kind="object",
+                    symbol=obj["symbol"],
+                    x_m=obj["x_m"],
+                    y_m=obj["y_m"],
+                    z_m=obj["z_m"],
+                    yaw_rad=obj["yaw_rad"],
+                    held_by=obj["carried_by"],
+                )
+            )
         joints = truth["robots"][self.world.gesturer_id]["joints_rad"]
-        state = TruthState(header=self._header(), bodies=bodies, joint_names=list(joints), joint_positions_rad=list(joints.values()))
+        state = TruthState(
+            header=self._header(), bodies=bodies, joint_names=list(joints), joint_positions_rad=list(joints.values())
+        )
         self.bus.publish(self.keys.truth_state(), state)
         scene, transforms = self._scene_viz.update(state)
         for key, message in ((self.keys.world_scene(), scene), (self.keys.world_tf(), transforms)):
@@ -382,21 +436,42 @@ class WorldNode:
         remaining = max(0.0, state.planned_m - state.driven_m)
         self._publish_state(
             state.agent_id,
-            MotionState(header=self._header(), command_id=int(state.command_id), status=status, progress=min(max(state.progress, 0.0), 1.0), distance_remaining_m=remaining, reason=reason,
-                        contact=None if state.contact_xy_m is None or status != "blocked" else Point2D(x_m=state.contact_xy_m[0], y_m=state.contact_xy_m[1])),
+            MotionState(
+                header=self._header(),
+                command_id=int(state.command_id),
+                status=status,
+                progress=min(max(state.progress, 0.0), 1.0),
+                distance_remaining_m=remaining,
+                reason=reason,
+                contact=None
+                if state.contact_xy_m is None or status != "blocked"
+                else Point2D(x_m=state.contact_xy_m[0], y_m=state.contact_xy_m[1]),
+            ),
         )
 
     def _publish_joints(self, state: core.JointState) -> None:
         self._publish_state(
             state.agent_id,
-            JointState(header=self._header(), command_id=int(state.command_id), status=state.status, joint_names=list(state.positions_rad), positions_rad=list(state.positions_rad.values())),
+            JointState(
+                header=self._header(),
+                command_id=int(state.command_id),
+                status=state.status,
+                joint_names=list(state.positions_rad),
+                positions_rad=list(state.positions_rad.values()),
+            ),
         )
 
     # ------------------------------------------------------------------ inputs
 
     def _bad_input(self, error: DecodeError) -> ProtocolError:
         self.counters["bad_inputs"] += 1
-        return ProtocolError(header=self._header(), code=error.code, detail=error.detail, field_path=error.field_path, in_reply_to_schema=error.schema_name)
+        return ProtocolError(
+            header=self._header(),
+            code=error.code,
+            detail=error.detail,
+            field_path=error.field_path,
+            in_reply_to_schema=error.schema_name,
+        )
 
     def _on_lockstep(self, sample) -> None:
         agent = self.keys.agent_of(sample.key)
@@ -410,7 +485,9 @@ class WorldNode:
         if isinstance(message, TickAck):
             self.lockstep.report(LockstepReport(agent, message.tick, message.wake_seen))
         elif isinstance(message, IdleUntil):
-            self.lockstep.report(LockstepReport(agent, message.tick, message.wake_seen, idle=True, until_ns=message.until_ns))
+            self.lockstep.report(
+                LockstepReport(agent, message.tick, message.wake_seen, idle=True, until_ns=message.until_ns)
+            )
 
     def _on_command(self, sample) -> None:
         agent = self.keys.agent_of(sample.key)
@@ -426,22 +503,51 @@ class WorldNode:
         try:
             if isinstance(message, FollowPath):
                 self.world.command_path(
-                    agent, message.command_id, [(p.x_m, p.y_m) for p in message.waypoints],
-                    final_yaw_rad=message.final_yaw_rad, linear_mps=message.linear_speed_m_s, angular_rad_s=message.angular_speed_rad_s,
+                    agent,
+                    message.command_id,
+                    [(p.x_m, p.y_m) for p in message.waypoints],
+                    final_yaw_rad=message.final_yaw_rad,
+                    linear_mps=message.linear_speed_m_s,
+                    angular_rad_s=message.angular_speed_rad_s,
                     reverse=message.reverse,
                 )
             elif isinstance(message, MoveJoints):
-                self.world.command_joints(agent, message.command_id, dict(zip(message.joint_names, message.positions_rad)), message.duration_s)
+                self.world.command_joints(
+                    agent, message.command_id, dict(zip(message.joint_names, message.positions_rad)), message.duration_s
+                )
         except WorldError as error:
             self.counters["rejected"] += 1
             if isinstance(error, UnknownAgentError):
-                self.bus.publish(self.keys.state_motion(agent), ProtocolError(header=self._header(), code="unknown_agent", detail=str(error)))
+                self.bus.publish(
+                    self.keys.state_motion(agent),
+                    ProtocolError(header=self._header(), code="unknown_agent", detail=str(error)),
+                )
                 return
             if isinstance(message, FollowPath):
-                self._publish_state(agent, MotionState(header=self._header(), command_id=message.command_id, status="rejected", progress=0.0, distance_remaining_m=0.0, reason=_error_reason(error)))
+                self._publish_state(
+                    agent,
+                    MotionState(
+                        header=self._header(),
+                        command_id=message.command_id,
+                        status="rejected",
+                        progress=0.0,
+                        distance_remaining_m=0.0,
+                        reason=_error_reason(error),
+                    ),
+                )
             else:
                 joints = self.world.joint_positions(agent)
-                self._publish_state(agent, JointState(header=self._header(), command_id=message.command_id, status="rejected", joint_names=list(joints), positions_rad=list(joints.values()), reason=_error_reason(error)))
+                self._publish_state(
+                    agent,
+                    JointState(
+                        header=self._header(),
+                        command_id=message.command_id,
+                        status="rejected",
+                        joint_names=list(joints),
+                        positions_rad=list(joints.values()),
+                        reason=_error_reason(error),
+                    ),
+                )
             return
         self._publish_events()
 
@@ -456,7 +562,14 @@ class WorldNode:
             self._reply(request, self._bad_input(error))
             return
         if message is not None and not isinstance(message, CameraRequest):
-            self._reply(request, ProtocolError(header=self._header(), code="wrong_key", detail=f"expected CameraRequest, got {type(message).__name__}"))
+            self._reply(
+                request,
+                ProtocolError(
+                    header=self._header(),
+                    code="wrong_key",
+                    detail=f"expected CameraRequest, got {type(message).__name__}",
+                ),
+            )
             return
         width = message.width_px if message else None
         height = message.height_px if message else None
@@ -473,18 +586,37 @@ class WorldNode:
         frame_id = f"{frame.agent_id}/camera"
         k = frame.intrinsics.matrix
         projection = np.hstack([k, np.zeros((3, 1))])
-        calibration = CameraCalibration(timestamp=stamp, frame_id=frame_id, width=frame.intrinsics.width_px, height=frame.intrinsics.height_px, K=k.reshape(-1).tolist(), P=projection.reshape(-1).tolist())
+        calibration = CameraCalibration(
+            timestamp=stamp,
+            frame_id=frame_id,
+            width=frame.intrinsics.width_px,
+            height=frame.intrinsics.height_px,
+            K=k.reshape(-1).tolist(),
+            P=projection.reshape(-1).tolist(),
+        )
         x, y, z, w = Rotation.from_matrix(frame.cam2world[:3, :3]).as_quat()
-        pose = Pose(position=Vector3(x=frame.cam2world[0, 3], y=frame.cam2world[1, 3], z=frame.cam2world[2, 3]), orientation=Quaternion(x=x, y=y, z=z, w=w))
+        pose = Pose(
+            position=Vector3(x=frame.cam2world[0, 3], y=frame.cam2world[1, 3], z=frame.cam2world[2, 3]),
+            orientation=Quaternion(x=x, y=y, z=z, w=w),
+        )
         depth = None
-        camera = self.world.scenario.gesturer.camera if frame.agent_id == self.world.gesturer_id else self.world.scenario.observer.camera
+        camera = (
+            self.world.scenario.gesturer.camera
+            if frame.agent_id == self.world.gesturer_id
+            else self.world.scenario.observer.camera
+        )
         if include_depth and frame.depth_m is not None:
             depth = CompressedImage(timestamp=stamp, frame_id=frame_id, data=frame.depth_png_mm(), format="png")
         return CameraFrame(
-            header=self._header(), agent_id=frame.agent_id,
+            header=self._header(),
+            agent_id=frame.agent_id,
             rgb=CompressedImage(timestamp=stamp, frame_id=frame_id, data=frame.rgb_png(), format="png"),
-            depth=depth, depth_unit_m=0.001, min_range_m=camera.near_m, max_range_m=camera.far_m,
-            calibration=calibration, cam2world=pose,
+            depth=depth,
+            depth_unit_m=0.001,
+            min_range_m=camera.near_m,
+            max_range_m=camera.far_m,
+            calibration=calibration,
+            cam2world=pose,
         )
 
     def _on_pick(self, agent: str, request: IncomingRequest) -> None:
@@ -494,17 +626,42 @@ class WorldNode:
             self._reply(request, self._bad_input(error))
             return
         if not isinstance(message, PickRequest):
-            self._reply(request, ProtocolError(header=self._header(), code="invalid", detail="expected a PickRequest payload"))
+            self._reply(
+                request, ProtocolError(header=self._header(), code="invalid", detail="expected a PickRequest payload")
+            )
             return
         try:
             result = self.world.pick(agent)
         except WorldError as error:
-            self._reply(request, ProtocolError(header=self._header(), code="bad_command", detail=str(error), in_reply_to_schema=PickRequest.SCHEMA_NAME, in_reply_to_seq=message.header.seq))
+            self._reply(
+                request,
+                ProtocolError(
+                    header=self._header(),
+                    code="bad_command",
+                    detail=str(error),
+                    in_reply_to_schema=PickRequest.SCHEMA_NAME,
+                    in_reply_to_seq=message.header.seq,
+                ),
+            )
             return
-        self._reply(request, PickResult(header=self._header(), command_id=message.command_id, success=result.success, body_handle=result.object_handle, reason=result.reason))
+        self._reply(
+            request,
+            PickResult(
+                header=self._header(),
+                command_id=message.command_id,
+                success=result.success,
+                body_handle=result.object_handle,
+                reason=result.reason,
+            ),
+        )
         if result.success:
             symbol = next(o["symbol"] for o in self.world.truth()["objects"] if o["handle"] == result.object_handle)
-            self.bus.publish(self.keys.truth_events(), TruthEvent(header=self._header(), event="pick", agent_id=agent, body_handle=result.object_handle, symbol=symbol))
+            self.bus.publish(
+                self.keys.truth_events(),
+                TruthEvent(
+                    header=self._header(), event="pick", agent_id=agent, body_handle=result.object_handle, symbol=symbol
+                ),
+            )
             self._publish_truth()
 
     def _on_experimenter(self, request: IncomingRequest) -> None:
@@ -516,18 +673,29 @@ class WorldNode:
         defaults = ShuffleTask(action="shuffle")
         try:
             if isinstance(message, MoveObjects):
-                self.world.move_objects({p.symbol: (p.pose.x_m, p.pose.y_m, p.pose.yaw_rad) for p in message.placements})
+                self.world.move_objects(
+                    {p.symbol: (p.pose.x_m, p.pose.y_m, p.pose.yaw_rad) for p in message.placements}
+                )
                 event, detail = "move", ", ".join(p.symbol for p in message.placements)
             elif isinstance(message, ShuffleObjects):
                 self.world.shuffle(message.seed, margin_m=defaults.margin_m, clearance_m=defaults.clearance_m)
                 event, detail = "shuffle", f"seed {message.seed}"
             else:
-                self._reply(request, ProtocolError(header=self._header(), code="invalid", detail="expected MoveObjects or ShuffleObjects"))
+                self._reply(
+                    request,
+                    ProtocolError(
+                        header=self._header(), code="invalid", detail="expected MoveObjects or ShuffleObjects"
+                    ),
+                )
                 return
         except WorldError as error:
             self._reply(request, ExperimenterResult(header=self._header(), ok=False, reason=_error_reason(error)))
             return
-        placements = [ObjectPlacement(symbol=s, pose=PlanarPose(x_m=p.x_m, y_m=p.y_m, yaw_rad=p.yaw_rad)) for s in self.world.object_symbols for p in [self.world.object_pose(s)]]
+        placements = [
+            ObjectPlacement(symbol=s, pose=PlanarPose(x_m=p.x_m, y_m=p.y_m, yaw_rad=p.yaw_rad))
+            for s in self.world.object_symbols
+            for p in [self.world.object_pose(s)]
+        ]
         self._reply(request, ExperimenterResult(header=self._header(), ok=True, placements=placements))
         self.bus.publish(self.keys.truth_events(), TruthEvent(header=self._header(), event=event, detail=detail))
         self._publish_truth()
@@ -574,18 +742,24 @@ def run_world_process(scenario: Scenario, args: argparse.Namespace) -> int:
         print(f"world: {error}", file=sys.stderr)
         return 2
     stop = stop_on_signals()
-    log = lambda text: print(text, file=sys.stderr, flush=True)  # noqa: E731
+    log = lambda text: print(text, file=sys.stderr, flush=True)
     try:
         bus = ZenohBus(config)
     except Exception as error:  # noqa: BLE001 - zenoh raises its own ZError; say what to check
-        print(f"world: cannot open the bus ({config.mode}, connect {config.connect}, listen {config.listen}): {error}", file=sys.stderr)
+        print(
+            f"world: cannot open the bus ({config.mode}, connect {config.connect}, listen {config.listen}): {error}",
+            file=sys.stderr,
+        )
         return 1
     with core.World.from_scenario(scenario, args.seed) as world, bus:
         node = WorldNode(world, bus, settings)
         node.open()
-        log(f"world: scenario {scenario.name!r}, seed {world.seed}, rate {settings.rate or 'max'}, "
-            f"tick {world.tick_ns / 1e6:g} ms, lockstep {'off' if not settings.lockstep_enabled else sorted(node.lockstep.candidates or [])}, "
-            f"root {bus.keys.root!r}; ready")
+        log(
+            f"world: scenario {scenario.name!r}, seed {world.seed}, rate {settings.rate or 'max'}, "
+            f"tick {world.tick_ns / 1e6:g} ms,"
+            f" lockstep {'off' if not settings.lockstep_enabled else sorted(node.lockstep.candidates or [])}, "
+            f"root {bus.keys.root!r}; ready"
+        )
         try:
             node.run(stop, progress=log)
         finally:

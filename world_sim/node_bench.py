@@ -28,7 +28,7 @@ def _measure(scenario: Scenario, sim_seconds: float, bus: Bus, listener: Bus) ->
         tap = listener.subscribe(listener.keys.everything(), capacity=100_000)
         node = WorldNode(world, bus, NodeSettings(rate=None, lockstep_enabled=False))
         node.open()
-        ids = {agent: 0 for agent in world.agent_ids}
+        ids = dict.fromkeys(world.agent_ids, 0)
         ticks = int(sim_seconds * 1e9 / world.tick_ns)
         start = time.perf_counter()
         for _ in range(ticks):
@@ -55,10 +55,12 @@ def rtf_node_zenoh(scenario: Scenario, sim_seconds: float) -> float:
         probe.bind(("127.0.0.1", 0))
         port = probe.getsockname()[1]
     endpoint = f"tcp/127.0.0.1:{port}"
-    with ZenohBus(BusConfig(mode="peer", listen=[endpoint], connect=[])) as bus:
-        with ZenohBus(BusConfig(mode="client", connect=[endpoint])) as listener:
-            _wait_until_connected(bus, listener)
-            return _measure(scenario, sim_seconds, bus, listener)
+    with (
+        ZenohBus(BusConfig(mode="peer", listen=[endpoint], connect=[])) as bus,
+        ZenohBus(BusConfig(mode="client", connect=[endpoint])) as listener,
+    ):
+        _wait_until_connected(bus, listener)
+        return _measure(scenario, sim_seconds, bus, listener)
 
 
 def _wait_until_connected(bus: Bus, listener: Bus, timeout_s: float = 10.0) -> None:

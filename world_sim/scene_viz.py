@@ -125,7 +125,9 @@ class SceneViz:
             self._published_tf = None
         joints = dict(zip(truth.joint_names, truth.joint_positions_rad))
         robots = {b.body_kind: b for b in truth.bodies if b.body_kind in ("gesturer", "observer")}
-        signature = tuple((kind, round(b.x_m, 4), round(b.y_m, 4), round(b.yaw_rad, 4)) for kind, b in sorted(robots.items()))
+        signature = tuple(
+            (kind, round(b.x_m, 4), round(b.y_m, 4), round(b.yaw_rad, 4)) for kind, b in sorted(robots.items())
+        )
         signature += tuple(round(v, 4) for _, v in sorted(joints.items()))
         tf = None if signature == self._published_tf else self._transforms(robots, joints, stamp_ns)
         self._published_tf = signature
@@ -148,19 +150,39 @@ class SceneViz:
         out = []
         for kind, body in sorted(robots.items()):
             agent = self._agent_id(kind)
-            out.append(FrameTransform(timestamp=stamp, parent_frame_id=WORLD_FRAME, child_frame_id=base_frame(agent),
-                                      translation=_vec(body.x_m, body.y_m, 0.0), rotation=_yaw_quat(body.yaw_rad)))
+            out.append(
+                FrameTransform(
+                    timestamp=stamp,
+                    parent_frame_id=WORLD_FRAME,
+                    child_frame_id=base_frame(agent),
+                    translation=_vec(body.x_m, body.y_m, 0.0),
+                    rotation=_yaw_quat(body.yaw_rad),
+                )
+            )
             mount = self.gesturer_body.camera if kind == "gesturer" else self.observer_body.camera
             cam = camera_to_base(mount)
-            out.append(FrameTransform(timestamp=stamp, parent_frame_id=base_frame(agent), child_frame_id=camera_frame(agent),
-                                      translation=_vec(*cam[:3, 3]), rotation=_quat(Rotation.from_matrix(cam[:3, :3]))))
+            out.append(
+                FrameTransform(
+                    timestamp=stamp,
+                    parent_frame_id=base_frame(agent),
+                    child_frame_id=camera_frame(agent),
+                    translation=_vec(*cam[:3, 3]),
+                    rotation=_quat(Rotation.from_matrix(cam[:3, :3])),
+                )
+            )
             if kind == "gesturer":
                 for side, arm in sorted(self.gesturer_body.arms.items()):
                     yaw, pitch = self._arm_joints(side, joints)
                     rotation = Rotation.from_euler("ZY", [yaw, pitch])  # intrinsic: yaw, then pitch about the yawed y
-                    out.append(FrameTransform(timestamp=stamp, parent_frame_id=base_frame(agent),
-                                              child_frame_id=arm_frame(agent, side),
-                                              translation=_vec(*arm.shoulder_xyz_m), rotation=_quat(rotation)))
+                    out.append(
+                        FrameTransform(
+                            timestamp=stamp,
+                            parent_frame_id=base_frame(agent),
+                            child_frame_id=arm_frame(agent, side),
+                            translation=_vec(*arm.shoulder_xyz_m),
+                            rotation=_quat(rotation),
+                        )
+                    )
         return FrameTransforms(transforms=out)
 
     # -- entities -------------------------------------------------------------------------------
@@ -192,23 +214,45 @@ class SceneViz:
                 yaw, pitch = self._arm_joints(side, joints)
                 raised = pitch < arm.rest_joints_rad[1] - RAISED_BELOW_REST_RAD
                 state = tuple(round(v, 4) for v in (base.x_m, base.y_m, base.yaw_rad, yaw, pitch)) if raised else None
-                yield (f"pointing/{agent}/{side}", state,
-                       (lambda stamp, a=agent, s=side, b=base, j=(yaw, pitch): self._pointing(a, s, b, j, stamp)))
+                yield (
+                    f"pointing/{agent}/{side}",
+                    state,
+                    (lambda stamp, a=agent, s=side, b=base, j=(yaw, pitch): self._pointing(a, s, b, j, stamp)),
+                )
 
     def _entity(self, entity_id: str, frame_id: str, stamp_ns: int, **primitives) -> SceneEntity:
-        return SceneEntity(timestamp=Time.from_ns(stamp_ns), frame_id=frame_id, id=entity_id, lifetime=Duration(sec=0, nsec=0),
-                           frame_locked=frame_id != WORLD_FRAME, **primitives)
+        return SceneEntity(
+            timestamp=Time.from_ns(stamp_ns),
+            frame_id=frame_id,
+            id=entity_id,
+            lifetime=Duration(sec=0, nsec=0),
+            frame_locked=frame_id != WORLD_FRAME,
+            **primitives,
+        )
 
     def _workspace(self, stamp_ns: int) -> SceneEntity:
         w = self.scenario.workspace
-        floor = CubePrimitive(pose=_pose((w.x_min_m + w.x_max_m) / 2, (w.y_min_m + w.y_max_m) / 2, -0.005),
-                              size=_vec(w.x_max_m - w.x_min_m, w.y_max_m - w.y_min_m, 0.01),
-                              color=_color((*self.scenario.floor_rgba[:3], 0.35)))
+        floor = CubePrimitive(
+            pose=_pose((w.x_min_m + w.x_max_m) / 2, (w.y_min_m + w.y_max_m) / 2, -0.005),
+            size=_vec(w.x_max_m - w.x_min_m, w.y_max_m - w.y_min_m, 0.01),
+            color=_color((*self.scenario.floor_rgba[:3], 0.35)),
+        )
         corners = [(w.x_min_m, w.y_min_m), (w.x_max_m, w.y_min_m), (w.x_max_m, w.y_max_m), (w.x_min_m, w.y_max_m)]
-        bounds = LinePrimitive(type=1, pose=_pose(), thickness=0.02, points=[_vec(x, y, 0.002) for x, y in corners],
-                               color=Color(r=0.3, g=0.3, b=0.3))
-        return self._entity("workspace", WORLD_FRAME, stamp_ns, cubes=[floor], lines=[bounds],
-                            metadata=[KeyValuePair(key="scenario", value=self.scenario.name)])
+        bounds = LinePrimitive(
+            type=1,
+            pose=_pose(),
+            thickness=0.02,
+            points=[_vec(x, y, 0.002) for x, y in corners],
+            color=Color(r=0.3, g=0.3, b=0.3),
+        )
+        return self._entity(
+            "workspace",
+            WORLD_FRAME,
+            stamp_ns,
+            cubes=[floor],
+            lines=[bounds],
+            metadata=[KeyValuePair(key="scenario", value=self.scenario.name)],
+        )
 
     def _object(self, body: TruthBody, spec: ObjectSpec, stamp_ns: int) -> SceneEntity:
         sx, sy, sz = spec.size_m
@@ -221,12 +265,18 @@ class SceneViz:
             primitives["cylinders"].append(CylinderPrimitive(pose=pose, size=_vec(sx, sy, sz), color=color))
         else:  # box, and the bounding box of meshes and the toy car
             primitives["cubes"].append(CubePrimitive(pose=pose, size=_vec(sx, sy, sz), color=color))
-        label = TextPrimitive(pose=_pose(body.x_m, body.y_m, body.z_m + sz / 2 + 0.06), font_size=12.0,
-                              color=Color(r=1.0, g=1.0, b=1.0), text=spec.symbol)
+        label = TextPrimitive(
+            pose=_pose(body.x_m, body.y_m, body.z_m + sz / 2 + 0.06),
+            font_size=12.0,
+            color=Color(r=1.0, g=1.0, b=1.0),
+            text=spec.symbol,
+        )
         metadata = [KeyValuePair(key="handle", value=body.handle), KeyValuePair(key="shape", value=spec.shape)]
         if body.held_by:
             metadata.append(KeyValuePair(key="held_by", value=body.held_by))
-        return self._entity(f"object/{spec.symbol}", WORLD_FRAME, stamp_ns, texts=[label], metadata=metadata, **primitives)
+        return self._entity(
+            f"object/{spec.symbol}", WORLD_FRAME, stamp_ns, texts=[label], metadata=metadata, **primitives
+        )
 
     def _robot(self, kind: str, agent: str, stamp_ns: int) -> SceneEntity:
         frame = base_frame(agent)
@@ -236,34 +286,60 @@ class SceneViz:
             lx, ly, lz = body.legs_size_m
             cubes.append(CubePrimitive(pose=_pose(0.0, 0.0, lz / 2), size=_vec(lx, ly, lz), color=color))
             tx, ty, tz = body.torso_size_m
-            cubes.append(CubePrimitive(pose=_pose(0.0, 0.0, body.torso_bottom_z_m + tz / 2), size=_vec(tx, ty, tz), color=color))
+            cubes.append(
+                CubePrimitive(pose=_pose(0.0, 0.0, body.torso_bottom_z_m + tz / 2), size=_vec(tx, ty, tz), color=color)
+            )
             d = 2 * body.head_radius_m
             spheres.append(SpherePrimitive(pose=_pose(0.0, 0.0, body.head_centre_z_m), size=_vec(d, d, d), color=color))
             top_z = body.height_m
         else:
             body, color = self.observer_body, Color(r=0.95, g=0.6, b=0.1)
             bx, by, bz = body.base_size_m
-            cubes.append(CubePrimitive(pose=_pose(0.0, 0.0, body.base_bottom_z_m + bz / 2), size=_vec(bx, by, bz), color=color))
+            cubes.append(
+                CubePrimitive(pose=_pose(0.0, 0.0, body.base_bottom_z_m + bz / 2), size=_vec(bx, by, bz), color=color)
+            )
             mx, my, mz = body.mast_size_m
-            cubes.append(CubePrimitive(pose=_pose(body.mast_x_m, 0.0, body.top_z_m + mz / 2), size=_vec(mx, my, mz),
-                                       color=Color(r=0.2, g=0.2, b=0.2)))
+            cubes.append(
+                CubePrimitive(
+                    pose=_pose(body.mast_x_m, 0.0, body.top_z_m + mz / 2),
+                    size=_vec(mx, my, mz),
+                    color=Color(r=0.2, g=0.2, b=0.2),
+                )
+            )
             cx, cy, cz = body.camera_box_size_m
             cam = body.camera.xyz_m
-            cubes.append(CubePrimitive(pose=_pose(cam[0] - cx / 2, cam[1], cam[2]), size=_vec(cx, cy, cz),
-                                       color=Color(r=0.1, g=0.1, b=0.1)))
+            cubes.append(
+                CubePrimitive(
+                    pose=_pose(cam[0] - cx / 2, cam[1], cam[2]), size=_vec(cx, cy, cz), color=Color(r=0.1, g=0.1, b=0.1)
+                )
+            )
             top_z = body.top_z_m + mz
-        label = TextPrimitive(pose=_pose(0.0, 0.0, top_z + 0.1), font_size=12.0, color=Color(r=1.0, g=1.0, b=1.0), text=agent)
-        return self._entity(f"robot/{agent}", frame, stamp_ns, cubes=cubes, spheres=spheres, texts=[label],
-                            metadata=[KeyValuePair(key="role", value=kind)])
+        label = TextPrimitive(
+            pose=_pose(0.0, 0.0, top_z + 0.1), font_size=12.0, color=Color(r=1.0, g=1.0, b=1.0), text=agent
+        )
+        return self._entity(
+            f"robot/{agent}",
+            frame,
+            stamp_ns,
+            cubes=cubes,
+            spheres=spheres,
+            texts=[label],
+            metadata=[KeyValuePair(key="role", value=kind)],
+        )
 
     def _arm(self, agent: str, side: str, stamp_ns: int) -> SceneEntity:
         arm = self.gesturer_body.arm(side)
         d = 2 * arm.radius_m
-        cylinder = CylinderPrimitive(pose=_pose(arm.length_m / 2, 0.0, 0.0, _Z_TO_X), size=_vec(d, d, arm.length_m),
-                                     color=Color(r=0.3, g=0.5, b=0.95))
+        cylinder = CylinderPrimitive(
+            pose=_pose(arm.length_m / 2, 0.0, 0.0, _Z_TO_X),
+            size=_vec(d, d, arm.length_m),
+            color=Color(r=0.3, g=0.5, b=0.95),
+        )
         return self._entity(f"arm/{agent}/{side}", arm_frame(agent, side), stamp_ns, cylinders=[cylinder])
 
-    def pointing_ray_m(self, side: str, base: TruthBody, joints_rad: tuple[float, float]) -> tuple[np.ndarray, np.ndarray]:
+    def pointing_ray_m(
+        self, side: str, base: TruthBody, joints_rad: tuple[float, float]
+    ) -> tuple[np.ndarray, np.ndarray]:
         """The true pointing ray in the world: (hand (3,), end (3,)), the end on the floor
         (or ``RAY_MAX_LENGTH_M`` from the hand when the arm does not point down)."""
         arm = self.gesturer_body.arm(side)
@@ -277,9 +353,17 @@ class SceneViz:
             length = min(length, hand[2] / -direction[2])
         return hand, hand + length * direction
 
-    def _pointing(self, agent: str, side: str, base: TruthBody, joints_rad: tuple[float, float], stamp_ns: int) -> SceneEntity:
+    def _pointing(
+        self, agent: str, side: str, base: TruthBody, joints_rad: tuple[float, float], stamp_ns: int
+    ) -> SceneEntity:
         hand, end = self.pointing_ray_m(side, base, joints_rad)
-        line = LinePrimitive(type=0, pose=_pose(), thickness=0.01, points=[_vec(*hand), _vec(*end)],
-                             color=Color(r=1.0, g=0.1, b=0.6))
-        return self._entity(f"pointing/{agent}/{side}", WORLD_FRAME, stamp_ns, lines=[line],
-                            metadata=[KeyValuePair(key="source", value="truth")])
+        line = LinePrimitive(
+            type=0, pose=_pose(), thickness=0.01, points=[_vec(*hand), _vec(*end)], color=Color(r=1.0, g=0.1, b=0.6)
+        )
+        return self._entity(
+            f"pointing/{agent}/{side}",
+            WORLD_FRAME,
+            stamp_ns,
+            lines=[line],
+            metadata=[KeyValuePair(key="source", value="truth")],
+        )

@@ -28,6 +28,7 @@ from dataclasses import dataclass, field
 from typing import Any, Literal
 
 import numpy as np
+from pydantic import ValidationError
 
 from world_sim import bodies
 from world_sim.camera import (
@@ -150,7 +151,9 @@ class World:
         self._p = pybullet
         self._events: list[WorldEvent] = []
         ws = scenario.workspace
-        self._floor_uid = bodies.build_floor(self._client, (ws.x_min_m, ws.x_max_m), (ws.y_min_m, ws.y_max_m), scenario.floor_rgba)
+        self._floor_uid = bodies.build_floor(
+            self._client, (ws.x_min_m, ws.x_max_m), (ws.y_min_m, ws.y_max_m), scenario.floor_rgba
+        )
         self._objects: dict[str, _ObjectState] = {}
         for spec in scenario.objects:
             uid, actual = bodies.build_object(self._client, spec)
@@ -164,8 +167,27 @@ class World:
         oa_uid = bodies.build_observer(self._client, self.observer_body)
         g, o = scenario.gesturer, scenario.observer
         self._robots: dict[str, _RobotState] = {
-            g.agent_id: _RobotState(g.agent_id, "gesturer", ga_uid, g.footprint_radius_m, _start_pose(g.start), g.camera, g.max_linear_mps, g.max_angular_rad_s, joint_index=joint_index),
-            o.agent_id: _RobotState(o.agent_id, "observer", oa_uid, o.footprint_radius_m, _start_pose(o.start), o.camera, o.max_linear_mps, o.max_angular_rad_s),
+            g.agent_id: _RobotState(
+                g.agent_id,
+                "gesturer",
+                ga_uid,
+                g.footprint_radius_m,
+                _start_pose(g.start),
+                g.camera,
+                g.max_linear_mps,
+                g.max_angular_rad_s,
+                joint_index=joint_index,
+            ),
+            o.agent_id: _RobotState(
+                o.agent_id,
+                "observer",
+                oa_uid,
+                o.footprint_radius_m,
+                _start_pose(o.start),
+                o.camera,
+                o.max_linear_mps,
+                o.max_angular_rad_s,
+            ),
         }
         ga = self._robots[g.agent_id]
         for side in ARMS:
@@ -256,7 +278,9 @@ class World:
         spec = self.scenario.positioning
         rng = self._rng("ips", agent_id, self.tick_index)
         dx, dy, dyaw = rng.standard_normal(3) * (spec.sigma_xy_m, spec.sigma_xy_m, spec.sigma_yaw_rad)
-        return Pose(robot.pose.x_m + float(dx), robot.pose.y_m + float(dy), wrap_angle(robot.pose.yaw_rad + float(dyaw)))
+        return Pose(
+            robot.pose.x_m + float(dx), robot.pose.y_m + float(dy), wrap_angle(robot.pose.yaw_rad + float(dyaw))
+        )
 
     def set_robot_pose(self, agent_id: str, x_m: float, y_m: float, yaw_rad: float, *, check: bool = True) -> None:
         """Teleport a robot (cancels its path). With ``check``, refuse poses outside the
@@ -293,7 +317,9 @@ class World:
             raise InvalidCommandError("no joint targets given")
         for name, value in targets_rad.items():
             if name not in robot.joints_rad:
-                raise JointLimitError(f"agent {robot.agent_id!r} has no joint {name!r}; joints are {list(robot.joints_rad)}")
+                raise JointLimitError(
+                    f"agent {robot.agent_id!r} has no joint {name!r}; joints are {list(robot.joints_rad)}"
+                )
             if not _finite(value):
                 raise InvalidCommandError(f"joint {name!r}: target must be finite, got {value!r}")
             spec = self.gesturer_body.joint(name)
@@ -310,7 +336,9 @@ class World:
         robot.joint_run = None
         self._place_robot(robot)
 
-    def command_joints(self, agent_id: str, command_id: int | str, targets_rad: Mapping[str, float], duration_s: float) -> float:
+    def command_joints(
+        self, agent_id: str, command_id: int | str, targets_rad: Mapping[str, float], duration_s: float
+    ) -> float:
         """Move joints linearly to ``targets_rad`` over ``duration_s`` of simulation time.
 
         Refuses targets beyond position limits and durations that would exceed a joint's
@@ -329,7 +357,9 @@ class World:
         for name, speed in zip(names, speeds):
             limit = self.gesturer_body.joint(name).max_speed_rad_s
             if speed > limit + 1e-9:
-                raise JointLimitError(f"joint {name!r}: needs {speed:.3f} rad/s over {duration_s} s, limit {limit} rad/s")
+                raise JointLimitError(
+                    f"joint {name!r}: needs {speed:.3f} rad/s over {duration_s} s, limit {limit} rad/s"
+                )
         if robot.joint_run is not None:
             self._emit_joints(robot, "preempted")
         robot.joint_run = _JointRun(command_id, trajectory, self.stamp_ns)
@@ -342,7 +372,9 @@ class World:
 
     def joint_state(self, agent_id: str) -> JointState:
         robot = self._robot(agent_id)
-        return JointState(agent_id, robot.joint_command_id, robot.joint_status, dict(robot.joints_rad), robot.joint_progress)
+        return JointState(
+            agent_id, robot.joint_command_id, robot.joint_status, dict(robot.joints_rad), robot.joint_progress
+        )
 
     def shoulder_world(self, arm: str) -> np.ndarray:
         """World position (3,) of the GA's shoulder joint centre of ``arm``."""
@@ -440,9 +472,12 @@ class World:
             dx, dy = obj.pose.x_m - robot.pose.x_m, obj.pose.y_m - robot.pose.y_m
             distance = math.hypot(dx, dy)
             bearing = abs(wrap_angle(math.atan2(dy, dx) - robot.pose.yaw_rad))
-            if spec.pick_reach_min_m <= distance <= spec.pick_reach_max_m and bearing <= math.radians(spec.pick_half_angle_deg):
-                if best is None or distance < best[0]:
-                    best = (distance, obj)
+            if (
+                spec.pick_reach_min_m <= distance <= spec.pick_reach_max_m
+                and bearing <= math.radians(spec.pick_half_angle_deg)
+                and (best is None or distance < best[0])
+            ):
+                best = (distance, obj)
         if best is None:
             return PickResult(agent_id, False, None, "nothing_in_reach")
         obj = best[1]
@@ -513,7 +548,9 @@ class World:
         obj.pose = Pose(float(x_m), float(y_m), wrap_angle(float(yaw_rad)))
         self._place_object(obj)
 
-    def shuffle(self, seed_offset: int = 1, *, margin_m: float = 0.3, clearance_m: float = 0.1, attempts: int = 200) -> dict[str, Pose]:
+    def shuffle(
+        self, seed_offset: int = 1, *, margin_m: float = 0.3, clearance_m: float = 0.1, attempts: int = 200
+    ) -> dict[str, Pose]:
         """Seeded new layout of every object (carried ones are released): uniform positions and
         headings inside the current layout's bounding box grown by ``margin_m``, clipped to the
         workspace, objects ``clearance_m`` apart and clear of both robots. Raises LayoutError
@@ -522,7 +559,15 @@ class World:
         ys = [o.pose.y_m for o in self._objects.values()]
         region = (min(xs) - margin_m, max(xs) + margin_m, min(ys) - margin_m, max(ys) + margin_m)
         radii = {s: o.footprint_radius_m for s, o in self._objects.items()}
-        layout = sample_layout(self._rng("shuffle", seed_offset), self.scenario.workspace, radii, region, self._robot_discs(), clearance_m, attempts)
+        layout = sample_layout(
+            self._rng("shuffle", seed_offset),
+            self.scenario.workspace,
+            radii,
+            region,
+            self._robot_discs(),
+            clearance_m,
+            attempts,
+        )
         if layout is None:
             raise LayoutError(f"no valid layout found in {attempts} attempts (region too small for the objects?)")
         self.move_objects({s: p.as_tuple() for s, p in layout.items()}, clearance_m=clearance_m)
@@ -531,7 +576,9 @@ class World:
     def _robot_discs(self) -> list[Disc]:
         return [Disc(r.agent_id, r.pose.x_m, r.pose.y_m, r.footprint_radius_m) for r in self._robots.values()]
 
-    def _layout_problem(self, layout: Mapping[str, Pose], clearance_m: float, *, only: set[str] | None = None) -> str | None:
+    def _layout_problem(
+        self, layout: Mapping[str, Pose], clearance_m: float, *, only: set[str] | None = None
+    ) -> str | None:
         """Why a layout of (some of) this world's objects is invalid, or None; ``only``: check
         just those objects (the ones being moved) against the rest."""
         radii = {s: self._objects[s].footprint_radius_m for s in layout}
@@ -551,7 +598,7 @@ class World:
         base = lighting or self.lighting
         try:
             self.lighting = LightingSpec.model_validate({**base.model_dump(), **changes})
-        except Exception as error:  # pydantic ValidationError: report as a bad command
+        except ValidationError as error:  # report as a bad command
             raise InvalidCommandError(f"lighting: {error}") from None
 
     def camera_intrinsics(self, agent_id: str, width_px: int | None = None, height_px: int | None = None) -> Intrinsics:
@@ -585,14 +632,23 @@ class World:
         robot = self._robot(agent_id)
         camera = robot.camera
         width_px, height_px = width_px or camera.width_px, height_px or camera.height_px
-        if not (isinstance(width_px, int) and isinstance(height_px, int) and 16 <= width_px <= 4096 and 16 <= height_px <= 4096):
+        if not (
+            isinstance(width_px, int)
+            and isinstance(height_px, int)
+            and 16 <= width_px <= 4096
+            and 16 <= height_px <= 4096
+        ):
             raise InvalidCommandError(f"image size must be integers in [16, 4096], got {width_px} x {height_px}")
         intrinsics = Intrinsics.from_hfov(width_px, height_px, camera.hfov_deg)
         cam2world = self.camera_pose(agent_id)
         rgb, depth, seg = self._render(cam2world, intrinsics, segmentation)
         depth_out = None
         if robot.role == "observer":
-            rng = self._rng("depth", agent_id, self.stamp_ns, width_px, height_px) if (noise and camera.depth_noise) else None
+            rng = (
+                self._rng("depth", agent_id, self.stamp_ns, width_px, height_px)
+                if (noise and camera.depth_noise)
+                else None
+            )
             depth_out = apply_depth_sensor(depth, camera.near_m, camera.far_m, rng)
         return CameraFrame(agent_id, self.stamp_ns, rgb, depth_out, intrinsics, cam2world, seg)
 
@@ -605,7 +661,9 @@ class World:
         rgb, depth, seg = self._render(cam2world, intrinsics, segmentation)
         return CameraFrame("view", self.stamp_ns, rgb, depth, intrinsics, cam2world, seg)
 
-    def _render(self, cam2world: np.ndarray, intrinsics: Intrinsics, segmentation: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    def _render(
+        self, cam2world: np.ndarray, intrinsics: Intrinsics, segmentation: bool
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
         light = self.lighting
         flags = 0 if segmentation else self._p.ER_NO_SEGMENTATION_MASK
         _, _, rgba, zbuffer, seg = self._client.getCameraImage(
@@ -649,17 +707,25 @@ class World:
         objects = []
         for obj in self._objects.values():
             x, y, z, yaw = self._object_world_pose(obj)
-            objects.append({
-                "symbol": obj.symbol,
-                "handle": self._handles[obj.symbol],
-                "x_m": x,
-                "y_m": y,
-                "z_m": z,
-                "yaw_rad": yaw,
-                "size_m": list(obj.size_m),
-                "carried_by": obj.carried_by,
-            })
-        return {"stamp_ns": self.stamp_ns, "tick": self.tick_index, "seed": self.seed, "robots": robots, "objects": objects}
+            objects.append(
+                {
+                    "symbol": obj.symbol,
+                    "handle": self._handles[obj.symbol],
+                    "x_m": x,
+                    "y_m": y,
+                    "z_m": z,
+                    "yaw_rad": yaw,
+                    "size_m": list(obj.size_m),
+                    "carried_by": obj.carried_by,
+                }
+            )
+        return {
+            "stamp_ns": self.stamp_ns,
+            "tick": self.tick_index,
+            "seed": self.seed,
+            "robots": robots,
+            "objects": objects,
+        }
 
     def object_centroid_world(self, symbol: str) -> np.ndarray:
         """World position (3,) of an object's bounding-box centre (ground truth)."""
@@ -716,11 +782,15 @@ class World:
 
     def _place_object(self, obj: _ObjectState) -> None:
         x, y, z, yaw = self._object_world_pose(obj)
-        self._client.resetBasePositionAndOrientation(obj.uid, (x, y, z - obj.size_m[2] / 2.0), self._client.getQuaternionFromEuler((0.0, 0.0, yaw)))
+        self._client.resetBasePositionAndOrientation(
+            obj.uid, (x, y, z - obj.size_m[2] / 2.0), self._client.getQuaternionFromEuler((0.0, 0.0, yaw))
+        )
 
     def _place_robot(self, robot: _RobotState) -> None:
         pose = robot.pose
-        self._client.resetBasePositionAndOrientation(robot.uid, (pose.x_m, pose.y_m, 0.0), self._client.getQuaternionFromEuler((0.0, 0.0, pose.yaw_rad)))
+        self._client.resetBasePositionAndOrientation(
+            robot.uid, (pose.x_m, pose.y_m, 0.0), self._client.getQuaternionFromEuler((0.0, 0.0, pose.yaw_rad))
+        )
         for name, index in robot.joint_index.items():
             self._client.resetJointState(robot.uid, index, robot.joints_rad[name])
         if robot.carrying is not None:
@@ -728,7 +798,9 @@ class World:
 
     def _obstacles(self, robot: _RobotState) -> list[tuple[Literal["object", "robot"], int]]:
         """(kind, body uid) of everything the robot can run into: objects not carried, other robots."""
-        found: list[tuple[Literal["object", "robot"], int]] = [("object", o.uid) for o in self._objects.values() if o.carried_by is None]
+        found: list[tuple[Literal["object", "robot"], int]] = [
+            ("object", o.uid) for o in self._objects.values() if o.carried_by is None
+        ]
         return found + [("robot", r.uid) for r in self._robots.values() if r is not robot]
 
     def _collision(self, robot: _RobotState) -> Literal["object", "robot"] | None:
@@ -740,8 +812,12 @@ class World:
 
     def _contact_xy(self, robot: _RobotState) -> tuple[float, float] | None:
         """Where the robot's geometry penetrates something (the deepest point on the robot), m."""
-        points = [p for _, uid in self._obstacles(robot) for p in self._client.getClosestPoints(robot.uid, uid, 0.0)
-                  if p[8] < 0.0]
+        points = [
+            p
+            for _, uid in self._obstacles(robot)
+            for p in self._client.getClosestPoints(robot.uid, uid, 0.0)
+            if p[8] < 0.0
+        ]
         if not points:
             return None
         deepest = min(points, key=lambda p: p[8])
@@ -754,8 +830,16 @@ class World:
         duration = run.plan.duration_s
         progress = 1.0 if duration == 0.0 else min(elapsed_s / duration, 1.0)
         return MotionState(
-            robot.agent_id, run.command_id, status, progress, run.plan.driven_m(elapsed_s),
-            max(duration - elapsed_s, 0.0), run.plan.goal, blocked_by, run.plan.length_m, contact,
+            robot.agent_id,
+            run.command_id,
+            status,
+            progress,
+            run.plan.driven_m(elapsed_s),
+            max(duration - elapsed_s, 0.0),
+            run.plan.goal,
+            blocked_by,
+            run.plan.length_m,
+            contact,
         )
 
     def _emit_motion(self, robot: _RobotState, status: MotionStatus, blocked_by=None, contact=None) -> None:

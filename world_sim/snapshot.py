@@ -43,7 +43,11 @@ def _draw_top_down(axes, world: World) -> None:
     from matplotlib.patches import Circle, Rectangle, Wedge
 
     ws = world.scenario.workspace
-    axes.add_patch(Rectangle((ws.x_min_m, ws.y_min_m), ws.x_max_m - ws.x_min_m, ws.y_max_m - ws.y_min_m, fill=False, lw=1.5, color="0.3"))
+    axes.add_patch(
+        Rectangle(
+            (ws.x_min_m, ws.y_min_m), ws.x_max_m - ws.x_min_m, ws.y_max_m - ws.y_min_m, fill=False, lw=1.5, color="0.3"
+        )
+    )
     truth = world.truth()
     for obj in truth["objects"]:
         spec = world.scenario.object_by_symbol(obj["symbol"])
@@ -55,10 +59,21 @@ def _draw_top_down(axes, world: World) -> None:
         colour = "tab:blue" if robot["role"] == "gesturer" else "tab:orange"
         x, y, yaw = robot["x_m"], robot["y_m"], robot["yaw_rad"]
         fov = spec.camera.hfov_deg
-        axes.add_patch(Wedge((x, y), 1.5, math.degrees(yaw) - fov / 2, math.degrees(yaw) + fov / 2, color=colour, alpha=0.12))
+        axes.add_patch(
+            Wedge((x, y), 1.5, math.degrees(yaw) - fov / 2, math.degrees(yaw) + fov / 2, color=colour, alpha=0.12)
+        )
         axes.add_patch(Circle((x, y), spec.footprint_radius_m, fill=False, color=colour, lw=1.5))
-        axes.arrow(x, y, 0.35 * math.cos(yaw), 0.35 * math.sin(yaw), width=0.025, color=colour, length_includes_head=True)
-        axes.annotate(f"{agent_id} ({'GA' if robot['role'] == 'gesturer' else 'OA'})", (x, y), xytext=(8, -14), textcoords="offset points", fontsize=8, color=colour)
+        axes.arrow(
+            x, y, 0.35 * math.cos(yaw), 0.35 * math.sin(yaw), width=0.025, color=colour, length_includes_head=True
+        )
+        axes.annotate(
+            f"{agent_id} ({'GA' if robot['role'] == 'gesturer' else 'OA'})",
+            (x, y),
+            xytext=(8, -14),
+            textcoords="offset points",
+            fontsize=8,
+            color=colour,
+        )
     margin = 0.2
     axes.set_xlim(ws.x_min_m - margin, ws.x_max_m + margin)
     axes.set_ylim(ws.y_min_m - margin, ws.y_max_m + margin)

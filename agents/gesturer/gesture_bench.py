@@ -77,8 +77,11 @@ def _one_symbol(scenario, symbol: str, plan: BenchPlan, settings, models) -> dic
             reply = observer.wait_message("ShowReply", plan.wall_timeout_s)
             if not reply.accepted:
                 return {**row, "outcome": f"refused {reply.reason}: {reply.detail}"}
-            observer.wait_for(lambda: any(m.kind in ("ReadyToPoint", "ConversationEnd") for m in observer.inbox),
-                              plan.wall_timeout_s, "ReadyToPoint")
+            observer.wait_for(
+                lambda: any(m.kind in ("ReadyToPoint", "ConversationEnd") for m in observer.inbox),
+                plan.wall_timeout_s,
+                "ReadyToPoint",
+            )
             ended = [m for m in observer.inbox if m.kind == "ConversationEnd"]
             if ended:
                 return {**row, "outcome": f"ended {ended[0].outcome}: {ended[0].reason}"}
@@ -91,14 +94,20 @@ def _one_symbol(scenario, symbol: str, plan: BenchPlan, settings, models) -> dic
             joints = dict(zip(truth.joint_names, truth.joint_positions_rad))
             arm = default_gesturer_body().arm(ready.arm)
             positions = tuple(joints[name] for name in arm.joint_names)
-            error_rad = angle_to_target_rad(arm, BasePose(ga.x_m, ga.y_m, ga.yaw_rad), positions,
-                                            np.array([target.x_m, target.y_m, target.z_m]))
+            error_rad = angle_to_target_rad(
+                arm, BasePose(ga.x_m, ga.y_m, ga.yaw_rad), positions, np.array([target.x_m, target.y_m, target.z_m])
+            )
             observer.send(ObservationResult, cid, round=1, attempt=1, success=True)
             observer.send(ConversationEnd, cid, symbol=symbol, outcome="anchored")
-            return {**row, "outcome": "pointed", "arm": ready.arm,
-                    "distance_m": round(math.hypot(ga.x_m - target.x_m, ga.y_m - target.y_m), 3),
-                    "predicted_success": round(observer.plans[-1].predicted_success, 3) if observer.plans else None,
-                    "error_deg": round(math.degrees(error_rad), 2), "sim_s": round(done.header.stamp_ns / 1e9, 2)}
+            return {
+                **row,
+                "outcome": "pointed",
+                "arm": ready.arm,
+                "distance_m": round(math.hypot(ga.x_m - target.x_m, ga.y_m - target.y_m), 3),
+                "predicted_success": round(observer.plans[-1].predicted_success, 3) if observer.plans else None,
+                "error_deg": round(math.degrees(error_rad), 2),
+                "sim_s": round(done.header.stamp_ns / 1e9, 2),
+            }
         except TimeoutError as error:
             return {**row, "outcome": f"timeout: {error}"}
         finally:

@@ -69,13 +69,17 @@ def shoulder_world(arm: ArmSpec, base: BasePose) -> np.ndarray:
     return (base_to_world(base.x_m, base.y_m, base.yaw_rad) @ np.array([*arm.shoulder_xyz_m, 1.0]))[:3]
 
 
-def pointing_ray_world(arm: ArmSpec, base: BasePose, positions_rad: tuple[float, float]) -> tuple[np.ndarray, np.ndarray]:
+def pointing_ray_world(
+    arm: ArmSpec, base: BasePose, positions_rad: tuple[float, float]
+) -> tuple[np.ndarray, np.ndarray]:
     """Forward kinematics: (shoulder origin (3,), unit arm direction (3,)) in the world."""
     rotation = base_to_world(base.x_m, base.y_m, base.yaw_rad)[:3, :3]
     return shoulder_world(arm, base), rotation @ arm_direction(*positions_rad)
 
 
-def angle_to_target_rad(arm: ArmSpec, base: BasePose, positions_rad: tuple[float, float], target_world_m: np.ndarray) -> float:
+def angle_to_target_rad(
+    arm: ArmSpec, base: BasePose, positions_rad: tuple[float, float], target_world_m: np.ndarray
+) -> float:
     """Angle (rad) between the arm axis at ``positions_rad`` and the shoulder-to-target ray."""
     origin, direction = pointing_ray_world(arm, base, positions_rad)
     to_target = np.asarray(target_world_m, dtype=float) - origin
@@ -96,7 +100,9 @@ def solve_arm(arm: ArmSpec, base: BasePose, target_world_m: np.ndarray) -> ArmSo
     to_target = target - shoulder
     distance_m = float(np.linalg.norm(to_target))
     if distance_m <= arm.length_m:
-        return Unreachable((f"{arm.side} arm: target {distance_m:.3f} m from the shoulder, within the arm's {arm.length_m} m",))
+        return Unreachable(
+            (f"{arm.side} arm: target {distance_m:.3f} m from the shoulder, within the arm's {arm.length_m} m",)
+        )
     rotation = base_to_world(base.x_m, base.y_m, base.yaw_rad)[:3, :3]
     yaw_rad, pitch_rad = arm_joints_for_direction(rotation.T @ to_target)
     problems = [
@@ -118,8 +124,10 @@ def solve_arm(arm: ArmSpec, base: BasePose, target_world_m: np.ndarray) -> ArmSo
 
 
 def target_side(base: BasePose, target_world_m: np.ndarray, tie_m: float) -> str | None:
-    """"left" or "right" of the body's forward axis; None within ``tie_m`` of it (m)."""
-    local = np.linalg.inv(base_to_world(base.x_m, base.y_m, base.yaw_rad)) @ np.array([*np.asarray(target_world_m, float), 1.0])
+    """ "left" or "right" of the body's forward axis; None within ``tie_m`` of it (m)."""
+    local = np.linalg.inv(base_to_world(base.x_m, base.y_m, base.yaw_rad)) @ np.array(
+        [*np.asarray(target_world_m, float), 1.0]
+    )
     if local[1] > tie_m:
         return "left"
     if local[1] < -tie_m:
@@ -150,7 +158,9 @@ def solve_pointing(
     return Unreachable(tuple(reasons))
 
 
-def arm_move_duration_s(arm: ArmSpec, start_rad: tuple[float, float], goal_rad: tuple[float, float], speed_rad_s: float) -> float:
+def arm_move_duration_s(
+    arm: ArmSpec, start_rad: tuple[float, float], goal_rad: tuple[float, float], speed_rad_s: float
+) -> float:
     """Time (s), rounded up to 10 ms, for a linear joint move at ``speed_rad_s`` on the joint that moves most,
     never above a joint's own limit (the world refuses faster moves, P-6.3)."""
     if not speed_rad_s > 0.0:

@@ -33,8 +33,8 @@ from dataclasses import dataclass
 
 from agents.gesturer.locate import FrameError, average_pose, decode_frame, seen_objects, sighting_of
 from agents.gesturer.perception.model import ClassModel
-from agents.gesturer.plan_viz import plan_grids, plan_summary
 from agents.gesturer.plan_in_view import ViewLimit, plan_in_view, view_limit
+from agents.gesturer.plan_viz import plan_grids, plan_summary
 from agents.gesturer.pointing_pose import SceneParams
 from agents.gesturer.policy import GesturerPolicy
 from agents.gesturer.policy_types import (
@@ -106,8 +106,15 @@ class GesturerNode:
     """One gesturer on a Bus. ``open`` declares everything, ``run(stop)`` serves until the
     event is set, then ends the open conversation and ``close`` undeclares."""
 
-    def __init__(self, bus: Bus, config: PolicyConfig, models: dict[str, ClassModel], scene: SceneParams,
-                 options: NodeOptions = NodeOptions(), progress: Callable[[str], None] | None = None) -> None:
+    def __init__(
+        self,
+        bus: Bus,
+        config: PolicyConfig,
+        models: dict[str, ClassModel],
+        scene: SceneParams,
+        options: NodeOptions = NodeOptions(),
+        progress: Callable[[str], None] | None = None,
+    ) -> None:
         missing = sorted(set(config.known_symbols) - set(models))
         if missing:
             raise ValueError(f"gesturer: no detector model for {', '.join(missing)}")
@@ -122,8 +129,14 @@ class GesturerNode:
         self.progress = progress or (lambda line: None)
         keys = bus.keys
         self.shell = AgentShell(
-            bus, self.agent_id, "gesturer",
-            wake_keys={"link": keys.link(self.agent_id), "state": keys.state_all(self.agent_id), "tasks": keys.task(self.agent_id)},
+            bus,
+            self.agent_id,
+            "gesturer",
+            wake_keys={
+                "link": keys.link(self.agent_id),
+                "state": keys.state_all(self.agent_id),
+                "tasks": keys.task(self.agent_id),
+            },
             symbols=lambda: sorted(config.known_symbols),
         )
         self._own_readings: deque[PositioningPose] = deque(maxlen=64)
@@ -283,16 +296,32 @@ class GesturerNode:
         elif isinstance(intent, PlanPointingPose):
             self._plan(intent)
         elif isinstance(intent, Drive):
-            self._follow_path(intent.command_id, intent.waypoints_xy_m, intent.final_yaw_rad,
-                              intent.linear_speed_m_s, intent.angular_speed_rad_s)
+            self._follow_path(
+                intent.command_id,
+                intent.waypoints_xy_m,
+                intent.final_yaw_rad,
+                intent.linear_speed_m_s,
+                intent.angular_speed_rad_s,
+            )
         elif isinstance(intent, TurnInPlace):
-            self._follow_path(intent.command_id, (), intent.final_yaw_rad, intent.linear_speed_m_s, intent.angular_speed_rad_s)
+            self._follow_path(
+                intent.command_id, (), intent.final_yaw_rad, intent.linear_speed_m_s, intent.angular_speed_rad_s
+            )
         elif isinstance(intent, StopMotion):
-            self._follow_path(intent.command_id, (), None, self.config.linear_speed_m_s, self.config.angular_speed_rad_s)
+            self._follow_path(
+                intent.command_id, (), None, self.config.linear_speed_m_s, self.config.angular_speed_rad_s
+            )
         elif isinstance(intent, MoveArm):
-            shell.publish(keys.cmd_joints(self.agent_id), MoveJoints(
-                header=shell.header(self._conversation_id()), command_id=intent.command_id,
-                joint_names=list(intent.joint_names), positions_rad=list(intent.positions_rad), duration_s=intent.duration_s))
+            shell.publish(
+                keys.cmd_joints(self.agent_id),
+                MoveJoints(
+                    header=shell.header(self._conversation_id()),
+                    command_id=intent.command_id,
+                    joint_names=list(intent.joint_names),
+                    positions_rad=list(intent.positions_rad),
+                    duration_s=intent.duration_s,
+                ),
+            )
         elif isinstance(intent, ConversationClosed):
             self.progress(f"conversation {intent.conversation_id} closed: {intent.outcome} {intent.reason}")
         elif isinstance(intent, LogLine):
@@ -303,13 +332,26 @@ class GesturerNode:
     def _conversation_id(self) -> str:
         return self.state.conversation.conversation_id if self.state.conversation is not None else ""
 
-    def _follow_path(self, command_id: int, waypoints: tuple[tuple[float, float], ...], final_yaw_rad: float | None,
-                     linear_m_s: float, angular_rad_s: float) -> None:
+    def _follow_path(
+        self,
+        command_id: int,
+        waypoints: tuple[tuple[float, float], ...],
+        final_yaw_rad: float | None,
+        linear_m_s: float,
+        angular_rad_s: float,
+    ) -> None:
         self._path_command, self._still_since_ns = command_id, None
-        self.shell.publish(self.bus.keys.cmd_path(self.agent_id), FollowPath(
-            header=self.shell.header(self._conversation_id()), command_id=command_id,
-            waypoints=[Point2D(x_m=x, y_m=y) for x, y in waypoints], final_yaw_rad=final_yaw_rad,
-            linear_speed_m_s=linear_m_s, angular_speed_rad_s=angular_rad_s))
+        self.shell.publish(
+            self.bus.keys.cmd_path(self.agent_id),
+            FollowPath(
+                header=self.shell.header(self._conversation_id()),
+                command_id=command_id,
+                waypoints=[Point2D(x_m=x, y_m=y) for x, y in waypoints],
+                final_yaw_rad=final_yaw_rad,
+                linear_speed_m_s=linear_m_s,
+                angular_speed_rad_s=angular_rad_s,
+            ),
+        )
 
     # -- perception ---------------------------------------------------------------------------------
     def _still_readings(self) -> list[PositioningPose]:
@@ -329,10 +371,11 @@ class GesturerNode:
         if self.state.phase is not Phase.LOCATING or self.state.pending_id != intent.request_id:
             self._locate = None  # the policy moved on (deadline, peer lost)
             return
-        readings = self._still_readings()[-self.options.positioning_samples:]
+        readings = self._still_readings()[-self.options.positioning_samples :]
         waited_ns = self.shell.now_ns - self._locate_since_ns
         if len(readings) < self.options.positioning_samples and (
-                not readings or waited_ns < self.options.positioning_wait_s * 1e9):
+            not readings or waited_ns < self.options.positioning_wait_s * 1e9
+        ):
             return
         located = self._capture(intent, readings)
         if located is None:
@@ -343,9 +386,11 @@ class GesturerNode:
         self._service_locate()
 
     def _capture(self, intent: CaptureAndLocate, readings: list[PositioningPose]) -> Located | None:
-        replies = self.bus.request(self.bus.keys.camera(self.agent_id),
-                                   CameraRequest(header=self.shell.header(self._conversation_id()), include_depth=False),
-                                   self.options.camera_timeout_s)
+        replies = self.bus.request(
+            self.bus.keys.camera(self.agent_id),
+            CameraRequest(header=self.shell.header(self._conversation_id()), include_depth=False),
+            self.options.camera_timeout_s,
+        )
         frames = [r.message for r in replies if isinstance(r.message, CameraFrame)]
         if not frames:
             why = "; ".join(str(r.error or getattr(r.message, "detail", r.message)) for r in replies) or "no reply"
@@ -361,8 +406,11 @@ class GesturerNode:
         self._view = view_limit(decoded.camera_matrix, decoded.rgb.shape[0], decoded.cam2world, base) or self._view
         sighting = sighting_of(objects, intent.symbol)
         seen = ", ".join(f"{o.symbol}@({o.centroid_m[0]:.2f}, {o.centroid_m[1]:.2f})" for o in objects) or "nothing"
-        self.shell.log("info", f"{intent.purpose}: at ({base.x_m:.2f}, {base.y_m:.2f}, {base.yaw_rad:.2f}) from "
-                               f"{len(readings)} readings, saw {seen}")
+        self.shell.log(
+            "info",
+            f"{intent.purpose}: at ({base.x_m:.2f}, {base.y_m:.2f}, {base.yaw_rad:.2f}) from "
+            f"{len(readings)} readings, saw {seen}",
+        )
         return Located(intent.request_id, base, sighting)
 
     # -- planning -----------------------------------------------------------------------------------
@@ -376,9 +424,21 @@ class GesturerNode:
         if plan is not None:
             for name, grid in plan_grids(plan, self.shell.now_ns).items():
                 self.shell.publish(self.bus.keys.viz(self.agent_id, name), grid)
-            self.shell.publish(self.bus.keys.viz(self.agent_id, "plan/summary"), plan_summary(
-                self.shell.header(self._conversation_id()), plan, intent.symbol, intent.round, intent.base, plan_time_ms))
-            self.shell.log("info", f"plan round {intent.round}: goal ({plan.best.x_m:.2f}, {plan.best.y_m:.2f}, "
-                                   f"{plan.best.yaw_rad:.2f}) success {plan.best.success:.2f} "
-                                   f"t_total {plan.best.t_total_s:.1f} s ({plan_time_ms:.0f} ms)")
+            self.shell.publish(
+                self.bus.keys.viz(self.agent_id, "plan/summary"),
+                plan_summary(
+                    self.shell.header(self._conversation_id()),
+                    plan,
+                    intent.symbol,
+                    intent.round,
+                    intent.base,
+                    plan_time_ms,
+                ),
+            )
+            self.shell.log(
+                "info",
+                f"plan round {intent.round}: goal ({plan.best.x_m:.2f}, {plan.best.y_m:.2f}, "
+                f"{plan.best.yaw_rad:.2f}) success {plan.best.success:.2f} "
+                f"t_total {plan.best.t_total_s:.1f} s ({plan_time_ms:.0f} ms)",
+            )
         self._feed(event)

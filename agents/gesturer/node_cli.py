@@ -36,9 +36,9 @@ def _workspace(args: argparse.Namespace) -> tuple[float, float, float, float] | 
 
 def _run(args: argparse.Namespace) -> int:
     from agents.gesturer.node import GesturerNode, NodeOptions
-    from agents.runtime.serve import serve_node
     from agents.gesturer.perception.model import ModelFileError, load_models
     from agents.gesturer.settings import SettingsError, settings_from_args
+    from agents.runtime.serve import serve_node
     from protocol.shutdown import stop_on_signals
     from world_sim.scenario import ScenarioError
 
@@ -54,10 +54,12 @@ def _run(args: argparse.Namespace) -> int:
         print(f"gesturer: {error}", file=sys.stderr)
         return 2
     return serve_node(
-        settings.bus, stop_on_signals(),
+        settings.bus,
+        stop_on_signals(),
         lambda bus: GesturerNode(bus, settings.policy_config(frozenset(models)), models, scene, options, progress=log),
         lambda bus: f"{settings.agent_id} serving symbols {', '.join(sorted(models))}, root {bus.keys.root!r}; ready",
-        log)
+        log,
+    )
 
 
 def _bench(args: argparse.Namespace) -> int:
@@ -104,13 +106,21 @@ def register(registry) -> None:
     """Add ``anchoring gesturer`` and ``anchoring bench gesturer``."""
     parser = registry.add("gesturer", "run the gesturing agent (GA) process on the bus", _run)
     add_gesturer_arguments(parser)
-    parser.add_argument("--scenario", help="scenario YAML whose workspace bounds are the GA's map (objects are not read)")
+    parser.add_argument(
+        "--scenario", help="scenario YAML whose workspace bounds are the GA's map (objects are not read)"
+    )
     parser.add_argument("--workspace", help="X_MIN,X_MAX,Y_MIN,Y_MAX of the GA's map in metres (overrides --scenario)")
-    parser.add_argument("--positioning-samples", type=int, default=8,
-                        help="positioning readings averaged, standing still, for the GA's own pose (default 8)")
+    parser.add_argument(
+        "--positioning-samples",
+        type=int,
+        default=8,
+        help="positioning readings averaged, standing still, for the GA's own pose (default 8)",
+    )
     from pathlib import Path
 
-    bench = registry.add_bench("gesturer", "executed pointing error per symbol (world + GA in-process, checked against truth)", _bench)
+    bench = registry.add_bench(
+        "gesturer", "executed pointing error per symbol (world + GA in-process, checked against truth)", _bench
+    )
     bench.add_argument("--scenario", default="scenarios/demo.yaml")
     bench.add_argument("--config", type=Path, help="gesturer settings file")
     bench.add_argument("--symbols", help="comma-separated symbols (default: the scenario's known symbols)")

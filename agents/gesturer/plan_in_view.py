@@ -35,7 +35,9 @@ class ViewLimit:
     near_floor_m: float
 
 
-def view_limit(camera_matrix: np.ndarray, image_height_px: int, cam2world: np.ndarray, base: BasePose) -> ViewLimit | None:
+def view_limit(
+    camera_matrix: np.ndarray, image_height_px: int, cam2world: np.ndarray, base: BasePose
+) -> ViewLimit | None:
     """Where the bottom-centre ray of the image meets the floor, as a distance from ``base``;
     None when that ray never meets the floor (a camera looking up)."""
     k = np.asarray(camera_matrix, dtype=np.float64)
@@ -46,8 +48,9 @@ def view_limit(camera_matrix: np.ndarray, image_height_px: int, cam2world: np.nd
     return ViewLimit(math.hypot(point[0] - base.x_m, point[1] - base.y_m))
 
 
-def plan_in_view(intent: PlanPointingPose, params: SceneParams, observer_xy_m: tuple[float, float] | None,
-                 limit: ViewLimit | None) -> tuple[PlanComputed, PointingPlan | None]:
+def plan_in_view(
+    intent: PlanPointingPose, params: SceneParams, observer_xy_m: tuple[float, float] | None, limit: ViewLimit | None
+) -> tuple[PlanComputed, PointingPlan | None]:
     """``plan_pointing_pose`` with poses nearer the target than the camera sees excluded
     (unless the GA already stands within that distance, where the planner must start)."""
     sighting = intent.sighting

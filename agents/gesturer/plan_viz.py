@@ -36,7 +36,9 @@ def grid_message(values: np.ndarray, plan: PointingPlan, stamp_ns: int, field_na
     return Grid(
         timestamp=Time.from_ns(stamp_ns),
         frame_id="world",
-        pose=Pose(position=Vector3(x=spec.x_min_m, y=spec.y_min_m, z=0.0), orientation=Quaternion(x=0.0, y=0.0, z=0.0, w=1.0)),
+        pose=Pose(
+            position=Vector3(x=spec.x_min_m, y=spec.y_min_m, z=0.0), orientation=Quaternion(x=0.0, y=0.0, z=0.0, w=1.0)
+        ),
         column_count=spec.nx,
         cell_size=Vector2(x=spec.resolution_m, y=spec.resolution_m),
         row_stride=4 * spec.nx,
@@ -48,8 +50,10 @@ def grid_message(values: np.ndarray, plan: PointingPlan, stamp_ns: int, field_na
 
 def plan_grids(plan: PointingPlan, stamp_ns: int) -> dict[str, Grid]:
     """``{viz name: Grid}`` for the success, motion-time and total-time maps."""
-    return {f"plan/{name}": grid_message(getattr(plan, attribute), plan, stamp_ns, attribute)
-            for name, attribute in PLAN_MAPS.items()}
+    return {
+        f"plan/{name}": grid_message(getattr(plan, attribute), plan, stamp_ns, attribute)
+        for name, attribute in PLAN_MAPS.items()
+    }
 
 
 def _clamp01(value: float) -> float:
@@ -60,8 +64,9 @@ def _finite_s(value: float) -> float:
     return float(value) if math.isfinite(value) and value >= 0 else 0.0
 
 
-def plan_summary(header: Header, plan: PointingPlan, symbol: str, round_: int, start: BasePose,
-                 plan_time_ms: float) -> PlanSummary:
+def plan_summary(
+    header: Header, plan: PointingPlan, symbol: str, round_: int, start: BasePose, plan_time_ms: float
+) -> PlanSummary:
     """The chosen pose, its path, predicted success and times, and the max-success baseline."""
     best, top = plan.best, plan.max_success
     return PlanSummary(

@@ -52,15 +52,24 @@ class SceneParams:
     pointing: PointingParams = field(default_factory=_pointing_params)
 
 
-def planning_grid(params: SceneParams, objects_xyz_m: np.ndarray, avoid: tuple[BasePose, ...] = (),
-                  observer_xy_m: tuple[float, float] | None = None) -> OccupancyGrid:
+def planning_grid(
+    params: SceneParams,
+    objects_xyz_m: np.ndarray,
+    avoid: tuple[BasePose, ...] = (),
+    observer_xy_m: tuple[float, float] | None = None,
+) -> OccupancyGrid:
     """Occupancy for the GA's centre from perceived objects (n, 3), failed poses and the observer."""
     spec = GridSpec.from_bounds(params.x_min_m, params.x_max_m, params.y_min_m, params.y_max_m, params.resolution_m)
     objects = [Disc(float(x), float(y), params.object_radius_m) for x, y, _ in np.asarray(objects_xyz_m, dtype=float)]
     no_go = [Disc(p.x_m, p.y_m, params.avoid_radius_m) for p in avoid]
     if observer_xy_m is not None:
-        no_go.append(Disc(observer_xy_m[0], observer_xy_m[1],
-                          params.observer_radius_m + params.footprint_radius_m + params.safety_margin_m))
+        no_go.append(
+            Disc(
+                observer_xy_m[0],
+                observer_xy_m[1],
+                params.observer_radius_m + params.footprint_radius_m + params.safety_margin_m,
+            )
+        )
     return build_occupancy(spec, objects, params.footprint_radius_m + params.safety_margin_m, no_go)
 
 
@@ -68,19 +77,23 @@ def planned_pose(plan: PointingPlan) -> PlannedPose:
     """The plan's optimum as FollowPath input: the positions where the path turns, after the start."""
     points = path_waypoints(plan.path)
     best = plan.best
-    return PlannedPose(tuple(points), BasePose(best.x_m, best.y_m, best.yaw_rad), float(best.success), float(best.t_total_s))
+    return PlannedPose(
+        tuple(points), BasePose(best.x_m, best.y_m, best.yaw_rad), float(best.success), float(best.t_total_s)
+    )
 
 
-def plan_pointing_pose(intent: PlanPointingPose, params: SceneParams,
-                       observer_xy_m: tuple[float, float] | None = None) -> tuple[PlanComputed, PointingPlan | None]:
+def plan_pointing_pose(
+    intent: PlanPointingPose, params: SceneParams, observer_xy_m: tuple[float, float] | None = None
+) -> tuple[PlanComputed, PointingPlan | None]:
     """Answer a PlanPointingPose: the event for the policy, and the full plan (maps for
     visualization as foxglove.Grid, the max-success and stay baselines), None if it failed."""
     grid = planning_grid(params, intent.sighting.objects_xyz_m, intent.avoid, observer_xy_m)
     return plan_on_grid(intent, grid, params)
 
 
-def plan_on_grid(intent: PlanPointingPose, grid: OccupancyGrid,
-                 params: SceneParams) -> tuple[PlanComputed, PointingPlan | None]:
+def plan_on_grid(
+    intent: PlanPointingPose, grid: OccupancyGrid, params: SceneParams
+) -> tuple[PlanComputed, PointingPlan | None]:
     """``plan_pointing_pose`` over a given occupancy grid (a caller's extra no-go cells)."""
     sighting = intent.sighting
     start = (intent.base.x_m, intent.base.y_m, intent.base.yaw_rad)

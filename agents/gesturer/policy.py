@@ -92,7 +92,7 @@ DEBUG, INFO, WARNING = 1, 2, 3
 
 
 def _ns(seconds: float) -> int:
-    return int(round(seconds * NS_PER_S))
+    return round(seconds * NS_PER_S)
 
 
 class _Step:
@@ -213,7 +213,9 @@ class _Step:
         self.send_peer(ShowReply, symbol=conv.symbol, accepted=False, reason=reason, detail=detail)
         self.conv(replied=True)
         self.stop_if_moving()
-        self.intents.append(ConversationClosed(conv.peer_id, conv.conversation_id, conv.symbol, "refused", f"{reason}: {detail}"))
+        self.intents.append(
+            ConversationClosed(conv.peer_id, conv.conversation_id, conv.symbol, "refused", f"{reason}: {detail}")
+        )
         self.log(INFO, f"refused {conv.symbol!r} to {conv.peer_id}: {reason}: {detail}")
         self.set(phase=Phase.IDLE, conversation=None, pending_id=None, deadline_ns=None, deadline_step="")
 
@@ -286,15 +288,32 @@ class GesturerPolicy:
         if step == "show_reply":
             s.refuse_open("not_found", f"target not seen within {t.show_reply_budget_s:g} s of looking")
         elif step == "ready_to_point":
-            s.close("failed", f"no pointing pose reached within {t.ready_to_point_s:g} s (ReadyToPoint, step 3)", send_end=True)
+            s.close(
+                "failed",
+                f"no pointing pose reached within {t.ready_to_point_s:g} s (ReadyToPoint, step 3)",
+                send_end=True,
+            )
         elif step == "pointing_done":
-            s.close("aborted", f"arm did not reach the pointing pose in time (PointingDone, step 6, {t.pointing_done_s:g} s)", send_end=True)
+            s.close(
+                "aborted",
+                f"arm did not reach the pointing pose in time (PointingDone, step 6, {t.pointing_done_s:g} s)",
+                send_end=True,
+            )
         elif step == "please_point":
             s.close("aborted", f"no PleasePoint within {t.please_point_s:g} s of ReadyToPoint (step 4)", send_end=True)
         elif step == "observation_result":
-            s.close("aborted", f"no ObservationResult within {t.observation_result_s:g} s of PointingDone (step 7)", send_end=True)
+            s.close(
+                "aborted",
+                f"no ObservationResult within {t.observation_result_s:g} s of PointingDone (step 7)",
+                send_end=True,
+            )
         else:
-            s.close("aborted", f"no PleasePoint, Replan or ConversationEnd within {t.after_result_s:g} s of ObservationResult (step 7)", send_end=True)
+            s.close(
+                "aborted",
+                f"no PleasePoint, Replan or ConversationEnd within {t.after_result_s:g} s of ObservationResult"
+                " (step 7)",
+                send_end=True,
+            )
 
     # -- link messages --------------------------------------------------------------------------
     def _on_link(self, s: _Step, message: Message) -> None:
@@ -314,7 +333,9 @@ class GesturerPolicy:
             return
         conv = s.state.conversation
         if conv is None or sender != conv.peer_id or message.header.conversation_id != conv.conversation_id:
-            s.log(DEBUG, f"{message.kind} of another conversation ({sender}, {message.header.conversation_id!r}) ignored")
+            s.log(
+                DEBUG, f"{message.kind} of another conversation ({sender}, {message.header.conversation_id!r}) ignored"
+            )
             return
         if isinstance(message, ConversationEnd):
             s.close(message.outcome, f"peer: {message.reason}".rstrip(": "), send_end=False)
@@ -340,23 +361,40 @@ class GesturerPolicy:
             s.log(INFO, f"repeated ShowRequest of {cid} from {sender}")
             return
         if not cid:
-            s.send(sender, ProtocolError(header=s.header(""), code="invalid", detail="a ShowRequest needs a conversation id (P-5.1)",
-                                         field_path="header.conversation_id", in_reply_to_schema=message.SCHEMA_NAME,
-                                         in_reply_to_seq=message.header.seq))
+            s.send(
+                sender,
+                ProtocolError(
+                    header=s.header(""),
+                    code="invalid",
+                    detail="a ShowRequest needs a conversation id (P-5.1)",
+                    field_path="header.conversation_id",
+                    in_reply_to_schema=message.SCHEMA_NAME,
+                    in_reply_to_seq=message.header.seq,
+                ),
+            )
             return
 
         def refuse(reason: str, detail: str) -> None:
-            s.send(sender, ShowReply(header=s.header(cid), symbol=message.symbol, accepted=False, reason=reason, detail=detail))
+            s.send(
+                sender,
+                ShowReply(header=s.header(cid), symbol=message.symbol, accepted=False, reason=reason, detail=detail),
+            )
             s.log(INFO, f"refused {message.symbol!r} to {sender} ({cid}): {reason}")
 
         if s.state.shutting_down:
             refuse("shutting_down", "the gesturer is stopping")
         elif message.symbol not in s.config.known_symbols:
-            refuse("unknown_symbol", f"no model for {message.symbol!r}; known: {', '.join(sorted(s.config.known_symbols))}")
+            refuse(
+                "unknown_symbol", f"no model for {message.symbol!r}; known: {', '.join(sorted(s.config.known_symbols))}"
+            )
         elif conv is not None:
             refuse("busy", f"in conversation {conv.conversation_id} with {conv.peer_id}")
         else:
-            s.set(conversation=Conversation(peer_id=sender, conversation_id=cid, symbol=message.symbol, request_seq=message.header.seq))
+            s.set(
+                conversation=Conversation(
+                    peer_id=sender, conversation_id=cid, symbol=message.symbol, request_seq=message.header.seq
+                )
+            )
             s.deadline(s.config.timeouts.show_reply_budget_s, "show_reply")
             s.log(INFO, f"ShowRequest {message.symbol!r} from {sender} ({cid}): looking")
             s.locate("find")
@@ -373,7 +411,11 @@ class GesturerPolicy:
         elif message.round > conv.round:
             s.out_of_order(message, f"PleasePoint for round {message.round}; the current round is {conv.round}")
         elif message.attempt != conv.attempt + 1 or message.attempt > s.config.max_attempts:
-            s.out_of_order(message, f"PleasePoint attempt {message.attempt}; expected {conv.attempt + 1} of at most {s.config.max_attempts}")
+            s.out_of_order(
+                message,
+                f"PleasePoint attempt {message.attempt}; expected {conv.attempt + 1}"
+                f" of at most {s.config.max_attempts}",
+            )
         elif phase in (Phase.RAISING, Phase.HOLDING):
             s.out_of_order(message, f"PleasePoint while attempt {conv.attempt} is still being pointed")
         elif phase is Phase.RETRACTING or s.state.retract_id is not None:
@@ -388,10 +430,19 @@ class GesturerPolicy:
         solution = conv.solution
         arm = s.config.body.arm(solution.arm)
         s.conv(attempt=message.attempt, result_seen=False, last_success=None, deferred=None)
-        s.send_peer(GestureStart, symbol=conv.symbol, arm=solution.arm, round=conv.round, attempt=message.attempt, hold_s=s.config.hold_s)
+        s.send_peer(
+            GestureStart,
+            symbol=conv.symbol,
+            arm=solution.arm,
+            round=conv.round,
+            attempt=message.attempt,
+            hold_s=s.config.hold_s,
+        )
         duration_s = arm_move_duration_s(arm, arm.rest_joints_rad, solution.positions_rad, s.config.arm_speed_rad_s)
         command_id = s.new_id()
-        s.intents.append(MoveArm(command_id, solution.arm, solution.joint_names, solution.positions_rad, duration_s, "point"))
+        s.intents.append(
+            MoveArm(command_id, solution.arm, solution.joint_names, solution.positions_rad, duration_s, "point")
+        )
         s.set(phase=Phase.RAISING, pending_id=command_id, arm_out=True)
         s.deadline(s.config.timeouts.pointing_done_s - s.config.hold_s, "pointing_done")
 
@@ -412,7 +463,10 @@ class GesturerPolicy:
             s.log(DEBUG, f"stale ObservationResult round {message.round} attempt {message.attempt} ignored")
             return
         if key > current or s.state.phase not in (Phase.RETRACTING, Phase.READY) or conv.attempt == 0:
-            s.out_of_order(message, f"ObservationResult for round {message.round} attempt {message.attempt} before its PointingDone")
+            s.out_of_order(
+                message,
+                f"ObservationResult for round {message.round} attempt {message.attempt} before its PointingDone",
+            )
             return
         s.conv(result_seen=True, last_success=message.success)
         outcome = "success" if message.success else f"failed ({message.failure_reason})"
@@ -426,7 +480,9 @@ class GesturerPolicy:
             s.log(DEBUG, f"stale Replan round {message.round} ignored")
             return
         if message.round != conv.round + 1 or message.round > s.config.max_rounds:
-            s.out_of_order(message, f"Replan to round {message.round}; expected {conv.round + 1} of at most {s.config.max_rounds}")
+            s.out_of_order(
+                message, f"Replan to round {message.round}; expected {conv.round + 1} of at most {s.config.max_rounds}"
+            )
         elif s.state.phase is Phase.RETRACTING:
             self._defer(s, message)
         elif s.state.phase is Phase.READY:
@@ -439,8 +495,17 @@ class GesturerPolicy:
         conv = s.state.conversation
         assert conv is not None
         avoid = conv.avoid + ((conv.base,) if conv.base is not None else ())
-        s.conv(round=message.round, attempt=0, result_seen=False, last_success=None, search_turns=0, replans=0,
-               avoid=avoid, solution=None, deferred=None)
+        s.conv(
+            round=message.round,
+            attempt=0,
+            result_seen=False,
+            last_success=None,
+            search_turns=0,
+            replans=0,
+            avoid=avoid,
+            solution=None,
+            deferred=None,
+        )
         s.log(INFO, f"Replan: round {message.round} ({message.reason})".replace(" ()", ""))
         s.deadline(s.config.timeouts.ready_to_point_s, "ready_to_point")
         s.locate("find")
@@ -473,18 +538,29 @@ class GesturerPolicy:
                 s.send_peer(ShowReply, symbol=conv.symbol, accepted=True)
                 s.conv(replied=True)
                 s.deadline(s.config.timeouts.ready_to_point_s, "ready_to_point")
-                s.log(INFO, f"accepted {conv.symbol!r}: target seen at {np.round(event.sighting.target_xyz_m, 3).tolist()}")
+                s.log(
+                    INFO,
+                    f"accepted {conv.symbol!r}: target seen at {np.round(event.sighting.target_xyz_m, 3).tolist()}",
+                )
             self._plan(s, event.base, event.sighting)
         elif conv.search_turns < s.config.max_search_turns:
             command_id = s.new_id()
-            s.intents.append(TurnInPlace(command_id, event.base.yaw_rad + s.config.search_turn_rad,
-                                         s.config.angular_speed_rad_s, s.config.linear_speed_m_s))
+            s.intents.append(
+                TurnInPlace(
+                    command_id,
+                    event.base.yaw_rad + s.config.search_turn_rad,
+                    s.config.angular_speed_rad_s,
+                    s.config.linear_speed_m_s,
+                )
+            )
             s.conv(search_turns=conv.search_turns + 1)
             s.set(phase=Phase.SEARCH_TURNING, pending_id=command_id)
         elif not conv.replied:
             s.refuse_open("not_found", f"{conv.symbol!r} not seen after {conv.search_turns} search turns")
         else:
-            s.close("failed", f"not_found: {conv.symbol!r} not seen after {conv.search_turns} search turns", send_end=True)
+            s.close(
+                "failed", f"not_found: {conv.symbol!r} not seen after {conv.search_turns} search turns", send_end=True
+            )
 
     def _confirm(self, s: _Step, event: Located) -> None:
         """Re-detection at the pointing pose: point, or re-plan if the target moved or is gone."""
@@ -495,18 +571,24 @@ class GesturerPolicy:
             return
         moved_m = float(np.linalg.norm(event.sighting.target_xyz_m - conv.sighting.target_xyz_m))
         sighting = event.sighting
-        if moved_m > s.config.confirm_tolerance_m and _on_another_object(conv.sighting, sighting.target_xyz_m,
-                                                                          s.config.confirm_tolerance_m):
+        if moved_m > s.config.confirm_tolerance_m and _on_another_object(
+            conv.sighting, sighting.target_xyz_m, s.config.confirm_tolerance_m
+        ):
             # The detector's best proposal fell on an object it had seen beside the target
             # before (a near look at one object can score like another): objects stand
             # still during a conversation, so the earlier sighting stays the target.
-            s.log(WARNING, f"the re-detection of {conv.symbol!r} fell on another object seen before, "
-                           f"{moved_m:.2f} m from the target; pointing at the earlier sighting")
+            s.log(
+                WARNING,
+                f"the re-detection of {conv.symbol!r} fell on another object seen before, "
+                f"{moved_m:.2f} m from the target; pointing at the earlier sighting",
+            )
             sighting = conv.sighting
         elif moved_m > s.config.confirm_tolerance_m:
             self._replan_locally(s, event.base, event.sighting, f"target {moved_m:.2f} m from where it was planned")
             return
-        solution = solve_pointing(s.config.body, event.base, sighting.target_xyz_m, s.config.preferred_arm, s.config.arm_side_tie_m)
+        solution = solve_pointing(
+            s.config.body, event.base, sighting.target_xyz_m, s.config.preferred_arm, s.config.arm_side_tie_m
+        )
         if not isinstance(solution, ArmSolution):
             self._replan_locally(s, event.base, sighting, f"unreachable: {solution.detail}", avoid_here=True)
             return
@@ -515,8 +597,11 @@ class GesturerPolicy:
         s.send_peer(ReadyToPoint, symbol=conv.symbol, arm=solution.arm, round=conv.round, predicted_success=predicted)
         s.set(phase=Phase.READY, pending_id=None)
         s.deadline(s.config.timeouts.please_point_s, "please_point")
-        s.log(INFO, f"ReadyToPoint round {conv.round} with the {solution.arm} arm, joints "
-                    f"{[round(math.degrees(q), 1) for q in solution.positions_rad]} deg")
+        s.log(
+            INFO,
+            f"ReadyToPoint round {conv.round} with the {solution.arm} arm, joints "
+            f"{[round(math.degrees(q), 1) for q in solution.positions_rad]} deg",
+        )
 
     def _replan_locally(self, s: _Step, base: BasePose, sighting: Sighting, why: str, avoid_here: bool = False) -> None:
         """Within a round, up to ``max_replans_per_round`` times; then give up (P-5.3)."""
@@ -545,8 +630,15 @@ class GesturerPolicy:
             return
         s.conv(plan=event.plan)
         command_id = s.new_id()
-        s.intents.append(Drive(command_id, event.plan.waypoints_xy_m, event.plan.goal.yaw_rad,
-                               s.config.linear_speed_m_s, s.config.angular_speed_rad_s))
+        s.intents.append(
+            Drive(
+                command_id,
+                event.plan.waypoints_xy_m,
+                event.plan.goal.yaw_rad,
+                s.config.linear_speed_m_s,
+                s.config.angular_speed_rad_s,
+            )
+        )
         s.set(phase=Phase.DRIVING, pending_id=command_id)
 
     def _on_motion(self, s: _Step, event: MotionFinished) -> None:
@@ -560,7 +652,11 @@ class GesturerPolicy:
             conv = s.state.conversation
             assert conv is not None
             if conv.replans >= s.config.max_replans_per_round:
-                s.close("failed", f"path {event.status}: {event.reason}; gave up after {conv.replans} re-plans", send_end=True)
+                s.close(
+                    "failed",
+                    f"path {event.status}: {event.reason}; gave up after {conv.replans} re-plans",
+                    send_end=True,
+                )
                 return
             s.log(INFO, f"path {event.status} ({event.reason}); looking again to re-plan")
             s.conv(replans=conv.replans + 1)
@@ -581,7 +677,13 @@ class GesturerPolicy:
             s.close("failed", f"pointing arm motion rejected: {event.reason}", send_end=True)
             return
         # The hold's end is known, so no deadline runs while holding.
-        s.set(phase=Phase.HOLDING, pending_id=None, hold_until_ns=s.now_ns + _ns(s.config.hold_s), deadline_ns=None, deadline_step="")
+        s.set(
+            phase=Phase.HOLDING,
+            pending_id=None,
+            hold_until_ns=s.now_ns + _ns(s.config.hold_s),
+            deadline_ns=None,
+            deadline_step="",
+        )
 
     def _defer(self, s: _Step, message: Message) -> None:
         """Act on ``message`` once the arm is at rest, soon enough that GestureStart still

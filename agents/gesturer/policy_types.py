@@ -282,7 +282,17 @@ class LogLine:
     text: str
 
 
-Intent = SendLink | CaptureAndLocate | TurnInPlace | PlanPointingPose | Drive | StopMotion | MoveArm | ConversationClosed | LogLine
+Intent = (
+    SendLink
+    | CaptureAndLocate
+    | TurnInPlace
+    | PlanPointingPose
+    | Drive
+    | StopMotion
+    | MoveArm
+    | ConversationClosed
+    | LogLine
+)
 
 # -- state -------------------------------------------------------------------------------------
 

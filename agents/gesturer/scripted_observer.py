@@ -25,8 +25,12 @@ class ScriptedObserver:
         self.bus = bus
         self.agent_id = agent_id
         self.gesturer_id = gesturer_id
-        self.shell = AgentShell(bus, agent_id, "observer", wake_keys={
-            "link": keys.link(agent_id), "state": keys.state_all(agent_id), "tasks": keys.task(agent_id)})
+        self.shell = AgentShell(
+            bus,
+            agent_id,
+            "observer",
+            wake_keys={"link": keys.link(agent_id), "state": keys.state_all(agent_id), "tasks": keys.task(agent_id)},
+        )
         self.inbox: list[Message] = []
         self.truth: list[TruthState] = []
         self.plans: list[PlanSummary] = []

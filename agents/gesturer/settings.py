@@ -79,7 +79,8 @@ class GesturerSettings(_Strict):
     max_replans_per_round: Annotated[int, Field(ge=0, le=100)] = 2
     confirm_tolerance_m: Positive = 0.15
     workspace_m: tuple[float, float, float, float] | None = Field(
-        None, description="x_min, x_max, y_min, y_max of the GA's map; None: the scenario's workspace")
+        None, description="x_min, x_max, y_min, y_max of the GA's map; None: the scenario's workspace"
+    )
     planning_resolution_m: Positive = 0.1
     footprint_radius_m: Positive = 0.15
     object_radius_m: Positive = 0.1
@@ -93,8 +94,9 @@ class GesturerSettings(_Strict):
             raise ValueError("hold_s: must be shorter than timeouts.pointing_done_s")
         return self
 
-    def scene_params(self, workspace_m: tuple[float, float, float, float] | None = None,
-                     body: GesturerBody | None = None) -> SceneParams:
+    def scene_params(
+        self, workspace_m: tuple[float, float, float, float] | None = None, body: GesturerBody | None = None
+    ) -> SceneParams:
         """The planner's inputs; ``workspace_m`` (x_min, x_max, y_min, y_max) when the settings
         have none (the node passes the scenario's bounds: a map, not ground truth of objects)."""
         bounds = self.workspace_m or workspace_m

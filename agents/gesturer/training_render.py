@@ -50,8 +50,14 @@ class RenderedSample:
     ranges_m: dict[str, float]
 
 
-def _place_in_view(world: World, symbols: list[str], pose: tuple[float, float, float], settings: RenderSettings,
-                   hfov_deg: float, rng: np.random.Generator) -> dict[str, tuple[float, float]]:
+def _place_in_view(
+    world: World,
+    symbols: list[str],
+    pose: tuple[float, float, float],
+    settings: RenderSettings,
+    hfov_deg: float,
+    rng: np.random.Generator,
+) -> dict[str, tuple[float, float]]:
     """Random non-overlapping floor positions within the camera's horizontal field of view."""
     x0, y0, yaw0 = pose
     half = math.radians(hfov_deg / 2.0 - settings.bearing_margin_deg)
@@ -110,17 +116,29 @@ def render_samples(
         for index in range(count):
             for k, symbol in enumerate(everything):
                 world.set_object_pose(symbol, PARK_FAR_M + 2.0 * k, PARK_FAR_M, 0.0, check=False)
-            pose = (float(rng.uniform(ws.x_min_m, ws.x_max_m)), float(rng.uniform(ws.y_min_m, ws.y_max_m)),
-                    float(rng.uniform(-math.pi, math.pi)))
+            pose = (
+                float(rng.uniform(ws.x_min_m, ws.x_max_m)),
+                float(rng.uniform(ws.y_min_m, ws.y_max_m)),
+                float(rng.uniform(-math.pi, math.pi)),
+            )
             world.set_robot_pose(ga, *pose, check=False)
-            n = 0 if rng.random() < settings.p_empty else int(rng.integers(1, min(settings.max_objects, len(known)) + 1))
+            n = (
+                0
+                if rng.random() < settings.p_empty
+                else int(rng.integers(1, min(settings.max_objects, len(known)) + 1))
+            )
             chosen = list(rng.permutation(known)[:n])
             placed = _place_in_view(world, chosen, pose, settings, hfov, rng)
             if rng.random() < settings.p_observer_in_view:
                 bearing = float(rng.uniform(-0.4, 0.4))
                 dist = float(rng.uniform(1.2, 3.0))
-                world.set_robot_pose(oa, pose[0] + dist * math.cos(pose[2] + bearing),
-                                     pose[1] + dist * math.sin(pose[2] + bearing), float(rng.uniform(-math.pi, math.pi)), check=False)
+                world.set_robot_pose(
+                    oa,
+                    pose[0] + dist * math.cos(pose[2] + bearing),
+                    pose[1] + dist * math.sin(pose[2] + bearing),
+                    float(rng.uniform(-math.pi, math.pi)),
+                    check=False,
+                )
             else:
                 world.set_robot_pose(oa, -PARK_FAR_M, -PARK_FAR_M, 0.0, check=False)
             world.set_lighting(
@@ -184,12 +202,15 @@ def _train_one(job: tuple) -> tuple[str, object]:
     images, validation = _WORKER_DATA["images"], _WORKER_DATA["validation"]
     lines: list[str] = []
     config = TrainingConfig() if svm_c is None else TrainingConfig(svm_c=svm_c)
-    model = train_class(symbol, images, validation, height_m, np.random.default_rng(seed), config,
-                        progress=lines.append)
+    model = train_class(
+        symbol, images, validation, height_m, np.random.default_rng(seed), config, progress=lines.append
+    )
     return symbol, (model, lines)
 
 
-def train_models(scenario: Scenario, out_dir, plan: TrainPlan = TrainPlan(), log: Callable[[str], None] = print) -> dict:
+def train_models(
+    scenario: Scenario, out_dir, plan: TrainPlan = TrainPlan(), log: Callable[[str], None] = print
+) -> dict:
     """Render, train every known symbol of the scenario, write ``<symbol>.npz`` into ``out_dir``.
 
     Streams of ``plan.seed``: 1 HOG training, 2 validation (thresholds), 4 colour stage.
@@ -218,7 +239,12 @@ def train_models(scenario: Scenario, out_dir, plan: TrainPlan = TrainPlan(), log
     known = list(scenario.gesturer.known_symbols)
 
     def rendered(count: int, stream: int) -> list:
-        return [s.image for s in render_samples(scenario, count, np.random.default_rng([plan.seed, stream]), symbols=known, progress=report)]
+        return [
+            s.image
+            for s in render_samples(
+                scenario, count, np.random.default_rng([plan.seed, stream]), symbols=known, progress=report
+            )
+        ]
 
     validation = rendered(plan.validation_images, 2)
     if plan.colour_only_from is not None:
@@ -244,8 +270,15 @@ def _fit_colour(models: dict, images: list, validation: list, plan: TrainPlan, l
     return fit_colour_stages(models, images, validation, c=plan.colour_c, progress=log)
 
 
-def _train_hog(scenario: Scenario, symbols: list[str], train: list, validation: list, plan: TrainPlan,
-               log: Callable[[str], None], started: float) -> dict:
+def _train_hog(
+    scenario: Scenario,
+    symbols: list[str],
+    train: list,
+    validation: list,
+    plan: TrainPlan,
+    log: Callable[[str], None],
+    started: float,
+) -> dict:
     """The HOG stage of every symbol, trained in ``plan.workers`` processes."""
     import time
     from concurrent.futures import ProcessPoolExecutor
@@ -254,7 +287,9 @@ def _train_hog(scenario: Scenario, symbols: list[str], train: list, validation: 
     jobs = [(s, heights[s], plan.seed * 1000 + k, plan.svm_c) for k, s in enumerate(symbols)]
     models = {}
     if plan.workers > 1:
-        with ProcessPoolExecutor(max_workers=plan.workers, initializer=_init_worker, initargs=(train, validation)) as pool:
+        with ProcessPoolExecutor(
+            max_workers=plan.workers, initializer=_init_worker, initargs=(train, validation)
+        ) as pool:
             results = pool.map(_train_one, jobs)
             for symbol, (model, lines) in results:
                 models[symbol] = model
@@ -286,11 +321,17 @@ def _evaluation_images(scenario: Scenario, count: int, seed: int, settings: Rend
 
     out = []
     for sample in render_samples(scenario, count, np.random.default_rng([seed, 3]), settings):
-        out.append(EvaluationImage(
-            rgb=sample.image.rgb, boxes=sample.image.boxes, difficult=sample.image.difficult,
-            centres_m=sample.centres_world, ranges_m=sample.ranges_m,
-            camera_matrix=sample.intrinsics.matrix, cam2frame=sample.cam2world,
-        ))
+        out.append(
+            EvaluationImage(
+                rgb=sample.image.rgb,
+                boxes=sample.image.boxes,
+                difficult=sample.image.difficult,
+                centres_m=sample.centres_world,
+                ranges_m=sample.ranges_m,
+                camera_matrix=sample.intrinsics.matrix,
+                cam2frame=sample.cam2world,
+            )
+        )
     return out
 
 
@@ -330,8 +371,13 @@ def _median_dense_ms(images: list, models: dict, frames: int) -> float:
     return 1000.0 * float(np.median(times))
 
 
-def run_benchmark(scenario: Scenario, models_dir, plan: BenchPlan = BenchPlan(), log: Callable[[str], None] = print,
-                  figure: str | None = None) -> dict:
+def run_benchmark(
+    scenario: Scenario,
+    models_dir,
+    plan: BenchPlan = BenchPlan(),
+    log: Callable[[str], None] = print,
+    figure: str | None = None,
+) -> dict:
     """AP per class, localization error and detection time on a fresh rendered test set."""
     from agents.gesturer.perception.evaluation import evaluate
     from agents.gesturer.perception.model import load_models
@@ -343,8 +389,9 @@ def run_benchmark(scenario: Scenario, models_dir, plan: BenchPlan = BenchPlan(),
     result = evaluate(test, models, plan.max_range_m)
     errors, ranges = result.loc_errors_m, result.loc_ranges_m
     near_2m = errors[(ranges > 1.75) & (ranges < 2.25)]
-    big = _evaluation_images(scenario, max(4, plan.timing_frames // 4), plan.seed + 1,
-                             RenderSettings(width_px=640, height_px=480))
+    big = _evaluation_images(
+        scenario, max(4, plan.timing_frames // 4), plan.seed + 1, RenderSettings(width_px=640, height_px=480)
+    )
     five = dict(list(models.items())[:5])
     log("timing")
     detect_ms = _median_detect_ms(test, models, plan.timing_frames)

@@ -33,7 +33,11 @@ class ModelPayload:
                 raise ValueError(f"metadata {key!r}: values must be str, int, float or bool")
 
     def same_as(self, other: ModelPayload) -> bool:
-        return (self.arrays.keys() == other.arrays.keys()
-                and all(np.array_equal(self.arrays[k], other.arrays[k]) and self.arrays[k].dtype == other.arrays[k].dtype
-                        for k in self.arrays)
-                and dict(self.metadata) == dict(other.metadata))
+        return (
+            self.arrays.keys() == other.arrays.keys()
+            and all(
+                np.array_equal(self.arrays[k], other.arrays[k]) and self.arrays[k].dtype == other.arrays[k].dtype
+                for k in self.arrays
+            )
+            and dict(self.metadata) == dict(other.metadata)
+        )

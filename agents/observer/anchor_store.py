@@ -98,8 +98,9 @@ class AnchorStore:
         if not 0 <= index < len(models):
             raise IndexError(f"symbol {symbol!r} has {len(models)} models, no index {model_index}")
         updated = list(models)
-        updated[index] = replace(models[index], match_count=models[index].match_count + 1,
-                                 last_matched_ns=int(matched_at_ns))
+        updated[index] = replace(
+            models[index], match_count=models[index].match_count + 1, last_matched_ns=int(matched_at_ns)
+        )
         self._commit(dict(self._records) | {symbol: updated})
 
     def _commit(self, records: dict[str, list[AnchorRecord]]) -> None:
@@ -112,24 +113,32 @@ class AnchorStore:
         """Refuse to overwrite a file someone else wrote or damaged since we read it."""
         if self._digest is None:
             if self._path.exists():
-                raise AnchorStoreError(f"{self._path}: a file appeared after the store was opened; "
-                                       f"not overwriting it (reopen the store to load it)")
+                raise AnchorStoreError(
+                    f"{self._path}: a file appeared after the store was opened; "
+                    f"not overwriting it (reopen the store to load it)"
+                )
             return
         try:
             current = _digest_of_file(self._path)
         except OSError as error:
             raise AnchorStoreError(f"{self._path}: cannot read the store before writing: {error}") from None
         if current != self._digest:
-            raise AnchorStoreError(f"{self._path}: the file changed since it was read; not overwriting it "
-                                   f"(reopen the store to see the new content)")
+            raise AnchorStoreError(
+                f"{self._path}: the file changed since it was read; not overwriting it "
+                f"(reopen the store to see the new content)"
+            )
 
 
 # ----------------------------------------------------------------------------- file format
 
+
 def _array_json(array: np.ndarray) -> dict:
     little = array.astype(array.dtype.newbyteorder("<"), copy=False)
-    return {"dtype": little.dtype.str, "shape": list(array.shape),
-            "data": base64.b64encode(np.ascontiguousarray(little).tobytes()).decode("ascii")}
+    return {
+        "dtype": little.dtype.str,
+        "shape": list(array.shape),
+        "data": base64.b64encode(np.ascontiguousarray(little).tobytes()).decode("ascii"),
+    }
 
 
 def _array_from_json(value: dict, where: str) -> np.ndarray:
@@ -143,12 +152,26 @@ def _array_from_json(value: dict, where: str) -> np.ndarray:
 
 
 def _content(agent_id: str, records: dict[str, list[AnchorRecord]]) -> dict:
-    return {"agent_id": agent_id, "symbols": {
-        symbol: [{"model": {"arrays": {name: _array_json(a) for name, a in r.model.arrays.items()},
-                            "metadata": dict(r.model.metadata)},
-                  "anchored_at_ns": r.anchored_at_ns, "anchored_from": r.anchored_from,
-                  "match_count": r.match_count, "last_matched_ns": r.last_matched_ns} for r in models]
-        for symbol, models in sorted(records.items()) if models}}
+    return {
+        "agent_id": agent_id,
+        "symbols": {
+            symbol: [
+                {
+                    "model": {
+                        "arrays": {name: _array_json(a) for name, a in r.model.arrays.items()},
+                        "metadata": dict(r.model.metadata),
+                    },
+                    "anchored_at_ns": r.anchored_at_ns,
+                    "anchored_from": r.anchored_from,
+                    "match_count": r.match_count,
+                    "last_matched_ns": r.last_matched_ns,
+                }
+                for r in models
+            ]
+            for symbol, models in sorted(records.items())
+            if models
+        },
+    }
 
 
 def _canonical(content: dict) -> bytes:
@@ -158,8 +181,15 @@ def _canonical(content: dict) -> bytes:
 def _serialize(agent_id: str, records: dict[str, list[AnchorRecord]]) -> tuple[str, str]:
     content = _content(agent_id, records)
     checksum = hashlib.sha256(_canonical(content)).hexdigest()
-    text = json.dumps({"format": FORMAT, "version": FORMAT_VERSION, "sha256": checksum, "content": content},
-                      indent=1, sort_keys=True, allow_nan=False) + "\n"
+    text = (
+        json.dumps(
+            {"format": FORMAT, "version": FORMAT_VERSION, "sha256": checksum, "content": content},
+            indent=1,
+            sort_keys=True,
+            allow_nan=False,
+        )
+        + "\n"
+    )
     return text, hashlib.sha256(text.encode("utf-8")).hexdigest()
 
 
@@ -180,14 +210,17 @@ def _read(path: Path, agent_id: str) -> tuple[dict[str, list[AnchorRecord]], str
     if not isinstance(document, dict) or document.get("format") != FORMAT:
         raise AnchorStoreError(f"{path}: not an anchor store (no format {FORMAT!r}); {hint}")
     if document.get("version") != FORMAT_VERSION:
-        raise AnchorStoreError(f"{path}: anchor store version {document.get('version')!r}, "
-                               f"this observer reads {FORMAT_VERSION}")
+        raise AnchorStoreError(
+            f"{path}: anchor store version {document.get('version')!r}, this observer reads {FORMAT_VERSION}"
+        )
     content = document.get("content")
     if not isinstance(content, dict) or hashlib.sha256(_canonical(content)).hexdigest() != document.get("sha256"):
         raise AnchorStoreError(f"{path}: corrupt anchor store (checksum mismatch); {hint}")
     if content.get("agent_id") != agent_id:
-        raise AnchorStoreError(f"{path}: anchor store of agent {content.get('agent_id')!r}, not {agent_id!r}; "
-                               f"use a store path of its own per observer")
+        raise AnchorStoreError(
+            f"{path}: anchor store of agent {content.get('agent_id')!r}, not {agent_id!r}; "
+            f"use a store path of its own per observer"
+        )
     records: dict[str, list[AnchorRecord]] = {}
     for symbol, models in content.get("symbols", {}).items():
         records[symbol] = [_record(symbol, i, entry, path) for i, entry in enumerate(models)]
@@ -197,16 +230,24 @@ def _read(path: Path, agent_id: str) -> tuple[dict[str, list[AnchorRecord]], str
 def _record(symbol: str, index: int, entry: dict, path: Path) -> AnchorRecord:
     where = f"{path}: symbol {symbol!r} model {index}"
     try:
-        arrays = {name: _array_from_json(value, f"{where} array {name!r}")
-                  for name, value in entry["model"]["arrays"].items()}
+        arrays = {
+            name: _array_from_json(value, f"{where} array {name!r}") for name, value in entry["model"]["arrays"].items()
+        }
         payload = ModelPayload(arrays, dict(entry["model"]["metadata"]))
-        return AnchorRecord(symbol, payload, int(entry["anchored_at_ns"]), str(entry["anchored_from"]),
-                            int(entry["match_count"]), entry["last_matched_ns"])
+        return AnchorRecord(
+            symbol,
+            payload,
+            int(entry["anchored_at_ns"]),
+            str(entry["anchored_from"]),
+            int(entry["match_count"]),
+            entry["last_matched_ns"],
+        )
     except (KeyError, TypeError, ValueError) as error:
         raise AnchorStoreError(f"{where}: malformed entry ({error})") from None
 
 
 # ----------------------------------------------------------------------------- atomic write
+
 
 def _atomic_write(path: Path, text: str) -> None:
     """Write temp + fsync + os.replace + fsync(dir): the file is the old or the new one."""

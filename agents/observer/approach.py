@@ -64,13 +64,23 @@ def blind_zones(objects: Sequence[Disc], gesturer_pose: Pose, params: DriveParam
     (the GA points forward). Hand-written: no library models a sensor's blind zone on a
     planning grid."""
     gx, gy, gyaw = gesturer_pose
-    return [Disc(d.x_m, d.y_m, params.blind_radius_m) for d in objects
-            if math.dist((d.x_m, d.y_m), (gx, gy)) <= params.pointing_area_radius_m
-            and (d.x_m - gx) * math.cos(gyaw) + (d.y_m - gy) * math.sin(gyaw) > 0.0]
+    return [
+        Disc(d.x_m, d.y_m, params.blind_radius_m)
+        for d in objects
+        if math.dist((d.x_m, d.y_m), (gx, gy)) <= params.pointing_area_radius_m
+        and (d.x_m - gx) * math.cos(gyaw) + (d.y_m - gy) * math.sin(gyaw) > 0.0
+    ]
 
 
-def seen_empty(frame: RgbdFrame, disc: Disc, min_range_m: float, max_range_m: float,
-               heights_m: tuple[float, ...] = (0.03, 0.08), beyond_m: float = 0.02, margin_px: int = 8) -> bool:
+def seen_empty(
+    frame: RgbdFrame,
+    disc: Disc,
+    min_range_m: float,
+    max_range_m: float,
+    heights_m: tuple[float, ...] = (0.03, 0.08),
+    beyond_m: float = 0.02,
+    margin_px: int = 8,
+) -> bool:
     """Whether ``frame`` shows only floor where ``disc`` was remembered: every sample point of
     the disc's volume (its centre and eight points on a ring at 0.7 of its radius, at each of
     ``heights_m``) projects inside the image (``margin_px`` in from the border) within the
@@ -81,7 +91,9 @@ def seen_empty(frame: RgbdFrame, disc: Disc, min_range_m: float, max_range_m: fl
     grid this does not."""
     angles = np.linspace(0.0, 2.0 * math.pi, 8, endpoint=False)
     ring = 0.7 * disc.radius_m
-    xy = np.vstack([[disc.x_m, disc.y_m], np.column_stack([disc.x_m + ring * np.cos(angles), disc.y_m + ring * np.sin(angles)])])
+    xy = np.vstack(
+        [[disc.x_m, disc.y_m], np.column_stack([disc.x_m + ring * np.cos(angles), disc.y_m + ring * np.sin(angles)])]
+    )
     points = np.array([[x, y, h, 1.0] for h in heights_m for x, y in xy])
     camera = (np.linalg.inv(frame.cam2world) @ points.T).T
     z_m = camera[:, 2]
@@ -111,19 +123,27 @@ def grid_spec(params: DriveParams) -> GridSpec:
     return GridSpec.from_bounds(x0 + inset, x1 - inset, y0 + inset, y1 - inset, params.resolution_m)
 
 
-def occupancy(objects: Sequence[Disc], gesturer_xy_m: tuple[float, float] | None, params: DriveParams,
-              extra_no_go: Sequence[Disc] = (), radius_m: float | None = None) -> OccupancyGrid:
+def occupancy(
+    objects: Sequence[Disc],
+    gesturer_xy_m: tuple[float, float] | None,
+    params: DriveParams,
+    extra_no_go: Sequence[Disc] = (),
+    radius_m: float | None = None,
+) -> OccupancyGrid:
     """Objects grown by the robot's disc (``radius_m``, default the footprint) plus margin, and
     the GA's no-go buffer (both footprints plus margin), as the Planning core's scenes do."""
     radius_m = params.footprint_radius_m if radius_m is None else radius_m
     no_go = list(extra_no_go)
     if gesturer_xy_m is not None:
-        no_go.append(Disc(gesturer_xy_m[0], gesturer_xy_m[1],
-                          params.gesturer_radius_m + radius_m + params.safety_margin_m))
+        no_go.append(
+            Disc(gesturer_xy_m[0], gesturer_xy_m[1], params.gesturer_radius_m + radius_m + params.safety_margin_m)
+        )
     return build_occupancy(grid_spec(params), objects, radius_m + params.safety_margin_m, no_go)
 
 
-def box_clear(x_m: np.ndarray, y_m: np.ndarray, yaw_rad: np.ndarray, discs: Sequence[Disc], params: DriveParams) -> np.ndarray:
+def box_clear(
+    x_m: np.ndarray, y_m: np.ndarray, yaw_rad: np.ndarray, discs: Sequence[Disc], params: DriveParams
+) -> np.ndarray:
     """Per cell: the base as a box (half length and width plus the safety margin) at (x, y)
     facing ``yaw_rad`` touches none of ``discs``. Hand-written: distance from a disc centre to
     an oriented rectangle, vectorized over the grid."""
@@ -147,8 +167,14 @@ def free_start(grid: OccupancyGrid, start: Pose, radius_m: float = 0.25) -> Occu
     return OccupancyGrid(grid.spec, grid.occupied & ~near)
 
 
-def leavable_occupancy(objects: Sequence[Disc], gesturer_xy_m: tuple[float, float], params: DriveParams,
-                       zones: Sequence[Disc], start: Pose, leave_m: float) -> OccupancyGrid:
+def leavable_occupancy(
+    objects: Sequence[Disc],
+    gesturer_xy_m: tuple[float, float],
+    params: DriveParams,
+    zones: Sequence[Disc],
+    start: Pose,
+    leave_m: float,
+) -> OccupancyGrid:
     """Occupancy for planning from ``start`` when the robot may stand inside a no-go area:
     the GA's buffer and ``zones`` (areas to avoid, not to collide with) are freed within
     ``leave_m`` of the start so the robot can leave them; the grown objects only within
@@ -160,8 +186,13 @@ def leavable_occupancy(objects: Sequence[Disc], gesturer_xy_m: tuple[float, floa
     return OccupancyGrid(solid.spec, solid.occupied | avoid.occupied)
 
 
-def way_back(start: Pose, waypoints_xy_m: Sequence[tuple[float, float]], me: Pose,
-             heading_tolerance_rad: float = math.radians(10.0), at_point_m: float = 0.05) -> tuple[str, float]:
+def way_back(
+    start: Pose,
+    waypoints_xy_m: Sequence[tuple[float, float]],
+    me: Pose,
+    heading_tolerance_rad: float = math.radians(10.0),
+    at_point_m: float = 0.05,
+) -> tuple[str, float]:
     """How to leave what a drive from ``start`` through the waypoints (turn in place towards
     each, then straight, P-6.2) ran into at ``me``: the way it came was free. Driving straight
     (its yaw is the leg's heading): ("back", heading), back straight up. Turning in place at
@@ -195,8 +226,9 @@ def way_back(start: Pose, waypoints_xy_m: Sequence[tuple[float, float]], me: Pos
     return "back", heading
 
 
-def observation_yaw(observer_xy_m: tuple[float, float], gesturer_xy_m: tuple[float, float], beta_rad: float,
-                    max_offset_rad: float) -> float:
+def observation_yaw(
+    observer_xy_m: tuple[float, float], gesturer_xy_m: tuple[float, float], beta_rad: float, max_offset_rad: float
+) -> float:
     """The planner's beta, turned back towards the GA so that it stays in view."""
     towards = math.atan2(gesturer_xy_m[1] - observer_xy_m[1], gesturer_xy_m[0] - observer_xy_m[0])
     offset = float(wrap_angle_rad(beta_rad - towards))
@@ -210,8 +242,9 @@ def observation_no_go(gesturer_xy_m: tuple[float, float], params: DriveParams) -
     return Disc(gesturer_xy_m[0], gesturer_xy_m[1], params.min_observation_distance_m)
 
 
-def cells_keeping_gesturer_in_view(x_m: np.ndarray, y_m: np.ndarray, beta_rad: np.ndarray,
-                                   gesturer_xy_m: tuple[float, float], max_offset_rad: float) -> np.ndarray:
+def cells_keeping_gesturer_in_view(
+    x_m: np.ndarray, y_m: np.ndarray, beta_rad: np.ndarray, gesturer_xy_m: tuple[float, float], max_offset_rad: float
+) -> np.ndarray:
     """(ny, nx) bool: cells whose best heading beta (the FOV-overlap table's) is within
     ``max_offset_rad`` of facing the GA. Elsewhere the GA's sector and the GA itself do not
     fit into the 57 deg field of view together, and a gesture nobody sees points at nothing."""
@@ -228,8 +261,14 @@ class Approach:
     t_motion_s: float
 
 
-def pick_approach(grid: OccupancyGrid, start: Pose, target_xy_m: tuple[float, float], params: DriveParams,
-                  motion: MotionParams, others: Sequence[Disc] = ()) -> Approach | None:
+def pick_approach(
+    grid: OccupancyGrid,
+    start: Pose,
+    target_xy_m: tuple[float, float],
+    params: DriveParams,
+    motion: MotionParams,
+    others: Sequence[Disc] = (),
+) -> Approach | None:
     """The quickest reachable pose at a pick distance from the target, facing it, where the
     base as a box touches none of the ``others`` (box_clear), and from which
     none of the ``others`` (known objects) would be picked instead: the world picks the

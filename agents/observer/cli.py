@@ -46,8 +46,9 @@ def _calibrate(args: argparse.Namespace) -> int:
 def _bench(args: argparse.Namespace) -> int:
     from agents.observer.calibration.bench import run_bench
 
-    result = run_bench(trials=args.trials, views=args.views, workers=args.workers, repeats=args.repeats,
-                       progress=not args.json)
+    result = run_bench(
+        trials=args.trials, views=args.views, workers=args.workers, repeats=args.repeats, progress=not args.json
+    )
     if args.json:
         print(json.dumps(result))
     else:

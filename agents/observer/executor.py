@@ -23,17 +23,17 @@ from agents.observer import policy_io as io
 from agents.observer.anchor_model import ModelPayload
 from agents.observer.anchor_store import AnchorStore
 from agents.observer.approach import (
-    seen_empty,
     DriveParams,
     blind_zones,
-    observation_no_go,
     cells_keeping_gesturer_in_view,
     cluster_disc,
     leavable_occupancy,
-    way_back,
+    observation_no_go,
     observation_yaw,
     occupancy,
     pick_approach,
+    seen_empty,
+    way_back,
 )
 from agents.observer.perception.cloud import frame_to_cloud
 from agents.observer.perception.frames import RgbdFrame
@@ -86,7 +86,7 @@ class Resources:
     perception: PerceptionParams
     detection_model: DetectionModel
     fov_table: FovTable
-    drive: DriveParams = DriveParams()
+    drive: DriveParams = field(default_factory=DriveParams)
     scan_views: int = 7
     scan_step_rad: float = math.radians(50.0)
 
@@ -189,7 +189,9 @@ class Executor:
             if drive.backing:
                 turned_back, drive.backing, drive.looks = drive.backing == "turn", "", 0
                 if state.status != "arrived":
-                    return self._drive_failed(drive, f"backing away from an obstacle: {state.status} {state.reason}".strip())
+                    return self._drive_failed(
+                        drive, f"backing away from an obstacle: {state.status} {state.reason}".strip()
+                    )
                 if turned_back:  # now the way it came is straight behind: back up for room to turn
                     return self._back_up(drive)
                 self._look(self._gesturer_pose())  # free again: look, and plan round what it touched
@@ -203,8 +205,12 @@ class Executor:
                     self.activity = None
                     return [drive.observation]
                 if drive.kind == "ray_look":  # turn back, then report (as after a failed second look)
-                    failed = io.GestureObserved(drive.request_id, False, "target_not_in_view",
-                                                detail=f"turning to look along the ray: {state.status}")
+                    failed = io.GestureObserved(
+                        drive.request_id,
+                        False,
+                        "target_not_in_view",
+                        detail=f"turning to look along the ray: {state.status}",
+                    )
                     return self._turn_back(drive, failed)
                 return self._drive_failed(drive, f"drive {state.status}: {state.reason}".strip())
             if drive.looking:
@@ -230,9 +236,12 @@ class Executor:
     def on_link(self, message) -> list[io.Event]:
         """PointingDone of the watched attempt: the arm is held now; look and decide."""
         watch = self.activity
-        if not (isinstance(watch, _Watch) and isinstance(message, PointingDone)
-                and message.header.sender == watch.gesturer_id
-                and (message.round, message.attempt) == (watch.round, watch.attempt)):
+        if not (
+            isinstance(watch, _Watch)
+            and isinstance(message, PointingDone)
+            and message.header.sender == watch.gesturer_id
+            and (message.round, message.attempt) == (watch.round, watch.attempt)
+        ):
             return []
         self.activity = None
         try:
@@ -245,7 +254,9 @@ class Executor:
     # -- observation pose -----------------------------------------------------------------------
     def _plan_observation(self, intent: io.PlanObservation) -> list[io.Event]:
         if self.world.pose_of(intent.gesturer_id) is None or self.world.pose_of(self.world.shell.agent_id) is None:
-            missing = intent.gesturer_id if self.world.pose_of(intent.gesturer_id) is None else self.world.shell.agent_id
+            missing = (
+                intent.gesturer_id if self.world.pose_of(intent.gesturer_id) is None else self.world.shell.agent_id
+            )
             return [io.ObservationPoseReached(intent.request_id, False, f"no positioning pose of {missing}")]
         self._look(self.world.pose_of(intent.gesturer_id))
         drive = _Drive(intent.request_id, -1, "observation", intent.symbol, intent.gesturer_id)
@@ -262,14 +273,25 @@ class Executor:
         began = time.perf_counter()
         plan, problem = None, ""
         near_ga = [observation_no_go((ga.x_m, ga.y_m), drive)]
-        zones = blind_zones(objects, (ga.x_m, ga.y_m, ga.yaw_rad), drive) + near_ga
+        all_zones = blind_zones(objects, (ga.x_m, ga.y_m, ga.yaw_rad), drive) + near_ga
         # Standing inside a zone, the robot may leave it; then fewer zones if nothing is left.
-        for zones, leave_m in ((zones, 0.25), (zones, drive.blind_radius_m), (near_ga, drive.blind_radius_m), ([], 0.25)):
+        for zones, leave_m in (
+            (all_zones, 0.25),
+            (all_zones, drive.blind_radius_m),
+            (near_ga, drive.blind_radius_m),
+            ([], 0.25),
+        ):
             grid = leavable_occupancy(objects, (ga.x_m, ga.y_m), drive, zones, start, leave_m)
             try:
-                plan = plan_observation(grid, start, (ga.x_m, ga.y_m, ga.yaw_rad), intent.arm,
-                                        self.resources.detection_model, self.resources.fov_table,
-                                        ObservationParams(motion=motion))
+                plan = plan_observation(
+                    grid,
+                    start,
+                    (ga.x_m, ga.y_m, ga.yaw_rad),
+                    intent.arm,
+                    self.resources.detection_model,
+                    self.resources.fov_table,
+                    ObservationParams(motion=motion),
+                )
                 break
             except ValueError as error:
                 problem = str(error)
@@ -281,9 +303,12 @@ class Executor:
         yaw = observation_yaw((best.x_m, best.y_m), (ga.x_m, ga.y_m), best.yaw_rad, drive.max_gesturer_offset_rad)
         if announce:
             self._publish_plan(intent, plan, best, start, yaw, grid, plan_ms)
-            self.log("info", f"observation pose round {intent.round}: ({best.x_m:.2f}, {best.y_m:.2f}, "
-                             f"{math.degrees(yaw):.0f} deg; planner beta {math.degrees(best.yaw_rad):.0f} deg), "
-                             f"P(D and O) {best.success:.2f}, t_total {best.t_total_s:.1f} s")
+            self.log(
+                "info",
+                f"observation pose round {intent.round}: ({best.x_m:.2f}, {best.y_m:.2f}, "
+                f"{math.degrees(yaw):.0f} deg; planner beta {math.degrees(best.yaw_rad):.0f} deg), "
+                f"P(D and O) {best.success:.2f}, t_total {best.t_total_s:.1f} s",
+            )
         return _Route(path_waypoints(path), yaw)
 
     # -- driving: plan, turn towards the way and look, plan again, go ------------------------------
@@ -333,8 +358,9 @@ class Executor:
             return self._turn_and_look(drive)  # no room behind: plan from here
         behind = (me.x_m - back_m * math.cos(me.yaw_rad), me.y_m - back_m * math.sin(me.yaw_rad))
         drive.backing = "reverse"
-        drive.command_id = self.world.follow_path([behind], None, self.linear_speed_m_s, self.angular_speed_rad_s,
-                                                  reverse=True)
+        drive.command_id = self.world.follow_path(
+            [behind], None, self.linear_speed_m_s, self.angular_speed_rad_s, reverse=True
+        )
         self.activity = drive
         self.log("warning", f"backing {back_m:.2f} m away from what blocked the drive; planning again")
         return []
@@ -346,8 +372,9 @@ class Executor:
             return self._drive_failed(drive, route)
         me = self.world.pose_of(self.world.shell.agent_id)
         drive.route_start, drive.route_points = (me.x_m, me.y_m, me.yaw_rad), list(route.points)
-        drive.command_id = self.world.follow_path(route.points, route.final_yaw_rad, self.linear_speed_m_s,
-                                                  self.angular_speed_rad_s)
+        drive.command_id = self.world.follow_path(
+            route.points, route.final_yaw_rad, self.linear_speed_m_s, self.angular_speed_rad_s
+        )
         self.activity = drive
         return []
 
@@ -358,8 +385,9 @@ class Executor:
         """The planner's eq-13 argmin among the cells from which the GA stays in view; the
         planner's own best when there is none (the Planning core's beta ignores the GA)."""
         x_m, y_m = plan.spec.cell_centers_m()
-        keep = cells_keeping_gesturer_in_view(x_m, y_m, plan.final_yaw_rad, gesturer_xy_m,
-                                              self.resources.drive.max_view_offset_rad)
+        keep = cells_keeping_gesturer_in_view(
+            x_m, y_m, plan.final_yaw_rad, gesturer_xy_m, self.resources.drive.max_view_offset_rad
+        )
         t_total = np.where(keep, plan.t_total_s, np.inf)
         if not np.isfinite(t_total).any():
             return plan.best, plan.path
@@ -374,7 +402,10 @@ class Executor:
         self.publish_viz("observation/occupancy", grid_message(grid.occupied.astype(np.float32), spec, now, "occupied"))
         top = plan.max_success
         summary = PlanSummary(
-            header=self.world.shell.header(), planner="observation", symbol=intent.symbol, round=intent.round,
+            header=self.world.shell.header(),
+            planner="observation",
+            symbol=intent.symbol,
+            round=intent.round,
             start=WirePose(x_m=start[0], y_m=start[1], yaw_rad=start[2]),
             goal=WirePose(x_m=best.x_m, y_m=best.y_m, yaw_rad=yaw),
             path=[Point2D(x_m=x, y_m=y) for x, y, _ in best.path],
@@ -382,7 +413,9 @@ class Executor:
             t_total_s=float(best.t_total_s) if math.isfinite(best.t_total_s) else 0.0,
             t_motion_s=float(best.t_motion_s) if math.isfinite(best.t_motion_s) else 0.0,
             max_success_goal=WirePose(x_m=top.x_m, y_m=top.y_m, yaw_rad=top.yaw_rad),
-            max_success=float(np.clip(top.success, 0.0, 1.0)), plan_time_ms=plan_ms)
+            max_success=float(np.clip(top.success, 0.0, 1.0)),
+            plan_time_ms=plan_ms,
+        )
         self.publish_viz("observation/plan", summary)
 
     # -- gesture ---------------------------------------------------------------------------------
@@ -390,8 +423,15 @@ class Executor:
         # At GestureStart the arm has not moved yet (P-5.5), and the gesturer has finished any
         # retract; a frame from the arrival at the pose could show an arm still coming down.
         before = [self.world.capture()]
-        self.activity = _Watch(intent.request_id, intent.gesturer_id, intent.symbol, intent.round, intent.attempt, before,
-                               [self.world.last_frame_message])
+        self.activity = _Watch(
+            intent.request_id,
+            intent.gesturer_id,
+            intent.symbol,
+            intent.round,
+            intent.attempt,
+            before,
+            [self.world.last_frame_message],
+        )
         return []
 
     def _observe(self, watch: _Watch, during: RgbdFrame) -> io.GestureObserved | None:
@@ -399,18 +439,29 @@ class Executor:
         turned to look along the ray (the outcome follows on arrival, _look_along_ray)."""
         ga = self.world.pose_of(watch.gesturer_id)
         if ga is None:
-            return io.GestureObserved(watch.request_id, False, "no_gesture_seen", detail="no positioning pose of the gesturer")
+            return io.GestureObserved(
+                watch.request_id, False, "no_gesture_seen", detail="no positioning pose of the gesturer"
+            )
         params = self.resources.perception
         began = time.perf_counter()
         result = observe_gesture(watch.before, [during], ga, params, self.rng)
         self.timings_ms["gesture_observation"] = (time.perf_counter() - began) * 1e3
         self._remember(result.objects, during)
         now = self.world.shell.now_ns
-        cloud = frame_to_cloud(during, params.min_range_m, params.max_range_m, params.stride_px(during.intrinsics.width_px))
+        cloud = frame_to_cloud(
+            during, params.min_range_m, params.max_range_m, params.stride_px(during.intrinsics.width_px)
+        )
         self.publish_viz("perception/cloud", cloud_message(cloud.points_m, cloud.rgb, now, self.rng))
-        self._publish_input("gesture", watch.symbol, ga, watch.before_wire, result.outcome.value,
-                            result.target.centroid_m if result.outcome is ObservationOutcome.SUCCESS else None,
-                            watch.round, watch.attempt)
+        self._publish_input(
+            "gesture",
+            watch.symbol,
+            ga,
+            watch.before_wire,
+            result.outcome.value,
+            result.target.centroid_m if result.outcome is ObservationOutcome.SUCCESS else None,
+            watch.round,
+            watch.attempt,
+        )
         if result.outcome is ObservationOutcome.TARGET_NOT_IN_VIEW and self._turn_along_ray(watch, result):
             return None
         return self._conclude(watch, result, "")
@@ -425,10 +476,21 @@ class Executor:
         heading = math.atan2(floor[1] - me.y_m, floor[0] - me.x_m)
         if abs(math.remainder(heading - me.yaw_rad, math.tau)) < RAY_LOOK_MIN_TURN_RAD:
             return False
-        self.log("info", f"gesture round {watch.round} attempt {watch.attempt}: ray seen, no candidate in view; "
-                         f"turning to look where it meets the floor ({floor[0]:.2f}, {floor[1]:.2f})")
-        drive = _Drive(watch.request_id, -1, "ray_look", watch.symbol, watch.gesturer_id, scan_yaw_rad=me.yaw_rad,
-                       watch=watch, observation=result)
+        self.log(
+            "info",
+            f"gesture round {watch.round} attempt {watch.attempt}: ray seen, no candidate in view; "
+            f"turning to look where it meets the floor ({floor[0]:.2f}, {floor[1]:.2f})",
+        )
+        drive = _Drive(
+            watch.request_id,
+            -1,
+            "ray_look",
+            watch.symbol,
+            watch.gesturer_id,
+            scan_yaw_rad=me.yaw_rad,
+            watch=watch,
+            observation=result,
+        )
         drive.command_id = self.world.follow_path([], heading, self.linear_speed_m_s, self.angular_speed_rad_s)
         self.activity = drive
         return True
@@ -445,7 +507,9 @@ class Executor:
 
     def _turn_back(self, drive: _Drive, observed: io.GestureObserved) -> list[io.Event]:
         back = _Drive(drive.request_id, -1, "ray_return", drive.symbol, drive.gesturer_id, observation=observed)
-        back.command_id = self.world.follow_path([], drive.scan_yaw_rad, self.linear_speed_m_s, self.angular_speed_rad_s)
+        back.command_id = self.world.follow_path(
+            [], drive.scan_yaw_rad, self.linear_speed_m_s, self.angular_speed_rad_s
+        )
         self.activity = back
         return []
 
@@ -456,17 +520,23 @@ class Executor:
         selected = result.selection.index if result.outcome is ObservationOutcome.SUCCESS else None
         label = f"{watch.symbol} (round {watch.round}, attempt {watch.attempt})"
         self.publish_viz("perception/gesture", scene_message(now, "gesture", result.objects, selected, ray, label))
-        detail = (f"{prefix}{result.outcome.value}; seen in {result.frames_seen}/{result.frames_total} frames, "
-                  f"confidence {result.detection.confidence:.2f}")
+        detail = (
+            f"{prefix}{result.outcome.value}; seen in {result.frames_seen}/{result.frames_total} frames, "
+            f"confidence {result.detection.confidence:.2f}"
+        )
         if result.selection is not None:
             sel = result.selection
-            detail += (f", P {sel.probability:.2f} at {math.degrees(sel.angle_rad):.1f} deg, runner-up P "
-                       f"{sel.runner_up_probability:.2f}; {len(result.objects)} candidates")
+            detail += (
+                f", P {sel.probability:.2f} at {math.degrees(sel.angle_rad):.1f} deg, runner-up P "
+                f"{sel.runner_up_probability:.2f}; {len(result.objects)} candidates"
+            )
             if result.detection.ray is not None:
                 origin, direction = result.detection.ray.origin_m, result.detection.ray.direction
-                detail += (f"; ray from ({origin[0]:.2f}, {origin[1]:.2f}, {origin[2]:.2f}) towards "
-                           f"({direction[0]:.2f}, {direction[1]:.2f}, {direction[2]:.2f}); candidates at "
-                           + ", ".join(f"({c.centroid_m[0]:.2f}, {c.centroid_m[1]:.2f})" for c in result.objects))
+                detail += (
+                    f"; ray from ({origin[0]:.2f}, {origin[1]:.2f}, {origin[2]:.2f}) towards "
+                    f"({direction[0]:.2f}, {direction[1]:.2f}, {direction[2]:.2f}); candidates at "
+                    + ", ".join(f"({c.centroid_m[0]:.2f}, {c.centroid_m[1]:.2f})" for c in result.objects)
+                )
         self.log("info", f"gesture round {watch.round} attempt {watch.attempt}: {detail}")
         if result.outcome is not ObservationOutcome.SUCCESS:
             return io.GestureObserved(watch.request_id, False, result.outcome.value, detail=detail)
@@ -480,8 +550,15 @@ class Executor:
         me = self.world.pose_of(self.world.shell.agent_id)
         if me is None:
             return [io.DetectionDone(request_id, False, detail="no positioning pose of the observer")]
-        drive = _Drive(request_id, -1, "scan", symbol, views_left=self.resources.scan_views, scan_yaw_rad=me.yaw_rad,
-                       target_xy_m=(math.nan, math.nan) if then_pick else None)
+        drive = _Drive(
+            request_id,
+            -1,
+            "scan",
+            symbol,
+            views_left=self.resources.scan_views,
+            scan_yaw_rad=me.yaw_rad,
+            target_xy_m=(math.nan, math.nan) if then_pick else None,
+        )
         return self._scan_view(drive)
 
     def _scan_view(self, drive: _Drive) -> list[io.Event]:
@@ -497,17 +574,28 @@ class Executor:
         search = find_object_by_models(frame, models, ga, self.resources.perception, self.rng)
         self.timings_ms["detection"] = (time.perf_counter() - began) * 1e3
         self._remember(search.objects, frame)
-        self._publish_input("detection", drive.symbol, ga, [], "found" if search.found else "not_found",
-                            search.target.centroid_m if search.found else None)
+        self._publish_input(
+            "detection",
+            drive.symbol,
+            ga,
+            [],
+            "found" if search.found else "not_found",
+            search.target.centroid_m if search.found else None,
+        )
         now = self.world.shell.now_ns
-        self.publish_viz("perception/detection", scene_message(now, "detection", search.objects, search.index,
-                                                               label=drive.symbol if search.found else ""))
+        self.publish_viz(
+            "perception/detection",
+            scene_message(now, "detection", search.objects, search.index, label=drive.symbol if search.found else ""),
+        )
         drive.views_left -= 1
         if search.found:
             centre = search.target.centroid_m
             xy = (float(centre[0]), float(centre[1]))
             match = search.matches[search.index]
-            self.log("info", f"found {drive.symbol!r} by its model at ({xy[0]:.2f}, {xy[1]:.2f}), distance {match.distance:.3f}")
+            self.log(
+                "info",
+                f"found {drive.symbol!r} by its model at ({xy[0]:.2f}, {xy[1]:.2f}), distance {match.distance:.3f}",
+            )
             self.activity = None
             if then_pick:
                 return self._approach(drive.request_id, drive.symbol, xy)
@@ -516,7 +604,9 @@ class Executor:
             self.activity = None
             return [self._not_found(drive, then_pick, f"not in {self.resources.scan_views} views")]
         drive.scan_yaw_rad += self.resources.scan_step_rad
-        drive.command_id = self.world.follow_path([], drive.scan_yaw_rad, self.linear_speed_m_s, self.angular_speed_rad_s)
+        drive.command_id = self.world.follow_path(
+            [], drive.scan_yaw_rad, self.linear_speed_m_s, self.angular_speed_rad_s
+        )
         self.activity = drive
         return []
 
@@ -545,30 +635,41 @@ class Executor:
         # world and remembered as a contact, so the next plan goes round it.
         for remembered in (self.known_objects, self.latest_view + self.contacts):
             obstacles = [d for d in remembered if math.dist((d.x_m, d.y_m), target_xy_m) > 0.15]
-            grid = occupancy(obstacles, None if ga is None else (ga.x_m, ga.y_m), drive, [target_zone],
-                             drive.approach_radius_m)
+            grid = occupancy(
+                obstacles, None if ga is None else (ga.x_m, ga.y_m), drive, [target_zone], drive.approach_radius_m
+            )
             approach = pick_approach(grid, (me.x_m, me.y_m, me.yaw_rad), target_xy_m, drive, motion, obstacles)
             if approach is not None:
                 break
         if approach is None:
             seen = ", ".join(f"({d.x_m:.2f}, {d.y_m:.2f}, r {d.radius_m:.2f})" for d in obstacles)
-            return (f"no reachable pose next to ({target_xy_m[0]:.2f}, {target_xy_m[1]:.2f}); obstacles {seen}; "
-                    f"gesturer at {'unknown' if ga is None else f'({ga.x_m:.2f}, {ga.y_m:.2f})'}")
+            return (
+                f"no reachable pose next to ({target_xy_m[0]:.2f}, {target_xy_m[1]:.2f}); obstacles {seen}; "
+                f"gesturer at {'unknown' if ga is None else f'({ga.x_m:.2f}, {ga.y_m:.2f})'}"
+            )
         if announce:
-            self.log("info", f"driving to pick {symbol!r}: goal ({approach.goal[0]:.2f}, {approach.goal[1]:.2f}, "
-                             f"{math.degrees(approach.goal[2]):.0f} deg), {approach.t_motion_s:.1f} s")
+            self.log(
+                "info",
+                f"driving to pick {symbol!r}: goal ({approach.goal[0]:.2f}, {approach.goal[1]:.2f}, "
+                f"{math.degrees(approach.goal[2]):.0f} deg), {approach.t_motion_s:.1f} s",
+            )
         return _Route(path_waypoints(approach.path), approach.goal[2])
 
     def _pick(self, drive: _Drive) -> io.PickDone:
         result = self.world.pick()
-        self.log("info" if result.success else "warning",
-                 f"pick {drive.symbol!r}: {'picked ' + str(result.body_handle) if result.success else result.reason}")
+        self.log(
+            "info" if result.success else "warning",
+            f"pick {drive.symbol!r}: {'picked ' + str(result.body_handle) if result.success else result.reason}",
+        )
         if result.success and drive.target_xy_m is not None:
             # It is in the gripper now: its old place is free (and in the camera's blind
             # zone from here, so no later view would clear it).
             for name in ("known_objects", "latest_view"):
-                setattr(self, name, [d for d in getattr(self, name)
-                                     if math.dist((d.x_m, d.y_m), drive.target_xy_m) > PICKED_RADIUS_M])
+                setattr(
+                    self,
+                    name,
+                    [d for d in getattr(self, name) if math.dist((d.x_m, d.y_m), drive.target_xy_m) > PICKED_RADIUS_M],
+                )
         return io.PickDone(drive.request_id, result.success, result.body_handle, result.reason)
 
     def _drive_failed(self, drive: _Drive, reason: str) -> list[io.Event]:
@@ -598,16 +699,37 @@ class Executor:
         self.publish_viz("perception/cloud", cloud_message(cloud.points_m, cloud.rgb, now, self.rng))
         return list(self.known_objects)
 
-    def _publish_input(self, step: str, symbol: str, ga: PlanarPose | None, before: list[CameraFrame], decision: str,
-                       selected_m: np.ndarray | None, round_: int | None = None, attempt: int | None = None) -> None:
+    def _publish_input(
+        self,
+        step: str,
+        symbol: str,
+        ga: PlanarPose | None,
+        before: list[CameraFrame],
+        decision: str,
+        selected_m: np.ndarray | None,
+        round_: int | None = None,
+        attempt: int | None = None,
+    ) -> None:
         """What this decision ran on (the wire frames, the GA pose) and what it decided, so
         `anchoring evaluate` can re-run the perception on a recording; the newest frame taken
         is the one perceived (``during``)."""
-        self.publish_viz("perception/input", PerceptionInput(
-            header=self.world.shell.header(), step=step, symbol=symbol, round=round_, attempt=attempt,
-            ga_pose=None if ga is None else WirePose(x_m=ga.x_m, y_m=ga.y_m, yaw_rad=ga.yaw_rad),
-            frames_before=before, frames_during=[self.world.last_frame_message], decision=decision,
-            selected_xy_m=None if selected_m is None else Point2D(x_m=float(selected_m[0]), y_m=float(selected_m[1]))))
+        self.publish_viz(
+            "perception/input",
+            PerceptionInput(
+                header=self.world.shell.header(),
+                step=step,
+                symbol=symbol,
+                round=round_,
+                attempt=attempt,
+                ga_pose=None if ga is None else WirePose(x_m=ga.x_m, y_m=ga.y_m, yaw_rad=ga.yaw_rad),
+                frames_before=before,
+                frames_during=[self.world.last_frame_message],
+                decision=decision,
+                selected_xy_m=None
+                if selected_m is None
+                else Point2D(x_m=float(selected_m[0]), y_m=float(selected_m[1])),
+            ),
+        )
         # The same frame as Foxglove's own image and calibration schemas, for the Image and 3D panels.
         self.publish_viz("camera/rgb", self.world.last_frame_message.rgb)
         self.publish_viz("camera/calibration", self.world.last_frame_message.calibration)
@@ -627,14 +749,18 @@ class Executor:
             disc = Disc(contact.x_m + 0.05 * math.cos(away), contact.y_m + 0.05 * math.sin(away), 0.06)
             self.known_objects.append(disc)
             self.contacts.append(disc)
-            self.log("warning", f"drive blocked at ({contact.x_m:.2f}, {contact.y_m:.2f}); remembered as an obstacle there")
+            self.log(
+                "warning", f"drive blocked at ({contact.x_m:.2f}, {contact.y_m:.2f}); remembered as an obstacle there"
+            )
             return
         c, s = math.cos(me.yaw_rad), math.sin(me.yaw_rad)
         # Driving forwards the base meets things with its front edge or a front corner; which
         # one the world does not say, so all three places are remembered.
-        for along, across in ((drive.base_half_length_m + radius_m, 0.0),
-                              (drive.base_half_length_m + 0.04, drive.base_half_width_m + 0.03),
-                              (drive.base_half_length_m + 0.04, -drive.base_half_width_m - 0.03)):
+        for along, across in (
+            (drive.base_half_length_m + radius_m, 0.0),
+            (drive.base_half_length_m + 0.04, drive.base_half_width_m + 0.03),
+            (drive.base_half_length_m + 0.04, -drive.base_half_width_m - 0.03),
+        ):
             contact = Disc(me.x_m + along * c - across * s, me.y_m + along * s + across * c, radius_m)
             self.known_objects.append(contact)
             self.contacts.append(contact)
@@ -645,9 +771,12 @@ class Executor:
         shows free space at (objects moved by the experimenter leave no stale obstacle)."""
         fresh = [cluster_disc(c, self.resources.drive.min_object_radius_m) for c in clusters]
         params = self.resources.perception
-        kept = [d for d in self.known_objects
-                if all(math.dist((d.x_m, d.y_m), (f.x_m, f.y_m)) > d.radius_m + f.radius_m for f in fresh)
-                and not seen_empty(frame, d, params.min_range_m, params.max_range_m)]
+        kept = [
+            d
+            for d in self.known_objects
+            if all(math.dist((d.x_m, d.y_m), (f.x_m, f.y_m)) > d.radius_m + f.radius_m for f in fresh)
+            and not seen_empty(frame, d, params.min_range_m, params.max_range_m)
+        ]
         self.known_objects = kept + fresh
         self.latest_view = fresh
 

@@ -33,7 +33,6 @@ from protocol.bus import Bus, Received
 from protocol.codec import DecodeError
 from protocol.messages import MotionState, ProtocolError, TaskRequest, WireModel
 
-
 CATCH_UP_WALL_S = 2.0
 
 
@@ -54,16 +53,31 @@ class ObserverNode:
     def __post_init__(self) -> None:
         agent_id = self.settings.agent_id
         keys = self.bus.keys
-        self.shell = AgentShell(self.bus, agent_id, "observer",
-                                wake_keys={"tasks": keys.task(agent_id), "link": keys.link(agent_id),
-                                           "state": keys.state_all(agent_id)},
-                                symbols=self.store.symbols, implementation="anchoring observer")
+        self.shell = AgentShell(
+            self.bus,
+            agent_id,
+            "observer",
+            wake_keys={"tasks": keys.task(agent_id), "link": keys.link(agent_id), "state": keys.state_all(agent_id)},
+            symbols=self.store.symbols,
+            implementation="anchoring observer",
+        )
         self.world = WorldLink(self.shell, (agent_id, *self.settings.gesturer_ids))
-        self.executor = Executor(self.world, self.store, self.resources, np.random.default_rng(self.seed),
-                                 self.settings.linear_speed_m_s, self.settings.angular_speed_rad_s,
-                                 self._publish_viz, self._log)
-        self.state = initial_state(agent_id, self.settings.dialogue_limits(), frozenset(self.store.symbols()),
-                                   {gid: None for gid in self.settings.gesturer_ids})
+        self.executor = Executor(
+            self.world,
+            self.store,
+            self.resources,
+            np.random.default_rng(self.seed),
+            self.settings.linear_speed_m_s,
+            self.settings.angular_speed_rad_s,
+            self._publish_viz,
+            self._log,
+        )
+        self.state = initial_state(
+            agent_id,
+            self.settings.dialogue_limits(),
+            frozenset(self.store.symbols()),
+            dict.fromkeys(self.settings.gesturer_ids),
+        )
         self._events: deque[io.Event] = deque()
         self._reported: tuple[int, int, int | None] | None = None
 
@@ -150,9 +164,16 @@ class ObserverNode:
         self.shell.counters[f"bad_input.{error.code}"] += 1
         self._log("warning", f"bad task request: {error}")
         if error.schema_name != ProtocolError.SCHEMA_NAME:
-            self.shell.publish(self.bus.keys.task_result(self.settings.agent_id), ProtocolError(
-                header=self.shell.header(), code=error.code, detail=error.detail[:500], field_path=error.field_path,
-                in_reply_to_schema=error.schema_name))
+            self.shell.publish(
+                self.bus.keys.task_result(self.settings.agent_id),
+                ProtocolError(
+                    header=self.shell.header(),
+                    code=error.code,
+                    detail=error.detail[:500],
+                    field_path=error.field_path,
+                    in_reply_to_schema=error.schema_name,
+                ),
+            )
 
     def _take_link(self, samples: list[Received]) -> bool:
         for sample in samples:
@@ -197,8 +218,11 @@ class ObserverNode:
             self.shell.publish(keys.task_result(self.settings.agent_id), intent.stamped(self._next_seq()))
         elif isinstance(intent, io.StoreModel):
             self.store.add(intent.symbol, intent.model, intent.anchored_from, intent.anchored_at_ns)
-            self._log("info", f"anchored {intent.symbol!r} (model {len(self.store.models(intent.symbol))}) "
-                                   f"from {intent.anchored_from}; stored in {self.store.path}")
+            self._log(
+                "info",
+                f"anchored {intent.symbol!r} (model {len(self.store.models(intent.symbol))}) "
+                f"from {intent.anchored_from}; stored in {self.store.path}",
+            )
         elif isinstance(intent, io.RecordMatch):
             if self.store.models(intent.symbol):
                 self.store.record_match(intent.symbol, intent.model_index, intent.matched_at_ns)

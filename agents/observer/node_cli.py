@@ -14,8 +14,8 @@ def _observer(args: argparse.Namespace) -> int:
     from agents.observer.anchor_store import AnchorStore, AnchorStoreError
     from agents.observer.executor import load_resources
     from agents.observer.node import ObserverNode
-    from agents.runtime.serve import serve_node
     from agents.observer.settings import SettingsError, settings_from_args
+    from agents.runtime.serve import serve_node
     from protocol.shutdown import stop_on_signals
 
     def log(text: str) -> None:
@@ -38,13 +38,14 @@ def _observer(args: argparse.Namespace) -> int:
     except ValueError as error:
         log(f"cannot load the perception and planning models from {settings.model_dir}: {error}")
         return 2
-    log(f"models loaded in {time.monotonic() - began:.1f} s; anchored: {store.symbols() or 'nothing'} "
-        f"({store.path})")
+    log(f"models loaded in {time.monotonic() - began:.1f} s; anchored: {store.symbols() or 'nothing'} ({store.path})")
     return serve_node(
-        settings.bus, stop,
+        settings.bus,
+        stop,
         lambda bus: ObserverNode(bus, settings, store, resources, seed=args.seed, echo=None if args.quiet else log),
         lambda bus: f"agent {settings.agent_id!r}, gesturers {settings.gesturer_ids}, root {bus.keys.root!r}; ready",
-        log)
+        log,
+    )
 
 
 def _task(args: argparse.Namespace) -> int:
@@ -59,8 +60,12 @@ def _task(args: argparse.Namespace) -> int:
     try:
         config = bus_config_from_args(args, os.environ)
         task_id = args.task_id or f"task-{uuid.uuid4().hex[:12]}"
-        request = TaskRequest(header=Header(sender=args.sender, seq=0, stamp_ns=0), task_id=task_id,
-                              action=args.action.replace("-", "_"), symbol=args.symbol)
+        request = TaskRequest(
+            header=Header(sender=args.sender, seq=0, stamp_ns=0),
+            task_id=task_id,
+            action=args.action.replace("-", "_"),
+            symbol=args.symbol,
+        )
     except (BusConfigError, ValueError) as error:
         print(f"task: {error}", file=sys.stderr)
         return 2
@@ -90,11 +95,14 @@ def _task(args: argparse.Namespace) -> int:
                 print(f"task: observer reported {message.code}: {message.detail}", file=sys.stderr)
                 return 1
             if isinstance(message, TaskResult) and message.task_id == task_id:
-                print(message.model_dump_json(exclude={"header"}) if args.json else
-                      f"{message.outcome}: {args.symbol}, gesture {'used' if message.used_gesture else 'not used'}, "
-                      f"{message.attempts} attempts, {message.rounds} rounds, {message.sim_time_s:.1f} s sim"
-                      + (f", picked {message.picked_body_handle}" if message.picked_body_handle else "")
-                      + (f" ({message.reason})" if message.reason else ""))
+                print(
+                    message.model_dump_json(exclude={"header"})
+                    if args.json
+                    else f"{message.outcome}: {args.symbol}, gesture {'used' if message.used_gesture else 'not used'}, "
+                    f"{message.attempts} attempts, {message.rounds} rounds, {message.sim_time_s:.1f} s sim"
+                    + (f", picked {message.picked_body_handle}" if message.picked_body_handle else "")
+                    + (f" ({message.reason})" if message.reason else "")
+                )
                 return 0 if message.outcome == "succeeded" else 1
         print(f"task {task_id}: no result within {args.timeout_s:g} s (wall)", file=sys.stderr)
         return 1
@@ -116,6 +124,8 @@ def register(registry) -> None:
     task.add_argument("--task-id", help="default: a fresh random id")
     task.add_argument("--sender", default="operator", help="the operator's agent id in the header (operator)")
     task.add_argument("--timeout-s", type=float, default=600.0, help="wall seconds to wait for the result (600)")
-    task.add_argument("--wait-for-observer-s", type=float, default=30.0, help="wall seconds to wait for the observer (30)")
+    task.add_argument(
+        "--wait-for-observer-s", type=float, default=30.0, help="wall seconds to wait for the observer (30)"
+    )
     task.add_argument("--json", action="store_true", help="print the TaskResult as JSON")
     add_bus_arguments(task)

@@ -62,13 +62,16 @@ def step(state: ObserverState, event: io.Event, now_ns: int) -> Outcome:
 
 # ----------------------------------------------------------------------------- helpers
 
+
 def _header(state: ObserverState, now_ns: int, conversation_id: str = "") -> Header:
     return Header(sender=state.agent_id, conversation_id=conversation_id, seq=0, stamp_ns=now_ns)
 
 
 def _to_gesturer(state: ObserverState, now_ns: int, cls, **fields) -> io.SendLink:
     conversation = state.conversation
-    return io.SendLink(conversation.gesturer_id, cls(header=_header(state, now_ns, conversation.conversation_id), **fields))
+    return io.SendLink(
+        conversation.gesturer_id, cls(header=_header(state, now_ns, conversation.conversation_id), **fields)
+    )
 
 
 def _log(level: int, text: str) -> io.LogLine:
@@ -93,18 +96,35 @@ def _answers_pending(state: ObserverState, event, phase: Phase) -> bool:
 def _finish_task(state: ObserverState, now_ns: int, outcome: str, reason: str = "") -> Outcome:
     task = state.task
     result = TaskResult(
-        header=_header(state, now_ns), task_id=task.request.task_id, symbol=task.request.symbol,
-        outcome=outcome, reason=reason, used_gesture=task.used_gesture, attempts=task.attempts,
-        rounds=task.rounds, sim_time_s=max(0, now_ns - task.started_ns) / 1e9,
-        picked_body_handle=task.picked_body_handle if outcome == "succeeded" else None)
+        header=_header(state, now_ns),
+        task_id=task.request.task_id,
+        symbol=task.request.symbol,
+        outcome=outcome,
+        reason=reason,
+        used_gesture=task.used_gesture,
+        attempts=task.attempts,
+        rounds=task.rounds,
+        sim_time_s=max(0, now_ns - task.started_ns) / 1e9,
+        picked_body_handle=task.picked_body_handle if outcome == "succeeded" else None,
+    )
     level = 2 if outcome == "succeeded" else 3
-    new_state = replace(state, task=None, conversation=None, phase=Phase.IDLE, deadline_ns=None,
-                        pending_request_id=None,
-                        recent_task_ids=(*state.recent_task_ids, task.request.task_id)[-RECENT_TASKS:])
-    return new_state, [io.SendTaskResult(result), _log(level, f"task {task.request.task_id} {outcome} {reason}".strip())]
+    new_state = replace(
+        state,
+        task=None,
+        conversation=None,
+        phase=Phase.IDLE,
+        deadline_ns=None,
+        pending_request_id=None,
+        recent_task_ids=(*state.recent_task_ids, task.request.task_id)[-RECENT_TASKS:],
+    )
+    return new_state, [
+        io.SendTaskResult(result),
+        _log(level, f"task {task.request.task_id} {outcome} {reason}".strip()),
+    ]
 
 
 # ----------------------------------------------------------------------------- tasks
+
 
 def _on_task(state: ObserverState, event: io.TaskRequested, now_ns: int) -> Outcome:
     """Tasks are told apart by ``task_id``, not by seq: every ``anchoring task`` command is a
@@ -114,18 +134,30 @@ def _on_task(state: ObserverState, event: io.TaskRequested, now_ns: int) -> Outc
     if request.task_id == running or request.task_id in state.recent_task_ids:
         return state, [_log(1, f"ignored repeated TaskRequest {request.task_id}")]
     if state.task is not None:
-        rejection = TaskResult(header=_header(state, now_ns), task_id=request.task_id, symbol=request.symbol,
-                               outcome="rejected", reason=f"busy with task {state.task.request.task_id}",
-                               used_gesture=False, attempts=0, rounds=0, sim_time_s=0.0)
+        rejection = TaskResult(
+            header=_header(state, now_ns),
+            task_id=request.task_id,
+            symbol=request.symbol,
+            outcome="rejected",
+            reason=f"busy with task {state.task.request.task_id}",
+            used_gesture=False,
+            attempts=0,
+            rounds=0,
+            sim_time_s=0.0,
+        )
         return state, [io.SendTaskResult(rejection)]
     state = replace(state, task=TaskProgress(request=request, started_ns=now_ns))
     return _replan(state, now_ns, first=True)
 
 
 def _knowledge(state: ObserverState) -> Knowledge:
-    return Knowledge(observer_id=state.agent_id, symbol=state.task.request.symbol,
-                     anchored_symbols=state.anchored_symbols, gesturers=state.gesturers,
-                     refuted=state.task.refuted)
+    return Knowledge(
+        observer_id=state.agent_id,
+        symbol=state.task.request.symbol,
+        anchored_symbols=state.anchored_symbols,
+        gesturers=state.gesturers,
+        refuted=state.task.refuted,
+    )
 
 
 def _replan(state: ObserverState, now_ns: int, first: bool = False) -> Outcome:
@@ -146,8 +178,7 @@ def _step_failed(state: ObserverState, now_ns: int, refutes: Fact | None, reason
     task = state.task
     refuted = task.refuted | {refutes} if refutes is not None else task.refuted
     task = replace(task, refuted=refuted, replans=task.replans + 1, last_failure=reason, object_xy_m=None)
-    state = replace(state, task=task, conversation=None, phase=Phase.IDLE, deadline_ns=None,
-                    pending_request_id=None)
+    state = replace(state, task=task, conversation=None, phase=Phase.IDLE, deadline_ns=None, pending_request_id=None)
     if task.replans > state.limits.max_task_replans:
         return _finish_task(state, now_ns, "failed", f"{reason} (replanned {state.limits.max_task_replans} times)")
     new_state, intents = _replan(state, now_ns)
@@ -162,18 +193,28 @@ def _execute_next(state: ObserverState, now_ns: int) -> Outcome:
     limits = state.limits
     if meaning.kind is StepKind.DETECT_BY_MODEL:
         state, request_id = _request(state)
-        return (_wait(state, Phase.DETECTING, now_ns, limits.detection_timeout_s),
-                [io.DetectByModel(request_id, meaning.symbol)])
+        return (
+            _wait(state, Phase.DETECTING, now_ns, limits.detection_timeout_s),
+            [io.DetectByModel(request_id, meaning.symbol)],
+        )
     if meaning.kind is StepKind.PICK_UP:
         state, request_id = _request(state)
-        return (_wait(state, Phase.PICKING, now_ns, limits.pick_timeout_s),
-                [io.PickUp(request_id, meaning.symbol, task.object_xy_m)])
+        return (
+            _wait(state, Phase.PICKING, now_ns, limits.pick_timeout_s),
+            [io.PickUp(request_id, meaning.symbol, task.object_xy_m)],
+        )
     if meaning.kind is StepKind.ASK_GESTURER:
         number = state.conversations_started + 1
         conversation = Conversation(f"{state.agent_id}-{number}", meaning.gesturer_id, meaning.symbol)
-        state = _wait(state, Phase.REQUESTING, now_ns, limits.show_reply_timeout_s, conversation=conversation,
-                      conversations_started=number,
-                      task=replace(task, used_gesture=True, rounds=task.rounds + 1))
+        state = _wait(
+            state,
+            Phase.REQUESTING,
+            now_ns,
+            limits.show_reply_timeout_s,
+            conversation=conversation,
+            conversations_started=number,
+            task=replace(task, used_gesture=True, rounds=task.rounds + 1),
+        )
         return state, [_to_gesturer(state, now_ns, ShowRequest, symbol=meaning.symbol)]
     return _step_failed(state, now_ns, None, f"cannot execute plan step {task.plan[task.step_index].pddl()}")
 
@@ -185,13 +226,17 @@ def _dialogue_refutes(state: ObserverState) -> Fact:
 
 def _dialogue_failed(state: ObserverState, now_ns: int, reason: str, notify: str | None) -> Outcome:
     """End the conversation (with ConversationEnd(``notify``) unless None) and replan."""
-    intents = [_to_gesturer(state, now_ns, ConversationEnd, symbol=state.conversation.symbol, outcome=notify,
-                            reason=reason)] if notify else []
+    intents = (
+        [_to_gesturer(state, now_ns, ConversationEnd, symbol=state.conversation.symbol, outcome=notify, reason=reason)]
+        if notify
+        else []
+    )
     new_state, more = _step_failed(state, now_ns, _dialogue_refutes(state), reason)
     return new_state, intents + more
 
 
 # ----------------------------------------------------------------------------- link
+
 
 def _accept_seq(state: ObserverState, sender: str, seq: int) -> tuple[bool, ObserverState]:
     """P-5.11: a seq not above the last accepted one from that sender is a duplicate."""
@@ -203,25 +248,39 @@ def _accept_seq(state: ObserverState, sender: str, seq: int) -> tuple[bool, Obse
 
 def _out_of_order(state: ObserverState, message, now_ns: int, why: str) -> Outcome:
     """P-5.12: answer with ProtocolError(out_of_order) and otherwise ignore."""
-    error = ProtocolError(header=_header(state, now_ns, message.header.conversation_id), code="out_of_order",
-                          detail=f"{message.kind} not expected: {why}", in_reply_to_schema=message.SCHEMA_NAME,
-                          in_reply_to_seq=message.header.seq)
+    error = ProtocolError(
+        header=_header(state, now_ns, message.header.conversation_id),
+        code="out_of_order",
+        detail=f"{message.kind} not expected: {why}",
+        in_reply_to_schema=message.SCHEMA_NAME,
+        in_reply_to_seq=message.header.seq,
+    )
     return state, [io.SendLink(message.header.sender, error)]
 
 
 def _on_link(state: ObserverState, message: io.LinkMessage, now_ns: int) -> Outcome:
     accepted, state = _accept_seq(state, message.header.sender, message.header.seq)
     if not accepted:
-        return state, [_log(1, f"ignored duplicate {message.kind} seq {message.header.seq} from {message.header.sender}")]
+        return state, [
+            _log(1, f"ignored duplicate {message.kind} seq {message.header.seq} from {message.header.sender}")
+        ]
     if isinstance(message, ProtocolError):  # P-7.3: never answered
         return state, [_log(3, f"{message.header.sender} reported {message.code}: {message.detail}")]
     if isinstance(message, ShowRequest):  # an observer shows nothing
-        reply = ShowReply(header=_header(state, now_ns, message.header.conversation_id), symbol=message.symbol,
-                          accepted=False, reason="unknown_symbol", detail="an observer does not show objects")
+        reply = ShowReply(
+            header=_header(state, now_ns, message.header.conversation_id),
+            symbol=message.symbol,
+            accepted=False,
+            reason="unknown_symbol",
+            detail="an observer does not show objects",
+        )
         return state, [io.SendLink(message.header.sender, reply)]
     conversation = state.conversation
-    if (conversation is None or message.header.conversation_id != conversation.conversation_id
-            or message.header.sender != conversation.gesturer_id):
+    if (
+        conversation is None
+        or message.header.conversation_id != conversation.conversation_id
+        or message.header.sender != conversation.gesturer_id
+    ):
         return state, [_log(1, f"ignored {message.kind} of conversation {message.header.conversation_id!r}")]
     if _is_stale(state, message):
         return state, [_log(1, f"ignored stale {message.kind} of an older round or attempt")]
@@ -232,8 +291,12 @@ def _on_link(state: ObserverState, message: io.LinkMessage, now_ns: int) -> Outc
         return new_state, cancel + intents
     handler = _EXPECTED.get((state.phase, type(message)))
     if handler is None or not _is_current(conversation, message):
-        return _out_of_order(state, message, now_ns, f"observer is {state.phase.value} in round "
-                                                     f"{conversation.round}, attempt {conversation.attempt}")
+        return _out_of_order(
+            state,
+            message,
+            now_ns,
+            f"observer is {state.phase.value} in round {conversation.round}, attempt {conversation.attempt}",
+        )
     return handler(state, message, now_ns)
 
 
@@ -241,8 +304,9 @@ def _is_stale(state: ObserverState, message) -> bool:
     """P-5.11: of an older round or attempt, or of a step of this one already acted on."""
     conversation, phase = state.conversation, state.phase
     if isinstance(message, ReadyToPoint):
-        return message.round < conversation.round or (message.round == conversation.round
-                                                      and phase is not Phase.WAITING_READY)
+        return message.round < conversation.round or (
+            message.round == conversation.round and phase is not Phase.WAITING_READY
+        )
     if isinstance(message, (GestureStart, PointingDone)):
         position = (message.round, message.attempt)
         current = (conversation.round, conversation.attempt)
@@ -275,23 +339,37 @@ def _on_ready(state: ObserverState, message: ReadyToPoint, now_ns: int) -> Outco
     conversation = replace(state.conversation, arm=message.arm, attempt=1)
     state, request_id = _request(state)
     state = _wait(state, Phase.RELOCATING, now_ns, state.limits.relocation_timeout_s, conversation=conversation)
-    return state, [io.PlanObservation(request_id, conversation.gesturer_id, conversation.symbol, message.arm,
-                                      message.round)]
+    return state, [
+        io.PlanObservation(request_id, conversation.gesturer_id, conversation.symbol, message.arm, message.round)
+    ]
 
 
 def _on_gesture_start(state: ObserverState, message: GestureStart, now_ns: int) -> Outcome:
     conversation = state.conversation
     state, request_id = _request(state)
     state = _wait(state, Phase.OBSERVING, now_ns, state.limits.pointing_done_timeout_s)
-    return state, [io.ObserveGesture(request_id, conversation.gesturer_id, conversation.symbol, message.arm,
-                                     message.round, message.attempt, message.hold_s)]
+    return state, [
+        io.ObserveGesture(
+            request_id,
+            conversation.gesturer_id,
+            conversation.symbol,
+            message.arm,
+            message.round,
+            message.attempt,
+            message.hold_s,
+        )
+    ]
 
 
 def _on_pointing_done(state: ObserverState, message: PointingDone, now_ns: int) -> Outcome:
     conversation = state.conversation
     if message.symbol != conversation.symbol:  # it points at something else: not our object
-        state = replace(state, conversation=replace(conversation, pointing_done=True, perception_success=False,
-                                                    perception_failure="ambiguous"))
+        state = replace(
+            state,
+            conversation=replace(
+                conversation, pointing_done=True, perception_success=False, perception_failure="ambiguous"
+            ),
+        )
         return _conclude_attempt(state, now_ns)
     state = replace(state, conversation=replace(conversation, pointing_done=True))
     if conversation.perception_success is not None:
@@ -309,22 +387,39 @@ _EXPECTED = {
 
 # ----------------------------------------------------------------------------- attempts
 
+
 def _conclude_attempt(state: ObserverState, now_ns: int) -> Outcome:
     """Send ObservationResult and go on: anchored, next attempt, next round, or failed."""
     conversation = state.conversation
     success = bool(conversation.perception_success)
     failure = None if success else (conversation.perception_failure or "no_gesture_seen")
-    intents: list[io.Intent] = [_to_gesturer(state, now_ns, ObservationResult, round=conversation.round,
-                                             attempt=conversation.attempt, success=success, failure_reason=failure)]
+    intents: list[io.Intent] = [
+        _to_gesturer(
+            state,
+            now_ns,
+            ObservationResult,
+            round=conversation.round,
+            attempt=conversation.attempt,
+            success=success,
+            failure_reason=failure,
+        )
+    ]
     if success:
         task = state.task
-        intents += [io.StoreModel(conversation.symbol, conversation.perception_model, conversation.gesturer_id, now_ns),
-                    _to_gesturer(state, now_ns, ConversationEnd, symbol=conversation.symbol, outcome="anchored")]
+        intents += [
+            io.StoreModel(conversation.symbol, conversation.perception_model, conversation.gesturer_id, now_ns),
+            _to_gesturer(state, now_ns, ConversationEnd, symbol=conversation.symbol, outcome="anchored"),
+        ]
         end = interpret(task.plan, task.step_index, state.agent_id).dialogue_end
         own_anchor = Fact("object-anchored", conversation.symbol, state.agent_id)  # a new model: usable again
-        state = replace(state, conversation=None, anchored_symbols=state.anchored_symbols | {conversation.symbol},
-                        task=replace(task, step_index=end + 1, object_xy_m=conversation.perception_xy_m,
-                                     refuted=task.refuted - {own_anchor}))
+        state = replace(
+            state,
+            conversation=None,
+            anchored_symbols=state.anchored_symbols | {conversation.symbol},
+            task=replace(
+                task, step_index=end + 1, object_xy_m=conversation.perception_xy_m, refuted=task.refuted - {own_anchor}
+            ),
+        )
         state, more = _execute_next(state, now_ns)
         return state, intents + more
     intents.append(_log(3, f"attempt {conversation.attempt} of round {conversation.round} failed: {failure}"))
@@ -337,30 +432,56 @@ def _next_attempt(state: ObserverState, now_ns: int, failure: str, intents: list
         return _please_point(state, now_ns, replace(conversation, attempt=conversation.attempt + 1), intents)
     if conversation.round < limits.max_rounds:
         conversation = replace(_fresh_attempt(conversation), round=conversation.round + 1, attempt=1, arm=None)
-        state = _wait(state, Phase.WAITING_READY, now_ns, limits.ready_timeout_s, conversation=conversation,
-                      task=replace(task, rounds=task.rounds + 1))
-        return state, intents + [_to_gesturer(state, now_ns, Replan, round=conversation.round,
-                                              reason=f"{limits.attempts_per_round} attempts failed, last: {failure}")]
+        state = _wait(
+            state,
+            Phase.WAITING_READY,
+            now_ns,
+            limits.ready_timeout_s,
+            conversation=conversation,
+            task=replace(task, rounds=task.rounds + 1),
+        )
+        return state, intents + [
+            _to_gesturer(
+                state,
+                now_ns,
+                Replan,
+                round=conversation.round,
+                reason=f"{limits.attempts_per_round} attempts failed, last: {failure}",
+            )
+        ]
     reason = f"no successful observation in {limits.max_rounds} rounds (last: {failure})"
     new_state, more = _dialogue_failed(state, now_ns, reason, notify="failed")
     return new_state, intents + more
 
 
 def _fresh_attempt(conversation: Conversation) -> Conversation:
-    return replace(conversation, pointing_done=False, perception_success=None, perception_failure=None,
-                   perception_model=None, perception_xy_m=None)
+    return replace(
+        conversation,
+        pointing_done=False,
+        perception_success=None,
+        perception_failure=None,
+        perception_model=None,
+        perception_xy_m=None,
+    )
 
 
-def _please_point(state: ObserverState, now_ns: int, conversation: Conversation,
-                  intents: list[io.Intent]) -> Outcome:
+def _please_point(state: ObserverState, now_ns: int, conversation: Conversation, intents: list[io.Intent]) -> Outcome:
     conversation = _fresh_attempt(conversation)
-    state = _wait(state, Phase.AWAITING_GESTURE, now_ns, state.limits.gesture_start_timeout_s,
-                  conversation=conversation, task=replace(state.task, attempts=state.task.attempts + 1))
-    return state, intents + [_to_gesturer(state, now_ns, PleasePoint, round=conversation.round,
-                                          attempt=conversation.attempt)]
+    state = _wait(
+        state,
+        Phase.AWAITING_GESTURE,
+        now_ns,
+        state.limits.gesture_start_timeout_s,
+        conversation=conversation,
+        task=replace(state.task, attempts=state.task.attempts + 1),
+    )
+    return state, intents + [
+        _to_gesturer(state, now_ns, PleasePoint, round=conversation.round, attempt=conversation.attempt)
+    ]
 
 
 # ----------------------------------------------------------------------------- local results
+
 
 def _on_pose_reached(state: ObserverState, event: io.ObservationPoseReached, now_ns: int) -> Outcome:
     if not _answers_pending(state, event, Phase.RELOCATING):
@@ -383,8 +504,16 @@ def _on_gesture_observed(state: ObserverState, event: io.GestureObserved, now_ns
         return state, [_log(1, f"ignored perception result of request {event.request_id}")]
     success = event.success and event.model is not None
     failure = None if success else (event.failure_reason or "no_gesture_seen")
-    state = replace(state, conversation=replace(conversation, perception_success=success, perception_failure=failure,
-                                                perception_model=event.model, perception_xy_m=event.object_xy_m))
+    state = replace(
+        state,
+        conversation=replace(
+            conversation,
+            perception_success=success,
+            perception_failure=failure,
+            perception_model=event.model,
+            perception_xy_m=event.object_xy_m,
+        ),
+    )
     if state.conversation.pointing_done:
         return _conclude_attempt(state, now_ns)
     return state, []
@@ -396,8 +525,9 @@ def _on_detection(state: ObserverState, event: io.DetectionDone, now_ns: int) ->
     task = state.task
     meaning = interpret(task.plan, task.step_index, state.agent_id)
     if not event.found:
-        return _step_failed(state, now_ns, meaning.refutes,
-                            f"stored model did not find {meaning.symbol!r} {event.detail}".strip())
+        return _step_failed(
+            state, now_ns, meaning.refutes, f"stored model did not find {meaning.symbol!r} {event.detail}".strip()
+        )
     state = replace(state, task=replace(task, step_index=task.step_index + 1, object_xy_m=event.object_xy_m))
     new_state, intents = _execute_next(state, now_ns)
     return new_state, [io.RecordMatch(meaning.symbol, event.model_index, now_ns), *intents]
@@ -415,6 +545,7 @@ def _on_pick(state: ObserverState, event: io.PickDone, now_ns: int) -> Outcome:
 
 # ----------------------------------------------------------------------------- time and peers
 
+
 def _on_timer(state: ObserverState, now_ns: int) -> Outcome:
     if state.deadline_ns is None or now_ns < state.deadline_ns:
         return state, []
@@ -424,8 +555,9 @@ def _on_timer(state: ObserverState, now_ns: int) -> Outcome:
     if phase is Phase.WAITING_READY:
         return _dialogue_failed(state, now_ns, f"no ReadyToPoint within {limits.ready_timeout_s:g} s", "aborted")
     if phase is Phase.RELOCATING:
-        new_state, intents = _round_lost(state, now_ns, f"observation pose not reached within "
-                                                        f"{limits.relocation_timeout_s:g} s")
+        new_state, intents = _round_lost(
+            state, now_ns, f"observation pose not reached within {limits.relocation_timeout_s:g} s"
+        )
         return new_state, [io.CancelMotion(), *intents]
     if phase in (Phase.AWAITING_GESTURE, Phase.OBSERVING):  # P-5.10: the attempt failed with timeout
         conversation = replace(state.conversation, perception_success=False, perception_failure="timeout")
@@ -448,6 +580,10 @@ def _on_peer_lost(state: ObserverState, agent_id: str, now_ns: int) -> Outcome:
     if conversation is None or conversation.gesturer_id != agent_id:
         return state, []
     intents: list[io.Intent] = [io.CancelMotion()] if state.phase is Phase.RELOCATING else []
-    new_state, more = _finish_task(state, now_ns, "failed", f"gesturer {agent_id} lost during the dialogue "
-                                                            f"({state.phase.value}, round {conversation.round})")
+    new_state, more = _finish_task(
+        state,
+        now_ns,
+        "failed",
+        f"gesturer {agent_id} lost during the dialogue ({state.phase.value}, round {conversation.round})",
+    )
     return new_state, intents + more

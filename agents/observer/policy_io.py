@@ -35,8 +35,18 @@ from protocol.messages import (
 )
 from protocol.messages.base import Message
 
-LinkMessage = (ShowRequest | ShowReply | ReadyToPoint | PleasePoint | GestureStart | PointingDone
-               | ObservationResult | Replan | ConversationEnd | ProtocolError)
+LinkMessage = (
+    ShowRequest
+    | ShowReply
+    | ReadyToPoint
+    | PleasePoint
+    | GestureStart
+    | PointingDone
+    | ObservationResult
+    | Replan
+    | ConversationEnd
+    | ProtocolError
+)
 
 
 def with_seq(message: Message, seq: int) -> Message:
@@ -45,6 +55,7 @@ def with_seq(message: Message, seq: int) -> Message:
 
 
 # ----------------------------------------------------------------------------- events
+
 
 @dataclass(frozen=True)
 class TaskRequested:
@@ -130,11 +141,21 @@ class PeerLost:
     agent_id: str
 
 
-Event = (TaskRequested | LinkReceived | TimerFired | ObservationPoseReached | GestureObserved
-         | DetectionDone | PickDone | PeerPresent | PeerLost)
+Event = (
+    TaskRequested
+    | LinkReceived
+    | TimerFired
+    | ObservationPoseReached
+    | GestureObserved
+    | DetectionDone
+    | PickDone
+    | PeerPresent
+    | PeerLost
+)
 
 
 # ----------------------------------------------------------------------------- intents
+
 
 @dataclass(frozen=True)
 class SendLink:
@@ -235,5 +256,15 @@ class LogLine:
     text: str
 
 
-Intent = (SendLink | SendTaskResult | PlanObservation | ObserveGesture | CancelMotion | StoreModel
-          | RecordMatch | DetectByModel | PickUp | LogLine)
+Intent = (
+    SendLink
+    | SendTaskResult
+    | PlanObservation
+    | ObserveGesture
+    | CancelMotion
+    | StoreModel
+    | RecordMatch
+    | DetectByModel
+    | PickUp
+    | LogLine
+)

@@ -21,13 +21,13 @@ class Phase(Enum):
     """What the observer waits for (docs/protocol.md, "State machine of the observer")."""
 
     IDLE = "idle"
-    REQUESTING = "requesting"          # ShowRequest sent, waiting for ShowReply
-    WAITING_READY = "waiting_ready"    # accepted or Replan sent, waiting for ReadyToPoint
-    RELOCATING = "relocating"          # driving to the observation pose
+    REQUESTING = "requesting"  # ShowRequest sent, waiting for ShowReply
+    WAITING_READY = "waiting_ready"  # accepted or Replan sent, waiting for ReadyToPoint
+    RELOCATING = "relocating"  # driving to the observation pose
     AWAITING_GESTURE = "awaiting_gesture"  # PleasePoint sent, waiting for GestureStart
-    OBSERVING = "observing"            # GestureStart seen, waiting for PointingDone and perception
-    DETECTING = "detecting"            # detecting the symbol with the stored model
-    PICKING = "picking"                # driving to the object and picking it
+    OBSERVING = "observing"  # GestureStart seen, waiting for PointingDone and perception
+    DETECTING = "detecting"  # detecting the symbol with the stored model
+    PICKING = "picking"  # driving to the object and picking it
 
 
 @dataclass(frozen=True)
@@ -56,7 +56,7 @@ class DialogueLimits:
 
 
 def seconds_ns(seconds: float) -> int:
-    return int(round(seconds * NS_PER_S))
+    return round(seconds * NS_PER_S)
 
 
 @dataclass(frozen=True)
@@ -121,10 +121,13 @@ class ObserverState:
         return self.task is not None
 
 
-def initial_state(agent_id: str, limits: DialogueLimits | None = None,
-                  anchored_symbols: frozenset[str] | set[str] = frozenset(),
-                  gesturers: dict[str, frozenset[str] | None] | None = None,
-                  domain_text: str | None = None) -> ObserverState:
+def initial_state(
+    agent_id: str,
+    limits: DialogueLimits | None = None,
+    anchored_symbols: frozenset[str] | set[str] = frozenset(),
+    gesturers: dict[str, frozenset[str] | None] | None = None,
+    domain_text: str | None = None,
+) -> ObserverState:
     """A fresh, idle observer; ``anchored_symbols`` from the anchor store, ``gesturers`` those
     present in order of preference (id -> symbols they can show, None when unknown). Reads the shipped PDDL domain
     when ``domain_text`` is not given (the only file read; ``step`` itself does no I/O)."""

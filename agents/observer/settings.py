@@ -20,7 +20,8 @@ from typing import Annotated, Any
 from pydantic import BaseModel, ConfigDict, Field
 
 from agents.observer.policy_state import DialogueLimits
-from agents.runtime.settings import SettingsError, bus_flags, load_layered
+from agents.runtime.settings import SettingsError as SettingsError  # re-exported: callers catch it from here
+from agents.runtime.settings import bus_flags, load_layered
 from protocol.bus_config import BusConfig, add_bus_arguments
 
 ENV_PREFIX = "ANCHORING_OBSERVER_"
@@ -55,8 +56,9 @@ class ObserverSettings(_Strict):
     simulation seconds. ``store_path`` None: ``out/observer/<agent_id>-anchors.json``."""
 
     agent_id: AgentIdField = "observer"
-    gesturer_ids: list[AgentIdField] = Field(default_factory=lambda: ["gesturer"],
-                                             description="gesturers to ask, in order of preference")
+    gesturer_ids: list[AgentIdField] = Field(
+        default_factory=lambda: ["gesturer"], description="gesturers to ask, in order of preference"
+    )
     store_path: Path | None = None
     model_dir: Path = DEFAULT_MODEL_DIR
     linear_speed_m_s: Annotated[float, Field(gt=0.0, le=5.0)] = 0.5
@@ -65,7 +67,11 @@ class ObserverSettings(_Strict):
     bus: BusConfig = BusConfig()
 
     def resolved_store_path(self) -> Path:
-        return self.store_path if self.store_path is not None else Path("out") / "observer" / f"{self.agent_id}-anchors.json"
+        return (
+            self.store_path
+            if self.store_path is not None
+            else Path("out") / "observer" / f"{self.agent_id}-anchors.json"
+        )
 
     def dialogue_limits(self) -> DialogueLimits:
         """The pure policy's limits."""
@@ -89,8 +95,13 @@ def add_settings_arguments(parser: argparse.ArgumentParser) -> None:
     """The flags of ``anchoring observer`` (with the bus flags of protocol/bus_config.py)."""
     parser.add_argument("--config", type=Path, help="YAML/JSON file with ObserverSettings fields")
     parser.add_argument("--agent-id", help="this observer's agent id (default observer)")
-    parser.add_argument("--gesturer", action="append", dest="gesturer_ids", metavar="ID",
-                        help="a gesturer to ask (repeatable; default gesturer)")
+    parser.add_argument(
+        "--gesturer",
+        action="append",
+        dest="gesturer_ids",
+        metavar="ID",
+        help="a gesturer to ask (repeatable; default gesturer)",
+    )
     parser.add_argument("--store", type=Path, dest="store_path", help="anchor store file")
     parser.add_argument("--model-dir", type=Path, help="directory of the perception model files")
     parser.add_argument("--linear-speed", type=float, dest="linear_speed_m_s", help="driving speed, m/s")

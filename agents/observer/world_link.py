@@ -84,9 +84,11 @@ class WorldLink:
     def capture(self) -> RgbdFrame:
         """One RGB-D frame of the own camera, rendered at the current tick (P-4.8)."""
         keys = self.shell.bus.keys
-        replies = self.shell.bus.request(keys.camera(self.shell.agent_id),
-                                         CameraRequest(header=self.shell.header(), include_depth=True),
-                                         self.request_timeout_s)
+        replies = self.shell.bus.request(
+            keys.camera(self.shell.agent_id),
+            CameraRequest(header=self.shell.header(), include_depth=True),
+            self.request_timeout_s,
+        )
         frames = [r.message for r in replies if isinstance(r.message, CameraFrame)]
         if not frames:
             problems = "; ".join(str(r.error or r.message) for r in replies) or "no reply"
@@ -95,15 +97,28 @@ class WorldLink:
         self.last_frame_message = frames[0]
         return frame_from_message(frames[0], self.shell.now_ns)
 
-    def follow_path(self, waypoints_xy_m: list[tuple[float, float]], final_yaw_rad: float | None,
-                    linear_speed_m_s: float, angular_speed_rad_s: float, reverse: bool = False) -> int:
+    def follow_path(
+        self,
+        waypoints_xy_m: list[tuple[float, float]],
+        final_yaw_rad: float | None,
+        linear_speed_m_s: float,
+        angular_speed_rad_s: float,
+        reverse: bool = False,
+    ) -> int:
         """Send a FollowPath (pre-empting any running one); returns its command id."""
         self.command_id += 1
-        self.shell.publish(self.shell.bus.keys.cmd_path(self.shell.agent_id), FollowPath(
-            header=self.shell.header(), command_id=self.command_id,
-            waypoints=[Point2D(x_m=float(x), y_m=float(y)) for x, y in waypoints_xy_m],
-            final_yaw_rad=None if final_yaw_rad is None else float(final_yaw_rad),
-            linear_speed_m_s=linear_speed_m_s, angular_speed_rad_s=angular_speed_rad_s, reverse=reverse))
+        self.shell.publish(
+            self.shell.bus.keys.cmd_path(self.shell.agent_id),
+            FollowPath(
+                header=self.shell.header(),
+                command_id=self.command_id,
+                waypoints=[Point2D(x_m=float(x), y_m=float(y)) for x, y in waypoints_xy_m],
+                final_yaw_rad=None if final_yaw_rad is None else float(final_yaw_rad),
+                linear_speed_m_s=linear_speed_m_s,
+                angular_speed_rad_s=angular_speed_rad_s,
+                reverse=reverse,
+            ),
+        )
         return self.command_id
 
     def stop(self, linear_speed_m_s: float, angular_speed_rad_s: float) -> int:
@@ -119,5 +134,9 @@ class WorldLink:
             if isinstance(reply.message, PickResult):
                 return reply.message
         problems = "; ".join(str(r.error or r.message) for r in replies) or "no reply"
-        return PickResult(header=request.header, command_id=self.command_id, success=False,
-                          reason=f"pick request failed: {problems}"[:500])
+        return PickResult(
+            header=request.header,
+            command_id=self.command_id,
+            success=False,
+            reason=f"pick request failed: {problems}"[:500],
+        )

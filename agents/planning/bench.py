@@ -41,7 +41,9 @@ def large_scene(seed: int = 0):
     return grid, (0.5, 0.5, 0.0), objects_xyz
 
 
-def run_benchmark(scenario_dir: Path, naive_cells: int | None = 400, progress: Callable[[str], None] = lambda s: None) -> dict:
+def run_benchmark(
+    scenario_dir: Path, naive_cells: int | None = 400, progress: Callable[[str], None] = lambda s: None
+) -> dict:
     from world_sim.scenario import load_scenario
 
     ga = gesturer_scene(load_scenario(scenario_dir / "paper_ga_5objects.yaml"))

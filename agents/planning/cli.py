@@ -24,7 +24,9 @@ def _figures(args: argparse.Namespace) -> int:
         print(f"[figures] P(D) model: {model_path}", file=sys.stderr)
         model = load_detection_model(model_path)
         scenario_dir = Path(args.scenario_dir) if args.scenario_dir else default_scenario_dir()
-        document = make_figures(Path(args.out), scenario_dir, model, progress=lambda s: print(f"[figures] {s}", file=sys.stderr, flush=True))
+        document = make_figures(
+            Path(args.out), scenario_dir, model, progress=lambda s: print(f"[figures] {s}", file=sys.stderr, flush=True)
+        )
     except (DetectionModelError, ScenarioError, ValueError) as error:
         print(f"anchoring figures: {error}", file=sys.stderr)
         return 1

@@ -124,7 +124,9 @@ def load_trials(path: str | Path) -> Trials:
             a.append(float(row[1]))
             success = int(row[3])
         except ValueError:
-            raise DetectionModelError(f"{path}:{line_no}: distance_m, direction_rad must be numbers, success 0 or 1") from None
+            raise DetectionModelError(
+                f"{path}:{line_no}: distance_m, direction_rad must be numbers, success 0 or 1"
+            ) from None
         if success not in (0, 1):
             raise DetectionModelError(f"{path}:{line_no}: success must be 0 or 1, got {row[3]!r}")
         arm.append(row[2].strip())
@@ -286,7 +288,9 @@ class DetectionGp:
     variance_matrix: np.ndarray
 
     @classmethod
-    def from_counts(cls, inputs: np.ndarray, n_trials: np.ndarray, n_success: np.ndarray, hyper: GpHyper) -> DetectionGp:
+    def from_counts(
+        cls, inputs: np.ndarray, n_trials: np.ndarray, n_success: np.ndarray, hyper: GpHyper
+    ) -> DetectionGp:
         x = _features(inputs[:, 0], inputs[:, 1])
         posterior = _laplace(_kernel(x, x, hyper), n_trials.astype(float), n_success.astype(float), hyper.mean)
         inv_chol_w = linalg.solve_triangular(posterior.chol, np.diag(posterior.sqrt_w), lower=True)
@@ -323,12 +327,16 @@ class DetectionGp:
         for start in range(0, xs.shape[0], 4096):
             k_star = _kernel(xs[start : start + 4096], x, self.hyper)
             mu = self.hyper.mean + k_star @ self.posterior.grad
-            var = np.maximum(self.hyper.signal_std**2 - np.einsum("ij,ij->i", k_star @ self.variance_matrix, k_star), 0.0)
+            var = np.maximum(
+                self.hyper.signal_std**2 - np.einsum("ij,ij->i", k_star @ self.variance_matrix, k_star), 0.0
+            )
             out[start : start + 4096] = ndtr(mu / np.sqrt(1.0 + var))
         return out.reshape(shape)
 
 
-def _group(distance_m: np.ndarray, direction_rad: np.ndarray, success: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _group(
+    distance_m: np.ndarray, direction_rad: np.ndarray, success: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Identical inputs (to 1 mm and 1 mrad) become one point with trial and success counts."""
     key = np.stack([np.round(distance_m, 3), np.round(wrap(direction_rad), 3)], axis=1)
     key[:, 1] = np.where(key[:, 1] <= -math.pi + 5e-4, math.pi, key[:, 1]) * 1.0
@@ -341,7 +349,9 @@ def _group(distance_m: np.ndarray, direction_rad: np.ndarray, success: np.ndarra
 
 def fit_gp(distance_m: np.ndarray, direction_rad: np.ndarray, success: np.ndarray) -> DetectionGp:
     """Fit one arm's GP: hyperparameters by maximizing the Laplace marginal likelihood."""
-    inputs, n_trials, n_success = _group(np.asarray(distance_m, float), np.asarray(direction_rad, float), np.asarray(success, bool))
+    inputs, n_trials, n_success = _group(
+        np.asarray(distance_m, float), np.asarray(direction_rad, float), np.asarray(success, bool)
+    )
     x = _features(inputs[:, 0], inputs[:, 1])
     n = n_trials.astype(float)
     k = n_success.astype(float)
@@ -359,11 +369,18 @@ def fit_gp(distance_m: np.ndarray, direction_rad: np.ndarray, success: np.ndarra
         return -post.log_marginal
 
     theta0 = np.array([math.log(0.5), math.log(0.5), math.log(1.5), float(ndtr_inverse(rate))])
-    bounds = [(math.log(0.03), math.log(20.0)), (math.log(0.05), math.log(4.0)), (math.log(0.1), math.log(20.0)), (-5.0, 5.0)]
+    bounds = [
+        (math.log(0.03), math.log(20.0)),
+        (math.log(0.05), math.log(4.0)),
+        (math.log(0.1), math.log(20.0)),
+        (-5.0, 5.0),
+    ]
     # The matrices are small (a few hundred): multi-threaded BLAS only adds contention
     # (measured: 1.1 s single-threaded against 12 s with two threads on a busy 2-core machine).
     with threadpool_limits(limits=1, user_api="blas"):
-        result = optimize.minimize(negative_log_marginal, theta0, method="L-BFGS-B", bounds=bounds, options={"maxiter": 200})
+        result = optimize.minimize(
+            negative_log_marginal, theta0, method="L-BFGS-B", bounds=bounds, options={"maxiter": 200}
+        )
     return DetectionGp.from_counts(inputs, n_trials, n_success, unpack(result.x))
 
 
@@ -487,7 +504,9 @@ def load_detection_model(path: str | Path) -> DetectionModel:
         left = None if doc["left"] == "mirror_of_right" else _gp_from_json(doc["left"])
     except (KeyError, TypeError, ValueError) as error:
         raise DetectionModelError(f"{path}: malformed model: {error!r}") from None
-    return DetectionModel(right=right, left=left, synthetic=bool(doc.get("synthetic", False)), source=str(doc.get("source", "")))
+    return DetectionModel(
+        right=right, left=left, synthetic=bool(doc.get("synthetic", False)), source=str(doc.get("source", ""))
+    )
 
 
 def shipped_model_path() -> Path:

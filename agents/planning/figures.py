@@ -13,9 +13,9 @@ from pathlib import Path
 
 import numpy as np
 
+from agents.planning.candidates import CandidatePose
 from agents.planning.detection_gp import DetectionModel
 from agents.planning.fov import FovTable, build_fov_table
-from agents.planning.candidates import CandidatePose
 from agents.planning.gesture_plan import PointingPlan, plan_pointing
 from agents.planning.grid import GridSpec, OccupancyGrid
 from agents.planning.objective import count_local_minima
@@ -84,7 +84,9 @@ def _case_json(plan: PointingPlan | ObservationPlan) -> dict:
     }
 
 
-def compute_cases(scenario_dir: Path, detection_model: DetectionModel, fov_table: FovTable, progress: Callable[[str], None]):
+def compute_cases(
+    scenario_dir: Path, detection_model: DetectionModel, fov_table: FovTable, progress: Callable[[str], None]
+):
     from world_sim.scenario import load_scenario
 
     ga_scenario = load_scenario(scenario_dir / GA_SCENARIO)
@@ -99,7 +101,9 @@ def compute_cases(scenario_dir: Path, detection_model: DetectionModel, fov_table
         oa_scenes.append(oa_scene)
         for arm in ("right", "left"):
             progress(f"OA plan for {name} ({arm} arm)")
-            plan = plan_observation(oa_scene.grid, oa_scene.start_pose, oa_scene.ga_pose, arm, detection_model, fov_table)
+            plan = plan_observation(
+                oa_scene.grid, oa_scene.start_pose, oa_scene.ga_pose, arm, detection_model, fov_table
+            )
             oa_cases.append(OaCase(name.removesuffix(".yaml").removeprefix("paper_oa_"), arm, plan))
     return scene, ga_cases, oa_scenes, oa_cases
 
@@ -118,19 +122,34 @@ def _axes_m(ax, spec: GridSpec, title: str) -> None:
 
 def _map(fig, ax, spec: GridSpec, values: np.ndarray, label: str, cmap: str = "viridis", vmin=None, vmax=None):
     shown = np.ma.masked_invalid(np.where(np.isfinite(values), values, np.nan))
-    image = ax.imshow(shown, origin="lower", extent=spec.extent_m, cmap=cmap, vmin=vmin, vmax=vmax, interpolation="nearest")
+    image = ax.imshow(
+        shown, origin="lower", extent=spec.extent_m, cmap=cmap, vmin=vmin, vmax=vmax, interpolation="nearest"
+    )
     fig.colorbar(image, ax=ax, fraction=0.046, pad=0.04, label=label)
     return image
 
 
 def _occupied(ax, grid: OccupancyGrid) -> None:
     overlay = np.ma.masked_where(~grid.occupied, np.ones(grid.spec.shape))
-    ax.imshow(overlay, origin="lower", extent=grid.spec.extent_m, cmap="Greys", vmin=0, vmax=1.4, alpha=0.55, interpolation="nearest")
+    ax.imshow(
+        overlay,
+        origin="lower",
+        extent=grid.spec.extent_m,
+        cmap="Greys",
+        vmin=0,
+        vmax=1.4,
+        alpha=0.55,
+        interpolation="nearest",
+    )
 
 
 def _arrow(ax, x, y, yaw, colour, length=0.3, label=None) -> None:
-    ax.annotate("", xy=(x + length * math.cos(yaw), y + length * math.sin(yaw)), xytext=(x, y),
-                arrowprops={"arrowstyle": "-|>", "color": colour, "lw": 2})
+    ax.annotate(
+        "",
+        xy=(x + length * math.cos(yaw), y + length * math.sin(yaw)),
+        xytext=(x, y),
+        arrowprops={"arrowstyle": "-|>", "color": colour, "lw": 2},
+    )
     if label:
         ax.plot([], [], color=colour, lw=2, label=label)
 
@@ -151,10 +170,14 @@ def _ga_marker(ax, ga_pose, fov_deg=61.0, range_m=1.5) -> None:
     ax.plot([x], [y], marker="*", color="magenta", ms=14, mec="k")
     for side in (-1, 1):
         a = yaw + side * math.radians(fov_deg / 2)
-        ax.plot([x, x + range_m * math.cos(a)], [y, y + range_m * math.sin(a)], color="red" if side > 0 else "blue", lw=1)
+        ax.plot(
+            [x, x + range_m * math.cos(a)], [y, y + range_m * math.sin(a)], color="red" if side > 0 else "blue", lw=1
+        )
 
 
-def draw_all(out: Path, scene, ga_cases, oa_scenes, oa_cases, fov_table: FovTable, synthetic: bool, progress) -> list[str]:
+def draw_all(
+    out: Path, scene, ga_cases, oa_scenes, oa_cases, fov_table: FovTable, synthetic: bool, progress
+) -> list[str]:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -178,12 +201,23 @@ def draw_all(out: Path, scene, ga_cases, oa_scenes, oa_cases, fov_table: FovTabl
     _map(fig, axes[0], fov_table.spec, fov_table.overlap, "P(O): share of the GA's FOV seen", "gray", 0, 1)
     beta_deg = np.where(fov_table.overlap > 0, np.degrees(fov_table.beta_rad), np.nan)
     _map(fig, axes[1], fov_table.spec, beta_deg, "best OA heading beta (deg, CCW from +x)", "twilight", -180, 180)
-    for ax, title in zip(axes, ("Fig. 8 (left): max FOV overlap P(O|cell), eq 12", "Fig. 8 (right): optimal OA heading beta")):
+    for ax, title in zip(
+        axes, ("Fig. 8 (left): max FOV overlap P(O|cell), eq 12", "Fig. 8 (right): optimal OA heading beta")
+    ):
         _ga_marker(ax, (0.0, 0.0, 0.0))
         _axes_m(ax, fov_table.spec, title)
     save(fig, "fig08_fov_overlap.png")
 
-    def ga_panels(name: str, title: str, values: Callable[[GaCase], np.ndarray], label: str, extra=None, cmap="viridis", vmin=None, vmax=None):
+    def ga_panels(
+        name: str,
+        title: str,
+        values: Callable[[GaCase], np.ndarray],
+        label: str,
+        extra=None,
+        cmap="viridis",
+        vmin=None,
+        vmax=None,
+    ):
         fig, axes = plt.subplots(1, n_ga, figsize=(4.2 * n_ga, 4.0))
         for ax, case in zip(np.atleast_1d(axes), ga_cases):
             _map(fig, ax, spec, values(case), label, cmap, vmin, vmax)
@@ -194,7 +228,9 @@ def draw_all(out: Path, scene, ga_cases, oa_scenes, oa_cases, fov_table: FovTabl
             _axes_m(ax, spec, f"{title}: target {case.symbol!r}")
         save(fig, name)
 
-    ga_panels("fig12_success_maps.png", "Fig. 12 P(s), eq 3", lambda c: c.plan.success, "P(s) (probability)", vmin=0, vmax=1)
+    ga_panels(
+        "fig12_success_maps.png", "Fig. 12 P(s), eq 3", lambda c: c.plan.success, "P(s) (probability)", vmin=0, vmax=1
+    )
 
     # Fig. 13: lattice paths to many cells and the motion-time map (target-independent).
     plan0 = ga_cases[0].plan
@@ -225,7 +261,14 @@ def draw_all(out: Path, scene, ga_cases, oa_scenes, oa_cases, fov_table: FovTabl
         _arrow(ax, plan.best.x_m, plan.best.y_m, plan.best.yaw_rad, "red")
         ax.plot(plan.max_success.x_m, plan.max_success.y_m, marker="P", color="orange", ms=10, mec="k", ls="none")
 
-    ga_panels("fig15_t_total.png", "Fig. 15 t_total, eq 4", lambda c: c.plan.t_total_s, "t_total (s)", optimum_overlay, "viridis_r")
+    ga_panels(
+        "fig15_t_total.png",
+        "Fig. 15 t_total, eq 4",
+        lambda c: c.plan.t_total_s,
+        "t_total (s)",
+        optimum_overlay,
+        "viridis_r",
+    )
 
     # Fig. 16: P(D and O) per arm, from case 1's scene (it does not depend on the start).
     oa_spec = oa_cases[0].plan.spec
@@ -256,7 +299,9 @@ def draw_all(out: Path, scene, ga_cases, oa_scenes, oa_cases, fov_table: FovTabl
     return written
 
 
-def make_figures(out: Path, scenario_dir: Path, detection_model: DetectionModel, progress: Callable[[str], None] = print) -> dict:
+def make_figures(
+    out: Path, scenario_dir: Path, detection_model: DetectionModel, progress: Callable[[str], None] = print
+) -> dict:
     """Compute every case, write the PNGs and figures.json into ``out``; returns the JSON."""
     out.mkdir(parents=True, exist_ok=True)
     progress("building the FOV table (eq 12)")
@@ -265,18 +310,34 @@ def make_figures(out: Path, scenario_dir: Path, detection_model: DetectionModel,
     files = draw_all(out, scene, ga_cases, oa_scenes, oa_cases, fov_table, detection_model.synthetic, progress)
     ga_json = [{"figure": "fig15", "scenario": GA_SCENARIO, "case": c.symbol, **_case_json(c.plan)} for c in ga_cases]
     oa_json = [
-        {"figure": "fig18" if c.arm == "right" else "fig19", "scenario": f"paper_oa_{c.name}.yaml", "case": c.name, "arm": c.arm, **_case_json(c.plan)}
+        {
+            "figure": "fig18" if c.arm == "right" else "fig19",
+            "scenario": f"paper_oa_{c.name}.yaml",
+            "case": c.name,
+            "arm": c.arm,
+            **_case_json(c.plan),
+        }
         for c in oa_cases
     ]
     summary = {
-        "ga_cases_with_several_near_equal_success_optima": [c["case"] for c in ga_json if c["n_cells_within_1pct_of_max_success"] > 1],
-        "cases_where_optimum_is_not_max_success_cell": [
-            f"{c['case']}" + (f" ({c['arm']} arm)" if "arm" in c else "") for c in ga_json + oa_json if not c["optimum_is_max_success_cell"]
+        "ga_cases_with_several_near_equal_success_optima": [
+            c["case"] for c in ga_json if c["n_cells_within_1pct_of_max_success"] > 1
         ],
-        "oa_cases_with_multiple_local_minima": [f"{c['case']} ({c['arm']} arm)" for c in oa_json if c["n_local_minima_t_total"] > 1],
+        "cases_where_optimum_is_not_max_success_cell": [
+            f"{c['case']}" + (f" ({c['arm']} arm)" if "arm" in c else "")
+            for c in ga_json + oa_json
+            if not c["optimum_is_max_success_cell"]
+        ],
+        "oa_cases_with_multiple_local_minima": [
+            f"{c['case']} ({c['arm']} arm)" for c in oa_json if c["n_local_minima_t_total"] > 1
+        ],
     }
     document = {
-        "detection_model": {"synthetic": detection_model.synthetic, "source": detection_model.source, "mirrored": detection_model.mirrored},
+        "detection_model": {
+            "synthetic": detection_model.synthetic,
+            "source": detection_model.source,
+            "mirrored": detection_model.mirrored,
+        },
         "figures": files,
         "ga_cases": ga_json,
         "oa_cases": oa_json,

@@ -76,7 +76,7 @@ def fov_overlap(rel_xy: np.ndarray, params: FovParams = FovParams(), batch: int 
     samples = ga_sector_samples(params)
     n_bins = round(360.0 / params.heading_step_deg)
     step_rad = math.radians(params.heading_step_deg)
-    half_bins = int(math.floor(params.oa_hfov_deg / 2 / params.heading_step_deg + 1e-9))
+    half_bins = math.floor(params.oa_hfov_deg / 2 / params.heading_step_deg + 1e-9)
     window = 2 * half_bins + 1
     overlap = np.empty(len(rel_xy))
     beta = np.empty(len(rel_xy))
@@ -88,7 +88,11 @@ def fov_overlap(rel_xy: np.ndarray, params: FovParams = FovParams(), batch: int 
         flat = (np.arange(len(chunk))[:, None] * n_bins + bins)[in_range]
         hist = np.bincount(flat, minlength=len(chunk) * n_bins).reshape(len(chunk), n_bins)
         # Moving sum over bins [b - half, b + half] on the circle, for every b at once.
-        padded = np.concatenate([hist[:, -half_bins:], hist, hist[:, : window - half_bins - 1]], axis=1) if half_bins else hist
+        padded = (
+            np.concatenate([hist[:, -half_bins:], hist, hist[:, : window - half_bins - 1]], axis=1)
+            if half_bins
+            else hist
+        )
         cums = np.concatenate([np.zeros((len(chunk), 1), dtype=np.int64), np.cumsum(padded, axis=1)], axis=1)
         moving = cums[:, window : window + n_bins] - cums[:, :n_bins]
         best_count = moving.max(axis=1, keepdims=True)

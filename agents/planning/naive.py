@@ -15,7 +15,14 @@ import math
 import numpy as np
 
 from agents.planning.grid import OccupancyGrid
-from agents.planning.lattice import MotionParams, Pose, _swept_cells, lattice_headings_rad, lattice_offsets, wrap_angle_rad
+from agents.planning.lattice import (
+    MotionParams,
+    Pose,
+    _swept_cells,
+    lattice_headings_rad,
+    lattice_offsets,
+    wrap_angle_rad,
+)
 
 
 class _Lattice:
@@ -81,7 +88,9 @@ def astar_to_cell(lattice: _Lattice, goal: tuple[int, int]) -> float:
     return math.inf
 
 
-def naive_per_cell_astar(grid: OccupancyGrid, start_pose: Pose, params: MotionParams, cells: list[tuple[int, int]]) -> np.ndarray:
+def naive_per_cell_astar(
+    grid: OccupancyGrid, start_pose: Pose, params: MotionParams, cells: list[tuple[int, int]]
+) -> np.ndarray:
     """One A* per listed cell (the paper's method); returns the times, shape (len(cells),)."""
     lattice = _Lattice(grid, start_pose, params)
     return np.array([astar_to_cell(lattice, cell) if lattice.is_free(*cell) else math.inf for cell in cells])

@@ -67,7 +67,8 @@ def count_local_minima(values: np.ndarray, rel_tol: float = 1e-9) -> int:
     """Number of local minima of a map over its finite cells (8-neighbourhood).
 
     A minimum is a cell, or a connected flat plateau counted once, no higher than any finite
-    neighbour and not draining into a lower cell through a plateau cell. Infinite cells (obstacles, inactive) are walls, not neighbours.
+    neighbour and not draining into a lower cell through a plateau cell.
+    Infinite cells (obstacles, inactive) are walls, not neighbours.
     """
     finite = np.isfinite(values)
     if not finite.any():

@@ -15,9 +15,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from agents.planning.candidates import CandidatePose, PlanMaps, candidate_from_maps, max_success_cell
 from agents.planning.detection_gp import Arm, DetectionModel
 from agents.planning.fov import FovTable
-from agents.planning.candidates import CandidatePose, PlanMaps, candidate_from_maps, max_success_cell
 from agents.planning.grid import GridSpec, OccupancyGrid
 from agents.planning.lattice import MotionField, MotionParams, Pose, motion_field, wrap_angle_rad
 from agents.planning.objective import ExpectedTime, argmin_cell, expected_time, total_at

@@ -33,9 +33,7 @@ def pointing_directions(origins_xyz: np.ndarray, objects_xyz: np.ndarray) -> np.
     return delta / np.maximum(norm, 1e-9)
 
 
-def selection_probabilities(
-    origins_xyz: np.ndarray, objects_xyz: np.ndarray, kappa: float = PAPER_KAPPA
-) -> np.ndarray:
+def selection_probabilities(origins_xyz: np.ndarray, objects_xyz: np.ndarray, kappa: float = PAPER_KAPPA) -> np.ndarray:
     """P(observer picks object j | pointing at target i from origin): shape (..., n, n),
     indexed [..., i, j]; each row (fixed origin and target) sums to 1.
 

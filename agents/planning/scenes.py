@@ -55,7 +55,9 @@ def gesturer_scene(scenario: Scenario) -> GesturerScene:
     ga, oa = scenario.gesturer, scenario.observer
     discs, xyz = _objects(scenario)
     no_go = [Disc(oa.start.x_m, oa.start.y_m, oa.footprint_radius_m + ga.footprint_radius_m + SAFETY_MARGIN_M)]
-    grid = build_occupancy(_spec(scenario, ga.planning_resolution_m), discs, ga.footprint_radius_m + SAFETY_MARGIN_M, no_go)
+    grid = build_occupancy(
+        _spec(scenario, ga.planning_resolution_m), discs, ga.footprint_radius_m + SAFETY_MARGIN_M, no_go
+    )
     return GesturerScene(
         grid, (ga.start.x_m, ga.start.y_m, ga.start.yaw_rad), [o.symbol for o in scenario.objects], xyz
     )
@@ -67,7 +69,9 @@ def observer_scene(scenario: Scenario) -> ObserverScene:
     ga, oa = scenario.gesturer, scenario.observer
     discs, xyz = _objects(scenario)
     no_go = [Disc(ga.start.x_m, ga.start.y_m, ga.footprint_radius_m + oa.footprint_radius_m + SAFETY_MARGIN_M)]
-    grid = build_occupancy(_spec(scenario, oa.planning_resolution_m), discs, oa.footprint_radius_m + SAFETY_MARGIN_M, no_go)
+    grid = build_occupancy(
+        _spec(scenario, oa.planning_resolution_m), discs, oa.footprint_radius_m + SAFETY_MARGIN_M, no_go
+    )
     return ObserverScene(
         grid, (oa.start.x_m, oa.start.y_m, oa.start.yaw_rad), (ga.start.x_m, ga.start.y_m, ga.start.yaw_rad), xyz
     )

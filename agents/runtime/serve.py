@@ -10,8 +10,13 @@ from typing import Any
 from protocol.bus_config import BusConfig
 
 
-def serve_node(config: BusConfig, stop: threading.Event, make_node: Callable[[Any], Any],
-               ready_line: Callable[[Any], str], log: Callable[[str], None]) -> int:
+def serve_node(
+    config: BusConfig,
+    stop: threading.Event,
+    make_node: Callable[[Any], Any],
+    ready_line: Callable[[Any], str],
+    log: Callable[[str], None],
+) -> int:
     """Open the session, ``make_node(bus)``, open it, log ``ready_line(bus)``, run until
     ``stop``, close, log where simulation time stood. Exit status: 0, or 1 without a router."""
     from protocol.zenoh_bus import BusUnavailable, ZenohBus

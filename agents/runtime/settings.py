@@ -67,7 +67,7 @@ def load_layered(
         values = dict(document or {})
     for name, raw in sorted((env or {}).items()):
         if name.startswith(env_prefix) and raw != "":
-            path = name[len(env_prefix):].lower().split("__")
+            path = name[len(env_prefix) :].lower().split("__")
             if path[0] == "bus":
                 raise SettingsError(f"environment: {name}: set the bus with ANCHORING_ZENOH_* variables")
             try:
@@ -84,7 +84,9 @@ def load_layered(
             file_bus = merge(file_bus, load_bus_config(bus_file).model_dump(exclude_unset=True))
         env_bus = load_bus_config(None, env or {}, None)
         layered = merge(dict(file_bus), env_bus.model_dump(include=env_bus.model_fields_set))
-        bus = load_bus_config(None, None, merge(layered, {k: v for k, v in (bus_overrides or {}).items() if v is not None}))
+        bus = load_bus_config(
+            None, None, merge(layered, {k: v for k, v in (bus_overrides or {}).items() if v is not None})
+        )
         return model.model_validate({**values, "bus": bus})
     except ValidationError as error:
         problems = "; ".join(f"{'.'.join(map(str, e['loc']))}: {e['msg']}" for e in error.errors())

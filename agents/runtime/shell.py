@@ -45,7 +45,7 @@ class AgentShell:
     agent_id: str
     role: Role
     wake_keys: dict[str, str] = field(default_factory=dict)
-    symbols: Callable[[], list[str]] = lambda: []
+    symbols: Callable[[], list[str]] = list
     implementation: str = "anchoring"
     seq: int = 0
     wake_seen: int = 0
@@ -57,8 +57,9 @@ class AgentShell:
         """Subscribe to the clock and every wake key, serve info, and only then appear (P-4.4)."""
         keys = self.bus.keys
         self._clock = self.bus.subscribe(keys.clock(), capacity=1)
-        self.wake = {name: WakeInbox(self.bus.subscribe(expr, 4096), self._count_wakes)
-                     for name, expr in self.wake_keys.items()}
+        self.wake = {
+            name: WakeInbox(self.bus.subscribe(expr, 4096), self._count_wakes) for name, expr in self.wake_keys.items()
+        }
         self._info = self.bus.serve(keys.info(self.agent_id))
         self._token = self.bus.declare_presence(self.agent_id)
 
@@ -91,9 +92,16 @@ class AgentShell:
         self.log("warning", f"bad input on {sample.key}: {error}")
         if to_agent is None or error.schema_name == ProtocolError.SCHEMA_NAME:
             return
-        self.publish(self.bus.keys.link(to_agent), ProtocolError(
-            header=self.header(), code=error.code, detail=error.detail[:500], field_path=error.field_path,
-            in_reply_to_schema=error.schema_name))
+        self.publish(
+            self.bus.keys.link(to_agent),
+            ProtocolError(
+                header=self.header(),
+                code=error.code,
+                detail=error.detail[:500],
+                field_path=error.field_path,
+                in_reply_to_schema=error.schema_name,
+            ),
+        )
 
     # -- incoming ----------------------------------------------------------------------------
     def _count_wakes(self, count: int) -> None:
@@ -120,23 +128,41 @@ class AgentShell:
                 try:
                     request.decode("info")
                 except DecodeError as error:
-                    request.reply(ProtocolError(header=self.header(), code=error.code, detail=error.detail[:500],
-                                                field_path=error.field_path))
+                    request.reply(
+                        ProtocolError(
+                            header=self.header(),
+                            code=error.code,
+                            detail=error.detail[:500],
+                            field_path=error.field_path,
+                        )
+                    )
                     continue
-                request.reply(AgentInfo(header=self.header(), agent_id=self.agent_id, role=self.role,
-                                        protocol_version=PROTOCOL_VERSION,
-                                        supported_versions=sorted(SUPPORTED_PROTOCOL_VERSIONS),
-                                        symbols=sorted(self.symbols()), busy=busy, implementation=self.implementation))
+                request.reply(
+                    AgentInfo(
+                        header=self.header(),
+                        agent_id=self.agent_id,
+                        role=self.role,
+                        protocol_version=PROTOCOL_VERSION,
+                        supported_versions=sorted(SUPPORTED_PROTOCOL_VERSIONS),
+                        symbols=sorted(self.symbols()),
+                        busy=busy,
+                        implementation=self.implementation,
+                    )
+                )
 
     # -- lockstep ----------------------------------------------------------------------------
     def ack(self) -> None:
         """Done with the current tick (P-4.5); publish it after everything decided at this tick."""
         if self.tick >= 0:
-            self.publish(self.bus.keys.lockstep(self.agent_id),
-                         TickAck(header=self.header(), tick=self.tick, wake_seen=self.wake_seen))
+            self.publish(
+                self.bus.keys.lockstep(self.agent_id),
+                TickAck(header=self.header(), tick=self.tick, wake_seen=self.wake_seen),
+            )
 
     def idle_until(self, until_ns: int | None) -> None:
         """No tick needed before ``until_ns`` (None: before the next wake message) (P-4.7)."""
         if self.tick >= 0:
-            self.publish(self.bus.keys.lockstep(self.agent_id),
-                         IdleUntil(header=self.header(), tick=self.tick, until_ns=until_ns, wake_seen=self.wake_seen))
+            self.publish(
+                self.bus.keys.lockstep(self.agent_id),
+                IdleUntil(header=self.header(), tick=self.tick, until_ns=until_ns, wake_seen=self.wake_seen),
+            )

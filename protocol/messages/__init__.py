@@ -76,7 +76,7 @@ class Family:
         models = self.anchoring_models
         if len(models) == 1:
             return TypeAdapter(models[0])
-        return TypeAdapter(Annotated[Union[models], Field(discriminator="kind")])  # noqa: UP007
+        return TypeAdapter(Annotated[Union[models], Field(discriminator="kind")])  # noqa: UP007 - Union[tuple] builds the union at run time; X | Y cannot
 
 
 LINK_MODELS: tuple[type[Message], ...] = (
@@ -111,7 +111,9 @@ FAMILIES: dict[str, Family] = {
         Family("link", LINK_MODELS, "agent -> agent: the anchoring dialogue"),
         Family("tasks", (TaskRequest, TaskResult, ProtocolError), "operator <-> observer: tasks"),
         Family("info", (InfoRequest, AgentInfo, ProtocolError), "queryable on each agent"),
-        Family("viz", (PlanSummary, PerceptionInput, *FOXGLOVE_TOP_LEVEL), "agent -> recorder: plans, maps, detections"),
+        Family(
+            "viz", (PlanSummary, PerceptionInput, *FOXGLOVE_TOP_LEVEL), "agent -> recorder: plans, maps, detections"
+        ),
         Family("log", (Log,), "agent -> recorder: log records"),
     )
 }
@@ -151,9 +153,9 @@ __all__ = [
     "ObjectPlacement",
     "ObservationFailure",
     "ObservationResult",
+    "PerceptionInput",
     "PickRequest",
     "PickResult",
-    "PerceptionInput",
     "PlanSummary",
     "PlanarPose",
     "PleasePoint",

@@ -93,7 +93,9 @@ class FollowPath(Message):
     final_yaw_rad: float | None = None
     linear_speed_m_s: Annotated[float, Field(gt=0.0, le=5.0)]
     angular_speed_rad_s: Annotated[float, Field(gt=0.0, le=10.0)]
-    reverse: bool = Field(False, description="back towards each waypoint (the rear faces it) instead of driving forwards")
+    reverse: bool = Field(
+        False, description="back towards each waypoint (the rear faces it) instead of driving forwards"
+    )
 
 
 class MoveJoints(Message):
@@ -126,7 +128,9 @@ class MotionState(Message):
     progress: Annotated[float, Field(ge=0.0, le=1.0)]
     distance_remaining_m: Annotated[float, Field(ge=0.0)]
     reason: str = ""
-    contact: Point2D | None = Field(None, description="blocked: where the base touched what it met, world frame (a bumper)")
+    contact: Point2D | None = Field(
+        None, description="blocked: where the base touched what it met, world frame (a bumper)"
+    )
 
 
 JointStatus = Literal["idle", "moving", "done", "rejected"]

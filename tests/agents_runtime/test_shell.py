@@ -2,15 +2,22 @@
 
 import threading
 
+from agents.runtime.shell import AgentShell
 from protocol.codec import DecodeError
 from protocol.memory_bus import MemoryBus, MemoryNetwork
 from protocol.messages import AgentInfo, Clock, Header, IdleUntil, ProtocolError, ShowRequest, TickAck
-from agents.runtime.shell import AgentShell
 
 
 def _world_clock(bus, tick):
-    bus.publish(bus.keys.clock(), Clock(header=Header(sender="world", seq=tick, stamp_ns=tick * 50_000_000),
-                                        tick=tick, sim_time_ns=tick * 50_000_000, tick_period_ns=50_000_000))
+    bus.publish(
+        bus.keys.clock(),
+        Clock(
+            header=Header(sender="world", seq=tick, stamp_ns=tick * 50_000_000),
+            tick=tick,
+            sim_time_ns=tick * 50_000_000,
+            tick_period_ns=50_000_000,
+        ),
+    )
 
 
 def test_headers_count_up_and_carry_sim_time():
@@ -35,7 +42,9 @@ def test_presence_and_info():
     watcher = client.watch_presence(client.keys.presence_all())
     shell.open()
     assert [e.agent_id for e in watcher.drain()] == ["gesturer"]
-    thread = threading.Thread(target=lambda: client_replies.extend(client.request(client.keys.info("gesturer"), None, 5.0)))
+    thread = threading.Thread(
+        target=lambda: client_replies.extend(client.request(client.keys.info("gesturer"), None, 5.0))
+    )
     client_replies: list = []
     thread.start()
     while thread.is_alive():

@@ -28,7 +28,7 @@ def main() -> None:
     fault = sys.argv[sys.argv.index("--fault") + 1]
     if fault not in FAULTS:
         raise SystemExit(f"--fault: one of {', '.join(FAULTS)}")
-    del sys.argv[sys.argv.index("--fault"):sys.argv.index("--fault") + 2]
+    del sys.argv[sys.argv.index("--fault") : sys.argv.index("--fault") + 2]
     minimal = _minimal()
 
     class Broken(minimal.Gesturer):
@@ -42,8 +42,9 @@ def main() -> None:
 
         def send(self, to, kind, cid=None, **fields):
             if fault == "out-of-order" and kind == "GestureStart":
-                super().send(to, "PointingDone", cid, symbol=fields["symbol"], round=fields["round"],
-                             attempt=fields["attempt"])
+                super().send(
+                    to, "PointingDone", cid, symbol=fields["symbol"], round=fields["round"], attempt=fields["attempt"]
+                )
             return super().send(to, kind, cid, **fields)
 
     if fault == "attempt-limit":

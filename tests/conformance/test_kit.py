@@ -9,6 +9,7 @@ optional feature the minimal example leaves out (decoding by kind, P-2.1) is UNI
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import pytest
 
@@ -18,7 +19,7 @@ from conformance.verdicts import CaseResult, Findings, Verdict
 
 
 def test_every_case_cites_statements_of_the_spec():
-    text = open("docs/protocol.md", encoding="utf-8").read()
+    text = Path("docs/protocol.md").read_text(encoding="utf-8")
     for role in ("gesturer", "observer"):
         for case in cases_of(role):
             for statement in case.statements:
@@ -63,8 +64,9 @@ def _run(tmp_path, spawn, name, cases=None):
     from conformance.deployment import RunOptions
     from conformance.runner import run
 
-    options = RunOptions(role="gesturer", agent_id="gesturer", spawn=spawn, cases=cases, report_dir=tmp_path,
-                         implementation=name)
+    options = RunOptions(
+        role="gesturer", agent_id="gesturer", spawn=spawn, cases=cases, report_dir=tmp_path, implementation=name
+    )
     report = run(options, log_dir=tmp_path / name)
     report.write(tmp_path)
     return report
@@ -73,7 +75,9 @@ def _run(tmp_path, spawn, name, cases=None):
 @pytest.mark.process
 @pytest.mark.slow
 def test_minimal_example_passes_what_it_implements(tmp_path):
-    report = _run(tmp_path, "{python} examples/minimal_gesturer.py --agent-id {agent_id} --connect {endpoint}", "minimal")
+    report = _run(
+        tmp_path, "{python} examples/minimal_gesturer.py --agent-id {agent_id} --connect {endpoint}", "minimal"
+    )
     verdicts = report.verdicts()
     assert not report.failed, [(r.case_id, r.reason) for r in report.failed]
     assert verdicts["3.12"] == "UNIMPLEMENTED"
@@ -92,8 +96,13 @@ def test_project_observer_passes(tmp_path):
     from conformance.deployment import RunOptions
     from conformance.runner import run
 
-    options = RunOptions(role="observer", agent_id="observer", report_dir=tmp_path, implementation="observer",
-                         spawn="anchoring observer --gesturer {peer_id} --store {store} --connect {endpoint}")
+    options = RunOptions(
+        role="observer",
+        agent_id="observer",
+        report_dir=tmp_path,
+        implementation="observer",
+        spawn="anchoring observer --gesturer {peer_id} --store {store} --connect {endpoint}",
+    )
     report = run(options, log_dir=tmp_path / "observer")
     assert [r.case_id for r in report.results] == [c.case_id for c in cases_of("observer")]
     assert not report.failed, [(r.case_id, r.reason) for r in report.failed]
@@ -111,13 +120,19 @@ def test_a_misconfigured_observer_fails_exactly_the_cases_it_should(tmp_path):
 
     config = tmp_path / "observer.yaml"
     config.write_text("dialogue: {show_reply_timeout_s: 5.0}\n", encoding="utf-8")
-    options = RunOptions(role="observer", agent_id="observer", report_dir=tmp_path, implementation="misconfigured",
-                         cases="2.1,7.1,9.1,9.2",
-                         spawn=f"anchoring observer --config {config} --attempts 4 --rounds 2 --gesturer {{peer_id}} "
-                               "--store {store} --connect {endpoint}")
+    options = RunOptions(
+        role="observer",
+        agent_id="observer",
+        report_dir=tmp_path,
+        implementation="misconfigured",
+        cases="2.1,7.1,9.1,9.2",
+        spawn=f"anchoring observer --config {config} --attempts 4 --rounds 2 --gesturer {{peer_id}} "
+        "--store {store} --connect {endpoint}",
+    )
     report = run(options, log_dir=tmp_path / "misconfigured")
-    assert report.verdicts() == {"2.1": "OK", "7.1": "FAILED", "9.1": "FAILED", "9.2": "FAILED"}, \
-        [(r.case_id, r.verdict.value, r.reason[:200]) for r in report.results]
+    assert report.verdicts() == {"2.1": "OK", "7.1": "FAILED", "9.1": "FAILED", "9.2": "FAILED"}, [
+        (r.case_id, r.verdict.value, r.reason[:200]) for r in report.results
+    ]
 
 
 @pytest.mark.process
@@ -133,10 +148,26 @@ def test_sigterm_stops_the_kit_and_every_process_it_started(tmp_path):
 
     log_path = tmp_path / "kit.log"
     with open(log_path, "wb") as log:
-        kit = subprocess.Popen([sys.executable, "-m", "anchoring.cli", "conformance", "--role", "gesturer",
-                                "--agent-id", "gesturer", "--cases", "7.2", "--report", str(tmp_path / "report"),
-                                "--spawn", "{python} examples/minimal_gesturer.py --agent-id {agent_id} --connect {endpoint}"],
-                               stdout=log, stderr=subprocess.STDOUT)
+        kit = subprocess.Popen(
+            [
+                sys.executable,
+                "-m",
+                "anchoring.cli",
+                "conformance",
+                "--role",
+                "gesturer",
+                "--agent-id",
+                "gesturer",
+                "--cases",
+                "7.2",
+                "--report",
+                str(tmp_path / "report"),
+                "--spawn",
+                "{python} examples/minimal_gesturer.py --agent-id {agent_id} --connect {endpoint}",
+            ],
+            stdout=log,
+            stderr=subprocess.STDOUT,
+        )
     try:
         assert poll_until(lambda: len(children_of(kit.pid)) >= 3, 120.0), log_path.read_text()  # router, world, IUT
         children = children_of(kit.pid)

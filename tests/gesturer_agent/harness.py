@@ -49,8 +49,11 @@ def config(**changes) -> PolicyConfig:
 class Harness:
     """Runs the policy against a scripted world; ``sent`` collects (receiver, message)."""
 
-    def __init__(self, policy_config: PolicyConfig | None = None,
-                 locate: Callable[[CaptureAndLocate, int], Sighting | None] | None = None) -> None:
+    def __init__(
+        self,
+        policy_config: PolicyConfig | None = None,
+        locate: Callable[[CaptureAndLocate, int], Sighting | None] | None = None,
+    ) -> None:
         self.policy = GesturerPolicy(policy_config or config())
         self.state = self.policy.initial_state()
         self.now_ns = 0
@@ -61,7 +64,8 @@ class Harness:
         self.locate = locate or (lambda intent, n: Sighting(OBJECTS_XYZ_M, 0))
         self.plan_calls: list[PlanPointingPose] = []
         self.plan_answer: Callable[[PlanPointingPose], PlanComputed] = lambda intent: PlanComputed(
-            intent.request_id, PlannedPose(((GOAL.x_m, GOAL.y_m),), GOAL, 0.8, 12.0))
+            intent.request_id, PlannedPose(((GOAL.x_m, GOAL.y_m),), GOAL, 0.8, 12.0)
+        )
         self.auto_arm = True
         self._queue: list[tuple[int, int, Event]] = []
         self._order = itertools.count()
@@ -76,7 +80,7 @@ class Harness:
         return intents
 
     def _later(self, delay_s: float, event: Event) -> None:
-        heapq.heappush(self._queue, (self.now_ns + int(round(delay_s * NS_PER_S)), next(self._order), event))
+        heapq.heappush(self._queue, (self.now_ns + round(delay_s * NS_PER_S), next(self._order), event))
 
     def _execute(self, intent: Intent) -> None:
         if isinstance(intent, SendLink):
@@ -102,7 +106,7 @@ class Harness:
     # -- time -----------------------------------------------------------------------------------
     def advance(self, seconds: float) -> None:
         """Run scripted answers and policy wake-ups up to now + ``seconds``, then Tick there."""
-        end_ns = self.now_ns + int(round(seconds * NS_PER_S))
+        end_ns = self.now_ns + round(seconds * NS_PER_S)
         while True:
             wake = self.policy.next_wake_ns(self.state)
             head = self._queue[0][0] if self._queue else None
@@ -120,11 +124,16 @@ class Harness:
         self.feed(Tick())
 
     # -- the scripted observer ------------------------------------------------------------------
-    def observer_message(self, cls: type[Message], sender: str = OA, conversation_id: str = "c1",
-                         seq: int | None = None, **fields) -> Message:
+    def observer_message(
+        self, cls: type[Message], sender: str = OA, conversation_id: str = "c1", seq: int | None = None, **fields
+    ) -> Message:
         counter = self._seq.setdefault(sender, itertools.count())
-        header = Header(sender=sender, conversation_id=conversation_id,
-                        seq=next(counter) if seq is None else seq, stamp_ns=self.now_ns)
+        header = Header(
+            sender=sender,
+            conversation_id=conversation_id,
+            seq=next(counter) if seq is None else seq,
+            stamp_ns=self.now_ns,
+        )
         return cls(header=header, **fields)
 
     def say(self, cls: type[Message], **kwargs) -> tuple[Intent, ...]:

@@ -47,7 +47,7 @@ def test_random_reachable_targets_are_pointed_at_within_limits():
         side = target_side(base, target, 0.02)
         if side is not None:
             assert solution.arm == side  # the arm on the target's side
-        origin, direction = pointing_ray_world(arm, base, solution.positions_rad)
+        _origin, direction = pointing_ray_world(arm, base, solution.positions_rad)
         assert np.allclose(direction, solution.direction_world, atol=1e-12)
     assert max(errors) < 1e-9, max(errors)
 

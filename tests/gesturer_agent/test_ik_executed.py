@@ -62,9 +62,12 @@ def test_executed_pointing_error_is_inside_the_planner_model(world, record_prope
     record_property("executed_error_exact_pose_max_deg", math.degrees(max(exact)))
     record_property("executed_error_ips_pose_mean_deg", math.degrees(float(np.mean(noisy))))
     record_property("executed_error_ips_pose_p95_deg", math.degrees(float(np.quantile(noisy, 0.95))))
-    print(f"executed pointing error: exact pose max {math.degrees(max(exact)):.4f} deg; "
-          f"IPS pose mean {math.degrees(float(np.mean(noisy))):.2f} deg, "
-          f"p95 {math.degrees(float(np.quantile(noisy, 0.95))):.2f} deg; vMF median {math.degrees(vmf_median_rad):.2f} deg")
+    print(
+        f"executed pointing error: exact pose max {math.degrees(max(exact)):.4f} deg; "
+        f"IPS pose mean {math.degrees(float(np.mean(noisy))):.2f} deg, "
+        f"p95 {math.degrees(float(np.quantile(noisy, 0.95))):.2f} deg;"
+        f" vMF median {math.degrees(vmf_median_rad):.2f} deg"
+    )
     assert max(exact) < math.radians(0.05)
     assert float(np.quantile(noisy, 0.95)) < vmf_median_rad
 
@@ -91,8 +94,12 @@ def _planned_pose_case(world: World, record_property) -> None:
     ga = world.gesturer_id
     errors = {}
     for index, symbol in enumerate(symbols):
-        intent = PlanPointingPose(1, symbol, 1, BasePose(start.x_m, start.y_m, start.yaw_rad), Sighting(sighted, index), ())
-        event, _ = plan_pointing_pose(intent, params, observer_xy_m=(scenario.observer.start.x_m, scenario.observer.start.y_m))
+        intent = PlanPointingPose(
+            1, symbol, 1, BasePose(start.x_m, start.y_m, start.yaw_rad), Sighting(sighted, index), ()
+        )
+        event, _ = plan_pointing_pose(
+            intent, params, observer_xy_m=(scenario.observer.start.x_m, scenario.observer.start.y_m)
+        )
         assert event.plan is not None, event.reason
         goal = event.plan.goal
         world.set_robot_pose(ga, goal.x_m, goal.y_m, goal.yaw_rad, check=False)
@@ -101,9 +108,13 @@ def _planned_pose_case(world: World, record_property) -> None:
         solution = solve_pointing(world.gesturer_body, BasePose(ips.x_m, ips.y_m, ips.yaw_rad), sighted[index])
         assert isinstance(solution, ArmSolution), solution.detail
         world.set_arm_joints(ga, dict(zip(solution.joint_names, solution.positions_rad)))
-        errors[symbol] = executed_angle_rad(world, solution, np.asarray(world.object_centroid_world(symbol), dtype=float))
+        errors[symbol] = executed_angle_rad(
+            world, solution, np.asarray(world.object_centroid_world(symbol), dtype=float)
+        )
     vmf_median_rad = math.sqrt(2.0 * math.log(2.0) / PAPER_KAPPA)
-    print("executed error at the planned pose: " + ", ".join(f"{s} {math.degrees(e):.2f} deg" for s, e in errors.items()))
+    print(
+        "executed error at the planned pose: " + ", ".join(f"{s} {math.degrees(e):.2f} deg" for s, e in errors.items())
+    )
     for symbol, error in errors.items():
         record_property(f"executed_error_{symbol}_deg", math.degrees(error))
         assert error < vmf_median_rad, (symbol, math.degrees(error))

@@ -67,11 +67,14 @@ def test_no_reachable_pose_is_a_reason_not_a_crash():
 
 def test_policy_with_real_plans_points_at_each_demo_object():
     for target, symbol in enumerate(SYMBOLS):
+
         def plan_with_core(intent):
             return plan_pointing_pose(intent, PARAMS)[0]
 
-        h = Harness(PolicyConfig(agent_id="gesturer", known_symbols=frozenset(SYMBOLS)),
-                    locate=lambda intent, n, t=target: Sighting(OBJECTS, t))
+        h = Harness(
+            PolicyConfig(agent_id="gesturer", known_symbols=frozenset(SYMBOLS)),
+            locate=lambda intent, n, t=target: Sighting(OBJECTS, t),
+        )
         h.base = START
         h.plan_answer = plan_with_core
         h.say(ShowRequest, symbol=symbol)

@@ -40,8 +40,13 @@ def ready(h: Harness, symbol: str = "car") -> None:
 def point(h: Harness, round_: int, attempt: int, success: bool) -> None:
     h.say(PleasePoint, round=round_, attempt=attempt)
     h.advance(15.0)
-    h.say(ObservationResult, round=round_, attempt=attempt, success=success,
-          failure_reason=None if success else "ambiguous")
+    h.say(
+        ObservationResult,
+        round=round_,
+        attempt=attempt,
+        success=success,
+        failure_reason=None if success else "ambiguous",
+    )
     h.advance(1.0)
 
 

@@ -59,7 +59,7 @@ class BusDriver(Harness):
                 self.feed(PeerLost(event.agent_id))
 
     def run(self, seconds: float, tick_s: float = 0.1) -> None:
-        for _ in range(int(round(seconds / tick_s))):
+        for _ in range(round(seconds / tick_s)):
             self.pump()
             self.advance(tick_s)
         self.pump()
@@ -75,7 +75,9 @@ class ScriptedObserver:
         self.received: list[Message] = []
 
     def send(self, driver: BusDriver, cls: type[Message], conversation_id: str = "c1", **fields) -> Message:
-        header = Header(sender=self.agent_id, conversation_id=conversation_id, seq=next(self.seq), stamp_ns=driver.now_ns)
+        header = Header(
+            sender=self.agent_id, conversation_id=conversation_id, seq=next(self.seq), stamp_ns=driver.now_ns
+        )
         message = cls(header=header, **fields)
         self.bus.publish(KEYS.link(GA), message)
         return message

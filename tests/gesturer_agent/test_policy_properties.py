@@ -27,10 +27,21 @@ from tests.gesturer_agent.harness import GA, Harness
 OBSERVERS = ("observer", "observer2")
 
 message = st.one_of(
-    st.builds(lambda s, c: (ShowRequest, {"symbol": s, "conversation_id": c}), st.sampled_from(["car", "cup", "zebra"]), st.sampled_from(["c1", "c2"])),
+    st.builds(
+        lambda s, c: (ShowRequest, {"symbol": s, "conversation_id": c}),
+        st.sampled_from(["car", "cup", "zebra"]),
+        st.sampled_from(["c1", "c2"]),
+    ),
     st.builds(lambda r, a: (PleasePoint, {"round": r, "attempt": a}), st.integers(1, 3), st.integers(1, 4)),
-    st.builds(lambda r, a, ok: (ObservationResult, {"round": r, "attempt": a, "success": ok, "failure_reason": None if ok else "ambiguous"}),
-              st.integers(1, 3), st.integers(1, 4), st.booleans()),
+    st.builds(
+        lambda r, a, ok: (
+            ObservationResult,
+            {"round": r, "attempt": a, "success": ok, "failure_reason": None if ok else "ambiguous"},
+        ),
+        st.integers(1, 3),
+        st.integers(1, 4),
+        st.booleans(),
+    ),
     st.builds(lambda r: (Replan, {"round": r}), st.integers(1, 4)),
     st.just((ConversationEnd, {"symbol": "car", "outcome": "failed"})),
     st.just((ProtocolError, {"code": "invalid", "detail": "test"})),
@@ -42,14 +53,16 @@ action = st.one_of(
 )
 
 
-@settings(max_examples=300, deadline=None, derandomize=True, database=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(
+    max_examples=300, deadline=None, derandomize=True, database=None, suppress_health_check=[HealthCheck.too_slow]
+)
 @given(st.lists(action, min_size=1, max_size=40))
 def test_protocol_promises_hold_under_random_observers(actions):
     h = Harness()
     lost: set[str] = set()
     gestures: dict[tuple[str, int, int], int] = {}
     last_start_ns: dict[tuple[str, int, int], int] = {}
-    seqs = {o: 0 for o in OBSERVERS}
+    seqs = dict.fromkeys(OBSERVERS, 0)
     awaiting_reply: dict[tuple[str, str], int] = {}  # (observer, conversation) -> reply deadline
     for act in actions:
         sent_before = len(h.sent)
@@ -92,7 +105,9 @@ def test_protocol_promises_hold_under_random_observers(actions):
                 assert m.header.stamp_ns - last_start_ns[key] >= h.policy.config.hold_s * NS_PER_S
         assert all(deadline_ns >= h.now_ns for deadline_ns in awaiting_reply.values())  # P-5.2
         new_kinds = [m.kind for _, m in h.sent[sent_before:]]
-        assert new_kinds.count("ShowReply") <= (1 if act[0] == "say" and act[2][0] is ShowRequest else 1 if act[0] == "wait" else 0)
+        assert new_kinds.count("ShowReply") <= (
+            1 if act[0] == "say" and act[2][0] is ShowRequest else 1 if act[0] == "wait" else 0
+        )
         assert (h.state.conversation is None) == (h.state.phase is Phase.IDLE)
         raises = [i for _, i in h.intents[intents_before:] if isinstance(i, MoveArm) and i.purpose == "point"]
         assert len(raises) <= 1

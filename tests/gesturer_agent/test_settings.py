@@ -7,14 +7,25 @@ import argparse
 import pytest
 
 from agents.gesturer.policy import GesturerPolicy
-from agents.gesturer.settings import GesturerSettings, SettingsError, add_settings_arguments, load_settings, settings_from_args
+from agents.gesturer.settings import (
+    GesturerSettings,
+    SettingsError,
+    add_settings_arguments,
+    load_settings,
+    settings_from_args,
+)
 
 
 def test_precedence_file_env_flags(tmp_path):
     config = tmp_path / "ga.yaml"
-    config.write_text("hold_s: 2.0\nkappa: 40\ntimeouts: {please_point_s: 100}\nbus: {mode: peer, connect: ['tcp/10.0.0.1:7447']}\n")
-    env = {"ANCHORING_GESTURER_KAPPA": "50", "ANCHORING_GESTURER_TIMEOUTS__OBSERVATION_RESULT_S": "45",
-           "ANCHORING_ZENOH_CONNECT": "tcp/10.0.0.2:7447"}
+    config.write_text(
+        "hold_s: 2.0\nkappa: 40\ntimeouts: {please_point_s: 100}\nbus: {mode: peer, connect: ['tcp/10.0.0.1:7447']}\n"
+    )
+    env = {
+        "ANCHORING_GESTURER_KAPPA": "50",
+        "ANCHORING_GESTURER_TIMEOUTS__OBSERVATION_RESULT_S": "45",
+        "ANCHORING_ZENOH_CONNECT": "tcp/10.0.0.2:7447",
+    }
     settings = load_settings(config, env, {"kappa": 55.0, "hold_s": None}, {"mode": "client"})
     assert settings.hold_s == 2.0  # file (flag given as None is skipped)
     assert settings.kappa == 55.0  # flag over env over file

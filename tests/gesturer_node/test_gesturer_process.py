@@ -19,6 +19,7 @@ import numpy as np
 import pytest
 
 from agents.gesturer.ik import BasePose, angle_to_target_rad
+from agents.gesturer.scripted_observer import ScriptedObserver
 from anchoring.processes import ManagedProcess, anchoring_command, start_router
 from protocol.bus_config import BusConfig
 from protocol.messages import (
@@ -31,7 +32,6 @@ from protocol.messages import (
     ShowRequest,
     TruthState,
 )
-from agents.gesturer.scripted_observer import ScriptedObserver
 from world_sim.kinematics import default_gesturer_body
 
 pytestmark = pytest.mark.process
@@ -49,8 +49,18 @@ class Deployment:
         self.router, endpoint = start_router(log_dir)
         self.processes.append(self.router)
         client = ("--mode", "client", "--connect", endpoint)
-        self.world = self._start("world", log_dir, "world", "--scenario", str(DEMO), "--rate", "max",
-                                 "--wait-for", "gesturer,observer", *client)
+        self.world = self._start(
+            "world",
+            log_dir,
+            "world",
+            "--scenario",
+            str(DEMO),
+            "--rate",
+            "max",
+            "--wait-for",
+            "gesturer,observer",
+            *client,
+        )
         self.gesturer = self._start("gesturer", log_dir, "gesturer", "--scenario", str(DEMO), *client)
         self.world.wait_for_output("ready", STARTUP_S)
         self.gesturer.wait_for_output("ready", STARTUP_S)
@@ -154,7 +164,9 @@ def test_show_car_moves_to_planned_pose_and_points_at_the_car(deployment):
     arm = default_gesturer_body().arm(start.arm)
     positions = tuple(joints[name] for name in arm.joint_names)
     assert positions != tuple(arm.rest_joints_rad)
-    error_rad = angle_to_target_rad(arm, BasePose(ga.x_m, ga.y_m, ga.yaw_rad), positions, np.array([car.x_m, car.y_m, car.z_m]))
+    error_rad = angle_to_target_rad(
+        arm, BasePose(ga.x_m, ga.y_m, ga.yaw_rad), positions, np.array([car.x_m, car.y_m, car.z_m])
+    )
     assert error_rad < 1.0 / math.sqrt(KAPPA), f"pointing error {math.degrees(error_rad):.2f} deg"
 
     observer.send(ObservationResult, cid, round=1, attempt=1, success=True)

@@ -7,6 +7,7 @@ the GA idle with its arm back at rest (checked from truth).
 
 from __future__ import annotations
 
+import contextlib
 import threading
 from pathlib import Path
 
@@ -37,8 +38,12 @@ class Run:
         models = load_models(settings.model_dir)
         tap_bus = self.world.client()
         self.tap = tap_bus.subscribe(tap_bus.keys.everything(), capacity=1_000_000)
-        self.node = GesturerNode(self.world.client(), settings.policy_config(frozenset(models)), models,
-                                 settings.scene_params((-2.0, 2.0, -2.0, 2.0)))
+        self.node = GesturerNode(
+            self.world.client(),
+            settings.policy_config(frozenset(models)),
+            models,
+            settings.scene_params((-2.0, 2.0, -2.0, 2.0)),
+        )
         self.node.open()
         self.stop = threading.Event()
         self.thread = threading.Thread(target=self.node.run, args=(self.stop,), daemon=True)
@@ -50,10 +55,8 @@ class Run:
         self.thread.join(20.0)
         assert not self.thread.is_alive()
         self.node.close()
-        try:
+        with contextlib.suppress(Exception):  # already closed by a test
             self.observer.close()
-        except Exception:  # noqa: BLE001 - already closed by a test
-            pass
         self.world.stop()
 
     def gesturer_messages(self) -> list[tuple[str, Message]]:
@@ -118,13 +121,19 @@ def test_happy_path_invariants_and_same_run_twice():
 def test_peer_lost_mid_gesture_retracts_and_idles(run):
     observer = run.observer
     _show_and_point(observer, "observer-2")
-    observer.wait_for(lambda: run.node.state.phase is Phase.HOLDING, 60.0, "the arm held at the target",
-                      every_tick=True)
+    observer.wait_for(
+        lambda: run.node.state.phase is Phase.HOLDING, 60.0, "the arm held at the target", every_tick=True
+    )
     observer.close()  # the observer's token disappears (P-3.2, P-5.13)
     tap = run.world.client()
     truth_sub = tap.subscribe(tap.keys.truth_state(), capacity=10_000)
-    rest = {name: value for side in ("left", "right")
-            for name, value in zip(default_gesturer_body().arm(side).joint_names, default_gesturer_body().arm(side).rest_joints_rad)}
+    rest = {
+        name: value
+        for side in ("left", "right")
+        for name, value in zip(
+            default_gesturer_body().arm(side).joint_names, default_gesturer_body().arm(side).rest_joints_rad
+        )
+    }
 
     def at_rest() -> bool:
         for sample in truth_sub.drain():

@@ -13,19 +13,24 @@ from hypothesis import strategies as st
 
 from agents.gesturer.ik import BasePose
 from agents.gesturer.locate import FrameError, SeenObject, average_pose, decode_frame, sighting_of
-from agents.runtime.payload import sender_of
 from agents.gesturer.plan_in_view import VIEW_MARGIN_M, ViewLimit, plan_in_view, view_limit
 from agents.gesturer.plan_viz import plan_grids, plan_summary
 from agents.gesturer.pointing_pose import SceneParams
 from agents.gesturer.policy_types import PlanPointingPose, Sighting
+from agents.runtime.payload import sender_of
 from protocol.messages import CameraFrame, Header, PlanarPose, PositioningPose
 from protocol.messages.foxglove import CameraCalibration, CompressedImage, Pose, Quaternion, Time, Vector3
 from world_sim.kinematics import base_to_world, camera_to_base, default_gesturer_body
 
 
 def _reading(x: float, y: float, yaw: float, stamp_ns: int = 0) -> PositioningPose:
-    return PositioningPose(header=Header(sender="world", seq=0, stamp_ns=stamp_ns), agent_id="gesturer",
-                           pose=PlanarPose(x_m=x, y_m=y, yaw_rad=yaw), sigma_xy_m=0.02, sigma_yaw_rad=0.035)
+    return PositioningPose(
+        header=Header(sender="world", seq=0, stamp_ns=stamp_ns),
+        agent_id="gesturer",
+        pose=PlanarPose(x_m=x, y_m=y, yaw_rad=yaw),
+        sigma_xy_m=0.02,
+        sigma_yaw_rad=0.035,
+    )
 
 
 @settings(max_examples=50, deadline=None)
@@ -54,11 +59,19 @@ def test_sighting_keeps_every_object_and_indexes_the_target():
 def _frame(png: bytes) -> CameraFrame:
     stamp = Time.from_ns(0)
     return CameraFrame(
-        header=Header(sender="world", seq=0, stamp_ns=0), agent_id="gesturer",
+        header=Header(sender="world", seq=0, stamp_ns=0),
+        agent_id="gesturer",
         rgb=CompressedImage(timestamp=stamp, frame_id="gesturer/camera", data=png, format="png"),
-        calibration=CameraCalibration(timestamp=stamp, frame_id="gesturer/camera", width=32, height=24,
-                                      K=[30.0, 0, 16, 0, 30.0, 11, 0, 0, 1], P=[30.0, 0, 16, 0, 0, 30.0, 11, 0, 0, 0, 1, 0]),
-        cam2world=Pose(position=Vector3(x=1.0, y=2.0, z=0.5), orientation=Quaternion(x=0, y=0, z=0, w=1)))
+        calibration=CameraCalibration(
+            timestamp=stamp,
+            frame_id="gesturer/camera",
+            width=32,
+            height=24,
+            K=[30.0, 0, 16, 0, 30.0, 11, 0, 0, 1],
+            P=[30.0, 0, 16, 0, 0, 30.0, 11, 0, 0, 0, 1, 0],
+        ),
+        cam2world=Pose(position=Vector3(x=1.0, y=2.0, z=0.5), orientation=Quaternion(x=0, y=0, z=0, w=1)),
+    )
 
 
 def test_decode_frame_gives_rgb_intrinsics_and_pose():
@@ -66,7 +79,7 @@ def test_decode_frame_gives_rgb_intrinsics_and_pose():
 
     bgr = np.zeros((24, 32, 3), np.uint8)
     bgr[..., 2] = 200  # red in BGR
-    ok, png = cv2.imencode(".png", bgr)
+    _ok, png = cv2.imencode(".png", bgr)
     decoded = decode_frame(_frame(png.tobytes()))
     assert decoded.rgb.shape == (24, 32, 3) and decoded.rgb[0, 0, 0] == 200 and decoded.rgb[0, 0, 2] == 0
     assert decoded.camera_matrix[0, 0] == 30.0 and decoded.cam2world[0, 3] == 1.0
@@ -132,4 +145,6 @@ def test_plan_in_view_without_a_view_limit_may_go_closer():
     free, _ = plan_in_view(_demo_intent(base), scene, None, None)
     limited, _ = plan_in_view(_demo_intent(base), scene, None, _ga_view(base))
     assert free.plan is not None and limited.plan is not None
-    assert math.hypot(free.plan.goal.x_m, free.plan.goal.y_m) <= math.hypot(limited.plan.goal.x_m, limited.plan.goal.y_m)
+    assert math.hypot(free.plan.goal.x_m, free.plan.goal.y_m) <= math.hypot(
+        limited.plan.goal.x_m, limited.plan.goal.y_m
+    )

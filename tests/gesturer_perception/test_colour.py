@@ -48,8 +48,9 @@ def test_region_features_equal_brute_force_means():
 
 
 def test_pixel_table_prefers_the_object_colour():
-    table = pixel_table_from(np.array([90.0, 10.0] + [0.0] * (N_COLOUR_BINS - 2)),
-                             np.array([10.0, 90.0] + [0.0] * (N_COLOUR_BINS - 2)))
+    table = pixel_table_from(
+        np.array([90.0, 10.0] + [0.0] * (N_COLOUR_BINS - 2)), np.array([10.0, 90.0] + [0.0] * (N_COLOUR_BINS - 2))
+    )
     assert table[0] > 0.8 and table[1] < 0.2 and table.shape == (N_COLOUR_BINS,)
 
 

@@ -43,8 +43,9 @@ PLANNED_MISSES: dict[str, str] = {}
 
 
 def _marked(misses: dict[str, str]) -> list:
-    return [pytest.param(s, marks=pytest.mark.xfail(strict=True, reason=misses[s])) if s in misses else s
-            for s in SYMBOLS]
+    return [
+        pytest.param(s, marks=pytest.mark.xfail(strict=True, reason=misses[s])) if s in misses else s for s in SYMBOLS
+    ]
 
 
 @pytest.fixture(scope="module")

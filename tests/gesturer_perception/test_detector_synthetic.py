@@ -1,7 +1,6 @@
 """The whole detector on synthetic images: training, detection, cascade == dense scorer."""
 
 import numpy as np
-from .tile_images import background, draw_distractor, draw_target
 
 from agents.gesturer.perception.detector import (
     PAD_CELLS,
@@ -11,6 +10,8 @@ from agents.gesturer.perception.detector import (
 )
 from agents.gesturer.perception.features import build_pyramid
 from agents.gesturer.perception.training import iou
+
+from .tile_images import background, draw_distractor, draw_target
 
 
 def test_trained_tile_is_found_at_the_right_place(tile_model):
@@ -25,8 +26,10 @@ def test_trained_tile_is_found_at_the_right_place(tile_model):
         found = detect(image, [tile_model]).best.get("tile")
         if found is None:
             continue
-        centre_error = np.hypot((found.box_px[0] + found.box_px[2] - truth[0] - truth[2]) / 2,
-                                (found.box_px[1] + found.box_px[3] - truth[1] - truth[3]) / 2)
+        centre_error = np.hypot(
+            (found.box_px[0] + found.box_px[2] - truth[0] - truth[2]) / 2,
+            (found.box_px[1] + found.box_px[3] - truth[1] - truth[3]) / 2,
+        )
         hits += centre_error < 0.35 * size and iou(found.box_px, truth) >= 0.3
     assert hits >= 8
 

@@ -9,7 +9,7 @@ from agents.gesturer.perception.features import N_CHANNELS, build_pyramid, level
 
 def test_levels_have_the_documented_cell_sizes():
     image = np.random.default_rng(0).integers(0, 255, (120, 160, 3), dtype=np.uint8)
-    pyramid = build_pyramid(image, range(0, 6))
+    pyramid = build_pyramid(image, range(6))
     for level, data in pyramid.levels.items():
         assert data.features.shape[2] == N_CHANNELS
         assert data.cell_px == pytest.approx(level_cell_px(level, 2.0, 2))
@@ -21,7 +21,11 @@ def test_flat_image_has_no_gradient_energy_and_its_own_chromaticity():
     image[:] = (200, 50, 50)
     features = build_pyramid(image, [2]).levels[2].features
     assert np.all(features[..., :13] == 0)
-    np.testing.assert_allclose(features[..., 13:], np.broadcast_to([200 / 300 - 1 / 3, 50 / 300 - 1 / 3, 50 / 300 - 1 / 3], features.shape[:2] + (3,)), atol=1e-5)
+    np.testing.assert_allclose(
+        features[..., 13:],
+        np.broadcast_to([200 / 300 - 1 / 3, 50 / 300 - 1 / 3, 50 / 300 - 1 / 3], features.shape[:2] + (3,)),
+        atol=1e-5,
+    )
 
 
 def test_features_are_nearly_invariant_to_contrast_scaling():

@@ -73,8 +73,12 @@ def test_2d_transforms_equal_brute_force(seed):
     b = np.arange(batch)[:, None, None]
     py, px = np.mgrid[0:h, 0:w]
     dy, dx = row - py, col - px
-    value = maps[b, row, col] - (quad[:, 0, None, None] * dy**2 + lin[:, 0, None, None] * dy
-                                 + quad[:, 1, None, None] * dx**2 + lin[:, 1, None, None] * dx)
+    value = maps[b, row, col] - (
+        quad[:, 0, None, None] * dy**2
+        + lin[:, 0, None, None] * dy
+        + quad[:, 1, None, None] * dx**2
+        + lin[:, 1, None, None] * dx
+    )
     np.testing.assert_allclose(value, best, rtol=1e-9, atol=1e-9)
     bounded, _, _ = bounded_gdt_2d(maps, quad, lin, 2)
     np.testing.assert_allclose(bounded, brute_2d(maps, quad, lin, radius=2), rtol=1e-9, atol=1e-9)

@@ -50,7 +50,7 @@ def test_other_version_gives_a_clear_error(tile_model, tmp_path):
 def test_broken_files_give_a_model_file_error(tmp_path):
     junk = tmp_path / "junk.npz"
     junk.write_bytes(b"not a zip")
-    with pytest.raises(ModelFileError, match="junk.npz"):
+    with pytest.raises(ModelFileError, match=r"junk\.npz"):
         load_model(junk)
     with pytest.raises(ModelFileError, match="no detector model file"):
         load_models(tmp_path, ["car"])

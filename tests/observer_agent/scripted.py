@@ -46,15 +46,15 @@ def car_model() -> ModelPayload:
 class GesturerScript:
     """How the scripted gesturer behaves. Delays in simulation seconds."""
 
-    refuse: str | None = None            # a RefusalReason, or None to accept
-    silent: bool = False                 # never answer anything (ShowReply timeout)
+    refuse: str | None = None  # a RefusalReason, or None to accept
+    silent: bool = False  # never answer anything (ShowReply timeout)
     ready_delay_s: float = 40.0
     gesture_delay_s: float = 2.0
     hold_s: float = 3.0
-    ignore_please_point: set[tuple[int, int]] = field(default_factory=set)   # no GestureStart
-    no_pointing_done: set[tuple[int, int]] = field(default_factory=set)      # GestureStart only
-    duplicate_everything: bool = False   # every message sent twice with the same seq
-    lost_after: str | None = None        # message kind after which its token disappears
+    ignore_please_point: set[tuple[int, int]] = field(default_factory=set)  # no GestureStart
+    no_pointing_done: set[tuple[int, int]] = field(default_factory=set)  # GestureStart only
+    duplicate_everything: bool = False  # every message sent twice with the same seq
+    lost_after: str | None = None  # message kind after which its token disappears
 
 
 class ScriptedGesturer:
@@ -95,20 +95,38 @@ class ScriptedGesturer:
                 out.append((1.0, self.message(ShowReply, symbol=message.symbol, accepted=False, reason=script.refuse)))
             else:
                 out.append((1.0, self.message(ShowReply, symbol=message.symbol, accepted=True)))
-                out.append((script.ready_delay_s, self.message(ReadyToPoint, symbol=message.symbol, arm="right", round=1)))
+                out.append(
+                    (script.ready_delay_s, self.message(ReadyToPoint, symbol=message.symbol, arm="right", round=1))
+                )
         elif isinstance(message, PleasePoint):
             key = (message.round, message.attempt)
             if key not in script.ignore_please_point:
-                out.append((script.gesture_delay_s, self.message(GestureStart, symbol=self.symbol, arm="right",
-                                                                 round=message.round, attempt=message.attempt,
-                                                                 hold_s=script.hold_s)))
+                out.append(
+                    (
+                        script.gesture_delay_s,
+                        self.message(
+                            GestureStart,
+                            symbol=self.symbol,
+                            arm="right",
+                            round=message.round,
+                            attempt=message.attempt,
+                            hold_s=script.hold_s,
+                        ),
+                    )
+                )
                 if key not in script.no_pointing_done:
-                    out.append((script.gesture_delay_s + 1.0, self.message(PointingDone, symbol=self.symbol,
-                                                                           round=message.round,
-                                                                           attempt=message.attempt)))
+                    out.append(
+                        (
+                            script.gesture_delay_s + 1.0,
+                            self.message(
+                                PointingDone, symbol=self.symbol, round=message.round, attempt=message.attempt
+                            ),
+                        )
+                    )
         elif isinstance(message, Replan):
-            out.append((script.ready_delay_s, self.message(ReadyToPoint, symbol=self.symbol, arm="left",
-                                                           round=message.round)))
+            out.append(
+                (script.ready_delay_s, self.message(ReadyToPoint, symbol=self.symbol, arm="left", round=message.round))
+            )
         if script.lost_after == message.kind:
             return [(0.5, "lost", False)]
         out = [(delay, answer, False) for delay, answer in out]
@@ -134,11 +152,15 @@ class NodeScript:
 class Run:
     """The policy, a scripted gesturer and a scripted node on one simulated timeline."""
 
-    def __init__(self, gesturer: GesturerScript | None = None, node: NodeScript | None = None,
-                 anchored: frozenset[str] = frozenset(), limits: DialogueLimits | None = None,
-                 gesturers: dict | None = None) -> None:
-        self.state: ObserverState = initial_state(OA, limits, anchored,
-                                                  {GA: None} if gesturers is None else gesturers)
+    def __init__(
+        self,
+        gesturer: GesturerScript | None = None,
+        node: NodeScript | None = None,
+        anchored: frozenset[str] = frozenset(),
+        limits: DialogueLimits | None = None,
+        gesturers: dict | None = None,
+    ) -> None:
+        self.state: ObserverState = initial_state(OA, limits, anchored, {GA: None} if gesturers is None else gesturers)
         self.gesturer = ScriptedGesturer(gesturer or GesturerScript())
         self.node = node or NodeScript()
         self.now_ns = 0
@@ -163,8 +185,12 @@ class Run:
         self._order += 1
 
     def task(self, symbol: str = "car", task_id: str = "t1", delay_s: float = 0.0) -> None:
-        request = TaskRequest(header=Header(sender=OPERATOR, seq=self.operator_seq, stamp_ns=self.now_ns),
-                              task_id=task_id, action="pick_up", symbol=symbol)
+        request = TaskRequest(
+            header=Header(sender=OPERATOR, seq=self.operator_seq, stamp_ns=self.now_ns),
+            task_id=task_id,
+            action="pick_up",
+            symbol=symbol,
+        )
         self.operator_seq += 1
         self.at(delay_s, io.TaskRequested(request))
 
@@ -237,12 +263,16 @@ class Run:
             self.at(intent.hold_s / 2, event)
         elif isinstance(intent, io.DetectByModel):
             found = node.detection.pop(0) if node.detection else True
-            self.at(node.detect_s, io.DetectionDone(intent.request_id, found, CAR_XY if found else None,
-                                                    0 if found else None))
+            self.at(
+                node.detect_s,
+                io.DetectionDone(intent.request_id, found, CAR_XY if found else None, 0 if found else None),
+            )
         elif isinstance(intent, io.PickUp):
             ok = node.pick.pop(0) if node.pick else True
-            self.at(node.pick_s, io.PickDone(intent.request_id, ok, "body-7" if ok else None,
-                                             "" if ok else "nothing in reach"))
+            self.at(
+                node.pick_s,
+                io.PickDone(intent.request_id, ok, "body-7" if ok else None, "" if ok else "nothing in reach"),
+            )
         elif isinstance(intent, io.StoreModel):
             self.stored.append(intent)
 

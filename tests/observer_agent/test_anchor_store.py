@@ -22,8 +22,14 @@ REPO = Path(__file__).resolve().parents[2]
 def payload(seed: int) -> ModelPayload:
     rng = np.random.default_rng(seed)
     histogram = rng.random((16, 16))
-    return ModelPayload({"histogram": histogram / histogram.sum(), "counts": rng.integers(0, 999, (3,), dtype=np.uint16),
-                         "tiny": np.float32([[1.5, -2.0]])}, {"bins": 16, "theta": 0.12, "source": "cloud", "ok": True})
+    return ModelPayload(
+        {
+            "histogram": histogram / histogram.sum(),
+            "counts": rng.integers(0, 999, (3,), dtype=np.uint16),
+            "tiny": np.float32([[1.5, -2.0]]),
+        },
+        {"bins": 16, "theta": 0.12, "source": "cloud", "ok": True},
+    )
 
 
 def test_round_trip_keeps_arrays_metadata_and_history(tmp_path):
@@ -41,7 +47,12 @@ def test_round_trip_keeps_arrays_metadata_and_history(tmp_path):
     first, second = again.models("car")
     assert first.model.same_as(payload(1)) and second.model.same_as(payload(2))
     assert first.model.arrays["counts"].dtype == np.uint16 and first.model.arrays["tiny"].shape == (1, 2)
-    assert (first.anchored_at_ns, first.anchored_from, first.match_count, first.last_matched_ns) == (5_000, "gesturer", 1, 11_000)
+    assert (first.anchored_at_ns, first.anchored_from, first.match_count, first.last_matched_ns) == (
+        5_000,
+        "gesturer",
+        1,
+        11_000,
+    )
     assert (second.anchored_from, second.match_count, second.last_matched_ns) == ("gesturer-b", 2, 13_000)
 
 
@@ -62,9 +73,16 @@ def test_killed_writer_restarts_with_everything_it_had_stored(tmp_path):
     path = tmp_path / "store.json"
     env = dict(os.environ, PYTHONPATH=str(REPO))
     for _ in range(2):  # kill, restart, kill again: the second run continues from the first
-        before = sum(len(AnchorStore.open(path, "observer").models(s)) for s in AnchorStore.open(path, "observer").symbols())
-        child = subprocess.Popen([sys.executable, "-m", "tests.observer_agent.store_writer", str(path)],
-                                 cwd=REPO, env=env, stdout=subprocess.PIPE, text=True)
+        before = sum(
+            len(AnchorStore.open(path, "observer").models(s)) for s in AnchorStore.open(path, "observer").symbols()
+        )
+        child = subprocess.Popen(
+            [sys.executable, "-m", "tests.observer_agent.store_writer", str(path)],
+            cwd=REPO,
+            env=env,
+            stdout=subprocess.PIPE,
+            text=True,
+        )
         try:
             confirmed = 0
             deadline = time.monotonic() + 60
@@ -81,8 +99,9 @@ def test_killed_writer_restarts_with_everything_it_had_stored(tmp_path):
         store = AnchorStore.open(path, "observer")  # parses, checksum holds
         survived = sum(len(store.models(s)) for s in store.symbols())
         assert survived >= confirmed  # nothing confirmed is lost
-        assert [r.model.metadata["n"] for s in store.symbols() for r in store.models(s)] == \
-            [n for s in store.symbols() for n in range(survived) if f"sym-{n % 5}" == s]
+        assert [r.model.metadata["n"] for s in store.symbols() for r in store.models(s)] == [
+            n for s in store.symbols() for n in range(survived) if f"sym-{n % 5}" == s
+        ]
         assert not list(tmp_path.glob(".store.json.tmp-*"))  # leftovers of the kill were cleaned up
 
 
@@ -107,7 +126,7 @@ def test_corrupt_or_foreign_file_is_refused_and_left_untouched(tmp_path, how):
     AnchorStore.open(path, "observer").add("car", payload(1), "gesturer", 1)
     _corrupt(path, how)
     damaged = path.read_bytes()
-    with pytest.raises(AnchorStoreError, match="never overwritten|not an anchor store|corrupt") as error:
+    with pytest.raises(AnchorStoreError, match=r"never overwritten|not an anchor store|corrupt") as error:
         AnchorStore.open(path, "observer")
     assert str(path) in str(error.value)
     assert path.read_bytes() == damaged

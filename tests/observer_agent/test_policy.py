@@ -12,8 +12,16 @@ from hypothesis import strategies as st
 from agents.observer import policy_io as io
 from agents.observer.policy import step
 from agents.observer.policy_state import DialogueLimits, Phase
-from protocol.messages import (ConversationEnd, GestureStart, Header, PointingDone, ProtocolError, ReadyToPoint,
-                               ShowReply, ShowRequest)
+from protocol.messages import (
+    ConversationEnd,
+    GestureStart,
+    Header,
+    PointingDone,
+    ProtocolError,
+    ReadyToPoint,
+    ShowReply,
+    ShowRequest,
+)
 from tests.observer_agent.scripted import CAR_XY, GA, NS, GesturerScript, NodeScript, Run
 
 FAILURES = ["no_gesture_seen", "ambiguous", "target_not_in_view"]
@@ -102,9 +110,19 @@ def test_three_failed_attempts_then_replan_and_a_new_round():
     run = Run(node=NodeScript(perception=FAILURES))
     run.task()
     run.run()
-    assert kinds(run) == ["ShowRequest", "PleasePoint", "ObservationResult", "PleasePoint", "ObservationResult",
-                          "PleasePoint", "ObservationResult", "Replan", "PleasePoint", "ObservationResult",
-                          "ConversationEnd"]
+    assert kinds(run) == [
+        "ShowRequest",
+        "PleasePoint",
+        "ObservationResult",
+        "PleasePoint",
+        "ObservationResult",
+        "PleasePoint",
+        "ObservationResult",
+        "Replan",
+        "PleasePoint",
+        "ObservationResult",
+        "ConversationEnd",
+    ]
     assert run.sent("Replan")[0].round == 2
     assert [(p.round, p.attempt) for p in run.sent("PleasePoint")] == [(1, 1), (1, 2), (1, 3), (2, 1)]
     assert [o.arm for o in run.of_type(io.PlanObservation)] == ["right", "left"]  # relocated for round 2
@@ -158,8 +176,12 @@ def _one(run: Run) -> None:
 
 def _from_ga(run: Run, cls, seq: int | None = None, conversation_id: str | None = None, **fields):
     conversation = run.state.conversation
-    header = Header(sender=GA, conversation_id=conversation.conversation_id if conversation_id is None else conversation_id,
-                    seq=run.gesturer.seq if seq is None else seq, stamp_ns=run.now_ns)
+    header = Header(
+        sender=GA,
+        conversation_id=conversation.conversation_id if conversation_id is None else conversation_id,
+        seq=run.gesturer.seq if seq is None else seq,
+        stamp_ns=run.now_ns,
+    )
     if seq is None:
         run.gesturer.seq += 1
     return io.LinkReceived(cls(header=header, **fields))
@@ -170,8 +192,9 @@ def test_out_of_order_message_is_answered_with_protocol_error_and_ignored():
     before = run.state
     intents = run.feed(_from_ga(run, GestureStart, symbol="car", arm="right", round=1, attempt=1, hold_s=3.0))
     errors = [i.message for i in intents if isinstance(i, io.SendLink)]
-    assert [(e.kind, e.code, e.in_reply_to_schema) for e in errors] == [("ProtocolError", "out_of_order",
-                                                                        "anchoring.GestureStart")]
+    assert [(e.kind, e.code, e.in_reply_to_schema) for e in errors] == [
+        ("ProtocolError", "out_of_order", "anchoring.GestureStart")
+    ]
     assert errors[0].in_reply_to_seq == run.gesturer.seq - 1
     assert replace(run.state, last_seq=before.last_seq) == before  # nothing else changed
     run.run()
@@ -182,10 +205,12 @@ def test_stale_and_foreign_messages_are_ignored_silently():
     run = _at_phase(Phase.AWAITING_GESTURE, node=NodeScript(perception=["ambiguous"]))
     while run.state.conversation.attempt < 2:
         _one(run)
-    for event in (_from_ga(run, PointingDone, symbol="car", round=1, attempt=1),      # older attempt
-                  _from_ga(run, ReadyToPoint, symbol="car", arm="right", round=1),    # a ReadyToPoint of round 1
-                  _from_ga(run, ShowReply, conversation_id="observer-99", symbol="car", accepted=True),  # other conv.
-                  _from_ga(run, ShowReply, seq=0, symbol="car", accepted=True)):       # seq already seen
+    for event in (
+        _from_ga(run, PointingDone, symbol="car", round=1, attempt=1),  # older attempt
+        _from_ga(run, ReadyToPoint, symbol="car", arm="right", round=1),  # a ReadyToPoint of round 1
+        _from_ga(run, ShowReply, conversation_id="observer-99", symbol="car", accepted=True),  # other conv.
+        _from_ga(run, ShowReply, seq=0, symbol="car", accepted=True),
+    ):  # seq already seen
         before = run.state.phase, run.state.conversation
         assert [i for i in run.feed(event) if not isinstance(i, io.LogLine)] == []
         assert (run.state.phase, run.state.conversation) == before
@@ -193,7 +218,9 @@ def test_stale_and_foreign_messages_are_ignored_silently():
     assert only_result(run).outcome == "succeeded"
 
 
-@pytest.mark.parametrize("lost_after, phase", [("ShowRequest", Phase.WAITING_READY), ("PleasePoint", Phase.AWAITING_GESTURE)])
+@pytest.mark.parametrize(
+    "lost_after, phase", [("ShowRequest", Phase.WAITING_READY), ("PleasePoint", Phase.AWAITING_GESTURE)]
+)
 def test_gesturer_lost_ends_the_task_as_failed_and_nothing_is_sent_to_it(lost_after, phase):
     run = Run(gesturer=GesturerScript(lost_after=lost_after))
     run.task()
@@ -281,13 +308,19 @@ def test_step_is_pure():
 
 
 @settings(max_examples=100, deadline=None, derandomize=True)
-@given(perception=st.lists(st.sampled_from([True, *FAILURES]), max_size=12),
-       ignore=st.sets(st.tuples(st.integers(1, 3), st.integers(1, 3)), max_size=3),
-       duplicate=st.booleans(), anchored=st.booleans(), detection=st.lists(st.booleans(), max_size=2))
+@given(
+    perception=st.lists(st.sampled_from([True, *FAILURES]), max_size=12),
+    ignore=st.sets(st.tuples(st.integers(1, 3), st.integers(1, 3)), max_size=3),
+    duplicate=st.booleans(),
+    anchored=st.booleans(),
+    detection=st.lists(st.booleans(), max_size=2),
+)
 def test_invariants_over_scripted_runs(perception, ignore, duplicate, anchored, detection):
-    run = Run(gesturer=GesturerScript(ignore_please_point=ignore, duplicate_everything=duplicate),
-              node=NodeScript(perception=list(perception), detection=list(detection)),
-              anchored=frozenset({"car"}) if anchored else frozenset())
+    run = Run(
+        gesturer=GesturerScript(ignore_please_point=ignore, duplicate_everything=duplicate),
+        node=NodeScript(perception=list(perception), detection=list(detection)),
+        anchored=frozenset({"car"}) if anchored else frozenset(),
+    )
     run.task()
     run.run()
     result = only_result(run)
@@ -321,8 +354,9 @@ def test_protocol_errors_are_never_answered_and_show_requests_are_refused():
     assert [i for i in run.feed(error) if not isinstance(i, io.LogLine)] == []
     request = _from_ga(run, ShowRequest, conversation_id="ga-conv", symbol="car")
     replies = [i.message for i in run.feed(request) if isinstance(i, io.SendLink)]
-    assert [(r.kind, r.accepted, r.reason, r.header.conversation_id) for r in replies] == \
-        [("ShowReply", False, "unknown_symbol", "ga-conv")]
+    assert [(r.kind, r.accepted, r.reason, r.header.conversation_id) for r in replies] == [
+        ("ShowReply", False, "unknown_symbol", "ga-conv")
+    ]
     assert run.state.phase is Phase.WAITING_READY
 
 
@@ -330,8 +364,8 @@ def test_repeated_task_id_is_not_run_twice_but_a_new_operator_process_is_heard()
     run = Run()
     run.task(task_id="t1")
     run.run()
-    run.task(task_id="t1")            # the same request again
-    run.operator_seq = 0              # a new `anchoring task` process starts its seq at 0
+    run.task(task_id="t1")  # the same request again
+    run.operator_seq = 0  # a new `anchoring task` process starts its seq at 0
     run.task(task_id="t2", delay_s=1.0)
     run.run(until_results=2)
     assert [(r.task_id, r.outcome) for r in run.results] == [("t1", "succeeded"), ("t2", "succeeded")]

@@ -64,8 +64,12 @@ def test_refused_gesturer_is_replaced_by_another_one():
     again = plan_task(Knowledge("oa", "car", gesturers=gesturers, refuted=frozenset({meaning.refutes})))
     other = interpret(again.steps, 0, "oa")
     assert other.kind is StepKind.ASK_GESTURER and other.gesturer_id != meaning.gesturer_id
-    assert plan_task(Knowledge("oa", "car", gesturers=gesturers,
-                               refuted=frozenset({meaning.refutes, other.refutes}))).found is False
+    assert (
+        plan_task(
+            Knowledge("oa", "car", gesturers=gesturers, refuted=frozenset({meaning.refutes, other.refutes}))
+        ).found
+        is False
+    )
 
 
 def test_no_plan_when_nobody_can_show_the_symbol():
@@ -87,33 +91,44 @@ def test_names_pddl_cannot_carry_are_refused(symbol, robots):
 
 
 @settings(max_examples=60, deadline=None, derandomize=True)
-@given(anchored=st.booleans(), shows=st.lists(st.sampled_from([None, True, False]), max_size=3),
-       refute_own=st.booleans(), refute_mask=st.lists(st.booleans(), min_size=3, max_size=3))
+@given(
+    anchored=st.booleans(),
+    shows=st.lists(st.sampled_from([None, True, False]), max_size=3),
+    refute_own=st.booleans(),
+    refute_mask=st.lists(st.booleans(), min_size=3, max_size=3),
+)
 def test_plans_are_sound_and_use_pointing_only_when_needed(anchored, shows, refute_own, refute_mask):
-    gesturers = tuple((f"g{i}", None if s is None else frozenset({"car"} if s else {"ball"}))
-                      for i, s in enumerate(shows))
+    gesturers = tuple(
+        (f"g{i}", None if s is None else frozenset({"car"} if s else {"ball"})) for i, s in enumerate(shows)
+    )
     refuted = {Fact("object-anchored", "car", f"g{i}") for i in range(len(shows)) if refute_mask[i]}
     if refute_own:
         refuted.add(Fact("object-anchored", "car", "oa"))
     knowledge = Knowledge("oa", "car", frozenset({"car"}) if anchored else frozenset(), gesturers, frozenset(refuted))
     plan = plan_task(knowledge)
     own_model = anchored and not refute_own
-    helpers = [g for g, s in gesturers if (s is None or "car" in s) and Fact("object-anchored", "car", g) not in refuted]
+    helpers = [
+        g for g, s in gesturers if (s is None or "car" in s) and Fact("object-anchored", "car", g) not in refuted
+    ]
     assert plan.found == (own_model or bool(helpers))
     if not plan.found:
         return
     # executing the plan by the domain's semantics is possible step by step and reaches the goal
     facts = set(knowledge.initial_facts())
-    preconditions = {"pick-up": lambda a: {Fact("object-detected", a[0], a[1])},
-                     "point": lambda a: {Fact("ready-to-point", a[0], a[1]), Fact("ready-to-observe", a[0], a[2])},
-                     "move-to-pointing": lambda a: {Fact("object-detected", a[0], a[1])},
-                     "move-to-observation": lambda a: {Fact("ready-to-point", a[0], a[2])},
-                     "detect-object": lambda a: {Fact("object-anchored", a[0], a[1])}}
-    effects = {"pick-up": lambda a: {Fact("has", a[0], a[1])},
-               "point": lambda a: {Fact("object-anchored", a[0], a[2]), Fact("object-detected", a[0], a[2])},
-               "move-to-pointing": lambda a: {Fact("ready-to-point", a[0], a[1])},
-               "move-to-observation": lambda a: {Fact("ready-to-observe", a[0], a[1])},
-               "detect-object": lambda a: {Fact("object-detected", a[0], a[1])}}
+    preconditions = {
+        "pick-up": lambda a: {Fact("object-detected", a[0], a[1])},
+        "point": lambda a: {Fact("ready-to-point", a[0], a[1]), Fact("ready-to-observe", a[0], a[2])},
+        "move-to-pointing": lambda a: {Fact("object-detected", a[0], a[1])},
+        "move-to-observation": lambda a: {Fact("ready-to-point", a[0], a[2])},
+        "detect-object": lambda a: {Fact("object-anchored", a[0], a[1])},
+    }
+    effects = {
+        "pick-up": lambda a: {Fact("has", a[0], a[1])},
+        "point": lambda a: {Fact("object-anchored", a[0], a[2]), Fact("object-detected", a[0], a[2])},
+        "move-to-pointing": lambda a: {Fact("ready-to-point", a[0], a[1])},
+        "move-to-observation": lambda a: {Fact("ready-to-observe", a[0], a[1])},
+        "detect-object": lambda a: {Fact("object-detected", a[0], a[1])},
+    }
     for step in plan.steps:
         assert preconditions[step.action](step.args) <= facts, step
         facts |= effects[step.action](step.args)
@@ -123,12 +138,22 @@ def test_plans_are_sound_and_use_pointing_only_when_needed(anchored, shows, refu
 
 
 def test_several_gesturers_the_most_preferred_able_one_is_asked_whatever_the_hash_seed():
-    code = ("from agents.observer.tasks.planner import plan_task\n"
-            "from agents.observer.tasks.problem import Knowledge\n"
-            "g = (('gc', frozenset({'ball'})), ('gb', None), ('ga', None))\n"
-            "print(plan_task(Knowledge('oa', 'car', gesturers=g)).pddl())\n")
+    code = (
+        "from agents.observer.tasks.planner import plan_task\n"
+        "from agents.observer.tasks.problem import Knowledge\n"
+        "g = (('gc', frozenset({'ball'})), ('gb', None), ('ga', None))\n"
+        "print(plan_task(Knowledge('oa', 'car', gesturers=g)).pddl())\n"
+    )
     repo = Path(__file__).resolve().parents[2]
-    plans = {subprocess.run([sys.executable, "-c", code], cwd=repo, capture_output=True, text=True, check=True,
-                            env=dict(os.environ, PYTHONHASHSEED=str(seed), PYTHONPATH=str(repo))).stdout
-             for seed in (1, 2, 3)}
+    plans = {
+        subprocess.run(
+            [sys.executable, "-c", code],
+            cwd=repo,
+            capture_output=True,
+            text=True,
+            check=True,
+            env=dict(os.environ, PYTHONHASHSEED=str(seed), PYTHONPATH=str(repo)),
+        ).stdout
+        for seed in (1, 2, 3)
+    }
     assert plans == {PAPER_PLAN.replace("ga", "gb") + "\n"}

@@ -51,7 +51,7 @@ class Runner:
     def _run(self) -> None:
         try:
             self._target(self._stop)
-        except BaseException as error:  # surfaced by stop()
+        except BaseException as error:  # noqa: BLE001 - surfaced by stop()
             self._error = error
 
     def stop(self) -> None:
@@ -109,8 +109,12 @@ class Session:
         presence = self.operator.watch_presence(self.operator.keys.presence("observer"))
         assert presence.get(10.0) is not None, "the observer did not appear"
         presence.close()
-        self.operator.publish(self.operator.keys.task("observer"), TaskRequest(
-            header=Header(sender="operator", seq=0, stamp_ns=0), task_id=task_id, action="pick_up", symbol=symbol))
+        self.operator.publish(
+            self.operator.keys.task("observer"),
+            TaskRequest(
+                header=Header(sender="operator", seq=0, stamp_ns=0), task_id=task_id, action="pick_up", symbol=symbol
+            ),
+        )
         if self.operator_token is None:
             self.operator_token = self.operator.declare_presence("operator")  # releases the first tick
         deadline = time.monotonic() + timeout_s

@@ -10,16 +10,16 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from agents.observer.approach import (
-    box_clear,
-    seen_empty,
     DriveParams,
     blind_zones,
+    box_clear,
     cluster_disc,
     leavable_occupancy,
-    way_back,
     observation_yaw,
     occupancy,
     pick_approach,
+    seen_empty,
+    way_back,
 )
 from agents.observer.perception.frames import PinholeIntrinsics, RgbdFrame
 from agents.observer.perception.segmentation import Cluster
@@ -65,7 +65,9 @@ def test_leaving_a_zone_frees_the_zone_not_the_objects_near_the_start():
     x_m, y_m = grid.spec.cell_centers_m()
     from_start = np.hypot(x_m - start[0], y_m - start[1])
     in_zone = np.hypot(x_m - zone.x_m, y_m - zone.y_m) <= zone.radius_m
-    grown_mug = np.hypot(x_m - mug.x_m, y_m - mug.y_m) <= mug.radius_m + PARAMS.footprint_radius_m + PARAMS.safety_margin_m
+    grown_mug = (
+        np.hypot(x_m - mug.x_m, y_m - mug.y_m) <= mug.radius_m + PARAMS.footprint_radius_m + PARAMS.safety_margin_m
+    )
     assert not grid.occupied[in_zone & (from_start <= PARAMS.blind_radius_m) & ~grown_mug].any()
     assert grid.occupied[grown_mug & (from_start > 0.25)].all()  # a drive there would hit the mug
     assert grid.occupied[in_zone & (from_start > PARAMS.blind_radius_m + 0.05)].all()

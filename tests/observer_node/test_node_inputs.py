@@ -46,9 +46,17 @@ def test_bad_link_input_is_answered_and_counted_for_the_lockstep(tmp_path):
     lockstep = tester.subscribe(keys.lockstep("observer"))
     node = _node(tmp_path, network)
     try:
-        tester.publish(keys.clock(), Clock(header=_header("world"), tick=3, sim_time_ns=150_000_000, tick_period_ns=50_000_000))
-        bad = json.dumps({"header": {"sender": "gesturer", "seq": 1, "stamp_ns": 0}, "kind": "ShowReply", "symbol": "car",
-                          "accepted": "yes"}).encode()
+        tester.publish(
+            keys.clock(), Clock(header=_header("world"), tick=3, sim_time_ns=150_000_000, tick_period_ns=50_000_000)
+        )
+        bad = json.dumps(
+            {
+                "header": {"sender": "gesturer", "seq": 1, "stamp_ns": 0},
+                "kind": "ShowReply",
+                "symbol": "car",
+                "accepted": "yes",
+            }
+        ).encode()
         tester.publish_raw(keys.link("observer"), bad, "application/json;anchoring.ShowReply")
         tester.publish_raw(keys.link("observer"), b"not json", None)  # no sender to answer: only counted
         tester.publish(keys.link("observer"), ShowRequest(header=_header("gesturer", 2, "g-1"), symbol="car"))
@@ -64,7 +72,9 @@ def test_bad_link_input_is_answered_and_counted_for_the_lockstep(tmp_path):
         assert len(set(seqs)) == len(seqs)  # one numbering over every key (P-2.2)
 
         # a re-sent Clock is answered again (P-4.10)
-        tester.publish(keys.clock(), Clock(header=_header("world"), tick=3, sim_time_ns=150_000_000, tick_period_ns=50_000_000))
+        tester.publish(
+            keys.clock(), Clock(header=_header("world"), tick=3, sim_time_ns=150_000_000, tick_period_ns=50_000_000)
+        )
         assert poll_until(lambda: (node.poll(), bool(lockstep.drain()))[1], 5.0)
     finally:
         node.close()
@@ -79,18 +89,25 @@ def test_info_lists_the_store_and_a_second_task_is_rejected_while_busy(tmp_path)
     try:
         tester.publish(keys.clock(), Clock(header=_header("world"), tick=0, sim_time_ns=0, tick_period_ns=50_000_000))
         for task_id in ("one", "two"):
-            tester.publish(keys.task("observer"), TaskRequest(header=_header("operator"), task_id=task_id,
-                                                              action="pick_up", symbol="car"))
+            tester.publish(
+                keys.task("observer"),
+                TaskRequest(header=_header("operator"), task_id=task_id, action="pick_up", symbol="car"),
+            )
         tester.publish_raw(keys.task("observer"), b"{}", None)
         assert poll_until(lambda: (node.poll(), node.shell.wake_seen == 3)[1], 5.0)
         answers = [s.decode("tasks") for s in results.drain()]
         rejected = [a for a in answers if isinstance(a, TaskResult)]
-        assert [(r.task_id, r.outcome) for r in rejected] == [("two", "rejected")]  # "one" is running: it asked a gesturer
+        assert [(r.task_id, r.outcome) for r in rejected] == [
+            ("two", "rejected")
+        ]  # "one" is running: it asked a gesturer
         assert any(isinstance(a, ProtocolError) for a in answers)
 
         replies = []
-        thread = threading.Thread(target=lambda: replies.extend(
-            tester.request(keys.info("observer"), InfoRequest(header=_header("operator")), 5.0)))
+        thread = threading.Thread(
+            target=lambda: replies.extend(
+                tester.request(keys.info("observer"), InfoRequest(header=_header("operator")), 5.0)
+            )
+        )
         thread.start()
         assert poll_until(lambda: (node.poll(), not thread.is_alive())[1], 5.0)
         info = replies[0].message
@@ -105,7 +122,11 @@ def test_a_corrupt_store_stops_the_process_with_a_clear_error(tmp_path):
 
     store = tmp_path / "anchors.json"
     store.write_text("{ not json", encoding="utf-8")
-    done = subprocess.run([sys.executable, "-m", "anchoring.cli", "observer", "--store", str(store)],
-                          capture_output=True, text=True, timeout=60)
+    done = subprocess.run(
+        [sys.executable, "-m", "anchoring.cli", "observer", "--store", str(store)],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert done.returncode == 2 and str(store) in done.stderr
     assert store.read_text(encoding="utf-8") == "{ not json"  # never overwritten

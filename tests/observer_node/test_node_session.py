@@ -10,15 +10,16 @@ import math
 from agents.observer.anchor_store import AnchorStore
 from protocol.bus import poll_until
 from protocol.messages import AgentInfo, Header, InfoRequest, MoveObjects, ObjectPlacement, PlanSummary
-from protocol.messages.geometry import PlanarPose
 from protocol.messages.foxglove import Grid, PointCloud, SceneUpdate
+from protocol.messages.geometry import PlanarPose
 
 from .harness import Session
 
 
 def _info(session) -> AgentInfo:
-    replies = session.operator.request(session.operator.keys.info("observer"),
-                                       InfoRequest(header=Header(sender="operator", seq=0, stamp_ns=0)), 10.0)
+    replies = session.operator.request(
+        session.operator.keys.info("observer"), InfoRequest(header=Header(sender="operator", seq=0, stamp_ns=0)), 10.0
+    )
     assert len(replies) == 1 and isinstance(replies[0].message, AgentInfo), replies
     return replies[0].message
 
@@ -56,8 +57,11 @@ def test_gesture_then_stored_model_after_restart_and_shuffle(tmp_path):
         # the duck stands 0.7 m in front of it after the first pick.
         before = session.world.world.object_pose("car")
         placement = ObjectPlacement(symbol="car", pose=PlanarPose(x_m=0.4, y_m=-1.6, yaw_rad=1.0))
-        replies = session.operator.request(session.operator.keys.experimenter(), MoveObjects(
-            header=Header(sender="operator", seq=0, stamp_ns=0), placements=[placement]), 10.0)
+        replies = session.operator.request(
+            session.operator.keys.experimenter(),
+            MoveObjects(header=Header(sender="operator", seq=0, stamp_ns=0), placements=[placement]),
+            10.0,
+        )
         assert replies and replies[0].message.ok, replies
         after = session.world.world.object_pose("car")
         assert math.dist((before.x_m, before.y_m), (after.x_m, after.y_m)) > 0.5

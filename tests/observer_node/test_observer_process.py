@@ -32,23 +32,42 @@ def test_processes_anchor_and_pick_the_car_judged_from_truth(tmp_path):
         truth = bus.subscribe(bus.keys.truth_state(), capacity=1)
         # The first tick waits for the operator too, which appears once the task is sent:
         # the whole session runs in lockstep from tick 0.
-        world = ManagedProcess("world", anchoring_command(
-            "world", "--scenario", str(DEMO), "--rate", "max", "--wait-for", "observer,gesturer,operator", *bus_flags),
-            tmp_path / "world.log")
-        observer = ManagedProcess("observer", anchoring_command(
-            "observer", "--store", str(tmp_path / "anchors.json"), *bus_flags), tmp_path / "observer.log")
+        world = ManagedProcess(
+            "world",
+            anchoring_command(
+                "world",
+                "--scenario",
+                str(DEMO),
+                "--rate",
+                "max",
+                "--wait-for",
+                "observer,gesturer,operator",
+                *bus_flags,
+            ),
+            tmp_path / "world.log",
+        )
+        observer = ManagedProcess(
+            "observer",
+            anchoring_command("observer", "--store", str(tmp_path / "anchors.json"), *bus_flags),
+            tmp_path / "observer.log",
+        )
         stop = threading.Event()
-        gesturer = ScriptedGesturer(ZenohBus(BusConfig(mode="client", connect=[endpoint])), POINTING_POSE,
-                                    car_xyz(load_scenario(DEMO)))
+        gesturer = ScriptedGesturer(
+            ZenohBus(BusConfig(mode="client", connect=[endpoint])), POINTING_POSE, car_xyz(load_scenario(DEMO))
+        )
         thread = threading.Thread(target=gesturer.run, args=(stop,), daemon=True)
         operator_token = None
         try:
             world.wait_for_output("ready", 60.0)
             observer.wait_for_output("ready", 120.0)
             thread.start()
-            task = ManagedProcess("task", anchoring_command(
-                "task", "observer", "pick-up", "car", "--task-id", "first", "--timeout-s", "240", *bus_flags),
-                tmp_path / "task.log")
+            task = ManagedProcess(
+                "task",
+                anchoring_command(
+                    "task", "observer", "pick-up", "car", "--task-id", "first", "--timeout-s", "240", *bus_flags
+                ),
+                tmp_path / "task.log",
+            )
             with task:
                 task.wait_for_output("sent to observer", 60.0)
                 operator_token = bus.declare_presence("operator")

@@ -117,7 +117,12 @@ def gesturer_boxes(x_m: float, y_m: float, yaw_rad: float, arm: str | None, targ
     rotation = np.array([[np.cos(yaw_rad), -np.sin(yaw_rad), 0], [np.sin(yaw_rad), np.cos(yaw_rad), 0], [0, 0, 1]])
 
     def body(centre, size, rgb):
-        return Box(np.array([x_m, y_m, 0.0]) + rotation @ np.asarray(centre, float), rotation, 0.5 * np.asarray(size, float), np.asarray(rgb, float))
+        return Box(
+            np.array([x_m, y_m, 0.0]) + rotation @ np.asarray(centre, float),
+            rotation,
+            0.5 * np.asarray(size, float),
+            np.asarray(rgb, float),
+        )
 
     boxes = [
         body([0, 0, 0.11], [0.10, 0.16, 0.22], [200, 200, 205]),

@@ -84,7 +84,12 @@ def test_results_round_trip_through_csv_and_become_planning_trials(tmp_path, run
     again = gt.read_results(tmp_path / "trials.csv")
     for a, b in zip(results, again):
         assert (a.index, a.arm, a.success, a.seen, a.failure, a.target_in_view) == (
-            b.index, b.arm, b.success, b.seen, b.failure, b.target_in_view
+            b.index,
+            b.arm,
+            b.success,
+            b.seen,
+            b.failure,
+            b.target_in_view,
         )
         assert b.distance_m == pytest.approx(a.distance_m)
     trials = gt.planning_trials(again)

@@ -45,7 +45,7 @@ def two_views():
     rng = np.random.default_rng(0)
     with World.from_scenario(load_scenario(DEMO)) as world:
         views = []
-        for x_m, y_m, light in ((1.6, -1.5, None), (-1.1, 1.3, dict(ambient=0.45, color_rgb=(1.0, 0.93, 0.86)))):
+        for x_m, y_m, light in ((1.6, -1.5, None), (-1.1, 1.3, {"ambient": 0.45, "color_rgb": (1.0, 0.93, 0.86)})):
             if light:
                 world.set_lighting(**light)
             frame = _look(world, x_m, y_m, (0.35, -0.05))

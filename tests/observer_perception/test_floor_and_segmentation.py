@@ -7,7 +7,13 @@ import pytest
 
 from agents.observer.perception.cloud import ColouredCloud, frame_to_cloud
 from agents.observer.perception.floor import FloorParams, FloorPlane, refine_floor, remove_floor
-from agents.observer.perception.segmentation import Cluster, PlanarPose, SegmentationParams, merge_fragments, segment_scene
+from agents.observer.perception.segmentation import (
+    Cluster,
+    PlanarPose,
+    SegmentationParams,
+    merge_fragments,
+    segment_scene,
+)
 from tests.observer_perception.synthetic import axis_box, gesturer_boxes, look_at, render
 
 
@@ -42,7 +48,9 @@ def test_refinement_is_a_function_of_the_generator():
 
 
 def test_floor_removal_keeps_what_stands_on_it(intrinsics):
-    frame = render([axis_box([0.0, 0.0, 0.05], [0.1, 0.1, 0.1], [255, 0, 0])], look_at([1, 0, 0.8], [0, 0, 0]), intrinsics)
+    frame = render(
+        [axis_box([0.0, 0.0, 0.05], [0.1, 0.1, 0.1], [255, 0, 0])], look_at([1, 0, 0.8], [0, 0, 0]), intrinsics
+    )
     cloud = frame_to_cloud(frame, 0.1, 5.0)
     kept = remove_floor(cloud, FloorPlane.world_floor(), 0.015)
     assert len(kept) > 50
@@ -56,7 +64,9 @@ def test_gesturer_is_told_from_objects_by_its_reported_pose(intrinsics):
         axis_box([0.5, -0.35, 0.05], [0.1, 0.1, 0.1], [200, 30, 30]),
         axis_box([0.45, 0.35, 0.04], [0.08, 0.08, 0.08], [30, 200, 30]),
     ]
-    frame = render(objects + gesturer_boxes(0.0, 0.0, 0.0, None), look_at([1.4, 0.0, 0.7], [0.2, 0, 0.1]), intrinsics, rng)
+    frame = render(
+        objects + gesturer_boxes(0.0, 0.0, 0.0, None), look_at([1.4, 0.0, 0.7], [0.2, 0, 0.1]), intrinsics, rng
+    )
     cloud = frame_to_cloud(frame, 0.4, 3.5)
     # The reported pose is off by a few centimetres, as the positioning system's is.
     seg = segment_scene(cloud, PlanarPose(0.03, -0.02, 0.05), SegmentationParams(), np.random.default_rng(0))

@@ -53,7 +53,9 @@ def test_arm_hidden_behind_the_torso_is_no_gesture_seen(intrinsics, params):
     assert detection.failure is GestureFailure.ARM_NOT_SEEN
     assert detection.ray is None and detection.confidence == 0.0
     # The same camera does see the near arm make the mirrored gesture.
-    mirrored = _detect(default_objects(), target_m * [1, -1, 1], "left", observer_camera(1.1, 90.0, 0.5), intrinsics, params)
+    mirrored = _detect(
+        default_objects(), target_m * [1, -1, 1], "left", observer_camera(1.1, 90.0, 0.5), intrinsics, params
+    )
     assert mirrored.seen
 
 

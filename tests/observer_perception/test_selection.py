@@ -9,7 +9,11 @@ from hypothesis import strategies as st
 from agents.observer.perception.gesture import PointingRay
 from agents.observer.perception.selection import AmbiguityReason, SelectionParams, SelectionStatus, select_pointed
 
-RAY = PointingRay(origin_m=np.array([0.15, -0.2, 0.35]), direction=np.array([0.0, -1.0, -1.0]) / np.sqrt(2), shoulder_end_m=np.zeros(3))
+RAY = PointingRay(
+    origin_m=np.array([0.15, -0.2, 0.35]),
+    direction=np.array([0.0, -1.0, -1.0]) / np.sqrt(2),
+    shoulder_end_m=np.zeros(3),
+)
 
 
 def _on_ray(distance_m: float, sideways_deg: float = 0.0) -> np.ndarray:

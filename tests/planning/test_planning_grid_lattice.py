@@ -130,7 +130,7 @@ def test_costs_grow_with_distance_in_an_empty_world():
     distance = np.hypot(x_m - x0, y_m - y0)
     assert np.all(t >= distance / params.v_mps - 1e-9)
     for dx, dy in lattice_offsets(2):
-        along = [t[start_cell[0] + k * dy, start_cell[1] + k * dx] for k in range(0, 9)]
+        along = [t[start_cell[0] + k * dy, start_cell[1] + k * dx] for k in range(9)]
         assert all(b > a for a, b in zip(along, along[1:])), (dx, dy, along)
     # Straight ahead costs exactly distance / v.
     assert t[20, 30] == pytest.approx(1.0 / params.v_mps)

@@ -77,7 +77,9 @@ def test_model_and_trials_files_round_trip(tmp_path, synthetic_model):
     loaded = load_detection_model(path)
     d, a = np.linspace(0.1, 2.0, 30), np.linspace(-3, 3, 30)
     for arm in ("right", "left"):
-        np.testing.assert_allclose(loaded.predict_success(d, a, arm), synthetic_model.predict_success(d, a, arm), atol=1e-6)
+        np.testing.assert_allclose(
+            loaded.predict_success(d, a, arm), synthetic_model.predict_success(d, a, arm), atol=1e-6
+        )
     trials = synthetic_trials(np.random.default_rng(1))
     assert len(trials) == 4480 and trials.synthetic
     csv_path = tmp_path / "trials.csv"

@@ -14,9 +14,7 @@ from agents.planning.grid import Disc, GridSpec, OccupancyGrid, build_occupancy
 from agents.planning.objective import count_local_minima, expected_time
 from agents.planning.pointing import selection_probabilities, success_probability
 
-objects_strategy = st.lists(
-    st.tuples(st.floats(-2, 2), st.floats(-2, 2), st.floats(0.0, 0.3)), min_size=1, max_size=6
-)
+objects_strategy = st.lists(st.tuples(st.floats(-2, 2), st.floats(-2, 2), st.floats(0.0, 0.3)), min_size=1, max_size=6)
 
 
 @settings(max_examples=40, deadline=None, derandomize=True)

@@ -33,12 +33,21 @@ def main(endpoint: str) -> None:
                     message = sample.decode("link")
                     bus.publish(keys.link("tester"), message)
                 except DecodeError as error:
-                    bus.publish(keys.link("tester"), ProtocolError(header=header, code=error.code, detail=error.detail,
-                                                                   field_path=error.field_path))
+                    bus.publish(
+                        keys.link("tester"),
+                        ProtocolError(header=header, code=error.code, detail=error.detail, field_path=error.field_path),
+                    )
             for request in info.drain():
                 with request:
-                    request.reply(AgentInfo(header=Header(sender="peer", seq=seq, stamp_ns=0), agent_id="peer",
-                                            role="tool", protocol_version=1, supported_versions=[1]))
+                    request.reply(
+                        AgentInfo(
+                            header=Header(sender="peer", seq=seq, stamp_ns=0),
+                            agent_id="peer",
+                            role="tool",
+                            protocol_version=1,
+                            supported_versions=[1],
+                        )
+                    )
 
 
 if __name__ == "__main__":

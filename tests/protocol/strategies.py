@@ -52,8 +52,11 @@ def for_annotation(annotation: Any, metadata: list[Any] | None = None) -> st.Sea
         return st.one_of([for_annotation(arg) for arg in typing.get_args(annotation)])
     if origin is list:
         (item,) = typing.get_args(annotation)
-        return st.lists(for_annotation(item), min_size=c.get("min_length", 0),
-                        max_size=min(c.get("max_length", MAX_LIST), max(MAX_LIST, c.get("min_length", 0))))
+        return st.lists(
+            for_annotation(item),
+            min_size=c.get("min_length", 0),
+            max_size=min(c.get("max_length", MAX_LIST), max(MAX_LIST, c.get("min_length", 0))),
+        )
     if origin is tuple:
         return st.tuples(*[for_annotation(arg) for arg in typing.get_args(annotation)])
     if annotation is type(None):
@@ -67,8 +70,9 @@ def for_annotation(annotation: Any, metadata: list[Any] | None = None) -> st.Sea
     if annotation is float:
         low = c.get("ge", c.get("gt", -1e6))
         high = c.get("le", c.get("lt", 1e6))
-        return st.floats(low, high, allow_nan=False, allow_infinity=False,
-                         exclude_min="gt" in c, exclude_max="lt" in c).filter(math.isfinite)
+        return st.floats(
+            low, high, allow_nan=False, allow_infinity=False, exclude_min="gt" in c, exclude_max="lt" in c
+        ).filter(math.isfinite)
     if annotation is str:
         if "pattern" in c:
             return st.from_regex(c["pattern"], fullmatch=True).filter(lambda s: len(s) <= c.get("max_length", 10**6))
@@ -88,8 +92,5 @@ def _build(model: type[BaseModel], values: dict[str, Any]) -> BaseModel | None:
 
 
 def for_model(model: type[BaseModel]) -> st.SearchStrategy:
-    fields = {
-        name: for_annotation(field.annotation, field.metadata)
-        for name, field in model.model_fields.items()
-    }
+    fields = {name: for_annotation(field.annotation, field.metadata) for name, field in model.model_fields.items()}
     return st.fixed_dictionaries(fields).map(lambda values: _build(model, values)).filter(lambda m: m is not None)

@@ -1,5 +1,6 @@
 """Malformed input of every kind gives the one typed DecodeError, never another exception."""
 
+import contextlib
 import json
 
 import pytest
@@ -32,15 +33,17 @@ def test_random_bytes_only_raise_decode_error(payload, encoding, family):
 
 
 @settings(max_examples=200, deadline=None)
-@given(st.recursive(st.none() | st.booleans() | st.integers() | st.floats() | st.text(max_size=8),
-                    lambda inner: st.lists(inner, max_size=3) | st.dictionaries(st.text(max_size=8), inner, max_size=3),
-                    max_leaves=12),
-       st.sampled_from(ENCODINGS))
+@given(
+    st.recursive(
+        st.none() | st.booleans() | st.integers() | st.floats() | st.text(max_size=8),
+        lambda inner: st.lists(inner, max_size=3) | st.dictionaries(st.text(max_size=8), inner, max_size=3),
+        max_leaves=12,
+    ),
+    st.sampled_from(ENCODINGS),
+)
 def test_random_json_only_raises_decode_error(document, encoding):
-    try:
+    with contextlib.suppress(DecodeError):
         decode(json.dumps(document).encode(), encoding, None)
-    except DecodeError:
-        pass
 
 
 @pytest.mark.parametrize("cut", [1, 10, len(GOOD_BYTES) // 2, len(GOOD_BYTES) - 1])
@@ -103,8 +106,15 @@ def test_future_version_with_unknown_fields_reports_the_version():
 
 def test_nan_and_infinity_rejected():
     for token in (b"NaN", b"Infinity", b"-Infinity"):
-        payload = encode(FollowPath(header=GOOD.header, command_id=1, waypoints=[Point2D(x_m=1.0, y_m=0.0)],
-                                    linear_speed_m_s=0.4, angular_speed_rad_s=0.1))[0].replace(b"1.0", token, 1)
+        payload = encode(
+            FollowPath(
+                header=GOOD.header,
+                command_id=1,
+                waypoints=[Point2D(x_m=1.0, y_m=0.0)],
+                linear_speed_m_s=0.4,
+                angular_speed_rad_s=0.1,
+            )
+        )[0].replace(b"1.0", token, 1)
         assert _code(payload, "application/json;anchoring.FollowPath", "cmd").code == "invalid"
 
 
@@ -122,5 +132,5 @@ def test_deeply_nested_json():
 
 
 def test_invalid_base64():
-    payload = (b'{"timestamp":{"sec":0,"nsec":0},"frame_id":"cam","data":"not base64!","format":"png"}')
+    payload = b'{"timestamp":{"sec":0,"nsec":0},"frame_id":"cam","data":"not base64!","format":"png"}'
     assert _code(payload, "application/json;foxglove.CompressedImage", "viz").field_path == "data"

@@ -28,9 +28,13 @@ def test_echo_prints_decoded_messages_and_errors(tmp_path):
     echo = ManagedProcess("echo", anchoring_command("echo", "link/*", "--connect", endpoint), tmp_path / "echo.log")
     try:
         with ZenohBus(BusConfig(mode="client", connect=[endpoint])) as bus:
-            message = ShowRequest(header=Header(sender="observer", conversation_id="c9", seq=1, stamp_ns=3), symbol="car")
+            message = ShowRequest(
+                header=Header(sender="observer", conversation_id="c9", seq=1, stamp_ns=3), symbol="car"
+            )
             _until_printed(echo, "[anchoring.ShowRequest]", lambda: bus.publish(bus.keys.link("gesturer"), message))
-            _until_printed(echo, "!! not_json", lambda: bus.publish_raw(bus.keys.link("gesturer"), b"\xff garbage", None))
+            _until_printed(
+                echo, "!! not_json", lambda: bus.publish_raw(bus.keys.link("gesturer"), b"\xff garbage", None)
+            )
         assert echo.alive()
         out = echo.output()
         assert "anchoring/link/gesturer  [anchoring.ShowRequest]" in out and '"symbol": "car"' in out

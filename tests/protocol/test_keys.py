@@ -49,13 +49,15 @@ def test_wildcards_match_their_family_and_nothing_else():
     expectations = {
         keys.lockstep_all(): {keys.lockstep("gesturer"), keys.lockstep("observer")},
         keys.ips_all(): {keys.ips("gesturer"), keys.ips("observer")},
-        keys.cmd_all(): {keys.cmd_path(a) for a in ("gesturer", "observer")} | {keys.cmd_joints(a) for a in ("gesturer", "observer")},
+        keys.cmd_all(): {keys.cmd_path(a) for a in ("gesturer", "observer")}
+        | {keys.cmd_joints(a) for a in ("gesturer", "observer")},
         keys.state_all("observer"): {keys.state_motion("observer"), keys.state_joints("observer")},
         keys.truth_all(): {keys.truth_state(), keys.truth_events()},
         keys.link_all(): {keys.link("gesturer"), keys.link("observer")},
         keys.presence_all(): {keys.presence("gesturer"), keys.presence("observer")},
         keys.viz_all("gesturer"): {keys.viz("gesturer", "plan/success")},
-        keys.tasks_all(): {keys.task(a) for a in ("gesturer", "observer")} | {keys.task_result(a) for a in ("gesturer", "observer")},
+        keys.tasks_all(): {keys.task(a) for a in ("gesturer", "observer")}
+        | {keys.task_result(a) for a in ("gesturer", "observer")},
     }
     for expr, expected in expectations.items():
         assert {k for k in everything if _matches(expr, k)} == expected, expr

@@ -59,8 +59,15 @@ def test_request_reply_served_from_another_thread():
         request = server.get(timeout_s=5.0)
         with request:
             assert isinstance(request.decode("info"), InfoRequest)
-            request.reply(AgentInfo(header=H.model_copy(update={"sender": "gesturer"}), agent_id="gesturer",
-                                    role="gesturer", protocol_version=1, supported_versions=[1]))
+            request.reply(
+                AgentInfo(
+                    header=H.model_copy(update={"sender": "gesturer"}),
+                    agent_id="gesturer",
+                    role="gesturer",
+                    protocol_version=1,
+                    supported_versions=[1],
+                )
+            )
 
     thread = threading.Thread(target=serve_one)
     thread.start()
@@ -110,7 +117,9 @@ def test_doorbell_wakes_a_waiting_node():
     node, other = MemoryBus(net), MemoryBus(net)
     sub = node.subscribe(node.keys.link("gesturer"))
     seen = node.doorbell.rings
-    thread = threading.Thread(target=lambda: other.publish(other.keys.link("gesturer"), ShowRequest(header=H, symbol="car")))
+    thread = threading.Thread(
+        target=lambda: other.publish(other.keys.link("gesturer"), ShowRequest(header=H, symbol="car"))
+    )
     thread.start()
     node.wait_for_input(5.0, seen)
     thread.join()

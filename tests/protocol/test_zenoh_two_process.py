@@ -24,8 +24,9 @@ def router(tmp_path):
 
 @pytest.fixture
 def peer(router, tmp_path):
-    process = ManagedProcess("peer", [sys.executable, "-m", "tests.protocol.peer_process", router],
-                             tmp_path / "peer.log", cwd=REPO)
+    process = ManagedProcess(
+        "peer", [sys.executable, "-m", "tests.protocol.peer_process", router], tmp_path / "peer.log", cwd=REPO
+    )
     process.wait_for_output("peer ready", 30.0)
     yield process
     process.stop()

@@ -45,27 +45,58 @@ def _wire_frame(frame, seq: int) -> CameraFrame:
     stamp = Time.from_ns(frame.stamp_ns)
     frame_id = f"{frame.agent_id}/camera"
     k = frame.intrinsics.matrix
-    calibration = CameraCalibration(timestamp=stamp, frame_id=frame_id, width=frame.intrinsics.width_px,
-                                    height=frame.intrinsics.height_px, K=k.reshape(-1).tolist(),
-                                    P=np.hstack([k, np.zeros((3, 1))]).reshape(-1).tolist())
+    calibration = CameraCalibration(
+        timestamp=stamp,
+        frame_id=frame_id,
+        width=frame.intrinsics.width_px,
+        height=frame.intrinsics.height_px,
+        K=k.reshape(-1).tolist(),
+        P=np.hstack([k, np.zeros((3, 1))]).reshape(-1).tolist(),
+    )
     x, y, z, w = Rotation.from_matrix(frame.cam2world[:3, :3]).as_quat()
-    pose = Pose(position=Vector3(x=frame.cam2world[0, 3], y=frame.cam2world[1, 3], z=frame.cam2world[2, 3]),
-                orientation=Quaternion(x=x, y=y, z=z, w=w))
-    return CameraFrame(header=Header(sender="world", seq=seq, stamp_ns=frame.stamp_ns), agent_id=frame.agent_id,
-                       rgb=CompressedImage(timestamp=stamp, frame_id=frame_id, data=frame.rgb_png(), format="png"),
-                       depth=CompressedImage(timestamp=stamp, frame_id=frame_id, data=frame.depth_png_mm(), format="png"),
-                       depth_unit_m=0.001, min_range_m=0.4, max_range_m=4.5, calibration=calibration, cam2world=pose)
+    pose = Pose(
+        position=Vector3(x=frame.cam2world[0, 3], y=frame.cam2world[1, 3], z=frame.cam2world[2, 3]),
+        orientation=Quaternion(x=x, y=y, z=z, w=w),
+    )
+    return CameraFrame(
+        header=Header(sender="world", seq=seq, stamp_ns=frame.stamp_ns),
+        agent_id=frame.agent_id,
+        rgb=CompressedImage(timestamp=stamp, frame_id=frame_id, data=frame.rgb_png(), format="png"),
+        depth=CompressedImage(timestamp=stamp, frame_id=frame_id, data=frame.depth_png_mm(), format="png"),
+        depth_unit_m=0.001,
+        min_range_m=0.4,
+        max_range_m=4.5,
+        calibration=calibration,
+        cam2world=pose,
+    )
 
 
 def _truth(world, seq: int) -> TruthState:
     truth = world.truth()
-    bodies = [TruthBody(handle=f"robot-{a}", body_kind=r["role"], x_m=r["x_m"], y_m=r["y_m"], z_m=0.0, yaw_rad=r["yaw_rad"])
-              for a, r in truth["robots"].items()]
-    bodies += [TruthBody(handle=o["handle"], body_kind="object", symbol=o["symbol"], x_m=o["x_m"], y_m=o["y_m"],
-                         z_m=o["z_m"], yaw_rad=o["yaw_rad"], held_by=o["carried_by"]) for o in truth["objects"]]
+    bodies = [
+        TruthBody(handle=f"robot-{a}", body_kind=r["role"], x_m=r["x_m"], y_m=r["y_m"], z_m=0.0, yaw_rad=r["yaw_rad"])
+        for a, r in truth["robots"].items()
+    ]
+    bodies += [
+        TruthBody(
+            handle=o["handle"],
+            body_kind="object",
+            symbol=o["symbol"],
+            x_m=o["x_m"],
+            y_m=o["y_m"],
+            z_m=o["z_m"],
+            yaw_rad=o["yaw_rad"],
+            held_by=o["carried_by"],
+        )
+        for o in truth["objects"]
+    ]
     joints = truth["robots"][world.gesturer_id]["joints_rad"]
-    return TruthState(header=Header(sender="world", seq=seq, stamp_ns=world.stamp_ns), bodies=bodies,
-                      joint_names=list(joints), joint_positions_rad=list(joints.values()))
+    return TruthState(
+        header=Header(sender="world", seq=seq, stamp_ns=world.stamp_ns),
+        bodies=bodies,
+        joint_names=list(joints),
+        joint_positions_rad=list(joints.values()),
+    )
 
 
 def write_perception_session(path: Path, tamper_gesture_decision: str | None = None) -> dict:
@@ -93,15 +124,24 @@ def write_perception_session(path: Path, tamper_gesture_decision: str | None = N
 
     def tick():
         world.step()
-        add(keys.clock(), Clock(header=Header(sender="world", seq=seq[0], stamp_ns=world.stamp_ns), tick=world.tick_index,
-                                sim_time_ns=world.stamp_ns, tick_period_ns=world.tick_ns))
+        add(
+            keys.clock(),
+            Clock(
+                header=Header(sender="world", seq=seq[0], stamp_ns=world.stamp_ns),
+                tick=world.tick_index,
+                sim_time_ns=world.stamp_ns,
+                tick_period_ns=world.tick_ns,
+            ),
+        )
         add(keys.truth_state(), _truth(world, seq[0]))
 
     try:
         gid, oid = world.gesturer_id, world.observer_id
         car = world.object_centroid_world("car")
         world.set_robot_pose(gid, *GA_POSE, math.atan2(car[1] - GA_POSE[1], car[0] - GA_POSE[0]), check=False)
-        world.set_robot_pose(oid, *OA_POSE, math.atan2(GA_POSE[1] - OA_POSE[1], GA_POSE[0] - OA_POSE[0]) - 0.3, check=False)
+        world.set_robot_pose(
+            oid, *OA_POSE, math.atan2(GA_POSE[1] - OA_POSE[1], GA_POSE[0] - OA_POSE[0]) - 0.3, check=False
+        )
         rest_arms(world)
         tick()
         before_raw = world.render(oid)
@@ -114,30 +154,59 @@ def write_perception_session(path: Path, tamper_gesture_decision: str | None = N
         rng = np.random.default_rng(0)
         result = observe_gesture([to_rgbd_frame(before_raw)], [to_rgbd_frame(during_raw)], ga, params, rng)
         decision = result.outcome.value
-        selected = None if result.target is None else Point2D(x_m=float(result.target.centroid_m[0]),
-                                                              y_m=float(result.target.centroid_m[1]))
-        add(keys.viz(oid, "perception/input"), PerceptionInput(
-            header=Header(sender=oid, conversation_id="observer-1", seq=seq[0], stamp_ns=world.stamp_ns), step="gesture",
-            symbol="car", round=1, attempt=1, ga_pose=PlanarPose(x_m=ga.x_m, y_m=ga.y_m, yaw_rad=ga.yaw_rad),
-            frames_before=[_wire_frame(before_raw, 1)], frames_during=[_wire_frame(during_raw, 2)],
-            decision=tamper_gesture_decision or decision, selected_xy_m=selected))
-        add(keys.link(gid), ObservationResult(header=Header(sender=oid, conversation_id="observer-1", seq=seq[0],
-                                                            stamp_ns=world.stamp_ns),
-                                              round=1, attempt=1, success=decision == "success",
-                                              failure_reason=None if decision == "success" else "ambiguous"))
+        selected = (
+            None
+            if result.target is None
+            else Point2D(x_m=float(result.target.centroid_m[0]), y_m=float(result.target.centroid_m[1]))
+        )
+        add(
+            keys.viz(oid, "perception/input"),
+            PerceptionInput(
+                header=Header(sender=oid, conversation_id="observer-1", seq=seq[0], stamp_ns=world.stamp_ns),
+                step="gesture",
+                symbol="car",
+                round=1,
+                attempt=1,
+                ga_pose=PlanarPose(x_m=ga.x_m, y_m=ga.y_m, yaw_rad=ga.yaw_rad),
+                frames_before=[_wire_frame(before_raw, 1)],
+                frames_during=[_wire_frame(during_raw, 2)],
+                decision=tamper_gesture_decision or decision,
+                selected_xy_m=selected,
+            ),
+        )
+        add(
+            keys.link(gid),
+            ObservationResult(
+                header=Header(sender=oid, conversation_id="observer-1", seq=seq[0], stamp_ns=world.stamp_ns),
+                round=1,
+                attempt=1,
+                success=decision == "success",
+                failure_reason=None if decision == "success" else "ambiguous",
+            ),
+        )
         rest_arms(world)
         tick()
         look_raw = world.render(oid)
         found = None
         if result.histogram is not None:
-            search = find_object_by_models(to_rgbd_frame(look_raw), [ObjectModel("car", result.histogram)], ga, params, rng)
+            search = find_object_by_models(
+                to_rgbd_frame(look_raw), [ObjectModel("car", result.histogram)], ga, params, rng
+            )
             found = search
-            add(keys.viz(oid, "perception/input"), PerceptionInput(
-                header=Header(sender=oid, seq=seq[0], stamp_ns=world.stamp_ns), step="detection", symbol="car",
-                ga_pose=PlanarPose(x_m=ga.x_m, y_m=ga.y_m, yaw_rad=ga.yaw_rad), frames_during=[_wire_frame(look_raw, 3)],
-                decision="found" if search.found else "not_found",
-                selected_xy_m=None if search.target is None else Point2D(x_m=float(search.target.centroid_m[0]),
-                                                                         y_m=float(search.target.centroid_m[1]))))
+            add(
+                keys.viz(oid, "perception/input"),
+                PerceptionInput(
+                    header=Header(sender=oid, seq=seq[0], stamp_ns=world.stamp_ns),
+                    step="detection",
+                    symbol="car",
+                    ga_pose=PlanarPose(x_m=ga.x_m, y_m=ga.y_m, yaw_rad=ga.yaw_rad),
+                    frames_during=[_wire_frame(look_raw, 3)],
+                    decision="found" if search.found else "not_found",
+                    selected_xy_m=None
+                    if search.target is None
+                    else Point2D(x_m=float(search.target.centroid_m[0]), y_m=float(search.target.centroid_m[1])),
+                ),
+            )
         tick()
     finally:
         world.close()

@@ -34,8 +34,14 @@ def session(tmp_path_factory):
 
     out = tmp_path_factory.mktemp("session")
     lines: list[str] = []
-    summary = SessionRunner(SessionConfig(scenario_path=REPO / "scenarios" / "demo.yaml", out_dir=out,
-                                          observer_args=["--store", str(out / "anchors.json")]), lines.append).run()
+    summary = SessionRunner(
+        SessionConfig(
+            scenario_path=REPO / "scenarios" / "demo.yaml",
+            out_dir=out,
+            observer_args=["--store", str(out / "anchors.json")],
+        ),
+        lines.append,
+    ).run()
     assert Path(summary["mcap"]).is_file(), "\n".join(lines)
     assert not summary["crashed"], summary
     return summary
@@ -133,8 +139,11 @@ def test_analyze_cli_and_a_truncated_copy(session, tmp_path):
 def test_evaluate_on_the_session_reruns_the_observers_perception(session):
     report = evaluate_recording(read_recording(session["mcap"]))
     assert report["mode"] == "frames"  # the observer publishes what each decision ran on
-    analysis_gestures = sum(len(c["observations"]) for t in analyze_recording(read_recording(session["mcap"]))["tasks"]
-                            for c in t["conversations"])
+    analysis_gestures = sum(
+        len(c["observations"])
+        for t in analyze_recording(read_recording(session["mcap"]))["tasks"]
+        for c in t["conversations"]
+    )
     assert len(report["gestures"]) == analysis_gestures
     for row in report["gestures"]:
         assert row["same_outcome"] and row["same_object"], row
@@ -214,19 +223,36 @@ def test_scene_viz_updates_only_what_changed():
     rest = [gesturer.arm(n.split("_")[0]).rest_joints_rad[0 if n.endswith("yaw") else 1] for n in names]
 
     def truth(stamp_ns, x_m=0.0, joints=None):
-        bodies = [TruthBody(handle="robot-gesturer", body_kind="gesturer", x_m=x_m, y_m=0.0, z_m=0.0, yaw_rad=0.0),
-                  TruthBody(handle="robot-observer", body_kind="observer", x_m=1.0, y_m=1.0, z_m=0.0, yaw_rad=math.pi),
-                  TruthBody(handle="body-1", body_kind="object", symbol="car", x_m=0.5, y_m=0.0, z_m=0.045, yaw_rad=0.0)]
-        return TruthState(header=Header(sender="world", seq=0, stamp_ns=stamp_ns), bodies=bodies, joint_names=names,
-                          joint_positions_rad=joints or rest)
+        bodies = [
+            TruthBody(handle="robot-gesturer", body_kind="gesturer", x_m=x_m, y_m=0.0, z_m=0.0, yaw_rad=0.0),
+            TruthBody(handle="robot-observer", body_kind="observer", x_m=1.0, y_m=1.0, z_m=0.0, yaw_rad=math.pi),
+            TruthBody(handle="body-1", body_kind="object", symbol="car", x_m=0.5, y_m=0.0, z_m=0.045, yaw_rad=0.0),
+        ]
+        return TruthState(
+            header=Header(sender="world", seq=0, stamp_ns=stamp_ns),
+            bodies=bodies,
+            joint_names=names,
+            joint_positions_rad=joints or rest,
+        )
 
     scene, tf = viz.update(truth(0))
-    assert {e.id for e in scene.entities} == {"workspace", "object/car", "robot/gesturer", "robot/observer",
-                                              "arm/gesturer/left", "arm/gesturer/right"}
+    assert {e.id for e in scene.entities} == {
+        "workspace",
+        "object/car",
+        "robot/gesturer",
+        "robot/observer",
+        "arm/gesturer/left",
+        "arm/gesturer/right",
+    }
     frames = {t.child_frame_id: t.parent_frame_id for t in tf.transforms}
-    assert frames == {"gesturer/base": "world", "observer/base": "world", "gesturer/camera": "gesturer/base",
-                      "observer/camera": "observer/base", "gesturer/left_arm": "gesturer/base",
-                      "gesturer/right_arm": "gesturer/base"}
+    assert frames == {
+        "gesturer/base": "world",
+        "observer/base": "world",
+        "gesturer/camera": "gesturer/base",
+        "observer/camera": "observer/base",
+        "gesturer/left_arm": "gesturer/base",
+        "gesturer/right_arm": "gesturer/base",
+    }
     assert viz.update(truth(50_000_000)) == (None, None)  # nothing moved
     scene, tf = viz.update(truth(100_000_000, x_m=0.2))
     assert scene is None and tf is not None  # a robot moved: only its frames

@@ -19,13 +19,16 @@ pytestmark = pytest.mark.process
 
 
 def _message(seq: int) -> PleasePoint:
-    return PleasePoint(header=Header(sender="observer", conversation_id="c1", seq=seq, stamp_ns=seq * 1000), round=1, attempt=1)
+    return PleasePoint(
+        header=Header(sender="observer", conversation_id="c1", seq=seq, stamp_ns=seq * 1000), round=1, attempt=1
+    )
 
 
 def _start_recorder(tmp_path, endpoint, name="session.mcap"):
     out = tmp_path / name
-    recorder = ManagedProcess("recorder", anchoring_command("record", "--out", str(out), "--connect", endpoint),
-                              tmp_path / f"{name}.log")
+    recorder = ManagedProcess(
+        "recorder", anchoring_command("record", "--out", str(out), "--connect", endpoint), tmp_path / f"{name}.log"
+    )
     recorder.wait_for_output("recorder ready", 30.0)
     return recorder, out
 
@@ -51,8 +54,10 @@ def router(tmp_path):
 
 def test_sigterm_writes_a_complete_valid_file_and_replay_matches(router, tmp_path):
     recorder, out = _start_recorder(tmp_path, router)
-    with ZenohBus(BusConfig(mode="client", connect=[router])) as bus, \
-            ZenohBus(BusConfig(mode="client", connect=[router])) as listener:
+    with (
+        ZenohBus(BusConfig(mode="client", connect=[router])) as bus,
+        ZenohBus(BusConfig(mode="client", connect=[router])) as listener,
+    ):
         key = bus.keys.link("gesturer")
         heard = listener.subscribe(key, capacity=1000)
         sent = [_message(seq) for seq in range(200)]
@@ -75,8 +80,10 @@ def test_sigterm_writes_a_complete_valid_file_and_replay_matches(router, tmp_pat
     assert "dropped 0" in recorder.output()
 
     # replay into a subscriber: the same messages, in the same order
-    with ZenohBus(BusConfig(mode="client", connect=[router])) as listener, \
-            ZenohBus(BusConfig(mode="client", connect=[router])) as player:
+    with (
+        ZenohBus(BusConfig(mode="client", connect=[router])) as listener,
+        ZenohBus(BusConfig(mode="client", connect=[router])) as player,
+    ):
         subscription = listener.subscribe("anchoring/link/gesturer", capacity=10_000)
         probe = listener.subscribe("anchoring/link/probe")
         while probe.get(timeout_s=0.05) is None:  # until the listener's routes exist

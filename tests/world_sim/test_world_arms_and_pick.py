@@ -43,7 +43,13 @@ def test_every_floor_object_in_front_and_to_the_side_is_pointable(world):
         for distance_m in (0.3, 1.0, 3.0):
             side = "left" if bearing_deg >= 0 else "right"
             arm = body.arm(side)
-            target = np.array([distance_m * math.cos(math.radians(bearing_deg)), distance_m * math.sin(math.radians(bearing_deg)), 0.05])
+            target = np.array(
+                [
+                    distance_m * math.cos(math.radians(bearing_deg)),
+                    distance_m * math.sin(math.radians(bearing_deg)),
+                    0.05,
+                ]
+            )
             yaw, pitch = arm_joints_for_direction(target - np.asarray(arm.shoulder_xyz_m))
             assert arm.joints[0].within(yaw) and arm.joints[1].within(pitch), (bearing_deg, distance_m)
 
@@ -100,8 +106,15 @@ def test_arm_is_visible_to_depth_and_the_body_hides_the_far_arm(world):
     ga, oa = world.gesturer_id, world.observer_id
     world.set_robot_pose(ga, -1.2, -1.2, 0.0)
     world.set_robot_pose(oa, -1.25, -0.25, -math.pi / 2)  # on the GA's left, looking at it
-    world.set_arm_joints(ga, {"left_shoulder_yaw": math.radians(80), "left_shoulder_pitch": 0.5,
-                              "right_shoulder_yaw": math.radians(-80), "right_shoulder_pitch": 0.5})
+    world.set_arm_joints(
+        ga,
+        {
+            "left_shoulder_yaw": math.radians(80),
+            "left_shoulder_pitch": 0.5,
+            "right_shoulder_yaw": math.radians(-80),
+            "right_shoulder_pitch": 0.5,
+        },
+    )
     frame = world.render(oa, noise=False)
     assert _arm_visibility(world, frame, "left") > 0.9
     assert _arm_visibility(world, frame, "right") < 0.3

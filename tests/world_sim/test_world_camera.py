@@ -49,7 +49,7 @@ def test_rendered_object_lands_where_projection_says(world):
         mask = frame.segmentation == world.object_uid(symbol)
         assert mask.sum() > 30, f"{symbol} must be visible to the observer at its start"
         centre = world.object_centroid_world(symbol)
-        (u, v), = world_to_pixel(centre[None], frame.cam2world, frame.intrinsics)[0]
+        ((u, v),) = world_to_pixel(centre[None], frame.cam2world, frame.intrinsics)[0]
         rows, cols = np.nonzero(mask)
         assert abs(cols.mean() - u) < 4.0 and abs(rows.mean() - v) < 4.0
         depth = np.where(mask, frame.depth_m, 0.0)
@@ -65,7 +65,9 @@ def test_floor_depth_back_projects_onto_the_floor(world, roll_rad, size):
     """Exact depth of floor pixels gives z = 0: pins the principal point in both axes
     (a half-pixel error shows as millimetres at 4 m on the grazing floor)."""
     cam2world = world.camera_pose(world.observer_id)
-    roll = np.array([[math.cos(roll_rad), -math.sin(roll_rad), 0], [math.sin(roll_rad), math.cos(roll_rad), 0], [0, 0, 1]])
+    roll = np.array(
+        [[math.cos(roll_rad), -math.sin(roll_rad), 0], [math.sin(roll_rad), math.cos(roll_rad), 0], [0, 0, 1]]
+    )
     cam2world[:3, :3] = cam2world[:3, :3] @ roll
     frame = world.render_view(cam2world, Intrinsics.from_hfov(*size, 57.0), segmentation=True)
     floor = (frame.segmentation == world.floor_uid) & (frame.depth_m < 10.0)

@@ -13,7 +13,9 @@ def _session(scenario, seed=None) -> list[str]:
     """A scripted session; returns digests of everything the world produced, in order."""
     out: list[str] = []
     with World.from_scenario(scenario, seed) as world:
-        world.command_path(world.observer_id, 1, [(1.0, -1.0), (0.8, -1.2)], final_yaw_rad=2.0, linear_mps=0.4, angular_rad_s=0.8)
+        world.command_path(
+            world.observer_id, 1, [(1.0, -1.0), (0.8, -1.2)], final_yaw_rad=2.0, linear_mps=0.4, angular_rad_s=0.8
+        )
         world.command_path(world.gesturer_id, 1, [(-1.2, -0.5)], linear_mps=0.3, angular_rad_s=0.5)
         world.command_joints(world.gesturer_id, 1, {"right_shoulder_pitch": 0.3, "right_shoulder_yaw": -0.4}, 1.5)
         for tick in range(120):
@@ -57,7 +59,7 @@ def test_positioning_noise_has_the_configured_size(world):
         errors.append((noisy.x_m - exact.x_m, math.remainder(noisy.yaw_rad - exact.yaw_rad, math.tau)))
     xs = [e[0] for e in errors]
     yaws = [e[1] for e in errors]
-    std = lambda values: (sum(v * v for v in values) / len(values)) ** 0.5  # noqa: E731
+    std = lambda values: (sum(v * v for v in values) / len(values)) ** 0.5
     assert 0.8 * spec.sigma_xy_m < std(xs) < 1.2 * spec.sigma_xy_m
     assert 0.8 * spec.sigma_yaw_rad < std(yaws) < 1.2 * spec.sigma_yaw_rad
     assert world.positioning_pose(world.observer_id) == world.positioning_pose(world.observer_id)

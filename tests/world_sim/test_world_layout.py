@@ -41,4 +41,6 @@ def test_each_problem_is_named():
 
 def test_impossible_regions_give_none():
     radii = {f"o{i}": 0.2 for i in range(30)}
-    assert sample_layout(np.random.default_rng(0), WORKSPACE, radii, (-0.3, 0.3, -0.3, 0.3), [], 0.0, attempts=3) is None
+    assert (
+        sample_layout(np.random.default_rng(0), WORKSPACE, radii, (-0.3, 0.3, -0.3, 0.3), [], 0.0, attempts=3) is None
+    )

@@ -15,7 +15,9 @@ NS = 1_000_000_000
 def test_segments_turn_then_drive():
     segments = plan_segments(Pose(0, 0, 0), [(1, 0), (1, 1)], math.pi, 0.5, 0.25)
     assert [s.kind for s in segments] == ["drive", "turn", "drive", "turn"]
-    assert sum(s.duration_s for s in segments) == pytest.approx(1 / 0.5 + (math.pi / 2) / 0.25 + 1 / 0.5 + (math.pi / 2) / 0.25)
+    assert sum(s.duration_s for s in segments) == pytest.approx(
+        1 / 0.5 + (math.pi / 2) / 0.25 + 1 / 0.5 + (math.pi / 2) / 0.25
+    )
     assert segments[-1].end.as_tuple() == pytest.approx((1, 1, math.pi))
 
 
@@ -39,7 +41,11 @@ def test_path_arrives_in_the_time_the_speeds_predict(world):
     start = world.robot_pose(agent)
     goal = (1.5, -0.8)
     heading = math.atan2(goal[1] - start.y_m, goal[0] - start.x_m)
-    predicted_s = abs(wrap_angle(heading - start.yaw_rad)) / 0.5 + math.dist(goal, (start.x_m, start.y_m)) / 0.4 + abs(wrap_angle(math.pi - heading)) / 0.5
+    predicted_s = (
+        abs(wrap_angle(heading - start.yaw_rad)) / 0.5
+        + math.dist(goal, (start.x_m, start.y_m)) / 0.4
+        + abs(wrap_angle(math.pi - heading)) / 0.5
+    )
     duration = world.command_path(agent, 1, [goal], final_yaw_rad=math.pi, linear_mps=0.4, angular_rad_s=0.5)
     assert duration == pytest.approx(predicted_s)
     (accepted,) = world.drain_events()
@@ -137,13 +143,36 @@ def test_stop(world):
     "call, error",
     [
         (lambda w: w.command_path("nobody", 1, [(0, 0)], linear_mps=0.3, angular_rad_s=1.0), UnknownAgentError),
-        (lambda w: w.command_path(w.observer_id, 1, [(math.nan, 0)], linear_mps=0.3, angular_rad_s=1.0), InvalidCommandError),
-        (lambda w: w.command_path(w.observer_id, 1, [(1.0, -1.0)], linear_mps=math.inf, angular_rad_s=1.0), InvalidCommandError),
-        (lambda w: w.command_path(w.observer_id, 1, [(1.0, -1.0)], final_yaw_rad=math.nan, linear_mps=0.3, angular_rad_s=1.0), InvalidCommandError),
-        (lambda w: w.command_path(w.observer_id, 1, [(1.0, -1.0)], linear_mps=0.0, angular_rad_s=1.0), InvalidCommandError),
-        (lambda w: w.command_path(w.observer_id, 1, [(1.0, -1.0)], linear_mps=3.0, angular_rad_s=1.0), InvalidCommandError),
-        (lambda w: w.command_path(w.observer_id, 1, [(1.0, -1.0), (9.0, 0.0)], linear_mps=0.3, angular_rad_s=1.0), OutsideWorkspaceError),
-        (lambda w: w.command_path(w.observer_id, 1, [(1.0, -1.9)], linear_mps=0.3, angular_rad_s=1.0), OutsideWorkspaceError),
+        (
+            lambda w: w.command_path(w.observer_id, 1, [(math.nan, 0)], linear_mps=0.3, angular_rad_s=1.0),
+            InvalidCommandError,
+        ),
+        (
+            lambda w: w.command_path(w.observer_id, 1, [(1.0, -1.0)], linear_mps=math.inf, angular_rad_s=1.0),
+            InvalidCommandError,
+        ),
+        (
+            lambda w: w.command_path(
+                w.observer_id, 1, [(1.0, -1.0)], final_yaw_rad=math.nan, linear_mps=0.3, angular_rad_s=1.0
+            ),
+            InvalidCommandError,
+        ),
+        (
+            lambda w: w.command_path(w.observer_id, 1, [(1.0, -1.0)], linear_mps=0.0, angular_rad_s=1.0),
+            InvalidCommandError,
+        ),
+        (
+            lambda w: w.command_path(w.observer_id, 1, [(1.0, -1.0)], linear_mps=3.0, angular_rad_s=1.0),
+            InvalidCommandError,
+        ),
+        (
+            lambda w: w.command_path(w.observer_id, 1, [(1.0, -1.0), (9.0, 0.0)], linear_mps=0.3, angular_rad_s=1.0),
+            OutsideWorkspaceError,
+        ),
+        (
+            lambda w: w.command_path(w.observer_id, 1, [(1.0, -1.9)], linear_mps=0.3, angular_rad_s=1.0),
+            OutsideWorkspaceError,
+        ),
         (lambda w: w.set_robot_pose(w.gesturer_id, 0.0, 5.0, 0.0), OutsideWorkspaceError),
     ],
 )

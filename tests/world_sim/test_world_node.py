@@ -42,7 +42,9 @@ def _latest(sub, family):
 
 
 def test_clock_positioning_and_truth_flow(demo_scenario):
-    node = NodeThread(demo_scenario, NodeSettings(rate=None, lockstep_enabled=False, max_sim_ns=2_000_000_000, exit_at_max_sim=False))
+    node = NodeThread(
+        demo_scenario, NodeSettings(rate=None, lockstep_enabled=False, max_sim_ns=2_000_000_000, exit_at_max_sim=False)
+    )
     client = node.client()
     clock = client.subscribe(client.keys.clock())
     ips = client.subscribe(client.keys.ips_all())
@@ -63,7 +65,9 @@ def test_clock_positioning_and_truth_flow(demo_scenario):
 
 
 def test_camera_queryable(demo_scenario):
-    with NodeThread(demo_scenario, NodeSettings(rate=None, lockstep_enabled=False, max_sim_ns=0, exit_at_max_sim=False)) as node:
+    with NodeThread(
+        demo_scenario, NodeSettings(rate=None, lockstep_enabled=False, max_sim_ns=0, exit_at_max_sim=False)
+    ) as node:
         client = node.client()
         (reply,) = client.request(client.keys.camera("observer"), CameraRequest(header=header("tester")), 10.0)
         frame = reply.message
@@ -72,11 +76,15 @@ def test_camera_queryable(demo_scenario):
         depth = decode_depth_png_mm(frame.depth.data)
         assert depth.shape == (240, 320) and depth.max() <= frame.max_range_m
         assert frame.calibration.K[0] == pytest.approx(node.world.camera_intrinsics("observer").fx)
-        (big,) = client.request(client.keys.camera("gesturer"), CameraRequest(header=header("tester"), width_px=640, height_px=480), 10.0)
+        (big,) = client.request(
+            client.keys.camera("gesturer"), CameraRequest(header=header("tester"), width_px=640, height_px=480), 10.0
+        )
         assert big.message.depth is None and decode_rgb_png(big.message.rgb.data).shape == (480, 640, 3)
         (empty,) = client.request(client.keys.camera("gesturer"), None, 10.0)
         assert isinstance(empty.message, CameraFrame)
-        (bad,) = client.request_raw(client.keys.camera("gesturer"), b"{not json", "application/json;anchoring.CameraRequest", 10.0)
+        (bad,) = client.request_raw(
+            client.keys.camera("gesturer"), b"{not json", "application/json;anchoring.CameraRequest", 10.0
+        )
         assert isinstance(bad.message, ProtocolError) and bad.message.code == "not_json"
 
 
@@ -113,41 +121,75 @@ def _seen(sub, store):
 
 
 def test_bad_commands_get_typed_rejections_and_change_nothing(demo_scenario):
-    with NodeThread(demo_scenario, NodeSettings(rate=None, lockstep_enabled=False, max_sim_ns=0, exit_at_max_sim=False)) as node:
+    with NodeThread(
+        demo_scenario, NodeSettings(rate=None, lockstep_enabled=False, max_sim_ns=0, exit_at_max_sim=False)
+    ) as node:
         client = node.client()
         motion = client.subscribe(client.keys.state_motion("observer"))
         joints = client.subscribe(client.keys.state_joints("gesturer"))
         before = node.world.truth()
         agent = ScriptedAgent(client, "tester")
         follow_path(agent, 5, [(9.0, 0.0)], robot="observer")
-        client.publish(client.keys.cmd_joints("gesturer"), MoveJoints(header=header("tester"), command_id=6, joint_names=["right_shoulder_pitch"], positions_rad=[3.0], duration_s=1.0))
+        client.publish(
+            client.keys.cmd_joints("gesturer"),
+            MoveJoints(
+                header=header("tester"),
+                command_id=6,
+                joint_names=["right_shoulder_pitch"],
+                positions_rad=[3.0],
+                duration_s=1.0,
+            ),
+        )
         client.publish_raw(client.keys.cmd_path("observer"), b"\x00garbage", "application/json;anchoring.FollowPath")
         received: list = []
         assert poll_until(lambda: len(_seen(motion, received)) >= 2, 10.0)
         rejected, garbage = received[:2]
-        assert isinstance(rejected, MotionState) and rejected.status == "rejected" and rejected.reason.startswith("outside_workspace")
+        assert (
+            isinstance(rejected, MotionState)
+            and rejected.status == "rejected"
+            and rejected.reason.startswith("outside_workspace")
+        )
         assert isinstance(garbage, ProtocolError) and garbage.code == "not_json"
         joint_states: list = []
         assert poll_until(lambda: len(_seen(joints, joint_states)) >= 1, 10.0)
-        assert isinstance(joint_states[0], JointState) and joint_states[0].status == "rejected" and "joint_limit" in joint_states[0].reason
+        assert (
+            isinstance(joint_states[0], JointState)
+            and joint_states[0].status == "rejected"
+            and "joint_limit" in joint_states[0].reason
+        )
         assert node.world.truth() == before
 
 
 def test_pick_and_experimenter(demo_scenario):
-    with NodeThread(demo_scenario, NodeSettings(rate=None, lockstep_enabled=False, max_sim_ns=0, exit_at_max_sim=False)) as node:
+    with NodeThread(
+        demo_scenario, NodeSettings(rate=None, lockstep_enabled=False, max_sim_ns=0, exit_at_max_sim=False)
+    ) as node:
         client = node.client()
         events = client.subscribe(client.keys.truth_events())
         (miss,) = client.request(client.keys.pick("observer"), PickRequest(header=header("tester"), command_id=1), 10.0)
         assert isinstance(miss.message, PickResult) and not miss.message.success
-        (refused,) = client.request(client.keys.pick("gesturer"), PickRequest(header=header("tester"), command_id=2), 10.0)
+        (refused,) = client.request(
+            client.keys.pick("gesturer"), PickRequest(header=header("tester"), command_id=2), 10.0
+        )
         assert isinstance(refused.message, ProtocolError)
         car = node.world.object_pose("car")
         node.world.set_robot_pose("observer", car.x_m, car.y_m - 0.5, math.pi / 2)
         (hit,) = client.request(client.keys.pick("observer"), PickRequest(header=header("tester"), command_id=3), 10.0)
         assert hit.message.success and hit.message.body_handle == node.world.object_handle("car")
         node.world.set_robot_pose("observer", 1.5, -1.5, 2.36)
-        (bad_move,) = client.request(client.keys.experimenter(), MoveObjects(header=header("tester"), placements=[ObjectPlacement(symbol="duck", pose=PlanarPose(x_m=9.0, y_m=0.0, yaw_rad=0.0))]), 10.0)
-        assert isinstance(bad_move.message, ExperimenterResult) and not bad_move.message.ok and "invalid_layout" in bad_move.message.reason
+        (bad_move,) = client.request(
+            client.keys.experimenter(),
+            MoveObjects(
+                header=header("tester"),
+                placements=[ObjectPlacement(symbol="duck", pose=PlanarPose(x_m=9.0, y_m=0.0, yaw_rad=0.0))],
+            ),
+            10.0,
+        )
+        assert (
+            isinstance(bad_move.message, ExperimenterResult)
+            and not bad_move.message.ok
+            and "invalid_layout" in bad_move.message.reason
+        )
         (shuffled,) = client.request(client.keys.experimenter(), ShuffleObjects(header=header("tester"), seed=1), 10.0)
         assert shuffled.message.ok and len(shuffled.message.placements) == len(node.world.object_symbols)
         kinds = [m.event for m in (s.decode("truth") for s in events.drain()) if isinstance(m, TruthEvent)]
@@ -171,9 +213,13 @@ def test_world_waits_for_a_participant(demo_scenario):
 
 
 def _record_camera_frame(agent: ScriptedAgent, tick: int) -> None:
-    (reply,) = agent.bus.request(agent.bus.keys.camera(agent.agent_id), CameraRequest(header=agent.next_header(0)), 10.0)
+    (reply,) = agent.bus.request(
+        agent.bus.keys.camera(agent.agent_id), CameraRequest(header=agent.next_header(0)), 10.0
+    )
     frame = reply.message
-    agent.record.append(("camera", tick, frame.header.stamp_ns, hashlib.sha256(frame.rgb.data + frame.depth.data).hexdigest()))
+    agent.record.append(
+        ("camera", tick, frame.header.stamp_ns, hashlib.sha256(frame.rgb.data + frame.depth.data).hexdigest())
+    )
 
 
 def _lockstep_session(scenario, delay_s: float, rate: float | None, seed=None) -> tuple[list, list]:
@@ -199,7 +245,11 @@ def _lockstep_session(scenario, delay_s: float, rate: float | None, seed=None) -
     world_messages = []
     last = None
     for sample in samples:
-        if sample.key.startswith(f"{tap_bus.keys.root}/world/") and "/lockstep/" not in sample.key and "/cmd/" not in sample.key:
+        if (
+            sample.key.startswith(f"{tap_bus.keys.root}/world/")
+            and "/lockstep/" not in sample.key
+            and "/cmd/" not in sample.key
+        ):
             payload = sample.payload
             if sample.key == tap_bus.keys.clock():  # the clock states the requested rate: leave it out
                 payload = raw(sample.decode("clock").model_copy(update={"target_rtf": None}))

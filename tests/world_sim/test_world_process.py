@@ -44,18 +44,32 @@ def test_world_process_serves_camera_and_motion(tmp_path):
             assert first is not None, world.output()
             assert isinstance(first.decode("clock"), Clock)
 
-            replies = bus.request(bus.keys.camera("observer"), CameraRequest(header=header("tester"), width_px=640, height_px=480), 20.0)
+            replies = bus.request(
+                bus.keys.camera("observer"), CameraRequest(header=header("tester"), width_px=640, height_px=480), 20.0
+            )
             assert len(replies) == 1 and isinstance(replies[0].message, CameraFrame), world.output()
             frame = replies[0].message
             assert decode_rgb_png(frame.rgb.data).shape == (480, 640, 3)
             assert decode_depth_png_mm(frame.depth.data).shape == (480, 640)
 
             goal = (1.5, -0.9)
-            bus.publish(bus.keys.cmd_path("observer"), FollowPath(header=header("tester"), command_id=1, waypoints=[Point2D(x_m=goal[0], y_m=goal[1])], final_yaw_rad=1.57, linear_speed_m_s=0.5, angular_speed_rad_s=1.0))
+            bus.publish(
+                bus.keys.cmd_path("observer"),
+                FollowPath(
+                    header=header("tester"),
+                    command_id=1,
+                    waypoints=[Point2D(x_m=goal[0], y_m=goal[1])],
+                    final_yaw_rad=1.57,
+                    linear_speed_m_s=0.5,
+                    angular_speed_rad_s=1.0,
+                ),
+            )
             statuses: list[str] = []
 
             def arrived() -> bool:
-                statuses.extend(m.status for m in (s.decode("state") for s in motion.drain()) if isinstance(m, MotionState))
+                statuses.extend(
+                    m.status for m in (s.decode("state") for s in motion.drain()) if isinstance(m, MotionState)
+                )
                 return "arrived" in statuses
 
             assert poll_until(arrived, 30.0), statuses
@@ -64,7 +78,11 @@ def test_world_process_serves_camera_and_motion(tmp_path):
             def at_goal() -> bool:
                 sample = ips.get(1.0)
                 pose = sample.decode("ips") if sample is not None else None
-                return isinstance(pose, PositioningPose) and abs(pose.pose.x_m - goal[0]) < 0.15 and abs(pose.pose.y_m - goal[1]) < 0.15
+                return (
+                    isinstance(pose, PositioningPose)
+                    and abs(pose.pose.x_m - goal[0]) < 0.15
+                    and abs(pose.pose.y_m - goal[1]) < 0.15
+                )
 
             assert poll_until(at_goal, 10.0)
         assert world.stop() == 0, world.output()
@@ -86,13 +104,18 @@ def test_world_process_lockstep_over_zenoh(tmp_path):
                     sample = clock.get(30.0)
                     assert sample is not None, world.output()
                     message = sample.decode("clock")
-                    assert message.tick <= expected, f"the world ran ahead: tick {message.tick} before the ack of {expected - 1}"
+                    assert message.tick <= expected, (
+                        f"the world ran ahead: tick {message.tick} before the ack of {expected - 1}"
+                    )
                     if message.tick == expected:
                         break
                 if expected > 0:  # Clock(0) went out before the world saw anyone (and is re-sent as it was)
                     assert message.participants == ["observer"]
                 ticks_seen.append(message.tick)
-                bus.publish(bus.keys.lockstep("observer"), TickAck(header=header("observer", seq=expected), tick=expected, wake_seen=0))
+                bus.publish(
+                    bus.keys.lockstep("observer"),
+                    TickAck(header=header("observer", seq=expected), tick=expected, wake_seen=0),
+                )
             assert ticks_seen == list(range(6))
             token.close()
             assert poll_until(lambda: any(s.decode("clock").tick > 100 for s in clock.drain()), 30.0)

@@ -31,7 +31,7 @@ class NodeThread:
     def _run(self) -> None:
         try:
             self.node.run(self._stop)
-        except BaseException as error:  # surfaced by stop()
+        except BaseException as error:  # noqa: BLE001 - surfaced by stop()
             self._error = error
 
     def start(self) -> NodeThread:
@@ -110,7 +110,15 @@ class ScriptedAgent:
                 wake_seen += len(states)
                 for sample in states:
                     message = sample.decode("state")
-                    self.record.append(("state", tick, type(message).__name__, getattr(message, "command_id", None), getattr(message, "status", None)))
+                    self.record.append(
+                        (
+                            "state",
+                            tick,
+                            type(message).__name__,
+                            getattr(message, "command_id", None),
+                            getattr(message, "status", None),
+                        )
+                    )
                 new_ticks = [c for c in clocks if isinstance(c, Clock) and c.tick > tick]
                 if new_ticks:
                     tick, stamp_ns = new_ticks[-1].tick, new_ticks[-1].sim_time_ns
@@ -123,7 +131,12 @@ class ScriptedAgent:
                         return
                 if new_ticks or states or clocks:
                     if self.idle_until_ns is not None and stamp_ns < self.idle_until_ns:
-                        msg = IdleUntil(header=self.next_header(stamp_ns), tick=max(tick, 0), until_ns=self.idle_until_ns, wake_seen=wake_seen)
+                        msg = IdleUntil(
+                            header=self.next_header(stamp_ns),
+                            tick=max(tick, 0),
+                            until_ns=self.idle_until_ns,
+                            wake_seen=wake_seen,
+                        )
                     else:
                         msg = TickAck(header=self.next_header(stamp_ns), tick=max(tick, 0), wake_seen=wake_seen)
                     self.bus.publish(lockstep_key, msg)
@@ -134,14 +147,19 @@ class ScriptedAgent:
                 sub.close()
 
 
-def follow_path(agent: ScriptedAgent, command_id: int, waypoints, linear=0.4, angular=1.0, final_yaw=None, stamp_ns=0, robot=None):
+def follow_path(
+    agent: ScriptedAgent, command_id: int, waypoints, linear=0.4, angular=1.0, final_yaw=None, stamp_ns=0, robot=None
+):
     """Publish a FollowPath for ``robot`` (default: the agent's own robot)."""
     from protocol.messages.geometry import Point2D
 
     message = FollowPath(
-        header=agent.next_header(stamp_ns), command_id=command_id,
-        waypoints=[Point2D(x_m=x, y_m=y) for x, y in waypoints], final_yaw_rad=final_yaw,
-        linear_speed_m_s=linear, angular_speed_rad_s=angular,
+        header=agent.next_header(stamp_ns),
+        command_id=command_id,
+        waypoints=[Point2D(x_m=x, y_m=y) for x, y in waypoints],
+        final_yaw_rad=final_yaw,
+        linear_speed_m_s=linear,
+        angular_speed_rad_s=angular,
     )
     agent.send(agent.bus.keys.cmd_path(robot or agent.agent_id), message)
 

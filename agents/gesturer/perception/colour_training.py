@@ -81,8 +81,9 @@ def fit_colour_stages(
             if symbol in image.difficult or not found:
                 continue
             integral = weight_integral(bins, tables[symbol])
-            features[symbol].append(proposal_features(integral, np.array([p.box_px for p in found]),
-                                                      np.array([p.dpm_score for p in found])))
+            features[symbol].append(
+                proposal_features(integral, np.array([p.box_px for p in found]), np.array([p.dpm_score for p in found]))
+            )
             labels[symbol] += [symbol in image.boxes and iou(p.box_px, image.boxes[symbol]) >= 0.5 for p in found]
         if (n + 1) % 100 == 0:
             progress(f"colour stage: proposals of {n + 1}/{len(images)} images")
@@ -93,10 +94,21 @@ def fit_colour_stages(
             raise ValueError(f"fit_colour_stages({symbol!r}): the proposals need both hits and misses")
         mean, scale = x.mean(axis=0), x.std(axis=0) + 1e-3
         regression = LogisticRegression(C=c, class_weight="balanced", max_iter=2000).fit((x - mean) / scale, y)
-        stage = ColourStage(tables[symbol].astype(np.float32), mean, scale, regression.coef_[0].astype(np.float64),
-                            float(regression.intercept_[0]))
-        info = {**model.info, "hog_threshold": model.threshold, "colour_fit_images": len(images),
-                "colour_fit_proposals": int(y.size), "colour_fit_hits": int(y.sum()), "colour_c": c}
+        stage = ColourStage(
+            tables[symbol].astype(np.float32),
+            mean,
+            scale,
+            regression.coef_[0].astype(np.float64),
+            float(regression.intercept_[0]),
+        )
+        info = {
+            **model.info,
+            "hog_threshold": model.threshold,
+            "colour_fit_images": len(images),
+            "colour_fit_proposals": int(y.size),
+            "colour_fit_hits": int(y.sum()),
+            "colour_c": c,
+        }
         fitted[symbol] = replace(model, colour=stage, info=info)
     tops: dict[str, tuple[list[float], list[float]]] = {s: ([], []) for s in fitted}
     for image in validation:
@@ -108,7 +120,9 @@ def fit_colour_stages(
     out = {}
     for symbol, model in fitted.items():
         threshold, stats = threshold_from_scores(*tops[symbol])
-        progress(f"{symbol}: colour stage weights {np.round(model.colour.weights, 2).tolist()}, threshold "
-                 f"{threshold:.3f} ({stats})")
+        progress(
+            f"{symbol}: colour stage weights {np.round(model.colour.weights, 2).tolist()}, threshold "
+            f"{threshold:.3f} ({stats})"
+        )
         out[symbol] = replace(model, threshold=threshold, info={**model.info, **stats})
     return out

@@ -99,8 +99,9 @@ def correlate(features: np.ndarray, filters: np.ndarray) -> np.ndarray:
     return out
 
 
-def padded_level(pyramid: FeaturePyramid, level: int, pad: int = PAD_CELLS, radius: int = PART_RADIUS
-                 ) -> tuple[np.ndarray, np.ndarray] | None:
+def padded_level(
+    pyramid: FeaturePyramid, level: int, pad: int = PAD_CELLS, radius: int = PART_RADIUS
+) -> tuple[np.ndarray, np.ndarray] | None:
     """Root features of ``level`` padded by ``pad`` cells, and the part level laid out so that
     padded root cell X maps to part cell 2X, with ``radius`` extra cells all round (part
     coordinate j is array index j + radius). None if either level is missing."""
@@ -128,8 +129,9 @@ def _displacement_costs(parts, radius: int) -> np.ndarray:
     return cost_y[:, :, None] + cost_x[:, None, :]
 
 
-def part_scores_at(part_features: np.ndarray, parts, anchors_rc: np.ndarray, radius: int = PART_RADIUS
-                   ) -> tuple[np.ndarray, np.ndarray]:
+def part_scores_at(
+    part_features: np.ndarray, parts, anchors_rc: np.ndarray, radius: int = PART_RADIUS
+) -> tuple[np.ndarray, np.ndarray]:
     """Best placement of each part around each anchor (the cascade's on-demand part scoring).
 
     ``part_features`` is the part array of ``padded_level`` (part coordinate j at index
@@ -164,14 +166,16 @@ def correlate_planes(planes: list[np.ndarray], root: np.ndarray) -> np.ndarray:
         return np.zeros((0, 0), dtype=np.float32)
     total = None
     for c in range(channels):
-        response = cv2.filter2D(planes[c], cv2.CV_32F, np.ascontiguousarray(root[:, :, c]), anchor=(0, 0),
-                                borderType=cv2.BORDER_CONSTANT)
+        response = cv2.filter2D(
+            planes[c], cv2.CV_32F, np.ascontiguousarray(root[:, :, c]), anchor=(0, 0), borderType=cv2.BORDER_CONSTANT
+        )
         total = response if total is None else cv2.add(total, response)
     return total[:rows, :cols]
 
 
-def part_scores_multi(part_features: np.ndarray, pending: list, anchors: list[np.ndarray]
-                      ) -> tuple[list[np.ndarray], list[np.ndarray]]:
+def part_scores_multi(
+    part_features: np.ndarray, pending: list, anchors: list[np.ndarray]
+) -> tuple[list[np.ndarray], list[np.ndarray]]:
     """``part_scores_at`` for several views at once (one batched product for the level)."""
     radius = PART_RADIUS
     ph, pw = PART_SHAPE
@@ -179,15 +183,23 @@ def part_scores_multi(part_features: np.ndarray, pending: list, anchors: list[np
     views = [model.views[v] for model, v, *_ in pending]
     counts = [a.shape[0] * a.shape[1] for a in anchors]
     flat_anchors = np.concatenate([a.reshape(-1, 2) for a in anchors])
-    filters = np.concatenate([
-        np.broadcast_to(np.stack([p.weights.transpose(2, 0, 1).reshape(-1) for p in view.parts])[None],
-                        (a.shape[0], len(view.parts), ph * pw * part_features.shape[2])).reshape(-1, ph * pw * part_features.shape[2])
-        for view, a in zip(views, anchors)
-    ])
-    costs = np.concatenate([
-        np.broadcast_to(_displacement_costs(view.parts, radius)[None], (a.shape[0], len(view.parts), side, side)).reshape(-1, side * side)
-        for view, a in zip(views, anchors)
-    ])
+    filters = np.concatenate(
+        [
+            np.broadcast_to(
+                np.stack([p.weights.transpose(2, 0, 1).reshape(-1) for p in view.parts])[None],
+                (a.shape[0], len(view.parts), ph * pw * part_features.shape[2]),
+            ).reshape(-1, ph * pw * part_features.shape[2])
+            for view, a in zip(views, anchors)
+        ]
+    )
+    costs = np.concatenate(
+        [
+            np.broadcast_to(
+                _displacement_costs(view.parts, radius)[None], (a.shape[0], len(view.parts), side, side)
+            ).reshape(-1, side * side)
+            for view, a in zip(views, anchors)
+        ]
+    )
     regions = sliding_window_view(part_features, (ph + 2 * radius, pw + 2 * radius), axis=(0, 1))
     picked = regions[flat_anchors[:, 0], flat_anchors[:, 1]]  # (N, C, ph + 2r, pw + 2r)
     weights = filters.reshape(len(flat_anchors), -1, ph, pw)  # (N, C, ph, pw)
@@ -213,8 +225,9 @@ def anchors_for(view: ViewModel, rows: np.ndarray, cols: np.ndarray) -> np.ndarr
     return np.stack([2 * rows, 2 * cols], axis=1)[:, None, :] + anchor
 
 
-def score_level(pyramid: FeaturePyramid, level: int, views: list[ViewModel], pad: int = PAD_CELLS,
-                radius: int | None = PART_RADIUS) -> list[ViewScores | None]:
+def score_level(
+    pyramid: FeaturePyramid, level: int, views: list[ViewModel], pad: int = PAD_CELLS, radius: int | None = PART_RADIUS
+) -> list[ViewScores | None]:
     """Dense scores of ``views`` with roots at ``level`` (the reference scorer; None if a
     view does not fit). Part scores come from the 2-D distance transform of the dense part
     responses: bounded to ``radius`` cells (what ``detect`` computes) or, with ``radius=None``,
@@ -274,13 +287,16 @@ def regressed_box(view: ViewModel, root_box: np.ndarray, offsets: np.ndarray) ->
 
 def search_levels(model: ClassModel, image_width_px: int) -> range:
     """Root levels to search for ``model`` in an image of this width."""
-    shift = int(round(model.phases * math.log2(image_width_px / model.train_width_px)))
+    shift = round(model.phases * math.log2(image_width_px / model.train_width_px))
     low, high = model.root_levels
     return range(max(low + shift, model.phases), high + shift + 1)
 
 
 def nms(proposals: list[Detection], iou: float = 0.5) -> list[Detection]:
-    """Greedy non-maximum suppression (OpenCV's; it keeps scores above a threshold, so they are shifted to >= 1), best first."""
+    """Greedy non-maximum suppression, best first.
+
+    OpenCV's; it keeps scores above a threshold, so they are shifted to >= 1.
+    """
     if not proposals:
         return []
     boxes = [[p.box_px[0], p.box_px[1], p.box_px[2] - p.box_px[0], p.box_px[3] - p.box_px[1]] for p in proposals]
@@ -310,7 +326,8 @@ def detect(
 
     A star cascade (Felzenszwalb, Girshick and McAllester 2010) keeps it fast: root filters
     are scored densely; the ``per_level`` best root local maxima of each class and level
-    (over its views) get their parts scored on demand (``part_scores_multi``). Each class appears at most once per scene,
+    (over its views) get their parts scored on demand (``part_scores_multi``).
+    Each class appears at most once per scene,
     so a few candidates per view and level suffice.
     """
     model_list = list(models.values()) if isinstance(models, dict) else list(models)
@@ -328,14 +345,19 @@ def detect(
 
 def needed_levels(models: list[ClassModel], image_width_px: int) -> list[int]:
     """Every pyramid level the models' roots and parts need for an image of this width."""
-    return sorted({
-        lvl for model in models for level in search_levels(model, image_width_px)
-        for lvl in (level, level - model.phases)
-    })
+    return sorted(
+        {
+            lvl
+            for model in models
+            for level in search_levels(model, image_width_px)
+            for lvl in (level, level - model.phases)
+        }
+    )
 
 
-def rescore_by_colour(proposals: list[Detection], model: ClassModel, bins: np.ndarray,
-                      top_k: int = COLOUR_TOP_K) -> list[Detection]:
+def rescore_by_colour(
+    proposals: list[Detection], model: ClassModel, bins: np.ndarray, top_k: int = COLOUR_TOP_K
+) -> list[Detection]:
     """The ``top_k`` best proposals of ``model``'s class rescored by its colour stage, best first.
 
     ``bins`` is ``colour.colour_bins`` of the image. The new score is the colour stage's
@@ -349,14 +371,29 @@ def rescore_by_colour(proposals: list[Detection], model: ClassModel, bins: np.nd
     scores = model.colour.score(features)
     order = np.argsort(-scores, kind="stable")
     return [
-        Detection(p.symbol, float(scores[k]), p.box_px, p.view, p.level, bool(scores[k] >= model.threshold),
-                  p.root_rc, p.parts_rc, p.dpm_score)
-        for k in order for p in (kept[k],)
+        Detection(
+            p.symbol,
+            float(scores[k]),
+            p.box_px,
+            p.view,
+            p.level,
+            bool(scores[k] >= model.threshold),
+            p.root_rc,
+            p.parts_rc,
+            p.dpm_score,
+        )
+        for k in order
+        for p in (kept[k],)
     ]
 
 
-def detect_in_pyramid(pyramid: FeaturePyramid, model_list: list[ClassModel], per_level: int = 3,
-                      pad: int = PAD_CELLS, rgb: np.ndarray | None = None) -> DetectionResult:
+def detect_in_pyramid(
+    pyramid: FeaturePyramid,
+    model_list: list[ClassModel],
+    per_level: int = 3,
+    pad: int = PAD_CELLS,
+    rgb: np.ndarray | None = None,
+) -> DetectionResult:
     """``detect`` on an already computed feature pyramid (training reuses it for its vectors).
 
     ``rgb``, the image of the pyramid, is needed when a model has a colour stage.
@@ -396,11 +433,18 @@ def detect_in_pyramid(pyramid: FeaturePyramid, model_list: list[ClassModel], per
                 by_view.setdefault(item[2], []).append(item)
             for v, items in by_view.items():
                 model = items[0][1]
-                pending.append((model, v, np.array([it[3] for it in items]), np.array([it[4] for it in items]),
-                                np.array([it[0] for it in items])))
+                pending.append(
+                    (
+                        model,
+                        v,
+                        np.array([it[3] for it in items]),
+                        np.array([it[4] for it in items]),
+                        np.array([it[0] for it in items]),
+                    )
+                )
         if not pending:
             continue
-        parts = [part for model, v, *_ in pending for part in model.views[v].parts]
+        [part for model, v, *_ in pending for part in model.views[v].parts]
         anchors = [anchors_for(model.views[v], rows, cols) for model, v, rows, cols, _ in pending]
         part_score, chosen = part_scores_multi(part_features, pending, anchors)
         for (model, v, rows, cols, root_scores), score_k, chosen_k in zip(pending, part_score, chosen):
@@ -408,13 +452,25 @@ def detect_in_pyramid(pyramid: FeaturePyramid, model_list: list[ClassModel], per
             totals = root_scores + score_k.sum(axis=1)
             for k in range(len(rows)):
                 row, col = int(rows[k]), int(cols[k])
-                box = regressed_box(view, root_box_px(row, col, view.root_shape, cell_px, pad),
-                                    regression_input(view, row, col, chosen_k[k]))
+                box = regressed_box(
+                    view,
+                    root_box_px(row, col, view.root_shape, cell_px, pad),
+                    regression_input(view, row, col, chosen_k[k]),
+                )
                 score = float(totals[k])
-                raw[model.symbol].append(Detection(
-                    model.symbol, score, tuple(float(x) for x in box), v, level, score >= model.threshold,
-                    (row, col), tuple((int(r), int(c)) for r, c in chosen_k[k]), score,
-                ))
+                raw[model.symbol].append(
+                    Detection(
+                        model.symbol,
+                        score,
+                        tuple(float(x) for x in box),
+                        v,
+                        level,
+                        score >= model.threshold,
+                        (row, col),
+                        tuple((int(r), int(c)) for r, c in chosen_k[k]),
+                        score,
+                    )
+                )
     proposals = {symbol: nms(found) for symbol, found in raw.items()}
     if coloured:
         bins = colour_bins(rgb)

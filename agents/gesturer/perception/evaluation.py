@@ -77,7 +77,7 @@ def evaluate(images: Sequence[EvaluationImage], models: dict, max_range_m: float
 
     symbols = list(models)
     scored: dict[str, list[ScoredDetection]] = {s: [] for s in symbols}
-    counts = {s: 0 for s in symbols}
+    counts = dict.fromkeys(symbols, 0)
     errors, ranges, sigmas = [], [], []
     for image in images:
         result = detect(image.rgb, models)

@@ -100,7 +100,9 @@ def _cell_sums(rgb: np.ndarray, cell_px: int) -> tuple[np.ndarray, np.ndarray]:
     n_bins = rows * cols * N_ORIENTATIONS
     hist = np.bincount((cell + bin0).ravel(), weight0.ravel(), minlength=n_bins)
     hist += np.bincount((cell + (bin0 + 1) % N_ORIENTATIONS).ravel(), weight1.ravel(), minlength=n_bins)
-    colour = cv2.resize(rgb.astype(np.float32), (cols, rows), interpolation=cv2.INTER_AREA) * np.float32(cell_px * cell_px)
+    colour = cv2.resize(rgb.astype(np.float32), (cols, rows), interpolation=cv2.INTER_AREA) * np.float32(
+        cell_px * cell_px
+    )
     return hist.reshape(rows, cols, N_ORIENTATIONS).astype(np.float32), colour
 
 
@@ -143,7 +145,7 @@ def build_pyramid(
     """
     if rgb.ndim != 3 or rgb.shape[2] != 3:
         raise ValueError(f"build_pyramid: expected an (H, W, 3) RGB image, got shape {rgb.shape}")
-    wanted = sorted(set(int(level) for level in levels))
+    wanted = sorted({int(level) for level in levels})
     if not wanted or wanted[0] < 0:
         raise ValueError(f"build_pyramid: levels must be non-negative, got {wanted}")
     if abs(base_cell_px - round(base_cell_px)) > 1e-9:
@@ -159,7 +161,7 @@ def build_pyramid(
         if phase:
             size = (max(1, round(width * scale)), max(1, round(height * scale)))
             image = cv2.resize(rgb.astype(np.float32), size, interpolation=cv2.INTER_AREA)
-        hist, colour = _cell_sums(image, int(round(base_cell_px)))
+        hist, colour = _cell_sums(image, round(base_cell_px))
         octave = 0
         for level in phase_levels:
             while octave < level // phases:

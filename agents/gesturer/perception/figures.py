@@ -39,12 +39,23 @@ def detection_figure(images: Sequence[np.ndarray], models: dict, path: str | Pat
                 continue
             x0, y0, x1, y1 = top.box_px
             style = "-" if top.above_threshold else "--"
-            ax.add_patch(plt.Rectangle((x0, y0), x1 - x0, y1 - y0, fill=False, linestyle=style,
-                                       edgecolor=colours(c % 10), linewidth=1.5))
-            ax.text(x0, y0 - 2, f"{symbol} {top.score:.2f}", color="white", fontsize=7,
-                    bbox={"facecolor": colours(c % 10), "alpha": 0.8, "pad": 1, "linewidth": 0})
+            ax.add_patch(
+                plt.Rectangle(
+                    (x0, y0), x1 - x0, y1 - y0, fill=False, linestyle=style, edgecolor=colours(c % 10), linewidth=1.5
+                )
+            )
+            ax.text(
+                x0,
+                y0 - 2,
+                f"{symbol} {top.score:.2f}",
+                color="white",
+                fontsize=7,
+                bbox={"facecolor": colours(c % 10), "alpha": 0.8, "pad": 1, "linewidth": 0},
+            )
         ax.set_title(f"image {k + 1}", fontsize=8)
-    fig.suptitle("GA detector: solid = detection above the class threshold, dashed = best proposal below it", fontsize=9)
+    fig.suptitle(
+        "GA detector: solid = detection above the class threshold, dashed = best proposal below it", fontsize=9
+    )
     fig.tight_layout()
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)

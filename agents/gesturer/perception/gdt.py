@@ -87,12 +87,10 @@ def displacement_bound(values: np.ndarray, quad: np.ndarray, lin: np.ndarray) ->
     quad = np.asarray(quad, dtype=np.float64)
     lin = np.abs(np.asarray(lin, dtype=np.float64))
     reach = (lin + np.sqrt(lin * lin + 4.0 * quad * spread)) / (2.0 * quad)
-    return int(math.ceil(float(np.max(reach)))) if reach.size else 0
+    return math.ceil(float(np.max(reach))) if reach.size else 0
 
 
-def windowed_1d(
-    values: np.ndarray, quad: np.ndarray, lin: np.ndarray, radius: int
-) -> tuple[np.ndarray, np.ndarray]:
+def windowed_1d(values: np.ndarray, quad: np.ndarray, lin: np.ndarray, radius: int) -> tuple[np.ndarray, np.ndarray]:
     """The same transform restricted to |q - p| <= radius (exact if radius >= the bound)."""
     values = np.asarray(values, dtype=np.float64)
     rows, n = values.shape
@@ -158,8 +156,12 @@ def bounded_gdt_2d(
     batch, height, width = responses.shape
     quad_yx = np.asarray(quad_yx, dtype=np.float64).reshape(batch, 2)
     lin_yx = np.asarray(lin_yx, dtype=np.float64).reshape(batch, 2)
-    along_x, col = windowed_1d(responses.reshape(batch * height, width), np.repeat(quad_yx[:, 1], height),
-                               np.repeat(lin_yx[:, 1], height), radius)
+    along_x, col = windowed_1d(
+        responses.reshape(batch * height, width),
+        np.repeat(quad_yx[:, 1], height),
+        np.repeat(lin_yx[:, 1], height),
+        radius,
+    )
     along_x = along_x.reshape(batch, height, width)
     col = col.reshape(batch, height, width)
     by_column = along_x.transpose(0, 2, 1).reshape(batch * width, height)

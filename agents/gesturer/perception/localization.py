@@ -47,7 +47,9 @@ class FloorEstimate:
         return float(np.sqrt(np.max(np.linalg.eigvalsh(self.covariance_xy_m2))))
 
 
-def pixel_ray(u_px: float, v_px: float, camera_matrix: np.ndarray, cam2frame: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def pixel_ray(
+    u_px: float, v_px: float, camera_matrix: np.ndarray, cam2frame: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     """Origin (3,) and unit direction (3,) of the ray through pixel (u, v) in the target frame."""
     k = np.asarray(camera_matrix, dtype=np.float64)
     direction_cam = np.array([(u_px - k[0, 2]) / k[0, 0], (v_px - k[1, 2]) / k[1, 1], 1.0])
@@ -66,7 +68,9 @@ def intersect_plane_z(origin: np.ndarray, direction: np.ndarray, z_m: float) -> 
     return origin + t * direction
 
 
-def _floor_centre_xy(box_px: np.ndarray, height_m: float, camera_matrix: np.ndarray, cam2frame: np.ndarray) -> np.ndarray:
+def _floor_centre_xy(
+    box_px: np.ndarray, height_m: float, camera_matrix: np.ndarray, cam2frame: np.ndarray
+) -> np.ndarray:
     x0, y0, x1, y1 = box_px
     u = 0.5 * (x0 + x1) - 0.5
     bottom = intersect_plane_z(*pixel_ray(u, y1 - 0.5, camera_matrix, cam2frame), 0.0)
@@ -98,8 +102,9 @@ def localize_box(
         step = np.zeros(4)
         step[k] = 0.5
         try:
-            jacobian[:, k] = (_floor_centre_xy(box + step, height_m, camera_matrix, cam2frame)
-                              - _floor_centre_xy(box - step, height_m, camera_matrix, cam2frame))
+            jacobian[:, k] = _floor_centre_xy(box + step, height_m, camera_matrix, cam2frame) - _floor_centre_xy(
+                box - step, height_m, camera_matrix, cam2frame
+            )
         except LocalizationError:
             jacobian[:, k] = np.inf
     covariance = sigma_px**2 * jacobian @ jacobian.T

@@ -217,23 +217,27 @@ def _colour_stage(colour_meta: dict | None, arrays: dict, path: Path) -> ColourS
     if colour_meta is None:
         return None
     if list(colour_meta["features"]) != list(FEATURE_NAMES) or int(colour_meta["n_bins"]) != N_COLOUR_BINS:
-        raise ModelFileError(f"{path}: colour stage with features {colour_meta['features']} and "
-                             f"{colour_meta['n_bins']} bins; this code computes {list(FEATURE_NAMES)}, {N_COLOUR_BINS}")
+        raise ModelFileError(
+            f"{path}: colour stage with features {colour_meta['features']} and "
+            f"{colour_meta['n_bins']} bins; this code computes {list(FEATURE_NAMES)}, {N_COLOUR_BINS}"
+        )
     return ColourStage(
-        pixel_table=arrays["colour_pixel_table"], mean=arrays["colour_mean"], scale=arrays["colour_scale"],
-        weights=arrays["colour_weights"], intercept=float(colour_meta["intercept"]),
+        pixel_table=arrays["colour_pixel_table"],
+        mean=arrays["colour_mean"],
+        scale=arrays["colour_scale"],
+        weights=arrays["colour_weights"],
+        intercept=float(colour_meta["intercept"]),
     )
 
 
-def load_models(directory: str | Path, symbols: list[str] | None = None,
-                hog_only: bool = False) -> dict[str, ClassModel]:
+def load_models(
+    directory: str | Path, symbols: list[str] | None = None, hog_only: bool = False
+) -> dict[str, ClassModel]:
     """Load ``<symbol>.npz`` for each symbol (or every ``*.npz``) in ``directory``
     (``hog_only``: see ``load_model``)."""
     directory = Path(directory)
     paths = (
-        [directory / f"{symbol}.npz" for symbol in symbols]
-        if symbols is not None
-        else sorted(directory.glob("*.npz"))
+        [directory / f"{symbol}.npz" for symbol in symbols] if symbols is not None else sorted(directory.glob("*.npz"))
     )
     missing = [str(path) for path in paths if not path.exists()]
     if missing:

@@ -15,7 +15,8 @@ The recipe follows Felzenszwalb et al.'s DPM training, cut to what a few minutes
    across rounds, capped), plus the best windows of the current model on other known objects
    (every other known object is a negative for the class: the confusions that matter most),
    any window overlapping the other object's box by IoU >= 0.3 and the class's own box by
-   at most 0.3, so a window on part of a larger object counts too. Training images are used with their mirror images. One scikit-learn
+   at most 0.3, so a window on part of a larger object counts too. Training images are used with their mirror
+   images. One scikit-learn
    LinearSVC is fitted on the mixture's block vectors so the views' scores are comparable.
 5. A ridge regressor from part placements to box edges per view; the score threshold is
    calibrated on held-out images (the threshold maximizing TPR - FPR of top-1 detections).
@@ -123,7 +124,7 @@ def _iou_grid(box: Box, rows: int, cols: int, root_shape: tuple[int, int], cell_
 
 def _level_for(box: Box, root_shape: tuple[int, int], config: TrainingConfig) -> int:
     cell = math.sqrt(max(box[2] - box[0], 1.0) * max(box[3] - box[1], 1.0) / (root_shape[0] * root_shape[1]))
-    return max(config.phases, int(round(config.phases * math.log2(cell / config.base_cell_px))))
+    return max(config.phases, round(config.phases * math.log2(cell / config.base_cell_px)))
 
 
 def _root_shape(aspect_w_over_h: float, config: TrainingConfig) -> tuple[int, int]:
@@ -163,8 +164,10 @@ class _Features:
 
     def __init__(self, rgb: np.ndarray, levels: list[int], config: TrainingConfig):
         self.pyramid: FeaturePyramid = build_pyramid(
-            rgb, sorted({lvl for level in levels for lvl in (level, level - config.phases)}),
-            base_cell_px=config.base_cell_px, phases=config.phases,
+            rgb,
+            sorted({lvl for level in levels for lvl in (level, level - config.phases)}),
+            base_cell_px=config.base_cell_px,
+            phases=config.phases,
         )
         self._cache: dict[int, tuple[np.ndarray, np.ndarray] | None] = {}
 
@@ -174,8 +177,9 @@ class _Features:
         return self._cache[level]
 
 
-def _view_vector(view: ViewModel, feats: tuple[np.ndarray, np.ndarray], row: int, col: int,
-                 parts_rc: np.ndarray | None) -> np.ndarray:
+def _view_vector(
+    view: ViewModel, feats: tuple[np.ndarray, np.ndarray], row: int, col: int, parts_rc: np.ndarray | None
+) -> np.ndarray:
     """Feature vector of a window: root cells, part cells, deformation features, BIAS_FEATURE.
 
     ``parts_rc`` (n_parts, 2) part placements in part coordinates (None: at the anchors).
@@ -187,15 +191,24 @@ def _view_vector(view: ViewModel, feats: tuple[np.ndarray, np.ndarray], row: int
     deformation = []
     anchors = anchors_for(view, np.array([row]), np.array([col]))[0]
     for k in range(len(view.parts)):
-        pr, pc = (anchors[k] if parts_rc is None else parts_rc[k])
-        pieces.append(part_p[pr + PART_RADIUS : pr + PART_RADIUS + ph, pc + PART_RADIUS : pc + PART_RADIUS + pw].ravel())
+        pr, pc = anchors[k] if parts_rc is None else parts_rc[k]
+        pieces.append(
+            part_p[pr + PART_RADIUS : pr + PART_RADIUS + ph, pc + PART_RADIUS : pc + PART_RADIUS + pw].ravel()
+        )
         dy, dx = pr - anchors[k][0], pc - anchors[k][1]
         deformation += [-dy * dy, -dx * dx, -dy, -dx]
     return np.concatenate(pieces + [np.asarray(deformation, dtype=np.float32), [BIAS_FEATURE]]).astype(np.float32)
 
 
-def _best_placement(features: _Features, box: Box, views: list[ViewModel], levels: list[int],
-                    config: TrainingConfig, min_iou: float | None = None, avoid: Box | None = None) -> tuple | None:
+def _best_placement(
+    features: _Features,
+    box: Box,
+    views: list[ViewModel],
+    levels: list[int],
+    config: TrainingConfig,
+    min_iou: float | None = None,
+    avoid: Box | None = None,
+) -> tuple | None:
     """Best-scoring (score, view, level, row, col, parts) among root windows overlapping ``box``
     by IoU >= ``min_iou`` (default ``config.min_positive_iou``) and, if ``avoid`` is given,
     overlapping ``avoid`` by IoU <= ``config.negative_max_iou``; parts placed by the bounded transform."""
@@ -212,7 +225,9 @@ def _best_placement(features: _Features, box: Box, views: list[ViewModel], level
                 continue
             allowed = _iou_grid(box, *response.shape, view.root_shape, cell, PAD_CELLS) >= min_iou
             if avoid is not None:
-                allowed &= _iou_grid(avoid, *response.shape, view.root_shape, cell, PAD_CELLS) <= config.negative_max_iou
+                allowed &= (
+                    _iou_grid(avoid, *response.shape, view.root_shape, cell, PAD_CELLS) <= config.negative_max_iou
+                )
             rows, cols = np.nonzero(allowed)
             if rows.size == 0:
                 continue
@@ -240,18 +255,32 @@ def _unpack(view: ViewModel, weights: np.ndarray, config: TrainingConfig) -> Vie
         qy, qx, ly, lx = weights[at + size : at + size + 4]
         at += size + 4
         parts.append(
-            PartFilter(filt.astype(np.float32), part.anchor_rc,
-                       (max(float(qy), config.min_quad), max(float(qx), config.min_quad)), (float(ly), float(lx)))
+            PartFilter(
+                filt.astype(np.float32),
+                part.anchor_rc,
+                (max(float(qy), config.min_quad), max(float(qx), config.min_quad)),
+                (float(ly), float(lx)),
+            )
         )
-    return ViewModel(root=root.astype(np.float32), parts=tuple(parts), bias=float(weights[at]), box_regression=view.box_regression)
+    return ViewModel(
+        root=root.astype(np.float32), parts=tuple(parts), bias=float(weights[at]), box_regression=view.box_regression
+    )
 
 
-def _fit_svm(positives: list[np.ndarray], negatives: list[np.ndarray], config: TrainingConfig, rng: np.random.Generator) -> tuple[np.ndarray, float]:
+def _fit_svm(
+    positives: list[np.ndarray], negatives: list[np.ndarray], config: TrainingConfig, rng: np.random.Generator
+) -> tuple[np.ndarray, float]:
     """LinearSVC on the vectors; returns weights with the intercept folded into the bias features."""
     x = np.vstack(positives + negatives)
     y = np.concatenate([np.ones(len(positives)), -np.ones(len(negatives))])
-    svm = LinearSVC(C=config.svm_c, class_weight="balanced", max_iter=5000, dual="auto", intercept_scaling=BIAS_FEATURE,
-                    random_state=int(rng.integers(2**31 - 1)))
+    svm = LinearSVC(
+        C=config.svm_c,
+        class_weight="balanced",
+        max_iter=5000,
+        dual="auto",
+        intercept_scaling=BIAS_FEATURE,
+        random_state=int(rng.integers(2**31 - 1)),
+    )
     svm.fit(x, y)
     return svm.coef_[0], float(svm.intercept_[0])
 
@@ -279,7 +308,8 @@ def train_class(
     if config.mirror:
         images = list(images) + [mirrored(image) for image in images]
     positives = [
-        (i, image.boxes[symbol]) for i, image in enumerate(images)
+        (i, image.boxes[symbol])
+        for i, image in enumerate(images)
         if symbol in image.boxes and symbol not in image.difficult
     ]
     if len(positives) < 10:
@@ -309,8 +339,14 @@ def train_class(
             padded = feats_of(index, [level]).padded(level)
             if padded is None:
                 continue
-            grid = _iou_grid(box, padded[0].shape[0] - shape[0] + 1, padded[0].shape[1] - shape[1] + 1, shape,
-                             level_cell_px(level, config.base_cell_px, config.phases), PAD_CELLS)
+            grid = _iou_grid(
+                box,
+                padded[0].shape[0] - shape[0] + 1,
+                padded[0].shape[1] - shape[1] + 1,
+                shape,
+                level_cell_px(level, config.base_cell_px, config.phases),
+                PAD_CELLS,
+            )
             row, col = np.unravel_index(int(np.argmax(grid)), grid.shape)
             pos.append(_view_vector(blank, padded, int(row), int(col), None))
         for index, image in enumerate(images):
@@ -325,12 +361,23 @@ def train_class(
                     continue
                 row, col = int(rng.integers(rows)), int(rng.integers(cols))
                 cell = level_cell_px(level, config.base_cell_px, config.phases)
-                if symbol in image.boxes and iou(root_box_px(row, col, shape, cell, PAD_CELLS), image.boxes[symbol]) > config.negative_max_iou:
+                if (
+                    symbol in image.boxes
+                    and iou(root_box_px(row, col, shape, cell, PAD_CELLS), image.boxes[symbol])
+                    > config.negative_max_iou
+                ):
                     continue
                 neg.append(_view_vector(blank, padded, row, col, None))
         weights, intercept = _fit_svm(pos, neg, config, rng)
         root = weights[:-1].reshape(shape + (N_CHANNELS,)).astype(np.float32)
-        views.append(ViewModel(root, _initial_parts(root, config), float(BIAS_FEATURE * weights[-1] + intercept), np.zeros((1 + 2 * config.n_parts, 4), np.float32)))
+        views.append(
+            ViewModel(
+                root,
+                _initial_parts(root, config),
+                float(BIAS_FEATURE * weights[-1] + intercept),
+                np.zeros((1 + 2 * config.n_parts, 4), np.float32),
+            )
+        )
         progress(f"{symbol}: view {v} root filter {shape} from {len(pos)} positives, {len(neg)} negatives")
 
     lengths = [_view_length(view) for view in views]
@@ -344,8 +391,10 @@ def train_class(
     hard_negatives: list[np.ndarray] = []
     placements: list[tuple[int, int, int, int, int, np.ndarray]] = []
     others = [
-        (i, box) for i, image in enumerate(images)
-        for other, box in image.boxes.items() if other != symbol and other not in image.difficult
+        (i, box)
+        for i, image in enumerate(images)
+        for other, box in image.boxes.items()
+        if other != symbol and other not in image.difficult
     ]
     for round_index in range(config.latent_rounds):
         pos_vectors = []
@@ -360,15 +409,18 @@ def train_class(
         n_other_negatives = 0
         for index in sorted(work):
             guesses = [_level_for(box, root_shapes[0], config) for box, _ in work[index]]
-            levels = sorted({lvl for g in guesses for lvl in range(max(root_levels[0], g - 1), min(root_levels[1], g + 1) + 1)})
+            levels = sorted(
+                {lvl for g in guesses for lvl in range(max(root_levels[0], g - 1), min(root_levels[1], g + 1) + 1)}
+            )
             features = feats_of(index, levels)
             for (box, is_positive), guess in zip(work[index], guesses):
                 near = [lvl for lvl in levels if abs(lvl - guess) <= 1]
                 if is_positive:
                     best = _best_placement(features, box, views, near, config)
                 else:
-                    best = _best_placement(features, box, views, near, config, config.other_object_min_iou,
-                                           images[index].boxes.get(symbol))
+                    best = _best_placement(
+                        features, box, views, near, config, config.other_object_min_iou, images[index].boxes.get(symbol)
+                    )
                 if best is None:
                     continue
                 _, v, level, r, c, chosen = best
@@ -381,11 +433,13 @@ def train_class(
                     n_other_negatives += 1
         mined = 0
         current = ClassModel(symbol, tuple(views), -np.inf, 0.0, root_levels, width, config.base_cell_px, config.phases)
-        searched = rng.permutation(len(images))[: max(1, int(round(config.mining_fraction * len(images))))]
+        searched = rng.permutation(len(images))[: max(1, round(config.mining_fraction * len(images)))]
         for index in sorted(int(i) for i in searched):
             image = images[index]
             features = feats_of(index)
-            found = detect_in_pyramid(features.pyramid, [current], per_level=config.hard_negatives_per_image).proposals[symbol]
+            found = detect_in_pyramid(features.pyramid, [current], per_level=config.hard_negatives_per_image).proposals[
+                symbol
+            ]
             taken = 0
             for det in found:
                 if taken >= config.hard_negatives_per_image or det.score < -1.0:
@@ -393,12 +447,24 @@ def train_class(
                 near = [image.boxes[s] for s in (symbol,) if s in image.boxes]
                 if any(iou(det.box_px, b) > config.negative_max_iou for b in near):
                     continue
-                if any(iou(root_box_px(*det.root_rc, views[det.view].root_shape,
-                                       level_cell_px(det.level, config.base_cell_px, config.phases), PAD_CELLS), b)
-                       > config.negative_max_iou for b in near):
+                if any(
+                    iou(
+                        root_box_px(
+                            *det.root_rc,
+                            views[det.view].root_shape,
+                            level_cell_px(det.level, config.base_cell_px, config.phases),
+                            PAD_CELLS,
+                        ),
+                        b,
+                    )
+                    > config.negative_max_iou
+                    for b in near
+                ):
                     continue
                 padded = features.padded(det.level)
-                hard_negatives.append(block(det.view, _view_vector(views[det.view], padded, *det.root_rc, np.array(det.parts_rc))))
+                hard_negatives.append(
+                    block(det.view, _view_vector(views[det.view], padded, *det.root_rc, np.array(det.parts_rc)))
+                )
                 taken += 1
             mined += taken
         if len(hard_negatives) > config.hard_negative_cap:
@@ -406,19 +472,33 @@ def train_class(
             hard_negatives = [hard_negatives[k] for k in sorted(keep)]
         weights, intercept = _fit_svm(pos_vectors, hard_negatives, config, rng)
         views = [
-            _unpack(view, np.concatenate([weights[offsets[v] : offsets[v + 1] - 1],
-                                          [BIAS_FEATURE * weights[offsets[v + 1] - 1] + intercept]]), config)
+            _unpack(
+                view,
+                np.concatenate(
+                    [weights[offsets[v] : offsets[v + 1] - 1], [BIAS_FEATURE * weights[offsets[v + 1] - 1] + intercept]]
+                ),
+                config,
+            )
             for v, view in enumerate(views)
         ]
-        progress(f"{symbol}: latent round {round_index + 1}: {len(pos_vectors)} positives, {mined} new hard "
-                 f"negatives, {n_other_negatives} windows on other objects")
+        progress(
+            f"{symbol}: latent round {round_index + 1}: {len(pos_vectors)} positives, {mined} new hard "
+            f"negatives, {n_other_negatives} windows on other objects"
+        )
 
     views = _fit_box_regression(views, images, symbol, placements, config)
-    views = drop_dead_views(views, [sum(1 for p in placements if p[1] == v) for v in range(len(views))],
-                            config.min_view_positives)
+    views = drop_dead_views(
+        views, [sum(1 for p in placements if p[1] == v) for v in range(len(views))], config.min_view_positives
+    )
     model = ClassModel(
-        symbol=symbol, views=tuple(views), threshold=0.0, height_m=float(height_m), root_levels=root_levels,
-        train_width_px=width, base_cell_px=config.base_cell_px, phases=config.phases,
+        symbol=symbol,
+        views=tuple(views),
+        threshold=0.0,
+        height_m=float(height_m),
+        root_levels=root_levels,
+        train_width_px=width,
+        base_cell_px=config.base_cell_px,
+        phases=config.phases,
         info={"positives": len(positives), "training_images": len(images)},
     )
     threshold, stats = calibrate_threshold(model, validation)
@@ -432,8 +512,9 @@ def drop_dead_views(views: list[ViewModel], positives_per_view: list[int], minim
     return keep or [views[int(np.argmax(positives_per_view))]]
 
 
-def _fit_box_regression(views: list[ViewModel], images: Sequence[LabelledImage], symbol: str,
-                        placements: list, config: TrainingConfig) -> list[ViewModel]:
+def _fit_box_regression(
+    views: list[ViewModel], images: Sequence[LabelledImage], symbol: str, placements: list, config: TrainingConfig
+) -> list[ViewModel]:
     """Ridge regression of box edges on part placements per view (DPM's bounding-box prediction)."""
     out = []
     for v, view in enumerate(views):

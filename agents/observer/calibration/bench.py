@@ -43,12 +43,11 @@ def gesture_scene(width_px: int, height_px: int, full_resolution: bool = False):
     45 deg to its right, the right arm pointing at the car. Returns a callable that runs the
     per-frame pipeline once; ``full_resolution`` back-projects every pixel instead of
     sampling down to the configured cloud width."""
-    from world_sim.scenario import load_scenario
-    from world_sim.sim import World
-
     from agents.observer.calibration.sim_access import point_arm_at, positioning_pose, rest_arms, to_rgbd_frame
     from agents.observer.perception.params import shipped_params
     from agents.observer.perception.pipeline import gesture_reference, observe_frame
+    from world_sim.scenario import load_scenario
+    from world_sim.sim import World
 
     params = shipped_params()
     if full_resolution:
@@ -98,11 +97,10 @@ def gesture_frame_ms(repeats: int) -> dict[str, float]:
 
 
 def run_bench(trials: int = 448, views: int = 60, workers: int = 2, repeats: int = 30, progress: bool = True) -> dict:
-    from world_sim.scenario import load_scenario
-
     from agents.observer.calibration import gesture_trials as gt
     from agents.observer.calibration.reid import reid_score, render_views
     from agents.observer.perception.params import shipped_params
+    from world_sim.scenario import load_scenario
 
     _log(progress, "bench perception: gesture pipeline timing ...")
     timing = gesture_frame_ms(repeats)

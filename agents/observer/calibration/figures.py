@@ -100,7 +100,11 @@ def plot_model(model, path: Path) -> None:
         fig.colorbar(mesh, ax=ax, fraction=0.046, pad=0.08, label="P(D)")
         line_ax = fig.add_subplot(223 + column)
         for d in (0.6, 0.8, 1.0, 1.2, 1.4):
-            line_ax.plot(np.rad2deg(directions), model.predict_success(np.full_like(directions, d), directions, arm), label=f"{d:.1f} m")
+            line_ax.plot(
+                np.rad2deg(directions),
+                model.predict_success(np.full_like(directions, d), directions, arm),
+                label=f"{d:.1f} m",
+            )
         line_ax.set_xlabel("view direction alpha (deg, CCW, 0 = in front of the gesturer)")
         line_ax.set_ylabel("P(D)")
         line_ax.set_xticks(np.arange(0, 361, 45))
@@ -125,7 +129,13 @@ def plot_distances(studies, chosen_bins: int, theta: float, path: Path) -> None:
     fig, (left, right) = plt.subplots(1, 2, figsize=(12, 4.5))
     edges = np.linspace(0.0, np.sqrt(2.0), 60)
     left.hist(chosen.same, bins=edges, alpha=0.6, density=True, label=f"same object ({len(chosen.same)} pairs)")
-    left.hist(chosen.different, bins=edges, alpha=0.6, density=True, label=f"different objects ({len(chosen.different)} pairs)")
+    left.hist(
+        chosen.different,
+        bins=edges,
+        alpha=0.6,
+        density=True,
+        label=f"different objects ({len(chosen.different)} pairs)",
+    )
     left.axvline(theta, color="k", linestyle="--", label=f"theta = {theta:.3f}")
     left.set_xlabel(f"L2 distance between rg-chromaticity histograms ({chosen_bins} x {chosen_bins} bins)")
     left.set_ylabel("density")

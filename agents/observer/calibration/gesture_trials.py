@@ -4,7 +4,8 @@ The GA stands at the origin facing +x. The OA is put at each distance d (0.1 to 
 0.1 m, GA centre to OA base centre, the quantity the observation planner's cells use) and
 view direction alpha (every 22.5 deg; the bearing of the OA in the GA's frame,
 counter-clockwise, 0 = in front: the Planning core's convention), facing the GA, turned
-towards the target by up to 15 deg (more would lose the GA from the 57 deg view when near). Ten trials per (d, alpha) and
+towards the target by up to 15 deg (more would lose the GA from the 57 deg view when near).
+Ten trials per (d, alpha) and
 arm, each with its own seeded object layout, target and sensor noise: 4480 trials.
 
 A trial: two frames with the arms down (the reference, taken at GestureStart), the arm
@@ -125,9 +126,8 @@ class TrialRunner:
     back, and each trial's sensor noise is keyed on its own simulation time)."""
 
     def __init__(self, scenario_path: str, seed: int, width_px: int = 320, height_px: int = 240) -> None:
-        from world_sim.scenario import load_scenario
-
         from agents.observer.perception.params import PerceptionParams
+        from world_sim.scenario import load_scenario
 
         self.scenario = load_scenario(scenario_path)
         self.seed = seed
@@ -289,8 +289,9 @@ def run_trials(
             runner.close()
     else:
         context = get_context("spawn")
-        with ProcessPoolExecutor(workers, mp_context=context, initializer=_init_worker,
-                                 initargs=(scenario_path, seed, *size_px)) as pool:
+        with ProcessPoolExecutor(
+            workers, mp_context=context, initializer=_init_worker, initargs=(scenario_path, seed, *size_px)
+        ) as pool:
             for done, chunk_results in enumerate(pool.map(_run_chunk, chunks), start=1):
                 results.extend(chunk_results)
                 _report(progress, done, len(chunks), results)
@@ -301,8 +302,11 @@ def _report(progress: bool, done: int, total: int, results: list[TrialResult]) -
     if not progress or (done % 10 and done != total):
         return
     rate = sum(r.success for r in results) / max(len(results), 1)
-    print(f"  calibration: {len(results)} trials ({done}/{total} chunks), success so far {rate:.2f}",
-          file=sys.stderr, flush=True)
+    print(
+        f"  calibration: {len(results)} trials ({done}/{total} chunks), success so far {rate:.2f}",
+        file=sys.stderr,
+        flush=True,
+    )
 
 
 def write_results(results: list[TrialResult], path: Path) -> None:

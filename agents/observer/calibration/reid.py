@@ -39,13 +39,14 @@ class LabelledFrame:
     visible: frozenset[str]
 
 
-def render_views(scenario_path: str, seed: int, count: int, size_px: tuple[int, int] = (320, 240), progress: bool = True) -> list[LabelledFrame]:
+def render_views(
+    scenario_path: str, seed: int, count: int, size_px: tuple[int, int] = (320, 240), progress: bool = True
+) -> list[LabelledFrame]:
     """``count`` labelled frames of the scenario's objects from seeded OA poses and lights."""
-    from world_sim.scenario import load_scenario
-    from world_sim.sim import World
-
     from agents.observer.calibration.sim_access import positioning_pose, to_rgbd_frame
     from agents.observer.perception.pipeline import perceive
+    from world_sim.scenario import load_scenario
+    from world_sim.sim import World
 
     params = PerceptionParams()
     rng = np.random.default_rng([seed, 41])
@@ -167,7 +168,9 @@ class ReidScore:
     queries: int
 
 
-def reid_score(model_frames: list[LabelledFrame], test_frames: list[LabelledFrame], params: PerceptionParams) -> ReidScore:
+def reid_score(
+    model_frames: list[LabelledFrame], test_frames: list[LabelledFrame], params: PerceptionParams
+) -> ReidScore:
     """Each symbol's model is its histogram in the first model frame that shows it; in every
     test frame that shows the symbol, the observer looks for it by that model alone. A found
     cluster that is the symbol's is a true positive, another's a false positive, none a miss.
@@ -179,7 +182,9 @@ def reid_score(model_frames: list[LabelledFrame], test_frames: list[LabelledFram
     for frame in model_frames:
         for cluster, name in zip(frame.clusters, frame.symbols):
             if name is not None and name not in models:
-                models[name] = ObjectModel(name, rg_histogram(cluster.rgb, model_params.bins, model_params.min_intensity))
+                models[name] = ObjectModel(
+                    name, rg_histogram(cluster.rgb, model_params.bins, model_params.min_intensity)
+                )
     tp = fp = missed = queries = 0
     for frame in test_frames:
         for symbol, model in models.items():

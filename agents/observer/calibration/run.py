@@ -61,11 +61,10 @@ def gesture_summary(results) -> dict:
 
 
 def run_gesture(settings: CalibrationSettings) -> dict:
-    from world_sim.scenario import load_scenario
-
     from agents.observer.calibration import gesture_trials as gt
     from agents.observer.calibration.figures import plot_model, plot_trials
     from agents.planning.detection_gp import fit_detection_model, save_detection_model, save_trials
+    from world_sim.scenario import load_scenario
 
     out = settings.out_dir
     symbols = tuple(o.symbol for o in load_scenario(settings.scenario).objects)
@@ -109,8 +108,8 @@ def run_objects(settings: CalibrationSettings) -> dict:
         "per_bins": [
             {
                 "bins": s.bins,
-                "same_pairs": int(len(s.same)),
-                "different_pairs": int(len(s.different)),
+                "same_pairs": len(s.same),
+                "different_pairs": len(s.different),
                 "same_p95": float(np.percentile(s.same, 95)),
                 "different_p5": float(np.percentile(s.different, 5)),
                 "best_threshold": s.threshold,
@@ -139,7 +138,11 @@ def calibrate(settings: CalibrationSettings) -> dict:
     """Run what ``settings`` asks for, write everything to ``out_dir``, install the model
     files (and figures) into ``install_dir`` unless it is None. Returns the summary."""
     settings.out_dir.mkdir(parents=True, exist_ok=True)
-    summary: dict = {"scenario": _shown_path(settings.scenario), "seed": settings.seed, "size_px": list(settings.size_px)}
+    summary: dict = {
+        "scenario": _shown_path(settings.scenario),
+        "seed": settings.seed,
+        "size_px": list(settings.size_px),
+    }
     if settings.gesture:
         summary["gesture"] = run_gesture(settings)
     if settings.objects:

@@ -61,9 +61,7 @@ class ColouredCloud:
     def concatenate(clouds: list[ColouredCloud]) -> ColouredCloud:
         if not clouds:
             return ColouredCloud.empty()
-        return ColouredCloud(
-            np.concatenate([c.points_m for c in clouds]), np.concatenate([c.rgb for c in clouds])
-        )
+        return ColouredCloud(np.concatenate([c.points_m for c in clouds]), np.concatenate([c.rgb for c in clouds]))
 
 
 def frame_to_cloud(frame: RgbdFrame, min_range_m: float, max_range_m: float, stride_px: int = 1) -> ColouredCloud:
@@ -83,7 +81,9 @@ def frame_to_cloud(frame: RgbdFrame, min_range_m: float, max_range_m: float, str
     k = frame.intrinsics
     scale = 1.0 / stride_px
     height_px, width_px = depth.shape
-    intrinsics = PinholeIntrinsics(width_px, height_px, k.fx_px * scale, k.fy_px * scale, k.cx_px * scale, k.cy_px * scale)
+    intrinsics = PinholeIntrinsics(
+        width_px, height_px, k.fx_px * scale, k.fy_px * scale, k.cx_px * scale, k.cy_px * scale
+    )
     rgbd = o3d.geometry.RGBDImage.create_from_color_and_depth(
         o3d.geometry.Image(rgb),
         o3d.geometry.Image(depth),

@@ -56,9 +56,7 @@ class FloorParams:
     min_inliers: int = 50
 
 
-def refine_floor(
-    cloud: ColouredCloud, prior: FloorPlane, params: FloorParams, rng: np.random.Generator
-) -> FloorPlane:
+def refine_floor(cloud: ColouredCloud, prior: FloorPlane, params: FloorParams, rng: np.random.Generator) -> FloorPlane:
     """RANSAC plane on the points near ``prior``, refitted by least squares on its inliers;
     the prior itself when there are too few points or the result strays from it."""
     near = np.abs(prior.height_m(cloud.points_m)) < params.band_m

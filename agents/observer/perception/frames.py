@@ -110,5 +110,7 @@ class RgbdFrame:
         k = self.intrinsics
         u = k.fx_px * camera[:, 0] / z + k.cx_px
         v = k.fy_px * camera[:, 1] / z + k.cy_px
-        near_edge = (u < margin_px) | (u > k.width_px - 1 - margin_px) | (v < margin_px) | (v > k.height_px - 1 - margin_px)
+        near_edge = (
+            (u < margin_px) | (u > k.width_px - 1 - margin_px) | (v < margin_px) | (v > k.height_px - 1 - margin_px)
+        )
         return bool(near_edge.any())

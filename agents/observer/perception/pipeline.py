@@ -121,7 +121,9 @@ def look_along_ray(
     if observation.detection.ray is None:
         raise ValueError("look_along_ray: the observation has no pointing ray")
     segmentation = perceive(frame, ga_pose, params, rng)
-    return _select(observation.detection, segmentation.objects, params, observation.frames_seen, observation.frames_total)
+    return _select(
+        observation.detection, segmentation.objects, params, observation.frames_seen, observation.frames_total
+    )
 
 
 def ray_floor_point(ray, max_distance_m: float = 4.0) -> np.ndarray | None:

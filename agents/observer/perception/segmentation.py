@@ -75,7 +75,8 @@ class SegmentationParams:
     cluster_min_points are noise. Object candidates have at least min_object_points, no side
     longer than max_object_extent_m, and their lowest point within max_object_base_m of the
     floor (objects stand on the floor; a floating cluster is a fragment of something else,
-    such as a hand cut off from its arm, unless the image border cuts the object off). The GA's body is every cluster with a point within
+    such as a hand cut off from its arm, unless the image border cuts the object off).
+    The GA's body is every cluster with a point within
     ga_core_radius_m (horizontally) of the GA's reported position; the radius covers the
     torso plus the positioning error. A candidate of at most fragment_max_points within
     fragment_gap_m of a larger one is a piece of it (a dark or shadowed part the depth

@@ -48,11 +48,18 @@ def interpret(plan: tuple[PlanStep, ...], index: int, observer_id: str) -> StepM
         return StepMeaning(StepKind.DETECT_BY_MODEL, symbol, refutes=Fact("object-anchored", symbol, observer_id))
     gesturer_id = _gesturer_of(step, observer_id)
     if step.action in DIALOGUE_ACTIONS and gesturer_id is not None:
-        end = next((i for i in range(index, len(plan))
-                    if plan[i].action == "point" and plan[i].args[1:] == (gesturer_id, observer_id)), None)
+        end = next(
+            (
+                i
+                for i in range(index, len(plan))
+                if plan[i].action == "point" and plan[i].args[1:] == (gesturer_id, observer_id)
+            ),
+            None,
+        )
         if end is not None:
-            return StepMeaning(StepKind.ASK_GESTURER, symbol, gesturer_id, end,
-                               refutes=Fact("object-anchored", symbol, gesturer_id))
+            return StepMeaning(
+                StepKind.ASK_GESTURER, symbol, gesturer_id, end, refutes=Fact("object-anchored", symbol, gesturer_id)
+            )
     return StepMeaning(StepKind.UNEXECUTABLE, symbol)
 
 

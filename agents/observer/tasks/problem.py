@@ -51,8 +51,9 @@ class Knowledge:
         several the planner's choice would follow pyperplan's set iteration order (the hash
         seed), not the observer's preference. Refuting it brings in the next one."""
         for gesturer_id, symbols in self.gesturers:
-            if (symbols is None or self.symbol in symbols) and \
-                    Fact("object-anchored", self.symbol, gesturer_id) not in self.refuted:
+            if (symbols is None or self.symbol in symbols) and Fact(
+                "object-anchored", self.symbol, gesturer_id
+            ) not in self.refuted:
                 return gesturer_id
         return None
 
