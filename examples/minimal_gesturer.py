@@ -144,7 +144,8 @@ class Gesturer:
         }
 
     def put(self, key, kind, cid="", **fields):
-        body = json.dumps({"header": self.header(cid), "kind": kind, **fields})
+        present = {name: value for name, value in fields.items() if value is not None}  # P-2.5: never null
+        body = json.dumps({"header": self.header(cid), "kind": kind, **present})
         self.session.put(
             key,
             body,

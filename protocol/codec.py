@@ -37,8 +37,12 @@ def encoding_for(model: type[WireModel] | WireModel) -> str:
 
 
 def encode(message: WireModel) -> tuple[bytes, str]:
-    """The JSON bytes of ``message`` and its Zenoh encoding string."""
-    return message.model_dump_json().encode("utf-8"), encoding_for(message)
+    """The JSON bytes of ``message`` and its Zenoh encoding string.
+
+    A field without a value (None) is left out rather than sent as null (P-2.5): the schemas
+    give every field one type, as Foxglove requires, and an optional field is simply absent.
+    """
+    return message.model_dump_json(exclude_none=True).encode("utf-8"), encoding_for(message)
 
 
 def schema_name_from_encoding(encoding: str | None) -> str | None:

@@ -9,25 +9,30 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from protocol.messages import MESSAGE_MODELS
+from protocol.flat_schema import flat_json_schema, model_definitions
+from protocol.messages import MESSAGE_MODELS, WireModel
 from protocol.version import PROTOCOL_VERSION
 
 COMMITTED_SCHEMA_DIR = Path(__file__).parent / "schemas"
 
 
+def schema_of(model: type[WireModel]) -> dict:
+    """The flat, self-contained JSON Schema of one model (protocol/flat_schema.py), named and versioned."""
+    return {
+        "$schema": "https://json-schema.org/draft/2020-12/schema",
+        "$id": model.SCHEMA_NAME,
+        "x-protocol-version": PROTOCOL_VERSION,
+        **flat_json_schema(model),
+    }
+
+
 def schema_documents() -> dict[str, str]:
-    """File name -> JSON text of each model's schema (what a receiver accepts)."""
-    documents = {}
-    for name, model in sorted(MESSAGE_MODELS.items()):
-        schema = model.model_json_schema(mode="validation")
-        schema = {
-            "$schema": "https://json-schema.org/draft/2020-12/schema",
-            "$id": name,
-            "x-protocol-version": PROTOCOL_VERSION,
-            **schema,
-        }
-        documents[f"{name}.json"] = json.dumps(schema, indent=2, sort_keys=True) + "\n"
-    return documents
+    """File name -> JSON text of each model's schema: what a sender sends and a receiver accepts,
+    in a form Foxglove reads (the recorder embeds exactly these)."""
+    return {
+        f"{name}.json": json.dumps(schema_of(model), indent=2, sort_keys=True) + "\n"
+        for name, model in sorted(MESSAGE_MODELS.items())
+    }
 
 
 def schema_for(schema_name: str) -> str:
@@ -68,16 +73,14 @@ REFERENCE_END = "<!-- END GENERATED MESSAGE REFERENCE -->"
 def _type_text(prop: dict) -> str:
     if "const" in prop:
         return f"`{json.dumps(prop['const'])}`"
+    if "oneOf" in prop:
+        return " \\| ".join(f"`{o['const']}` {o.get('title', '')}".rstrip() for o in prop["oneOf"])
     if "enum" in prop:
         return " \\| ".join(f"`{json.dumps(v)}`" for v in prop["enum"])
-    if "$ref" in prop:
-        return prop["$ref"].rsplit("/", 1)[-1]
-    if "anyOf" in prop:
-        return " \\| ".join(_type_text(p) for p in prop["anyOf"])
     kind = prop.get("type", "any")
+    if kind == "object":
+        return prop.get("title", "object")
     if kind == "array":
-        if "prefixItems" in prop:
-            return "[" + ", ".join(_type_text(p) for p in prop["prefixItems"]) + "]"
         return f"list of {_type_text(prop.get('items', {}))}"
     if kind == "string" and prop.get("contentEncoding") == "base64":
         return "bytes (base64)"
@@ -94,25 +97,42 @@ def _constraints_text(prop: dict) -> str:
             parts.append(f"{key} {prop[key]}")
     if "pattern" in prop:
         parts.append(f"pattern `{prop['pattern']}`")
-    for option in prop.get("anyOf", []):
-        inner = _constraints_text(option)
+    items = prop.get("items")
+    if isinstance(items, dict) and items.get("type") != "object":
+        inner = _constraints_text(items)
         if inner:
-            parts.append(inner)
+            parts.append(f"each {inner}")
     return ", ".join(parts)
 
 
-def _fields_table(schema: dict) -> list[str]:
+def _fields_table(schema: dict, model_docs: dict[str, str]) -> list[str]:
     required = set(schema.get("required", []))
     lines = ["| field | type | required / default | constraints | meaning |", "|---|---|---|---|---|"]
     for name, prop in schema.get("properties", {}).items():
-        need = "required" if name in required else f"default `{json.dumps(prop.get('default'))}`"
-        description = (prop.get("description") or "").replace("|", "\\|").replace("\n", " ")
+        if name in required:
+            need = "required"
+        elif "default" in prop:
+            need = f"default `{json.dumps(prop['default'])}`"
+        else:
+            need = "optional, absent when none"
+        description = prop.get("description") or ""
+        if description == model_docs.get(prop.get("title", "")):
+            description = ""  # a nested type's own docstring: its section says it
+        description = " ".join(description.split()).replace("|", "\\|")
         lines.append(f"| `{name}` | {_type_text(prop)} | {need} | {_constraints_text(prop)} | {description} |")
     return lines
 
 
+def _nested_objects(schema: dict, found: dict[str, dict]) -> None:
+    for prop in schema.get("properties", {}).values():
+        for node in (prop, prop.get("items")):
+            if isinstance(node, dict) and node.get("type") == "object":
+                found.setdefault(node.get("title", "object"), node)
+                _nested_objects(node, found)
+
+
 def message_reference_markdown() -> str:
-    """Every key family, its messages, and every field of every message, from the code."""
+    """Every key family, its messages, and every field of every message, from the flat schemas."""
     from protocol.messages import FAMILIES
 
     out = [REFERENCE_BEGIN, "", "### Families", "", "| family | messages | carried |", "|---|---|---|"]
@@ -121,17 +141,20 @@ def message_reference_markdown() -> str:
         out.append(f"| `{family.name}` | {names} | {family.description} |")
     out.append("")
     nested: dict[str, dict] = {}
+    model_docs: dict[str, str] = {}
+    schemas = {name: flat_json_schema(model) for name, model in sorted(MESSAGE_MODELS.items())}
+    for name, model in MESSAGE_MODELS.items():
+        _nested_objects(schemas[name], nested)
+        model_docs.update(model_definitions(model))
     for name, model in sorted(MESSAGE_MODELS.items()):
-        schema = model.model_json_schema(mode="validation")
-        nested.update(schema.get("$defs", {}))
         doc = " ".join((model.__doc__ or "").split())
-        out += [f"### `{name}`", "", doc, "", *_fields_table(schema), ""]
+        out += [f"### `{name}`", "", *([doc, ""] if doc else []), *_fields_table(schemas[name], model_docs), ""]
     out += ["### Nested types", ""]
-    for name in sorted(nested):
-        if f"`anchoring.{name}`" in "".join(out) or f"`foxglove.{name}`" in "".join(out):
+    for title in sorted(nested):
+        if title in MESSAGE_MODELS:
             continue
-        doc = " ".join((nested[name].get("description") or "").split())
-        out += [f"#### {name}", "", doc, "", *_fields_table(nested[name]), ""]
+        doc = " ".join(model_docs.get(title, "").split())
+        out += [f"#### {title}", "", *([doc, ""] if doc else []), *_fields_table(nested[title], model_docs), ""]
     out.append(REFERENCE_END)
     return "\n".join(out) + "\n"
 

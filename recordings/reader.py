@@ -3,17 +3,20 @@
 Always a sequential read with the mcap library's StreamReader, so a file without summary
 or footer yields everything up to its last complete chunk; ``complete`` and ``error`` say
 whether the file ended properly and, if not, why, and ``recovered_bytes`` how far it got.
+Undecodable payloads (attachments ``anchoring.undecodable:<key>``, or in older files a
+channel flagged ``anchoring.undecodable``) come back as messages of their key, flagged.
 """
 
 from __future__ import annotations
 
+import heapq
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from mcap.records import Attachment, Channel, Footer, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
 
-from recordings.session_writer import ENCODING_KEY, UNDECODABLE_FLAG
+from recordings.session_writer import ENCODING_KEY, RAW_MEDIA_TYPE, UNDECODABLE_ATTACHMENT_PREFIX, UNDECODABLE_FLAG
 
 
 @dataclass(frozen=True)
@@ -49,6 +52,7 @@ def read_recording(path: str | Path) -> Recording:
     recording = Recording(path=path, total_bytes=path.stat().st_size)
     schemas_by_id: dict[int, Schema] = {}
     channels: dict[int, Channel] = {}
+    raw: list[RecordedMessage] = []
     with open(path, "rb") as stream:
         try:
             for record in StreamReader(stream, record_size_limit=256 * 2**20).records:
@@ -76,6 +80,19 @@ def read_recording(path: str | Path) -> Recording:
                     )
                 elif isinstance(record, Metadata):
                     recording.metadata[record.name] = dict(record.metadata)
+                elif isinstance(record, Attachment) and record.name.startswith(UNDECODABLE_ATTACHMENT_PREFIX):
+                    raw.append(
+                        RecordedMessage(
+                            key=record.name.removeprefix(UNDECODABLE_ATTACHMENT_PREFIX),
+                            schema_name="",
+                            encoding=None if record.media_type == RAW_MEDIA_TYPE else record.media_type,
+                            log_time_ns=record.log_time,
+                            publish_time_ns=record.log_time,
+                            sequence=-1,
+                            data=bytes(record.data),
+                            undecodable=True,
+                        )
+                    )
                 elif isinstance(record, Attachment):
                     recording.attachments.append((record.name, record.media_type, bytes(record.data)))
                 elif isinstance(record, Footer):
@@ -85,4 +102,6 @@ def read_recording(path: str | Path) -> Recording:
             recording.error = f"{type(error).__name__}: {error}"
     if recording.complete:
         recording.recovered_bytes = recording.total_bytes
+    if raw:
+        recording.messages = list(heapq.merge(recording.messages, raw, key=lambda m: m.log_time_ns))
     return recording

@@ -4,8 +4,11 @@ Follows the mcap library's own conventions: schemas are registered lazily, the f
 a message of that schema name is written; message encoding ``json``, schema encoding
 ``jsonschema``; log time = receive time, publish time = the message's own stamp. Chunks are
 finished at least every ``flush_period_s`` of wall time, so a killed recorder loses at most
-about that much. A payload that does not decode is still written, raw, on its key, on a
-second channel of that topic flagged ``anchoring.undecodable``; nothing is dropped.
+about that much. A payload that does not decode is still written, raw, as an attachment
+named ``anchoring.undecodable:<key>`` (media type: its Zenoh encoding, or
+application/octet-stream), log time = receive time: no channel carries bytes that are not
+JSON, as MCAP has no registered message encoding for them, and Foxglove loads every channel.
+Nothing is dropped; the reader returns those payloads as messages of their key again.
 """
 
 from __future__ import annotations
@@ -20,11 +23,14 @@ from typing import BinaryIO
 from mcap.writer import CompressionType, Writer
 
 from protocol.bus import Received
-from protocol.codec import DecodeError, decode, schema_name_from_encoding
+from protocol.codec import DecodeError, decode
 from protocol.messages import Message
 from protocol.schemas import schema_documents
 
 UNDECODABLE_FLAG = "anchoring.undecodable"
+"""Channel metadata of recordings written before undecodable payloads became attachments."""
+UNDECODABLE_ATTACHMENT_PREFIX = "anchoring.undecodable:"
+RAW_MEDIA_TYPE = "application/octet-stream"
 ENCODING_KEY = "anchoring.encoding"
 PROFILE = "anchoring"
 
@@ -84,17 +90,14 @@ class SessionWriter:
             self._schemas[schema_name] = self._writer.register_schema(schema_name, "jsonschema", data)
         return self._schemas[schema_name]
 
-    def _channel_id(self, key: str, schema_name: str, undecodable: bool, encoding: str | None) -> int:
-        channel_key = (key, schema_name, undecodable)
+    def _channel_id(self, key: str, schema_name: str, encoding: str | None) -> int:
+        channel_key = (key, schema_name)
         if channel_key not in self._channels:
-            metadata = {ENCODING_KEY: encoding or ""}
-            if undecodable:
-                metadata[UNDECODABLE_FLAG] = "true"
-                schema_id = 0
-            else:
-                schema_id = self._schema_id(schema_name)
             self._channels[channel_key] = self._writer.register_channel(
-                topic=key, message_encoding="json" if not undecodable else "", schema_id=schema_id, metadata=metadata
+                topic=key,
+                message_encoding="json",
+                schema_id=self._schema_id(schema_name),
+                metadata={ENCODING_KEY: encoding or ""},
             )
         return self._channels[channel_key]
 
@@ -102,21 +105,26 @@ class SessionWriter:
         """Record one received sample, decodable or not."""
         try:
             message = decode(sample.payload, sample.encoding)
-            schema_name = message.SCHEMA_NAME
-            stamp = message_stamp_ns(message)
-            undecodable = False
         except DecodeError:
-            schema_name = schema_name_from_encoding(sample.encoding) or ""
-            stamp = None
-            undecodable = True
-        channel = self._channel_id(sample.key, schema_name if not undecodable else "", undecodable, sample.encoding)
-        self._writer.add_message(
-            channel_id=channel,
-            log_time=sample.received_wall_ns,
-            data=sample.payload,
-            publish_time=stamp if stamp is not None else sample.received_wall_ns,
-            sequence=self._sequence,
-        )
+            message = None
+        if message is None:
+            self._writer.add_attachment(
+                create_time=sample.received_wall_ns,
+                log_time=sample.received_wall_ns,
+                name=UNDECODABLE_ATTACHMENT_PREFIX + sample.key,
+                media_type=sample.encoding or RAW_MEDIA_TYPE,
+                data=sample.payload,
+            )
+        else:
+            stamp = message_stamp_ns(message)
+            self._writer.add_message(
+                channel_id=self._channel_id(sample.key, message.SCHEMA_NAME, sample.encoding),
+                log_time=sample.received_wall_ns,
+                data=sample.payload,
+                publish_time=stamp if stamp is not None else sample.received_wall_ns,
+                sequence=self._sequence,
+            )
+        undecodable = message is None
         self._sequence += 1
         self.stats.messages += 1
         self.stats.bytes += len(sample.payload)

@@ -89,6 +89,24 @@ def test_the_recording_is_valid_and_agrees_with_the_summary(two_runs):
     assert _picks_from_truth(Path(summary["mcap"])) == [t["symbol"] for t in summary["tasks"]]
 
 
+def test_every_channel_of_the_recording_loads_in_foxglove(two_runs):
+    """Each channel: message encoding json under a jsonschema schema Foxglove's parser accepts
+    (protocol/foxglove_jsonschema.py); undecodable payloads are attachments, not channels."""
+    from mcap.reader import make_reader
+
+    from protocol.foxglove_jsonschema import foxglove_problem
+
+    (summary, _), _ = two_runs
+    with open(summary["mcap"], "rb") as stream:
+        file_summary = make_reader(stream).get_summary()
+    channels, schemas = file_summary.channels, file_summary.schemas
+    assert len(channels) > 20
+    for channel in channels.values():
+        schema = schemas[channel.schema_id]
+        assert (channel.message_encoding, schema.encoding) == ("json", "jsonschema"), channel.topic
+        assert foxglove_problem(json.loads(schema.data), schema.name) is None, (channel.topic, schema.name)
+
+
 def test_two_runs_with_the_same_seed_have_the_same_dialogue(two_runs):
     (first, _), (second, _) = two_runs
     assert [(t["success"], t["attempts"], t["sim_time_s"]) for t in first["tasks"]] == [

@@ -6,6 +6,7 @@ symbols) are single key-expression chunks so they can be used inside key express
 
 import base64
 import binascii
+from enum import IntEnum
 from typing import Annotated, Any, ClassVar, Literal
 
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, PlainSerializer, WithJsonSchema
@@ -32,6 +33,19 @@ Base64Bytes = Annotated[
 ]
 """Raw bytes in Python, standard base64 (no line breaks) in JSON."""
 
+
+class WireIntEnum(IntEnum):
+    """An integer enum on the wire, as Foxglove writes one in JSON Schema: ``oneOf`` of number
+    constants titled by the member names, the enum titled by ``__schema_name__``."""
+
+    @classmethod
+    def __get_pydantic_json_schema__(cls, core_schema: Any, handler: Any) -> dict[str, Any]:
+        return {
+            "title": getattr(cls, "__schema_name__", cls.__name__),
+            "oneOf": [{"title": member.name, "const": int(member.value)} for member in cls],
+        }
+
+
 IDENTIFIER_PATTERN = r"^[a-z][a-z0-9_\-]{0,63}$"
 AgentId = Annotated[str, Field(pattern=IDENTIFIER_PATTERN, description="agent id, one key-expression chunk")]
 Symbol = Annotated[str, Field(pattern=IDENTIFIER_PATTERN, description="symbolic object name, e.g. 'car'")]
@@ -40,10 +54,18 @@ NonNegativeInt = Annotated[int, Field(ge=0)]
 StampNs = Annotated[int, Field(ge=0, description="simulation time, nanoseconds")]
 
 
-class WireModel(BaseModel):
-    """Frozen, no unknown fields, no NaN or infinity anywhere on the wire."""
+def _schema_title(cls: type) -> str:
+    return getattr(cls, "SCHEMA_NAME", cls.__name__)
 
-    model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
+
+class WireModel(BaseModel):
+    """Frozen, no unknown fields, no NaN or infinity anywhere on the wire.
+
+    In JSON Schema each model is titled by its schema name (``anchoring.Header``), as
+    Foxglove titles its own (``foxglove.Pose``).
+    """
+
+    model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False, model_title_generator=_schema_title)
 
     SCHEMA_NAME: ClassVar[str]
 

@@ -1,19 +1,24 @@
 """Foxglove's well-known JSON schemas, field for field, so a recording opens in Foxglove as is.
 
-Only the schemas the system uses, and of those only the fields it uses; field names and
-meanings are Foxglove's (https://docs.foxglove.dev/docs/visualization/message-schemas).
-These are carried bare on visualization keys, without the anchoring header: their
-``timestamp`` is the simulation time and the sender is the key's agent segment.
+Only the schemas the system uses, each with every field Foxglove defines: names, types and
+enums are Foxglove's (https://docs.foxglove.dev/docs/visualization/message-schemas), checked
+field for field against its published JSON Schemas by tests/protocol/test_foxglove_schemas.py.
+Bounds and patterns may be tighter than Foxglove's; optional fields have Foxglove's zero
+value as default. These are carried bare on visualization keys, without the anchoring
+header: their ``timestamp`` is the simulation time and the sender is the key's agent segment.
 """
 
 from typing import Annotated, ClassVar, Literal
 
-from pydantic import Field
+from pydantic import ConfigDict, Field
 
-from protocol.messages.base import Base64Bytes, NonNegativeInt, WireModel
+from protocol.messages.base import Base64Bytes, NonNegativeInt, WireIntEnum, WireModel
 
 
 class Time(WireModel):
+    """Foxglove's built-in ``time`` (not a schema of its own, so titled as Foxglove does)."""
+
+    model_config = ConfigDict(title="time")
     SCHEMA_NAME: ClassVar[str] = "foxglove.Time"
     sec: NonNegativeInt
     nsec: Annotated[int, Field(ge=0, lt=1_000_000_000)]
@@ -90,13 +95,28 @@ class CameraCalibration(WireModel):
     P: Annotated[list[float], Field(min_length=12, max_length=12)]
 
 
+class NumericType(WireIntEnum):
+    """Foxglove's numeric type of a packed field."""
+
+    __schema_name__ = "foxglove.NumericType"
+    UNKNOWN = 0
+    UINT8 = 1
+    INT8 = 2
+    UINT16 = 3
+    INT16 = 4
+    UINT32 = 5
+    INT32 = 6
+    FLOAT32 = 7
+    FLOAT64 = 8
+
+
 class PackedElementField(WireModel):
-    """One field of a packed binary element; ``type`` is Foxglove's NumericType enum (7 = FLOAT32)."""
+    """One field of a packed binary element, ``offset`` bytes into the element."""
 
     SCHEMA_NAME: ClassVar[str] = "foxglove.PackedElementField"
     name: str
     offset: NonNegativeInt
-    type: Annotated[int, Field(ge=0, le=8)]
+    type: NumericType
 
 
 class Grid(WireModel):
@@ -126,12 +146,22 @@ class PointCloud(WireModel):
     data: Base64Bytes
 
 
+class LogLevel(WireIntEnum):
+    __schema_name__ = "foxglove.LogLevel"
+    UNKNOWN = 0
+    DEBUG = 1
+    INFO = 2
+    WARNING = 3
+    ERROR = 4
+    FATAL = 5
+
+
 class Log(WireModel):
-    """A log line; ``level`` is Foxglove's LogLevel (1 DEBUG, 2 INFO, 3 WARNING, 4 ERROR, 5 FATAL)."""
+    """A log line of one process (``name``)."""
 
     SCHEMA_NAME: ClassVar[str] = "foxglove.Log"
     timestamp: Time
-    level: Annotated[int, Field(ge=0, le=5)]
+    level: LogLevel
     message: str
     name: str
     file: str = ""
@@ -153,6 +183,9 @@ class FrameTransforms(WireModel):
 
 
 class Duration(WireModel):
+    """Foxglove's built-in ``duration``."""
+
+    model_config = ConfigDict(title="duration")
     SCHEMA_NAME: ClassVar[str] = "foxglove.Duration"
     sec: int
     nsec: Annotated[int, Field(ge=0, lt=1_000_000_000)]
@@ -191,11 +224,18 @@ class CylinderPrimitive(WireModel):
     color: Color
 
 
+class LineType(WireIntEnum):
+    __schema_name__ = "foxglove.LineType"
+    LINE_STRIP = 0
+    LINE_LOOP = 1
+    LINE_LIST = 2
+
+
 class LinePrimitive(WireModel):
-    """``type``: 0 LINE_STRIP, 1 LINE_LOOP, 2 LINE_LIST."""
+    """``points`` are Foxglove's foxglove.Point3, which has the fields of Vector3."""
 
     SCHEMA_NAME: ClassVar[str] = "foxglove.LinePrimitive"
-    type: Annotated[int, Field(ge=0, le=2)]
+    type: LineType
     pose: Pose
     thickness: Annotated[float, Field(ge=0.0)]
     scale_invariant: bool = False
@@ -203,6 +243,30 @@ class LinePrimitive(WireModel):
     color: Color
     colors: list[Color] = []
     indices: list[NonNegativeInt] = []
+
+
+class TriangleListPrimitive(WireModel):
+    """Triangles, three ``points`` each (or three ``indices`` into them each)."""
+
+    SCHEMA_NAME: ClassVar[str] = "foxglove.TriangleListPrimitive"
+    pose: Pose
+    points: list[Vector3]
+    color: Color
+    colors: list[Color] = []
+    indices: list[NonNegativeInt] = []
+
+
+class ModelPrimitive(WireModel):
+    """A 3-D model from ``url``, or embedded in ``data`` of ``media_type`` (e.g. model/gltf-binary)."""
+
+    SCHEMA_NAME: ClassVar[str] = "foxglove.ModelPrimitive"
+    pose: Pose
+    scale: Vector3
+    color: Color
+    override_color: bool = False
+    url: str = ""
+    media_type: str = ""
+    data: Base64Bytes = b""
 
 
 class TextPrimitive(WireModel):
@@ -234,15 +298,21 @@ class SceneEntity(WireModel):
     spheres: list[SpherePrimitive] = []
     cylinders: list[CylinderPrimitive] = []
     lines: list[LinePrimitive] = []
+    triangles: list[TriangleListPrimitive] = []
     texts: list[TextPrimitive] = []
+    models: list[ModelPrimitive] = []
+
+
+class SceneEntityDeletionType(WireIntEnum):
+    __schema_name__ = "foxglove.SceneEntityDeletionType"
+    MATCHING_ID = 0
+    ALL = 1
 
 
 class SceneEntityDeletion(WireModel):
-    """``type``: 0 MATCHING_ID, 1 ALL."""
-
     SCHEMA_NAME: ClassVar[str] = "foxglove.SceneEntityDeletion"
     timestamp: Time
-    type: Annotated[int, Field(ge=0, le=1)]
+    type: SceneEntityDeletionType
     id: str = ""
 
 

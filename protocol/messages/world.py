@@ -23,7 +23,7 @@ class Clock(Message):
     sim_time_ns: StampNs
     tick_period_ns: Annotated[int, Field(gt=0)]
     target_rtf: Annotated[float, Field(gt=0.0)] | None = Field(
-        None, description="requested real-time factor; null when running as fast as lockstep allows"
+        None, description="requested real-time factor; absent when running as fast as lockstep allows"
     )
     participants: list[AgentId] = Field([], description="agents the world waits for before each tick")
 
@@ -38,7 +38,7 @@ class TickAck(Message):
 
 
 class IdleUntil(Message):
-    """An agent needs no tick before ``until_ns`` (or, when null, before its next wake message)."""
+    """An agent needs no tick before ``until_ns`` (or, when absent, before its next wake message)."""
 
     SCHEMA_NAME: ClassVar[str] = "anchoring.IdleUntil"
     kind: Literal["IdleUntil"] = "IdleUntil"

@@ -6,6 +6,7 @@ constraints (patterns, bounds, lengths, discriminated unions) honoured.
 
 from __future__ import annotations
 
+import enum
 import math
 import types
 import typing
@@ -79,6 +80,8 @@ def for_annotation(annotation: Any, metadata: list[Any] | None = None) -> st.Sea
         return st.text(max_size=min(c.get("max_length", 20), 20))
     if annotation is bytes:
         return st.binary(max_size=64)
+    if isinstance(annotation, type) and issubclass(annotation, enum.Enum):
+        return st.sampled_from(list(annotation))
     if isinstance(annotation, type) and issubclass(annotation, BaseModel):
         return for_model(annotation)
     raise NotImplementedError(f"no strategy for {annotation!r}")
