@@ -9,6 +9,7 @@ import pytest
 from anchoring.processes import ManagedProcess, anchoring_command, start_router
 from protocol.bus import poll_until
 from protocol.bus_config import BusConfig
+from protocol.codec import encode
 from protocol.messages import Header, PleasePoint
 from protocol.zenoh_bus import ZenohBus
 from recordings.reader import read_recording
@@ -45,6 +46,11 @@ def _wait_for_recorder(bus) -> None:
     raise TimeoutError("recorder token not seen")
 
 
+def _recorded_on(path, key: str) -> int:
+    """Messages of ``key`` in the recorder's file so far (it is read as a truncated file)."""
+    return sum(m.key == key for m in read_recording(path).messages) if path.exists() else 0
+
+
 @pytest.fixture
 def router(tmp_path):
     process, endpoint = start_router(tmp_path)
@@ -68,12 +74,17 @@ def test_sigterm_writes_a_complete_valid_file_and_replay_matches(router, tmp_pat
         # Closing a session may drop what it has not flushed yet: wait until a second
         # subscriber of the router has everything before closing the publisher.
         assert poll_until(lambda: heard.inbox.received >= 201, 30.0)
+    # The router delivers to each subscriber over its own link: the listener having all 201
+    # says nothing of the recorder, which may lag behind (a loaded machine: 72 still in flight
+    # to it when SIGTERM came, so they were lost). Wait for the recorder's own evidence: its
+    # file, whose chunks it finishes every 0.5 s, holds all of them.
+    assert poll_until(lambda: _recorded_on(out, key) >= 201, 30.0, interval_s=0.1), _recorded_on(out, key)
     assert recorder.stop() == 0
     recording = read_recording(out)
     assert recording.complete and recording.error is None
     ours = [m for m in recording.messages if m.key == "anchoring/link/gesturer"]
     payloads = [m.data for m in ours if not m.undecodable]
-    sent_bytes = [m.model_dump_json().encode() for m in sent]
+    sent_bytes = [encode(m)[0] for m in sent]
     assert payloads == sent_bytes  # every message, in order
     assert ours[-1].undecodable and ours[-1].data == b"garbage"
     assert validate_recording(recording).ok
