@@ -1,10 +1,11 @@
 """`anchoring demo`: one whole anchoring session, every part its own OS process on loopback.
 
 A Zenoh router, the recorder, the world, the gesturer and the observer start as separate
-processes (anchoring/session.py); the demo plays the operator: it sends the scenario's tasks
-to the observer (pick up the car through the gesture dialogue, let the experimenter shuffle
-the objects, pick it up again by its stored model), prints the dialogue as it happens, judges
-from ground truth whether the right object was picked, stops everything and prints a summary.
+processes (anchoring/session.py), with ``--view`` also the live view for Foxglove; the demo
+plays the operator: it sends the scenario's tasks to the observer (pick up the car through
+the gesture dialogue, let the experimenter shuffle the objects, pick it up again by its
+stored model), prints the dialogue as it happens, judges from ground truth whether the right
+object was picked, stops everything and prints a summary.
 Exit status 0 only if every task succeeded with the right object and no process crashed.
 """
 
@@ -36,6 +37,8 @@ def _human_summary(summary: dict) -> str:
     for problem in summary["crashed"] + ([summary["error"]] if summary["error"] else []):
         lines.append(f"  problem: {problem}")
     lines.append(f"  recording: {summary['mcap']}")
+    if summary.get("view"):
+        lines.append(f"  live view: {summary['view']} (stopped with the session)")
     if summary.get("analysis"):
         lines.append(f"  analysis:  {summary['analysis']}")
     lines.append(f"  logs:      {summary['logs']}")
@@ -68,6 +71,7 @@ def demo_command(args: argparse.Namespace) -> int:
                 rate=args.rate,
                 out_dir=session_dir,
                 observer_args=["--store", str(session_dir / "anchors.json")],
+                view_port=args.view_port if args.view else None,
             ),
             _say,
         )
@@ -99,3 +103,5 @@ def register_demo(registry) -> None:
     parser.add_argument("--summary-json", metavar="PATH", help="write the summary here (default: the session folder)")
     parser.add_argument("--json", action="store_true", help="print the summary as JSON instead of text")
     parser.add_argument("--no-analysis", action="store_true", help="skip `anchoring analyze` of the recording")
+    parser.add_argument("--view", action="store_true", help="serve the session live to Foxglove (`anchoring view`)")
+    parser.add_argument("--view-port", type=int, default=8765, help="the live view's WebSocket port (0: any free one)")

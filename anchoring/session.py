@@ -31,6 +31,8 @@ class SessionConfig:
     out_dir: Path = Path("out/demo")
     gesturer_args: list[str] = field(default_factory=list)
     observer_args: list[str] = field(default_factory=list)
+    view_port: int | None = None
+    """Serve the session live to Foxglove on this port (`anchoring view`; 0: any free port)."""
 
 
 @dataclass
@@ -67,6 +69,7 @@ class SessionRunner:
         self.processes: list[ManagedProcess] = []
         stamp = time.strftime("%Y%m%d-%H%M%S")
         self.mcap_path = config.out_dir / f"{self.scenario.name}-{stamp}.mcap"
+        self.view_url: str | None = None
 
     # -- processes -------------------------------------------------------------------------------
     def _start(self, name: str, *args: str) -> ManagedProcess:
@@ -79,12 +82,18 @@ class SessionRunner:
 
     def _stop_all(self) -> dict[str, int]:
         codes = {}
-        order = ["observer", "gesturer", "world", "recorder", "router"]
+        order = ["observer", "gesturer", "world", "view", "recorder", "router"]
         for name in order:
             for process in self.processes:
                 if process.name == name:
                     codes[name] = process.stop()
         return codes
+
+    def _start_view(self, endpoint: str) -> str:
+        view = self._start("view", "view", "--port", str(self.config.view_port), "--connect", endpoint)
+        view.wait_for_output("view ready: ", STARTUP_WALL_TIMEOUT_S)
+        line = next(line for line in view.output().splitlines() if line.startswith("view ready: "))
+        return line.removeprefix("view ready: ").split()[0]
 
     # -- the session -----------------------------------------------------------------------------
     def run(self) -> dict:
@@ -113,6 +122,9 @@ class SessionRunner:
                 endpoint,
             )
             recorder.wait_for_output("recorder ready", STARTUP_WALL_TIMEOUT_S)
+            if self.config.view_port is not None:
+                self.view_url = self._start_view(endpoint)
+                self.say(f"live view: {self.view_url} (Foxglove: Open connection, Foxglove WebSocket)")
             self._start(
                 "world",
                 "world",
@@ -171,6 +183,7 @@ class SessionRunner:
             "wall_time_s": round(time.monotonic() - started, 2),
             "sim_time_s": round(sim_time_s, 3),
             "mcap": str(self.mcap_path),
+            "view": self.view_url,
             "tasks": [o.__dict__ for o in outcomes],
             "crashed": crashed_before_stop,
             "exit_codes": codes,

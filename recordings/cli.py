@@ -44,6 +44,40 @@ def _record(args: argparse.Namespace) -> int:
     return 0
 
 
+def _open_view(args: argparse.Namespace):
+    """The FoxgloveBridge on --host/--port, or None after one clear line (port taken...)."""
+    from protocol.bus_config import bus_config_from_args
+    from protocol.keys import Keys
+    from recordings.view import FoxgloveBridge
+
+    try:
+        keys = Keys(bus_config_from_args(args, os.environ).root)
+        return FoxgloveBridge(host=args.host, port=args.port, keys=keys)
+    except Exception as error:  # noqa: BLE001 - the SDK raises its own types; say what failed in one line
+        print(f"view: cannot serve on {args.host}:{args.port}: {error}", file=sys.stderr)
+        return None
+
+
+def _view(args: argparse.Namespace) -> int:
+    from protocol.shutdown import stop_on_signals
+    from protocol.zenoh_bus import BusUnavailable
+    from recordings.view_node import run_view
+
+    stop = stop_on_signals()
+    bridge = _open_view(args)
+    if bridge is None:
+        return 1
+    try:
+        with _bus(args) as bus:
+            run_view(bus, bridge, stop, host=args.host)
+    except BusUnavailable as error:
+        print(f"view: {error}", file=sys.stderr)
+        return 1
+    finally:
+        bridge.close()
+    return 0
+
+
 def _read(path: str):
     from recordings.reader import read_recording
 
@@ -106,8 +140,23 @@ def _replay(args: argparse.Namespace) -> int:
         signal.signal(signal.SIGUSR1, lambda *_: resume.set())
         print(f"paused: send SIGUSR1 to {os.getpid()} to start", file=sys.stderr, flush=True)
     rate = None if args.rate == "max" else float(args.rate)
-    with _bus(args) as bus:
-        stats = replay(messages, bus, stop, rate=rate, loop=args.loop, resume=resume)
+    if args.no_bus and not args.view:
+        print("replay: --no-bus without --view would do nothing", file=sys.stderr)
+        return 2
+    bridge = _open_view(args) if args.view else None
+    if args.view and bridge is None:
+        return 1
+    if bridge is not None:
+        print(f"view ready: ws://{args.host}:{bridge.port} (Foxglove: Open connection, Foxglove WebSocket)", flush=True)
+    try:
+        if args.no_bus:
+            stats = replay(messages, None, stop, rate=rate, loop=args.loop, resume=resume, view=bridge)
+        else:
+            with _bus(args) as bus:
+                stats = replay(messages, bus, stop, rate=rate, loop=args.loop, resume=resume, view=bridge)
+    finally:
+        if bridge is not None:
+            bridge.close()
     print(f"replayed {stats.published} messages ({stats.loops} full pass(es))")
     return 0
 
@@ -143,6 +192,13 @@ def _evaluate(args: argparse.Namespace) -> int:
     return 0 if report["same_decisions"] else 1
 
 
+def _add_view_arguments(parser: argparse.ArgumentParser) -> None:
+    from recordings.view import DEFAULT_VIEW_PORT
+
+    parser.add_argument("--port", type=int, default=DEFAULT_VIEW_PORT, help="WebSocket port (0: any free one)")
+    parser.add_argument("--host", default="127.0.0.1", help="address to serve on (0.0.0.0 in a container)")
+
+
 def register(registry) -> None:
     record = registry.add("record", "record every message under the root to one MCAP file", _record)
     record.add_argument("--out", required=True, help="MCAP file to write")
@@ -164,7 +220,18 @@ def register(registry) -> None:
     replay.add_argument("--start-offset", type=float, default=0.0, metavar="S", help="skip the first S seconds")
     replay.add_argument("--loop", action="store_true")
     replay.add_argument("--start-paused", action="store_true", help="wait for SIGUSR1 before publishing")
+    replay.add_argument("--view", action="store_true", help="also serve it to Foxglove, as `anchoring view` does")
+    replay.add_argument("--no-bus", action="store_true", help="with --view: serve only, publish nothing on Zenoh")
+    _add_view_arguments(replay)
     add_bus_arguments(replay)
+
+    view = registry.add(
+        "view",
+        "serve the running session live to Foxglove (a Foxglove WebSocket server bridging every key)",
+        _view,
+    )
+    _add_view_arguments(view)
+    add_bus_arguments(view)
 
     analyze = registry.add(
         "analyze", "report and figures of one session: outcome from truth, times, predictions, messages", _analyze

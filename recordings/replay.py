@@ -16,6 +16,7 @@ import zenoh
 
 from protocol.bus import Bus
 from recordings.reader import RecordedMessage, Recording
+from recordings.view import FoxgloveBridge
 
 
 @dataclass
@@ -38,14 +39,16 @@ def select_messages(recording: Recording, key_expr: str | None, start_offset_s: 
 
 def replay(
     messages: list[RecordedMessage],
-    bus: Bus,
+    bus: Bus | None,
     stop: threading.Event,
     rate: float | None = 1.0,
     loop: bool = False,
     resume: threading.Event | None = None,
     progress: Callable[[int, int], None] | None = None,
+    view: FoxgloveBridge | None = None,
 ) -> ReplayStats:
-    """Publish ``messages`` in order; with ``resume`` given, wait for it first (start paused)."""
+    """Publish ``messages`` in order on ``bus`` and/or serve them on ``view``; with ``resume``
+    given, wait for it first (start paused)."""
     stats = ReplayStats()
     if resume is not None:
         while not stop.is_set() and not resume.wait(0.1):
@@ -60,7 +63,10 @@ def replay(
                     return stats
             elif stop.is_set():
                 return stats
-            bus.publish_raw(message.key, message.data, message.encoding)
+            if bus is not None:
+                bus.publish_raw(message.key, message.data, message.encoding)
+            if view is not None:
+                view.feed(message.key, message.data, message.encoding)
             stats.published += 1
             if progress is not None:
                 progress(index + 1, len(messages))
