@@ -8,9 +8,11 @@ channel on a topic (an MCAP file may have several), so on a key that carries sev
 each other one ``<key>#<schema name>``. A client subscribes to a channel only once it is
 advertised, so a channel created by its first message would lose that message: for those
 keys every schema's channel is created up front, when the key is first seen or, for the
-link and task keys, as soon as the agent's presence appears (``prepare_agent``). Time is simulation time: every ``anchoring.Clock``
-sets the server's time (the WebSocket protocol's Time capability) and is the log time of what
-follows it; before the first Clock the log time is 0.
+link and task keys, as soon as the agent's presence appears (``prepare_agent``).
+
+Time is simulation time: every ``anchoring.Clock`` sets the server's time (the WebSocket
+protocol's Time capability) and is the log time of what follows it; before the first Clock
+the log time is 0.
 
 The bridge forwards payloads as they are, without validating them (that is the recorder's and
 `anchoring validate`'s job): a payload whose encoding names no known schema, or that is not a
