@@ -5,6 +5,7 @@
 #
 #   docker compose up --build        # then: docker compose logs -f operator
 #   recordings land in the `recordings` volume (/data/recordings), anchors in `anchors`.
+#   the live view: Foxglove, Open connection, Foxglove WebSocket, ws://localhost:8765
 x-service: &service
   image: anchoring:latest
   environment:
@@ -68,6 +69,13 @@ services:
       interval: 5s
       timeout: 10s
       retries: 24
+
+  view:
+    <<: *service
+    # the session live to Foxglove; not a participant, so nothing waits for it
+    command: ["view", "--host", "0.0.0.0", "--port", "8765"]
+    ports:
+      - "127.0.0.1:8765:8765"
 
   operator:
     <<: *service

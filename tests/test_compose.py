@@ -57,3 +57,16 @@ def test_services_reach_the_router_by_configuration(config):
         env = service.get("environment", {})
         assert env.get("ANCHORING_ZENOH_CONNECT") == "tcp/router:7447", name
         assert "--connect" not in service["command"], name
+
+
+def test_the_live_view_is_a_service_with_its_port_published(config):
+    view = config["services"]["view"]
+    command = view["command"]
+    assert command[0] == "view" and command[command.index("--host") + 1] == "0.0.0.0"
+    port = command[command.index("--port") + 1]
+    published = [
+        f"{p['published']}:{p['target']}" if isinstance(p, dict) else p.removesuffix("/tcp") for p in view["ports"]
+    ]
+    assert any(item.endswith(f"{port}:{port}") for item in published), published
+    world = config["services"]["world"]["command"]
+    assert "view" not in world[world.index("--lockstep") + 1].split(",")  # never waited for
