@@ -89,8 +89,11 @@ class SessionRunner:
                     codes[name] = process.stop()
         return codes
 
-    def _start_view(self, endpoint: str) -> str:
-        view = self._start("view", "view", "--port", str(self.config.view_port), "--connect", endpoint)
+    def _start_view(self, endpoint: str) -> ManagedProcess:
+        return self._start("view", "view", "--port", str(self.config.view_port), "--connect", endpoint)
+
+    @staticmethod
+    def _view_url(view: ManagedProcess) -> str:
         view.wait_for_output("view ready: ", STARTUP_WALL_TIMEOUT_S)
         line = next(line for line in view.output().splitlines() if line.startswith("view ready: "))
         return line.removeprefix("view ready: ").split()[0]
@@ -121,9 +124,11 @@ class SessionRunner:
                 "--connect",
                 endpoint,
             )
+            # the view starts alongside the recorder (its start-up overlaps the recorder's)
+            view = self._start_view(endpoint) if self.config.view_port is not None else None
             recorder.wait_for_output("recorder ready", STARTUP_WALL_TIMEOUT_S)
-            if self.config.view_port is not None:
-                self.view_url = self._start_view(endpoint)
+            if view is not None:
+                self.view_url = self._view_url(view)
                 self.say(f"live view: {self.view_url} (Foxglove: Open connection, Foxglove WebSocket)")
             self._start(
                 "world",

@@ -26,7 +26,7 @@ class MessageData:
     channel_id: int
     log_time_ns: int
     payload: bytes
-    received_monotonic_ns: int
+    received_wall_ns: int
 
 
 @dataclass(frozen=True)
@@ -56,7 +56,7 @@ class FoxgloveClient:
             opcode = frame[0]
             if opcode == MESSAGE_DATA:
                 subscription, log_time = struct.unpack_from("<IQ", frame, 1)
-                return MessageData(self._subscriptions.get(subscription, -1), log_time, frame[13:], time.monotonic_ns())
+                return MessageData(self._subscriptions.get(subscription, -1), log_time, frame[13:], time.time_ns())
             if opcode == TIME:
                 return ServerTime(struct.unpack_from("<Q", frame, 1)[0])
             return {"op": f"binary opcode {opcode}"}

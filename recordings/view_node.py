@@ -60,10 +60,12 @@ def run_view(
         "not_bridged": bridge.stats.not_bridged,
         "dropped": subscription.inbox.dropped,
         "channels": bridge.stats.channels,
+        "cpu_ms": round(time.process_time() * 1000),
     }
     print(
         f"view: bridged {result['bridged']} messages on {result['channels']} channels, "
-        f"{result['not_bridged']} not bridged (no known schema), {result['dropped']} dropped",
+        f"{result['not_bridged']} not bridged (no known schema), {result['dropped']} dropped, "
+        f"{result['cpu_ms']} ms of CPU",
         file=report,
         flush=True,
     )

@@ -105,6 +105,10 @@ def test_every_channel_of_the_recording_loads_in_foxglove(two_runs):
         schema = schemas[channel.schema_id]
         assert (channel.message_encoding, schema.encoding) == ("json", "jsonschema"), channel.topic
         assert foxglove_problem(json.loads(schema.data), schema.name) is None, (channel.topic, schema.name)
+    # the shipped layout shows topics this recording has (docs/foxglove-layout.json)
+    from recordings.foxglove_layout import layout_document, layout_topics
+
+    assert layout_topics(layout_document()) <= {channel.topic for channel in channels.values()}
 
 
 def test_two_runs_with_the_same_seed_have_the_same_dialogue(two_runs):
