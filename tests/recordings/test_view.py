@@ -12,6 +12,7 @@ import re
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import pytest
 from websockets.exceptions import ConnectionClosed
@@ -229,3 +230,40 @@ def test_a_client_of_demo_view_decodes_the_session_and_bad_clients_do_not_distur
     assert len(problems) > 10 and not any(problems.values()), problems
     summary = json.loads(summary_path.read_text())
     assert summary["success"] and summary["view"] == url and summary["exit_codes"]["view"] == 0
+
+
+def test_replay_view_serves_a_recording_with_its_timing_without_a_bus(bridge):
+    import threading
+
+    from recordings.reader import read_recording
+    from recordings.replay import replay
+
+    recording = read_recording(Path(__file__).resolve().parents[1] / "data" / "golden.mcap")
+    stop = threading.Event()
+    with FoxgloveClient(f"ws://127.0.0.1:{bridge.port}") as client:
+        player = threading.Thread(target=replay, args=(recording.messages, None, stop), kwargs={"view": bridge})
+        player.start()
+        try:
+            assert client.wait_for_channels(lambda c: KEYS.clock() in {x["topic"] for x in c.values()}, 10.0)
+            client.subscribe([i for i, c in client.channels.items() if c["topic"] == KEYS.clock()])
+            frames = _until(client, lambda f: any(isinstance(x, MessageData) for x in f))
+        finally:
+            stop.set()
+            player.join()
+    (data, *_) = [f for f in frames if isinstance(f, MessageData)]
+    clock = decode(data.payload, "application/json;anchoring.Clock")
+    assert data.log_time_ns == clock.sim_time_ns > 0  # simulation time, from the recorded clock
+
+
+def test_view_commands_say_what_is_wrong_in_one_line(tmp_path, bridge):
+    golden = str(Path(__file__).resolve().parents[1] / "data" / "golden.mcap")
+    lonely = subprocess.run(
+        [sys.executable, "-m", "anchoring.cli", "replay", golden, "--no-bus"], capture_output=True, text=True
+    )
+    assert lonely.returncode == 2 and "--no-bus without --view" in lonely.stderr
+    taken = subprocess.run(
+        [sys.executable, "-m", "anchoring.cli", "replay", golden, "--view", "--no-bus", "--port", str(bridge.port)],
+        capture_output=True,
+        text=True,
+    )
+    assert taken.returncode == 1 and f"cannot serve on 127.0.0.1:{bridge.port}" in taken.stderr, taken.stderr
