@@ -7,6 +7,7 @@ tests/protocol/test_schemas.py fails when the code and the files disagree.
 from __future__ import annotations
 
 import json
+from functools import lru_cache
 from pathlib import Path
 
 from protocol.flat_schema import flat_json_schema, model_definitions
@@ -29,10 +30,16 @@ def schema_of(model: type[WireModel]) -> dict:
 def schema_documents() -> dict[str, str]:
     """File name -> JSON text of each model's schema: what a sender sends and a receiver accepts,
     in a form Foxglove reads (the recorder embeds exactly these)."""
-    return {
-        f"{name}.json": json.dumps(schema_of(model), indent=2, sort_keys=True) + "\n"
+    return dict(_documents())
+
+
+@lru_cache(maxsize=1)
+def _documents() -> tuple[tuple[str, str], ...]:
+    """Built once per process (about half a second: every model flattened and checked)."""
+    return tuple(
+        (f"{name}.json", json.dumps(schema_of(model), indent=2, sort_keys=True) + "\n")
         for name, model in sorted(MESSAGE_MODELS.items())
-    }
+    )
 
 
 def schema_for(schema_name: str) -> str:
