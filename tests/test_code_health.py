@@ -20,3 +20,15 @@ def test_ruff_lint_is_clean():
 def test_ruff_format_is_applied():
     result = _run("format", "--check", ".")
     assert result.returncode == 0, "run `ruff format .`:\n" + result.stdout + result.stderr
+
+
+def test_the_license_file_is_the_one_pyproject_declares():
+    """pyproject says Apache-2.0 and ships LICENSE: the file must hold that licence's full text."""
+    import tomllib
+
+    project = tomllib.loads((REPO / "pyproject.toml").read_text(encoding="utf-8"))["project"]
+    assert project["license"] == "Apache-2.0"
+    assert project["license-files"] == ["LICENSE"]
+    text = (REPO / "LICENSE").read_text(encoding="utf-8")
+    assert "Apache License" in text and "Version 2.0, January 2004" in text
+    assert "END OF TERMS AND CONDITIONS" in text  # the full terms, not a notice pointing elsewhere
