@@ -1,12 +1,7 @@
-"""Command-line entry point and project-wide metadata for the anchoring system."""
+"""The launcher layer: the `anchoring` command, sessions (router, world, agents, recorder as OS
+processes), the demo and the operator. The package version lives in protocol/version.py, the
+lowest layer, so every layer may record it."""
 
-from importlib.metadata import PackageNotFoundError
-from importlib.metadata import version as _dist_version
+from protocol.version import package_version
 
-
-def package_version() -> str:
-    """The installed distribution's version, or "0+unknown" when run from a bare tree."""
-    try:
-        return _dist_version("anchoring")
-    except PackageNotFoundError:
-        return "0+unknown"
+__all__ = ["package_version"]

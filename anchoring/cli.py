@@ -21,13 +21,14 @@ COMMAND_MODULES: tuple[str, ...] = (
     "anchoring.health",
     "protocol.cli",
     "world_sim.cli",
-    "agents.planning.cli",
-    "agents.gesturer.cli",
     "agents.gesturer.node_cli",
-    "agents.observer.cli",
     "agents.observer.node_cli",
     "recordings.cli",
     "conformance.cli",
+    "lab.figures.cli",
+    "lab.gesturer_training.cli",
+    "lab.observer_calibration.cli",
+    "lab.benches.cli",
 )
 
 Handler = Callable[[argparse.Namespace], int]

@@ -1,9 +1,8 @@
-"""Protocol subcommands: `router`, `schemas export|check`, `echo`, and `bench bus`."""
+"""Protocol subcommands: `router`, `schemas export|check|reference` and `echo` (`bench bus` is in lab/benches)."""
 
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import sys
 from pathlib import Path
@@ -71,18 +70,6 @@ def _echo(args: argparse.Namespace) -> int:
         return run_echo(bus, key_expr, stop, args.count, args.full)
 
 
-def _bench_bus(args: argparse.Namespace) -> int:
-    from protocol.bench_bus import run_bench_bus
-
-    result = run_bench_bus(round_trips=args.round_trips, flood_messages=args.flood)
-    if args.json:
-        print(json.dumps(result))
-    else:
-        for key, value in result.items():
-            print(f"{key:>26}: {value}")
-    return 0
-
-
 def register(registry) -> None:
     router = registry.add("router", "run a Zenoh router in this process", _router)
     router.add_argument("--listen", action="append", metavar="ENDPOINT", help=f"default {DEFAULT_ENDPOINT}")
@@ -107,9 +94,3 @@ def register(registry) -> None:
     echo.add_argument("--count", type=int, help="stop after this many messages")
     echo.add_argument("--full", action="store_true", help="do not shorten long fields")
     add_bus_arguments(echo)
-
-    bench = registry.add_bench(
-        "bus", "round trip and throughput of Bus + codec vs raw Zenoh, two processes", _bench_bus
-    )
-    bench.add_argument("--round-trips", type=int, default=2000)
-    bench.add_argument("--flood", type=int, default=20_000, help="messages in the one-way throughput run")

@@ -20,8 +20,8 @@ def _bus(args: argparse.Namespace):
 
 
 def _record(args: argparse.Namespace) -> int:
-    from anchoring import package_version
     from protocol.shutdown import stop_on_signals
+    from protocol.version import package_version
     from recordings.recorder_node import git_revision, run_recorder
     from recordings.session_writer import SessionWriter
 

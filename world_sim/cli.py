@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 
 
@@ -43,25 +42,8 @@ def _world(args: argparse.Namespace) -> int:
     return run_world_process(scenario, args)
 
 
-def _bench(args: argparse.Namespace) -> int:
-    from pathlib import Path
-
-    from world_sim.bench import DEMO_SCENARIO, run_bench
-
-    progress = (lambda _msg: None) if args.json else (lambda msg: print(msg, file=sys.stderr))
-    results = run_bench(
-        Path(args.scenario) if args.scenario else DEMO_SCENARIO, sim_seconds=args.sim_seconds, progress=progress
-    )
-    if args.json:
-        print(json.dumps(results))
-    else:
-        for key, value in results.items():
-            print(f"{key:>26}: {value}")
-    return 0
-
-
 def register(registry) -> None:
-    """Add `anchoring world` and `anchoring bench world`."""
+    """Add `anchoring world` (`bench world` is in lab/benches)."""
     parser = registry.add("world", "run the world simulator (or render a scenario overview with --snapshot)", _world)
     parser.add_argument("--scenario", required=True, help="scenario YAML file (docs/scenarios.md)")
     parser.add_argument("--snapshot", metavar="PNG", help="write an overview image and exit (no bus)")
@@ -87,6 +69,3 @@ def register(registry) -> None:
         pass
     else:
         add_bus_arguments(parser)
-    bench = registry.add_bench("world", "camera frame cost and real-time factor of the world simulator", _bench)
-    bench.add_argument("--scenario", default=None, help="scenario YAML (default: scenarios/demo.yaml)")
-    bench.add_argument("--sim-seconds", type=float, default=60.0, help="simulated seconds for the real-time factor")

@@ -62,28 +62,6 @@ def _run(args: argparse.Namespace) -> int:
     )
 
 
-def _bench(args: argparse.Namespace) -> int:
-    import json
-
-    from agents.gesturer.gesture_bench import BenchPlan, run_gesture_benchmark
-    from agents.gesturer.perception.model import ModelFileError, load_models
-    from agents.gesturer.settings import SettingsError, load_settings
-    from world_sim.scenario import ScenarioError, load_scenario
-
-    try:
-        scenario = load_scenario(args.scenario)
-        settings = load_settings(args.config, os.environ)
-        models = load_models(settings.model_dir, settings.known_symbols)
-    except (ScenarioError, SettingsError, ModelFileError) as error:
-        print(f"bench gesturer: {error}", file=sys.stderr)
-        return 2
-    symbols = tuple(s.strip() for s in args.symbols.split(",") if s.strip()) if args.symbols else None
-    log = (lambda line: None) if args.json else (lambda line: print(line, file=sys.stderr, flush=True))
-    result = run_gesture_benchmark(scenario, settings, models, BenchPlan(symbols=symbols, seed=args.seed), log)
-    print(json.dumps(result, indent=None if args.json else 2))
-    return 0
-
-
 def add_gesturer_arguments(parser: argparse.ArgumentParser) -> None:
     """The flags of agents/gesturer/settings.add_settings_arguments, spelled out here because
     importing that module (the planner, scipy) at CLI build time would slow `anchoring --help`;
@@ -103,7 +81,7 @@ def add_gesturer_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def register(registry) -> None:
-    """Add ``anchoring gesturer`` and ``anchoring bench gesturer``."""
+    """Add ``anchoring gesturer`` (``bench gesturer`` is in lab/benches)."""
     parser = registry.add("gesturer", "run the gesturing agent (GA) process on the bus", _run)
     add_gesturer_arguments(parser)
     parser.add_argument(
@@ -116,12 +94,3 @@ def register(registry) -> None:
         default=8,
         help="positioning readings averaged, standing still, for the GA's own pose (default 8)",
     )
-    from pathlib import Path
-
-    bench = registry.add_bench(
-        "gesturer", "executed pointing error per symbol (world + GA in-process, checked against truth)", _bench
-    )
-    bench.add_argument("--scenario", default="scenarios/demo.yaml")
-    bench.add_argument("--config", type=Path, help="gesturer settings file")
-    bench.add_argument("--symbols", help="comma-separated symbols (default: the scenario's known symbols)")
-    bench.add_argument("--seed", type=int, default=None, help="world seed (default: the scenario's)")

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from agents.gesturer.perception.training import TrainingConfig, train_class
+from lab.gesturer_training.training import TrainingConfig, train_class
 
 from .tile_images import make_images
 

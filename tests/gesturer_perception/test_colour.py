@@ -12,10 +12,10 @@ from agents.gesturer.perception.colour import (
     proposal_features,
     weight_integral,
 )
-from agents.gesturer.perception.colour_training import fit_colour_stages
 from agents.gesturer.perception.detector import detect
 from agents.gesturer.perception.model import MODEL_FORMAT_VERSION, ModelVersionError, load_model, save_model
-from agents.gesturer.perception.training import iou
+from lab.gesturer_training.colour_training import fit_colour_stages
+from lab.gesturer_training.training import iou
 
 from .test_model_file import _rewrite_meta
 from .tile_images import make_images

@@ -9,7 +9,7 @@ from agents.gesturer.perception.detector import (
     score_level,
 )
 from agents.gesturer.perception.features import build_pyramid
-from agents.gesturer.perception.training import iou
+from lab.gesturer_training.training import iou
 
 from .tile_images import background, draw_distractor, draw_target
 

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from agents.gesturer.perception.evaluation import ScoredDetection, average_precision
 from agents.gesturer.perception.features import N_CHANNELS, build_pyramid, level_cell_px
+from lab.gesturer_training.evaluation import ScoredDetection, average_precision
 
 
 def test_levels_have_the_documented_cell_sizes():

@@ -8,7 +8,7 @@ import pytest
 from agents.gesturer.perception.detector import detect
 from agents.gesturer.perception.localization import localize_box
 from agents.gesturer.perception.model import load_models, shipped_models_dir
-from agents.gesturer.perception.training import iou
+from lab.gesturer_training.training import iou
 from world_sim.scenario import load_scenario
 from world_sim.sim import World
 

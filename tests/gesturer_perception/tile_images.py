@@ -3,7 +3,7 @@
 import cv2
 import numpy as np
 
-from agents.gesturer.perception.training import LabelledImage
+from lab.gesturer_training.training import LabelledImage
 
 
 def background(rng, height=120, width=160):

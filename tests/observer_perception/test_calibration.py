@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from agents.observer.calibration import gesture_trials as gt
+from lab.observer_calibration import gesture_trials as gt
 
 DEMO = Path(__file__).resolve().parents[2] / "scenarios" / "demo.yaml"
 MODELS = Path(__file__).resolve().parents[2] / "agents" / "observer" / "models"

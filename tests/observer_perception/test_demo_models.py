@@ -11,10 +11,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from agents.observer.calibration.sim_access import positioning_pose, to_rgbd_frame
 from agents.observer.perception.object_model import ObjectModel, histogram_distance, rg_histogram
 from agents.observer.perception.params import shipped_params
 from agents.observer.perception.pipeline import match_objects, perceive
+from lab.observer_calibration.sim_access import positioning_pose, to_rgbd_frame
 
 DEMO = Path(__file__).resolve().parents[2] / "scenarios" / "demo.yaml"
 

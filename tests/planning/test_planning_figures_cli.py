@@ -8,9 +8,9 @@ import math
 import numpy as np
 import pytest
 
-from agents.planning.figures import GA_SCENARIO, OA_SCENARIOS, default_scenario_dir
-from agents.planning.scenes import gesturer_scene, observer_scene
 from anchoring.cli import build_parser, main
+from lab.figures.planning import GA_SCENARIO, OA_SCENARIOS, default_scenario_dir
+from lab.figures.scenes import gesturer_scene, observer_scene
 from world_sim.scenario import load_scenario
 
 

@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 
 from agents.planning.grid import Disc, GridSpec, OccupancyGrid, build_occupancy
 from agents.planning.lattice import MotionParams, lattice_headings_rad, lattice_offsets, motion_field, wrap_angle_rad
-from agents.planning.naive import heap_dijkstra, naive_per_cell_astar
+from lab.benches.naive import heap_dijkstra, naive_per_cell_astar
 
 
 def test_cell_conversion_round_trip():

@@ -105,10 +105,10 @@ def write_perception_session(path: Path, tamper_gesture_decision: str | None = N
     ``tamper_gesture_decision`` records another gesture decision than perception took (a
     stand-in for "the perception changed since"), so evaluate must report a difference.
     """
-    from agents.observer.calibration.sim_access import point_arm_at, positioning_pose, rest_arms, to_rgbd_frame
     from agents.observer.perception.object_model import ObjectModel
     from agents.observer.perception.params import shipped_params
     from agents.observer.perception.pipeline import find_object_by_models, observe_gesture
+    from lab.observer_calibration.sim_access import point_arm_at, positioning_pose, rest_arms, to_rgbd_frame
     from world_sim.scenario import load_scenario
     from world_sim.sim import World
 

@@ -6,7 +6,7 @@ import cv2
 import pytest
 
 from anchoring.cli import main
-from world_sim.bench import run_bench
+from lab.benches.world import run_bench
 
 from .conftest import DEMO_PATH
 

@@ -15,9 +15,9 @@ from __future__ import annotations
 import socket
 import time
 
+from lab.benches.world import keep_moving
 from protocol.bus import Bus
 from protocol.memory_bus import MemoryBus, MemoryNetwork
-from world_sim.bench import keep_moving
 from world_sim.node import NodeSettings, WorldNode
 from world_sim.scenario import Scenario
 from world_sim.sim import World

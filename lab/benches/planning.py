@@ -16,9 +16,9 @@ from agents.planning.fov import build_fov_table
 from agents.planning.gesture_plan import plan_pointing
 from agents.planning.grid import Disc, GridSpec, build_occupancy
 from agents.planning.lattice import MotionParams, motion_field
-from agents.planning.naive import heap_dijkstra, naive_per_cell_astar
 from agents.planning.observation_plan import plan_observation
-from agents.planning.scenes import gesturer_scene, observer_scene
+from lab.benches.naive import heap_dijkstra, naive_per_cell_astar
+from lab.figures.scenes import gesturer_scene, observer_scene
 
 
 def _median_ms(fn: Callable[[], object], repeats: int) -> float:

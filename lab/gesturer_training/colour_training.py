@@ -36,7 +36,7 @@ from agents.gesturer.perception.colour import (
 )
 from agents.gesturer.perception.detector import detect
 from agents.gesturer.perception.model import ClassModel
-from agents.gesturer.perception.training import LabelledImage, iou, threshold_from_scores
+from lab.gesturer_training.training import LabelledImage, iou, threshold_from_scores
 
 
 def pixel_tables(images: Sequence[LabelledImage], symbols: Sequence[str]) -> dict[str, np.ndarray]:

@@ -154,7 +154,7 @@ def run_bench_bus(
     root = f"anchoring-bench-{port}"
     with ZenohBus(BusConfig(mode="peer", connect=[], listen=[endpoint], root=root)) as bus:
         peer = subprocess.Popen(
-            [sys.executable, "-m", "protocol.bench_bus", "--peer", endpoint, root],
+            [sys.executable, "-m", "lab.benches.bus", "--peer", endpoint, root],
             stdin=subprocess.DEVNULL,
         )
         try:
@@ -222,5 +222,5 @@ if __name__ == "__main__":
 
         run_peer(sys.argv[2], sys.argv[3], stop_on_signals())
     else:
-        print("usage: python -m protocol.bench_bus --peer ENDPOINT ROOT", file=sys.stderr)
+        print("usage: python -m lab.benches.bus --peer ENDPOINT ROOT", file=sys.stderr)
         sys.exit(2)

@@ -170,7 +170,9 @@ class TrialRunner:
     def run(self, spec: TrialSpec) -> TrialResult:
         import time
 
-        from agents.observer.calibration.sim_access import (
+        from agents.observer.perception.pipeline import ObservationOutcome, gesture_reference, observe_frame
+        from agents.observer.perception.selection import select_pointed
+        from lab.observer_calibration.sim_access import (
             advance_to_tick,
             in_view,
             point_arm_at,
@@ -178,8 +180,6 @@ class TrialRunner:
             rest_arms,
             to_rgbd_frame,
         )
-        from agents.observer.perception.pipeline import ObservationOutcome, gesture_reference, observe_frame
-        from agents.observer.perception.selection import select_pointed
 
         first_tick = spec.index * TICKS_PER_TRIAL + 1
         if first_tick <= self.world.tick_index:

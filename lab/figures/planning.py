@@ -20,7 +20,7 @@ from agents.planning.gesture_plan import PointingPlan, plan_pointing
 from agents.planning.grid import GridSpec, OccupancyGrid
 from agents.planning.objective import count_local_minima
 from agents.planning.observation_plan import ObservationPlan, plan_observation
-from agents.planning.scenes import gesturer_scene, observer_scene
+from lab.figures.scenes import gesturer_scene, observer_scene
 
 GA_SCENARIO = "paper_ga_5objects.yaml"
 OA_SCENARIOS = tuple(f"paper_oa_case{i}.yaml" for i in range(1, 5))
@@ -29,9 +29,10 @@ OA_SCENARIOS = tuple(f"paper_oa_case{i}.yaml" for i in range(1, 5))
 def default_detection_model_path() -> Path:
     """The observer's calibrated P(D) model (``anchoring calibrate``) when it exists, else
     the planning package's synthetic stand-in."""
+    from agents.observer.perception.params import MODELS_DIR
     from agents.planning.detection_gp import shipped_model_path
 
-    calibrated = Path(__file__).resolve().parents[1] / "observer" / "models" / "detection_model.json"
+    calibrated = MODELS_DIR / "detection_model.json"
     return calibrated if calibrated.exists() else shipped_model_path()
 
 

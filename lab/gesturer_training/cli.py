@@ -1,8 +1,6 @@
-"""Subcommands of this package for the `anchoring` CLI (see anchoring/cli.py).
-
-- ``anchoring train-detector --scenario S --out DIR``: render, train and write detector models
-  (``--colour-only MODELS`` fits only the colour stage onto existing HOG stages).
-- ``anchoring bench detector [--json]``: AP, localization error and speed on a held-out set.
+"""`anchoring train-detector --scenario S --out DIR` (see anchoring/cli.py): render, train and
+write the GA's detector models (``--colour-only MODELS`` fits only the colour stage onto
+existing HOG stages). ``anchoring bench detector`` is in lab/benches/cli.py.
 """
 
 from __future__ import annotations
@@ -14,7 +12,7 @@ import sys
 
 def _train(args: argparse.Namespace) -> int:
     from agents.gesturer.perception.model import ModelFileError
-    from agents.gesturer.training_render import TrainPlan, train_models
+    from lab.gesturer_training.render import TrainPlan, train_models
     from world_sim.scenario import ScenarioError, load_scenario
 
     try:
@@ -41,29 +39,8 @@ def _train(args: argparse.Namespace) -> int:
     return 0
 
 
-def _bench(args: argparse.Namespace) -> int:
-    from agents.gesturer.perception.model import ModelFileError
-    from agents.gesturer.training_render import BenchPlan, run_benchmark
-    from world_sim.scenario import ScenarioError, load_scenario
-
-    try:
-        scenario = load_scenario(args.scenario)
-        log = (lambda line: None) if args.json else (lambda line: print(line, file=sys.stderr, flush=True))
-        result = run_benchmark(
-            scenario, args.models, BenchPlan(test_images=args.images, seed=args.seed), log=log, figure=args.figure
-        )
-    except (ScenarioError, ModelFileError) as error:
-        print(error, file=sys.stderr)
-        return 2
-    print(json.dumps(result, indent=None if args.json else 2))
-    return 0
-
-
 def register(registry) -> None:
-    """Add ``train-detector`` and ``bench detector``."""
-    from pathlib import Path
-
-    shipped = str(Path(__file__).resolve().parent / "models")
+    """Add ``train-detector``."""
     train = registry.add(
         "train-detector", "render a scenario's known objects and train the GA's detector models", _train
     )
@@ -94,11 +71,3 @@ def register(registry) -> None:
         help="no HOG training: fit only the colour stage onto the HOG stages of DIR's model files "
         "(format 1 or 2, e.g. the shipped ones) and write complete models to --out",
     )
-    bench = registry.add_bench(
-        "detector", "detector AP, localization error and speed on a held-out rendered set", _bench
-    )
-    bench.add_argument("--scenario", default="scenarios/demo.yaml")
-    bench.add_argument("--models", default=shipped, help="model directory (default: the shipped models)")
-    bench.add_argument("--images", type=int, default=200, help="held-out test images")
-    bench.add_argument("--seed", type=int, default=12345, help="test-set seed (training uses other streams)")
-    bench.add_argument("--figure", default=None, help="also write a PNG of detections on test images")

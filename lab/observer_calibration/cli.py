@@ -1,23 +1,26 @@
-"""Subcommands of the observer package for the `anchoring` CLI (see anchoring/cli.py).
+"""The observer's calibration commands (see anchoring/cli.py).
 
 - ``anchoring calibrate --out DATA``: the perception calibration (gesture-detection trials,
   the detection GP, the object-model study) and the model files the observer ships.
-- ``anchoring bench perception [--json]``: gesture pipeline speed, selection accuracy and
-  object re-identification.
+- ``anchoring planning synthetic-trials --out CSV``: the labelled synthetic detection dataset.
+- ``anchoring planning fit-detection --trials CSV --out MODEL.json``: fit the P(D) GP.
+
+``anchoring bench perception`` is in lab/benches/cli.py.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import sys
 from pathlib import Path
 
 DEMO_SCENARIO = Path(__file__).resolve().parents[2] / "scenarios" / "demo.yaml"
 
 
 def _calibrate(args: argparse.Namespace) -> int:
-    from agents.observer.calibration.run import CalibrationSettings, calibrate
     from agents.observer.perception.params import MODELS_DIR
+    from lab.observer_calibration.run import CalibrationSettings, calibrate
 
     if args.trials_per_cell < 1 or args.workers < 1:
         print("calibrate: --trials-per-cell and --workers must be at least 1")
@@ -43,22 +46,37 @@ def _calibrate(args: argparse.Namespace) -> int:
     return 0
 
 
-def _bench(args: argparse.Namespace) -> int:
-    from agents.observer.calibration.bench import run_bench
+def _synthetic_trials(args: argparse.Namespace) -> int:
+    import numpy as np
 
-    result = run_bench(
-        trials=args.trials, views=args.views, workers=args.workers, repeats=args.repeats, progress=not args.json
-    )
-    if args.json:
-        print(json.dumps(result))
-    else:
-        for key, value in result.items():
-            print(f"{key:>28}: {value}")
+    from agents.planning.detection_gp import save_trials, synthetic_trials
+
+    trials = synthetic_trials(np.random.default_rng(args.seed))
+    save_trials(trials, args.out)
+    print(f"wrote {len(trials)} SYNTHETIC trials to {args.out}", file=sys.stderr)
+    return 0
+
+
+def _fit_detection(args: argparse.Namespace) -> int:
+    import time
+
+    from agents.planning.detection_gp import DetectionModelError, fit_detection_model, load_trials, save_detection_model
+
+    try:
+        trials = load_trials(args.trials)
+    except DetectionModelError as error:
+        print(f"anchoring planning fit-detection: {error}", file=sys.stderr)
+        return 1
+    trials = type(trials)(trials.distance_m, trials.direction_rad, trials.arm, trials.success, synthetic=args.synthetic)
+    start = time.perf_counter()
+    model = fit_detection_model(trials, mirror=not args.no_mirror, source=str(args.trials))
+    save_detection_model(model, args.out)
+    print(f"fitted {len(trials)} trials in {time.perf_counter() - start:.2f} s; wrote {args.out}", file=sys.stderr)
     return 0
 
 
 def register(registry) -> None:
-    """Add ``calibrate`` and ``bench perception``."""
+    """Add ``calibrate`` and the ``planning`` data tools."""
     parser = registry.add(
         "calibrate",
         "observer perception calibration: gesture-detection trials and GP, object-model bins and theta",
@@ -78,10 +96,14 @@ def register(registry) -> None:
     parser.add_argument("--models-dir", type=Path, default=None, help="where to install the model files")
     parser.add_argument("--no-install", action="store_true", help="write to --out only")
 
-    bench = registry.add_bench(
-        "perception", "observer perception: gesture ms per frame, selection accuracy, re-identification", _bench
-    )
-    bench.add_argument("--trials", type=int, default=448, help="calibration trials for selection accuracy")
-    bench.add_argument("--views", type=int, default=60, help="object views (models) and as many new views")
-    bench.add_argument("--workers", type=int, default=2)
-    bench.add_argument("--repeats", type=int, default=30, help="timed repetitions per frame size")
+    group = registry.add_group("planning", "planning-model data tools")
+    synth = group.add_parser("synthetic-trials", help="write the labelled SYNTHETIC gesture-detection trials (CSV)")
+    synth.add_argument("--out", required=True)
+    synth.add_argument("--seed", type=int, default=0)
+    synth.set_defaults(handler=_synthetic_trials)
+    fit = group.add_parser("fit-detection", help="fit the gesture-detection GP from a trials CSV")
+    fit.add_argument("--trials", required=True, help="CSV: distance_m,direction_rad,arm,success")
+    fit.add_argument("--out", required=True, help="model JSON to write")
+    fit.add_argument("--no-mirror", action="store_true", help="fit each arm separately instead of mirroring")
+    fit.add_argument("--synthetic", action="store_true", help="mark the model as trained on synthetic data")
+    fit.set_defaults(handler=_fit_detection)

@@ -22,7 +22,7 @@ from pathlib import Path
 from world_sim.scenario import Scenario, load_scenario
 from world_sim.sim import World
 
-DEMO_SCENARIO = Path(__file__).resolve().parent.parent / "scenarios" / "demo.yaml"
+DEMO_SCENARIO = Path(__file__).resolve().parents[2] / "scenarios" / "demo.yaml"
 
 # Two free poses per robot in the demo scenario; the robots shuttle between them.
 SHUTTLES = {"gesturer": ((-1.6, -0.2), (-1.6, 1.2)), "observer": ((1.5, -1.5), (1.5, 0.0))}
@@ -78,7 +78,7 @@ def run_bench(
         results["render_ms_320_shadows"] = round(_frame_ms(world, 320, 240, repeats), 2)
     progress(f"stepping the core for {sim_seconds:g} simulated seconds ...")
     results["rtf_core"] = round(rtf_core(scenario, sim_seconds), 1)
-    from world_sim.node_bench import rtf_node, rtf_node_zenoh
+    from lab.benches.world_node import rtf_node, rtf_node_zenoh
 
     progress(f"stepping the node on a memory bus for {sim_seconds:g} simulated seconds ...")
     results["rtf_node_memory"] = round(rtf_node(scenario, sim_seconds), 1)

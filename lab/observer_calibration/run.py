@@ -14,7 +14,7 @@ import numpy as np
 
 from agents.observer.perception.params import MODELS_DIR, PerceptionParams, save_object_model_params
 
-DEMO_SCENARIO = Path(__file__).resolve().parents[3] / "scenarios" / "demo.yaml"
+DEMO_SCENARIO = Path(__file__).resolve().parents[2] / "scenarios" / "demo.yaml"
 DETECTION_MODEL_FILE = "detection_model.json"
 DETECTION_TRIALS_FILE = "detection_trials.csv"
 GESTURE_TRIALS_FILE = "gesture_trials.csv"
@@ -61,9 +61,9 @@ def gesture_summary(results) -> dict:
 
 
 def run_gesture(settings: CalibrationSettings) -> dict:
-    from agents.observer.calibration import gesture_trials as gt
-    from agents.observer.calibration.figures import plot_model, plot_trials
     from agents.planning.detection_gp import fit_detection_model, save_detection_model, save_trials
+    from lab.observer_calibration import gesture_trials as gt
+    from lab.observer_calibration.figures import plot_model, plot_trials
     from world_sim.scenario import load_scenario
 
     out = settings.out_dir
@@ -93,8 +93,8 @@ def run_gesture(settings: CalibrationSettings) -> dict:
 
 
 def run_objects(settings: CalibrationSettings) -> dict:
-    from agents.observer.calibration.figures import plot_distances
-    from agents.observer.calibration.reid import choose_params, reid_score, render_views, study_bins
+    from lab.observer_calibration.figures import plot_distances
+    from lab.observer_calibration.reid import choose_params, reid_score, render_views, study_bins
 
     _log(f"calibration: object models, {settings.study_views} study views ...")
     study_frames = render_views(str(settings.scenario), settings.seed, settings.study_views, settings.size_px)

@@ -43,8 +43,8 @@ def render_views(
     scenario_path: str, seed: int, count: int, size_px: tuple[int, int] = (320, 240), progress: bool = True
 ) -> list[LabelledFrame]:
     """``count`` labelled frames of the scenario's objects from seeded OA poses and lights."""
-    from agents.observer.calibration.sim_access import positioning_pose, to_rgbd_frame
     from agents.observer.perception.pipeline import perceive
+    from lab.observer_calibration.sim_access import positioning_pose, to_rgbd_frame
     from world_sim.scenario import load_scenario
     from world_sim.sim import World
 

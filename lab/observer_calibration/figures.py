@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from agents.observer.calibration.gesture_trials import DIRECTIONS_DEG, DISTANCES_M, TrialResult
+from lab.observer_calibration.gesture_trials import DIRECTIONS_DEG, DISTANCES_M, TrialResult
 
 
 def _polar_axes(fig, position: int, title: str):

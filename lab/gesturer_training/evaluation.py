@@ -73,7 +73,7 @@ def evaluate(images: Sequence[EvaluationImage], models: dict, max_range_m: float
     """
     from agents.gesturer.perception.detector import detect
     from agents.gesturer.perception.localization import LocalizationError, localize_box
-    from agents.gesturer.perception.training import iou
+    from lab.gesturer_training.training import iou
 
     symbols = list(models)
     scored: dict[str, list[ScoredDetection]] = {s: [] for s in symbols}

@@ -1,7 +1,7 @@
 """Labelled camera images for detector training and evaluation, rendered with world_sim.
 
 Not pure (world_sim drives pybullet): this is the offline tool that feeds the pure trainer in
-``agents.gesturer.perception.training``. It builds a private ``world_sim.sim.World`` from a
+``lab.gesturer_training.training``. It builds a private ``world_sim.sim.World`` from a
 scenario (its own DIRECT pybullet client, no bus) and, per image, draws from the generator:
 the GA's floor pose, which known objects are in view and where (range, bearing, heading), the
 OA parked in view or away (clutter), and the light (direction, ambient, diffuse, shadows).
@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from agents.gesturer.perception.training import LabelledImage
+from lab.gesturer_training.training import LabelledImage
 from world_sim.scenario import Scenario
 from world_sim.sim import World
 
@@ -196,7 +196,7 @@ def _init_worker(images: list, validation: list) -> None:
 
 def _train_one(job: tuple) -> tuple[str, object]:
     """Worker entry point: train one class (pure code) and return its model."""
-    from agents.gesturer.perception.training import TrainingConfig, train_class
+    from lab.gesturer_training.training import TrainingConfig, train_class
 
     symbol, height_m, seed, svm_c = job
     images, validation = _WORKER_DATA["images"], _WORKER_DATA["validation"]
@@ -264,7 +264,7 @@ def train_models(
 
 def _fit_colour(models: dict, images: list, validation: list, plan: TrainPlan, log: Callable[[str], None]) -> dict:
     """The colour stage of every model (pure code in ``perception.colour_training``)."""
-    from agents.gesturer.perception.colour_training import fit_colour_stages
+    from lab.gesturer_training.colour_training import fit_colour_stages
 
     log(f"fitting the colour stage on {len(images)} images, thresholds on {len(validation)}")
     return fit_colour_stages(models, images, validation, c=plan.colour_c, progress=log)
@@ -317,7 +317,7 @@ class BenchPlan:
 
 
 def _evaluation_images(scenario: Scenario, count: int, seed: int, settings: RenderSettings) -> list:
-    from agents.gesturer.perception.evaluation import EvaluationImage
+    from lab.gesturer_training.evaluation import EvaluationImage
 
     out = []
     for sample in render_samples(scenario, count, np.random.default_rng([seed, 3]), settings):
@@ -379,8 +379,8 @@ def run_benchmark(
     figure: str | None = None,
 ) -> dict:
     """AP per class, localization error and detection time on a fresh rendered test set."""
-    from agents.gesturer.perception.evaluation import evaluate
     from agents.gesturer.perception.model import load_models
+    from lab.gesturer_training.evaluation import evaluate
 
     models = load_models(models_dir, list(scenario.gesturer.known_symbols))
     log(f"rendering {plan.test_images} held-out images (seed {plan.seed})")
@@ -415,7 +415,7 @@ def run_benchmark(
     }
     start_rgb, out["start_pose"] = start_pose_check(scenario, models)
     if figure:
-        from agents.gesturer.perception.figures import detection_figure
+        from lab.gesturer_training.figures import detection_figure
 
         detection_figure([start_rgb] + [t.rgb for t in test[:5]], models, figure)
         out["figure"] = figure

@@ -28,7 +28,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from agents.observer.calibration.run import DEMO_SCENARIO, gesture_summary
+from lab.observer_calibration.run import DEMO_SCENARIO, gesture_summary
 
 PAPER_GESTURE_MS = 1000.0 / 3.3
 
@@ -43,9 +43,9 @@ def gesture_scene(width_px: int, height_px: int, full_resolution: bool = False):
     45 deg to its right, the right arm pointing at the car. Returns a callable that runs the
     per-frame pipeline once; ``full_resolution`` back-projects every pixel instead of
     sampling down to the configured cloud width."""
-    from agents.observer.calibration.sim_access import point_arm_at, positioning_pose, rest_arms, to_rgbd_frame
     from agents.observer.perception.params import shipped_params
     from agents.observer.perception.pipeline import gesture_reference, observe_frame
+    from lab.observer_calibration.sim_access import point_arm_at, positioning_pose, rest_arms, to_rgbd_frame
     from world_sim.scenario import load_scenario
     from world_sim.sim import World
 
@@ -97,9 +97,9 @@ def gesture_frame_ms(repeats: int) -> dict[str, float]:
 
 
 def run_bench(trials: int = 448, views: int = 60, workers: int = 2, repeats: int = 30, progress: bool = True) -> dict:
-    from agents.observer.calibration import gesture_trials as gt
-    from agents.observer.calibration.reid import reid_score, render_views
     from agents.observer.perception.params import shipped_params
+    from lab.observer_calibration import gesture_trials as gt
+    from lab.observer_calibration.reid import reid_score, render_views
     from world_sim.scenario import load_scenario
 
     _log(progress, "bench perception: gesture pipeline timing ...")
