@@ -34,8 +34,13 @@ PURE_MODULES: tuple[str, ...] = (
     "agents.planning.objective",
     "agents.planning.observation_plan",
     "agents.planning.pointing",
-    # the agents' shared kit: what may be read from a payload
+    # the agents' shared kit: payload peeking, seq outbox and filter, log levels, terminal
+    # statuses, the wait for a message's tick
     "agents.runtime.payload",
+    "agents.runtime.sequence",
+    "agents.runtime.logs",
+    "agents.runtime.status",
+    "agents.runtime.ticks",
     # the gesturer: dialogue policy, IK, pointing pose, detector and localization
     "agents.gesturer.policy",
     "agents.gesturer.policy_types",
@@ -59,7 +64,16 @@ PURE_MODULES: tuple[str, ...] = (
     "agents.observer.policy_state",
     "agents.observer.anchor_model",
     "agents.observer.approach",
+    "agents.observer.obstacles",
+    "agents.observer.telemetry",
     "agents.observer.viz",
+    "agents.observer.activities",
+    "agents.observer.activities.base",
+    "agents.observer.activities.drive",
+    "agents.observer.activities.observation_pose",
+    "agents.observer.activities.observe",
+    "agents.observer.activities.detect",
+    "agents.observer.activities.pick",
     "agents.observer.perception.cloud",
     "agents.observer.perception.floor",
     "agents.observer.perception.frames",

@@ -14,7 +14,8 @@ the bus and the policy's events and intents (agents/gesturer/policy_types.py):
   target within the camera's view from the pose) -> ``PlanComputed``, and the plan
   on ``{me}/viz/plan/*`` (foxglove.Grid maps, a PlanSummary);
 - ``Drive`` / ``TurnInPlace`` / ``StopMotion`` -> FollowPath; ``MoveArm`` -> MoveJoints;
-  ``SendLink`` -> the message with this agent's next seq; ``LogLine`` -> foxglove.Log.
+  ``SendLink`` -> the message with this agent's next seq (AgentShell.send); ``LogLine`` ->
+  foxglove.Log.
 
 Lockstep (docs/protocol.md Section 4) through AgentShell: after every new Clock or wake
 message the node reports once, after everything it decided was published (P-4.6):
@@ -61,6 +62,8 @@ from agents.gesturer.policy_types import (
 )
 from agents.runtime.payload import sender_of
 from agents.runtime.shell import AgentShell
+from agents.runtime.status import joints_over, motion_over
+from agents.runtime.ticks import TickWait
 from protocol.bus import Bus, Received
 from protocol.codec import DecodeError
 from protocol.messages import (
@@ -75,9 +78,6 @@ from protocol.messages import (
     PositioningPose,
     ProtocolError,
 )
-
-LEVEL_NAMES = {1: "debug", 2: "info", 3: "warning", 4: "error", 5: "fatal"}
-TERMINAL_MOTION = frozenset({"arrived", "blocked", "preempted", "rejected"})
 
 
 @dataclass(frozen=True)
@@ -147,7 +147,7 @@ class GesturerNode:
         self._locate_since_ns = 0
         self._events: deque[Event] = deque()
         self._view: ViewLimit | None = None
-        self._waiting: list[tuple[Message, float]] = []  # (message, wall-clock time to stop waiting)
+        self._waiting: TickWait[Message] = TickWait(options.future_message_wait_s)
         self._opened = False
 
     # -- lifecycle ------------------------------------------------------------------------------
@@ -205,9 +205,7 @@ class GesturerNode:
         for event in self._presence.drain():
             if not event.alive and event.agent_id and event.agent_id != self.agent_id:
                 self._feed(PeerLost(event.agent_id))
-        wall_s = time.monotonic()
-        due = [m for m, give_up_s in self._waiting if m.header.stamp_ns <= self.shell.now_ns or wall_s > give_up_s]
-        self._waiting = [(m, t) for m, t in self._waiting if m not in due]
+        due = self._waiting.release(self.shell.now_ns, time.monotonic())
         for message in due:
             self._on_message(message)
         if new_clock:
@@ -215,7 +213,7 @@ class GesturerNode:
         self._drain_events()
         self._service_locate()
         self.shell.serve_info(self.busy)
-        if (new_clock or due or self.shell.wake_seen != wakes_before) and not self._waiting:
+        if (new_clock or due or self.shell.wake_seen != wakes_before) and not self._waiting.waiting:
             self._report()  # not while a counted message still waits for its tick; once it is
             # released (even by the wall-clock fallback, with no new Clock) the report is owed
 
@@ -245,7 +243,7 @@ class GesturerNode:
             self.shell.reply_error(sample, error, sender_of(sample.payload))
             return
         if isinstance(message, Message):
-            self._waiting.append((message, time.monotonic() + self.options.future_message_wait_s))
+            self._waiting.hold(message, message.header.stamp_ns, time.monotonic())
 
     def _decode_state(self, sample: Received) -> None:
         try:
@@ -255,17 +253,17 @@ class GesturerNode:
             self.shell.log("warning", f"bad state message on {sample.key}: {error}")
             return
         if isinstance(message, Message):
-            self._waiting.append((message, time.monotonic() + self.options.future_message_wait_s))
+            self._waiting.hold(message, message.header.stamp_ns, time.monotonic())
 
     def _on_message(self, message: Message) -> None:
         if isinstance(message, MotionState):
-            if message.status in TERMINAL_MOTION:
+            if motion_over(message):
                 if message.command_id == self._path_command:
                     self._path_command = None
                     self._still_since_ns = message.header.stamp_ns
                 self._feed(MotionFinished(message.command_id, message.status, message.reason))  # type: ignore[arg-type]
         elif isinstance(message, JointState):
-            if message.command_id is not None and message.status in ("done", "rejected"):
+            if joints_over(message):
                 self._feed(ArmFinished(message.command_id, message.status, message.reason))  # type: ignore[arg-type]
         elif isinstance(message, ProtocolError) and message.header.sender == "world":
             self.shell.log("warning", f"world refused a command: {message.code}: {message.detail}")
@@ -287,9 +285,7 @@ class GesturerNode:
     def _execute(self, intent: Intent) -> None:
         keys, shell = self.bus.keys, self.shell
         if isinstance(intent, SendLink):
-            message = intent.stamped(shell.seq)
-            shell.seq += 1
-            shell.publish(keys.link(intent.receiver_id), message)
+            message = shell.send(keys.link(intent.receiver_id), intent.message)
             self.progress(f"-> {intent.receiver_id}: {message.kind}")
         elif isinstance(intent, CaptureAndLocate):
             self._locate, self._locate_since_ns = intent, shell.now_ns
@@ -325,7 +321,7 @@ class GesturerNode:
         elif isinstance(intent, ConversationClosed):
             self.progress(f"conversation {intent.conversation_id} closed: {intent.outcome} {intent.reason}")
         elif isinstance(intent, LogLine):
-            shell.log(LEVEL_NAMES.get(intent.level, "info"), intent.text)
+            shell.log(intent.level, intent.text)
         else:
             raise TypeError(f"not a gesturer intent: {intent!r}")
 

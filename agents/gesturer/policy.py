@@ -71,6 +71,7 @@ from agents.gesturer.policy_types import (
     Tick,
     TurnInPlace,
 )
+from agents.runtime.logs import LogLevel
 from protocol.messages import (
     ConversationEnd,
     GestureStart,
@@ -88,7 +89,7 @@ from protocol.messages import (
 
 NS_PER_S = 1_000_000_000
 
-DEBUG, INFO, WARNING = 1, 2, 3
+DEBUG, INFO, WARNING = LogLevel.DEBUG, LogLevel.INFO, LogLevel.WARNING
 
 
 def _ns(seconds: float) -> int:
@@ -117,7 +118,7 @@ class _Step:
         self.set(next_id=value + 1)
         return value
 
-    def log(self, level: int, text: str) -> None:
+    def log(self, level: LogLevel, text: str) -> None:
         self.intents.append(LogLine(level, text))
 
     def header(self, conversation_id: str) -> Header:
@@ -133,11 +134,6 @@ class _Step:
 
     def deadline(self, seconds: float, step: str) -> None:
         self.set(deadline_ns=self.now_ns + _ns(seconds), deadline_step=step)
-
-    def accept_seq(self, message: Message) -> None:
-        seqs = dict(self.state.last_seq)
-        seqs[message.header.sender] = message.header.seq
-        self.set(last_seq=tuple(sorted(seqs.items())))
 
     def out_of_order(self, message: Message, detail: str) -> None:
         """P-5.12: answer, and otherwise ignore."""
@@ -319,12 +315,13 @@ class GesturerPolicy:
     def _on_link(self, s: _Step, message: Message) -> None:
         sender = message.header.sender
         last = s.state.seq_of(sender)
-        if last is not None and message.header.seq <= last:
+        taken, seqs = s.state.last_seq.take(sender, message.header.seq)
+        if not taken:
             s.log(DEBUG, f"duplicate {message.kind} from {sender} (seq {message.header.seq} <= {last}) ignored")
             return
         # Every message taken in counts, answered out of order or ignored as stale alike, so a
         # repeated copy of it is never answered twice.
-        s.accept_seq(message)
+        s.set(last_seq=seqs)
         if isinstance(message, ProtocolError):
             s.log(WARNING, f"ProtocolError from {sender}: {message.code}: {message.detail}")  # P-7.3: never answered
             return
@@ -512,7 +509,7 @@ class GesturerPolicy:
 
     def _on_peer_lost(self, s: _Step, agent_id: str) -> None:
         """P-5.13: end locally, send nothing. A restarted peer starts its seq anew."""
-        s.set(last_seq=tuple((a, q) for a, q in s.state.last_seq if a != agent_id))
+        s.set(last_seq=s.state.last_seq.forget(agent_id))
         conv = s.state.conversation
         if conv is not None and conv.peer_id == agent_id:
             s.close("aborted", f"peer {agent_id} lost", send_end=False)

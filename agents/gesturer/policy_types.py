@@ -19,6 +19,8 @@ from typing import Literal
 import numpy as np
 
 from agents.gesturer.ik import ArmSolution, BasePose
+from agents.runtime.logs import LogLevel
+from agents.runtime.sequence import SeqFilter, with_seq
 from protocol.messages import Message
 from world_sim.kinematics import GesturerBody, default_gesturer_body
 
@@ -180,15 +182,14 @@ class SendLink:
 
     Its header has the right sender, conversation id and stamp but ``seq = 0``: the node owns
     the per-sender sequence counter (P-2.2, shared with its lockstep and command messages) and
-    publishes ``intent.stamped(seq)``.
+    publishes it with the next seq (``AgentShell.send``).
     """
 
     receiver_id: str
     message: Message
 
     def stamped(self, seq: int) -> Message:
-        header = self.message.header.model_copy(update={"seq": seq})
-        return self.message.model_copy(update={"header": header})
+        return with_seq(self.message, seq)
 
 
 LocatePurpose = Literal["find", "search", "confirm"]
@@ -276,9 +277,9 @@ class ConversationClosed:
 
 @dataclass(frozen=True)
 class LogLine:
-    """A line for the agent's log stream; ``level`` is Foxglove's (1 debug .. 4 error)."""
+    """A line for the agent's log stream at ``level`` (foxglove.Log's)."""
 
-    level: int
+    level: LogLevel
     text: str
 
 
@@ -347,7 +348,7 @@ class Conversation:
 class GesturerState:
     """The whole state of the policy: immutable, replaced on every step.
 
-    ``last_seq`` maps sender -> the last header.seq accepted from it (P-5.11);
+    ``last_seq`` holds per sender the last header.seq accepted from it (P-5.11);
     ``pending_id`` is the request or command id the current phase waits for;
     ``deadline_ns``/``deadline_step`` the next deadline of the current phase (P-5.10);
     ``hold_until_ns`` ends HOLDING; ``locate_purpose`` what the pending CaptureAndLocate is for;
@@ -357,7 +358,7 @@ class GesturerState:
 
     phase: Phase = Phase.IDLE
     conversation: Conversation | None = None
-    last_seq: tuple[tuple[str, int], ...] = ()
+    last_seq: SeqFilter = field(default_factory=SeqFilter)
     next_id: int = 1
     pending_id: int | None = None
     deadline_ns: int | None = None
@@ -370,4 +371,4 @@ class GesturerState:
     shutting_down: bool = False
 
     def seq_of(self, sender: str) -> int | None:
-        return dict(self.last_seq).get(sender)
+        return self.last_seq.last_of(sender)

@@ -1,13 +1,22 @@
-"""The observer agent's process shell: drain the inboxes, call the pure policy, carry out its
-intents, publish, and take part in the lockstep (docs/protocol.md Sections 4, 5 and 9).
+"""The observer agent's process shell: drain the inboxes, call the pure policy, step the
+activity that carries out its pending request, do their I/O, publish, and take part in the
+lockstep (docs/protocol.md Sections 4, 5 and 9).
 
-Per pass of the loop: take the newest Clock; turn presence changes, tasks and link messages
-into policy events; feed motion states and PointingDone to the executor, whose answers are
-events too; fire the policy's timer when simulation time reaches its deadline; then report
-to the world: ``IdleUntil(state.deadline_ns or None)``, since everything the observer waits
-for arrives as a wake message (its own motion states, link messages, tasks) or is a policy
-deadline. Camera and pick requests are made before that report, so simulation time stands
-still while the observer looks and thinks.
+Per pass of the loop: take the newest Clock and the wake messages (tasks, link, motion
+states); a pass's wake messages wait as one batch until the Clock of their newest stamp has
+come (runtime.ticks), then: presence changes of the configured gesturers become policy
+events, tasks and link messages too; PointingDone and the motion states of the awaited
+FollowPath step the running activity, whose answers are policy events; the policy's timer
+fires when simulation time reaches its deadline; then the report to the world:
+``IdleUntil(state.deadline_ns or None)``, since everything the observer waits for arrives as
+a wake message or is a policy deadline. Camera and pick requests are made before that report,
+so simulation time stands still while the observer looks and thinks (P-4.8).
+
+One state for the conversation: the policy's ``state.pending`` is the request it waits for
+and holds the activity carrying it out (policy_state.Pending). When the policy drops the
+request (a deadline passed, the task ended), the activity goes with it; a drive of it still
+under way is stopped, unless the activity started in its place has sent a FollowPath of its
+own.
 """
 
 from __future__ import annotations
@@ -16,30 +25,67 @@ import threading
 import time
 from collections import deque
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from agents.observer import policy_io as io
+from agents.observer.activities import activity_for
+from agents.observer.activities.base import (
+    Begin,
+    Capture,
+    Captured,
+    CaptureFailed,
+    Event,
+    MotionEnded,
+    Move,
+    Pick,
+    PickAnswered,
+    Pointed,
+    Resources,
+    Say,
+    Show,
+    Situation,
+    Stop,
+)
+from agents.observer.activities.observe import Observe
 from agents.observer.anchor_store import AnchorStore
-from agents.observer.executor import Executor, Resources
+from agents.observer.obstacles import ObstacleMemory
+from agents.observer.perception.object_model import ObjectModel
 from agents.observer.policy import step
-from agents.observer.policy_state import ObserverState, initial_state
+from agents.observer.policy_state import ObserverState, Pending, initial_state
 from agents.observer.settings import ObserverSettings
-from agents.observer.world_link import WorldLink
+from agents.observer.telemetry import render
+from agents.observer.world_link import WorldLink, WorldLinkError
+from agents.runtime.logs import LogLevel, log_level
 from agents.runtime.payload import sender_of, stamp_of
 from agents.runtime.shell import AgentShell
+from agents.runtime.status import motion_over
+from agents.runtime.ticks import TickWait
 from protocol.bus import Bus, Received
 from protocol.codec import DecodeError
-from protocol.messages import MotionState, ProtocolError, TaskRequest, WireModel
+from protocol.messages import MotionState, PointingDone, ProtocolError, TaskRequest, WireModel
 
-CATCH_UP_WALL_S = 2.0
+FUTURE_STAMP_WALL_S = 2.0  # how long (wall) wake messages stamped ahead of the clock wait for it at most
+
+
+@dataclass(frozen=True)
+class _Batch:
+    """The wake messages one pass took in, handled together at the tick of the newest."""
+
+    tasks: list[Received]
+    link: list[Received]
+    state: list[Received]
+
+    @property
+    def newest_stamp_ns(self) -> int:
+        return max((stamp_of(s.payload) for s in (*self.tasks, *self.link, *self.state)), default=0)
 
 
 @dataclass
 class ObserverNode:
     """One observer on ``bus``. ``open`` declares everything (presence last); ``run`` serves
-    until ``stop`` is set; ``close`` undoes ``open``."""
+    until ``stop`` is set; ``close`` undoes ``open``. ``seed`` seeds perception's randomness."""
 
     bus: Bus
     settings: ObserverSettings
@@ -62,23 +108,16 @@ class ObserverNode:
             implementation="anchoring observer",
         )
         self.world = WorldLink(self.shell, (agent_id, *self.settings.gesturer_ids))
-        self.executor = Executor(
-            self.world,
-            self.store,
-            self.resources,
-            np.random.default_rng(self.seed),
-            self.settings.linear_speed_m_s,
-            self.settings.angular_speed_rad_s,
-            self._publish_viz,
-            self._log,
-        )
         self.state = initial_state(
             agent_id,
             self.settings.dialogue_limits(),
             frozenset(self.store.symbols()),
             dict.fromkeys(self.settings.gesturer_ids),
         )
+        self.obstacles = ObstacleMemory()
+        self._rng = np.random.default_rng(self.seed)  # perception's and the visualization's (as before)
         self._events: deque[io.Event] = deque()
+        self._batches: TickWait[_Batch] = TickWait(FUTURE_STAMP_WALL_S, in_order=True)
         self._reported: tuple[int, int, int | None] | None = None
 
     # -- life cycle ------------------------------------------------------------------------------
@@ -100,14 +139,23 @@ class ObserverNode:
 
     # -- one pass --------------------------------------------------------------------------------
     def poll(self) -> None:
-        """Everything that arrived since the last pass, in a fixed order, then the report."""
+        """Everything that arrived since the last pass, in a fixed order, then the report. A
+        batch stamped ahead of the clock waits for its tick: meanwhile nothing else is done."""
         clocked = self.shell.update_clock()
-        tasks, link, state = self.shell.take("tasks"), self.shell.take("link"), self.shell.take("state")
-        clocked |= self._catch_up_clock(tasks + link + state)
+        batch = _Batch(self.shell.take("tasks"), self.shell.take("link"), self.shell.take("state"))
+        if batch.tasks or batch.link or batch.state:
+            self._batches.hold(batch, batch.newest_stamp_ns, time.monotonic())
+        due = self._batches.release(self.shell.now_ns, time.monotonic())
+        for released in due:
+            self._pass(released, clocked)
+        if not due and not self._batches.waiting:
+            self._pass(_Batch([], [], []), clocked)
+
+    def _pass(self, batch: _Batch, clocked: bool) -> None:
         woken = self._take_presence()
-        woken |= self._take_tasks(tasks)
-        woken |= self._take_link(link)
-        woken |= self._take_motion(state)
+        woken |= self._take_tasks(batch.tasks)
+        woken |= self._take_link(batch.link)
+        woken |= self._take_motion(batch.state)
         self._drain()
         if self.state.deadline_ns is not None and self.shell.now_ns >= self.state.deadline_ns:
             self._events.append(io.TimerFired())
@@ -131,23 +179,6 @@ class ObserverNode:
                 self._events.append(io.PeerPresent(event.agent_id) if event.alive else io.PeerLost(event.agent_id))
                 changed = True
         return changed
-
-    def _catch_up_clock(self, samples: list[Received]) -> bool:
-        """Wait for the Clock of the newest stamp taken in. The world publishes a tick's state
-        messages just before that tick's Clock, and a peer may already be at a tick this
-        node has not seen: acting on them at the older time would stamp (and time) the
-        reaction by which of the two arrived first. True if the clock moved. The wall-clock
-        bound only guards against a peer's bogus future stamp."""
-        newest_ns = max((stamp_of(sample.payload) for sample in samples), default=0)
-        moved = False
-        deadline = time.monotonic() + CATCH_UP_WALL_S
-        while self.shell.now_ns < newest_ns and time.monotonic() < deadline:
-            seen = self.bus.doorbell.rings
-            if self.shell.update_clock():
-                moved = True
-                continue
-            self.bus.wait_for_input(0.05, seen)
-        return moved
 
     def _take_tasks(self, samples: list[Received]) -> bool:
         for sample in samples:
@@ -183,8 +214,9 @@ class ObserverNode:
                 self.shell.reply_error(sample, error, sender_of(sample.payload))
                 continue
             self._events.append(io.LinkReceived(message))
-            self._drain()  # the policy sees the message first, so the executor acts on the current step
-            self._events.extend(self.executor.on_link(message))
+            self._drain()  # the policy sees the message first, so the activity acts on the current step
+            if isinstance(message, PointingDone) and isinstance(self._activity(), Observe):
+                self._step_activity(Pointed(message))
         return bool(samples)
 
     def _take_motion(self, samples: list[Received]) -> bool:
@@ -195,7 +227,14 @@ class ObserverNode:
                 self.shell.counters["bad_input.state"] += 1
                 continue
             if isinstance(message, MotionState):
-                self._events.extend(self.executor.on_motion(message))
+                pending, activity = self.state.pending, self._activity()
+                if (
+                    activity is not None
+                    and activity.awaits_motion
+                    and message.command_id == pending.command_id
+                    and motion_over(message)
+                ):
+                    self._step_activity(MotionEnded(message.status, message.reason, message.contact))
             elif isinstance(message, ProtocolError):
                 self._log("warning", f"world rejected a command: {message.code}: {message.detail}")
         return bool(samples)
@@ -204,18 +243,38 @@ class ObserverNode:
     def _drain(self) -> None:
         while self._events:
             event = self._events.popleft()
+            before = self.state.pending
             self.state, intents = step(self.state, event, self.shell.now_ns)
             self.events_handled += 1
+            stopped = False
             for intent in intents:
-                self._carry_out(intent)
-            self.executor.drop_unless(self.state.pending_request_id)
+                if isinstance(intent, io.CancelMotion):
+                    stopped = self._interrupt(before) or stopped
+                else:
+                    self._carry_out(intent)
+            if self._dropped(before) and not stopped:
+                replaced = self._activity()
+                if replaced is None or not replaced.awaits_motion:  # else its FollowPath pre-empted the old one
+                    self._interrupt(before)
+
+    def _dropped(self, before: Pending | None) -> bool:
+        """Whether the request pending before the last policy step is no longer awaited."""
+        return before is not None and self.state.pending_request_id != before.request_id
+
+    def _interrupt(self, dropped: Pending | None) -> bool:
+        """The policy no longer waits for ``dropped``: stop its activity's drive, if one is
+        under way. True when a stop was sent."""
+        if dropped is None or dropped.activity is None or not dropped.activity.awaits_motion:
+            return False
+        self.world.stop(self.settings.linear_speed_m_s, self.settings.angular_speed_rad_s)
+        return True
 
     def _carry_out(self, intent: io.Intent) -> None:
         keys = self.bus.keys
         if isinstance(intent, io.SendLink):
-            self.shell.publish(keys.link(intent.to_agent_id), intent.stamped(self._next_seq()))
+            self.shell.send(keys.link(intent.to_agent_id), intent.message)
         elif isinstance(intent, io.SendTaskResult):
-            self.shell.publish(keys.task_result(self.settings.agent_id), intent.stamped(self._next_seq()))
+            self.shell.send(keys.task_result(self.settings.agent_id), intent.result)
         elif isinstance(intent, io.StoreModel):
             self.store.add(intent.symbol, intent.model, intent.anchored_from, intent.anchored_at_ns)
             self._log(
@@ -227,21 +286,86 @@ class ObserverNode:
             if self.store.models(intent.symbol):
                 self.store.record_match(intent.symbol, intent.model_index, intent.matched_at_ns)
         elif isinstance(intent, io.LogLine):
-            self._log({1: "debug", 2: "info", 3: "warning", 4: "error"}[intent.level], intent.text)
-        elif isinstance(intent, io.CancelMotion):
-            self.executor.cancel()
+            self._log(intent.level, intent.text)
         else:
-            self._events.extend(self.executor.start(intent))
+            self._start_activity(intent)
 
-    def _log(self, level: str, text: str) -> None:
+    # -- the activity ----------------------------------------------------------------------------
+    def _activity(self):
+        pending = self.state.pending
+        return None if pending is None else pending.activity
+
+    def _start_activity(self, intent: io.Intent) -> None:
+        pending = self.state.pending
+        if pending is None or pending.request_id != getattr(intent, "request_id", None):
+            raise RuntimeError(f"{intent!r} is not the request the policy waits for ({pending})")
+        self.state = replace(self.state, pending=replace(pending, activity=activity_for(intent), command_id=None))
+        self._step_activity(Begin())
+
+    def _step_activity(self, event: Event | None) -> None:
+        """Step the running activity with ``event`` and carry out its requests; what the world
+        answers at once (a frame, a pick) is the next event, within this pass."""
+        while event is not None:
+            pending = self.state.pending
+            result = pending.activity.step(event, self._situation())
+            if result.activity is None and any(isinstance(r, (Capture, Pick)) for r in result.requests):
+                raise RuntimeError(f"an activity that is over asked the world for more: {result.requests}")
+            self.obstacles = result.obstacles
+            event, command_id = None, pending.command_id
+            for index, request in enumerate(result.requests):
+                if isinstance(request, (Capture, Pick)) and index != len(result.requests) - 1:
+                    raise RuntimeError(f"{type(request).__name__} must end a step: {result.requests}")
+                if isinstance(request, Say):
+                    self._log(request.level, request.text)
+                elif isinstance(request, Show):
+                    for name, message in render(request.record, self.shell.now_ns, self.shell.header, self._rng):
+                        self._publish_viz(name, message)
+                elif isinstance(request, Move):
+                    command_id = self.world.follow_path(
+                        list(request.waypoints_xy_m),
+                        request.final_yaw_rad,
+                        self.settings.linear_speed_m_s,
+                        self.settings.angular_speed_rad_s,
+                        reverse=request.reverse,
+                    )
+                elif isinstance(request, Stop):
+                    self.world.stop(self.settings.linear_speed_m_s, self.settings.angular_speed_rad_s)
+                elif isinstance(request, Capture):
+                    try:
+                        frame = self.world.capture()
+                        event = Captured(frame, self.world.last_frame_message)
+                    except WorldLinkError as error:
+                        event = CaptureFailed(str(error))
+                elif isinstance(request, Pick):
+                    event = PickAnswered(self.world.pick())
+            self.state = replace(self.state, pending=replace(pending, activity=result.activity, command_id=command_id))
+            if result.answer is not None:
+                self._events.append(result.answer)
+
+    def _situation(self) -> Situation:
+        self.world.update_poses()
+        return Situation(
+            now_ns=self.shell.now_ns,
+            agent_id=self.settings.agent_id,
+            tracked_ids=self.world.tracked_ids,
+            poses=dict(self.world.poses),
+            obstacles=self.obstacles,
+            resources=self.resources,
+            linear_speed_m_s=self.settings.linear_speed_m_s,
+            angular_speed_rad_s=self.settings.angular_speed_rad_s,
+            rng=lambda purpose: self._rng,
+            models_of=self._models_of,
+            wall_s=time.perf_counter,
+        )
+
+    def _models_of(self, symbol: str) -> list[ObjectModel]:
+        return [ObjectModel(symbol, r.model.arrays["histogram"]) for r in self.store.models(symbol)]
+
+    # -- output ----------------------------------------------------------------------------------
+    def _log(self, level: LogLevel | str, text: str) -> None:
         self.shell.log(level, text)
         if self.echo is not None:
-            self.echo(f"[{self.shell.now_ns / 1e9:8.2f} s] {level}: {text}")
-
-    def _next_seq(self) -> int:
-        seq = self.shell.seq
-        self.shell.seq += 1
-        return seq
+            self.echo(f"[{self.shell.now_ns / 1e9:8.2f} s] {log_level(level).name.lower()}: {text}")
 
     def _publish_viz(self, name: str, message: WireModel) -> None:
         self.shell.publish(self.bus.keys.viz(self.settings.agent_id, name), message)

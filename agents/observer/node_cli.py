@@ -12,8 +12,8 @@ def _observer(args: argparse.Namespace) -> int:
     import time
 
     from agents.observer.anchor_store import AnchorStore, AnchorStoreError
-    from agents.observer.executor import load_resources
     from agents.observer.node import ObserverNode
+    from agents.observer.resources import load_resources
     from agents.observer.settings import SettingsError, settings_from_args
     from agents.runtime.serve import serve_node
     from protocol.shutdown import stop_on_signals

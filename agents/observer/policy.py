@@ -13,10 +13,11 @@ from __future__ import annotations
 from dataclasses import replace
 
 from agents.observer import policy_io as io
-from agents.observer.policy_state import Conversation, ObserverState, Phase, TaskProgress, seconds_ns
+from agents.observer.policy_state import Conversation, ObserverState, Pending, Phase, TaskProgress, seconds_ns
 from agents.observer.tasks.execution import StepKind, interpret
 from agents.observer.tasks.planner import plan_task
 from agents.observer.tasks.problem import Fact, Knowledge
+from agents.runtime.logs import LogLevel
 from protocol.messages import (
     ConversationEnd,
     GestureStart,
@@ -33,6 +34,7 @@ from protocol.messages import (
 )
 
 Outcome = tuple[ObserverState, list[io.Intent]]
+DEBUG, INFO, WARNING, ERROR = LogLevel.DEBUG, LogLevel.INFO, LogLevel.WARNING, LogLevel.ERROR
 RECENT_TASKS = 16  # finished task ids remembered so a repeated TaskRequest is not run twice
 
 
@@ -74,7 +76,7 @@ def _to_gesturer(state: ObserverState, now_ns: int, cls, **fields) -> io.SendLin
     )
 
 
-def _log(level: int, text: str) -> io.LogLine:
+def _log(level: LogLevel, text: str) -> io.LogLine:
     return io.LogLine(level, text)
 
 
@@ -84,9 +86,10 @@ def _wait(state: ObserverState, phase: Phase, now_ns: int, timeout_s: float | No
 
 
 def _request(state: ObserverState) -> tuple[ObserverState, int]:
-    """A new request id for an intent the node answers; only its answer is awaited."""
+    """A new request id for an intent the node answers; only its answer is awaited (whatever
+    was pending before, and the activity carrying it out, is dropped)."""
     request_id = state.requests_issued + 1
-    return replace(state, requests_issued=request_id, pending_request_id=request_id), request_id
+    return replace(state, requests_issued=request_id, pending=Pending(request_id)), request_id
 
 
 def _answers_pending(state: ObserverState, event, phase: Phase) -> bool:
@@ -107,14 +110,14 @@ def _finish_task(state: ObserverState, now_ns: int, outcome: str, reason: str = 
         sim_time_s=max(0, now_ns - task.started_ns) / 1e9,
         picked_body_handle=task.picked_body_handle if outcome == "succeeded" else None,
     )
-    level = 2 if outcome == "succeeded" else 3
+    level = INFO if outcome == "succeeded" else WARNING
     new_state = replace(
         state,
         task=None,
         conversation=None,
         phase=Phase.IDLE,
         deadline_ns=None,
-        pending_request_id=None,
+        pending=None,
         recent_task_ids=(*state.recent_task_ids, task.request.task_id)[-RECENT_TASKS:],
     )
     return new_state, [
@@ -132,7 +135,7 @@ def _on_task(state: ObserverState, event: io.TaskRequested, now_ns: int) -> Outc
     request = event.request
     running = state.task.request.task_id if state.task is not None else None
     if request.task_id == running or request.task_id in state.recent_task_ids:
-        return state, [_log(1, f"ignored repeated TaskRequest {request.task_id}")]
+        return state, [_log(DEBUG, f"ignored repeated TaskRequest {request.task_id}")]
     if state.task is not None:
         rejection = TaskResult(
             header=_header(state, now_ns),
@@ -171,18 +174,18 @@ def _replan(state: ObserverState, now_ns: int, first: bool = False) -> Outcome:
         return _finish_task(state, now_ns, "failed", reason)
     state = replace(state, task=replace(task, plan=plan.steps, step_index=0))
     state, intents = _execute_next(state, now_ns)
-    return state, [_log(2, f"plan for {task.request.task_id}: {plan.pddl() or '(goal holds)'}"), *intents]
+    return state, [_log(INFO, f"plan for {task.request.task_id}: {plan.pddl() or '(goal holds)'}"), *intents]
 
 
 def _step_failed(state: ObserverState, now_ns: int, refutes: Fact | None, reason: str) -> Outcome:
     task = state.task
     refuted = task.refuted | {refutes} if refutes is not None else task.refuted
     task = replace(task, refuted=refuted, replans=task.replans + 1, last_failure=reason, object_xy_m=None)
-    state = replace(state, task=task, conversation=None, phase=Phase.IDLE, deadline_ns=None, pending_request_id=None)
+    state = replace(state, task=task, conversation=None, phase=Phase.IDLE, deadline_ns=None, pending=None)
     if task.replans > state.limits.max_task_replans:
         return _finish_task(state, now_ns, "failed", f"{reason} (replanned {state.limits.max_task_replans} times)")
     new_state, intents = _replan(state, now_ns)
-    return new_state, [_log(3, f"step failed: {reason}; replanning"), *intents]
+    return new_state, [_log(WARNING, f"step failed: {reason}; replanning"), *intents]
 
 
 def _execute_next(state: ObserverState, now_ns: int) -> Outcome:
@@ -240,10 +243,8 @@ def _dialogue_failed(state: ObserverState, now_ns: int, reason: str, notify: str
 
 def _accept_seq(state: ObserverState, sender: str, seq: int) -> tuple[bool, ObserverState]:
     """P-5.11: a seq not above the last accepted one from that sender is a duplicate."""
-    last = state.seq_of(sender)
-    if last is not None and seq <= last:
-        return False, state
-    return True, replace(state, last_seq=tuple(sorted((dict(state.last_seq) | {sender: seq}).items())))
+    taken, seqs = state.last_seq.take(sender, seq)
+    return taken, (replace(state, last_seq=seqs) if taken else state)
 
 
 def _out_of_order(state: ObserverState, message, now_ns: int, why: str) -> Outcome:
@@ -262,10 +263,10 @@ def _on_link(state: ObserverState, message: io.LinkMessage, now_ns: int) -> Outc
     accepted, state = _accept_seq(state, message.header.sender, message.header.seq)
     if not accepted:
         return state, [
-            _log(1, f"ignored duplicate {message.kind} seq {message.header.seq} from {message.header.sender}")
+            _log(DEBUG, f"ignored duplicate {message.kind} seq {message.header.seq} from {message.header.sender}")
         ]
     if isinstance(message, ProtocolError):  # P-7.3: never answered
-        return state, [_log(3, f"{message.header.sender} reported {message.code}: {message.detail}")]
+        return state, [_log(WARNING, f"{message.header.sender} reported {message.code}: {message.detail}")]
     if isinstance(message, ShowRequest):  # an observer shows nothing
         reply = ShowReply(
             header=_header(state, now_ns, message.header.conversation_id),
@@ -281,9 +282,9 @@ def _on_link(state: ObserverState, message: io.LinkMessage, now_ns: int) -> Outc
         or message.header.conversation_id != conversation.conversation_id
         or message.header.sender != conversation.gesturer_id
     ):
-        return state, [_log(1, f"ignored {message.kind} of conversation {message.header.conversation_id!r}")]
+        return state, [_log(DEBUG, f"ignored {message.kind} of conversation {message.header.conversation_id!r}")]
     if _is_stale(state, message):
-        return state, [_log(1, f"ignored stale {message.kind} of an older round or attempt")]
+        return state, [_log(DEBUG, f"ignored stale {message.kind} of an older round or attempt")]
     if isinstance(message, ConversationEnd):
         reason = f"gesturer ended the conversation: {message.outcome} {message.reason}".strip()
         cancel = [io.CancelMotion()] if state.phase is Phase.RELOCATING else []
@@ -422,7 +423,7 @@ def _conclude_attempt(state: ObserverState, now_ns: int) -> Outcome:
         )
         state, more = _execute_next(state, now_ns)
         return state, intents + more
-    intents.append(_log(3, f"attempt {conversation.attempt} of round {conversation.round} failed: {failure}"))
+    intents.append(_log(WARNING, f"attempt {conversation.attempt} of round {conversation.round} failed: {failure}"))
     return _next_attempt(state, now_ns, failure, intents)
 
 
@@ -485,7 +486,7 @@ def _please_point(state: ObserverState, now_ns: int, conversation: Conversation,
 
 def _on_pose_reached(state: ObserverState, event: io.ObservationPoseReached, now_ns: int) -> Outcome:
     if not _answers_pending(state, event, Phase.RELOCATING):
-        return state, [_log(1, f"ignored ObservationPoseReached of request {event.request_id}")]
+        return state, [_log(DEBUG, f"ignored ObservationPoseReached of request {event.request_id}")]
     if event.success:
         return _please_point(state, now_ns, state.conversation, [])
     return _round_lost(state, now_ns, f"observation pose not reached: {event.reason}")
@@ -495,13 +496,13 @@ def _round_lost(state: ObserverState, now_ns: int, reason: str) -> Outcome:
     """No attempt is possible from here: a new round (both relocate), or the dialogue fails."""
     conversation = state.conversation
     state = replace(state, conversation=replace(conversation, attempt=state.limits.attempts_per_round))
-    return _next_attempt(state, now_ns, reason, [_log(3, reason)])
+    return _next_attempt(state, now_ns, reason, [_log(WARNING, reason)])
 
 
 def _on_gesture_observed(state: ObserverState, event: io.GestureObserved, now_ns: int) -> Outcome:
     conversation = state.conversation
     if not _answers_pending(state, event, Phase.OBSERVING) or conversation.perception_success is not None:
-        return state, [_log(1, f"ignored perception result of request {event.request_id}")]
+        return state, [_log(DEBUG, f"ignored perception result of request {event.request_id}")]
     success = event.success and event.model is not None
     failure = None if success else (event.failure_reason or "no_gesture_seen")
     state = replace(
@@ -521,7 +522,7 @@ def _on_gesture_observed(state: ObserverState, event: io.GestureObserved, now_ns
 
 def _on_detection(state: ObserverState, event: io.DetectionDone, now_ns: int) -> Outcome:
     if not _answers_pending(state, event, Phase.DETECTING):
-        return state, [_log(1, f"ignored DetectionDone of request {event.request_id}")]
+        return state, [_log(DEBUG, f"ignored DetectionDone of request {event.request_id}")]
     task = state.task
     meaning = interpret(task.plan, task.step_index, state.agent_id)
     if not event.found:
@@ -535,7 +536,7 @@ def _on_detection(state: ObserverState, event: io.DetectionDone, now_ns: int) ->
 
 def _on_pick(state: ObserverState, event: io.PickDone, now_ns: int) -> Outcome:
     if not _answers_pending(state, event, Phase.PICKING):
-        return state, [_log(1, f"ignored PickDone of request {event.request_id}")]
+        return state, [_log(DEBUG, f"ignored PickDone of request {event.request_id}")]
     task = state.task
     if not event.success:
         return _step_failed(state, now_ns, None, f"pick-up failed: {event.reason}")
@@ -574,8 +575,7 @@ def _on_peer_lost(state: ObserverState, agent_id: str, now_ns: int) -> Outcome:
     """P-5.13: the conversation ends locally as aborted, nothing is sent, the task fails."""
     gesturers = tuple((g, s) for g, s in state.gesturers if g != agent_id)
     # a peer that comes back is a new process whose seq starts at 0 again (P-2.2)
-    last_seq = tuple((sender, seq) for sender, seq in state.last_seq if sender != agent_id)
-    state = replace(state, gesturers=gesturers, last_seq=last_seq)
+    state = replace(state, gesturers=gesturers, last_seq=state.last_seq.forget(agent_id))
     conversation = state.conversation
     if conversation is None or conversation.gesturer_id != agent_id:
         return state, []

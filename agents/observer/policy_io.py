@@ -3,8 +3,8 @@
 A node turns what it receives into events, calls ``policy.step`` and carries out the intents
 in order. Messages inside intents are complete wire models whose ``header.seq`` is 0: the
 node's outbox assigns the real sequence number (P-2.2 counts every message of the sender on
-any key, lockstep acknowledgements included, which the policy does not see) and publishes
-``intent.stamped(seq)``.
+any key, lockstep acknowledgements included, which the policy does not see) when it publishes
+them (``AgentShell.send``).
 
 Every intent the node answers with an event carries a ``request_id`` that the event must
 echo, so a late answer to an abandoned request (a drive of a round given up) is recognised
@@ -14,9 +14,10 @@ and ignored. Units: simulation time in ns, lengths in metres, world frame.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal
 
 from agents.observer.anchor_model import ModelPayload
+from agents.runtime.logs import LogLevel
+from agents.runtime.sequence import with_seq
 from protocol.messages import (
     Arm,
     ConversationEnd,
@@ -33,7 +34,6 @@ from protocol.messages import (
     TaskRequest,
     TaskResult,
 )
-from protocol.messages.base import Message
 
 LinkMessage = (
     ShowRequest
@@ -47,11 +47,6 @@ LinkMessage = (
     | ConversationEnd
     | ProtocolError
 )
-
-
-def with_seq(message: Message, seq: int) -> Message:
-    """``message`` with ``header.seq`` set (the node's outbox numbering)."""
-    return message.model_copy(update={"header": message.header.model_copy(update={"seq": seq})})
 
 
 # ----------------------------------------------------------------------------- events
@@ -159,7 +154,7 @@ Event = (
 
 @dataclass(frozen=True)
 class SendLink:
-    """Publish ``message`` on ``{r}/link/{to_agent_id}`` (after ``with_seq``)."""
+    """Publish ``message`` on ``{r}/link/{to_agent_id}`` with the node's next seq."""
 
     to_agent_id: str
     message: LinkMessage
@@ -170,7 +165,7 @@ class SendLink:
 
 @dataclass(frozen=True)
 class SendTaskResult:
-    """Publish ``result`` on ``{r}/tasks/{oa}/result`` (after ``with_seq``)."""
+    """Publish ``result`` on ``{r}/tasks/{oa}/result`` with the node's next seq."""
 
     result: TaskResult
 
@@ -250,9 +245,9 @@ class PickUp:
 
 @dataclass(frozen=True)
 class LogLine:
-    """A log record for ``{r}/{oa}/log`` (Foxglove levels: 1 debug, 2 info, 3 warning, 4 error)."""
+    """A log record for ``{r}/{oa}/log``."""
 
-    level: Literal[1, 2, 3, 4]
+    level: LogLevel
     text: str
 
 

@@ -8,11 +8,16 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from enum import Enum
+from typing import TYPE_CHECKING
 
 from agents.observer.anchor_model import ModelPayload
 from agents.observer.tasks.planner import PlanStep, domain_pddl
 from agents.observer.tasks.problem import Fact
+from agents.runtime.sequence import SeqFilter
 from protocol.messages import Arm, ObservationFailure, TaskRequest
+
+if TYPE_CHECKING:
+    from agents.observer.activities.base import Activity
 
 NS_PER_S = 1_000_000_000
 
@@ -95,6 +100,19 @@ class TaskProgress:
 
 
 @dataclass(frozen=True)
+class Pending:
+    """The one request the policy waits for an answer to (its intent's ``request_id``), and the
+    activity carrying it out (agents/observer/activities; the node keeps it here, the policy
+    never looks at it). A new request or the end of the step replaces the record, and with it
+    the activity: an activity cannot outlive the request it answers. ``command_id`` is the
+    FollowPath whose end the activity waits for, if any."""
+
+    request_id: int
+    activity: Activity | None = field(default=None, compare=False, repr=False)
+    command_id: int | None = None
+
+
+@dataclass(frozen=True)
 class ObserverState:
     """Everything the observer policy knows; build the first one with ``initial_state``."""
 
@@ -109,12 +127,16 @@ class ObserverState:
     conversation: Conversation | None = None
     conversations_started: int = 0
     requests_issued: int = 0
-    pending_request_id: int | None = None
-    last_seq: tuple[tuple[str, int], ...] = ()
+    pending: Pending | None = None
+    last_seq: SeqFilter = field(default_factory=SeqFilter)
     recent_task_ids: tuple[str, ...] = ()
 
     def seq_of(self, sender: str) -> int | None:
-        return dict(self.last_seq).get(sender)
+        return self.last_seq.last_of(sender)
+
+    @property
+    def pending_request_id(self) -> int | None:
+        return None if self.pending is None else self.pending.request_id
 
     @property
     def busy(self) -> bool:

@@ -9,8 +9,9 @@ Nothing is imported here (so ``anchoring --help`` stays fast); import the module
 - ``gesture_plan``: PointingParams, plan_pointing -> PointingPlan (the gesturer)
 - ``detection_gp``: trials files, synthetic trials, fit/save/load of P(D | d, alpha)
 - ``fov``: FOV overlap (eq 12), build_fov_table -> FovTable
-- ``observation_plan``: ObservationParams, plan_observation -> ObservationPlan (eq 13)
+- ``observation_plan``: ObservationParams, try_plan_observation -> ObservationPlan | NoPlan
+  (eq 13); plan_observation raises instead of returning NoPlan
 
-Non-core helpers (scenario adapters, figures, benchmark, CLI): ``scenes``, ``figures``,
-``naive``, ``bench``, ``cli``. See docs/planning.md.
+The scenario adapters, figures, benchmark and their commands are lab code (lab/figures,
+lab/benches). See docs/planning.md.
 """

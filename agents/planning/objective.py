@@ -20,6 +20,25 @@ from scipy import ndimage
 
 
 @dataclass(frozen=True)
+class NoPlan:
+    """A planner's typed "nothing to plan": no cell is active (``reason`` says why). Bad input
+    is a bug and still raises."""
+
+    reason: str
+
+
+NO_ACTIVE_CELL = "no reachable cell with positive success probability"
+
+
+def active_cells(
+    success: np.ndarray, t_motion_s: np.ndarray, t_point_s: np.ndarray, min_success: float = 0.0
+) -> np.ndarray:
+    """The cells the objective runs over: reachable, with a finite pointing time and P(s) above
+    ``min_success``."""
+    return np.isfinite(t_motion_s) & np.isfinite(t_point_s) & (np.asarray(success, dtype=float) > min_success)
+
+
+@dataclass(frozen=True)
 class ExpectedTime:
     """Per-cell expected total time (s; inf where inactive) and the scalars behind it."""
 
@@ -39,9 +58,9 @@ def expected_time(
     success = np.asarray(success, dtype=float)
     if not (success.shape == np.shape(t_motion_s) == np.shape(t_point_s)):
         raise ValueError("success, t_motion_s and t_point_s must have the same shape")
-    active = np.isfinite(t_motion_s) & np.isfinite(t_point_s) & (success > min_success)
+    active = active_cells(success, t_motion_s, t_point_s, min_success)
     if not active.any():
-        raise ValueError("no reachable cell with positive success probability")
+        raise ValueError(NO_ACTIVE_CELL)
     p = success[active]
     t_avg_motion_s = float(np.sum(p * t_motion_s[active]) / np.sum(p))
     n_avg = float(1.0 / (1.0 - np.mean(1.0 - p)))

@@ -20,7 +20,15 @@ from agents.planning.detection_gp import Arm, DetectionModel
 from agents.planning.fov import FovTable
 from agents.planning.grid import GridSpec, OccupancyGrid
 from agents.planning.lattice import MotionField, MotionParams, Pose, motion_field, wrap_angle_rad
-from agents.planning.objective import ExpectedTime, argmin_cell, expected_time, total_at
+from agents.planning.objective import (
+    NO_ACTIVE_CELL,
+    ExpectedTime,
+    NoPlan,
+    active_cells,
+    argmin_cell,
+    expected_time,
+    total_at,
+)
 
 
 @dataclass(frozen=True)
@@ -112,11 +120,28 @@ def plan_observation(
     fov_table: FovTable,
     params: ObservationParams = ObservationParams(),
 ) -> ObservationPlan:
+    """``try_plan_observation``, raising ValueError where that returns NoPlan (for callers to
+    whom no plan is an error: figures, benchmarks)."""
+    plan = try_plan_observation(grid, start_pose, ga_pose, arm, detection_model, fov_table, params)
+    if isinstance(plan, NoPlan):
+        raise ValueError(plan.reason)
+    return plan
+
+
+def try_plan_observation(
+    grid: OccupancyGrid,
+    start_pose: Pose,
+    ga_pose: Pose,
+    arm: Arm,
+    detection_model: DetectionModel,
+    fov_table: FovTable,
+    params: ObservationParams = ObservationParams(),
+) -> ObservationPlan | NoPlan:
     """Plan where the observer stands and which way it looks to watch the gesture (eq 13).
 
     ``grid`` already holds the occupancy (objects inflated by the observer's radius, the
     no-go buffer around the gesturer); poses are (x_m, y_m, yaw_rad) in the grid's frame.
-    Raises ValueError on bad input or if no reachable cell has P(D and O) > min_success.
+    NoPlan when no reachable cell has P(D and O) > min_success; ValueError on bad input.
     """
     if arm not in ("left", "right"):
         raise ValueError(f"arm must be 'left' or 'right', got {arm!r}")
@@ -131,6 +156,8 @@ def plan_observation(
     success = p_detect * p_overlap
     t_motion, t_turn, heading_index = field_.best_arrival(beta)
     t_point = t_turn + params.t_observe_s
+    if not active_cells(success, t_motion, t_point, params.min_success).any():
+        return NoPlan(NO_ACTIVE_CELL)
     objective = expected_time(success, t_motion, t_point, params.min_success)
     maps = PlanMaps(spec, field_, success, t_motion, t_point, objective.t_total_s, beta, heading_index)
     return ObservationPlan(

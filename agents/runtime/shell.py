@@ -1,11 +1,12 @@
 """AgentShell: the bus side every agent node needs, in one place.
 
-- headers with the sender's increasing ``seq`` and the current simulation stamp (P-2.2);
+- headers with the sender's increasing ``seq`` and the current simulation stamp (P-2.2), and
+  the policies' messages stamped with the next seq on the way out (one Outbox, sequence.py);
 - the liveliness token and the info queryable (P-3.1, P-3.3);
 - wake-counting subscriptions for the lockstep rule (P-4.4): every sample taken from a wake
   key counts, malformed ones included;
 - the clock, acknowledgements and idle declarations (P-4.5 to P-4.7);
-- typed error replies for bad link input (P-7.2) and a foxglove.Log stream.
+- typed error replies for bad link input (P-7.2) and a foxglove.Log stream (logs.py levels).
 """
 
 from __future__ import annotations
@@ -13,14 +14,17 @@ from __future__ import annotations
 from collections import Counter
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import TypeVar
 
+from agents.runtime.logs import LogLevel, log_level
+from agents.runtime.sequence import Outbox
 from protocol.bus import Bus, Received, Subscription
 from protocol.codec import DecodeError
 from protocol.messages import AgentInfo, Clock, Header, IdleUntil, Log, ProtocolError, Role, TickAck, WireModel
 from protocol.messages.foxglove import Time
 from protocol.version import PROTOCOL_VERSION, SUPPORTED_PROTOCOL_VERSIONS
 
-LOG_LEVELS = {"debug": 1, "info": 2, "warning": 3, "error": 4, "fatal": 5}
+M = TypeVar("M", bound=WireModel)
 
 
 @dataclass
@@ -47,11 +51,14 @@ class AgentShell:
     wake_keys: dict[str, str] = field(default_factory=dict)
     symbols: Callable[[], list[str]] = list
     implementation: str = "anchoring"
-    seq: int = 0
     wake_seen: int = 0
     tick: int = -1
     now_ns: int = 0
     counters: Counter = field(default_factory=Counter)
+    outbox: Outbox = field(init=False)
+
+    def __post_init__(self) -> None:
+        self.outbox = Outbox(self.agent_id)
 
     def open(self) -> None:
         """Subscribe to the clock and every wake key, serve info, and only then appear (P-4.4)."""
@@ -74,16 +81,22 @@ class AgentShell:
     # -- outgoing ----------------------------------------------------------------------------
     def header(self, conversation_id: str = "") -> Header:
         """The next header: this agent's next ``seq``, stamped with the current simulation time."""
-        header = Header(sender=self.agent_id, conversation_id=conversation_id, seq=self.seq, stamp_ns=self.now_ns)
-        self.seq += 1
-        return header
+        return self.outbox.header(self.now_ns, conversation_id)
 
     def publish(self, key: str, message: WireModel) -> None:
+        """Publish a message as it is (its header, if any, already made by ``header``)."""
         self.bus.publish(key, message)
         self.counters["published"] += 1
 
-    def log(self, level: str, text: str) -> None:
-        record = Log(timestamp=Time.from_ns(self.now_ns), level=LOG_LEVELS[level], message=text, name=self.agent_id)
+    def send(self, key: str, message: M) -> M:
+        """Publish a policy's message (built with seq 0) with this agent's next seq; returns
+        what was sent."""
+        stamped = self.outbox.stamped(message)
+        self.publish(key, stamped)
+        return stamped
+
+    def log(self, level: LogLevel | int | str, text: str) -> None:
+        record = Log(timestamp=Time.from_ns(self.now_ns), level=int(log_level(level)), message=text, name=self.agent_id)
         self.bus.publish(self.bus.keys.log(self.agent_id), record)
 
     def reply_error(self, sample: Received, error: DecodeError, to_agent: str | None) -> None:

@@ -1,7 +1,7 @@
 """`anchoring bench gesturer`: executed-gesture accuracy per symbol, measured against truth.
 
 For each symbol: a fresh world (WorldNode on a MemoryBus thread), a GesturerNode on its own
-thread and a scripted observer (agents/gesturer/scripted_observer.py) ask the GA to show
+thread and a scripted observer (agents/runtime/scripted_peer.py) ask the GA to show
 it, wait for ReadyToPoint, ask for one gesture, and read the executed arm direction from
 truth (joint positions + forward kinematics of world_sim.kinematics). Reported per symbol:
 the outcome, the GA's final distance to the target, the planner's predicted success and the
@@ -51,7 +51,7 @@ class _Thread:
 def _one_symbol(scenario, symbol: str, plan: BenchPlan, settings, models) -> dict:
     from agents.gesturer.ik import BasePose, angle_to_target_rad
     from agents.gesturer.node import GesturerNode
-    from agents.gesturer.scripted_observer import ScriptedObserver
+    from agents.runtime.scripted_peer import scripted_observer
     from protocol.memory_bus import MemoryBus, MemoryNetwork
     from protocol.messages import ConversationEnd, ObservationResult, PleasePoint, ShowRequest
     from world_sim.kinematics import default_gesturer_body
@@ -69,7 +69,7 @@ def _one_symbol(scenario, symbol: str, plan: BenchPlan, settings, models) -> dic
         gesturer = GesturerNode(MemoryBus(network), settings.policy_config(frozenset(models)), models, scene)
         gesturer.open()
         gesturer_thread = _Thread(gesturer.run)
-        observer = ScriptedObserver(MemoryBus(network)).open()
+        observer = scripted_observer(MemoryBus(network)).open()
         cid = f"bench-{symbol}"
         row: dict = {"symbol": symbol}
         try:
@@ -88,7 +88,7 @@ def _one_symbol(scenario, symbol: str, plan: BenchPlan, settings, models) -> dic
             ready = observer.wait_message("ReadyToPoint", 1.0)
             observer.send(PleasePoint, cid, round=1, attempt=1)
             done = observer.wait_message("PointingDone", plan.wall_timeout_s)
-            truth = [t for t in observer.truth if t.header.stamp_ns <= done.header.stamp_ns][-1]
+            truth = [t for t in observer.collected["truth"] if t.header.stamp_ns <= done.header.stamp_ns][-1]
             ga = next(b for b in truth.bodies if b.body_kind == "gesturer")
             target = next(b for b in truth.bodies if b.symbol == symbol)
             joints = dict(zip(truth.joint_names, truth.joint_positions_rad))
@@ -99,12 +99,13 @@ def _one_symbol(scenario, symbol: str, plan: BenchPlan, settings, models) -> dic
             )
             observer.send(ObservationResult, cid, round=1, attempt=1, success=True)
             observer.send(ConversationEnd, cid, symbol=symbol, outcome="anchored")
+            plans = observer.collected["plans"]
             return {
                 **row,
                 "outcome": "pointed",
                 "arm": ready.arm,
                 "distance_m": round(math.hypot(ga.x_m - target.x_m, ga.y_m - target.y_m), 3),
-                "predicted_success": round(observer.plans[-1].predicted_success, 3) if observer.plans else None,
+                "predicted_success": round(plans[-1].predicted_success, 3) if plans else None,
                 "error_deg": round(math.degrees(error_rad), 2),
                 "sim_s": round(done.header.stamp_ns / 1e9, 2),
             }

@@ -1,5 +1,5 @@
 """`anchoring router`, `anchoring world` and `anchoring gesturer` as processes; the test plays the
-observer over Zenoh (a lockstep participant, tests/gesturer_node/scripted_observer.py).
+observer over Zenoh (a lockstep participant, agents/runtime/scripted_peer.py).
 
 The checks of the gesture are made FROM TRUTH by the test (world/truth/state), never by the
 agent: the GA stands at the pose its published plan chose, and the arm direction executed in
@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 
 from agents.gesturer.ik import BasePose, angle_to_target_rad
-from agents.gesturer.scripted_observer import ScriptedObserver
+from agents.runtime.scripted_peer import ScriptedPeer, scripted_observer
 from anchoring.processes import ManagedProcess, anchoring_command, start_router
 from protocol.bus_config import BusConfig
 from protocol.messages import (
@@ -65,7 +65,7 @@ class Deployment:
         self.world.wait_for_output("ready", STARTUP_S)
         self.gesturer.wait_for_output("ready", STARTUP_S)
         self.bus = ZenohBus(BusConfig(mode="client", connect=[endpoint]))
-        self.observer = ScriptedObserver(self.bus).open()
+        self.observer = scripted_observer(self.bus).open()
 
     def _start(self, name: str, log_dir: Path, *argv: str) -> ManagedProcess:
         process = ManagedProcess(name, anchoring_command(*argv), log_dir / f"{name}.log")
@@ -102,7 +102,7 @@ def _info(deployment: Deployment) -> AgentInfo:
     return replies[0].message
 
 
-def _errors(observer: ScriptedObserver) -> list[ProtocolError]:
+def _errors(observer: ScriptedPeer) -> list[ProtocolError]:
     return [m for m in observer.inbox if isinstance(m, ProtocolError)]
 
 
@@ -143,10 +143,10 @@ def test_show_car_moves_to_planned_pose_and_points_at_the_car(deployment):
     assert _info(deployment).busy is True
 
     # The GA stands where its last published plan of round 1 put it (truth at ReadyToPoint).
-    plans = [p for p in observer.plans if p.symbol == "car" and p.header.stamp_ns <= ready.header.stamp_ns]
+    plans = [p for p in observer.collected["plans"] if p.symbol == "car" and p.header.stamp_ns <= ready.header.stamp_ns]
     assert plans, deployment.logs()
     goal = plans[-1].goal
-    ga, car = _bodies(_truth_at(observer.truth, ready.header.stamp_ns))
+    ga, car = _bodies(_truth_at(observer.collected["truth"], ready.header.stamp_ns))
     assert math.hypot(ga.x_m - goal.x_m, ga.y_m - goal.y_m) < 0.03
     assert abs(math.remainder(ga.yaw_rad - goal.yaw_rad, math.tau)) < math.radians(2.0)
     assert plans[-1].predicted_success > 0.5
@@ -158,7 +158,7 @@ def test_show_car_moves_to_planned_pose_and_points_at_the_car(deployment):
     assert done.symbol == "car" and done.header.stamp_ns - start.header.stamp_ns >= int(start.hold_s * 1e9)
 
     # The executed gesture, from truth: the last state before PointingDone is the held pose.
-    truth = _truth_at(observer.truth, done.header.stamp_ns)
+    truth = _truth_at(observer.collected["truth"], done.header.stamp_ns)
     ga, car = _bodies(truth)
     joints = dict(zip(truth.joint_names, truth.joint_positions_rad))
     arm = default_gesturer_body().arm(start.arm)

@@ -16,8 +16,8 @@ import pytest
 from agents.gesturer.node import GesturerNode
 from agents.gesturer.perception.model import load_models
 from agents.gesturer.policy_types import Phase
-from agents.gesturer.scripted_observer import ScriptedObserver
 from agents.gesturer.settings import load_settings
+from agents.runtime.scripted_peer import ScriptedPeer, scripted_observer
 from protocol.codec import decode
 from protocol.messages import ConversationEnd, IdleUntil, Message, ObservationResult, PleasePoint, ShowRequest, TickAck
 from tests.world_sim.world_sim_helpers import NodeThread
@@ -48,7 +48,7 @@ class Run:
         self.stop = threading.Event()
         self.thread = threading.Thread(target=self.node.run, args=(self.stop,), daemon=True)
         self.thread.start()
-        self.observer = ScriptedObserver(self.world.client()).open()
+        self.observer = scripted_observer(self.world.client()).open()
 
     def close(self) -> None:
         self.stop.set()
@@ -75,7 +75,7 @@ def run():
     started.close()
 
 
-def _show_and_point(observer: ScriptedObserver, cid: str, symbol: str = "car") -> None:
+def _show_and_point(observer: ScriptedPeer, cid: str, symbol: str = "car") -> None:
     observer.send(ShowRequest, cid, symbol=symbol)
     assert observer.wait_message("ShowReply", 60.0).accepted
     observer.wait_message("ReadyToPoint", 60.0)

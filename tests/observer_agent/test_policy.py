@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 
 from agents.observer import policy_io as io
 from agents.observer.policy import step
-from agents.observer.policy_state import DialogueLimits, Phase
+from agents.observer.policy_state import DialogueLimits, Pending, Phase
 from protocol.messages import (
     ConversationEnd,
     GestureStart,
@@ -268,7 +268,7 @@ def test_unreachable_observation_pose_starts_a_new_round():
 def test_late_answer_to_an_abandoned_request_is_ignored():
     run = _at_phase(Phase.RELOCATING)
     stale = run.state.pending_request_id
-    run.state = replace(run.state, pending_request_id=stale + 100)  # a newer request is pending
+    run.state = replace(run.state, pending=Pending(stale + 100))  # a newer request is pending
     assert [i for i in run.feed(io.ObservationPoseReached(stale, True)) if not isinstance(i, io.LogLine)] == []
     assert run.state.phase is Phase.RELOCATING
 

@@ -9,9 +9,10 @@ from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
 
+from agents.observer.activities.base import Resources
 from agents.observer.anchor_store import AnchorStore
-from agents.observer.executor import Resources, load_resources
 from agents.observer.node import ObserverNode
+from agents.observer.resources import load_resources
 from agents.observer.settings import load_settings
 from protocol.messages import Header, TaskRequest, TaskResult, TruthState
 from tests.world_sim.world_sim_helpers import NodeThread
@@ -69,6 +70,7 @@ class Session:
     store_path: Path
     with_gesturer: bool = True
     pointing_pose: tuple[float, float, float] = POINTING_POSE
+    observer_resources: Resources | None = None  # default: the shipped models (resources())
     runners: list[Runner] = field(default_factory=list)
 
     def __enter__(self) -> Session:
@@ -90,7 +92,7 @@ class Session:
     def start_observer(self) -> None:
         settings = load_settings(None, {}, {"store_path": self.store_path})
         self.store = AnchorStore.open(self.store_path, "observer")
-        self.node = ObserverNode(self.world.client(), settings, self.store, resources())
+        self.node = ObserverNode(self.world.client(), settings, self.store, self.observer_resources or resources())
         self.node.open()
 
         def run(stop: threading.Event) -> None:

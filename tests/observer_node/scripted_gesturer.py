@@ -1,30 +1,23 @@
-"""A scripted gesturer for the observer's tests: a lockstep participant (through AgentShell)
-that accepts every ShowRequest, drives to a fixed pointing pose, and on PleasePoint sends
-GestureStart, moves its arm at the target through the world's cmd/joints key, holds, sends
-PointingDone and retracts (P-5.5). The test gives it the target's position: it plays the GA,
-which knows where its objects are; the observer under test never sees it.
+"""A scripted gesturer for the observer's tests (a reacting ScriptedPeer): it accepts every
+ShowRequest, drives to a fixed pointing pose, and on PleasePoint sends GestureStart, moves its
+arm at the target through the world's cmd/joints key, holds, sends PointingDone and retracts
+(P-5.5). The test gives it the target's position: it plays the GA, which knows where its
+objects are; the observer under test never sees it.
 """
 
 from __future__ import annotations
 
-import contextlib
 import math
-import threading
-from dataclasses import dataclass, field
 
 import numpy as np
 
-from agents.runtime.shell import AgentShell
+from agents.runtime.scripted_peer import ScriptedPeer
 from protocol.bus import Bus
-from protocol.codec import DecodeError
 from protocol.messages import (
-    ConversationEnd,
     FollowPath,
     GestureStart,
-    Header,
     MotionState,
     MoveJoints,
-    ObservationResult,
     PleasePoint,
     PointingDone,
     ReadyToPoint,
@@ -39,42 +32,36 @@ SHOULDER_RIGHT_BASE_M = np.array([0.0, -0.098, 0.455])
 REST_PITCH_RAD = math.pi / 2
 
 
-@dataclass
-class ScriptedGesturer:
-    bus: Bus
-    pointing_pose: tuple[float, float, float]
-    target_xyz_m: tuple[float, float, float]
-    agent_id: str = "gesturer"
-    hold_s: float = 2.0
-    raise_s: float = 1.0
-    received: list = field(default_factory=list)
-    conversation_id: str = ""
-    peer: str = ""
-    symbol: str = ""
-    round: int = 1
-    attempt: int = 1
-    drive_id: int | None = None
-    done_at_ns: int | None = None
-    start_at_ns: int | None = None
-    rest_at_ns: int = 0
-    command_id: int = 0
-
-    def __post_init__(self) -> None:
-        keys = self.bus.keys
-        self.shell = AgentShell(
-            self.bus,
-            self.agent_id,
-            "gesturer",
-            wake_keys={"link": keys.link(self.agent_id), "state": keys.state_all(self.agent_id)},
-            symbols=lambda: ["car", "duck", "mug", "teddy", "ball", "block"],
+class ScriptedGesturer(ScriptedPeer):
+    def __init__(
+        self,
+        bus: Bus,
+        pointing_pose: tuple[float, float, float],
+        target_xyz_m: tuple[float, float, float],
+        agent_id: str = "gesturer",
+        hold_s: float = 2.0,
+        raise_s: float = 1.0,
+    ) -> None:
+        super().__init__(
+            bus, agent_id, "gesturer", peer_id="", symbols=lambda: ["car", "duck", "mug", "teddy", "ball", "block"]
         )
+        self.pointing_pose, self.target_xyz_m = pointing_pose, target_xyz_m
+        self.hold_s, self.raise_s = hold_s, raise_s
+        self.received: list = []
+        self.conversation_id, self.symbol = "", ""
+        self.round, self.attempt = 1, 1
+        self.drive_id: int | None = None
+        self.done_at_ns: int | None = None
+        self.start_at_ns: int | None = None
+        self.rest_at_ns = 0
+        self.command_id = 0
 
-    def _send(self, cls, **fields) -> None:
-        header = Header(
-            sender=self.agent_id, conversation_id=self.conversation_id, seq=self.shell.seq, stamp_ns=self.shell.now_ns
-        )
-        self.shell.seq += 1
-        self.shell.publish(self.bus.keys.link(self.peer), cls(header=header, **fields))
+    @property
+    def busy(self) -> bool:
+        return bool(self.conversation_id)
+
+    def _tell(self, cls, **fields) -> None:
+        self.send(cls, self.conversation_id, **fields)
 
     def _joints(self, yaw: float, pitch: float, duration_s: float) -> None:
         self.command_id += 1
@@ -103,15 +90,15 @@ class ScriptedGesturer:
         base = np.array([c * d[0] + s * d[1], -s * d[0] + c * d[1], d[2]])
         return arm_joints_for_direction(base / np.linalg.norm(base))
 
-    def _on_link(self, message) -> None:
+    def on_link(self, message) -> None:
         self.received.append(message)
         if isinstance(message, ShowRequest):
-            self.conversation_id, self.peer, self.symbol = (
+            self.conversation_id, self.peer_id, self.symbol = (
                 message.header.conversation_id,
                 message.header.sender,
                 message.symbol,
             )
-            self._send(ShowReply, symbol=message.symbol, accepted=True)
+            self._tell(ShowReply, symbol=message.symbol, accepted=True)
             self.command_id += 1
             self.drive_id = self.command_id
             x, y, yaw = self.pointing_pose
@@ -131,27 +118,17 @@ class ScriptedGesturer:
             self.start_at_ns = max(self.shell.now_ns, self.rest_at_ns)
         elif isinstance(message, Replan):
             self.round = message.round
-            self._send(ReadyToPoint, symbol=self.symbol, arm="right", round=self.round)
-        elif isinstance(message, (ObservationResult, ConversationEnd)):
-            pass
+            self._tell(ReadyToPoint, symbol=self.symbol, arm="right", round=self.round)
 
-    def poll(self) -> None:
-        clocked = self.shell.update_clock()
-        links, states = self.shell.take("link"), self.shell.take("state")
-        for sample in links:
-            with contextlib.suppress(DecodeError):
-                self._on_link(sample.decode("link"))
-        for sample in states:
-            try:
-                message = sample.decode("state")
-            except DecodeError:
-                continue
-            if isinstance(message, MotionState) and message.command_id == self.drive_id and message.status == "arrived":
-                self.drive_id = None
-                self._send(ReadyToPoint, symbol=self.symbol, arm="right", round=self.round)
+    def on_state(self, message) -> None:
+        if isinstance(message, MotionState) and message.command_id == self.drive_id and message.status == "arrived":
+            self.drive_id = None
+            self._tell(ReadyToPoint, symbol=self.symbol, arm="right", round=self.round)
+
+    def on_tick(self) -> None:
         if self.start_at_ns is not None and self.shell.now_ns >= self.start_at_ns:
             self.start_at_ns = None
-            self._send(
+            self._tell(
                 GestureStart,
                 symbol=self.symbol,
                 arm="right",
@@ -163,19 +140,9 @@ class ScriptedGesturer:
             self.done_at_ns = self.shell.now_ns + int((self.raise_s + self.hold_s) * 1e9)
         if self.done_at_ns is not None and self.shell.now_ns >= self.done_at_ns:
             self.done_at_ns = None
-            self._send(PointingDone, symbol=self.symbol, round=self.round, attempt=self.attempt)
+            self._tell(PointingDone, symbol=self.symbol, round=self.round, attempt=self.attempt)
             self._joints(0.0, REST_PITCH_RAD, self.raise_s)
             self.rest_at_ns = self.shell.now_ns + int((self.raise_s + 0.2) * 1e9)
-        self.shell.serve_info(busy=bool(self.conversation_id))
-        if clocked or links or states:
-            self.shell.idle_until(self.start_at_ns if self.start_at_ns is not None else self.done_at_ns)
 
-    def run(self, stop: threading.Event) -> None:
-        self.shell.open()
-        try:
-            while not stop.is_set():
-                seen = self.bus.doorbell.rings
-                self.poll()
-                self.bus.wait_for_input(0.05, seen)
-        finally:
-            self.shell.close()
+    def idle_until_ns(self) -> int | None:
+        return self.start_at_ns if self.start_at_ns is not None else self.done_at_ns

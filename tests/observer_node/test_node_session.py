@@ -6,6 +6,7 @@ present finds the car by its stored model. What was picked is judged from truth 
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 from agents.observer.anchor_store import AnchorStore
 from protocol.bus import poll_until
@@ -13,7 +14,7 @@ from protocol.messages import AgentInfo, Header, InfoRequest, MoveObjects, Objec
 from protocol.messages.foxglove import Grid, PointCloud, SceneUpdate
 from protocol.messages.geometry import PlanarPose
 
-from .harness import Session
+from .harness import Session, resources
 
 
 def _info(session) -> AgentInfo:
@@ -92,15 +93,15 @@ def test_looks_again_when_what_it_saw_changes_the_first_leg(tmp_path):
     assert (result.rounds, result.attempts) == (1, 1), result
 
 
-def test_backs_away_from_what_blocked_it_and_plans_again(tmp_path, monkeypatch):
+def test_backs_away_from_what_blocked_it_and_plans_again(tmp_path):
     """With one look only, the drive of the test above runs into the block it had not seen
     (turning at a waypoint). Touching it, every move may sweep a corner into it: the observer
     turns back, backs up (FollowPath reverse), remembers the block where the world's contact
     point says, plans round it, and the round goes on (before: three rounds failed)."""
-    import agents.observer.executor as executor
-
-    monkeypatch.setattr(executor, "MAX_LOOKS", 1)
-    with Session(tmp_path / "anchors.json", pointing_pose=(-0.658, 0.239, -0.35)) as session:
+    one_look = replace(resources(), params=replace(resources().params, max_looks=1))
+    with Session(
+        tmp_path / "anchors.json", pointing_pose=(-0.658, 0.239, -0.35), observer_resources=one_look
+    ) as session:
         logs = session.operator.subscribe(session.operator.keys.log("observer"), capacity=10_000)
         result = session.task("first")
         texts = [str(s.decode("log").message) for s in logs.drain()]

@@ -1,0 +1,190 @@
+"""Driving to a planned pose: turn and look before the drive, go, and back away from what a
+drive ran into. A part of the observation-pose and pick activities, which give it the route
+planner (``RoutePlanner``) and act on how it ended (``Arrived``, ``DriveFailed``).
+
+The camera sees only what is ahead: before a drive the robot turns towards its first leg and
+looks, so that obstacles off to the side of its start heading are known. What it sees may
+change the plan and so the first leg: it turns and looks again, up to ``max_looks`` times,
+until the leg it is about to drive is one it has looked along. A blocked drive leaves the
+base touching what it met, and every other move may sweep a corner into it: it undoes a
+little of what it was doing, where it came from was free (turning: turns back; driving:
+backs straight up), then looks and plans again with the contact known.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+from enum import Enum
+from typing import Protocol
+
+from agents.observer.activities.base import Acts, Captured, CaptureFailed, Event, MotionEnded
+from agents.observer.approach import DriveParams, way_back
+from agents.observer.obstacles import ObstacleMemory
+from agents.observer.perception.segmentation import PlanarPose
+from agents.planning.lattice import Pose
+from agents.runtime.logs import LogLevel
+
+
+@dataclass(frozen=True)
+class Route:
+    """Waypoints (x_m, y_m) from the current position, and the heading to end in (None: any)."""
+
+    points: tuple[tuple[float, float], ...]
+    final_yaw_rad: float | None
+
+
+@dataclass(frozen=True)
+class NoRoute:
+    """No way to the goal from here; ``reason`` says why (it ends the activity)."""
+
+    reason: str
+
+
+class RoutePlanner(Protocol):
+    def __call__(self, acts: Acts, obstacles: ObstacleMemory, announce: bool) -> Route | NoRoute:
+        """The route from where the robot is, over the obstacles known now. ``announce``: this
+        is the route that will be driven (its telemetry and log line go into ``acts``)."""
+        ...
+
+
+@dataclass(frozen=True)
+class Arrived:
+    pass
+
+
+@dataclass(frozen=True)
+class DriveFailed:
+    reason: str
+
+
+DriveEnd = Arrived | DriveFailed
+
+
+class Leg(Enum):
+    """What the drive waits for."""
+
+    TURNING_TO_LOOK = "turning_to_look"  # turning towards the first leg, then a look
+    LOOKING = "looking"  # the frame of a look
+    DRIVING = "driving"  # the route itself
+    TURNING_BACK = "turning_back"  # undoing the turn that was blocked
+    BACKING_UP = "backing_up"  # backing straight up from what blocked it
+
+
+@dataclass(frozen=True)
+class Drive:
+    """``looks``: turn-and-look steps since the last drive or recovery; ``recoveries``: times
+    it backed away; ``route_start`` (x_m, y_m, yaw_rad) and ``route_points``: the last route
+    sent, which the way back retraces."""
+
+    planner: RoutePlanner
+    leg: Leg = Leg.LOOKING
+    looks: int = 0
+    recoveries: int = 0
+    route_start: Pose = (0.0, 0.0, 0.0)
+    route_points: tuple[tuple[float, float], ...] = ()
+
+    @property
+    def awaits_motion(self) -> bool:
+        return self.leg is not Leg.LOOKING
+
+    def begin(self, acts: Acts) -> Drive | DriveEnd:
+        """Plan from here: turn and look along the first leg, or go."""
+        return self._turn_and_look(acts)
+
+    def step(self, event: Event, acts: Acts) -> Drive | DriveEnd:
+        """The next state, or how the drive ended; requests go into ``acts``."""
+        if self.leg is Leg.LOOKING:
+            if isinstance(event, CaptureFailed):
+                return DriveFailed(f"world: {event.reason}")
+            if isinstance(event, Captured):
+                acts.look(event.frame, acts.situation.gesturer)
+                return self._turn_and_look(acts)
+            return self
+        if not isinstance(event, MotionEnded):
+            return self
+        if self.leg in (Leg.TURNING_BACK, Leg.BACKING_UP):
+            after = replace(self, looks=0)
+            if event.status != "arrived":
+                return DriveFailed(f"backing away from an obstacle: {event.status} {event.reason}".strip())
+            if self.leg is Leg.TURNING_BACK:  # now the way it came is straight behind: back up for room to turn
+                return after._back_up(acts)
+            return after._look(acts)  # free again: look, and plan round what it touched
+        if event.status != "arrived":
+            if event.status == "blocked":
+                acts.touched(event.contact)
+                if self.route_points and self.recoveries < acts.params.max_recoveries:
+                    return self._back_away(acts)
+            return DriveFailed(f"drive {event.status}: {event.reason}".strip())
+        if self.leg is Leg.TURNING_TO_LOOK:
+            return self._look(acts)
+        return Arrived()
+
+    # -- the legs -----------------------------------------------------------------------------------
+    def _look(self, acts: Acts) -> Drive:
+        acts.capture()
+        return replace(self, leg=Leg.LOOKING)
+
+    def _turn_and_look(self, acts: Acts) -> Drive | DriveEnd:
+        route = self.planner(acts, acts.obstacles, False)
+        if isinstance(route, NoRoute):
+            return DriveFailed(route.reason)
+        me = acts.situation.me
+        if (
+            not route.points
+            or math.dist(route.points[0], (me.x_m, me.y_m)) < 0.05
+            or self.looks >= acts.params.max_looks
+        ):
+            return self._go(acts)
+        heading = math.atan2(route.points[0][1] - me.y_m, route.points[0][0] - me.x_m)
+        if abs(math.remainder(heading - me.yaw_rad, math.tau)) < acts.params.look_heading_tolerance_rad:
+            return self._go(acts)
+        acts.move((), heading)
+        return replace(self, leg=Leg.TURNING_TO_LOOK, looks=self.looks + 1)
+
+    def _go(self, acts: Acts) -> Drive | DriveEnd:
+        route = self.planner(acts, acts.obstacles, True)
+        if isinstance(route, NoRoute):
+            return DriveFailed(route.reason)
+        me = acts.situation.me
+        acts.move(route.points, route.final_yaw_rad)
+        return replace(
+            self, leg=Leg.DRIVING, route_start=(me.x_m, me.y_m, me.yaw_rad), route_points=tuple(route.points)
+        )
+
+    def _back_away(self, acts: Acts) -> Drive | DriveEnd:
+        """Undo a little of what it was doing: turning, turn back; driving, back straight up."""
+        me = acts.situation.me
+        how, yaw_rad = way_back(self.route_start, self.route_points, (me.x_m, me.y_m, me.yaw_rad))
+        recovering = replace(self, recoveries=self.recoveries + 1)
+        if how == "turn":
+            acts.move((), yaw_rad)
+            acts.say(LogLevel.WARNING, f"turning back to {math.degrees(yaw_rad):.0f} deg from what blocked the turn")
+            return replace(recovering, leg=Leg.TURNING_BACK)
+        return recovering._back_up(acts)
+
+    def _back_up(self, acts: Acts) -> Drive | DriveEnd:
+        """Back straight up ``back_away_m`` (less at the workspace edge), so that turning in
+        place no longer sweeps a corner into what it touched."""
+        me = acts.situation.me
+        back_m = min(acts.params.back_away_m, room_behind_m(me, acts.resources.drive))
+        if back_m < acts.params.min_back_away_m:
+            return self._look(acts)  # no room behind: plan from here
+        behind = (me.x_m - back_m * math.cos(me.yaw_rad), me.y_m - back_m * math.sin(me.yaw_rad))
+        acts.move((behind,), None, reverse=True)
+        acts.say(LogLevel.WARNING, f"backing {back_m:.2f} m away from what blocked the drive; planning again")
+        return replace(self, leg=Leg.BACKING_UP)
+
+
+def room_behind_m(me: PlanarPose, drive: DriveParams) -> float:
+    """How far (m) the base can back straight up before its footprint leaves the workspace."""
+    x0, x1, y0, y1 = drive.workspace_m
+    inset = drive.footprint_radius_m
+    c, s = -math.cos(me.yaw_rad), -math.sin(me.yaw_rad)
+    room = math.inf
+    for position, step, low, high in ((me.x_m, c, x0 + inset, x1 - inset), (me.y_m, s, y0 + inset, y1 - inset)):
+        if step > 1e-9:
+            room = min(room, (high - position) / step)
+        elif step < -1e-9:
+            room = min(room, (low - position) / step)
+    return max(room, 0.0)

@@ -1,0 +1,188 @@
+"""PlanObservation: plan the observation pose for the gesture (eq 13), drive there, face the
+gesturer; answer ObservationPoseReached.
+
+``plan_observation_route`` is the one place the observer calls the observation planner (the
+Planning core's ``try_plan_observation``): over the obstacles known now, with no-go zones that
+keep the observer where its camera can see the gesture, then the eq-13 argmin among the cells
+from which the gesturer stays in view, and the final heading turned towards the gesturer.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from agents.observer import policy_io as io
+from agents.observer.activities.base import Acts, Begin, Captured, CaptureFailed, Event, Resources, Situation, Step
+from agents.observer.activities.drive import Arrived, Drive, DriveFailed, NoRoute, Route
+from agents.observer.approach import (
+    blind_zones,
+    cells_keeping_gesturer_in_view,
+    leavable_occupancy,
+    observation_no_go,
+    observation_yaw,
+)
+from agents.observer.obstacles import ObstacleMemory
+from agents.observer.telemetry import ObservationPlanned
+from agents.planning.candidates import CandidatePose
+from agents.planning.grid import OccupancyGrid
+from agents.planning.lattice import MotionParams, Pose, path_waypoints
+from agents.planning.objective import NoPlan
+from agents.planning.observation_plan import ObservationParams, ObservationPlan, try_plan_observation
+from agents.runtime.logs import LogLevel
+
+
+@dataclass(frozen=True)
+class ObservationRoute:
+    """The route planner of the drive to the observation pose (drive.RoutePlanner)."""
+
+    intent: io.PlanObservation
+
+    def __call__(self, acts: Acts, obstacles: ObstacleMemory, announce: bool) -> Route | NoRoute:
+        situation = acts.situation
+        ga, me = situation.pose_of(self.intent.gesturer_id), situation.me
+        start = (me.x_m, me.y_m, me.yaw_rad)
+        began = situation.wall_s()
+        planned = plan_observation_route(
+            obstacles,
+            start,
+            (ga.x_m, ga.y_m, ga.yaw_rad),
+            self.intent.arm,
+            acts.resources,
+            MotionParams(v_mps=situation.linear_speed_m_s, w_radps=situation.angular_speed_rad_s),
+        )
+        if isinstance(planned, NoPlan):
+            return NoRoute(f"no observation pose: {planned.reason}")
+        plan_ms = (situation.wall_s() - began) * 1e3  # for the PlanSummary only, never for behaviour
+        if announce:
+            best, yaw = planned.best, planned.yaw_rad
+            acts.show(
+                ObservationPlanned(
+                    self.intent.symbol, self.intent.round, planned.plan, best, start, yaw, planned.grid, plan_ms
+                )
+            )
+            acts.say(
+                LogLevel.INFO,
+                f"observation pose round {self.intent.round}: ({best.x_m:.2f}, {best.y_m:.2f}, "
+                f"{math.degrees(yaw):.0f} deg; planner beta {math.degrees(best.yaw_rad):.0f} deg), "
+                f"P(D and O) {best.success:.2f}, t_total {best.t_total_s:.1f} s",
+            )
+        return Route(tuple(path_waypoints(planned.path)), planned.yaw_rad)
+
+
+@dataclass(frozen=True)
+class PlannedObservation:
+    """The planner's maps (``plan``), the chosen cell (``best``, its ``path``), the final
+    heading (``yaw_rad``) and the occupancy it was planned over."""
+
+    plan: ObservationPlan
+    best: CandidatePose
+    path: list[Pose]
+    yaw_rad: float
+    grid: OccupancyGrid
+
+
+def plan_observation_route(
+    obstacles: ObstacleMemory,
+    start: Pose,
+    ga_pose: Pose,
+    arm: str,
+    resources: Resources,
+    motion: MotionParams,
+) -> PlannedObservation | NoPlan:
+    """Eq 13 from ``start`` over the obstacles known now. Standing inside a no-go zone, the
+    robot may leave it; if that leaves no plan, fewer zones: the blind zones around the
+    objects the gesturer may point at and the minimum distance to the gesturer first, then
+    that distance only, then none."""
+    drive = resources.drive
+    objects = list(obstacles.known)
+    ga_xy = (ga_pose[0], ga_pose[1])
+    near_ga = [observation_no_go(ga_xy, drive)]
+    all_zones = blind_zones(objects, ga_pose, drive) + near_ga
+    plan, problem = None, ""
+    for zones, leave_m in (
+        (all_zones, 0.25),
+        (all_zones, drive.blind_radius_m),
+        (near_ga, drive.blind_radius_m),
+        ([], 0.25),
+    ):
+        grid = leavable_occupancy(objects, ga_xy, drive, zones, start, leave_m)
+        planned = try_plan_observation(
+            grid,
+            start,
+            ga_pose,
+            arm,
+            resources.detection_model,
+            resources.fov_table,
+            ObservationParams(motion=motion),
+        )
+        if isinstance(planned, NoPlan):
+            problem = planned.reason
+            continue
+        plan = planned
+        break
+    if plan is None:
+        return NoPlan(problem)
+    best, path = _keep_gesturer_in_view(plan, ga_xy, drive.max_view_offset_rad)
+    yaw = observation_yaw((best.x_m, best.y_m), ga_xy, best.yaw_rad, drive.max_gesturer_offset_rad)
+    return PlannedObservation(plan, best, path, yaw, grid)
+
+
+def _keep_gesturer_in_view(
+    plan: ObservationPlan, gesturer_xy_m: tuple[float, float], max_view_offset_rad: float
+) -> tuple[CandidatePose, list[Pose]]:
+    """The planner's eq-13 argmin among the cells from which the GA stays in view; the
+    planner's own best when there is none (the Planning core's beta ignores the GA)."""
+    x_m, y_m = plan.spec.cell_centers_m()
+    keep = cells_keeping_gesturer_in_view(x_m, y_m, plan.final_yaw_rad, gesturer_xy_m, max_view_offset_rad)
+    t_total = np.where(keep, plan.t_total_s, np.inf)
+    if not np.isfinite(t_total).any():
+        return plan.best, plan.path
+    iy, ix = np.unravel_index(int(np.argmin(t_total)), t_total.shape)
+    return plan.candidate_at(int(iy), int(ix)), plan.path_to(int(iy), int(ix))
+
+
+@dataclass(frozen=True)
+class Relocate:
+    """The PlanObservation activity: a first look (with the gesturer's pose from the positioning
+    system), then the drive."""
+
+    request_id: int
+    intent: io.PlanObservation
+    drive: Drive | None = None
+
+    @property
+    def awaits_motion(self) -> bool:
+        return self.drive is not None and self.drive.awaits_motion
+
+    def step(self, event: Event, situation: Situation) -> Step:
+        acts = Acts(situation)
+        if isinstance(event, Begin):
+            missing = next(
+                (agent for agent in (self.intent.gesturer_id, situation.agent_id) if situation.pose_of(agent) is None),
+                None,
+            )
+            if missing is not None:
+                return acts.step(None, self._reached(False, f"no positioning pose of {missing}"))
+            acts.capture()
+            return acts.step(self)
+        if self.drive is None:  # the first look
+            if isinstance(event, CaptureFailed):
+                return acts.step(None, self._reached(False, f"world: {event.reason}"))
+            if not isinstance(event, Captured):
+                return acts.step(self)
+            acts.look(event.frame, situation.pose_of(self.intent.gesturer_id))
+            return self._then(Drive(ObservationRoute(self.intent)).begin(acts), acts)
+        return self._then(self.drive.step(event, acts), acts)
+
+    def _then(self, drive: Drive | Arrived | DriveFailed, acts: Acts) -> Step:
+        if isinstance(drive, Arrived):
+            return acts.step(None, self._reached(True))
+        if isinstance(drive, DriveFailed):
+            return acts.step(None, self._reached(False, drive.reason))
+        return acts.step(replace(self, drive=drive))
+
+    def _reached(self, success: bool, reason: str = "") -> io.ObservationPoseReached:
+        return io.ObservationPoseReached(self.request_id, success, reason)

@@ -1,0 +1,221 @@
+"""ObserveGesture: watch the gesture of (round, attempt) and answer GestureObserved.
+
+At GestureStart the arm has not moved yet (P-5.5) and the gesturer has finished any retract, so
+the reference frame is taken at once; a frame from the arrival at the pose could show an arm
+still coming down. On the matching PointingDone the arm is held: the frame during the gesture
+is taken and perceived. When the arm was seen but no candidate lies along the ray (the view
+was chosen to keep the gesturer in sight, the object may be outside it), the robot turns to
+look where the measured ray meets the floor, and selects among that frame's candidates with
+the same ray; if that fails too it turns back to the observation heading before answering,
+so the next attempt sees the gesturer from where the plan put the robot.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+from enum import Enum
+
+import numpy as np
+
+from agents.observer import policy_io as io
+from agents.observer.activities.base import (
+    Acts,
+    Begin,
+    Captured,
+    CaptureFailed,
+    Event,
+    MotionEnded,
+    Pointed,
+    Situation,
+    Step,
+)
+from agents.observer.anchor_model import ModelPayload
+from agents.observer.perception.cloud import frame_to_cloud
+from agents.observer.perception.frames import RgbdFrame
+from agents.observer.perception.pipeline import (
+    GestureObservation,
+    ObservationOutcome,
+    look_along_ray,
+    observe_gesture,
+    ray_floor_point,
+)
+from agents.observer.telemetry import CandidatesSeen, CloudSeen, DecisionInput
+from agents.runtime.logs import LogLevel
+from protocol.messages import CameraFrame
+
+
+class Wait(Enum):
+    """What the observation waits for."""
+
+    REFERENCE = "reference"  # the frame before the gesture
+    POINTING = "pointing"  # the matching PointingDone
+    DURING = "during"  # the frame during the gesture
+    RAY_TURN = "ray_turn"  # the turn towards where the ray meets the floor
+    RAY_FRAME = "ray_frame"  # the frame of that second look
+    RETURN = "return"  # the turn back to the observation heading, then the answer
+
+
+@dataclass(frozen=True)
+class Observe:
+    request_id: int
+    intent: io.ObserveGesture
+    wait: Wait = Wait.REFERENCE
+    before: tuple[RgbdFrame, ...] = ()
+    before_wire: tuple[CameraFrame, ...] = ()
+    first: GestureObservation | None = None  # the first look's result, for the look along the ray
+    heading_rad: float = 0.0  # the observation heading to turn back to
+    answer: io.GestureObserved | None = None  # what to answer after turning back
+
+    @property
+    def awaits_motion(self) -> bool:
+        return self.wait in (Wait.RAY_TURN, Wait.RETURN)
+
+    def step(self, event: Event, situation: Situation) -> Step:
+        acts = Acts(situation)
+        if isinstance(event, Begin):
+            acts.capture()
+            return acts.step(self)
+        if self.wait is Wait.REFERENCE:
+            if isinstance(event, CaptureFailed):
+                return acts.step(None, self._failed("no_gesture_seen", f"world: {event.reason}"))
+            if isinstance(event, Captured):
+                return acts.step(replace(self, wait=Wait.POINTING, before=(event.frame,), before_wire=(event.wire,)))
+        elif self.wait is Wait.POINTING:
+            if isinstance(event, Pointed) and self._is_ours(event):
+                acts.capture()
+                return acts.step(replace(self, wait=Wait.DURING))
+        elif self.wait is Wait.DURING:
+            if isinstance(event, CaptureFailed):
+                return acts.step(None, self._failed("no_gesture_seen", f"world: {event.reason}"))
+            if isinstance(event, Captured):
+                return self._observe(event, acts)
+        elif self.wait is Wait.RAY_TURN:
+            if isinstance(event, MotionEnded):
+                if event.status == "arrived":
+                    acts.capture()
+                    return acts.step(replace(self, wait=Wait.RAY_FRAME))
+                if event.status == "blocked":
+                    acts.touched(event.contact)
+                detail = f"turning to look along the ray: {event.status}"
+                return self._turn_back(self._failed("target_not_in_view", detail), acts)
+        elif self.wait is Wait.RAY_FRAME:
+            if isinstance(event, CaptureFailed):
+                return acts.step(None, self._failed("target_not_in_view", f"world: {event.reason}"))
+            if isinstance(event, Captured):
+                return self._look_along_ray(event.frame, acts)
+        elif self.wait is Wait.RETURN and isinstance(event, MotionEnded):
+            if event.status == "blocked":
+                acts.touched(event.contact)
+            return acts.step(None, self.answer)
+        return acts.step(self)
+
+    def _is_ours(self, event: Pointed) -> bool:
+        message, intent = event.message, self.intent
+        return message.header.sender == intent.gesturer_id and (message.round, message.attempt) == (
+            intent.round,
+            intent.attempt,
+        )
+
+    def _failed(self, reason: str, detail: str) -> io.GestureObserved:
+        return io.GestureObserved(self.request_id, False, reason, detail=detail)
+
+    def _observe(self, during: Captured, acts: Acts) -> Step:
+        situation, intent = acts.situation, self.intent
+        ga = situation.pose_of(intent.gesturer_id)
+        if ga is None:
+            return acts.step(None, self._failed("no_gesture_seen", "no positioning pose of the gesturer"))
+        params = acts.resources.perception
+        frame = during.frame
+        result = observe_gesture(list(self.before), [frame], ga, params, situation.rng("gesture"))
+        acts.remember(result.objects, frame)
+        cloud = frame_to_cloud(
+            frame, params.min_range_m, params.max_range_m, params.stride_px(frame.intrinsics.width_px)
+        )
+        acts.show(CloudSeen(cloud.points_m, cloud.rgb))
+        success = result.outcome is ObservationOutcome.SUCCESS
+        acts.show(
+            DecisionInput(
+                "gesture",
+                intent.symbol,
+                ga,
+                self.before_wire,
+                during.wire,
+                result.outcome.value,
+                result.target.centroid_m if success else None,
+                intent.round,
+                intent.attempt,
+            )
+        )
+        if result.outcome is ObservationOutcome.TARGET_NOT_IN_VIEW:
+            turned = self._turn_along_ray(result, acts)
+            if turned is not None:
+                return acts.step(turned)
+        return acts.step(None, self._conclude(result, "", acts))
+
+    def _turn_along_ray(self, result: GestureObservation, acts: Acts) -> Observe | None:
+        """Turn towards where the measured ray meets the floor, if that is off the current
+        heading; None when there is nothing to turn to."""
+        me = acts.situation.me
+        floor = None if result.detection.ray is None else ray_floor_point(result.detection.ray)
+        if me is None or floor is None:
+            return None
+        heading = math.atan2(floor[1] - me.y_m, floor[0] - me.x_m)
+        if abs(math.remainder(heading - me.yaw_rad, math.tau)) < acts.params.ray_look_min_turn_rad:
+            return None
+        intent = self.intent
+        acts.say(
+            LogLevel.INFO,
+            f"gesture round {intent.round} attempt {intent.attempt}: ray seen, no candidate in view; "
+            f"turning to look where it meets the floor ({floor[0]:.2f}, {floor[1]:.2f})",
+        )
+        acts.move((), heading)
+        return replace(self, wait=Wait.RAY_TURN, first=result, heading_rad=me.yaw_rad)
+
+    def _look_along_ray(self, frame: RgbdFrame, acts: Acts) -> Step:
+        """The second look; on failure turn back to the observation heading first."""
+        situation = acts.situation
+        result = look_along_ray(
+            self.first, frame, situation.gesturer, acts.resources.perception, situation.rng("ray_look")
+        )
+        acts.remember(result.objects, frame)
+        observed = self._conclude(result, "second look along the ray: ", acts)
+        if observed.success:
+            return acts.step(None, observed)
+        return self._turn_back(observed, acts)
+
+    def _turn_back(self, observed: io.GestureObserved, acts: Acts) -> Step:
+        acts.move((), self.heading_rad)
+        return acts.step(replace(self, wait=Wait.RETURN, answer=observed))
+
+    def _conclude(self, result: GestureObservation, prefix: str, acts: Acts) -> io.GestureObserved:
+        """Show, log and answer a gesture observation's outcome (and its model on success)."""
+        intent = self.intent
+        success = result.outcome is ObservationOutcome.SUCCESS
+        ray = None if result.detection.ray is None else (result.detection.ray.origin_m, result.detection.ray.direction)
+        label = f"{intent.symbol} (round {intent.round}, attempt {intent.attempt})"
+        acts.show(CandidatesSeen("gesture", result.objects, result.selection.index if success else None, ray, label))
+        detail = (
+            f"{prefix}{result.outcome.value}; seen in {result.frames_seen}/{result.frames_total} frames, "
+            f"confidence {result.detection.confidence:.2f}"
+        )
+        if result.selection is not None:
+            sel = result.selection
+            detail += (
+                f", P {sel.probability:.2f} at {math.degrees(sel.angle_rad):.1f} deg, runner-up P "
+                f"{sel.runner_up_probability:.2f}; {len(result.objects)} candidates"
+            )
+            if result.detection.ray is not None:
+                origin, direction = result.detection.ray.origin_m, result.detection.ray.direction
+                detail += (
+                    f"; ray from ({origin[0]:.2f}, {origin[1]:.2f}, {origin[2]:.2f}) towards "
+                    f"({direction[0]:.2f}, {direction[1]:.2f}, {direction[2]:.2f}); candidates at "
+                    + ", ".join(f"({c.centroid_m[0]:.2f}, {c.centroid_m[1]:.2f})" for c in result.objects)
+                )
+        acts.say(LogLevel.INFO, f"gesture round {intent.round} attempt {intent.attempt}: {detail}")
+        if not success:
+            return io.GestureObserved(self.request_id, False, result.outcome.value, detail=detail)
+        bins = int(result.histogram.shape[0])
+        model = ModelPayload({"histogram": np.asarray(result.histogram, dtype=np.float64)}, {"bins": bins})
+        centre = result.target.centroid_m
+        return io.GestureObserved(self.request_id, True, None, model, (float(centre[0]), float(centre[1])), detail)

@@ -1,0 +1,83 @@
+"""What the observer remembers of the obstacles around it: discs on the floor (world frame,
+metres), from its own views and from what its base touched. Pure and frozen: every change
+returns a new memory, which the node keeps from one activity and one task to the next.
+
+- ``known``: every obstacle remembered, the newest view's objects included;
+- ``latest_view``: the objects of the newest view only;
+- ``contacts``: where blocked drives touched something unseen (the camera's blind zone).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+from agents.observer.approach import DriveParams, cluster_disc, seen_empty
+from agents.observer.perception.frames import RgbdFrame
+from agents.observer.perception.segmentation import Cluster, PlanarPose
+from agents.planning.grid import Disc
+from protocol.messages.geometry import Point2D
+
+PICKED_RADIUS_M = 0.15  # obstacles this close to a picked object's centre were that object
+CONTACT_RADIUS_M = 0.08  # a small object's, remembered ahead of the base when the world gives no contact point
+
+
+@dataclass(frozen=True)
+class ObstacleMemory:
+    known: tuple[Disc, ...] = ()
+    latest_view: tuple[Disc, ...] = ()
+    contacts: tuple[Disc, ...] = ()
+
+    def seen(
+        self, clusters: Sequence[Cluster], frame: RgbdFrame, min_object_radius_m: float, range_m: tuple[float, float]
+    ) -> ObstacleMemory:
+        """After a view: the objects it shows, plus older ones it neither covers nor shows free
+        space at (objects moved by the experimenter leave no stale obstacle). ``range_m`` is
+        the depth range (min, max) within which the frame can show the floor free."""
+        fresh = tuple(cluster_disc(c, min_object_radius_m) for c in clusters)
+        kept = tuple(
+            d
+            for d in self.known
+            if all(math.dist((d.x_m, d.y_m), (f.x_m, f.y_m)) > d.radius_m + f.radius_m for f in fresh)
+            and not seen_empty(frame, d, range_m[0], range_m[1])
+        )
+        return ObstacleMemory(kept + fresh, fresh, self.contacts)
+
+    def touched(self, me: PlanarPose, contact: Point2D | None, drive: DriveParams) -> tuple[ObstacleMemory, str]:
+        """A blocked drive touched something unseen: remember an obstacle where the bumper says
+        (a small object just beyond the contact point), or, when the world gives no contact
+        point, just ahead of the base's front, so the next plan goes round it. Returns the
+        memory and the log line that says so."""
+        if contact is not None:
+            away = math.atan2(contact.y_m - me.y_m, contact.x_m - me.x_m)
+            disc = Disc(contact.x_m + 0.05 * math.cos(away), contact.y_m + 0.05 * math.sin(away), 0.06)
+            return (
+                ObstacleMemory((*self.known, disc), self.latest_view, (*self.contacts, disc)),
+                f"drive blocked at ({contact.x_m:.2f}, {contact.y_m:.2f}); remembered as an obstacle there",
+            )
+        c, s = math.cos(me.yaw_rad), math.sin(me.yaw_rad)
+        radius_m = CONTACT_RADIUS_M
+        # Driving forwards the base meets things with its front edge or a front corner; which
+        # one the world does not say, so all three places are remembered.
+        discs = tuple(
+            Disc(me.x_m + along * c - across * s, me.y_m + along * s + across * c, radius_m)
+            for along, across in (
+                (drive.base_half_length_m + radius_m, 0.0),
+                (drive.base_half_length_m + 0.04, drive.base_half_width_m + 0.03),
+                (drive.base_half_length_m + 0.04, -drive.base_half_width_m - 0.03),
+            )
+        )
+        return (
+            ObstacleMemory(self.known + discs, self.latest_view, self.contacts + discs),
+            "drive blocked by something unseen; remembered as an obstacle ahead",
+        )
+
+    def picked(self, object_xy_m: tuple[float, float]) -> ObstacleMemory:
+        """The object at ``object_xy_m`` is in the gripper: its old place is free (and in the
+        camera's blind zone from there, so no later view would clear it)."""
+
+        def away(discs: tuple[Disc, ...]) -> tuple[Disc, ...]:
+            return tuple(d for d in discs if math.dist((d.x_m, d.y_m), object_xy_m) > PICKED_RADIUS_M)
+
+        return ObstacleMemory(away(self.known), away(self.latest_view), self.contacts)
