@@ -80,6 +80,7 @@ PURE_MODULES: tuple[str, ...] = (
     "agents.observer.perception.gesture",
     "agents.observer.perception.object_model",
     "agents.observer.perception.params",
+    "agents.observer.perception.randomness",
     "agents.observer.perception.pipeline",
     "agents.observer.perception.segmentation",
     "agents.observer.perception.selection",

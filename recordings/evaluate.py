@@ -7,8 +7,12 @@ Two depths, depending on what the recording holds (docs/recordings.md, "evaluate
   key carry the camera frames a decision ran on. The whole pipeline runs again:
   ``observe_gesture`` on the frames from before and during each gesture, and
   ``find_object_by_models`` on each detection frame with the models the re-run gestures
-  built (or those of ``--store``). Re-run outcome and selected object are compared with the
-  recorded decision, and the selected object with truth.
+  built (or those of ``--store``). Each decision draws from the generator the observer drew
+  from (perception/randomness.py: the seed, the step and the decision's stamp), so with the
+  observer's seed a re-run is the very same computation: ``identical`` when outcome and
+  selected centre equal the recorded ones exactly. Re-run outcome and selected object are
+  also compared within ``SAME_OBJECT_RADIUS_M`` (``same_outcome``, ``same_object``: other
+  seeds, other parameters), and the selected object with truth.
 - **scene**: without frames (camera frames travel as query replies, which the recorder does
   not see), the observer's ``perception/gesture`` scenes still hold its pointing ray and the
   candidate clusters (as boxes). Then only the selection step runs again
@@ -16,8 +20,8 @@ Two depths, depending on what the recording holds (docs/recordings.md, "evaluate
   against truth: which object it was, how far the seen ray was from the true arm direction,
   and whether the ray picks the requested object among the true object centres.
 
-The report's ``same_decisions`` is True when every re-run decided as recorded; the command
-exits 1 when one did not.
+The report's ``same_decisions`` is True when every re-run decided as recorded (``identical``
+counts the exact ones); the command exits 1 when one did not.
 """
 
 from __future__ import annotations
@@ -138,10 +142,10 @@ def _same_object(a: tuple[float, float] | None, b: tuple[float, float] | None) -
 def _evaluate_inputs(data: SessionData, truth: _Truth, params, seed: int, stored_models: dict) -> tuple[list, list]:
     from agents.observer.perception.object_model import ObjectModel
     from agents.observer.perception.pipeline import ObservationOutcome, find_object_by_models, observe_gesture
+    from agents.observer.perception.randomness import perception_rng
     from agents.observer.perception.segmentation import PlanarPose
     from agents.observer.world_link import frame_from_message
 
-    rng = np.random.default_rng(seed)
     models: dict[str, list] = {s: list(m) for s, m in stored_models.items()}
     gestures, detections = [], []
     t0 = data.sim_span_ns[0]
@@ -173,6 +177,7 @@ def _evaluate_inputs(data: SessionData, truth: _Truth, params, seed: int, stored
                 row["note"] = "not re-run: no gesturer pose or no reference frame recorded"
                 gestures.append(row)
                 continue
+            rng = perception_rng(seed, "gesture", message.header.stamp_ns)
             result = observe_gesture(before, during, ga, params, rng)
             xy = None if result.target is None else _xy(result.target.centroid_m)
             outcome = result.outcome.value
@@ -206,6 +211,7 @@ def _evaluate_inputs(data: SessionData, truth: _Truth, params, seed: int, stored
                 )
                 detections.append(row)
                 continue
+            rng = perception_rng(seed, "detection", message.header.stamp_ns)
             search = find_object_by_models(during[-1], available, ga, params, rng)
             xy = None if search.target is None else _xy(search.target.centroid_m)
             outcome = "found" if search.found else "not_found"
@@ -219,6 +225,7 @@ def _evaluate_inputs(data: SessionData, truth: _Truth, params, seed: int, stored
         rerun = row["re_run"]
         row["same_outcome"] = rerun["outcome"] == message.decision
         row["same_object"] = _same_object(recorded_xy, rerun["selected_xy_m"])
+        row["identical"] = row["same_outcome"] and rerun["selected_xy_m"] == recorded_xy
     return gestures, detections
 
 
@@ -356,6 +363,7 @@ def evaluate_recording(recording: Recording, seed: int = 0, store_path=None, par
         "detections": detections,
         "re_run": len(rerun),
         "same_decisions": not differing,
+        "identical": sum(bool(r.get("identical")) for r in rerun),
         "differing": [
             {
                 "sim_s": r["sim_s"],
@@ -422,6 +430,7 @@ def evaluation_text(report: dict) -> str:
     lines.append(
         f"re-run {report['re_run']} decision(s): "
         + ("all the same as recorded" if report["same_decisions"] else f"{len(report['differing'])} differ")
+        + f" ({report['identical']} identical)"
         + f"; right object by truth: {report['re_run_right_object']} of {report['re_run_judged']}"
     )
     return "\n".join(lines) + "\n"

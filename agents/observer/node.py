@@ -27,8 +27,6 @@ from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 
-import numpy as np
-
 from agents.observer import policy_io as io
 from agents.observer.activities import activity_for
 from agents.observer.activities.base import (
@@ -52,6 +50,7 @@ from agents.observer.activities.observe import Observe
 from agents.observer.anchor_store import AnchorStore
 from agents.observer.obstacles import ObstacleMemory
 from agents.observer.perception.object_model import ObjectModel
+from agents.observer.perception.randomness import perception_rng, visualization_rng
 from agents.observer.policy import step
 from agents.observer.policy_state import ObserverState, Pending, initial_state
 from agents.observer.settings import ObserverSettings
@@ -85,7 +84,8 @@ class _Batch:
 @dataclass
 class ObserverNode:
     """One observer on ``bus``. ``open`` declares everything (presence last); ``run`` serves
-    until ``stop`` is set; ``close`` undoes ``open``. ``seed`` seeds perception's randomness."""
+    until ``stop`` is set; ``close`` undoes ``open``. ``seed`` seeds perception's and the
+    visualization's randomness (perception/randomness.py)."""
 
     bus: Bus
     settings: ObserverSettings
@@ -115,7 +115,7 @@ class ObserverNode:
             dict.fromkeys(self.settings.gesturer_ids),
         )
         self.obstacles = ObstacleMemory()
-        self._rng = np.random.default_rng(self.seed)  # perception's and the visualization's (as before)
+        self._viz_rng = visualization_rng(self.seed)
         self._events: deque[io.Event] = deque()
         self._batches: TickWait[_Batch] = TickWait(FUTURE_STAMP_WALL_S, in_order=True)
         self._reported: tuple[int, int, int | None] | None = None
@@ -318,7 +318,7 @@ class ObserverNode:
                 if isinstance(request, Say):
                     self._log(request.level, request.text)
                 elif isinstance(request, Show):
-                    for name, message in render(request.record, self.shell.now_ns, self.shell.header, self._rng):
+                    for name, message in render(request.record, self.shell.now_ns, self.shell.header, self._viz_rng):
                         self._publish_viz(name, message)
                 elif isinstance(request, Move):
                     command_id = self.world.follow_path(
@@ -353,7 +353,7 @@ class ObserverNode:
             resources=self.resources,
             linear_speed_m_s=self.settings.linear_speed_m_s,
             angular_speed_rad_s=self.settings.angular_speed_rad_s,
-            rng=lambda purpose: self._rng,
+            rng=lambda purpose: perception_rng(self.seed, purpose, self.shell.now_ns),
             models_of=self._models_of,
             wall_s=time.perf_counter,
         )

@@ -114,7 +114,12 @@ def register(registry) -> None:
 
     observer = registry.add("observer", "run the observer agent (OA) as its own process", _observer)
     add_settings_arguments(observer)
-    observer.add_argument("--seed", type=int, default=0, help="seed of the perception's random sampling (0)")
+    observer.add_argument(
+        "--seed",
+        type=int,
+        default=0,
+        help="seed of perception's and the visualization's randomness (0; anchoring evaluate --seed)",
+    )
     observer.add_argument("--quiet", action="store_true", help="do not echo the log records to stderr")
 
     task = registry.add("task", "send a task to an observer and wait for its result", _task)

@@ -3,6 +3,7 @@ gesturer on threads of their own, and an operator that sends tasks and reads tru
 
 from __future__ import annotations
 
+import io
 import threading
 import time
 from dataclasses import dataclass, field
@@ -15,6 +16,8 @@ from agents.observer.node import ObserverNode
 from agents.observer.resources import load_resources
 from agents.observer.settings import load_settings
 from protocol.messages import Header, TaskRequest, TaskResult, TruthState
+from recordings.recorder_node import run_recorder
+from recordings.session_writer import SessionWriter
 from tests.world_sim.world_sim_helpers import NodeThread
 from world_sim.node import NodeSettings
 from world_sim.scenario import load_scenario
@@ -71,6 +74,7 @@ class Session:
     with_gesturer: bool = True
     pointing_pose: tuple[float, float, float] = POINTING_POSE
     observer_resources: Resources | None = None  # default: the shipped models (resources())
+    record_to: Path | None = None  # an MCAP of every message, as the recorder process writes it
     runners: list[Runner] = field(default_factory=list)
 
     def __enter__(self) -> Session:
@@ -79,6 +83,14 @@ class Session:
         # task, so the whole session (task included) runs in lockstep from tick 0.
         waits = frozenset({"observer", "operator"} | ({"gesturer"} if self.with_gesturer else set()))
         self.world = NodeThread(self.scenario, NodeSettings(rate=None, wait_for=waits), seed=self.scenario.seed).start()
+        self.recorder = None
+        if self.record_to is not None:
+            writer = SessionWriter.create(self.record_to)
+            bus = self.world.client()
+            self.recorder = Runner(lambda stop: run_recorder(bus, writer, stop, report=io.StringIO()), "recorder")
+            ready = bus.watch_presence(bus.keys.presence("recorder"))
+            assert ready.get(10.0) is not None, "the recorder did not start"  # it subscribes before its token
+            ready.close()
         self.operator_token = None
         self.operator = self.world.client()
         self.results = self.operator.subscribe(self.operator.keys.task_result("observer"), capacity=64)
@@ -148,6 +160,8 @@ class Session:
                 errors.append(error)
         if self.operator_token is not None:
             self.operator_token.close()
+        if self.recorder is not None:  # last: it writes everything the others sent, then the footer
+            self.recorder.stop()
         self.world.stop()
         if errors and exc[0] is None:
             raise errors[0]

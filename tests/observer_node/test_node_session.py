@@ -13,6 +13,8 @@ from protocol.bus import poll_until
 from protocol.messages import AgentInfo, Header, InfoRequest, MoveObjects, ObjectPlacement, PlanSummary
 from protocol.messages.foxglove import Grid, PointCloud, SceneUpdate
 from protocol.messages.geometry import PlanarPose
+from recordings.evaluate import evaluate_recording
+from recordings.reader import read_recording
 
 from .harness import Session, resources
 
@@ -26,8 +28,11 @@ def _info(session) -> AgentInfo:
 
 
 def test_gesture_then_stored_model_after_restart_and_shuffle(tmp_path):
+    """The session is recorded, and `anchoring evaluate` re-runs its perception decisions (the
+    gesture of the first task, the detection of the second) to the very same results."""
     store_path = tmp_path / "anchors.json"
-    with Session(store_path) as session:
+    recording = tmp_path / "session.mcap"
+    with Session(store_path, record_to=recording) as session:
         viz = session.operator.subscribe(session.operator.keys.viz_all("observer"), capacity=4096)
         assert _info(session).symbols == []
 
@@ -74,6 +79,16 @@ def test_gesture_then_stored_model_after_restart_and_shuffle(tmp_path):
         assert session.carried_symbol() == "car"  # from truth
         records = AnchorStore.open(store_path, "observer").models("car")
         assert len(records) == 1 and records[0].match_count == 1 and records[0].anchored_from == "gesturer"
+
+    report = evaluate_recording(read_recording(recording))
+    assert report["mode"] == "frames"
+    rows = report["gestures"] + report["detections"]
+    assert [r["recorded"]["outcome"] for r in report["gestures"]] == ["success"]
+    assert report["detections"] and report["detections"][-1]["recorded"]["outcome"] == "found"  # after turning
+    for row in rows:  # the same computation, not just a close one
+        assert row["re_run"]["outcome"] == row["recorded"]["outcome"], row
+        assert row["re_run"]["selected_xy_m"] == row["recorded"]["selected_xy_m"], row
+    assert report["same_decisions"] and report["identical"] == len(rows)
 
 
 def test_task_for_an_unknown_symbol_without_gesturer_fails_cleanly(tmp_path):
