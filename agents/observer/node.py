@@ -30,6 +30,7 @@ from dataclasses import dataclass, field, replace
 from agents.observer import policy_io as io
 from agents.observer.activities import activity_for
 from agents.observer.activities.base import (
+    Activity,
     Begin,
     Capture,
     Captured,
@@ -291,7 +292,7 @@ class ObserverNode:
             self._start_activity(intent)
 
     # -- the activity ----------------------------------------------------------------------------
-    def _activity(self):
+    def _activity(self) -> Activity | None:
         pending = self.state.pending
         return None if pending is None else pending.activity
 

@@ -18,7 +18,7 @@ is answered by its terminal MotionState, ``MotionEnded``, at a later tick.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Protocol
 
@@ -244,7 +244,7 @@ class Acts:
         self.requests.append(Show(record))
 
     def move(
-        self, waypoints_xy_m: tuple[tuple[float, float], ...] | list, final_yaw_rad: float | None, reverse=False
+        self, waypoints_xy_m: Sequence[tuple[float, float]], final_yaw_rad: float | None, reverse: bool = False
     ) -> None:
         points = tuple((float(x), float(y)) for x, y in waypoints_xy_m)
         self.requests.append(Move(points, None if final_yaw_rad is None else float(final_yaw_rad), reverse))

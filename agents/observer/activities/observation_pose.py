@@ -27,6 +27,7 @@ from agents.observer.approach import (
 from agents.observer.obstacles import ObstacleMemory
 from agents.observer.telemetry import ObservationPlanned
 from agents.planning.candidates import CandidatePose
+from agents.planning.detection_gp import Arm
 from agents.planning.grid import OccupancyGrid
 from agents.planning.lattice import MotionParams, Pose, path_waypoints
 from agents.planning.objective import NoPlan
@@ -88,7 +89,7 @@ def plan_observation_route(
     obstacles: ObstacleMemory,
     start: Pose,
     ga_pose: Pose,
-    arm: str,
+    arm: Arm,
     resources: Resources,
     motion: MotionParams,
 ) -> PlannedObservation | NoPlan:

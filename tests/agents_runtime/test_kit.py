@@ -1,0 +1,69 @@
+"""The agents' shared kit, pure parts: the outbox and the seq filter, the wait for a message's
+tick, log levels, terminal statuses."""
+
+import pytest
+
+from agents.runtime.logs import LogLevel, log_level
+from agents.runtime.sequence import Outbox, SeqFilter, with_seq
+from agents.runtime.status import joints_over, motion_over
+from agents.runtime.ticks import TickWait
+from protocol.messages import Header, JointState, MotionState, ShowRequest
+
+
+def test_the_outbox_numbers_headers_and_policy_messages_with_one_counter():
+    outbox = Outbox("observer")
+    first = outbox.header(5, "c1")
+    message = ShowRequest(header=Header(sender="observer", conversation_id="c1", seq=0, stamp_ns=7), symbol="car")
+    stamped = outbox.stamped(message)
+    assert (first.seq, first.stamp_ns, first.conversation_id) == (0, 5, "c1")
+    assert stamped.header.seq == 1 and stamped.header.stamp_ns == 7 and stamped.symbol == "car"
+    assert message.header.seq == 0  # the policy's message is left as it was
+    assert with_seq(message, 9).header.seq == 9 and outbox.header(0).seq == 2
+
+
+def test_the_seq_filter_drops_repeats_per_sender_and_forgets_a_lost_one():
+    seqs = SeqFilter()
+    taken, seqs = seqs.take("gesturer", 3)
+    assert taken and seqs.last_of("gesturer") == 3
+    for seq in (3, 2):
+        again, same = seqs.take("gesturer", seq)
+        assert not again and same == seqs
+    other, seqs = seqs.take("operator", 0)
+    assert other and seqs.last_of("gesturer") == 3
+    seqs = seqs.forget("gesturer")
+    back, seqs = seqs.take("gesturer", 0)  # a new process counts from 0 (P-2.2)
+    assert back and seqs.last_of("operator") == 0
+
+
+def test_the_tick_wait_releases_at_the_tick_or_after_the_wall_bound():
+    wait = TickWait(wall_limit_s=2.0)
+    wait.hold("late", stamp_ns=200, wall_s=0.0)
+    wait.hold("now", stamp_ns=100, wall_s=0.0)
+    assert wait.release(now_ns=100, wall_s=0.5) == ["now"] and wait.waiting
+    assert wait.release(now_ns=100, wall_s=1.9) == []
+    assert wait.release(now_ns=100, wall_s=2.1) == ["late"] and not wait.waiting  # a bogus future stamp
+
+
+def test_the_tick_wait_in_order_keeps_batches_in_arrival_order():
+    wait = TickWait(in_order=True)
+    wait.hold("first", stamp_ns=200, wall_s=0.0)
+    wait.hold("second", stamp_ns=100, wall_s=0.0)
+    assert wait.release(now_ns=100, wall_s=0.0) == []  # the second waits behind the first
+    assert wait.release(now_ns=200, wall_s=0.0) == ["first", "second"]
+
+
+def test_log_levels_by_member_number_or_name():
+    assert log_level("warning") is LogLevel.WARNING and log_level(1) is LogLevel.DEBUG
+    assert log_level(LogLevel.ERROR) == 4
+    with pytest.raises(KeyError):
+        log_level("loud")
+
+
+def test_terminal_statuses():
+    header = Header(sender="world", seq=0, stamp_ns=0)
+    motion = MotionState(header=header, command_id=1, status="moving", progress=0.5, distance_remaining_m=1.0)
+    assert not motion_over(motion)
+    assert motion_over(motion.model_copy(update={"status": "blocked"}))
+    joints = JointState(header=header, joint_names=[], positions_rad=[], command_id=None, status="done")
+    assert not joints_over(joints)  # no command: the arm's state only
+    assert joints_over(joints.model_copy(update={"command_id": 3}))

@@ -1,0 +1,106 @@
+"""The observer's activities stepped by hand (no bus, no world): what each asks the node to do
+and how it ends. Perception is not reached here (the tests of a whole session cover it)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from agents.observer import policy_io as io
+from agents.observer.activities import activity_for
+from agents.observer.activities.base import Acts, Begin, Capture, MotionEnded, Move, Resources, Say, Situation
+from agents.observer.activities.drive import Arrived, Drive, DriveFailed, Leg, NoRoute, Route
+from agents.observer.obstacles import ObstacleMemory
+from agents.observer.perception.params import PerceptionParams
+from agents.observer.perception.segmentation import PlanarPose
+from protocol.messages.geometry import Point2D
+
+RESOURCES = Resources(PerceptionParams(), detection_model=None, fov_table=None)  # nothing here plans eq 13
+
+
+def _situation(me: PlanarPose | None, obstacles: ObstacleMemory | None = None, models=()) -> Situation:
+    poses = {} if me is None else {"observer": me}
+    return Situation(
+        now_ns=1_000_000_000,
+        agent_id="observer",
+        tracked_ids=("observer", "gesturer"),
+        poses=poses,
+        obstacles=obstacles or ObstacleMemory(),
+        resources=RESOURCES,
+        linear_speed_m_s=0.5,
+        angular_speed_rad_s=1.0,
+        rng=lambda purpose: np.random.default_rng(0),
+        models_of=lambda symbol: list(models),
+        wall_s=lambda: 0.0,
+    )
+
+
+def _fixed(route):
+    return lambda acts, obstacles, announce: route
+
+
+def test_a_first_leg_straight_ahead_is_driven_at_once():
+    acts = Acts(_situation(PlanarPose(0.0, 0.0, 0.0)))
+    drive = Drive(_fixed(Route(((1.0, 0.0),), 0.5))).begin(acts)
+    assert acts.requests == [Move(((1.0, 0.0),), 0.5)]
+    assert drive.leg is Leg.DRIVING and drive.route_start == (0.0, 0.0, 0.0) and drive.awaits_motion
+    assert drive.step(MotionEnded("arrived"), Acts(_situation(PlanarPose(1.0, 0.0, 0.5)))) == Arrived()
+
+
+def test_it_turns_to_look_along_a_first_leg_off_its_heading_then_looks():
+    acts = Acts(_situation(PlanarPose(0.0, 0.0, math.pi / 2)))
+    drive = Drive(_fixed(Route(((1.0, 0.0),), None))).begin(acts)
+    assert acts.requests == [Move((), 0.0)] and drive.leg is Leg.TURNING_TO_LOOK and drive.looks == 1
+    after = Acts(_situation(PlanarPose(0.0, 0.0, 0.0)))
+    looking = drive.step(MotionEnded("arrived"), after)
+    assert after.requests == [Capture()] and looking.leg is Leg.LOOKING and not looking.awaits_motion
+
+
+def test_no_route_ends_the_drive_with_its_reason():
+    assert Drive(_fixed(NoRoute("no way"))).begin(Acts(_situation(PlanarPose(0, 0, 0)))) == DriveFailed("no way")
+
+
+def test_a_blocked_drive_remembers_the_contact_backs_up_and_looks_again():
+    driving = Drive(
+        _fixed(Route(((1.0, 0.0),), None)), Leg.DRIVING, route_start=(0.0, 0.0, 0.0), route_points=((1.0, 0.0),)
+    )
+    acts = Acts(_situation(PlanarPose(0.4, 0.0, 0.0)))
+    backing = driving.step(MotionEnded("blocked", "bumped", Point2D(x_m=0.7, y_m=0.0)), acts)
+    assert len(acts.obstacles.contacts) == 1 and acts.obstacles.known == acts.obstacles.contacts
+    assert acts.obstacles.contacts[0].x_m > 0.7  # just beyond the contact point
+    moves = [r for r in acts.requests if isinstance(r, Move)]
+    assert moves == [Move(((0.4 - 0.25, 0.0),), None, reverse=True)]  # straight back, the way it came
+    assert [r.level for r in acts.requests if isinstance(r, Say)] == [3, 3]
+    assert backing.leg is Leg.BACKING_UP and backing.recoveries == 1
+    again = Acts(_situation(PlanarPose(0.15, 0.0, 0.0), acts.obstacles))
+    looking = backing.step(MotionEnded("arrived"), again)
+    assert again.requests == [Capture()] and looking.leg is Leg.LOOKING and looking.looks == 0
+
+
+def test_it_gives_up_after_its_recoveries():
+    driving = Drive(_fixed(Route(((1.0, 0.0),), None)), Leg.DRIVING, recoveries=2, route_points=((1.0, 0.0),))
+    ended = driving.step(MotionEnded("blocked", "bumped"), Acts(_situation(PlanarPose(0.4, 0.0, 0.0))))
+    assert ended == DriveFailed("drive blocked: bumped")
+
+
+def test_a_pick_up_without_a_pose_answers_with_pick_done():
+    """Before, a PickUp that had to detect first answered DetectionDone here, which the policy
+    (waiting for PickDone) ignored until the pick deadline."""
+    for where in (None, (1.0, 0.0)):
+        pick = activity_for(io.PickUp(7, "car", where))
+        step = pick.step(Begin(), _situation(None))
+        assert step.activity is None and step.requests == ()
+        assert step.answer == io.PickDone(7, False, None, "no positioning pose of the observer")
+
+
+def test_a_detection_without_a_stored_model_looks_at_nothing():
+    step = activity_for(io.DetectByModel(3, "car")).step(Begin(), _situation(PlanarPose(0.0, 0.0, 0.0)))
+    assert step.requests == () and step.activity is None
+    assert step.answer == io.DetectionDone(3, False, detail="no stored model of 'car'")
+
+
+def test_an_observation_pose_needs_both_positioning_poses():
+    intent = io.PlanObservation(4, "gesturer", "car", "right", 1)
+    step = activity_for(intent).step(Begin(), _situation(PlanarPose(0.0, 0.0, 0.0)))
+    assert step.answer == io.ObservationPoseReached(4, False, "no positioning pose of gesturer") and not step.requests
