@@ -34,11 +34,12 @@ from recordings.reader import read_recording
 
 IGNORED_METADATA = frozenset({"package_version", "git_revision", "started_wall_ns"})
 WALL_MS = re.compile(r"\(\d+ ms\)")
-SESSION_PATH = re.compile(r"/\S*/(\d{8}-\d{6})/")
+SESSION_PATH = re.compile(r"(?<!\S)/\S*?/\d{8}-\d{6}/")
 
 
 def _normalized(value):
-    """``value`` without its seq numbers and wall-clock costs."""
+    """``value`` without its seq numbers and wall-clock costs; a log line (foxglove.Log's
+    ``message``) without its wall-clock costs and session paths."""
     if isinstance(value, dict):
         out = {}
         for key, item in value.items():
@@ -46,12 +47,12 @@ def _normalized(value):
                 continue
             if key == "header" and isinstance(item, dict):
                 item = {k: v for k, v in item.items() if k != "seq"}
+            if key == "message" and isinstance(item, str) and "level" in value:
+                item = SESSION_PATH.sub("<session>/", WALL_MS.sub("(N ms)", item))
             out[key] = _normalized(item)
         return out
     if isinstance(value, list):
         return [_normalized(item) for item in value]
-    if isinstance(value, str):
-        return SESSION_PATH.sub("<session>/", WALL_MS.sub("(N ms)", value))
     return value
 
 
@@ -89,8 +90,10 @@ def session_messages(path: Path) -> tuple[dict[str, list], dict[str, dict[str, s
 
 def compare(before: Path, after: Path, show: int = 5) -> list[str]:
     """The differences, as lines (empty: the same session)."""
-    a, meta_a, cut_a = session_messages(before)
-    b, meta_b, cut_b = session_messages(after)
+    return _differences(*session_messages(before), *session_messages(after), show=show)
+
+
+def _differences(a, meta_a, cut_a, b, meta_b, cut_b, show: int = 5) -> list[str]:
     problems = []
     if cut_a != cut_b:
         problems.append(f"last TaskResult at {cut_a} ns against {cut_b} ns")
@@ -119,8 +122,8 @@ def main(argv: list[str] | None = None) -> int:
         if not path.is_file():
             print(f"compare_recordings: {path} not found", file=sys.stderr)
             return 2
-    problems = compare(args.before, args.after)
-    a, _, cutoff = session_messages(args.before)
+    a, meta_a, cutoff = session_messages(args.before)
+    problems = _differences(a, meta_a, cutoff, *session_messages(args.after))
     count = sum(len(v) for v in a.values())
     if problems:
         print("\n".join(problems))
