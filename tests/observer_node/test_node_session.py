@@ -6,14 +6,17 @@ present finds the car by its stored model. What was picked is judged from truth 
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 from agents.observer.anchor_store import AnchorStore
 from protocol.bus import poll_until
 from protocol.messages import AgentInfo, Header, InfoRequest, MoveObjects, ObjectPlacement, PlanSummary
 from protocol.messages.foxglove import Grid, PointCloud, SceneUpdate
 from protocol.messages.geometry import PlanarPose
+from recordings.evaluate import evaluate_recording
+from recordings.reader import read_recording
 
-from .harness import Session
+from .harness import Session, resources
 
 
 def _info(session) -> AgentInfo:
@@ -25,8 +28,11 @@ def _info(session) -> AgentInfo:
 
 
 def test_gesture_then_stored_model_after_restart_and_shuffle(tmp_path):
+    """The session is recorded, and `anchoring evaluate` re-runs its perception decisions (the
+    gesture of the first task, the detection of the second) to the very same results."""
     store_path = tmp_path / "anchors.json"
-    with Session(store_path) as session:
+    recording = tmp_path / "session.mcap"
+    with Session(store_path, record_to=recording) as session:
         viz = session.operator.subscribe(session.operator.keys.viz_all("observer"), capacity=4096)
         assert _info(session).symbols == []
 
@@ -74,6 +80,16 @@ def test_gesture_then_stored_model_after_restart_and_shuffle(tmp_path):
         records = AnchorStore.open(store_path, "observer").models("car")
         assert len(records) == 1 and records[0].match_count == 1 and records[0].anchored_from == "gesturer"
 
+    report = evaluate_recording(read_recording(recording))
+    assert report["mode"] == "frames"
+    rows = report["gestures"] + report["detections"]
+    assert [r["recorded"]["outcome"] for r in report["gestures"]] == ["success"]
+    assert report["detections"] and report["detections"][-1]["recorded"]["outcome"] == "found"  # after turning
+    for row in rows:  # the same computation, not just a close one
+        assert row["re_run"]["outcome"] == row["recorded"]["outcome"], row
+        assert row["re_run"]["selected_xy_m"] == row["recorded"]["selected_xy_m"], row
+    assert report["same_decisions"] and report["identical"] == len(rows)
+
 
 def test_task_for_an_unknown_symbol_without_gesturer_fails_cleanly(tmp_path):
     with Session(tmp_path / "anchors.json", with_gesturer=False) as session:
@@ -92,15 +108,15 @@ def test_looks_again_when_what_it_saw_changes_the_first_leg(tmp_path):
     assert (result.rounds, result.attempts) == (1, 1), result
 
 
-def test_backs_away_from_what_blocked_it_and_plans_again(tmp_path, monkeypatch):
+def test_backs_away_from_what_blocked_it_and_plans_again(tmp_path):
     """With one look only, the drive of the test above runs into the block it had not seen
     (turning at a waypoint). Touching it, every move may sweep a corner into it: the observer
     turns back, backs up (FollowPath reverse), remembers the block where the world's contact
     point says, plans round it, and the round goes on (before: three rounds failed)."""
-    import agents.observer.executor as executor
-
-    monkeypatch.setattr(executor, "MAX_LOOKS", 1)
-    with Session(tmp_path / "anchors.json", pointing_pose=(-0.658, 0.239, -0.35)) as session:
+    one_look = replace(resources(), params=replace(resources().params, max_looks=1))
+    with Session(
+        tmp_path / "anchors.json", pointing_pose=(-0.658, 0.239, -0.35), observer_resources=one_look
+    ) as session:
         logs = session.operator.subscribe(session.operator.keys.log("observer"), capacity=10_000)
         result = session.task("first")
         texts = [str(s.decode("log").message) for s in logs.drain()]
