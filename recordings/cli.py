@@ -192,14 +192,6 @@ def _evaluate(args: argparse.Namespace) -> int:
     return 0 if report["same_decisions"] else 1
 
 
-def _bench_view(args: argparse.Namespace) -> int:
-    from recordings.bench_view import run_bench_view
-
-    result = run_bench_view(messages=args.messages, rate_hz=args.rate_hz, demo_runs=args.demo_runs)
-    print(json.dumps(result, indent=None if args.json else 2))
-    return 0
-
-
 def _layout(args: argparse.Namespace) -> int:
     from recordings.foxglove_layout import layout_text
 
@@ -252,13 +244,6 @@ def register(registry) -> None:
     )
     _add_view_arguments(view)
     add_bus_arguments(view)
-
-    bench = registry.add_bench(
-        "view", "the live view: messages/s bridged, added lag, the demo's wall time with and without it", _bench_view
-    )
-    bench.add_argument("--messages", type=int, default=2000, help="messages in the paced run (twice that flooded)")
-    bench.add_argument("--rate-hz", type=float, default=500.0, help="rate of the paced run")
-    bench.add_argument("--demo-runs", type=int, default=3, help="demo runs with and without --view each (0: none)")
 
     layout = registry.add("layout", "print or write the project's Foxglove layout (docs/foxglove-layout.json)", _layout)
     layout.add_argument("--write", metavar="FILE", help="write it to FILE instead of printing it")

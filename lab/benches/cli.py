@@ -8,7 +8,8 @@ benchmarks, each measured against a baseline in the same run.
   (lab/gesturer_training/render.py);
 - ``bench gesturer``: executed pointing error per symbol, checked against truth (gesturer.py);
 - ``bench perception``: the observer's gesture pipeline speed, selection accuracy and object
-  re-identification (perception.py).
+  re-identification (perception.py);
+- ``bench view``: the live Foxglove view's throughput, added lag and cost to the demo (view.py).
 """
 
 from __future__ import annotations
@@ -120,6 +121,14 @@ def _bench_perception(args: argparse.Namespace) -> int:
     return 0
 
 
+def _bench_view(args: argparse.Namespace) -> int:
+    from lab.benches.view import run_bench_view
+
+    result = run_bench_view(messages=args.messages, rate_hz=args.rate_hz, demo_runs=args.demo_runs)
+    print(json.dumps(result, indent=None if args.json else 2))
+    return 0
+
+
 def register(registry) -> None:
     """Add every ``bench`` target."""
     bus = registry.add_bench("bus", "round trip and throughput of Bus + codec vs raw Zenoh, two processes", _bench_bus)
@@ -168,3 +177,10 @@ def register(registry) -> None:
     perception.add_argument("--views", type=int, default=60, help="object views (models) and as many new views")
     perception.add_argument("--workers", type=int, default=2)
     perception.add_argument("--repeats", type=int, default=30, help="timed repetitions per frame size")
+
+    view = registry.add_bench(
+        "view", "the live view: messages/s bridged, added lag, the demo's wall time with and without it", _bench_view
+    )
+    view.add_argument("--messages", type=int, default=2000, help="messages in the paced run (twice that flooded)")
+    view.add_argument("--rate-hz", type=float, default=500.0, help="rate of the paced run")
+    view.add_argument("--demo-runs", type=int, default=3, help="demo runs with and without --view each (0: none)")
