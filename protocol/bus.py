@@ -101,6 +101,7 @@ class Received:
     payload: bytes
     encoding: str | None
     received_wall_ns: int
+    arrival: int = 0  # the session's count of samples so far (Zenoh: arrival order across keys); 0 if uncounted
 
     def decode(self, family: str | Family | None = None) -> WireModel:
         """The message, or DecodeError (and nothing else)."""
@@ -114,6 +115,7 @@ class ReplyResult:
     key: str
     message: WireModel | None
     error: DecodeError | None = None
+    payload: bytes = b""  # the reply as it came (a conformance check may need the raw JSON)
 
     @property
     def ok(self) -> bool:

@@ -10,19 +10,12 @@ from __future__ import annotations
 import re
 from dataclasses import dataclass
 
+from protocol.identifiers import IDENTIFIER as _CHUNK
+from protocol.identifiers import RESERVED_AGENT_IDS, check_agent_id
+from protocol.identifiers import ROOT as _ROOT
+
 DEFAULT_ROOT = "anchoring"
-RESERVED_AGENT_IDS: frozenset[str] = frozenset({"world", "agents", "link", "tasks", "truth", "bench"})
-_CHUNK = re.compile(r"^[a-z][a-z0-9_\-]{0,63}$")
-_ROOT = re.compile(r"^[A-Za-z0-9_\-]+(/[A-Za-z0-9_\-]+)*$")
-
-
-def check_agent_id(agent_id: str) -> str:
-    """Return ``agent_id`` if it can name an agent in a key expression, else raise ValueError."""
-    if not _CHUNK.match(agent_id):
-        raise ValueError(f"agent id {agent_id!r}: lower-case letters, digits, '_' or '-', starting with a letter")
-    if agent_id in RESERVED_AGENT_IDS:
-        raise ValueError(f"agent id {agent_id!r} is reserved (one of {sorted(RESERVED_AGENT_IDS)})")
-    return agent_id
+__all__ = ["DEFAULT_ROOT", "RESERVED_AGENT_IDS", "Keys", "check_agent_id"]
 
 
 @dataclass(frozen=True)
@@ -81,6 +74,14 @@ class Keys:
 
     def pick(self, agent_id: str) -> str:
         return f"{self.root}/world/{self._agent(agent_id)}/pick"
+
+    def description(self, agent_id: str) -> str:
+        """Queryable on the world: robot ``agent_id``'s RobotDescription (protocol 1.1, P-6.7)."""
+        return f"{self.root}/world/{self._agent(agent_id)}/description"
+
+    def prior_map(self) -> str:
+        """Queryable on the world: the PriorMap of the room's static structure (1.1, P-6.8)."""
+        return f"{self.root}/world/map"
 
     def truth_state(self) -> str:
         return f"{self.root}/world/truth/state"
@@ -166,12 +167,16 @@ class Keys:
                 return "truth"
             case ["world", "experimenter"]:
                 return "experimenter"
+            case ["world", "map"]:
+                return "map"
             case ["world", "scene" | "tf"]:
                 return "viz"
             case ["world", _, "camera"]:
                 return "camera"
             case ["world", _, "pick"]:
                 return "pick"
+            case ["world", _, "description"]:
+                return "description"
             case ["world", _, "cmd", "path" | "joints"]:
                 return "cmd"
             case ["world", _, "state", "motion" | "joints"]:
@@ -197,7 +202,7 @@ class Keys:
         match parts:
             case ["world", "lockstep" | "ips", agent]:
                 return agent
-            case ["world", "clock" | "experimenter" | "scene" | "tf"] | ["world", "truth", *_]:
+            case ["world", "clock" | "experimenter" | "scene" | "tf" | "map"] | ["world", "truth", *_]:
                 return None
             case ["world", agent, *_]:
                 return agent

@@ -55,9 +55,9 @@ class _MemoryIncomingRequest(IncomingRequest):
         if self._finished:
             raise RuntimeError("reply after finish")
         try:
-            result = ReplyResult(self.key, decode(payload, encoding))
+            result = ReplyResult(self.key, decode(payload, encoding), payload=bytes(payload))
         except DecodeError as error:
-            result = ReplyResult(self.key, None, error)
+            result = ReplyResult(self.key, None, error, bytes(payload))
         with self._pending.condition:
             self._pending.replies.append(result)
 

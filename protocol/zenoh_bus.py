@@ -1,19 +1,22 @@
 """The Bus over Eclipse Zenoh: one session per process, opened after start, closed on exit.
 
-Zenoh's callbacks run on Zenoh's threads: they only copy the sample into an inbox and ring
-the doorbell (see protocol/bus.py).
-
-Subscriptions under the root share one Zenoh subscriber on ``{root}/**`` and are fanned out
-here. Separate Zenoh subscribers do not keep the order of one sender's messages across them
-(measured: about 1 in 200 pairs of a command and the acknowledgement published after it
-arrived the other way round), and the lockstep rule P-4.6 needs that order; one subscriber
-keeps it (0 of 2000). Queries are kept, answered by the node's thread, then
-dropped explicitly, as zenoh-python asks (Query.drop), so the querier is not left waiting.
+Every subscription is its own Zenoh subscriber on exactly the key expression asked for, so a
+process receives only the keys it reads (an agent never sees ``{r}/world/truth/**``, P-1.6, and
+a router ACL can allow it its own keys only). Their callbacks are *direct*
+(``zenoh.handlers.Callback(..., indirect=False)``): they run on Zenoh's receiving thread, in
+the order the samples arrived on the session, and only copy the sample into an inbox and ring
+the doorbell (see protocol/bus.py). zenoh-python's default (indirect) callbacks run each
+subscriber on its own thread and lose the order of one sender's messages across keys
+(measured: 2064 of 10 000 pairs published on two keys arrived the other way round; with direct
+callbacks 0 of 10 000), and the lockstep needs that order (P-4.6, P-4.11). Queries are kept,
+answered by the node's thread, then dropped explicitly, as zenoh-python asks (Query.drop), so
+the querier is not left waiting.
 """
 
 from __future__ import annotations
 
 import contextlib
+import itertools
 import threading
 from pathlib import Path
 
@@ -62,44 +65,17 @@ def _encoding_text(encoding: zenoh.Encoding | None) -> str | None:
     return text or None
 
 
-def _received(sample: zenoh.Sample) -> Received:
+def _received(sample: zenoh.Sample, arrival: int) -> Received:
     # copied out here: zenoh's sample buffers are not ours to keep past the callback
-    return Received(str(sample.key_expr), sample.payload.to_bytes(), _encoding_text(sample.encoding), wall_ns())
+    return Received(
+        str(sample.key_expr), sample.payload.to_bytes(), _encoding_text(sample.encoding), wall_ns(), arrival
+    )
 
 
-class _FanOut:
-    """Local subscriptions behind the session's one root subscriber, matched per key (cached)."""
-
-    def __init__(self) -> None:
-        self._lock = threading.Lock()
-        self._entries: tuple[tuple[zenoh.KeyExpr, Inbox[Received]], ...] = ()
-        self._matches: dict[str, tuple[Inbox[Received], ...]] = {}
-
-    def add(self, key_expr: str, inbox: Inbox[Received]) -> tuple[zenoh.KeyExpr, Inbox[Received]]:
-        entry = (zenoh.KeyExpr(key_expr), inbox)
-        with self._lock:
-            self._entries = (*self._entries, entry)
-            self._matches = {}
-        return entry
-
-    def remove(self, entry: tuple[zenoh.KeyExpr, Inbox[Received]]) -> None:
-        with self._lock:
-            self._entries = tuple(e for e in self._entries if e is not entry)
-            self._matches = {}
-
-    def on_sample(self, sample: zenoh.Sample) -> None:
-        key = str(sample.key_expr)
-        inboxes = self._matches.get(key)
-        if inboxes is None:
-            with self._lock:
-                concrete = zenoh.KeyExpr(key)
-                inboxes = tuple(inbox for expr, inbox in self._entries if expr.intersects(concrete))
-                self._matches[key] = inboxes
-        if not inboxes:
-            return
-        received = _received(sample)
-        for inbox in inboxes:
-            inbox.put(received)
+def _direct(callback):
+    """A callback Zenoh runs on its own receiving thread, in arrival order (see the module
+    docstring); it must only queue the sample."""
+    return zenoh.handlers.Callback(callback, indirect=False)
 
 
 class _ZenohIncomingRequest(IncomingRequest):
@@ -156,8 +132,7 @@ class ZenohBus(Bus):
         self._encodings: dict[str, zenoh.Encoding] = {}
         self._lock = threading.Lock()
         self._closed = False
-        self._fan_out = _FanOut()
-        self._root_subscriber: zenoh.Subscriber | None = None
+        self._arrivals = itertools.count(1)  # next() is atomic under the GIL; callbacks run one at a time
 
     def publish_raw(self, key: str, payload: bytes, encoding: str | None) -> None:
         publisher = self._publishers.get(key)
@@ -177,20 +152,11 @@ class ZenohBus(Bus):
 
     def subscribe(self, key_expr: str, capacity: int = 1024) -> Subscription:
         inbox: Inbox[Received] = Inbox(capacity, self.doorbell)
-        if zenoh.KeyExpr(f"{self.keys.root}/**").includes(zenoh.KeyExpr(key_expr)):
-            entry = self._fan_out.add(key_expr, inbox)
-            if self._root_subscriber is None:
-                with self._lock:
-                    if self._root_subscriber is None:
-                        self._root_subscriber = self.session.declare_subscriber(
-                            f"{self.keys.root}/**", self._fan_out.on_sample
-                        )
-            return Subscription(key_expr, inbox, lambda: self._fan_out.remove(entry))
 
         def on_sample(sample: zenoh.Sample) -> None:
-            inbox.put(_received(sample))
+            inbox.put(_received(sample, next(self._arrivals)))
 
-        subscriber = self.session.declare_subscriber(key_expr, on_sample)
+        subscriber = self.session.declare_subscriber(key_expr, _direct(on_sample))
         self._declared.append(subscriber)
         return Subscription(key_expr, inbox, lambda: self._undeclare(subscriber))
 
@@ -214,11 +180,12 @@ class ZenohBus(Bus):
         for reply in self.session.get(key, **kwargs):
             if reply.ok is not None:
                 sample = reply.ok
+                data = sample.payload.to_bytes()
                 try:
-                    message = decode(sample.payload.to_bytes(), _encoding_text(sample.encoding))
-                    results.append(ReplyResult(str(sample.key_expr), message))
+                    message = decode(data, _encoding_text(sample.encoding))
+                    results.append(ReplyResult(str(sample.key_expr), message, payload=data))
                 except DecodeError as error:
-                    results.append(ReplyResult(str(sample.key_expr), None, error))
+                    results.append(ReplyResult(str(sample.key_expr), None, error, data))
             else:
                 text = reply.err.payload.to_string() if reply.err is not None else "unknown error"
                 if text == "Timeout":
@@ -240,7 +207,7 @@ class ZenohBus(Bus):
             key = str(sample.key_expr)
             inbox.put(PresenceEvent(key, keys.agent_of(key), sample.kind == zenoh.SampleKind.PUT, wall_ns()))
 
-        subscriber = self.session.liveliness().declare_subscriber(key_expr, on_token, history=True)
+        subscriber = self.session.liveliness().declare_subscriber(key_expr, _direct(on_token), history=True)
         self._declared.append(subscriber)
         return PresenceWatcher(key_expr, inbox, lambda: self._undeclare(subscriber))
 
@@ -257,9 +224,6 @@ class ZenohBus(Bus):
                 return
             self._closed = True
             declared, self._declared = self._declared, []
-            if self._root_subscriber is not None:
-                declared.insert(0, self._root_subscriber)
-                self._root_subscriber = None
             publishers, self._publishers = list(self._publishers.values()), {}
         for entity in reversed(declared):
             with contextlib.suppress(Exception):  # best effort at shutdown; the session close follows

@@ -1,4 +1,4 @@
-"""Every wire message of protocol v1, and the message families a key family may carry.
+"""Every wire message of protocol 1.1, and the message families a key family may carry.
 
 ``MESSAGE_MODELS`` maps each schema name to its model; ``FAMILIES`` says which models are
 allowed on which key family, and each family has one discriminated-union adapter that
@@ -13,9 +13,23 @@ from pydantic import Field, TypeAdapter
 
 from protocol.messages.agents import AgentInfo, InfoRequest, Role
 from protocol.messages.base import Base64Bytes, Header, Message, WireModel
+from protocol.messages.description import (
+    ArmDescription,
+    BaseDescription,
+    CameraDescription,
+    DepthNoise,
+    DescriptionRequest,
+    GripperDescription,
+    JointDescription,
+    MapBounds,
+    MapRequest,
+    PriorMap,
+    RobotDescription,
+    StaticStructure,
+)
 from protocol.messages.errors import ErrorCode, ProtocolError
 from protocol.messages.foxglove import FOXGLOVE_TOP_LEVEL, CompressedImage, Grid, Log, PointCloud, SceneUpdate
-from protocol.messages.geometry import PlanarPose, Point2D
+from protocol.messages.geometry import Frame3D, PlanarPose, Point2D, Point3D, Rotation3D, UnitVector3D
 from protocol.messages.link import (
     Arm,
     ConversationEnd,
@@ -102,6 +116,12 @@ FAMILIES: dict[str, Family] = {
         Family("cmd", (FollowPath, MoveJoints), "agent -> world: motion and joint commands"),
         Family("state", (MotionState, JointState, ProtocolError), "world -> agent: command progress"),
         Family("pick", (PickRequest, PickResult, ProtocolError), "queryable on world: pick up"),
+        Family(
+            "description",
+            (DescriptionRequest, RobotDescription, ProtocolError),
+            "queryable on world: a robot's body (1.1)",
+        ),
+        Family("map", (MapRequest, PriorMap, ProtocolError), "queryable on world: the room's static structure (1.1)"),
         Family("truth", (TruthState, TruthEvent), "world -> recorder: ground truth"),
         Family(
             "experimenter",
@@ -129,23 +149,33 @@ __all__ = [
     "MESSAGE_MODELS",
     "AgentInfo",
     "Arm",
+    "ArmDescription",
     "Base64Bytes",
+    "BaseDescription",
+    "CameraDescription",
     "CameraFrame",
     "CameraRequest",
     "Clock",
     "CompressedImage",
     "ConversationEnd",
+    "DepthNoise",
+    "DescriptionRequest",
     "ErrorCode",
     "ExperimenterResult",
     "Family",
     "FollowPath",
+    "Frame3D",
     "GestureStart",
     "Grid",
+    "GripperDescription",
     "Header",
     "IdleUntil",
     "InfoRequest",
+    "JointDescription",
     "JointState",
     "Log",
+    "MapBounds",
+    "MapRequest",
     "Message",
     "MotionState",
     "MoveJoints",
@@ -160,23 +190,29 @@ __all__ = [
     "PlanarPose",
     "PleasePoint",
     "Point2D",
+    "Point3D",
     "PointCloud",
     "PointingDone",
     "PositioningPose",
+    "PriorMap",
     "ProtocolError",
     "ReadyToPoint",
     "RefusalReason",
     "Replan",
+    "RobotDescription",
     "Role",
+    "Rotation3D",
     "SceneUpdate",
     "ShowReply",
     "ShowRequest",
     "ShuffleObjects",
+    "StaticStructure",
     "TaskRequest",
     "TaskResult",
     "TickAck",
     "TruthBody",
     "TruthEvent",
     "TruthState",
+    "UnitVector3D",
     "WireModel",
 ]

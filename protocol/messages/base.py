@@ -10,6 +10,7 @@ from typing import Annotated, Any, ClassVar, Literal
 
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, PlainSerializer, WithJsonSchema
 
+from protocol.identifiers import CONVERSATION_ID_PATTERN, IDENTIFIER_PATTERN
 from protocol.version import PROTOCOL_VERSION
 
 
@@ -32,10 +33,9 @@ Base64Bytes = Annotated[
 ]
 """Raw bytes in Python, standard base64 (no line breaks) in JSON."""
 
-IDENTIFIER_PATTERN = r"^[a-z][a-z0-9_\-]{0,63}$"
 AgentId = Annotated[str, Field(pattern=IDENTIFIER_PATTERN, description="agent id, one key-expression chunk")]
 Symbol = Annotated[str, Field(pattern=IDENTIFIER_PATTERN, description="symbolic object name, e.g. 'car'")]
-ConversationId = Annotated[str, Field(pattern=r"^[A-Za-z0-9_\-]{0,64}$", max_length=64)]
+ConversationId = Annotated[str, Field(pattern=CONVERSATION_ID_PATTERN, max_length=64)]
 NonNegativeInt = Annotated[int, Field(ge=0)]
 StampNs = Annotated[int, Field(ge=0, description="simulation time, nanoseconds")]
 

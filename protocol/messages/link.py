@@ -45,7 +45,11 @@ class ReadyToPoint(Message):
     symbol: Symbol
     arm: Arm
     round: Round
-    predicted_success: Annotated[float, Field(ge=0.0, le=1.0)] | None = None
+    predicted_success: Annotated[float, Field(ge=0.0, le=1.0)] | None = Field(
+        None,
+        description="the gesturer's own estimate that the observer will single out the target from this pose"
+        " (P-5.15); informational, null when it has none",
+    )
 
 
 class PleasePoint(Message):
@@ -94,7 +98,7 @@ class ObservationResult(Message):
 
 
 class Replan(Message):
-    """Either side: the attempts of a round are used up; both relocate for round ``round``."""
+    """Observer -> gesturer: the attempts of a round are used up; both relocate for round ``round``."""
 
     SCHEMA_NAME: ClassVar[str] = "anchoring.Replan"
     kind: Literal["Replan"] = "Replan"

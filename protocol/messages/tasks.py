@@ -4,9 +4,10 @@ from typing import Annotated, ClassVar, Literal
 
 from pydantic import Field
 
+from protocol.identifiers import TASK_ID_PATTERN
 from protocol.messages.base import Message, NonNegativeInt, Symbol
 
-TaskId = Annotated[str, Field(pattern=r"^[A-Za-z0-9_\-]{1,64}$")]
+TaskId = Annotated[str, Field(pattern=TASK_ID_PATTERN)]
 
 
 class TaskRequest(Message):
@@ -29,7 +30,7 @@ class TaskResult(Message):
     outcome: Literal["succeeded", "failed", "rejected"]
     reason: str = ""
     used_gesture: bool
-    attempts: NonNegativeInt
-    rounds: NonNegativeInt
+    attempts: NonNegativeInt = Field(description="gestures asked for (PleasePoint) over every conversation of the task")
+    rounds: NonNegativeInt = Field(description="rounds begun over every conversation of the task (P-9.3)")
     sim_time_s: Annotated[float, Field(ge=0.0)]
     picked_body_handle: str | None = None

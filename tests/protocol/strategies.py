@@ -91,6 +91,27 @@ def _build(model: type[BaseModel], values: dict[str, Any]) -> BaseModel | None:
         return None  # cross-field validators (e.g. one position per joint) reject some draws
 
 
+def _unit(size: int) -> st.SearchStrategy:
+    """Unit vectors of ``size`` components (directions, quaternions): drawn, then normalized."""
+    component = st.floats(-1.0, 1.0, allow_nan=False, allow_infinity=False)
+    vectors = st.lists(component, min_size=size, max_size=size).filter(lambda v: math.fsum(c * c for c in v) > 1e-6)
+    return vectors.map(lambda v: [c / math.sqrt(math.fsum(x * x for x in v)) for c in v])
+
+
+def _special(model: type[BaseModel]) -> st.SearchStrategy | None:
+    """Models whose fields constrain each other more than a filter can find by chance."""
+    from protocol.messages import Rotation3D, UnitVector3D
+
+    if model is UnitVector3D:
+        return _unit(3).map(lambda v: UnitVector3D(x=v[0], y=v[1], z=v[2]))
+    if model is Rotation3D:
+        return _unit(4).map(lambda v: Rotation3D(x=v[0], y=v[1], z=v[2], w=v[3]))
+    return None
+
+
 def for_model(model: type[BaseModel]) -> st.SearchStrategy:
+    special = _special(model)
+    if special is not None:
+        return special
     fields = {name: for_annotation(field.annotation, field.metadata) for name, field in model.model_fields.items()}
     return st.fixed_dictionaries(fields).map(lambda values: _build(model, values)).filter(lambda m: m is not None)

@@ -77,3 +77,45 @@ def test_pub_sub_request_reply_and_liveliness_loss(router, peer):
         killed_at = time.monotonic()
         _wait_presence(watcher, alive=False, timeout_s=2.0)
         assert time.monotonic() - killed_at < 2.0
+
+
+def test_subscriptions_on_separate_keys_keep_one_senders_order(router):
+    """P-4.11: a command and the acknowledgement published after it arrive in that order,
+    though each key has its own Zenoh subscriber (direct callbacks, protocol/zenoh_bus.py): an
+    agent needs no subscriber wider than its own keys (P-1.6). With zenoh-python's default
+    indirect callbacks about a fifth of such pairs arrived the other way round."""
+    from protocol.bus import poll_until
+    from protocol.messages import FollowPath, TickAck
+
+    pairs = 3000
+    with (
+        ZenohBus(BusConfig(mode="client", connect=[router])) as receiver,
+        ZenohBus(BusConfig(mode="client", connect=[router])) as sender,
+    ):
+        keys = receiver.keys
+        commands = receiver.subscribe(keys.cmd_path("observer"), capacity=2 * pairs)
+        acks = receiver.subscribe(keys.lockstep("observer"), capacity=2 * pairs)
+        probe = FollowPath(
+            header=Header(sender="observer", seq=0, stamp_ns=0),
+            command_id=0,
+            waypoints=[],
+            linear_speed_m_s=0.5,
+            angular_speed_rad_s=1.0,
+        )
+        assert poll_until(lambda: sender.publish(keys.cmd_path("observer"), probe) or commands.drain(), 10.0)
+        for i in range(1, pairs + 1):
+            header = Header(sender="observer", seq=2 * i, stamp_ns=i)
+            sender.publish(keys.cmd_path("observer"), probe.model_copy(update={"header": header, "command_id": i}))
+            sender.publish(keys.lockstep("observer"), TickAck(header=header, tick=i, wake_seen=0))
+        taken: list = []
+
+        def take() -> bool:
+            # probes still in flight from the route check are not part of the test
+            taken.extend(s for s in commands.drain() if s.decode("cmd").command_id > 0)
+            taken.extend(acks.drain())
+            return len(taken) >= 2 * pairs
+
+        assert poll_until(take, 30.0)
+        order = [s.key for s in sorted(taken, key=lambda s: s.arrival)]
+        assert all(s.arrival > 0 for s in taken)
+        assert order == [keys.cmd_path("observer"), keys.lockstep("observer")] * pairs
