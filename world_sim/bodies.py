@@ -16,7 +16,7 @@ import numpy as np
 import pybullet_data
 
 from world_sim.kinematics import ARMS, GesturerBody, ObserverBody
-from world_sim.scenario import ObjectSpec
+from world_sim.scenario import ObjectSpec, StructureSpec
 
 IDENTITY_QUAT = (0.0, 0.0, 0.0, 1.0)
 # Rotates a pybullet cylinder/capsule (axis z) onto the x axis (for arms) or y axis (wheels).
@@ -304,6 +304,22 @@ def _build_mesh_object(client, spec: ObjectSpec) -> tuple[int, tuple[float, floa
     client.changeVisualShape(uid, -1, textureUniqueId=-1, rgbaColor=spec.color_rgba)
     actual = tuple(float(e * scale) for e in extent)
     return uid, actual  # type: ignore[return-value]
+
+
+def build_structure(client, spec: StructureSpec) -> int:
+    """A wall segment or pillar, placed at its pose for good (the world never moves it)."""
+    sx, sy, sz = spec.size_m
+    rgba = tuple(spec.color_rgba)
+    if spec.shape == "box":
+        part = Part("box", spec.size_m, (0.0, 0.0, sz / 2.0), rgba)
+    else:
+        radius = min(sx, sy) / 2.0
+        part = Part("cylinder", (radius, radius, sz), (0.0, 0.0, sz / 2.0), rgba)
+    uid = build_multibody(client, part, [])
+    client.resetBasePositionAndOrientation(
+        uid, (spec.pose.x_m, spec.pose.y_m, 0.0), client.getQuaternionFromEuler((0.0, 0.0, spec.pose.yaw_rad))
+    )
+    return uid
 
 
 def build_floor(

@@ -24,6 +24,11 @@ import numpy as np
 RENDER_NEAR_M = 0.02
 RENDER_FAR_M = 30.0
 
+# Where pybullet's TinyRenderer puts the frustum centre, in pixel indices, relative to
+# (W / 2, H / 2): measured (see Intrinsics.from_hfov); sent to agents in RobotDescription.
+RENDERER_CX_OFFSET_PX = 0.0
+RENDERER_CY_OFFSET_PX = -1.0
+
 # Kinect v1 axial noise (Nguyen, Izadi and Lovell, 3DIMPVT 2012): sigma(z) = a + b (z - c)^2.
 KINECT_SIGMA_A_M = 0.0012
 KINECT_SIGMA_B_PER_M = 0.0019
@@ -55,7 +60,8 @@ class Intrinsics:
         if not 0.0 < hfov_deg < 180.0:
             raise ValueError(f"hfov_deg must be in (0, 180), got {hfov_deg}")
         fx = 0.5 * width_px / math.tan(math.radians(hfov_deg) / 2.0)
-        return cls(fx, fx, width_px / 2.0, height_px / 2.0 - 1.0, width_px, height_px)
+        cx, cy = width_px / 2.0 + RENDERER_CX_OFFSET_PX, height_px / 2.0 + RENDERER_CY_OFFSET_PX
+        return cls(fx, fx, cx, cy, width_px, height_px)
 
     @property
     def matrix(self) -> np.ndarray:

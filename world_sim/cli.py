@@ -80,6 +80,13 @@ def register(registry) -> None:
         metavar="IDS",
         help="agent ids whose presence the first tick waits for, comma-separated",
     )
+    parser.add_argument(
+        "--start",
+        choices=["first-task", "now"],
+        default="first-task",
+        help="publish tick 0 when the first task (or link message) to an agent is seen, so the session "
+        "does not depend on when its operator connects (default), or at once (P-4.14)",
+    )
     parser.add_argument("--max-sim-s", type=float, default=None, help="stop after this much simulation time")
     try:
         from protocol.bus_config import add_bus_arguments

@@ -7,11 +7,12 @@ the scenario validator). A layout maps each object's symbol to its floor pose.
 from __future__ import annotations
 
 import math
-from collections.abc import Collection, Mapping
+from collections.abc import Collection, Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
+from world_sim.footprints import Footprint
 from world_sim.motion import Pose
 from world_sim.scenario import Workspace
 
@@ -33,10 +34,11 @@ def layout_problem(
     robots: list[Disc],
     clearance_m: float,
     only: Collection[str] | None = None,
+    structures: Sequence[Footprint] = (),
 ) -> str | None:
     """Why ``layout`` is invalid, or None: every object inside the workspace, ``clearance_m``
-    apart from the others and from every robot. ``only``: check just these objects (against
-    all the others), e.g. the ones being moved."""
+    apart from the others, from every robot and from the static ``structures``. ``only``:
+    check just these objects (against all the others), e.g. the ones being moved."""
     for symbol, pose in layout.items():
         if only is not None and symbol not in only:
             continue
@@ -52,6 +54,9 @@ def layout_problem(
         for robot in robots:
             if math.hypot(pose.x_m - robot.x_m, pose.y_m - robot.y_m) < r + robot.radius_m + clearance_m:
                 return f"objects[{symbol!r}]: overlaps robot {robot.name!r}"
+        for structure in structures:
+            if structure.overlaps_disc(pose.x_m, pose.y_m, r + clearance_m):
+                return f"objects[{symbol!r}]: overlaps structure {structure.name!r}"
     return None
 
 
@@ -64,6 +69,7 @@ def sample_layout(
     clearance_m: float,
     attempts: int = 200,
     tries_per_object: int = 100,
+    structures: Sequence[Footprint] = (),
 ) -> dict[str, Pose] | None:
     """A random valid layout: objects placed one by one, uniformly in ``region`` (x_min, x_max,
     y_min, y_max, clipped to the workspace) with uniform headings, by rejection; the whole
@@ -78,7 +84,7 @@ def sample_layout(
             for _ in range(tries_per_object):
                 x, y, yaw = rng.uniform(lo_x, hi_x), rng.uniform(lo_y, hi_y), rng.uniform(-math.pi, math.pi)
                 candidate = {**layout, symbol: Pose(float(x), float(y), float(yaw))}
-                if layout_problem(workspace, radii_m, candidate, robots, clearance_m, only=(symbol,)) is None:
+                if layout_problem(workspace, radii_m, candidate, robots, clearance_m, (symbol,), structures) is None:
                     layout = candidate
                     break
             else:

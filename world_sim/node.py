@@ -38,10 +38,12 @@ from protocol.messages import (
     CameraRequest,
     Clock,
     CompressedImage,
+    DescriptionRequest,
     ExperimenterResult,
     FollowPath,
     IdleUntil,
     JointState,
+    MapRequest,
     MotionState,
     MoveJoints,
     MoveObjects,
@@ -61,6 +63,7 @@ from protocol.messages.base import Header
 from protocol.messages.foxglove import CameraCalibration, Pose, Quaternion, Time, Vector3
 from protocol.messages.geometry import Point2D
 from world_sim import sim as core
+from world_sim.description import prior_map, robot_description
 from world_sim.errors import UnknownAgentError, WorldError
 from world_sim.lockstep import Lockstep, LockstepReport
 from world_sim.scenario import Scenario, ShuffleTask
@@ -81,6 +84,9 @@ class NodeSettings:
     whose presence the clock waits for before the first tick (so a launcher can start the
     world first). ``max_sim_ns``: no tick beyond this simulation time; then :meth:`WorldNode.run`
     returns if ``exit_at_max_sim``, else it keeps serving queries with the clock stopped.
+    ``hold_until_first_task``: tick 0 (and so the whole session) starts only when the first
+    message to an agent's task or link key is seen (P-4.14), so that a session does not depend on
+    when the one who sends tasks connects (`anchoring world --start first-task`, the default).
     """
 
     rate: float | None = None
@@ -89,6 +95,14 @@ class NodeSettings:
     wait_for: frozenset[str] = frozenset()
     max_sim_ns: int | None = None
     exit_at_max_sim: bool = True
+    hold_until_first_task: bool = False
+
+
+def _collision_reason(blocked_by: str | None) -> str:
+    """MotionState.reason of a blocked path: what was hit, never which body (P-6.2)."""
+    if blocked_by is None:
+        return "collision"
+    return f"collision with {'an' if blocked_by[0] in 'aeiou' else 'a'} {blocked_by}"
 
 
 def _error_reason(error: Exception) -> str:
@@ -117,7 +131,8 @@ class WorldNode:
         scenario = world.scenario
         self._ips_every = max(1, round(scenario.tick_hz / scenario.positioning.rate_hz))
         self._progress_every = max(1, round(scenario.tick_hz / PROGRESS_HZ))
-        self._started = not settings.wait_for
+        self._started = not settings.wait_for and not settings.hold_until_first_task
+        self._first_task_seen = False
         self._scene_viz = SceneViz(world.scenario, world.gesturer_body, world.observer_body)  # Foxglove view of truth
         self._wall_origin: float | None = None
         self._sim_origin_ns = 0
@@ -140,6 +155,8 @@ class WorldNode:
         self._own_state: dict[str, deque[bytes]] = {}
         self._camera = {a: self.bus.serve(keys.camera(a)) for a in self.world.agent_ids}
         self._pick = {a: self.bus.serve(keys.pick(a)) for a in self.world.agent_ids}
+        self._description = {a: self.bus.serve(keys.description(a)) for a in self.world.agent_ids}
+        self._map = self.bus.serve(keys.prior_map())
         self._experimenter = self.bus.serve(keys.experimenter())
         self._opened = True
         if self._started:
@@ -164,8 +181,10 @@ class WorldNode:
             self._cmd_sub,
             self._state_sub,
             self._experimenter,
+            self._map,
             *self._camera.values(),
             *self._pick.values(),
+            *self._description.values(),
         ):
             with contextlib.suppress(Exception):  # closing must not mask the reason we stop
                 handle.close()
@@ -221,18 +240,24 @@ class WorldNode:
             else:
                 self._present.discard(event.agent_id)
                 self.lockstep.disappeared(event.agent_id)
-        if not self._started and self.settings.wait_for <= self._present:
-            self._started = True
-            if self._opened:
-                self._publish_first_tick()
         for sample in self._link_sub.drain():
             receiver = self.keys.agent_of(sample.key)
             if receiver is not None:
                 self.lockstep.wake(receiver)
+                self._first_task_seen = True
         for sample in self._tasks_sub.drain():
             agent = self.keys.agent_of(sample.key)
             if agent is not None and sample.key == self._task_key(agent):
                 self.lockstep.wake(agent)
+                self._first_task_seen = True
+        if (
+            not self._started
+            and self.settings.wait_for <= self._present
+            and (self._first_task_seen or not self.settings.hold_until_first_task)
+        ):
+            self._started = True
+            if self._opened:
+                self._publish_first_tick()
         self._count_foreign_state()
         for sample in self._cmd_sub.drain():
             self._safely(self._on_command, sample)
@@ -246,6 +271,11 @@ class WorldNode:
                 self._safely(self._on_pick, agent, request, request=request)
         for request in self._experimenter.drain():
             self._safely(self._on_experimenter, request, request=request)
+        for agent, server in self._description.items():
+            for request in server.drain():
+                self._safely(self._on_description, agent, request, request=request)
+        for request in self._map.drain():
+            self._safely(self._on_map, request, request=request)
 
     def _safely(self, handler: Callable, *args, request: IncomingRequest | None = None) -> None:
         """Run one input handler; a bug in it is logged and answered, never fatal to the world."""
@@ -427,7 +457,7 @@ class WorldNode:
         status, reason = {
             "moving": ("accepted", ""),
             "arrived": ("arrived", ""),
-            "blocked": ("blocked", f"collision with an {state.blocked_by}" if state.blocked_by else "collision"),
+            "blocked": ("blocked", _collision_reason(state.blocked_by)),
             "preempted": ("preempted", "a new path command"),
             "stopped": ("preempted", "stopped"),
         }.get(state.status, (state.status, ""))
@@ -664,6 +694,45 @@ class WorldNode:
             )
             self._publish_truth()
 
+    def _on_description(self, agent: str, request: IncomingRequest) -> None:
+        """P-6.7: the robot's body, answered at any time (before tick 0 too)."""
+        try:
+            message = request.decode("description")
+        except DecodeError as error:
+            self._reply(request, self._bad_input(error))
+            return
+        if message is not None and not isinstance(message, DescriptionRequest):
+            self._reply(
+                request,
+                ProtocolError(
+                    header=self._header(), code="wrong_key", detail=f"expected DescriptionRequest, got {message.kind}"
+                ),
+            )
+            return
+        world = self.world
+        description = robot_description(self._header(), world.scenario, agent, world.gesturer_body, world.observer_body)
+        if description is None:
+            self._reply(request, ProtocolError(header=self._header(), code="unknown_agent", detail=agent))
+            return
+        self._reply(request, description)
+
+    def _on_map(self, request: IncomingRequest) -> None:
+        """P-6.8: the room's bounds and static structure, never the objects."""
+        try:
+            message = request.decode("map")
+        except DecodeError as error:
+            self._reply(request, self._bad_input(error))
+            return
+        if message is not None and not isinstance(message, MapRequest):
+            self._reply(
+                request,
+                ProtocolError(
+                    header=self._header(), code="wrong_key", detail=f"expected MapRequest, got {message.kind}"
+                ),
+            )
+            return
+        self._reply(request, prior_map(self._header(), self.world.scenario))
+
     def _on_experimenter(self, request: IncomingRequest) -> None:
         try:
             message = request.decode("experimenter")
@@ -711,6 +780,9 @@ def settings_from_args(scenario: Scenario, args: argparse.Namespace) -> NodeSett
     elif lockstep != "auto":
         participants = frozenset(a.strip() for a in lockstep.split(",") if a.strip())
     wait_for = frozenset(a.strip() for a in (getattr(args, "wait_for", None) or "").split(",") if a.strip())
+    start = getattr(args, "start", "first-task") or "first-task"
+    if start not in ("now", "first-task"):
+        raise ValueError(f"--start must be 'now' or 'first-task', got {start!r}")
     for agent in (participants or frozenset()) | wait_for:
         check_agent_id(agent)  # ValueError naming the bad id
     max_sim_s = getattr(args, "max_sim_s", None)
@@ -722,6 +794,7 @@ def settings_from_args(scenario: Scenario, args: argparse.Namespace) -> NodeSett
         lockstep_enabled=enabled,
         wait_for=wait_for,
         max_sim_ns=None if max_sim_s is None else int(max_sim_s * 1e9),
+        hold_until_first_task=start == "first-task",
     )
 
 

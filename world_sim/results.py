@@ -57,7 +57,7 @@ class MotionState:
     driven_m: float
     remaining_s: float
     goal: Pose | None
-    blocked_by: Literal["object", "robot"] | None = None
+    blocked_by: Literal["object", "robot", "structure"] | None = None
     planned_m: float = 0.0  # length of the whole path
     contact_xy_m: tuple[float, float] | None = None  # blocked: where the base touched it (world frame)
 

@@ -15,6 +15,9 @@ from typing import Annotated, Literal
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
+from protocol.identifiers import IDENTIFIER_PATTERN
+from world_sim.footprints import Footprint
+
 
 class ScenarioError(ValueError):
     """A scenario file that cannot be read or is invalid; the message names file and field."""
@@ -88,7 +91,7 @@ class ObjectSpec(_Strict):
     (e.g. ``duck.obj``) scaled to fit ``size_m``.
     """
 
-    symbol: Annotated[str, Field(pattern=r"^[a-z][a-z0-9_\-]*$", max_length=64)]
+    symbol: Annotated[str, Field(pattern=IDENTIFIER_PATTERN)]
     shape: Literal["box", "cylinder", "sphere", "mesh", "toy_car"]
     mesh: str | None = None
     mesh_rpy_rad: tuple[float, float, float] = (0.0, 0.0, 0.0)
@@ -114,6 +117,23 @@ class ObjectSpec(_Strict):
     @property
     def height_m(self) -> float:
         return self.size_m[2]
+
+
+class StructureSpec(_Strict):
+    """A fixed part of the room (a wall segment, a pillar): part of the prior map (P-6.8), built
+    by the world as an immovable body that robots are blocked by. ``size_m`` is (length along
+    the yaw direction, width, height); a cylinder has the diameter min(length, width)."""
+
+    name: Annotated[str, Field(pattern=IDENTIFIER_PATTERN)]
+    shape: Literal["box", "cylinder"] = "box"
+    size_m: tuple[PositiveLength, PositiveLength, PositiveLength]
+    pose: Pose2D
+    color_rgba: Rgba = (0.82, 0.80, 0.76, 1.0)
+
+    def footprint(self) -> Footprint:
+        return Footprint(
+            self.name, self.shape, self.pose.x_m, self.pose.y_m, self.pose.yaw_rad, self.size_m[0], self.size_m[1]
+        )
 
 
 class CameraSpec(_Strict):
@@ -142,7 +162,7 @@ class CameraSpec(_Strict):
 class GesturerSpec(_Strict):
     """The gesturing agent: a small humanoid with an RGB head camera (NAO-like)."""
 
-    agent_id: Annotated[str, Field(pattern=r"^[a-z][a-z0-9_\-]*$")] = "gesturer"
+    agent_id: Annotated[str, Field(pattern=IDENTIFIER_PATTERN)] = "gesturer"
     start: Pose2D
     known_symbols: list[str]
     camera: CameraSpec = CameraSpec(hfov_deg=61.0, pitch_deg=20.0)
@@ -155,7 +175,7 @@ class GesturerSpec(_Strict):
 class ObserverSpec(_Strict):
     """The observing agent: a wheeled base with an RGB-D camera (YouBot-like with a Kinect)."""
 
-    agent_id: Annotated[str, Field(pattern=r"^[a-z][a-z0-9_\-]*$")] = "observer"
+    agent_id: Annotated[str, Field(pattern=IDENTIFIER_PATTERN)] = "observer"
     start: Pose2D
     camera: CameraSpec = CameraSpec(hfov_deg=57.0, pitch_deg=15.0, near_m=0.4, far_m=4.5)
     footprint_radius_m: Annotated[float, Field(gt=0.0)] = 0.35
@@ -238,6 +258,7 @@ class Scenario(_Strict):
     rate: float | Literal["max"] = "max"
     tick_hz: Annotated[float, Field(gt=0.0, le=1000.0)] = 20.0
     workspace: Workspace
+    structures: list[StructureSpec] = []
     objects: list[ObjectSpec]
     gesturer: GesturerSpec
     observer: ObserverSpec
@@ -255,6 +276,16 @@ class Scenario(_Strict):
 
     @model_validator(mode="after")
     def _layout(self) -> Scenario:
+        names = [structure.name for structure in self.structures]
+        for i, structure in enumerate(self.structures):
+            where = f"structures[{i}] ({structure.name!r})"
+            if names.index(structure.name) != i:
+                raise ValueError(f"{where}: name already used by structures[{names.index(structure.name)}]")
+            ws = self.workspace
+            for x, y in structure.footprint().corners_m():
+                if not (ws.x_min_m - 1e-9 <= x <= ws.x_max_m + 1e-9 and ws.y_min_m - 1e-9 <= y <= ws.y_max_m + 1e-9):
+                    raise ValueError(f"{where}: reaches outside the workspace")
+        footprints = [structure.footprint() for structure in self.structures]
         symbols = [obj.symbol for obj in self.objects]
         for i, obj in enumerate(self.objects):
             where = f"objects[{i}] (symbol {obj.symbol!r})"
@@ -267,6 +298,9 @@ class Scenario(_Strict):
                 gap = math.dist((obj.pose.x_m, obj.pose.y_m), (other.pose.x_m, other.pose.y_m))
                 if gap < obj.footprint_radius_m + other.footprint_radius_m:
                     raise ValueError(f"{where}: pose: overlaps objects[{j}] ({other.symbol!r})")
+            for j, footprint in enumerate(footprints):
+                if footprint.overlaps_disc(obj.pose.x_m, obj.pose.y_m, obj.footprint_radius_m):
+                    raise ValueError(f"{where}: pose: overlaps structures[{j}] ({footprint.name!r})")
         robots = (("gesturer", self.gesturer), ("observer", self.observer))
         for name, robot in robots:
             if not self.workspace.contains_disc(robot.start.x_m, robot.start.y_m, robot.footprint_radius_m):
@@ -275,6 +309,9 @@ class Scenario(_Strict):
                 gap = math.dist((robot.start.x_m, robot.start.y_m), (obj.pose.x_m, obj.pose.y_m))
                 if gap < robot.footprint_radius_m + obj.footprint_radius_m:
                     raise ValueError(f"{name}.start: inside objects[{j}] ({obj.symbol!r})")
+            for j, footprint in enumerate(footprints):
+                if footprint.overlaps_disc(robot.start.x_m, robot.start.y_m, robot.footprint_radius_m):
+                    raise ValueError(f"{name}.start: overlaps structures[{j}] ({footprint.name!r})")
         gap = math.dist(
             (self.gesturer.start.x_m, self.gesturer.start.y_m),
             (self.observer.start.x_m, self.observer.start.y_m),

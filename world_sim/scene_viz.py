@@ -245,11 +245,22 @@ class SceneViz:
             points=[_vec(x, y, 0.002) for x, y in corners],
             color=Color(r=0.3, g=0.3, b=0.3),
         )
+        cubes, cylinders = [floor], []
+        for structure in self.scenario.structures:  # the prior map's static structure (P-6.8)
+            sx, sy, sz = structure.size_m
+            pose = _pose(structure.pose.x_m, structure.pose.y_m, sz / 2, _yaw_quat(structure.pose.yaw_rad))
+            color = _color(structure.color_rgba)
+            if structure.shape == "box":
+                cubes.append(CubePrimitive(pose=pose, size=_vec(sx, sy, sz), color=color))
+            else:
+                diameter = min(sx, sy)
+                cylinders.append(CylinderPrimitive(pose=pose, size=_vec(diameter, diameter, sz), color=color))
         return self._entity(
             "workspace",
             WORLD_FRAME,
             stamp_ns,
-            cubes=[floor],
+            cubes=cubes,
+            cylinders=cylinders,
             lines=[bounds],
             metadata=[KeyValuePair(key="scenario", value=self.scenario.name)],
         )

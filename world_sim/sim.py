@@ -154,6 +154,8 @@ class World:
         self._floor_uid = bodies.build_floor(
             self._client, (ws.x_min_m, ws.x_max_m), (ws.y_min_m, ws.y_max_m), scenario.floor_rgba
         )
+        self._structure_uids = [bodies.build_structure(self._client, spec) for spec in scenario.structures]
+        self._structures = tuple(spec.footprint() for spec in scenario.structures)
         self._objects: dict[str, _ObjectState] = {}
         for spec in scenario.objects:
             uid, actual = bodies.build_object(self._client, spec)
@@ -567,6 +569,7 @@ class World:
             self._robot_discs(),
             clearance_m,
             attempts,
+            structures=self._structures,
         )
         if layout is None:
             raise LayoutError(f"no valid layout found in {attempts} attempts (region too small for the objects?)")
@@ -582,7 +585,9 @@ class World:
         """Why a layout of (some of) this world's objects is invalid, or None; ``only``: check
         just those objects (the ones being moved) against the rest."""
         radii = {s: self._objects[s].footprint_radius_m for s in layout}
-        return layout_problem(self.scenario.workspace, radii, layout, self._robot_discs(), clearance_m, only)
+        return layout_problem(
+            self.scenario.workspace, radii, layout, self._robot_discs(), clearance_m, only, self._structures
+        )
 
     def _release(self, symbol: str) -> None:
         obj = self._objects[symbol]
@@ -796,14 +801,16 @@ class World:
         if robot.carrying is not None:
             self._place_object(self._objects[robot.carrying])
 
-    def _obstacles(self, robot: _RobotState) -> list[tuple[Literal["object", "robot"], int]]:
-        """(kind, body uid) of everything the robot can run into: objects not carried, other robots."""
-        found: list[tuple[Literal["object", "robot"], int]] = [
+    def _obstacles(self, robot: _RobotState) -> list[tuple[Literal["object", "robot", "structure"], int]]:
+        """(kind, body uid) of everything the robot can run into: objects not carried, other
+        robots, the room's static structure."""
+        found: list[tuple[Literal["object", "robot", "structure"], int]] = [
             ("object", o.uid) for o in self._objects.values() if o.carried_by is None
         ]
+        found += [("structure", uid) for uid in self._structure_uids]
         return found + [("robot", r.uid) for r in self._robots.values() if r is not robot]
 
-    def _collision(self, robot: _RobotState) -> Literal["object", "robot"] | None:
+    def _collision(self, robot: _RobotState) -> Literal["object", "robot", "structure"] | None:
         """What the robot's geometry at its current placement penetrates, if anything."""
         return next((kind for kind, uid in self._obstacles(robot) if self._touching(robot.uid, uid)), None)
 

@@ -40,7 +40,7 @@ def perspective_view(world: World, width_px: int = 640, height_px: int = 480) ->
 
 
 def _draw_top_down(axes, world: World) -> None:
-    from matplotlib.patches import Circle, Rectangle, Wedge
+    from matplotlib.patches import Circle, Polygon, Rectangle, Wedge
 
     ws = world.scenario.workspace
     axes.add_patch(
@@ -48,6 +48,14 @@ def _draw_top_down(axes, world: World) -> None:
             (ws.x_min_m, ws.y_min_m), ws.x_max_m - ws.x_min_m, ws.y_max_m - ws.y_min_m, fill=False, lw=1.5, color="0.3"
         )
     )
+    for structure in world.scenario.structures:  # the prior map's walls and pillars
+        footprint = structure.footprint()
+        if structure.shape == "cylinder":
+            patch = Circle((footprint.x_m, footprint.y_m), min(footprint.length_m, footprint.width_m) / 2)
+        else:
+            patch = Polygon(footprint.corners_m(), closed=True)
+        patch.set(facecolor=structure.color_rgba[:3], edgecolor="0.2", lw=0.8, hatch="//")
+        axes.add_patch(patch)
     truth = world.truth()
     for obj in truth["objects"]:
         spec = world.scenario.object_by_symbol(obj["symbol"])

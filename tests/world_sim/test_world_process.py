@@ -34,7 +34,7 @@ def test_world_process_serves_camera_and_motion(tmp_path):
     from protocol.zenoh_bus import ZenohBus
 
     router, endpoint = start_router(tmp_path)
-    with router, _world(tmp_path, endpoint, "--rate", "4", "--lockstep", "none") as world:
+    with router, _world(tmp_path, endpoint, "--rate", "4", "--lockstep", "none", "--start", "now") as world:
         world.wait_for_output("ready", 30.0)
         with ZenohBus(BusConfig(mode="client", connect=[endpoint])) as bus:
             clock = bus.subscribe(bus.keys.clock(), capacity=1)
@@ -97,7 +97,9 @@ def test_world_process_lockstep_over_zenoh(tmp_path):
     with router, ZenohBus(BusConfig(mode="client", connect=[endpoint])) as bus:
         clock = bus.subscribe(bus.keys.clock())
         token = bus.declare_presence("observer")
-        with _world(tmp_path, endpoint, "--rate", "max", "--lockstep", "observer", "--wait-for", "observer") as world:
+        with _world(
+            tmp_path, endpoint, "--rate", "max", "--lockstep", "observer", "--wait-for", "observer", "--start", "now"
+        ) as world:
             ticks_seen: list[int] = []
             for expected in range(6):
                 while True:
@@ -120,3 +122,31 @@ def test_world_process_lockstep_over_zenoh(tmp_path):
             token.close()
             assert poll_until(lambda: any(s.decode("clock").tick > 100 for s in clock.drain()), 30.0)
             assert world.stop() == 0, world.output()
+
+
+def test_world_holds_tick_0_until_the_first_task_and_serves_body_and_map_meanwhile(tmp_path):
+    """P-4.14: by default nothing of tick 0 goes out before a task (or link message) to an agent;
+    the robot descriptions and the prior map are answered before (P-6.7, P-6.8)."""
+    from protocol.messages import PriorMap, RobotDescription, TaskRequest
+    from protocol.zenoh_bus import ZenohBus
+
+    router, endpoint = start_router(tmp_path)
+    with router, _world(tmp_path, endpoint, "--rate", "max", "--lockstep", "none") as world:
+        world.wait_for_output("ready", 30.0)
+        with ZenohBus(BusConfig(mode="client", connect=[endpoint])) as bus:
+            clock = bus.subscribe(bus.keys.clock())
+            ips = bus.subscribe(bus.keys.ips_all())
+            (description,) = bus.request(bus.keys.description("gesturer"), None, 20.0)
+            assert isinstance(description.message, RobotDescription), world.output()
+            assert description.message.arms[0].joints[0].origin.z_m == 0.455
+            (room,) = bus.request(bus.keys.prior_map(), None, 20.0)
+            assert isinstance(room.message, PriorMap) and room.message.bounds.x_max_m == 2.0
+            assert clock.get(1.0) is None and ips.get(0.1) is None, "tick 0 went out before any task"
+            bus.publish(
+                bus.keys.task("observer"),
+                TaskRequest(header=header("operator"), task_id="t-1", action="pick_up", symbol="car"),
+            )
+            first = clock.get(30.0)
+            assert first is not None and first.decode("clock").tick == 0, world.output()
+            assert ips.drain(), "tick 0's positioning comes with its Clock"
+        assert world.stop() == 0, world.output()
