@@ -22,6 +22,10 @@ PURE_PACKAGES: tuple[str, ...] = (
     "protocol.keys",
     "protocol.codec",
     "protocol.version",
+    "protocol.identifiers",
+    "protocol.timing",
+    "protocol.frames",
+    "protocol.kinematics",
     "world_sim.kinematics",
     "world_sim.camera",
     "world_sim.motion",
@@ -29,6 +33,8 @@ PURE_PACKAGES: tuple[str, ...] = (
     "world_sim.layout",
     "world_sim.results",
     "world_sim.scene_viz",
+    "world_sim.description",
+    "world_sim.footprints",
 )
 
 # pybullet_data is allowed: a data-only package (mesh files and their path), no engine.
@@ -39,3 +45,23 @@ FORBIDDEN_IN_PURE: tuple[str, ...] = (
     "protocol.zenoh_bus",
     "protocol.cli",
 )
+
+AGENT_PACKAGE = "agents"
+"""What a deployed agent runs: it knows its body and the room from the world's
+RobotDescription and PriorMap (P-6.7, P-6.8), never from the simulator's code."""
+
+FORBIDDEN_IN_AGENTS: tuple[str, ...] = ("world_sim",)
+
+AGENT_LAB_MODULES: tuple[str, ...] = (
+    "agents.gesturer.cli",
+    "agents.gesturer.training_render",
+    "agents.gesturer.gesture_bench",
+    "agents.planning.bench",
+    "agents.planning.cli",
+    "agents.planning.figures",
+    "agents.planning.scenes",
+    "agents.observer.calibration",
+)
+"""Offline tools that still live in agents/ and run the world in-process (detector training,
+benches, calibration, the paper's figures): exempt from FORBIDDEN_IN_AGENTS. They move to lab/
+(issue 19); an entry that no longer exists is ignored."""

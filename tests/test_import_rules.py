@@ -10,7 +10,13 @@ from pathlib import Path
 
 import pytest
 
-from anchoring.architecture import FORBIDDEN_IN_PURE, PURE_PACKAGES
+from anchoring.architecture import (
+    AGENT_LAB_MODULES,
+    AGENT_PACKAGE,
+    FORBIDDEN_IN_AGENTS,
+    FORBIDDEN_IN_PURE,
+    PURE_PACKAGES,
+)
 
 REPO = Path(__file__).resolve().parents[1]
 PROJECT_PACKAGES = ("anchoring", "protocol", "agents", "world_sim", "recordings")
@@ -60,11 +66,12 @@ def _resolve(name: str) -> Path | None:
     return None
 
 
-def _reachable(start: Path) -> dict[str, list[str]]:
-    """Every import name reachable from ``start``, with the chain that reaches it."""
+def _reachable(start: Path, stop_at: frozenset[Path] = frozenset()) -> dict[str, list[str]]:
+    """Every import name reachable from ``start``, with the chain that reaches it; files in
+    ``stop_at`` are not followed."""
     chains: dict[str, list[str]] = {}
     todo = [(start, [_module_name(start)])]
-    visited: set[Path] = set()
+    visited: set[Path] = set(stop_at)
     while todo:
         path, chain = todo.pop()
         if path in visited:
@@ -81,11 +88,13 @@ def _reachable(start: Path) -> dict[str, list[str]]:
     return chains
 
 
-def _forbidden(name: str) -> bool:
-    return any(name == bad or name.startswith(bad + ".") for bad in FORBIDDEN_IN_PURE)
+def _forbidden(name: str, forbidden: tuple[str, ...] = FORBIDDEN_IN_PURE) -> bool:
+    return any(name == bad or name.startswith(bad + ".") for bad in forbidden)
 
 
 PURE_FILES = [path for package in PURE_PACKAGES for path in _module_files(package)]
+LAB_FILES = frozenset(path for module in AGENT_LAB_MODULES for path in _module_files(module))
+AGENT_FILES = [path for path in _module_files(AGENT_PACKAGE) if path not in LAB_FILES]
 
 
 def test_every_declared_pure_package_exists():
@@ -103,3 +112,18 @@ def test_the_checker_catches_a_violation(tmp_path, monkeypatch):
     """The rule can fail: a module importing the Zenoh bus through a helper is caught."""
     helper = REPO / "protocol" / "zenoh_bus.py"
     assert any(_forbidden(name) for name in _reachable(helper))
+
+
+@pytest.mark.parametrize("path", AGENT_FILES, ids=[_module_name(p) for p in AGENT_FILES])
+def test_agent_module_reaches_nothing_of_the_world_simulator(path):
+    """An agent knows its body and the room from the world's messages (P-6.7, P-6.8), not from
+    world_sim's tables, so it runs against any world that speaks the protocol."""
+    reach = _reachable(path, frozenset(LAB_FILES))  # a CLI's lazy hook into a lab command is not followed
+    bad = {name: chain for name, chain in reach.items() if _forbidden(name, FORBIDDEN_IN_AGENTS)}
+    assert not bad, "\n".join(" -> ".join(chain) for chain in bad.values())
+
+
+def test_the_agent_rule_catches_a_world_sim_import():
+    """The lab modules do import world_sim: the agent rule would catch them if they were not exempt."""
+    lab = [path for path in LAB_FILES if any(_forbidden(n, FORBIDDEN_IN_AGENTS) for n in _reachable(path))]
+    assert lab or not LAB_FILES

@@ -3,7 +3,7 @@
 For each symbol: a fresh world (WorldNode on a MemoryBus thread), a GesturerNode on its own
 thread and a scripted observer (agents/gesturer/scripted_observer.py) ask the GA to show
 it, wait for ReadyToPoint, ask for one gesture, and read the executed arm direction from
-truth (joint positions + forward kinematics of world_sim.kinematics). Reported per symbol:
+truth (joint positions + forward kinematics of the described arm, protocol/kinematics.py). Reported per symbol:
 the outcome, the GA's final distance to the target, the planner's predicted success and the
 angular error of the executed gesture, against the planner's assumed accuracy 1 / sqrt(kappa).
 The evaluation reads truth; the GA does not.
@@ -54,19 +54,19 @@ def _one_symbol(scenario, symbol: str, plan: BenchPlan, settings, models) -> dic
     from agents.gesturer.scripted_observer import ScriptedObserver
     from protocol.memory_bus import MemoryBus, MemoryNetwork
     from protocol.messages import ConversationEnd, ObservationResult, PleasePoint, ShowRequest
-    from world_sim.kinematics import default_gesturer_body
+    from world_sim.description import described_body, described_map
     from world_sim.node import NodeSettings, WorldNode
     from world_sim.sim import World
 
     network = MemoryNetwork()
-    workspace = scenario.workspace
-    scene = settings.scene_params((workspace.x_min_m, workspace.x_max_m, workspace.y_min_m, workspace.y_max_m))
+    body = described_body(scenario, scenario.gesturer.agent_id)
+    scene = settings.scene_params(described_map(scenario).bounds, body)
     with World.from_scenario(scenario, plan.seed) as world:
         # The first tick waits for both agents, so no simulation time passes before the request.
         world_node = WorldNode(world, MemoryBus(network), NodeSettings(wait_for=frozenset(world.agent_ids)))
         world_node.open()
         world_thread = _Thread(world_node.run)
-        gesturer = GesturerNode(MemoryBus(network), settings.policy_config(frozenset(models)), models, scene)
+        gesturer = GesturerNode(MemoryBus(network), settings.policy_config(frozenset(models), body), models, scene)
         gesturer.open()
         gesturer_thread = _Thread(gesturer.run)
         observer = ScriptedObserver(MemoryBus(network)).open()
@@ -92,7 +92,7 @@ def _one_symbol(scenario, symbol: str, plan: BenchPlan, settings, models) -> dic
             ga = next(b for b in truth.bodies if b.body_kind == "gesturer")
             target = next(b for b in truth.bodies if b.symbol == symbol)
             joints = dict(zip(truth.joint_names, truth.joint_positions_rad))
-            arm = default_gesturer_body().arm(ready.arm)
+            arm = body.arm(ready.arm)
             positions = tuple(joints[name] for name in arm.joint_names)
             error_rad = angle_to_target_rad(
                 arm, BasePose(ga.x_m, ga.y_m, ga.yaw_rad), positions, np.array([target.x_m, target.y_m, target.z_m])
@@ -139,3 +139,27 @@ def run_gesture_benchmark(scenario, settings, models, plan: BenchPlan, log: Call
         "wall_s": round(time.perf_counter() - started, 1),
         "rows": rows,
     }
+
+
+def bench_command(args) -> int:
+    """`anchoring bench gesturer`: load the scenario, settings and models, run, print JSON."""
+    import json
+    import os
+    import sys
+
+    from agents.gesturer.perception.model import ModelFileError, load_models
+    from agents.gesturer.settings import SettingsError, load_settings
+    from world_sim.scenario import ScenarioError, load_scenario
+
+    try:
+        scenario = load_scenario(args.scenario)
+        settings = load_settings(args.config, os.environ)
+        models = load_models(settings.model_dir, settings.known_symbols)
+    except (ScenarioError, SettingsError, ModelFileError) as error:
+        print(f"bench gesturer: {error}", file=sys.stderr)
+        return 2
+    symbols = tuple(s.strip() for s in args.symbols.split(",") if s.strip()) if args.symbols else None
+    log = (lambda line: None) if args.json else (lambda line: print(line, file=sys.stderr, flush=True))
+    result = run_gesture_benchmark(scenario, settings, models, BenchPlan(symbols=symbols, seed=args.seed), log)
+    print(json.dumps(result, indent=None if args.json else 2))
+    return 0

@@ -1,7 +1,8 @@
 """Inverse kinematics of the GA's pointing arm: which arm, and the joint angles (paper Sec. IV).
 
-The arm is a straight pointer with a two-joint shoulder (``world_sim.kinematics``: yaw about
-the base z axis, then pitch about the yawed y axis, positive lowering the arm). Pointing means
+The arm is a straight pointer with a two-joint shoulder, as the robot's description says
+(P-6.7, protocol/kinematics.py; the simulated GA: yaw about the base z axis, then pitch about
+the yawed y axis, positive lowering the arm). Pointing means
 the arm's axis passes through the target's 3-D centroid, so the pointing direction is the unit
 vector from the shoulder to the target, and the joint angles follow in closed form (a two-joint
 spherical shoulder has exactly one solution with pitch in [-90, 90] deg; no optimizer needed).
@@ -25,7 +26,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from world_sim.kinematics import ARMS, ArmSpec, GesturerBody, arm_direction, arm_joints_for_direction, base_to_world
+from protocol.kinematics import ArmKinematics, RobotBody, arm_joints_for_direction, arm_ray_base, base_to_world
+
+ARMS: tuple[str, str] = ("left", "right")
 
 
 @dataclass(frozen=True)
@@ -46,8 +49,8 @@ class ArmSolution:
     """
 
     arm: str
-    joint_names: tuple[str, str]
-    positions_rad: tuple[float, float]
+    joint_names: tuple[str, ...]
+    positions_rad: tuple[float, ...]
     shoulder_world_m: np.ndarray
     direction_world: np.ndarray
     distance_m: float
@@ -64,21 +67,21 @@ class Unreachable:
         return "; ".join(self.reasons)
 
 
-def shoulder_world(arm: ArmSpec, base: BasePose) -> np.ndarray:
+def shoulder_world(arm: ArmKinematics, base: BasePose) -> np.ndarray:
     """Shoulder joint centre in the world (3,), metres."""
     return (base_to_world(base.x_m, base.y_m, base.yaw_rad) @ np.array([*arm.shoulder_xyz_m, 1.0]))[:3]
 
 
 def pointing_ray_world(
-    arm: ArmSpec, base: BasePose, positions_rad: tuple[float, float]
+    arm: ArmKinematics, base: BasePose, positions_rad: tuple[float, ...]
 ) -> tuple[np.ndarray, np.ndarray]:
     """Forward kinematics: (shoulder origin (3,), unit arm direction (3,)) in the world."""
     rotation = base_to_world(base.x_m, base.y_m, base.yaw_rad)[:3, :3]
-    return shoulder_world(arm, base), rotation @ arm_direction(*positions_rad)
+    return shoulder_world(arm, base), rotation @ arm_ray_base(arm, positions_rad)[1]
 
 
 def angle_to_target_rad(
-    arm: ArmSpec, base: BasePose, positions_rad: tuple[float, float], target_world_m: np.ndarray
+    arm: ArmKinematics, base: BasePose, positions_rad: tuple[float, ...], target_world_m: np.ndarray
 ) -> float:
     """Angle (rad) between the arm axis at ``positions_rad`` and the shoulder-to-target ray."""
     origin, direction = pointing_ray_world(arm, base, positions_rad)
@@ -87,7 +90,7 @@ def angle_to_target_rad(
     return math.atan2(float(np.linalg.norm(np.cross(direction, to_target))), float(direction @ to_target))
 
 
-def solve_arm(arm: ArmSpec, base: BasePose, target_world_m: np.ndarray) -> ArmSolution | Unreachable:
+def solve_arm(arm: ArmKinematics, base: BasePose, target_world_m: np.ndarray) -> ArmSolution | Unreachable:
     """Joint angles of ``arm`` whose axis passes through ``target_world_m`` (3,), or why not.
 
     Unreachable when a joint limit would be exceeded, or when the target is within the arm's
@@ -104,11 +107,11 @@ def solve_arm(arm: ArmSpec, base: BasePose, target_world_m: np.ndarray) -> ArmSo
             (f"{arm.side} arm: target {distance_m:.3f} m from the shoulder, within the arm's {arm.length_m} m",)
         )
     rotation = base_to_world(base.x_m, base.y_m, base.yaw_rad)[:3, :3]
-    yaw_rad, pitch_rad = arm_joints_for_direction(rotation.T @ to_target)
+    positions_rad = arm_joints_for_direction(arm, rotation.T @ to_target)
     problems = [
         f"{arm.side} arm: {joint.name} {math.degrees(value):.1f} deg outside "
         f"[{math.degrees(joint.lower_rad):.1f}, {math.degrees(joint.upper_rad):.1f}] deg"
-        for joint, value in zip(arm.joints, (yaw_rad, pitch_rad), strict=True)
+        for joint, value in zip(arm.joints, positions_rad, strict=True)
         if not joint.within(value)
     ]
     if problems:
@@ -116,7 +119,7 @@ def solve_arm(arm: ArmSpec, base: BasePose, target_world_m: np.ndarray) -> ArmSo
     return ArmSolution(
         arm=arm.side,
         joint_names=arm.joint_names,
-        positions_rad=(yaw_rad, pitch_rad),
+        positions_rad=positions_rad,
         shoulder_world_m=shoulder,
         direction_world=to_target / distance_m,
         distance_m=distance_m,
@@ -136,7 +139,7 @@ def target_side(base: BasePose, target_world_m: np.ndarray, tie_m: float) -> str
 
 
 def solve_pointing(
-    body: GesturerBody,
+    body: RobotBody,
     base: BasePose,
     target_world_m: np.ndarray,
     preferred_arm: str = "right",
@@ -159,7 +162,7 @@ def solve_pointing(
 
 
 def arm_move_duration_s(
-    arm: ArmSpec, start_rad: tuple[float, float], goal_rad: tuple[float, float], speed_rad_s: float
+    arm: ArmKinematics, start_rad: tuple[float, ...], goal_rad: tuple[float, ...], speed_rad_s: float
 ) -> float:
     """Time (s), rounded up to 10 ms, for a linear joint move at ``speed_rad_s`` on the joint that moves most,
     never above a joint's own limit (the world refuses faster moves, P-6.3)."""

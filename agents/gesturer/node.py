@@ -74,6 +74,8 @@ from protocol.messages import (
     Point2D,
     PositioningPose,
     ProtocolError,
+    TaskRequest,
+    TaskResult,
 )
 
 LEVEL_NAMES = {1: "debug", 2: "info", 3: "warning", 4: "error", 5: "fatal"}
@@ -199,14 +201,19 @@ class GesturerNode:
         for sample in self.shell.take("state"):
             self._decode_state(sample)
         for sample in self.shell.take("tasks"):
-            self.shell.log("warning", f"a gesturer takes no tasks; ignored a sample on {sample.key}")
+            self._decode_task(sample)
         new_clock = self.shell.update_clock()
         self._take_positioning()
         for event in self._presence.drain():
             if not event.alive and event.agent_id and event.agent_id != self.agent_id:
                 self._feed(PeerLost(event.agent_id))
         wall_s = time.monotonic()
-        due = [m for m, give_up_s in self._waiting if m.header.stamp_ns <= self.shell.now_ns or wall_s > give_up_s]
+        ticking = self.shell.tick >= 0  # before the first Clock nothing is acted on (P-4.12)
+        due = [
+            m
+            for m, give_up_s in self._waiting
+            if (ticking and m.header.stamp_ns <= self.shell.now_ns) or wall_s > give_up_s
+        ]
         self._waiting = [(m, t) for m, t in self._waiting if m not in due]
         for message in due:
             self._on_message(message)
@@ -247,6 +254,47 @@ class GesturerNode:
         if isinstance(message, Message):
             self._waiting.append((message, time.monotonic() + self.options.future_message_wait_s))
 
+    def _decode_task(self, sample: Received) -> None:
+        """P-9.4: a gesturer takes no tasks; a TaskRequest is rejected (at its tick), an
+        undecodable one answered with a ProtocolError, both on ``tasks/{me}/result``."""
+        try:
+            message = sample.decode("tasks")
+        except DecodeError as error:
+            self.shell.counters[f"bad_input.{error.code}"] += 1
+            if error.schema_name != ProtocolError.SCHEMA_NAME:
+                self.shell.publish(
+                    self.bus.keys.task_result(self.agent_id),
+                    ProtocolError(
+                        header=self.shell.header(),
+                        code=error.code,
+                        detail=error.detail[:500],
+                        field_path=error.field_path,
+                        in_reply_to_schema=error.schema_name,
+                    ),
+                )
+            return
+        if isinstance(message, TaskRequest):
+            self._waiting.append((message, time.monotonic() + self.options.future_message_wait_s))
+
+    def _reject_task(self, request: TaskRequest) -> None:
+        self.shell.log(
+            "warning", f"a gesturer takes no tasks; rejected task {request.task_id} from {request.header.sender}"
+        )
+        self.shell.publish(
+            self.bus.keys.task_result(self.agent_id),
+            TaskResult(
+                header=self.shell.header(),
+                task_id=request.task_id,
+                symbol=request.symbol,
+                outcome="rejected",
+                reason="a gesturer takes no tasks (P-9.4)",
+                used_gesture=False,
+                attempts=0,
+                rounds=0,
+                sim_time_s=0.0,
+            ),
+        )
+
     def _decode_state(self, sample: Received) -> None:
         try:
             message = sample.decode("state")
@@ -269,6 +317,8 @@ class GesturerNode:
                 self._feed(ArmFinished(message.command_id, message.status, message.reason))  # type: ignore[arg-type]
         elif isinstance(message, ProtocolError) and message.header.sender == "world":
             self.shell.log("warning", f"world refused a command: {message.code}: {message.detail}")
+        elif isinstance(message, TaskRequest):
+            self._reject_task(message)
         else:
             self._feed(LinkReceived(message))
 

@@ -1,12 +1,14 @@
 """The `anchoring gesturer` subcommand: run the gesturer agent as its own process.
 
-    anchoring gesturer [--config FILE] [--scenario S | --workspace X0,X1,Y0,Y1] [settings flags]
+    anchoring gesturer [--config FILE] [--scenario S] [settings flags]
                        [--mode client --connect tcp/127.0.0.1:7447 ...]
 
 Settings come from defaults < ``--config`` < ``ANCHORING_GESTURER_*`` < flags
-(agents/gesturer/settings.py). The planner needs the bounds of the GA's map: the settings'
-``workspace_m``, else ``--workspace``, else the workspace of ``--scenario`` (only its bounds
-are read, never its objects). SIGINT/SIGTERM end the open conversation and close the session.
+(agents/gesturer/settings.py). At start-up the node asks the world for its body
+(RobotDescription, P-6.7) and the room (PriorMap, P-6.8): the planner plans on the map's
+bounds and structure, inverse kinematics uses the described arms. ``--scenario`` is optional
+and gives only the agent id (the scenario's gesturer) when no setting names one; nothing else
+of it is read. SIGINT/SIGTERM end the open conversation and close the session.
 """
 
 from __future__ import annotations
@@ -16,72 +18,85 @@ import os
 import sys
 
 
-def _workspace(args: argparse.Namespace) -> tuple[float, float, float, float] | None:
-    if args.workspace:
-        parts = [p.strip() for p in args.workspace.split(",")]
-        try:
-            values = tuple(float(p) for p in parts)
-        except ValueError:
-            values = ()
-        if len(values) != 4:
-            raise ValueError(f"--workspace: expected X_MIN,X_MAX,Y_MIN,Y_MAX in metres, got {args.workspace!r}")
-        return values  # type: ignore[return-value]
-    if args.scenario:
-        from world_sim.scenario import load_scenario
+def _agent_id_from_scenario(path: str) -> str:
+    """The scenario's gesturer id (default ``gesturer``): the one thing an agent may take from
+    the operator's file (validated as an agent id, P-1.3); ValueError naming the file."""
+    from pathlib import Path
 
-        bounds = load_scenario(args.scenario).workspace
-        return (bounds.x_min_m, bounds.x_max_m, bounds.y_min_m, bounds.y_max_m)
-    return None
+    import yaml
+
+    from protocol.identifiers import check_agent_id
+
+    try:
+        document = yaml.safe_load(Path(path).read_text(encoding="utf-8"))
+    except (OSError, yaml.YAMLError) as error:
+        raise ValueError(f"--scenario {path}: cannot read: {error}") from None
+    gesturer = document.get("gesturer") if isinstance(document, dict) else None
+    agent_id = gesturer.get("agent_id", "gesturer") if isinstance(gesturer, dict) else "gesturer"
+    try:
+        return check_agent_id(agent_id)
+    except (TypeError, ValueError) as error:
+        raise ValueError(f"--scenario {path}: gesturer.agent_id: {error}") from None
+
+
+def _make_node(bus, settings, models, options, stop, log):
+    """The node, with the body and the map the world describes (P-6.7, P-6.8)."""
+    from agents.gesturer.node import GesturerNode
+    from agents.planning.static_map import structure_discs
+    from agents.runtime.settings import SettingsError
+    from agents.runtime.world_model import StartupError, fetch_description, fetch_prior_map
+    from protocol.kinematics import body_from_description
+
+    description = fetch_description(bus, settings.agent_id, settings.world_wait_s, stop)
+    room = fetch_prior_map(bus, settings.world_wait_s, stop)
+    try:
+        body = body_from_description(description)
+        scene = settings.scene_params(room.bounds, body, structure_discs(room.structures))
+        config = settings.policy_config(frozenset(models), body)
+    except (SettingsError, ValueError) as error:
+        raise StartupError(f"cannot use the world's description of {settings.agent_id!r}: {error}") from None
+    bounds = room.bounds
+    log(
+        f"body from the world: {description.model or description.role}, arms {sorted(body.arms)}, shoulder "
+        f"{body.shoulder_height_m:.3f} m; map x [{bounds.x_min_m:g}, {bounds.x_max_m:g}] y "
+        f"[{bounds.y_min_m:g}, {bounds.y_max_m:g}] m, {len(room.structures)} structure(s)"
+    )
+    return GesturerNode(bus, config, models, scene, options, progress=log)
 
 
 def _run(args: argparse.Namespace) -> int:
-    from agents.gesturer.node import GesturerNode, NodeOptions
+    from agents.gesturer.node import NodeOptions
     from agents.gesturer.perception.model import ModelFileError, load_models
     from agents.gesturer.settings import SettingsError, settings_from_args
     from agents.runtime.serve import serve_node
     from protocol.shutdown import stop_on_signals
-    from world_sim.scenario import ScenarioError
 
     def log(text: str) -> None:
         print(f"gesturer: {text}", file=sys.stderr, flush=True)
 
     try:
         settings = settings_from_args(args, os.environ)
-        scene = settings.scene_params(_workspace(args))
+        if args.scenario and "agent_id" not in settings.model_fields_set:
+            settings = settings.model_copy(update={"agent_id": _agent_id_from_scenario(args.scenario)})
         models = load_models(settings.model_dir, settings.known_symbols)
         options = NodeOptions(positioning_samples=args.positioning_samples)
-    except (SettingsError, ScenarioError, ModelFileError, ValueError) as error:
+    except (SettingsError, ModelFileError, ValueError) as error:
         print(f"gesturer: {error}", file=sys.stderr)
         return 2
+    stop = stop_on_signals()
     return serve_node(
         settings.bus,
-        stop_on_signals(),
-        lambda bus: GesturerNode(bus, settings.policy_config(frozenset(models)), models, scene, options, progress=log),
+        stop,
+        lambda bus: _make_node(bus, settings, models, options, stop, log),
         lambda bus: f"{settings.agent_id} serving symbols {', '.join(sorted(models))}, root {bus.keys.root!r}; ready",
         log,
     )
 
 
 def _bench(args: argparse.Namespace) -> int:
-    import json
+    from agents.gesturer.gesture_bench import bench_command  # lab code: it runs the world in-process
 
-    from agents.gesturer.gesture_bench import BenchPlan, run_gesture_benchmark
-    from agents.gesturer.perception.model import ModelFileError, load_models
-    from agents.gesturer.settings import SettingsError, load_settings
-    from world_sim.scenario import ScenarioError, load_scenario
-
-    try:
-        scenario = load_scenario(args.scenario)
-        settings = load_settings(args.config, os.environ)
-        models = load_models(settings.model_dir, settings.known_symbols)
-    except (ScenarioError, SettingsError, ModelFileError) as error:
-        print(f"bench gesturer: {error}", file=sys.stderr)
-        return 2
-    symbols = tuple(s.strip() for s in args.symbols.split(",") if s.strip()) if args.symbols else None
-    log = (lambda line: None) if args.json else (lambda line: print(line, file=sys.stderr, flush=True))
-    result = run_gesture_benchmark(scenario, settings, models, BenchPlan(symbols=symbols, seed=args.seed), log)
-    print(json.dumps(result, indent=None if args.json else 2))
-    return 0
+    return bench_command(args)
 
 
 def add_gesturer_arguments(parser: argparse.ArgumentParser) -> None:
@@ -107,9 +122,10 @@ def register(registry) -> None:
     parser = registry.add("gesturer", "run the gesturing agent (GA) process on the bus", _run)
     add_gesturer_arguments(parser)
     parser.add_argument(
-        "--scenario", help="scenario YAML whose workspace bounds are the GA's map (objects are not read)"
+        "--scenario",
+        help="scenario YAML: only its gesturer's agent id is read, when no setting names one (body and map "
+        "come from the world)",
     )
-    parser.add_argument("--workspace", help="X_MIN,X_MAX,Y_MIN,Y_MAX of the GA's map in metres (overrides --scenario)")
     parser.add_argument(
         "--positioning-samples",
         type=int,

@@ -1,6 +1,7 @@
 """From what the GA saw to where it points from: executes the policy's PlanPointingPose intent.
 
-Builds the planning scene from the sighting alone (never from ground truth): every detected
+Builds the planning scene from the prior map and the sighting alone (never from ground truth):
+the map's bounds are the grid, its static structure obstacle discs (P-6.8); every detected
 object centroid is an obstacle disc of an assumed radius (the GA's 2-D detector gives no
 footprint) grown by the GA's own radius and a margin; the observer's positioning-system pose,
 when known, and the pointing poses of earlier failed rounds are no-go discs. Then the
@@ -22,21 +23,17 @@ from agents.gesturer.policy_types import PlanComputed, PlannedPose, PlanPointing
 from agents.planning.gesture_plan import PointingParams, PointingPlan, plan_pointing
 from agents.planning.grid import Disc, GridSpec, OccupancyGrid, build_occupancy
 from agents.planning.lattice import path_waypoints
-from world_sim.kinematics import default_gesturer_body
-
-
-def _pointing_params() -> PointingParams:
-    return PointingParams(shoulder_height_m=default_gesturer_body().shoulder_height_m)
 
 
 @dataclass(frozen=True)
 class SceneParams:
-    """The GA's map and body for planning: workspace bounds (m), grid resolution, radii.
+    """The GA's map and body for planning: the map's bounds (m), grid resolution, radii.
 
     ``object_radius_m`` is the footprint assumed for a detected object; ``observer_radius_m``
-    the observer's footprint; ``avoid_radius_m`` the no-go radius around a failed pose.
+    the observer's footprint; ``avoid_radius_m`` the no-go radius around a failed pose;
+    ``static_discs`` the prior map's structure (agents/planning/static_map.py).
     ``pointing`` carries the speeds, kappa and the pointing origin height (the GA's shoulder,
-    world_sim.kinematics, by default).
+    from its RobotDescription: GesturerSettings.scene_params passes it).
     """
 
     x_min_m: float
@@ -49,7 +46,8 @@ class SceneParams:
     observer_radius_m: float = 0.35
     safety_margin_m: float = 0.05
     avoid_radius_m: float = 0.3
-    pointing: PointingParams = field(default_factory=_pointing_params)
+    pointing: PointingParams = field(default_factory=PointingParams)
+    static_discs: tuple[Disc, ...] = ()
 
 
 def planning_grid(
@@ -58,9 +56,11 @@ def planning_grid(
     avoid: tuple[BasePose, ...] = (),
     observer_xy_m: tuple[float, float] | None = None,
 ) -> OccupancyGrid:
-    """Occupancy for the GA's centre from perceived objects (n, 3), failed poses and the observer."""
+    """Occupancy for the GA's centre from the map's structure, perceived objects (n, 3), failed
+    poses and the observer."""
     spec = GridSpec.from_bounds(params.x_min_m, params.x_max_m, params.y_min_m, params.y_max_m, params.resolution_m)
     objects = [Disc(float(x), float(y), params.object_radius_m) for x, y, _ in np.asarray(objects_xyz_m, dtype=float)]
+    objects += params.static_discs
     no_go = [Disc(p.x_m, p.y_m, params.avoid_radius_m) for p in avoid]
     if observer_xy_m is not None:
         no_go.append(

@@ -139,15 +139,16 @@ class _Step:
         seqs[message.header.sender] = message.header.seq
         self.set(last_seq=tuple(sorted(seqs.items())))
 
-    def out_of_order(self, message: Message, detail: str) -> None:
-        """P-5.12: answer, and otherwise ignore."""
+    def out_of_order(self, message: Message, detail: str, field_path: str = "kind") -> None:
+        """P-5.12: answer, and otherwise ignore; ``field_path`` "round" or "attempt" when only
+        the numbers are wrong."""
         self.send(
             message.header.sender,
             ProtocolError(
                 header=self.header(message.header.conversation_id),
                 code="out_of_order",
                 detail=detail,
-                field_path="kind",
+                field_path=field_path,
                 in_reply_to_schema=message.SCHEMA_NAME,
                 in_reply_to_seq=message.header.seq,
             ),
@@ -409,12 +410,15 @@ class GesturerPolicy:
         if phase in PREPARING_PHASES:
             s.out_of_order(message, f"PleasePoint before ReadyToPoint of round {conv.round}")
         elif message.round > conv.round:
-            s.out_of_order(message, f"PleasePoint for round {message.round}; the current round is {conv.round}")
+            s.out_of_order(
+                message, f"PleasePoint for round {message.round}; the current round is {conv.round}", "round"
+            )
         elif message.attempt != conv.attempt + 1 or message.attempt > s.config.max_attempts:
             s.out_of_order(
                 message,
                 f"PleasePoint attempt {message.attempt}; expected {conv.attempt + 1}"
-                f" of at most {s.config.max_attempts}",
+                f" of at most {s.config.max_attempts} (P-5.7)",
+                "attempt",
             )
         elif phase in (Phase.RAISING, Phase.HOLDING):
             s.out_of_order(message, f"PleasePoint while attempt {conv.attempt} is still being pointed")
@@ -481,7 +485,9 @@ class GesturerPolicy:
             return
         if message.round != conv.round + 1 or message.round > s.config.max_rounds:
             s.out_of_order(
-                message, f"Replan to round {message.round}; expected {conv.round + 1} of at most {s.config.max_rounds}"
+                message,
+                f"Replan to round {message.round}; expected {conv.round + 1} of at most {s.config.max_rounds} (P-5.8)",
+                "round",
             )
         elif s.state.phase is Phase.RETRACTING:
             self._defer(s, message)

@@ -19,8 +19,9 @@ from typing import Literal
 import numpy as np
 
 from agents.gesturer.ik import ArmSolution, BasePose
+from protocol import timing
+from protocol.kinematics import RobotBody
 from protocol.messages import Message
-from world_sim.kinematics import GesturerBody, default_gesturer_body
 
 # -- configuration -----------------------------------------------------------------------------
 
@@ -29,41 +30,42 @@ from world_sim.kinematics import GesturerBody, default_gesturer_body
 class DialogueTimeouts:
     """Deadlines in simulation seconds (docs/protocol.md Section 5 table, P-5.10).
 
+    The protocol's values come from protocol/timing.py (the table of docs/protocol.md).
     ``show_reply_budget_s`` is how long the GA may look (and turn to search) before it must
     answer a ShowRequest; it is below ``show_reply_s`` (10 s, P-5.2) so the reply is in time.
     ``after_result_s`` is the wait for the observer's next step after an ObservationResult
-    (PleasePoint, Replan or ConversationEnd); the spec's table leaves it open ("see below"),
-    and the observer may relocate within it, so it gets the relocation deadline.
+    (PleasePoint, Replan or ConversationEnd: step 7 of the table).
     ``retract_margin_s`` bounds how long a retract may run beyond its commanded duration
     before the GA proceeds as if it were done (a lost JointState must not wedge it).
     """
 
-    show_reply_s: float = 10.0
+    show_reply_s: float = timing.SHOW_REPLY_S
     show_reply_budget_s: float = 8.0
-    ready_to_point_s: float = 900.0
-    please_point_s: float = 900.0
-    gesture_start_s: float = 30.0
-    pointing_done_s: float = 60.0
-    observation_result_s: float = 60.0
-    after_result_s: float = 900.0
+    ready_to_point_s: float = timing.READY_TO_POINT_S
+    please_point_s: float = timing.PLEASE_POINT_S
+    gesture_start_s: float = timing.GESTURE_START_S
+    pointing_done_s: float = timing.POINTING_DONE_S
+    observation_result_s: float = timing.OBSERVATION_RESULT_S
+    after_result_s: float = timing.NEXT_STEP_S
     retract_margin_s: float = 30.0
 
 
 @dataclass(frozen=True)
 class PolicyConfig:
-    """Everything the policy needs to know besides its state. Built from GesturerSettings."""
+    """Everything the policy needs to know besides its state. Built from GesturerSettings and
+    the robot's body, from its RobotDescription (P-6.7)."""
 
     agent_id: str
     known_symbols: frozenset[str]
-    body: GesturerBody = field(default_factory=default_gesturer_body)
+    body: RobotBody
     hold_s: float = 3.0
     arm_speed_rad_s: float = 1.0
     preferred_arm: str = "right"
     arm_side_tie_m: float = 0.02
     linear_speed_m_s: float = 0.4
     angular_speed_rad_s: float = 0.5
-    max_attempts: int = 3
-    max_rounds: int = 3
+    max_attempts: int = timing.ATTEMPTS_PER_ROUND
+    max_rounds: int = timing.ROUNDS
     search_turn_rad: float = 1.0
     max_search_turns: int = 5
     max_replans_per_round: int = 2

@@ -23,10 +23,14 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 from agents.gesturer.pointing_pose import SceneParams
 from agents.gesturer.policy_types import DialogueTimeouts, PolicyConfig
 from agents.planning.gesture_plan import PointingParams
+from agents.planning.grid import Disc
 from agents.planning.lattice import MotionParams
 from agents.runtime.settings import SettingsError, bus_flags, load_layered
+from protocol import timing
 from protocol.bus_config import BusConfig, add_bus_arguments
-from world_sim.kinematics import GesturerBody, default_gesturer_body
+from protocol.identifiers import IDENTIFIER_PATTERN
+from protocol.kinematics import RobotBody
+from protocol.messages import MapBounds
 
 ENV_PREFIX = "ANCHORING_GESTURER_"
 DEFAULT_MODEL_DIR = Path(__file__).resolve().parent / "models"
@@ -39,16 +43,17 @@ class _Strict(BaseModel):
 
 
 class TimeoutSettings(_Strict):
-    """Dialogue deadlines, simulation seconds (docs/protocol.md Section 5 table, P-5.10)."""
+    """Dialogue deadlines, simulation seconds (docs/protocol.md Section 5 table, P-5.10; the
+    defaults are protocol/timing.py's)."""
 
-    show_reply_s: Positive = 10.0
+    show_reply_s: Positive = timing.SHOW_REPLY_S
     show_reply_budget_s: Positive = 8.0
-    ready_to_point_s: Positive = 900.0
-    please_point_s: Positive = 900.0
-    gesture_start_s: Positive = 30.0
-    pointing_done_s: Positive = 60.0
-    observation_result_s: Positive = 60.0
-    after_result_s: Positive = 900.0
+    ready_to_point_s: Positive = timing.READY_TO_POINT_S
+    please_point_s: Positive = timing.PLEASE_POINT_S
+    gesture_start_s: Positive = timing.GESTURE_START_S
+    pointing_done_s: Positive = timing.POINTING_DONE_S
+    observation_result_s: Positive = timing.OBSERVATION_RESULT_S
+    after_result_s: Positive = timing.NEXT_STEP_S
     retract_margin_s: Positive = 30.0
 
     @model_validator(mode="after")
@@ -60,9 +65,11 @@ class TimeoutSettings(_Strict):
 
 class GesturerSettings(_Strict):
     """Everything configurable about a gesturer process. Speeds in m/s and rad/s, times in
-    simulation seconds, kappa the planner's vMF concentration (dimensionless, paper: 65)."""
+    simulation seconds, kappa the planner's vMF concentration (dimensionless, paper: 65).
+    The body (arms, footprint, maximum speeds) and the map's bounds are not settings: they
+    come from the world's RobotDescription and PriorMap at start-up (P-6.7, P-6.8)."""
 
-    agent_id: Annotated[str, Field(pattern=r"^[a-z][a-z0-9_\-]{0,63}$")] = "gesturer"
+    agent_id: Annotated[str, Field(pattern=IDENTIFIER_PATTERN)] = "gesturer"
     model_dir: Path = DEFAULT_MODEL_DIR
     known_symbols: list[str] | None = Field(None, description="None: every model file in model_dir")
     linear_speed_m_s: Annotated[float, Field(gt=0.0, le=5.0)] = 0.4
@@ -72,20 +79,17 @@ class GesturerSettings(_Strict):
     arm_speed_rad_s: Annotated[float, Field(gt=0.0, le=2.0)] = 1.0
     preferred_arm: Literal["left", "right"] = "right"
     arm_side_tie_m: Annotated[float, Field(ge=0.0)] = 0.02
-    max_attempts: Annotated[int, Field(ge=1, le=100)] = 3
-    max_rounds: Annotated[int, Field(ge=1, le=100)] = 3
+    max_attempts: Annotated[int, Field(ge=1, le=100)] = timing.ATTEMPTS_PER_ROUND
+    max_rounds: Annotated[int, Field(ge=1, le=100)] = timing.ROUNDS
     search_turn_rad: Annotated[float, Field(gt=0.0, le=math.pi)] = 1.0
     max_search_turns: Annotated[int, Field(ge=0, le=100)] = 5
     max_replans_per_round: Annotated[int, Field(ge=0, le=100)] = 2
     confirm_tolerance_m: Positive = 0.15
-    workspace_m: tuple[float, float, float, float] | None = Field(
-        None, description="x_min, x_max, y_min, y_max of the GA's map; None: the scenario's workspace"
-    )
     planning_resolution_m: Positive = 0.1
-    footprint_radius_m: Positive = 0.15
     object_radius_m: Positive = 0.1
     t_detect_s: Annotated[float, Field(ge=0.0)] = 1.0
     timeouts: TimeoutSettings = TimeoutSettings()
+    world_wait_s: Positive = Field(120.0, description="wall seconds to wait at start-up for the world's description")
     bus: BusConfig = BusConfig()
 
     @model_validator(mode="after")
@@ -94,20 +98,18 @@ class GesturerSettings(_Strict):
             raise ValueError("hold_s: must be shorter than timeouts.pointing_done_s")
         return self
 
-    def scene_params(
-        self, workspace_m: tuple[float, float, float, float] | None = None, body: GesturerBody | None = None
-    ) -> SceneParams:
-        """The planner's inputs; ``workspace_m`` (x_min, x_max, y_min, y_max) when the settings
-        have none (the node passes the scenario's bounds: a map, not ground truth of objects)."""
-        bounds = self.workspace_m or workspace_m
-        if bounds is None:
-            raise SettingsError("workspace_m: the GA needs its map's bounds (settings or scenario)")
-        body = body or default_gesturer_body()
+    def scene_params(self, bounds: MapBounds, body: RobotBody, static_discs: tuple[Disc, ...] = ()) -> SceneParams:
+        """The planner's inputs: the prior map's ``bounds`` and structure (``static_discs``,
+        agents/planning/static_map.py) and the body's footprint and shoulder height."""
+        self.check_body(body)
         arm_time_s = 2.0 * math.radians(90.0) / self.arm_speed_rad_s  # raise from hanging, and retract
         return SceneParams(
-            *bounds,
+            bounds.x_min_m,
+            bounds.x_max_m,
+            bounds.y_min_m,
+            bounds.y_max_m,
             resolution_m=self.planning_resolution_m,
-            footprint_radius_m=self.footprint_radius_m,
+            footprint_radius_m=body.base.footprint_radius_m,
             object_radius_m=self.object_radius_m,
             pointing=PointingParams(
                 motion=MotionParams(v_mps=self.linear_speed_m_s, w_radps=self.angular_speed_rad_s),
@@ -116,14 +118,31 @@ class GesturerSettings(_Strict):
                 t_detect_s=self.t_detect_s,
                 t_arm_s=arm_time_s + self.hold_s,
             ),
+            static_discs=static_discs,
         )
 
-    def policy_config(self, known_symbols: frozenset[str], body: GesturerBody | None = None) -> PolicyConfig:
-        """The pure policy's configuration; ``known_symbols`` those with a loaded model."""
+    def check_body(self, body: RobotBody) -> None:
+        """SettingsError when these settings ask more of ``body`` than it has (P-6.2, P-6.3)."""
+        if not body.arms:
+            raise SettingsError(f"{body.agent_id}: its robot description has no arms; a gesturer points with one")
+        if self.preferred_arm not in body.arms:
+            raise SettingsError(f"preferred_arm: {body.agent_id} has no {self.preferred_arm} arm")
+        base = body.base
+        for name, value, limit in (
+            ("linear_speed_m_s", self.linear_speed_m_s, base.max_linear_speed_m_s),
+            ("angular_speed_rad_s", self.angular_speed_rad_s, base.max_angular_speed_rad_s),
+        ):
+            if value > limit:
+                raise SettingsError(f"{name}: {value:g} is above the robot's maximum {limit:g} (its description)")
+
+    def policy_config(self, known_symbols: frozenset[str], body: RobotBody) -> PolicyConfig:
+        """The pure policy's configuration; ``known_symbols`` those with a loaded model; ``body``
+        the robot's, from its RobotDescription."""
+        self.check_body(body)
         return PolicyConfig(
             agent_id=self.agent_id,
             known_symbols=frozenset(known_symbols),
-            body=body or default_gesturer_body(),
+            body=body,
             hold_s=self.hold_s,
             arm_speed_rad_s=self.arm_speed_rad_s,
             preferred_arm=self.preferred_arm,

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -15,14 +15,19 @@ from agents.observer.perception.frames import RgbdFrame
 from agents.observer.perception.segmentation import Cluster
 from agents.planning.grid import Disc, GridSpec, OccupancyGrid, build_occupancy
 from agents.planning.lattice import MotionParams, Pose, motion_field, wrap_angle_rad
+from agents.planning.static_map import structure_discs
+from protocol.messages import PriorMap, RobotDescription
 
 
 @dataclass(frozen=True)
 class DriveParams:
     """The observer's geometry for driving and picking.
 
-    ``workspace_m``: (x_min, x_max, y_min, y_max) of the floor the robot may use (the demo
-    scenario's; the scenario is the world's, so the observer is told, not the file read).
+    ``workspace_m``: (x_min, x_max, y_min, y_max) of the floor the robot may use: the prior
+    map's bounds (P-6.8), None until the node has read the map; ``static_obstacles`` the map's
+    structure as discs (agents/planning/static_map.py). The body's numbers (footprint, base
+    box, pick reach) are the defaults of the simulated YouBot-like base; the node replaces them
+    with its RobotDescription's (P-6.7, :func:`drive_params`).
     ``footprint_radius_m``: the base's half diagonal (0.58 x 0.38 m), for free driving;
     ``base_half_length_m``/``base_half_width_m``: the base as a box, for the pose it picks
     from; ``approach_radius_m``: the disc used for the drive to that pose (between the half
@@ -34,7 +39,8 @@ class DriveParams:
     observation heading may turn from facing the GA (the calibration turned it at most 15 deg;
     beyond about 25 deg the GA leaves the 57 deg field of view)."""
 
-    workspace_m: tuple[float, float, float, float] = (-2.0, 2.0, -2.0, 2.0)
+    workspace_m: tuple[float, float, float, float] | None = None
+    static_obstacles: tuple[Disc, ...] = ()
     resolution_m: float = 0.1
     footprint_radius_m: float = 0.35
     base_half_length_m: float = 0.29
@@ -51,6 +57,25 @@ class DriveParams:
     min_observation_distance_m: float = 0.85
     blind_radius_m: float = 0.85
     pointing_area_radius_m: float = 1.6
+
+
+def drive_params(description: RobotDescription, room: PriorMap, base: DriveParams | None = None) -> DriveParams:
+    """``base`` (default DriveParams()) with the robot's body from its RobotDescription and the
+    room from the PriorMap: the map's bounds and structure, the footprint, the base box, the
+    gripper's reach. ValueError when the description has no gripper (an observer picks)."""
+    if description.gripper is None:
+        raise ValueError(f"the description of {description.agent_id!r} has no gripper; the observer picks objects")
+    bounds, body, gripper = room.bounds, description.base, description.gripper
+    return replace(
+        base or DriveParams(),
+        workspace_m=(bounds.x_min_m, bounds.x_max_m, bounds.y_min_m, bounds.y_max_m),
+        static_obstacles=structure_discs(room.structures),
+        footprint_radius_m=body.footprint_radius_m,
+        base_half_length_m=body.length_m / 2.0,
+        base_half_width_m=body.width_m / 2.0,
+        pick_reach_m=(gripper.reach_min_m, gripper.reach_max_m),
+        pick_half_angle_rad=gripper.half_angle_rad,
+    )
 
 
 def blind_zones(objects: Sequence[Disc], gesturer_pose: Pose, params: DriveParams) -> list[Disc]:
@@ -118,6 +143,8 @@ def cluster_disc(cluster: Cluster, min_radius_m: float) -> Disc:
 
 def grid_spec(params: DriveParams) -> GridSpec:
     """Cells where the robot's centre may go: the workspace shrunk by the footprint."""
+    if params.workspace_m is None:
+        raise ValueError("DriveParams.workspace_m: the observer plans on its prior map's bounds (P-6.8); none read")
     x0, x1, y0, y1 = params.workspace_m
     inset = params.footprint_radius_m
     return GridSpec.from_bounds(x0 + inset, x1 - inset, y0 + inset, y1 - inset, params.resolution_m)
@@ -130,9 +157,11 @@ def occupancy(
     extra_no_go: Sequence[Disc] = (),
     radius_m: float | None = None,
 ) -> OccupancyGrid:
-    """Objects grown by the robot's disc (``radius_m``, default the footprint) plus margin, and
-    the GA's no-go buffer (both footprints plus margin), as the Planning core's scenes do."""
+    """Objects and the map's structure grown by the robot's disc (``radius_m``, default the
+    footprint) plus margin, and the GA's no-go buffer (both footprints plus margin), as the
+    Planning core's scenes do."""
     radius_m = params.footprint_radius_m if radius_m is None else radius_m
+    objects = (*params.static_obstacles, *objects)
     no_go = list(extra_no_go)
     if gesturer_xy_m is not None:
         no_go.append(

@@ -136,12 +136,14 @@ class ObserverNode:
         """Wait for the Clock of the newest stamp taken in. The world publishes a tick's state
         messages just before that tick's Clock, and a peer may already be at a tick this
         node has not seen: acting on them at the older time would stamp (and time) the
-        reaction by which of the two arrived first. True if the clock moved. The wall-clock
+        reaction by which of the two arrived first. Before the first Clock nothing is acted on
+        (a task may come before tick 0 does, P-4.14). True if the clock moved. The wall-clock
         bound only guards against a peer's bogus future stamp."""
         newest_ns = max((stamp_of(sample.payload) for sample in samples), default=0)
         moved = False
         deadline = time.monotonic() + CATCH_UP_WALL_S
-        while self.shell.now_ns < newest_ns and time.monotonic() < deadline:
+        behind = lambda: self.shell.now_ns < newest_ns or (bool(samples) and self.shell.tick < 0)
+        while behind() and time.monotonic() < deadline:
             seen = self.bus.doorbell.rings
             if self.shell.update_clock():
                 moved = True

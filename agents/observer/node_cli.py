@@ -10,12 +10,15 @@ import sys
 
 def _observer(args: argparse.Namespace) -> int:
     import time
+    from dataclasses import replace
 
     from agents.observer.anchor_store import AnchorStore, AnchorStoreError
+    from agents.observer.approach import drive_params
     from agents.observer.executor import load_resources
     from agents.observer.node import ObserverNode
     from agents.observer.settings import SettingsError, settings_from_args
     from agents.runtime.serve import serve_node
+    from agents.runtime.world_model import StartupError, fetch_description, fetch_prior_map
     from protocol.shutdown import stop_on_signals
 
     def log(text: str) -> None:
@@ -39,10 +42,28 @@ def _observer(args: argparse.Namespace) -> int:
         log(f"cannot load the perception and planning models from {settings.model_dir}: {error}")
         return 2
     log(f"models loaded in {time.monotonic() - began:.1f} s; anchored: {store.symbols() or 'nothing'} ({store.path})")
+
+    def make_node(bus) -> ObserverNode:
+        """The node, planning with the body and the map the world describes (P-6.7, P-6.8)."""
+        description = fetch_description(bus, settings.agent_id, settings.world_wait_s, stop)
+        room = fetch_prior_map(bus, settings.world_wait_s, stop)
+        try:
+            drive = drive_params(description, room, resources.drive)
+        except ValueError as error:
+            raise StartupError(f"cannot use the world's description of {settings.agent_id!r}: {error}") from None
+        bounds = room.bounds
+        log(
+            f"body from the world: {description.model or description.role}; map x [{bounds.x_min_m:g}, "
+            f"{bounds.x_max_m:g}] y [{bounds.y_min_m:g}, {bounds.y_max_m:g}] m, {len(room.structures)} structure(s)"
+        )
+        return ObserverNode(
+            bus, settings, store, replace(resources, drive=drive), seed=args.seed, echo=None if args.quiet else log
+        )
+
     return serve_node(
         settings.bus,
         stop,
-        lambda bus: ObserverNode(bus, settings, store, resources, seed=args.seed, echo=None if args.quiet else log),
+        make_node,
         lambda bus: f"agent {settings.agent_id!r}, gesturers {settings.gesturer_ids}, root {bus.keys.root!r}; ready",
         log,
     )

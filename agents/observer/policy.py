@@ -252,6 +252,7 @@ def _out_of_order(state: ObserverState, message, now_ns: int, why: str) -> Outco
         header=_header(state, now_ns, message.header.conversation_id),
         code="out_of_order",
         detail=f"{message.kind} not expected: {why}",
+        field_path="kind",
         in_reply_to_schema=message.SCHEMA_NAME,
         in_reply_to_seq=message.header.seq,
     )

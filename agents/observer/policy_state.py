@@ -12,6 +12,7 @@ from enum import Enum
 from agents.observer.anchor_model import ModelPayload
 from agents.observer.tasks.planner import PlanStep, domain_pddl
 from agents.observer.tasks.problem import Fact
+from protocol import timing
 from protocol.messages import Arm, ObservationFailure, TaskRequest
 
 NS_PER_S = 1_000_000_000
@@ -35,12 +36,12 @@ class DialogueLimits:
     """Attempts, rounds and deadlines (simulation seconds) of docs/protocol.md Section 5, plus
     the observer's own local deadlines."""
 
-    attempts_per_round: int = 3
-    max_rounds: int = 3
-    show_reply_timeout_s: float = 10.0
-    ready_timeout_s: float = 900.0
-    gesture_start_timeout_s: float = 30.0
-    pointing_done_timeout_s: float = 60.0
+    attempts_per_round: int = timing.ATTEMPTS_PER_ROUND
+    max_rounds: int = timing.ROUNDS
+    show_reply_timeout_s: float = timing.SHOW_REPLY_S
+    ready_timeout_s: float = timing.READY_TO_POINT_S
+    gesture_start_timeout_s: float = timing.GESTURE_START_S
+    pointing_done_timeout_s: float = timing.POINTING_DONE_S
     perception_timeout_s: float = 60.0
     relocation_timeout_s: float = 600.0
     detection_timeout_s: float = 120.0

@@ -22,11 +22,13 @@ from pydantic import BaseModel, ConfigDict, Field
 from agents.observer.policy_state import DialogueLimits
 from agents.runtime.settings import SettingsError as SettingsError  # re-exported: callers catch it from here
 from agents.runtime.settings import bus_flags, load_layered
+from protocol import timing
 from protocol.bus_config import BusConfig, add_bus_arguments
+from protocol.identifiers import IDENTIFIER_PATTERN
 
 ENV_PREFIX = "ANCHORING_OBSERVER_"
 DEFAULT_MODEL_DIR = Path(__file__).resolve().parent / "models"
-AgentIdField = Annotated[str, Field(pattern=r"^[a-z][a-z0-9_\-]{0,63}$")]
+AgentIdField = Annotated[str, Field(pattern=IDENTIFIER_PATTERN)]
 Positive = Annotated[float, Field(gt=0.0)]
 
 
@@ -36,14 +38,15 @@ class _Strict(BaseModel):
 
 class DialogueSettings(_Strict):
     """Attempts, rounds and deadlines in simulation seconds (docs/protocol.md Section 5 table,
-    P-5.7 to P-5.10), plus the observer's own local deadlines and its replanning bound."""
+    P-5.7 to P-5.10; the defaults are protocol/timing.py's), plus the observer's own local
+    deadlines and its replanning bound."""
 
-    attempts_per_round: Annotated[int, Field(ge=1, le=100)] = 3
-    max_rounds: Annotated[int, Field(ge=1, le=100)] = 3
-    show_reply_timeout_s: Positive = 10.0
-    ready_timeout_s: Positive = 900.0
-    gesture_start_timeout_s: Positive = 30.0
-    pointing_done_timeout_s: Positive = 60.0
+    attempts_per_round: Annotated[int, Field(ge=1, le=100)] = timing.ATTEMPTS_PER_ROUND
+    max_rounds: Annotated[int, Field(ge=1, le=100)] = timing.ROUNDS
+    show_reply_timeout_s: Positive = timing.SHOW_REPLY_S
+    ready_timeout_s: Positive = timing.READY_TO_POINT_S
+    gesture_start_timeout_s: Positive = timing.GESTURE_START_S
+    pointing_done_timeout_s: Positive = timing.POINTING_DONE_S
     perception_timeout_s: Positive = 60.0
     relocation_timeout_s: Positive = 600.0
     detection_timeout_s: Positive = 120.0
@@ -64,6 +67,7 @@ class ObserverSettings(_Strict):
     linear_speed_m_s: Annotated[float, Field(gt=0.0, le=5.0)] = 0.5
     angular_speed_rad_s: Annotated[float, Field(gt=0.0, le=10.0)] = 1.0
     dialogue: DialogueSettings = DialogueSettings()
+    world_wait_s: Positive = Field(120.0, description="wall seconds to wait at start-up for the world's description")
     bus: BusConfig = BusConfig()
 
     def resolved_store_path(self) -> Path:

@@ -10,16 +10,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-import numpy as np
-from scipy.spatial.transform import Rotation
-
 from agents.observer.perception.frames import PinholeIntrinsics, RgbdFrame
 from agents.observer.perception.segmentation import PlanarPose
 from agents.runtime.shell import AgentShell
 from protocol.codec import DecodeError
+from protocol.frames import FrameError, decode_camera_frame
 from protocol.messages import CameraFrame, CameraRequest, FollowPath, PickRequest, PickResult, PositioningPose
 from protocol.messages.geometry import Point2D
-from world_sim.camera import decode_depth_png_mm, decode_rgb_png
 
 
 class WorldLinkError(RuntimeError):
@@ -27,22 +24,15 @@ class WorldLinkError(RuntimeError):
 
 
 def frame_from_message(message: CameraFrame, stamp_ns: int) -> RgbdFrame:
-    """Decode a CameraFrame (RGB PNG, 16-bit depth PNG in ``depth_unit_m``) to an RgbdFrame."""
-    if message.depth is None:
-        raise WorldLinkError("camera frame without depth: the observer needs an RGB-D camera")
-    rgb = decode_rgb_png(message.rgb.data)
-    depth_m = decode_depth_png_mm(message.depth.data)  # metres, assuming millimetre units
-    if message.depth_unit_m != 0.001:
-        depth_m = depth_m * np.float32(message.depth_unit_m / 0.001)
-    calibration = message.calibration
-    k = np.asarray(calibration.K, dtype=float).reshape(3, 3)
-    intrinsics = PinholeIntrinsics(calibration.width, calibration.height, k[0, 0], k[1, 1], k[0, 2], k[1, 2])
-    pose = message.cam2world
-    cam2world = np.eye(4)
-    q = pose.orientation
-    cam2world[:3, :3] = Rotation.from_quat([q.x, q.y, q.z, q.w]).as_matrix()
-    cam2world[:3, 3] = [pose.position.x, pose.position.y, pose.position.z]
-    return RgbdFrame.from_arrays(rgb, depth_m, intrinsics, cam2world, stamp_ns)
+    """A CameraFrame (RGB PNG, 16-bit depth PNG in ``depth_unit_m``) as an RgbdFrame, decoded by
+    the protocol's one decoder (protocol/frames.py: the frame's own K, P-2.6)."""
+    try:
+        decoded = decode_camera_frame(message, require_depth=True)
+    except FrameError as error:
+        raise WorldLinkError(f"camera frame: {error}") from None
+    k = decoded.intrinsics
+    intrinsics = PinholeIntrinsics(k.width_px, k.height_px, k.fx_px, k.fy_px, k.cx_px, k.cy_px)
+    return RgbdFrame.from_arrays(decoded.rgb, decoded.depth_m, intrinsics, decoded.cam2world, stamp_ns)
 
 
 @dataclass

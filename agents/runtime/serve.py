@@ -18,7 +18,9 @@ def serve_node(
     log: Callable[[str], None],
 ) -> int:
     """Open the session, ``make_node(bus)``, open it, log ``ready_line(bus)``, run until
-    ``stop``, close, log where simulation time stood. Exit status: 0, or 1 without a router."""
+    ``stop``, close, log where simulation time stood. Exit status: 0, or 1 without a router or
+    when ``make_node`` cannot learn the robot's body or map from the world (StartupError)."""
+    from agents.runtime.world_model import StartupError
     from protocol.zenoh_bus import BusUnavailable, ZenohBus
 
     try:
@@ -27,7 +29,11 @@ def serve_node(
         log(str(error))
         return 1
     with bus:
-        node = make_node(bus)
+        try:
+            node = make_node(bus)
+        except StartupError as error:
+            log(str(error))
+            return 1
         node.open()
         log(ready_line(bus))
         try:

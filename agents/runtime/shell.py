@@ -16,9 +16,20 @@ from dataclasses import dataclass, field
 
 from protocol.bus import Bus, Received, Subscription
 from protocol.codec import DecodeError
-from protocol.messages import AgentInfo, Clock, Header, IdleUntil, Log, ProtocolError, Role, TickAck, WireModel
+from protocol.messages import (
+    AgentInfo,
+    Clock,
+    Header,
+    IdleUntil,
+    InfoRequest,
+    Log,
+    ProtocolError,
+    Role,
+    TickAck,
+    WireModel,
+)
 from protocol.messages.foxglove import Time
-from protocol.version import PROTOCOL_VERSION, SUPPORTED_PROTOCOL_VERSIONS
+from protocol.version import PROTOCOL_MINOR, PROTOCOL_VERSION, SUPPORTED_PROTOCOL_VERSIONS
 
 LOG_LEVELS = {"debug": 1, "info": 2, "warning": 3, "error": 4, "fatal": 5}
 
@@ -123,10 +134,12 @@ class AgentShell:
         return answered
 
     def serve_info(self, busy: bool) -> None:
+        """AgentInfo for every info request (P-3.3); the minor version only to a requester that
+        gave its own (P-8.4), so a 1.0 requester gets a reply it can read."""
         for request in self._info.drain():
             with request:
                 try:
-                    request.decode("info")
+                    asked = request.decode("info")
                 except DecodeError as error:
                     request.reply(
                         ProtocolError(
@@ -147,6 +160,9 @@ class AgentShell:
                         symbols=sorted(self.symbols()),
                         busy=busy,
                         implementation=self.implementation,
+                        protocol_minor=PROTOCOL_MINOR
+                        if isinstance(asked, InfoRequest) and asked.protocol_minor is not None
+                        else None,
                     )
                 )
 

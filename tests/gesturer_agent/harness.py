@@ -43,7 +43,9 @@ GOAL = BasePose(1.0, 0.1, 0.3)
 
 
 def config(**changes) -> PolicyConfig:
-    return PolicyConfig(agent_id=GA, known_symbols=frozenset({"car", "cup"}), **changes)
+    from tests.described import gesturer_body
+
+    return PolicyConfig(agent_id=GA, known_symbols=frozenset({"car", "cup"}), **{"body": gesturer_body(), **changes})
 
 
 class Harness:

@@ -18,9 +18,9 @@ from agents.gesturer.ik import (
     solve_pointing,
     target_side,
 )
-from world_sim.kinematics import default_gesturer_body
+from tests.described import gesturer_body
 
-BODY = default_gesturer_body()
+BODY = gesturer_body()  # the arms as the world describes them (P-6.7)
 
 
 def random_case(rng: np.random.Generator) -> tuple[BasePose, np.ndarray]:

@@ -17,6 +17,7 @@ import pytest
 
 from agents.gesturer.ik import ArmSolution, BasePose, solve_pointing
 from agents.planning.pointing import PAPER_KAPPA
+from world_sim.description import described_body
 from world_sim.scenario import load_scenario
 from world_sim.sim import World
 
@@ -54,7 +55,11 @@ def test_executed_pointing_error_is_inside_the_planner_model(world, record_prope
             world.set_robot_pose(ga, x, y, yaw, check=False)
             world.step(1)
             for poses, pose in ((exact, world.robot_pose(ga)), (noisy, world.positioning_pose(ga))):
-                solution = solve_pointing(world.gesturer_body, BasePose(pose.x_m, pose.y_m, pose.yaw_rad), target)
+                solution = solve_pointing(
+                    described_body(world.scenario, world.gesturer_id),
+                    BasePose(pose.x_m, pose.y_m, pose.yaw_rad),
+                    target,
+                )
                 assert isinstance(solution, ArmSolution), solution.detail
                 world.set_arm_joints(ga, dict(zip(solution.joint_names, solution.positions_rad)))
                 poses.append(executed_angle_rad(world, solution, target))
@@ -84,10 +89,10 @@ def _planned_pose_case(world: World, record_property) -> None:
     from agents.gesturer.pointing_pose import plan_pointing_pose
     from agents.gesturer.policy_types import PlanPointingPose, Sighting
     from agents.gesturer.settings import GesturerSettings
+    from tests.described import gesturer_scene
 
     scenario = world.scenario
-    ws = scenario.workspace
-    params = GesturerSettings().scene_params((ws.x_min_m, ws.x_max_m, ws.y_min_m, ws.y_max_m))
+    params = gesturer_scene(GesturerSettings(), scenario)
     symbols = [o.symbol for o in scenario.objects]
     sighted = np.array([[o.pose.x_m, o.pose.y_m, o.height_m / 2.0] for o in scenario.objects])
     start = scenario.gesturer.start
@@ -105,7 +110,9 @@ def _planned_pose_case(world: World, record_property) -> None:
         world.set_robot_pose(ga, goal.x_m, goal.y_m, goal.yaw_rad, check=False)
         world.step(1)
         ips = world.positioning_pose(ga)
-        solution = solve_pointing(world.gesturer_body, BasePose(ips.x_m, ips.y_m, ips.yaw_rad), sighted[index])
+        solution = solve_pointing(
+            described_body(world.scenario, world.gesturer_id), BasePose(ips.x_m, ips.y_m, ips.yaw_rad), sighted[index]
+        )
         assert isinstance(solution, ArmSolution), solution.detail
         world.set_arm_joints(ga, dict(zip(solution.joint_names, solution.positions_rad)))
         errors[symbol] = executed_angle_rad(

@@ -7,7 +7,6 @@ detector. The agent's code gets only the sighting, never the scenario's objects.
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -18,12 +17,11 @@ from agents.gesturer.policy_types import PlanPointingPose, PolicyConfig, Sightin
 from agents.gesturer.settings import GesturerSettings
 from agents.planning.pointing import success_probability
 from protocol.messages import ObservationResult, PleasePoint, ShowRequest
+from tests.described import demo_scenario, gesturer_body, gesturer_scene
 from tests.gesturer_agent.harness import Harness
-from world_sim.scenario import load_scenario
 
-DEMO = load_scenario(Path(__file__).resolve().parents[2] / "scenarios" / "demo.yaml")
-WS = DEMO.workspace
-PARAMS = GesturerSettings().scene_params((WS.x_min_m, WS.x_max_m, WS.y_min_m, WS.y_max_m))
+DEMO = demo_scenario()
+PARAMS = gesturer_scene(GesturerSettings())
 START = BasePose(DEMO.gesturer.start.x_m, DEMO.gesturer.start.y_m, DEMO.gesturer.start.yaw_rad)
 SYMBOLS = [o.symbol for o in DEMO.objects]
 OBJECTS = np.array([[o.pose.x_m, o.pose.y_m, o.height_m / 2.0] for o in DEMO.objects])
@@ -72,7 +70,7 @@ def test_policy_with_real_plans_points_at_each_demo_object():
             return plan_pointing_pose(intent, PARAMS)[0]
 
         h = Harness(
-            PolicyConfig(agent_id="gesturer", known_symbols=frozenset(SYMBOLS)),
+            PolicyConfig(agent_id="gesturer", known_symbols=frozenset(SYMBOLS), body=gesturer_body()),
             locate=lambda intent, n, t=target: Sighting(OBJECTS, t),
         )
         h.base = START

@@ -14,6 +14,7 @@ from agents.gesturer.settings import (
     load_settings,
     settings_from_args,
 )
+from tests.described import gesturer_body
 
 
 def test_precedence_file_env_flags(tmp_path):
@@ -69,7 +70,7 @@ def test_missing_file_is_a_clear_error(tmp_path):
 
 def test_policy_config_carries_the_settings():
     settings = GesturerSettings(hold_s=1.0, max_attempts=2)
-    config = settings.policy_config(frozenset({"car"}))
+    config = settings.policy_config(frozenset({"car"}), gesturer_body())
     assert (config.hold_s, config.max_attempts, config.known_symbols) == (1.0, 2, frozenset({"car"}))
     assert config.timeouts.please_point_s == settings.timeouts.please_point_s
     GesturerPolicy(config)  # accepted by the policy

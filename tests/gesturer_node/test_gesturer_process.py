@@ -3,7 +3,7 @@ observer over Zenoh (a lockstep participant, tests/gesturer_node/scripted_observ
 
 The checks of the gesture are made FROM TRUTH by the test (world/truth/state), never by the
 agent: the GA stands at the pose its published plan chose, and the arm direction executed in
-the world (truth joint positions + world_sim.kinematics forward kinematics) passes within the
+the world (truth joint positions + the described arm's forward kinematics) passes within the
 planner's assumed accuracy (1 / sqrt(kappa), the vMF spread) of the target's true centroid.
 The processes are started once for the module (the world takes seconds to come up) and every
 one is stopped by the fixture; the last test stops the gesturer itself with SIGTERM.
@@ -32,7 +32,7 @@ from protocol.messages import (
     ShowRequest,
     TruthState,
 )
-from world_sim.kinematics import default_gesturer_body
+from tests.described import gesturer_body
 
 pytestmark = pytest.mark.process
 
@@ -161,7 +161,7 @@ def test_show_car_moves_to_planned_pose_and_points_at_the_car(deployment):
     truth = _truth_at(observer.truth, done.header.stamp_ns)
     ga, car = _bodies(truth)
     joints = dict(zip(truth.joint_names, truth.joint_positions_rad))
-    arm = default_gesturer_body().arm(start.arm)
+    arm = gesturer_body().arm(start.arm)
     positions = tuple(joints[name] for name in arm.joint_names)
     assert positions != tuple(arm.rest_joints_rad)
     error_rad = angle_to_target_rad(

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import subprocess
 
 from agents.gesturer.node_cli import add_gesturer_arguments
@@ -43,16 +44,34 @@ def test_bad_settings_exit_2_with_the_field_named(tmp_path):
     bad = tmp_path / "ga.yaml"
     bad.write_text("kappa: -1\n")
     result = subprocess.run(
-        anchoring_command("gesturer", "--config", str(bad), "--workspace", "-2,2,-2,2"),
-        capture_output=True,
-        text=True,
-        timeout=60,
+        anchoring_command("gesturer", "--config", str(bad)), capture_output=True, text=True, timeout=60
     )
     assert result.returncode == 2 and "kappa" in result.stderr
 
 
-def test_missing_map_bounds_exit_2():
+def test_a_bad_agent_id_in_the_scenario_exits_2(tmp_path):
+    """--scenario gives the agent id only; a bad one is named, before any bus is opened."""
+    scenario = tmp_path / "s.yaml"
+    scenario.write_text("gesturer: {agent_id: World}\n")
     result = subprocess.run(
-        anchoring_command("gesturer", "--workspace", "1,2,3"), capture_output=True, text=True, timeout=60
+        anchoring_command("gesturer", "--scenario", str(scenario)), capture_output=True, text=True, timeout=60
     )
-    assert result.returncode == 2 and "--workspace" in result.stderr
+    assert result.returncode == 2 and "gesturer.agent_id" in result.stderr
+
+
+def test_no_world_to_describe_the_body_exits_1_saying_so(tmp_path):
+    """The body and the map come from the world (P-6.7, P-6.8): without one the process says
+    what it waited for and exits 1 instead of planning on a room it does not know."""
+    from anchoring.processes import start_router
+
+    router, endpoint = start_router(tmp_path)
+    with router:
+        result = subprocess.run(
+            anchoring_command("gesturer", "--connect", endpoint),
+            capture_output=True,
+            text=True,
+            timeout=60,
+            env={**os.environ, "ANCHORING_GESTURER_WORLD_WAIT_S": "1"},
+        )
+    assert result.returncode == 1, result.stderr
+    assert "no robot description from the world" in result.stderr

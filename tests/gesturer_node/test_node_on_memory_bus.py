@@ -18,10 +18,12 @@ from agents.gesturer.perception.model import load_models
 from agents.gesturer.policy_types import Phase
 from agents.gesturer.scripted_observer import ScriptedObserver
 from agents.gesturer.settings import load_settings
+from agents.runtime.world_model import fetch_description, fetch_prior_map
 from protocol.codec import decode
+from protocol.kinematics import body_from_description
 from protocol.messages import ConversationEnd, IdleUntil, Message, ObservationResult, PleasePoint, ShowRequest, TickAck
+from tests.described import gesturer_body
 from tests.world_sim.world_sim_helpers import NodeThread
-from world_sim.kinematics import default_gesturer_body
 from world_sim.node import NodeSettings
 from world_sim.scenario import load_scenario
 
@@ -38,11 +40,12 @@ class Run:
         models = load_models(settings.model_dir)
         tap_bus = self.world.client()
         self.tap = tap_bus.subscribe(tap_bus.keys.everything(), capacity=1_000_000)
+        bus = self.world.client()
+        # The body and the map from the world over the bus, as the gesturer process starts (P-6.7, P-6.8).
+        body = body_from_description(fetch_description(bus, "gesturer", timeout_s=30.0))
+        room = fetch_prior_map(bus, timeout_s=30.0)
         self.node = GesturerNode(
-            self.world.client(),
-            settings.policy_config(frozenset(models)),
-            models,
-            settings.scene_params((-2.0, 2.0, -2.0, 2.0)),
+            bus, settings.policy_config(frozenset(models), body), models, settings.scene_params(room.bounds, body)
         )
         self.node.open()
         self.stop = threading.Event()
@@ -130,9 +133,7 @@ def test_peer_lost_mid_gesture_retracts_and_idles(run):
     rest = {
         name: value
         for side in ("left", "right")
-        for name, value in zip(
-            default_gesturer_body().arm(side).joint_names, default_gesturer_body().arm(side).rest_joints_rad
-        )
+        for name, value in zip(gesturer_body().arm(side).joint_names, gesturer_body().arm(side).rest_joints_rad)
     }
 
     def at_rest() -> bool:

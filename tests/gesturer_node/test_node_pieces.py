@@ -15,11 +15,11 @@ from agents.gesturer.ik import BasePose
 from agents.gesturer.locate import FrameError, SeenObject, average_pose, decode_frame, sighting_of
 from agents.gesturer.plan_in_view import VIEW_MARGIN_M, ViewLimit, plan_in_view, view_limit
 from agents.gesturer.plan_viz import plan_grids, plan_summary
-from agents.gesturer.pointing_pose import SceneParams
 from agents.gesturer.policy_types import PlanPointingPose, Sighting
 from agents.runtime.payload import sender_of
 from protocol.messages import CameraFrame, Header, PlanarPose, PositioningPose
 from protocol.messages.foxglove import CameraCalibration, CompressedImage, Pose, Quaternion, Time, Vector3
+from tests.described import gesturer_scene
 from world_sim.kinematics import base_to_world, camera_to_base, default_gesturer_body
 
 
@@ -119,7 +119,7 @@ def test_view_limit_of_the_ga_camera_is_about_sixty_centimetres():
 
 def test_plan_in_view_keeps_the_target_visible_and_publishes_consistent_grids():
     base = BasePose(-1.6, -0.2, 0.0)
-    scene = SceneParams(-2.0, 2.0, -2.0, 2.0)
+    scene = gesturer_scene()  # the demo room and body, as the world describes them
     limit = _ga_view(base)
     event, plan = plan_in_view(_demo_intent(base), scene, (1.5, -1.5), limit)
     assert plan is not None and event.plan is not None
@@ -141,7 +141,7 @@ def test_plan_in_view_keeps_the_target_visible_and_publishes_consistent_grids():
 
 def test_plan_in_view_without_a_view_limit_may_go_closer():
     base = BasePose(-1.6, -0.2, 0.0)
-    scene = SceneParams(-2.0, 2.0, -2.0, 2.0)
+    scene = gesturer_scene()  # the demo room and body, as the world describes them
     free, _ = plan_in_view(_demo_intent(base), scene, None, None)
     limited, _ = plan_in_view(_demo_intent(base), scene, None, _ga_view(base))
     assert free.plan is not None and limited.plan is not None

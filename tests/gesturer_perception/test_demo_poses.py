@@ -95,9 +95,10 @@ def test_detected_and_localized_from_the_planned_pose(world, models, scenario, s
     frame, seen = _look(world, models, base)
     sighting = sighting_of(seen, symbol)
     assert sighting is not None, f"{symbol} not detected from the start pose"
-    workspace = scenario.workspace
+    from tests.described import gesturer_scene
+
     settings = load_settings(None, {k: v for k, v in os.environ.items() if not k.startswith("ANCHORING_GESTURER_")})
-    scene = settings.scene_params((workspace.x_min_m, workspace.x_max_m, workspace.y_min_m, workspace.y_max_m))
+    scene = gesturer_scene(settings, scenario)
     observer = (scenario.observer.start.x_m, scenario.observer.start.y_m)
     limit = view_limit(frame.camera_matrix, frame.rgb.shape[0], frame.cam2world, base)
     computed, _ = plan_in_view(PlanPointingPose(1, symbol, 1, base, sighting, ()), scene, observer, limit)

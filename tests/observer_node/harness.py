@@ -29,8 +29,11 @@ POINTING_POSE = (-0.65, 0.27, -0.39)
 
 @lru_cache(maxsize=1)
 def resources() -> Resources:
-    """Loaded once per test session: the GP takes seconds."""
-    return load_resources(ROOT / "agents" / "observer" / "models")
+    """Loaded once per test session (the GP takes seconds), with the demo room and the observer's
+    body as the world describes them (the node reads them from the world at start-up)."""
+    from tests.described import observer_drive
+
+    return load_resources(ROOT / "agents" / "observer" / "models", observer_drive())
 
 
 def car_xyz(scenario) -> tuple[float, float, float]:

@@ -10,7 +10,6 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from agents.observer.approach import (
-    DriveParams,
     blind_zones,
     box_clear,
     cluster_disc,
@@ -25,8 +24,9 @@ from agents.observer.perception.frames import PinholeIntrinsics, RgbdFrame
 from agents.observer.perception.segmentation import Cluster
 from agents.planning.grid import Disc
 from agents.planning.lattice import MotionParams, path_waypoints
+from tests.described import observer_drive
 
-PARAMS = DriveParams()
+PARAMS = observer_drive()  # the demo room and the observer's body, as the world describes them
 MOTION = MotionParams(v_mps=0.5, w_radps=1.0)
 
 
@@ -125,7 +125,7 @@ def test_box_clear_uses_the_base_box_not_its_disc():
 def _floor_frame(box: tuple[float, float, float] | None = None) -> RgbdFrame:
     """A camera 0.5 m up looking along +x, 25 deg down, seeing a flat floor (depth computed
     exactly), and optionally a box (x, y, half size) drawn as a flat wall at its front."""
-    k = PinholeIntrinsics.from_hfov(160, 120, math.radians(57.0))
+    k = PinholeIntrinsics.from_hfov(160, 120, math.radians(57.0), -0.5, -0.5)
     tilt = math.radians(25.0)
     forward = np.array([math.cos(tilt), 0.0, -math.sin(tilt)])
     right = np.array([0.0, -1.0, 0.0])

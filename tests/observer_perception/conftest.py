@@ -11,7 +11,9 @@ from agents.observer.perception.params import PerceptionParams
 
 @pytest.fixture
 def intrinsics() -> PinholeIntrinsics:
-    return PinholeIntrinsics.from_hfov(320, 240, np.deg2rad(57.0))
+    # A synthetic pinhole with its centre at ((W - 1) / 2, (H - 1) / 2) in pixel indices, the
+    # tests' own camera since they were written (the simulator's has offsets 0, -1).
+    return PinholeIntrinsics.from_hfov(320, 240, np.deg2rad(57.0), -0.5, -0.5)
 
 
 @pytest.fixture

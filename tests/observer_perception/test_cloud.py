@@ -69,7 +69,7 @@ def test_voxel_down_averages_within_voxels():
 
 
 def test_pixel_stride_samples_the_same_surfaces(intrinsics):
-    big = PinholeIntrinsics.from_hfov(640, 480, np.deg2rad(57.0))
+    big = PinholeIntrinsics.from_hfov(640, 480, np.deg2rad(57.0), -0.5, -0.5)
     frame = render([axis_box([0.3, 0.0, 0.1], [0.2, 0.2, 0.2], [0, 0, 200])], look_at([1.2, 0.3, 0.8], [0, 0, 0]), big)
     full = frame_to_cloud(frame, 0.1, 6.0)
     sampled = frame_to_cloud(frame, 0.1, 6.0, stride_px=2)

@@ -10,6 +10,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from protocol.frames import Pinhole
+
 
 @dataclass(frozen=True)
 class PinholeIntrinsics:
@@ -29,10 +31,14 @@ class PinholeIntrinsics:
             raise ValueError(f"intrinsics: focal lengths must be positive, got fx={self.fx_px} fy={self.fy_px}")
 
     @classmethod
-    def from_hfov(cls, width_px: int, height_px: int, hfov_rad: float) -> PinholeIntrinsics:
-        """Square pixels, principal point at the image centre, horizontal field of view given."""
-        fx = 0.5 * width_px / np.tan(0.5 * hfov_rad)
-        return cls(width_px, height_px, float(fx), float(fx), 0.5 * (width_px - 1), 0.5 * (height_px - 1))
+    def from_hfov(
+        cls, width_px: int, height_px: int, hfov_rad: float, cx_offset_px: float = 0.0, cy_offset_px: float = 0.0
+    ) -> PinholeIntrinsics:
+        """Square pixels and the protocol's one principal-point convention (protocol/frames.py):
+        (W / 2 + cx_offset_px, H / 2 + cy_offset_px) in pixel indices; a RobotDescription gives
+        the offsets of a real camera (the simulator's: 0, -1)."""
+        k = Pinhole.from_hfov(width_px, height_px, hfov_rad, cx_offset_px, cy_offset_px)
+        return cls(width_px, height_px, k.fx_px, k.fy_px, k.cx_px, k.cy_px)
 
 
 def depth_to_metres(depth: np.ndarray) -> np.ndarray:

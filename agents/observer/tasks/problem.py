@@ -10,7 +10,9 @@ from __future__ import annotations
 import re
 from dataclasses import dataclass, field
 
-PDDL_NAME = re.compile(r"^[a-z][a-z0-9_\-]{0,63}$")
+from protocol.identifiers import IDENTIFIER_PATTERN
+
+PDDL_NAME = re.compile(IDENTIFIER_PATTERN)  # symbols and agent ids are PDDL object names as they are
 
 
 @dataclass(frozen=True)
