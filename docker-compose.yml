@@ -44,7 +44,7 @@ services:
     command: ["world", "--scenario", "scenarios/demo.yaml", "--rate", "1.0",
               "--wait-for", "gesturer,observer,operator", "--lockstep", "gesturer,observer,operator"]
     healthcheck:
-      test: ["CMD", "anchoring", "health", "--clock"]
+      test: ["CMD", "anchoring", "health", "--world"]
       interval: 5s
       timeout: 10s
       retries: 60

@@ -182,9 +182,10 @@ class SessionRunner:
 class Operator:
     """The session's operator on the bus: tasks to the observer, shuffles, progress, truth.
 
-    It is a lockstep participant (P-4.3): the world waits for it from tick 0, and it acts
-    (sends a task, asks for a shuffle) only at a tick it has not yet acknowledged, so every
-    task starts at the same simulation time on every run and machine.
+    It is a lockstep participant (P-4.3): the world waits for it from tick 0 (which the world
+    publishes when it sees the first task, P-4.14), and it acts (sends a task, asks for a
+    shuffle) only at a tick it has not yet acknowledged, so every task starts at the same
+    simulation time on every run and machine, however late it connected.
     """
 
     def __init__(self, bus, say: Callable[[str], None], crashed: Callable[[], list[str]]) -> None:
@@ -234,7 +235,9 @@ class Operator:
             self.bus.wait_for_input(0.1, seen)
 
     def wait_for_agents(self, agent_ids: list[str], timeout_s: float) -> None:
-        """Until every agent's token is present and the world's first tick has come."""
+        """Until every agent's token is present. The world publishes tick 0 only when it sees
+        the first task (P-4.14), so the session starts with the first task whenever this
+        operator connected; a world started with ``--start now`` may be ticking already."""
         present: set[str] = set()
         deadline = time.monotonic() + timeout_s
         while not set(agent_ids) <= present:
@@ -244,8 +247,7 @@ class Operator:
             if event is not None and event.alive and event.agent_id:
                 present.add(event.agent_id)
             self.pump()
-        if self.shell.tick < 0:
-            self.next_tick(deadline, "the world's first tick")
+        self.shell.update_clock()
 
     def run_scenario_tasks(self, scenario, outcomes: list[TaskOutcome] | None = None) -> list[TaskOutcome]:
         """The scenario's tasks in order (pick-ups to its observer, shuffles to the world's

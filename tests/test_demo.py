@@ -99,6 +99,28 @@ def test_two_runs_with_the_same_seed_have_the_same_dialogue(two_runs):
     assert one == two  # same senders, conversations, stamps and contents, in the same order
 
 
+def test_every_message_of_a_1_1_session_is_valid_protocol_1_0(two_runs):
+    """P-8.2: what 1.1 agents and the 1.1 world publish in a whole session uses nothing a 1.0
+    receiver would reject: each anchoring message validates against protocol/schemas/1.0."""
+    import jsonschema
+
+    from protocol.schemas import COMMITTED_SCHEMA_DIR
+
+    (summary, _), _ = two_runs
+    validators: dict[str, jsonschema.Draft202012Validator] = {}
+    checked = 0
+    for message in read_recording(Path(summary["mcap"])).messages:
+        if not message.schema_name.startswith("anchoring."):
+            continue
+        if message.schema_name not in validators:
+            path = COMMITTED_SCHEMA_DIR / "1.0" / f"{message.schema_name}.json"
+            validators[message.schema_name] = jsonschema.Draft202012Validator(json.loads(path.read_text()))
+        errors = [e.message for e in validators[message.schema_name].iter_errors(json.loads(message.data))]
+        assert not errors, (message.key, errors)
+        checked += 1
+    assert checked > 1000 and {"anchoring.Clock", "anchoring.ShowRequest", "anchoring.TaskResult"} <= set(validators)
+
+
 @pytest.mark.parametrize("stop_signal", ["SIGINT", "SIGTERM"])
 def test_ctrl_c_or_sigterm_stops_every_process_and_leaves_a_readable_recording(tmp_path, stop_signal):
     import signal
