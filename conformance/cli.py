@@ -15,14 +15,19 @@ def _conformance(args: argparse.Namespace) -> int:
 
     if args.list:
         for case in cases_of(args.role):
-            print(f"{case.case_id:>5}  {', '.join(case.statements):28}  {case.title}")
+            print(f"{case.case_id:>5}  {case.since:>4}  {', '.join(case.statements):28}  {case.title}")
         return 0
-    if not args.agent_id:
-        print("conformance: --agent-id is required", file=sys.stderr)
+    from protocol.identifiers import check_agent_id
+
+    agent_id = args.agent_id or args.role  # the role's usual id: "gesturer" or "observer"
+    try:
+        check_agent_id(agent_id)
+    except ValueError as error:
+        print(f"conformance: --agent-id: {error}", file=sys.stderr)
         return 2
     options = RunOptions(
         role=args.role,
-        agent_id=args.agent_id,
+        agent_id=agent_id,
         spawn=args.spawn,
         connect=args.connect,
         cases=args.cases,
@@ -52,7 +57,7 @@ def register(registry) -> None:
     parser.add_argument(
         "--role", required=True, choices=["gesturer", "observer"], help="the role of the implementation"
     )
-    parser.add_argument("--agent-id", help="the implementation's agent id")
+    parser.add_argument("--agent-id", help="the implementation's agent id (default: the role, gesturer or observer)")
     parser.add_argument(
         "--spawn",
         metavar="COMMAND",

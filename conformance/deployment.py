@@ -8,6 +8,7 @@ robot the IUT plays the IUT's agent id and the other robot the kit's.
 
 from __future__ import annotations
 
+import contextlib
 import shlex
 import sys
 import time
@@ -68,8 +69,13 @@ class Deployment:
     scenario_path: Path | None = None
     iut_starts: int = 0
     expected_exit: bool = False  # a case stopped the IUT on purpose
-    task_results: list = field(default_factory=list)  # TaskResults (or DecodeErrors) from an observer under test
+    task_results: list = field(default_factory=list)  # TaskResults (or DecodeErrors) from the IUT's result key
     anchored: set[str] = field(default_factory=set)  # symbols an observer under test has stored this run
+    absent_symbol: str | None = None  # a gesturer under test knows it, but it is not on the floor
+    iut_minor: int = 0  # the protocol minor version the IUT announced (P-8.4); 0 until asked
+    lockstep_seen: list = field(default_factory=list)  # the IUT's lockstep reports (seq checks, P-2.2)
+    iut_joints: list = field(default_factory=list)  # JointStates of the IUT's robot (the arm's timing, P-5.5)
+    _rest_joints: dict[str, float] | None = None
 
     def start(self) -> None:
         from protocol.bus_config import BusConfig
@@ -98,6 +104,8 @@ class Deployment:
                 lockstep,
                 "--wait-for",
                 lockstep,
+                "--start",
+                "now",  # the cases need ticks before any task (the default waits for the first one, P-4.14)
                 "--mode",
                 "client",
                 "--connect",
@@ -114,32 +122,59 @@ class Deployment:
         self.kit.add(self.ids["peer"], peer_role, symbols)
         self.kit.add(self.ids["peer2"], peer_role, symbols)
         self.kit.watch_log(options.agent_id)
+        self._watch_iut()
         if options.role == "observer":
             self._play_gesturer_and_operator()
         self.kit.open()
         if options.spawn:
             self.start_iut()
         self.wait_present(STARTUP_WALL_S)
+        self.iut_minor = self.ask_minor()
 
-    def _play_gesturer_and_operator(self) -> None:
-        """For an observer under test: the peer drives the GA's robot, the operator sends tasks
-        and the kit collects TaskResults (not a wake key: it watches them)."""
-        from conformance.gesturer_play import PlayedGesturer
+    def ask_minor(self) -> int:
+        """The minor version the IUT speaks: AgentInfo.protocol_minor in answer to a 1.1
+        InfoRequest (P-8.4); 0 (protocol 1.0) when it refuses the request or gives none."""
+        from protocol.messages import AgentInfo, InfoRequest
+        from protocol.version import PROTOCOL_MINOR
+
+        assert self.kit is not None
+        request = InfoRequest(header=self.peer.header(), protocol_minor=PROTOCOL_MINOR)
+        replies = self.kit.bus.request(self.kit.bus.keys.info(self.options.agent_id), request, 10.0)
+        infos = [r.message for r in replies if isinstance(r.message, AgentInfo)]
+        return (infos[0].protocol_minor or 0) if infos else 0
+
+    def iut_rest_joints(self) -> dict[str, float]:
+        """The IUT robot's joints at rest, from the world's description of it (P-6.7); {} when
+        the world gives none (a 1.0 world)."""
+        if self._rest_joints is None:
+            from agents.runtime.world_model import StartupError, fetch_description
+
+            assert self.kit is not None
+            try:
+                description = fetch_description(self.kit.bus, self.options.agent_id, 10.0)
+            except StartupError:
+                self._rest_joints = {}
+            else:
+                self._rest_joints = {j.name: j.rest_rad for arm in description.arms for j in arm.joints}
+        return self._rest_joints
+
+    def _watch_iut(self) -> None:
+        """The IUT's lockstep reports and task results: not the kit's wake keys, watched."""
         from protocol.codec import DecodeError, decode
-        from protocol.messages import PositioningPose, TaskResult
+        from protocol.messages import JointState, ProtocolError, TaskResult
 
         assert self.kit is not None
         keys = self.kit.bus.keys
-        self.kit.add(self.ids["operator"], "operator")
-        self.gesturer = PlayedGesturer.from_scenario(self.peer, self.scenario)
 
-        def on_positioning(sample) -> None:
-            try:
-                message = decode(sample.payload, sample.encoding, "ips")
-            except DecodeError:
-                return
-            if isinstance(message, PositioningPose):
-                self.gesturer.on_positioning(message)
+        def on_joints(sample) -> None:
+            with contextlib.suppress(DecodeError):  # the world's; a bad one would be the world's fault
+                message = decode(sample.payload, sample.encoding, "state")
+                if isinstance(message, JointState):
+                    self.iut_joints.append(message)
+
+        def on_lockstep(sample) -> None:
+            with contextlib.suppress(DecodeError):  # a bad report stalls the world; the cases notice that
+                self.lockstep_seen.append(decode(sample.payload, sample.encoding, "lockstep"))
 
         def on_result(sample) -> None:
             try:
@@ -155,11 +190,39 @@ class Deployment:
                 getattr(message, "kind", "?"),
                 message.model_dump_json()[:400],
             )
-            if isinstance(message, TaskResult):
+            if isinstance(message, (TaskResult, ProtocolError)):
                 self.task_results.append(message)
 
-        self.kit.watch(keys.ips(self.ids["peer"]), on_positioning)
+        self.kit.watch(keys.lockstep(self.options.agent_id), on_lockstep)
         self.kit.watch(keys.task_result(self.options.agent_id), on_result)
+        self.kit.watch(keys.state_joints(self.options.agent_id), on_joints)
+
+    def _play_gesturer_and_operator(self) -> None:
+        """For an observer under test: the peer drives the GA's robot, the operator sends tasks
+        and the kit collects TaskResults (not a wake key: it watches them)."""
+        from agents.runtime.world_model import fetch_description, fetch_prior_map
+        from conformance.gesturer_play import PlayedGesturer
+        from protocol.codec import DecodeError, decode
+        from protocol.kinematics import body_from_description
+        from protocol.messages import PositioningPose
+
+        assert self.kit is not None
+        keys = self.kit.bus.keys
+        self.kit.add(self.ids["operator"], "operator")
+        # The kit's gesturer knows its body and the room as any agent does: from the world (P-6.7, P-6.8).
+        body = body_from_description(fetch_description(self.kit.bus, self.ids["peer"], STARTUP_WALL_S))
+        room = fetch_prior_map(self.kit.bus, STARTUP_WALL_S)
+        self.gesturer = PlayedGesturer.from_scenario(self.peer, self.scenario, body, room)
+
+        def on_positioning(sample) -> None:
+            try:
+                message = decode(sample.payload, sample.encoding, "ips")
+            except DecodeError:
+                return
+            if isinstance(message, PositioningPose):
+                self.gesturer.on_positioning(message)
+
+        self.kit.watch(keys.ips(self.ids["peer"]), on_positioning)
 
     @property
     def operator(self) -> Participant:
@@ -171,10 +234,24 @@ class Deployment:
         mine, other = ("gesturer", "observer") if self.options.role == "gesturer" else ("observer", "gesturer")
         document.setdefault(mine, {})["agent_id"] = self.options.agent_id
         document.setdefault(other, {})["agent_id"] = self.ids["peer"]
+        if self.options.role == "gesturer":
+            self._take_one_object_away(document)
         self.scenario = document
         path = self.log_dir / "scenario.yaml"
         path.write_text(yaml.safe_dump(document, sort_keys=False), encoding="utf-8")
         return path
+
+    def _take_one_object_away(self, document: dict) -> None:
+        """For a gesturer under test: one symbol it knows is not on the floor, so that a
+        ShowRequest for it must end in not_found (P-5.2, P-5.3). The dialogue cases use others."""
+        from conformance.gesturer_cases import SYMBOL
+
+        on_floor = [o.get("symbol") for o in document.get("objects", [])]
+        known = document.get("gesturer", {}).get("known_symbols", [])
+        candidates = [s for s in known if s != SYMBOL and s in on_floor]
+        if candidates and len(on_floor) > 1:
+            self.absent_symbol = candidates[-1]
+            document["objects"] = [o for o in document["objects"] if o.get("symbol") != self.absent_symbol]
 
     # -- the implementation under test --------------------------------------------------------
     def spawn_argv(self) -> list[str]:

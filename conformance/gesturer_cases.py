@@ -19,6 +19,7 @@ from conformance.common import (
     expect_error,
     from_iut,
     info,
+    info_request,
     maybe,
     ns,
     of_kind,
@@ -28,26 +29,35 @@ from conformance.common import (
 )
 from conformance.kit import Participant
 from conformance.registry import case
+from protocol import timing
+from protocol.codec import encode
 from protocol.messages import (
     AgentInfo,
     Clock,
     ConversationEnd,
     Header,
+    InfoRequest,
     ObservationResult,
     PleasePoint,
     ProtocolError,
     Replan,
     ShowRequest,
+    TaskRequest,
+    TaskResult,
 )
+from protocol.version import PROTOCOL_MINOR
 
 ROLE = "gesturer"
 LARGE_SETTLE_WALL_S = 60.0  # wall seconds the clock is held for the answer to a 16 MiB payload
 SYMBOL = "car"  # in the demo scenario's known symbols
 UNKNOWN = "unicorn"
-SHOW_REPLY_S, READY_S, GESTURE_START_S, POINTING_DONE_S, RESULT_S = 10.0, 900.0, 30.0, 60.0, 900.0
-OBSERVATION_RESULT_S = 60.0  # what the GA waits after PointingDone (table, step 6)
-ATTEMPTS, ROUNDS = 3, 3
+SHOW_REPLY_S, READY_S = timing.SHOW_REPLY_S, timing.READY_TO_POINT_S
+GESTURE_START_S, POINTING_DONE_S = timing.GESTURE_START_S, timing.POINTING_DONE_S
+OBSERVATION_RESULT_S = timing.OBSERVATION_RESULT_S  # what the GA waits after PointingDone (table, step 6)
+NEXT_STEP_S = timing.NEXT_STEP_S  # what the GA waits after an ObservationResult (table, step 7)
+ATTEMPTS, ROUNDS = timing.ATTEMPTS_PER_ROUND, timing.ROUNDS
 DEADLINE_SLACK_S = 10.0
+TASK_RESULT_S = 10.0  # the kit's bound for a gesturer's rejection of a task (P-9.4 says at once)
 
 
 # -- dialogue helpers --------------------------------------------------------------------------
@@ -177,24 +187,52 @@ def check_info(ctx, message: AgentInfo) -> None:
 
 @case(ROLE, "1.3", "info queryable answers a malformed request with ProtocolError", ["P-3.3", "P-7.2"])
 def info_malformed(ctx):
-    for payload, encoding, what in (
-        (b"{not json", "application/json;anchoring.InfoRequest", "not JSON"),
+    for payload, encoding, what, code in (
+        (b"{not json", "application/json;anchoring.InfoRequest", "not JSON", "not_json"),
         (
             json.dumps(document(ctx.peer, "InfoRequest", colour="red")).encode(),
             "application/json;anchoring.InfoRequest",
             "an extra field",
+            "invalid",
         ),
+        (b"[1, 2]", "application/json;anchoring.InfoRequest", "JSON that is not an object", "invalid"),
     ):
         replies = info(ctx, payload, encoding, note=what)
         ctx.check(
             len(replies) == 1 and isinstance(replies[0].message, ProtocolError),
             f"{what}: replies {[type(r.message).__name__ for r in replies]}; expected one ProtocolError (P-3.3)",
         )
+        if replies[0].message.code != code:
+            ctx.non_strict(f"{what}: ProtocolError code {replies[0].message.code!r}, expected {code!r} (P-2.3, P-7.2)")
 
 
 @case(ROLE, "1.4", "liveliness token is declared while it runs", ["P-3.1"])
 def presence(ctx):
     ctx.check(ctx.deployment.present(), f"no liveliness token on {ctx.kit.bus.keys.presence(ctx.iut_id)}")
+
+
+@case(
+    ROLE,
+    "1.5",
+    "the minor version is announced to a 1.1 InfoRequest and left out for a 1.0 requester",
+    ["P-8.4", "P-2.7"],
+    since="1.1",
+)
+def minor_version(ctx):
+    request = InfoRequest(header=ctx.peer.header(), protocol_minor=PROTOCOL_MINOR)
+    replies = info(ctx, *encode(request), note="InfoRequest(protocol_minor=1)")
+    infos = [r.message for r in replies if isinstance(r.message, AgentInfo)]
+    ctx.check(len(infos) == 1, f"a 1.1 InfoRequest got {[type(r.message).__name__ for r in replies]} (P-8.4)")
+    ctx.check(
+        (infos[0].protocol_minor or 0) >= 1, f"protocol_minor {infos[0].protocol_minor}, expected 1 or more (P-8.4)"
+    )
+    for payload, encoding, what in ((None, None, "an empty request"), (*info_request(ctx, ctx.peer), "a 1.0 request")):
+        replies = info(ctx, payload, encoding, note=what)
+        raw = replies[0].payload if replies else b""
+        ctx.check(
+            bool(replies) and b'"protocol_minor"' not in raw,
+            f"the AgentInfo for {what} carries protocol_minor: a 1.0 requester rejects it (P-8.4, P-2.7)",
+        )
 
 
 # -- 2: the dialogue ------------------------------------------------------------------------------
@@ -243,6 +281,181 @@ def repeated_show(ctx):
     ctx.peer.send(ctx.iut_id, ShowRequest, cid, symbol=SYMBOL)
     again = expect(ctx, ctx.peer, of_kind("ShowReply", ctx.iut_id, cid), "a second ShowReply (P-5.2)", SHOW_REPLY_S)
     ctx.check(again.accepted == first.accepted, f"second ShowReply accepted={again.accepted}, first {first.accepted}")
+
+
+@case(ROLE, "2.5", "a known symbol not on the floor ends in not_found", ["P-5.2", "P-5.3"])
+def not_found(ctx):
+    absent = ctx.deployment.absent_symbol
+    if absent is None:
+        ctx.informational("the scenario has no known symbol the kit could take off the floor")
+        return
+    ctx.cleanup.append(lambda: _find_again(ctx))  # it may have turned to search: face the dialogue's object again
+    _cid, reply = show(ctx, symbol=absent, accepted=None)
+    if not reply.accepted:
+        ctx.check(
+            reply.reason == "not_found", f"refused {absent!r} with {reply.reason!r}; expected 'not_found' (P-5.2)"
+        )
+        return
+    ended = maybe(
+        ctx,
+        ctx.peer,
+        lambda e: from_iut(ctx)(e) and e.kind in ("ConversationEnd", "ReadyToPoint"),
+        f"ConversationEnd(failed) or ReadyToPoint after accepting {absent!r}",
+        READY_S,
+        wall_s=300.0,
+    )
+    ctx.check(ended is not None, f"accepted {absent!r}, then neither ReadyToPoint nor ConversationEnd (P-5.3)")
+    if ended.kind == "ReadyToPoint":
+        ctx.informational(
+            f"accepted and got ready to point at {absent!r}, which is not on the floor: a gesturer that does not "
+            "look cannot tell (the kit cannot judge perception)"
+        )
+        return
+    ctx.check(ended.outcome == "failed", f"ConversationEnd({ended.outcome}); expected 'failed' (P-5.3)")
+    if not ended.reason.startswith("not_found"):
+        ctx.non_strict(f"ConversationEnd(failed) with reason {ended.reason!r}; P-5.3 says it starts with 'not_found'")
+
+
+def _find_again(ctx, tries: int = 5) -> None:
+    """Ask for SYMBOL until the gesturer accepts (each request lets it search again), then end:
+    a gesturer that searched for an absent object may face away from everything."""
+    for _ in range(tries):
+        cid = ctx.cid()
+        ctx.peer.send(ctx.iut_id, ShowRequest, cid, symbol=SYMBOL)
+        reply = maybe(ctx, ctx.peer, of_kind("ShowReply", ctx.iut_id, cid), "ShowReply", SHOW_REPLY_S)
+        if reply is not None and reply.accepted:
+            end(ctx, cid)
+            return
+    ctx.kit.note(f"cleanup: the gesturer did not find {SYMBOL!r} again in {tries} requests")
+
+
+@case(
+    ROLE,
+    "2.6",
+    "the arm is at rest at GestureStart and still held at PointingDone",
+    ["P-5.5", "P-6.3"],
+    since="1.1",
+)
+def arm_timing(ctx):
+    cid, _ = open_ready(ctx)
+    states = ctx.deployment.iut_joints
+    mark = len(states)
+    start, done = point(ctx, cid, 1, 1)
+    ctx.kit.run_for(3.0)  # the retract begins after PointingDone
+    seen = states[mark:]
+    commands = list(dict.fromkeys(s.command_id for s in seen if s.command_id is not None))
+    if not commands:
+        ctx.informational("the gesturer moved no arm (no JointState on its state key)")
+        return
+    first = [s for s in seen if s.command_id == commands[0]]
+    accepted = first[0]
+    ctx.check(
+        accepted.header.stamp_ns >= start.header.stamp_ns,
+        f"the pointing move was accepted at {accepted.header.stamp_ns / 1e9:.2f} s, before GestureStart at "
+        f"{start.header.stamp_ns / 1e9:.2f} s: the arm was not at rest then (P-5.5)",
+    )
+    rest = ctx.deployment.iut_rest_joints()
+    if rest:
+        at_start = dict(zip(accepted.joint_names, accepted.positions_rad))
+        off = {n: round(at_start[n] - v, 4) for n, v in rest.items() if n in at_start and abs(at_start[n] - v) > 1e-3}
+        ctx.check(not off, f"at GestureStart the joints were off their rest positions by {off} rad (P-5.5)")
+    finished = [s for s in first if s.status == "done"]
+    ctx.check(
+        bool(finished) and finished[0].header.stamp_ns <= done.header.stamp_ns,
+        "the pointing move had not finished when PointingDone came: the arm was not held at the target (P-5.5)",
+    )
+    later = [s for s in seen if s.command_id in commands[1:]]
+    ctx.check(
+        all(s.header.stamp_ns >= done.header.stamp_ns for s in later),
+        "a second move of the arm began before PointingDone: the arm was not held then (P-5.5)",
+    )
+
+
+@case(
+    ROLE,
+    "2.7",
+    "seq increases across every key and in query replies, never repeated",
+    ["P-2.2"],
+    since="1.1",
+)
+def seq_everywhere(ctx):
+    deployment = ctx.deployment
+    peer = ctx.peer
+    link_mark, lockstep_mark = peer.mark(), len(deployment.lockstep_seen)
+    cid, _ = show(ctx)
+    infos = [agent_info(ctx, peer)]
+    ready(ctx, cid)
+    point(ctx, cid, 1, 1, success=True)
+    infos.append(agent_info(ctx, peer))
+    check_seqs(
+        ctx,
+        {
+            "link": [e.message for e in peer.since(link_mark) if from_iut(ctx)(e) and e.message is not None],
+            "lockstep": deployment.lockstep_seen[lockstep_mark:],
+            "info replies": infos,
+        },
+    )
+
+
+def check_seqs(ctx, streams: dict) -> None:
+    """P-2.2: within each stream (arrival order) seq increases; over all of them no seq repeats."""
+    seen: dict[int, str] = {}
+    for name, messages in streams.items():
+        seqs = [m.header.seq for m in messages if m.header.sender == ctx.iut_id]
+        ctx.check(all(a < b for a, b in zip(seqs, seqs[1:])), f"seq not increasing on {name}: {seqs[:20]} (P-2.2)")
+        for seq in seqs:
+            ctx.check(seq not in seen, f"seq {seq} used twice, on {seen.get(seq)} and {name} (P-2.2)")
+            seen[seq] = name
+    ctx.check(len(seen) >= 3, f"only {len(seen)} messages of the implementation seen")
+
+
+@case(
+    ROLE,
+    "2.8",
+    "ObservationResult and the next PleasePoint in one tick, during the retract: the next gesture follows",
+    ["P-5.16", "P-5.5"],
+    since="1.1",
+)
+def result_and_next_at_once(ctx):
+    cid, _ = open_ready(ctx)
+    point(ctx, cid, 1, 1)
+    peer = ctx.peer
+    mark = peer.mark()
+    with ctx.kit.batch():  # at PointingDone's tick: the gesturer has just begun to retract
+        peer.send(ctx.iut_id, ObservationResult, cid, round=1, attempt=1, success=False, failure_reason="ambiguous")
+        asked = peer.send(ctx.iut_id, PleasePoint, cid, round=1, attempt=2)
+    start = expect(
+        ctx,
+        peer,
+        of_kind("GestureStart", ctx.iut_id, cid, lambda m: (m.round, m.attempt) == (1, 2)),
+        "GestureStart(1, 2) (P-5.16)",
+        GESTURE_START_S,
+        since=mark,
+    )
+    waited_s = (start.header.stamp_ns - asked.header.stamp_ns) / 1e9
+    ctx.check(waited_s <= GESTURE_START_S, f"GestureStart {waited_s:.1f} s after PleasePoint (P-5.5: 30 s)")
+    errors = [e for e in peer.since(mark) if e.kind == "ProtocolError" and from_iut(ctx)(e)]
+    ctx.check(not errors, f"answered with ProtocolError {[e.message.detail for e in errors]} (P-5.16)")
+    expect(ctx, peer, of_kind("PointingDone", ctx.iut_id, cid), "PointingDone(1, 2)", POINTING_DONE_S, since=mark)
+
+
+@case(ROLE, "2.9", "a TaskRequest to a gesturer is rejected with a TaskResult", ["P-9.4", "P-4.4"], since="1.1")
+def task_rejected(ctx):
+    results = ctx.deployment.task_results
+    mark = len(results)
+    task_id = ctx.cid().replace("conf-", "task-")
+    ctx.peer.publish(
+        ctx.kit.bus.keys.task(ctx.iut_id),
+        TaskRequest(header=ctx.peer.header(), task_id=task_id, action="pick_up", symbol=SYMBOL),
+    )
+    mine = lambda: [r for r in results[mark:] if isinstance(r, TaskResult) and r.task_id == task_id]
+    ctx.kit.step_until(
+        lambda: bool(mine()), f"TaskResult of {task_id} (P-9.4)", 60.0, ctx.kit.now_ns + ns(TASK_RESULT_S)
+    )
+    ctx.check(bool(mine()), f"no TaskResult on {ctx.kit.bus.keys.task_result(ctx.iut_id)} within {TASK_RESULT_S:g} s")
+    result = mine()[0]
+    ctx.check(result.outcome == "rejected", f"TaskResult outcome {result.outcome!r}; expected 'rejected' (P-9.4)")
+    _cid, _reply = show(ctx, symbol=UNKNOWN, accepted=False)  # and the dialogue is not disturbed
 
 
 # -- 3: malformed input -------------------------------------------------------------------------
@@ -341,8 +554,9 @@ def non_finite(ctx):
         ctx,
         text.encode(),
         "application/json;anchoring.ShowRequest",
-        ("invalid", "not_json"),
+        ("invalid",),  # parsed leniently, the header read, the number named (P-2.3); not_json is NON-STRICT
         "a header.stamp_ns of Infinity",
+        "header.stamp_ns",
     )
 
 
@@ -523,6 +737,27 @@ def stale_attempt(ctx):
     no_error_or_answer(ctx, peer, mark, "a PleasePoint and an ObservationResult of attempt 1 during attempt 2")
 
 
+@case(
+    ROLE,
+    "5.5",
+    "a PleasePoint or ObservationResult repeated with a new seq for a step already taken is ignored",
+    ["P-5.11"],
+    since="1.1",
+)
+def repeated_step(ctx):
+    cid, _ = open_ready(ctx)
+    point(ctx, cid, 1, 1)
+    peer = ctx.peer
+    mark = peer.mark()
+    peer.send(ctx.iut_id, PleasePoint, cid, round=1, attempt=1)  # the attempt it pointed already
+    no_error_or_answer(ctx, peer, mark, "a PleasePoint(1, 1) repeated with a new seq")
+    peer.send(ctx.iut_id, ObservationResult, cid, round=1, attempt=1, success=False, failure_reason="ambiguous")
+    mark = peer.mark()
+    peer.send(ctx.iut_id, ObservationResult, cid, round=1, attempt=1, success=False, failure_reason="ambiguous")
+    no_error_or_answer(ctx, peer, mark, "an ObservationResult(1, 1) repeated with a new seq")
+    point(ctx, cid, 1, 2)  # the conversation goes on
+
+
 # -- 6: out of order ------------------------------------------------------------------------------
 
 
@@ -618,6 +853,20 @@ def timeout_please_point(ctx):
     _aborted_after(ctx, cid, rtp.header.stamp_ns, READY_S, "ReadyToPoint")
 
 
+@case(
+    ROLE,
+    "7.3",
+    "ObservationResult(success) and then no ConversationEnd: ConversationEnd(aborted) after 900 s",
+    ["P-5.10", "P-5.9"],
+    since="1.1",
+)
+def timeout_after_success(ctx):
+    cid, _ = open_ready(ctx)
+    point(ctx, cid, 1, 1)
+    result = ctx.peer.send(ctx.iut_id, ObservationResult, cid, round=1, attempt=1, success=True)
+    _aborted_after(ctx, cid, result.header.stamp_ns, NEXT_STEP_S, "ObservationResult(success)")
+
+
 # -- 8: peer loss ---------------------------------------------------------------------------------
 
 
@@ -678,7 +927,9 @@ def attempt_limit(ctx):
     peer = ctx.peer
     mark = peer.mark()
     peer.send(ctx.iut_id, PleasePoint, cid, round=1, attempt=ATTEMPTS + 1)
-    expect_error(ctx, peer, mark, ("out_of_order",), f"PleasePoint attempt {ATTEMPTS + 1}", statement="P-5.7")
+    expect_error(
+        ctx, peer, mark, ("out_of_order",), f"PleasePoint attempt {ATTEMPTS + 1}", "attempt", statement="P-5.7"
+    )
     ctx.check(
         peer.find(of_kind("GestureStart", ctx.iut_id, cid), mark) is None,
         f"pointed a {ATTEMPTS + 1}th time in one round (P-5.7)",
@@ -698,7 +949,7 @@ def round_limit(ctx):
         _fail_round(ctx, cid, round_)
     mark = peer.mark()
     peer.send(ctx.iut_id, Replan, cid, round=ROUNDS + 1, reason="conformance: beyond the round limit")
-    expect_error(ctx, peer, mark, ("out_of_order",), f"Replan to round {ROUNDS + 1}", statement="P-5.8")
+    expect_error(ctx, peer, mark, ("out_of_order",), f"Replan to round {ROUNDS + 1}", "round", statement="P-5.8")
     ctx.check(
         peer.find(of_kind("ReadyToPoint", ctx.iut_id, cid, lambda m: m.round > ROUNDS), mark) is None,
         f"started a round {ROUNDS + 1} (P-5.8)",

@@ -3,8 +3,10 @@ moves its arm in the real world simulator through the world's command keys (P-6.
 so an observer that watches the arm sees a real gesture.
 
 The kit knows where its objects are from the scenario it wrote (as a GA knows what it has
-localized); the observer under test never sees that. Its own pose is the one it drove to
-(kinematic motion arrives exactly), or the positioning system's when a drive was blocked.
+localized); the observer under test never sees that. Its body and the room's bounds come from
+the world, as any gesturer's (RobotDescription and PriorMap, P-6.7 and P-6.8; the arm's
+kinematics from protocol/kinematics.py). Its own pose is the one it drove to (motion arrives
+exactly, P-6.2), or the positioning system's when a drive was blocked.
 """
 
 from __future__ import annotations
@@ -16,9 +18,9 @@ import numpy as np
 from conformance.common import of_kind
 from conformance.kit import Participant
 from conformance.pointing_pose import Workspace, choose_pointing_pose
-from protocol.messages import FollowPath, GestureStart, MoveJoints, PointingDone, PositioningPose
+from protocol.kinematics import RobotBody, arm_joints_for_direction, base_to_world
+from protocol.messages import FollowPath, GestureStart, MoveJoints, PointingDone, PositioningPose, PriorMap
 from protocol.messages.geometry import Point2D
-from world_sim.kinematics import arm_joints_for_direction, base_to_world, default_gesturer_body
 
 ARM = "right"
 HOLD_S = 2.0  # GestureStart.hold_s
@@ -41,13 +43,15 @@ class PlayedGesturer:
     objects: dict[str, SceneObject]
     workspace: Workspace
     pose: tuple[float, float, float]  # x_m, y_m, yaw_rad
+    body: RobotBody
     positioning: list[PositioningPose] = field(default_factory=list)
     command_id: int = 0
     arm_raised: bool = False
     goals: dict[int, tuple[float, float, float]] = field(default_factory=dict)  # command id -> (x_m, y_m, yaw_rad)
 
     @classmethod
-    def from_scenario(cls, peer: Participant, scenario: dict) -> PlayedGesturer:
+    def from_scenario(cls, peer: Participant, scenario: dict, body: RobotBody, room: PriorMap) -> PlayedGesturer:
+        """The objects (what a GA localized) from the scenario; body and room from the world."""
         objects = {}
         for entry in scenario.get("objects", []):
             pose, size = entry["pose"], entry["size_m"]
@@ -55,12 +59,13 @@ class PlayedGesturer:
                 entry["symbol"], (float(pose["x_m"]), float(pose["y_m"]), float(size[2]) / 2.0)
             )
         start = scenario["gesturer"]["start"]
-        area = scenario["workspace"]
+        area = room.bounds
         return cls(
             peer,
             objects,
-            Workspace(area["x_min_m"], area["x_max_m"], area["y_min_m"], area["y_max_m"]),
+            Workspace(area.x_min_m, area.x_max_m, area.y_min_m, area.y_max_m),
             (float(start["x_m"]), float(start["y_m"]), float(start.get("yaw_rad", 0.0))),
+            body,
         )
 
     def on_positioning(self, message: PositioningPose) -> None:
@@ -115,12 +120,12 @@ class PlayedGesturer:
     # -- the arm ------------------------------------------------------------------------------------
     def aim_joints(self, symbol: str) -> tuple[float, float]:
         """(yaw_rad, pitch_rad) of the arm pointing from the shoulder at the object's centroid."""
-        arm = default_gesturer_body().arm(ARM)
+        arm = self.body.arm(ARM)
         base2world = base_to_world(*self.pose)
         shoulder_world = (base2world @ np.array([*arm.shoulder_xyz_m, 1.0]))[:3]
         direction_world = np.asarray(self.objects[symbol].xyz_m) - shoulder_world
         direction_base = base2world[:3, :3].T @ direction_world
-        yaw_rad, pitch_rad = arm_joints_for_direction(direction_base)
+        yaw_rad, pitch_rad = arm_joints_for_direction(arm, direction_base)
         if not all(joint.within(value) for joint, value in zip(arm.joints, (yaw_rad, pitch_rad))):
             raise ValueError(
                 f"the kit cannot point at {symbol} from {self.pose}: joints {yaw_rad:.2f}, {pitch_rad:.2f} rad"
@@ -129,7 +134,7 @@ class PlayedGesturer:
 
     def command_arm(self, ctx, joints_rad: tuple[float, float]) -> int:
         """MoveJoints over RAISE_S (P-6.3); its command id."""
-        arm = default_gesturer_body().arm(ARM)
+        arm = self.body.arm(ARM)
         command_id = self._next_id()
         self.peer.publish(
             ctx.kit.bus.keys.cmd_joints(self.peer.agent_id),
@@ -151,9 +156,8 @@ class PlayedGesturer:
     def move_arm(self, ctx, joints_rad: tuple[float, float], what: str) -> None:
         self.await_arm(ctx, self.command_arm(ctx, joints_rad), what)
 
-    @staticmethod
-    def rest_joints() -> tuple[float, float]:
-        return default_gesturer_body().arm(ARM).rest_joints_rad
+    def rest_joints(self) -> tuple[float, ...]:
+        return self.body.arm(ARM).rest_joints_rad
 
     def rest(self, ctx) -> None:
         if self.arm_raised:

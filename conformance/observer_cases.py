@@ -19,6 +19,7 @@ ROLE = "observer"
 _SHARED = (  # (case id, the gesturer case function): role-independent checks
     ("1.3", shared.info_malformed),
     ("1.4", shared.presence),
+    ("1.5", shared.minor_version),
     ("3.1", shared.not_json),
     ("3.2", shared.not_object),
     ("3.3", shared.unknown_schema),
@@ -39,7 +40,7 @@ _SHARED = (  # (case id, the gesturer case function): role-independent checks
 def _register_shared() -> None:
     for case_id, function in _SHARED:
         original = registered("gesturer", case_id)
-        case(ROLE, case_id, original.title, original.statements, needs_spawn=original.needs_spawn)(function)
+        case(ROLE, case_id, original.title, original.statements, original.needs_spawn, since=original.since)(function)
 
 
 @case(ROLE, "1.1", "info queryable answers an empty request with AgentInfo (role observer)", ["P-3.3", "P-8.2"])

@@ -11,7 +11,8 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
-from conformance.common import expect, expect_error, from_iut, survives
+from conformance.common import agent_info, expect, expect_error, from_iut, survives
+from conformance.gesturer_cases import check_seqs
 from conformance.observer_dialogue import (
     ATTEMPTS,
     PLEASE_POINT_S,
@@ -32,15 +33,17 @@ from conformance.observer_dialogue import (
     task_results,
 )
 from conformance.registry import case
+from protocol import timing
 from protocol.codec import encode
-from protocol.messages import GestureStart, PleasePoint, PointingDone, ReadyToPoint, ShowReply
+from protocol.messages import GestureStart, PleasePoint, PointingDone, ReadyToPoint, Replan, ShowReply, ShowRequest
 
 ROLE = "observer"
 STEP_S = 30.0  # the kit's bound for the observer's next message after an ObservationResult
 LOST_TASK_RESULT_S = 30.0  # how soon a lost gesturer must end the task (P-3.2 says "promptly")
 DEADLINE_SLACK_S = 10.0
 LOSS_SETTLE_WALL_S = 5.0  # wall seconds the clock is held for the observer to notice a lost gesturer
-SHOW_REPLY_S, READY_S, GESTURE_START_S, POINTING_DONE_S = 10.0, 900.0, 30.0, 60.0
+SHOW_REPLY_S, READY_S = timing.SHOW_REPLY_S, timing.READY_TO_POINT_S
+GESTURE_START_S, POINTING_DONE_S = timing.GESTURE_START_S, timing.POINTING_DONE_S
 
 
 def _next_from_observer(ctx, cid: str, kinds: tuple[str, ...], what: str, within_s: float = STEP_S):
@@ -173,6 +176,8 @@ def happy_path(ctx):
         )
     elif result.outcome != "succeeded":
         ctx.non_strict(f"anchored, but the task ended {result.outcome!r}: {result.reason}")
+    if ctx.deployment.iut_minor >= 1:
+        _counts(ctx, result, len(results), 1)
     ctx.kit.run_for(3.0)
     ctx.check(
         len(task_results(ctx, task_id)) == 1, f"{len(task_results(ctx, task_id))} TaskResults for one task (P-9.1)"
@@ -202,6 +207,45 @@ def refused_unknown(ctx):
 @case(ROLE, "2.3", "ShowReply refused busy: the task fails, nothing more is asked", ["P-5.2", "P-9.1"])
 def refused_busy(ctx):
     _refused(ctx, "busy")
+
+
+@case(ROLE, "2.4", "a ShowRequest to an observer is refused unknown_symbol", ["P-5.18"], since="1.1")
+def show_request_to_observer(ctx):
+    cid = ctx.cid()
+    mark = ctx.peer.mark()
+    ctx.peer.send(ctx.iut_id, ShowRequest, cid, symbol=fresh_symbol(ctx))
+    reply = expect(
+        ctx, ctx.peer, lambda e: from_iut(ctx)(e) and e.kind == "ShowReply", "ShowReply (P-5.18)", 10.0, since=mark
+    )
+    ctx.check(
+        not reply.accepted and reply.reason == "unknown_symbol",
+        f"ShowReply accepted={reply.accepted} reason={reply.reason!r}; expected refused 'unknown_symbol' (P-5.18)",
+    )
+    ctx.check(reply.header.conversation_id == cid, "the ShowReply names another conversation (P-5.1)")
+
+
+@case(ROLE, "2.5", "seq increases across every key and in query replies, never repeated", ["P-2.2"], since="1.1")
+def seq_everywhere(ctx):
+    deployment = ctx.deployment
+    link_mark, lockstep_mark, results_mark = (
+        ctx.peer.mark(),
+        len(deployment.lockstep_seen),
+        len(deployment.task_results),
+    )
+    symbol, task_id, _request, cid = task_and_show(ctx)
+    infos = [agent_info(ctx, ctx.peer)]
+    ctx.peer.send(ctx.iut_id, ShowReply, cid, symbol=symbol, accepted=False, reason="busy", detail="conformance kit")
+    await_task_result(ctx, task_id, within_s=60.0)
+    infos.append(agent_info(ctx, ctx.peer))
+    check_seqs(
+        ctx,
+        {
+            "link": [e.message for e in ctx.peer.since(link_mark) if from_iut(ctx)(e) and e.message is not None],
+            "lockstep": deployment.lockstep_seen[lockstep_mark:],
+            "task results": [r for r in deployment.task_results[results_mark:] if hasattr(r, "header")],
+            "info replies": infos,
+        },
+    )
 
 
 # -- 3: malformed input on the other keys -----------------------------------------------------------
@@ -279,6 +323,23 @@ def other_conversation(ctx):
     ctx.check(not stray, f"the observer answered in the other conversation: {[e.kind for e in stray]} (P-5.11)")
 
 
+@case(ROLE, "5.4", "a ReadyToPoint repeated with a new seq gives one PleasePoint", ["P-5.11"], since="1.1")
+def repeated_ready(ctx):
+    symbol, _task_id, _request, cid = task_and_show(ctx)
+    peer = ctx.peer
+    mark = peer.mark()
+    peer.send(ctx.iut_id, ShowReply, cid, symbol=symbol, accepted=True)
+    with ctx.kit.batch():
+        ready(ctx, cid, symbol, 1)
+        ready(ctx, cid, symbol, 1)  # the same step again, a new seq
+    first_please_point(ctx, cid, symbol)
+    ctx.kit.run_for(5.0)
+    asked = sent_since(ctx, mark, "PleasePoint")
+    errors = sent_since(ctx, mark, "ProtocolError")
+    ctx.check(len(asked) == 1, f"{len(asked)} PleasePoint for one ReadyToPoint repeated (P-5.11)")
+    ctx.check(not errors, f"the repeat was answered with ProtocolError {[e.message.code for e in errors]} (P-5.11)")
+
+
 # -- 6: out of order ------------------------------------------------------------------------------
 
 
@@ -304,6 +365,15 @@ def observer_message_to_observer(ctx):
     mark = ctx.peer.mark()
     ctx.peer.send(ctx.iut_id, PleasePoint, cid, round=1, attempt=1)
     expect_error(ctx, ctx.peer, mark, ("out_of_order",), "a PleasePoint sent to the observer", statement="P-5.12")
+    first_please_point(ctx, cid, symbol, statement="P-5.12")
+
+
+@case(ROLE, "6.3", "a Replan sent to the observer gets ProtocolError(out_of_order)", ["P-5.17", "P-5.12"], since="1.1")
+def replan_to_observer(ctx):
+    cid, symbol = open_dialogue(ctx)
+    mark = ctx.peer.mark()
+    ctx.peer.send(ctx.iut_id, Replan, cid, round=2, reason="conformance: a gesturer does not replan")
+    expect_error(ctx, ctx.peer, mark, ("out_of_order",), "a Replan from the gesturer", statement="P-5.17")
     first_please_point(ctx, cid, symbol, statement="P-5.12")
 
 
@@ -488,6 +558,18 @@ def round_limit(ctx):
     )
     result = await_task_result(ctx, task_id, within_s=60.0)
     ctx.check(result.outcome == "failed", f"the task ended {result.outcome!r}; expected 'failed' (P-5.9)")
+    if ctx.deployment.iut_minor >= 1:
+        asked = sent_since(ctx, 0, "PleasePoint")
+        _counts(ctx, result, len([e for e in asked if e.conversation_id == cid]), ROUNDS)
+
+
+def _counts(ctx, result, please_points: int, rounds: int) -> None:
+    """P-9.3: a task's TaskResult counts the PleasePoints and rounds of its conversations."""
+    ctx.check(
+        (result.attempts, result.rounds) == (please_points, rounds),
+        f"TaskResult attempts {result.attempts}, rounds {result.rounds}; the task's conversation had "
+        f"{please_points} PleasePoint and {rounds} round(s) (P-9.3)",
+    )
 
 
 # -- 10: concurrency --------------------------------------------------------------------------------

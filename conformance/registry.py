@@ -30,6 +30,7 @@ class Case:
     run: Callable[[Any], None]
     needs_spawn: bool = False  # needs a process the kit started (signals, restarts)
     opt_in: str = ""  # why it runs only when --cases names it exactly (excluded otherwise)
+    since: str = "1.0"  # the protocol version whose statements it checks; 1.1 cases skip a 1.0 IUT (P-8.4)
 
     @property
     def sort_key(self) -> tuple[int, int]:
@@ -47,18 +48,22 @@ def case(
     statements: tuple[str, ...] | list[str],
     needs_spawn: bool = False,
     opt_in: str = "",
+    since: str = "1.0",
 ):
-    """Decorator: register ``fn(ctx)`` as case ``case_id`` of ``role``."""
+    """Decorator: register ``fn(ctx)`` as case ``case_id`` of ``role``; ``since`` the protocol
+    version ("1.0" or "1.1") that made what it checks a requirement."""
     if role not in ROLES or not _ID.match(case_id):
         raise ValueError(f"bad case {role} {case_id}")
     bad = [s for s in statements if not _STATEMENT.match(s)]
     if bad or not statements:
         raise ValueError(f"case {case_id}: statements must be P-x.y, got {statements}")
+    if since not in ("1.0", "1.1"):
+        raise ValueError(f"case {case_id}: since must be '1.0' or '1.1', got {since!r}")
 
     def register(fn: Callable[[Any], None]) -> Callable[[Any], None]:
         if (role, case_id) in _CASES:
             raise ValueError(f"case {role} {case_id} registered twice")
-        _CASES[(role, case_id)] = Case(role, case_id, title, tuple(statements), fn, needs_spawn, opt_in)
+        _CASES[(role, case_id)] = Case(role, case_id, title, tuple(statements), fn, needs_spawn, opt_in, since)
         return fn
 
     return register

@@ -104,6 +104,9 @@ def run_case(case: Case, deployment: Deployment) -> CaseResult:
         )
     for participant in kit.participants.values():
         for entry in participant.since(marks[participant.agent_id]):
+            if case.role == "gesturer" and entry.kind == "Replan" and entry.message.header.sender == ctx.iut_id:
+                ctx.findings.note(Verdict.FAILED, "the gesturer sent a Replan; only the observer sends it (P-5.17)")
+                break
             if entry.error is not None and entry.key.startswith(kit.bus.keys.link(participant.agent_id)):
                 ctx.findings.note(
                     Verdict.FAILED,
@@ -135,12 +138,19 @@ def run(
     try:
         deployment.start()
         report.notes.append(f"world: {deployment.scenario_path}; kit plays {', '.join(deployment.ids.values())}")
+        report.notes.append(f"the implementation speaks protocol 1.{deployment.iut_minor} (AgentInfo, P-8.4)")
         for case in cases:
             if case.needs_spawn and not options.spawn:
                 report.excluded[case.case_id] = "needs an implementation started by the kit (--spawn)"
                 continue
             if case.opt_in and case.case_id not in (options.cases or "").split(","):
                 report.excluded[case.case_id] = f"{case.opt_in} (run it with --cases {case.case_id})"
+                continue
+            if case.since == "1.1" and deployment.iut_minor < 1:
+                report.excluded[case.case_id] = (
+                    "a protocol 1.1 requirement; the implementation speaks 1.0"
+                    " (no protocol_minor in its AgentInfo, P-8.4)"
+                )
                 continue
             if not deployment.iut_alive() and options.spawn and options.restart:
                 progress(f"restarting the implementation before {case.case_id}")

@@ -2,18 +2,22 @@
 nothing of this project. It proves that the spec is enough to take part, and it is what the
 conformance kit must pass on what it implements (docs/conformance.md).
 
-It has no camera and no planner: it "prepares" for one simulated second, says ReadyToPoint
-with its right arm, and on PleasePoint sends GestureStart, holds for ``HOLD_S`` simulated
-seconds and sends PointingDone. It does not move in the world. Everything the spec says a
-gesturer MUST do on the wire it does: lockstep (P-4.x), info (P-3.3), refusals (P-5.2),
-duplicates and stale messages (P-5.11), out of order (P-5.12), deadlines (P-5.10), peer loss
-(P-5.13), typed errors (P-7.x, P-8.1). It does not decode by kind without an encoding (a MAY).
+It speaks protocol 1.1. It has no camera and no planner: it "prepares" for one simulated
+second, says ReadyToPoint with its right arm, and on PleasePoint sends GestureStart, holds for
+``HOLD_S`` simulated seconds and sends PointingDone. It does not move in the world (so it needs
+neither its RobotDescription nor the PriorMap, P-6.7, P-6.8). Everything the spec says a
+gesturer MUST do on the wire it does: lockstep (P-4.x, order kept across keys P-4.11, nothing
+before the first Clock P-4.12), info and the minor version (P-3.3, P-8.4), refusals (P-5.2),
+duplicates and stale messages (P-5.11), out of order (P-5.12), limits (P-5.7, P-5.8), deadlines
+(P-5.10), peer loss (P-5.13), tasks rejected (P-9.4), typed errors (P-2.3, P-7.x, P-8.1). It does
+not decode by kind without an encoding (a MAY).
 
     python examples/minimal_gesturer.py --agent-id gesturer --connect tcp/127.0.0.1:7447 --symbols car,duck
 """
 
 import argparse
 import json
+import math
 import queue
 import re
 import signal
@@ -21,7 +25,7 @@ import threading
 
 import zenoh
 
-HOLD_S, PREPARE_S, ATTEMPTS, ROUNDS = 2.0, 1.0, 3, 3
+HOLD_S, PREPARE_S, ATTEMPTS, ROUNDS, MINOR = 2.0, 1.0, 3, 3, 1
 DEADLINES_S = {"please_point": 900.0, "observation_result": 60.0, "after_result": 900.0}
 LINK_KINDS = {
     "ShowRequest",
@@ -35,7 +39,7 @@ LINK_KINDS = {
     "ConversationEnd",
     "ProtocolError",
 }
-FIELDS = {  # required fields and their JSON types, for the messages a gesturer takes (Section 10)
+FIELDS = {  # required fields and their JSON types, for the messages a gesturer takes (Section 11)
     "ShowRequest": {"symbol": str},
     "PleasePoint": {"round": int, "attempt": int},
     "ObservationResult": {"round": int, "attempt": int, "success": bool},
@@ -64,12 +68,24 @@ def is_type(value, kind):
     return isinstance(value, kind) and not (kind is int and isinstance(value, bool))
 
 
+def non_finite(value, path=""):
+    """The path of the first NaN or infinity in a parsed document, or None (P-2.3)."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return path or "(root)"
+    items = value.items() if isinstance(value, dict) else enumerate(value) if isinstance(value, list) else ()
+    for name, inner in items:
+        found = non_finite(inner, f"{path}[{name}]" if isinstance(name, int) else f"{path}.{name}".lstrip("."))
+        if found:
+            return found
+    return None
+
+
 def parse(payload, encoding):
     """The message as a dict, or Bad with the P-7.2 code."""
     if len(payload) > MAX_BYTES:
         raise Bad("too_large", f"{len(payload)} bytes")
     try:
-        doc = json.loads(payload, parse_constant=lambda c: (_ for _ in ()).throw(ValueError(c)))
+        doc = json.loads(payload)  # lenient: NaN and Infinity parse, so the header can be read (P-2.3)
     except ValueError as error:
         raise Bad("not_json", str(error)[:200]) from None
     if not isinstance(doc, dict):
@@ -93,6 +109,9 @@ def parse(payload, encoding):
         raise Bad("wrong_key", f"{named} is not a link message")
     if kind != named:
         raise Bad("invalid", f"kind {kind!r} contradicts the encoding {named}", "kind")
+    bad_number = non_finite(doc)
+    if bad_number:
+        raise Bad("invalid", "numbers must be finite", bad_number)
     if not isinstance(header, dict):
         raise Bad("invalid", "no header", "header")
     for name, kind_type in HEADER.items():
@@ -120,12 +139,17 @@ class Gesturer:
         self.last_seq = {}  # sender -> last seq taken in (P-5.11)
         self.conv = None  # the open conversation (P-5.14): dict
         self.timer_ns = None  # the next thing to do at a simulated time
+        self.early = []  # wake samples taken before the first Clock, handled once it comes (P-4.12)
         for key in (f"{root}/link/{me}", f"{root}/world/{me}/state/**", f"{root}/tasks/{me}", f"{root}/world/clock"):
-            # copy out in the callback: zenoh's sample buffers are not ours to keep after it
+            # a direct callback keeps the arrival order across the subscriptions (P-4.11); it only
+            # copies out: zenoh's sample buffers are not ours to keep after it
             session.declare_subscriber(
                 key,
-                lambda s: self.inbox.put(
-                    ("sample", (str(s.key_expr), s.payload.to_bytes(), str(s.encoding) if s.encoding else ""))
+                zenoh.handlers.Callback(
+                    lambda s: self.inbox.put(
+                        ("sample", (str(s.key_expr), s.payload.to_bytes(), str(s.encoding) if s.encoding else ""))
+                    ),
+                    indirect=False,
                 ),
             )
         session.liveliness().declare_subscriber(f"{root}/agents/*", lambda s: self.inbox.put(("presence", s)))
@@ -216,6 +240,8 @@ class Gesturer:
             self.conv, self.timer_ns = None, None
         elif kind == "PleasePoint" and at <= now:
             return  # stale
+        elif kind == "PleasePoint" and c["step"] == "ready" and at[0] == c["round"] and at[1] > ATTEMPTS:
+            self.error(sender, "out_of_order", f"attempt {at[1]}: at most {ATTEMPTS} (P-5.7)", "attempt", h["seq"], cid)
         elif (
             kind == "PleasePoint"
             and c["step"] == "ready"
@@ -234,6 +260,8 @@ class Gesturer:
             self.timer_ns = self.now_ns + int(DEADLINES_S["after_result"] * 1e9)
         elif kind == "Replan" and msg["round"] <= c["round"]:
             return  # stale
+        elif kind == "Replan" and (msg["round"] > ROUNDS or msg["round"] != c["round"] + 1):
+            self.error(sender, "out_of_order", f"Replan to round {msg['round']} (P-5.8)", "round", h["seq"], cid)
         elif kind == "Replan" and c["step"] == "ready" and msg["round"] == c["round"] + 1 <= ROUNDS:
             c.update(round=msg["round"], attempt=0, step="preparing", result_seen=False)
             self.timer_ns = self.now_ns + int(PREPARE_S * 1e9)
@@ -279,7 +307,8 @@ class Gesturer:
                         doc = json.loads(payload)
                     except ValueError:
                         raise Bad("not_json", "not JSON") from None
-                    if not isinstance(doc, dict) or doc.get("kind") != "InfoRequest" or set(doc) - {"header", "kind"}:
+                    allowed = {"header", "kind", "protocol_minor"}
+                    if not isinstance(doc, dict) or doc.get("kind") != "InfoRequest" or set(doc) - allowed:
                         raise Bad("invalid", "not an InfoRequest")
                 kind, body = (
                     "AgentInfo",
@@ -291,6 +320,8 @@ class Gesturer:
                         "symbols": sorted(self.symbols),
                     },
                 )
+                if payload and "protocol_minor" in doc:  # announced only to who asks (P-8.4)
+                    body["protocol_minor"] = MINOR
             except Bad as bad:
                 kind, body = "ProtocolError", {"code": bad.code, "detail": bad.detail}
             item.reply(
@@ -316,11 +347,24 @@ class Gesturer:
                 return False
             if tick >= self.tick:
                 self.tick, self.now_ns = tick, now
+                early, self.early = self.early, []
+                for sample in early:  # taken before the first Clock (P-4.12)
+                    self.take(*sample)
                 if self.timer_ns is not None and now >= self.timer_ns:
                     self.on_timer()
                 return True
             return False
         self.wake_seen += 1  # every sample on a wake key counts, malformed ones too (P-4.4)
+        if self.tick < 0:
+            self.early.append(item)  # no Clock yet: nothing is acted on (P-4.12)
+            return False
+        return self.take(key, payload, encoding)
+
+    def take(self, key, payload, encoding):
+        """One wake sample at the current tick."""
+        if key == f"{self.root}/tasks/{self.me}":
+            self.on_task(payload, encoding)
+            return True
         if key == f"{self.root}/link/{self.me}":
             try:
                 self.on_link(parse(payload, encoding))
@@ -339,6 +383,30 @@ class Gesturer:
                         sender, bad.code, bad.detail, bad.field_path, seq if is_type(seq, int) and seq >= 0 else None
                     )
         return True
+
+    def on_task(self, payload, encoding):
+        """A gesturer takes no tasks (P-9.4): TaskResult(rejected), or ProtocolError if unreadable."""
+        result_key = f"{self.root}/tasks/{self.me}/result"
+        try:
+            task = json.loads(payload)
+            ok = encoding == "application/json;anchoring.TaskRequest" and isinstance(task, dict)
+            task_id, symbol = (task.get("task_id"), task.get("symbol")) if ok else (None, None)
+        except ValueError:
+            task_id = symbol = None
+        if not (isinstance(task_id, str) and isinstance(symbol, str) and ID.match(symbol)):
+            return self.put(result_key, "ProtocolError", code="invalid", detail="not a TaskRequest")
+        self.put(
+            result_key,
+            "TaskResult",
+            task_id=task_id,
+            symbol=symbol,
+            outcome="rejected",
+            reason="a gesturer takes no tasks",
+            used_gesture=False,
+            attempts=0,
+            rounds=0,
+            sim_time_s=0.0,
+        )
 
     def run(self, stop):
         while not stop.is_set():

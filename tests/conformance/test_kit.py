@@ -4,6 +4,8 @@ and world, every process stopped by the kit's Deployment.
 
 The process runs assert what docs/conformance.md promises: no FAILED verdict, and the one
 optional feature the minimal example leaves out (decoding by kind, P-2.1) is UNIMPLEMENTED.
+A frozen protocol 1.0 gesturer (tests/conformance/minimal_gesturer_1_0.py) still works with
+the 1.1 kit (P-8.2): the kit sees it speaks 1.0 and leaves out the 1.1 cases.
 """
 
 from __future__ import annotations
@@ -35,7 +37,7 @@ def test_the_observer_role_has_the_dialogue_cases_the_issue_names():
 def test_selection_by_patterns():
     cases = cases_of("gesturer")
     chosen = [c.case_id for c in select(cases, "1.*,3.2")]
-    assert chosen == ["1.1", "1.2", "1.3", "1.4", "3.2"]
+    assert chosen == ["1.1", "1.2", "1.3", "1.4", "1.5", "3.2"]
     assert select(cases, None) == cases
 
 
@@ -81,6 +83,29 @@ def test_minimal_example_passes_what_it_implements(tmp_path):
     verdicts = report.verdicts()
     assert not report.failed, [(r.case_id, r.reason) for r in report.failed]
     assert verdicts["3.12"] == "UNIMPLEMENTED"
+    # it has no camera and no arm: it cannot know an object is absent, and moves nothing
+    assert verdicts["2.5"] == verdicts["2.6"] == "INFORMATIONAL"
+    assert {case for case, verdict in verdicts.items() if verdict != "OK"} == {"2.5", "2.6", "3.12"}
+
+
+@pytest.mark.process
+@pytest.mark.slow
+def test_a_protocol_1_0_gesturer_still_works_with_1_1_peers(tmp_path):
+    """P-8.2: the 1.1 kit (observer, world) and a 1.0 gesturer dialogue as before. The kit
+    reads "1.0" from the gesturer's answer to a 1.1 InfoRequest (P-8.4) and leaves out the
+    cases of 1.1 requirements; what 1.1 only clarified (a code, a field_path) is NON-STRICT."""
+    from conformance.registry import cases_of
+
+    report = _run(
+        tmp_path,
+        "{python} tests/conformance/minimal_gesturer_1_0.py --agent-id {agent_id} --connect {endpoint}",
+        "minimal-1.0",
+    )
+    assert not report.failed, [(r.case_id, r.reason) for r in report.failed]
+    assert any("speaks protocol 1.0" in note for note in report.notes), report.notes
+    newer = {c.case_id for c in cases_of("gesturer") if c.since == "1.1"}
+    assert newer and newer <= set(report.excluded) and not newer & set(report.verdicts())
+    assert {case for case, verdict in report.verdicts().items() if verdict == "NON-STRICT"} <= {"3.9", "9.1", "9.2"}
 
 
 @pytest.mark.process
