@@ -33,8 +33,8 @@ DEMO = Path(__file__).resolve().parents[2] / "scenarios" / "demo.yaml"
 class Run:
     """World + gesturer threads on one network, an observer, and a tap on every key."""
 
-    def __init__(self) -> None:
-        scenario = load_scenario(DEMO)
+    def __init__(self, scenario=None) -> None:
+        scenario = scenario or load_scenario(DEMO)
         self.world = NodeThread(scenario, NodeSettings(wait_for=frozenset({"gesturer", "observer"}))).start()
         settings = load_settings()
         models = load_models(settings.model_dir)
@@ -149,3 +149,29 @@ def test_peer_lost_mid_gesture_retracts_and_idles(run):
     assert poll_until(at_rest, 60.0), "arm not back at rest after the peer was lost"
     sent = [m.kind for key, m in run.gesturer_messages() if key.endswith("/link/observer")]
     assert "ConversationEnd" not in sent, "nothing is sent to a lost peer"
+
+
+def test_the_gesturer_plans_in_a_room_it_learns_from_the_world():
+    """No room constants (P-6.8): the demo moved to the [0, 4] x [0, 4] m frame of the paper's
+    scenarios; the gesturer's planning grid is that map, read from the world, and it drives to
+    a pointing pose inside it."""
+    from tests.described import demo_scenario
+    from world_sim.scenario import parse_scenario
+
+    document = demo_scenario().model_dump(mode="json")
+    document["workspace"] = {"x_min_m": 0.0, "x_max_m": 4.0, "y_min_m": 0.0, "y_max_m": 4.0}
+    for pose in [o["pose"] for o in document["objects"]] + [document[r]["start"] for r in ("gesturer", "observer")]:
+        pose["x_m"] += 2.0
+        pose["y_m"] += 2.0
+    moved = Run(parse_scenario(document))
+    try:
+        observer, cid = moved.observer, "observer-1"
+        observer.send(ShowRequest, cid, symbol="car")
+        assert observer.wait_message("ShowReply", 60.0).accepted
+        observer.wait_message("ReadyToPoint", 60.0)
+        pose = moved.world.world.robot_pose("gesturer")
+        assert 0.0 < pose.x_m < 4.0 and 0.0 < pose.y_m < 4.0
+        assert moved.node.scene.x_min_m == 0.0 and moved.node.scene.x_max_m == 4.0
+        observer.send(ConversationEnd, cid, symbol="car", outcome="aborted")
+    finally:
+        moved.close()
