@@ -14,20 +14,17 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-import cv2
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from agents.gesturer.ik import BasePose
 from agents.gesturer.perception.detector import detect
 from agents.gesturer.perception.localization import LocalizationError, localize_box
 from agents.gesturer.perception.model import ClassModel
 from agents.gesturer.policy_types import Sighting
+from protocol.frames import FrameError, decode_camera_frame
 from protocol.messages import CameraFrame, PositioningPose
 
-
-class FrameError(ValueError):
-    """A camera frame the GA cannot use (undecodable image, bad calibration)."""
+__all__ = ["DecodedFrame", "FrameError", "SeenObject", "average_pose", "decode_frame", "seen_objects", "sighting_of"]
 
 
 @dataclass(frozen=True)
@@ -50,22 +47,10 @@ class SeenObject:
 
 
 def decode_frame(frame: CameraFrame) -> DecodedFrame:
-    """The RGB image, intrinsics and camera pose of a wire CameraFrame; FrameError if unusable."""
-    buffer = np.frombuffer(frame.rgb.data, dtype=np.uint8)
-    bgr = cv2.imdecode(buffer, cv2.IMREAD_COLOR) if buffer.size else None
-    if bgr is None:
-        raise FrameError(f"camera frame: rgb is not a decodable image (format {frame.rgb.format!r})")
-    k = np.asarray(frame.calibration.K, dtype=np.float64)
-    if k.shape != (9,) or not np.all(np.isfinite(k)) or k[0] <= 0 or k[4] <= 0:
-        raise FrameError("camera frame: calibration.K must be 9 finite numbers with positive focal lengths")
-    pose = frame.cam2world
-    quaternion = np.array([pose.orientation.x, pose.orientation.y, pose.orientation.z, pose.orientation.w])
-    if not np.linalg.norm(quaternion) > 0:
-        raise FrameError("camera frame: cam2world orientation is a zero quaternion")
-    cam2world = np.eye(4)
-    cam2world[:3, :3] = Rotation.from_quat(quaternion).as_matrix()
-    cam2world[:3, 3] = (pose.position.x, pose.position.y, pose.position.z)
-    return DecodedFrame(cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB), k.reshape(3, 3), cam2world, frame.header.stamp_ns)
+    """The RGB image, intrinsics and camera pose of a wire CameraFrame, by the protocol's one
+    decoder (protocol/frames.py: the frame's own K, P-2.6); FrameError if unusable."""
+    decoded = decode_camera_frame(frame)
+    return DecodedFrame(decoded.rgb, decoded.camera_matrix, decoded.cam2world, decoded.stamp_ns)
 
 
 def seen_objects(frame: DecodedFrame, models: dict[str, ClassModel]) -> list[SeenObject]:
