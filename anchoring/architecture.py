@@ -14,14 +14,16 @@ CLI or a file writer, and a new module is pure only once it is listed here.
 
 LAYERS: tuple[tuple[str, ...], ...] = (
     ("protocol",),
-    ("world_sim",),
     ("agents.runtime", "agents.planning"),
-    ("agents.gesturer", "agents.observer"),
+    ("agents.gesturer", "agents.observer", "world_sim"),
     ("recordings",),
     ("anchoring",),
     ("conformance", "lab"),
 )
-"""Lowest first. ``agents`` is split into its sub-packages: each is a layer member of its own."""
+"""Lowest first. ``agents`` is split into its sub-packages: each is a layer member of its own.
+The world and the agents are siblings, so neither imports the other: an agent knows its body
+and the room from the world's RobotDescription and PriorMap (P-6.7, P-6.8), never from the
+simulator's code, and so runs against any world that speaks the protocol."""
 
 PURE_MODULES: tuple[str, ...] = (
     # the Planning core
@@ -98,6 +100,10 @@ PURE_MODULES: tuple[str, ...] = (
     "protocol.keys",
     "protocol.codec",
     "protocol.version",
+    "protocol.identifiers",
+    "protocol.timing",
+    "protocol.frames",
+    "protocol.kinematics",
     # the world's pure parts (the engine itself is pybullet)
     "world_sim.kinematics",
     "world_sim.camera",
@@ -106,6 +112,8 @@ PURE_MODULES: tuple[str, ...] = (
     "world_sim.layout",
     "world_sim.results",
     "world_sim.scene_viz",
+    "world_sim.description",
+    "world_sim.footprints",
 )
 
 # pybullet_data is allowed: a data-only package (mesh files and their path), no engine.

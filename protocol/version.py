@@ -1,10 +1,16 @@
-"""Versions: the protocol's, carried in every message header (docs/protocol.md, "Versioning"),
-and the implementation's, recorded in a session's metadata and printed by `anchoring version`."""
+"""Versions: the protocol's (docs/protocol.md, Section 8 "Versioning") and the implementation's,
+recorded in a session's metadata and printed by `anchoring version`.
+
+``header.protocol_version`` carries the major version only, ``1``: a 1.1 message is a 1.0
+message to any 1.0 receiver (P-8.2). The minor version is announced in AgentInfo, to
+requesters that ask in a 1.1 InfoRequest (P-8.4).
+"""
 
 from importlib.metadata import PackageNotFoundError
 from importlib.metadata import version as _dist_version
 
 PROTOCOL_VERSION = 1
+PROTOCOL_MINOR = 1
 SUPPORTED_PROTOCOL_VERSIONS: frozenset[int] = frozenset({1})
 
 

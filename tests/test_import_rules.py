@@ -225,3 +225,11 @@ def test_the_layer_check_catches_upward_and_sideways_imports(tmp_path):
         "mid_a.x imports mid_b (sideways: mid_a -> mid_b)",
         "mid_a.x imports mid_b.y (sideways: mid_a -> mid_b)",
     ]
+
+
+def test_the_agents_and_the_world_are_siblings():
+    """An agent knows its body and the room from the world's messages (P-6.7, P-6.8), not from
+    world_sim's code: the layer table keeps them apart, so the layer check above enforces it."""
+    world, gesturer, observer = (layer_of(name, LAYERS) for name in ("world_sim", "agents.gesturer", "agents.observer"))
+    assert world is not None and gesturer is not None and observer is not None
+    assert world[0] == gesturer[0] == observer[0]

@@ -77,6 +77,8 @@ from protocol.messages import (
     Point2D,
     PositioningPose,
     ProtocolError,
+    TaskRequest,
+    TaskResult,
 )
 
 
@@ -199,13 +201,14 @@ class GesturerNode:
         for sample in self.shell.take("state"):
             self._decode_state(sample)
         for sample in self.shell.take("tasks"):
-            self.shell.log("warning", f"a gesturer takes no tasks; ignored a sample on {sample.key}")
+            self._decode_task(sample)
         new_clock = self.shell.update_clock()
         self._take_positioning()
         for event in self._presence.drain():
             if not event.alive and event.agent_id and event.agent_id != self.agent_id:
                 self._feed(PeerLost(event.agent_id))
-        due = self._waiting.release(self.shell.now_ns, time.monotonic())
+        # Before the first Clock nothing is acted on (P-4.12): no stamp is due at tick -1.
+        due = self._waiting.release(self.shell.now_ns if self.shell.tick >= 0 else -1, time.monotonic())
         for message in due:
             self._on_message(message)
         if new_clock:
@@ -245,6 +248,47 @@ class GesturerNode:
         if isinstance(message, Message):
             self._waiting.hold(message, message.header.stamp_ns, time.monotonic())
 
+    def _decode_task(self, sample: Received) -> None:
+        """P-9.4: a gesturer takes no tasks; a TaskRequest is rejected (at its tick), an
+        undecodable one answered with a ProtocolError, both on ``tasks/{me}/result``."""
+        try:
+            message = sample.decode("tasks")
+        except DecodeError as error:
+            self.shell.counters[f"bad_input.{error.code}"] += 1
+            if error.schema_name != ProtocolError.SCHEMA_NAME:
+                self.shell.publish(
+                    self.bus.keys.task_result(self.agent_id),
+                    ProtocolError(
+                        header=self.shell.header(),
+                        code=error.code,
+                        detail=error.detail[:500],
+                        field_path=error.field_path,
+                        in_reply_to_schema=error.schema_name,
+                    ),
+                )
+            return
+        if isinstance(message, TaskRequest):
+            self._waiting.hold(message, message.header.stamp_ns, time.monotonic())
+
+    def _reject_task(self, request: TaskRequest) -> None:
+        self.shell.log(
+            "warning", f"a gesturer takes no tasks; rejected task {request.task_id} from {request.header.sender}"
+        )
+        self.shell.publish(
+            self.bus.keys.task_result(self.agent_id),
+            TaskResult(
+                header=self.shell.header(),
+                task_id=request.task_id,
+                symbol=request.symbol,
+                outcome="rejected",
+                reason="a gesturer takes no tasks (P-9.4)",
+                used_gesture=False,
+                attempts=0,
+                rounds=0,
+                sim_time_s=0.0,
+            ),
+        )
+
     def _decode_state(self, sample: Received) -> None:
         try:
             message = sample.decode("state")
@@ -267,6 +311,8 @@ class GesturerNode:
                 self._feed(ArmFinished(message.command_id, message.status, message.reason))  # type: ignore[arg-type]
         elif isinstance(message, ProtocolError) and message.header.sender == "world":
             self.shell.log("warning", f"world refused a command: {message.code}: {message.detail}")
+        elif isinstance(message, TaskRequest):
+            self._reject_task(message)
         else:
             self._feed(LinkReceived(message))
 

@@ -146,7 +146,8 @@ class ObserverNode:
         batch = _Batch(self.shell.take("tasks"), self.shell.take("link"), self.shell.take("state"))
         if batch.tasks or batch.link or batch.state:
             self._batches.hold(batch, batch.newest_stamp_ns, time.monotonic())
-        due = self._batches.release(self.shell.now_ns, time.monotonic())
+        # Before the first Clock nothing is acted on (a task may come before tick 0 does, P-4.12, P-4.14).
+        due = self._batches.release(self.shell.now_ns if self.shell.tick >= 0 else -1, time.monotonic())
         for released in due:
             self._pass(released, clocked)
         if not due and not self._batches.waiting:

@@ -298,9 +298,11 @@ class SceneEntity(WireModel):
     spheres: list[SpherePrimitive] = []
     cylinders: list[CylinderPrimitive] = []
     lines: list[LinePrimitive] = []
-    triangles: list[TriangleListPrimitive] = []
+    # Foxglove's, added in protocol 1.1: left out when there are none (P-2.7), so a scene
+    # without them is the 1.0 message; Foxglove reads an absent list as empty.
+    triangles: list[TriangleListPrimitive] | None = None
     texts: list[TextPrimitive] = []
-    models: list[ModelPrimitive] = []
+    models: list[ModelPrimitive] | None = None
 
 
 class SceneEntityDeletionType(WireIntEnum):

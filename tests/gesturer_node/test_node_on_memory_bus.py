@@ -18,10 +18,12 @@ from agents.gesturer.perception.model import load_models
 from agents.gesturer.policy_types import Phase
 from agents.gesturer.settings import load_settings
 from agents.runtime.scripted_peer import ScriptedPeer, scripted_observer
+from agents.runtime.world_model import fetch_description, fetch_prior_map
 from protocol.codec import decode
+from protocol.kinematics import body_from_description
 from protocol.messages import ConversationEnd, IdleUntil, Message, ObservationResult, PleasePoint, ShowRequest, TickAck
+from tests.described import gesturer_body
 from tests.world_sim.world_sim_helpers import NodeThread
-from world_sim.kinematics import default_gesturer_body
 from world_sim.node import NodeSettings
 from world_sim.scenario import load_scenario
 
@@ -31,18 +33,19 @@ DEMO = Path(__file__).resolve().parents[2] / "scenarios" / "demo.yaml"
 class Run:
     """World + gesturer threads on one network, an observer, and a tap on every key."""
 
-    def __init__(self) -> None:
-        scenario = load_scenario(DEMO)
+    def __init__(self, scenario=None) -> None:
+        scenario = scenario or load_scenario(DEMO)
         self.world = NodeThread(scenario, NodeSettings(wait_for=frozenset({"gesturer", "observer"}))).start()
         settings = load_settings()
         models = load_models(settings.model_dir)
         tap_bus = self.world.client()
         self.tap = tap_bus.subscribe(tap_bus.keys.everything(), capacity=1_000_000)
+        bus = self.world.client()
+        # The body and the map from the world over the bus, as the gesturer process starts (P-6.7, P-6.8).
+        body = body_from_description(fetch_description(bus, "gesturer", timeout_s=30.0))
+        room = fetch_prior_map(bus, timeout_s=30.0)
         self.node = GesturerNode(
-            self.world.client(),
-            settings.policy_config(frozenset(models)),
-            models,
-            settings.scene_params((-2.0, 2.0, -2.0, 2.0)),
+            bus, settings.policy_config(frozenset(models), body), models, settings.scene_params(room.bounds, body)
         )
         self.node.open()
         self.stop = threading.Event()
@@ -130,9 +133,7 @@ def test_peer_lost_mid_gesture_retracts_and_idles(run):
     rest = {
         name: value
         for side in ("left", "right")
-        for name, value in zip(
-            default_gesturer_body().arm(side).joint_names, default_gesturer_body().arm(side).rest_joints_rad
-        )
+        for name, value in zip(gesturer_body().arm(side).joint_names, gesturer_body().arm(side).rest_joints_rad)
     }
 
     def at_rest() -> bool:
@@ -148,3 +149,29 @@ def test_peer_lost_mid_gesture_retracts_and_idles(run):
     assert poll_until(at_rest, 60.0), "arm not back at rest after the peer was lost"
     sent = [m.kind for key, m in run.gesturer_messages() if key.endswith("/link/observer")]
     assert "ConversationEnd" not in sent, "nothing is sent to a lost peer"
+
+
+def test_the_gesturer_plans_in_a_room_it_learns_from_the_world():
+    """No room constants (P-6.8): the demo moved to the [0, 4] x [0, 4] m frame of the paper's
+    scenarios; the gesturer's planning grid is that map, read from the world, and it drives to
+    a pointing pose inside it."""
+    from tests.described import demo_scenario
+    from world_sim.scenario import parse_scenario
+
+    document = demo_scenario().model_dump(mode="json")
+    document["workspace"] = {"x_min_m": 0.0, "x_max_m": 4.0, "y_min_m": 0.0, "y_max_m": 4.0}
+    for pose in [o["pose"] for o in document["objects"]] + [document[r]["start"] for r in ("gesturer", "observer")]:
+        pose["x_m"] += 2.0
+        pose["y_m"] += 2.0
+    moved = Run(parse_scenario(document))
+    try:
+        observer, cid = moved.observer, "observer-1"
+        observer.send(ShowRequest, cid, symbol="car")
+        assert observer.wait_message("ShowReply", 60.0).accepted
+        observer.wait_message("ReadyToPoint", 60.0)
+        pose = moved.world.world.robot_pose("gesturer")
+        assert 0.0 < pose.x_m < 4.0 and 0.0 < pose.y_m < 4.0
+        assert moved.node.scene.x_min_m == 0.0 and moved.node.scene.x_max_m == 4.0
+        observer.send(ConversationEnd, cid, symbol="car", outcome="aborted")
+    finally:
+        moved.close()
