@@ -28,6 +28,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "agents.observer.node_cli",
     "recordings.cli",
     "conformance.cli",
+    "lab.families.cli",
 )
 
 Handler = Callable[[argparse.Namespace], int]

@@ -13,7 +13,7 @@ import pytest
 from anchoring.architecture import FORBIDDEN_IN_PURE, PURE_PACKAGES
 
 REPO = Path(__file__).resolve().parents[1]
-PROJECT_PACKAGES = ("anchoring", "protocol", "agents", "world_sim", "recordings")
+PROJECT_PACKAGES = ("anchoring", "protocol", "agents", "world_sim", "recordings", "lab")
 
 
 def _module_files(dotted: str) -> list[Path]:
