@@ -99,6 +99,11 @@ def add_gesturer_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--hold-s", type=float, help="how long the arm holds the pointing pose (sim s)")
     parser.add_argument("--linear-speed", type=float, dest="linear_speed_m_s", help="driving speed, m/s")
     parser.add_argument("--angular-speed", type=float, dest="angular_speed_rad_s", help="turning speed, rad/s")
+    parser.add_argument(
+        "--planner",
+        choices=["expected-time", "max-probability", "stay"],
+        help="where to point from (default expected-time; agents/planning/planners.py)",
+    )
     add_bus_arguments(parser)
 
 

@@ -24,6 +24,7 @@ from agents.gesturer.pointing_pose import SceneParams
 from agents.gesturer.policy_types import DialogueTimeouts, PolicyConfig
 from agents.planning.gesture_plan import PointingParams
 from agents.planning.lattice import MotionParams
+from agents.planning.planners import GesturerPlanner
 from agents.runtime.settings import SettingsError, bus_flags, load_layered
 from protocol.bus_config import BusConfig, add_bus_arguments
 from world_sim.kinematics import GesturerBody, default_gesturer_body
@@ -85,6 +86,9 @@ class GesturerSettings(_Strict):
     footprint_radius_m: Positive = 0.15
     object_radius_m: Positive = 0.1
     t_detect_s: Annotated[float, Field(ge=0.0)] = 1.0
+    planner: GesturerPlanner = Field(
+        "expected-time", description="where to point from: expected-time (eqs 4-8), max-probability (eq 3), stay"
+    )
     timeouts: TimeoutSettings = TimeoutSettings()
     bus: BusConfig = BusConfig()
 
@@ -115,6 +119,7 @@ class GesturerSettings(_Strict):
                 shoulder_height_m=body.shoulder_height_m,
                 t_detect_s=self.t_detect_s,
                 t_arm_s=arm_time_s + self.hold_s,
+                planner=self.planner,
             ),
         )
 
@@ -162,6 +167,11 @@ def add_settings_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--hold-s", type=float, help="how long the arm holds the pointing pose (sim s)")
     parser.add_argument("--linear-speed", type=float, dest="linear_speed_m_s", help="driving speed, m/s")
     parser.add_argument("--angular-speed", type=float, dest="angular_speed_rad_s", help="turning speed, rad/s")
+    parser.add_argument(
+        "--planner",
+        choices=["expected-time", "max-probability", "stay"],
+        help="where to point from (default expected-time; agents/planning/planners.py)",
+    )
     add_bus_arguments(parser)
 
 
@@ -176,6 +186,7 @@ def settings_from_args(args: argparse.Namespace, env: Mapping[str, str]) -> Gest
             "hold_s": getattr(args, "hold_s", None),
             "linear_speed_m_s": getattr(args, "linear_speed_m_s", None),
             "angular_speed_rad_s": getattr(args, "angular_speed_rad_s", None),
+            "planner": getattr(args, "planner", None),
         },
         bus_flags(args),
         getattr(args, "bus_config", None),

@@ -32,7 +32,8 @@ class DriveParams:
     distances the approach aims at, inside the world's 0.2-0.75 m reach and outside the base's
     front (0.29 m plus the object's half size). ``max_gesturer_offset_rad``: how far the
     observation heading may turn from facing the GA (the calibration turned it at most 15 deg;
-    beyond about 25 deg the GA leaves the 57 deg field of view)."""
+    beyond about 25 deg the GA leaves the 57 deg field of view). ``observation_planner``: which
+    observation pose a plan acts from (agents/planning/planners.py: expected-time, nearest, stay)."""
 
     workspace_m: tuple[float, float, float, float] = (-2.0, 2.0, -2.0, 2.0)
     resolution_m: float = 0.1
@@ -51,6 +52,7 @@ class DriveParams:
     min_observation_distance_m: float = 0.85
     blind_radius_m: float = 0.85
     pointing_area_radius_m: float = 1.6
+    observation_planner: str = "expected-time"
 
 
 def blind_zones(objects: Sequence[Disc], gesturer_pose: Pose, params: DriveParams) -> list[Disc]:

@@ -54,6 +54,7 @@ from agents.planning.fov import FovTable
 from agents.planning.grid import Disc
 from agents.planning.lattice import MotionParams, path_waypoints
 from agents.planning.observation_plan import ObservationParams, plan_observation
+from agents.planning.planners import choose_observation
 from protocol.messages import CameraFrame, MotionState, PerceptionInput, PlanSummary, PointingDone
 from protocol.messages.geometry import PlanarPose as WirePose
 from protocol.messages.geometry import Point2D
@@ -299,7 +300,11 @@ class Executor:
             return f"no observation pose: {problem}"
         plan_ms = (time.perf_counter() - began) * 1e3  # for the PlanSummary only, never for behaviour
         self.timings_ms["observation_plan"] = plan_ms
-        best, path = self._keep_gesturer_in_view(plan, (ga.x_m, ga.y_m))
+        x_m, y_m = plan.spec.cell_centers_m()
+        in_view = cells_keeping_gesturer_in_view(
+            x_m, y_m, plan.final_yaw_rad, (ga.x_m, ga.y_m), drive.max_view_offset_rad
+        )
+        best, path = choose_observation(plan, drive.observation_planner, in_view)
         yaw = observation_yaw((best.x_m, best.y_m), (ga.x_m, ga.y_m), best.yaw_rad, drive.max_gesturer_offset_rad)
         if announce:
             self._publish_plan(intent, plan, best, start, yaw, grid, plan_ms)
@@ -380,19 +385,6 @@ class Executor:
 
     def _look(self, ga: PlanarPose | None) -> None:
         self._objects_in(self.world.capture(), ga)
-
-    def _keep_gesturer_in_view(self, plan, gesturer_xy_m: tuple[float, float]):
-        """The planner's eq-13 argmin among the cells from which the GA stays in view; the
-        planner's own best when there is none (the Planning core's beta ignores the GA)."""
-        x_m, y_m = plan.spec.cell_centers_m()
-        keep = cells_keeping_gesturer_in_view(
-            x_m, y_m, plan.final_yaw_rad, gesturer_xy_m, self.resources.drive.max_view_offset_rad
-        )
-        t_total = np.where(keep, plan.t_total_s, np.inf)
-        if not np.isfinite(t_total).any():
-            return plan.best, plan.path
-        iy, ix = np.unravel_index(int(np.argmin(t_total)), t_total.shape)
-        return plan.candidate_at(int(iy), int(ix)), plan.path_to(int(iy), int(ix))
 
     def _publish_plan(self, intent, plan, best, start, yaw, grid, plan_ms: float) -> None:
         now = self.world.shell.now_ns

@@ -12,6 +12,7 @@ def _observer(args: argparse.Namespace) -> int:
     import time
 
     from agents.observer.anchor_store import AnchorStore, AnchorStoreError
+    from agents.observer.approach import DriveParams
     from agents.observer.executor import load_resources
     from agents.observer.node import ObserverNode
     from agents.observer.settings import SettingsError, settings_from_args
@@ -34,7 +35,7 @@ def _observer(args: argparse.Namespace) -> int:
     stop = stop_on_signals()
     began = time.monotonic()
     try:
-        resources = load_resources(settings.model_dir)
+        resources = load_resources(settings.model_dir, DriveParams(observation_planner=settings.planner))
     except ValueError as error:
         log(f"cannot load the perception and planning models from {settings.model_dir}: {error}")
         return 2

@@ -20,6 +20,7 @@ from typing import Annotated, Any
 from pydantic import BaseModel, ConfigDict, Field
 
 from agents.observer.policy_state import DialogueLimits
+from agents.planning.planners import ObserverPlanner
 from agents.runtime.settings import SettingsError as SettingsError  # re-exported: callers catch it from here
 from agents.runtime.settings import bus_flags, load_layered
 from protocol.bus_config import BusConfig, add_bus_arguments
@@ -64,6 +65,9 @@ class ObserverSettings(_Strict):
     linear_speed_m_s: Annotated[float, Field(gt=0.0, le=5.0)] = 0.5
     angular_speed_rad_s: Annotated[float, Field(gt=0.0, le=10.0)] = 1.0
     dialogue: DialogueSettings = DialogueSettings()
+    planner: ObserverPlanner = Field(
+        "expected-time", description="where to watch from: expected-time (eq 13), nearest, stay"
+    )
     bus: BusConfig = BusConfig()
 
     def resolved_store_path(self) -> Path:
@@ -108,6 +112,11 @@ def add_settings_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--angular-speed", type=float, dest="angular_speed_rad_s", help="turning speed, rad/s")
     parser.add_argument("--attempts", type=int, dest="attempts_per_round", help="gesture attempts per round (3)")
     parser.add_argument("--rounds", type=int, dest="max_rounds", help="relocation rounds per conversation (3)")
+    parser.add_argument(
+        "--planner",
+        choices=["expected-time", "nearest", "stay"],
+        help="where to watch from (default expected-time; agents/planning/planners.py)",
+    )
     add_bus_arguments(parser)
 
 
@@ -123,6 +132,7 @@ def settings_from_args(args: argparse.Namespace, env: Mapping[str, str]) -> Obse
             "model_dir": getattr(args, "model_dir", None),
             "linear_speed_m_s": getattr(args, "linear_speed_m_s", None),
             "angular_speed_rad_s": getattr(args, "angular_speed_rad_s", None),
+            "planner": getattr(args, "planner", None),
             "dialogue": {k: v for k, v in dialogue.items() if v is not None},
         },
         bus_flags(args),

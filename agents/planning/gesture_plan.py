@@ -4,7 +4,8 @@
 target + detection + arm motion, Sec. IV-C a-c), the vMF success map (eq 3) and the
 expected-time objective (eqs 4, 6-8), and returns every map plus the optimum and the two
 baselines a user compares with: "max success probability" (the paper's earlier work [25],
-argmax of eq 3 over reachable cells) and "stay" (point from the start pose).
+argmax of eq 3 over reachable cells) and "stay" (point from the start pose). ``best`` is the
+one ``PointingParams.planner`` chooses (agents/planning/planners.py), the optimum by default.
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ from agents.planning.candidates import CandidatePose, PlanMaps, candidate_from_m
 from agents.planning.grid import GridSpec, OccupancyGrid
 from agents.planning.lattice import MotionField, MotionParams, Pose, motion_field, wrap_angle_rad
 from agents.planning.objective import ExpectedTime, argmin_cell, expected_time, total_at
+from agents.planning.planners import GesturerPlanner, choose_pointing
 from agents.planning.pointing import PAPER_KAPPA, success_probability
 
 
@@ -28,6 +30,7 @@ class PointingParams:
     ``shoulder_height_m`` is the height of the pointing origin above the floor (a NAO's
     shoulder is about 0.43 m up); ``t_detect_s`` is the object detection at the new pose and
     ``t_arm_s`` the arm motion of the gesture (the paper gives neither: our choices).
+    ``planner`` chooses ``PointingPlan.best`` (agents/planning/planners.py).
     """
 
     motion: MotionParams = field(default_factory=MotionParams)
@@ -35,6 +38,7 @@ class PointingParams:
     shoulder_height_m: float = 0.43
     t_detect_s: float = 1.0
     t_arm_s: float = 2.0
+    planner: GesturerPlanner = "expected-time"
 
 
 @dataclass(frozen=True)
@@ -120,6 +124,9 @@ def plan_pointing(
     objective = expected_time(success, t_motion, t_point)
 
     maps = PlanMaps(spec, field_, success, t_motion, t_point, objective.t_total_s, final_yaw, heading_index)
+    max_success = candidate_from_maps(maps, *max_success_cell(success, objective.active, t_motion))
+    stay = _stay(field_.start_cell, start_pose, objects_xyz, target_index, params, objective.t_rest_s)
+    optimum = candidate_from_maps(maps, *argmin_cell(objective.t_total_s))
     return PointingPlan(
         spec=spec,
         target_index=target_index,
@@ -131,9 +138,9 @@ def plan_pointing(
         final_yaw_rad=final_yaw,
         arrival_heading_index=heading_index,
         objective=objective,
-        best=candidate_from_maps(maps, *argmin_cell(objective.t_total_s)),
-        max_success=candidate_from_maps(maps, *max_success_cell(success, objective.active, t_motion)),
-        stay=_stay(field_.start_cell, start_pose, objects_xyz, target_index, params, objective.t_rest_s),
+        best=choose_pointing(optimum, max_success, stay, params.planner),
+        max_success=max_success,
+        stay=stay,
         motion=field_,
     )
 
