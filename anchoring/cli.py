@@ -29,6 +29,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "recordings.cli",
     "conformance.cli",
     "lab.families.cli",
+    "lab.campaign.cli",
 )
 
 Handler = Callable[[argparse.Namespace], int]

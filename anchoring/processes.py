@@ -80,6 +80,17 @@ class ManagedProcess:
     def alive(self) -> bool:
         return self.popen.poll() is None
 
+    def peak_rss_mb(self) -> float | None:
+        """The process's peak resident set so far (Linux VmHWM, MiB); None where unknown."""
+        try:
+            status = Path(f"/proc/{self.popen.pid}/status").read_text()
+        except OSError:
+            return None
+        for line in status.splitlines():
+            if line.startswith("VmHWM:"):
+                return int(line.split()[1]) / 1024.0
+        return None
+
     def wait_for(self, condition: Callable[[], bool], timeout_s: float, what: str) -> None:
         """Poll ``condition`` until true; fail with the log tail if the process dies or time runs out."""
         deadline = time.monotonic() + timeout_s
@@ -125,13 +136,26 @@ class ManagedProcess:
         self.stop()
 
 
-def start_router(log_dir: Path, port: int | None = None, timeout_s: float = 20.0) -> tuple[ManagedProcess, str]:
-    """An ``anchoring router`` on 127.0.0.1, ready to accept; returns it and its endpoint."""
-    endpoint = f"tcp/127.0.0.1:{port or free_tcp_port()}"
-    router = ManagedProcess("router", anchoring_command("router", "--listen", endpoint), log_dir / "router.log")
-    try:
-        router.wait_for_output("router ready", timeout_s)
-    except Exception:
-        router.stop()
-        raise
-    return router, endpoint
+def start_router(
+    log_dir: Path, port: int | None = None, timeout_s: float = 20.0, attempts: int = 3
+) -> tuple[ManagedProcess, str]:
+    """An ``anchoring router`` on 127.0.0.1, ready to accept; returns it and its endpoint.
+
+    Without a ``port`` the OS picks a free one; another process (a parallel session of a
+    campaign) may take it before the router binds, so a router that exits before it is ready
+    is started again on a new port, up to ``attempts`` times."""
+    for attempt in range(1, attempts + 1):
+        endpoint = f"tcp/127.0.0.1:{port or free_tcp_port()}"
+        router = ManagedProcess("router", anchoring_command("router", "--listen", endpoint), log_dir / "router.log")
+        try:
+            router.wait_for_output("router ready", timeout_s)
+        except RuntimeError:  # exited before it was ready: the port was taken meanwhile
+            router.stop()
+            if port is not None or attempt == attempts:
+                raise
+            continue
+        except Exception:
+            router.stop()
+            raise
+        return router, endpoint
+    raise AssertionError("unreachable")

@@ -6,6 +6,11 @@ asks the world's experimenter to shuffle between them); shows progress from the 
 happens; judges from ground truth whether the right object was picked; then stops every
 process (recorder last, so the file holds everything) and reports. Any process that dies on
 its own makes the session fail.
+
+Campaigns (lab/campaign) run many of these at once: a ``WallBound`` ends a session whose
+simulated time stops advancing for too long (a hang), ``should_stop`` ends it from outside
+(Ctrl-C of the campaign), ``on_start`` sees every process as it starts, and the summary says
+where the wall time went (start-up, running, stopping) and each process's peak memory.
 """
 
 from __future__ import annotations
@@ -24,6 +29,27 @@ TRUTH_WAIT_S = 10.0
 OPERATOR_ID = "operator"
 
 
+class SessionHung(TimeoutError):
+    """The session's wall-clock bound passed: its simulated time stopped advancing."""
+
+
+class SessionStopped(KeyboardInterrupt):
+    """Asked to stop from outside (``SessionConfig.should_stop``); handled as Ctrl-C is."""
+
+
+@dataclass(frozen=True)
+class WallBound:
+    """How long a session may take in wall time: ``base_s`` for start-up and stopping plus
+    ``per_sim_s`` wall seconds per simulated second (the inverse of the slowest real-time
+    factor accepted). In lockstep a hung process stops the clock, so the bound is passed."""
+
+    base_s: float = 120.0
+    per_sim_s: float = 2.0
+
+    def deadline(self, started_monotonic: float, sim_s: float) -> float:
+        return started_monotonic + self.base_s + self.per_sim_s * sim_s
+
+
 @dataclass
 class SessionConfig:
     scenario_path: Path
@@ -31,6 +57,9 @@ class SessionConfig:
     out_dir: Path = Path("out/demo")
     gesturer_args: list[str] = field(default_factory=list)
     observer_args: list[str] = field(default_factory=list)
+    wall_bound: WallBound | None = None
+    should_stop: Callable[[], bool] | None = None
+    on_start: Callable[[ManagedProcess], None] | None = None
 
 
 @dataclass
@@ -65,19 +94,28 @@ class SessionRunner:
         self.say = say
         self.scenario = load_scenario(config.scenario_path)
         self.processes: list[ManagedProcess] = []
+        self.peak_rss_mb: dict[str, float] = {}
         stamp = time.strftime("%Y%m%d-%H%M%S")
         self.mcap_path = config.out_dir / f"{self.scenario.name}-{stamp}.mcap"
 
     # -- processes -------------------------------------------------------------------------------
     def _start(self, name: str, *args: str) -> ManagedProcess:
         process = ManagedProcess(name, anchoring_command(*args), self.config.out_dir / f"{name}.log")
-        self.processes.append(process)
+        self._started(process)
         return process
+
+    def _started(self, process: ManagedProcess) -> None:
+        self.processes.append(process)
+        if self.config.on_start is not None:
+            self.config.on_start(process)
 
     def _crashed(self) -> list[str]:
         return [f"{p.name} exited with {p.popen.returncode}" for p in self.processes if not p.alive()]
 
     def _stop_all(self) -> dict[str, int]:
+        for process in self.processes:
+            if (peak := process.peak_rss_mb()) is not None:
+                self.peak_rss_mb[process.name] = round(peak, 1)
         codes = {}
         order = ["observer", "gesturer", "world", "recorder", "router"]
         for name in order:
@@ -95,13 +133,18 @@ class SessionRunner:
         gid, oid = scenario.gesturer.agent_id, scenario.observer.agent_id
         self.config.out_dir.mkdir(parents=True, exist_ok=True)
         started = time.monotonic()
-        router, endpoint = start_router(self.config.out_dir)
-        self.processes.append(router)
+        bound = self.config.wall_bound
+        startup_timeout_s = min(STARTUP_WALL_TIMEOUT_S, bound.base_s) if bound else STARTUP_WALL_TIMEOUT_S
         outcomes: list[TaskOutcome] = []
         sim_time_s = 0.0
         error: str | None = None
+        hung = interrupted = False
         operator: Operator | None = None
+        first_tick: float | None = None
+        tasks_done: float | None = None
         try:
+            router, endpoint = start_router(self.config.out_dir)
+            self._started(router)
             recorder = self._start(
                 "recorder",
                 "record",
@@ -112,7 +155,7 @@ class SessionRunner:
                 "--connect",
                 endpoint,
             )
-            recorder.wait_for_output("recorder ready", STARTUP_WALL_TIMEOUT_S)
+            recorder.wait_for_output("recorder ready", startup_timeout_s)
             self._start(
                 "world",
                 "world",
@@ -138,24 +181,36 @@ class SessionRunner:
             )
             self._start("observer", "observer", "--connect", endpoint, *self.config.observer_args)
             with ZenohBus(BusConfig(mode="client", connect=[endpoint])) as bus:
-                operator = Operator(bus, self.say, self._crashed)
-                operator.wait_for_agents([gid, oid], STARTUP_WALL_TIMEOUT_S)
+                operator = Operator(
+                    bus,
+                    self.say,
+                    self._crashed,
+                    (lambda sim_s: bound.deadline(started, sim_s)) if bound else None,
+                    self.config.should_stop,
+                )
+                operator.wait_for_agents([gid, oid], startup_timeout_s)
+                first_tick = time.monotonic()
                 self.say(
                     f"all processes up (router, recorder, world, {gid}, {oid}); running {len(scenario.tasks)} tasks"
                 )
                 operator.run_scenario_tasks(scenario, outcomes)
+                tasks_done = time.monotonic()
                 operator.close()
         except KeyboardInterrupt:
+            interrupted = True
             error = "interrupted (Ctrl-C); every process stopped, the recording closed"
             self.say(error)
         except Exception as failure:  # noqa: BLE001 - reported in the summary; processes are stopped below
+            hung = isinstance(failure, SessionHung)
             error = f"{type(failure).__name__}: {failure}"
             self.say(f"session failed: {error}")
         finally:
             if operator is not None:
                 sim_time_s = operator.sim_time_ns / 1e9
             crashed_before_stop = self._crashed()
+            stopping = time.monotonic()
             codes = self._stop_all()
+            stopped = time.monotonic()
         unclean = {name: code for name, code in codes.items() if code != 0}
         success = (
             bool(outcomes)
@@ -173,9 +228,17 @@ class SessionRunner:
             "mcap": str(self.mcap_path),
             "tasks": [o.__dict__ for o in outcomes],
             "crashed": crashed_before_stop,
+            "hung": hung,
+            "interrupted": interrupted,
             "exit_codes": codes,
             "logs": str(self.config.out_dir),
             "error": error,
+            "timings_s": {
+                "startup": None if first_tick is None else round(first_tick - started, 3),
+                "running": None if first_tick is None else round((tasks_done or stopping) - first_tick, 3),
+                "stopping": round(stopped - stopping, 3),
+            },
+            "peak_rss_mb": self.peak_rss_mb,
         }
 
 
@@ -187,12 +250,25 @@ class Operator:
     task starts at the same simulation time on every run and machine.
     """
 
-    def __init__(self, bus, say: Callable[[str], None], crashed: Callable[[], list[str]]) -> None:
+    def __init__(
+        self,
+        bus,
+        say: Callable[[str], None],
+        crashed: Callable[[], list[str]],
+        wall_deadline: Callable[[float], float] | None = None,
+        should_stop: Callable[[], bool] | None = None,
+    ) -> None:
+        """``wall_deadline(sim_s)``: the monotonic time by which the session must be done,
+        given how much simulated time has passed (SessionHung after it); ``should_stop``:
+        polled about twice a second, True ends the session (SessionStopped)."""
         from agents.runtime.shell import AgentShell
 
         self.bus = bus
         self.say = say
         self.crashed = crashed
+        self.wall_deadline = wall_deadline
+        self.should_stop = should_stop
+        self._stop_polled = 0.0
         keys = bus.keys
         self.shell = AgentShell(bus, OPERATOR_ID, "operator", wake_keys={"tasks": keys.task(OPERATOR_ID)})
         self.link = bus.subscribe(keys.link_all(), capacity=10_000)
@@ -220,9 +296,21 @@ class Operator:
         dead = self.crashed()
         if dead:
             raise RuntimeError("process died: " + "; ".join(dead))
+        self.watch()
+
+    def watch(self) -> None:
+        """SessionHung past the wall-clock bound; SessionStopped when asked to stop."""
+        now = time.monotonic()
+        if self.wall_deadline is not None and now > self.wall_deadline(self.sim_time_ns / 1e9):
+            raise SessionHung(f"hung: the wall-clock bound passed at {self.sim_time_ns / 1e9:.1f} s simulated")
+        if self.should_stop is not None and now - self._stop_polled > 0.5:
+            self._stop_polled = now
+            if self.should_stop():
+                raise SessionStopped
 
     def next_tick(self, deadline: float, waiting_for: str) -> None:
         """Acknowledge the current tick (if any) and wait for the next Clock."""
+        self.watch()
         self.shell.ack()
         while True:
             seen = self.bus.doorbell.rings
