@@ -129,11 +129,31 @@ class ManagedProcess:
         self._log.close()
         return self.popen.returncode
 
+    def terminate(self) -> None:
+        """SIGTERM to the process group, without waiting (``stop`` waits and reaps)."""
+        self.kill(signal.SIGTERM)
+
     def __enter__(self) -> ManagedProcess:
         return self
 
     def __exit__(self, *_exc: object) -> None:
         self.stop()
+
+
+def stop_together(processes: Sequence[ManagedProcess], grace_s: float = 10.0) -> dict[str, int]:
+    """SIGTERM to all of ``processes`` at once, then ``stop`` each (waiting up to ``grace_s``
+    in all, SIGKILL after): they shut down in parallel rather than one after another.
+    Returns each one's exit code by name."""
+    for process in processes:
+        process.terminate()
+    deadline = time.monotonic() + grace_s
+    for process in processes:
+        # one SIGTERM only: a second one may end a process midway through its shutdown
+        with suppress(subprocess.TimeoutExpired):
+            process.popen.wait(timeout=max(0.0, deadline - time.monotonic()))
+        if process.alive():
+            process.kill(signal.SIGKILL)
+    return {p.name: p.stop() for p in processes}
 
 
 def start_router(

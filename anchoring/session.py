@@ -21,12 +21,13 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from anchoring.processes import ManagedProcess, anchoring_command, start_router
+from anchoring.processes import ManagedProcess, anchoring_command, start_router, stop_together
 
 TASK_WALL_TIMEOUT_S = 600.0
 STARTUP_WALL_TIMEOUT_S = 120.0
 TRUTH_WAIT_S = 10.0
 OPERATOR_ID = "operator"
+RECORDER_ID = "recorder"  # the recorder's presence token (recordings/recorder_node.py)
 
 
 class SessionHung(TimeoutError):
@@ -116,12 +117,11 @@ class SessionRunner:
         for process in self.processes:
             if (peak := process.peak_rss_mb()) is not None:
                 self.peak_rss_mb[process.name] = round(peak, 1)
+        # The agents and the world stop together (each closes its session on SIGTERM), then
+        # the recorder, so that its file holds everything they sent, then the router.
         codes = {}
-        order = ["observer", "gesturer", "world", "recorder", "router"]
-        for name in order:
-            for process in self.processes:
-                if process.name == name:
-                    codes[name] = process.stop()
+        for names in (("observer", "gesturer", "world"), ("recorder",), ("router",)):
+            codes |= stop_together([p for p in self.processes if p.name in names])
         return codes
 
     # -- the session -----------------------------------------------------------------------------
@@ -145,7 +145,7 @@ class SessionRunner:
         try:
             router, endpoint = start_router(self.config.out_dir)
             self._started(router)
-            recorder = self._start(
+            self._start(
                 "recorder",
                 "record",
                 "--out",
@@ -155,7 +155,9 @@ class SessionRunner:
                 "--connect",
                 endpoint,
             )
-            recorder.wait_for_output("recorder ready", startup_timeout_s)
+            # Everything starts at once once the router listens: the world holds its first tick
+            # until the recorder (subscribed before its token appears), both agents and the
+            # operator are present, so the recording still holds the whole session.
             self._start(
                 "world",
                 "world",
@@ -164,7 +166,7 @@ class SessionRunner:
                 "--rate",
                 self.config.rate,
                 "--wait-for",
-                f"{gid},{oid},{OPERATOR_ID}",
+                f"{gid},{oid},{OPERATOR_ID},{RECORDER_ID}",
                 "--lockstep",
                 f"{gid},{oid},{OPERATOR_ID}",
                 "--connect",
@@ -188,7 +190,7 @@ class SessionRunner:
                     (lambda sim_s: bound.deadline(started, sim_s)) if bound else None,
                     self.config.should_stop,
                 )
-                operator.wait_for_agents([gid, oid], startup_timeout_s)
+                operator.wait_for_agents([gid, oid, RECORDER_ID], startup_timeout_s)
                 first_tick = time.monotonic()
                 self.say(
                     f"all processes up (router, recorder, world, {gid}, {oid}); running {len(scenario.tasks)} tasks"

@@ -12,17 +12,18 @@ only the choice differs, so campaigns can compare them on the same seeds:
   by geometry alone (the gesturer in view and some FOV overlap, P(O) > 0), ignoring the
   detection model P(D) and the expected time; ``stay``: watch from where it stands.
 
-Pure: numpy and the planning library. Times in seconds.
+Pure: numpy and the planning library. Times in seconds. The settings of both agents import
+the planner names from here while ``anchoring --help`` builds its parsers, so this module
+imports nothing heavy at the top (the plans' types only for the type checker).
 """
 
 from __future__ import annotations
 
-from typing import Literal, get_args
+from typing import TYPE_CHECKING, Literal, get_args
 
-import numpy as np
-
-from agents.planning.candidates import CandidatePose
-from agents.planning.lattice import Pose
+if TYPE_CHECKING:
+    from agents.planning.candidates import CandidatePose
+    from agents.planning.lattice import Pose
 
 GesturerPlanner = Literal["expected-time", "max-probability", "stay"]
 ObserverPlanner = Literal["expected-time", "nearest", "stay"]
@@ -41,19 +42,23 @@ def choose_pointing(expected_time: CandidatePose, max_success: CandidatePose, st
     raise ValueError(f"unknown gesturer planner {planner!r}; one of {', '.join(GESTURER_PLANNERS)}")
 
 
-def _argmin(values: np.ndarray) -> tuple[int, int] | None:
+def _argmin(values) -> tuple[int, int] | None:
+    import numpy as np
+
     if not np.isfinite(values).any():
         return None
     iy, ix = np.unravel_index(int(np.argmin(values)), values.shape)
     return int(iy), int(ix)
 
 
-def choose_observation(plan, planner: str, in_view: np.ndarray) -> tuple[CandidatePose, list[Pose]]:
+def choose_observation(plan, planner: str, in_view) -> tuple[CandidatePose, list[Pose]]:
     """The observer's pose and path under ``planner``; ``plan`` is an ObservationPlan and
     ``in_view`` the (ny, nx) cells whose observation heading keeps the gesturer in view.
 
     ``expected-time`` and ``nearest`` fall back to the plan's own optimum when no cell keeps
     the gesturer in view (as the observer did before the alternatives existed)."""
+    import numpy as np
+
     if planner == "stay":
         return plan.stay, plan.stay.path
     if planner == "expected-time":
