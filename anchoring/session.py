@@ -203,7 +203,7 @@ class SessionRunner:
             error = "interrupted (Ctrl-C); every process stopped, the recording closed"
             self.say(error)
         except Exception as failure:  # noqa: BLE001 - reported in the summary; processes are stopped below
-            hung = isinstance(failure, SessionHung)
+            hung = isinstance(failure, TimeoutError)  # SessionHung, or no tick / agents not up in time
             error = f"{type(failure).__name__}: {failure}"
             self.say(f"session failed: {error}")
         finally:

@@ -34,7 +34,7 @@ from lab.campaign.session_job import PROCESSES_FILE, SessionJob, run_session
 from lab.campaign.spec import CampaignSpec, SessionKey, SpecError
 
 STOP_GRACE_S = 60.0  # wall time running sessions get to stop their processes after Ctrl-C
-SCHEDULER_TIMEOUT_S = 10.0
+SCHEDULER_TIMEOUT_S = 5.0
 
 
 @dataclass
@@ -182,13 +182,13 @@ def stop_leftovers(session_dirs: list[Path], grace_s: float = 10.0) -> list[int]
 
 
 def _worker_crash_result(key: SessionKey, session_dir: Path, error: BaseException) -> dict:
-    from lab.campaign.session_job import _base_row, _outcome_fields
+    from lab.campaign.session_job import _base_row, _full, _outcome_fields
 
     summary = {"success": False, "error": f"worker: {type(error).__name__}: {error}", "crashed": []}
     row = _base_row(key, session_dir, summary, 0.0)
     row.update(success=False)
     row.update(_outcome_fields("crashed", summary["error"], "worker", None))
-    return {"rows": [row], "summary": summary}
+    return {"rows": [_full(row)], "summary": summary}
 
 
 def run_campaign(spec: CampaignSpec, options: RunOptions, client=None) -> CampaignResult:
@@ -263,21 +263,40 @@ def run_campaign(spec: CampaignSpec, options: RunOptions, client=None) -> Campai
     return result
 
 
+def _session_processes_alive(session_dirs: list[Path]) -> bool:
+    for session_dir in session_dirs:
+        try:
+            listed = json.loads((session_dir / PROCESSES_FILE).read_text(encoding="utf-8"))
+        except (OSError, ValueError):
+            continue
+        if any(_alive_anchoring(int(p["pid"])) for p in listed):
+            return True
+    return False
+
+
 def _stop_running(stop, by_future: dict, rows_dir: Path, result: CampaignResult, options: RunOptions) -> None:
-    """Set the stop Event, cancel what has not started, and wait a little for the running
-    sessions to stop their processes. Their rows are not written (they did not finish)."""
+    """Set the stop Event, cancel what has not started, and wait (up to STOP_GRACE_S) until
+    the running sessions have stopped their processes or returned; run_campaign then stops
+    whatever is left. Rows of interrupted sessions are not written (they did not finish)."""
     from distributed import wait
 
+    deadline = time.monotonic() + STOP_GRACE_S
     try:
         stop.set()
         running = [f for f in by_future if not f.done()]
         for future in running:
             if future.status == "pending":
                 future.cancel()
-        wait([f for f in running if not f.cancelled()], timeout=STOP_GRACE_S)
+        running = [f for f in running if not f.cancelled()]
+        while running and time.monotonic() < deadline:
+            with suppress(TimeoutError):
+                wait(running, timeout=0.5)
+            running = [f for f in running if not f.done()]
+            if not _session_processes_alive([by_future[f][1] for f in running]):
+                break  # their processes are gone: stopped by their sessions, or with a dead worker
     except KeyboardInterrupt:
         options.say("[campaign] second interrupt: stopping the sessions' processes now")
-    except Exception:  # noqa: BLE001 - a timeout or a closed cluster: the processes are stopped in run_campaign
+    except Exception:  # noqa: BLE001 - a closed cluster: the processes are stopped in run_campaign
         pass
     for future, (key, _) in by_future.items():
         if future.done() and future.status == "finished" and key.name not in finished_sessions(rows_dir):

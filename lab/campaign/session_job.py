@@ -18,7 +18,7 @@ import traceback
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
-from lab.campaign.rows import failure_side, reason_class
+from lab.campaign.rows import COLUMNS, failure_side, reason_class
 from lab.campaign.spec import SessionKey
 
 PROCESSES_FILE = "processes.json"
@@ -78,8 +78,9 @@ def run_session(job: SessionJob) -> dict:
         (session_dir / "job-error.txt").write_text(traceback.format_exc(), encoding="utf-8")
         summary = {"success": False, "error": f"campaign job: {type(error).__name__}: {error}", "crashed": []}
         row = _base_row(key, session_dir, summary, time.monotonic() - began)
+        row.update(success=False)
         row.update(_outcome_fields("crashed", summary["error"], "session", None))
-        return {"rows": [row], "summary": summary}
+        return {"rows": [_full(row)], "summary": summary}
 
 
 def _run(job: SessionJob, session_dir: Path) -> dict:
@@ -205,4 +206,9 @@ def session_rows(key: SessionKey, scenario, summary: dict, session_dir: Path) ->
                 oa_actual_t_total_s=extract.oa_actual_t_total_s,
             )
         rows.append(row)
-    return rows
+    return [_full(row) for row in rows]
+
+
+def _full(row: dict) -> dict:
+    """Every column, None where the session gave no value (as the Parquet files read back)."""
+    return {column: row.get(column) for column in COLUMNS}
