@@ -46,17 +46,138 @@ def anchoring_command(*args: str) -> list[str]:
     return [sys.executable, "-m", "anchoring.cli", *args]
 
 
+WARM_MODULES: tuple[str, ...] = (
+    "anchoring.cli",
+    "protocol.router",
+    "protocol.zenoh_bus",
+    "recordings.recorder_node",
+    "recordings.cli",
+    "world_sim.node",
+    "world_sim.sim",
+    "agents.gesturer.node",
+    "agents.gesturer.perception.detector",
+    "agents.observer.node",
+    "agents.observer.executor",
+)
+"""What a warm launcher imports once, so that the processes it forks start without importing
+(pybullet, open3d, OpenCV, scipy, pydantic, zenoh: seconds per process otherwise). Imports
+only: none of these opens a session or reads configuration at import time."""
+
+
+class _Forked:
+    """A multiprocessing.Process seen through the part of subprocess.Popen that
+    ManagedProcess uses (pid, poll, wait, returncode)."""
+
+    def __init__(self, process) -> None:
+        self._process = process
+        self.pid = process.pid
+
+    @property
+    def returncode(self) -> int | None:
+        return self._process.exitcode
+
+    def poll(self) -> int | None:
+        return self._process.exitcode
+
+    def wait(self, timeout: float | None = None) -> int:
+        self._process.join(timeout)
+        if self._process.exitcode is None:
+            raise subprocess.TimeoutExpired(f"anchoring process {self.pid}", timeout or 0.0)
+        return self._process.exitcode
+
+
+def _forked_main(args: list[str], log_path: str, env: dict[str, str], cwd: str | None) -> None:
+    """The body of a forked ``anchoring ARGS``: its own session and process group, output to
+    the log file, the given environment; exits with the command's status."""
+    os.setsid()
+    if cwd is not None:
+        os.chdir(cwd)
+    os.environ.update(env)
+    devnull = os.open(os.devnull, os.O_RDONLY)
+    log = os.open(log_path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
+    os.dup2(devnull, 0)
+    os.dup2(log, 1)
+    os.dup2(log, 2)
+    sys.stdin = open(0, closefd=False)  # noqa: SIM115 - the process's own standard streams
+    sys.stdout = open(1, "w", closefd=False)  # noqa: SIM115
+    sys.stderr = open(2, "w", closefd=False)  # noqa: SIM115
+    sys.argv = ["anchoring", *args]
+    from anchoring.cli import main
+
+    try:
+        code = main(args)
+    except SystemExit as exit_:  # argparse and friends
+        code = exit_.code if isinstance(exit_.code, int) else 1
+    except BaseException:  # noqa: BLE001 - printed to the log, as an interpreter would
+        import traceback
+
+        traceback.print_exc()
+        code = 1
+    sys.stdout.flush()
+    sys.stderr.flush()
+    sys.exit(code)
+
+
+class WarmLauncher:
+    """Starts ``anchoring`` commands by forking a server that has imported WARM_MODULES once
+    (multiprocessing's forkserver, as a zygote), instead of a fresh interpreter each time.
+
+    The fork happens before the child opens any Zenoh session (DESIGN: sessions are opened
+    after a process starts, never inherited through fork). Worth it where many processes
+    start: a campaign's worker starts five per session. The first start pays the imports.
+    Unavailable in a daemonic process (a Dask worker by default): ``usable()`` says so.
+    """
+
+    def __init__(self, modules: Sequence[str] = WARM_MODULES) -> None:
+        import multiprocessing
+
+        self._context = multiprocessing.get_context("forkserver")
+        self._context.set_forkserver_preload(list(modules))
+
+    @staticmethod
+    def usable() -> bool:
+        import multiprocessing
+
+        return (
+            sys.platform.startswith("linux")
+            and not multiprocessing.current_process().daemon
+            and "forkserver" in multiprocessing.get_all_start_methods()
+        )
+
+    def start(self, args: Sequence[str], log_path: Path, env: dict[str, str], cwd: Path | None) -> _Forked:
+        process = self._context.Process(
+            target=_forked_main, args=(list(args), str(log_path), dict(env), None if cwd is None else str(cwd))
+        )
+        process.start()
+        return _Forked(process)
+
+
+ANCHORING_PREFIX = ("-m", "anchoring.cli")
+
+
 class ManagedProcess:
-    """One child process whose combined stdout/stderr goes to ``log_path``."""
+    """One child process whose combined stdout/stderr goes to ``log_path``.
+
+    With a ``launcher`` an ``anchoring ...`` command (anchoring_command) is forked from a
+    warm server instead of started as a new interpreter; anything else is always Popen."""
 
     def __init__(
-        self, name: str, argv: Sequence[str], log_path: Path, env: dict[str, str] | None = None, cwd: Path | None = None
+        self,
+        name: str,
+        argv: Sequence[str],
+        log_path: Path,
+        env: dict[str, str] | None = None,
+        cwd: Path | None = None,
+        launcher: WarmLauncher | None = None,
     ) -> None:
         self.name = name
         self.argv = list(argv)
         self.log_path = log_path
         log_path.parent.mkdir(parents=True, exist_ok=True)
         self._log = open(log_path, "wb")  # noqa: SIM115 - closed in stop()
+        if launcher is not None and tuple(self.argv[1:3]) == ANCHORING_PREFIX:
+            self.popen = launcher.start(self.argv[3:], log_path, env or {}, cwd)
+            return
         self.popen = subprocess.Popen(
             self.argv,
             stdin=subprocess.DEVNULL,
@@ -157,7 +278,11 @@ def stop_together(processes: Sequence[ManagedProcess], grace_s: float = 10.0) ->
 
 
 def start_router(
-    log_dir: Path, port: int | None = None, timeout_s: float = 20.0, attempts: int = 3
+    log_dir: Path,
+    port: int | None = None,
+    timeout_s: float = 20.0,
+    attempts: int = 3,
+    launcher: WarmLauncher | None = None,
 ) -> tuple[ManagedProcess, str]:
     """An ``anchoring router`` on 127.0.0.1, ready to accept; returns it and its endpoint.
 
@@ -166,7 +291,9 @@ def start_router(
     is started again on a new port, up to ``attempts`` times."""
     for attempt in range(1, attempts + 1):
         endpoint = f"tcp/127.0.0.1:{port or free_tcp_port()}"
-        router = ManagedProcess("router", anchoring_command("router", "--listen", endpoint), log_dir / "router.log")
+        router = ManagedProcess(
+            "router", anchoring_command("router", "--listen", endpoint), log_dir / "router.log", launcher=launcher
+        )
         try:
             router.wait_for_output("router ready", timeout_s)
         except RuntimeError:  # exited before it was ready: the port was taken meanwhile

@@ -21,7 +21,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from anchoring.processes import ManagedProcess, anchoring_command, start_router, stop_together
+from anchoring.processes import ManagedProcess, WarmLauncher, anchoring_command, start_router, stop_together
 
 TASK_WALL_TIMEOUT_S = 600.0
 STARTUP_WALL_TIMEOUT_S = 120.0
@@ -61,6 +61,7 @@ class SessionConfig:
     wall_bound: WallBound | None = None
     should_stop: Callable[[], bool] | None = None
     on_start: Callable[[ManagedProcess], None] | None = None
+    launcher: WarmLauncher | None = None  # fork the processes from a warm server (campaigns)
 
 
 @dataclass
@@ -101,7 +102,9 @@ class SessionRunner:
 
     # -- processes -------------------------------------------------------------------------------
     def _start(self, name: str, *args: str) -> ManagedProcess:
-        process = ManagedProcess(name, anchoring_command(*args), self.config.out_dir / f"{name}.log")
+        process = ManagedProcess(
+            name, anchoring_command(*args), self.config.out_dir / f"{name}.log", launcher=self.config.launcher
+        )
         self._started(process)
         return process
 
@@ -143,7 +146,7 @@ class SessionRunner:
         first_tick: float | None = None
         tasks_done: float | None = None
         try:
-            router, endpoint = start_router(self.config.out_dir)
+            router, endpoint = start_router(self.config.out_dir, launcher=self.config.launcher)
             self._started(router)
             self._start(
                 "recorder",

@@ -27,6 +27,7 @@ def _mean(values: list) -> float | None:
 
 
 def run_campaign_benchmark(n: int, out_dir: Path, family: str = "demo-like") -> dict:
+    import dask
     from distributed import Client, LocalCluster
 
     from lab.campaign.runner import RunOptions, run_campaign
@@ -39,9 +40,10 @@ def run_campaign_benchmark(n: int, out_dir: Path, family: str = "demo-like") -> 
         folder = out_dir / f"workers-{workers}"
         shutil.rmtree(folder, ignore_errors=True)
         began = time.monotonic()
-        cluster = LocalCluster(
-            n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None, memory_limit=0
-        )
+        with dask.config.set({"distributed.worker.daemon": False}):  # workers fork warm processes
+            cluster = LocalCluster(
+                n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None, memory_limit=0
+            )
         client = Client(cluster)
         result[f"cluster_start_s_{workers}"] = round(time.monotonic() - began, 2)
         try:

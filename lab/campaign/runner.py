@@ -88,14 +88,17 @@ def connect(options: RunOptions):
             return Client(options.scheduler, timeout=f"{SCHEDULER_TIMEOUT_S}s"), None
         except (OSError, TimeoutError, ValueError) as error:
             raise SpecError(f"--scheduler: cannot reach {options.scheduler}: {error}") from None
-    cluster = LocalCluster(
-        n_workers=options.workers,
-        threads_per_worker=1,
-        processes=True,
-        dashboard_address=None,
-        memory_limit=0,  # the sessions' memory is in their own processes, not the worker's
-        silence_logs=logging.ERROR,
-    )
+    import dask
+
+    with dask.config.set({"distributed.worker.daemon": False}):  # workers fork warm processes
+        cluster = LocalCluster(
+            n_workers=options.workers,
+            threads_per_worker=1,
+            processes=True,
+            dashboard_address=None,
+            memory_limit=0,  # the sessions' memory is in their own processes, not the worker's
+            silence_logs=logging.ERROR,
+        )
     return Client(cluster), cluster
 
 

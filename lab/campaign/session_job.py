@@ -31,6 +31,7 @@ class SessionJob:
     wall_base_s: float = 120.0
     wall_per_sim_s: float = 2.0
     stop_event: str | None = None
+    warm: bool = True  # fork the session's processes from a warm launcher where possible
 
 
 def _stop_flag(name: str | None):
@@ -84,6 +85,7 @@ def run_session(job: SessionJob) -> dict:
 
 
 def _run(job: SessionJob, session_dir: Path) -> dict:
+    from anchoring.processes import WarmLauncher
     from anchoring.session import SessionConfig, SessionRunner, WallBound, write_summary
     from lab.families.generate import generate_yaml
 
@@ -101,6 +103,7 @@ def _run(job: SessionJob, session_dir: Path) -> dict:
                 wall_bound=WallBound(job.wall_base_s, job.wall_per_sim_s),
                 should_stop=_stop_flag(job.stop_event),
                 on_start=_record_process(session_dir),
+                launcher=WarmLauncher() if job.warm and WarmLauncher.usable() else None,
             ),
             lambda line: (log.write(f"{line}\n"), log.flush()),
         )
