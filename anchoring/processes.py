@@ -201,6 +201,14 @@ class ManagedProcess:
     def alive(self) -> bool:
         return self.popen.poll() is None
 
+    def cpu_s(self) -> float | None:
+        """CPU time (user + system) the process has used so far, seconds; None where unknown."""
+        try:
+            fields = Path(f"/proc/{self.popen.pid}/stat").read_text().rsplit(")", 1)[1].split()
+        except (OSError, IndexError):
+            return None
+        return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
     def peak_rss_mb(self) -> float | None:
         """The process's peak resident set so far (Linux VmHWM, MiB); None where unknown."""
         try:

@@ -97,6 +97,7 @@ class SessionRunner:
         self.scenario = load_scenario(config.scenario_path)
         self.processes: list[ManagedProcess] = []
         self.peak_rss_mb: dict[str, float] = {}
+        self.cpu_s: dict[str, float] = {}  # CPU seconds each process used, read before stopping it
         stamp = time.strftime("%Y%m%d-%H%M%S")
         self.mcap_path = config.out_dir / f"{self.scenario.name}-{stamp}.mcap"
 
@@ -120,6 +121,8 @@ class SessionRunner:
         for process in self.processes:
             if (peak := process.peak_rss_mb()) is not None:
                 self.peak_rss_mb[process.name] = round(peak, 1)
+            if (cpu := process.cpu_s()) is not None:
+                self.cpu_s[process.name] = round(cpu, 2)
         # The agents and the world stop together (each closes its session on SIGTERM), then
         # the recorder, so that its file holds everything they sent, then the router.
         codes = {}
@@ -244,6 +247,7 @@ class SessionRunner:
                 "stopping": round(stopped - stopping, 3),
             },
             "peak_rss_mb": self.peak_rss_mb,
+            "cpu_s": self.cpu_s,
         }
 
 

@@ -36,13 +36,14 @@ def run_campaign_benchmark(n: int, out_dir: Path, family: str = "demo-like") -> 
     quiet = lambda line: None
     result: dict = {"family": family, "sessions_per_worker": n, "cores": os.cpu_count()}
     sessions: list[dict] = []
+    firsts: list[bool] = []  # whether each session was the first its worker ran
     for workers in (1, 2):
         folder = out_dir / f"workers-{workers}"
         shutil.rmtree(folder, ignore_errors=True)
         began = time.monotonic()
         with dask.config.set({"distributed.worker.daemon": False}):  # workers fork warm processes
             cluster = LocalCluster(
-                n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None, memory_limit=0
+                n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=":0", memory_limit=0
             )
         client = Client(cluster)
         result[f"cluster_start_s_{workers}"] = round(time.monotonic() - began, 2)
@@ -54,10 +55,22 @@ def run_campaign_benchmark(n: int, out_dir: Path, family: str = "demo-like") -> 
             cluster.close()
         result[f"sessions_per_hour_{workers}"] = round(run.finished / run.wall_s * 3600.0, 1)
         result[f"wall_s_{workers}"] = round(run.wall_s, 1)
-        sessions += [r["summary"] for r in run.results]
+        seen_workers: set[str] = set()
+        for outcome in run.results:  # in the order they finished; a worker runs one at a time
+            worker = outcome["rows"][0]["worker"] if outcome["rows"] else ""
+            firsts.append(worker not in seen_workers)
+            seen_workers.add(worker)
+            sessions.append(outcome["summary"])
     result["scaling_ratio"] = round(result["sessions_per_hour_2"] / result["sessions_per_hour_1"], 3)
     timings = [s.get("timings_s") or {} for s in sessions]
     result["startup_s"] = _mean([t.get("startup") for t in timings])
+    # A worker's first session also pays the warm launcher's imports (once per worker).
+    result["startup_cold_s"] = _mean([t.get("startup") for t, cold in zip(timings, firsts) if cold])
+    result["startup_warm_s"] = _mean([t.get("startup") for t, cold in zip(timings, firsts) if not cold])
+    result["cpu_s_by_process"] = {
+        name: _mean([(s.get("cpu_s") or {}).get(name) for s in sessions])
+        for name in ("router", "recorder", "world", "gesturer", "observer")
+    }
     result["running_wall_s"] = _mean([t.get("running") for t in timings])
     result["stopping_s"] = _mean([t.get("stopping") for t in timings])
     result["session_rtf"] = _mean(

@@ -4,7 +4,7 @@ A pair of rows is the same (family, seed, task) under the reference planners (th
 given) and under another pair. Differences are reference minus other: a positive success
 difference or a negative time difference favours the reference (the paper's expected-time
 planners when they come first). Success pairs every task that ran under both; time to anchor
-pairs only the tasks anchored under both (the others are counted). Intervals: 95 % percentile
+pairs only the tasks anchored under both, with the right object (the others are counted). Intervals: 95 % percentile
 bootstrap over the pairs (lab/campaign/stats.py).
 """
 
@@ -18,8 +18,15 @@ from lab.campaign.stats import paired_difference
 
 
 def _index(rows: list[dict], pair: str) -> dict[tuple, dict]:
+    """Rows of ``pair`` that ran, by (family, seed, task); an anchoring of the wrong object
+    (truth) has no time to anchor here."""
     return {
-        (r["family"], r["seed"], r["task_index"]): r for r in rows if _planners(r) == pair and r["outcome"] != "not_run"
+        (r["family"], r["seed"], r["task_index"]): {
+            **r,
+            "time_to_anchor_s": None if r["anchored_correct"] is False else r["time_to_anchor_s"],
+        }
+        for r in rows
+        if _planners(r) == pair and r["outcome"] != "not_run"
     }
 
 

@@ -10,11 +10,13 @@ so scripts can read any level the same way.
 from __future__ import annotations
 
 import json
+import textwrap
 from collections import Counter
 from pathlib import Path
 
 import numpy as np
 
+from lab.campaign.rows import classified
 from lab.campaign.stats import brier, percentile, reliability_bins, wilson
 
 
@@ -30,7 +32,9 @@ def group_stats(rows: list[dict]) -> dict:
     session_ok = {r["session"] for r in rows if r["session_success"]}
     crashed = {r["session"] for r in rows if r["outcome"] == "crashed"}
     hung = {r["session"] for r in rows if r["outcome"] == "hung"}
-    anchor = [r["time_to_anchor_s"] for r in ran if r["time_to_anchor_s"] is not None]
+    anchor = [
+        r["time_to_anchor_s"] for r in ran if r["time_to_anchor_s"] is not None and r["anchored_correct"] is not False
+    ]
     result = [r["time_to_result_s"] for r in ran if r["success"] and r["time_to_result_s"] is not None]
     reasons = Counter(r["reason_class"] or r["outcome"] for r in ran if not r["success"])
     sides = Counter(r["failure_side"] or "none" for r in ran if not r["success"])
@@ -90,6 +94,7 @@ def calibration(rows: list[dict]) -> dict:
 
 
 def build_report(rows: list[dict]) -> dict:
+    rows = [classified(r) for r in rows]
     planner_pairs = sorted({_planners(r) for r in rows})
     several = len(planner_pairs) > 1
     families = {}
@@ -201,7 +206,7 @@ def write_plots(rows: list[dict], report: dict, plots_dir: Path) -> list[Path]:
         ax.bar(range(len(groups)), rates, yerr=[low, high], capsize=4, color="#4c72b0")
         ax.set_xticks(range(len(groups)), [name for name, _ in groups], fontsize=7)
         for i, (_, s) in enumerate(groups):
-            ax.text(i, 0.02, f"n={s['tasks']}", ha="center", fontsize=7, color="white")
+            ax.text(i, min(s["wilson_high"] + 0.02, 0.95), f"n={s['tasks']}", ha="center", fontsize=7)
     ax.set_ylim(0, 1)
     ax.set_ylabel("task success rate (95 % Wilson)")
     ax.set_title("success per family")
@@ -227,10 +232,11 @@ def write_plots(rows: list[dict], report: dict, plots_dir: Path) -> list[Path]:
     plt.close(fig)
 
     reasons = list(report["overall"]["reasons"].items())[:12]
-    fig, ax = plt.subplots(figsize=(8.0, 0.35 * len(reasons) + 1.2))
+    fig, ax = plt.subplots(figsize=(9.0, 0.55 * len(reasons) + 1.2))
     if reasons:
         ax.barh(range(len(reasons)), [c for _, c in reasons], color="#c44e52")
-        ax.set_yticks(range(len(reasons)), [r[:70] for r, _ in reasons], fontsize=7)
+        labels = [textwrap.fill(r, 60, max_lines=3, placeholder=" ...") for r, _ in reasons]
+        ax.set_yticks(range(len(reasons)), labels, fontsize=7)
         ax.invert_yaxis()
     ax.set_xlabel("failed tasks")
     ax.set_title("failure reasons")

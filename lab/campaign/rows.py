@@ -76,16 +76,23 @@ def reason_class(reason: str) -> str:
     text = re.sub(r"-?\d+(\.\d+)?", "#", text)
     text = re.sub(r"'[a-z][a-z0-9_-]*'", "'SYMBOL'", text)
     text = re.sub(r"\s+", " ", text)
-    return text[:110] if text else ""
+    return text[:160] if text else ""
 
 
 GESTURER_MARKS = ("gesturer", "refused", "not_found", "readytopoint", "pointing pose", "pointingdone")
 
 
-def failure_side(outcome: str, failed_process: str | None, reason: str, anchored_correct: bool | None) -> str | None:
+def failure_side(
+    outcome: str,
+    failed_process: str | None,
+    reason: str,
+    anchored_correct: bool | None,
+    picked_correct: bool | None = None,
+) -> str | None:
     """Which side a failure is on, by the process that died or the words of the reason (a
-    heuristic: the robustness issues 14 and 15 refine it with what their agents report)."""
-    if outcome == "succeeded" and anchored_correct is not False:
+    heuristic: the robustness issues 14 and 15 refine it with what their agents report).
+    None for a success (succeeded, and truth agrees with what was anchored and picked)."""
+    if outcome == "succeeded" and anchored_correct is not False and picked_correct is not False:
         return None
     if failed_process:
         return failed_process
@@ -93,8 +100,25 @@ def failure_side(outcome: str, failed_process: str | None, reason: str, anchored
         return "session"
     if anchored_correct is False:
         return "anchoring"  # the wrong object anchored: a gesture at it, or the wrong selection
+    if outcome == "succeeded":
+        return "observer"  # anchored right (or by its stored model), then picked another object
     lowered = reason.lower()
     return "gesturer" if any(mark in lowered for mark in GESTURER_MARKS) else "observer"
+
+
+def classified(row: dict) -> dict:
+    """The row with ``reason_class`` and ``failure_side`` recomputed from its raw fields, so a
+    report always uses the current classifier, whenever the rows were written."""
+    failed = row["outcome"] != "not_run" and not row["success"]
+    return {
+        **row,
+        "reason_class": reason_class(row["reason"] or "") if failed else "",
+        "failure_side": failure_side(
+            row["outcome"], row["failed_process"], row["reason"] or "", row["anchored_correct"], row["picked_correct"]
+        )
+        if failed or row["outcome"] == "not_run"
+        else None,
+    }
 
 
 def write_rows(rows_dir: Path, name: str, rows: list[dict]) -> Path:

@@ -95,7 +95,7 @@ def connect(options: RunOptions):
             n_workers=options.workers,
             threads_per_worker=1,
             processes=True,
-            dashboard_address=None,
+            dashboard_address=":0",
             memory_limit=0,  # the sessions' memory is in their own processes, not the worker's
             silence_logs=logging.ERROR,
         )

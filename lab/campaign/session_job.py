@@ -139,13 +139,19 @@ def _base_row(key: SessionKey, session_dir: Path, summary: dict, wall_s: float) 
     }
 
 
-def _outcome_fields(outcome: str, reason: str, failed_process: str | None, anchored_correct: bool | None) -> dict:
+def _outcome_fields(
+    outcome: str,
+    reason: str,
+    failed_process: str | None,
+    anchored_correct: bool | None,
+    picked_correct: bool | None = None,
+) -> dict:
     return {
         "outcome": outcome,
         "reason": reason,
-        "reason_class": reason_class(reason) if outcome != "succeeded" else "",
+        "reason_class": reason_class(reason),
         "failed_process": failed_process,
-        "failure_side": failure_side(outcome, failed_process, reason, anchored_correct),
+        "failure_side": failure_side(outcome, failed_process, reason, anchored_correct, picked_correct),
     }
 
 
@@ -188,7 +194,11 @@ def session_rows(key: SessionKey, scenario, summary: dict, session_dir: Path) ->
                 time_to_result_s=round(done["sim_time_s"], 3),
             )
             reason = done["reason"] or ("picked the wrong object (truth)" if done["picked_correct"] is False else "")
-            row.update(_outcome_fields(outcome, reason, None, extract.anchored_correct if extract else None))
+            row.update(
+                _outcome_fields(
+                    outcome, reason, None, extract.anchored_correct if extract else None, done["picked_correct"]
+                )
+            )
         elif index == len(outcomes) and (crashed or summary.get("error") or not outcomes or outcomes[-1]["success"]):
             row.update(success=False)
             row.update(_outcome_fields(ending, ending_reason, crashed[0] if crashed else None, None))

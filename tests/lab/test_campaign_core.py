@@ -72,6 +72,7 @@ def test_failure_reasons_lose_their_numbers_and_sides_are_named():
     assert failure_side("failed", None, "pick-up failed: out of reach", None) == "observer"
     assert failure_side("succeeded", None, "", False) == "anchoring"
     assert failure_side("succeeded", None, "", True) is None
+    assert failure_side("succeeded", None, "picked the wrong object (truth)", True, False) == "observer"
     assert failure_side("hung", None, "hung", None) == "session"
 
 

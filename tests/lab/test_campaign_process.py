@@ -180,3 +180,19 @@ def test_report_rebuilds_from_the_rows(tmp_path):
     done = _campaign("report", str(tmp_path), timeout_s=120)
     assert done.returncode == 0, done.stderr
     assert json.loads((tmp_path / "report.json").read_text())["overall"]["tasks"] == 2
+
+
+def test_an_existing_dask_cluster_runs_the_sessions(tmp_path):
+    """--scheduler: the sessions run on that cluster's (daemonic) workers, as fresh processes."""
+    from distributed import LocalCluster
+
+    out = tmp_path / "campaign"
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=":0") as cluster:
+        done = _campaign(
+            "run", "--family", "similar-colour", "--n", "1", "--scheduler", cluster.scheduler_address, "--out", str(out)
+        )
+    assert done.returncode == 0, done.stderr
+    assert cluster.scheduler_address in done.stderr
+    rows = read_rows(out / "rows")
+    assert rows and rows[0]["session_sim_time_s"] > 0 and rows[0]["outcome"] != "crashed"
+    _assert_all_stopped(out)
