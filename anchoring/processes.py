@@ -131,6 +131,13 @@ class WarmLauncher:
     def __init__(self, modules: Sequence[str] = WARM_MODULES) -> None:
         import multiprocessing
 
+        # A forked child first re-imports its parent's __main__ (multiprocessing's spawn
+        # preparation); with ``python -m anchoring.cli`` runpy warns that the module was
+        # imported already (the preload did it). Harmless: silenced in the server only
+        # (it takes the interpreter's -W options from here when it starts).
+        quiet = "ignore::RuntimeWarning:runpy"
+        if quiet not in sys.warnoptions:
+            sys.warnoptions.append(quiet)
         self._context = multiprocessing.get_context("forkserver")
         self._context.set_forkserver_preload(list(modules))
 

@@ -4,6 +4,7 @@ starts is stopped; every process a session listed is checked to be gone."""
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import signal
@@ -15,7 +16,7 @@ from pathlib import Path
 import pyarrow.parquet as pq
 import pytest
 
-from anchoring.processes import ManagedProcess, anchoring_command, free_tcp_port
+from anchoring.processes import anchoring_command, free_tcp_port
 from lab.campaign.rows import MACHINE_FIELDS, read_rows
 from lab.campaign.runner import _alive_anchoring
 from lab.campaign.session_job import SessionJob, run_session
@@ -125,26 +126,35 @@ def test_a_session_whose_process_is_killed_becomes_a_crash_row(tmp_path):
 
 def test_ctrl_c_stops_every_process_of_every_running_session(tmp_path):
     out = tmp_path / "campaign"
-    campaign = ManagedProcess(
-        "campaign",
+    log = open(tmp_path / "campaign.log", "wb")  # noqa: SIM115 - closed below
+    campaign = subprocess.Popen(
         anchoring_command("campaign", "run", "--family", "demo-like", "--n", "3", "--workers", "1", "--out", str(out)),
-        tmp_path / "campaign.log",
+        stdin=subprocess.DEVNULL,
+        stdout=log,
+        stderr=subprocess.STDOUT,
+        start_new_session=True,
+        # as from a terminal, even when the tests themselves run with SIGINT ignored (a
+        # background job): an ignored SIGINT is inherited, and Python then never raises Ctrl-C
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )
+    output = lambda: (tmp_path / "campaign.log").read_text(errors="replace")
     try:
         deadline = time.monotonic() + 120.0
         while time.monotonic() < deadline:  # until a session's observer is up
             logs = list(out.glob("sessions/*/observer.log"))
             if logs and "ready" in logs[0].read_text():
                 break
-            assert campaign.alive(), campaign.output()
+            assert campaign.poll() is None, output()
             time.sleep(0.05)
         os.killpg(campaign.pid, signal.SIGINT)  # Ctrl-C: the whole foreground group, Dask workers too
-        campaign.popen.wait(timeout=120)
-        assert campaign.popen.returncode == 130, campaign.output()
+        assert campaign.wait(timeout=120) == 130, output()
         _assert_all_stopped(out)
         assert _listed_pids(out)
     finally:
-        campaign.stop()
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(campaign.pid, signal.SIGKILL)
+        campaign.wait()
+        log.close()
 
 
 @pytest.mark.parametrize(
