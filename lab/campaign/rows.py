@@ -49,9 +49,9 @@ SCHEMA = pa.schema(
         ("failed_process", pa.string()),  # the process that died, or null
         ("failure_side", pa.string()),  # gesturer | observer | world | session | null (success)
         ("session_success", pa.bool_()),
-        ("session_sim_time_s", pa.float64()),
         # machine-dependent (wall clock, memory, paths): everything above is the same on a re-run
         ("session_wall_s", pa.float64()),
+        ("session_sim_time_s", pa.float64()),  # the operator's clock at the end: +-1 tick by timing
         ("startup_s", pa.float64()),
         ("running_wall_s", pa.float64()),
         ("stopping_s", pa.float64()),

@@ -59,7 +59,8 @@ def test_a_tiny_campaign_on_a_local_dask_cluster_then_resumed(tmp_path):
     rows = pq.read_table(out / "rows.parquet").to_pylist()
     assert {r["family"] for r in rows} == {"demo-like", "near-target"}
     assert all(r["session_sim_time_s"] > 0 and r["startup_s"] > 0 for r in rows)
-    assert len({r["worker"] for r in rows}) == 2  # two worker processes ran them
+    # run by Dask worker processes (which one takes which session is the scheduler's choice)
+    assert all(r["worker"] and int(r["worker"].rsplit(":", 1)[1]) != os.getpid() for r in rows)
     for name in ("success_rate", "time_to_anchor", "failure_reasons", "reliability"):
         assert (out / "plots" / f"{name}.png").stat().st_size > 0
     assert (out / "report.md").read_text().startswith("# Campaign report")
@@ -78,7 +79,12 @@ def test_a_tiny_campaign_on_a_local_dask_cluster_then_resumed(tmp_path):
     redo = run_session(SessionJob(SessionKey("demo-like", 0), str(tmp_path / "redo")))
     original = [r for r in read_rows(out / "rows") if r["family"] == "demo-like" and r["seed"] == 0]
     strip = lambda row: {k: v for k, v in row.items() if k not in MACHINE_FIELDS}
-    assert [strip(r) for r in redo["rows"]] == [strip(r) for r in original]
+    differing = [
+        {k: (a[k], b[k]) for k in strip(a) if a[k] != b[k]}
+        for a, b in zip(redo["rows"], original)
+        if strip(a) != strip(b)
+    ]
+    assert len(redo["rows"]) == len(original) and not differing, differing
     try:
         _, stderr = resumed.communicate(timeout=300)
     finally:
