@@ -29,6 +29,8 @@ COMMAND_MODULES: tuple[str, ...] = (
     "lab.gesturer_training.cli",
     "lab.observer_calibration.cli",
     "lab.benches.cli",
+    "lab.families.cli",
+    "lab.campaign.cli",
 )
 
 Handler = Callable[[argparse.Namespace], int]

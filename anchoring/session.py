@@ -6,6 +6,11 @@ asks the world's experimenter to shuffle between them); shows progress from the 
 happens; judges from ground truth whether the right object was picked; then stops every
 process (recorder last, so the file holds everything) and reports. Any process that dies on
 its own makes the session fail.
+
+Campaigns (lab/campaign) run many of these at once: a ``WallBound`` ends a session whose
+simulated time stops advancing for too long (a hang), ``should_stop`` ends it from outside
+(Ctrl-C of the campaign), ``on_start`` sees every process as it starts, and the summary says
+where the wall time went (start-up, running, stopping) and each process's peak memory.
 """
 
 from __future__ import annotations
@@ -16,12 +21,34 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from anchoring.processes import ManagedProcess, anchoring_command, start_router
+from anchoring.processes import ManagedProcess, WarmLauncher, anchoring_command, start_router, stop_together
 
 TASK_WALL_TIMEOUT_S = 600.0
 STARTUP_WALL_TIMEOUT_S = 120.0
 TRUTH_WAIT_S = 10.0
 OPERATOR_ID = "operator"
+RECORDER_ID = "recorder"  # the recorder's presence token (recordings/recorder_node.py)
+
+
+class SessionHung(TimeoutError):
+    """The session's wall-clock bound passed: its simulated time stopped advancing."""
+
+
+class SessionStopped(KeyboardInterrupt):
+    """Asked to stop from outside (``SessionConfig.should_stop``); handled as Ctrl-C is."""
+
+
+@dataclass(frozen=True)
+class WallBound:
+    """How long a session may take in wall time: ``base_s`` for start-up and stopping plus
+    ``per_sim_s`` wall seconds per simulated second (the inverse of the slowest real-time
+    factor accepted). In lockstep a hung process stops the clock, so the bound is passed."""
+
+    base_s: float = 120.0
+    per_sim_s: float = 2.0
+
+    def deadline(self, started_monotonic: float, sim_s: float) -> float:
+        return started_monotonic + self.base_s + self.per_sim_s * sim_s
 
 
 @dataclass
@@ -33,6 +60,10 @@ class SessionConfig:
     observer_args: list[str] = field(default_factory=list)
     view_port: int | None = None
     """Serve the session live to Foxglove on this port (`anchoring view`; 0: any free port)."""
+    wall_bound: WallBound | None = None
+    should_stop: Callable[[], bool] | None = None
+    on_start: Callable[[ManagedProcess], None] | None = None
+    launcher: WarmLauncher | None = None  # fork the processes from a warm server (campaigns)
 
 
 @dataclass
@@ -67,26 +98,39 @@ class SessionRunner:
         self.say = say
         self.scenario = load_scenario(config.scenario_path)
         self.processes: list[ManagedProcess] = []
+        self.peak_rss_mb: dict[str, float] = {}
+        self.cpu_s: dict[str, float] = {}  # CPU seconds each process used, read before stopping it
         stamp = time.strftime("%Y%m%d-%H%M%S")
         self.mcap_path = config.out_dir / f"{self.scenario.name}-{stamp}.mcap"
         self.view_url: str | None = None
 
     # -- processes -------------------------------------------------------------------------------
     def _start(self, name: str, *args: str) -> ManagedProcess:
-        process = ManagedProcess(name, anchoring_command(*args), self.config.out_dir / f"{name}.log")
-        self.processes.append(process)
+        process = ManagedProcess(
+            name, anchoring_command(*args), self.config.out_dir / f"{name}.log", launcher=self.config.launcher
+        )
+        self._started(process)
         return process
+
+    def _started(self, process: ManagedProcess) -> None:
+        self.processes.append(process)
+        if self.config.on_start is not None:
+            self.config.on_start(process)
 
     def _crashed(self) -> list[str]:
         return [f"{p.name} exited with {p.popen.returncode}" for p in self.processes if not p.alive()]
 
     def _stop_all(self) -> dict[str, int]:
+        for process in self.processes:
+            if (peak := process.peak_rss_mb()) is not None:
+                self.peak_rss_mb[process.name] = round(peak, 1)
+            if (cpu := process.cpu_s()) is not None:
+                self.cpu_s[process.name] = round(cpu, 2)
+        # The agents and the world stop together (each closes its session on SIGTERM), then
+        # the recorder, so that its file holds everything they sent, then the router.
         codes = {}
-        order = ["observer", "gesturer", "world", "view", "recorder", "router"]
-        for name in order:
-            for process in self.processes:
-                if process.name == name:
-                    codes[name] = process.stop()
+        for names in (("observer", "gesturer", "world", "view"), ("recorder",), ("router",)):
+            codes |= stop_together([p for p in self.processes if p.name in names])
         return codes
 
     def _start_view(self, endpoint: str) -> ManagedProcess:
@@ -107,14 +151,19 @@ class SessionRunner:
         gid, oid = scenario.gesturer.agent_id, scenario.observer.agent_id
         self.config.out_dir.mkdir(parents=True, exist_ok=True)
         started = time.monotonic()
-        router, endpoint = start_router(self.config.out_dir)
-        self.processes.append(router)
+        bound = self.config.wall_bound
+        startup_timeout_s = min(STARTUP_WALL_TIMEOUT_S, bound.base_s) if bound else STARTUP_WALL_TIMEOUT_S
         outcomes: list[TaskOutcome] = []
         sim_time_s = 0.0
         error: str | None = None
+        hung = interrupted = False
         operator: Operator | None = None
+        first_tick: float | None = None
+        tasks_done: float | None = None
         try:
-            recorder = self._start(
+            router, endpoint = start_router(self.config.out_dir, launcher=self.config.launcher)
+            self._started(router)
+            self._start(
                 "recorder",
                 "record",
                 "--out",
@@ -124,12 +173,10 @@ class SessionRunner:
                 "--connect",
                 endpoint,
             )
-            # the view starts alongside the recorder (its start-up overlaps the recorder's)
+            # Everything starts at once once the router listens: the world holds its first tick
+            # until the recorder (subscribed before its token appears), both agents and the
+            # operator are present, so the recording still holds the whole session.
             view = self._start_view(endpoint) if self.config.view_port is not None else None
-            recorder.wait_for_output("recorder ready", STARTUP_WALL_TIMEOUT_S)
-            if view is not None:
-                self.view_url = self._view_url(view)
-                self.say(f"live view: {self.view_url} (Foxglove: Open connection, Foxglove WebSocket)")
             self._start(
                 "world",
                 "world",
@@ -138,7 +185,7 @@ class SessionRunner:
                 "--rate",
                 self.config.rate,
                 "--wait-for",
-                f"{gid},{oid},{OPERATOR_ID}",
+                f"{gid},{oid},{OPERATOR_ID},{RECORDER_ID}",
                 "--lockstep",
                 f"{gid},{oid},{OPERATOR_ID}",
                 "--connect",
@@ -154,25 +201,40 @@ class SessionRunner:
                 *self.config.gesturer_args,
             )
             self._start("observer", "observer", "--connect", endpoint, *self.config.observer_args)
+            if view is not None:
+                self.view_url = self._view_url(view)
+                self.say(f"live view: {self.view_url} (Foxglove: Open connection, Foxglove WebSocket)")
             with ZenohBus(BusConfig(mode="client", connect=[endpoint])) as bus:
-                operator = Operator(bus, self.say, self._crashed)
-                operator.wait_for_agents([gid, oid], STARTUP_WALL_TIMEOUT_S)
+                operator = Operator(
+                    bus,
+                    self.say,
+                    self._crashed,
+                    (lambda sim_s: bound.deadline(started, sim_s)) if bound else None,
+                    self.config.should_stop,
+                )
+                operator.wait_for_agents([gid, oid, RECORDER_ID], startup_timeout_s)
+                first_tick = time.monotonic()
                 self.say(
                     f"all processes up (router, recorder, world, {gid}, {oid}); running {len(scenario.tasks)} tasks"
                 )
                 operator.run_scenario_tasks(scenario, outcomes)
+                tasks_done = time.monotonic()
                 operator.close()
         except KeyboardInterrupt:
+            interrupted = True
             error = "interrupted (Ctrl-C); every process stopped, the recording closed"
             self.say(error)
         except Exception as failure:  # noqa: BLE001 - reported in the summary; processes are stopped below
+            hung = isinstance(failure, TimeoutError)  # SessionHung, or no tick / agents not up in time
             error = f"{type(failure).__name__}: {failure}"
             self.say(f"session failed: {error}")
         finally:
             if operator is not None:
                 sim_time_s = operator.sim_time_ns / 1e9
             crashed_before_stop = self._crashed()
+            stopping = time.monotonic()
             codes = self._stop_all()
+            stopped = time.monotonic()
         unclean = {name: code for name, code in codes.items() if code != 0}
         success = (
             bool(outcomes)
@@ -191,9 +253,18 @@ class SessionRunner:
             "view": self.view_url,
             "tasks": [o.__dict__ for o in outcomes],
             "crashed": crashed_before_stop,
+            "hung": hung,
+            "interrupted": interrupted,
             "exit_codes": codes,
             "logs": str(self.config.out_dir),
             "error": error,
+            "timings_s": {
+                "startup": None if first_tick is None else round(first_tick - started, 3),
+                "running": None if first_tick is None else round((tasks_done or stopping) - first_tick, 3),
+                "stopping": round(stopped - stopping, 3),
+            },
+            "peak_rss_mb": self.peak_rss_mb,
+            "cpu_s": self.cpu_s,
         }
 
 
@@ -206,12 +277,25 @@ class Operator:
     simulation time on every run and machine, however late it connected.
     """
 
-    def __init__(self, bus, say: Callable[[str], None], crashed: Callable[[], list[str]]) -> None:
+    def __init__(
+        self,
+        bus,
+        say: Callable[[str], None],
+        crashed: Callable[[], list[str]],
+        wall_deadline: Callable[[float], float] | None = None,
+        should_stop: Callable[[], bool] | None = None,
+    ) -> None:
+        """``wall_deadline(sim_s)``: the monotonic time by which the session must be done,
+        given how much simulated time has passed (SessionHung after it); ``should_stop``:
+        polled about twice a second, True ends the session (SessionStopped)."""
         from agents.runtime.shell import AgentShell
 
         self.bus = bus
         self.say = say
         self.crashed = crashed
+        self.wall_deadline = wall_deadline
+        self.should_stop = should_stop
+        self._stop_polled = 0.0
         keys = bus.keys
         self.shell = AgentShell(bus, OPERATOR_ID, "operator", wake_keys={"tasks": keys.task(OPERATOR_ID)})
         self.link = bus.subscribe(keys.link_all(), capacity=10_000)
@@ -239,9 +323,21 @@ class Operator:
         dead = self.crashed()
         if dead:
             raise RuntimeError("process died: " + "; ".join(dead))
+        self.watch()
+
+    def watch(self) -> None:
+        """SessionHung past the wall-clock bound; SessionStopped when asked to stop."""
+        now = time.monotonic()
+        if self.wall_deadline is not None and now > self.wall_deadline(self.sim_time_ns / 1e9):
+            raise SessionHung(f"hung: the wall-clock bound passed at {self.sim_time_ns / 1e9:.1f} s simulated")
+        if self.should_stop is not None and now - self._stop_polled > 0.5:
+            self._stop_polled = now
+            if self.should_stop():
+                raise SessionStopped
 
     def next_tick(self, deadline: float, waiting_for: str) -> None:
         """Acknowledge the current tick (if any) and wait for the next Clock."""
+        self.watch()
         self.shell.ack()
         while True:
             seen = self.bus.doorbell.rings

@@ -13,7 +13,7 @@ def _observer(args: argparse.Namespace) -> int:
     from dataclasses import replace
 
     from agents.observer.anchor_store import AnchorStore, AnchorStoreError
-    from agents.observer.approach import drive_params
+    from agents.observer.approach import DriveParams, drive_params
     from agents.observer.node import ObserverNode
     from agents.observer.resources import load_resources
     from agents.observer.settings import SettingsError, settings_from_args
@@ -37,7 +37,7 @@ def _observer(args: argparse.Namespace) -> int:
     stop = stop_on_signals()
     began = time.monotonic()
     try:
-        resources = load_resources(settings.model_dir)
+        resources = load_resources(settings.model_dir, DriveParams(observation_planner=settings.planner))
     except ValueError as error:
         log(f"cannot load the perception and planning models from {settings.model_dir}: {error}")
         return 2

@@ -15,8 +15,10 @@ from agents.observer.obstacles import ObstacleMemory
 from agents.observer.perception.params import PerceptionParams
 from agents.observer.perception.segmentation import PlanarPose
 from protocol.messages.geometry import Point2D
+from tests.described import observer_drive
 
-RESOURCES = Resources(PerceptionParams(), detection_model=None, fov_table=None)  # nothing here plans eq 13
+# nothing here plans eq 13; the body and the room are the demo's, as the world describes them
+RESOURCES = Resources(PerceptionParams(), detection_model=None, fov_table=None, drive=observer_drive())
 
 
 def _situation(me: PlanarPose | None, obstacles: ObstacleMemory | None = None, models=()) -> Situation:

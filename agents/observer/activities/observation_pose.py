@@ -3,16 +3,15 @@ gesturer; answer ObservationPoseReached.
 
 ``plan_observation_route`` is the one place the observer calls the observation planner (the
 Planning core's ``try_plan_observation``): over the obstacles known now, with no-go zones that
-keep the observer where its camera can see the gesture, then the eq-13 argmin among the cells
-from which the gesturer stays in view, and the final heading turned towards the gesturer.
+keep the observer where its camera can see the gesture, then the pose of the configured
+planner (agents/planning/planners.py; by default the eq-13 argmin among the cells from which
+the gesturer stays in view), and the final heading turned towards the gesturer.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
-
-import numpy as np
 
 from agents.observer import policy_io as io
 from agents.observer.activities.base import Acts, Begin, Captured, CaptureFailed, Event, Resources, Situation, Step
@@ -32,6 +31,7 @@ from agents.planning.grid import OccupancyGrid
 from agents.planning.lattice import MotionParams, Pose, path_waypoints
 from agents.planning.objective import NoPlan
 from agents.planning.observation_plan import ObservationParams, ObservationPlan, try_plan_observation
+from agents.planning.planners import choose_observation
 from agents.runtime.logs import LogLevel
 
 
@@ -126,23 +126,11 @@ def plan_observation_route(
         break
     if plan is None:
         return NoPlan(problem)
-    best, path = _keep_gesturer_in_view(plan, ga_xy, drive.max_view_offset_rad)
+    x_m, y_m = plan.spec.cell_centers_m()
+    in_view = cells_keeping_gesturer_in_view(x_m, y_m, plan.final_yaw_rad, ga_xy, drive.max_view_offset_rad)
+    best, path = choose_observation(plan, drive.observation_planner, in_view)
     yaw = observation_yaw((best.x_m, best.y_m), ga_xy, best.yaw_rad, drive.max_gesturer_offset_rad)
     return PlannedObservation(plan, best, path, yaw, grid)
-
-
-def _keep_gesturer_in_view(
-    plan: ObservationPlan, gesturer_xy_m: tuple[float, float], max_view_offset_rad: float
-) -> tuple[CandidatePose, list[Pose]]:
-    """The planner's eq-13 argmin among the cells from which the GA stays in view; the
-    planner's own best when there is none (the Planning core's beta ignores the GA)."""
-    x_m, y_m = plan.spec.cell_centers_m()
-    keep = cells_keeping_gesturer_in_view(x_m, y_m, plan.final_yaw_rad, gesturer_xy_m, max_view_offset_rad)
-    t_total = np.where(keep, plan.t_total_s, np.inf)
-    if not np.isfinite(t_total).any():
-        return plan.best, plan.path
-    iy, ix = np.unravel_index(int(np.argmin(t_total)), t_total.shape)
-    return plan.candidate_at(int(iy), int(ix)), plan.path_to(int(iy), int(ix))
 
 
 @dataclass(frozen=True)
