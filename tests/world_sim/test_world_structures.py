@@ -3,16 +3,17 @@
 
 from __future__ import annotations
 
+import threading
+
 import pytest
 
-from protocol.bus import poll_until
 from protocol.messages import JointState, MoveJoints, PriorMap
 from world_sim.errors import LayoutError
 from world_sim.node import NodeSettings
 from world_sim.scenario import ScenarioError, parse_scenario
 from world_sim.sim import World
 
-from .world_sim_helpers import NodeThread, ScriptedAgent, header
+from .world_sim_helpers import NodeThread, ScriptedAgent
 
 PILLAR = {"name": "pillar", "shape": "cylinder", "size_m": [0.3, 0.3, 1.5], "pose": {"x_m": 1.5, "y_m": 1.0}}
 WALL = {"name": "wall-north", "size_m": [4.0, 0.1, 1.0], "pose": {"x_m": 0.0, "y_m": 1.95}}
@@ -69,38 +70,47 @@ def test_the_prior_map_is_served_before_tick_0_without_objects(room_document):
 
 def test_joint_state_timing_and_preemption(demo_scenario):
     """No JointState before the first MoveJoints; accepted at tick k, nothing moves at k; a
-    second command pre-empts the first, which never reports done (P-6.3)."""
-    settings = NodeSettings(lockstep_enabled=False, max_sim_ns=None)
+    second command pre-empts the first, which never reports done (P-6.3). The tester is the
+    lockstep's only participant, so the world waits for it at every tick: the second command
+    comes 0.5 s of simulated time into the first's 2 s, however slow the machine."""
+    names = ["right_shoulder_yaw", "right_shoulder_pitch"]
+
+    def move(command_id: int, positions_rad: list[float], duration_s: float):
+        def send(agent: ScriptedAgent, tick: int) -> None:
+            stamp_ns = tick * 50_000_000
+            agent.send(
+                agent.bus.keys.cmd_joints("gesturer"),
+                MoveJoints(
+                    header=agent.next_header(stamp_ns),
+                    command_id=command_id,
+                    joint_names=names,
+                    positions_rad=positions_rad,
+                    duration_s=duration_s,
+                ),
+            )
+
+        return send
+
+    settings = NodeSettings(participants=frozenset({"gesturer"}), wait_for=frozenset({"gesturer"}), max_sim_ns=None)
     with NodeThread(demo_scenario, settings) as node:
         client = node.client()
         joints = client.subscribe(client.keys.state_joints("gesturer"), capacity=10_000)
-        clock = client.subscribe(client.keys.clock(), capacity=1)
-        assert poll_until(lambda: clock.get(0.1) is not None, 10.0)
-        seen: list[JointState] = []
-        assert not joints.drain(), "a JointState before any MoveJoints"
-        agent = ScriptedAgent(client, "tester")
-        names = ["right_shoulder_yaw", "right_shoulder_pitch"]
         rest = [node.world.joint_positions("gesturer")[n] for n in names]
-        client.publish(
-            client.keys.cmd_joints("gesturer"),
-            MoveJoints(
-                header=header("tester"), command_id=1, joint_names=names, positions_rad=[0.0, 0.0], duration_s=2.0
-            ),
-        )
-        assert poll_until(lambda: seen.extend(s.decode("state") for s in joints.drain()) or seen, 10.0)
-        first = seen[0]
-        assert first.status == "moving" and first.command_id == 1
-        assert [dict(zip(first.joint_names, first.positions_rad))[n] for n in names] == rest  # not yet moved
-        client.publish(
-            client.keys.cmd_joints("gesturer"),
-            MoveJoints(
-                header=header("tester"), command_id=2, joint_names=names, positions_rad=[0.5, 0.5], duration_s=1.0
-            ),
-        )
-        assert poll_until(
-            lambda: seen.extend(s.decode("state") for s in joints.drain()) or any(s.status == "done" for s in seen),
-            20.0,
-        )
-        done = [s for s in seen if s.status == "done"]
-        assert [s.command_id for s in done] == [2], [(s.command_id, s.status) for s in seen]
-        del agent
+        script = {2: move(1, [0.0, 0.0], 2.0), 12: move(2, [0.5, 0.5], 1.0)}
+        agent = ScriptedAgent(client, "gesturer", script=script, until_tick=60)
+        stop = threading.Event()
+        runner = threading.Thread(target=agent.run, args=(stop,), daemon=True)
+        runner.start()
+        runner.join(60.0)
+        stop.set()
+        assert not runner.is_alive()
+        seen: list[JointState] = [s.decode("state") for s in joints.drain()]
+    states = [
+        (tick, command_id, status) for kind, tick, _, command_id, status in (r for r in agent.record if r[0] == "state")
+    ]
+    assert states and states[0][0] == 2, "a JointState before the first MoveJoints, or not at its tick"
+    first = seen[0]
+    assert first.status == "moving" and first.command_id == 1
+    assert [dict(zip(first.joint_names, first.positions_rad))[n] for n in names] == rest  # not yet moved
+    done = [s for s in seen if s.status == "done"]
+    assert [s.command_id for s in done] == [2], [(s.command_id, s.status) for s in seen]
