@@ -1,6 +1,7 @@
 """The recorder as its own process: clean close on SIGTERM, a readable file after SIGKILL,
 and a replay of its file that gives the same messages in the same order."""
 
+import json
 import threading
 import time
 
@@ -23,6 +24,10 @@ def _message(seq: int) -> PleasePoint:
     return PleasePoint(
         header=Header(sender="observer", conversation_id="c1", seq=seq, stamp_ns=seq * 1000), round=1, attempt=1
     )
+
+
+def decode_seq(payload: bytes) -> int:
+    return json.loads(payload)["header"]["seq"]
 
 
 def _start_recorder(tmp_path, endpoint, name="session.mcap"):
@@ -117,14 +122,20 @@ def test_sigkill_leaves_a_file_readable_up_to_about_the_last_second(router, tmp_
         key = bus.keys.link("gesturer")
         probe = bus.subscribe(key)
         _wait_for_recorder(bus)
+        # A steady 500 Hz stream, five times a live session's busiest key: a flood would measure
+        # the recorder's throughput (a bench's job), and the router drops what a slow
+        # subscriber cannot take, which says nothing about what a SIGKILL loses.
+        period_s = 0.002
         published_at = []
         start = time.monotonic()
         seq = 0
-        while time.monotonic() - start < 3.0:  # a steady stream, as a live session gives
+        while time.monotonic() - start < 5.0:
             bus.publish(key, _message(seq))
             published_at.append(time.time_ns())
             seq += 1
-            probe.get(timeout_s=0.01)
+            next_at = start + seq * period_s
+            while (left_s := next_at - time.monotonic()) > 0:
+                probe.get(timeout_s=left_s)
         recorder.kill()
         killed_ns = time.time_ns()
     recorder.stop()
@@ -136,4 +147,8 @@ def test_sigkill_leaves_a_file_readable_up_to_about_the_last_second(router, tmp_
     # loaded machine its loop falls behind by more (measured: 1.54 s lost with two busy loops
     # on the two cores), so the bound leaves room for that: 3 s, still only the last chunks.
     assert killed_ns - last_ns < 3.0e9, f"lost {(killed_ns - last_ns) / 1e9:.2f} s"
-    assert len(recording.messages) >= 0.4 * seq
+    # Everything published more than those 3 s before the kill is in the file, in order.
+    settled = sum(stamp_ns < killed_ns - 3.0e9 for stamp_ns in published_at)
+    recorded_seqs = [decode_seq(m.data) for m in recording.messages]
+    assert recorded_seqs == sorted(recorded_seqs)
+    assert set(range(settled)) <= set(recorded_seqs), f"{settled - len(set(range(settled)) & set(recorded_seqs))} lost"
