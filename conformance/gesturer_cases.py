@@ -634,6 +634,36 @@ def other_keys(ctx):
     _cid, _reply = show(ctx, symbol=UNKNOWN, accepted=False)  # and the dialogue still works
 
 
+DEEP_NESTING = (b"[" * 1000, b'{"header": ' + b"[" * 1000, b'{"header": {"sender": ' + b'{"a": ' * 1000)
+"""1000 levels of nesting in 1 kB: Python's json.loads raises RecursionError (not ValueError) on
+these, which once killed both agents (issue 18); a receiver's parser must survive them (P-7.1)."""
+
+
+def deep_nesting_keys(ctx) -> list[str]:
+    """Every key an agent reads that a peer or an intruder can put a sample on."""
+    keys = ctx.kit.bus.keys
+    return [
+        keys.link(ctx.iut_id),
+        keys.task(ctx.iut_id),
+        keys.state_motion(ctx.iut_id),
+        keys.state_joints(ctx.iut_id),
+        keys.ips(ctx.iut_id),
+        keys.clock(),
+    ]
+
+
+@case(ROLE, "3.15", "deeply nested JSON (1000 levels) on every key it reads is survived", ["P-7.1"])
+def deep_nesting(ctx):
+    for key in deep_nesting_keys(ctx):
+        for payload in DEEP_NESTING:
+            for encoding in ("application/json;anchoring.ShowRequest", None):
+                ctx.peer.publish_raw(key, payload, encoding, note=f"{len(payload)} bytes of nesting")
+    info(ctx, DEEP_NESTING[1], "application/json;anchoring.InfoRequest", note="1000 levels of nesting")
+    ctx.kit.run_for(SILENCE_S)
+    survives(ctx, ctx.peer)
+    _cid, _reply = show(ctx, symbol=UNKNOWN, accepted=False)  # and the dialogue still works
+
+
 @case(ROLE, "3.14", "a ProtocolError is never answered with a ProtocolError", ["P-7.3"])
 def error_not_answered(ctx):
     peer = ctx.peer

@@ -11,8 +11,8 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
-from conformance.common import agent_info, expect, expect_error, from_iut, survives
-from conformance.gesturer_cases import check_seqs
+from conformance.common import agent_info, expect, expect_error, from_iut, info, survives
+from conformance.gesturer_cases import DEEP_NESTING, check_seqs, deep_nesting_keys
 from conformance.observer_dialogue import (
     ATTEMPTS,
     PLEASE_POINT_S,
@@ -264,6 +264,19 @@ def other_keys(ctx):
             keys.task(ctx.iut_id),
         ):
             ctx.deployment.operator.publish_raw(key, *garbage)
+    ctx.kit.run_for(3.0)
+    survives(ctx, ctx.peer)
+    _refused(ctx, "unknown_symbol")  # and a task still runs
+
+
+@case(ROLE, "3.15", "deeply nested JSON (1000 levels) on every key it reads is survived", ["P-7.1"])
+def deep_nesting(ctx):
+    with ctx.kit.batch():
+        for key in deep_nesting_keys(ctx):
+            for payload in DEEP_NESTING:
+                for encoding in ("application/json;anchoring.TaskRequest", None):
+                    ctx.deployment.operator.publish_raw(key, payload, encoding, note=f"{len(payload)} bytes of nesting")
+    info(ctx, DEEP_NESTING[1], "application/json;anchoring.InfoRequest", note="1000 levels of nesting")
     ctx.kit.run_for(3.0)
     survives(ctx, ctx.peer)
     _refused(ctx, "unknown_symbol")  # and a task still runs

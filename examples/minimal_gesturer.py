@@ -80,12 +80,21 @@ def non_finite(value, path=""):
     return None
 
 
+def load_json(payload, **options):
+    """json.loads, with deep nesting (1000 ``[``: RecursionError, not ValueError) as the ValueError
+    of any other bad JSON, so that one bad sample cannot stop this process (P-7.1)."""
+    try:
+        return json.loads(payload, **options)
+    except RecursionError:
+        raise ValueError("JSON nested too deeply") from None
+
+
 def parse(payload, encoding):
     """The message as a dict, or Bad with the P-7.2 code."""
     if len(payload) > MAX_BYTES:
         raise Bad("too_large", f"{len(payload)} bytes")
     try:
-        doc = json.loads(payload)  # lenient: NaN and Infinity parse, so the header can be read (P-2.3)
+        doc = load_json(payload)  # lenient: NaN and Infinity parse, so the header can be read (P-2.3)
     except ValueError as error:
         raise Bad("not_json", str(error)[:200]) from None
     if not isinstance(doc, dict):
@@ -305,7 +314,7 @@ class Gesturer:
             try:
                 if payload:
                     try:
-                        doc = json.loads(payload)
+                        doc = load_json(payload)
                     except ValueError:
                         raise Bad("not_json", "not JSON") from None
                     allowed = {"header", "kind", "protocol_minor"}
@@ -342,7 +351,7 @@ class Gesturer:
         key, payload, encoding = item
         if key == f"{self.root}/world/clock":
             try:
-                clock = json.loads(payload)
+                clock = load_json(payload)
                 tick, now = clock["tick"], clock["sim_time_ns"]
             except (ValueError, KeyError, TypeError):
                 return False
@@ -371,7 +380,7 @@ class Gesturer:
                 self.on_link(parse(payload, encoding))
             except Bad as bad:
                 try:
-                    header = json.loads(payload).get("header", {})
+                    header = load_json(payload).get("header", {})
                     sender, seq = header.get("sender"), header.get("seq")
                 except (ValueError, AttributeError):
                     sender, seq = None, None
@@ -389,7 +398,7 @@ class Gesturer:
         """A gesturer takes no tasks (P-9.4): TaskResult(rejected), or ProtocolError if unreadable."""
         result_key = f"{self.root}/tasks/{self.me}/result"
         try:
-            task = json.loads(payload)
+            task = load_json(payload)
             ok = encoding == "application/json;anchoring.TaskRequest" and isinstance(task, dict)
             task_id, symbol = (task.get("task_id"), task.get("symbol")) if ok else (None, None)
         except ValueError:

@@ -14,7 +14,7 @@ import time
 from abc import ABC, abstractmethod
 from collections import deque
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Generic, TypeVar
 
 from protocol.codec import DecodeError, decode, encode
@@ -102,10 +102,27 @@ class Received:
     encoding: str | None
     received_wall_ns: int
     arrival: int = 0  # the session's count of samples so far (Zenoh: arrival order across keys); 0 if uncounted
+    _decoded: tuple[str | Family | None, WireModel | DecodeError] | None = field(
+        default=None, init=False, repr=False, compare=False
+    )
 
     def decode(self, family: str | Family | None = None) -> WireModel:
-        """The message, or DecodeError (and nothing else)."""
-        return decode(self.payload, self.encoding, family)
+        """The message, or DecodeError (and nothing else).
+
+        Parsed once: the outcome is kept, so a receiver that first reads a sample's stamp and
+        then handles it (agents/runtime/payload.py) does not parse it twice.
+        """
+        cached = self._decoded
+        if cached is None or cached[0] != family:
+            try:
+                outcome: WireModel | DecodeError = decode(self.payload, self.encoding, family)
+            except DecodeError as error:
+                outcome = error
+            cached = (family, outcome)
+            object.__setattr__(self, "_decoded", cached)  # a cache, not state: the sample stays as it came
+        if isinstance(cached[1], DecodeError):
+            raise cached[1].with_traceback(None)
+        return cached[1]
 
 
 @dataclass(frozen=True)

@@ -3,6 +3,13 @@
 The encoding is ``application/json;<schema name>``. ``decode`` never raises anything but
 DecodeError, whose ``code`` is one of ProtocolError's codes, so a node can always answer bad
 input with a typed ProtocolError (docs/protocol.md, P-7.x).
+
+This is the one place a payload is parsed (P-7.1): its guards are the size limit, the nesting
+limit (pydantic's JSON parser stops at 200 levels, Python's ``json`` at its recursion limit,
+both turned into ``not_json`` here rather than a RecursionError in the receiver), the models'
+refusal of non-finite numbers (``allow_inf_nan=False``) and of anything but an object. What a
+receiver needs from an undecodable payload (the sender to answer, the stamp to wait for) comes
+with the DecodeError (``header``), read from this same parse, so no receiver parses again.
 """
 
 from __future__ import annotations
@@ -30,6 +37,9 @@ class DecodeError(ValueError):
         self.detail = detail
         self.field_path = field_path
         self.schema_name = schema_name
+        self.header: dict[str, Any] = {}
+        """The payload's ``header`` object as parsed, unvalidated ({} when there is none): what a
+        receiver may read from bad input (agents/runtime/payload.py) without parsing it again."""
 
 
 def encoding_for(model: type[WireModel] | WireModel) -> str:
@@ -131,8 +141,10 @@ def decode(
 ) -> WireModel:
     """Decode one payload. ``family`` (a FAMILIES name) restricts what the key may carry.
 
-    Raises DecodeError and nothing else.
+    Raises DecodeError and nothing else; its ``header`` is the payload's header object when
+    the payload parsed as a JSON object with one.
     """
+    document: Any = None
     try:
         data = bytes(payload)
         if len(data) > MAX_PAYLOAD_BYTES:
@@ -166,7 +178,15 @@ def decode(
             raise DecodeError(
                 "invalid", f"{model.SCHEMA_NAME}: {first['msg']}{more}", _path(loc), model.SCHEMA_NAME
             ) from None
-    except DecodeError:
+    except DecodeError as error:
+        error.header = _header_of(document)
         raise
     except Exception as error:  # noqa: BLE001 - the promise is one error type, whatever the input
-        raise DecodeError("invalid", f"undecodable: {type(error).__name__}: {error}"[:300]) from None
+        undecodable = DecodeError("invalid", f"undecodable: {type(error).__name__}: {error}"[:300])
+        undecodable.header = _header_of(document)
+        raise undecodable from None
+
+
+def _header_of(document: Any) -> dict[str, Any]:
+    header = document.get("header") if isinstance(document, dict) else None
+    return header if isinstance(header, dict) else {}

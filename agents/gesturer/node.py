@@ -243,7 +243,7 @@ class GesturerNode:
         try:
             message = sample.decode("link")
         except DecodeError as error:
-            self.shell.reply_error(sample, error, sender_of(sample.payload))
+            self.shell.reply_error(sample, error, sender_of(error))
             return
         if isinstance(message, Message):
             self._waiting.hold(message, message.header.stamp_ns, time.monotonic())

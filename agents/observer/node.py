@@ -79,7 +79,12 @@ class _Batch:
 
     @property
     def newest_stamp_ns(self) -> int:
-        return max((stamp_of(s.payload) for s in (*self.tasks, *self.link, *self.state)), default=0)
+        stamps = [
+            stamp_of(sample, family)
+            for family, samples in (("tasks", self.tasks), ("link", self.link), ("state", self.state))
+            for sample in samples
+        ]
+        return max(stamps, default=0)
 
 
 @dataclass
@@ -213,7 +218,7 @@ class ObserverNode:
             try:
                 message = sample.decode("link")
             except DecodeError as error:
-                self.shell.reply_error(sample, error, sender_of(sample.payload))
+                self.shell.reply_error(sample, error, sender_of(error))
                 continue
             self._events.append(io.LinkReceived(message))
             self._drain()  # the policy sees the message first, so the activity acts on the current step

@@ -68,12 +68,21 @@ def is_type(value, kind):
     return isinstance(value, kind) and not (kind is int and isinstance(value, bool))
 
 
+def load_json(payload, **options):
+    """json.loads, with deep nesting (1000 ``[``: RecursionError, not ValueError) as the ValueError
+    of any other bad JSON, so that one bad sample cannot stop this process (P-7.1)."""
+    try:
+        return json.loads(payload, **options)
+    except RecursionError:
+        raise ValueError("JSON nested too deeply") from None
+
+
 def parse(payload, encoding):
     """The message as a dict, or Bad with the P-7.2 code."""
     if len(payload) > MAX_BYTES:
         raise Bad("too_large", f"{len(payload)} bytes")
     try:
-        doc = json.loads(payload, parse_constant=lambda c: (_ for _ in ()).throw(ValueError(c)))
+        doc = load_json(payload, parse_constant=lambda c: (_ for _ in ()).throw(ValueError(c)))
     except ValueError as error:
         raise Bad("not_json", str(error)[:200]) from None
     if not isinstance(doc, dict):
@@ -280,7 +289,7 @@ class Gesturer:
             try:
                 if payload:
                     try:
-                        doc = json.loads(payload)
+                        doc = load_json(payload)
                     except ValueError:
                         raise Bad("not_json", "not JSON") from None
                     if not isinstance(doc, dict) or doc.get("kind") != "InfoRequest" or set(doc) - {"header", "kind"}:
@@ -314,7 +323,7 @@ class Gesturer:
         key, payload, encoding = item
         if key == f"{self.root}/world/clock":
             try:
-                clock = json.loads(payload)
+                clock = load_json(payload)
                 tick, now = clock["tick"], clock["sim_time_ns"]
             except (ValueError, KeyError, TypeError):
                 return False
@@ -330,7 +339,7 @@ class Gesturer:
                 self.on_link(parse(payload, encoding))
             except Bad as bad:
                 try:
-                    header = json.loads(payload).get("header", {})
+                    header = load_json(payload).get("header", {})
                     sender, seq = header.get("sender"), header.get("seq")
                 except (ValueError, AttributeError):
                     sender, seq = None, None

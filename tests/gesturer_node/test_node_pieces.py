@@ -3,7 +3,6 @@ plan grids and the camera's view limit on the plan."""
 
 from __future__ import annotations
 
-import json
 import math
 
 import numpy as np
@@ -16,7 +15,6 @@ from agents.gesturer.locate import FrameError, SeenObject, average_pose, decode_
 from agents.gesturer.plan_in_view import VIEW_MARGIN_M, ViewLimit, plan_in_view, view_limit
 from agents.gesturer.plan_viz import plan_grids, plan_summary
 from agents.gesturer.policy_types import PlanPointingPose, Sighting
-from agents.runtime.payload import sender_of
 from protocol.messages import CameraFrame, Header, PlanarPose, PositioningPose
 from protocol.messages.foxglove import CameraCalibration, CompressedImage, Pose, Quaternion, Time, Vector3
 from tests.described import gesturer_scene
@@ -88,13 +86,6 @@ def test_decode_frame_gives_rgb_intrinsics_and_pose():
 def test_decode_frame_rejects_an_undecodable_image():
     with pytest.raises(FrameError):
         decode_frame(_frame(b"not a png"))
-
-
-def test_sender_of_reads_a_plausible_sender_only():
-    assert sender_of(json.dumps({"header": {"sender": "observer"}, "symbol": 3}).encode()) == "observer"
-    assert sender_of(b"\xff not json") is None
-    assert sender_of(json.dumps({"header": {"sender": "Not An Id"}}).encode()) is None
-    assert sender_of(json.dumps([1, 2]).encode()) is None
 
 
 def _demo_intent(base: BasePose) -> PlanPointingPose:
