@@ -1,5 +1,6 @@
 """Loading what the observer's activities plan and perceive with (activities.base.Resources)
-from its model directory, once at start-up: seconds (the gesture-detection GP, the FOV table)."""
+from its model directory, once at start-up. The gesture-detection GP's posterior and the FOV
+table are read, not computed (tools/ship_planning_tables.py keeps them beside the models)."""
 
 from __future__ import annotations
 
@@ -18,7 +19,7 @@ def load_resources(
     FOV table."""
     from agents.observer.perception.params import PerceptionParams, load_object_model_params
     from agents.planning.detection_gp import load_detection_model, shipped_model_path
-    from agents.planning.fov import build_fov_table
+    from agents.planning.fov import fov_table
 
     perception = PerceptionParams()
     object_params = Path(model_dir) / "object_model_params.json"
@@ -26,4 +27,4 @@ def load_resources(
         perception = replace(perception, object_model=load_object_model_params(object_params))
     model_path = Path(model_dir) / "detection_model.json"
     detection = load_detection_model(model_path if model_path.exists() else shipped_model_path())
-    return Resources(perception, detection, build_fov_table(), drive or DriveParams(), params or ActivityParams())
+    return Resources(perception, detection, fov_table(), drive or DriveParams(), params or ActivityParams())

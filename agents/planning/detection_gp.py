@@ -33,9 +33,11 @@ Dataset files are CSV with the header ``distance_m,direction_rad,arm,success``
 from __future__ import annotations
 
 import csv
+import hashlib
 import io
 import json
 import math
+import zipfile
 from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
@@ -51,6 +53,8 @@ Arm = Literal["left", "right"]
 ARMS: tuple[Arm, Arm] = ("right", "left")
 MODEL_FORMAT = "anchoring.detection-gp"
 MODEL_VERSION = 1
+POSTERIOR_SUFFIX = ".posterior.npz"
+"""Beside a model file: its fitted posterior and table, so that start-up reads rather than fits."""
 TRIALS_HEADER = ("distance_m", "direction_rad", "arm", "success")
 TABLE_MAX_DISTANCE_M = 4.5
 TABLE_STEP_DISTANCE_M = 0.025
@@ -296,18 +300,45 @@ class DetectionGp:
         inv_chol_w = linalg.solve_triangular(posterior.chol, np.diag(posterior.sqrt_w), lower=True)
         return cls(inputs, n_trials, n_success, hyper, posterior, inv_chol_w.T @ inv_chol_w)
 
+    @classmethod
+    def from_arrays(
+        cls,
+        inputs: np.ndarray,
+        n_trials: np.ndarray,
+        n_success: np.ndarray,
+        hyper: GpHyper,
+        arrays: dict[str, np.ndarray],
+    ) -> DetectionGp:
+        """The GP as ``from_counts`` fitted it and ``posterior_arrays`` kept it, table included."""
+        posterior = _Laplace(
+            arrays["f_hat"], arrays["grad"], arrays["sqrt_w"], arrays["chol"], float(arrays["log_marginal"])
+        )
+        gp = cls(inputs, n_trials, n_success, hyper, posterior, arrays["variance_matrix"])
+        gp.__dict__["table"] = _table(arrays["table_values"])  # what the cached property would build
+        return gp
+
+    def posterior_arrays(self) -> dict[str, np.ndarray]:
+        """What ``from_arrays`` needs besides the counts and hyperparameters."""
+        return {
+            "f_hat": self.posterior.f_hat,
+            "grad": self.posterior.grad,
+            "sqrt_w": self.posterior.sqrt_w,
+            "chol": self.posterior.chol,
+            "log_marginal": np.asarray(self.posterior.log_marginal),
+            "variance_matrix": self.variance_matrix,
+            "table_values": self.table.values,
+        }
+
     @cached_property
     def table(self) -> RegularGridInterpolator:
         """P(D) tabulated on a polar grid (``TABLE_STEP_DISTANCE_M`` x ``TABLE_STEP_DIRECTION_DEG``
         up to ``TABLE_MAX_DISTANCE_M``), built on first use, bilinear in between. The planner
         uses it: like the paper's precomputed GP tables (Fig. 6), it makes a 1600-cell map a
         lookup instead of a GP prediction. Beyond the last distance the value is held."""
-        distances = np.arange(0.0, TABLE_MAX_DISTANCE_M + 1e-9, TABLE_STEP_DISTANCE_M)
-        directions = np.deg2rad(np.arange(-180.0, 180.0 + 1e-9, TABLE_STEP_DIRECTION_DEG))
-        d, a = np.meshgrid(distances, directions, indexing="ij")
+        d, a = np.meshgrid(*_table_axes(), indexing="ij")
         with threadpool_limits(limits=1, user_api="blas"):
             values = self.predict(d, a)
-        return RegularGridInterpolator((distances, directions), values, method="linear")
+        return _table(values)
 
     def predict_tabulated(self, distance_m: np.ndarray, direction_rad: np.ndarray) -> np.ndarray:
         """Like ``predict`` through ``table``: within 0.02 of it (max 0.014 measured on the
@@ -332,6 +363,17 @@ class DetectionGp:
             )
             out[start : start + 4096] = ndtr(mu / np.sqrt(1.0 + var))
         return out.reshape(shape)
+
+
+def _table_axes() -> tuple[np.ndarray, np.ndarray]:
+    """The table's distances (m) and directions (rad)."""
+    distances = np.arange(0.0, TABLE_MAX_DISTANCE_M + 1e-9, TABLE_STEP_DISTANCE_M)
+    directions = np.deg2rad(np.arange(-180.0, 180.0 + 1e-9, TABLE_STEP_DIRECTION_DEG))
+    return distances, directions
+
+
+def _table(values: np.ndarray) -> RegularGridInterpolator:
+    return RegularGridInterpolator(_table_axes(), values, method="linear")
 
 
 def _group(
@@ -459,14 +501,59 @@ def _gp_to_json(gp: DetectionGp) -> dict:
     }
 
 
-def _gp_from_json(doc: dict) -> DetectionGp:
+def _gp_from_json(doc: dict, arrays: dict[str, np.ndarray] | None = None) -> DetectionGp:
+    """The GP of a model file's arm: from its kept posterior when given, else fitted (seconds)."""
     inputs = np.asarray(doc["inputs_distance_m_direction_rad"], dtype=float).reshape(-1, 2)
-    return DetectionGp.from_counts(
-        inputs,
-        np.asarray(doc["n_trials"], dtype=np.int64),
-        np.asarray(doc["n_success"], dtype=np.int64),
-        GpHyper(**doc["hyper"]),
-    )
+    n_trials = np.asarray(doc["n_trials"], dtype=np.int64)
+    n_success = np.asarray(doc["n_success"], dtype=np.int64)
+    hyper = GpHyper(**doc["hyper"])
+    if arrays is not None:
+        return DetectionGp.from_arrays(inputs, n_trials, n_success, hyper, arrays)
+    return DetectionGp.from_counts(inputs, n_trials, n_success, hyper)
+
+
+def posterior_path(model_path: str | Path) -> Path:
+    """Where the posterior of ``model_path`` is kept: ``detection_model.posterior.npz``."""
+    model_path = Path(model_path)
+    return model_path.with_name(model_path.stem + POSTERIOR_SUFFIX)
+
+
+def save_posterior(model: DetectionModel, model_path: str | Path) -> Path:
+    """Keep the fitted posterior (and table) of the model written at ``model_path`` beside it,
+    tied to that file's bytes: a model file changed later is fitted again, not read stale."""
+    model_path = Path(model_path)
+    arrays: dict[str, np.ndarray] = {"model_sha256": np.asarray(_digest(model_path.read_bytes()))}
+    for arm, gp in (("right", model.right), ("left", model.left)):
+        if gp is not None:
+            arrays |= {f"{arm}.{name}": value for name, value in gp.posterior_arrays().items()}
+    path = posterior_path(model_path)
+    np.savez_compressed(path, **arrays)
+    return path
+
+
+def _digest(raw: bytes) -> str:
+    return hashlib.sha256(raw).hexdigest()
+
+
+def _kept_posterior(model_path: Path, raw: bytes) -> dict[str, np.ndarray] | None:
+    """The kept posterior arrays of the model file with bytes ``raw``; None when there are none
+    or they belong to other bytes (then the model is fitted, as it always could be)."""
+    path = posterior_path(model_path)
+    if not path.is_file():
+        return None
+    try:
+        with np.load(path, allow_pickle=False) as kept:
+            arrays = {name: kept[name] for name in kept.files}
+    except (OSError, ValueError, zipfile.BadZipFile):
+        return None
+    return arrays if str(arrays.get("model_sha256", "")) == _digest(raw) else None
+
+
+def _arm(arrays: dict[str, np.ndarray] | None, arm: str) -> dict[str, np.ndarray] | None:
+    if arrays is None:
+        return None
+    prefix = f"{arm}."
+    return {name.removeprefix(prefix): value for name, value in arrays.items() if name.startswith(prefix)} or None
 
 
 def save_detection_model(model: DetectionModel, path: str | Path) -> None:
@@ -484,24 +571,28 @@ def save_detection_model(model: DetectionModel, path: str | Path) -> None:
         "left": "mirror_of_right" if model.left is None else _gp_to_json(model.left),
     }
     Path(path).write_text(json.dumps(doc, indent=1) + "\n", encoding="utf-8")
+    save_posterior(model, path)
 
 
 def load_detection_model(path: str | Path) -> DetectionModel:
-    """Read a model file written by ``save_detection_model``; clear errors otherwise."""
+    """Read a model file written by ``save_detection_model``; clear errors otherwise. Its kept
+    posterior (``save_posterior``) is read when it belongs to this file, else the GP is fitted."""
     path = Path(path)
     try:
-        doc = json.loads(path.read_text(encoding="utf-8"))
+        raw = path.read_bytes()
+        doc = json.loads(raw.decode("utf-8"))
     except OSError as error:
         raise DetectionModelError(f"{path}: cannot read: {error.strerror}") from None
-    except json.JSONDecodeError as error:
+    except (json.JSONDecodeError, UnicodeDecodeError) as error:
         raise DetectionModelError(f"{path}: not JSON: {error}") from None
     if not isinstance(doc, dict) or doc.get("format") != MODEL_FORMAT:
         raise DetectionModelError(f"{path}: not a detection model file (format must be {MODEL_FORMAT!r})")
     if doc.get("version") != MODEL_VERSION:
         raise DetectionModelError(f"{path}: model file version {doc.get('version')!r}, this code reads {MODEL_VERSION}")
     try:
-        right = _gp_from_json(doc["right"])
-        left = None if doc["left"] == "mirror_of_right" else _gp_from_json(doc["left"])
+        kept = _kept_posterior(path, raw)
+        right = _gp_from_json(doc["right"], _arm(kept, "right"))
+        left = None if doc["left"] == "mirror_of_right" else _gp_from_json(doc["left"], _arm(kept, "left"))
     except (KeyError, TypeError, ValueError) as error:
         raise DetectionModelError(f"{path}: malformed model: {error!r}") from None
     return DetectionModel(

@@ -16,8 +16,11 @@ approximation error is below half a degree of bearing and the sampling density.
 
 from __future__ import annotations
 
+import json
 import math
-from dataclasses import dataclass, field
+import zipfile
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
 
 import numpy as np
 
@@ -137,8 +140,42 @@ class FovTable:
 
 def build_fov_table(params: FovParams = FovParams(), n_cells: int = 40, resolution_m: float = 0.15) -> FovTable:
     """The paper's table: ``n_cells`` x ``n_cells`` cells of ``resolution_m`` centred on the GA."""
-    half = n_cells * resolution_m / 2
-    spec = GridSpec(-half, -half, resolution_m, n_cells, n_cells)
+    spec = _table_spec(n_cells, resolution_m)
     x_m, y_m = spec.cell_centers_m()
     overlap, beta = fov_overlap(np.stack([x_m.ravel(), y_m.ravel()], axis=1), params)
     return FovTable(spec, overlap.reshape(spec.shape), beta.reshape(spec.shape), params)
+
+
+SHIPPED_FOV_TABLE = Path(__file__).with_name("data") / "fov_table.npz"
+"""``build_fov_table()`` of the defaults, computed once (tools/ship_planning_tables.py): the
+observer reads it at start-up instead of spending about half a second building it. A test
+checks it against a fresh build."""
+
+
+def _table_spec(n_cells: int, resolution_m: float) -> GridSpec:
+    half = n_cells * resolution_m / 2
+    return GridSpec(-half, -half, resolution_m, n_cells, n_cells)
+
+
+def _table_key(params: FovParams, n_cells: int, resolution_m: float) -> str:
+    return json.dumps({"params": asdict(params), "n_cells": n_cells, "resolution_m": resolution_m}, sort_keys=True)
+
+
+def save_fov_table(table: FovTable, path: Path, n_cells: int, resolution_m: float) -> None:
+    """Keep ``table`` (built by ``build_fov_table(table.params, n_cells, resolution_m)``) at ``path``."""
+    key = _table_key(table.params, n_cells, resolution_m)
+    np.savez_compressed(path, key=np.asarray(key), overlap=table.overlap, beta_rad=table.beta_rad)
+
+
+def fov_table(
+    params: FovParams = FovParams(), n_cells: int = 40, resolution_m: float = 0.15, shipped: Path = SHIPPED_FOV_TABLE
+) -> FovTable:
+    """``build_fov_table(params, n_cells, resolution_m)``, read from ``shipped`` when it holds
+    that very table (same parameters), else built."""
+    try:
+        with np.load(shipped, allow_pickle=False) as kept:
+            if str(kept["key"]) == _table_key(params, n_cells, resolution_m):
+                return FovTable(_table_spec(n_cells, resolution_m), kept["overlap"], kept["beta_rad"], params)
+    except (OSError, KeyError, ValueError, zipfile.BadZipFile):
+        pass  # not shipped, or unreadable: build it, as it always could be
+    return build_fov_table(params, n_cells, resolution_m)
