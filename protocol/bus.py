@@ -14,8 +14,8 @@ import time
 from abc import ABC, abstractmethod
 from collections import deque
 from collections.abc import Callable
-from dataclasses import dataclass, field
-from typing import Generic, TypeVar
+from dataclasses import dataclass
+from typing import ClassVar, Generic, TypeVar
 
 from protocol.codec import DecodeError, decode, encode
 from protocol.keys import Keys
@@ -28,7 +28,7 @@ class Doorbell:
     """Rung by transports whenever any inbox of the bus receives something."""
 
     def __init__(self) -> None:
-        self._condition = threading.Condition()
+        self._condition = threading.Condition(threading.Lock())  # not the default RLock: rung per sample
         self._rings = 0
 
     def ring(self) -> None:
@@ -59,7 +59,7 @@ class Inbox(Generic[T]):
             raise ValueError("capacity must be at least 1")
         self.capacity = capacity
         self._items: deque[T] = deque()
-        self._condition = threading.Condition()
+        self._condition = threading.Condition(threading.Lock())  # not the default RLock: taken per sample
         self._doorbell = doorbell
         self.dropped = 0
         self.received = 0
@@ -102,9 +102,9 @@ class Received:
     encoding: str | None
     received_wall_ns: int
     arrival: int = 0  # the session's count of samples so far (Zenoh: arrival order across keys); 0 if uncounted
-    _decoded: tuple[str | Family | None, WireModel | DecodeError] | None = field(
-        default=None, init=False, repr=False, compare=False
-    )
+    _decoded: ClassVar[tuple[str | Family | None, WireModel | DecodeError] | None] = None
+    """The outcome of the last ``decode`` of this sample, set on the instance by ``decode``
+    (a class default, not a field: the transport's callback builds one per sample)."""
 
     def decode(self, family: str | Family | None = None) -> WireModel:
         """The message, or DecodeError (and nothing else).

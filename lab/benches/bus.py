@@ -5,7 +5,13 @@ session each. Both paths do their work on an application thread, the way nodes m
 - raw: zenoh-python's default FIFO channel, ``recv()`` on the app thread, bytes echoed back;
 - bus: Bus.subscribe inbox, decode to the pydantic model, encode it again, publish.
 A third number, raw with the echo inside the Zenoh callback, shows the floor of the transport.
-Blocks of raw and bus round trips alternate so drift on a shared machine hits both alike.
+Blocks of raw and bus round trips alternate so drift on a shared machine hits both alike, and
+the ratio is the median over ``runs`` separate runs of such blocks (issue 19 item 5).
+
+``stages_us`` gives the cost of each stage of the bus's path on its own (medians, this
+process): building the message (``validate``), ``encode``, ``publish`` (the Zenoh put through
+the Bus), the receiving ``callback`` on Zenoh's thread (copy out, inbox, doorbell), ``queue``
+(from the callback's inbox put to the node's thread holding the sample) and ``decode``.
 """
 
 from __future__ import annotations
@@ -19,9 +25,10 @@ import time
 import zenoh
 
 from anchoring.processes import free_tcp_port
+from protocol import zenoh_bus
 from protocol.bus import Bus
 from protocol.bus_config import BusConfig
-from protocol.codec import encode
+from protocol.codec import decode, encode
 from protocol.messages import Header, PleasePoint, TickAck
 from protocol.zenoh_bus import ZenohBus
 
@@ -147,8 +154,8 @@ def _warm_up(bus: ZenohBus, deadline_s: float) -> None:
 
 
 def run_bench_bus(
-    round_trips: int = 2000, flood_messages: int = 20_000, blocks: int = 4
-) -> dict[str, float | int | str]:
+    round_trips: int = 2000, flood_messages: int = 20_000, blocks: int = 4, runs: int = 5
+) -> dict[str, object]:
     port = free_tcp_port()
     endpoint = f"tcp/127.0.0.1:{port}"
     root = f"anchoring-bench-{port}"
@@ -166,12 +173,20 @@ def run_bench_bus(
             raw: list[int] = []
             raw_cb: list[int] = []
             bus_rtt: list[int] = []
-            per_block = max(1, round_trips // blocks)
-            for block in range(blocks):
-                raw += _raw_round_trips(bus.session, bus.keys, per_block, callback_echo=False)
-                bus_rtt += _bus_round_trips(bus, per_block, block * per_block)
-                raw_cb += _raw_round_trips(bus.session, bus.keys, per_block, callback_echo=True)
+            ratios: list[float] = []
+            per_block = max(1, round_trips // (blocks * runs))
+            for _run in range(runs):
+                run_raw: list[int] = []
+                run_bus: list[int] = []
+                for _block in range(blocks):
+                    run_raw += _raw_round_trips(bus.session, bus.keys, per_block, callback_echo=False)
+                    run_bus += _bus_round_trips(bus, per_block, len(bus_rtt) + len(run_bus))
+                    raw_cb += _raw_round_trips(bus.session, bus.keys, per_block, callback_echo=True)
+                ratios.append(_percentile_us(run_bus, 0.5) / _percentile_us(run_raw, 0.5))
+                raw += run_raw
+                bus_rtt += run_bus
             rate, dropped = _flood(bus, flood_messages)
+            stages = _stages(bus)
         finally:
             peer.terminate()
             try:
@@ -186,7 +201,10 @@ def run_bench_bus(
         "bus_rtt_p99_us": round(_percentile_us(bus_rtt, 0.99), 1),
         "raw_rtt_p50_us": round(raw_p50, 1),
         "raw_rtt_p99_us": round(_percentile_us(raw, 0.99), 1),
-        "overhead_ratio": round(bus_p50 / raw_p50, 3),
+        "overhead_ratio": round(statistics.median(ratios), 3),
+        "overhead_ratios": [round(r, 3) for r in ratios],
+        "overhead_ratio_pooled": round(bus_p50 / raw_p50, 3),
+        "stages_us": stages,
         "raw_callback_rtt_p50_us": round(_percentile_us(raw_cb, 0.5), 1),
         "bus_msgs_per_s": round(rate),
         "bus_flood_dropped": dropped,
@@ -195,6 +213,69 @@ def run_bench_bus(
         "bus_rtt_mean_us": round(statistics.fmean(bus_rtt) / 1000.0, 1),
         "transport": "zenoh peer-to-peer, tcp loopback, two OS processes",
     }
+
+
+def _median_us(samples_ns: list[int]) -> float:
+    return round(statistics.median(samples_ns) / 1000.0, 2)
+
+
+def _timed(function, n: int) -> list[int]:
+    samples = []
+    for _ in range(n):
+        start = time.perf_counter_ns()
+        function()
+        samples.append(time.perf_counter_ns() - start)
+    return samples
+
+
+def _stages(bus: ZenohBus, n: int = 2000) -> dict[str, float]:
+    """Each stage of the bus's path timed on its own (see the module docstring), medians in us.
+
+    The callback and the queue are timed on real samples from the peer (its echoes of bus-ping)
+    with two probes, for this measurement only: one where the callback starts copying the
+    sample out (zenoh_bus._received) and one where its inbox put returns."""
+    message = _control_message(1)
+    payload, encoding = encode(message)
+    key = bus.keys.bench("stage")
+    result = {
+        "validate": _median_us(_timed(lambda: _control_message(1), n)),
+        "encode": _median_us(_timed(lambda: encode(message), n)),
+        "publish": _median_us(_timed(lambda: bus.publish_raw(key, payload, encoding), n)),
+        "decode": _median_us(_timed(lambda: decode(payload, encoding, "link"), n)),
+    }
+    subscription = bus.subscribe(bus.keys.bench("bus-pong"), capacity=1024)
+    inbox = subscription.inbox
+    put, received = inbox.put, zenoh_bus._received
+    entered: list[int] = []
+    returned: list[int] = []
+
+    def noted_received(sample, arrival):
+        entered.append(time.perf_counter_ns())
+        return received(sample, arrival)
+
+    def noted_put(item) -> None:
+        put(item)
+        returned.append(time.perf_counter_ns())
+
+    callback: list[int] = []
+    queue: list[int] = []
+    inbox.put = noted_put  # type: ignore[method-assign]
+    zenoh_bus._received = noted_received
+    try:
+        for seq in range(n // 4):
+            bus.publish(bus.keys.bench("bus-ping"), _control_message(seq))
+            sample = subscription.get(timeout_s=5.0)
+            taken = time.perf_counter_ns()
+            if sample is None or not returned:
+                raise TimeoutError("bus pong lost")
+            callback.append(returned[-1] - entered[-1])
+            queue.append(taken - returned[-1])
+    finally:
+        zenoh_bus._received = received
+        subscription.close()
+    result["callback"] = _median_us(callback)
+    result["queue"] = _median_us(queue)
+    return result
 
 
 def _flood(bus: ZenohBus, n: int) -> tuple[float, int]:
