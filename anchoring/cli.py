@@ -2,7 +2,10 @@
 
 Each module in COMMAND_MODULES exposes ``register(registry)`` and adds its subcommands
 (and its ``bench`` targets) to the registry. Registration only builds argparse parsers;
-heavy imports happen inside the handlers so that ``anchoring --help`` stays fast.
+heavy imports happen inside the handlers so that ``anchoring --help`` stays fast. A process
+started as ``anchoring world ...`` registers only the module of its command (COMMANDS): every
+session starts five of them, and registering all modules cost each, the router included,
+about a second of imports it never used (agents' settings, pydantic models, numpy).
 """
 
 from __future__ import annotations
@@ -32,6 +35,37 @@ COMMAND_MODULES: tuple[str, ...] = (
     "lab.families.cli",
     "lab.campaign.cli",
 )
+
+COMMANDS: dict[str, str] = {
+    "demo": "anchoring.commands",
+    "version": "anchoring.commands",
+    "operate": "anchoring.operate",
+    "health": "anchoring.health",
+    "router": "protocol.cli",
+    "schemas": "protocol.cli",
+    "echo": "protocol.cli",
+    "world": "world_sim.cli",
+    "gesturer": "agents.gesturer.node_cli",
+    "observer": "agents.observer.node_cli",
+    "task": "agents.observer.node_cli",
+    "record": "recordings.cli",
+    "info": "recordings.cli",
+    "validate": "recordings.cli",
+    "replay": "recordings.cli",
+    "view": "recordings.cli",
+    "layout": "recordings.cli",
+    "analyze": "recordings.cli",
+    "evaluate": "recordings.cli",
+    "conformance": "conformance.cli",
+    "figures": "lab.figures.cli",
+    "train-detector": "lab.gesturer_training.cli",
+    "calibrate": "lab.observer_calibration.cli",
+    "planning": "lab.observer_calibration.cli",
+    "scenarios": "lab.families.cli",
+    "campaign": "lab.campaign.cli",
+}
+"""Which module registers each subcommand (``bench`` takes them all); tests/test_cli.py checks
+it against what the modules register."""
 
 Handler = Callable[[argparse.Namespace], int]
 
@@ -64,23 +98,42 @@ class CommandRegistry:
         return parser
 
 
-def build_parser() -> argparse.ArgumentParser:
+class _VersionAction(argparse.Action):
+    """``--version``, with the version looked up only when asked for."""
+
+    def __init__(self, option_strings: Sequence[str], dest: str, **kwargs: object) -> None:
+        super().__init__(option_strings, dest, nargs=0, default=argparse.SUPPRESS, help=str(kwargs.get("help", "")))
+
+    def __call__(self, parser: argparse.ArgumentParser, *_args: object) -> None:
+        print(f"anchoring {package_version()}")  # on stdout, as argparse's own version action
+        parser.exit()
+
+
+def build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The parser of every subcommand, or with ``command`` (a COMMANDS name) of its module's only."""
     parser = argparse.ArgumentParser(
         prog="anchoring",
         description="Gesture-based symbol anchoring between heterogeneous robots.",
     )
-    parser.add_argument("--version", action="version", version=f"anchoring {package_version()}")
+    parser.add_argument("--version", action=_VersionAction, help="show the program's version number and exit")
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND")
     bench = subparsers.add_parser("bench", help="speed benchmarks, each measured against a baseline in the same run")
     bench_subparsers = bench.add_subparsers(dest="bench_target", metavar="TARGET", required=True)
     registry = CommandRegistry(subparsers, bench_subparsers, names=["bench"])
-    for module_name in COMMAND_MODULES:
+    modules = (COMMANDS[command],) if command in COMMANDS else COMMAND_MODULES
+    for module_name in modules:
         importlib.import_module(module_name).register(registry)
     return parser
 
 
+def _command_of(argv: Sequence[str]) -> str | None:
+    """The subcommand named by ``argv``: its first word that is not an option."""
+    return next((word for word in argv if not word.startswith("-")), None)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = build_parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
+    parser = build_parser(_command_of(argv))
     args = parser.parse_args(argv)
     handler: Handler | None = getattr(args, "handler", None)
     if handler is None:

@@ -6,9 +6,6 @@ message to any 1.0 receiver (P-8.2). The minor version is announced in AgentInfo
 requesters that ask in a 1.1 InfoRequest (P-8.4).
 """
 
-from importlib.metadata import PackageNotFoundError
-from importlib.metadata import version as _dist_version
-
 PROTOCOL_VERSION = 1
 PROTOCOL_MINOR = 1
 SUPPORTED_PROTOCOL_VERSIONS: frozenset[int] = frozenset({1})
@@ -16,6 +13,9 @@ SUPPORTED_PROTOCOL_VERSIONS: frozenset[int] = frozenset({1})
 
 def package_version() -> str:
     """The installed distribution's version, or "0+unknown" when run from a bare tree."""
+    from importlib.metadata import PackageNotFoundError  # here: a tenth of a second every process need not pay
+    from importlib.metadata import version as _dist_version
+
     try:
         return _dist_version("anchoring")
     except PackageNotFoundError:

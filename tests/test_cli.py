@@ -67,3 +67,30 @@ def test_a_command_without_a_router_says_what_to_start():
     )
     assert result.returncode == 1
     assert "Is a router running there" in result.stderr and "Traceback" not in result.stderr
+
+
+def test_the_command_index_names_the_module_of_every_subcommand():
+    """anchoring.cli.COMMANDS (a process registers only its command's module) is what the
+    modules register: a subcommand added or moved shows up here."""
+    import argparse
+    import importlib
+
+    from anchoring.cli import COMMAND_MODULES, COMMANDS, CommandRegistry
+
+    registered: dict[str, str] = {}
+    parser = argparse.ArgumentParser()
+    subparsers = parser.add_subparsers()
+    bench = subparsers.add_parser("bench").add_subparsers()
+    registry = CommandRegistry(subparsers, bench, names=["bench"])
+    for module_name in COMMAND_MODULES:
+        before = len(registry.names)
+        importlib.import_module(module_name).register(registry)
+        registered |= dict.fromkeys(registry.names[before:], module_name)
+    assert registered == COMMANDS
+
+
+def test_a_command_parses_with_its_module_only():
+    from anchoring.cli import build_parser
+
+    args = build_parser("router").parse_args(["router", "--listen", "tcp/127.0.0.1:7447"])
+    assert args.command == "router" and callable(args.handler)
