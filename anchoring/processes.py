@@ -57,7 +57,7 @@ WARM_MODULES: tuple[str, ...] = (
     "agents.gesturer.node",
     "agents.gesturer.perception.detector",
     "agents.observer.node",
-    "agents.observer.executor",
+    "agents.observer.activities",
 )
 """What a warm launcher imports once, so that the processes it forks start without importing
 (pybullet, open3d, OpenCV, scipy, pydantic, zenoh: seconds per process otherwise). Imports

@@ -94,3 +94,13 @@ def test_a_command_parses_with_its_module_only():
 
     args = build_parser("router").parse_args(["router", "--listen", "tcp/127.0.0.1:7447"])
     assert args.command == "router" and callable(args.handler)
+
+
+def test_every_warm_module_exists():
+    """The warm launcher's preload skips a module that does not import (multiprocessing's
+    forkserver ignores ImportError): a renamed module would silently go cold."""
+    import importlib.util
+
+    from anchoring.processes import WARM_MODULES
+
+    assert [name for name in WARM_MODULES if importlib.util.find_spec(name) is None] == []

@@ -49,6 +49,8 @@ from scipy.interpolate import RegularGridInterpolator
 from scipy.special import log_ndtr, ndtr
 from threadpoolctl import threadpool_limits  # installed with scikit-learn
 
+from agents.planning.lattice import wrap_angle_rad
+
 Arm = Literal["left", "right"]
 ARMS: tuple[Arm, Arm] = ("right", "left")
 MODEL_FORMAT = "anchoring.detection-gp"
@@ -174,18 +176,13 @@ def synthetic_trials(
     a = np.repeat(a.ravel(), trials_per_pose)
     parts = []
     for arm, sign in (("right", 1.0), ("left", -1.0)):
-        off_deg = np.abs(np.rad2deg(wrap(sign * a - np.deg2rad(occlusion_center_deg))))
+        off_deg = np.abs(np.rad2deg(wrap_angle_rad(sign * a - np.deg2rad(occlusion_center_deg))))
         visible = 1.0 / (1.0 + np.exp(-(off_deg - occlusion_half_width_deg) / 8.0 * 4.0))
         p = 0.05 + 0.90 * visible
         p = np.where(d < 0.15, 0.5 * p, p)
         success = rng.random(d.size) < p
         parts.append((d, a, np.full(d.size, arm, dtype=object), success))
     return Trials(*(np.concatenate(x) for x in zip(*parts)), synthetic=True)
-
-
-def wrap(angle_rad: np.ndarray) -> np.ndarray:
-    """Wrap to [-pi, pi)."""
-    return (np.asarray(angle_rad) + np.pi) % (2.0 * np.pi) - np.pi
 
 
 # ----------------------------------------------------------------------------- the GP
@@ -344,7 +341,7 @@ class DetectionGp:
         """Like ``predict`` through ``table``: within 0.02 of it (max 0.014 measured on the
         calibrated model, at the sharp edges of its failure regions; a test checks 0.02)."""
         distance_m, direction_rad = np.broadcast_arrays(np.asarray(distance_m, float), np.asarray(direction_rad, float))
-        points = np.stack([np.clip(distance_m, 0.0, TABLE_MAX_DISTANCE_M), wrap(direction_rad)], axis=-1)
+        points = np.stack([np.clip(distance_m, 0.0, TABLE_MAX_DISTANCE_M), wrap_angle_rad(direction_rad)], axis=-1)
         return self.table(points.reshape(-1, 2)).reshape(distance_m.shape)
 
     def predict(self, distance_m: np.ndarray, direction_rad: np.ndarray) -> np.ndarray:
@@ -380,7 +377,7 @@ def _group(
     distance_m: np.ndarray, direction_rad: np.ndarray, success: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Identical inputs (to 1 mm and 1 mrad) become one point with trial and success counts."""
-    key = np.stack([np.round(distance_m, 3), np.round(wrap(direction_rad), 3)], axis=1)
+    key = np.stack([np.round(distance_m, 3), np.round(wrap_angle_rad(direction_rad), 3)], axis=1)
     key[:, 1] = np.where(key[:, 1] <= -math.pi + 5e-4, math.pi, key[:, 1]) * 1.0
     inputs, inverse = np.unique(key, axis=0, return_inverse=True)
     inverse = inverse.ravel()

@@ -16,7 +16,11 @@ from protocol.bus import Bus
 from protocol.messages import PriorMap, ProtocolError, RobotDescription, WireModel
 
 WORLD_WAIT_S = 120.0
-RETRY_S = 2.0  # wall seconds one query may take; a quarter of it between unanswered tries
+RETRY_S = 2.0  # wall seconds one query may take
+RETRY_PAUSE_S = 0.05
+"""Wall seconds between unanswered tries: a query that no world serves yet comes back at once,
+so asking again soon costs little, and the agent is up within this much of the world (at 0.5 s,
+a quarter of RETRY_S, each agent's start-up waited 0.25 s for it on average)."""
 
 
 class StartupError(RuntimeError):
@@ -41,7 +45,7 @@ def _ask(bus: Bus, key: str, kind: type[WireModel], what: str, timeout_s: float,
                     f"the world refused the {what} on {key}: {reply.message.code}: {reply.message.detail}"
                 )
             raise StartupError(f"the world answered {key} with {reply.message or reply.error}, not a {what}")
-        pause.wait(min(RETRY_S / 4, max(deadline - time.monotonic(), 0.0)))  # no world yet: ask again soon
+        pause.wait(min(RETRY_PAUSE_S, max(deadline - time.monotonic(), 0.0)))  # no world yet: ask again soon
 
 
 def fetch_description(
