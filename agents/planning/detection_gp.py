@@ -517,7 +517,9 @@ def posterior_path(model_path: str | Path) -> Path:
 
 def save_posterior(model: DetectionModel, model_path: str | Path) -> Path:
     """Keep the fitted posterior (and table) of the model written at ``model_path`` beside it,
-    tied to that file's bytes: a model file changed later is fitted again, not read stale."""
+    tied to that file's bytes: a model file changed later is fitted again, not read stale.
+    ``model`` must be that file's model as ``load_detection_model`` fits it (the file rounds
+    its inputs: a posterior of the unrounded model would not be the file's)."""
     model_path = Path(model_path)
     arrays: dict[str, np.ndarray] = {"model_sha256": np.asarray(_digest(model_path.read_bytes()))}
     for arm, gp in (("right", model.right), ("left", model.left)):
@@ -568,7 +570,9 @@ def save_detection_model(model: DetectionModel, path: str | Path) -> None:
         "left": "mirror_of_right" if model.left is None else _gp_to_json(model.left),
     }
     Path(path).write_text(json.dumps(doc, indent=1) + "\n", encoding="utf-8")
-    save_posterior(model, path)
+    # The posterior of what the file says (its inputs rounded), fitted from the file itself.
+    posterior_path(path).unlink(missing_ok=True)
+    save_posterior(load_detection_model(path), path)
 
 
 def load_detection_model(path: str | Path) -> DetectionModel:
