@@ -56,7 +56,6 @@ COMMANDS: dict[str, str] = {
     "layout": "recordings.cli",
     "analyze": "recordings.cli",
     "evaluate": "recordings.cli",
-    "conformance": "conformance.cli",
     "figures": "lab.figures.cli",
     "train-detector": "lab.gesturer_training.cli",
     "calibrate": "lab.observer_calibration.cli",
@@ -65,7 +64,15 @@ COMMANDS: dict[str, str] = {
     "campaign": "lab.campaign.cli",
 }
 """Which module registers each subcommand (``bench`` takes them all); tests/test_cli.py checks
-it against what the modules register."""
+it against what the modules register. Not here, so registering every module as before:
+``conformance`` (FULL_REGISTRATION)."""
+
+FULL_REGISTRATION: frozenset[str] = frozenset({"conformance"})
+"""Commands that still register every module. The kit's case 3.13 after a restarted
+implementation (tests/conformance/test_broken.py, crash-on-malformed) failed 2 of 2 runs when
+the kit registered only conformance.cli and passed when it registered all: a verdict that
+depends on what the kit's process imported (or on how long that took) is a fault of its own,
+not yet found; until it is, the kit starts as it always did."""
 
 Handler = Callable[[argparse.Namespace], int]
 

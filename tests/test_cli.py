@@ -75,7 +75,7 @@ def test_the_command_index_names_the_module_of_every_subcommand():
     import argparse
     import importlib
 
-    from anchoring.cli import COMMAND_MODULES, COMMANDS, CommandRegistry
+    from anchoring.cli import COMMAND_MODULES, COMMANDS, FULL_REGISTRATION, CommandRegistry
 
     registered: dict[str, str] = {}
     parser = argparse.ArgumentParser()
@@ -86,7 +86,7 @@ def test_the_command_index_names_the_module_of_every_subcommand():
         before = len(registry.names)
         importlib.import_module(module_name).register(registry)
         registered |= dict.fromkeys(registry.names[before:], module_name)
-    assert registered == COMMANDS
+    assert {name: module for name, module in registered.items() if name not in FULL_REGISTRATION} == COMMANDS
 
 
 def test_a_command_parses_with_its_module_only():
