@@ -8,12 +8,14 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
+from typing import Literal
 
 import numpy as np
 
 from agents.observer.perception.frames import RgbdFrame
 from agents.observer.perception.segmentation import Cluster
 from agents.planning.grid import Disc, GridSpec, OccupancyGrid, build_occupancy
+from agents.planning.inputs import clamp_into_grid, finite_problem
 from agents.planning.lattice import MotionParams, Pose, motion_field, wrap_angle_rad
 from agents.planning.static_map import structure_discs
 from protocol.messages import PriorMap, RobotDescription
@@ -285,11 +287,32 @@ def cells_keeping_gesturer_in_view(
 
 @dataclass(frozen=True)
 class Approach:
-    """A drive to a pose facing the object: ``path`` of poses, the goal, its time (s)."""
+    """A drive to a pose facing the object: ``path`` of poses, the goal, its time (s).
+    ``final_leg_m``: the straight drive towards the object that ends the path (0 when the
+    goal is itself a cell the robot may turn in)."""
 
     path: list[Pose]
     goal: Pose
     t_motion_s: float
+    final_leg_m: float = 0.0
+
+
+PickConstraint = Literal["input", "reach", "footprint", "neighbour", "route"]
+
+
+@dataclass(frozen=True)
+class NoApproach:
+    """No pose to pick from, and which constraint failed first: ``reach`` (no position at a
+    pick distance inside the room), ``footprint`` (the base touches something at every such
+    position, or cannot get there straight), ``neighbour`` (from every remaining one another
+    object would be picked instead), ``route`` (none of those can be reached), ``input``
+    (poses not finite)."""
+
+    constraint: PickConstraint
+    reason: str
+
+
+FINAL_LEG_STEP_M = 0.05
 
 
 def pick_approach(
@@ -299,32 +322,106 @@ def pick_approach(
     params: DriveParams,
     motion: MotionParams,
     others: Sequence[Disc] = (),
-) -> Approach | None:
-    """The quickest reachable pose at a pick distance from the target, facing it, where the
-    base as a box touches none of the ``others`` (box_clear), and from which
-    none of the ``others`` (known objects) would be picked instead: the world picks the
-    nearest object in reach and within the half angle (with 5 cm and 5 deg to spare here).
-    None if there is no such pose."""
+    max_final_leg_m: float = 0.6,
+) -> Approach | NoApproach:
+    """The quickest way to a pose at a pick distance from the target, facing it, where the
+    base as a box (its real footprint, box_clear) touches none of the ``others`` nor the map's
+    structure, and from which none of the ``others`` (known objects) would be picked instead
+    (the world picks the nearest object in reach and within the half angle; 5 cm and 5 deg to
+    spare here).
+
+    ``grid`` (objects grown by the approach disc) says where the robot may drive and turn. In
+    clutter the pick pose itself is often inside that grown area although the box fits there:
+    so the route may end in a straight final leg of up to ``max_final_leg_m`` towards the
+    target, from a free cell where it turns to face it, along which the box touches nothing
+    (checked every 5 cm). Such a pose is taken only when no reachable pose in a free cell
+    exists: from a free cell the robot can turn and leave without touching what it knows of,
+    and what it forgot (a restart) it will not hit when it turns. Without such a pose:
+    NoApproach naming the constraint that failed. A start outside the grid (a noisy pose at
+    the room's edge) plans from the nearest cell."""
+    if finite_problem((*start, *target_xy_m), "start and target") is not None:
+        return NoApproach("input", f"start {start} or target {target_xy_m} not finite")
     spec = grid.spec
+    sx, sy = clamp_into_grid(spec, start[0], start[1])
+    start = (sx, sy, float(start[2]))
     x_m, y_m = spec.cell_centers_m()
-    distance = np.hypot(x_m - target_xy_m[0], y_m - target_xy_m[1])
+    tx, ty = target_xy_m
+    facing = np.arctan2(ty - y_m, tx - x_m)
+    d_turn = np.hypot(x_m - tx, y_m - ty)  # from where it turns to face the target
+    dir_x, dir_y = np.cos(facing), np.sin(facing)
     lo, hi = params.pick_distance_m
-    facing = np.arctan2(target_xy_m[1] - y_m, target_xy_m[0] - x_m)
-    band = (distance >= lo) & (distance <= hi) & grid.free & box_clear(x_m, y_m, facing, others, params)
+    solid = (*params.static_obstacles, *others)
+    x_lo, x_hi, y_lo, y_hi = spec.x_min_m, spec.x_max_m, spec.y_min_m, spec.y_max_m
+    steps = round(max_final_leg_m / FINAL_LEG_STEP_M)
+    leg_m = np.full(spec.shape, np.nan)  # the shortest valid final leg from each cell
+    swept_clear = grid.free.copy()  # the box clear all the way from the cell to here
+    passable = _passable_for_the_box(grid, solid, params)
+    seen = {"reach": False, "footprint": False, "neighbour": False}
+    for step in range(steps + 1):
+        u = step * FINAL_LEG_STEP_M
+        gx, gy = x_m + u * dir_x, y_m + u * dir_y
+        d_goal = d_turn - u
+        inside = (gx >= x_lo) & (gx < x_hi) & (gy >= y_lo) & (gy < y_hi)
+        iy, ix, _ = spec.cells_of(gx, gy)
+        swept_clear &= inside & passable[iy, ix] & box_clear(gx, gy, facing, solid, params)
+        in_band = inside & (d_goal >= lo) & (d_goal <= hi)
+        seen["reach"] |= bool(in_band.any())
+        ok = in_band & swept_clear
+        seen["footprint"] |= bool(ok.any())
+        ok &= ~_would_pick_another(gx, gy, facing, d_goal, others, params)
+        seen["neighbour"] |= bool(ok.any())
+        leg_m = np.where(np.isnan(leg_m) & ok, u, leg_m)
+    for constraint in ("reach", "footprint", "neighbour"):
+        if not seen[constraint]:
+            return NoApproach(constraint, _NO_APPROACH[constraint].format(x=tx, y=ty, n=len(others), lo=lo, hi=hi))
+    field = motion_field(free_start(grid, start), start, motion)
+    t_motion, t_turn, heading = field.best_arrival(facing)
+    cost = np.where(np.isnan(leg_m), np.inf, t_motion + t_turn + np.nan_to_num(leg_m) / motion.v_mps)
+    turnable = np.where(leg_m == 0.0, cost, np.inf)  # a pose it may turn in: leaving it is easy
+    if np.isfinite(turnable).any():
+        cost = turnable
+    iy, ix = np.unravel_index(int(np.argmin(cost)), cost.shape)
+    if not np.isfinite(cost[iy, ix]):
+        return NoApproach("route", _NO_APPROACH["route"].format(x=tx, y=ty, n=len(others), lo=lo, hi=hi))
+    yaw, u = float(facing[iy, ix]), float(leg_m[iy, ix])
+    path = field.path_to(int(iy), int(ix), int(heading[iy, ix]), yaw)
+    goal = (float(x_m[iy, ix] + u * dir_x[iy, ix]), float(y_m[iy, ix] + u * dir_y[iy, ix]), yaw)
+    if u > 0.0:
+        path = [*path, goal]
+    return Approach(path, goal, float(cost[iy, ix]), u)
+
+
+_NO_APPROACH = {
+    "reach": "no position {lo:.2f}-{hi:.2f} m from ({x:.2f}, {y:.2f}) inside the room (the arm's reach)",
+    "footprint": "the base touches an obstacle at every pick position next to ({x:.2f}, {y:.2f}) "
+    "({n} known objects nearby or in the way)",
+    "neighbour": "from every free pick position next to ({x:.2f}, {y:.2f}) another object would be picked instead",
+    "route": "no free route to any pick position next to ({x:.2f}, {y:.2f})",
+}
+
+
+def _passable_for_the_box(grid: OccupancyGrid, solid: Sequence[Disc], params: DriveParams) -> np.ndarray:
+    """Cells the final leg's centre may cross: free ones, and blocked ones only near a disc of
+    ``solid`` (the box is checked against those exactly). What else blocks the grid (the
+    gesturer's no-go buffer, zones the caller keeps out) stays closed to the leg too."""
+    x_m, y_m = grid.spec.cell_centers_m()
+    near = np.zeros(grid.spec.shape, dtype=bool)
+    grow_m = params.footprint_radius_m + params.safety_margin_m + grid.spec.resolution_m
+    for disc in solid:
+        near |= np.hypot(x_m - disc.x_m, y_m - disc.y_m) <= disc.radius_m + grow_m
+    return grid.free | near
+
+
+def _would_pick_another(
+    x_m: np.ndarray, y_m: np.ndarray, facing: np.ndarray, d_target: np.ndarray, others: Sequence[Disc], params
+) -> np.ndarray:
+    """Per position: some other known object is nearer than the target, in reach and within
+    the half angle (5 cm and 5 deg to spare), so the world would pick it instead."""
+    blocked = np.zeros(np.shape(x_m), dtype=bool)
     for other in others:
         d_other = np.hypot(x_m - other.x_m, y_m - other.y_m)
         bearing = np.arctan2(other.y_m - y_m, other.x_m - x_m)
         in_cone = np.abs(wrap_angle_rad(bearing - facing)) <= params.pick_half_angle_rad + math.radians(5.0)
         in_reach = (d_other >= params.pick_reach_m[0] - 0.05) & (d_other <= params.pick_reach_m[1] + 0.05)
-        band &= ~(in_cone & in_reach & (d_other <= distance + 0.05))
-    if not band.any():
-        return None
-    field = motion_field(free_start(grid, start), start, motion)
-    t_motion, t_turn, heading = field.best_arrival(facing)
-    cost = np.where(band, t_motion + t_turn, np.inf)
-    iy, ix = np.unravel_index(int(np.argmin(cost)), cost.shape)
-    if not np.isfinite(cost[iy, ix]):
-        return None
-    yaw = float(facing[iy, ix])
-    path = field.path_to(int(iy), int(ix), int(heading[iy, ix]), yaw)
-    return Approach(path, (float(x_m[iy, ix]), float(y_m[iy, ix]), yaw), float(cost[iy, ix]))
+        blocked |= in_cone & in_reach & (d_other <= d_target + 0.05)
+    return blocked

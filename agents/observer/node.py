@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import threading
 import time
+import traceback
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
@@ -53,7 +54,7 @@ from agents.observer.obstacles import ObstacleMemory
 from agents.observer.perception.object_model import ObjectModel
 from agents.observer.perception.randomness import perception_rng, visualization_rng
 from agents.observer.policy import step
-from agents.observer.policy_state import ObserverState, Pending, initial_state
+from agents.observer.policy_state import ObserverState, Pending, Phase, initial_state
 from agents.observer.settings import ObserverSettings
 from agents.observer.telemetry import render
 from agents.observer.world_link import WorldLink, WorldLinkError
@@ -118,6 +119,7 @@ class ObserverNode:
         self.obstacles = ObstacleMemory()
         self._viz_rng = visualization_rng(self.seed)
         self._events: deque[io.Event] = deque()
+        self._handling: io.Event | None = None  # the event being stepped, for _abort
         self._batches: TickWait[_Batch] = TickWait(FUTURE_STAMP_WALL_S, in_order=True)
         self._reported: tuple[int, int, int | None] | None = None
 
@@ -158,10 +160,10 @@ class ObserverNode:
         woken |= self._take_tasks(batch.tasks)
         woken |= self._take_link(batch.link)
         woken |= self._take_motion(batch.state)
-        self._drain()
+        self._guarded(self._drain)
         if self.state.deadline_ns is not None and self.shell.now_ns >= self.state.deadline_ns:
             self._events.append(io.TimerFired())
-            self._drain()
+            self._guarded(self._drain)
             woken = True
         self.shell.serve_info(busy=self.state.busy)
         self._report(clocked or woken)
@@ -216,9 +218,9 @@ class ObserverNode:
                 self.shell.reply_error(sample, error, sender_of(sample.payload))
                 continue
             self._events.append(io.LinkReceived(message))
-            self._drain()  # the policy sees the message first, so the activity acts on the current step
+            self._guarded(self._drain)  # the policy sees the message first, so the activity acts on the current step
             if isinstance(message, PointingDone) and isinstance(self._activity(), Observe):
-                self._step_activity(Pointed(message))
+                self._guarded(self._step_activity, Pointed(message))
         return bool(samples)
 
     def _take_motion(self, samples: list[Received]) -> bool:
@@ -236,15 +238,43 @@ class ObserverNode:
                     and message.command_id == pending.command_id
                     and motion_over(message)
                 ):
-                    self._step_activity(MotionEnded(message.status, message.reason, message.contact))
+                    self._guarded(self._step_activity, MotionEnded(message.status, message.reason, message.contact))
             elif isinstance(message, ProtocolError):
                 self._log("warning", f"world rejected a command: {message.code}: {message.detail}")
         return bool(samples)
+
+    # -- surviving a bug ------------------------------------------------------------------------
+    def _guarded(self, action: Callable[..., None], *args) -> None:
+        """Run ``action``; an exception from the pure cores (a bug: planners answer typed
+        outcomes) ends the current task with the reason, and the node goes on serving
+        (issue 15). The traceback goes to the log."""
+        try:
+            action(*args)
+        except Exception as error:  # noqa: BLE001 - any bug of the cores, reported and survived
+            self._abort(error)
+
+    def _abort(self, error: Exception) -> None:
+        reason = f"{type(error).__name__}: {error}"[:400]
+        self.shell.counters["internal_error"] += 1
+        self._log("error", f"internal error, ending the current task: {reason}\n{traceback.format_exc()}")
+        failed = self._handling
+        taking = failed.request if isinstance(failed, io.TaskRequested) else None
+        self._events.clear()
+        self._events.append(io.TaskAborted(reason, taking))
+        try:
+            self._drain()
+        except Exception as again:  # noqa: BLE001 - the abort itself failed: forget the task
+            self._log("error", f"could not end the task cleanly ({type(again).__name__}: {again}); now idle")
+            self._events.clear()
+            self.state = replace(
+                self.state, task=None, conversation=None, phase=Phase.IDLE, deadline_ns=None, pending=None
+            )
 
     # -- the policy and its intents ------------------------------------------------------------
     def _drain(self) -> None:
         while self._events:
             event = self._events.popleft()
+            self._handling = event
             before = self.state.pending
             self.state, intents = step(self.state, event, self.shell.now_ns)
             self.events_handled += 1
@@ -258,6 +288,7 @@ class ObserverNode:
                 replaced = self._activity()
                 if replaced is None or not replaced.awaits_motion:  # else its FollowPath pre-empted the old one
                     self._interrupt(before)
+            self._handling = None
 
     def _dropped(self, before: Pending | None) -> bool:
         """Whether the request pending before the last policy step is no longer awaited."""

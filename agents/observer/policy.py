@@ -59,6 +59,8 @@ def step(state: ObserverState, event: io.Event, now_ns: int) -> Outcome:
         return replace(state, gesturers=tuple(gesturers.items())), []
     if isinstance(event, io.PeerLost):
         return _on_peer_lost(state, event.agent_id, now_ns)
+    if isinstance(event, io.TaskAborted):
+        return _on_task_aborted(state, event, now_ns)
     raise TypeError(f"not an observer policy event: {event!r}")
 
 
@@ -587,4 +589,25 @@ def _on_peer_lost(state: ObserverState, agent_id: str, now_ns: int) -> Outcome:
         "failed",
         f"gesturer {agent_id} lost during the dialogue ({state.phase.value}, round {conversation.round})",
     )
+    return new_state, intents + more
+
+
+def _on_task_aborted(state: ObserverState, event: io.TaskAborted, now_ns: int) -> Outcome:
+    """The node failed while carrying out the task: end the conversation (aborted, P-5.8), stop
+    any drive, and end the task failed with the reason; the observer then serves the next. A
+    request that failed while being taken gets its failed TaskResult too."""
+    reason = event.reason
+    if state.task is None and event.request is not None and event.request.task_id not in state.recent_task_ids:
+        state = replace(state, task=TaskProgress(request=event.request, started_ns=now_ns))
+    if state.task is None:
+        return replace(state, conversation=None, phase=Phase.IDLE, deadline_ns=None, pending=None), [
+            _log(ERROR, f"internal error while idle: {reason}")
+        ]
+    intents: list[io.Intent] = [io.CancelMotion()]
+    conversation = state.conversation
+    if conversation is not None:
+        intents.append(
+            _to_gesturer(state, now_ns, ConversationEnd, symbol=conversation.symbol, outcome="aborted", reason=reason)
+        )
+    new_state, more = _finish_task(state, now_ns, "failed", f"internal error: {reason}")
     return new_state, intents + more

@@ -136,6 +136,16 @@ class PeerLost:
     agent_id: str
 
 
+@dataclass(frozen=True)
+class TaskAborted:
+    """The node could not go on with the current task (an unexpected exception while carrying
+    it out: a bug, reported and survived); ``reason`` says what failed. ``request``: the
+    TaskRequest whose taking failed (the policy had not yet made it its task), else None."""
+
+    reason: str
+    request: TaskRequest | None = None
+
+
 Event = (
     TaskRequested
     | LinkReceived
@@ -146,6 +156,7 @@ Event = (
     | PickDone
     | PeerPresent
     | PeerLost
+    | TaskAborted
 )
 
 

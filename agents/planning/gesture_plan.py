@@ -17,8 +17,9 @@ import numpy as np
 
 from agents.planning.candidates import CandidatePose, PlanMaps, candidate_from_maps, max_success_cell
 from agents.planning.grid import GridSpec, OccupancyGrid
+from agents.planning.inputs import pose_problem
 from agents.planning.lattice import MotionField, MotionParams, Pose, motion_field, wrap_angle_rad
-from agents.planning.objective import ExpectedTime, argmin_cell, expected_time, total_at
+from agents.planning.objective import ExpectedTime, NoPlan, argmin_cell, expected_time, total_at
 from agents.planning.planners import GesturerPlanner, choose_pointing
 from agents.planning.pointing import PAPER_KAPPA, success_probability
 
@@ -87,6 +88,32 @@ class PointingPlan:
 
     def candidate_at(self, iy: int, ix: int) -> CandidatePose:
         return candidate_from_maps(self, iy, ix)
+
+
+def try_plan_pointing(
+    grid: OccupancyGrid,
+    start_pose: Pose,
+    objects_xyz: np.ndarray,
+    target_index: int,
+    params: PointingParams = PointingParams(),
+) -> PointingPlan | NoPlan:
+    """``plan_pointing`` as a typed outcome: NoPlan (its reason) for a start that is not
+    finite or outside the grid, objects that are none, not finite or of the wrong shape, a
+    target index out of range, or no reachable cell with a chance of success."""
+    objects = np.asarray(objects_xyz, dtype=float)
+    problem = pose_problem(grid.spec, start_pose, "start")
+    if problem is None and (objects.ndim != 2 or objects.shape[1:] != (3,) or len(objects) == 0):
+        problem = f"objects_xyz must have shape (n >= 1, 3), got {objects.shape}"
+    if problem is None and not np.isfinite(objects).all():
+        problem = "objects_xyz is not finite"
+    if problem is None and not 0 <= target_index < len(objects):
+        problem = f"target_index {target_index} out of range for {len(objects)} objects"
+    if problem is not None:
+        return NoPlan(problem)
+    try:
+        return plan_pointing(grid, start_pose, objects, target_index, params)
+    except ValueError as error:  # expected_time: no active cell (the only ValueError left)
+        return NoPlan(str(error))
 
 
 def plan_pointing(

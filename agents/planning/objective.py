@@ -21,8 +21,9 @@ from scipy import ndimage
 
 @dataclass(frozen=True)
 class NoPlan:
-    """A planner's typed "nothing to plan": no cell is active (``reason`` says why). Bad input
-    is a bug and still raises."""
+    """A planner's typed "nothing to plan" (``reason`` says why): no cell is active, or the
+    input cannot be planned from (a start outside the grid or not finite, degenerate objects;
+    agents/planning/inputs.py). The ``try_`` entries never raise for such input."""
 
     reason: str
 

@@ -19,6 +19,7 @@ from agents.planning.candidates import CandidatePose, PlanMaps, candidate_from_m
 from agents.planning.detection_gp import Arm, DetectionModel
 from agents.planning.fov import FovTable
 from agents.planning.grid import GridSpec, OccupancyGrid
+from agents.planning.inputs import finite_problem, pose_problem
 from agents.planning.lattice import MotionField, MotionParams, Pose, motion_field, wrap_angle_rad
 from agents.planning.objective import (
     NO_ACTIVE_CELL,
@@ -141,13 +142,19 @@ def try_plan_observation(
 
     ``grid`` already holds the occupancy (objects inflated by the observer's radius, the
     no-go buffer around the gesturer); poses are (x_m, y_m, yaw_rad) in the grid's frame.
-    NoPlan when no reachable cell has P(D and O) > min_success; ValueError on bad input.
+    NoPlan when no reachable cell has P(D and O) > min_success, and for inputs nothing can be
+    planned from (an arm that is neither, poses not finite, a start outside the grid): the
+    reason says which (agents/planning/inputs.py). An enclosed start reaches only its own
+    cell: the plan is to stay, or NoPlan when nothing is seen from there.
     """
-    if arm not in ("left", "right"):
-        raise ValueError(f"arm must be 'left' or 'right', got {arm!r}")
-    if not all(math.isfinite(v) for v in ga_pose):
-        raise ValueError(f"ga_pose must be finite, got {ga_pose}")
     spec = grid.spec
+    problem = (
+        (None if arm in ("left", "right") else f"arm must be 'left' or 'right', got {arm!r}")
+        or pose_problem(spec, start_pose, "start")
+        or (finite_problem(ga_pose, "gesturer pose") if len(ga_pose) == 3 else f"gesturer pose {ga_pose!r}")
+    )
+    if problem is not None:
+        return NoPlan(problem)
     field_ = motion_field(grid, start_pose, params.motion)
     x_m, y_m = spec.cell_centers_m()
     p_detect, p_overlap, beta, distance_m, direction_rad = observation_success(

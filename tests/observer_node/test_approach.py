@@ -10,6 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from agents.observer.approach import (
+    Approach,
     blind_zones,
     box_clear,
     cluster_disc,
@@ -86,7 +87,7 @@ def test_pick_approach_ends_in_reach_facing_the_target_and_off_obstacles(tx, ty)
     obstacles = [d for d in obstacles if math.dist((d.x_m, d.y_m), (tx, ty)) > 0.5]
     grid = occupancy(obstacles, None, PARAMS, [Disc(tx, ty, PARAMS.pick_distance_m[0] - 0.1)])
     approach = pick_approach(grid, start, (tx, ty), PARAMS, MOTION)
-    assert approach is not None
+    assert isinstance(approach, Approach)
     gx, gy, gyaw = approach.goal
     distance = math.dist((gx, gy), (tx, ty))
     assert PARAMS.pick_distance_m[0] <= distance <= PARAMS.pick_distance_m[1]  # inside the world's 0.2-0.75 m reach
@@ -100,14 +101,14 @@ def test_pick_approach_ends_in_reach_facing_the_target_and_off_obstacles(tx, ty)
 def test_pick_approach_none_when_boxed_in():
     wall = [Disc(x, y, 0.1) for x in np.arange(-1.6, 1.7, 0.2) for y in (0.0,)]
     grid = occupancy(wall, None, PARAMS)
-    assert pick_approach(grid, (0.0, -1.0, 0.0), (0.0, 1.0), PARAMS, MOTION) is None
+    assert pick_approach(grid, (0.0, -1.0, 0.0), (0.0, 1.0), PARAMS, MOTION).constraint == "route"
 
 
 def test_pick_approach_never_stands_where_a_neighbour_would_be_picked_instead():
     target, neighbour = (0.0, 0.0), Disc(0.1, 0.24, 0.08)  # the demo's car and duck
     grid = occupancy([neighbour], None, PARAMS, [Disc(*target, PARAMS.pick_distance_m[0] - 0.1)])
     approach = pick_approach(grid, (1.2, -1.2, 2.0), target, PARAMS, MOTION, [neighbour])
-    assert approach is not None
+    assert isinstance(approach, Approach)
     gx, gy, gyaw = approach.goal
     d_target = math.dist((gx, gy), target)
     d_other = math.dist((gx, gy), (neighbour.x_m, neighbour.y_m))

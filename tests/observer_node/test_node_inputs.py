@@ -130,3 +130,99 @@ def test_a_corrupt_store_stops_the_process_with_a_clear_error(tmp_path):
     )
     assert done.returncode == 2 and str(store) in done.stderr
     assert store.read_text(encoding="utf-8") == "{ not json"  # never overwritten
+
+
+def test_an_unexpected_exception_ends_the_task_with_its_reason_and_the_node_serves_on(tmp_path, monkeypatch):
+    """A bug while carrying out a task (here: the policy raising on the gesturer's reply) ends
+    that task failed with the error as its reason, the conversation aborted; the next task is
+    served (issue 15, item 2)."""
+    import agents.observer.node as node_module
+    from agents.observer import policy_io
+
+    real_step = node_module.step
+
+    def buggy_step(state, event, now_ns):
+        if isinstance(event, policy_io.LinkReceived) and isinstance(event.message, ShowReply):
+            raise RuntimeError("planted bug")
+        return real_step(state, event, now_ns)
+
+    monkeypatch.setattr(node_module, "step", buggy_step)
+    network = MemoryNetwork()
+    tester = MemoryBus(network)
+    keys = tester.keys
+    results = tester.subscribe(keys.task_result("observer"))
+    to_gesturer = tester.subscribe(keys.link("gesturer"))
+    node = _node(tmp_path, network)
+
+    sent: list = []  # what the gesturer received
+
+    def shown(count: int) -> bool:
+        sent.extend(s.decode("link") for s in to_gesturer.drain())
+        return sum(isinstance(m, ShowRequest) for m in sent) >= count
+
+    try:
+        tester.publish(keys.clock(), Clock(header=_header("world"), tick=0, sim_time_ns=0, tick_period_ns=50_000_000))
+        tester.publish(
+            keys.task("observer"),
+            TaskRequest(header=_header("operator"), task_id="one", action="pick_up", symbol="car"),
+        )
+        assert poll_until(lambda: (node.poll(), shown(1))[1], 5.0)
+        request = sent[-1]
+        tester.publish(
+            keys.link("observer"),
+            ShowReply(header=_header("gesturer", 1, request.header.conversation_id), symbol="car", accepted=True),
+        )
+        answers: list = []
+        assert poll_until(
+            lambda: (node.poll(), answers.extend(s.decode("tasks") for s in results.drain()), answers)[2], 5.0
+        )
+        (result,) = answers
+        assert isinstance(result, TaskResult) and result.task_id == "one" and result.outcome == "failed"
+        assert "internal error" in result.reason and "planted bug" in result.reason
+        assert node.shell.counters["internal_error"] == 1
+        shown(0)
+        assert [(type(m).__name__, getattr(m, "outcome", None)) for m in sent[1:]] == [("ConversationEnd", "aborted")]
+
+        tester.publish(
+            keys.task("observer"),
+            TaskRequest(header=_header("operator"), task_id="two", action="pick_up", symbol="car"),
+        )
+        assert poll_until(lambda: (node.poll(), shown(2))[1], 5.0)  # not rejected as busy: it serves on
+        assert not [s.decode("tasks") for s in results.drain()]
+    finally:
+        node.close()
+
+
+def test_a_task_whose_taking_fails_is_answered_failed(tmp_path, monkeypatch):
+    """The policy raising on the TaskRequest itself: that task still gets a failed result."""
+    import agents.observer.node as node_module
+    from agents.observer import policy_io
+
+    real_step = node_module.step
+
+    def buggy_step(state, event, now_ns):
+        if isinstance(event, policy_io.TaskRequested) and event.request.task_id == "bad":
+            raise KeyError("planted")
+        return real_step(state, event, now_ns)
+
+    monkeypatch.setattr(node_module, "step", buggy_step)
+    network = MemoryNetwork()
+    tester = MemoryBus(network)
+    keys = tester.keys
+    results = tester.subscribe(keys.task_result("observer"))
+    node = _node(tmp_path, network)
+    try:
+        tester.publish(keys.clock(), Clock(header=_header("world"), tick=0, sim_time_ns=0, tick_period_ns=50_000_000))
+        tester.publish(
+            keys.task("observer"),
+            TaskRequest(header=_header("operator"), task_id="bad", action="pick_up", symbol="car"),
+        )
+        answers: list = []
+        assert poll_until(
+            lambda: (node.poll(), answers.extend(s.decode("tasks") for s in results.drain()), answers)[2], 5.0
+        )
+        (result,) = answers
+        assert (result.task_id, result.outcome) == ("bad", "failed") and "KeyError" in result.reason
+        assert not node.state.busy
+    finally:
+        node.close()

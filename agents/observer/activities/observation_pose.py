@@ -19,6 +19,7 @@ from agents.observer.activities.drive import Arrived, Drive, DriveFailed, NoRout
 from agents.observer.approach import (
     blind_zones,
     cells_keeping_gesturer_in_view,
+    grid_spec,
     leavable_occupancy,
     observation_no_go,
     observation_yaw,
@@ -28,6 +29,7 @@ from agents.observer.telemetry import ObservationPlanned
 from agents.planning.candidates import CandidatePose
 from agents.planning.detection_gp import Arm
 from agents.planning.grid import OccupancyGrid
+from agents.planning.inputs import clamp_into_grid
 from agents.planning.lattice import MotionParams, Pose, path_waypoints
 from agents.planning.objective import NoPlan
 from agents.planning.observation_plan import ObservationParams, ObservationPlan, try_plan_observation
@@ -96,8 +98,11 @@ def plan_observation_route(
     """Eq 13 from ``start`` over the obstacles known now. Standing inside a no-go zone, the
     robot may leave it; if that leaves no plan, fewer zones: the blind zones around the
     objects the gesturer may point at and the minimum distance to the gesturer first, then
-    that distance only, then none."""
+    that distance only, then none. A start just outside the grid of centre positions (the
+    room shrunk by the footprint; the positioning is noisy) plans from the nearest cell."""
     drive = resources.drive
+    sx, sy = clamp_into_grid(grid_spec(drive), start[0], start[1])  # a noisy pose at the room's edge
+    start = (sx, sy, start[2])
     objects = list(obstacles.known)
     ga_xy = (ga_pose[0], ga_pose[1])
     near_ga = [observation_no_go(ga_xy, drive)]

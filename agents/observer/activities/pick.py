@@ -16,7 +16,7 @@ from agents.observer import policy_io as io
 from agents.observer.activities.base import Acts, Begin, Event, PickAnswered, Situation, Step
 from agents.observer.activities.detect import Found, NotFound, Scan, ScanFailed, start_scan
 from agents.observer.activities.drive import Arrived, Drive, DriveFailed, NoRoute, Route
-from agents.observer.approach import occupancy, pick_approach
+from agents.observer.approach import Approach, NoApproach, occupancy, pick_approach
 from agents.observer.obstacles import ObstacleMemory
 from agents.planning.grid import Disc
 from agents.planning.lattice import MotionParams, path_waypoints
@@ -47,12 +47,12 @@ class PickRoute:
                 others, None if ga is None else (ga.x_m, ga.y_m), drive, [target_zone], drive.approach_radius_m
             )
             approach = pick_approach(grid, (me.x_m, me.y_m, me.yaw_rad), target, drive, motion, others)
-            if approach is not None:
+            if isinstance(approach, Approach):
                 break
-        if approach is None:
+        if isinstance(approach, NoApproach):
             seen = ", ".join(f"({d.x_m:.2f}, {d.y_m:.2f}, r {d.radius_m:.2f})" for d in others)
             return NoRoute(
-                f"no reachable pose next to ({target[0]:.2f}, {target[1]:.2f}); obstacles {seen}; "
+                f"no pick pose ({approach.constraint}): {approach.reason}; obstacles {seen}; "
                 f"gesturer at {'unknown' if ga is None else f'({ga.x_m:.2f}, {ga.y_m:.2f})'}"
             )
         if announce:

@@ -1,0 +1,112 @@
+"""Pick-up in clutter (issue 15, item 5): the approach pose is planned with the base's box and
+the arm's reach, and when no pose exists the answer says which constraint failed."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from agents.observer.approach import Approach, NoApproach, box_clear, occupancy, pick_approach
+from agents.planning.grid import Disc
+from agents.planning.lattice import MotionParams
+from tests.described import observer_drive
+
+PARAMS = observer_drive()
+MOTION = MotionParams(v_mps=0.5, w_radps=1.0)
+
+
+def _plan(target, others, start=(1.4, -1.4, 2.4)):
+    zone = Disc(*target, PARAMS.pick_distance_m[0] - 0.1)
+    grid = occupancy(others, None, PARAMS, [zone], PARAMS.approach_radius_m)
+    return pick_approach(grid, start, target, PARAMS, MOTION, others)
+
+
+def _clutter(target, count, rng):
+    """``count`` objects 0.25-0.55 m from the target, 0.2 m apart at least, on three sides of
+    it (within 110 deg of a random direction: the clutter family's kind, 5-8 objects within
+    0.55 m of a point, with one side open; closed on every side the world would pick a
+    neighbour from every pose, see the neighbour test below)."""
+    placed, towards = [], rng.uniform(-math.pi, math.pi)
+    while len(placed) < count:
+        r, a = rng.uniform(0.25, 0.55), towards + rng.uniform(-math.radians(110), math.radians(110))
+        x, y = target[0] + r * math.cos(a), target[1] + r * math.sin(a)
+        if all(math.dist((x, y), (d.x_m, d.y_m)) > 0.2 for d in placed):
+            placed.append(Disc(x, y, 0.06))
+    return placed
+
+
+def _check_goal(approach: Approach, target, others):
+    gx, gy, gyaw = approach.goal
+    assert PARAMS.pick_distance_m[0] - 1e-6 <= math.dist((gx, gy), target) <= PARAMS.pick_distance_m[1] + 1e-6
+    assert abs(math.remainder(math.atan2(target[1] - gy, target[0] - gx) - gyaw, math.tau)) < math.radians(1.0)
+    # the box touches nothing along the straight final leg, goal included
+    for u in np.arange(0.0, approach.final_leg_m + 1e-9, 0.05):
+        x, y = gx - u * math.cos(gyaw), gy - u * math.sin(gyaw)
+        assert box_clear(np.array([x]), np.array([y]), np.array([gyaw]), others, PARAMS)[0]
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_a_pose_is_found_among_five_to_seven_close_neighbours(seed):
+    rng = np.random.default_rng(seed)
+    target = (float(rng.uniform(-0.3, 0.3)), float(rng.uniform(-0.3, 0.3)))
+    others = _clutter(target, 5 + seed % 3, rng)
+    approach = _plan(target, others)
+    assert isinstance(approach, Approach), approach
+    _check_goal(approach, target, others)
+
+
+def test_a_final_leg_reaches_a_pose_inside_the_grown_discs():
+    """Neighbours on both sides of the only way in (0.64 m apart): the disc-grown grid blocks
+    every pose in reach, the box (0.38 m wide) fits between them, so the route ends in a
+    straight leg towards the target."""
+    target = (0.0, 0.0)
+    others = [Disc(0.55, 0.32, 0.06), Disc(0.55, -0.32, 0.06), Disc(-0.3, 0.3, 0.06), Disc(-0.3, -0.3, 0.06)]
+    others += [Disc(0.0, 0.45, 0.06), Disc(0.0, -0.45, 0.06), Disc(-0.45, 0.0, 0.06)]
+    approach = _plan(target, others)
+    assert isinstance(approach, Approach), approach
+    assert approach.final_leg_m > 0.0
+    _check_goal(approach, target, others)
+
+
+def test_a_free_pose_is_preferred_to_a_final_leg():
+    """With a pose in a free cell in reach, no final leg: from there it can turn and leave."""
+    target = (0.0, 0.0)
+    others = [Disc(0.45, 0.36, 0.06), Disc(0.45, -0.36, 0.06), Disc(-0.3, 0.3, 0.06), Disc(-0.3, -0.3, 0.06)]
+    approach = _plan(target, others)
+    assert isinstance(approach, Approach) and approach.final_leg_m == 0.0
+    _check_goal(approach, target, others)
+
+
+def test_a_ring_of_objects_leaves_no_room_for_the_base():
+    target = (0.0, 0.0)
+    ring = [Disc(0.4 * math.cos(a), 0.4 * math.sin(a), 0.1) for a in np.linspace(0, math.tau, 12, endpoint=False)]
+    approach = _plan(target, ring)
+    assert isinstance(approach, NoApproach) and approach.constraint == "footprint"
+
+
+def test_a_target_outside_the_reach_of_any_position_in_the_room():
+    _, x1, _, y1 = PARAMS.workspace_m
+    approach = _plan((x1 + 2.0, y1 + 2.0), [])
+    assert isinstance(approach, NoApproach) and approach.constraint == "reach"
+
+
+def test_neighbours_in_front_from_every_side_would_be_picked_instead():
+    """Objects 0.1 m from the target all round: from every pose one of them is nearer and in
+    the cone (the world would pick it), though the box fits."""
+    target = (0.0, 0.0)
+    around = [Disc(0.12 * math.cos(a), 0.12 * math.sin(a), 0.03) for a in np.linspace(0, math.tau, 8, endpoint=False)]
+    approach = _plan(target, around)
+    assert isinstance(approach, NoApproach) and approach.constraint == "neighbour"
+
+
+def test_a_start_outside_the_grid_plans_from_the_nearest_cell():
+    _, x1, y0, _ = PARAMS.workspace_m
+    approach = _plan((0.0, 0.0), [], start=(x1 - 0.05, y0 + 0.05, 2.4))  # inside the room, outside the inset grid
+    assert isinstance(approach, Approach)
+
+
+def test_non_finite_input_is_an_input_failure():
+    approach = _plan((0.0, 0.0), [], start=(math.nan, 0.0, 0.0))
+    assert isinstance(approach, NoApproach) and approach.constraint == "input"
