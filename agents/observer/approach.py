@@ -7,13 +7,14 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from typing import Literal
 
 import numpy as np
 
 from agents.observer.perception.frames import RgbdFrame
 from agents.observer.perception.segmentation import Cluster
+from agents.observer.view import ViewGeometry
 from agents.planning.grid import Disc, GridSpec, OccupancyGrid, build_occupancy
 from agents.planning.inputs import clamp_into_grid, finite_problem
 from agents.planning.lattice import MotionParams, Pose, motion_field, wrap_angle_rad
@@ -40,7 +41,8 @@ class DriveParams:
     front (0.29 m plus the object's half size). ``max_gesturer_offset_rad``: how far the
     observation heading may turn from facing the GA (the calibration turned it at most 15 deg;
     beyond about 25 deg the GA leaves the 57 deg field of view). ``observation_planner``: which
-    observation pose a plan acts from (agents/planning/planners.py: expected-time, nearest, stay)."""
+    observation pose a plan acts from (agents/planning/planners.py: expected-time, nearest, stay).
+    ``view``: the camera's geometry (agents/observer/view.py), from the description too."""
 
     workspace_m: tuple[float, float, float, float] | None = None
     static_obstacles: tuple[Disc, ...] = ()
@@ -59,17 +61,24 @@ class DriveParams:
     max_view_offset_rad: float = math.radians(22.0)
     min_observation_distance_m: float = 0.85
     blind_radius_m: float = 0.85
-    pointing_area_radius_m: float = 1.6
     observation_planner: str = "expected-time"
+    view: ViewGeometry = field(default_factory=ViewGeometry)
+
+
+BLIND_ZONE_OBJECT_HEIGHT_M = 0.05
+"""The height (m) whose near view limit makes an object's blind zone: the lower half of a
+tabletop-sized object is in the image from there on (view.ViewGeometry.band_from_base_m)."""
 
 
 def drive_params(description: RobotDescription, room: PriorMap, base: DriveParams | None = None) -> DriveParams:
     """``base`` (default DriveParams()) with the robot's body from its RobotDescription and the
     room from the PriorMap: the map's bounds and structure, the footprint, the base box, the
-    gripper's reach. ValueError when the description has no gripper (an observer picks)."""
+    gripper's reach, the camera's view and with it the blind zone's radius. ValueError when
+    the description has no gripper (an observer picks)."""
     if description.gripper is None:
         raise ValueError(f"the description of {description.agent_id!r} has no gripper; the observer picks objects")
     bounds, body, gripper = room.bounds, description.base, description.gripper
+    view = ViewGeometry.of(description.camera)
     return replace(
         base or DriveParams(),
         workspace_m=(bounds.x_min_m, bounds.x_max_m, bounds.y_min_m, bounds.y_max_m),
@@ -79,26 +88,25 @@ def drive_params(description: RobotDescription, room: PriorMap, base: DriveParam
         base_half_width_m=body.width_m / 2.0,
         pick_reach_m=(gripper.reach_min_m, gripper.reach_max_m),
         pick_half_angle_rad=gripper.half_angle_rad,
+        view=view,
+        blind_radius_m=view.band_from_base_m(BLIND_ZONE_OBJECT_HEIGHT_M)[0],
     )
 
 
-def blind_zones(objects: Sequence[Disc], gesturer_pose: Pose, params: DriveParams) -> list[Disc]:
-    """No-go discs that keep the observer far enough from the objects the GA may point at.
+def blind_zones(objects: Sequence[Disc], params: DriveParams) -> list[Disc]:
+    """No-go discs that keep the observer's centre ``blind_radius_m`` from every known object:
+    one keep-away rule for what may be pointed at and what lies near the path, whatever the
+    gesturer's pose (issue 15, item 4).
 
-    The OA's camera looks down 15 deg only: it sees no floor within about 0.77 m of the camera
-    (0.22 m ahead of the base centre), so from closer an object is out of view and the
-    gesture's target cannot be found (docs/perception.md, observer part, section 8). The
-    observation planner's FOV model is horizontal only, so the node adds these zones around
-    every object seen within ``pointing_area_radius_m`` of the GA and in its front half-plane
-    (the GA points forward). Hand-written: no library models a sensor's blind zone on a
+    The camera sees no floor within about 0.77 m of itself (view.ViewGeometry; 0.22 m ahead of
+    the base centre): from closer an object is below the image, so the gesture's target cannot
+    be found there and an obstacle there is not seen on the way. The observation planner's FOV
+    model is horizontal only, so the node adds these zones; which object the gesturer will
+    point at is not known when the pose is planned, so every known object gets one (an earlier
+    rule kept only those in front of the gesturer, and a target beside it was then watched
+    from inside its blind zone). Hand-written: no library models a sensor's blind zone on a
     planning grid."""
-    gx, gy, gyaw = gesturer_pose
-    return [
-        Disc(d.x_m, d.y_m, params.blind_radius_m)
-        for d in objects
-        if math.dist((d.x_m, d.y_m), (gx, gy)) <= params.pointing_area_radius_m
-        and (d.x_m - gx) * math.cos(gyaw) + (d.y_m - gy) * math.sin(gyaw) > 0.0
-    ]
+    return [Disc(d.x_m, d.y_m, params.blind_radius_m) for d in objects]
 
 
 def seen_empty(
@@ -191,12 +199,24 @@ def box_clear(
     return clear
 
 
-def free_start(grid: OccupancyGrid, start: Pose, radius_m: float = 0.25) -> OccupancyGrid:
+def free_start(grid: OccupancyGrid, start: Pose, radius_m: float = 0.25, objects: Sequence[Disc] = ()) -> OccupancyGrid:
     """The grid with the cells within ``radius_m`` of the start freed: the robot stands there,
     so it is not inside an obstacle (a noisy cloud or pose, or an object met in the blind zone,
-    can put the start inside an inflated disc) and must be able to leave."""
+    can put the start inside an inflated disc) and must be able to leave. With ``objects``
+    (the discs the grid was grown from), only the cells at least as far from all of them as
+    the start is are freed (beyond its own cell): the way out, never a goal nearer to what it
+    stands next to, where turning sweeps the base's corners into it (measured: after a
+    contact the next plan ended 0.23 m from the start, closer to the object, and every turn
+    there was blocked)."""
     x_m, y_m = grid.spec.cell_centers_m()
     near = np.hypot(x_m - start[0], y_m - start[1]) <= max(radius_m, grid.spec.resolution_m)
+    if objects:
+
+        def clearance(x, y):
+            return np.min([np.hypot(x - d.x_m, y - d.y_m) - d.radius_m for d in objects], axis=0)
+
+        own = np.hypot(x_m - start[0], y_m - start[1]) <= grid.spec.resolution_m
+        near &= own | (clearance(x_m, y_m) >= clearance(np.float64(start[0]), np.float64(start[1])))
     return OccupancyGrid(grid.spec, grid.occupied & ~near)
 
 
@@ -214,7 +234,7 @@ def leavable_occupancy(
     0.25 m (the robot stands there, a noisy pose may put it inside one). Freeing the objects
     as far as the zones put real obstacles near the start out of the plan, and the drive ran
     into them (a mug 0.3 m away, measured in the conformance kit's runs)."""
-    solid = free_start(occupancy(objects, None, params), start, 0.25)
+    solid = free_start(occupancy(objects, None, params), start, 0.25, (*params.static_obstacles, *objects))
     avoid = free_start(occupancy([], gesturer_xy_m, params, zones), start, leave_m)
     return OccupancyGrid(solid.spec, solid.occupied | avoid.occupied)
 
@@ -374,8 +394,8 @@ def pick_approach(
     for constraint in ("reach", "footprint", "neighbour"):
         if not seen[constraint]:
             return NoApproach(constraint, _NO_APPROACH[constraint].format(x=tx, y=ty, n=len(others), lo=lo, hi=hi))
-    field = motion_field(free_start(grid, start), start, motion)
-    t_motion, t_turn, heading = field.best_arrival(facing)
+    arrivals = motion_field(free_start(grid, start, objects=solid), start, motion)
+    t_motion, t_turn, heading = arrivals.best_arrival(facing)
     cost = np.where(np.isnan(leg_m), np.inf, t_motion + t_turn + np.nan_to_num(leg_m) / motion.v_mps)
     turnable = np.where(leg_m == 0.0, cost, np.inf)  # a pose it may turn in: leaving it is easy
     if np.isfinite(turnable).any():
@@ -384,7 +404,7 @@ def pick_approach(
     if not np.isfinite(cost[iy, ix]):
         return NoApproach("route", _NO_APPROACH["route"].format(x=tx, y=ty, n=len(others), lo=lo, hi=hi))
     yaw, u = float(facing[iy, ix]), float(leg_m[iy, ix])
-    path = field.path_to(int(iy), int(ix), int(heading[iy, ix]), yaw)
+    path = arrivals.path_to(int(iy), int(ix), int(heading[iy, ix]), yaw)
     goal = (float(x_m[iy, ix] + u * dir_x[iy, ix]), float(y_m[iy, ix] + u * dir_y[iy, ix]), yaw)
     if u > 0.0:
         path = [*path, goal]
@@ -425,3 +445,26 @@ def _would_pick_another(
         in_reach = (d_other >= params.pick_reach_m[0] - 0.05) & (d_other <= params.pick_reach_m[1] + 0.05)
         blocked |= in_cone & in_reach & (d_other <= d_target + 0.05)
     return blocked
+
+
+BACK_STEP_M = 0.05
+
+
+def room_to_back_m(pose: Pose, facing_rad: float, keep_off: Sequence[Disc], drive: DriveParams) -> float:
+    """How far (m) the base, turned to ``facing_rad`` at ``pose``, can back straight up: its
+    box (approach.box_clear, checked every 5 cm) touching none of ``keep_off`` nor the map's
+    structure, its footprint inside the room."""
+    x0, x1, y0, y1 = drive.workspace_m
+    inset = drive.footprint_radius_m
+    c, s = -math.cos(facing_rad), -math.sin(facing_rad)
+    solid = (*drive.static_obstacles, *keep_off)
+    room = 0.0
+    for step in range(1, 41):
+        u = step * BACK_STEP_M
+        x, y = pose[0] + u * c, pose[1] + u * s
+        if not (x0 + inset <= x <= x1 - inset and y0 + inset <= y <= y1 - inset):
+            break
+        if not box_clear(np.array([x]), np.array([y]), np.array([facing_rad]), solid, drive)[0]:
+            break
+        room = u
+    return room

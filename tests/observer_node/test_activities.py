@@ -80,6 +80,24 @@ def test_a_blocked_drive_remembers_the_contact_backs_up_and_looks_again():
     assert again.requests == [Capture()] and looking.leg is Leg.LOOKING and looking.looks == 0
 
 
+def test_a_blocked_turn_to_look_is_turned_back_then_backed_up_from():
+    """A turn towards the first leg that sweeps a corner into an unseen object (the camera's
+    blind zone) is undone like a blocked route, instead of ending the drive at once: before,
+    the next plan turned into the same object again and again (baseline multi-task-8)."""
+    drive = Drive(_fixed(Route(((0.0, 1.0),), None)))
+    acts = Acts(_situation(PlanarPose(0.0, 0.0, 0.0)))
+    turning = drive.begin(acts)
+    assert turning.leg is Leg.TURNING_TO_LOOK and turning.route_start == (0.0, 0.0, 0.0)
+    acts = Acts(_situation(PlanarPose(0.0, 0.0, 0.6)))
+    back = turning.step(MotionEnded("blocked", "collision with an object"), acts)
+    assert back.leg is Leg.TURNING_BACK and back.recoveries == 1
+    assert [r for r in acts.requests if isinstance(r, Move)] == [Move((), 0.0)]
+    acts = Acts(_situation(PlanarPose(0.0, 0.0, 0.0), acts.obstacles))
+    backing = back.step(MotionEnded("arrived"), acts)
+    assert backing.leg is Leg.BACKING_UP
+    assert [r for r in acts.requests if isinstance(r, Move)] == [Move(((-0.25, 0.0),), None, reverse=True)]
+
+
 def test_it_gives_up_after_its_recoveries():
     driving = Drive(_fixed(Route(((1.0, 0.0),), None)), Leg.DRIVING, recoveries=2, route_points=((1.0, 0.0),))
     ended = driving.step(MotionEnded("blocked", "bumped"), Acts(_situation(PlanarPose(0.4, 0.0, 0.0))))

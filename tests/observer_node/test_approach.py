@@ -52,10 +52,12 @@ def test_cluster_disc_covers_every_point():
     assert np.all(np.hypot(points[:, 0] - disc.x_m, points[:, 1] - disc.y_m) <= disc.radius_m + 1e-12)
 
 
-def test_blind_zones_only_in_front_of_and_near_the_gesturer():
+def test_one_blind_zone_around_every_known_object_wherever_the_gesturer_stands():
     objects = [Disc(0.5, 0.0, 0.1), Disc(1.9, 1.9, 0.1), Disc(-0.5, 0.2, 0.1)]  # in front, far, behind
-    zones = blind_zones(objects, (0.0, 0.0, 0.0), PARAMS)
-    assert [(z.x_m, z.y_m) for z in zones] == [(0.5, 0.0)] and zones[0].radius_m == PARAMS.blind_radius_m
+    zones = blind_zones(objects, PARAMS)
+    assert [(z.x_m, z.y_m) for z in zones] == [(0.5, 0.0), (1.9, 1.9), (-0.5, 0.2)]
+    assert {z.radius_m for z in zones} == {PARAMS.blind_radius_m}
+    assert PARAMS.blind_radius_m == pytest.approx(PARAMS.view.band_from_base_m(0.05)[0])  # from the camera
 
 
 def test_leaving_a_zone_frees_the_zone_not_the_objects_near_the_start():

@@ -109,15 +109,24 @@ def test_looks_again_when_what_it_saw_changes_the_first_leg(tmp_path):
 
 
 def test_backs_away_from_what_blocked_it_and_plans_again(tmp_path):
-    """With one look only, the drive of the test above runs into the block it had not seen
-    (turning at a waypoint). Touching it, every move may sweep a corner into it: the observer
-    turns back, backs up (FollowPath reverse), remembers the block where the world's contact
-    point says, plans round it, and the round goes on (before: three rounds failed)."""
+    """The experimenter puts the block 0.5 m in front of the observer's start, on its way to
+    the observation pose and inside the camera's near blind zone, so no look shows it and the
+    drive runs into it. Touching it, every move may sweep a corner into it: the observer backs
+    up (FollowPath reverse), remembers the block where the world's contact point says, plans
+    round it (never to a pose nearer to it: approach.free_start), and the round goes on
+    (before: three rounds failed)."""
     one_look = replace(resources(), params=replace(resources().params, max_looks=1))
     with Session(
         tmp_path / "anchors.json", pointing_pose=(-0.658, 0.239, -0.35), observer_resources=one_look
     ) as session:
         logs = session.operator.subscribe(session.operator.keys.log("observer"), capacity=10_000)
+        block = ObjectPlacement(symbol="block", pose=PlanarPose(x_m=1.5, y_m=-1.0, yaw_rad=0.3))
+        replies = session.operator.request(
+            session.operator.keys.experimenter(),
+            MoveObjects(header=Header(sender="operator", seq=0, stamp_ns=0), placements=[block]),
+            10.0,
+        )
+        assert replies and replies[0].message.ok, replies
         result = session.task("first")
         texts = [str(s.decode("log").message) for s in logs.drain()]
     assert any("blocked at" in t for t in texts), "the drive was not blocked: the test no longer provokes a contact"

@@ -113,7 +113,8 @@ class Drive:
         if event.status != "arrived":
             if event.status == "blocked":
                 acts.touched(event.contact)
-                if self.route_points and self.recoveries < acts.params.max_recoveries:
+                undoable = self.route_points or self.leg is Leg.TURNING_TO_LOOK
+                if undoable and self.recoveries < acts.params.max_recoveries:
                     return self._back_away(acts)
             return DriveFailed(f"drive {event.status}: {event.reason}".strip())
         if self.leg is Leg.TURNING_TO_LOOK:
@@ -140,7 +141,8 @@ class Drive:
         if abs(math.remainder(heading - me.yaw_rad, math.tau)) < acts.params.look_heading_tolerance_rad:
             return self._go(acts)
         acts.move((), heading)
-        return replace(self, leg=Leg.TURNING_TO_LOOK, looks=self.looks + 1)
+        start = (me.x_m, me.y_m, me.yaw_rad)  # a blocked turn to look is undone like a route's
+        return replace(self, leg=Leg.TURNING_TO_LOOK, looks=self.looks + 1, route_start=start, route_points=())
 
     def _go(self, acts: Acts) -> Drive | DriveEnd:
         route = self.planner(acts, acts.obstacles, True)

@@ -106,7 +106,7 @@ def plan_observation_route(
     objects = list(obstacles.known)
     ga_xy = (ga_pose[0], ga_pose[1])
     near_ga = [observation_no_go(ga_xy, drive)]
-    all_zones = blind_zones(objects, ga_pose, drive) + near_ga
+    all_zones = blind_zones(objects, drive) + near_ga
     plan, problem = None, ""
     for zones, leave_m in (
         (all_zones, 0.25),

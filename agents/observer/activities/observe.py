@@ -5,9 +5,11 @@ the reference frame is taken at once; a frame from the arrival at the pose could
 still coming down. On the matching PointingDone the arm is held: the frame during the gesture
 is taken and perceived. When the arm was seen but no candidate lies along the ray (the view
 was chosen to keep the gesturer in sight, the object may be outside it), the robot turns to
-look where the measured ray meets the floor, and selects among that frame's candidates with
-the same ray; if that fails too it turns back to the observation heading before answering,
-so the next attempt sees the gesturer from where the plan put the robot.
+look where the measured ray meets the floor (backing straight off first when that point lies
+in the camera's near blind zone, agents/observer/view.py), and selects among that frame's
+candidates with the same ray; if that fails too it goes back to the observation pose and
+heading before answering, so the next attempt sees the gesturer from where the plan put the
+robot.
 """
 
 from __future__ import annotations
@@ -31,6 +33,7 @@ from agents.observer.activities.base import (
     Step,
 )
 from agents.observer.anchor_model import ModelPayload
+from agents.observer.approach import room_to_back_m
 from agents.observer.perception.cloud import frame_to_cloud
 from agents.observer.perception.frames import RgbdFrame
 from agents.observer.perception.pipeline import (
@@ -41,8 +44,14 @@ from agents.observer.perception.pipeline import (
     ray_floor_point,
 )
 from agents.observer.telemetry import CandidatesSeen, CloudSeen, DecisionInput
+from agents.observer.view import viewing_move
+from agents.planning.grid import Disc
 from agents.runtime.logs import LogLevel
 from protocol.messages import CameraFrame
+
+TARGET_LOOK_HEIGHT_M = 0.05
+"""The height (m) the look along the ray wants in view where the ray meets the floor: the
+lower half of a tabletop-sized object standing there."""
 
 
 class Wait(Enum):
@@ -51,7 +60,7 @@ class Wait(Enum):
     REFERENCE = "reference"  # the frame before the gesture
     POINTING = "pointing"  # the matching PointingDone
     DURING = "during"  # the frame during the gesture
-    RAY_TURN = "ray_turn"  # the turn towards where the ray meets the floor
+    RAY_TURN = "ray_turn"  # the turn towards where the ray meets the floor (and the back-off)
     RAY_FRAME = "ray_frame"  # the frame of that second look
     RETURN = "return"  # the turn back to the observation heading, then the answer
 
@@ -65,6 +74,7 @@ class Observe:
     before_wire: tuple[CameraFrame, ...] = ()
     first: GestureObservation | None = None  # the first look's result, for the look along the ray
     heading_rad: float = 0.0  # the observation heading to turn back to
+    origin_xy_m: tuple[float, float] | None = None  # where it stood before backing off to look
     answer: io.GestureObserved | None = None  # what to answer after turning back
 
     @property
@@ -155,22 +165,44 @@ class Observe:
 
     def _turn_along_ray(self, result: GestureObservation, acts: Acts) -> Observe | None:
         """Turn towards where the measured ray meets the floor, if that is off the current
-        heading; None when there is nothing to turn to."""
+        heading, and back straight off when that point lies in the camera's near blind zone
+        (view.viewing_move, as far as the room and what it knows allow); None when neither
+        would change the view."""
         me = acts.situation.me
         floor = None if result.detection.ray is None else ray_floor_point(result.detection.ray)
         if me is None or floor is None:
             return None
-        heading = math.atan2(floor[1] - me.y_m, floor[0] - me.x_m)
-        if abs(math.remainder(heading - me.yaw_rad, math.tau)) < acts.params.ray_look_min_turn_rad:
+        pose = (me.x_m, me.y_m, me.yaw_rad)
+        drive = acts.resources.drive
+        move = viewing_move(drive.view, pose, (float(floor[0]), float(floor[1]), TARGET_LOOK_HEIGHT_M))
+        ga = acts.situation.pose_of(self.intent.gesturer_id)
+        keep_off = list(acts.obstacles.known)
+        if ga is not None:
+            keep_off.append(Disc(ga.x_m, ga.y_m, drive.gesturer_radius_m))
+        back_m = min(move.back_m, room_to_back_m(pose, move.yaw_rad, keep_off, drive))
+        backs = back_m >= acts.params.min_back_away_m
+        turns = abs(math.remainder(move.yaw_rad - me.yaw_rad, math.tau)) >= acts.params.ray_look_min_turn_rad
+        if not (turns or backs):
             return None
         intent = self.intent
+        how = f"backing off {back_m:.2f} m (the near blind zone) to look" if backs else "turning to look"
         acts.say(
             LogLevel.INFO,
             f"gesture round {intent.round} attempt {intent.attempt}: ray seen, no candidate in view; "
-            f"turning to look where it meets the floor ({floor[0]:.2f}, {floor[1]:.2f})",
+            f"{how} where it meets the floor ({floor[0]:.2f}, {floor[1]:.2f})",
         )
-        acts.move((), heading)
-        return replace(self, wait=Wait.RAY_TURN, first=result, heading_rad=me.yaw_rad)
+        if backs:
+            behind = (me.x_m - back_m * math.cos(move.yaw_rad), me.y_m - back_m * math.sin(move.yaw_rad))
+            acts.move((behind,), move.yaw_rad, reverse=True)
+        else:
+            acts.move((), move.yaw_rad)
+        return replace(
+            self,
+            wait=Wait.RAY_TURN,
+            first=result,
+            heading_rad=me.yaw_rad,
+            origin_xy_m=(me.x_m, me.y_m) if backs else None,
+        )
 
     def _look_along_ray(self, frame: RgbdFrame, acts: Acts) -> Step:
         """The second look; on failure turn back to the observation heading first."""
@@ -185,7 +217,8 @@ class Observe:
         return self._turn_back(observed, acts)
 
     def _turn_back(self, observed: io.GestureObserved, acts: Acts) -> Step:
-        acts.move((), self.heading_rad)
+        """Back to the observation pose (it came straight back from there: the way is free)."""
+        acts.move(() if self.origin_xy_m is None else (self.origin_xy_m,), self.heading_rad)
         return acts.step(replace(self, wait=Wait.RETURN, answer=observed))
 
     def _conclude(self, result: GestureObservation, prefix: str, acts: Acts) -> io.GestureObserved:
