@@ -218,7 +218,7 @@ def _execute_next(state: ObserverState, now_ns: int) -> Outcome:
             limits.show_reply_timeout_s,
             conversation=conversation,
             conversations_started=number,
-            task=replace(task, used_gesture=True, rounds=task.rounds + 1),
+            task=replace(task, rounds=task.rounds + 1),
         )
         return state, [_to_gesturer(state, now_ns, ShowRequest, symbol=meaning.symbol)]
     return _step_failed(state, now_ns, None, f"cannot execute plan step {task.plan[task.step_index].pddl()}")
@@ -375,10 +375,16 @@ def _on_pointing_done(state: ObserverState, message: PointingDone, now_ns: int) 
             ),
         )
         return _conclude_attempt(state, now_ns)
-    state = replace(state, conversation=replace(conversation, pointing_done=True))
+    # an arm moved (the gesturer holds it at its pointing pose) while the observer watched:
+    # only this makes a task one that used a gesture (P-9.3, issue 15 item 7)
+    state = replace(state, conversation=replace(conversation, pointing_done=True), task=_watched(state.task))
     if conversation.perception_success is not None:
         return _conclude_attempt(state, now_ns)
     return _wait(state, Phase.OBSERVING, now_ns, state.limits.perception_timeout_s), []
+
+
+def _watched(task: TaskProgress | None) -> TaskProgress | None:
+    return None if task is None else replace(task, used_gesture=True)
 
 
 _EXPECTED = {

@@ -84,7 +84,9 @@ class Conversation:
 
 @dataclass(frozen=True)
 class TaskProgress:
-    """The task being executed: its plan, where execution is, and what it has cost so far."""
+    """The task being executed: its plan, where execution is, and what it has cost so far.
+    ``used_gesture``: a gesture of the task was watched (a PointingDone of the conversation came
+    while the observer observed), not merely asked for."""
 
     request: TaskRequest
     started_ns: int

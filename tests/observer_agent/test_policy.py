@@ -330,7 +330,10 @@ def test_invariants_over_scripted_runs(perception, ignore, duplicate, anchored, 
     for observation in run.sent("ObservationResult"):
         assert (observation.failure_reason is None) == observation.success
     assert len(run.sent("ObservationResult")) == len(please)  # one verdict per gesture asked for
-    assert result.used_gesture == bool(run.sent("ShowRequest"))
+    watched = run.of_type(io.ObserveGesture)  # a gesture it watched: the only way to use one
+    assert result.used_gesture <= bool(watched) and (not result.used_gesture or run.sent("ShowRequest"))
+    if run.stored:  # a model from a gesture: one was watched
+        assert result.used_gesture
     if result.outcome == "succeeded":
         assert result.picked_body_handle == "body-7"
     if result.used_gesture:
@@ -392,3 +395,20 @@ def test_pick_failure_after_fallback_uses_the_new_model():
     result = only_result(run)
     assert result.outcome == "succeeded" and kinds(run).count("ShowRequest") == 1
     assert len(run.of_type(io.DetectByModel)) == 2  # the failed one, then the new model after the pick failed
+
+
+def test_used_gesture_means_a_gesture_was_watched_not_only_asked_for():
+    """Accepted, but the gesturer never points (no GestureStart in any attempt): the task fails
+    with used_gesture false; an arm that moved while the observer watched sets it (P-9.3)."""
+    never = {(r, a) for r in range(1, 4) for a in range(1, 4)}
+    run = Run(gesturer=GesturerScript(ignore_please_point=never))
+    run.task()
+    run.run()
+    result = only_result(run)
+    assert run.sent("ShowRequest") and run.sent("PleasePoint")
+    assert (result.outcome, result.used_gesture) == ("failed", False)
+    run = Run(gesturer=GesturerScript(no_pointing_done={(1, 1)}))  # GestureStart, arm never held
+    run.task()
+    run.run()
+    result = only_result(run)
+    assert result.outcome == "succeeded" and result.used_gesture  # the second attempt was watched

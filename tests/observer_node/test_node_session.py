@@ -94,7 +94,7 @@ def test_gesture_then_stored_model_after_restart_and_shuffle(tmp_path):
 def test_task_for_an_unknown_symbol_without_gesturer_fails_cleanly(tmp_path):
     with Session(tmp_path / "anchors.json", with_gesturer=False) as session:
         result = session.task("lonely", "teddy", timeout_s=120.0)
-        assert result.outcome == "failed" and result.used_gesture
+        assert result.outcome == "failed" and not result.used_gesture  # asked for one, none came
         assert session.carried_symbol() is None
 
 
