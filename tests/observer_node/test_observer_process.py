@@ -10,6 +10,7 @@ from __future__ import annotations
 import threading
 
 import pytest
+import yaml
 
 from anchoring.processes import ManagedProcess, anchoring_command, start_router
 from protocol.bus import poll_until
@@ -23,8 +24,30 @@ from .scripted_gesturer import ScriptedGesturer
 pytestmark = pytest.mark.process
 
 
-def test_processes_anchor_and_pick_the_car_judged_from_truth(tmp_path):
+def _shifted_demo(tmp_path, dx_m: float, dy_m: float):
+    """The demo scenario moved by (dx_m, dy_m): its room, objects and robots (a room not
+    centred at the origin; issue 15). Returns the file and the gesturer's pointing pose."""
+    document = yaml.safe_load(DEMO.read_text())
+    room = document["workspace"]
+    for key, offset in (("x_min_m", dx_m), ("x_max_m", dx_m), ("y_min_m", dy_m), ("y_max_m", dy_m)):
+        room[key] += offset
+    for pose in [o["pose"] for o in document["objects"]] + [document[r]["start"] for r in ("gesturer", "observer")]:
+        pose["x_m"] += dx_m
+        pose["y_m"] += dy_m
+    assert not document.get("structures"), "shift the structures too"
+    path = tmp_path / "shifted-demo.yaml"
+    path.write_text(yaml.safe_dump(document))
+    x, y, yaw = POINTING_POSE
+    return path, (x + dx_m, y + dy_m, yaw)
+
+
+@pytest.mark.parametrize("offset_m", [(0.0, 0.0), (7.3, -4.1)], ids=["demo", "room-off-origin"])
+def test_processes_anchor_and_pick_the_car_judged_from_truth(tmp_path, offset_m):
     from protocol.zenoh_bus import ZenohBus
+
+    scenario_path, pointing_pose = (
+        (DEMO, POINTING_POSE) if offset_m == (0.0, 0.0) else _shifted_demo(tmp_path, *offset_m)
+    )
 
     router, endpoint = start_router(tmp_path)
     bus_flags = ("--mode", "client", "--connect", endpoint)
@@ -37,7 +60,7 @@ def test_processes_anchor_and_pick_the_car_judged_from_truth(tmp_path):
             anchoring_command(
                 "world",
                 "--scenario",
-                str(DEMO),
+                str(scenario_path),
                 "--rate",
                 "max",
                 "--wait-for",
@@ -53,7 +76,7 @@ def test_processes_anchor_and_pick_the_car_judged_from_truth(tmp_path):
         )
         stop = threading.Event()
         gesturer = ScriptedGesturer(
-            ZenohBus(BusConfig(mode="client", connect=[endpoint])), POINTING_POSE, car_xyz(load_scenario(DEMO))
+            ZenohBus(BusConfig(mode="client", connect=[endpoint])), pointing_pose, car_xyz(load_scenario(scenario_path))
         )
         thread = threading.Thread(target=gesturer.run, args=(stop,), daemon=True)
         operator_token = None
