@@ -7,13 +7,16 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
+from typing import Literal
 
 import numpy as np
 
 from agents.observer.perception.frames import RgbdFrame
 from agents.observer.perception.segmentation import Cluster
+from agents.observer.view import ViewGeometry
 from agents.planning.grid import Disc, GridSpec, OccupancyGrid, build_occupancy
+from agents.planning.inputs import clamp_into_grid, finite_problem
 from agents.planning.lattice import MotionParams, Pose, motion_field, wrap_angle_rad
 from agents.planning.static_map import structure_discs
 from protocol.messages import PriorMap, RobotDescription
@@ -38,7 +41,8 @@ class DriveParams:
     front (0.29 m plus the object's half size). ``max_gesturer_offset_rad``: how far the
     observation heading may turn from facing the GA (the calibration turned it at most 15 deg;
     beyond about 25 deg the GA leaves the 57 deg field of view). ``observation_planner``: which
-    observation pose a plan acts from (agents/planning/planners.py: expected-time, nearest, stay)."""
+    observation pose a plan acts from (agents/planning/planners.py: expected-time, nearest, stay).
+    ``view``: the camera's geometry (agents/observer/view.py), from the description too."""
 
     workspace_m: tuple[float, float, float, float] | None = None
     static_obstacles: tuple[Disc, ...] = ()
@@ -57,17 +61,24 @@ class DriveParams:
     max_view_offset_rad: float = math.radians(22.0)
     min_observation_distance_m: float = 0.85
     blind_radius_m: float = 0.85
-    pointing_area_radius_m: float = 1.6
     observation_planner: str = "expected-time"
+    view: ViewGeometry = field(default_factory=ViewGeometry)
+
+
+BLIND_ZONE_OBJECT_HEIGHT_M = 0.05
+"""The height (m) whose near view limit makes an object's blind zone: the lower half of a
+tabletop-sized object is in the image from there on (view.ViewGeometry.band_from_base_m)."""
 
 
 def drive_params(description: RobotDescription, room: PriorMap, base: DriveParams | None = None) -> DriveParams:
     """``base`` (default DriveParams()) with the robot's body from its RobotDescription and the
     room from the PriorMap: the map's bounds and structure, the footprint, the base box, the
-    gripper's reach. ValueError when the description has no gripper (an observer picks)."""
+    gripper's reach, the camera's view and with it the blind zone's radius. ValueError when
+    the description has no gripper (an observer picks)."""
     if description.gripper is None:
         raise ValueError(f"the description of {description.agent_id!r} has no gripper; the observer picks objects")
     bounds, body, gripper = room.bounds, description.base, description.gripper
+    view = ViewGeometry.of(description.camera)
     return replace(
         base or DriveParams(),
         workspace_m=(bounds.x_min_m, bounds.x_max_m, bounds.y_min_m, bounds.y_max_m),
@@ -77,26 +88,25 @@ def drive_params(description: RobotDescription, room: PriorMap, base: DriveParam
         base_half_width_m=body.width_m / 2.0,
         pick_reach_m=(gripper.reach_min_m, gripper.reach_max_m),
         pick_half_angle_rad=gripper.half_angle_rad,
+        view=view,
+        blind_radius_m=view.band_from_base_m(BLIND_ZONE_OBJECT_HEIGHT_M)[0],
     )
 
 
-def blind_zones(objects: Sequence[Disc], gesturer_pose: Pose, params: DriveParams) -> list[Disc]:
-    """No-go discs that keep the observer far enough from the objects the GA may point at.
+def blind_zones(objects: Sequence[Disc], params: DriveParams) -> list[Disc]:
+    """No-go discs that keep the observer's centre ``blind_radius_m`` from every known object:
+    one keep-away rule for what may be pointed at and what lies near the path, whatever the
+    gesturer's pose (issue 15, item 4).
 
-    The OA's camera looks down 15 deg only: it sees no floor within about 0.77 m of the camera
-    (0.22 m ahead of the base centre), so from closer an object is out of view and the
-    gesture's target cannot be found (docs/perception.md, observer part, section 8). The
-    observation planner's FOV model is horizontal only, so the node adds these zones around
-    every object seen within ``pointing_area_radius_m`` of the GA and in its front half-plane
-    (the GA points forward). Hand-written: no library models a sensor's blind zone on a
+    The camera sees no floor within about 0.77 m of itself (view.ViewGeometry; 0.22 m ahead of
+    the base centre): from closer an object is below the image, so the gesture's target cannot
+    be found there and an obstacle there is not seen on the way. The observation planner's FOV
+    model is horizontal only, so the node adds these zones; which object the gesturer will
+    point at is not known when the pose is planned, so every known object gets one (an earlier
+    rule kept only those in front of the gesturer, and a target beside it was then watched
+    from inside its blind zone). Hand-written: no library models a sensor's blind zone on a
     planning grid."""
-    gx, gy, gyaw = gesturer_pose
-    return [
-        Disc(d.x_m, d.y_m, params.blind_radius_m)
-        for d in objects
-        if math.dist((d.x_m, d.y_m), (gx, gy)) <= params.pointing_area_radius_m
-        and (d.x_m - gx) * math.cos(gyaw) + (d.y_m - gy) * math.sin(gyaw) > 0.0
-    ]
+    return [Disc(d.x_m, d.y_m, params.blind_radius_m) for d in objects]
 
 
 def seen_empty(
@@ -189,12 +199,24 @@ def box_clear(
     return clear
 
 
-def free_start(grid: OccupancyGrid, start: Pose, radius_m: float = 0.25) -> OccupancyGrid:
+def free_start(grid: OccupancyGrid, start: Pose, radius_m: float = 0.25, objects: Sequence[Disc] = ()) -> OccupancyGrid:
     """The grid with the cells within ``radius_m`` of the start freed: the robot stands there,
     so it is not inside an obstacle (a noisy cloud or pose, or an object met in the blind zone,
-    can put the start inside an inflated disc) and must be able to leave."""
+    can put the start inside an inflated disc) and must be able to leave. With ``objects``
+    (the discs the grid was grown from), only the cells at least as far from all of them as
+    the start is are freed (beyond its own cell): the way out, never a goal nearer to what it
+    stands next to, where turning sweeps the base's corners into it (measured: after a
+    contact the next plan ended 0.23 m from the start, closer to the object, and every turn
+    there was blocked)."""
     x_m, y_m = grid.spec.cell_centers_m()
     near = np.hypot(x_m - start[0], y_m - start[1]) <= max(radius_m, grid.spec.resolution_m)
+    if objects:
+
+        def clearance(x, y):
+            return np.min([np.hypot(x - d.x_m, y - d.y_m) - d.radius_m for d in objects], axis=0)
+
+        own = np.hypot(x_m - start[0], y_m - start[1]) <= grid.spec.resolution_m
+        near &= own | (clearance(x_m, y_m) >= clearance(np.float64(start[0]), np.float64(start[1])))
     return OccupancyGrid(grid.spec, grid.occupied & ~near)
 
 
@@ -212,7 +234,7 @@ def leavable_occupancy(
     0.25 m (the robot stands there, a noisy pose may put it inside one). Freeing the objects
     as far as the zones put real obstacles near the start out of the plan, and the drive ran
     into them (a mug 0.3 m away, measured in the conformance kit's runs)."""
-    solid = free_start(occupancy(objects, None, params), start, 0.25)
+    solid = free_start(occupancy(objects, None, params), start, 0.25, (*params.static_obstacles, *objects))
     avoid = free_start(occupancy([], gesturer_xy_m, params, zones), start, leave_m)
     return OccupancyGrid(solid.spec, solid.occupied | avoid.occupied)
 
@@ -285,11 +307,32 @@ def cells_keeping_gesturer_in_view(
 
 @dataclass(frozen=True)
 class Approach:
-    """A drive to a pose facing the object: ``path`` of poses, the goal, its time (s)."""
+    """A drive to a pose facing the object: ``path`` of poses, the goal, its time (s).
+    ``final_leg_m``: the straight drive towards the object that ends the path (0 when the
+    goal is itself a cell the robot may turn in)."""
 
     path: list[Pose]
     goal: Pose
     t_motion_s: float
+    final_leg_m: float = 0.0
+
+
+PickConstraint = Literal["input", "reach", "footprint", "neighbour", "route"]
+
+
+@dataclass(frozen=True)
+class NoApproach:
+    """No pose to pick from, and which constraint failed first: ``reach`` (no position at a
+    pick distance inside the room), ``footprint`` (the base touches something at every such
+    position, or cannot get there straight), ``neighbour`` (from every remaining one another
+    object would be picked instead), ``route`` (none of those can be reached), ``input``
+    (poses not finite)."""
+
+    constraint: PickConstraint
+    reason: str
+
+
+FINAL_LEG_STEP_M = 0.05
 
 
 def pick_approach(
@@ -299,32 +342,129 @@ def pick_approach(
     params: DriveParams,
     motion: MotionParams,
     others: Sequence[Disc] = (),
-) -> Approach | None:
-    """The quickest reachable pose at a pick distance from the target, facing it, where the
-    base as a box touches none of the ``others`` (box_clear), and from which
-    none of the ``others`` (known objects) would be picked instead: the world picks the
-    nearest object in reach and within the half angle (with 5 cm and 5 deg to spare here).
-    None if there is no such pose."""
+    max_final_leg_m: float = 0.6,
+) -> Approach | NoApproach:
+    """The quickest way to a pose at a pick distance from the target, facing it, where the
+    base as a box (its real footprint, box_clear) touches none of the ``others`` nor the map's
+    structure, and from which none of the ``others`` (known objects) would be picked instead
+    (the world picks the nearest object in reach and within the half angle; 5 cm and 5 deg to
+    spare here).
+
+    ``grid`` (objects grown by the approach disc) says where the robot may drive and turn. In
+    clutter the pick pose itself is often inside that grown area although the box fits there:
+    so the route may end in a straight final leg of up to ``max_final_leg_m`` towards the
+    target, from a free cell where it turns to face it, along which the box touches nothing
+    (checked every 5 cm). Such a pose is taken only when no reachable pose in a free cell
+    exists: from a free cell the robot can turn and leave without touching what it knows of,
+    and what it forgot (a restart) it will not hit when it turns. Without such a pose:
+    NoApproach naming the constraint that failed. A start outside the grid (a noisy pose at
+    the room's edge) plans from the nearest cell."""
+    if finite_problem((*start, *target_xy_m), "start and target") is not None:
+        return NoApproach("input", f"start {start} or target {target_xy_m} not finite")
     spec = grid.spec
+    sx, sy = clamp_into_grid(spec, start[0], start[1])
+    start = (sx, sy, float(start[2]))
     x_m, y_m = spec.cell_centers_m()
-    distance = np.hypot(x_m - target_xy_m[0], y_m - target_xy_m[1])
+    tx, ty = target_xy_m
+    facing = np.arctan2(ty - y_m, tx - x_m)
+    d_turn = np.hypot(x_m - tx, y_m - ty)  # from where it turns to face the target
+    dir_x, dir_y = np.cos(facing), np.sin(facing)
     lo, hi = params.pick_distance_m
-    facing = np.arctan2(target_xy_m[1] - y_m, target_xy_m[0] - x_m)
-    band = (distance >= lo) & (distance <= hi) & grid.free & box_clear(x_m, y_m, facing, others, params)
+    solid = (*params.static_obstacles, *others)
+    x_lo, x_hi, y_lo, y_hi = spec.x_min_m, spec.x_max_m, spec.y_min_m, spec.y_max_m
+    steps = round(max_final_leg_m / FINAL_LEG_STEP_M)
+    leg_m = np.full(spec.shape, np.nan)  # the shortest valid final leg from each cell
+    swept_clear = grid.free.copy()  # the box clear all the way from the cell to here
+    passable = _passable_for_the_box(grid, solid, params)
+    seen = {"reach": False, "footprint": False, "neighbour": False}
+    for step in range(steps + 1):
+        u = step * FINAL_LEG_STEP_M
+        gx, gy = x_m + u * dir_x, y_m + u * dir_y
+        d_goal = d_turn - u
+        inside = (gx >= x_lo) & (gx < x_hi) & (gy >= y_lo) & (gy < y_hi)
+        iy, ix, _ = spec.cells_of(gx, gy)
+        swept_clear &= inside & passable[iy, ix] & box_clear(gx, gy, facing, solid, params)
+        in_band = inside & (d_goal >= lo) & (d_goal <= hi)
+        seen["reach"] |= bool(in_band.any())
+        ok = in_band & swept_clear
+        seen["footprint"] |= bool(ok.any())
+        ok &= ~_would_pick_another(gx, gy, facing, d_goal, others, params)
+        seen["neighbour"] |= bool(ok.any())
+        leg_m = np.where(np.isnan(leg_m) & ok, u, leg_m)
+    for constraint in ("reach", "footprint", "neighbour"):
+        if not seen[constraint]:
+            return NoApproach(constraint, _NO_APPROACH[constraint].format(x=tx, y=ty, n=len(others), lo=lo, hi=hi))
+    arrivals = motion_field(free_start(grid, start, objects=solid), start, motion)
+    t_motion, t_turn, heading = arrivals.best_arrival(facing)
+    cost = np.where(np.isnan(leg_m), np.inf, t_motion + t_turn + np.nan_to_num(leg_m) / motion.v_mps)
+    turnable = np.where(leg_m == 0.0, cost, np.inf)  # a pose it may turn in: leaving it is easy
+    if np.isfinite(turnable).any():
+        cost = turnable
+    iy, ix = np.unravel_index(int(np.argmin(cost)), cost.shape)
+    if not np.isfinite(cost[iy, ix]):
+        return NoApproach("route", _NO_APPROACH["route"].format(x=tx, y=ty, n=len(others), lo=lo, hi=hi))
+    yaw, u = float(facing[iy, ix]), float(leg_m[iy, ix])
+    path = arrivals.path_to(int(iy), int(ix), int(heading[iy, ix]), yaw)
+    goal = (float(x_m[iy, ix] + u * dir_x[iy, ix]), float(y_m[iy, ix] + u * dir_y[iy, ix]), yaw)
+    if u > 0.0:
+        path = [*path, goal]
+    return Approach(path, goal, float(cost[iy, ix]), u)
+
+
+_NO_APPROACH = {
+    "reach": "no position {lo:.2f}-{hi:.2f} m from ({x:.2f}, {y:.2f}) inside the room (the arm's reach)",
+    "footprint": "the base touches an obstacle at every pick position next to ({x:.2f}, {y:.2f}) "
+    "({n} known objects nearby or in the way)",
+    "neighbour": "from every free pick position next to ({x:.2f}, {y:.2f}) another object would be picked instead",
+    "route": "no free route to any pick position next to ({x:.2f}, {y:.2f})",
+}
+
+
+def _passable_for_the_box(grid: OccupancyGrid, solid: Sequence[Disc], params: DriveParams) -> np.ndarray:
+    """Cells the final leg's centre may cross: free ones, and blocked ones only near a disc of
+    ``solid`` (the box is checked against those exactly). What else blocks the grid (the
+    gesturer's no-go buffer, zones the caller keeps out) stays closed to the leg too."""
+    x_m, y_m = grid.spec.cell_centers_m()
+    near = np.zeros(grid.spec.shape, dtype=bool)
+    grow_m = params.footprint_radius_m + params.safety_margin_m + grid.spec.resolution_m
+    for disc in solid:
+        near |= np.hypot(x_m - disc.x_m, y_m - disc.y_m) <= disc.radius_m + grow_m
+    return grid.free | near
+
+
+def _would_pick_another(
+    x_m: np.ndarray, y_m: np.ndarray, facing: np.ndarray, d_target: np.ndarray, others: Sequence[Disc], params
+) -> np.ndarray:
+    """Per position: some other known object is nearer than the target, in reach and within
+    the half angle (5 cm and 5 deg to spare), so the world would pick it instead."""
+    blocked = np.zeros(np.shape(x_m), dtype=bool)
     for other in others:
         d_other = np.hypot(x_m - other.x_m, y_m - other.y_m)
         bearing = np.arctan2(other.y_m - y_m, other.x_m - x_m)
         in_cone = np.abs(wrap_angle_rad(bearing - facing)) <= params.pick_half_angle_rad + math.radians(5.0)
         in_reach = (d_other >= params.pick_reach_m[0] - 0.05) & (d_other <= params.pick_reach_m[1] + 0.05)
-        band &= ~(in_cone & in_reach & (d_other <= distance + 0.05))
-    if not band.any():
-        return None
-    field = motion_field(free_start(grid, start), start, motion)
-    t_motion, t_turn, heading = field.best_arrival(facing)
-    cost = np.where(band, t_motion + t_turn, np.inf)
-    iy, ix = np.unravel_index(int(np.argmin(cost)), cost.shape)
-    if not np.isfinite(cost[iy, ix]):
-        return None
-    yaw = float(facing[iy, ix])
-    path = field.path_to(int(iy), int(ix), int(heading[iy, ix]), yaw)
-    return Approach(path, (float(x_m[iy, ix]), float(y_m[iy, ix]), yaw), float(cost[iy, ix]))
+        blocked |= in_cone & in_reach & (d_other <= d_target + 0.05)
+    return blocked
+
+
+BACK_STEP_M = 0.05
+
+
+def room_to_back_m(pose: Pose, facing_rad: float, keep_off: Sequence[Disc], drive: DriveParams) -> float:
+    """How far (m) the base, turned to ``facing_rad`` at ``pose``, can back straight up: its
+    box (approach.box_clear, checked every 5 cm) touching none of ``keep_off`` nor the map's
+    structure, its footprint inside the room."""
+    x0, x1, y0, y1 = drive.workspace_m
+    inset = drive.footprint_radius_m
+    c, s = -math.cos(facing_rad), -math.sin(facing_rad)
+    solid = (*drive.static_obstacles, *keep_off)
+    room = 0.0
+    for step in range(1, 41):
+        u = step * BACK_STEP_M
+        x, y = pose[0] + u * c, pose[1] + u * s
+        if not (x0 + inset <= x <= x1 - inset and y0 + inset <= y <= y1 - inset):
+            break
+        if not box_clear(np.array([x]), np.array([y]), np.array([facing_rad]), solid, drive)[0]:
+            break
+        room = u
+    return room

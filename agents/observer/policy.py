@@ -59,6 +59,8 @@ def step(state: ObserverState, event: io.Event, now_ns: int) -> Outcome:
         return replace(state, gesturers=tuple(gesturers.items())), []
     if isinstance(event, io.PeerLost):
         return _on_peer_lost(state, event.agent_id, now_ns)
+    if isinstance(event, io.TaskAborted):
+        return _on_task_aborted(state, event, now_ns)
     raise TypeError(f"not an observer policy event: {event!r}")
 
 
@@ -216,7 +218,7 @@ def _execute_next(state: ObserverState, now_ns: int) -> Outcome:
             limits.show_reply_timeout_s,
             conversation=conversation,
             conversations_started=number,
-            task=replace(task, used_gesture=True, rounds=task.rounds + 1),
+            task=replace(task, rounds=task.rounds + 1),
         )
         return state, [_to_gesturer(state, now_ns, ShowRequest, symbol=meaning.symbol)]
     return _step_failed(state, now_ns, None, f"cannot execute plan step {task.plan[task.step_index].pddl()}")
@@ -373,10 +375,16 @@ def _on_pointing_done(state: ObserverState, message: PointingDone, now_ns: int) 
             ),
         )
         return _conclude_attempt(state, now_ns)
-    state = replace(state, conversation=replace(conversation, pointing_done=True))
+    # an arm moved (the gesturer holds it at its pointing pose) while the observer watched:
+    # only this makes a task one that used a gesture (P-9.3, issue 15 item 7)
+    state = replace(state, conversation=replace(conversation, pointing_done=True), task=_watched(state.task))
     if conversation.perception_success is not None:
         return _conclude_attempt(state, now_ns)
     return _wait(state, Phase.OBSERVING, now_ns, state.limits.perception_timeout_s), []
+
+
+def _watched(task: TaskProgress | None) -> TaskProgress | None:
+    return None if task is None else replace(task, used_gesture=True)
 
 
 _EXPECTED = {
@@ -587,4 +595,25 @@ def _on_peer_lost(state: ObserverState, agent_id: str, now_ns: int) -> Outcome:
         "failed",
         f"gesturer {agent_id} lost during the dialogue ({state.phase.value}, round {conversation.round})",
     )
+    return new_state, intents + more
+
+
+def _on_task_aborted(state: ObserverState, event: io.TaskAborted, now_ns: int) -> Outcome:
+    """The node failed while carrying out the task: end the conversation (aborted, P-5.8), stop
+    any drive, and end the task failed with the reason; the observer then serves the next. A
+    request that failed while being taken gets its failed TaskResult too."""
+    reason = event.reason
+    if state.task is None and event.request is not None and event.request.task_id not in state.recent_task_ids:
+        state = replace(state, task=TaskProgress(request=event.request, started_ns=now_ns))
+    if state.task is None:
+        return replace(state, conversation=None, phase=Phase.IDLE, deadline_ns=None, pending=None), [
+            _log(ERROR, f"internal error while idle: {reason}")
+        ]
+    intents: list[io.Intent] = [io.CancelMotion()]
+    conversation = state.conversation
+    if conversation is not None:
+        intents.append(
+            _to_gesturer(state, now_ns, ConversationEnd, symbol=conversation.symbol, outcome="aborted", reason=reason)
+        )
+    new_state, more = _finish_task(state, now_ns, "failed", f"internal error: {reason}")
     return new_state, intents + more

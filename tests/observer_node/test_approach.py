@@ -10,6 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from agents.observer.approach import (
+    Approach,
     blind_zones,
     box_clear,
     cluster_disc,
@@ -51,10 +52,12 @@ def test_cluster_disc_covers_every_point():
     assert np.all(np.hypot(points[:, 0] - disc.x_m, points[:, 1] - disc.y_m) <= disc.radius_m + 1e-12)
 
 
-def test_blind_zones_only_in_front_of_and_near_the_gesturer():
+def test_one_blind_zone_around_every_known_object_wherever_the_gesturer_stands():
     objects = [Disc(0.5, 0.0, 0.1), Disc(1.9, 1.9, 0.1), Disc(-0.5, 0.2, 0.1)]  # in front, far, behind
-    zones = blind_zones(objects, (0.0, 0.0, 0.0), PARAMS)
-    assert [(z.x_m, z.y_m) for z in zones] == [(0.5, 0.0)] and zones[0].radius_m == PARAMS.blind_radius_m
+    zones = blind_zones(objects, PARAMS)
+    assert [(z.x_m, z.y_m) for z in zones] == [(0.5, 0.0), (1.9, 1.9), (-0.5, 0.2)]
+    assert {z.radius_m for z in zones} == {PARAMS.blind_radius_m}
+    assert PARAMS.blind_radius_m == pytest.approx(PARAMS.view.band_from_base_m(0.05)[0])  # from the camera
 
 
 def test_leaving_a_zone_frees_the_zone_not_the_objects_near_the_start():
@@ -86,7 +89,7 @@ def test_pick_approach_ends_in_reach_facing_the_target_and_off_obstacles(tx, ty)
     obstacles = [d for d in obstacles if math.dist((d.x_m, d.y_m), (tx, ty)) > 0.5]
     grid = occupancy(obstacles, None, PARAMS, [Disc(tx, ty, PARAMS.pick_distance_m[0] - 0.1)])
     approach = pick_approach(grid, start, (tx, ty), PARAMS, MOTION)
-    assert approach is not None
+    assert isinstance(approach, Approach)
     gx, gy, gyaw = approach.goal
     distance = math.dist((gx, gy), (tx, ty))
     assert PARAMS.pick_distance_m[0] <= distance <= PARAMS.pick_distance_m[1]  # inside the world's 0.2-0.75 m reach
@@ -100,14 +103,14 @@ def test_pick_approach_ends_in_reach_facing_the_target_and_off_obstacles(tx, ty)
 def test_pick_approach_none_when_boxed_in():
     wall = [Disc(x, y, 0.1) for x in np.arange(-1.6, 1.7, 0.2) for y in (0.0,)]
     grid = occupancy(wall, None, PARAMS)
-    assert pick_approach(grid, (0.0, -1.0, 0.0), (0.0, 1.0), PARAMS, MOTION) is None
+    assert pick_approach(grid, (0.0, -1.0, 0.0), (0.0, 1.0), PARAMS, MOTION).constraint == "route"
 
 
 def test_pick_approach_never_stands_where_a_neighbour_would_be_picked_instead():
     target, neighbour = (0.0, 0.0), Disc(0.1, 0.24, 0.08)  # the demo's car and duck
     grid = occupancy([neighbour], None, PARAMS, [Disc(*target, PARAMS.pick_distance_m[0] - 0.1)])
     approach = pick_approach(grid, (1.2, -1.2, 2.0), target, PARAMS, MOTION, [neighbour])
-    assert approach is not None
+    assert isinstance(approach, Approach)
     gx, gy, gyaw = approach.goal
     d_target = math.dist((gx, gy), target)
     d_other = math.dist((gx, gy), (neighbour.x_m, neighbour.y_m))
