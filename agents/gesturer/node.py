@@ -33,9 +33,10 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from agents.gesturer.locate import FrameError, average_pose, decode_frame, seen_objects, sighting_of
+from agents.gesturer.memory import Detection
 from agents.gesturer.perception.model import ClassModel
 from agents.gesturer.plan_in_view import ViewLimit, plan_in_view, view_limit
-from agents.gesturer.plan_viz import plan_grids, plan_summary
+from agents.gesturer.plan_viz import coverage_grid, plan_grids, plan_summary
 from agents.gesturer.pointing_pose import SceneParams
 from agents.gesturer.policy import GesturerPolicy
 from agents.gesturer.policy_types import (
@@ -55,6 +56,7 @@ from agents.gesturer.policy_types import (
     PlanPointingPose,
     PolicyConfig,
     SendLink,
+    ShowSearch,
     ShutdownRequested,
     StopMotion,
     Tick,
@@ -305,7 +307,8 @@ class GesturerNode:
                 if message.command_id == self._path_command:
                     self._path_command = None
                     self._still_since_ns = message.header.stamp_ns
-                self._feed(MotionFinished(message.command_id, message.status, message.reason))  # type: ignore[arg-type]
+                contact = None if message.contact is None else (message.contact.x_m, message.contact.y_m)
+                self._feed(MotionFinished(message.command_id, message.status, message.reason, contact))  # type: ignore[arg-type]
         elif isinstance(message, JointState):
             if joints_over(message):
                 self._feed(ArmFinished(message.command_id, message.status, message.reason))  # type: ignore[arg-type]
@@ -366,6 +369,10 @@ class GesturerNode:
             )
         elif isinstance(intent, ConversationClosed):
             self.progress(f"conversation {intent.conversation_id} closed: {intent.outcome} {intent.reason}")
+        elif isinstance(intent, ShowSearch):
+            shell.publish(
+                keys.viz(self.agent_id, "search/coverage"), coverage_grid(intent.spec, intent.miss, shell.now_ns)
+            )
         elif isinstance(intent, LogLine):
             shell.log(intent.level, intent.text)
         else:
@@ -453,7 +460,13 @@ class GesturerNode:
             f"{intent.purpose}: at ({base.x_m:.2f}, {base.y_m:.2f}, {base.yaw_rad:.2f}) from "
             f"{len(readings)} readings, saw {seen}",
         )
-        return Located(intent.request_id, base, sighting)
+        detections = tuple(Detection(o.symbol, tuple(float(v) for v in o.centroid_m)) for o in objects)
+        robots = tuple(
+            (reading.pose.x_m, reading.pose.y_m)
+            for agent, reading in self._latest_pose.items()
+            if agent != self.agent_id
+        )
+        return Located(intent.request_id, base, sighting, detections, robots)
 
     # -- planning -----------------------------------------------------------------------------------
     def _plan(self, intent: PlanPointingPose) -> None:

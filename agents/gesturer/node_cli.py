@@ -51,8 +51,9 @@ def _make_node(bus, settings, models, options, stop, log):
     room = fetch_prior_map(bus, settings.world_wait_s, stop)
     try:
         body = body_from_description(description)
-        scene = settings.scene_params(room.bounds, body, structure_discs(room.structures))
-        config = settings.policy_config(frozenset(models), body)
+        structure = structure_discs(room.structures)
+        scene = settings.scene_params(room.bounds, body, structure)
+        config = settings.policy_config(frozenset(models), body, settings.search_map(room.bounds, body, structure))
     except (SettingsError, ValueError) as error:
         raise StartupError(f"cannot use the world's description of {settings.agent_id!r}: {error}") from None
     bounds = room.bounds

@@ -16,6 +16,7 @@ import numpy as np
 
 from agents.gesturer.ik import BasePose
 from agents.planning.gesture_plan import PointingPlan
+from agents.planning.grid import GridSpec
 from protocol.messages import Grid, Header, PlanarPose, PlanSummary, Point2D
 from protocol.messages.foxglove import PackedElementField, Pose, Quaternion, Time, Vector2, Vector3
 
@@ -28,10 +29,13 @@ PLAN_MAPS: dict[str, str] = {"success": "success", "motion": "t_motion_s", "tota
 
 def grid_message(values: np.ndarray, plan: PointingPlan, stamp_ns: int, field_name: str) -> Grid:
     """One (ny, nx) map of ``plan`` as a foxglove.Grid stamped ``stamp_ns`` (simulation time)."""
-    spec = plan.spec
+    return _grid(plan.spec, values, stamp_ns, field_name)
+
+
+def _grid(spec: GridSpec, values: np.ndarray, stamp_ns: int, field_name: str) -> Grid:
     cells = np.asarray(values, dtype=np.float64)
     if cells.shape != spec.shape:
-        raise ValueError(f"grid_message: map shape {cells.shape} is not the plan's grid {spec.shape}")
+        raise ValueError(f"grid_message: map shape {cells.shape} is not the grid's {spec.shape}")
     data = np.where(np.isfinite(cells), cells, np.nan).astype("<f4")
     return Grid(
         timestamp=Time.from_ns(stamp_ns),
@@ -46,6 +50,12 @@ def grid_message(values: np.ndarray, plan: PointingPlan, stamp_ns: int, field_na
         fields=[PackedElementField(name=field_name, offset=0, type=FLOAT32)],
         data=data.tobytes(),
     )
+
+
+def coverage_grid(spec: GridSpec, miss: np.ndarray, stamp_ns: int) -> Grid:
+    """The search's coverage (agents/gesturer/search.py) as a foxglove.Grid: per cell the
+    probability that a target there was missed by every look so far (1 unseen, 0 covered)."""
+    return _grid(spec, miss, stamp_ns, "miss_probability")
 
 
 def plan_grids(plan: PointingPlan, stamp_ns: int) -> dict[str, Grid]:

@@ -55,12 +55,14 @@ def planning_grid(
     objects_xyz_m: np.ndarray,
     avoid: tuple[BasePose, ...] = (),
     observer_xy_m: tuple[float, float] | None = None,
+    obstacles: tuple[Disc, ...] = (),
 ) -> OccupancyGrid:
     """Occupancy for the GA's centre from the map's structure, perceived objects (n, 3), failed
-    poses and the observer."""
+    poses, the observer and ``obstacles`` it cannot recognise (learnt from bumps)."""
     spec = GridSpec.from_bounds(params.x_min_m, params.x_max_m, params.y_min_m, params.y_max_m, params.resolution_m)
     objects = [Disc(float(x), float(y), params.object_radius_m) for x, y, _ in np.asarray(objects_xyz_m, dtype=float)]
     objects += params.static_discs
+    objects += obstacles
     no_go = [Disc(p.x_m, p.y_m, params.avoid_radius_m) for p in avoid]
     if observer_xy_m is not None:
         no_go.append(
@@ -87,7 +89,7 @@ def plan_pointing_pose(
 ) -> tuple[PlanComputed, PointingPlan | None]:
     """Answer a PlanPointingPose: the event for the policy, and the full plan (maps for
     visualization as foxglove.Grid, the max-success and stay baselines), None if it failed."""
-    grid = planning_grid(params, intent.sighting.objects_xyz_m, intent.avoid, observer_xy_m)
+    grid = planning_grid(params, intent.sighting.objects_xyz_m, intent.avoid, observer_xy_m, intent.obstacles)
     return plan_on_grid(intent, grid, params)
 
 

@@ -43,6 +43,7 @@ from dataclasses import replace
 import numpy as np
 
 from agents.gesturer.ik import ArmSolution, BasePose, arm_move_duration_s, solve_pointing
+from agents.gesturer.memory import Detection, ObjectMemory, remember
 from agents.gesturer.policy_types import (
     PREPARING_PHASES,
     ArmFinished,
@@ -64,13 +65,26 @@ from agents.gesturer.policy_types import (
     PlanComputed,
     PlanPointingPose,
     PolicyConfig,
+    SearchProgress,
     SendLink,
+    ShowSearch,
     ShutdownRequested,
     Sighting,
     StopMotion,
     Tick,
     TurnInPlace,
 )
+from agents.gesturer.search import (
+    after_look,
+    circle_headings,
+    covered_fraction,
+    fresh_coverage,
+    next_view,
+    seen_cells,
+    view_template,
+)
+from agents.planning.grid import Disc
+from agents.planning.lattice import MotionParams
 from agents.runtime.logs import LogLevel
 from protocol.messages import (
     ConversationEnd,
@@ -227,7 +241,11 @@ class GesturerPolicy:
             raise ValueError("timeouts.show_reply_budget_s must be in (0, show_reply_s]")
         if not config.hold_s < config.timeouts.pointing_done_s:
             raise ValueError("hold_s must be shorter than timeouts.pointing_done_s")
+        if not 0.0 < config.search_budget_s < config.timeouts.ready_to_point_s:
+            raise ValueError("search_budget_s must be in (0, timeouts.ready_to_point_s)")
         self.config = config
+        self.view = view_template(config.body, config.search.reach_m)
+        self.motion = MotionParams(config.linear_speed_m_s, config.angular_speed_rad_s)
 
     def initial_state(self) -> GesturerState:
         return GesturerState()
@@ -503,7 +521,6 @@ class GesturerPolicy:
             attempt=0,
             result_seen=False,
             last_success=None,
-            search_turns=0,
             replans=0,
             avoid=avoid,
             solution=None,
@@ -534,42 +551,145 @@ class GesturerPolicy:
         assert conv is not None
         s.conv(base=event.base)
         purpose = s.state.locate_purpose
+        self._remember(s, event)
+        remembered = s.state.memory.of(conv.symbol)
         if purpose == "confirm":
             self._confirm(s, event)
-        elif event.sighting is not None:
+        elif event.sighting is not None or remembered is not None:
+            if event.sighting is None:
+                s.log(INFO, f"{conv.symbol!r} not in view; planning from memory (seen at {_xy(remembered.xyz_m)})")
+            sighting = event.sighting if event.sighting is not None else _memory_sighting(s.state.memory, conv.symbol)
             if not conv.replied:
                 s.send_peer(ShowReply, symbol=conv.symbol, accepted=True)
                 s.conv(replied=True)
                 s.deadline(s.config.timeouts.ready_to_point_s, "ready_to_point")
-                s.log(
-                    INFO,
-                    f"accepted {conv.symbol!r}: target seen at {np.round(event.sighting.target_xyz_m, 3).tolist()}",
-                )
-            self._plan(s, event.base, event.sighting)
-        elif conv.search_turns < s.config.max_search_turns:
-            command_id = s.new_id()
-            s.intents.append(
-                TurnInPlace(
-                    command_id,
-                    event.base.yaw_rad + s.config.search_turn_rad,
-                    s.config.angular_speed_rad_s,
-                    s.config.linear_speed_m_s,
-                )
-            )
-            s.conv(search_turns=conv.search_turns + 1)
-            s.set(phase=Phase.SEARCH_TURNING, pending_id=command_id)
-        elif not conv.replied:
-            s.refuse_open("not_found", f"{conv.symbol!r} not seen after {conv.search_turns} search turns")
+                s.log(INFO, f"accepted {conv.symbol!r}: target at {_xy(sighting.target_xyz_m)}")
+            self._plan(s, event.base, sighting)
         else:
-            s.close(
-                "failed", f"not_found: {conv.symbol!r} not seen after {conv.search_turns} search turns", send_end=True
+            self._search(s, event)
+
+    # -- memory and search ----------------------------------------------------------------------
+    def _remember(self, s: _Step, event: Located) -> None:
+        """Every look updates the one object memory (agents/gesturer/memory.py) and, while a
+        search runs and the target was not seen, its coverage."""
+        conv = s.state.conversation
+        assert conv is not None
+        config = s.config
+        seen: set[int] = set()
+        if config.search_map is not None:
+            cells, p = seen_cells(config.search_map, self.view, event.base, config.search)
+            seen = {int(c) for c, pc in zip(cells, p, strict=True) if pc >= config.search.p_sure}
+
+        def in_view(x_m: float, y_m: float) -> bool:
+            spec = config.search_map.spec if config.search_map is not None else None
+            if spec is None:
+                return False
+            iy, ix, inside = spec.cells_of(x_m, y_m)
+            return bool(inside) and int(iy) * spec.nx + int(ix) in seen
+
+        memory, dropped = remember(
+            s.state.memory, _detections(event, conv.symbol), event.base, s.now_ns, in_view, config.memory
+        )
+        s.set(memory=memory)
+        for entry in dropped:
+            s.log(INFO, f"forgot {entry.symbol or 'an object'} at {_xy(entry.xyz_m)}: looks at its place missed it")
+        search = conv.search
+        if search is not None and search.coverage is not None and event.sighting is None:
+            coverage = after_look(search.coverage, config.search_map, self.view, event.base, config.search)
+            s.conv(search=replace(search, coverage=coverage))
+
+    def _search(self, s: _Step, event: Located) -> None:
+        """Look for a target not (or no longer) in view: accept first (P-5.3), turn through a
+        full circle, then drive to next-best views until found or the reachable room is
+        covered; then ConversationEnd(failed, "not_found ...") with where it looked."""
+        conv = s.state.conversation
+        assert conv is not None
+        config = s.config
+        search = conv.search
+        if search is None:
+            coverage = None
+            if config.search_map is not None:
+                coverage = after_look(
+                    fresh_coverage(config.search_map), config.search_map, self.view, event.base, config.search
+                )
+            circle = circle_headings(event.base.yaw_rad, config.body.camera.hfov_rad, config.search.circle_overlap)
+            search = SearchProgress(coverage, circle, 1, ((event.base.x_m, event.base.y_m),), s.now_ns)
+            s.log(INFO, f"{conv.symbol!r} not in view: searching (a circle of {len(circle) + 1} views first)")
+        else:
+            search = replace(search, views=search.views + 1)
+            place = (event.base.x_m, event.base.y_m)
+            if min(math.dist(place, p) for p in search.places) > 0.2:
+                search = replace(search, places=search.places + (place,))
+        s.conv(search=search)
+        if not conv.replied:
+            s.send_peer(ShowReply, symbol=conv.symbol, accepted=True)
+            s.conv(replied=True)
+            s.deadline(s.config.timeouts.ready_to_point_s, "ready_to_point")
+            s.log(INFO, f"accepted {conv.symbol!r}, not yet in view: searching within the ReadyToPoint deadline")
+        if search.coverage is not None:
+            s.intents.append(ShowSearch(conv.symbol, config.search_map.spec, search.coverage))
+        elapsed_s = (s.now_ns - search.started_ns) / NS_PER_S
+        if search.views >= config.search.max_views or elapsed_s >= config.search_budget_s:
+            self._not_found(s, f"the search's budget ran out ({search.views} views, {elapsed_s:.0f} s)")
+            return
+        if search.circle:
+            yaw = search.circle[0]
+            s.conv(search=replace(search, circle=search.circle[1:]))
+            self._search_motion(s, (), yaw)
+            return
+        if search.coverage is None:
+            self._not_found(s, "no prior map to search beyond the full circle")
+            return
+        obstacles = s.state.contacts + tuple(
+            Disc(float(e.xyz_m[0]), float(e.xyz_m[1]), 0.1) for e in s.state.memory.entries
+        )
+        obstacles += tuple(Disc(x, y, 0.35) for x, y in event.robots_xy_m)
+        move = next_view(
+            search.coverage, config.search_map, self.view, event.base, config.search, self.motion, obstacles
+        )
+        if move is None:
+            self._not_found(s, "the reachable room is covered")
+            return
+        s.log(
+            DEBUG,
+            f"search view {search.views + 1}: to {_xy(move.waypoints_xy_m[-1]) if move.waypoints_xy_m else 'here'}"
+            f" facing {move.yaw_rad:.2f} rad, {move.gain_cells:.0f} cells new, {move.t_s:.1f} s",
+        )
+        self._search_motion(s, move.waypoints_xy_m, move.yaw_rad)
+
+    def _search_motion(self, s: _Step, waypoints: tuple[tuple[float, float], ...], yaw_rad: float) -> None:
+        command_id = s.new_id()
+        if waypoints:
+            s.intents.append(
+                Drive(command_id, waypoints, yaw_rad, s.config.linear_speed_m_s, s.config.angular_speed_rad_s)
             )
+        else:
+            s.intents.append(TurnInPlace(command_id, yaw_rad, s.config.angular_speed_rad_s, s.config.linear_speed_m_s))
+        s.set(phase=Phase.SEARCH_TURNING, pending_id=command_id)
+
+    def _not_found(self, s: _Step, why: str) -> None:
+        conv = s.state.conversation
+        assert conv is not None
+        search = conv.search
+        where = ""
+        if search is not None:
+            places = ", ".join(_xy(p) for p in search.places)
+            where = f"; {search.views} views from {len(search.places)} places ({places})"
+            if search.coverage is not None:
+                covered = covered_fraction(search.coverage, s.config.search_map, s.config.search)
+                where += f", {100 * covered:.0f} % of the floor covered"
+        s.close("failed", f"not_found: {conv.symbol!r} not seen: {why}{where}", send_end=True)
 
     def _confirm(self, s: _Step, event: Located) -> None:
         """Re-detection at the pointing pose: point, or re-plan if the target moved or is gone."""
         conv = s.state.conversation
         assert conv is not None and conv.sighting is not None
         if event.sighting is None:
+            if s.state.memory.of(conv.symbol) is None:
+                s.log(INFO, f"{conv.symbol!r} is not where it was seen (looks at its place missed it): searching")
+                s.conv(sighting=None, plan=None)
+                self._search(s, event)
+                return
             self._replan_locally(s, event.base, conv.sighting, "target not confirmed at the pointing pose")
             return
         moved_m = float(np.linalg.norm(event.sighting.target_xyz_m - conv.sighting.target_xyz_m))
@@ -622,7 +742,9 @@ class GesturerPolicy:
         assert conv is not None
         request_id = s.new_id()
         s.conv(sighting=sighting)
-        s.intents.append(PlanPointingPose(request_id, conv.symbol, conv.round, base, sighting, conv.avoid))
+        s.intents.append(
+            PlanPointingPose(request_id, conv.symbol, conv.round, base, sighting, conv.avoid, s.state.contacts)
+        )
         s.set(phase=Phase.PLANNING, pending_id=request_id)
 
     def _on_plan(self, s: _Step, event: PlanComputed) -> None:
@@ -646,9 +768,16 @@ class GesturerPolicy:
 
     def _on_motion(self, s: _Step, event: MotionFinished) -> None:
         phase = s.state.phase
-        if phase is Phase.SEARCH_TURNING and self._expected(s, phase, event.command_id, "MotionFinished"):
+        expected = phase in (Phase.SEARCH_TURNING, Phase.DRIVING) and self._expected(
+            s, phase, event.command_id, "MotionFinished"
+        )
+        if expected and event.status == "blocked" and event.contact_xy_m is not None and "robot" not in event.reason:
+            disc = Disc(float(event.contact_xy_m[0]), float(event.contact_xy_m[1]), s.config.contact_radius_m)
+            s.set(contacts=s.state.contacts + (disc,))
+            s.log(INFO, f"bumped into something at {_xy(event.contact_xy_m)}: an obstacle from now on")
+        if phase is Phase.SEARCH_TURNING and expected:
             s.locate("search")
-        elif phase is Phase.DRIVING and self._expected(s, phase, event.command_id, "MotionFinished"):
+        elif phase is Phase.DRIVING and expected:
             if event.status == "arrived":
                 s.locate("confirm")
                 return
@@ -709,6 +838,32 @@ class GesturerPolicy:
             self._point(s, deferred)
         elif isinstance(deferred, Replan):
             self._replan(s, deferred)
+
+
+def _xy(xyz: object) -> str:
+    """A position as "(x, y)" in metres, two decimals."""
+    x, y = (float(v) for v in list(xyz)[:2])  # type: ignore[call-overload]
+    return f"({x:.2f}, {y:.2f})"
+
+
+def _detections(event: Located, symbol: str) -> tuple[Detection, ...]:
+    """What the look found, with symbols; from the sighting alone when the node gave no more
+    (its target is ``symbol``, its other objects unnamed)."""
+    if event.detections is not None:
+        return event.detections
+    if event.sighting is None:
+        return ()
+    return tuple(
+        Detection(symbol if i == event.sighting.target_index else "", tuple(float(v) for v in xyz))  # type: ignore[arg-type]
+        for i, xyz in enumerate(event.sighting.objects_xyz_m)
+    )
+
+
+def _memory_sighting(memory: ObjectMemory, symbol: str) -> Sighting:
+    """A Sighting from the memory: every remembered object, the target ``symbol``'s entry."""
+    target = memory.of(symbol)
+    assert target is not None
+    return Sighting(memory.centroids_m(), memory.entries.index(target))
 
 
 def _on_another_object(sighting: Sighting, xyz_m: np.ndarray, radius_m: float) -> bool:

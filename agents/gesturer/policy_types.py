@@ -19,6 +19,9 @@ from typing import Literal
 import numpy as np
 
 from agents.gesturer.ik import ArmSolution, BasePose
+from agents.gesturer.memory import Detection, MemoryParams, ObjectMemory
+from agents.gesturer.search import SearchMap, SearchParams
+from agents.planning.grid import Disc, GridSpec
 from agents.runtime.logs import LogLevel
 from agents.runtime.sequence import SeqFilter, with_seq
 from protocol import timing
@@ -55,7 +58,14 @@ class DialogueTimeouts:
 @dataclass(frozen=True)
 class PolicyConfig:
     """Everything the policy needs to know besides its state. Built from GesturerSettings and
-    the robot's body, from its RobotDescription (P-6.7)."""
+    the robot's body, from its RobotDescription (P-6.7).
+
+    ``search_map`` is the room from the prior map (P-6.8) for the active search
+    (agents/gesturer/search.py); without one the GA only turns on the spot through a full
+    circle (its step from the camera's field of view). ``search_budget_s``: simulation seconds a search
+    may take after accepting (below the 900 s of ReadyToPoint, P-5.3). ``contact_radius_m``:
+    the footprint given to an unknown obstacle learnt from a bump (MotionState.contact).
+    """
 
     agent_id: str
     known_symbols: frozenset[str]
@@ -68,11 +78,14 @@ class PolicyConfig:
     angular_speed_rad_s: float = 0.5
     max_attempts: int = timing.ATTEMPTS_PER_ROUND
     max_rounds: int = timing.ROUNDS
-    search_turn_rad: float = 1.0
-    max_search_turns: int = 5
     max_replans_per_round: int = 2
     confirm_tolerance_m: float = 0.15
     timeouts: DialogueTimeouts = field(default_factory=DialogueTimeouts)
+    search_map: SearchMap | None = None
+    search: SearchParams = field(default_factory=SearchParams)
+    search_budget_s: float = 400.0
+    memory: MemoryParams = field(default_factory=MemoryParams)
+    contact_radius_m: float = 0.1
 
 
 # -- what perception and planning hand back ----------------------------------------------------
@@ -121,6 +134,11 @@ class Located:
     """Answer to CaptureAndLocate: the GA's pose at capture (positioning system) and the
     target's sighting, or None when the target was not in view.
 
+    ``detections``: every known object found in the frame with its symbol, for the object
+    memory (None: only ``sighting`` is known, its other objects are remembered without a
+    symbol); ``robots_xy_m``: where the other robots stood (positioning system, P-6.5), so a
+    search does not drive into them.
+
     ``base`` is what IK points from at the confirm step: its yaw error goes straight into the
     pointing direction (2 deg sigma in the demo), so a node should average a few positioning
     readings taken while standing still rather than use one.
@@ -129,6 +147,8 @@ class Located:
     request_id: int
     base: BasePose
     sighting: Sighting | None
+    detections: tuple[Detection, ...] | None = None
+    robots_xy_m: tuple[tuple[float, float], ...] = ()
 
 
 @dataclass(frozen=True)
@@ -145,11 +165,13 @@ MotionStatus = Literal["arrived", "blocked", "preempted", "rejected"]
 
 @dataclass(frozen=True)
 class MotionFinished:
-    """The terminal MotionState of a Drive or TurnInPlace command."""
+    """The terminal MotionState of a Drive or TurnInPlace command; ``contact_xy_m`` where the
+    base touched what blocked it (MotionState.contact, world frame)."""
 
     command_id: int
     status: MotionStatus
     reason: str = ""
+    contact_xy_m: tuple[float, float] | None = None
 
 
 @dataclass(frozen=True)
@@ -223,7 +245,8 @@ class TurnInPlace:
 class PlanPointingPose:
     """Plan where to point from (Planning core) from ``sighting`` seen at ``base``; answer with
     PlanComputed. ``avoid`` are pointing poses of earlier rounds that failed: the planner
-    should not return to them (a new round relocates, P-5.8)."""
+    should not return to them (a new round relocates, P-5.8). ``obstacles``: what the GA
+    bumped into but cannot recognise (learnt from MotionState.contact), to plan round."""
 
     request_id: int
     symbol: str
@@ -231,6 +254,7 @@ class PlanPointingPose:
     base: BasePose
     sighting: Sighting
     avoid: tuple[BasePose, ...]
+    obstacles: tuple[Disc, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -278,6 +302,16 @@ class ConversationClosed:
 
 
 @dataclass(frozen=True)
+class ShowSearch:
+    """Publish the search's coverage (``{me}/viz/search/coverage``, foxglove.Grid): per cell of
+    ``spec`` the probability that a target there was missed by every look (``miss``, (ny, nx))."""
+
+    symbol: str
+    spec: GridSpec
+    miss: np.ndarray
+
+
+@dataclass(frozen=True)
 class LogLine:
     """A line for the agent's log stream at ``level`` (foxglove.Log's)."""
 
@@ -294,6 +328,7 @@ Intent = (
     | StopMotion
     | MoveArm
     | ConversationClosed
+    | ShowSearch
     | LogLine
 )
 
@@ -305,7 +340,7 @@ class Phase(enum.Enum):
 
     IDLE = "idle"
     LOCATING = "locating"  # preparing: capture + detect (find, search or confirm)
-    SEARCH_TURNING = "search_turning"  # preparing: turning to look for the target
+    SEARCH_TURNING = "search_turning"  # preparing: turning or driving to the next search view
     PLANNING = "planning"  # preparing: pointing-pose plan requested
     DRIVING = "driving"  # preparing: following the planned path
     READY = "ready"  # ReadyToPoint sent; waiting for PleasePoint / results / Replan / end
@@ -316,6 +351,19 @@ class Phase(enum.Enum):
 
 PREPARING_PHASES = frozenset({Phase.LOCATING, Phase.SEARCH_TURNING, Phase.PLANNING, Phase.DRIVING})
 POINTING_PHASES = frozenset({Phase.RAISING, Phase.HOLDING, Phase.RETRACTING})
+
+
+@dataclass(frozen=True)
+class SearchProgress:
+    """An active search (agents/gesturer/search.py): the coverage grid (miss probability per
+    cell, (ny, nx); replaced, never written in place), the circle headings still to look at,
+    the looks and places so far, when it started (simulation ns)."""
+
+    coverage: np.ndarray | None
+    circle: tuple[float, ...]
+    views: int
+    places: tuple[tuple[float, float], ...]
+    started_ns: int
 
 
 @dataclass(frozen=True)
@@ -336,7 +384,6 @@ class Conversation:
     result_seen: bool = False
     last_success: bool | None = None
     replied: bool = False
-    search_turns: int = 0
     replans: int = 0
     base: BasePose | None = None
     sighting: Sighting | None = None
@@ -344,6 +391,7 @@ class Conversation:
     solution: ArmSolution | None = None
     avoid: tuple[BasePose, ...] = ()
     deferred: Message | None = None
+    search: SearchProgress | None = None
 
 
 @dataclass(frozen=True)
@@ -355,7 +403,9 @@ class GesturerState:
     ``deadline_ns``/``deadline_step`` the next deadline of the current phase (P-5.10);
     ``hold_until_ns`` ends HOLDING; ``locate_purpose`` what the pending CaptureAndLocate is for;
     ``arm_out`` is True while the arm is not known at rest, ``retract_id`` the running retract
-    and ``retract_deadline_ns`` when to stop waiting for it.
+    and ``retract_deadline_ns`` when to stop waiting for it; ``memory`` every object located
+    in the session (agents/gesturer/memory.py) and ``contacts`` the unknown obstacles it
+    bumped into: both outlive conversations.
     """
 
     phase: Phase = Phase.IDLE
@@ -371,6 +421,8 @@ class GesturerState:
     retract_id: int | None = None
     retract_deadline_ns: int | None = None
     shutting_down: bool = False
+    memory: ObjectMemory = field(default_factory=ObjectMemory)
+    contacts: tuple[Disc, ...] = ()
 
     def seq_of(self, sender: str) -> int | None:
         return self.last_seq.last_of(sender)

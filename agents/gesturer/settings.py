@@ -22,6 +22,7 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from agents.gesturer.pointing_pose import SceneParams
 from agents.gesturer.policy_types import DialogueTimeouts, PolicyConfig
+from agents.gesturer.search import SearchMap
 from agents.planning.gesture_plan import PointingParams
 from agents.planning.grid import Disc
 from agents.planning.lattice import MotionParams
@@ -82,8 +83,9 @@ class GesturerSettings(_Strict):
     arm_side_tie_m: Annotated[float, Field(ge=0.0)] = 0.02
     max_attempts: Annotated[int, Field(ge=1, le=100)] = timing.ATTEMPTS_PER_ROUND
     max_rounds: Annotated[int, Field(ge=1, le=100)] = timing.ROUNDS
-    search_turn_rad: Annotated[float, Field(gt=0.0, le=math.pi)] = 1.0
-    max_search_turns: Annotated[int, Field(ge=0, le=100)] = 5
+    search_budget_s: Annotated[float, Field(gt=0.0, lt=timing.READY_TO_POINT_S)] = Field(
+        400.0, description="simulation seconds an active search may take after accepting (P-5.3)"
+    )
     max_replans_per_round: Annotated[int, Field(ge=0, le=100)] = 2
     confirm_tolerance_m: Positive = 0.15
     planning_resolution_m: Positive = 0.1
@@ -126,6 +128,16 @@ class GesturerSettings(_Strict):
             static_discs=static_discs,
         )
 
+    def search_map(self, bounds: MapBounds, body: RobotBody, static_discs: tuple[Disc, ...] = ()) -> SearchMap:
+        """The room for the active search from the prior map (P-6.8): its bounds and structure,
+        the body's footprint, the planning resolution."""
+        return SearchMap.from_prior_map(
+            (bounds.x_min_m, bounds.x_max_m, bounds.y_min_m, bounds.y_max_m),
+            static_discs,
+            body.base.footprint_radius_m,
+            self.planning_resolution_m,
+        )
+
     def check_body(self, body: RobotBody) -> None:
         """SettingsError when these settings ask more of ``body`` than it has (P-6.2, P-6.3)."""
         if not body.arms:
@@ -140,9 +152,12 @@ class GesturerSettings(_Strict):
             if value > limit:
                 raise SettingsError(f"{name}: {value:g} is above the robot's maximum {limit:g} (its description)")
 
-    def policy_config(self, known_symbols: frozenset[str], body: RobotBody) -> PolicyConfig:
+    def policy_config(
+        self, known_symbols: frozenset[str], body: RobotBody, search_map: SearchMap | None = None
+    ) -> PolicyConfig:
         """The pure policy's configuration; ``known_symbols`` those with a loaded model; ``body``
-        the robot's, from its RobotDescription."""
+        the robot's, from its RobotDescription; ``search_map`` the room to search, from the
+        PriorMap (``search_map`` below)."""
         self.check_body(body)
         return PolicyConfig(
             agent_id=self.agent_id,
@@ -156,8 +171,8 @@ class GesturerSettings(_Strict):
             angular_speed_rad_s=self.angular_speed_rad_s,
             max_attempts=self.max_attempts,
             max_rounds=self.max_rounds,
-            search_turn_rad=self.search_turn_rad,
-            max_search_turns=self.max_search_turns,
+            search_budget_s=self.search_budget_s,
+            search_map=search_map,
             max_replans_per_round=self.max_replans_per_round,
             confirm_tolerance_m=self.confirm_tolerance_m,
             timeouts=DialogueTimeouts(**self.timeouts.model_dump()),

@@ -108,14 +108,16 @@ def test_busy_while_another_conversation_is_open_p5_2_p5_14():
     assert h.kinds(OA).count("PointingDone") == 1
 
 
-def test_not_found_after_search_turns_within_reply_deadline_p5_2():
+def test_not_in_view_accepts_in_time_then_searches_and_ends_not_found_p5_2_p5_3():
     h = Harness(locate=lambda intent, n: None)
     h.say(ShowRequest, symbol="car")
-    h.advance(30.0)
-    reply = h.sent[-1][1]
-    assert h.kinds() == ["ShowReply"] and reply.reason == "not_found"
-    assert reply.header.stamp_ns <= 10 * NS_PER_S
-    assert len(h.of_type(TurnInPlace)) >= 1  # it turned to search before refusing
+    h.advance(120.0)
+    reply, end = h.sent[0][1], h.sent[-1][1]
+    assert h.kinds() == ["ShowReply", "ConversationEnd"] and reply.accepted
+    assert reply.header.stamp_ns <= 10 * NS_PER_S  # accepted within P-5.2's 10 s, before searching
+    assert end.outcome == "failed" and end.reason.startswith("not_found")
+    turns = h.of_type(TurnInPlace)
+    assert len(turns) >= 6  # a full circle with the camera's field of view (61 deg) needs 8 views
     assert h.state.phase is Phase.IDLE
 
 

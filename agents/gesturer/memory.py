@@ -1,0 +1,148 @@
+"""The GA's one memory of the objects it has located: symbol, place, covariance, when, from where.
+
+It lives for the whole session in the policy's state (not in a conversation), so it survives
+collisions, re-plans and later requests. A detection of a symbol near an entry of that symbol
+refines the entry (a Kalman update of the floor position; the measurement's spread grows with
+the range); one far from every entry of its symbol is a new entry. An entry is dropped only
+when looks at its place show it gone: ``misses_to_forget`` looks in a row whose view covered
+the entry's place (within the detector's sure range) without detecting its symbol there (one
+miss may be the detector's, two from anywhere are the object's absence).
+
+Pure: numpy only. Metres, nanoseconds, world frame.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from agents.gesturer.ik import BasePose
+
+
+@dataclass(frozen=True)
+class Detection:
+    """One object the detector found in a frame, localized on the floor: its symbol ("" for
+    an object whose kind the caller does not know) and centroid (x, y, z) in metres."""
+
+    symbol: str
+    xyz_m: tuple[float, float, float]
+
+
+@dataclass(frozen=True)
+class Remembered:
+    """One object the GA located: mean centroid (m), 2x2 floor covariance (m^2), when it was
+    last seen (``seen_ns``, simulation time), the GA's pose then, how often it was seen and
+    how many looks at its place in a row missed it."""
+
+    symbol: str
+    xyz_m: tuple[float, float, float]
+    covariance_m2: tuple[tuple[float, float], tuple[float, float]]
+    seen_ns: int
+    seen_from: BasePose
+    looks: int = 1
+    misses: int = 0
+
+
+@dataclass(frozen=True)
+class MemoryParams:
+    """``gate_m``: a detection within this of an entry of its symbol is that entry;
+    ``sigma_base_m`` + ``sigma_per_m`` * range: the spread of one localization;
+    ``misses_to_forget``: looks at its place without it before an entry is dropped."""
+
+    gate_m: float = 0.4
+    sigma_base_m: float = 0.03
+    sigma_per_m: float = 0.04
+    misses_to_forget: int = 2
+
+
+@dataclass(frozen=True)
+class ObjectMemory:
+    """Everything located so far (immutable; every update returns a new memory)."""
+
+    entries: tuple[Remembered, ...] = ()
+
+    def of(self, symbol: str) -> Remembered | None:
+        """The entry of ``symbol`` seen most often (the latest on a tie), None if none."""
+        matches = [e for e in self.entries if e.symbol == symbol]
+        return max(matches, key=lambda e: (e.looks, e.seen_ns)) if matches else None
+
+    def centroids_m(self) -> np.ndarray:
+        """(n, 3) centroids of every entry, metres."""
+        return np.array([e.xyz_m for e in self.entries], dtype=np.float64).reshape(-1, 3)
+
+
+def _spread_m2(params: MemoryParams, base: BasePose, xyz_m: Sequence[float]) -> np.ndarray:
+    range_m = float(np.hypot(xyz_m[0] - base.x_m, xyz_m[1] - base.y_m))
+    sigma = params.sigma_base_m + params.sigma_per_m * range_m
+    return np.eye(2) * sigma**2
+
+
+def _fuse(entry: Remembered, detection: Detection, base: BasePose, now_ns: int, params: MemoryParams) -> Remembered:
+    prior = np.array(entry.covariance_m2)
+    measured = _spread_m2(params, base, detection.xyz_m)
+    gain = prior @ np.linalg.inv(prior + measured)
+    mean = np.array(entry.xyz_m[:2]) + gain @ (np.array(detection.xyz_m[:2]) - np.array(entry.xyz_m[:2]))
+    covariance = (np.eye(2) - gain) @ prior
+    z = 0.5 * (entry.xyz_m[2] + detection.xyz_m[2])
+    return replace(
+        entry,
+        xyz_m=(float(mean[0]), float(mean[1]), float(z)),
+        covariance_m2=(
+            (float(covariance[0, 0]), float(covariance[0, 1])),
+            (float(covariance[1, 0]), float(covariance[1, 1])),
+        ),
+        seen_ns=now_ns,
+        seen_from=base,
+        looks=entry.looks + 1,
+        misses=0,
+    )
+
+
+def remember(
+    memory: ObjectMemory,
+    detections: Sequence[Detection],
+    base: BasePose,
+    now_ns: int,
+    in_view: Callable[[float, float], bool],
+    params: MemoryParams = MemoryParams(),
+) -> tuple[ObjectMemory, tuple[Remembered, ...]]:
+    """The memory after one look from ``base``: detections refine or add entries; entries
+    whose place ``in_view(x, y)`` says the look covered, and that were not detected, count a
+    miss and are dropped at ``misses_to_forget``. Returns the memory and the dropped entries."""
+    entries = list(memory.entries)
+    matched: set[int] = set()
+    for detection in detections:
+        best, best_m = None, params.gate_m
+        for i, entry in enumerate(entries):
+            if entry.symbol != detection.symbol or i in matched:
+                continue
+            distance_m = float(np.hypot(entry.xyz_m[0] - detection.xyz_m[0], entry.xyz_m[1] - detection.xyz_m[1]))
+            if distance_m <= best_m:
+                best, best_m = i, distance_m
+        if best is None:
+            covariance = _spread_m2(params, base, detection.xyz_m)
+            entries.append(
+                Remembered(
+                    detection.symbol,
+                    tuple(float(v) for v in detection.xyz_m),  # type: ignore[arg-type]
+                    ((float(covariance[0, 0]), 0.0), (0.0, float(covariance[1, 1]))),
+                    now_ns,
+                    base,
+                )
+            )
+            matched.add(len(entries) - 1)
+        else:
+            entries[best] = _fuse(entries[best], detection, base, now_ns, params)
+            matched.add(best)
+    kept: list[Remembered] = []
+    dropped: list[Remembered] = []
+    for i, entry in enumerate(entries):
+        if i not in matched and in_view(entry.xyz_m[0], entry.xyz_m[1]):
+            entry = replace(entry, misses=entry.misses + 1)
+            if entry.misses >= params.misses_to_forget:
+                dropped.append(entry)
+                continue
+        kept.append(entry)
+    return ObjectMemory(tuple(kept)), tuple(dropped)

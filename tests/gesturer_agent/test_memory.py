@@ -1,0 +1,97 @@
+"""The GA's one object memory (agents/gesturer/memory.py) and the policy's use of it (issue 14):
+a new look refines an entry, only looks at its place that miss it drop it, and what it found
+survives a collision, a re-plan and a later request of the same session."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from agents.gesturer.ik import BasePose
+from agents.gesturer.memory import Detection, ObjectMemory, remember
+from agents.gesturer.policy_types import Drive, MotionFinished, Sighting, TurnInPlace
+from protocol.messages import ConversationEnd, Replan, ShowRequest
+from tests.gesturer_agent.harness import OBJECTS_XYZ_M, Harness
+from tests.gesturer_agent.test_policy_dialogue import point
+
+HERE = BasePose(0.0, 0.0, 0.0)
+
+
+def _never(x_m: float, y_m: float) -> bool:
+    return False
+
+
+def _always(x_m: float, y_m: float) -> bool:
+    return True
+
+
+def test_a_new_look_refines_an_entry():
+    memory, _ = remember(ObjectMemory(), [Detection("car", (1.0, 0.0, 0.05))], HERE, 1, _never)
+    first = memory.of("car")
+    memory, _ = remember(memory, [Detection("car", (1.1, 0.0, 0.05))], HERE, 2, _always)
+    refined = memory.of("car")
+    assert len(memory.entries) == 1 and refined.looks == 2 and refined.seen_ns == 2
+    assert 1.0 < refined.xyz_m[0] < 1.1
+    assert refined.covariance_m2[0][0] < first.covariance_m2[0][0]
+
+
+def test_far_from_its_entry_a_detection_is_a_second_object():
+    memory, _ = remember(ObjectMemory(), [Detection("car", (1.0, 0.0, 0.05))], HERE, 1, _never)
+    memory, _ = remember(memory, [Detection("car", (-1.0, 1.0, 0.05))], HERE, 2, _never)
+    assert len(memory.entries) == 2
+
+
+def test_an_entry_is_dropped_only_by_looks_at_its_place_that_miss_it():
+    memory, _ = remember(ObjectMemory(), [Detection("car", (1.0, 0.0, 0.05))], HERE, 1, _never)
+    for t in range(2, 6):
+        memory, dropped = remember(memory, [], HERE, t, _never)  # looking elsewhere
+        assert memory.of("car") is not None and not dropped
+    memory, dropped = remember(memory, [], HERE, 6, _always)
+    assert memory.of("car") is not None  # one miss may be the detector's
+    memory, dropped = remember(memory, [], HERE, 7, _always)
+    assert memory.of("car") is None and dropped[0].symbol == "car"
+
+
+def test_a_sighting_survives_a_collision_and_a_replan():
+    """Blocked on the way to the pointing pose, the GA looks again and does not see the target
+    from where it stopped: it plans from memory, without a search; the same in round 2."""
+    h = Harness(locate=lambda intent, n: Sighting(OBJECTS_XYZ_M, 0) if n == 1 or intent.purpose == "confirm" else None)
+    original_execute = h._execute
+    blocked = {"done": False}
+
+    def execute(intent):
+        if isinstance(intent, Drive) and not blocked["done"]:
+            blocked["done"] = True  # after the bump it faces away from everything
+            h._later(2.0, MotionFinished(intent.command_id, "blocked", "collision with an object", (0.5, 0.1)))
+            return
+        original_execute(intent)
+
+    h._execute = execute
+    h.say(ShowRequest, symbol="car")
+    h.advance(30.0)
+    assert h.kinds() == ["ShowReply", "ReadyToPoint"], h.kinds()
+    assert not h.of_type(TurnInPlace), "it searched although it remembered the target"
+    assert [c.purpose for c in h.locates][:2] == ["find", "find"]
+    replanned = h.plan_calls[1]
+    assert np.allclose(replanned.sighting.target_xyz_m, OBJECTS_XYZ_M[0])
+    assert replanned.obstacles and replanned.obstacles[0].x_m == 0.5  # the bump is an obstacle now
+    for attempt in (1, 2, 3):
+        point(h, 1, attempt, False)
+    h.say(Replan, round=2)
+    h.advance(30.0)
+    assert h.kinds()[-1] == "ReadyToPoint" and h.last("ReadyToPoint").round == 2
+    assert np.allclose(h.plan_calls[-1].sighting.target_xyz_m, OBJECTS_XYZ_M[0])
+
+
+def test_a_later_request_of_the_session_is_served_from_memory():
+    seen = {"now": True}
+    h = Harness(locate=lambda intent, n: Sighting(OBJECTS_XYZ_M, 0) if seen["now"] else None)
+    h.say(ShowRequest, symbol="car")
+    h.advance(30.0)
+    h.say(ConversationEnd, symbol="car", outcome="anchored")
+    h.advance(1.0)
+    seen["now"] = False
+    h.say(ShowRequest, symbol="car", conversation_id="c2")
+    h.advance(30.0)
+    replies = [m for _, m in h.sent if m.kind == "ShowReply"]
+    assert len(replies) == 2 and replies[1].accepted
+    assert not h.of_type(TurnInPlace)
