@@ -347,6 +347,7 @@ class GesturerNode:
                 intent.final_yaw_rad,
                 intent.linear_speed_m_s,
                 intent.angular_speed_rad_s,
+                intent.reverse,
             )
         elif isinstance(intent, TurnInPlace):
             self._follow_path(
@@ -388,6 +389,7 @@ class GesturerNode:
         final_yaw_rad: float | None,
         linear_m_s: float,
         angular_rad_s: float,
+        reverse: bool = False,
     ) -> None:
         self._path_command, self._still_since_ns = command_id, None
         self.shell.publish(
@@ -399,6 +401,7 @@ class GesturerNode:
                 final_yaw_rad=final_yaw_rad,
                 linear_speed_m_s=linear_m_s,
                 angular_speed_rad_s=angular_rad_s,
+                reverse=reverse,
             ),
         )
 

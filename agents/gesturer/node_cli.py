@@ -7,8 +7,11 @@ Settings come from defaults < ``--config`` < ``ANCHORING_GESTURER_*`` < flags
 (agents/gesturer/settings.py). At start-up the node asks the world for its body
 (RobotDescription, P-6.7) and the room (PriorMap, P-6.8): the planner plans on the map's
 bounds and structure, inverse kinematics uses the described arms. ``--scenario`` is optional
-and gives only the agent id (the scenario's gesturer) when no setting names one; nothing else
-of it is read. SIGINT/SIGTERM end the open conversation and close the session.
+and gives only the agent id (the scenario's gesturer) when no setting names one, and its
+``gesturer.known_symbols``: the symbols the operator says this GA knows, each of which must
+have a detector model (else exit 2 naming the missing ones), and the only ones it serves when
+no ``known_symbols`` setting names others (docs/scenarios.md). Nothing else of it is read (no
+objects). SIGINT/SIGTERM end the open conversation and close the session.
 """
 
 from __future__ import annotations
@@ -18,9 +21,10 @@ import os
 import sys
 
 
-def _agent_id_from_scenario(path: str) -> str:
-    """The scenario's gesturer id (default ``gesturer``): the one thing an agent may take from
-    the operator's file (validated as an agent id, P-1.3); ValueError naming the file."""
+def _gesturer_from_scenario(path: str) -> tuple[str, list[str] | None]:
+    """The scenario's gesturer id (default ``gesturer``, validated as an agent id, P-1.3) and
+    its ``known_symbols`` (None if it names none): what an agent may take from the operator's
+    file, never its objects. ValueError naming the file and the field."""
     from pathlib import Path
 
     import yaml
@@ -32,11 +36,27 @@ def _agent_id_from_scenario(path: str) -> str:
     except (OSError, yaml.YAMLError) as error:
         raise ValueError(f"--scenario {path}: cannot read: {error}") from None
     gesturer = document.get("gesturer") if isinstance(document, dict) else None
-    agent_id = gesturer.get("agent_id", "gesturer") if isinstance(gesturer, dict) else "gesturer"
+    gesturer = gesturer if isinstance(gesturer, dict) else {}
     try:
-        return check_agent_id(agent_id)
+        agent_id = check_agent_id(gesturer.get("agent_id", "gesturer"))
     except (TypeError, ValueError) as error:
         raise ValueError(f"--scenario {path}: gesturer.agent_id: {error}") from None
+    known = gesturer.get("known_symbols")
+    if known is not None and (not isinstance(known, list) or not all(isinstance(k, str) and k for k in known)):
+        raise ValueError(f"--scenario {path}: gesturer.known_symbols: a list of symbols, got {known!r}")
+    return agent_id, known
+
+
+def _check_known_symbols(path: str, known: list[str], model_dir) -> None:
+    """ValueError when the scenario's ``known_symbols`` name a symbol without a model file."""
+    from pathlib import Path
+
+    missing = sorted(s for s in set(known) if not (Path(model_dir) / f"{s}.npz").exists())
+    if missing:
+        raise ValueError(
+            f"--scenario {path}: gesturer.known_symbols {', '.join(missing)} have no detector model in "
+            f"{model_dir} (train them: anchoring train-detector, or remove them from known_symbols)"
+        )
 
 
 def _make_node(bus, settings, models, options, stop, log):
@@ -77,8 +97,14 @@ def _run(args: argparse.Namespace) -> int:
 
     try:
         settings = settings_from_args(args, os.environ)
-        if args.scenario and "agent_id" not in settings.model_fields_set:
-            settings = settings.model_copy(update={"agent_id": _agent_id_from_scenario(args.scenario)})
+        if args.scenario:
+            agent_id, known = _gesturer_from_scenario(args.scenario)
+            if "agent_id" not in settings.model_fields_set:
+                settings = settings.model_copy(update={"agent_id": agent_id})
+            if known is not None:
+                _check_known_symbols(args.scenario, known, settings.model_dir)
+                if settings.known_symbols is None:
+                    settings = settings.model_copy(update={"known_symbols": sorted(set(known))})
         models = load_models(settings.model_dir, settings.known_symbols)
         options = NodeOptions(positioning_samples=args.positioning_samples)
     except (SettingsError, ModelFileError, ValueError) as error:
@@ -123,8 +149,8 @@ def register(registry) -> None:
     add_gesturer_arguments(parser)
     parser.add_argument(
         "--scenario",
-        help="scenario YAML: only its gesturer's agent id is read, when no setting names one (body and map "
-        "come from the world)",
+        help="scenario YAML: only its gesturer's agent id (when no setting names one) and known_symbols (each "
+        "needs a model) are read; body and map come from the world",
     )
     parser.add_argument(
         "--positioning-samples",

@@ -522,6 +522,7 @@ class GesturerPolicy:
             result_seen=False,
             last_success=None,
             replans=0,
+            bumps=0,
             avoid=avoid,
             solution=None,
             deferred=None,
@@ -553,6 +554,10 @@ class GesturerPolicy:
         purpose = s.state.locate_purpose
         self._remember(s, event)
         remembered = s.state.memory.of(conv.symbol)
+        if conv.escape_from is not None and purpose != "confirm":
+            s.conv(escape_from=None)
+            if self._escape(s, event.base, conv.escape_from):
+                return
         if purpose == "confirm":
             self._confirm(s, event)
         elif event.sighting is not None or remembered is not None:
@@ -656,6 +661,40 @@ class GesturerPolicy:
             f" facing {move.yaw_rad:.2f} rad, {move.gain_cells:.0f} cells new, {move.t_s:.1f} s",
         )
         self._search_motion(s, move.waypoints_xy_m, move.yaw_rad)
+
+    def _escape(self, s: _Step, base: BasePose, contact: tuple[float, float]) -> bool:
+        """Get clear of what a drive touched, without turning: back straight up when it is
+        ahead, drive straight on when it is behind; False when it is already clear."""
+        dx, dy = contact[0] - base.x_m, contact[1] - base.y_m
+        if math.hypot(dx, dy) > s.config.body.base.footprint_radius_m + s.config.contact_radius_m + 0.05:
+            return False
+        ahead = dx * math.cos(base.yaw_rad) + dy * math.sin(base.yaw_rad) >= 0.0
+        sign = -1.0 if ahead else 1.0
+        step = s.config.back_away_m
+        to = (base.x_m + sign * step * math.cos(base.yaw_rad), base.y_m + sign * step * math.sin(base.yaw_rad))
+        room = s.config.search_map
+        if room is not None:
+            margin = s.config.body.base.footprint_radius_m
+            spec = room.spec
+            if not (
+                spec.x_min_m + margin <= to[0] <= spec.x_max_m - margin
+                and spec.y_min_m + margin <= to[1] <= spec.y_max_m - margin
+            ):
+                return False  # no room: plan from here
+        command_id = s.new_id()
+        s.intents.append(
+            Drive(
+                command_id,
+                (to,),
+                base.yaw_rad,
+                s.config.linear_speed_m_s,
+                s.config.angular_speed_rad_s,
+                reverse=ahead,
+            )
+        )
+        s.log(INFO, f"{'backing' if ahead else 'driving'} {step:.2f} m straight away from what it touched")
+        s.set(phase=Phase.SEARCH_TURNING, pending_id=command_id)
+        return True
 
     def _search_motion(self, s: _Step, waypoints: tuple[tuple[float, float], ...], yaw_rad: float) -> None:
         command_id = s.new_id()
@@ -775,6 +814,14 @@ class GesturerPolicy:
             disc = Disc(float(event.contact_xy_m[0]), float(event.contact_xy_m[1]), s.config.contact_radius_m)
             s.set(contacts=s.state.contacts + (disc,))
             s.log(INFO, f"bumped into something at {_xy(event.contact_xy_m)}: an obstacle from now on")
+            conv = s.state.conversation
+            assert conv is not None
+            if conv.bumps >= s.config.max_bumps_per_round:
+                s.close("failed", f"path blocked: {event.reason}; gave up after {conv.bumps} bumps", send_end=True)
+                return
+            s.conv(bumps=conv.bumps + 1, escape_from=(disc.x_m, disc.y_m))
+            s.locate("search")  # where it stands, then away from the contact
+            return
         if phase is Phase.SEARCH_TURNING and expected:
             s.locate("search")
         elif phase is Phase.DRIVING and expected:

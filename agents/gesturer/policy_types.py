@@ -64,7 +64,11 @@ class PolicyConfig:
     (agents/gesturer/search.py); without one the GA only turns on the spot through a full
     circle (its step from the camera's field of view). ``search_budget_s``: simulation seconds a search
     may take after accepting (below the 900 s of ReadyToPoint, P-5.3). ``contact_radius_m``:
-    the footprint given to an unknown obstacle learnt from a bump (MotionState.contact).
+    the footprint given to an unknown obstacle learnt from a bump (MotionState.contact);
+    after a bump the GA backs (or drives) ``back_away_m`` straight away from it, without
+    turning (a turn would sweep a corner into it), and plans again, up to
+    ``max_bumps_per_round`` times (bumps are not counted as re-plans: each teaches it an
+    obstacle).
     """
 
     agent_id: str
@@ -79,6 +83,8 @@ class PolicyConfig:
     max_attempts: int = timing.ATTEMPTS_PER_ROUND
     max_rounds: int = timing.ROUNDS
     max_replans_per_round: int = 2
+    max_bumps_per_round: int = 6
+    back_away_m: float = 0.2
     confirm_tolerance_m: float = 0.15
     timeouts: DialogueTimeouts = field(default_factory=DialogueTimeouts)
     search_map: SearchMap | None = None
@@ -259,13 +265,15 @@ class PlanPointingPose:
 
 @dataclass(frozen=True)
 class Drive:
-    """FollowPath through ``waypoints_xy_m`` ending at ``final_yaw_rad``; answer with MotionFinished."""
+    """FollowPath through ``waypoints_xy_m`` ending at ``final_yaw_rad``; answer with MotionFinished.
+    ``reverse``: back to the waypoints (FollowPath.reverse), to get clear of what it touched."""
 
     command_id: int
     waypoints_xy_m: tuple[tuple[float, float], ...]
     final_yaw_rad: float
     linear_speed_m_s: float
     angular_speed_rad_s: float
+    reverse: bool = False
 
 
 @dataclass(frozen=True)
@@ -392,6 +400,8 @@ class Conversation:
     avoid: tuple[BasePose, ...] = ()
     deferred: Message | None = None
     search: SearchProgress | None = None
+    bumps: int = 0
+    escape_from: tuple[float, float] | None = None
 
 
 @dataclass(frozen=True)

@@ -70,7 +70,7 @@ def test_a_sighting_survives_a_collision_and_a_replan():
     h.advance(30.0)
     assert h.kinds() == ["ShowReply", "ReadyToPoint"], h.kinds()
     assert not h.of_type(TurnInPlace), "it searched although it remembered the target"
-    assert [c.purpose for c in h.locates][:2] == ["find", "find"]
+    assert [c.purpose for c in h.locates][:2] == ["find", "search"]  # a look where it stopped
     replanned = h.plan_calls[1]
     assert np.allclose(replanned.sighting.target_xyz_m, OBJECTS_XYZ_M[0])
     assert replanned.obstacles and replanned.obstacles[0].x_m == 0.5  # the bump is an obstacle now
@@ -95,3 +95,24 @@ def test_a_later_request_of_the_session_is_served_from_memory():
     replies = [m for _, m in h.sent if m.kind == "ShowReply"]
     assert len(replies) == 2 and replies[1].accepted
     assert not h.of_type(TurnInPlace)
+
+
+def test_after_a_bump_it_backs_straight_away_and_plans_round_the_contact():
+    h = Harness()
+    original_execute = h._execute
+    blocked = {"done": False}
+
+    def execute(intent):
+        if isinstance(intent, Drive) and not blocked["done"]:
+            blocked["done"] = True
+            h._later(1.0, MotionFinished(intent.command_id, "blocked", "collision with an object", (0.15, 0.0)))
+            return
+        original_execute(intent)
+
+    h._execute = execute
+    h.say(ShowRequest, symbol="car")
+    h.advance(40.0)
+    assert h.kinds() == ["ShowReply", "ReadyToPoint"], h.kinds()
+    back = [d for d in h.of_type(Drive) if d.reverse]
+    assert len(back) == 1 and back[0].waypoints_xy_m == ((-0.2, 0.0),) and back[0].final_yaw_rad == 0.0
+    assert h.plan_calls[-1].obstacles[0].x_m == 0.15

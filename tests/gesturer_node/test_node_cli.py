@@ -75,3 +75,14 @@ def test_no_world_to_describe_the_body_exits_1_saying_so(tmp_path):
         )
     assert result.returncode == 1, result.stderr
     assert "no robot description from the world" in result.stderr
+
+
+def test_scenario_known_symbols_without_a_model_exit_2_naming_them(tmp_path):
+    """The scenario's gesturer.known_symbols are checked against the model files (issue 14)."""
+    scenario = tmp_path / "s.yaml"
+    scenario.write_text("gesturer: {agent_id: gesturer, known_symbols: [car, unicorn]}\n")
+    result = subprocess.run(
+        anchoring_command("gesturer", "--scenario", str(scenario)), capture_output=True, text=True, timeout=60
+    )
+    assert result.returncode == 2 and "unicorn" in result.stderr and "car" not in result.stderr.split(":")[-1]
+    assert "known_symbols" in result.stderr and len(result.stderr.strip().splitlines()) == 1
