@@ -5,7 +5,7 @@ collisions, re-plans and later requests. A detection of a symbol near an entry o
 refines the entry (a Kalman update of the floor position; the measurement's spread grows with
 the range); one far from every entry of its symbol is a new entry. An entry is dropped only
 when looks at its place show it gone: ``misses_to_forget`` looks in a row whose view covered
-the entry's place (within the detector's sure range) without detecting its symbol there (one
+the entry's place (within the detector's reach) without detecting its symbol there (one
 miss may be the detector's, two from anywhere are the object's absence).
 
 Pure: numpy only. Metres, nanoseconds, world frame.

@@ -582,8 +582,8 @@ class GesturerPolicy:
         config = s.config
         seen: set[int] = set()
         if config.search_map is not None:
-            cells, p = seen_cells(config.search_map, self.view, event.base, config.search)
-            seen = {int(c) for c, pc in zip(cells, p, strict=True) if pc >= config.search.p_sure}
+            cells, _ = seen_cells(config.search_map, self.view, event.base, config.search)
+            seen = {int(c) for c in cells}
 
         def in_view(x_m: float, y_m: float) -> bool:
             spec = config.search_map.spec if config.search_map is not None else None
@@ -652,8 +652,17 @@ class GesturerPolicy:
         move = next_view(
             search.coverage, config.search_map, self.view, event.base, config.search, self.motion, obstacles
         )
+        if move is None and search.passes < config.search_passes:
+            # Covered, yet not found: what it cannot recognise (a low wall, a box) may have hidden
+            # the target, and the detector may have missed it. Look again from new places.
+            s.log(INFO, f"the reachable room is covered without {conv.symbol!r}: searching it once more")
+            search = replace(search, coverage=fresh_coverage(config.search_map), passes=search.passes + 1)
+            s.conv(search=search)
+            move = next_view(
+                search.coverage, config.search_map, self.view, event.base, config.search, self.motion, obstacles
+            )
         if move is None:
-            self._not_found(s, "the reachable room is covered")
+            self._not_found(s, f"the reachable room is covered ({search.passes} passes)")
             return
         s.log(
             DEBUG,

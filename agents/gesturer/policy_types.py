@@ -62,8 +62,10 @@ class PolicyConfig:
 
     ``search_map`` is the room from the prior map (P-6.8) for the active search
     (agents/gesturer/search.py); without one the GA only turns on the spot through a full
-    circle (its step from the camera's field of view). ``search_budget_s``: simulation seconds a search
-    may take after accepting (below the 900 s of ReadyToPoint, P-5.3). ``contact_radius_m``:
+    circle (its step from the camera's field of view). ``search_passes``: how often the room
+    is covered before not_found (what it cannot recognise may hide the target).
+    ``search_budget_s``: simulation seconds a search may take after accepting (below the
+    900 s of ReadyToPoint, P-5.3). ``contact_radius_m``:
     the footprint given to an unknown obstacle learnt from a bump (MotionState.contact);
     after a bump the GA backs (or drives) ``back_away_m`` straight away from it, without
     turning (a turn would sweep a corner into it), and plans again, up to
@@ -90,6 +92,7 @@ class PolicyConfig:
     search_map: SearchMap | None = None
     search: SearchParams = field(default_factory=SearchParams)
     search_budget_s: float = 400.0
+    search_passes: int = 2
     memory: MemoryParams = field(default_factory=MemoryParams)
     contact_radius_m: float = 0.1
 
@@ -365,13 +368,14 @@ POINTING_PHASES = frozenset({Phase.RAISING, Phase.HOLDING, Phase.RETRACTING})
 class SearchProgress:
     """An active search (agents/gesturer/search.py): the coverage grid (miss probability per
     cell, (ny, nx); replaced, never written in place), the circle headings still to look at,
-    the looks and places so far, when it started (simulation ns)."""
+    the looks and places so far, when it started (simulation ns), which pass over the room."""
 
     coverage: np.ndarray | None
     circle: tuple[float, ...]
     views: int
     places: tuple[tuple[float, float], ...]
     started_ns: int
+    passes: int = 1
 
 
 @dataclass(frozen=True)
