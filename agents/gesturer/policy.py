@@ -523,6 +523,7 @@ class GesturerPolicy:
             last_success=None,
             replans=0,
             bumps=0,
+            retreats=0,
             avoid=avoid,
             solution=None,
             deferred=None,
@@ -705,6 +706,46 @@ class GesturerPolicy:
         s.set(phase=Phase.SEARCH_TURNING, pending_id=command_id)
         return True
 
+    def _retreat(self, s: _Step, base: BasePose, sighting: Sighting) -> bool:
+        """Standing nearer the target than the camera sees the floor, the planner could keep
+        it there, where the confirm look cannot see it: first move straight away from the
+        target to a little beyond that distance, facing it (backing up when it is ahead),
+        then look and plan from there. False when it stands far enough (or has no room)."""
+        tx, ty = (float(v) for v in sighting.target_xyz_m[:2])
+        near_m = float(self.view.distance_m.min())
+        dx, dy = base.x_m - tx, base.y_m - ty
+        distance_m = math.hypot(dx, dy)
+        if distance_m >= near_m + 0.1 or distance_m < 1e-6:
+            return False
+        reach_m = near_m + 0.35
+        to = (tx + reach_m * dx / distance_m, ty + reach_m * dy / distance_m)
+        room = s.config.search_map
+        if room is not None:
+            margin = s.config.body.base.footprint_radius_m + 0.05
+            spec = room.spec
+            inside = (
+                spec.x_min_m + margin <= to[0] <= spec.x_max_m - margin
+                and spec.y_min_m + margin <= to[1] <= spec.y_max_m - margin
+            )
+            if not inside:
+                return False
+        ahead = -dx * math.cos(base.yaw_rad) - dy * math.sin(base.yaw_rad) >= 0.0
+        command_id = s.new_id()
+        s.intents.append(
+            Drive(
+                command_id,
+                (to,),
+                math.atan2(ty - to[1], tx - to[0]),
+                s.config.linear_speed_m_s,
+                s.config.angular_speed_rad_s,
+                reverse=ahead,
+            )
+        )
+        s.conv(retreats=s.state.conversation.retreats + 1)
+        s.log(INFO, f"{distance_m:.2f} m from the target, nearer than the camera sees: moving back to {_xy(to)}")
+        s.set(phase=Phase.SEARCH_TURNING, pending_id=command_id)
+        return True
+
     def _search_motion(self, s: _Step, waypoints: tuple[tuple[float, float], ...], yaw_rad: float) -> None:
         command_id = s.new_id()
         if waypoints:
@@ -788,6 +829,8 @@ class GesturerPolicy:
     def _plan(self, s: _Step, base: BasePose, sighting: Sighting) -> None:
         conv = s.state.conversation
         assert conv is not None
+        if conv.retreats < 2 and self._retreat(s, base, sighting):
+            return
         request_id = s.new_id()
         s.conv(sighting=sighting)
         s.intents.append(

@@ -405,6 +405,7 @@ class Conversation:
     deferred: Message | None = None
     search: SearchProgress | None = None
     bumps: int = 0
+    retreats: int = 0
     escape_from: tuple[float, float] | None = None
 
 

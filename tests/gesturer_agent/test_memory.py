@@ -116,3 +116,17 @@ def test_after_a_bump_it_backs_straight_away_and_plans_round_the_contact():
     back = [d for d in h.of_type(Drive) if d.reverse]
     assert len(back) == 1 and back[0].waypoints_xy_m == ((-0.2, 0.0),) and back[0].final_yaw_rad == 0.0
     assert h.plan_calls[-1].obstacles[0].x_m == 0.15
+
+
+def test_standing_nearer_the_target_than_the_camera_sees_it_backs_away_before_planning():
+    """A target remembered 0.35 m ahead (the camera sees no floor within 0.65 m): the planner
+    could keep the GA there, where the confirm look cannot see it, so it backs up first."""
+    near = np.array([[0.35, 0.0, 0.05], [2.0, -0.6, 0.05]])
+    h = Harness(locate=lambda intent, n: Sighting(near, 0))
+    h.say(ShowRequest, symbol="car")
+    h.advance(40.0)
+    back = [d for d in h.of_type(Drive) if d.reverse]
+    assert back and back[0].final_yaw_rad == 0.0
+    ((x, y),) = back[0].waypoints_xy_m
+    assert x < 0.35 - 0.65 and abs(y) < 1e-9
+    assert h.plan_calls and h.plan_calls[0].base.x_m == x  # planned from where it backed to
