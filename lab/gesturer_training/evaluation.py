@@ -108,3 +108,43 @@ def evaluate(images: Sequence[EvaluationImage], models: dict, max_range_m: float
         loc_ranges_m=np.array(ranges),
         loc_sigmas_m=np.array(sigmas),
     )
+
+
+RANGE_EDGES_M = (2.5, 3.5, 5.0)
+"""Upper edges of the range bins of ``recall_by_range`` (issue 14: recall at 2.5, 3.5, 5 m)."""
+
+
+def recall_by_range(
+    images: Sequence[EvaluationImage], models: dict, edges_m: Sequence[float] = RANGE_EDGES_M
+) -> dict[str, dict[str, dict[str, float | int | None]]]:
+    """Per class and range bin (0, e1], (e1, e2], ...: the share of the objects present (not
+    difficult) that the detector reports (its accepted top detection, IoU >= 0.5 with the
+    object's box), and how many objects the bin holds. ``{symbol: {"2.5": {"recall": r,
+    "n": n}, ...}}``; recall None for an empty bin. Ranges are horizontal, camera to centre."""
+    from agents.gesturer.perception.detector import detect
+    from lab.gesturer_training.training import iou
+
+    edges = [float(e) for e in edges_m]
+    hits = {s: [0] * len(edges) for s in models}
+    counts = {s: [0] * len(edges) for s in models}
+    for image in images:
+        result = detect(image.rgb, models)
+        for symbol, box in image.boxes.items():
+            if symbol not in models or symbol in image.difficult:
+                continue
+            k = int(np.searchsorted(edges, image.ranges_m[symbol], side="left"))
+            if k >= len(edges):
+                continue
+            counts[symbol][k] += 1
+            found = result.best.get(symbol)
+            hits[symbol][k] += int(found is not None and iou(found.box_px, box) >= 0.5)
+    return {
+        symbol: {
+            f"{edge:g}": {
+                "recall": round(hits[symbol][k] / counts[symbol][k], 4) if counts[symbol][k] else None,
+                "n": counts[symbol][k],
+            }
+            for k, edge in enumerate(edges)
+        }
+        for symbol in models
+    }

@@ -308,12 +308,14 @@ def _train_hog(
 
 @dataclass(frozen=True)
 class BenchPlan:
-    """The held-out test set: its size, seed (disjoint from training streams) and range."""
+    """The held-out test set: its size, seed (disjoint from training streams) and range;
+    ``range_images`` more, with objects up to 5 m away, for the recall by range."""
 
     test_images: int = 200
     seed: int = 12345
     max_range_m: float = 2.5
     timing_frames: int = 40
+    range_images: int = 150
 
 
 def _evaluation_images(scenario: Scenario, count: int, seed: int, settings: RenderSettings) -> list:
@@ -378,9 +380,10 @@ def run_benchmark(
     log: Callable[[str], None] = print,
     figure: str | None = None,
 ) -> dict:
-    """AP per class, localization error and detection time on a fresh rendered test set."""
+    """AP per class, localization error and detection time on a fresh rendered test set, and
+    the recall per class by range (``recall_by_range``: bins up to 2.5, 3.5 and 5 m)."""
     from agents.gesturer.perception.model import load_models
-    from lab.gesturer_training.evaluation import evaluate
+    from lab.gesturer_training.evaluation import RANGE_EDGES_M, evaluate, recall_by_range
 
     models = load_models(models_dir, list(scenario.gesturer.known_symbols))
     log(f"rendering {plan.test_images} held-out images (seed {plan.seed})")
@@ -393,6 +396,11 @@ def run_benchmark(
         scenario, max(4, plan.timing_frames // 4), plan.seed + 1, RenderSettings(width_px=640, height_px=480)
     )
     five = dict(list(models.items())[:5])
+    log(f"rendering {plan.range_images} images with objects up to {RANGE_EDGES_M[-1]:g} m for the recall by range")
+    far = _evaluation_images(
+        scenario, plan.range_images, plan.seed + 2, RenderSettings(min_range_m=0.6, max_range_m=RANGE_EDGES_M[-1])
+    )
+    by_range = recall_by_range(far, models)
     log("timing")
     detect_ms = _median_detect_ms(test, models, plan.timing_frames)
     dense_ms = _median_dense_ms(test, models, 3)
@@ -408,6 +416,7 @@ def run_benchmark(
         "detect_ms_320_five_classes": round(_median_detect_ms(test, five, plan.timing_frames), 2),
         "dense_ms_320": round(dense_ms, 2),
         "cascade_speedup_vs_dense": round(dense_ms / detect_ms, 2),
+        "recall_by_range": by_range,
         "n_classes": len(models),
         "n_objects": result.n_objects,
         "n_test_images": len(test),

@@ -50,3 +50,43 @@ def test_average_precision():
     ranked = [ScoredDetection(0.9, False), ScoredDetection(0.8, True)]
     assert average_precision(ranked, 1) == pytest.approx(0.5)
     assert average_precision([], 3) == 0.0
+
+
+def test_recall_by_range_counts_reported_hits_per_class_and_bin(monkeypatch):
+    from types import SimpleNamespace
+
+    import agents.gesturer.perception.detector as detector
+    from lab.gesturer_training.evaluation import EvaluationImage, recall_by_range
+
+    box = (10.0, 10.0, 40.0, 40.0)
+    reported = {
+        "near": SimpleNamespace(box_px=box),
+        "far": None,
+        "off": SimpleNamespace(box_px=(100.0, 100.0, 120, 120)),
+    }
+
+    def image(name: str, range_m: float) -> EvaluationImage:
+        return EvaluationImage(
+            rgb=np.full((4, 4, 3), ord(name[0]), dtype=np.uint8),
+            boxes={"car": box},
+            difficult=frozenset(),
+            centres_m={"car": np.zeros(3)},
+            ranges_m={"car": range_m},
+            camera_matrix=np.eye(3),
+            cam2frame=np.eye(4),
+        )
+
+    by_first_byte = {ord("n"): "near", ord("f"): "far", ord("o"): "off"}
+
+    def fake_detect(rgb, models):
+        found = reported[by_first_byte[int(rgb[0, 0, 0])]]
+        return SimpleNamespace(best={} if found is None else {"car": found})
+
+    monkeypatch.setattr(detector, "detect", fake_detect)
+    images = [image("near", 1.0), image("near", 2.0), image("far", 2.4), image("off", 3.0), image("near", 3.4)]
+    images.append(image("near", 6.0))  # beyond the last bin: not counted
+    result = recall_by_range(images, {"car": object(), "mug": object()})
+    assert result["car"]["2.5"] == {"recall": round(2 / 3, 4), "n": 3}
+    assert result["car"]["3.5"] == {"recall": 0.5, "n": 2}  # a box elsewhere is no hit
+    assert result["car"]["5"] == {"recall": None, "n": 0}
+    assert result["mug"]["2.5"]["n"] == 0
