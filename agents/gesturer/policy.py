@@ -13,9 +13,14 @@ States follow the spec's gesturer state machine, with "preparing" split into its
 Rules and the statements they implement:
 
 - ShowRequest: refused ``unknown_symbol`` for a symbol without a model, ``busy`` while another
-  conversation is open, ``shutting_down`` while stopping; otherwise the GA looks (turning to
-  search when the target is not in view) and answers accepted once it sees the target, or
-  refused ``not_found`` after the search turns or the reply budget (P-5.2).
+  conversation is open, ``shutting_down`` while stopping; otherwise the GA looks once and
+  accepts (P-5.2). A target neither in view nor in its object memory (agents/gesturer/memory.py)
+  it then searches for (agents/gesturer/search.py: a full circle, then next-best views over
+  the prior map), ending with ConversationEnd(failed, "not_found ...") once the reachable room
+  is covered (P-5.3). ``not_found`` as a refusal is left for a first look that overruns the
+  reply budget.
+- A bump (MotionState.contact) is an obstacle from then on; the GA backs straight away from
+  it and plans again. Nearer the target than its camera sees the floor, it moves back first.
 - Accepted: plan the pointing pose from what was seen, drive, re-detect there; re-plan if
   the target moved or was not confirmed; then ReadyToPoint with the arm on the target's side,
   or ConversationEnd(failed) with the reason (P-5.3).
