@@ -569,7 +569,7 @@ class GesturerPolicy:
         elif event.sighting is not None or remembered is not None:
             if event.sighting is None:
                 s.log(INFO, f"{conv.symbol!r} not in view; planning from memory (seen at {_xy(remembered.xyz_m)})")
-            sighting = _with_remembered(s.state.memory, event.sighting, conv.symbol)
+            sighting = event.sighting if event.sighting is not None else _memory_sighting(s.state.memory, conv.symbol)
             if not conv.replied:
                 s.send_peer(ShowReply, symbol=conv.symbol, accepted=True)
                 s.conv(replied=True)
@@ -803,17 +803,6 @@ class GesturerPolicy:
         elif moved_m > s.config.confirm_tolerance_m:
             self._replan_locally(s, event.base, event.sighting, f"target {moved_m:.2f} m from where it was planned")
             return
-        unknown = _new_near_target(conv.sighting, event.sighting)
-        if unknown and conv.replans < s.config.max_replans_per_round:
-            # The plan chose this pose knowing fewer objects round the target (a far or partial
-            # first look): its predicted success is too high, and so perhaps its distance.
-            self._replan_locally(
-                s,
-                event.base,
-                _with_remembered(s.state.memory, event.sighting, conv.symbol),
-                f"{unknown} object(s) near the target the plan did not know",
-            )
-            return
         solution = solve_pointing(
             s.config.body, event.base, sighting.target_xyz_m, s.config.preferred_arm, s.config.arm_side_tie_m
         )
@@ -972,36 +961,6 @@ def _detections(event: Located, symbol: str) -> tuple[Detection, ...]:
         Detection(symbol if i == event.sighting.target_index else "", tuple(float(v) for v in xyz))  # type: ignore[arg-type]
         for i, xyz in enumerate(event.sighting.objects_xyz_m)
     )
-
-
-def _with_remembered(memory: ObjectMemory, sighting: Sighting | None, symbol: str) -> Sighting:
-    """What to plan on: the look's own sighting with every remembered object it does not show
-    (within 0.2 m of none of its objects) added as a distractor; the memory's alone when the
-    look did not see the target."""
-    if sighting is None:
-        return _memory_sighting(memory, symbol)
-    seen = sighting.objects_xyz_m
-    extra = [
-        e.xyz_m
-        for e in memory.entries
-        if not seen.size or float(np.min(np.linalg.norm(seen[:, :2] - np.array(e.xyz_m[:2]), axis=1))) > 0.2
-    ]
-    if not extra:
-        return sighting
-    return Sighting(np.vstack([seen, np.array(extra, dtype=np.float64)]), sighting.target_index)
-
-
-def _new_near_target(planned: Sighting, now: Sighting, near_m: float = 1.0, same_m: float = 0.2) -> int:
-    """How many objects of ``now`` lie within ``near_m`` of its target and farther than
-    ``same_m`` from every object ``planned`` knew."""
-    target = now.target_xyz_m[:2]
-    count = 0
-    for i, xyz in enumerate(now.objects_xyz_m):
-        if i == now.target_index or float(np.linalg.norm(xyz[:2] - target)) > near_m:
-            continue
-        if float(np.min(np.linalg.norm(planned.objects_xyz_m[:, :2] - xyz[:2], axis=1))) > same_m:
-            count += 1
-    return count
 
 
 def _memory_sighting(memory: ObjectMemory, symbol: str) -> Sighting:

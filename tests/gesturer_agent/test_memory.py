@@ -130,29 +130,3 @@ def test_standing_nearer_the_target_than_the_camera_sees_it_backs_away_before_pl
     ((x, y),) = back[0].waypoints_xy_m
     assert x < 0.35 - 0.65 and abs(y) < 1e-9
     assert h.plan_calls and h.plan_calls[0].base.x_m == x  # planned from where it backed to
-
-
-def test_objects_near_the_target_first_seen_at_the_pointing_pose_make_it_plan_again():
-    """The first look saw the target alone (the plan thought no object could be confused with
-    it); the confirm look shows two beside it: it plans again knowing them, then points."""
-    alone = np.array([[2.0, 0.6, 0.05]])
-    crowded = np.array([[2.0, 0.6, 0.05], [2.0, 0.9, 0.05], [2.3, 0.5, 0.05]])
-    h = Harness(locate=lambda intent, n: Sighting(alone if n == 1 else crowded, 0))
-    h.say(ShowRequest, symbol="car")
-    h.advance(40.0)
-    assert h.kinds() == ["ShowReply", "ReadyToPoint"], h.kinds()
-    assert len(h.plan_calls) == 2
-    assert h.plan_calls[0].sighting.objects_xyz_m.shape[0] == 1
-    assert h.plan_calls[1].sighting.objects_xyz_m.shape[0] == 3
-
-
-def test_remembered_objects_are_distractors_of_a_plan_from_a_later_look():
-    """Objects seen in earlier looks but not in the one that found the target are planned on."""
-    from agents.gesturer.policy import _with_remembered
-
-    memory, _ = remember(ObjectMemory(), [Detection("mug", (0.5, -1.0, 0.05))], HERE, 1, _never)
-    memory, _ = remember(memory, [Detection("car", (2.0, 0.6, 0.05))], HERE, 2, _never)
-    look = Sighting(np.array([[2.0, 0.6, 0.05]]), 0)
-    planned = _with_remembered(memory, look, "car")
-    assert planned.target_index == 0 and np.allclose(planned.target_xyz_m, look.target_xyz_m)
-    assert planned.objects_xyz_m.shape == (2, 3) and np.allclose(planned.objects_xyz_m[1], (0.5, -1.0, 0.05))
