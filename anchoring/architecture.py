@@ -99,6 +99,7 @@ PURE_MODULES: tuple[str, ...] = (
     "protocol.messages.world",
     "protocol.keys",
     "protocol.codec",
+    "protocol.replies",
     "protocol.version",
     "protocol.identifiers",
     "protocol.timing",

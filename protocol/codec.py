@@ -22,14 +22,21 @@ MAX_PAYLOAD_BYTES = 16 * 1024 * 1024
 
 
 class DecodeError(ValueError):
-    """Why a payload is not a valid message: ``code``, a human ``detail``, and a field path."""
+    """Why a payload is not a valid message: ``code``, a human ``detail``, and a field path.
 
-    def __init__(self, code: ErrorCode, detail: str, field_path: str = "", schema_name: str = "") -> None:
+    ``seq`` is the rejected message's ``header.seq`` when its header could be read, so that
+    the answer can carry ``in_reply_to_seq`` (P-7.2); None otherwise.
+    """
+
+    def __init__(
+        self, code: ErrorCode, detail: str, field_path: str = "", schema_name: str = "", seq: int | None = None
+    ) -> None:
         super().__init__(f"{code}: {detail}" + (f" (at {field_path})" if field_path else ""))
         self.code: ErrorCode = code
         self.detail = detail
         self.field_path = field_path
         self.schema_name = schema_name
+        self.seq = seq
 
 
 def encoding_for(model: type[WireModel] | WireModel) -> str:
@@ -60,6 +67,33 @@ def _path(loc: tuple[Any, ...]) -> str:
     for part in loc:
         text += f"[{part}]" if isinstance(part, int) else (f".{part}" if text else str(part))
     return text
+
+
+def _header_seq(document: Any) -> int | None:
+    """``header.seq`` of a parsed document, when it is a valid one (a JSON integer >= 0)."""
+    header = document.get("header") if isinstance(document, dict) else None
+    seq = header.get("seq") if isinstance(header, dict) else None
+    return seq if isinstance(seq, int) and not isinstance(seq, bool) and seq >= 0 else None
+
+
+def _lone_surrogate_path(value: Any, path: tuple[Any, ...] = ()) -> tuple[Any, ...] | None:
+    """Where a string (or an object key) holds a lone UTF-16 surrogate (``"\\ud800"``), which
+    Python's JSON parser takes but no UTF-8 text can hold; None if nowhere. Pydantic's own
+    parser rejects such a document without saying where, so the field is looked up here."""
+    if isinstance(value, str):
+        try:
+            value.encode("utf-8")
+        except UnicodeEncodeError:
+            return path
+        return None
+    items = value.items() if isinstance(value, dict) else enumerate(value) if isinstance(value, list) else ()
+    for key, item in items:
+        found = (_lone_surrogate_path(key, (*path, key)) if isinstance(key, str) else None) or _lone_surrogate_path(
+            item, (*path, key)
+        )
+        if found is not None:
+            return found
+    return None
 
 
 def _check_version(document: Any) -> None:
@@ -133,6 +167,7 @@ def decode(
 
     Raises DecodeError and nothing else.
     """
+    document: Any = None
     try:
         data = bytes(payload)
         if len(data) > MAX_PAYLOAD_BYTES:
@@ -163,10 +198,13 @@ def decode(
                 loc = loc[1:]  # the union adapter prefixes the discriminator tag
             count = error.error_count()
             more = f" (and {count - 1} more)" if count > 1 else ""
-            raise DecodeError(
-                "invalid", f"{model.SCHEMA_NAME}: {first['msg']}{more}", _path(loc), model.SCHEMA_NAME
-            ) from None
-    except DecodeError:
+            detail = f"{model.SCHEMA_NAME}: {first['msg']}{more}"
+            if not loc and first["type"] == "json_invalid" and (where := _lone_surrogate_path(document)) is not None:
+                loc, detail = where, f"{model.SCHEMA_NAME}: a lone UTF-16 surrogate is not text"
+            raise DecodeError("invalid", detail, _path(loc), model.SCHEMA_NAME) from None
+    except DecodeError as error:
+        if error.seq is None:
+            error.seq = _header_seq(document)
         raise
     except Exception as error:  # noqa: BLE001 - the promise is one error type, whatever the input
         raise DecodeError("invalid", f"undecodable: {type(error).__name__}: {error}"[:300]) from None

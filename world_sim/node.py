@@ -62,6 +62,7 @@ from protocol.messages import (
 from protocol.messages.base import Header
 from protocol.messages.foxglove import CameraCalibration, Pose, Quaternion, Time, Vector3
 from protocol.messages.geometry import Point2D
+from protocol.replies import decode_error_reply
 from world_sim import sim as core
 from world_sim.description import prior_map, robot_description
 from world_sim.errors import UnknownAgentError, WorldError
@@ -495,13 +496,7 @@ class WorldNode:
 
     def _bad_input(self, error: DecodeError) -> ProtocolError:
         self.counters["bad_inputs"] += 1
-        return ProtocolError(
-            header=self._header(),
-            code=error.code,
-            detail=error.detail,
-            field_path=error.field_path,
-            in_reply_to_schema=error.schema_name,
-        )
+        return decode_error_reply(self._header(), error)
 
     def _on_lockstep(self, sample) -> None:
         agent = self.keys.agent_of(sample.key)

@@ -80,6 +80,7 @@ from protocol.messages import (
     TaskRequest,
     TaskResult,
 )
+from protocol.replies import decode_error_reply
 
 
 @dataclass(frozen=True)
@@ -257,14 +258,7 @@ class GesturerNode:
             self.shell.counters[f"bad_input.{error.code}"] += 1
             if error.schema_name != ProtocolError.SCHEMA_NAME:
                 self.shell.publish(
-                    self.bus.keys.task_result(self.agent_id),
-                    ProtocolError(
-                        header=self.shell.header(),
-                        code=error.code,
-                        detail=error.detail[:500],
-                        field_path=error.field_path,
-                        in_reply_to_schema=error.schema_name,
-                    ),
+                    self.bus.keys.task_result(self.agent_id), decode_error_reply(self.shell.header(), error)
                 )
             return
         if isinstance(message, TaskRequest):

@@ -65,6 +65,7 @@ from agents.runtime.ticks import TickWait
 from protocol.bus import Bus, Received
 from protocol.codec import DecodeError
 from protocol.messages import MotionState, PointingDone, ProtocolError, TaskRequest, WireModel
+from protocol.replies import decode_error_reply
 
 FUTURE_STAMP_WALL_S = 2.0  # how long (wall) wake messages stamped ahead of the clock wait for it at most
 
@@ -198,14 +199,7 @@ class ObserverNode:
         self._log("warning", f"bad task request: {error}")
         if error.schema_name != ProtocolError.SCHEMA_NAME:
             self.shell.publish(
-                self.bus.keys.task_result(self.settings.agent_id),
-                ProtocolError(
-                    header=self.shell.header(),
-                    code=error.code,
-                    detail=error.detail[:500],
-                    field_path=error.field_path,
-                    in_reply_to_schema=error.schema_name,
-                ),
+                self.bus.keys.task_result(self.settings.agent_id), decode_error_reply(self.shell.header(), error)
             )
 
     def _take_link(self, samples: list[Received]) -> bool:

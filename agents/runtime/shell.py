@@ -33,6 +33,7 @@ from protocol.messages import (
     WireModel,
 )
 from protocol.messages.foxglove import Time
+from protocol.replies import decode_error_reply
 from protocol.version import PROTOCOL_MINOR, PROTOCOL_VERSION, SUPPORTED_PROTOCOL_VERSIONS
 
 M = TypeVar("M", bound=WireModel)
@@ -116,16 +117,7 @@ class AgentShell:
         self.log("warning", f"bad input on {sample.key}: {error}")
         if to_agent is None or error.schema_name == ProtocolError.SCHEMA_NAME:
             return
-        self.publish(
-            self.bus.keys.link(to_agent),
-            ProtocolError(
-                header=self.header(),
-                code=error.code,
-                detail=error.detail[:500],
-                field_path=error.field_path,
-                in_reply_to_schema=error.schema_name,
-            ),
-        )
+        self.publish(self.bus.keys.link(to_agent), decode_error_reply(self.header(), error))
 
     # -- incoming ----------------------------------------------------------------------------
     def _count_wakes(self, count: int) -> None:
@@ -154,14 +146,7 @@ class AgentShell:
                 try:
                     asked = request.decode("info")
                 except DecodeError as error:
-                    request.reply(
-                        ProtocolError(
-                            header=self.header(),
-                            code=error.code,
-                            detail=error.detail[:500],
-                            field_path=error.field_path,
-                        )
-                    )
+                    request.reply(decode_error_reply(self.header(), error))
                     continue
                 request.reply(
                     AgentInfo(

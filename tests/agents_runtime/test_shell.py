@@ -81,10 +81,11 @@ def test_bad_link_input_is_answered_with_a_typed_error_but_errors_are_not():
     shell = AgentShell(agent_bus, "gesturer", "gesturer")
     shell.open()
     inbox = peer.subscribe(peer.keys.link("observer"))
-    sample_error = DecodeError("invalid", "bad symbol", "symbol", "anchoring.ShowRequest")
+    sample_error = DecodeError("invalid", "bad symbol", "symbol", "anchoring.ShowRequest", seq=7)
     shell.reply_error(_received(), sample_error, "observer")
     (error,) = [s.decode("link") for s in inbox.drain()]
     assert isinstance(error, ProtocolError) and (error.code, error.field_path) == ("invalid", "symbol")
+    assert (error.in_reply_to_schema, error.in_reply_to_seq) == ("anchoring.ShowRequest", 7)  # P-7.2
     shell.reply_error(_received(), DecodeError("invalid", "x", "", ProtocolError.SCHEMA_NAME), "observer")
     assert inbox.drain() == []  # P-7.3
 

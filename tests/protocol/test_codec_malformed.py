@@ -134,3 +134,19 @@ def test_deeply_nested_json():
 def test_invalid_base64():
     payload = b'{"timestamp":{"sec":0,"nsec":0},"frame_id":"cam","data":"not base64!","format":"png"}'
     assert _code(payload, "application/json;foxglove.CompressedImage", "viz").field_path == "data"
+
+
+def test_decode_error_carries_the_rejected_seq():
+    """P-7.2: an answer to bad input names the rejected message's seq when its header is readable."""
+    assert _code(GOOD_BYTES.replace(b'"car"', b"42")).seq == 1
+    assert _code(GOOD_BYTES[:10]).seq is None  # no header to read
+    document = json.loads(GOOD_BYTES)
+    document["header"]["seq"] = -3
+    assert _code(json.dumps(document).encode()).seq is None  # not a valid seq: nothing claimed
+
+
+def test_lone_surrogate_names_its_field():
+    payload = GOOD_BYTES.replace(b'"car"', b'"ca\\ud800r"')
+    error = _code(payload)
+    assert (error.code, error.field_path) == ("invalid", "symbol")
+    assert "surrogate" in error.detail
