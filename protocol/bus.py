@@ -270,8 +270,9 @@ class Bus(ABC):
 
     # -- presence ------------------------------------------------------------------------------
     @abstractmethod
-    def declare_presence(self, agent_id: str) -> PresenceToken:
-        """A liveliness token on ``keys.presence(agent_id)``, gone when closed or when the process dies."""
+    def declare_presence(self, agent_id: str, key: str | None = None) -> PresenceToken:
+        """A liveliness token on ``keys.presence(agent_id)`` (or on ``key``, the world's own),
+        gone when closed or when the process dies."""
 
     @abstractmethod
     def watch_presence(self, key_expr: str, capacity: int = 256) -> PresenceWatcher:

@@ -26,6 +26,9 @@ ROOT_PATTERN = r"^[A-Za-z0-9_\-]+(/[A-Za-z0-9_\-]+)*$"
 RESERVED_AGENT_IDS: frozenset[str] = frozenset({"world", "agents", "link", "tasks", "truth", "bench"})
 """Chunks that name key families under the root, so no agent may be called so (P-1.3)."""
 
+WORLD_SENDER = "world"
+"""``header.sender`` of everything the world publishes; a Clock from anyone else is refused (P-4.16)."""
+
 IDENTIFIER = re.compile(IDENTIFIER_PATTERN)
 ROOT = re.compile(ROOT_PATTERN)
 

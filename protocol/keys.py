@@ -126,6 +126,10 @@ class Keys:
     def presence_all(self) -> str:
         return f"{self.root}/agents/*"
 
+    def world_presence(self) -> str:
+        """The world's liveliness token (P-3.5): its loss ends everything that depends on the world."""
+        return f"{self.root}/world/presence"
+
     def info(self, agent_id: str) -> str:
         return f"{self.root}/agents/{self._agent(agent_id)}/info"
 

@@ -76,6 +76,7 @@ class MemoryNetwork:
     def __init__(self) -> None:
         self._lock = threading.RLock()
         self._ids = itertools.count()
+        self._arrivals = itertools.count(1)
         self.subscribers: dict[int, tuple[str, Inbox[Received]]] = {}
         self.servers: dict[int, tuple[str, Inbox[IncomingRequest]]] = {}
         self.tokens: dict[int, tuple[str, int]] = {}
@@ -83,6 +84,11 @@ class MemoryNetwork:
 
     def next_id(self) -> int:
         return next(self._ids)
+
+    def next_arrival(self) -> int:
+        """The next sample's place in the one delivery order of this network (as a Zenoh
+        session counts its samples' arrival across keys); call under ``lock``."""
+        return next(self._arrivals)
 
     @property
     def lock(self) -> threading.RLock:
@@ -106,11 +112,11 @@ class MemoryBus(Bus):
     def publish_raw(self, key: str, payload: bytes, encoding: str | None) -> None:
         self._check_open()
         zenoh.KeyExpr(key)  # a malformed key is an error here as on Zenoh
-        sample = Received(key, bytes(payload), encoding, wall_ns())
-        with self.network.lock:
+        with self.network.lock:  # numbered and delivered in one order, as one router forwards
+            sample = Received(key, bytes(payload), encoding, wall_ns(), self.network.next_arrival())
             targets = [inbox for expr, inbox in self.network.subscribers.values() if _intersects(expr, key)]
-        for inbox in targets:
-            inbox.put(sample)
+            for inbox in targets:
+                inbox.put(sample)
 
     def subscribe(self, key_expr: str, capacity: int = 1024) -> Subscription:
         self._check_open()
@@ -144,9 +150,9 @@ class MemoryBus(Bus):
             pending.condition.wait_for(lambda: pending.remaining <= 0, timeout=max(0.0, deadline - time.monotonic()))
             return list(pending.replies)
 
-    def declare_presence(self, agent_id: str) -> PresenceToken:
+    def declare_presence(self, agent_id: str, key: str | None = None) -> PresenceToken:
         self._check_open()
-        key = self.keys.presence(agent_id)
+        key = key or self.keys.presence(agent_id)
         handle = self.network.next_id()
         with self.network.lock:
             self.network.tokens[handle] = (key, self._bus_id)

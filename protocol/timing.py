@@ -33,6 +33,11 @@ ATTEMPTS_PER_ROUND = 3
 ROUNDS = 3
 """Rounds per conversation (P-5.8)."""
 
+CLOCK_JUMP_LIMIT_S = 86_400.0
+"""An agent refuses a Clock of its current epoch more than this far (simulation seconds) ahead of
+the last one it took (P-4.16): no session runs a day, and an honest world that raced ahead of an
+idle agent stays far below it (a stalled agent is dropped from the lockstep at its lease)."""
+
 Party = Literal["gesturer", "observer"]
 
 

@@ -193,8 +193,8 @@ class ZenohBus(Bus):
                 results.append(ReplyResult(key, None, DecodeError("internal", f"reply error: {text}"[:300])))
         return results
 
-    def declare_presence(self, agent_id: str) -> PresenceToken:
-        key = self.keys.presence(agent_id)
+    def declare_presence(self, agent_id: str, key: str | None = None) -> PresenceToken:
+        key = key or self.keys.presence(agent_id)
         token = self.session.liveliness().declare_token(key)
         self._declared.append(token)
         return PresenceToken(key, lambda: self._undeclare(token))

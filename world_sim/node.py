@@ -20,6 +20,7 @@ import argparse
 import contextlib
 import math
 import os
+import secrets
 import sys
 import threading
 import time
@@ -120,7 +121,9 @@ class WorldNode:
         bus: Bus,
         settings: NodeSettings = NodeSettings(),
         wall_clock: Callable[[], float] = time.monotonic,
+        epoch: str | None = None,
     ) -> None:
+        """``epoch``: the Clock's epoch (P-4.16); None draws a new one, as every start must."""
         self.world = world
         self.bus = bus
         self.keys = bus.keys
@@ -140,6 +143,7 @@ class WorldNode:
         self._last_clock_wall = 0.0
         self._last_clock: Clock | None = None
         self._present: set[str] = set()
+        self.epoch = epoch or secrets.token_hex(8)  # a restart is a new epoch, never a jump back
         self.counters = {"commands": 0, "rejected": 0, "camera_frames": 0, "bad_inputs": 0, "ticks": 0}
         self._opened = False
 
@@ -159,6 +163,7 @@ class WorldNode:
         self._description = {a: self.bus.serve(keys.description(a)) for a in self.world.agent_ids}
         self._map = self.bus.serve(keys.prior_map())
         self._experimenter = self.bus.serve(keys.experimenter())
+        self._token = self.bus.declare_presence(SENDER, keys.world_presence())  # last: everything is served (P-3.5)
         self._opened = True
         if self._started:
             self._publish_first_tick()
@@ -175,6 +180,7 @@ class WorldNode:
         if not self._opened:
             return
         for handle in (
+            self._token,
             self._presence,
             self._lockstep_sub,
             self._link_sub,
@@ -338,14 +344,14 @@ class WorldNode:
 
     # ------------------------------------------------------------------ publishing
 
-    def _header(self) -> Header:
-        header = Header(sender=SENDER, seq=self._seq, stamp_ns=self.world.stamp_ns)
+    def _header(self, conversation_id: str = "") -> Header:
+        header = Header(sender=SENDER, conversation_id=conversation_id, seq=self._seq, stamp_ns=self.world.stamp_ns)
         self._seq += 1
         return header
 
     def _publish_clock(self) -> None:
         self._last_clock = Clock(
-            header=self._header(),
+            header=self._header(self.epoch),  # the Clock's conversation is the world's epoch (P-4.16)
             tick=self.world.tick_index,
             sim_time_ns=self.world.stamp_ns,
             tick_period_ns=self.world.tick_ns,

@@ -90,15 +90,13 @@ class NodeOptions:
     ``positioning_samples``: readings averaged for the GA's own pose (taken while standing
     still; yaw noise shrinks by sqrt(n)); ``positioning_wait_s``: simulation seconds after which
     fewer readings are used (at least one); ``camera_timeout_s``: wall-clock bound on one camera
-    request (the world answers at the current tick, P-4.8); ``future_message_wait_s``: how
-    long (wall) a message stamped after the current Clock waits for it before it is handled
-    anyway (a Clock is always close behind a true stamp; this only guards against a bad one).
+    request (the world answers at the current tick, P-4.8). A message stamped after the
+    current Clock waits for it, and is refused once a later Clock shows it bogus (P-4.15).
     """
 
     positioning_samples: int = 8
     positioning_wait_s: float = 2.0
     camera_timeout_s: float = 20.0
-    future_message_wait_s: float = 2.0
 
     def __post_init__(self) -> None:
         if self.positioning_samples < 1:
@@ -150,7 +148,7 @@ class GesturerNode:
         self._locate_since_ns = 0
         self._events: deque[Event] = deque()
         self._view: ViewLimit | None = None
-        self._waiting: TickWait[Message] = TickWait(options.future_message_wait_s)
+        self._waiting: TickWait[Message] = TickWait()
         self._opened = False
 
     # -- lifecycle ------------------------------------------------------------------------------
@@ -209,7 +207,9 @@ class GesturerNode:
             if not event.alive and event.agent_id and event.agent_id != self.agent_id:
                 self._feed(PeerLost(event.agent_id))
         # Before the first Clock nothing is acted on (P-4.12): no stamp is due at tick -1.
-        due = self._waiting.release(self.shell.now_ns if self.shell.tick >= 0 else -1, time.monotonic())
+        released = self._waiting.release(self.shell.now_ns if self.shell.tick >= 0 else -1, self.shell.clock_arrival)
+        self.shell.refuse_future(released.refused)
+        due = released.due
         for message in due:
             self._on_message(message)
         if new_clock:
@@ -217,9 +217,11 @@ class GesturerNode:
         self._drain_events()
         self._service_locate()
         self.shell.serve_info(self.busy)
-        if (new_clock or due or self.shell.wake_seen != wakes_before) and not self._waiting.waiting:
+        if (new_clock or released.due or released.refused or self.shell.wake_seen != wakes_before) and not (
+            self._waiting.waiting
+        ):
             self._report()  # not while a counted message still waits for its tick; once it is
-            # released (even by the wall-clock fallback, with no new Clock) the report is owed
+            # released or refused (with no new Clock) the report is owed
 
     def _report(self) -> None:
         if self._locate is not None:
@@ -247,7 +249,7 @@ class GesturerNode:
             self.shell.reply_error(sample, error, sender_of(sample.payload))
             return
         if isinstance(message, Message):
-            self._waiting.hold(message, message.header.stamp_ns, time.monotonic())
+            self._waiting.hold(message, message.header.stamp_ns, sample.arrival)
 
     def _decode_task(self, sample: Received) -> None:
         """P-9.4: a gesturer takes no tasks; a TaskRequest is rejected (at its tick), an
@@ -262,7 +264,7 @@ class GesturerNode:
                 )
             return
         if isinstance(message, TaskRequest):
-            self._waiting.hold(message, message.header.stamp_ns, time.monotonic())
+            self._waiting.hold(message, message.header.stamp_ns, sample.arrival)
 
     def _reject_task(self, request: TaskRequest) -> None:
         self.shell.log(
@@ -291,7 +293,7 @@ class GesturerNode:
             self.shell.log("warning", f"bad state message on {sample.key}: {error}")
             return
         if isinstance(message, Message):
-            self._waiting.hold(message, message.header.stamp_ns, time.monotonic())
+            self._waiting.hold(message, message.header.stamp_ns, sample.arrival)
 
     def _on_message(self, message: Message) -> None:
         if isinstance(message, MotionState):

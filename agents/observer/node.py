@@ -67,8 +67,6 @@ from protocol.codec import DecodeError
 from protocol.messages import MotionState, PointingDone, ProtocolError, TaskRequest, WireModel
 from protocol.replies import decode_error_reply
 
-FUTURE_STAMP_WALL_S = 2.0  # how long (wall) wake messages stamped ahead of the clock wait for it at most
-
 
 @dataclass(frozen=True)
 class _Batch:
@@ -81,6 +79,22 @@ class _Batch:
     @property
     def newest_stamp_ns(self) -> int:
         return max((stamp_of(s.payload) for s in (*self.tasks, *self.link, *self.state)), default=0)
+
+    @property
+    def size(self) -> int:
+        return len(self.tasks) + len(self.link) + len(self.state)
+
+    @property
+    def last_arrival(self) -> int:
+        return max((s.arrival for s in (*self.tasks, *self.link, *self.state)), default=0)
+
+    def until(self, now_ns: int) -> _Batch:
+        """The batch without what is stamped after ``now_ns`` (what P-4.15 refused)."""
+
+        def keep(samples: list[Received]) -> list[Received]:
+            return [s for s in samples if stamp_of(s.payload) <= now_ns]
+
+        return _Batch(keep(self.tasks), keep(self.link), keep(self.state))
 
 
 @dataclass
@@ -119,7 +133,7 @@ class ObserverNode:
         self.obstacles = ObstacleMemory()
         self._viz_rng = visualization_rng(self.seed)
         self._events: deque[io.Event] = deque()
-        self._batches: TickWait[_Batch] = TickWait(FUTURE_STAMP_WALL_S, in_order=True)
+        self._batches: TickWait[_Batch] = TickWait(in_order=True)
         self._reported: tuple[int, int, int | None] | None = None
 
     # -- life cycle ------------------------------------------------------------------------------
@@ -146,11 +160,19 @@ class ObserverNode:
         clocked = self.shell.update_clock()
         batch = _Batch(self.shell.take("tasks"), self.shell.take("link"), self.shell.take("state"))
         if batch.tasks or batch.link or batch.state:
-            self._batches.hold(batch, batch.newest_stamp_ns, time.monotonic())
+            self._batches.hold(batch, batch.newest_stamp_ns, batch.last_arrival)
         # Before the first Clock nothing is acted on (a task may come before tick 0 does, P-4.12, P-4.14).
-        due = self._batches.release(self.shell.now_ns if self.shell.tick >= 0 else -1, time.monotonic())
-        for released in due:
-            self._pass(released, clocked)
+        released = self._batches.release(self.shell.now_ns if self.shell.tick >= 0 else -1, self.shell.clock_arrival)
+        due = [refused.until(self.shell.now_ns) for refused in released.refused] + released.due
+        for refused in released.refused:  # the bogus samples go, the rest is handled now (P-4.15)
+            self.shell.counters["bad_input.future_stamp"] += refused.size - refused.until(self.shell.now_ns).size
+            self._log(
+                "warning",
+                f"refused input stamped {refused.newest_stamp_ns / 1e9:g} s: the clock is at"
+                f" {self.shell.now_ns / 1e9:g} s (P-4.15)",
+            )
+        for batch_due in due:
+            self._pass(batch_due, clocked)
         if not due and not self._batches.waiting:
             self._pass(_Batch([], [], []), clocked)
 
@@ -176,7 +198,9 @@ class ObserverNode:
             self._reported = report
 
     def _take_presence(self) -> bool:
-        changed = False
+        changed = self.shell.world_lost()
+        if changed:
+            self._events.append(io.WorldLost())
         for event in self._presence.drain():
             if event.agent_id in self.settings.gesturer_ids:
                 self._events.append(io.PeerPresent(event.agent_id) if event.alive else io.PeerLost(event.agent_id))

@@ -59,6 +59,8 @@ def step(state: ObserverState, event: io.Event, now_ns: int) -> Outcome:
         return replace(state, gesturers=tuple(gesturers.items())), []
     if isinstance(event, io.PeerLost):
         return _on_peer_lost(state, event.agent_id, now_ns)
+    if isinstance(event, io.WorldLost):
+        return _on_world_lost(state, now_ns)
     raise TypeError(f"not an observer policy event: {event!r}")
 
 
@@ -570,6 +572,22 @@ def _on_timer(state: ObserverState, now_ns: int) -> Outcome:
     if phase is Phase.PICKING:
         return _step_failed(state, now_ns, None, f"pick-up took over {limits.pick_timeout_s:g} s")
     return replace(state, deadline_ns=None), []
+
+
+def _on_world_lost(state: ObserverState, now_ns: int) -> Outcome:
+    """P-3.4: without the world no task can go on; the gesturer is told the dialogue is over."""
+    if state.task is None:
+        return state, [_log(WARNING, "the world is gone (P-3.4)")]
+    reason = f"world_lost: the world's liveliness token is gone ({state.phase.value})"
+    notify: list[io.Intent] = []
+    if state.conversation is not None:
+        notify = [
+            _to_gesturer(
+                state, now_ns, ConversationEnd, symbol=state.conversation.symbol, outcome="aborted", reason=reason
+            )
+        ]
+    new_state, more = _finish_task(state, now_ns, "failed", reason)
+    return new_state, notify + more
 
 
 def _on_peer_lost(state: ObserverState, agent_id: str, now_ns: int) -> Outcome:

@@ -136,6 +136,11 @@ class PeerLost:
     agent_id: str
 
 
+@dataclass(frozen=True)
+class WorldLost:
+    """The world's liveliness token disappeared (P-3.4): the task and its dialogue are over."""
+
+
 Event = (
     TaskRequested
     | LinkReceived
@@ -146,6 +151,7 @@ Event = (
     | PickDone
     | PeerPresent
     | PeerLost
+    | WorldLost
 )
 
 

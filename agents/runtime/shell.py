@@ -5,7 +5,10 @@
 - the liveliness token and the info queryable (P-3.1, P-3.3);
 - wake-counting subscriptions for the lockstep rule (P-4.4): every sample taken from a wake
   key counts, malformed ones included;
-- the clock, acknowledgements and idle declarations (P-4.5 to P-4.7);
+- the clock, acknowledgements and idle declarations (P-4.5 to P-4.7), and the clock's
+  guards (P-4.16): a Clock from anyone but the world, one that jumps further ahead than
+  CLOCK_JUMP_LIMIT_S, or one of a new epoch while the world's liveliness token stayed, is
+  refused; the world's token is watched (P-3.5) and its loss reported once per loss;
 - typed error replies for bad link input (P-7.2) and a foxglove.Log stream (logs.py levels).
 """
 
@@ -20,6 +23,7 @@ from agents.runtime.logs import LogLevel, log_level
 from agents.runtime.sequence import Outbox
 from protocol.bus import Bus, Received, Subscription
 from protocol.codec import DecodeError
+from protocol.identifiers import WORLD_SENDER
 from protocol.messages import (
     AgentInfo,
     Clock,
@@ -34,6 +38,7 @@ from protocol.messages import (
 )
 from protocol.messages.foxglove import Time
 from protocol.replies import decode_error_reply
+from protocol.timing import CLOCK_JUMP_LIMIT_S
 from protocol.version import PROTOCOL_MINOR, PROTOCOL_VERSION, SUPPORTED_PROTOCOL_VERSIONS
 
 M = TypeVar("M", bound=WireModel)
@@ -66,6 +71,9 @@ class AgentShell:
     wake_seen: int = 0
     tick: int = -1
     now_ns: int = 0
+    clock_arrival: int = 0
+    epoch: str | None = None
+    world_present: bool = False
     counters: Counter = field(default_factory=Counter)
     outbox: Outbox = field(init=False)
 
@@ -79,12 +87,36 @@ class AgentShell:
         self.wake = {
             name: WakeInbox(self.bus.subscribe(expr, 4096), self._count_wakes) for name, expr in self.wake_keys.items()
         }
+        self._world = self.bus.watch_presence(keys.world_presence())
+        self._world_lost_since_epoch = self._world_lost_pending = False
         self._info = self.bus.serve(keys.info(self.agent_id))
         self._token = self.bus.declare_presence(self.agent_id)
 
     def close(self) -> None:
-        for handle in (self._token, self._info, self._clock, *(w.subscription for w in self.wake.values())):
+        for handle in (
+            self._token,
+            self._info,
+            self._world,
+            self._clock,
+            *(w.subscription for w in self.wake.values()),
+        ):
             handle.close()
+
+    def world_lost(self) -> bool:
+        """True once for each loss of the world's liveliness token (P-3.5) since the last call:
+        whatever depends on the world (a task, a motion, a dialogue's timing) is over."""
+        self._take_world_presence()
+        lost, self._world_lost_pending = self._world_lost_pending, False
+        return lost
+
+    def _take_world_presence(self) -> None:
+        for event in self._world.drain():
+            if event.alive:
+                self.world_present = True
+            elif self.world_present:
+                self.world_present = False
+                self._world_lost_pending = self._world_lost_since_epoch = True
+                self.log("error", "the world's liveliness token is gone (P-3.5)")
 
     def take(self, name: str) -> list[Received]:
         """Everything that arrived on wake key ``name``, counted for the lockstep."""
@@ -119,6 +151,19 @@ class AgentShell:
             return
         self.publish(self.bus.keys.link(to_agent), decode_error_reply(self.header(), error))
 
+    def refuse_future(self, messages: list[WireModel]) -> None:
+        """Count and log messages the bounded-stamp rule refused (P-4.15): a Clock that arrived
+        after each is still before its stamp, so no honest sender stamped it."""
+        for message in messages:
+            header = getattr(message, "header", None)
+            stamp_ns = header.stamp_ns if header is not None else 0
+            self.counters["bad_input.future_stamp"] += 1
+            self.log(
+                "warning",
+                f"refused {message.SCHEMA_NAME} from {getattr(header, 'sender', '?')} stamped"
+                f" {stamp_ns / 1e9:g} s: the clock is at {self.now_ns / 1e9:g} s (P-4.15)",
+            )
+
     # -- incoming ----------------------------------------------------------------------------
     def _count_wakes(self, count: int) -> None:
         self.wake_seen += count
@@ -127,16 +172,50 @@ class AgentShell:
         """Take the newest Clock. True when one arrived: a new tick, or a re-sent one that must be
         answered again (P-4.10)."""
         answered = False
+        self._take_world_presence()  # a new epoch is taken only after the old world's token went
         for sample in self._clock.drain():
             try:
                 clock = sample.decode("clock")
             except DecodeError:
                 self.counters["bad_input.clock"] += 1
                 continue
-            if isinstance(clock, Clock) and clock.tick >= self.tick:
+            if not isinstance(clock, Clock):
+                continue
+            refusal = self._clock_refusal(clock)
+            if refusal is not None:
+                self.counters[f"bad_input.clock_{refusal[0]}"] += 1
+                self.log("warning", f"refused a Clock (tick {clock.tick}): {refusal[1]}")
+                continue
+            if clock.header.conversation_id != self.epoch:
+                if self.tick >= 0:
+                    self.log(
+                        "warning", f"the world restarted: clock epoch {clock.header.conversation_id} after {self.epoch}"
+                    )
+                self.epoch, self.tick, self._world_lost_since_epoch = clock.header.conversation_id, -1, False
+            if clock.tick >= self.tick:
                 self.tick, self.now_ns = clock.tick, clock.sim_time_ns
+                self._tick_period_ns = clock.tick_period_ns
+                self.clock_arrival = max(self.clock_arrival, sample.arrival)
                 answered = True
         return answered
+
+    def _clock_refusal(self, clock: Clock) -> tuple[str, str] | None:
+        """Why ``clock`` is not the world's next one (P-4.16), as (counter, reason); None if it is."""
+        if clock.header.sender != WORLD_SENDER:
+            return "sender", f"sent by {clock.header.sender!r}, not the world"
+        if clock.sim_time_ns != clock.tick * clock.tick_period_ns:
+            return "inconsistent", f"sim_time_ns {clock.sim_time_ns} is not tick x tick_period_ns"
+        if self.tick < 0:
+            return None  # the first Clock of this agent's life, or of a new epoch
+        if clock.header.conversation_id != self.epoch:
+            if self._world_lost_since_epoch:
+                return None
+            return "epoch", f"epoch {clock.header.conversation_id} while the world of epoch {self.epoch} is still there"
+        if clock.tick_period_ns != self._tick_period_ns:
+            return "period", f"tick period {clock.tick_period_ns} ns within epoch {self.epoch}"
+        if clock.sim_time_ns - self.now_ns > CLOCK_JUMP_LIMIT_S * 1e9:
+            return "jump", f"{(clock.sim_time_ns - self.now_ns) / 1e9:g} s ahead (limit {CLOCK_JUMP_LIMIT_S:g} s)"
+        return None
 
     def serve_info(self, busy: bool) -> None:
         """AgentInfo for every info request (P-3.3); the minor version only to a requester that

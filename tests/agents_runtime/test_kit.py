@@ -35,21 +35,38 @@ def test_the_seq_filter_drops_repeats_per_sender_and_forgets_a_lost_one():
     assert back and seqs.last_of("operator") == 0
 
 
-def test_the_tick_wait_releases_at_the_tick_or_after_the_wall_bound():
-    wait = TickWait(wall_limit_s=2.0)
-    wait.hold("late", stamp_ns=200, wall_s=0.0)
-    wait.hold("now", stamp_ns=100, wall_s=0.0)
-    assert wait.release(now_ns=100, wall_s=0.5) == ["now"] and wait.waiting
-    assert wait.release(now_ns=100, wall_s=1.9) == []
-    assert wait.release(now_ns=100, wall_s=2.1) == ["late"] and not wait.waiting  # a bogus future stamp
+def test_the_tick_wait_releases_at_the_tick_and_refuses_what_a_later_clock_disproves():
+    wait = TickWait()
+    wait.hold("next-tick", stamp_ns=150, arrival=10)  # the world's state, just before its Clock
+    wait.hold("bogus", stamp_ns=10**18, arrival=11)
+    first = wait.release(now_ns=100, clock_arrival=9)  # the Clock we have came before both
+    assert (first.due, first.refused) == ([], []) and wait.waiting
+    second = wait.release(now_ns=150, clock_arrival=12)  # tick 150's Clock, after both
+    assert (second.due, second.refused) == (["next-tick"], ["bogus"]) and not wait.waiting
+
+
+def test_a_clock_resent_after_a_message_still_before_its_stamp_refuses_it():
+    """P-4.15: no honest message is overtaken by a Clock before its stamp (one router, in order)."""
+    wait = TickWait()
+    wait.hold("forged", stamp_ns=120, arrival=5)
+    assert wait.release(now_ns=100, clock_arrival=4).refused == []
+    assert wait.release(now_ns=100, clock_arrival=6).refused == ["forged"]  # the world re-sent tick 100
+    before_first = TickWait()
+    before_first.hold("task", stamp_ns=0, arrival=1)
+    nothing = before_first.release(now_ns=-1, clock_arrival=0)  # before the first Clock: judge nothing
+    assert (nothing.due, nothing.refused) == ([], [])
+    assert before_first.release(now_ns=0, clock_arrival=2).due == ["task"]
 
 
 def test_the_tick_wait_in_order_keeps_batches_in_arrival_order():
     wait = TickWait(in_order=True)
-    wait.hold("first", stamp_ns=200, wall_s=0.0)
-    wait.hold("second", stamp_ns=100, wall_s=0.0)
-    assert wait.release(now_ns=100, wall_s=0.0) == []  # the second waits behind the first
-    assert wait.release(now_ns=200, wall_s=0.0) == ["first", "second"]
+    wait.hold("first", stamp_ns=200, arrival=1)
+    wait.hold("second", stamp_ns=100, arrival=2)
+    assert wait.release(now_ns=100, clock_arrival=0).due == []  # the second waits behind the first
+    assert wait.release(now_ns=200, clock_arrival=3).due == ["first", "second"]
+    wait.hold("bogus", stamp_ns=900, arrival=4)
+    wait.hold("third", stamp_ns=200, arrival=5)
+    assert wait.release(now_ns=200, clock_arrival=6).due == ["third"]  # a refused item blocks nothing
 
 
 def test_log_levels_by_member_number_or_name():

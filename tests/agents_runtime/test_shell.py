@@ -94,3 +94,42 @@ def _received():
     from protocol.bus import Received
 
     return Received("anchoring/link/gesturer", b"", None, 0)
+
+
+def _clock(tick, sender="world", epoch="00000000000000aa", period_ns=50_000_000, sim_time_ns=None):
+    return Clock(
+        header=Header(sender=sender, conversation_id=epoch, seq=tick, stamp_ns=tick * period_ns),
+        tick=tick,
+        sim_time_ns=tick * period_ns if sim_time_ns is None else sim_time_ns,
+        tick_period_ns=period_ns,
+    )
+
+
+def test_the_clock_is_taken_from_the_world_only_and_never_jumps(capsys):
+    """P-4.16: a forged Clock (another sender, a jump past the limit, a changed period, an
+    inconsistent time, a new epoch while the world is still there) is refused and counted."""
+    net = MemoryNetwork()
+    world, forger, agent_bus = MemoryBus(net), MemoryBus(net), MemoryBus(net)
+    token = world.declare_presence("world", world.keys.world_presence())
+    shell = AgentShell(agent_bus, "gesturer", "gesturer")
+    shell.open()
+    world.publish(world.keys.clock(), _clock(3))
+    assert shell.update_clock() and (shell.tick, shell.epoch) == (3, "00000000000000aa")
+    for forged in (
+        _clock(4, sender="observer"),
+        _clock(20_000_000_000),  # the probe's tick 2e10: 31 years ahead
+        _clock(5, period_ns=10_000_000),
+        _clock(6, sim_time_ns=1),
+        _clock(0, epoch="00000000000000bb"),
+    ):
+        forger.publish(forger.keys.clock(), forged)
+        assert not shell.update_clock() and shell.tick == 3, forged
+    refused = {k: v for k, v in shell.counters.items() if k.startswith("bad_input.clock_")}
+    assert refused == {f"bad_input.clock_{k}": 1 for k in ("sender", "jump", "period", "inconsistent", "epoch")}
+    world.publish(world.keys.clock(), _clock(4))
+    assert shell.update_clock() and shell.tick == 4  # the world's own next tick still counts
+    assert not shell.world_lost()
+    token.close()  # the world is gone; a restarted one is a new epoch from tick 0
+    assert shell.world_lost() and not shell.world_lost()  # once per loss
+    world.publish(world.keys.clock(), _clock(0, epoch="00000000000000bb"))
+    assert shell.update_clock() and (shell.tick, shell.epoch) == (0, "00000000000000bb")

@@ -23,7 +23,7 @@ class NodeThread:
         self.network = network or MemoryNetwork()
         self.world = World.from_scenario(scenario, seed)
         self.bus = MemoryBus(self.network)
-        self.node = WorldNode(self.world, self.bus, settings)
+        self.node = WorldNode(self.world, self.bus, settings, epoch="00000000000000e1")  # runs compared byte for byte
         self._stop = threading.Event()
         self._error: BaseException | None = None
         self._thread = threading.Thread(target=self._run, daemon=True)
