@@ -5,7 +5,10 @@ waits for the scenario's gesturer and observer, takes part in the world's lockst
 ``operator`` (start the world with ``--lockstep gesturer,observer,operator``), sends the
 pick-up tasks, asks the experimenter for the shuffles, reports each task's outcome with the
 picked object judged from the world's truth (an operator's judgement, never an agent's), and
-exits 0 only if every task succeeded with the right object.
+exits 0 only if every task succeeded with the right object. It watches the world's and both
+agents' liveliness tokens: one that disappears ends it with one line saying which and exit 1
+(P-3.2, P-3.4). Its task ids are unique per run (``op{random}-1``...), so a restarted operator
+is not ignored by an observer that remembers the ids it has run.
 """
 
 from __future__ import annotations
@@ -13,6 +16,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import secrets
 import sys
 
 
@@ -32,7 +36,7 @@ def _operate(args: argparse.Namespace) -> int:
         print(f"operate: {error}", file=sys.stderr)
         return 2
     with ZenohBus(config) as bus:
-        operator = Operator(bus, say, list)
+        operator = Operator(bus, say, list, task_prefix=f"op{secrets.token_hex(4)}")
         try:
             operator.wait_for_agents(
                 [scenario.gesturer.agent_id, scenario.observer.agent_id],

@@ -34,6 +34,11 @@ class SessionHung(TimeoutError):
     """The session's wall-clock bound passed: its simulated time stopped advancing."""
 
 
+class PeerGone(RuntimeError):
+    """The world's or a watched agent's liveliness token disappeared (P-3.2, P-3.4): what the
+    session waited for can no longer come."""
+
+
 class SessionStopped(KeyboardInterrupt):
     """Asked to stop from outside (``SessionConfig.should_stop``); handled as Ctrl-C is."""
 
@@ -284,10 +289,13 @@ class Operator:
         crashed: Callable[[], list[str]],
         wall_deadline: Callable[[float], float] | None = None,
         should_stop: Callable[[], bool] | None = None,
+        task_prefix: str = "task",
     ) -> None:
         """``wall_deadline(sim_s)``: the monotonic time by which the session must be done,
         given how much simulated time has passed (SessionHung after it); ``should_stop``:
-        polled about twice a second, True ends the session (SessionStopped)."""
+        polled about twice a second, True ends the session (SessionStopped); ``task_prefix``:
+        task ids are ``{task_prefix}-1``, ``-2``... (an operator that may meet an observer
+        that already ran tasks makes it unique per run: the observer ignores ids it has seen)."""
         from agents.runtime.shell import AgentShell
 
         self.bus = bus
@@ -295,7 +303,10 @@ class Operator:
         self.crashed = crashed
         self.wall_deadline = wall_deadline
         self.should_stop = should_stop
+        self.task_prefix = task_prefix
         self._stop_polled = 0.0
+        self._present: set[str] = set()
+        self._watched: set[str] = set()
         keys = bus.keys
         self.shell = AgentShell(bus, OPERATOR_ID, "operator", wake_keys={"tasks": keys.task(OPERATOR_ID)})
         self.link = bus.subscribe(keys.link_all(), capacity=10_000)
@@ -323,7 +334,22 @@ class Operator:
         dead = self.crashed()
         if dead:
             raise RuntimeError("process died: " + "; ".join(dead))
+        self._take_presence()
         self.watch()
+
+    def _take_presence(self) -> None:
+        """PeerGone when the world's token (P-3.4) or a watched agent's token (P-3.2) went."""
+        for event in self.presence.drain():
+            if event.agent_id is None:
+                continue
+            if event.alive:
+                self._present.add(event.agent_id)
+            else:
+                self._present.discard(event.agent_id)
+                if event.agent_id in self._watched:
+                    raise PeerGone(f"{event.agent_id} is gone (its liveliness token disappeared, P-3.2)")
+        if self.shell.world_lost():
+            raise PeerGone("the world is gone (its liveliness token disappeared, P-3.4)")
 
     def watch(self) -> None:
         """SessionHung past the wall-clock bound; SessionStopped when asked to stop."""
@@ -352,15 +378,14 @@ class Operator:
         """Until every agent's token is present. The world publishes tick 0 only when it sees
         the first task (P-4.14), so the session starts with the first task whenever this
         operator connected; a world started with ``--start now`` may be ticking already."""
-        present: set[str] = set()
         deadline = time.monotonic() + timeout_s
-        while not set(agent_ids) <= present:
+        while not set(agent_ids) <= self._present:
             if time.monotonic() > deadline:
-                raise TimeoutError(f"agents not up: {sorted(set(agent_ids) - present)}")
-            event = self.presence.get(timeout_s=0.1)
-            if event is not None and event.alive and event.agent_id:
-                present.add(event.agent_id)
+                raise TimeoutError(f"agents not up: {sorted(set(agent_ids) - self._present)}")
+            seen = self.bus.doorbell.rings
             self.pump()
+            self.bus.wait_for_input(0.1, seen)
+        self._watched |= set(agent_ids)
         self.shell.update_clock()
 
     def run_scenario_tasks(self, scenario, outcomes: list[TaskOutcome] | None = None) -> list[TaskOutcome]:
@@ -373,7 +398,7 @@ class Operator:
                 self.shuffle(scenario.seed + task.seed_offset)
                 continue
             outcome = self.run_task(
-                scenario.observer.agent_id, f"task-{len(outcomes) + 1}", task.symbol, TASK_WALL_TIMEOUT_S
+                scenario.observer.agent_id, f"{self.task_prefix}-{len(outcomes) + 1}", task.symbol, TASK_WALL_TIMEOUT_S
             )
             outcomes.append(outcome)
             if not outcome.success:

@@ -19,8 +19,15 @@ Participants are the configured agent ids that are present (liveliness token). A
 disappears stops counting at once; one that appears is counted from the current tick (the
 world re-sends the clock so it can answer), with its wake count from zero, so a restarted
 agent (counting from zero itself) is not waited for forever. An agent must therefore declare
-its subscriptions to its wake keys before its liveliness token. Nothing here reads a clock: the caller passes
-stamps, so the rule is tested without a bus or time.
+its subscriptions to its wake keys before its liveliness token.
+
+A reconnect is not a restart (P-4.17): when a process's session drops and comes back (SIGSTOP
+past the lease, a paused router), its token appears again but the agent keeps its running
+count. So the first report after an appearance that counts more than the world does since
+the appearance is taken as that agent's count from then on. Nothing is counted twice: one
+router forwards in order, so every wake the agent counted before that report reached the world
+before it (and the world counts a pass's wakes before its reports). Nothing here reads a
+clock: the caller passes stamps, so the rule is tested without a bus or time.
 """
 
 from __future__ import annotations
@@ -52,6 +59,7 @@ class Lockstep:
     present: set[str] = field(default_factory=set)
     reports: dict[str, LockstepReport] = field(default_factory=dict)
     wake_sent: dict[str, int] = field(default_factory=dict)
+    rejoined: set[str] = field(default_factory=set)
 
     def appeared(self, agent_id: str) -> bool:
         """Returns True when the agent becomes a participant (the caller re-sends the clock).
@@ -65,12 +73,14 @@ class Lockstep:
             return False
         self.present.add(agent_id)
         self.wake_sent[agent_id] = 0
+        self.rejoined.add(agent_id)
         return True
 
     def disappeared(self, agent_id: str) -> None:
         """The agent (this instance of it) is gone: forget its reports."""
         self.present.discard(agent_id)
         self.reports.pop(agent_id, None)
+        self.rejoined.discard(agent_id)
 
     @property
     def participants(self) -> list[str]:
@@ -82,6 +92,10 @@ class Lockstep:
 
     def report(self, message: LockstepReport) -> None:
         """Keep the newest report: a later tick, or the same tick with more wakes consumed."""
+        if message.agent_id in self.present and message.agent_id in self.rejoined:
+            self.rejoined.discard(message.agent_id)  # the first report since it appeared (P-4.17)
+            if message.wake_seen > self.wake_sent.get(message.agent_id, 0):
+                self.wake_sent[message.agent_id] = message.wake_seen  # reconnected, not restarted
         old = self.reports.get(message.agent_id)
         if old is None or (message.tick, message.wake_seen) >= (old.tick, old.wake_seen):
             self.reports[message.agent_id] = message

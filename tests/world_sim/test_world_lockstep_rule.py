@@ -32,8 +32,9 @@ def test_idle_until_covers_ticks_before_its_time():
 def test_unread_wake_messages_block_even_an_idle_agent():
     rule = Lockstep(candidates=None)
     rule.appeared("a")
-    rule.report(LockstepReport("a", 0, 2, idle=True))
+    rule.report(LockstepReport("a", 0, 0, idle=True))
     rule.wake("a", 3)
+    rule.report(LockstepReport("a", 0, 2, idle=True))
     assert rule.blocking(0, 0) == ["a"]
     rule.report(LockstepReport("a", 0, 3, idle=True))
     assert rule.blocking(0, 0) == []
@@ -81,3 +82,23 @@ def test_an_ack_that_arrives_before_the_presence_counts():
     rule.report(LockstepReport("a", 0, 0))
     rule.appeared("a")
     assert rule.blocking(0, 0) == []
+
+
+def test_a_reconnected_agent_keeps_its_count_and_is_waited_for_again():
+    """P-4.17 (issue 18, finding 4): after a reconnect the agent's running count is the truth,
+    so the next wake it has not read blocks the world again instead of slipping through."""
+    rule = Lockstep(candidates=None)
+    rule.appeared("a")
+    rule.wake("a", 40)
+    rule.report(LockstepReport("a", 9, 40))
+    rule.disappeared("a")  # its session dropped (SIGSTOP past the lease)
+    rule.appeared("a")  # and came back: same process, same count
+    rule.report(LockstepReport("a", 9, 40))
+    assert rule.blocking(9, 450) == []
+    rule.wake("a")  # a ShowRequest for it
+    assert rule.blocking(9, 450) == ["a"]  # not allowed through on the old count (40 >= 1)
+    rule.report(LockstepReport("a", 9, 41))
+    assert rule.blocking(9, 450) == []
+    rule.wake("a", 3)
+    rule.report(LockstepReport("a", 10, 42))  # later reports are compared, never adopted
+    assert rule.blocking(10, 500) == ["a"]
