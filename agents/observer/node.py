@@ -48,7 +48,7 @@ from agents.observer.activities.base import (
     Stop,
 )
 from agents.observer.activities.observe import Observe
-from agents.observer.anchor_store import AnchorStore
+from agents.observer.anchor_store import AnchorStore, AnchorStoreError
 from agents.observer.obstacles import ObstacleMemory
 from agents.observer.perception.object_model import ObjectModel
 from agents.observer.perception.randomness import perception_rng, visualization_rng
@@ -295,20 +295,26 @@ class ObserverNode:
             self.shell.send(keys.link(intent.to_agent_id), intent.message)
         elif isinstance(intent, io.SendTaskResult):
             self.shell.send(keys.task_result(self.settings.agent_id), intent.result)
-        elif isinstance(intent, io.StoreModel):
+        elif isinstance(intent, io.StoreModel | io.RecordMatch):
+            try:
+                self._store(intent)
+            except AnchorStoreError as error:  # the task fails, not the process (P-7.1)
+                self._events.append(io.StoreFailed(str(error)[:300]))
+        elif isinstance(intent, io.LogLine):
+            self._log(intent.level, intent.text)
+        else:
+            self._start_activity(intent)
+
+    def _store(self, intent: io.StoreModel | io.RecordMatch) -> None:
+        if isinstance(intent, io.StoreModel):
             self.store.add(intent.symbol, intent.model, intent.anchored_from, intent.anchored_at_ns)
             self._log(
                 "info",
                 f"anchored {intent.symbol!r} (model {len(self.store.models(intent.symbol))}) "
                 f"from {intent.anchored_from}; stored in {self.store.path}",
             )
-        elif isinstance(intent, io.RecordMatch):
-            if self.store.models(intent.symbol):
-                self.store.record_match(intent.symbol, intent.model_index, intent.matched_at_ns)
-        elif isinstance(intent, io.LogLine):
-            self._log(intent.level, intent.text)
-        else:
-            self._start_activity(intent)
+        elif self.store.models(intent.symbol):
+            self.store.record_match(intent.symbol, intent.model_index, intent.matched_at_ns)
 
     # -- the activity ----------------------------------------------------------------------------
     def _activity(self) -> Activity | None:

@@ -60,7 +60,9 @@ def step(state: ObserverState, event: io.Event, now_ns: int) -> Outcome:
     if isinstance(event, io.PeerLost):
         return _on_peer_lost(state, event.agent_id, now_ns)
     if isinstance(event, io.WorldLost):
-        return _on_world_lost(state, now_ns)
+        return _abandon_task(state, now_ns, "world_lost: the world's liveliness token is gone")
+    if isinstance(event, io.StoreFailed):
+        return _abandon_task(state, now_ns, f"store_error: {event.detail}")
     raise TypeError(f"not an observer policy event: {event!r}")
 
 
@@ -574,11 +576,12 @@ def _on_timer(state: ObserverState, now_ns: int) -> Outcome:
     return replace(state, deadline_ns=None), []
 
 
-def _on_world_lost(state: ObserverState, now_ns: int) -> Outcome:
-    """P-3.4: without the world no task can go on; the gesturer is told the dialogue is over."""
+def _abandon_task(state: ObserverState, now_ns: int, reason: str) -> Outcome:
+    """The task cannot go on (the world is gone, P-3.4; the store failed): it fails with
+    ``reason``, and an open dialogue is ended for the gesturer."""
     if state.task is None:
-        return state, [_log(WARNING, "the world is gone (P-3.4)")]
-    reason = f"world_lost: the world's liveliness token is gone ({state.phase.value})"
+        return state, [_log(WARNING, reason)]
+    reason = f"{reason} ({state.phase.value})"
     notify: list[io.Intent] = []
     if state.conversation is not None:
         notify = [

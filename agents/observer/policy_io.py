@@ -141,6 +141,14 @@ class WorldLost:
     """The world's liveliness token disappeared (P-3.4): the task and its dialogue are over."""
 
 
+@dataclass(frozen=True)
+class StoreFailed:
+    """The anchor store refused a write (changed under the observer, unreadable): the task
+    fails with ``detail``, the process goes on (issue 18, finding 7)."""
+
+    detail: str
+
+
 Event = (
     TaskRequested
     | LinkReceived
@@ -152,6 +160,7 @@ Event = (
     | PeerPresent
     | PeerLost
     | WorldLost
+    | StoreFailed
 )
 
 

@@ -29,3 +29,15 @@ def test_the_worlds_loss_when_idle_changes_nothing_but_a_log():
     state = initial_state("observer")
     after, intents = step(state, io.WorldLost(), 0)
     assert after == state and all(isinstance(i, io.LogLine) for i in intents)
+
+
+def test_a_store_failure_fails_the_task_not_the_process():
+    state = initial_state("observer", gesturers={"gesturer": None})
+    request = TaskRequest(
+        header=Header(sender="operator", seq=0, stamp_ns=0), task_id="t-2", action="pick_up", symbol="car"
+    )
+    state, _ = step(state, io.TaskRequested(request), 0)
+    state, intents = step(state, io.StoreFailed("anchors.json changed behind the store's back"), 1)
+    (result,) = _messages(intents, io.SendTaskResult)
+    assert result.result.outcome == "failed" and "store_error: anchors.json changed" in result.result.reason
+    assert state.task is None
