@@ -19,6 +19,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "anchoring.commands",
     "anchoring.operate",
     "anchoring.health",
+    "anchoring.security",
     "protocol.cli",
     "world_sim.cli",
     "agents.gesturer.node_cli",

@@ -72,6 +72,7 @@ def demo_command(args: argparse.Namespace) -> int:
                 out_dir=session_dir,
                 observer_args=["--store", str(session_dir / "anchors.json")],
                 view_port=args.view_port if args.view else None,
+                secure=not args.no_auth,
             ),
             _say,
         )
@@ -104,4 +105,7 @@ def register_demo(registry) -> None:
     parser.add_argument("--json", action="store_true", help="print the summary as JSON instead of text")
     parser.add_argument("--no-analysis", action="store_true", help="skip `anchoring analyze` of the recording")
     parser.add_argument("--view", action="store_true", help="serve the session live to Foxglove (`anchoring view`)")
+    parser.add_argument(
+        "--no-auth", action="store_true", help="no authentication nor access control on the router (docs/security.md)"
+    )
     parser.add_argument("--view-port", type=int, default=8765, help="the live view's WebSocket port (0: any free one)")

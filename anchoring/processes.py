@@ -298,8 +298,11 @@ def start_router(
     timeout_s: float = 20.0,
     attempts: int = 3,
     launcher: WarmLauncher | None = None,
+    config: Path | None = None,
 ) -> tuple[ManagedProcess, str]:
     """An ``anchoring router`` on 127.0.0.1, ready to accept; returns it and its endpoint.
+    ``config``: its native Zenoh configuration (authentication and access control, anchoring
+    security).
 
     Without a ``port`` the OS picks a free one; another process (a parallel session of a
     campaign) may take it before the router binds, so a router that exits before it is ready
@@ -307,7 +310,10 @@ def start_router(
     for attempt in range(1, attempts + 1):
         endpoint = f"tcp/127.0.0.1:{port or free_tcp_port()}"
         router = ManagedProcess(
-            "router", anchoring_command("router", "--listen", endpoint), log_dir / "router.log", launcher=launcher
+            "router",
+            anchoring_command("router", "--listen", endpoint, *(("--config", str(config)) if config else ())),
+            log_dir / "router.log",
+            launcher=launcher,
         )
         try:
             router.wait_for_output("router ready", timeout_s)

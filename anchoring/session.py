@@ -69,6 +69,8 @@ class SessionConfig:
     should_stop: Callable[[], bool] | None = None
     on_start: Callable[[ManagedProcess], None] | None = None
     launcher: WarmLauncher | None = None  # fork the processes from a warm server (campaigns)
+    secure: bool = True
+    """User/password authentication and the generated ACL on the session's router (docs/security.md)."""
 
 
 @dataclass
@@ -103,6 +105,8 @@ class SessionRunner:
         self.say = say
         self.scenario = load_scenario(config.scenario_path)
         self.processes: list[ManagedProcess] = []
+        self._users: dict[str, str] = {}  # process name -> its user on the bus
+        self._security = None
         self.peak_rss_mb: dict[str, float] = {}
         self.cpu_s: dict[str, float] = {}  # CPU seconds each process used, read before stopping it
         stamp = time.strftime("%Y%m%d-%H%M%S")
@@ -111,6 +115,9 @@ class SessionRunner:
 
     # -- processes -------------------------------------------------------------------------------
     def _start(self, name: str, *args: str) -> ManagedProcess:
+        user = self._users.get(name, name)
+        if self._security is not None and user in self._security.client_configs:
+            args = (*args, "--zenoh-config", str(self._security.client(user)))  # its credentials only
         process = ManagedProcess(
             name, anchoring_command(*args), self.config.out_dir / f"{name}.log", launcher=self.config.launcher
         )
@@ -165,8 +172,19 @@ class SessionRunner:
         operator: Operator | None = None
         first_tick: float | None = None
         tasks_done: float | None = None
+        self._users = {"gesturer": gid, "observer": oid}
+        self._security = None
+        if self.config.secure:
+            from anchoring.security import write_security_files
+            from protocol.access import Deployment
+
+            self._security = write_security_files(self.config.out_dir / "security", Deployment((gid,), (oid,)))
         try:
-            router, endpoint = start_router(self.config.out_dir, launcher=self.config.launcher)
+            router, endpoint = start_router(
+                self.config.out_dir,
+                launcher=self.config.launcher,
+                config=self._security.router_config if self._security is not None else None,
+            )
             self._started(router)
             self._start(
                 "recorder",
@@ -209,7 +227,8 @@ class SessionRunner:
             if view is not None:
                 self.view_url = self._view_url(view)
                 self.say(f"live view: {self.view_url} (Foxglove: Open connection, Foxglove WebSocket)")
-            with ZenohBus(BusConfig(mode="client", connect=[endpoint])) as bus:
+            operator_config = self._security.client(OPERATOR_ID) if self._security is not None else None
+            with ZenohBus(BusConfig(mode="client", connect=[endpoint], zenoh_config_file=operator_config)) as bus:
                 operator = Operator(
                     bus,
                     self.say,

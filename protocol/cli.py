@@ -11,10 +11,19 @@ from protocol.bus_config import DEFAULT_ENDPOINT, add_bus_arguments
 
 
 def _router(args: argparse.Namespace) -> int:
+    import zenoh
+
     from protocol.router import run_router
     from protocol.shutdown import stop_on_signals
 
-    run_router(args.listen or [DEFAULT_ENDPOINT], stop_on_signals(), multicast_scouting=args.multicast_scouting)
+    if args.config is not None and not args.config.is_file():
+        print(f"router: no Zenoh config file {args.config}", file=sys.stderr)
+        return 2
+    try:
+        run_router(args.listen or [], stop_on_signals(), args.multicast_scouting, args.config)
+    except zenoh.ZError as error:
+        print(f"router: {error}", file=sys.stderr)
+        return 2
     return 0
 
 
@@ -74,6 +83,9 @@ def register(registry) -> None:
     router = registry.add("router", "run a Zenoh router in this process", _router)
     router.add_argument("--listen", action="append", metavar="ENDPOINT", help=f"default {DEFAULT_ENDPOINT}")
     router.add_argument("--multicast-scouting", action="store_true", help="answer multicast scouting (off by default)")
+    router.add_argument(
+        "--config", type=Path, metavar="FILE", help="a native Zenoh JSON5 config (auth, ACL, TLS: docs/security.md)"
+    )
 
     schemas = registry.add_group("schemas", "export or check the JSON Schemas of every wire message")
     export = schemas.add_parser("export", help="write one <schema name>.json per message into DIR")
