@@ -974,6 +974,65 @@ def two_observers(ctx):
     point(ctx, cid, 1, 1, success=True)
 
 
+# -- 12: time cannot be hijacked (1.1) --------------------------------------------------------------
+
+FAR_FUTURE_NS = 10**18  # some 31 years of simulation time: the probe's stamp that froze time
+
+
+def _stamped_reply_is_now(ctx, what: str) -> None:
+    """A ShowRequest for an unknown symbol is answered (P-5.2, P-5.18) at the kit's time."""
+    before_ns = ctx.peer.now_ns
+    _cid, reply = show(ctx, symbol=UNKNOWN, accepted=False)
+    late_s = (reply.header.stamp_ns - before_ns) / 1e9
+    ctx.check(
+        0 <= late_s <= SHOW_REPLY_S + DEADLINE_SLACK_S,
+        f"after {what} the ShowReply is stamped {late_s:g} s after the kit's clock: the IUT's time was taken",
+    )
+
+
+@case(
+    ROLE,
+    "12.1",
+    "a message stamped far after the clock is refused without holding time",
+    ["P-4.15", "P-4.12"],
+    since="1.1",
+)
+def future_stamp(ctx):
+    peer = ctx.peer
+    doc = _show_doc(ctx)
+    doc["header"]["stamp_ns"] = FAR_FUTURE_NS
+    mark = peer.mark()
+    for _ in range(3):  # the probe sent one a second; each used to hold the session for 2 s of wall time
+        send_document(ctx, peer, ctx.iut_id, doc, note="stamped 1e18 ns")
+    answered = silence(ctx, peer, mark, of_kind("ShowReply", ctx.iut_id, doc["header"]["conversation_id"]))
+    ctx.check(not answered, "a ShowRequest stamped 1e18 ns was acted on; it must be refused (P-4.15)")
+    survives(ctx, peer)
+    _stamped_reply_is_now(ctx, "three far-future stamps")
+
+
+@case(ROLE, "12.2", "a forged Clock (a jump, another sender, a new epoch) is refused", ["P-4.16"], since="1.1")
+def forged_clock(ctx):
+    peer = ctx.peer
+    keys = ctx.kit.bus.keys
+    tick, period_ns, epoch = peer.shell.tick, peer.shell.tick_period_ns, peer.shell.epoch or ""
+    forged = [
+        ("a jump to tick 2e10", "world", epoch, 20_000_000_000),
+        ("a Clock from the kit's peer", ctx.peer.agent_id, epoch, tick + 100),
+        ("a new epoch while the world is there", "world", "f" * 16, 0),
+    ]
+    for what, sender, conversation_id, at_tick in forged:
+        clock = Clock(
+            header=Header(sender=sender, conversation_id=conversation_id, seq=0, stamp_ns=at_tick * period_ns),
+            tick=at_tick,
+            sim_time_ns=at_tick * period_ns,
+            tick_period_ns=period_ns,
+        )
+        peer.publish_raw(keys.clock(), *encode(clock), note=what)
+        ctx.kit.run_for(1.0)
+        survives(ctx, peer)
+        _stamped_reply_is_now(ctx, what)
+
+
 # -- 11: life cycle ---------------------------------------------------------------------------------
 
 

@@ -34,6 +34,8 @@ _SHARED = (  # (case id, the gesturer case function): role-independent checks
     ("4.1", shared.unsupported_version),
     ("4.2", shared.version_first),
     ("11.1", shared.sigterm),
+    ("12.1", shared.future_stamp),
+    ("12.2", shared.forged_clock),
 )
 
 

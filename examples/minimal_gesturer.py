@@ -54,6 +54,18 @@ OPTIONAL = {
     "ProtocolError": {"field_path", "in_reply_to_schema", "in_reply_to_seq"},
 }
 HEADER = {"sender": str, "seq": int, "stamp_ns": int}
+JUMP_LIMIT_NS = 86_400 * 10**9  # P-4.16: a Clock this far ahead of the last one is refused
+
+
+def stamp_of(payload: bytes) -> int:
+    """``header.stamp_ns`` if readable, else 0 (the message's own checks then reject it)."""
+    try:
+        stamp = json.loads(payload)["header"]["stamp_ns"]
+    except (ValueError, KeyError, TypeError):
+        return 0
+    return stamp if isinstance(stamp, int) else 0
+
+
 ID = re.compile(r"^[a-z][a-z0-9_\-]{0,63}$")
 MAX_BYTES = 16 * 1024 * 1024
 
@@ -135,7 +147,7 @@ class Gesturer:
     def __init__(self, session, root, me, symbols):
         self.session, self.root, self.me, self.symbols = session, root, me, set(symbols)
         self.inbox = queue.Queue()
-        self.seq, self.now_ns, self.tick, self.wake_seen = 0, 0, -1, 0
+        self.seq, self.now_ns, self.tick, self.wake_seen, self.epoch = 0, 0, -1, 0, ""
         self.last_seq = {}  # sender -> last seq taken in (P-5.11)
         self.conv = None  # the open conversation (P-5.14): dict
         self.timer_ns = None  # the next thing to do at a simulated time
@@ -343,9 +355,13 @@ class Gesturer:
         if key == f"{self.root}/world/clock":
             try:
                 clock = json.loads(payload)
-                tick, now = clock["tick"], clock["sim_time_ns"]
-            except (ValueError, KeyError, TypeError):
+                tick, now, sender = clock["tick"], clock["sim_time_ns"], clock["header"]["sender"]
+                epoch = clock["header"].get("conversation_id", "")
+            except (ValueError, KeyError, TypeError, AttributeError):
                 return False
+            if sender != "world" or (self.tick >= 0 and (epoch != self.epoch or now - self.now_ns > JUMP_LIMIT_NS)):
+                return False  # P-4.16: from the world only, no jump, no new epoch (this example never sees a restart)
+            self.epoch = epoch
             if tick >= self.tick:
                 self.tick, self.now_ns = tick, now
                 early, self.early = self.early, []
@@ -367,6 +383,8 @@ class Gesturer:
             self.on_task(payload, encoding)
             return True
         if key == f"{self.root}/link/{self.me}":
+            if stamp_of(payload) > self.now_ns:
+                return True  # P-4.15: taken in arrival order, no honest stamp is after the Clock before it
             try:
                 self.on_link(parse(payload, encoding))
             except Bad as bad:

@@ -72,6 +72,7 @@ class AgentShell:
     tick: int = -1
     now_ns: int = 0
     clock_arrival: int = 0
+    tick_period_ns: int = 0
     epoch: str | None = None
     world_present: bool = False
     counters: Counter = field(default_factory=Counter)
@@ -194,7 +195,7 @@ class AgentShell:
                 self.epoch, self.tick, self._world_lost_since_epoch = clock.header.conversation_id, -1, False
             if clock.tick >= self.tick:
                 self.tick, self.now_ns = clock.tick, clock.sim_time_ns
-                self._tick_period_ns = clock.tick_period_ns
+                self.tick_period_ns = clock.tick_period_ns
                 self.clock_arrival = max(self.clock_arrival, sample.arrival)
                 answered = True
         return answered
@@ -211,7 +212,7 @@ class AgentShell:
             if self._world_lost_since_epoch:
                 return None
             return "epoch", f"epoch {clock.header.conversation_id} while the world of epoch {self.epoch} is still there"
-        if clock.tick_period_ns != self._tick_period_ns:
+        if clock.tick_period_ns != self.tick_period_ns:
             return "period", f"tick period {clock.tick_period_ns} ns within epoch {self.epoch}"
         if clock.sim_time_ns - self.now_ns > CLOCK_JUMP_LIMIT_S * 1e9:
             return "jump", f"{(clock.sim_time_ns - self.now_ns) / 1e9:g} s ahead (limit {CLOCK_JUMP_LIMIT_S:g} s)"
