@@ -60,7 +60,7 @@ class Deployment:
 
     gesturers: tuple[str, ...]
     observers: tuple[str, ...]
-    tools: tuple[str, ...] = ("operator", "recorder", "view")
+    tools: tuple[str, ...] = ("operator", "recorder", "view", "health")
     keys: Keys = field(default_factory=Keys)
 
     @property
@@ -143,6 +143,11 @@ def role_grants(deployment: Deployment) -> dict[str, Grants]:
             watch=(keys.presence_all(), keys.world_presence()),
         ),
         "view": Grants(subscribe=(keys.everything(),), watch=(keys.presence_all(), keys.world_presence())),
+        "health": Grants(  # `anchoring health` in a healthcheck: presence, the map query, the clock
+            subscribe=(keys.clock(),),
+            query=(keys.prior_map(),),
+            watch=(keys.presence_all(), keys.world_presence()),
+        ),
     }
     grants.update({tool: tools[tool] for tool in deployment.tools if tool in tools})
     return grants
@@ -184,3 +189,19 @@ def access_control(deployment: Deployment) -> dict:
         "subjects": subjects,
         "policies": policies,
     }
+
+
+def grants_table(deployment: Deployment) -> str:
+    """The grants as the Markdown table of docs/security.md (``{r}`` for the root)."""
+    columns = ("publish", "subscribe", "query", "serve", "token", "watch")
+    root = deployment.keys.root
+    lines = [
+        "| user | publishes on | subscribes to | queries | serves (and answers) | token | watches tokens |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for user, grants in role_grants(deployment).items():
+        cells = [
+            ", ".join(f"`{'{r}' + key[len(root) :]}`" for key in getattr(grants, column)) or "-" for column in columns
+        ]
+        lines.append(f"| {user} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"

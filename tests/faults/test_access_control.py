@@ -222,3 +222,10 @@ def test_nobody_without_credentials_gets_in(deployment, credentials, tmp_path: P
         config.write_text('{transport: {auth: {usrpwd: {user: "observer", password: "guess"}}}}')
     with pytest.raises(BusUnavailable):
         ZenohBus(BusConfig(connect=[endpoint], zenoh_config_file=config))
+
+
+def test_docs_security_shows_the_generated_grants():
+    from protocol.access import grants_table
+
+    docs = (Path(__file__).resolve().parents[2] / "docs" / "security.md").read_text(encoding="utf-8")
+    assert grants_table(Deployment(("gesturer",), ("observer",))) in docs, "regenerate the table in docs/security.md"
