@@ -52,11 +52,27 @@ def test_services_reach_the_router_by_configuration(config):
     services = config["services"]
     assert services["router"]["command"][:1] == ["router"]
     for name, service in services.items():
-        if name == "router":
+        if name in ("router", "security"):  # the router listens; `security` only writes files
             continue
         env = service.get("environment", {})
         assert env.get("ANCHORING_ZENOH_CONNECT") == "tcp/router:7447", name
         assert "--connect" not in service["command"], name
+
+
+def test_every_service_authenticates_with_its_own_credentials_under_the_generated_acl(config):
+    """docs/security.md: the router takes the ACL written by `anchoring security`; each service
+    connects as its own user, healthchecks as `health`."""
+    services = config["services"]
+    assert services["security"]["command"][:1] == ["security"]
+    router = services["router"]["command"]
+    assert router[router.index("--config") + 1] == "/data/security/router.json5"
+    for name, service in services.items():
+        if name in ("router", "security"):
+            continue
+        assert service["environment"]["ANCHORING_ZENOH_CONFIG"] == f"/data/security/{name}.json5", name
+        test = service.get("healthcheck", {}).get("test")
+        if test:
+            assert test[test.index("--zenoh-config") + 1] == "/data/security/health.json5", name
 
 
 def test_the_live_view_is_a_service_with_its_port_published(config):

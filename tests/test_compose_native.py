@@ -40,6 +40,7 @@ def test_the_compose_services_run_the_demo_tasks_natively(tmp_path):
         (tmp_path / "data" / name).mkdir(parents=True)
     router_argv = [a.replace("0.0.0.0:7447", f"127.0.0.1:{port}") for a in services["router"]["command"]]
     started: list[ManagedProcess] = []
+    health_errors: dict[str, str] = {}
 
     def start(name: str, argv: list[str], env: dict[str, str]) -> ManagedProcess:
         process = ManagedProcess(name, argv, tmp_path / f"{name}.log", env=env, cwd=REPO)
@@ -47,7 +48,9 @@ def test_the_compose_services_run_the_demo_tasks_natively(tmp_path):
         return process
 
     def env_of(name: str) -> dict[str, str]:
-        env = {k: str(v) for k, v in services[name].get("environment", {}).items()}
+        env = {
+            k: str(v).replace("/data", str(tmp_path / "data")) for k, v in services[name].get("environment", {}).items()
+        }
         env["ANCHORING_ZENOH_CONNECT"] = env["ANCHORING_ZENOH_CONNECT"].replace("router:7447", f"127.0.0.1:{port}")
         return env
 
@@ -55,10 +58,12 @@ def test_the_compose_services_run_the_demo_tasks_natively(tmp_path):
         test = services[name]["healthcheck"]["test"][2:]
         env = env_of(name) if name != "router" else {}
         argv = _native([a.replace("127.0.0.1:7447", f"127.0.0.1:{port}") for a in test], tmp_path / "data")
-        return (
-            subprocess.run(argv, capture_output=True, timeout=60, cwd=REPO, env={**os.environ, **env}).returncode == 0
-        )
+        result = subprocess.run(argv, capture_output=True, text=True, timeout=60, cwd=REPO, env={**os.environ, **env})
+        health_errors[name] = result.stderr
+        return result.returncode == 0
 
+    security = _native(services["security"]["command"], tmp_path / "data")  # credentials and the ACL first
+    subprocess.run(security, check=True, capture_output=True, timeout=120, cwd=REPO)
     try:
         router = start("router", _native(router_argv, tmp_path / "data"), {})
         router.wait_for_output("router ready", 60.0)
@@ -71,7 +76,7 @@ def test_the_compose_services_run_the_demo_tasks_natively(tmp_path):
         operator = start("operator", _native(services["operator"]["command"], tmp_path / "data"), env_of("operator"))
         operator.wait_for(lambda: not operator.alive(), 300.0, "the operator's tasks")
         assert operator.popen.returncode == 0, operator.output()[-4000:]
-        assert healthy("world")  # it ticked (and the clock is still there)
+        assert healthy("world"), health_errors["world"]  # it ticked (and the clock is still there)
         assert all(p.alive() for p in started if p.name != "operator"), [p.name for p in started if not p.alive()]
     finally:
         codes = {p.name: p.stop() for p in reversed(started)}
