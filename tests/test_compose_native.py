@@ -76,7 +76,8 @@ def test_the_compose_services_run_the_demo_tasks_natively(tmp_path):
         operator = start("operator", _native(services["operator"]["command"], tmp_path / "data"), env_of("operator"))
         operator.wait_for(lambda: not operator.alive(), 300.0, "the operator's tasks")
         assert operator.popen.returncode == 0, operator.output()[-4000:]
-        assert healthy("world"), health_errors["world"]  # it ticked (and the clock is still there)
+        world = next(p for p in started if p.name == "world")  # it ticked and still answers (retried, as compose does)
+        world.wait_for(lambda: healthy("world"), 60.0, f"world healthy ({health_errors.get('world', '')})")
         assert all(p.alive() for p in started if p.name != "operator"), [p.name for p in started if not p.alive()]
     finally:
         codes = {p.name: p.stop() for p in reversed(started)}
