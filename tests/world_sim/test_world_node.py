@@ -277,3 +277,31 @@ def test_same_messages_at_rate_max_and_at_a_finite_rate(demo_scenario):
     assert view_at_max == view_paced  # camera frames included
     _, other_seed = _lockstep_session(demo_scenario, 0.0, None, seed=demo_scenario.seed + 1)
     assert other_seed != at_max
+
+
+def test_the_world_declares_its_token_and_a_new_epoch_at_every_start(demo_scenario):
+    """P-3.4, P-4.16: the token is there while the world serves and gone when it closes; each
+    start's Clock carries its own epoch in header.conversation_id."""
+    import re
+
+    from protocol.memory_bus import MemoryBus, MemoryNetwork
+    from protocol.messages import Clock
+    from world_sim.node import NodeSettings, WorldNode
+    from world_sim.sim import World
+
+    epochs = []
+    for _start in range(2):
+        network = MemoryNetwork()
+        watcher_bus = MemoryBus(network)
+        watcher = watcher_bus.watch_presence(watcher_bus.keys.world_presence())
+        clocks = watcher_bus.subscribe(watcher_bus.keys.clock())
+        with World.from_scenario(demo_scenario) as world:
+            node = WorldNode(world, MemoryBus(network), NodeSettings(lockstep_enabled=False))
+            node.open()
+            assert [e.alive for e in watcher.drain()] == [True]
+            (clock,) = [s.decode("clock") for s in clocks.drain()]
+            assert isinstance(clock, Clock) and re.fullmatch("[0-9a-f]{16}", clock.header.conversation_id)
+            epochs.append(clock.header.conversation_id)
+            node.close()
+            assert [e.alive for e in watcher.drain()] == [False]
+    assert epochs[0] != epochs[1]
