@@ -164,6 +164,8 @@ class ObserverNode:
         # Before the first Clock nothing is acted on (a task may come before tick 0 does, P-4.12, P-4.14).
         released = self._batches.release(self.shell.now_ns if self.shell.tick >= 0 else -1, self.shell.clock_arrival)
         due = [refused.until(self.shell.now_ns) for refused in released.refused] + released.due
+        if self.shell.world_gone:  # no Clock will come (P-3.4): what is due now is handled, the rest dropped
+            due += [held.until(self.shell.now_ns) for held in self._batches.flush()]
         for refused in released.refused:  # the bogus samples go, the rest is handled now (P-4.15)
             self.shell.counters["bad_input.future_stamp"] += refused.size - refused.until(self.shell.now_ns).size
             self._log(

@@ -110,6 +110,11 @@ class AgentShell:
         lost, self._world_lost_pending = self._world_lost_pending, False
         return lost
 
+    @property
+    def world_gone(self) -> bool:
+        """The world's token went (P-3.4) and has not come back: no Clock will come."""
+        return self._world_lost_since_epoch and not self.world_present
+
     def _take_world_presence(self) -> None:
         for event in self._world.drain():
             if event.alive:

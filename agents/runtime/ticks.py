@@ -67,6 +67,11 @@ class TickWait(Generic[T]):
         self._held = [held for held, ready in zip(kept, due) if not ready]
         return Released(released, refused)
 
+    def flush(self) -> list[T]:
+        """Everything held, in arrival order, and nothing held after (no Clock will come)."""
+        flushed, self._held = [item for _, _, item in self._held], []
+        return flushed
+
     @property
     def waiting(self) -> bool:
         return bool(self._held)

@@ -84,3 +84,10 @@ def test_terminal_statuses():
     joints = JointState(header=header, joint_names=[], positions_rad=[], command_id=None, status="done")
     assert not joints_over(joints)  # no command: the arm's state only
     assert joints_over(joints.model_copy(update={"command_id": 3}))
+
+
+def test_the_tick_wait_gives_up_everything_when_no_clock_will_come():
+    wait = TickWait(in_order=True)
+    wait.hold("a", stamp_ns=200, arrival=1)
+    wait.hold("b", stamp_ns=300, arrival=2)
+    assert wait.flush() == ["a", "b"] and not wait.waiting
