@@ -34,6 +34,11 @@ class SessionHung(TimeoutError):
     """The session's wall-clock bound passed: its simulated time stopped advancing."""
 
 
+class PeerGone(RuntimeError):
+    """The world's or a watched agent's liveliness token disappeared (P-3.2, P-3.4): what the
+    session waited for can no longer come."""
+
+
 class SessionStopped(KeyboardInterrupt):
     """Asked to stop from outside (``SessionConfig.should_stop``); handled as Ctrl-C is."""
 
@@ -64,6 +69,8 @@ class SessionConfig:
     should_stop: Callable[[], bool] | None = None
     on_start: Callable[[ManagedProcess], None] | None = None
     launcher: WarmLauncher | None = None  # fork the processes from a warm server (campaigns)
+    secure: bool = True
+    """User/password authentication and the generated ACL on the session's router (docs/security.md)."""
 
 
 @dataclass
@@ -98,6 +105,8 @@ class SessionRunner:
         self.say = say
         self.scenario = load_scenario(config.scenario_path)
         self.processes: list[ManagedProcess] = []
+        self._users: dict[str, str] = {}  # process name -> its user on the bus
+        self._security = None
         self.peak_rss_mb: dict[str, float] = {}
         self.cpu_s: dict[str, float] = {}  # CPU seconds each process used, read before stopping it
         stamp = time.strftime("%Y%m%d-%H%M%S")
@@ -106,6 +115,9 @@ class SessionRunner:
 
     # -- processes -------------------------------------------------------------------------------
     def _start(self, name: str, *args: str) -> ManagedProcess:
+        user = self._users.get(name, name)
+        if self._security is not None and user in self._security.client_configs:
+            args = (*args, "--zenoh-config", str(self._security.client(user)))  # its credentials only
         process = ManagedProcess(
             name, anchoring_command(*args), self.config.out_dir / f"{name}.log", launcher=self.config.launcher
         )
@@ -160,8 +172,19 @@ class SessionRunner:
         operator: Operator | None = None
         first_tick: float | None = None
         tasks_done: float | None = None
+        self._users = {"gesturer": gid, "observer": oid}
+        self._security = None
+        if self.config.secure:
+            from anchoring.security import write_security_files
+            from protocol.access import Deployment
+
+            self._security = write_security_files(self.config.out_dir / "security", Deployment((gid,), (oid,)))
         try:
-            router, endpoint = start_router(self.config.out_dir, launcher=self.config.launcher)
+            router, endpoint = start_router(
+                self.config.out_dir,
+                launcher=self.config.launcher,
+                config=self._security.router_config if self._security is not None else None,
+            )
             self._started(router)
             self._start(
                 "recorder",
@@ -204,7 +227,8 @@ class SessionRunner:
             if view is not None:
                 self.view_url = self._view_url(view)
                 self.say(f"live view: {self.view_url} (Foxglove: Open connection, Foxglove WebSocket)")
-            with ZenohBus(BusConfig(mode="client", connect=[endpoint])) as bus:
+            operator_config = self._security.client(OPERATOR_ID) if self._security is not None else None
+            with ZenohBus(BusConfig(mode="client", connect=[endpoint], zenoh_config_file=operator_config)) as bus:
                 operator = Operator(
                     bus,
                     self.say,
@@ -284,10 +308,13 @@ class Operator:
         crashed: Callable[[], list[str]],
         wall_deadline: Callable[[float], float] | None = None,
         should_stop: Callable[[], bool] | None = None,
+        task_prefix: str = "task",
     ) -> None:
         """``wall_deadline(sim_s)``: the monotonic time by which the session must be done,
         given how much simulated time has passed (SessionHung after it); ``should_stop``:
-        polled about twice a second, True ends the session (SessionStopped)."""
+        polled about twice a second, True ends the session (SessionStopped); ``task_prefix``:
+        task ids are ``{task_prefix}-1``, ``-2``... (an operator that may meet an observer
+        that already ran tasks makes it unique per run: the observer ignores ids it has seen)."""
         from agents.runtime.shell import AgentShell
 
         self.bus = bus
@@ -295,7 +322,10 @@ class Operator:
         self.crashed = crashed
         self.wall_deadline = wall_deadline
         self.should_stop = should_stop
+        self.task_prefix = task_prefix
         self._stop_polled = 0.0
+        self._present: set[str] = set()
+        self._watched: set[str] = set()
         keys = bus.keys
         self.shell = AgentShell(bus, OPERATOR_ID, "operator", wake_keys={"tasks": keys.task(OPERATOR_ID)})
         self.link = bus.subscribe(keys.link_all(), capacity=10_000)
@@ -323,7 +353,22 @@ class Operator:
         dead = self.crashed()
         if dead:
             raise RuntimeError("process died: " + "; ".join(dead))
+        self._take_presence()
         self.watch()
+
+    def _take_presence(self) -> None:
+        """PeerGone when the world's token (P-3.4) or a watched agent's token (P-3.2) went."""
+        for event in self.presence.drain():
+            if event.agent_id is None:
+                continue
+            if event.alive:
+                self._present.add(event.agent_id)
+            else:
+                self._present.discard(event.agent_id)
+                if event.agent_id in self._watched:
+                    raise PeerGone(f"{event.agent_id} is gone (its liveliness token disappeared, P-3.2)")
+        if self.shell.world_lost():
+            raise PeerGone("the world is gone (its liveliness token disappeared, P-3.4)")
 
     def watch(self) -> None:
         """SessionHung past the wall-clock bound; SessionStopped when asked to stop."""
@@ -352,15 +397,14 @@ class Operator:
         """Until every agent's token is present. The world publishes tick 0 only when it sees
         the first task (P-4.14), so the session starts with the first task whenever this
         operator connected; a world started with ``--start now`` may be ticking already."""
-        present: set[str] = set()
         deadline = time.monotonic() + timeout_s
-        while not set(agent_ids) <= present:
+        while not set(agent_ids) <= self._present:
             if time.monotonic() > deadline:
-                raise TimeoutError(f"agents not up: {sorted(set(agent_ids) - present)}")
-            event = self.presence.get(timeout_s=0.1)
-            if event is not None and event.alive and event.agent_id:
-                present.add(event.agent_id)
+                raise TimeoutError(f"agents not up: {sorted(set(agent_ids) - self._present)}")
+            seen = self.bus.doorbell.rings
             self.pump()
+            self.bus.wait_for_input(0.1, seen)
+        self._watched |= set(agent_ids)
         self.shell.update_clock()
 
     def run_scenario_tasks(self, scenario, outcomes: list[TaskOutcome] | None = None) -> list[TaskOutcome]:
@@ -373,7 +417,7 @@ class Operator:
                 self.shuffle(scenario.seed + task.seed_offset)
                 continue
             outcome = self.run_task(
-                scenario.observer.agent_id, f"task-{len(outcomes) + 1}", task.symbol, TASK_WALL_TIMEOUT_S
+                scenario.observer.agent_id, f"{self.task_prefix}-{len(outcomes) + 1}", task.symbol, TASK_WALL_TIMEOUT_S
             )
             outcomes.append(outcome)
             if not outcome.success:

@@ -49,7 +49,7 @@ from agents.observer.activities.base import (
     Stop,
 )
 from agents.observer.activities.observe import Observe
-from agents.observer.anchor_store import AnchorStore
+from agents.observer.anchor_store import AnchorStore, AnchorStoreError
 from agents.observer.obstacles import ObstacleMemory
 from agents.observer.perception.object_model import ObjectModel
 from agents.observer.perception.randomness import perception_rng, visualization_rng
@@ -66,8 +66,7 @@ from agents.runtime.ticks import TickWait
 from protocol.bus import Bus, Received
 from protocol.codec import DecodeError
 from protocol.messages import MotionState, PointingDone, ProtocolError, TaskRequest, WireModel
-
-FUTURE_STAMP_WALL_S = 2.0  # how long (wall) wake messages stamped ahead of the clock wait for it at most
+from protocol.replies import decode_error_reply
 
 
 @dataclass(frozen=True)
@@ -86,6 +85,22 @@ class _Batch:
             for sample in samples
         ]
         return max(stamps, default=0)
+
+    @property
+    def size(self) -> int:
+        return len(self.tasks) + len(self.link) + len(self.state)
+
+    @property
+    def last_arrival(self) -> int:
+        return max((s.arrival for s in (*self.tasks, *self.link, *self.state)), default=0)
+
+    def until(self, now_ns: int) -> _Batch:
+        """The batch without what is stamped after ``now_ns`` (what P-4.15 refused)."""
+
+        def keep(samples: list[Received], family: str) -> list[Received]:
+            return [s for s in samples if stamp_of(s, family) <= now_ns]
+
+        return _Batch(keep(self.tasks, "tasks"), keep(self.link, "link"), keep(self.state, "state"))
 
 
 @dataclass
@@ -125,7 +140,7 @@ class ObserverNode:
         self._viz_rng = visualization_rng(self.seed)
         self._events: deque[io.Event] = deque()
         self._handling: io.Event | None = None  # the event being stepped, for _abort
-        self._batches: TickWait[_Batch] = TickWait(FUTURE_STAMP_WALL_S, in_order=True)
+        self._batches: TickWait[_Batch] = TickWait(in_order=True)
         self._reported: tuple[int, int, int | None] | None = None
 
     # -- life cycle ------------------------------------------------------------------------------
@@ -152,11 +167,21 @@ class ObserverNode:
         clocked = self.shell.update_clock()
         batch = _Batch(self.shell.take("tasks"), self.shell.take("link"), self.shell.take("state"))
         if batch.tasks or batch.link or batch.state:
-            self._batches.hold(batch, batch.newest_stamp_ns, time.monotonic())
+            self._batches.hold(batch, batch.newest_stamp_ns, batch.last_arrival)
         # Before the first Clock nothing is acted on (a task may come before tick 0 does, P-4.12, P-4.14).
-        due = self._batches.release(self.shell.now_ns if self.shell.tick >= 0 else -1, time.monotonic())
-        for released in due:
-            self._pass(released, clocked)
+        released = self._batches.release(self.shell.now_ns if self.shell.tick >= 0 else -1, self.shell.clock_arrival)
+        due = [refused.until(self.shell.now_ns) for refused in released.refused] + released.due
+        if self.shell.world_gone:  # no Clock will come (P-3.4): what is due now is handled, the rest dropped
+            due += [held.until(self.shell.now_ns) for held in self._batches.flush()]
+        for refused in released.refused:  # the bogus samples go, the rest is handled now (P-4.15)
+            self.shell.counters["bad_input.future_stamp"] += refused.size - refused.until(self.shell.now_ns).size
+            self._log(
+                "warning",
+                f"refused input stamped {refused.newest_stamp_ns / 1e9:g} s: the clock is at"
+                f" {self.shell.now_ns / 1e9:g} s (P-4.15)",
+            )
+        for batch_due in due:
+            self._pass(batch_due, clocked)
         if not due and not self._batches.waiting:
             self._pass(_Batch([], [], []), clocked)
 
@@ -182,7 +207,9 @@ class ObserverNode:
             self._reported = report
 
     def _take_presence(self) -> bool:
-        changed = False
+        changed = self.shell.world_lost()
+        if changed:
+            self._events.append(io.WorldLost())
         for event in self._presence.drain():
             if event.agent_id in self.settings.gesturer_ids:
                 self._events.append(io.PeerPresent(event.agent_id) if event.alive else io.PeerLost(event.agent_id))
@@ -205,14 +232,7 @@ class ObserverNode:
         self._log("warning", f"bad task request: {error}")
         if error.schema_name != ProtocolError.SCHEMA_NAME:
             self.shell.publish(
-                self.bus.keys.task_result(self.settings.agent_id),
-                ProtocolError(
-                    header=self.shell.header(),
-                    code=error.code,
-                    detail=error.detail[:500],
-                    field_path=error.field_path,
-                    in_reply_to_schema=error.schema_name,
-                ),
+                self.bus.keys.task_result(self.settings.agent_id), decode_error_reply(self.shell.header(), error)
             )
 
     def _take_link(self, samples: list[Received]) -> bool:
@@ -313,20 +333,26 @@ class ObserverNode:
             self.shell.send(keys.link(intent.to_agent_id), intent.message)
         elif isinstance(intent, io.SendTaskResult):
             self.shell.send(keys.task_result(self.settings.agent_id), intent.result)
-        elif isinstance(intent, io.StoreModel):
+        elif isinstance(intent, io.StoreModel | io.RecordMatch):
+            try:
+                self._store(intent)
+            except AnchorStoreError as error:  # the task fails, not the process (P-7.1)
+                self._events.append(io.StoreFailed(str(error)[:300]))
+        elif isinstance(intent, io.LogLine):
+            self._log(intent.level, intent.text)
+        else:
+            self._start_activity(intent)
+
+    def _store(self, intent: io.StoreModel | io.RecordMatch) -> None:
+        if isinstance(intent, io.StoreModel):
             self.store.add(intent.symbol, intent.model, intent.anchored_from, intent.anchored_at_ns)
             self._log(
                 "info",
                 f"anchored {intent.symbol!r} (model {len(self.store.models(intent.symbol))}) "
                 f"from {intent.anchored_from}; stored in {self.store.path}",
             )
-        elif isinstance(intent, io.RecordMatch):
-            if self.store.models(intent.symbol):
-                self.store.record_match(intent.symbol, intent.model_index, intent.matched_at_ns)
-        elif isinstance(intent, io.LogLine):
-            self._log(intent.level, intent.text)
-        else:
-            self._start_activity(intent)
+        elif self.store.models(intent.symbol):
+            self.store.record_match(intent.symbol, intent.model_index, intent.matched_at_ns)
 
     # -- the activity ----------------------------------------------------------------------------
     def _activity(self) -> Activity | None:

@@ -61,6 +61,10 @@ def step(state: ObserverState, event: io.Event, now_ns: int) -> Outcome:
         return _on_peer_lost(state, event.agent_id, now_ns)
     if isinstance(event, io.TaskAborted):
         return _on_task_aborted(state, event, now_ns)
+    if isinstance(event, io.WorldLost):
+        return _abandon_task(state, now_ns, "world_lost: the world's liveliness token is gone")
+    if isinstance(event, io.StoreFailed):
+        return _abandon_task(state, now_ns, f"store_error: {event.detail}")
     raise TypeError(f"not an observer policy event: {event!r}")
 
 
@@ -578,6 +582,23 @@ def _on_timer(state: ObserverState, now_ns: int) -> Outcome:
     if phase is Phase.PICKING:
         return _step_failed(state, now_ns, None, f"pick-up took over {limits.pick_timeout_s:g} s")
     return replace(state, deadline_ns=None), []
+
+
+def _abandon_task(state: ObserverState, now_ns: int, reason: str) -> Outcome:
+    """The task cannot go on (the world is gone, P-3.4; the store failed): it fails with
+    ``reason``, and an open dialogue is ended for the gesturer."""
+    if state.task is None:
+        return state, [_log(WARNING, reason)]
+    reason = f"{reason} ({state.phase.value})"
+    notify: list[io.Intent] = []
+    if state.conversation is not None:
+        notify = [
+            _to_gesturer(
+                state, now_ns, ConversationEnd, symbol=state.conversation.symbol, outcome="aborted", reason=reason
+            )
+        ]
+    new_state, more = _finish_task(state, now_ns, "failed", reason)
+    return new_state, notify + more
 
 
 def _on_peer_lost(state: ObserverState, agent_id: str, now_ns: int) -> Outcome:

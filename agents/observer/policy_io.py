@@ -146,6 +146,19 @@ class TaskAborted:
     request: TaskRequest | None = None
 
 
+@dataclass(frozen=True)
+class WorldLost:
+    """The world's liveliness token disappeared (P-3.4): the task and its dialogue are over."""
+
+
+@dataclass(frozen=True)
+class StoreFailed:
+    """The anchor store refused a write (changed under the observer, unreadable): the task
+    fails with ``detail``, the process goes on (issue 18, finding 7)."""
+
+    detail: str
+
+
 Event = (
     TaskRequested
     | LinkReceived
@@ -157,6 +170,8 @@ Event = (
     | PeerPresent
     | PeerLost
     | TaskAborted
+    | WorldLost
+    | StoreFailed
 )
 
 
