@@ -32,6 +32,8 @@ from tests.described import gesturer_scene
 DEEP = [b"[" * 1000, b'{"header": ' + b"[" * 1000, b'{"header": {"sender": ' + b"{" * 5000, b'{"a":' * 5000]
 ENCODINGS = [None, "", "text/plain", "application/json;", *(f"application/json;{name}" for name in MESSAGE_MODELS)]
 LAST_NS = 2**62
+CLOCK_PERIOD_NS = 2**31
+CLOCK_TICK = LAST_NS // CLOCK_PERIOD_NS
 """The test's Clock: everything stamped up to it is due at once."""
 KINDS = [name.removeprefix("anchoring.") for name in MESSAGE_MODELS]
 
@@ -120,10 +122,11 @@ def _run(target: Target, tester: MemoryBus) -> None:
 
 
 def _clock(tester: MemoryBus) -> None:
-    """A Clock far ahead, so that everything stamped before it is handled at once."""
+    """A Clock far ahead, so that everything stamped before it is handled at once (its time is
+    tick x period, as P-4.16 requires)."""
     tester.publish(
         tester.keys.clock(),
-        Clock(header=Header(sender="world", seq=1, stamp_ns=0), tick=1, sim_time_ns=LAST_NS, tick_period_ns=50_000_000),
+        Clock(header=Header(sender="world", seq=1, stamp_ns=0), tick=CLOCK_TICK, sim_time_ns=CLOCK_TICK * CLOCK_PERIOD_NS, tick_period_ns=CLOCK_PERIOD_NS),
     )
 
 
@@ -152,7 +155,7 @@ def test_the_gesturer_survives_any_payload_on_any_key(network):
     try:
         _clock(tester)
         node.poll()  # the Clock taken before the barrage: the clock key gets bad payloads too
-        assert node.shell.tick == 1
+        assert node.shell.tick == CLOCK_TICK
         _run(Target(network, node.poll, known), tester)
     finally:
         node.close()
@@ -169,7 +172,7 @@ def test_the_observer_survives_any_payload_on_any_key(network, tmp_path):
     try:
         _clock(tester)
         node.poll()  # the Clock taken before the barrage: the clock key gets bad payloads too
-        assert node.shell.tick == 1
+        assert node.shell.tick == CLOCK_TICK
         _run(Target(network, node.poll, known), tester)
     finally:
         node.close()
