@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 from protocol.bus_config import DEFAULT_ENDPOINT, add_bus_arguments
+from protocol.commands import CommandRegistry
 
 
 def _router(args: argparse.Namespace) -> int:
@@ -70,7 +71,7 @@ def _echo(args: argparse.Namespace) -> int:
         return run_echo(bus, key_expr, stop, args.count, args.full)
 
 
-def register(registry) -> None:
+def register(registry: CommandRegistry) -> None:
     router = registry.add("router", "run a Zenoh router in this process", _router)
     router.add_argument("--listen", action="append", metavar="ENDPOINT", help=f"default {DEFAULT_ENDPOINT}")
     router.add_argument("--multicast-scouting", action="store_true", help="answer multicast scouting (off by default)")

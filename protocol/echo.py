@@ -9,16 +9,18 @@ from typing import TextIO
 
 from protocol.bus import Bus, Received
 from protocol.codec import DecodeError
+from protocol.json_types import is_json_array, is_json_object
 
 _MAX_FIELD_CHARS = 120
 
 
 def _shorten(value: object) -> object:
+    """``value`` (decoded JSON) with long strings and lists cut, for one readable line."""
     if isinstance(value, str) and len(value) > _MAX_FIELD_CHARS:
         return f"{value[:40]}...<{len(value)} chars>"
-    if isinstance(value, dict):
+    if is_json_object(value):
         return {k: _shorten(v) for k, v in value.items()}
-    if isinstance(value, list):
+    if is_json_array(value):
         shortened = [_shorten(v) for v in value[:20]]
         return shortened + ([f"...<{len(value)} items>"] if len(value) > 20 else [])
     return value

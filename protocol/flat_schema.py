@@ -25,8 +25,9 @@ from pydantic import BaseModel
 from pydantic.json_schema import GenerateJsonSchema
 
 from protocol.foxglove_jsonschema import foxglove_problem
+from protocol.json_types import JsonSchemaValue, is_json_object
 
-_NULL = {"type": "null"}
+_NULL: JsonSchemaValue = {"type": "null"}
 _ALLOWED_TYPES = frozenset({"boolean", "string", "number", "integer", "object", "array"})
 
 
@@ -37,11 +38,13 @@ class FlatSchemaError(ValueError):
 class _WireJsonSchema(GenerateJsonSchema):
     """pydantic's generator with no field titles (models are titled by their schema names)."""
 
-    def field_title_should_be_set(self, schema) -> bool:
+    def field_title_should_be_set(self, schema: object) -> bool:
         return False
 
 
-def _resolve(node: dict, defs: dict[str, dict], where: str, stack: tuple[str, ...]) -> tuple[dict, bool]:
+def _resolve(
+    node: JsonSchemaValue, defs: dict[str, JsonSchemaValue], where: str, stack: tuple[str, ...]
+) -> tuple[JsonSchemaValue, bool]:
     """``node`` without references or null alternatives, and whether it allowed null."""
     siblings = {k: v for k, v in node.items() if k not in ("$ref", "allOf", "anyOf")}
     if "$ref" in node or ("allOf" in node and len(node["allOf"]) == 1):
@@ -66,7 +69,9 @@ def _resolve(node: dict, defs: dict[str, dict], where: str, stack: tuple[str, ..
     return _flatten(node, defs, where, stack), False
 
 
-def _flatten(node: dict, defs: dict[str, dict], where: str, stack: tuple[str, ...]) -> dict:
+def _flatten(
+    node: JsonSchemaValue, defs: dict[str, JsonSchemaValue], where: str, stack: tuple[str, ...]
+) -> JsonSchemaValue:
     node = dict(node)
     if "$ref" in node or "anyOf" in node or "allOf" in node:
         resolved, nullable = _resolve(node, defs, where, stack)
@@ -99,7 +104,7 @@ def _flatten(node: dict, defs: dict[str, dict], where: str, stack: tuple[str, ..
         if "prefixItems" in node:
             raise FlatSchemaError(f"{where}: a tuple (prefixItems) is not supported; use a model")
         items = node.get("items")
-        if not isinstance(items, dict):
+        if not is_json_object(items):
             raise FlatSchemaError(f"{where}: a list needs one item type")
         flat_items = _flatten(items, defs, f"{where}[]", stack)
         if flat_items.get("type") == "array" or "oneOf" in flat_items:
@@ -111,7 +116,7 @@ def _flatten(node: dict, defs: dict[str, dict], where: str, stack: tuple[str, ..
         if isinstance(node.get("additionalProperties"), dict):
             raise FlatSchemaError(f"{where}: a map (dict) is not supported; use a list of a model")
         required = set(node.get("required", []))
-        properties = {}
+        properties: dict[str, JsonSchemaValue] = {}
         for name, prop in node.get("properties", {}).items():
             flat, nullable = _resolve(prop, defs, f"{where}.{name}", stack)
             if nullable:
@@ -125,7 +130,7 @@ def _flatten(node: dict, defs: dict[str, dict], where: str, stack: tuple[str, ..
     return node
 
 
-def flat_json_schema(model: type[BaseModel]) -> dict:
+def flat_json_schema(model: type[BaseModel]) -> JsonSchemaValue:
     """The model's validation schema, flat and self-contained; FlatSchemaError if it cannot be.
 
     Also checked against Foxglove's parser rules: what this returns, Foxglove loads.

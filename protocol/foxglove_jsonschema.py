@@ -17,7 +17,9 @@ from __future__ import annotations
 
 import json
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, TypeGuard
+
+from protocol.json_types import JsonSchemaValue, is_json_array, is_json_object
 
 
 class UnsupportedSchema(ValueError):
@@ -36,11 +38,11 @@ class Field:
     value: int | None = None
 
 
-def _is_js_number(value: Any) -> bool:
+def _is_js_number(value: object) -> TypeGuard[int | float]:
     return isinstance(value, int | float) and not isinstance(value, bool)
 
 
-def _integer_type(schema: dict) -> str:
+def _integer_type(schema: JsonSchemaValue) -> str:
     minimum, exclusive = schema.get("minimum"), schema.get("exclusiveMinimum")
     unsigned = (_is_js_number(minimum) and minimum >= 0) or (_is_js_number(exclusive) and exclusive >= 0)
     return "uint32" if unsigned else "int32"
@@ -54,23 +56,23 @@ def _js(value: Any) -> str:
 _MISSING = object()
 
 
-def parse_json_schema(root_schema: dict, root_type_name: str) -> dict[str, list[Field]]:
+def parse_json_schema(root_schema: JsonSchemaValue, root_type_name: str) -> dict[str, list[Field]]:
     """The datatypes Foxglove builds from ``root_schema``; UnsupportedSchema where it throws."""
     datatypes: dict[str, list[Field]] = {}
 
-    def add_fields(schema: Any, type_name: str, key_path: list[str]) -> None:
-        if not isinstance(schema, dict) or schema.get("type") != "object":
-            got = schema.get("type", _MISSING) if isinstance(schema, dict) else _MISSING
+    def add_fields(schema: object, type_name: str, key_path: list[str]) -> None:
+        if not is_json_object(schema) or schema.get("type") != "object":
+            got = schema.get("type", _MISSING) if is_json_object(schema) else _MISSING
             raise UnsupportedSchema(f'Expected "type": "object" for schema {type_name}, got {_js(got)}')
         fields: list[Field] = []
-        properties = schema.get("properties") or {}
+        properties: JsonSchemaValue = schema.get("properties") or {}
         for field_name, field_schema in properties.items():
             path = ".".join([*key_path, field_name])
-            if not isinstance(field_schema, dict):
+            if not is_json_object(field_schema):
                 raise UnsupportedSchema(f"Unsupported type undefined for {path}")
             one_of = field_schema.get("oneOf")
-            if isinstance(one_of, list):
-                if all(isinstance(alt, dict) and _is_js_number(alt.get("const")) for alt in one_of):
+            if is_json_array(one_of):
+                if all(is_json_object(alt) and _is_js_number(alt.get("const")) for alt in one_of):
                     for alternative in one_of:
                         fields.append(
                             Field(alternative.get("title"), "uint32", is_constant=True, value=alternative["const"])
@@ -99,7 +101,7 @@ def parse_json_schema(root_schema: dict, root_type_name: str) -> dict[str, list[
                 fields.append(Field(field_name, nested, is_complex=True))
             elif kind == "array":
                 items = field_schema.get("items", _MISSING)
-                if not isinstance(items, dict):
+                if not is_json_object(items):
                     # TypeScript reads ``itemSchema.type`` of undefined here: a TypeError, same effect
                     raise UnsupportedSchema(f"Cannot read properties of undefined (reading 'type') at {path}")
                 item_kind = items.get("type", _MISSING)
@@ -129,7 +131,7 @@ def parse_json_schema(root_schema: dict, root_type_name: str) -> dict[str, list[
     return datatypes
 
 
-def foxglove_problem(schema: dict, name: str) -> str | None:
+def foxglove_problem(schema: JsonSchemaValue, name: str) -> str | None:
     """None when Foxglove loads a channel with this schema, else its error message."""
     try:
         parse_json_schema(schema, name)

@@ -191,7 +191,8 @@ class Keys:
                 return "viz"
             case [agent, "log"] if agent not in RESERVED_AGENT_IDS:
                 return "log"
-        return None
+            case _:
+                return None
 
     def agent_of(self, key: str) -> str | None:
         """The agent a per-agent key is about (receiver of a link key, subject of ips...)."""
@@ -210,4 +211,5 @@ class Keys:
                 return agent
             case [agent, "viz" | "log", *_]:
                 return agent
-        return None
+            case _:
+                return None

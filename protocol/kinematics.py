@@ -20,6 +20,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+import numpy.typing as npt
 from scipy.optimize import least_squares
 from scipy.spatial.transform import Rotation
 
@@ -31,6 +32,9 @@ from protocol.messages.description import (
     RobotDescription,
 )
 from protocol.messages.geometry import Frame3D
+
+JointPositions = Sequence[float] | npt.NDArray[np.float64]
+"""One position per joint of an arm, radians: a list, or the array a numerical solver passes."""
 
 
 @dataclass(frozen=True)
@@ -170,11 +174,12 @@ def _axis_rotation(axis: Sequence[float], angle_rad: float) -> np.ndarray:
     return Rotation.from_rotvec(np.asarray(axis, dtype=np.float64) * angle_rad).as_matrix()
 
 
-def joint_frames(arm: ArmKinematics, positions_rad: Sequence[float]) -> list[np.ndarray]:
+def joint_frames(arm: ArmKinematics, positions_rad: JointPositions) -> list[np.ndarray]:
     """The 4x4 frame of every joint in the base frame at ``positions_rad`` (forward kinematics)."""
     if len(positions_rad) != len(arm.joints):
         raise ValueError(f"{arm.side} arm: {len(arm.joints)} joint positions needed, got {len(positions_rad)}")
-    frames, transform = [], np.eye(4)
+    frames: list[np.ndarray] = []
+    transform = np.eye(4)
     for joint, q in zip(arm.joints, positions_rad):
         step = np.eye(4)
         step[:3, :3] = _axis_rotation(joint.axis, float(q))
@@ -184,7 +189,7 @@ def joint_frames(arm: ArmKinematics, positions_rad: Sequence[float]) -> list[np.
     return frames
 
 
-def arm_ray_base(arm: ArmKinematics, positions_rad: Sequence[float]) -> tuple[np.ndarray, np.ndarray]:
+def arm_ray_base(arm: ArmKinematics, positions_rad: JointPositions) -> tuple[np.ndarray, np.ndarray]:
     """(origin (3,), unit direction (3,)) of the arm in the base frame: the link starts at the
     last joint's origin and points along ``pointing_axis``."""
     last = joint_frames(arm, positions_rad)[-1]

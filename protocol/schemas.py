@@ -11,13 +11,14 @@ from functools import lru_cache
 from pathlib import Path
 
 from protocol.flat_schema import flat_json_schema, model_definitions
+from protocol.json_types import JsonSchemaValue, is_json_object
 from protocol.messages import MESSAGE_MODELS, WireModel
 from protocol.version import PROTOCOL_VERSION
 
 COMMITTED_SCHEMA_DIR = Path(__file__).parent / "schemas"
 
 
-def schema_of(model: type[WireModel]) -> dict:
+def schema_of(model: type[WireModel]) -> JsonSchemaValue:
     """The flat, self-contained JSON Schema of one model (protocol/flat_schema.py), named and versioned."""
     return {
         "$schema": "https://json-schema.org/draft/2020-12/schema",
@@ -49,7 +50,7 @@ def schema_for(schema_name: str) -> str:
 
 def export_schemas(directory: Path) -> list[Path]:
     directory.mkdir(parents=True, exist_ok=True)
-    written = []
+    written: list[Path] = []
     for file_name, text in schema_documents().items():
         path = directory / file_name
         path.write_text(text, encoding="utf-8")
@@ -60,8 +61,8 @@ def export_schemas(directory: Path) -> list[Path]:
 def diff_schemas(directory: Path) -> list[str]:
     """Human-readable differences between the code's schemas and the files in ``directory``."""
     expected = schema_documents()
-    problems = []
-    present = {p.name for p in directory.glob("*.json")} if directory.is_dir() else set()
+    problems: list[str] = []
+    present: set[str] = {p.name for p in directory.glob("*.json")} if directory.is_dir() else set()
     for file_name, text in expected.items():
         path = directory / file_name
         if file_name not in present:
@@ -77,7 +78,7 @@ REFERENCE_BEGIN = "<!-- BEGIN GENERATED MESSAGE REFERENCE (anchoring schemas ref
 REFERENCE_END = "<!-- END GENERATED MESSAGE REFERENCE -->"
 
 
-def _type_text(prop: dict) -> str:
+def _type_text(prop: JsonSchemaValue) -> str:
     if "const" in prop:
         return f"`{json.dumps(prop['const'])}`"
     if "oneOf" in prop:
@@ -94,8 +95,8 @@ def _type_text(prop: dict) -> str:
     return kind
 
 
-def _constraints_text(prop: dict) -> str:
-    parts = []
+def _constraints_text(prop: JsonSchemaValue) -> str:
+    parts: list[str] = []
     for key, symbol in (("minimum", ">="), ("exclusiveMinimum", ">"), ("maximum", "<="), ("exclusiveMaximum", "<")):
         if key in prop:
             parts.append(f"{symbol} {prop[key]}")
@@ -105,14 +106,14 @@ def _constraints_text(prop: dict) -> str:
     if "pattern" in prop:
         parts.append(f"pattern `{prop['pattern']}`")
     items = prop.get("items")
-    if isinstance(items, dict) and items.get("type") != "object":
+    if is_json_object(items) and items.get("type") != "object":
         inner = _constraints_text(items)
         if inner:
             parts.append(f"each {inner}")
     return ", ".join(parts)
 
 
-def _fields_table(schema: dict, model_docs: dict[str, str]) -> list[str]:
+def _fields_table(schema: JsonSchemaValue, model_docs: dict[str, str]) -> list[str]:
     required = set(schema.get("required", []))
     lines = ["| field | type | required / default | constraints | meaning |", "|---|---|---|---|---|"]
     for name, prop in schema.get("properties", {}).items():
@@ -130,10 +131,10 @@ def _fields_table(schema: dict, model_docs: dict[str, str]) -> list[str]:
     return lines
 
 
-def _nested_objects(schema: dict, found: dict[str, dict]) -> None:
+def _nested_objects(schema: JsonSchemaValue, found: dict[str, JsonSchemaValue]) -> None:
     for prop in schema.get("properties", {}).values():
         for node in (prop, prop.get("items")):
-            if isinstance(node, dict) and node.get("type") == "object":
+            if is_json_object(node) and node.get("type") == "object":
                 found.setdefault(node.get("title", "object"), node)
                 _nested_objects(node, found)
 
@@ -147,7 +148,7 @@ def message_reference_markdown() -> str:
         names = ", ".join(f"`{m.SCHEMA_NAME}`" for m in family.models)
         out.append(f"| `{family.name}` | {names} | {family.description} |")
     out.append("")
-    nested: dict[str, dict] = {}
+    nested: dict[str, JsonSchemaValue] = {}
     model_docs: dict[str, str] = {}
     schemas = {name: flat_json_schema(model) for name, model in sorted(MESSAGE_MODELS.items())}
     for name, model in MESSAGE_MODELS.items():

@@ -7,7 +7,7 @@ decodes any of its anchoring messages by their ``kind``.
 
 from dataclasses import dataclass, field
 from functools import cached_property
-from typing import Annotated, Union
+from typing import Annotated, Any, Union, cast
 
 from pydantic import Field, TypeAdapter
 
@@ -85,12 +85,15 @@ class Family:
         return tuple(m for m in self.models if issubclass(m, Message))
 
     @cached_property
-    def adapter(self) -> TypeAdapter:
+    def adapter(self) -> TypeAdapter[Message]:
         """One adapter for the family's anchoring messages, discriminated by ``kind``."""
         models = self.anchoring_models
         if len(models) == 1:
             return TypeAdapter(models[0])
-        return TypeAdapter(Annotated[Union[models], Field(discriminator="kind")])  # noqa: UP007 - Union[tuple] builds the union at run time; X | Y cannot
+        # A union built at run time from the family's models: no static type expression names it
+        # (hence the ignore), and every member is a Message, which is what the adapter returns.
+        union: Any = Annotated[Union[models], Field(discriminator="kind")]  # noqa: UP007 - Union[tuple] builds the union at run time; X | Y cannot  # pyright: ignore[reportInvalidTypeForm, reportInvalidTypeArguments]
+        return cast(TypeAdapter[Message], TypeAdapter(union))
 
 
 LINK_MODELS: tuple[type[Message], ...] = (

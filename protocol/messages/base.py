@@ -15,9 +15,11 @@ from protocol.identifiers import CONVERSATION_ID_PATTERN, IDENTIFIER_PATTERN
 from protocol.version import PROTOCOL_VERSION
 
 
-def _b64_decode(value: Any) -> bytes:
-    if isinstance(value, (bytes, bytearray, memoryview)):
+def _b64_decode(value: object) -> bytes:
+    if isinstance(value, bytes | bytearray):
         return bytes(value)
+    if isinstance(value, memoryview):
+        return value.tobytes()  # the same bytes as bytes(value), typed without the item format
     if isinstance(value, str):
         try:
             return base64.b64decode(value, validate=True)
