@@ -29,6 +29,7 @@ import numpy as np
 
 from protocol.messages import (
     ConversationEnd,
+    Message,
     ObservationResult,
     PleasePoint,
     ReadyToPoint,
@@ -39,7 +40,7 @@ from protocol.messages import (
 )
 from protocol.messages.foxglove import SceneUpdate
 from recordings.reader import Recording
-from recordings.session_data import Decoded, SessionData, load_session
+from recordings.session_data import Decoded, SessionData, holds, load_session, only
 
 ANCHORED_MATCH_RADIUS_M = 0.25
 """The anchored object is the true object nearest the observer's selection, within this."""
@@ -155,8 +156,8 @@ def _detail(message) -> str:
     return ", ".join(f"{k}={v}" for k, v in fields.items() if v not in (None, "", [], {}))
 
 
-def _conversations(data: SessionData, start_ns: int, end_ns: int) -> dict[str, list[Decoded]]:
-    by_id: dict[str, list[Decoded]] = defaultdict(list)
+def _conversations(data: SessionData, start_ns: int, end_ns: int) -> dict[str, list[Decoded[Message]]]:
+    by_id: dict[str, list[Decoded[Message]]] = defaultdict(list)
     for item in data.link:
         cid = item.message.header.conversation_id
         if cid and start_ns <= item.stamp_ns <= end_ns:
@@ -164,9 +165,9 @@ def _conversations(data: SessionData, start_ns: int, end_ns: int) -> dict[str, l
     return by_id
 
 
-def conversation_report(data: SessionData, cid: str, items: list[Decoded], symbol: str) -> dict:
+def conversation_report(data: SessionData, cid: str, items: list[Decoded[Message]], symbol: str) -> dict:
     first = items[0]
-    ends = [i for i in items if isinstance(i.message, ConversationEnd)]
+    ends = only(items, ConversationEnd)
     end = ends[0] if ends else None
     outcome = end.message.outcome if end else "unfinished"
     attempts = sorted({(i.message.round, i.message.attempt) for i in items if isinstance(i.message, PleasePoint)})
@@ -179,8 +180,7 @@ def conversation_report(data: SessionData, cid: str, items: list[Decoded], symbo
             "failure_reason": i.message.failure_reason,
             "sim_s": _s(i.stamp_ns - data.sim_span_ns[0]),
         }
-        for i in items
-        if isinstance(i.message, ObservationResult)
+        for i in only(items, ObservationResult)
     ]
     report = {
         "conversation_id": cid,
@@ -201,13 +201,13 @@ def conversation_report(data: SessionData, cid: str, items: list[Decoded], symbo
     if outcome == "anchored" and end is not None:
         report["sim_time_to_anchor_s"] = report["sim_time_to_end_s"]
         report["wall_time_to_anchor_s"] = report["wall_time_to_end_s"]
-        success = [i for i in items if isinstance(i.message, ObservationResult) and i.message.success]
+        success = [i for i in only(items, ObservationResult) if i.message.success]
         at_ns = success[-1].stamp_ns if success else end.stamp_ns
         observer = success[-1].message.header.sender if success else None
         scenes = [
             d
             for d in data.viz
-            if isinstance(d.message, SceneUpdate)
+            if holds(d, SceneUpdate)
             and d.key.endswith("/viz/perception/gesture")
             and first.stamp_ns <= d.stamp_ns <= at_ns
             and (observer is None or data.keys.agent_of(d.key) == observer)
@@ -284,7 +284,7 @@ def prediction_reports(data: SessionData) -> list[dict]:
             i for i in data.link if i.stamp_ns >= item.stamp_ns and (not cid or i.message.header.conversation_id == cid)
         ]
         in_round = [i for i in later if getattr(i.message, "round", None) == plan.round]
-        observations = [i for i in in_round if isinstance(i.message, ObservationResult)]
+        observations = only(in_round, ObservationResult)
         success = next((i for i in observations if i.message.success), None)
         round_end = success or next(
             (

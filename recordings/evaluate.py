@@ -35,7 +35,7 @@ from protocol.messages import ObservationResult, PerceptionInput, TruthState
 from protocol.messages.foxglove import SceneUpdate
 from recordings.analyze import ANCHORED_MATCH_RADIUS_M, nearest_object, scene_selection
 from recordings.reader import Recording
-from recordings.session_data import SessionData, load_session
+from recordings.session_data import SessionData, load_session, only
 
 SAME_OBJECT_RADIUS_M = 0.1
 """A re-run selection is the same object as the recorded one when their centres are this close."""
@@ -78,7 +78,7 @@ class _Truth:
     def at(self, stamp_ns: int) -> TruthState | None:
         return self.data.truth_at(stamp_ns)
 
-    def objects(self, stamp_ns: int) -> tuple[list[str], np.ndarray]:
+    def objects(self, stamp_ns: int) -> tuple[list[str | None], np.ndarray]:
         truth = self.at(stamp_ns)
         bodies = [b for b in (truth.bodies if truth else []) if b.body_kind == "object" and b.held_by is None]
         return [b.symbol for b in bodies], np.array([[b.x_m, b.y_m, b.z_m] for b in bodies]).reshape(-1, 3)
@@ -126,7 +126,8 @@ class _Truth:
         if len(symbols):
             ray = PointingRay(origin_m=origin, direction=direction, shoulder_end_m=origin - 0.1 * direction)
             by_truth = select_pointed(ray, centres, selection_params)
-            out["ray_selects_target_by_truth"] = bool(by_truth.selected and symbols[by_truth.index] == symbol)
+            selected = by_truth.index if by_truth.selected else None
+            out["ray_selects_target_by_truth"] = selected is not None and symbols[selected] == symbol
         return out
 
 
@@ -199,7 +200,7 @@ def _evaluate_inputs(data: SessionData, truth: _Truth, params, seed: int, stored
                         params.selection,
                     )
                 )
-            if result.outcome is ObservationOutcome.SUCCESS:
+            if result.outcome is ObservationOutcome.SUCCESS and result.histogram is not None:
                 models.setdefault(message.symbol, []).append(ObjectModel(message.symbol, result.histogram))
             gestures.append(row)
         else:
@@ -235,7 +236,7 @@ def _evaluate_scenes(data: SessionData, truth: _Truth, params) -> tuple[list, li
     from agents.observer.perception.selection import select_pointed
 
     t0 = data.sim_span_ns[0]
-    results = [d for d in data.link if isinstance(d.message, ObservationResult)]
+    results = only(data.link, ObservationResult)
     gestures, detections = [], []
     for item in data.viz:
         if not isinstance(item.message, SceneUpdate):

@@ -23,7 +23,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from protocol.messages import Grid, TaskRequest, TaskResult
-from recordings.session_data import SessionData
+from recordings.session_data import SessionData, only
 
 ROBOT_COLOURS = {"gesturer": "tab:blue", "observer": "tab:orange"}
 
@@ -38,7 +38,7 @@ def grid_array(grid: Grid) -> tuple[np.ndarray, tuple[float, float, float, float
     return values, (x0, x0 + grid.column_count * grid.cell_size.x, y0, y0 + rows * grid.cell_size.y)
 
 
-def _object_colour(specs: dict, symbol: str):
+def _object_colour(specs: dict, symbol: str | None):
     rgba = specs.get(symbol, {}).get("color_rgba")
     return tuple(rgba[:3]) if rgba else (0.4, 0.4, 0.4)
 
@@ -83,8 +83,9 @@ def sequence_figure(data: SessionData, report: dict, path: Path) -> Path:
     rows = []
     for item in data.link:
         m = item.message
-        label = m.kind + ("" if getattr(m, "round", None) is None else f" r{m.round}")
-        label += "" if getattr(m, "attempt", None) is None else f"a{m.attempt}"
+        round_, attempt = getattr(m, "round", None), getattr(m, "attempt", None)
+        label = getattr(m, "kind", type(m).__name__) + ("" if round_ is None else f" r{round_}")
+        label += "" if attempt is None else f"a{attempt}"
         for name in ("success", "accepted", "outcome"):
             if getattr(m, name, None) is not None:
                 label += f" {name}={getattr(m, name)}"
@@ -128,11 +129,7 @@ def sequence_figure(data: SessionData, report: dict, path: Path) -> Path:
 
 
 def _plan_grid(data: SessionData, agent: str, stamp_ns: int) -> tuple[str, Grid] | None:
-    candidates = [
-        d
-        for d in data.viz
-        if isinstance(d.message, Grid) and data.keys.agent_of(d.key) == agent and d.stamp_ns == stamp_ns
-    ]
+    candidates = [d for d in only(data.viz, Grid) if data.keys.agent_of(d.key) == agent and d.stamp_ns == stamp_ns]
     if not candidates:
         return None
     preferred = sorted(candidates, key=lambda d: (not d.key.endswith(("t_total", "total_time")), d.key))[0]

@@ -10,7 +10,9 @@ from __future__ import annotations
 
 import bisect
 from collections import Counter
+from collections.abc import Iterable
 from dataclasses import dataclass, field
+from typing import Any, Generic, TypeGuard, TypeVar
 
 import yaml
 
@@ -25,6 +27,7 @@ from protocol.messages import (
     TaskResult,
     TruthEvent,
     TruthState,
+    WireModel,
 )
 from recordings.reader import RecordedMessage, Recording
 from recordings.session_writer import message_stamp_ns
@@ -45,29 +48,48 @@ DECODED_SCHEMAS = frozenset(
 """Schemas decoded up front; everything else is only counted (the clock, poses, lockstep...)."""
 
 
+M = TypeVar("M", bound=WireModel, covariant=True)
+"""The model a Decoded holds."""
+
+Model = TypeVar("Model", bound=WireModel)
+
+
 @dataclass(frozen=True)
-class Decoded:
+class Decoded(Generic[M]):
+    """One recorded message, decoded: its key, simulation stamp and recorder receive time."""
+
     key: str
     stamp_ns: int
     log_ns: int
-    message: object
+    message: M
+
+
+def holds(item: Decoded[WireModel], model: type[Model]) -> TypeGuard[Decoded[Model]]:
+    """Whether ``item`` carries a ``model`` (narrows the item, which ``isinstance`` on
+    ``item.message`` cannot)."""
+    return isinstance(item.message, model)
+
+
+def only(items: Iterable[Decoded[WireModel]], model: type[Model]) -> list[Decoded[Model]]:
+    """The items that carry a ``model``, in order."""
+    return [item for item in items if holds(item, model)]
 
 
 @dataclass
 class SessionData:
     recording: Recording
     keys: Keys
-    truth: list[Decoded] = field(default_factory=list)
-    truth_events: list[Decoded] = field(default_factory=list)
-    link: list[Decoded] = field(default_factory=list)
-    task_requests: list[Decoded] = field(default_factory=list)
-    task_results: list[Decoded] = field(default_factory=list)
-    plans: list[Decoded] = field(default_factory=list)
-    viz: list[Decoded] = field(default_factory=list)
-    perception_inputs: list[Decoded] = field(default_factory=list)
+    truth: list[Decoded[TruthState]] = field(default_factory=list)
+    truth_events: list[Decoded[TruthEvent]] = field(default_factory=list)
+    link: list[Decoded[Message]] = field(default_factory=list)
+    task_requests: list[Decoded[TaskRequest]] = field(default_factory=list)
+    task_results: list[Decoded[TaskResult]] = field(default_factory=list)
+    plans: list[Decoded[PlanSummary]] = field(default_factory=list)
+    viz: list[Decoded[WireModel]] = field(default_factory=list)  # foxglove.SceneUpdate and foxglove.Grid
+    perception_inputs: list[Decoded[PerceptionInput]] = field(default_factory=list)
     clock: list[tuple[int, int]] = field(default_factory=list)  # (sim ns, log ns) of each tick's first Clock
-    decode_failures: Counter = field(default_factory=Counter)
-    scenario: dict | None = None
+    decode_failures: Counter[str] = field(default_factory=Counter[str])
+    scenario: dict[str, Any] | None = None
 
     # -- lookups ----------------------------------------------------------------------------------
     def truth_at(self, stamp_ns: int) -> TruthState | None:
@@ -93,14 +115,14 @@ class SessionData:
         messages = self.recording.messages
         return (min(m.log_time_ns for m in messages), max(m.log_time_ns for m in messages)) if messages else (0, 0)
 
-    def object_specs(self) -> dict[str, dict]:
+    def object_specs(self) -> dict[str, dict[str, Any]]:
         """symbol -> the scenario's object entry (colour, shape, size), when the scenario is attached."""
         return {
             o["symbol"]: o for o in (self.scenario or {}).get("objects", []) if isinstance(o, dict) and "symbol" in o
         }
 
 
-def _scenario_from(recording: Recording) -> dict | None:
+def _scenario_from(recording: Recording) -> dict[str, Any] | None:
     for name, media_type, data in recording.attachments:
         if media_type == "application/yaml" or name.endswith((".yaml", ".yml")):
             try:
@@ -138,23 +160,23 @@ def load_session(recording: Recording, keys: Keys | None = None) -> SessionData:
         stamp_ns = recorded.publish_time_ns
         if recorded.publish_time_ns == recorded.log_time_ns:  # recorded before stamps of composite messages
             stamp_ns = message_stamp_ns(message) or stamp_ns
-        item = Decoded(recorded.key, stamp_ns, recorded.log_time_ns, message)
+        key, log_ns = recorded.key, recorded.log_time_ns
         if isinstance(message, TruthState):
-            data.truth.append(item)
+            data.truth.append(Decoded(key, stamp_ns, log_ns, message))
         elif isinstance(message, TruthEvent):
-            data.truth_events.append(item)
+            data.truth_events.append(Decoded(key, stamp_ns, log_ns, message))
         elif isinstance(message, TaskRequest):
-            data.task_requests.append(item)
+            data.task_requests.append(Decoded(key, stamp_ns, log_ns, message))
         elif isinstance(message, TaskResult):
-            data.task_results.append(item)
+            data.task_results.append(Decoded(key, stamp_ns, log_ns, message))
         elif isinstance(message, PlanSummary):
-            data.plans.append(item)
+            data.plans.append(Decoded(key, stamp_ns, log_ns, message))
         elif isinstance(message, PerceptionInput):
-            data.perception_inputs.append(item)
+            data.perception_inputs.append(Decoded(key, stamp_ns, log_ns, message))
         elif isinstance(message, Message) and keys.family_of(recorded.key) == "link":
-            data.link.append(item)
+            data.link.append(Decoded(key, stamp_ns, log_ns, message))
         elif keys.family_of(recorded.key) == "viz":
-            data.viz.append(item)
+            data.viz.append(Decoded(key, stamp_ns, log_ns, message))
     data.clock.sort()
     for items in (
         data.truth,
@@ -170,7 +192,7 @@ def load_session(recording: Recording, keys: Keys | None = None) -> SessionData:
     return data
 
 
-def _decode(recorded: RecordedMessage, data: SessionData):
+def _decode(recorded: RecordedMessage, data: SessionData) -> WireModel | None:
     try:
         return decode(recorded.data, recorded.encoding)
     except DecodeError:

@@ -71,7 +71,7 @@ class SessionWriter:
         self._writer.start(profile=PROFILE, library="anchoring")
         self._schema_texts = schema_documents()
         self._schemas: dict[str, int] = {}
-        self._channels: dict[tuple[str, str, bool], int] = {}
+        self._channels: dict[tuple[str, str], int] = {}
         self._sequence = 0
         self._flush_period_s = flush_period_s
         self._clock = clock

@@ -25,11 +25,15 @@ from __future__ import annotations
 import threading
 import warnings
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 from protocol.codec import DecodeError, decode, schema_name_from_encoding
 from protocol.keys import Keys
 from protocol.messages import FAMILIES, Clock
 from protocol.schemas import schema_documents
+
+if TYPE_CHECKING:
+    import foxglove  # imported when a bridge starts (its deprecated re-exports warn)
 
 DEFAULT_VIEW_PORT = 8765
 CLIENT_BACKLOG_MESSAGES = 1024
@@ -72,7 +76,7 @@ class FoxgloveBridge:
             message_backlog_size=backlog,
         )
         self._schemas = {name.removesuffix(".json"): text.encode("utf-8") for name, text in schema_documents().items()}
-        self._channels: dict[tuple[str, str], object] = {}
+        self._channels: dict[tuple[str, str], foxglove.Channel] = {}
         self._keys = keys or Keys()
         self._lock = threading.Lock()
         self.sim_time_ns = 0
@@ -90,7 +94,7 @@ class FoxgloveBridge:
         names = [m.SCHEMA_NAME for m in FAMILIES[family].models]
         return names if schema_name in names else [*names, schema_name]
 
-    def _create(self, key: str, schema_name: str, bare: bool):
+    def _create(self, key: str, schema_name: str, bare: bool) -> foxglove.Channel:
         schema = self._foxglove.Schema(name=schema_name, encoding="jsonschema", data=self._schemas[schema_name])
         topic = key if bare else f"{key}#{schema_name}"
         channel = self._foxglove.Channel(topic, schema=schema, message_encoding="json", context=self._context)
@@ -98,7 +102,7 @@ class FoxgloveBridge:
         self.stats.channels += 1
         return channel
 
-    def _channel(self, key: str, schema_name: str):
+    def _channel(self, key: str, schema_name: str) -> foxglove.Channel:
         channel = self._channels.get((key, schema_name))
         if channel is None:
             named = self._schemas_of(key, schema_name)

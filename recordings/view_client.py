@@ -15,6 +15,7 @@ import time
 from dataclasses import dataclass
 
 from websockets.sync.client import connect
+from websockets.typing import Subprotocol
 
 SUBPROTOCOL = "foxglove.sdk.v1"
 MESSAGE_DATA = 0x01
@@ -38,7 +39,7 @@ class FoxgloveClient:
     """One connection; ``channels`` holds every advertised channel by id."""
 
     def __init__(self, url: str, timeout_s: float = 10.0) -> None:
-        self._connection = connect(url, subprotocols=[SUBPROTOCOL], open_timeout=timeout_s, max_size=None)
+        self._connection = connect(url, subprotocols=[Subprotocol(SUBPROTOCOL)], open_timeout=timeout_s, max_size=None)
         self.ws = self._connection.__enter__()
         self.server_info: dict | None = None
         self.channels: dict[int, dict] = {}
