@@ -16,8 +16,21 @@ import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, TypeVar
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from protocol.messages import WireModel
+
+Model = TypeVar("Model", bound="WireModel")
+
+
+def _expect(message: WireModel, model: type[Model]) -> Model:
+    """``message`` as the ``model`` the scripted peer was asked for (it picks by kind)."""
+    if not isinstance(message, model):
+        raise TypeError(f"expected a {model.__name__}, got a {type(message).__name__}")
+    return message
 
 
 @dataclass(frozen=True)
@@ -53,7 +66,17 @@ def _one_symbol(scenario, symbol: str, plan: BenchPlan, settings, models) -> dic
     from agents.gesturer.node import GesturerNode
     from agents.runtime.scripted_peer import scripted_observer
     from protocol.memory_bus import MemoryBus, MemoryNetwork
-    from protocol.messages import ConversationEnd, ObservationResult, PleasePoint, ShowRequest
+    from protocol.messages import (
+        ConversationEnd,
+        ObservationResult,
+        PlanSummary,
+        PleasePoint,
+        PointingDone,
+        ReadyToPoint,
+        ShowReply,
+        ShowRequest,
+        TruthState,
+    )
     from world_sim.description import described_body, described_map
     from world_sim.node import NodeSettings, WorldNode
     from world_sim.sim import World
@@ -74,21 +97,22 @@ def _one_symbol(scenario, symbol: str, plan: BenchPlan, settings, models) -> dic
         row: dict = {"symbol": symbol}
         try:
             observer.send(ShowRequest, cid, symbol=symbol)
-            reply = observer.wait_message("ShowReply", plan.wall_timeout_s)
+            reply = _expect(observer.wait_message("ShowReply", plan.wall_timeout_s), ShowReply)
             if not reply.accepted:
                 return {**row, "outcome": f"refused {reply.reason}: {reply.detail}"}
             observer.wait_for(
-                lambda: any(m.kind in ("ReadyToPoint", "ConversationEnd") for m in observer.inbox),
+                lambda: any(isinstance(m, ReadyToPoint | ConversationEnd) for m in observer.inbox),
                 plan.wall_timeout_s,
                 "ReadyToPoint",
             )
-            ended = [m for m in observer.inbox if m.kind == "ConversationEnd"]
+            ended = [m for m in observer.inbox if isinstance(m, ConversationEnd)]
             if ended:
                 return {**row, "outcome": f"ended {ended[0].outcome}: {ended[0].reason}"}
-            ready = observer.wait_message("ReadyToPoint", 1.0)
+            ready = _expect(observer.wait_message("ReadyToPoint", 1.0), ReadyToPoint)
             observer.send(PleasePoint, cid, round=1, attempt=1)
-            done = observer.wait_message("PointingDone", plan.wall_timeout_s)
-            truth = [t for t in observer.collected["truth"] if t.header.stamp_ns <= done.header.stamp_ns][-1]
+            done = _expect(observer.wait_message("PointingDone", plan.wall_timeout_s), PointingDone)
+            truths = [_expect(t, TruthState) for t in observer.collected["truth"]]
+            truth = [t for t in truths if t.header.stamp_ns <= done.header.stamp_ns][-1]
             ga = next(b for b in truth.bodies if b.body_kind == "gesturer")
             target = next(b for b in truth.bodies if b.symbol == symbol)
             joints = dict(zip(truth.joint_names, truth.joint_positions_rad))
@@ -99,7 +123,7 @@ def _one_symbol(scenario, symbol: str, plan: BenchPlan, settings, models) -> dic
             )
             observer.send(ObservationResult, cid, round=1, attempt=1, success=True)
             observer.send(ConversationEnd, cid, symbol=symbol, outcome="anchored")
-            plans = observer.collected["plans"]
+            plans = [_expect(p, PlanSummary) for p in observer.collected["plans"]]
             return {
                 **row,
                 "outcome": "pointed",

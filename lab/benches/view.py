@@ -24,7 +24,7 @@ from pathlib import Path
 from anchoring.processes import ManagedProcess, anchoring_command, start_router
 from protocol.bus import poll_until
 from protocol.bus_config import BusConfig
-from protocol.messages.foxglove import Log, Time
+from protocol.messages.foxglove import Log, LogLevel, Time
 from protocol.zenoh_bus import ZenohBus
 from recordings.view_client import FoxgloveClient, MessageData
 
@@ -39,7 +39,7 @@ def _percentile(values: list[float], q: float) -> float:
 
 
 def _log(index: int, text_bytes: int) -> Log:
-    return Log(timestamp=Time.from_ns(index), level=2, message="x" * text_bytes, name="bench", line=index)
+    return Log(timestamp=Time.from_ns(index), level=LogLevel.INFO, message="x" * text_bytes, name="bench", line=index)
 
 
 class _Collector:

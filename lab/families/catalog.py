@@ -87,7 +87,8 @@ def look_alike(index: int, target: ObjectKind, rng: np.random.Generator) -> Obje
     side = float(rng.uniform(0.10, 0.16))
     height = float(rng.uniform(0.08, 0.16)) if shape != "sphere" else side
     rgb = np.clip(np.asarray(target.color_rgba[:3]) + rng.uniform(-0.06, 0.06, 3), 0.0, 1.0)
-    return ObjectKind(f"look-alike-{index}", shape, (side, side, height), (*(float(c) for c in rgb), 1.0))
+    red, green, blue = (float(c) for c in rgb)
+    return ObjectKind(f"look-alike-{index}", shape, (side, side, height), (red, green, blue, 1.0))
 
 
 def filler(index: int, rng: np.random.Generator) -> ObjectKind:

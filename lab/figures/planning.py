@@ -20,7 +20,7 @@ from agents.planning.gesture_plan import PointingPlan, plan_pointing
 from agents.planning.grid import GridSpec, OccupancyGrid
 from agents.planning.objective import count_local_minima
 from agents.planning.observation_plan import ObservationPlan, plan_observation
-from lab.figures.scenes import gesturer_scene, observer_scene
+from lab.figures.scenes import GesturerScene, ObserverScene, gesturer_scene, observer_scene
 
 GA_SCENARIO = "paper_ga_5objects.yaml"
 OA_SCENARIOS = tuple(f"paper_oa_case{i}.yaml" for i in range(1, 5))
@@ -87,16 +87,17 @@ def _case_json(plan: PointingPlan | ObservationPlan) -> dict:
 
 def compute_cases(
     scenario_dir: Path, detection_model: DetectionModel, fov_table: FovTable, progress: Callable[[str], None]
-):
+) -> tuple[GesturerScene, list[GaCase], list[ObserverScene], list[OaCase]]:
     from world_sim.scenario import load_scenario
 
     ga_scenario = load_scenario(scenario_dir / GA_SCENARIO)
     scene = gesturer_scene(ga_scenario)
-    ga_cases = []
+    ga_cases: list[GaCase] = []
     for index, symbol in enumerate(scene.symbols):
         progress(f"GA plan for target {symbol!r}")
         ga_cases.append(GaCase(symbol, plan_pointing(scene.grid, scene.start_pose, scene.objects_xyz, index)))
-    oa_cases, oa_scenes = [], []
+    oa_cases: list[OaCase] = []
+    oa_scenes: list[ObserverScene] = []
     for name in OA_SCENARIOS:
         oa_scene = observer_scene(load_scenario(scenario_dir / name))
         oa_scenes.append(oa_scene)
@@ -177,7 +178,14 @@ def _ga_marker(ax, ga_pose, fov_deg=61.0, range_m=1.5) -> None:
 
 
 def draw_all(
-    out: Path, scene, ga_cases, oa_scenes, oa_cases, fov_table: FovTable, synthetic: bool, progress
+    out: Path,
+    scene: GesturerScene,
+    ga_cases: list[GaCase],
+    oa_scenes: list[ObserverScene],
+    oa_cases: list[OaCase],
+    fov_table: FovTable,
+    synthetic: bool,
+    progress: Callable[[str], None],
 ) -> list[str]:
     import matplotlib
 

@@ -18,6 +18,7 @@ def detection_figure(images: Sequence[np.ndarray], models: dict, path: str | Pat
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.patches import Rectangle
 
     from agents.gesturer.perception.detector import detect
 
@@ -40,7 +41,7 @@ def detection_figure(images: Sequence[np.ndarray], models: dict, path: str | Pat
             x0, y0, x1, y1 = top.box_px
             style = "-" if top.above_threshold else "--"
             ax.add_patch(
-                plt.Rectangle(
+                Rectangle(
                     (x0, y0), x1 - x0, y1 - y0, fill=False, linestyle=style, edgecolor=colours(c % 10), linewidth=1.5
                 )
             )

@@ -18,7 +18,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from agents.gesturer.perception.model import ClassModel
 from lab.gesturer_training.training import LabelledImage
+from world_sim.camera import Intrinsics
 from world_sim.scenario import Scenario
 from world_sim.sim import World
 
@@ -45,7 +47,7 @@ class RenderedSample:
 
     image: LabelledImage
     cam2world: np.ndarray
-    intrinsics: object
+    intrinsics: Intrinsics
     centres_world: dict[str, np.ndarray]
     ranges_m: dict[str, float]
 
@@ -194,7 +196,7 @@ def _init_worker(images: list, validation: list) -> None:
     _WORKER_DATA["images"], _WORKER_DATA["validation"] = images, validation
 
 
-def _train_one(job: tuple) -> tuple[str, object]:
+def _train_one(job: tuple[str, float, int, float | None]) -> tuple[str, tuple[ClassModel, list[str]]]:
     """Worker entry point: train one class (pure code) and return its model."""
     from lab.gesturer_training.training import TrainingConfig, train_class
 

@@ -101,7 +101,7 @@ class TrainingConfig:
     phases: int = 2
 
 
-def iou(a: Sequence[float], b: Sequence[float]) -> float:
+def iou(a: Sequence[float] | np.ndarray, b: Sequence[float] | np.ndarray) -> float:
     """Intersection over union of two (x0, y0, x1, y1) boxes."""
     ix = max(0.0, min(a[2], b[2]) - max(a[0], b[0]))
     iy = max(0.0, min(a[3], b[3]) - max(a[1], b[1]))
@@ -176,6 +176,13 @@ class _Features:
             self._cache[level] = padded_level(self.pyramid, level, PAD_CELLS, PART_RADIUS)
         return self._cache[level]
 
+    def padded_at(self, level: int) -> tuple[np.ndarray, np.ndarray]:
+        """``padded(level)`` of a level known to have features (something was placed or found there)."""
+        padded = self.padded(level)
+        if padded is None:
+            raise ValueError(f"no features at pyramid level {level}")
+        return padded
+
 
 def _view_vector(
     view: ViewModel, feats: tuple[np.ndarray, np.ndarray], row: int, col: int, parts_rc: np.ndarray | None
@@ -223,11 +230,10 @@ def _best_placement(
             response = correlate(padded[0], view.root[None])[0]
             if response.size == 0:
                 continue
-            allowed = _iou_grid(box, *response.shape, view.root_shape, cell, PAD_CELLS) >= min_iou
+            rows_n, cols_n = response.shape
+            allowed = _iou_grid(box, rows_n, cols_n, view.root_shape, cell, PAD_CELLS) >= min_iou
             if avoid is not None:
-                allowed &= (
-                    _iou_grid(avoid, *response.shape, view.root_shape, cell, PAD_CELLS) <= config.negative_max_iou
-                )
+                allowed &= _iou_grid(avoid, rows_n, cols_n, view.root_shape, cell, PAD_CELLS) <= config.negative_max_iou
             rows, cols = np.nonzero(allowed)
             if rows.size == 0:
                 continue
@@ -278,11 +284,13 @@ def _fit_svm(
         class_weight="balanced",
         max_iter=5000,
         dual="auto",
-        intercept_scaling=BIAS_FEATURE,
+        # sklearn has no types; pyright infers int from the default of 1, the parameter is a float
+        intercept_scaling=BIAS_FEATURE,  # pyright: ignore[reportArgumentType]
         random_state=int(rng.integers(2**31 - 1)),
     )
     svm.fit(x, y)
-    return svm.coef_[0], float(svm.intercept_[0])
+    # sklearn has no types; pyright infers a float from the 0.0 that fit_intercept=False leaves
+    return svm.coef_[0], float(svm.intercept_[0])  # pyright: ignore[reportIndexIssue]
 
 
 def mirrored(image: LabelledImage) -> LabelledImage:
@@ -424,7 +432,7 @@ def train_class(
                 if best is None:
                     continue
                 _, v, level, r, c, chosen = best
-                vector = block(v, _view_vector(views[v], features.padded(level), r, c, chosen))
+                vector = block(v, _view_vector(views[v], features.padded_at(level), r, c, chosen))
                 if is_positive:
                     pos_vectors.append(vector)
                     placements.append((index, v, level, r, c, regression_input(views[v], r, c, chosen)))
@@ -461,7 +469,7 @@ def train_class(
                     for b in near
                 ):
                     continue
-                padded = features.padded(det.level)
+                padded = features.padded_at(det.level)
                 hard_negatives.append(
                     block(det.view, _view_vector(views[det.view], padded, *det.root_rc, np.array(det.parts_rc)))
                 )
@@ -558,20 +566,20 @@ def threshold_from_scores(true_scores: Sequence[float], false_scores: Sequence[f
     if not true_scores:
         return 0.0, {"calibration": "no true detections on the validation set; threshold 0"}
     candidates = np.unique(np.concatenate([true_scores, false_scores]))
-    true_scores, false_scores = np.array(true_scores), np.array(false_scores)
+    trues, falses = np.array(true_scores), np.array(false_scores)
     best_threshold, best_j = float(candidates[0]), -1.0
     for t in candidates:
-        j = np.mean(true_scores >= t) - (np.mean(false_scores >= t) if false_scores.size else 0.0)
+        j = np.mean(trues >= t) - (np.mean(falses >= t) if falses.size else 0.0)
         if j > best_j + 1e-12:
             best_threshold, best_j = float(t), float(j)
-    if false_scores.size:
-        above = false_scores[false_scores < best_threshold]
-        below_true = true_scores[true_scores >= best_threshold]
+    if falses.size:
+        above = falses[falses < best_threshold]
+        below_true = trues[trues >= best_threshold]
         if above.size and below_true.size:
             best_threshold = float(0.5 * (above.max() + below_true.min()))
     return best_threshold, {
-        "validation_true": int(true_scores.size),
-        "validation_false": int(false_scores.size),
-        "validation_tpr": float(np.mean(true_scores >= best_threshold)),
-        "validation_fpr": float(np.mean(false_scores >= best_threshold)) if false_scores.size else 0.0,
+        "validation_true": int(trues.size),
+        "validation_false": int(falses.size),
+        "validation_tpr": float(np.mean(trues >= best_threshold)),
+        "validation_fpr": float(np.mean(falses >= best_threshold)) if falses.size else 0.0,
     }

@@ -211,13 +211,14 @@ class TrialRunner:
         seen = detection.seen
         success, ray_error = False, float("nan")
         outcome, correct, p_best, p_second = ObservationOutcome.NO_GESTURE_SEEN, False, 0.0, 0.0
-        if seen:
+        ray = detection.ray  # set exactly when the gesture is seen
+        if seen and ray is not None:
             true_direction = world.arm_direction_world(spec.arm)
-            ray_error = math.degrees(math.acos(float(np.clip(detection.ray.direction @ true_direction, -1.0, 1.0))))
-            by_truth = select_pointed(detection.ray, truth, params.selection)
+            ray_error = math.degrees(math.acos(float(np.clip(ray.direction @ true_direction, -1.0, 1.0))))
+            by_truth = select_pointed(ray, truth, params.selection)
             success = by_truth.selected and by_truth.index == target_index
             centroids = np.array([c.centroid_m for c in segmentation.objects]).reshape(-1, 3)
-            selection = select_pointed(detection.ray, centroids, params.selection)
+            selection = select_pointed(ray, centroids, params.selection)
             p_best, p_second = selection.probability, selection.runner_up_probability
             if selection.selected:
                 picked = centroids[selection.index]
@@ -237,7 +238,7 @@ class TrialRunner:
             target=spec.target,
             success=bool(success),
             seen=bool(seen),
-            failure="" if seen else detection.failure.value,
+            failure="" if seen or detection.failure is None else detection.failure.value,
             confidence=float(detection.confidence),
             ray_error_deg=ray_error,
             target_in_view=bool(in_view(during, target_m, params.min_range_m, params.max_range_m)),

@@ -191,7 +191,7 @@ def reid_score(
             queries += 1
             search = match_objects(frame.clusters, [model], params)
             shown = symbol in frame.visible
-            if search.found:
+            if search.found and search.index is not None:
                 if frame.symbols[search.index] == symbol:
                     tp += 1
                 else:

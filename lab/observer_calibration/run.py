@@ -88,7 +88,8 @@ def run_gesture(settings: CalibrationSettings) -> dict:
     summary.update({"wall_s": elapsed, "gp_fit_s": fit_s})
     for arm in ("right", "left"):
         gp = model.right if arm == "right" else model.left
-        summary[f"gp_{arm}"] = asdict(gp.hyper)
+        if gp is not None:  # a model fitted without mirroring has both arms
+            summary[f"gp_{arm}"] = asdict(gp.hyper)
     return summary
 
 

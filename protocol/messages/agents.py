@@ -18,7 +18,7 @@ class InfoRequest(Message):
 
     SCHEMA_NAME: ClassVar[str] = "anchoring.InfoRequest"
     kind: Literal["InfoRequest"] = "InfoRequest"
-    protocol_minor: ProtocolMinor | None = Field(None, exclude_if=lambda value: value is None)
+    protocol_minor: ProtocolMinor | None = Field(default=None, exclude_if=lambda value: value is None)
 
 
 class AgentInfo(Message):
@@ -34,5 +34,5 @@ class AgentInfo(Message):
     supported_versions: list[int]
     symbols: list[Symbol] = []
     busy: bool = False
-    implementation: str = Field("", description="free text: name and version of the implementation")
-    protocol_minor: ProtocolMinor | None = Field(None, exclude_if=lambda value: value is None)
+    implementation: str = Field(default="", description="free text: name and version of the implementation")
+    protocol_minor: ProtocolMinor | None = Field(default=None, exclude_if=lambda value: value is None)

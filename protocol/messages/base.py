@@ -78,7 +78,7 @@ class Header(WireModel):
     SCHEMA_NAME: ClassVar[str] = "anchoring.Header"
 
     sender: AgentId
-    conversation_id: ConversationId = Field("", description="dialogue conversation, '' outside one")
+    conversation_id: ConversationId = Field(default="", description="dialogue conversation, '' outside one")
     seq: NonNegativeInt = Field(description="per-sender sequence number, increasing by one")
     stamp_ns: StampNs
     protocol_version: Literal[PROTOCOL_VERSION] = PROTOCOL_VERSION  # type: ignore[valid-type]

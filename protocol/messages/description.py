@@ -142,7 +142,7 @@ class RobotDescription(Message):
     kind: Literal["RobotDescription"] = "RobotDescription"
     agent_id: AgentId
     role: Literal["gesturer", "observer"]
-    model: str = Field("", description="free text: what kind of robot this is")
+    model: str = Field(default="", description="free text: what kind of robot this is")
     base: BaseDescription
     camera: CameraDescription
     arms: Annotated[list[ArmDescription], Field(max_length=8)] = []

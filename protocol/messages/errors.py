@@ -30,4 +30,4 @@ class ProtocolError(Message):
     detail: str
     field_path: str = ""
     in_reply_to_schema: str = ""
-    in_reply_to_seq: NonNegativeInt | None = Field(None, description="header.seq of the rejected message")
+    in_reply_to_seq: NonNegativeInt | None = Field(default=None, description="header.seq of the rejected message")

@@ -46,7 +46,7 @@ class ReadyToPoint(Message):
     arm: Arm
     round: Round
     predicted_success: Annotated[float, Field(ge=0.0, le=1.0)] | None = Field(
-        None,
+        default=None,
         description="the gesturer's own estimate that the observer will single out the target from this pose"
         " (P-5.15); informational, null when it has none",
     )

@@ -23,9 +23,9 @@ class Clock(Message):
     sim_time_ns: StampNs
     tick_period_ns: Annotated[int, Field(gt=0)]
     target_rtf: Annotated[float, Field(gt=0.0)] | None = Field(
-        None, description="requested real-time factor; absent when running as fast as lockstep allows"
+        default=None, description="requested real-time factor; absent when running as fast as lockstep allows"
     )
-    participants: list[AgentId] = Field([], description="agents the world waits for before each tick")
+    participants: list[AgentId] = Field(default=[], description="agents the world waits for before each tick")
 
 
 class TickAck(Message):
@@ -94,7 +94,7 @@ class FollowPath(Message):
     linear_speed_m_s: Annotated[float, Field(gt=0.0, le=5.0)]
     angular_speed_rad_s: Annotated[float, Field(gt=0.0, le=10.0)]
     reverse: bool = Field(
-        False, description="back towards each waypoint (the rear faces it) instead of driving forwards"
+        default=False, description="back towards each waypoint (the rear faces it) instead of driving forwards"
     )
 
 
@@ -129,7 +129,7 @@ class MotionState(Message):
     distance_remaining_m: Annotated[float, Field(ge=0.0)]
     reason: str = ""
     contact: Point2D | None = Field(
-        None, description="blocked: where the base touched what it met, world frame (a bumper)"
+        default=None, description="blocked: where the base touched what it met, world frame (a bumper)"
     )
 
 
