@@ -1,8 +1,12 @@
-"""Lint and format run in make test, so CI enforces them (ruff, configured in pyproject.toml)."""
+"""Lint, format and types run in make test, so CI enforces them (ruff and pyright, configured in
+pyproject.toml)."""
 
+import os
 import subprocess
 import sys
 from pathlib import Path
+
+import pytest
 
 REPO = Path(__file__).resolve().parents[1]
 RUFF = [sys.executable, "-m", "ruff"]
@@ -20,6 +24,18 @@ def test_ruff_lint_is_clean():
 def test_ruff_format_is_applied():
     result = _run("format", "--check", ".")
     assert result.returncode == 0, "run `ruff format .`:\n" + result.stdout + result.stderr
+
+
+@pytest.mark.slow
+def test_pyright_finds_no_type_errors():
+    """One pyright run over the paths [tool.pyright] lists: strict on protocol/ and the pure
+    policies, basic on recordings/, lab/ and tools/ (about 80 s on two busy cores)."""
+    # the wrapper would ask PyPI for a newer pyright and warn; tests stay on loopback
+    env = {**os.environ, "PYRIGHT_PYTHON_IGNORE_WARNINGS": "1"}
+    result = subprocess.run(
+        [sys.executable, "-m", "pyright"], cwd=REPO, capture_output=True, text=True, timeout=900, check=False, env=env
+    )
+    assert result.returncode == 0, "pyright found type errors:\n" + result.stdout + result.stderr
 
 
 def test_the_license_file_is_the_one_pyproject_declares():
