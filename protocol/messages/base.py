@@ -15,9 +15,11 @@ from protocol.identifiers import CONVERSATION_ID_PATTERN, IDENTIFIER_PATTERN
 from protocol.version import PROTOCOL_VERSION
 
 
-def _b64_decode(value: Any) -> bytes:
-    if isinstance(value, (bytes, bytearray, memoryview)):
+def _b64_decode(value: object) -> bytes:
+    if isinstance(value, bytes | bytearray):
         return bytes(value)
+    if isinstance(value, memoryview):
+        return value.tobytes()  # the same bytes as bytes(value), typed without the item format
     if isinstance(value, str):
         try:
             return base64.b64decode(value, validate=True)
@@ -76,7 +78,7 @@ class Header(WireModel):
     SCHEMA_NAME: ClassVar[str] = "anchoring.Header"
 
     sender: AgentId
-    conversation_id: ConversationId = Field("", description="dialogue conversation, '' outside one")
+    conversation_id: ConversationId = Field(default="", description="dialogue conversation, '' outside one")
     seq: NonNegativeInt = Field(description="per-sender sequence number, increasing by one")
     stamp_ns: StampNs
     protocol_version: Literal[PROTOCOL_VERSION] = PROTOCOL_VERSION  # type: ignore[valid-type]
