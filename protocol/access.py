@@ -13,6 +13,7 @@ of a native Zenoh configuration as a dict; ``anchoring/security.py`` writes the 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 from protocol.keys import Keys
 
@@ -153,9 +154,9 @@ def role_grants(deployment: Deployment) -> dict[str, Grants]:
     return grants
 
 
-def access_control(deployment: Deployment) -> dict:
+def access_control(deployment: Deployment) -> dict[str, Any]:
     """The ``access_control`` section of the router's Zenoh configuration (deny by default)."""
-    rules: list[dict] = [
+    rules: list[dict[str, Any]] = [
         {
             "id": "forward",
             "permission": "allow",
@@ -164,11 +165,11 @@ def access_control(deployment: Deployment) -> dict:
             "key_exprs": ["**"],
         }
     ]
-    subjects: list[dict] = []
-    policies: list[dict] = []
+    subjects: list[dict[str, Any]] = []
+    policies: list[dict[str, Any]] = []
     for user, grants in role_grants(deployment).items():
         subjects.append({"id": user, "usernames": [user]})
-        ids = []
+        ids: list[str] = []
         for name, (messages, key_exprs) in grants.rules().items():
             rule_id = f"{user}-{name}"
             rules.append(

@@ -126,7 +126,12 @@ def _clock(tester: MemoryBus) -> None:
     tick x period, as P-4.16 requires)."""
     tester.publish(
         tester.keys.clock(),
-        Clock(header=Header(sender="world", seq=1, stamp_ns=0), tick=CLOCK_TICK, sim_time_ns=CLOCK_TICK * CLOCK_PERIOD_NS, tick_period_ns=CLOCK_PERIOD_NS),
+        Clock(
+            header=Header(sender="world", seq=1, stamp_ns=0),
+            tick=CLOCK_TICK,
+            sim_time_ns=CLOCK_TICK * CLOCK_PERIOD_NS,
+            tick_period_ns=CLOCK_PERIOD_NS,
+        ),
     )
 
 
