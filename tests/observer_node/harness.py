@@ -98,6 +98,7 @@ class Session:
         self.operator = self.world.client()
         self.results = self.operator.subscribe(self.operator.keys.task_result("observer"), capacity=64)
         self.truth = self.operator.subscribe(self.operator.keys.truth_state(), capacity=1)
+        self.last_result_ns = -1
         if self.with_gesturer:
             self.gesturer = ScriptedGesturer(self.world.client(), self.pointing_pose, car_xyz(self.scenario))
             self.runners.append(Runner(self.gesturer.run, "gesturer"))
@@ -140,17 +141,21 @@ class Session:
             if sample is not None:
                 message = sample.decode("tasks")
                 if isinstance(message, TaskResult) and message.task_id == task_id:
+                    self.last_result_ns = message.header.stamp_ns
                     return message
         raise TimeoutError(f"no TaskResult for {task_id} within {timeout_s} s")
 
-    def carried_symbol(self) -> str | None:
-        """From truth: the symbol of the object the observer carries (None: nothing)."""
+    def carried_symbol(self, after_ns: int | None = None) -> str | None:
+        """From truth: the symbol of the object the observer carries (None: nothing), in a
+        state stamped after ``after_ns`` (default: the last TaskResult's stamp), so that a
+        state queued before the pick (or the move) is not taken for the state after it."""
+        since_ns = self.last_result_ns if after_ns is None else after_ns
         deadline = time.monotonic() + 10.0
         while time.monotonic() < deadline:
             sample = self.truth.get(0.5)
             if sample is not None:
                 truth = sample.decode("truth")
-                if isinstance(truth, TruthState):
+                if isinstance(truth, TruthState) and truth.header.stamp_ns > since_ns:
                     return next((b.symbol for b in truth.bodies if b.held_by == "observer"), None)
         raise TimeoutError("no truth state")
 

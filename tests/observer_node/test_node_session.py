@@ -71,7 +71,7 @@ def test_gesture_then_stored_model_after_restart_and_shuffle(tmp_path):
         assert replies and replies[0].message.ok, replies
         after = session.world.world.object_pose("car")
         assert math.dist((before.x_m, before.y_m), (after.x_m, after.y_m)) > 0.5
-        assert session.carried_symbol() is None
+        assert session.carried_symbol(after_ns=replies[0].message.header.stamp_ns) is None
 
         second = session.task("second")
         assert second.outcome == "succeeded", second
