@@ -42,6 +42,7 @@ COMMANDS: dict[str, str] = {
     "version": "anchoring.commands",
     "operate": "anchoring.operate",
     "health": "anchoring.health",
+    "security": "anchoring.security",
     "router": "protocol.cli",
     "schemas": "protocol.cli",
     "echo": "protocol.cli",
