@@ -15,7 +15,7 @@ from abc import ABC, abstractmethod
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import ClassVar, Generic, TypeVar
+from typing import ClassVar, Generic, Self, TypeVar
 
 from protocol.codec import DecodeError, decode, encode
 from protocol.keys import Keys
@@ -173,7 +173,7 @@ class IncomingRequest(ABC):
     def finish(self) -> None:
         """No more replies: the requester's get completes without waiting for its timeout."""
 
-    def __enter__(self) -> IncomingRequest:
+    def __enter__(self) -> Self:
         return self
 
     def __exit__(self, *_exc: object) -> None:
@@ -307,7 +307,7 @@ class Bus(ABC):
     @abstractmethod
     def close(self) -> None: ...
 
-    def __enter__(self) -> Bus:
+    def __enter__(self) -> Self:
         return self
 
     def __exit__(self, *_exc: object) -> None:

@@ -11,9 +11,9 @@ from __future__ import annotations
 
 import argparse
 import json
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any, Literal, cast
 
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
@@ -35,10 +35,10 @@ class BusConfig(BaseModel):
     listen: list[str] = Field(default_factory=list)
     multicast_scouting: bool = False
     root: str = DEFAULT_ROOT
-    zenoh_config_file: Path | None = Field(None, description="a native Zenoh JSON5 config, applied first")
+    zenoh_config_file: Path | None = Field(default=None, description="a native Zenoh JSON5 config, applied first")
 
 
-_ENV = {
+_ENV: dict[str, tuple[str, Callable[[str], Any]]] = {
     "ANCHORING_ZENOH_MODE": ("mode", str),
     "ANCHORING_ZENOH_CONNECT": ("connect", lambda v: [e for e in v.split(",") if e]),
     "ANCHORING_ZENOH_LISTEN": ("listen", lambda v: [e for e in v.split(",") if e]),
@@ -72,7 +72,7 @@ def load_bus_config(
             raise BusConfigError(f"{file}: cannot read bus config: {error}") from None
         if not isinstance(document, dict):
             raise BusConfigError(f"{file}: a bus config is a mapping")
-        values.update(document)
+        values.update(cast("dict[str, Any]", document))  # keys are checked by BusConfig (extra="forbid")
     for name, (field_name, parse) in _ENV.items():
         if env and env.get(name):
             values[field_name] = parse(env[name])

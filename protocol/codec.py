@@ -15,8 +15,9 @@ with the DecodeError (``header``), read from this same parse, so no receiver par
 from __future__ import annotations
 
 import json
+from collections.abc import Iterable
 from functools import lru_cache
-from typing import Any
+from typing import Any, cast
 
 from pydantic import ValidationError
 
@@ -79,10 +80,20 @@ def _path(loc: tuple[Any, ...]) -> str:
     return text
 
 
+def _json_object(value: Any) -> dict[str, Any] | None:
+    """``value`` when it is a parsed JSON object (json.loads gives string keys), else None."""
+    return cast("dict[str, Any]", value) if isinstance(value, dict) else None
+
+
+def _member(value: Any, name: str) -> Any:
+    """``value[name]`` when ``value`` is a JSON object holding it, else None."""
+    document = _json_object(value)
+    return document.get(name) if document is not None else None
+
+
 def _header_seq(document: Any) -> int | None:
     """``header.seq`` of a parsed document, when it is a valid one (a JSON integer >= 0)."""
-    header = document.get("header") if isinstance(document, dict) else None
-    seq = header.get("seq") if isinstance(header, dict) else None
+    seq = _member(_member(document, "header"), "seq")
     return seq if isinstance(seq, int) and not isinstance(seq, bool) and seq >= 0 else None
 
 
@@ -96,7 +107,11 @@ def _lone_surrogate_path(value: Any, path: tuple[Any, ...] = ()) -> tuple[Any, .
         except UnicodeEncodeError:
             return path
         return None
-    items = value.items() if isinstance(value, dict) else enumerate(value) if isinstance(value, list) else ()
+    items: Iterable[tuple[Any, Any]] = ()
+    if isinstance(value, dict):
+        items = cast("dict[Any, Any]", value).items()
+    elif isinstance(value, list):
+        items = enumerate(cast("list[Any]", value))
     for key, item in items:
         found = (_lone_surrogate_path(key, (*path, key)) if isinstance(key, str) else None) or _lone_surrogate_path(
             item, (*path, key)
@@ -107,8 +122,7 @@ def _lone_surrogate_path(value: Any, path: tuple[Any, ...] = ()) -> tuple[Any, .
 
 
 def _check_version(document: Any) -> None:
-    header = document.get("header") if isinstance(document, dict) else None
-    version = header.get("protocol_version") if isinstance(header, dict) else None
+    version = _member(_member(document, "header"), "protocol_version")
     if isinstance(version, int) and not isinstance(version, bool) and version not in SUPPORTED_PROTOCOL_VERSIONS:
         raise DecodeError(
             "unsupported_version",
@@ -119,8 +133,9 @@ def _check_version(document: Any) -> None:
 
 def _model_for(document: Any, encoding: str | None, family: Family | None) -> type[WireModel]:
     schema_name = schema_name_from_encoding(encoding)
-    if schema_name is None and isinstance(document, dict) and isinstance(document.get("kind"), str):
-        schema_name = f"anchoring.{document['kind']}"
+    kind = _member(document, "kind")
+    if schema_name is None and isinstance(kind, str):
+        schema_name = f"anchoring.{kind}"
     if schema_name is None:
         raise DecodeError("unknown_schema", "no schema named: neither a JSON encoding with a schema nor a 'kind'")
     model = MESSAGE_MODELS.get(schema_name)
@@ -131,13 +146,13 @@ def _model_for(document: Any, encoding: str | None, family: Family | None) -> ty
     if (
         issubclass(model, Message)
         and isinstance(document, dict)
-        and document.get("kind")
+        and kind
         not in (
             None,
             model.SCHEMA_NAME.removeprefix("anchoring."),
         )
     ):
-        raise DecodeError("invalid", f"kind {document.get('kind')!r} contradicts the encoding {schema_name}", "kind")
+        raise DecodeError("invalid", f"kind {kind!r} contradicts the encoding {schema_name}", "kind")
     return model
 
 
@@ -205,7 +220,7 @@ def decode(
         except ValidationError as error:
             first = error.errors(include_url=False)[0]
             loc = first["loc"]
-            if validator is not None and loc and loc[0] == document.get("kind"):
+            if validator is not None and loc and loc[0] == _member(document, "kind"):
                 loc = loc[1:]  # the union adapter prefixes the discriminator tag
             count = error.error_count()
             more = f" (and {count - 1} more)" if count > 1 else ""
@@ -226,5 +241,5 @@ def decode(
 
 
 def _header_of(document: Any) -> dict[str, Any]:
-    header = document.get("header") if isinstance(document, dict) else None
-    return header if isinstance(header, dict) else {}
+    header = _json_object(_member(document, "header"))
+    return header if header is not None else {}

@@ -11,6 +11,7 @@ import json
 import sys
 import threading
 from pathlib import Path
+from typing import cast
 
 import zenoh
 
@@ -19,10 +20,11 @@ from protocol.bus_config import DEFAULT_ENDPOINT
 
 def router_config(listen: list[str], multicast_scouting: bool = False, config_file: Path | None = None) -> zenoh.Config:
     config = zenoh.Config.from_file(str(config_file)) if config_file is not None else zenoh.Config()
-    config.insert_json5("mode", json.dumps("router"))
+    # zenoh's stubs give insert_json5 and close no return type (both return None)
+    config.insert_json5("mode", json.dumps("router"))  # pyright: ignore[reportUnknownMemberType]
     if listen or config_file is None:
-        config.insert_json5("listen/endpoints", json.dumps(listen or [DEFAULT_ENDPOINT]))
-    config.insert_json5("scouting/multicast/enabled", json.dumps(multicast_scouting))
+        config.insert_json5("listen/endpoints", json.dumps(listen or [DEFAULT_ENDPOINT]))  # pyright: ignore[reportUnknownMemberType]
+    config.insert_json5("scouting/multicast/enabled", json.dumps(multicast_scouting))  # pyright: ignore[reportUnknownMemberType]
     return config
 
 
@@ -34,11 +36,13 @@ def run_router(
     session = zenoh.open(config)
     try:
         configured = json.loads(config.get_json("listen/endpoints"))  # a list, or one per mode
-        endpoints = configured.get("router", []) if isinstance(configured, dict) else configured
+        endpoints: list[str] = (
+            cast("dict[str, list[str]]", configured).get("router", []) if isinstance(configured, dict) else configured
+        )
         secured = " (with " + config_file.name + ")" if config_file is not None else ""
         print(f"router ready: listening on {', '.join(endpoints)}{secured}", flush=True)
         while not stop.wait(0.5):
             pass
     finally:
-        session.close()
+        session.close()  # pyright: ignore[reportUnknownMemberType]  (no return type in zenoh's stubs)
         print("router stopped", file=sys.stderr, flush=True)

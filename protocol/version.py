@@ -6,7 +6,10 @@ message to any 1.0 receiver (P-8.2). The minor version is announced in AgentInfo
 requesters that ask in a 1.1 InfoRequest (P-8.4).
 """
 
-PROTOCOL_VERSION = 1
+from typing import Literal
+
+ProtocolVersion = Literal[1]  # the type of header.protocol_version; change with PROTOCOL_VERSION
+PROTOCOL_VERSION: ProtocolVersion = 1
 PROTOCOL_MINOR = 1
 SUPPORTED_PROTOCOL_VERSIONS: frozenset[int] = frozenset({1})
 

@@ -18,7 +18,9 @@ from __future__ import annotations
 import contextlib
 import itertools
 import threading
+from collections.abc import Callable
 from pathlib import Path
+from typing import Protocol, TypeVar
 
 import zenoh
 
@@ -39,6 +41,18 @@ from protocol.bus_config import BusConfig, to_zenoh_json5
 from protocol.codec import DecodeError, decode
 from protocol.keys import Keys
 
+# zenoh's stubs give several methods that return None no return type (insert_json5, put, reply,
+# drop, undeclare, close): strict pyright calls those calls partially unknown, hence the
+# `pyright: ignore[reportUnknownMemberType]` on them below.
+
+_T = TypeVar("_T")
+
+
+class _Declared(Protocol):
+    """A subscriber, queryable or liveliness token: undeclared when its handle closes."""
+
+    def undeclare(self) -> object: ...
+
 
 class BusUnavailable(RuntimeError):
     """No session could be opened (in client mode: no router at the configured endpoints)."""
@@ -54,7 +68,7 @@ def zenoh_config(config: BusConfig) -> zenoh.Config:
     else:
         native = zenoh.Config()
     for key, value in to_zenoh_json5(config).items():
-        native.insert_json5(key, value)
+        native.insert_json5(key, value)  # pyright: ignore[reportUnknownMemberType]
     return native
 
 
@@ -72,7 +86,7 @@ def _received(sample: zenoh.Sample, arrival: int) -> Received:
     )
 
 
-def _direct(callback):
+def _direct(callback: Callable[[_T], None]) -> zenoh.handlers.Callback[_T]:
     """A callback Zenoh runs on its own receiving thread, in arrival order (see the module
     docstring); it must only queue the sample."""
     return zenoh.handlers.Callback(callback, indirect=False)
@@ -91,13 +105,13 @@ class _ZenohIncomingRequest(IncomingRequest):
         with self._lock:
             if self._finished:
                 raise RuntimeError("reply after finish")
-            self._query.reply(self._query.key_expr, payload, encoding=zenoh.Encoding(encoding))
+            self._query.reply(self._query.key_expr, payload, encoding=zenoh.Encoding(encoding))  # pyright: ignore[reportUnknownMemberType]
 
     def finish(self) -> None:
         with self._lock:
             if not self._finished:
                 self._finished = True
-                self._query.drop()
+                self._query.drop()  # pyright: ignore[reportUnknownMemberType]
 
 
 LOCKSTEP_FAMILIES = frozenset({"clock", "lockstep", "link", "tasks", "state", "cmd"})
@@ -127,7 +141,7 @@ class ZenohBus(Bus):
                 "Is a router running there (`anchoring router`)? Set the endpoint with --connect or "
                 "ANCHORING_ZENOH_CONNECT."
             ) from None
-        self._declared: list[object] = []
+        self._declared: list[_Declared] = []
         self._publishers: dict[str, zenoh.Publisher] = {}
         self._encodings: dict[str, zenoh.Encoding] = {}
         self._lock = threading.Lock()
@@ -143,12 +157,12 @@ class ZenohBus(Bus):
                 )
                 self._publishers[key] = publisher
         if encoding is None:
-            publisher.put(payload)
+            publisher.put(payload)  # pyright: ignore[reportUnknownMemberType]
             return
         zenoh_encoding = self._encodings.get(encoding)
         if zenoh_encoding is None:
             zenoh_encoding = self._encodings.setdefault(encoding, zenoh.Encoding(encoding))
-        publisher.put(payload, encoding=zenoh_encoding)
+        publisher.put(payload, encoding=zenoh_encoding)  # pyright: ignore[reportUnknownMemberType]
 
     def subscribe(self, key_expr: str, capacity: int = 1024) -> Subscription:
         inbox: Inbox[Received] = Inbox(capacity, self.doorbell)
@@ -171,13 +185,10 @@ class ZenohBus(Bus):
         return RequestServer(key_expr, inbox, lambda: self._undeclare(queryable))
 
     def request_raw(self, key: str, payload: bytes | None, encoding: str | None, timeout_s: float) -> list[ReplyResult]:
-        kwargs: dict[str, object] = {"timeout": timeout_s}
-        if payload is not None:
-            kwargs["payload"] = payload
-            if encoding is not None:
-                kwargs["encoding"] = zenoh.Encoding(encoding)
+        # None is zenoh's own default for payload and encoding: the same as leaving them out
+        zenoh_encoding = zenoh.Encoding(encoding) if payload is not None and encoding is not None else None
         results: list[ReplyResult] = []
-        for reply in self.session.get(key, **kwargs):
+        for reply in self.session.get(key, payload=payload, encoding=zenoh_encoding, timeout=timeout_s):
             if reply.ok is not None:
                 sample = reply.ok
                 data = sample.payload.to_bytes()
@@ -211,12 +222,12 @@ class ZenohBus(Bus):
         self._declared.append(subscriber)
         return PresenceWatcher(key_expr, inbox, lambda: self._undeclare(subscriber))
 
-    def _undeclare(self, entity: object) -> None:
+    def _undeclare(self, entity: _Declared) -> None:
         with self._lock:
             if entity not in self._declared:
                 return
             self._declared.remove(entity)
-        entity.undeclare()  # type: ignore[attr-defined]
+        entity.undeclare()
 
     def close(self) -> None:
         with self._lock:
@@ -227,8 +238,8 @@ class ZenohBus(Bus):
             publishers, self._publishers = list(self._publishers.values()), {}
         for entity in reversed(declared):
             with contextlib.suppress(Exception):  # best effort at shutdown; the session close follows
-                entity.undeclare()  # type: ignore[attr-defined]
+                entity.undeclare()
         for publisher in publishers:
             with contextlib.suppress(Exception):  # best effort at shutdown, as above
-                publisher.undeclare()
-        self.session.close()
+                publisher.undeclare()  # pyright: ignore[reportUnknownMemberType]
+        self.session.close()  # pyright: ignore[reportUnknownMemberType]

@@ -7,12 +7,12 @@ symbols) are single key-expression chunks so they can be used inside key express
 import base64
 import binascii
 from enum import IntEnum
-from typing import Annotated, Any, ClassVar, Literal
+from typing import Annotated, Any, ClassVar
 
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, PlainSerializer, WithJsonSchema
 
 from protocol.identifiers import CONVERSATION_ID_PATTERN, IDENTIFIER_PATTERN
-from protocol.version import PROTOCOL_VERSION
+from protocol.version import PROTOCOL_VERSION, ProtocolVersion
 
 
 def _b64_decode(value: object) -> bytes:
@@ -81,7 +81,7 @@ class Header(WireModel):
     conversation_id: ConversationId = Field(default="", description="dialogue conversation, '' outside one")
     seq: NonNegativeInt = Field(description="per-sender sequence number, increasing by one")
     stamp_ns: StampNs
-    protocol_version: Literal[PROTOCOL_VERSION] = PROTOCOL_VERSION  # type: ignore[valid-type]
+    protocol_version: ProtocolVersion = PROTOCOL_VERSION
 
 
 class Message(WireModel):
