@@ -80,6 +80,7 @@ from agents.gesturer.policy_types import (
     TurnInPlace,
 )
 from agents.gesturer.search import (
+    SearchMap,
     after_look,
     circle_headings,
     covered_fraction,
@@ -101,6 +102,7 @@ from protocol.messages import (
     PointingDone,
     ProtocolError,
     ReadyToPoint,
+    RefusalReason,
     Replan,
     ShowReply,
     ShowRequest,
@@ -168,7 +170,7 @@ class _Step:
                 in_reply_to_seq=message.header.seq,
             ),
         )
-        self.log(WARNING, f"out of order from {message.header.sender}: {message.kind}: {detail}")
+        self.log(WARNING, f"out of order from {message.header.sender}: {_kind(message)}: {detail}")
 
     # -- arm and base ---------------------------------------------------------------------------
     def retract(self) -> None:
@@ -284,7 +286,7 @@ class GesturerPolicy:
             s.set(shutting_down=True)
             if s.state.conversation is not None:
                 s.close("aborted", "gesturer shutting down", send_end=True)
-        elif not isinstance(event, Tick):
+        elif not isinstance(event, Tick):  # pyright: ignore[reportUnnecessaryIsInstance] - callers are not all type-checked
             raise TypeError(f"not a gesturer policy event: {event!r}")
         self._timers(s)
         return s.state, tuple(s.intents)
@@ -341,7 +343,7 @@ class GesturerPolicy:
         last = s.state.seq_of(sender)
         taken, seqs = s.state.last_seq.take(sender, message.header.seq)
         if not taken:
-            s.log(DEBUG, f"duplicate {message.kind} from {sender} (seq {message.header.seq} <= {last}) ignored")
+            s.log(DEBUG, f"duplicate {_kind(message)} from {sender} (seq {message.header.seq} <= {last}) ignored")
             return
         # Every message taken in counts, answered out of order or ignored as stale alike, so a
         # repeated copy of it is never answered twice.
@@ -355,7 +357,8 @@ class GesturerPolicy:
         conv = s.state.conversation
         if conv is None or sender != conv.peer_id or message.header.conversation_id != conv.conversation_id:
             s.log(
-                DEBUG, f"{message.kind} of another conversation ({sender}, {message.header.conversation_id!r}) ignored"
+                DEBUG,
+                f"{_kind(message)} of another conversation ({sender}, {message.header.conversation_id!r}) ignored",
             )
             return
         if isinstance(message, ConversationEnd):
@@ -367,7 +370,7 @@ class GesturerPolicy:
         elif isinstance(message, Replan):
             self._on_replan(s, message)
         else:
-            s.out_of_order(message, f"{message.kind} is not a message a gesturer takes")
+            s.out_of_order(message, f"{_kind(message)} is not a message a gesturer takes")
 
     def _on_show_request(self, s: _Step, message: ShowRequest) -> None:
         """P-5.2, P-5.14."""
@@ -395,7 +398,7 @@ class GesturerPolicy:
             )
             return
 
-        def refuse(reason: str, detail: str) -> None:
+        def refuse(reason: RefusalReason, detail: str) -> None:
             s.send(
                 sender,
                 ShowReply(header=s.header(cid), symbol=message.symbol, accepted=False, reason=reason, detail=detail),
@@ -567,7 +570,7 @@ class GesturerPolicy:
         if purpose == "confirm":
             self._confirm(s, event)
         elif event.sighting is not None or remembered is not None:
-            if event.sighting is None:
+            if event.sighting is None and remembered is not None:  # remembered: this branch has one
                 s.log(INFO, f"{conv.symbol!r} not in view; planning from memory (seen at {_xy(remembered.xyz_m)})")
             sighting = event.sighting if event.sighting is not None else _memory_sighting(s.state.memory, conv.symbol)
             if not conv.replied:
@@ -595,7 +598,7 @@ class GesturerPolicy:
             spec = config.search_map.spec if config.search_map is not None else None
             if spec is None:
                 return False
-            iy, ix, inside = spec.cells_of(x_m, y_m)
+            iy, ix, inside = spec.cells_of(np.asarray(x_m), np.asarray(y_m))
             return bool(inside) and int(iy) * spec.nx + int(ix) in seen
 
         memory, dropped = remember(
@@ -606,7 +609,7 @@ class GesturerPolicy:
             s.log(INFO, f"forgot {entry.symbol or 'an object'} at {_xy(entry.xyz_m)}: looks at its place missed it")
         search = conv.search
         if search is not None and search.coverage is not None and event.sighting is None:
-            coverage = after_look(search.coverage, config.search_map, self.view, event.base, config.search)
+            coverage = after_look(search.coverage, _search_map(config), self.view, event.base, config.search)
             s.conv(search=replace(search, coverage=coverage))
 
     def _search(self, s: _Step, event: Located) -> None:
@@ -638,7 +641,7 @@ class GesturerPolicy:
             s.deadline(s.config.timeouts.ready_to_point_s, "ready_to_point")
             s.log(INFO, f"accepted {conv.symbol!r}, not yet in view: searching within the ReadyToPoint deadline")
         if search.coverage is not None:
-            s.intents.append(ShowSearch(conv.symbol, config.search_map.spec, search.coverage))
+            s.intents.append(ShowSearch(conv.symbol, _search_map(config).spec, search.coverage))
         elapsed_s = (s.now_ns - search.started_ns) / NS_PER_S
         if search.views >= config.search.max_views or elapsed_s >= config.search_budget_s:
             self._not_found(s, f"the search's budget ran out ({search.views} views, {elapsed_s:.0f} s)")
@@ -651,22 +654,20 @@ class GesturerPolicy:
         if search.coverage is None:
             self._not_found(s, "no prior map to search beyond the full circle")
             return
+        search_map = _search_map(config)
         obstacles = s.state.contacts + tuple(
             Disc(float(e.xyz_m[0]), float(e.xyz_m[1]), 0.1) for e in s.state.memory.entries
         )
         obstacles += tuple(Disc(x, y, 0.35) for x, y in event.robots_xy_m)
-        move = next_view(
-            search.coverage, config.search_map, self.view, event.base, config.search, self.motion, obstacles
-        )
+        move = next_view(search.coverage, search_map, self.view, event.base, config.search, self.motion, obstacles)
         if move is None and search.passes < config.search_passes:
             # Covered, yet not found: what it cannot recognise (a low wall, a box) may have hidden
             # the target, and the detector may have missed it. Look again from new places.
             s.log(INFO, f"the reachable room is covered without {conv.symbol!r}: searching it once more")
-            search = replace(search, coverage=fresh_coverage(config.search_map), passes=search.passes + 1)
+            coverage = fresh_coverage(search_map)
+            search = replace(search, coverage=coverage, passes=search.passes + 1)
             s.conv(search=search)
-            move = next_view(
-                search.coverage, config.search_map, self.view, event.base, config.search, self.motion, obstacles
-            )
+            move = next_view(coverage, search_map, self.view, event.base, config.search, self.motion, obstacles)
         if move is None:
             self._not_found(s, f"the reachable room is covered ({search.passes} passes)")
             return
@@ -746,7 +747,9 @@ class GesturerPolicy:
                 reverse=ahead,
             )
         )
-        s.conv(retreats=s.state.conversation.retreats + 1)
+        conv = s.state.conversation
+        assert conv is not None  # a retreat only happens within a conversation
+        s.conv(retreats=conv.retreats + 1)
         s.log(INFO, f"{distance_m:.2f} m from the target, nearer than the camera sees: moving back to {_xy(to)}")
         s.set(phase=Phase.SEARCH_TURNING, pending_id=command_id)
         return True
@@ -770,7 +773,7 @@ class GesturerPolicy:
             places = ", ".join(_xy(p) for p in search.places)
             where = f"; {search.views} views from {len(search.places)} places ({places})"
             if search.coverage is not None:
-                covered = covered_fraction(search.coverage, s.config.search_map, s.config.search)
+                covered = covered_fraction(search.coverage, _search_map(s.config), s.config.search)
                 where += f", {100 * covered:.0f} % of the floor covered"
         s.close("failed", f"not_found: {conv.symbol!r} not seen: {why}{where}", send_end=True)
 
@@ -974,3 +977,16 @@ def _on_another_object(sighting: Sighting, xyz_m: np.ndarray, radius_m: float) -
     """Whether ``xyz_m`` lies within ``radius_m`` of an object of ``sighting`` other than its target."""
     others = np.delete(sighting.objects_xyz_m, sighting.target_index, axis=0)
     return bool(others.size) and bool(np.min(np.linalg.norm(others - xyz_m, axis=1)) <= radius_m)
+
+
+def _kind(message: Message) -> str:
+    """A message's ``kind`` as on the wire: its schema name without ``anchoring.`` (the codec
+    rejects a message whose kind says otherwise)."""
+    return message.SCHEMA_NAME.removeprefix("anchoring.")
+
+
+def _search_map(config: PolicyConfig) -> SearchMap:
+    """The prior map a search's coverage grid was made from: a search has coverage only when
+    the configuration has a map."""
+    assert config.search_map is not None
+    return config.search_map
