@@ -27,7 +27,7 @@ def _mean(values: list) -> float | None:
 
 
 def run_campaign_benchmark(n: int, out_dir: Path, family: str = "demo-like") -> dict:
-    import dask
+    import dask.config
     from distributed import Client, LocalCluster
 
     from lab.campaign.runner import RunOptions, run_campaign

@@ -28,6 +28,7 @@ from collections.abc import Callable
 from contextlib import suppress
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any, cast
 
 from lab.campaign.rows import finished_sessions, write_rows
 from lab.campaign.session_job import PROCESSES_FILE, SessionJob, run_session
@@ -88,7 +89,7 @@ def connect(options: RunOptions):
             return Client(options.scheduler, timeout=f"{SCHEDULER_TIMEOUT_S}s"), None
         except (OSError, TimeoutError, ValueError) as error:
             raise SpecError(f"--scheduler: cannot reach {options.scheduler}: {error}") from None
-    import dask
+    import dask.config
 
     with dask.config.set({"distributed.worker.daemon": False}):  # workers fork warm processes
         cluster = LocalCluster(
@@ -214,11 +215,13 @@ def run_campaign(spec: CampaignSpec, options: RunOptions, client=None) -> Campai
         options.say(f"[campaign] resuming: {skipped} of {len(sessions)} sessions already have rows")
     if not todo:
         return result
+    assert client is not None  # connected above: there is work to do
     stop_name = f"anchoring-campaign-stop-{uuid.uuid4().hex[:12]}"
     stop = Event(stop_name, client=client)
     by_future = {}
     try:
-        nthreads = sum(client.nthreads().values()) or 1
+        # a synchronous Client returns its results (distributed types them as maybe-coroutines)
+        nthreads = sum(cast("dict[str, int]", client.nthreads()).values()) or 1
         for key in todo:
             session_dir = options.out_dir / "sessions" / key.name
             if session_dir.exists():  # an unfinished earlier try: start it afresh
@@ -231,7 +234,9 @@ def run_campaign(spec: CampaignSpec, options: RunOptions, client=None) -> Campai
         pending = set(by_future)
         while pending:
             try:
-                finished, pending = wait(list(pending), timeout=1.0, return_when="FIRST_COMPLETED")
+                finished, pending = cast(
+                    "tuple[set[Any], set[Any]]", wait(list(pending), timeout=1.0, return_when="FIRST_COMPLETED")
+                )
                 pending = set(pending)
             except TimeoutError:
                 progress.show()

@@ -94,6 +94,11 @@ def _run(job: SessionJob, session_dir: Path) -> dict:
     scenario_path.write_text(generate_yaml(key.family, key.seed), encoding="utf-8")
     log = open(session_dir / "session.log", "a", encoding="utf-8")  # noqa: SIM115 - closed below
     try:
+
+        def say(line: str) -> None:
+            log.write(f"{line}\n")
+            log.flush()
+
         runner = SessionRunner(
             SessionConfig(
                 scenario_path=scenario_path,
@@ -105,7 +110,7 @@ def _run(job: SessionJob, session_dir: Path) -> dict:
                 on_start=_record_process(session_dir),
                 launcher=WarmLauncher() if job.warm and WarmLauncher.usable() else None,
             ),
-            lambda line: (log.write(f"{line}\n"), log.flush()),
+            say,
         )
         summary = runner.run()
     finally:
