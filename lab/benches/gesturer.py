@@ -165,26 +165,3 @@ def run_gesture_benchmark(scenario, settings, models, plan: BenchPlan, log: Call
         "rows": rows,
     }
 
-
-def bench_command(args) -> int:
-    """`anchoring bench gesturer`: load the scenario, settings and models, run, print JSON."""
-    import json
-    import os
-    import sys
-
-    from agents.gesturer.perception.model import ModelFileError, load_models
-    from agents.gesturer.settings import SettingsError, load_settings
-    from world_sim.scenario import ScenarioError, load_scenario
-
-    try:
-        scenario = load_scenario(args.scenario)
-        settings = load_settings(args.config, os.environ)
-        models = load_models(settings.model_dir, settings.known_symbols)
-    except (ScenarioError, SettingsError, ModelFileError) as error:
-        print(f"bench gesturer: {error}", file=sys.stderr)
-        return 2
-    symbols = tuple(s.strip() for s in args.symbols.split(",") if s.strip()) if args.symbols else None
-    log = (lambda line: None) if args.json else (lambda line: print(line, file=sys.stderr, flush=True))
-    result = run_gesture_benchmark(scenario, settings, models, BenchPlan(symbols=symbols, seed=args.seed), log)
-    print(json.dumps(result, indent=None if args.json else 2))
-    return 0
