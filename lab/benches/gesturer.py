@@ -164,4 +164,3 @@ def run_gesture_benchmark(scenario, settings, models, plan: BenchPlan, log: Call
         "wall_s": round(time.perf_counter() - started, 1),
         "rows": rows,
     }
-
