@@ -147,6 +147,9 @@ class PresenceEvent:
     agent_id: str | None
     alive: bool
     received_wall_ns: int
+    arrival: int = 0
+    """The session's count of samples and events so far, shared with :class:`Received`, so a
+    node can tell a report its peer sent before its token went from one sent after (0: uncounted)."""
 
 
 class IncomingRequest(ABC):

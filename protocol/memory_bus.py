@@ -157,10 +157,11 @@ class MemoryBus(Bus):
         with self.network.lock:
             self.network.tokens[handle] = (key, self._bus_id)
             watchers = list(self.network.watchers.values())
+            arrival = self.network.next_arrival()
         self._owned.append(("tokens", handle))
         for expr, inbox, keys in watchers:
             if _intersects(expr, key):
-                inbox.put(PresenceEvent(key, keys.agent_of(key), True, wall_ns()))
+                inbox.put(PresenceEvent(key, keys.agent_of(key), True, wall_ns(), arrival))
         return PresenceToken(key, lambda: self._remove("tokens", handle))
 
     def watch_presence(self, key_expr: str, capacity: int = 256) -> PresenceWatcher:
@@ -170,8 +171,9 @@ class MemoryBus(Bus):
         with self.network.lock:
             self.network.watchers[handle] = (key_expr, inbox, self.keys)
             present = [key for key, _ in self.network.tokens.values() if _intersects(key_expr, key)]
+            arrival = self.network.next_arrival()
         for key in present:
-            inbox.put(PresenceEvent(key, self.keys.agent_of(key), True, wall_ns()))
+            inbox.put(PresenceEvent(key, self.keys.agent_of(key), True, wall_ns(), arrival))
         self._owned.append(("watchers", handle))
         return PresenceWatcher(key_expr, inbox, lambda: self._remove("watchers", handle))
 
@@ -179,11 +181,12 @@ class MemoryBus(Bus):
         with self.network.lock:
             entry = getattr(self.network, table).pop(handle, None)
             watchers = list(self.network.watchers.values()) if table == "tokens" else []
+            arrival = self.network.next_arrival()
         if table == "tokens" and entry is not None:
             key = entry[0]
             for expr, inbox, keys in watchers:
                 if _intersects(expr, key):
-                    inbox.put(PresenceEvent(key, keys.agent_of(key), False, wall_ns()))
+                    inbox.put(PresenceEvent(key, keys.agent_of(key), False, wall_ns(), arrival))
 
     def kill(self) -> None:
         """Vanish as a crashed process does: every declaration of this bus is dropped."""

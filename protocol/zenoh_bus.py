@@ -216,7 +216,8 @@ class ZenohBus(Bus):
 
         def on_token(sample: zenoh.Sample) -> None:
             key = str(sample.key_expr)
-            inbox.put(PresenceEvent(key, keys.agent_of(key), sample.kind == zenoh.SampleKind.PUT, wall_ns()))
+            alive = sample.kind == zenoh.SampleKind.PUT
+            inbox.put(PresenceEvent(key, keys.agent_of(key), alive, wall_ns(), next(self._arrivals)))
 
         subscriber = self.session.liveliness().declare_subscriber(key_expr, _direct(on_token), history=True)
         self._declared.append(subscriber)

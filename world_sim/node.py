@@ -237,9 +237,12 @@ class WorldNode:
         # is in the inboxes drained below. Draining reports last would race: a report that
         # arrived between the two drains would be taken without the wake that came before it.
         reports = self._lockstep_sub.drain()
+        gone_at: dict[str, int] = {}  # agent -> arrival of its token's last disappearance in this pass
         for event in self._presence.drain():
             if event.agent_id is None:
                 continue
+            if not event.alive:
+                gone_at[event.agent_id] = event.arrival
             if event.alive:
                 self._present.add(event.agent_id)
                 if self.lockstep.appeared(event.agent_id):
@@ -269,6 +272,12 @@ class WorldNode:
         for sample in self._cmd_sub.drain():
             self._safely(self._on_command, sample)
         for sample in reports:
+            # A report that arrived before its sender's token went is the gone instance's: taken
+            # for the next instance's (restarted in the same pass), its count would make the
+            # world wait for wakes the new one never saw (P-4.17's reconnect rule).
+            agent = self.keys.agent_of(sample.key)
+            if agent in gone_at and 0 < sample.arrival < gone_at[agent]:
+                continue
             self._safely(self._on_lockstep, sample)
         for agent, server in self._camera.items():
             for request in server.drain():

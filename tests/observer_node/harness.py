@@ -157,7 +157,12 @@ class Session:
                 truth = sample.decode("truth")
                 if isinstance(truth, TruthState) and truth.header.stamp_ns > since_ns:
                     return next((b.symbol for b in truth.bodies if b.held_by == "observer"), None)
-        raise TimeoutError("no truth state")
+        node = self.world.node
+        blocking = node.lockstep.blocking(node.world.tick_index, node.world.stamp_ns)
+        raise TimeoutError(
+            f"no truth state stamped after {since_ns} ns: the world is at tick {node.world.tick_index}"
+            f" ({node.world.stamp_ns} ns), waiting for {blocking or 'nobody'}"
+        )
 
     def __exit__(self, *exc) -> None:
         errors = []

@@ -9,11 +9,13 @@ import threading
 import pytest
 
 from protocol.bus import poll_until
+from protocol.memory_bus import MemoryBus, MemoryNetwork
 from protocol.messages import (
     CameraFrame,
     CameraRequest,
     Clock,
     ExperimenterResult,
+    IdleUntil,
     JointState,
     MotionState,
     MoveJoints,
@@ -29,7 +31,8 @@ from protocol.messages import (
     TruthState,
 )
 from world_sim.camera import decode_depth_png_mm, decode_rgb_png
-from world_sim.node import NodeSettings
+from world_sim.node import NodeSettings, WorldNode
+from world_sim.sim import World
 
 from .world_sim_helpers import NodeThread, ScriptedAgent, follow_path, header, raw
 
@@ -305,3 +308,34 @@ def test_the_world_declares_its_token_and_a_new_epoch_at_every_start(demo_scenar
             node.close()
             assert [e.alive for e in watcher.drain()] == [False]
     assert epochs[0] != epochs[1]
+
+
+def test_a_restart_within_one_pass_is_not_taken_for_a_reconnect(demo_scenario):
+    """The old instance's last report, its token's loss and the new instance's token can all be
+    drained in one pass (a restart while the world is busy). The old report is the gone
+    instance's: had it been taken for the new one's first (P-4.17), the world would wait for
+    wakes the new instance never saw, and the session would stall for good."""
+    network = MemoryNetwork()
+    world = World.from_scenario(demo_scenario, None)
+    node = WorldNode(world, MemoryBus(network), NodeSettings(rate=None, participants=frozenset({"observer"})))
+    node.open()
+    try:
+        old, new = MemoryBus(network), MemoryBus(network)
+        token = old.declare_presence("observer")
+        node.poll(0.0)
+        for _ in range(3):  # three wake messages the old instance reads
+            old.publish_raw(old.keys.link("observer"), b"{}", "application/json")
+        old.publish(old.keys.lockstep("observer"), TickAck(header=header("observer"), tick=0, wake_seen=3))
+        assert poll_until(lambda: node.poll(0.0) or world.tick_index == 1, 5.0)
+
+        old.publish(old.keys.lockstep("observer"), TickAck(header=header("observer"), tick=1, wake_seen=3))
+        token.close()
+        new.declare_presence("observer")
+        node.poll(0.0)  # all three in one pass
+        assert world.tick_index == 1 and node.lockstep.blocking(1, world.stamp_ns) == ["observer"]
+        idle = IdleUntil(header=header("observer"), tick=1, until_ns=None, wake_seen=0)
+        new.publish(new.keys.lockstep("observer"), idle)  # the new instance has read nothing yet
+        assert poll_until(lambda: node.poll(0.0) or world.tick_index > 1, 5.0)
+    finally:
+        node.close()
+        world.close()
