@@ -79,7 +79,7 @@ def reason_class(reason: str) -> str:
     return text[:160] if text else ""
 
 
-GESTURER_MARKS = ("gesturer", "refused", "not_found", "readytopoint", "pointing pose", "pointingdone")
+GESTURER_MARKS = ("gesturer", "refused", "not_found", "readytopoint", "pointing pose", "pointingdone", "showreply")
 
 
 def failure_side(
@@ -102,8 +102,10 @@ def failure_side(
         return "anchoring"  # the wrong object anchored: a gesture at it, or the wrong selection
     if outcome == "succeeded":
         return "observer"  # anchored right (or by its stored model), then picked another object
-    lowered = reason.lower()
-    return "gesturer" if any(mark in lowered for mark in GESTURER_MARKS) else "observer"
+    # The head names what failed; the details after it may mention the gesturer only as a place
+    # ("pick-up failed: ...; gesturer at (x, y)" is the observer's pick-up).
+    head = reason.lower().split(": ", 1)[0]
+    return "gesturer" if any(mark in head for mark in GESTURER_MARKS) else "observer"
 
 
 def classified(row: dict) -> dict:

@@ -70,6 +70,9 @@ def test_failure_reasons_lose_their_numbers_and_sides_are_named():
     assert failure_side("crashed", "observer", "observer exited with -9", None) == "observer"
     assert failure_side("failed", None, "gesturer gesturer refused 'duck': not_found", None) == "gesturer"
     assert failure_side("failed", None, "pick-up failed: out of reach", None) == "observer"
+    no_pose = "pick-up failed: no pick pose (neighbour): obstacles (0.1, 0.2, r 0.1); gesturer at (0.06, 0.23)"
+    assert failure_side("failed", None, no_pose, True) == "observer"  # the gesturer named as a place only
+    assert failure_side("failed", None, "no ShowReply within 10 s", None) == "gesturer"
     assert failure_side("succeeded", None, "", False) == "anchoring"
     assert failure_side("succeeded", None, "", True) is None
     assert failure_side("succeeded", None, "picked the wrong object (truth)", True, False) == "observer"
