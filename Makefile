@@ -18,7 +18,7 @@ $(STAMP): pyproject.toml tools/ensure-system-libs.sh
 	touch $(STAMP)
 
 test: setup
-	bash tools/ensure-system-libs.sh docker-compose
+	bash tools/ensure-system-libs.sh docker-compose iptables
 	$(BIN)/python -m pytest $(PYTEST_ARGS)
 
 demo: setup

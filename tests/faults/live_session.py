@@ -46,19 +46,22 @@ class LiveSession:
 
     directory: Path
     connect: str | None = None
-    wrap: Sequence[str] = ()
-    processes: dict[str, ManagedProcess] = field(default_factory=dict)
-    endpoint: str = ""
     port: int = 0
+    wrap: Sequence[str] = ()
+    lease_ms: int | None = LEASE_MS
+    """None: Zenoh's own lease (10 s), for links that lose packets (a 1 s lease would drop them)."""
+    processes: dict[str, ManagedProcess] = field(default_factory=dict)
+    lease: Path | None = None
+    endpoint: str = ""
     bus: ZenohBus | None = None
     _operator: Operator | None = None
 
-    def start(self, listen_host: str = "127.0.0.1") -> LiveSession:
-        self.lease = lease_config(self.directory)
+    def start(self) -> LiveSession:
+        self.lease = None if self.lease_ms is None else lease_config(self.directory, self.lease_ms)
+        lease_args = () if self.lease is None else ("--zenoh-config", str(self.lease))
         self.start_router()
-        connect = self.connect or self.endpoint
-        common = ("--connect", connect, "--zenoh-config", str(self.lease))
-        world_common = ("--connect", self.endpoint, "--zenoh-config", str(self.lease))
+        common = ("--connect", self.connect or self.endpoint, *lease_args)
+        world_common = ("--connect", self.endpoint, *lease_args)
         participants = ",".join((*AGENTS, "operator"))
         self._spawn(
             "world",
