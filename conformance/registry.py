@@ -76,6 +76,7 @@ def registered(role: str, case_id: str) -> Case:
 
 def cases_of(role: str) -> list[Case]:
     """Every registered case of ``role`` in id order (imports the case modules)."""
+    import conformance.forged_tokens
     import conformance.gesturer_cases
     import conformance.observer_cases  # noqa: F401 - registers
 

@@ -127,7 +127,7 @@ class Keys:
         return f"{self.root}/agents/*"
 
     def world_presence(self) -> str:
-        """The world's liveliness token (P-3.5): its loss ends everything that depends on the world."""
+        """The world's liveliness token (P-3.4): its loss ends everything that depends on the world."""
         return f"{self.root}/world/presence"
 
     def info(self, agent_id: str) -> str:

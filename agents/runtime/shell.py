@@ -8,7 +8,7 @@
 - the clock, acknowledgements and idle declarations (P-4.5 to P-4.7), and the clock's
   guards (P-4.16): a Clock from anyone but the world, one that jumps further ahead than
   CLOCK_JUMP_LIMIT_S, or one of a new epoch while the world's liveliness token stayed, is
-  refused; the world's token is watched (P-3.5) and its loss reported once per loss;
+  refused; the world's token is watched (P-3.4) and its loss reported once per loss;
 - typed error replies for bad link input (P-7.2) and a foxglove.Log stream (logs.py levels).
 """
 
@@ -104,7 +104,7 @@ class AgentShell:
             handle.close()
 
     def world_lost(self) -> bool:
-        """True once for each loss of the world's liveliness token (P-3.5) since the last call:
+        """True once for each loss of the world's liveliness token (P-3.4) since the last call:
         whatever depends on the world (a task, a motion, a dialogue's timing) is over."""
         self._take_world_presence()
         lost, self._world_lost_pending = self._world_lost_pending, False
@@ -122,7 +122,7 @@ class AgentShell:
             elif self.world_present:
                 self.world_present = False
                 self._world_lost_pending = self._world_lost_since_epoch = True
-                self.log("error", "the world's liveliness token is gone (P-3.5)")
+                self.log("error", "the world's liveliness token is gone (P-3.4)")
 
     def take(self, name: str) -> list[Received]:
         """Everything that arrived on wake key ``name``, counted for the lockstep."""
