@@ -143,6 +143,7 @@ class WorldNode:
         self._last_clock_wall = 0.0
         self._last_clock: Clock | None = None
         self._present: set[str] = set()
+        self._refused_reports: set[str] = set()  # agents a report of an unpublished tick came as (P-4.18)
         self.epoch = epoch or secrets.token_hex(8)  # a restart is a new epoch, never a jump back
         self.counters = {"commands": 0, "rejected": 0, "camera_frames": 0, "bad_inputs": 0, "ticks": 0}
         self._opened = False
@@ -512,6 +513,19 @@ class WorldNode:
             self.counters["bad_inputs"] += 1
             return
         if agent is None:
+            return
+        if isinstance(message, TickAck | IdleUntil) and message.tick > self.world.tick_index:
+            # P-4.18: no participant can have taken a Clock the world has not published; kept,
+            # such a report would stand as the agent's newest for good (P-4.5)
+            self.counters["bad_inputs"] += 1
+            if agent not in self._refused_reports:  # once per agent: a forger could flood the log
+                self._refused_reports.add(agent)
+                print(
+                    f"world: refused a lockstep report of tick {message.tick} as {agent!r}: "
+                    f"the clock is at tick {self.world.tick_index} (P-4.18)",
+                    file=sys.stderr,
+                    flush=True,
+                )
             return
         if isinstance(message, TickAck):
             self.lockstep.report(LockstepReport(agent, message.tick, message.wake_seen))
