@@ -24,6 +24,8 @@ pytestmark = pytest.mark.process
 
 LEASE_S = LEASE_MS / 1000
 STOPPED_S = 3 * LEASE_S  # a stop well past the lease: the router drops the session
+FAULT_AT_S = 1.0  # into the task
+ENDED_S = FAULT_AT_S + STOPPED_S + LEASE_S + 10.0  # a task hit by a fault ends by then (10 s: the margin)
 BACK_S = 30.0  # a dropped session is back (reconnect, tokens declared again): measured about 1-4 s
 
 
@@ -43,6 +45,13 @@ def _typed(outcome: TaskOutcome | str) -> str:
         return outcome
     assert outcome.success or outcome.reason, f"a failed task without a reason: {outcome}"
     return f"{'succeeded' if outcome.success else 'failed: ' + outcome.reason}"
+
+
+def _answered(outcome: TaskOutcome | str) -> None:
+    """The task after a fault got its dialogue answered: success, or a typed failure that is
+    not the lockstep's (the symptom of issue 18 finding 4 was 'no ShowReply within 10 s')."""
+    assert isinstance(outcome, TaskOutcome), outcome
+    assert "ShowReply" not in outcome.reason and "timeout" not in outcome.reason, _typed(outcome)
 
 
 def _stop_past_the_lease(process) -> None:
@@ -100,16 +109,16 @@ def test_agents_stopped_past_the_lease_reconnect_and_the_next_dialogue_succeeds(
     print(f"agents back {back_s:.1f} s after SIGCONT; the next task {_typed(after)} in {took_s:.1f} s")
     # The dialogue ran (a ShowReply came, the gesture was watched); whether the duck is then
     # found by its new model is perception, not the lockstep.
+    _answered(after)
     assert isinstance(after, TaskOutcome) and after.used_gesture and after.attempts >= 1, _typed(after)
-    assert "ShowReply" not in after.reason and "timeout" not in after.reason, _typed(after)
     assert not session.dead()
 
 
 def _fault_during_task(session, task_id: str, symbol: str, fault) -> tuple[str, float]:
-    """``fault`` runs on a thread 1 s into the task; returns how the task ended and in what time.
+    """``fault`` runs on a thread ``FAULT_AT_S`` into the task; returns how the task ended and in what time.
     The experimenter first puts back on the floor what the observer picked before."""
     session.operator().shuffle(len(task_id))
-    thread = threading.Timer(1.0, fault)
+    thread = threading.Timer(FAULT_AT_S, fault)
     thread.start()
     try:
         outcome, took_s = session.run_task(task_id, symbol)
@@ -122,10 +131,11 @@ def test_a_router_paused_past_the_lease_ends_the_task_typed_and_the_session_reco
     router = session.processes["router"]
     ended, took_s = _fault_during_task(session, "t-5", "mug", lambda: _stop_past_the_lease(router))
     print(f"router paused {STOPPED_S:g} s: the task ended in {took_s:.1f} s: {ended}")
+    assert took_s < ENDED_S, f"the task ended {took_s:.1f} s after it started, past {ENDED_S:g} s"
     back_s = session.wait_until_present(AGENTS, BACK_S)
     after, took2_s = session.run_task("t-6", "mug")
     print(f"all back {back_s:.1f} s later; the next task {_typed(after)} in {took2_s:.1f} s")
-    assert isinstance(after, TaskOutcome), after
+    _answered(after)
     assert not session.dead()
 
 
@@ -133,8 +143,9 @@ def test_a_restarted_router_ends_the_task_typed_and_the_session_recovers(session
     # the same port: every client reconnects by itself
     ended, took_s = _fault_during_task(session, "t-7", "ball", session.restart_router)
     print(f"router restarted: the task ended in {took_s:.1f} s: {ended}")
+    assert took_s < ENDED_S, f"the task ended {took_s:.1f} s after it started, past {ENDED_S:g} s"
     back_s = session.wait_until_present(AGENTS, BACK_S)
     after, took2_s = session.run_task("t-8", "ball")
     print(f"all back {back_s:.1f} s later; the next task {_typed(after)} in {took2_s:.1f} s")
-    assert isinstance(after, TaskOutcome), after
+    _answered(after)
     assert not session.dead()
