@@ -144,7 +144,6 @@ def _evaluate_inputs(data: SessionData, truth: _Truth, params, seed: int, stored
     from agents.observer.perception.object_model import ObjectModel
     from agents.observer.perception.pipeline import ObservationOutcome, find_object_by_models, observe_gesture
     from agents.observer.perception.randomness import perception_rng
-    from agents.observer.perception.segmentation import PlanarPose
     from agents.observer.world_link import frame_from_message
 
     models: dict[str, list] = {s: list(m) for s, m in stored_models.items()}
@@ -152,11 +151,7 @@ def _evaluate_inputs(data: SessionData, truth: _Truth, params, seed: int, stored
     t0 = data.sim_span_ns[0]
     for item in data.perception_inputs:
         message: PerceptionInput = item.message
-        ga = (
-            None
-            if message.ga_pose is None
-            else PlanarPose(message.ga_pose.x_m, message.ga_pose.y_m, message.ga_pose.yaw_rad)
-        )
+        ga = message.ga_pose
         before = [frame_from_message(f, f.header.stamp_ns) for f in message.frames_before]
         during = [frame_from_message(f, f.header.stamp_ns) for f in message.frames_during]
         recorded_xy = None if message.selected_xy_m is None else (message.selected_xy_m.x_m, message.selected_xy_m.y_m)

@@ -16,6 +16,8 @@ from typing import Literal
 
 import numpy as np
 
+from protocol.messages.geometry import PlanarPose
+
 
 def wrap_angle(angle_rad: float) -> float:
     """The same angle in (-pi, pi]."""
@@ -25,7 +27,12 @@ def wrap_angle(angle_rad: float) -> float:
 
 @dataclass(frozen=True)
 class Pose:
-    """A floor pose in the world frame: metres and radians (yaw counter-clockwise from +x)."""
+    """A floor pose in the world frame: metres and radians (yaw counter-clockwise from +x).
+
+    The simulator's internal kinematic state, deliberately a plain dataclass and not the wire's
+    ``protocol.messages.geometry.PlanarPose``: ``Segment.pose_at`` builds one per body per tick
+    and needs no validation. It never crosses the bus; ``to_wire`` converts at the boundary.
+    """
 
     x_m: float
     y_m: float
@@ -33,6 +40,10 @@ class Pose:
 
     def as_tuple(self) -> tuple[float, float, float]:
         return (self.x_m, self.y_m, self.yaw_rad)
+
+    def to_wire(self) -> PlanarPose:
+        """The same pose as the protocol's PlanarPose (the one planar pose at the boundary)."""
+        return PlanarPose(x_m=self.x_m, y_m=self.y_m, yaw_rad=self.yaw_rad)
 
 
 @dataclass(frozen=True)
@@ -68,13 +79,13 @@ def plan_segments(
     start: Pose,
     waypoints_xy_m: list[tuple[float, float]],
     final_yaw_rad: float | None,
-    linear_mps: float,
-    angular_rad_s: float,
+    linear_speed_m_s: float,
+    angular_speed_rad_s: float,
     reverse: bool = False,
 ) -> list[Segment]:
     """Turn-in-place and straight segments through the waypoints, then the final heading.
     ``reverse``: the robot turns its rear towards each waypoint and backs to it."""
-    if linear_mps <= 0.0 or angular_rad_s <= 0.0:
+    if linear_speed_m_s <= 0.0 or angular_speed_rad_s <= 0.0:
         raise ValueError("speeds must be positive")
     segments: list[Segment] = []
     here = start
@@ -88,16 +99,16 @@ def plan_segments(
         turn = abs(wrap_angle(heading - here.yaw_rad))
         if turn > 0.0:
             facing = Pose(here.x_m, here.y_m, heading)
-            segments.append(Segment("turn", here, facing, turn / angular_rad_s, 0.0))
+            segments.append(Segment("turn", here, facing, turn / angular_speed_rad_s, 0.0))
             here = facing
         arrived = Pose(x_m, y_m, here.yaw_rad)
-        segments.append(Segment("drive", here, arrived, distance / linear_mps, distance))
+        segments.append(Segment("drive", here, arrived, distance / linear_speed_m_s, distance))
         here = arrived
     if final_yaw_rad is not None:
         turn = abs(wrap_angle(final_yaw_rad - here.yaw_rad))
         if turn > 0.0:
             facing = Pose(here.x_m, here.y_m, wrap_angle(final_yaw_rad))
-            segments.append(Segment("turn", here, facing, turn / angular_rad_s, 0.0))
+            segments.append(Segment("turn", here, facing, turn / angular_speed_rad_s, 0.0))
     return segments
 
 

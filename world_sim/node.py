@@ -51,7 +51,6 @@ from protocol.messages import (
     ObjectPlacement,
     PickRequest,
     PickResult,
-    PlanarPose,
     PositioningPose,
     ProtocolError,
     ShuffleObjects,
@@ -376,7 +375,7 @@ class WorldNode:
                 PositioningPose(
                     header=self._header(),
                     agent_id=agent,
-                    pose=PlanarPose(x_m=pose.x_m, y_m=pose.y_m, yaw_rad=pose.yaw_rad),
+                    pose=pose.to_wire(),
                     sigma_xy_m=spec.sigma_xy_m,
                     sigma_yaw_rad=spec.sigma_yaw_rad,
                 ),
@@ -538,8 +537,8 @@ class WorldNode:
                     message.command_id,
                     [(p.x_m, p.y_m) for p in message.waypoints],
                     final_yaw_rad=message.final_yaw_rad,
-                    linear_mps=message.linear_speed_m_s,
-                    angular_rad_s=message.angular_speed_rad_s,
+                    linear_speed_m_s=message.linear_speed_m_s,
+                    angular_speed_rad_s=message.angular_speed_rad_s,
                     reverse=message.reverse,
                 )
             elif isinstance(message, MoveJoints):
@@ -762,9 +761,7 @@ class WorldNode:
             self._reply(request, ExperimenterResult(header=self._header(), ok=False, reason=_error_reason(error)))
             return
         placements = [
-            ObjectPlacement(symbol=s, pose=PlanarPose(x_m=p.x_m, y_m=p.y_m, yaw_rad=p.yaw_rad))
-            for s in self.world.object_symbols
-            for p in [self.world.object_pose(s)]
+            ObjectPlacement(symbol=s, pose=self.world.object_pose(s).to_wire()) for s in self.world.object_symbols
         ]
         self._reply(request, ExperimenterResult(header=self._header(), ok=True, placements=placements))
         self.bus.publish(self.keys.truth_events(), TruthEvent(header=self._header(), event=event, detail=detail))

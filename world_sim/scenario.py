@@ -9,13 +9,15 @@ Footprints are bounding circles in the floor plane; that is conservative and sim
 from __future__ import annotations
 
 import math
+import warnings
 from pathlib import Path
-from typing import Annotated, Literal
+from typing import Annotated, Any, Literal
 
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from protocol.identifiers import IDENTIFIER_PATTERN
+from protocol.messages.geometry import PlanarPose
 from world_sim.footprints import Footprint
 
 
@@ -40,7 +42,13 @@ class _Strict(BaseModel):
 
 
 class Pose2D(_Strict):
-    """A pose on the floor plane, in the world frame (z up, yaw counter-clockwise from +x)."""
+    """A pose on the floor plane as a scenario file writes it: world frame, metres, yaw in radians
+    counter-clockwise from +x.
+
+    Deliberately not the wire's ``protocol.messages.geometry.PlanarPose``: this is the file
+    format's type, where ``yaw_rad`` may be left out (0.0) and no wire range applies, so the
+    files on disk keep loading as they are. It never crosses the bus; ``to_wire`` converts.
+    """
 
     x_m: float
     y_m: float
@@ -52,6 +60,10 @@ class Pose2D(_Strict):
         if not math.isfinite(value):
             raise ValueError("must be finite")
         return value
+
+    def to_wire(self) -> PlanarPose:
+        """The same pose as the protocol's PlanarPose (the one planar pose at the boundary)."""
+        return PlanarPose(x_m=self.x_m, y_m=self.y_m, yaw_rad=self.yaw_rad)
 
 
 class Workspace(_Strict):
@@ -159,7 +171,34 @@ class CameraSpec(_Strict):
         return self
 
 
-class GesturerSpec(_Strict):
+DEPRECATED_SPEED_FIELDS: dict[str, str] = {
+    "max_linear_mps": "max_linear_speed_m_s",
+    "max_angular_rad_s": "max_angular_speed_rad_s",
+}
+"""Old robot speed-limit names a scenario file may still use, and the protocol's spelling
+(RobotDescription) each now has. The old name loads with a DeprecationWarning."""
+
+
+class _RobotSpec(_Strict):
+    """What both robots' specs share: the speed limits under the protocol's names."""
+
+    @model_validator(mode="before")
+    @classmethod
+    def _renamed_speeds(cls, data: Any) -> Any:
+        if not isinstance(data, dict):
+            return data
+        renamed: dict[str, Any] = dict(data)  # a copy: the caller's mapping is left as it was
+        for old, new in DEPRECATED_SPEED_FIELDS.items():
+            if old not in renamed:
+                continue
+            if new in renamed:
+                raise ValueError(f"{old}: the old name of {new}; give only {new}")
+            warnings.warn(f"scenario field {old!r} is deprecated: write {new!r}", DeprecationWarning, stacklevel=2)
+            renamed[new] = renamed.pop(old)
+        return renamed
+
+
+class GesturerSpec(_RobotSpec):
     """The gesturing agent: a small humanoid with an RGB head camera (NAO-like)."""
 
     agent_id: Annotated[str, Field(pattern=IDENTIFIER_PATTERN)] = "gesturer"
@@ -168,11 +207,11 @@ class GesturerSpec(_Strict):
     camera: CameraSpec = CameraSpec(hfov_deg=61.0, pitch_deg=20.0)
     footprint_radius_m: Annotated[float, Field(gt=0.0)] = 0.15
     planning_resolution_m: Annotated[float, Field(gt=0.0)] = 0.1
-    max_linear_mps: Annotated[float, Field(gt=0.0, le=5.0)] = 0.5
-    max_angular_rad_s: Annotated[float, Field(gt=0.0, le=10.0)] = 1.5
+    max_linear_speed_m_s: Annotated[float, Field(gt=0.0, le=5.0)] = 0.5
+    max_angular_speed_rad_s: Annotated[float, Field(gt=0.0, le=10.0)] = 1.5
 
 
-class ObserverSpec(_Strict):
+class ObserverSpec(_RobotSpec):
     """The observing agent: a wheeled base with an RGB-D camera (YouBot-like with a Kinect)."""
 
     agent_id: Annotated[str, Field(pattern=IDENTIFIER_PATTERN)] = "observer"
@@ -180,8 +219,8 @@ class ObserverSpec(_Strict):
     camera: CameraSpec = CameraSpec(hfov_deg=57.0, pitch_deg=15.0, near_m=0.4, far_m=4.5)
     footprint_radius_m: Annotated[float, Field(gt=0.0)] = 0.35
     planning_resolution_m: Annotated[float, Field(gt=0.0)] = 0.15
-    max_linear_mps: Annotated[float, Field(gt=0.0, le=5.0)] = 0.8
-    max_angular_rad_s: Annotated[float, Field(gt=0.0, le=10.0)] = 1.5
+    max_linear_speed_m_s: Annotated[float, Field(gt=0.0, le=5.0)] = 0.8
+    max_angular_speed_rad_s: Annotated[float, Field(gt=0.0, le=10.0)] = 1.5
     pick_reach_min_m: Annotated[float, Field(ge=0.0)] = 0.2
     pick_reach_max_m: Annotated[float, Field(gt=0.0, le=3.0)] = 0.75
     pick_half_angle_deg: Annotated[float, Field(gt=0.0, le=90.0)] = 35.0

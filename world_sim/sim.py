@@ -121,8 +121,8 @@ class _RobotState:
     footprint_radius_m: float
     pose: Pose
     camera: CameraSpec
-    max_linear_mps: float
-    max_angular_rad_s: float
+    max_linear_speed_m_s: float
+    max_angular_speed_rad_s: float
     joints_rad: dict[str, float] = field(default_factory=dict)
     joint_index: dict[str, int] = field(default_factory=dict)
     path: _PathRun | None = None
@@ -176,8 +176,8 @@ class World:
                 g.footprint_radius_m,
                 _start_pose(g.start),
                 g.camera,
-                g.max_linear_mps,
-                g.max_angular_rad_s,
+                g.max_linear_speed_m_s,
+                g.max_angular_speed_rad_s,
                 joint_index=joint_index,
             ),
             o.agent_id: _RobotState(
@@ -187,8 +187,8 @@ class World:
                 o.footprint_radius_m,
                 _start_pose(o.start),
                 o.camera,
-                o.max_linear_mps,
-                o.max_angular_rad_s,
+                o.max_linear_speed_m_s,
+                o.max_angular_speed_rad_s,
             ),
         }
         ga = self._robots[g.agent_id]
@@ -403,8 +403,8 @@ class World:
         waypoints_xy_m: list[tuple[float, float]],
         *,
         final_yaw_rad: float | None = None,
-        linear_mps: float,
-        angular_rad_s: float,
+        linear_speed_m_s: float,
+        angular_speed_rad_s: float,
         reverse: bool = False,
     ) -> float:
         """Follow waypoints: turn in place towards each, drive straight to it; then turn to
@@ -421,17 +421,23 @@ class World:
             raise InvalidCommandError("each waypoint is (x_m, y_m)")
         if len(points) > MAX_WAYPOINTS:
             raise InvalidCommandError(f"at most {MAX_WAYPOINTS} waypoints, got {len(points)}")
-        if not _finite(linear_mps, angular_rad_s) or not _finite(*(c for p in points for c in p)):
+        if not _finite(linear_speed_m_s, angular_speed_rad_s) or not _finite(*(c for p in points for c in p)):
             raise InvalidCommandError("waypoints and speeds must be finite numbers")
         if final_yaw_rad is not None and not _finite(final_yaw_rad):
             raise InvalidCommandError(f"final_yaw_rad must be finite, got {final_yaw_rad!r}")
-        if not 0.0 < linear_mps <= robot.max_linear_mps:
-            raise InvalidCommandError(f"linear_mps must be in (0, {robot.max_linear_mps}], got {linear_mps}")
-        if not 0.0 < angular_rad_s <= robot.max_angular_rad_s:
-            raise InvalidCommandError(f"angular_rad_s must be in (0, {robot.max_angular_rad_s}], got {angular_rad_s}")
+        if not 0.0 < linear_speed_m_s <= robot.max_linear_speed_m_s:
+            raise InvalidCommandError(
+                f"linear_speed_m_s must be in (0, {robot.max_linear_speed_m_s}], got {linear_speed_m_s}"
+            )
+        if not 0.0 < angular_speed_rad_s <= robot.max_angular_speed_rad_s:
+            raise InvalidCommandError(
+                f"angular_speed_rad_s must be in (0, {robot.max_angular_speed_rad_s}], got {angular_speed_rad_s}"
+            )
         for i, (x_m, y_m) in enumerate(points):
             self._check_in_workspace(agent_id, x_m, y_m, robot.footprint_radius_m, f"waypoints[{i}]")
-        segments = plan_segments(robot.pose, points, final_yaw_rad, float(linear_mps), float(angular_rad_s), reverse)
+        segments = plan_segments(
+            robot.pose, points, final_yaw_rad, float(linear_speed_m_s), float(angular_speed_rad_s), reverse
+        )
         if robot.path is not None:
             self._emit_motion(robot, "preempted")
         plan = PathPlan(tuple(segments), robot.pose)

@@ -27,17 +27,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from protocol.kinematics import ArmKinematics, RobotBody, arm_joints_for_direction, arm_ray_base, base_to_world
+from protocol.messages.geometry import PlanarPose
 
 ARMS: tuple[str, str] = ("left", "right")
-
-
-@dataclass(frozen=True)
-class BasePose:
-    """The robot base on the floor: position (m) and yaw counter-clockwise from +x (rad)."""
-
-    x_m: float
-    y_m: float
-    yaw_rad: float
 
 
 @dataclass(frozen=True)
@@ -67,13 +59,13 @@ class Unreachable:
         return "; ".join(self.reasons)
 
 
-def shoulder_world(arm: ArmKinematics, base: BasePose) -> np.ndarray:
+def shoulder_world(arm: ArmKinematics, base: PlanarPose) -> np.ndarray:
     """Shoulder joint centre in the world (3,), metres."""
     return (base_to_world(base.x_m, base.y_m, base.yaw_rad) @ np.array([*arm.shoulder_xyz_m, 1.0]))[:3]
 
 
 def pointing_ray_world(
-    arm: ArmKinematics, base: BasePose, positions_rad: tuple[float, ...]
+    arm: ArmKinematics, base: PlanarPose, positions_rad: tuple[float, ...]
 ) -> tuple[np.ndarray, np.ndarray]:
     """Forward kinematics: (shoulder origin (3,), unit arm direction (3,)) in the world."""
     rotation = base_to_world(base.x_m, base.y_m, base.yaw_rad)[:3, :3]
@@ -81,7 +73,7 @@ def pointing_ray_world(
 
 
 def angle_to_target_rad(
-    arm: ArmKinematics, base: BasePose, positions_rad: tuple[float, ...], target_world_m: np.ndarray
+    arm: ArmKinematics, base: PlanarPose, positions_rad: tuple[float, ...], target_world_m: np.ndarray
 ) -> float:
     """Angle (rad) between the arm axis at ``positions_rad`` and the shoulder-to-target ray."""
     origin, direction = pointing_ray_world(arm, base, positions_rad)
@@ -90,7 +82,7 @@ def angle_to_target_rad(
     return math.atan2(float(np.linalg.norm(np.cross(direction, to_target))), float(direction @ to_target))
 
 
-def solve_arm(arm: ArmKinematics, base: BasePose, target_world_m: np.ndarray) -> ArmSolution | Unreachable:
+def solve_arm(arm: ArmKinematics, base: PlanarPose, target_world_m: np.ndarray) -> ArmSolution | Unreachable:
     """Joint angles of ``arm`` whose axis passes through ``target_world_m`` (3,), or why not.
 
     Unreachable when a joint limit would be exceeded, or when the target is within the arm's
@@ -126,7 +118,7 @@ def solve_arm(arm: ArmKinematics, base: BasePose, target_world_m: np.ndarray) ->
     )
 
 
-def target_side(base: BasePose, target_world_m: np.ndarray, tie_m: float) -> str | None:
+def target_side(base: PlanarPose, target_world_m: np.ndarray, tie_m: float) -> str | None:
     """ "left" or "right" of the body's forward axis; None within ``tie_m`` of it (m)."""
     local = np.linalg.inv(base_to_world(base.x_m, base.y_m, base.yaw_rad)) @ np.array(
         [*np.asarray(target_world_m, float), 1.0]
@@ -140,7 +132,7 @@ def target_side(base: BasePose, target_world_m: np.ndarray, tie_m: float) -> str
 
 def solve_pointing(
     body: RobotBody,
-    base: BasePose,
+    base: PlanarPose,
     target_world_m: np.ndarray,
     preferred_arm: str = "right",
     tie_m: float = 0.02,

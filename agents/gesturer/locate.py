@@ -1,7 +1,7 @@
 """What the GA saw and where it stood: camera frame -> Sighting, positioning readings -> pose.
 
 Pure (numpy, OpenCV, scipy, the detector library): the node hands in the decoded wire
-messages and gets back the policy's ``Sighting`` and ``BasePose``. Never ground truth: the
+messages and gets back the policy's ``Sighting`` and ``PlanarPose``. Never ground truth: the
 objects come from the detector, the GA's own pose from the noisy positioning system.
 
 Frames: world (z up, floor z = 0); the camera optical frame is OpenCV's (x right, y down,
@@ -16,13 +16,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from agents.gesturer.ik import BasePose
 from agents.gesturer.perception.detector import detect
 from agents.gesturer.perception.localization import LocalizationError, localize_box
 from agents.gesturer.perception.model import ClassModel
 from agents.gesturer.policy_types import Sighting
 from protocol.frames import FrameError, decode_camera_frame
 from protocol.messages import CameraFrame, PositioningPose
+from protocol.messages.geometry import PlanarPose
 
 __all__ = ["DecodedFrame", "FrameError", "SeenObject", "average_pose", "decode_frame", "seen_objects", "sighting_of"]
 
@@ -78,7 +78,7 @@ def sighting_of(objects: Sequence[SeenObject], symbol: str) -> Sighting | None:
     return Sighting(np.array([o.centroid_m for o in objects], dtype=np.float64).reshape(-1, 3), symbols.index(symbol))
 
 
-def average_pose(readings: Sequence[PositioningPose]) -> BasePose:
+def average_pose(readings: Sequence[PositioningPose]) -> PlanarPose:
     """Mean of positioning readings taken while standing still: arithmetic in x and y,
     circular in yaw. Averaging n independent readings divides the noise sigma by sqrt(n),
     and the yaw error goes straight into the pointing direction."""
@@ -87,4 +87,4 @@ def average_pose(readings: Sequence[PositioningPose]) -> BasePose:
     xs = [r.pose.x_m for r in readings]
     ys = [r.pose.y_m for r in readings]
     yaw = math.atan2(sum(math.sin(r.pose.yaw_rad) for r in readings), sum(math.cos(r.pose.yaw_rad) for r in readings))
-    return BasePose(float(np.mean(xs)), float(np.mean(ys)), yaw)
+    return PlanarPose(x_m=float(np.mean(xs)), y_m=float(np.mean(ys)), yaw_rad=yaw)

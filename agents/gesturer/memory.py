@@ -18,7 +18,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from agents.gesturer.ik import BasePose
+from protocol.messages.geometry import PlanarPose
 
 
 @dataclass(frozen=True)
@@ -40,7 +40,7 @@ class Remembered:
     xyz_m: tuple[float, float, float]
     covariance_m2: tuple[tuple[float, float], tuple[float, float]]
     seen_ns: int
-    seen_from: BasePose
+    seen_from: PlanarPose
     looks: int = 1
     misses: int = 0
 
@@ -73,13 +73,13 @@ class ObjectMemory:
         return np.array([e.xyz_m for e in self.entries], dtype=np.float64).reshape(-1, 3)
 
 
-def _spread_m2(params: MemoryParams, base: BasePose, xyz_m: Sequence[float]) -> np.ndarray:
+def _spread_m2(params: MemoryParams, base: PlanarPose, xyz_m: Sequence[float]) -> np.ndarray:
     range_m = float(np.hypot(xyz_m[0] - base.x_m, xyz_m[1] - base.y_m))
     sigma = params.sigma_base_m + params.sigma_per_m * range_m
     return np.eye(2) * sigma**2
 
 
-def _fuse(entry: Remembered, detection: Detection, base: BasePose, now_ns: int, params: MemoryParams) -> Remembered:
+def _fuse(entry: Remembered, detection: Detection, base: PlanarPose, now_ns: int, params: MemoryParams) -> Remembered:
     prior = np.array(entry.covariance_m2)
     measured = _spread_m2(params, base, detection.xyz_m)
     gain = prior @ np.linalg.inv(prior + measured)
@@ -103,7 +103,7 @@ def _fuse(entry: Remembered, detection: Detection, base: BasePose, now_ns: int, 
 def remember(
     memory: ObjectMemory,
     detections: Sequence[Detection],
-    base: BasePose,
+    base: PlanarPose,
     now_ns: int,
     in_view: Callable[[float, float], bool],
     params: MemoryParams = MemoryParams(),

@@ -383,8 +383,8 @@ class GesturerNode:
         command_id: int,
         waypoints: tuple[tuple[float, float], ...],
         final_yaw_rad: float | None,
-        linear_m_s: float,
-        angular_rad_s: float,
+        linear_speed_m_s: float,
+        angular_speed_rad_s: float,
         reverse: bool = False,
     ) -> None:
         self._path_command, self._still_since_ns = command_id, None
@@ -395,8 +395,8 @@ class GesturerNode:
                 command_id=command_id,
                 waypoints=[Point2D(x_m=x, y_m=y) for x, y in waypoints],
                 final_yaw_rad=final_yaw_rad,
-                linear_speed_m_s=linear_m_s,
-                angular_speed_rad_s=angular_rad_s,
+                linear_speed_m_s=linear_speed_m_s,
+                angular_speed_rad_s=angular_speed_rad_s,
                 reverse=reverse,
             ),
         )

@@ -17,12 +17,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from agents.gesturer.ik import BasePose
 from agents.gesturer.perception.localization import LocalizationError, intersect_plane_z, pixel_ray
 from agents.gesturer.pointing_pose import SceneParams, plan_on_grid, planning_grid
 from agents.gesturer.policy_types import PlanComputed, PlanPointingPose
 from agents.planning.gesture_plan import PointingPlan
 from agents.planning.grid import OccupancyGrid
+from protocol.messages.geometry import PlanarPose
 
 VIEW_MARGIN_M = 0.15
 """Beyond the nearest visible floor point: the target's half depth and a few rows of image."""
@@ -36,7 +36,7 @@ class ViewLimit:
 
 
 def view_limit(
-    camera_matrix: np.ndarray, image_height_px: int, cam2world: np.ndarray, base: BasePose
+    camera_matrix: np.ndarray, image_height_px: int, cam2world: np.ndarray, base: PlanarPose
 ) -> ViewLimit | None:
     """Where the bottom-centre ray of the image meets the floor, as a distance from ``base``;
     None when that ray never meets the floor (a camera looking up)."""

@@ -14,7 +14,6 @@ import math
 
 import numpy as np
 
-from agents.gesturer.ik import BasePose
 from agents.planning.gesture_plan import PointingPlan
 from agents.planning.grid import GridSpec
 from protocol.messages import Grid, Header, PlanarPose, PlanSummary, Point2D
@@ -75,7 +74,7 @@ def _finite_s(value: float) -> float:
 
 
 def plan_summary(
-    header: Header, plan: PointingPlan, symbol: str, round_: int, start: BasePose, plan_time_ms: float
+    header: Header, plan: PointingPlan, symbol: str, round_: int, start: PlanarPose, plan_time_ms: float
 ) -> PlanSummary:
     """The chosen pose, its path, predicted success and times, and the max-success baseline."""
     best, top = plan.best, plan.max_success
@@ -84,7 +83,7 @@ def plan_summary(
         planner="pointing",
         symbol=symbol,
         round=round_,
-        start=PlanarPose(x_m=start.x_m, y_m=start.y_m, yaw_rad=start.yaw_rad),
+        start=start,
         goal=PlanarPose(x_m=best.x_m, y_m=best.y_m, yaw_rad=best.yaw_rad),
         path=[Point2D(x_m=float(x), y_m=float(y)) for x, y, _ in plan.path],
         predicted_success=_clamp01(best.success),

@@ -18,11 +18,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from agents.gesturer.ik import BasePose
 from agents.gesturer.policy_types import PlanComputed, PlannedPose, PlanPointingPose
 from agents.planning.gesture_plan import PointingParams, PointingPlan, plan_pointing
 from agents.planning.grid import Disc, GridSpec, OccupancyGrid, build_occupancy
 from agents.planning.lattice import path_waypoints
+from protocol.messages.geometry import PlanarPose
 
 
 @dataclass(frozen=True)
@@ -53,7 +53,7 @@ class SceneParams:
 def planning_grid(
     params: SceneParams,
     objects_xyz_m: np.ndarray,
-    avoid: tuple[BasePose, ...] = (),
+    avoid: tuple[PlanarPose, ...] = (),
     observer_xy_m: tuple[float, float] | None = None,
     obstacles: tuple[Disc, ...] = (),
 ) -> OccupancyGrid:
@@ -80,7 +80,10 @@ def planned_pose(plan: PointingPlan) -> PlannedPose:
     points = path_waypoints(plan.path)
     best = plan.best
     return PlannedPose(
-        tuple(points), BasePose(best.x_m, best.y_m, best.yaw_rad), float(best.success), float(best.t_total_s)
+        tuple(points),
+        PlanarPose(x_m=best.x_m, y_m=best.y_m, yaw_rad=best.yaw_rad),
+        float(best.success),
+        float(best.t_total_s),
     )
 
 

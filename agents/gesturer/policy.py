@@ -47,7 +47,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from agents.gesturer.ik import ArmSolution, BasePose, arm_move_duration_s, solve_pointing
+from agents.gesturer.ik import ArmSolution, arm_move_duration_s, solve_pointing
 from agents.gesturer.memory import Detection, ObjectMemory, remember
 from agents.gesturer.policy_types import (
     PREPARING_PHASES,
@@ -107,6 +107,7 @@ from protocol.messages import (
     ShowReply,
     ShowRequest,
 )
+from protocol.messages.geometry import PlanarPose
 
 NS_PER_S = 1_000_000_000
 
@@ -678,7 +679,7 @@ class GesturerPolicy:
         )
         self._search_motion(s, move.waypoints_xy_m, move.yaw_rad)
 
-    def _escape(self, s: _Step, base: BasePose, contact: tuple[float, float]) -> bool:
+    def _escape(self, s: _Step, base: PlanarPose, contact: tuple[float, float]) -> bool:
         """Get clear of what a drive touched, without turning: back straight up when it is
         ahead, drive straight on when it is behind; False when it is already clear."""
         dx, dy = contact[0] - base.x_m, contact[1] - base.y_m
@@ -712,7 +713,7 @@ class GesturerPolicy:
         s.set(phase=Phase.SEARCH_TURNING, pending_id=command_id)
         return True
 
-    def _retreat(self, s: _Step, base: BasePose, sighting: Sighting) -> bool:
+    def _retreat(self, s: _Step, base: PlanarPose, sighting: Sighting) -> bool:
         """Standing nearer the target than the camera sees the floor, the planner could keep
         it there, where the confirm look cannot see it: first move straight away from the
         target to a little beyond that distance, facing it (backing up when it is ahead),
@@ -823,7 +824,9 @@ class GesturerPolicy:
             f"{[round(math.degrees(q), 1) for q in solution.positions_rad]} deg",
         )
 
-    def _replan_locally(self, s: _Step, base: BasePose, sighting: Sighting, why: str, avoid_here: bool = False) -> None:
+    def _replan_locally(
+        self, s: _Step, base: PlanarPose, sighting: Sighting, why: str, avoid_here: bool = False
+    ) -> None:
         """Within a round, up to ``max_replans_per_round`` times; then give up (P-5.3)."""
         conv = s.state.conversation
         assert conv is not None
@@ -834,7 +837,7 @@ class GesturerPolicy:
         s.conv(replans=conv.replans + 1, avoid=conv.avoid + ((base,) if avoid_here else ()))
         self._plan(s, base, sighting)
 
-    def _plan(self, s: _Step, base: BasePose, sighting: Sighting) -> None:
+    def _plan(self, s: _Step, base: PlanarPose, sighting: Sighting) -> None:
         conv = s.state.conversation
         assert conv is not None
         if conv.retreats < 2 and self._retreat(s, base, sighting):

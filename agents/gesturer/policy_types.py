@@ -18,7 +18,7 @@ from typing import Literal
 
 import numpy as np
 
-from agents.gesturer.ik import ArmSolution, BasePose
+from agents.gesturer.ik import ArmSolution
 from agents.gesturer.memory import Detection, MemoryParams, ObjectMemory
 from agents.gesturer.search import SearchMap, SearchParams
 from agents.planning.grid import Disc, GridSpec
@@ -27,6 +27,7 @@ from agents.runtime.sequence import SeqFilter, with_seq
 from protocol import timing
 from protocol.kinematics import RobotBody
 from protocol.messages import Message
+from protocol.messages.geometry import PlanarPose
 
 # -- configuration -----------------------------------------------------------------------------
 
@@ -118,7 +119,7 @@ class PlannedPose:
     """A pointing plan (Planning core, expected-time objective): the path and where it ends."""
 
     waypoints_xy_m: tuple[tuple[float, float], ...]
-    goal: BasePose
+    goal: PlanarPose
     predicted_success: float
     t_total_s: float
 
@@ -154,7 +155,7 @@ class Located:
     """
 
     request_id: int
-    base: BasePose
+    base: PlanarPose
     sighting: Sighting | None
     detections: tuple[Detection, ...] | None = None
     robots_xy_m: tuple[tuple[float, float], ...] = ()
@@ -260,9 +261,9 @@ class PlanPointingPose:
     request_id: int
     symbol: str
     round: int
-    base: BasePose
+    base: PlanarPose
     sighting: Sighting
-    avoid: tuple[BasePose, ...]
+    avoid: tuple[PlanarPose, ...]
     obstacles: tuple[Disc, ...] = ()
 
 
@@ -397,11 +398,11 @@ class Conversation:
     last_success: bool | None = None
     replied: bool = False
     replans: int = 0
-    base: BasePose | None = None
+    base: PlanarPose | None = None
     sighting: Sighting | None = None
     plan: PlannedPose | None = None
     solution: ArmSolution | None = None
-    avoid: tuple[BasePose, ...] = ()
+    avoid: tuple[PlanarPose, ...] = ()
     deferred: Message | None = None
     search: SearchProgress | None = None
     bumps: int = 0

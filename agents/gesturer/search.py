@@ -27,11 +27,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from agents.gesturer.ik import BasePose
 from agents.planning.grid import Disc, GridSpec, OccupancyGrid, build_occupancy
 from agents.planning.lattice import STAY_INDEX, MotionParams, motion_field, path_waypoints
 from protocol.frames import Pinhole
 from protocol.kinematics import RobotBody
+from protocol.messages.geometry import PlanarPose
 
 
 @dataclass(frozen=True)
@@ -160,14 +160,14 @@ def detection_probability(distance_m: np.ndarray, params: SearchParams) -> np.nd
     return np.where(d <= params.sure_m, params.p_sure, np.where(d <= params.reach_m, params.p_far, 0.0))
 
 
-def _world_points(template: ViewTemplate, base: BasePose) -> np.ndarray:
+def _world_points(template: ViewTemplate, base: PlanarPose) -> np.ndarray:
     c, s = math.cos(base.yaw_rad), math.sin(base.yaw_rad)
     px, py = template.points_xy_m[:, 0], template.points_xy_m[:, 1]
     return np.stack([base.x_m + c * px - s * py, base.y_m + s * px + c * py], axis=1)
 
 
 def seen_cells(
-    search_map: SearchMap, template: ViewTemplate, base: BasePose, params: SearchParams
+    search_map: SearchMap, template: ViewTemplate, base: PlanarPose, params: SearchParams
 ) -> tuple[np.ndarray, np.ndarray]:
     """The cells (flat indices) a look from ``base`` sees and the detection probability on
     each; cells behind static structure (on the line from the camera) are not seen."""
@@ -203,7 +203,7 @@ def fresh_coverage(search_map: SearchMap) -> np.ndarray:
 
 
 def after_look(
-    coverage: np.ndarray, search_map: SearchMap, template: ViewTemplate, base: BasePose, params: SearchParams
+    coverage: np.ndarray, search_map: SearchMap, template: ViewTemplate, base: PlanarPose, params: SearchParams
 ) -> np.ndarray:
     """The coverage after a look from ``base`` that did not find the target (a new array)."""
     cells, p = seen_cells(search_map, template, base, params)
@@ -233,7 +233,7 @@ def next_view(
     coverage: np.ndarray,
     search_map: SearchMap,
     template: ViewTemplate,
-    base: BasePose,
+    base: PlanarPose,
     params: SearchParams,
     motion: MotionParams,
     obstacles: tuple[Disc, ...] = (),
@@ -283,7 +283,9 @@ def next_view(
     for estimate, k, yaw, t_s in sorted(shortlist, reverse=True)[: params.shortlist]:
         if best is not None and estimate <= best[0]:
             break
-        cells, p_cells = seen_cells(search_map, template, BasePose(float(cx[k]), float(cy[k]), yaw), params)
+        cells, p_cells = seen_cells(
+            search_map, template, PlanarPose(x_m=float(cx[k]), y_m=float(cy[k]), yaw_rad=yaw), params
+        )
         gain_cells = float((weight[cells] * p_cells).sum())
         utility = gain_cells / (t_s + params.look_s)
         if gain_cells >= params.min_gain_cells and (best is None or utility > best[0]):

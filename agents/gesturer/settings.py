@@ -118,7 +118,9 @@ class GesturerSettings(_Strict):
             footprint_radius_m=body.base.footprint_radius_m,
             object_radius_m=self.object_radius_m,
             pointing=PointingParams(
-                motion=MotionParams(v_mps=self.linear_speed_m_s, w_radps=self.angular_speed_rad_s),
+                motion=MotionParams(
+                    linear_speed_m_s=self.linear_speed_m_s, angular_speed_rad_s=self.angular_speed_rad_s
+                ),
                 kappa=self.kappa,
                 shoulder_height_m=body.shoulder_height_m,
                 t_detect_s=self.t_detect_s,

@@ -396,7 +396,7 @@ def pick_approach(
             return NoApproach(constraint, _NO_APPROACH[constraint].format(x=tx, y=ty, n=len(others), lo=lo, hi=hi))
     arrivals = motion_field(free_start(grid, start, objects=solid), start, motion)
     t_motion, t_turn, heading = arrivals.best_arrival(facing)
-    cost = np.where(np.isnan(leg_m), np.inf, t_motion + t_turn + np.nan_to_num(leg_m) / motion.v_mps)
+    cost = np.where(np.isnan(leg_m), np.inf, t_motion + t_turn + np.nan_to_num(leg_m) / motion.linear_speed_m_s)
     turnable = np.where(leg_m == 0.0, cost, np.inf)  # a pose it may turn in: leaving it is easy
     if np.isfinite(turnable).any():
         cost = turnable

@@ -15,9 +15,9 @@ from dataclasses import dataclass
 
 from agents.observer.approach import DriveParams, cluster_disc, seen_empty
 from agents.observer.perception.frames import RgbdFrame
-from agents.observer.perception.segmentation import Cluster, PlanarPose
+from agents.observer.perception.segmentation import Cluster
 from agents.planning.grid import Disc
-from protocol.messages.geometry import Point2D
+from protocol.messages.geometry import PlanarPose, Point2D
 
 PICKED_RADIUS_M = 0.15  # obstacles this close to a picked object's centre were that object
 CONTACT_RADIUS_M = 0.08  # a small object's, remembered ahead of the base when the world gives no contact point

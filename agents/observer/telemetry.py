@@ -15,15 +15,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from agents.observer.perception.segmentation import Cluster, PlanarPose
+from agents.observer.perception.segmentation import Cluster
 from agents.observer.viz import cloud_message, grid_message, scene_message
 from agents.planning.candidates import CandidatePose
 from agents.planning.grid import OccupancyGrid
 from agents.planning.lattice import Pose
 from agents.planning.observation_plan import ObservationPlan
 from protocol.messages import CameraFrame, Header, PerceptionInput, PlanSummary, WireModel
-from protocol.messages.geometry import PlanarPose as WirePose
-from protocol.messages.geometry import Point2D
+from protocol.messages.geometry import PlanarPose, Point2D
 
 
 @dataclass(frozen=True)
@@ -106,7 +105,7 @@ def _decision_input(record: DecisionInput, header: Callable[[], Header]) -> list
         symbol=record.symbol,
         round=record.round,
         attempt=record.attempt,
-        ga_pose=None if ga is None else WirePose(x_m=ga.x_m, y_m=ga.y_m, yaw_rad=ga.yaw_rad),
+        ga_pose=ga,
         frames_before=list(record.frames_before),
         frames_during=[record.frame_during],
         decision=record.decision,
@@ -134,13 +133,13 @@ def _observation_plan(
         planner="observation",
         symbol=record.symbol,
         round=record.round,
-        start=WirePose(x_m=start[0], y_m=start[1], yaw_rad=start[2]),
-        goal=WirePose(x_m=best.x_m, y_m=best.y_m, yaw_rad=record.yaw_rad),
+        start=PlanarPose(x_m=start[0], y_m=start[1], yaw_rad=start[2]),
+        goal=PlanarPose(x_m=best.x_m, y_m=best.y_m, yaw_rad=record.yaw_rad),
         path=[Point2D(x_m=x, y_m=y) for x, y, _ in best.path],
         predicted_success=float(np.clip(best.success, 0.0, 1.0)),
         t_total_s=float(best.t_total_s) if math.isfinite(best.t_total_s) else 0.0,
         t_motion_s=float(best.t_motion_s) if math.isfinite(best.t_motion_s) else 0.0,
-        max_success_goal=WirePose(x_m=top.x_m, y_m=top.y_m, yaw_rad=top.yaw_rad),
+        max_success_goal=PlanarPose(x_m=top.x_m, y_m=top.y_m, yaw_rad=top.yaw_rad),
         max_success=float(np.clip(top.success, 0.0, 1.0)),
         plan_time_ms=record.plan_time_ms,
     )

@@ -1,7 +1,7 @@
 """The observer's side of the world's services: camera, motion, pick and positioning.
 
 A thin shell over the bus: it turns wire messages into the perception's and planner's types
-(RgbdFrame, PlanarPose) and back, and nothing else. Requests block the node's thread; that is
+(RgbdFrame; poses stay the wire's PlanarPose) and back, and nothing else. Requests block the node's thread; that is
 what lockstep wants (P-4.8): the tick is not acknowledged while a reply is awaited, so
 simulation time stands still meanwhile. Never reads truth (P-1.6).
 """
@@ -11,12 +11,11 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from agents.observer.perception.frames import PinholeIntrinsics, RgbdFrame
-from agents.observer.perception.segmentation import PlanarPose
 from agents.runtime.shell import AgentShell
 from protocol.codec import DecodeError
 from protocol.frames import FrameError, decode_camera_frame
 from protocol.messages import CameraFrame, CameraRequest, FollowPath, PickRequest, PickResult, PositioningPose
-from protocol.messages.geometry import Point2D
+from protocol.messages.geometry import PlanarPose, Point2D
 
 
 class WorldLinkError(RuntimeError):
@@ -64,7 +63,7 @@ class WorldLink:
                     self.shell.counters["bad_input.ips"] += 1
                     continue
                 if isinstance(message, PositioningPose) and message.agent_id == agent:
-                    self.poses[agent] = PlanarPose(message.pose.x_m, message.pose.y_m, message.pose.yaw_rad)
+                    self.poses[agent] = message.pose
 
     def pose_of(self, agent_id: str) -> PlanarPose | None:
         """The latest positioning pose of ``agent_id`` (None before the first one)."""

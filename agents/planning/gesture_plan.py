@@ -184,7 +184,9 @@ def _stay(
     x0, y0, yaw0 = (float(v) for v in start_pose)
     target = objects_xyz[target_index]
     yaw = math.atan2(target[1] - y0, target[0] - x0)
-    t_point = abs(float(wrap_angle_rad(yaw - yaw0))) / params.motion.w_radps + params.t_detect_s + params.t_arm_s
+    t_point = (
+        abs(float(wrap_angle_rad(yaw - yaw0))) / params.motion.angular_speed_rad_s + params.t_detect_s + params.t_arm_s
+    )
     origin = np.array([x0, y0, params.shoulder_height_m])
     success = float(success_probability(origin, objects_xyz, target_index, params.kappa))
     return CandidatePose(

@@ -1,8 +1,9 @@
 """Time-optimal motion to every cell at once over the (x, y, heading) pose lattice (eq 5).
 
-The robot turns in place at ``w_radps`` and drives straight forward at ``v_mps``; the two are
-never blended (this is how the world simulator executes paths: turn-in-place and straight
-segments). Headings are the directions of the primitive integer cell offsets ``(a, b)`` with
+The robot turns in place at ``angular_speed_rad_s`` and drives straight forward at
+``linear_speed_m_s`` (the protocol's spellings, as in FollowPath); the two are never blended
+(this is how the world simulator executes paths: turn-in-place and straight segments).
+Headings are the directions of the primitive integer cell offsets ``(a, b)`` with
 ``max(|a|, |b|) <= lattice_radius``: radius 2 gives 16 headings (0, 26.6, 45, 63.4, 90 deg,
 ...), radius 3 gives 32. A forward move along heading h goes exactly from one cell centre to
 another, so every lattice state sits on a cell centre and no discretisation error builds up;
@@ -27,7 +28,11 @@ from scipy.sparse.csgraph import dijkstra
 from agents.planning.grid import OccupancyGrid
 
 Pose = tuple[float, float, float]
-"""A planar pose (x_m, y_m, yaw_rad), yaw counter-clockwise from +x."""
+"""A planar pose (x_m, y_m, yaw_rad), yaw counter-clockwise from +x.
+
+The planners' internal pose, deliberately a plain tuple and not the wire's
+``protocol.messages.geometry.PlanarPose``: paths are lists of thousands of these built in the
+lattice's inner loops. Callers convert at the boundary (telemetry, the agents' intents)."""
 
 STAY_INDEX = -1
 """Arrival 'heading index' of the start cell when the robot just turns in place from its
@@ -83,13 +88,15 @@ def _swept_cells(dx: int, dy: int) -> tuple[tuple[int, int], ...]:
 class MotionParams:
     """Robot speeds and lattice size. Defaults are the paper's (Sec. VII-A)."""
 
-    v_mps: float = 0.4
-    w_radps: float = 0.1
+    linear_speed_m_s: float = 0.4
+    angular_speed_rad_s: float = 0.1
     lattice_radius: int = 2
 
     def __post_init__(self) -> None:
-        if not (self.v_mps > 0.0 and self.w_radps > 0.0):
-            raise ValueError(f"speeds must be positive, got v={self.v_mps} m/s, w={self.w_radps} rad/s")
+        if not (self.linear_speed_m_s > 0.0 and self.angular_speed_rad_s > 0.0):
+            raise ValueError(
+                f"speeds must be positive, got v={self.linear_speed_m_s} m/s, w={self.angular_speed_rad_s} rad/s"
+            )
 
 
 @dataclass(frozen=True)
@@ -127,7 +134,7 @@ class MotionField:
         may get STAY_INDEX (turn in place from the start yaw, t_motion 0).
         """
         turn_rad = np.abs(wrap_angle_rad(final_yaw_rad[..., None] - self.headings_rad))
-        t_turn = turn_rad / self.params.w_radps
+        t_turn = turn_rad / self.params.angular_speed_rad_s
         total = self.cost_s + t_turn
         # Turning earlier or later costs the same, so near-equal totals are common; among
         # them prefer the arrival needing the least final turn (deterministic and
@@ -141,7 +148,9 @@ class MotionField:
         # In the start cell the robot may also turn straight from its start yaw to the final
         # yaw without passing a lattice heading: heading index STAY_INDEX.
         sy, sx = self.start_cell
-        t_direct = abs(float(wrap_angle_rad(final_yaw_rad[sy, sx] - self.start_pose[2]))) / self.params.w_radps
+        t_direct = (
+            abs(float(wrap_angle_rad(final_yaw_rad[sy, sx] - self.start_pose[2]))) / self.params.angular_speed_rad_s
+        )
         if t_direct <= t_motion[sy, sx] + t_final_turn[sy, sx]:
             t_motion[sy, sx], t_final_turn[sy, sx], index[sy, sx] = 0.0, t_direct, STAY_INDEX
         return t_motion, t_final_turn, index
@@ -276,15 +285,15 @@ def motion_field(grid: OccupancyGrid, start_pose: Pose, params: MotionParams = M
             ok &= shifted(sx, sy)
         dst[..., h, 2] = np.where(ok, cell_base + ((dy * nx + dx) * n_h + h), cell_base + h)
 
-    step_ccw_s = ((np.roll(headings, -1) - headings) % (2.0 * np.pi)) / params.w_radps
+    step_ccw_s = ((np.roll(headings, -1) - headings) % (2.0 * np.pi)) / params.angular_speed_rad_s
     step_cw_s = np.roll(step_ccw_s, 1)
-    trans_s = np.array([math.hypot(dx, dy) * spec.resolution_m / params.v_mps for dx, dy in offsets])
+    trans_s = np.array([math.hypot(dx, dy) * spec.resolution_m / params.linear_speed_m_s for dx, dy in offsets])
     data = np.empty(n_edges, dtype=np.float64)
     data[: 3 * n_nodes].reshape(n_cells, n_h, 3)[...] = np.stack([step_ccw_s, step_cw_s, trans_s], axis=1)
 
     start_node0 = (start_cell[0] * nx + start_cell[1]) * n_h
     indices[3 * n_nodes :] = start_node0 + h_range
-    data[3 * n_nodes :] = np.abs(wrap_angle_rad(headings - start_pose[2])) / params.w_radps
+    data[3 * n_nodes :] = np.abs(wrap_angle_rad(headings - start_pose[2])) / params.angular_speed_rad_s
     indptr = np.arange(0, 3 * n_nodes + 1, 3, dtype=index_type)
     indptr = np.append(indptr, index_type(n_edges))
     graph = csr_matrix((data, indices, indptr), shape=(n_nodes + 1, n_nodes + 1))

@@ -204,7 +204,7 @@ def _stay(
     x0, y0, yaw0 = (float(v) for v in start_pose)
     p_d, p_o, beta, _, _ = observation_success(np.array(x0), np.array(y0), ga_pose, arm, detection_model, fov_table)
     yaw = float(beta)
-    t_point = abs(float(wrap_angle_rad(yaw - yaw0))) / params.motion.w_radps + params.t_observe_s
+    t_point = abs(float(wrap_angle_rad(yaw - yaw0))) / params.motion.angular_speed_rad_s + params.t_observe_s
     success = float(p_d * p_o)
     return CandidatePose(
         cell=start_cell,

@@ -62,7 +62,7 @@ class _Thread:
 
 
 def _one_symbol(scenario, symbol: str, plan: BenchPlan, settings, models) -> dict:
-    from agents.gesturer.ik import BasePose, angle_to_target_rad
+    from agents.gesturer.ik import angle_to_target_rad
     from agents.gesturer.node import GesturerNode
     from agents.runtime.scripted_peer import scripted_observer
     from protocol.memory_bus import MemoryBus, MemoryNetwork
@@ -77,6 +77,7 @@ def _one_symbol(scenario, symbol: str, plan: BenchPlan, settings, models) -> dic
         ShowRequest,
         TruthState,
     )
+    from protocol.messages.geometry import PlanarPose
     from world_sim.description import described_body, described_map
     from world_sim.node import NodeSettings, WorldNode
     from world_sim.sim import World
@@ -119,7 +120,10 @@ def _one_symbol(scenario, symbol: str, plan: BenchPlan, settings, models) -> dic
             arm = body.arm(ready.arm)
             positions = tuple(joints[name] for name in arm.joint_names)
             error_rad = angle_to_target_rad(
-                arm, BasePose(ga.x_m, ga.y_m, ga.yaw_rad), positions, np.array([target.x_m, target.y_m, target.z_m])
+                arm,
+                PlanarPose(x_m=ga.x_m, y_m=ga.y_m, yaw_rad=ga.yaw_rad),
+                positions,
+                np.array([target.x_m, target.y_m, target.z_m]),
             )
             observer.send(ObservationResult, cid, round=1, attempt=1, success=True)
             observer.send(ConversationEnd, cid, symbol=symbol, outcome="anchored")

@@ -39,9 +39,9 @@ class _Lattice:
         self.free[self.start_cell] = True
         self.start_yaw = start_pose[2]
         h = self.headings
-        self.step_ccw = ((np.roll(h, -1) - h) % (2 * math.pi)) / params.w_radps
+        self.step_ccw = ((np.roll(h, -1) - h) % (2 * math.pi)) / params.angular_speed_rad_s
         self.step_cw = np.roll(self.step_ccw, 1)
-        self.trans = [math.hypot(dx, dy) * self.spec.resolution_m / params.v_mps for dx, dy in self.offsets]
+        self.trans = [math.hypot(dx, dy) * self.spec.resolution_m / params.linear_speed_m_s for dx, dy in self.offsets]
         self.swept = [_swept_cells(dx, dy) for dx, dy in self.offsets]
 
     def is_free(self, iy: int, ix: int) -> bool:
@@ -50,7 +50,10 @@ class _Lattice:
     def sources(self):
         iy, ix = self.start_cell
         for h in range(self.n_h):
-            yield abs(float(wrap_angle_rad(self.headings[h] - self.start_yaw))) / self.params.w_radps, (iy, ix, h)
+            yield (
+                abs(float(wrap_angle_rad(self.headings[h] - self.start_yaw))) / self.params.angular_speed_rad_s,
+                (iy, ix, h),
+            )
 
     def neighbours(self, state):
         iy, ix, h = state
@@ -64,7 +67,7 @@ class _Lattice:
 def astar_to_cell(lattice: _Lattice, goal: tuple[int, int]) -> float:
     """Least time to reach ``goal`` with any heading (A*, Euclidean / v heuristic)."""
     gy, gx = goal
-    res, v = lattice.spec.resolution_m, lattice.params.v_mps
+    res, v = lattice.spec.resolution_m, lattice.params.linear_speed_m_s
 
     def heuristic(state) -> float:
         return math.hypot(state[0] - gy, state[1] - gx) * res / v

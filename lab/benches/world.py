@@ -48,7 +48,7 @@ def keep_moving(world: World, command_ids: dict[str, int]) -> None:
             pose = world.robot_pose(agent_id)
             target = b if math.dist((pose.x_m, pose.y_m), a) < math.dist((pose.x_m, pose.y_m), b) else a
             command_ids[agent_id] += 1
-            world.command_path(agent_id, command_ids[agent_id], [target], linear_mps=0.4, angular_rad_s=1.0)
+            world.command_path(agent_id, command_ids[agent_id], [target], linear_speed_m_s=0.4, angular_speed_rad_s=1.0)
 
 
 def rtf_core(scenario: Scenario, sim_seconds: float) -> float:

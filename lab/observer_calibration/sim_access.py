@@ -8,7 +8,7 @@ import math
 import numpy as np
 
 from agents.observer.perception.frames import PinholeIntrinsics, RgbdFrame
-from agents.observer.perception.segmentation import PlanarPose
+from protocol.messages.geometry import PlanarPose
 
 
 def to_rgbd_frame(camera_frame) -> RgbdFrame:
@@ -49,7 +49,7 @@ def point_arm_at(world, side: str, target_m: np.ndarray) -> None:
 def positioning_pose(world, agent_id: str) -> PlanarPose:
     """What the positioning system reports for an agent now (noisy)."""
     pose = world.positioning_pose(agent_id)
-    return PlanarPose(pose.x_m, pose.y_m, pose.yaw_rad)
+    return PlanarPose(x_m=pose.x_m, y_m=pose.y_m, yaw_rad=pose.yaw_rad)
 
 
 def advance_to_tick(world, tick: int) -> None:

@@ -13,7 +13,6 @@ from collections.abc import Callable
 
 import numpy as np
 
-from agents.gesturer.ik import BasePose
 from agents.gesturer.policy import NS_PER_S, GesturerPolicy
 from agents.gesturer.policy_types import (
     ArmFinished,
@@ -35,11 +34,12 @@ from agents.gesturer.policy_types import (
     TurnInPlace,
 )
 from protocol.messages import Header, Message
+from protocol.messages.geometry import PlanarPose
 
 GA = "gesturer"
 OA = "observer"
 OBJECTS_XYZ_M = np.array([[2.0, 0.6, 0.05], [2.0, -0.6, 0.05], [3.0, 0.0, 0.05]])
-GOAL = BasePose(1.0, 0.1, 0.3)
+GOAL = PlanarPose(x_m=1.0, y_m=0.1, yaw_rad=0.3)
 
 
 def config(**changes) -> PolicyConfig:
@@ -59,7 +59,7 @@ class Harness:
         self.policy = GesturerPolicy(policy_config or config())
         self.state = self.policy.initial_state()
         self.now_ns = 0
-        self.base = BasePose(0.0, 0.0, 0.0)
+        self.base = PlanarPose(x_m=0.0, y_m=0.0, yaw_rad=0.0)
         self.sent: list[tuple[str, Message]] = []
         self.intents: list[tuple[int, Intent]] = []
         self.locates: list[CaptureAndLocate] = []
@@ -93,14 +93,14 @@ class Harness:
             self.locates.append(intent)
             self._later(0.5, Located(intent.request_id, self.base, self.locate(intent, len(self.locates))))
         elif isinstance(intent, TurnInPlace):
-            self.base = BasePose(self.base.x_m, self.base.y_m, intent.final_yaw_rad)
+            self.base = PlanarPose(x_m=self.base.x_m, y_m=self.base.y_m, yaw_rad=intent.final_yaw_rad)
             self._later(1.0, MotionFinished(intent.command_id, "arrived"))
         elif isinstance(intent, PlanPointingPose):
             self.plan_calls.append(intent)
             self._later(0.0, self.plan_answer(intent))
         elif isinstance(intent, Drive):
             x_m, y_m = intent.waypoints_xy_m[-1] if intent.waypoints_xy_m else (self.base.x_m, self.base.y_m)
-            self.base = BasePose(x_m, y_m, intent.final_yaw_rad)
+            self.base = PlanarPose(x_m=x_m, y_m=y_m, yaw_rad=intent.final_yaw_rad)
             self._later(5.0, MotionFinished(intent.command_id, "arrived"))
         elif isinstance(intent, MoveArm) and self.auto_arm:
             self._later(intent.duration_s, ArmFinished(intent.command_id, "done"))

@@ -9,7 +9,6 @@ import pytest
 
 from agents.gesturer.ik import (
     ArmSolution,
-    BasePose,
     Unreachable,
     angle_to_target_rad,
     arm_move_duration_s,
@@ -18,14 +17,17 @@ from agents.gesturer.ik import (
     solve_pointing,
     target_side,
 )
+from protocol.messages.geometry import PlanarPose
 from tests.described import gesturer_body
 
 BODY = gesturer_body()  # the arms as the world describes them (P-6.7)
 
 
-def random_case(rng: np.random.Generator) -> tuple[BasePose, np.ndarray]:
+def random_case(rng: np.random.Generator) -> tuple[PlanarPose, np.ndarray]:
     """A GA pose and a floor-level target in its front half-plane, 0.4 to 4 m away."""
-    base = BasePose(float(rng.uniform(-3, 3)), float(rng.uniform(-3, 3)), float(rng.uniform(-math.pi, math.pi)))
+    base = PlanarPose(
+        x_m=float(rng.uniform(-3, 3)), y_m=float(rng.uniform(-3, 3)), yaw_rad=float(rng.uniform(-math.pi, math.pi))
+    )
     bearing = rng.uniform(-math.pi / 2 + 0.05, math.pi / 2 - 0.05)
     distance = rng.uniform(0.4, 4.0)
     local = np.array([distance * math.cos(bearing), distance * math.sin(bearing), rng.uniform(0.0, 0.3)])
@@ -53,13 +55,13 @@ def test_random_reachable_targets_are_pointed_at_within_limits():
 
 
 def test_target_straight_ahead_uses_the_preferred_arm():
-    base = BasePose(0.0, 0.0, 0.0)
+    base = PlanarPose(x_m=0.0, y_m=0.0, yaw_rad=0.0)
     assert solve_pointing(BODY, base, np.array([2.0, 0.0, 0.0]), preferred_arm="right").arm == "right"
     assert solve_pointing(BODY, base, np.array([2.0, 0.0, 0.0]), preferred_arm="left").arm == "left"
 
 
 def test_unreachable_targets_are_reported():
-    base = BasePose(0.0, 0.0, 0.0)
+    base = PlanarPose(x_m=0.0, y_m=0.0, yaw_rad=0.0)
     behind = solve_pointing(BODY, base, np.array([-2.0, 0.0, 0.05]))
     assert isinstance(behind, Unreachable) and "shoulder_yaw" in behind.detail
     too_close = solve_arm(BODY.arm("right"), base, np.array([0.05, -0.1, 0.45]))

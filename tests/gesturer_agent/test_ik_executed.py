@@ -15,8 +15,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from agents.gesturer.ik import ArmSolution, BasePose, solve_pointing
+from agents.gesturer.ik import ArmSolution, solve_pointing
 from agents.planning.pointing import PAPER_KAPPA
+from protocol.messages.geometry import PlanarPose
 from world_sim.description import described_body
 from world_sim.scenario import load_scenario
 from world_sim.sim import World
@@ -57,7 +58,7 @@ def test_executed_pointing_error_is_inside_the_planner_model(world, record_prope
             for poses, pose in ((exact, world.robot_pose(ga)), (noisy, world.positioning_pose(ga))):
                 solution = solve_pointing(
                     described_body(world.scenario, world.gesturer_id),
-                    BasePose(pose.x_m, pose.y_m, pose.yaw_rad),
+                    PlanarPose(x_m=pose.x_m, y_m=pose.y_m, yaw_rad=pose.yaw_rad),
                     target,
                 )
                 assert isinstance(solution, ArmSolution), solution.detail
@@ -100,7 +101,7 @@ def _planned_pose_case(world: World, record_property) -> None:
     errors = {}
     for index, symbol in enumerate(symbols):
         intent = PlanPointingPose(
-            1, symbol, 1, BasePose(start.x_m, start.y_m, start.yaw_rad), Sighting(sighted, index), ()
+            1, symbol, 1, PlanarPose(x_m=start.x_m, y_m=start.y_m, yaw_rad=start.yaw_rad), Sighting(sighted, index), ()
         )
         event, _ = plan_pointing_pose(
             intent, params, observer_xy_m=(scenario.observer.start.x_m, scenario.observer.start.y_m)
@@ -111,7 +112,9 @@ def _planned_pose_case(world: World, record_property) -> None:
         world.step(1)
         ips = world.positioning_pose(ga)
         solution = solve_pointing(
-            described_body(world.scenario, world.gesturer_id), BasePose(ips.x_m, ips.y_m, ips.yaw_rad), sighted[index]
+            described_body(world.scenario, world.gesturer_id),
+            PlanarPose(x_m=ips.x_m, y_m=ips.y_m, yaw_rad=ips.yaw_rad),
+            sighted[index],
         )
         assert isinstance(solution, ArmSolution), solution.detail
         world.set_arm_joints(ga, dict(zip(solution.joint_names, solution.positions_rad)))

@@ -6,14 +6,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from agents.gesturer.ik import BasePose
 from agents.gesturer.memory import Detection, ObjectMemory, remember
 from agents.gesturer.policy_types import Drive, MotionFinished, Sighting, TurnInPlace
 from protocol.messages import ConversationEnd, Replan, ShowRequest
+from protocol.messages.geometry import PlanarPose
 from tests.gesturer_agent.harness import OBJECTS_XYZ_M, Harness
 from tests.gesturer_agent.test_policy_dialogue import point
 
-HERE = BasePose(0.0, 0.0, 0.0)
+HERE = PlanarPose(x_m=0.0, y_m=0.0, yaw_rad=0.0)
 
 
 def _never(x_m: float, y_m: float) -> bool:

@@ -11,18 +11,19 @@ import math
 import numpy as np
 import pytest
 
-from agents.gesturer.ik import BasePose, angle_to_target_rad, target_side
+from agents.gesturer.ik import angle_to_target_rad, target_side
 from agents.gesturer.pointing_pose import SceneParams, plan_pointing_pose, planning_grid
 from agents.gesturer.policy_types import PlanPointingPose, PolicyConfig, Sighting
 from agents.gesturer.settings import GesturerSettings
 from agents.planning.pointing import success_probability
 from protocol.messages import ObservationResult, PleasePoint, ShowRequest
+from protocol.messages.geometry import PlanarPose
 from tests.described import demo_scenario, gesturer_body, gesturer_scene
 from tests.gesturer_agent.harness import Harness
 
 DEMO = demo_scenario()
 PARAMS = gesturer_scene(GesturerSettings())
-START = BasePose(DEMO.gesturer.start.x_m, DEMO.gesturer.start.y_m, DEMO.gesturer.start.yaw_rad)
+START = PlanarPose(x_m=DEMO.gesturer.start.x_m, y_m=DEMO.gesturer.start.y_m, yaw_rad=DEMO.gesturer.start.yaw_rad)
 SYMBOLS = [o.symbol for o in DEMO.objects]
 OBJECTS = np.array([[o.pose.x_m, o.pose.y_m, o.height_m / 2.0] for o in DEMO.objects])
 
@@ -59,7 +60,9 @@ def test_avoided_pose_and_observer_are_kept_clear():
 
 def test_no_reachable_pose_is_a_reason_not_a_crash():
     small_map = SceneParams(-0.3, 0.3, -0.3, 0.3, resolution_m=0.1)
-    event, plan = plan_pointing_pose(request(0, base=BasePose(5.0, 5.0, 0.0)), small_map)  # GA off its map
+    event, plan = plan_pointing_pose(
+        request(0, base=PlanarPose(x_m=5.0, y_m=5.0, yaw_rad=0.0)), small_map
+    )  # GA off its map
     assert event.plan is None and plan is None and "outside" in event.reason
 
 

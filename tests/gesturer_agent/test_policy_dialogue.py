@@ -331,11 +331,11 @@ def test_bad_config_is_refused():
 
 
 def test_unreachable_target_at_the_pointing_pose_is_reported_p5_3():
-    from agents.gesturer.ik import BasePose
     from agents.gesturer.policy_types import PlanComputed, PlannedPose
+    from protocol.messages.geometry import PlanarPose
 
     h = Harness()
-    facing_away = BasePose(1.0, 0.1, math.pi)  # the target (2, 0.6) is behind this pose
+    facing_away = PlanarPose(x_m=1.0, y_m=0.1, yaw_rad=math.pi)  # the target (2, 0.6) is behind this pose
     h.plan_answer = lambda intent: PlanComputed(intent.request_id, PlannedPose(((1.0, 0.1),), facing_away, 0.8, 12.0))
     h.say(ShowRequest, symbol="car")
     h.advance(60.0)

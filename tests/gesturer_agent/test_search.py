@@ -15,7 +15,6 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from agents.gesturer.ik import BasePose
 from agents.gesturer.policy_types import (
     CaptureAndLocate,
     Drive,
@@ -38,6 +37,7 @@ from agents.gesturer.search import (
 from agents.planning.grid import Disc
 from protocol.frames import Pinhole
 from protocol.messages import ShowRequest
+from protocol.messages.geometry import PlanarPose
 from tests.gesturer_agent.harness import Harness, config
 
 BOUNDS = (-2.0, 2.0, -2.0, 2.0)
@@ -75,7 +75,7 @@ def test_a_look_covers_what_it_sees_and_not_behind_a_wall():
     room = SearchMap.from_prior_map(BOUNDS, wall, 0.15)
     params = SearchParams()
     template = view_template(_body(), params.reach_m)
-    coverage = after_look(fresh_coverage(room), room, template, BasePose(-1.0, 0.0, 0.0), params)
+    coverage = after_look(fresh_coverage(room), room, template, PlanarPose(x_m=-1.0, y_m=0.0, yaw_rad=0.0), params)
     iy, ix = room.spec.cell_of(-0.2, 0.0)
     assert coverage[iy, ix] < params.covered_miss  # in front, before the wall
     iy, ix = room.spec.cell_of(1.0, 0.0)
@@ -90,7 +90,7 @@ def _oracle(target_xy: tuple[float, float], walls: tuple[Disc, ...] = ()):
     body = _body()
     pinhole = Pinhole.from_description(body.camera)
 
-    def locate(intent: CaptureAndLocate, n: int, base: BasePose) -> Sighting | None:
+    def locate(intent: CaptureAndLocate, n: int, base: PlanarPose) -> Sighting | None:
         c, s = math.cos(base.yaw_rad), math.sin(base.yaw_rad)
         dx, dy = target_xy[0] - base.x_m, target_xy[1] - base.y_m
         local = np.array([c * dx + s * dy, -s * dx + c * dy, 0.05, 1.0])
@@ -114,7 +114,7 @@ class SearchHarness(Harness):
     """The harness whose detector is the oracle at the GA's current pose, and whose planner
     points from where the GA stands (turning to the target), so the confirm look sees it."""
 
-    def __init__(self, target_xy, start: BasePose, walls: tuple[Disc, ...] = (), **changes) -> None:
+    def __init__(self, target_xy, start: PlanarPose, walls: tuple[Disc, ...] = (), **changes) -> None:
         room = SearchMap.from_prior_map(BOUNDS, walls, 0.15)
         oracle = _oracle(target_xy, walls) if target_xy is not None else (lambda intent, n, base: None)
         super().__init__(config(search_map=room, **changes), locate=lambda intent, n: oracle(intent, n, self.base))
@@ -122,14 +122,16 @@ class SearchHarness(Harness):
 
         def stay(intent: PlanPointingPose) -> PlanComputed:
             tx, ty = (float(v) for v in intent.sighting.target_xyz_m[:2])
-            goal = BasePose(intent.base.x_m, intent.base.y_m, math.atan2(ty - intent.base.y_m, tx - intent.base.x_m))
+            goal = PlanarPose(
+                x_m=intent.base.x_m, y_m=intent.base.y_m, yaw_rad=math.atan2(ty - intent.base.y_m, tx - intent.base.x_m)
+            )
             return PlanComputed(intent.request_id, PlannedPose(((goal.x_m, goal.y_m),), goal, 0.8, 5.0))
 
         self.plan_answer = stay
 
 
 def test_a_target_too_close_to_see_is_found_by_backing_away():
-    h = SearchHarness((0.35, 0.0), BasePose(0.0, 0.0, 0.0))
+    h = SearchHarness((0.35, 0.0), PlanarPose(x_m=0.0, y_m=0.0, yaw_rad=0.0))
     h.say(ShowRequest, symbol="car")
     h.advance(400.0)
     assert h.kinds() == ["ShowReply", "ReadyToPoint"], h.kinds()
@@ -143,7 +145,7 @@ def test_a_target_too_close_to_see_is_found_by_backing_away():
 
 def test_a_target_behind_a_wall_is_found_by_driving_round_it():
     wall = tuple(Disc(0.3, y, 0.1) for y in np.arange(-1.2, 1.21, 0.1))
-    h = SearchHarness((1.0, 0.0), BasePose(-1.0, 0.0, 0.0), wall)
+    h = SearchHarness((1.0, 0.0), PlanarPose(x_m=-1.0, y_m=0.0, yaw_rad=0.0), wall)
     h.say(ShowRequest, symbol="car")
     h.advance(600.0)
     assert h.kinds() == ["ShowReply", "ReadyToPoint"], h.kinds()
@@ -156,7 +158,7 @@ def test_a_target_behind_a_wall_is_found_by_driving_round_it():
 
 
 def test_a_symbol_not_in_the_room_ends_not_found_once_the_room_is_covered():
-    h = SearchHarness(None, BasePose(-1.5, -1.5, 0.5))
+    h = SearchHarness(None, PlanarPose(x_m=-1.5, y_m=-1.5, yaw_rad=0.5))
     h.say(ShowRequest, symbol="car")
     h.advance(850.0)
     assert h.kinds() == ["ShowReply", "ConversationEnd"], h.kinds()

@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from agents.gesturer.ik import BasePose, angle_to_target_rad
+from agents.gesturer.ik import angle_to_target_rad
 from agents.runtime.scripted_peer import ScriptedPeer, scripted_observer
 from anchoring.processes import ManagedProcess, anchoring_command, start_router
 from protocol.bus_config import BusConfig
@@ -32,6 +32,7 @@ from protocol.messages import (
     ShowRequest,
     TruthState,
 )
+from protocol.messages.geometry import PlanarPose
 from tests.described import gesturer_body
 
 pytestmark = pytest.mark.process
@@ -165,7 +166,7 @@ def test_show_car_moves_to_planned_pose_and_points_at_the_car(deployment):
     positions = tuple(joints[name] for name in arm.joint_names)
     assert positions != tuple(arm.rest_joints_rad)
     error_rad = angle_to_target_rad(
-        arm, BasePose(ga.x_m, ga.y_m, ga.yaw_rad), positions, np.array([car.x_m, car.y_m, car.z_m])
+        arm, PlanarPose(x_m=ga.x_m, y_m=ga.y_m, yaw_rad=ga.yaw_rad), positions, np.array([car.x_m, car.y_m, car.z_m])
     )
     assert error_rad < 1.0 / math.sqrt(KAPPA), f"pointing error {math.degrees(error_rad):.2f} deg"
 

@@ -10,7 +10,6 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from agents.gesturer.ik import BasePose
 from agents.gesturer.locate import FrameError, SeenObject, average_pose, decode_frame, sighting_of
 from agents.gesturer.plan_in_view import VIEW_MARGIN_M, ViewLimit, plan_in_view, view_limit
 from agents.gesturer.plan_viz import plan_grids, plan_summary
@@ -88,12 +87,12 @@ def test_decode_frame_rejects_an_undecodable_image():
         decode_frame(_frame(b"not a png"))
 
 
-def _demo_intent(base: BasePose) -> PlanPointingPose:
+def _demo_intent(base: PlanarPose) -> PlanPointingPose:
     objects = np.array([[0.0, 0.0, 0.045], [0.1, 0.24, 0.065], [0.6, -0.5, 0.06], [0.8, 0.6, 0.11]])
     return PlanPointingPose(1, "car", 1, base, Sighting(objects, 0), ())
 
 
-def _ga_view(base: BasePose) -> ViewLimit:
+def _ga_view(base: PlanarPose) -> ViewLimit:
     body = default_gesturer_body()
     cam2world = base_to_world(base.x_m, base.y_m, base.yaw_rad) @ camera_to_base(body.camera)
     fx = 0.5 * 320 / math.tan(math.radians(61.0) / 2)
@@ -104,12 +103,12 @@ def _ga_view(base: BasePose) -> ViewLimit:
 
 
 def test_view_limit_of_the_ga_camera_is_about_sixty_centimetres():
-    limit = _ga_view(BasePose(-1.6, -0.2, 0.0))
+    limit = _ga_view(PlanarPose(x_m=-1.6, y_m=-0.2, yaw_rad=0.0))
     assert 0.5 < limit.near_floor_m < 0.7  # 0.54 m high, 20 deg down, 47 deg vertical FOV
 
 
 def test_plan_in_view_keeps_the_target_visible_and_publishes_consistent_grids():
-    base = BasePose(-1.6, -0.2, 0.0)
+    base = PlanarPose(x_m=-1.6, y_m=-0.2, yaw_rad=0.0)
     scene = gesturer_scene()  # the demo room and body, as the world describes them
     limit = _ga_view(base)
     event, plan = plan_in_view(_demo_intent(base), scene, (1.5, -1.5), limit)
@@ -131,7 +130,7 @@ def test_plan_in_view_keeps_the_target_visible_and_publishes_consistent_grids():
 
 
 def test_plan_in_view_without_a_view_limit_may_go_closer():
-    base = BasePose(-1.6, -0.2, 0.0)
+    base = PlanarPose(x_m=-1.6, y_m=-0.2, yaw_rad=0.0)
     scene = gesturer_scene()  # the demo room and body, as the world describes them
     free, _ = plan_in_view(_demo_intent(base), scene, None, None)
     limited, _ = plan_in_view(_demo_intent(base), scene, None, _ga_view(base))

@@ -21,12 +21,12 @@ import os
 import numpy as np
 import pytest
 
-from agents.gesturer.ik import BasePose
 from agents.gesturer.locate import DecodedFrame, seen_objects, sighting_of
 from agents.gesturer.perception.model import load_models, shipped_models_dir
 from agents.gesturer.plan_in_view import plan_in_view, view_limit
 from agents.gesturer.policy_types import PlanPointingPose
 from agents.gesturer.settings import load_settings
+from protocol.messages.geometry import PlanarPose
 from world_sim.scenario import load_scenario
 from world_sim.sim import World
 
@@ -64,7 +64,7 @@ def world(scenario):
         yield w
 
 
-def _look(world: World, models, pose: BasePose):
+def _look(world: World, models, pose: PlanarPose):
     """Put the GA at ``pose``, render its camera, detect and localize every known object."""
     world.set_robot_pose(world.gesturer_id, pose.x_m, pose.y_m, pose.yaw_rad, check=False)
     frame = world.render(world.gesturer_id)
@@ -78,9 +78,9 @@ def _error_m(world: World, seen, symbol: str) -> float:
     return float(np.linalg.norm(found[symbol].centroid_m[:2] - world.object_centroid_world(symbol)[:2]))
 
 
-def _start(scenario) -> BasePose:
+def _start(scenario) -> PlanarPose:
     start = scenario.gesturer.start
-    return BasePose(start.x_m, start.y_m, start.yaw_rad)
+    return PlanarPose(x_m=start.x_m, y_m=start.y_m, yaw_rad=start.yaw_rad)
 
 
 @pytest.mark.parametrize("symbol", _marked(START_MISSES))

@@ -13,8 +13,7 @@ from agents.observer.activities.base import Acts, Begin, Capture, MotionEnded, M
 from agents.observer.activities.drive import Arrived, Drive, DriveFailed, Leg, NoRoute, Route
 from agents.observer.obstacles import ObstacleMemory
 from agents.observer.perception.params import PerceptionParams
-from agents.observer.perception.segmentation import PlanarPose
-from protocol.messages.geometry import Point2D
+from protocol.messages.geometry import PlanarPose, Point2D
 from tests.described import observer_drive
 
 # nothing here plans eq 13; the body and the room are the demo's, as the world describes them
@@ -43,31 +42,33 @@ def _fixed(route):
 
 
 def test_a_first_leg_straight_ahead_is_driven_at_once():
-    acts = Acts(_situation(PlanarPose(0.0, 0.0, 0.0)))
+    acts = Acts(_situation(PlanarPose(x_m=0.0, y_m=0.0, yaw_rad=0.0)))
     drive = Drive(_fixed(Route(((1.0, 0.0),), 0.5))).begin(acts)
     assert acts.requests == [Move(((1.0, 0.0),), 0.5)]
     assert drive.leg is Leg.DRIVING and drive.route_start == (0.0, 0.0, 0.0) and drive.awaits_motion
-    assert drive.step(MotionEnded("arrived"), Acts(_situation(PlanarPose(1.0, 0.0, 0.5)))) == Arrived()
+    assert drive.step(MotionEnded("arrived"), Acts(_situation(PlanarPose(x_m=1.0, y_m=0.0, yaw_rad=0.5)))) == Arrived()
 
 
 def test_it_turns_to_look_along_a_first_leg_off_its_heading_then_looks():
-    acts = Acts(_situation(PlanarPose(0.0, 0.0, math.pi / 2)))
+    acts = Acts(_situation(PlanarPose(x_m=0.0, y_m=0.0, yaw_rad=math.pi / 2)))
     drive = Drive(_fixed(Route(((1.0, 0.0),), None))).begin(acts)
     assert acts.requests == [Move((), 0.0)] and drive.leg is Leg.TURNING_TO_LOOK and drive.looks == 1
-    after = Acts(_situation(PlanarPose(0.0, 0.0, 0.0)))
+    after = Acts(_situation(PlanarPose(x_m=0.0, y_m=0.0, yaw_rad=0.0)))
     looking = drive.step(MotionEnded("arrived"), after)
     assert after.requests == [Capture()] and looking.leg is Leg.LOOKING and not looking.awaits_motion
 
 
 def test_no_route_ends_the_drive_with_its_reason():
-    assert Drive(_fixed(NoRoute("no way"))).begin(Acts(_situation(PlanarPose(0, 0, 0)))) == DriveFailed("no way")
+    assert Drive(_fixed(NoRoute("no way"))).begin(Acts(_situation(PlanarPose(x_m=0, y_m=0, yaw_rad=0)))) == DriveFailed(
+        "no way"
+    )
 
 
 def test_a_blocked_drive_remembers_the_contact_backs_up_and_looks_again():
     driving = Drive(
         _fixed(Route(((1.0, 0.0),), None)), Leg.DRIVING, route_start=(0.0, 0.0, 0.0), route_points=((1.0, 0.0),)
     )
-    acts = Acts(_situation(PlanarPose(0.4, 0.0, 0.0)))
+    acts = Acts(_situation(PlanarPose(x_m=0.4, y_m=0.0, yaw_rad=0.0)))
     backing = driving.step(MotionEnded("blocked", "bumped", Point2D(x_m=0.7, y_m=0.0)), acts)
     assert len(acts.obstacles.contacts) == 1 and acts.obstacles.known == acts.obstacles.contacts
     assert acts.obstacles.contacts[0].x_m > 0.7  # just beyond the contact point
@@ -75,7 +76,7 @@ def test_a_blocked_drive_remembers_the_contact_backs_up_and_looks_again():
     assert moves == [Move(((0.4 - 0.25, 0.0),), None, reverse=True)]  # straight back, the way it came
     assert [r.level for r in acts.requests if isinstance(r, Say)] == [3, 3]
     assert backing.leg is Leg.BACKING_UP and backing.recoveries == 1
-    again = Acts(_situation(PlanarPose(0.15, 0.0, 0.0), acts.obstacles))
+    again = Acts(_situation(PlanarPose(x_m=0.15, y_m=0.0, yaw_rad=0.0), acts.obstacles))
     looking = backing.step(MotionEnded("arrived"), again)
     assert again.requests == [Capture()] and looking.leg is Leg.LOOKING and looking.looks == 0
 
@@ -85,14 +86,14 @@ def test_a_blocked_turn_to_look_is_turned_back_then_backed_up_from():
     blind zone) is undone like a blocked route, instead of ending the drive at once: before,
     the next plan turned into the same object again and again (baseline multi-task-8)."""
     drive = Drive(_fixed(Route(((0.0, 1.0),), None)))
-    acts = Acts(_situation(PlanarPose(0.0, 0.0, 0.0)))
+    acts = Acts(_situation(PlanarPose(x_m=0.0, y_m=0.0, yaw_rad=0.0)))
     turning = drive.begin(acts)
     assert turning.leg is Leg.TURNING_TO_LOOK and turning.route_start == (0.0, 0.0, 0.0)
-    acts = Acts(_situation(PlanarPose(0.0, 0.0, 0.6)))
+    acts = Acts(_situation(PlanarPose(x_m=0.0, y_m=0.0, yaw_rad=0.6)))
     back = turning.step(MotionEnded("blocked", "collision with an object"), acts)
     assert back.leg is Leg.TURNING_BACK and back.recoveries == 1
     assert [r for r in acts.requests if isinstance(r, Move)] == [Move((), 0.0)]
-    acts = Acts(_situation(PlanarPose(0.0, 0.0, 0.0), acts.obstacles))
+    acts = Acts(_situation(PlanarPose(x_m=0.0, y_m=0.0, yaw_rad=0.0), acts.obstacles))
     backing = back.step(MotionEnded("arrived"), acts)
     assert backing.leg is Leg.BACKING_UP
     assert [r for r in acts.requests if isinstance(r, Move)] == [Move(((-0.25, 0.0),), None, reverse=True)]
@@ -100,7 +101,7 @@ def test_a_blocked_turn_to_look_is_turned_back_then_backed_up_from():
 
 def test_it_gives_up_after_its_recoveries():
     driving = Drive(_fixed(Route(((1.0, 0.0),), None)), Leg.DRIVING, recoveries=2, route_points=((1.0, 0.0),))
-    ended = driving.step(MotionEnded("blocked", "bumped"), Acts(_situation(PlanarPose(0.4, 0.0, 0.0))))
+    ended = driving.step(MotionEnded("blocked", "bumped"), Acts(_situation(PlanarPose(x_m=0.4, y_m=0.0, yaw_rad=0.0))))
     assert ended == DriveFailed("drive blocked: bumped")
 
 
@@ -115,12 +116,12 @@ def test_a_pick_up_without_a_pose_answers_with_pick_done():
 
 
 def test_a_detection_without_a_stored_model_looks_at_nothing():
-    step = activity_for(io.DetectByModel(3, "car")).step(Begin(), _situation(PlanarPose(0.0, 0.0, 0.0)))
+    step = activity_for(io.DetectByModel(3, "car")).step(Begin(), _situation(PlanarPose(x_m=0.0, y_m=0.0, yaw_rad=0.0)))
     assert step.requests == () and step.activity is None
     assert step.answer == io.DetectionDone(3, False, detail="no stored model of 'car'")
 
 
 def test_an_observation_pose_needs_both_positioning_poses():
     intent = io.PlanObservation(4, "gesturer", "car", "right", 1)
-    step = activity_for(intent).step(Begin(), _situation(PlanarPose(0.0, 0.0, 0.0)))
+    step = activity_for(intent).step(Begin(), _situation(PlanarPose(x_m=0.0, y_m=0.0, yaw_rad=0.0)))
     assert step.answer == io.ObservationPoseReached(4, False, "no positioning pose of gesturer") and not step.requests

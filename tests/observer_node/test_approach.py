@@ -28,7 +28,7 @@ from agents.planning.lattice import MotionParams, path_waypoints
 from tests.described import observer_drive
 
 PARAMS = observer_drive()  # the demo room and the observer's body, as the world describes them
-MOTION = MotionParams(v_mps=0.5, w_radps=1.0)
+MOTION = MotionParams(linear_speed_m_s=0.5, angular_speed_rad_s=1.0)
 
 
 @settings(max_examples=200, deadline=None)

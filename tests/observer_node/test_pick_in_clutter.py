@@ -14,7 +14,7 @@ from agents.planning.lattice import MotionParams
 from tests.described import observer_drive
 
 PARAMS = observer_drive()
-MOTION = MotionParams(v_mps=0.5, w_radps=1.0)
+MOTION = MotionParams(linear_speed_m_s=0.5, angular_speed_rad_s=1.0)
 
 
 def _plan(target, others, start=(1.4, -1.4, 2.4)):

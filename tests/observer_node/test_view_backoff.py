@@ -19,10 +19,10 @@ from agents.observer.perception.frames import PinholeIntrinsics
 from agents.observer.perception.gesture import GestureDetection, PointingRay
 from agents.observer.perception.params import PerceptionParams
 from agents.observer.perception.pipeline import GestureObservation, ObservationOutcome, perceive
-from agents.observer.perception.segmentation import PlanarPose
 from agents.observer.view import ViewGeometry, view_problem, viewing_move
 from agents.planning.grid import Disc
 from protocol.kinematics import base_to_world, frame_matrix
+from protocol.messages.geometry import PlanarPose
 from tests.described import observer_description, observer_drive
 from tests.observer_perception.synthetic import axis_box, render
 
@@ -33,7 +33,7 @@ INTRINSICS = PinholeIntrinsics.from_hfov(
     DESCRIPTION.camera.width_px, DESCRIPTION.camera.height_px, DESCRIPTION.camera.hfov_rad
 )
 TARGET = axis_box([0.0, 0.0, 0.05], [0.1, 0.1, 0.1], [210, 30, 30])
-GA = PlanarPose(-1.1, -0.9, 0.7)
+GA = PlanarPose(x_m=-1.1, y_m=-0.9, yaw_rad=0.7)
 HAND_M = np.array([-0.9, -0.7, 0.45])
 
 
@@ -52,7 +52,7 @@ def _situation(me) -> Situation:
         now_ns=1_000_000_000,
         agent_id="observer",
         tracked_ids=("observer", "gesturer"),
-        poses={"observer": PlanarPose(*me), "gesturer": GA},
+        poses={"observer": PlanarPose(x_m=me[0], y_m=me[1], yaw_rad=me[2]), "gesturer": GA},
         obstacles=ObstacleMemory(),
         resources=RESOURCES,
         linear_speed_m_s=0.5,

@@ -9,11 +9,11 @@ from agents.observer.perception.cloud import ColouredCloud, frame_to_cloud
 from agents.observer.perception.floor import FloorParams, FloorPlane, refine_floor, remove_floor
 from agents.observer.perception.segmentation import (
     Cluster,
-    PlanarPose,
     SegmentationParams,
     merge_fragments,
     segment_scene,
 )
+from protocol.messages.geometry import PlanarPose
 from tests.observer_perception.synthetic import axis_box, gesturer_boxes, look_at, render
 
 
@@ -69,7 +69,9 @@ def test_gesturer_is_told_from_objects_by_its_reported_pose(intrinsics):
     )
     cloud = frame_to_cloud(frame, 0.4, 3.5)
     # The reported pose is off by a few centimetres, as the positioning system's is.
-    seg = segment_scene(cloud, PlanarPose(0.03, -0.02, 0.05), SegmentationParams(), np.random.default_rng(0))
+    seg = segment_scene(
+        cloud, PlanarPose(x_m=0.03, y_m=-0.02, yaw_rad=0.05), SegmentationParams(), np.random.default_rng(0)
+    )
     assert seg.ga_body is not None
     assert seg.ga_body.max_corner_m[2] > 0.55
     assert len(seg.objects) == 2

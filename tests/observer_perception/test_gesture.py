@@ -7,10 +7,10 @@ import pytest
 
 from agents.observer.perception.gesture import GestureFailure
 from agents.observer.perception.pipeline import gesture_reference, observe_frame
-from agents.observer.perception.segmentation import PlanarPose
+from protocol.messages.geometry import PlanarPose
 from tests.observer_perception.scenes import default_objects, gesture_frames, observer_camera, true_direction
 
-GA_POSE = PlanarPose(0.0, 0.0, 0.0)
+GA_POSE = PlanarPose(x_m=0.0, y_m=0.0, yaw_rad=0.0)
 
 
 def _detect(objects, target, arm, cam2world, intrinsics, params, seed=0):

@@ -7,11 +7,11 @@ import pytest
 
 from agents.observer.perception.object_model import ObjectModel, histogram_distance, rg_histogram
 from agents.observer.perception.pipeline import ObservationOutcome, match_objects, observe_gesture
-from agents.observer.perception.segmentation import PlanarPose
+from protocol.messages.geometry import PlanarPose
 from tests.observer_perception.scenes import BLUE, GREEN, RED, YELLOW, default_objects, gesture_frames, observer_camera
 from tests.observer_perception.synthetic import axis_box, look_at
 
-GA_POSE = PlanarPose(0.02, -0.01, 0.03)  # as the positioning system reports it: a little off
+GA_POSE = PlanarPose(x_m=0.02, y_m=-0.01, yaw_rad=0.03)  # as the positioning system reports it: a little off
 
 
 def _observe(objects, target_m, arm, cam2world, intrinsics, params, seed=0):

@@ -61,7 +61,7 @@ def brute_force_costs(occupied, start_cell, start_yaw, params: MotionParams, res
     free[start_cell] = True
     cost = np.full((ny, nx, n_h), np.inf)
     for h in range(n_h):
-        cost[start_cell + (h,)] = abs(math.remainder(headings[h] - start_yaw, 2 * math.pi)) / params.w_radps
+        cost[start_cell + (h,)] = abs(math.remainder(headings[h] - start_yaw, 2 * math.pi)) / params.angular_speed_rad_s
     edges = []
     for iy in range(ny):
         for ix in range(nx):
@@ -70,10 +70,16 @@ def brute_force_costs(occupied, start_cell, start_yaw, params: MotionParams, res
             for h, (dx, dy) in enumerate(offsets):
                 for h2 in ((h + 1) % n_h, (h - 1) % n_h):
                     turn = abs(math.remainder(headings[h2] - headings[h], 2 * math.pi))
-                    edges.append(((iy, ix, h), (iy, ix, h2), turn / params.w_radps))
+                    edges.append(((iy, ix, h), (iy, ix, h2), turn / params.angular_speed_rad_s))
                 cells = _segment_cells(iy, ix, dx, dy, ny, nx)
                 if all(0 <= cy < ny and 0 <= cx < nx and free[cy, cx] for cy, cx in cells):
-                    edges.append(((iy, ix, h), (iy + dy, ix + dx, h), math.hypot(dx, dy) * resolution_m / params.v_mps))
+                    edges.append(
+                        (
+                            (iy, ix, h),
+                            (iy + dy, ix + dx, h),
+                            math.hypot(dx, dy) * resolution_m / params.linear_speed_m_s,
+                        )
+                    )
     for _ in range(ny * nx * n_h):
         changed = False
         for a, b, w in edges:
@@ -99,7 +105,7 @@ def test_lattice_search_matches_brute_force_on_tiny_grids(seed, size, yaw, fill)
     grid = OccupancyGrid(spec, occupied)
     start_cell = (int(rng.integers(size)), int(rng.integers(size)))
     x0, y0 = spec.cell_center_m(*start_cell)
-    params = MotionParams(v_mps=0.4, w_radps=0.1, lattice_radius=2)
+    params = MotionParams(linear_speed_m_s=0.4, angular_speed_rad_s=0.1, lattice_radius=2)
     field = motion_field(grid, (x0, y0, yaw), params)
     expected = brute_force_costs(occupied, start_cell, yaw, params, 0.1)
     assert np.array_equal(np.isfinite(field.cost_s), np.isfinite(expected))
@@ -128,12 +134,12 @@ def test_costs_grow_with_distance_in_an_empty_world():
     t = field.min_cost_s()
     x_m, y_m = spec.cell_centers_m()
     distance = np.hypot(x_m - x0, y_m - y0)
-    assert np.all(t >= distance / params.v_mps - 1e-9)
+    assert np.all(t >= distance / params.linear_speed_m_s - 1e-9)
     for dx, dy in lattice_offsets(2):
         along = [t[start_cell[0] + k * dy, start_cell[1] + k * dx] for k in range(9)]
         assert all(b > a for a, b in zip(along, along[1:])), (dx, dy, along)
     # Straight ahead costs exactly distance / v.
-    assert t[20, 30] == pytest.approx(1.0 / params.v_mps)
+    assert t[20, 30] == pytest.approx(1.0 / params.linear_speed_m_s)
 
 
 def test_enclosed_cell_is_unreachable_and_path_raises():
@@ -153,12 +159,12 @@ def _path_time(path, params: MotionParams) -> float:
     for (x0, y0, a0), (x1, y1, a1) in zip(path, path[1:]):
         moved = math.hypot(x1 - x0, y1 - y0)
         if moved < 1e-9:
-            total += abs(float(wrap_angle_rad(a1 - a0))) / params.w_radps
+            total += abs(float(wrap_angle_rad(a1 - a0))) / params.angular_speed_rad_s
         else:
             heading = math.atan2(y1 - y0, x1 - x0)
             assert abs(float(wrap_angle_rad(heading - a0))) < 1e-9, "a straight segment must follow the yaw"
             assert abs(float(wrap_angle_rad(a1 - a0))) < 1e-9
-            total += moved / params.v_mps
+            total += moved / params.linear_speed_m_s
     return total
 
 
@@ -180,7 +186,7 @@ def test_recovered_path_is_turns_and_straight_moves_with_the_searched_time(iy, i
     occupied_cells = {spec.cell_of(x, y) for x, y, _ in path}
     assert not any(grid.occupied[c] for c in occupied_cells)
     # The best arrival heading is never worse than arriving with any single heading.
-    turn_each = np.abs(wrap_angle_rad(final - field.headings_rad)) / params.w_radps
+    turn_each = np.abs(wrap_angle_rad(final - field.headings_rad)) / params.angular_speed_rad_s
     assert t_motion[iy, ix] + t_turn[iy, ix] <= np.min(field.cost_s[iy, ix] + turn_each) + 1e-6
 
 

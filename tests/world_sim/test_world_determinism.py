@@ -14,9 +14,14 @@ def _session(scenario, seed=None) -> list[str]:
     out: list[str] = []
     with World.from_scenario(scenario, seed) as world:
         world.command_path(
-            world.observer_id, 1, [(1.0, -1.0), (0.8, -1.2)], final_yaw_rad=2.0, linear_mps=0.4, angular_rad_s=0.8
+            world.observer_id,
+            1,
+            [(1.0, -1.0), (0.8, -1.2)],
+            final_yaw_rad=2.0,
+            linear_speed_m_s=0.4,
+            angular_speed_rad_s=0.8,
         )
-        world.command_path(world.gesturer_id, 1, [(-1.2, -0.5)], linear_mps=0.3, angular_rad_s=0.5)
+        world.command_path(world.gesturer_id, 1, [(-1.2, -0.5)], linear_speed_m_s=0.3, angular_speed_rad_s=0.5)
         world.command_joints(world.gesturer_id, 1, {"right_shoulder_pitch": 0.3, "right_shoulder_yaw": -0.4}, 1.5)
         for tick in range(120):
             world.step()

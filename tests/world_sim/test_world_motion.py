@@ -46,7 +46,9 @@ def test_path_arrives_in_the_time_the_speeds_predict(world):
         + math.dist(goal, (start.x_m, start.y_m)) / 0.4
         + abs(wrap_angle(math.pi - heading)) / 0.5
     )
-    duration = world.command_path(agent, 1, [goal], final_yaw_rad=math.pi, linear_mps=0.4, angular_rad_s=0.5)
+    duration = world.command_path(
+        agent, 1, [goal], final_yaw_rad=math.pi, linear_speed_m_s=0.4, angular_speed_rad_s=0.5
+    )
     assert duration == pytest.approx(predicted_s)
     (accepted,) = world.drain_events()
     assert accepted.state.status == "moving" and accepted.state.command_id == 1
@@ -60,7 +62,7 @@ def test_path_arrives_in_the_time_the_speeds_predict(world):
 def test_pose_moves_at_the_commanded_speed(world):
     agent = world.gesturer_id
     start = world.robot_pose(agent)
-    world.command_path(agent, 7, [(start.x_m, start.y_m + 1.0)], linear_mps=0.25, angular_rad_s=1.0)
+    world.command_path(agent, 7, [(start.x_m, start.y_m + 1.0)], linear_speed_m_s=0.25, angular_speed_rad_s=1.0)
     turn_s = (math.pi / 2) / 1.0
     world.step(math.ceil(turn_s * NS / world.tick_ns))
     ticks = 40
@@ -73,7 +75,7 @@ def test_pose_moves_at_the_commanded_speed(world):
 def test_blocked_by_an_object(world):
     agent = world.observer_id
     mug = world.object_pose("mug")
-    world.command_path(agent, 2, [(mug.x_m, mug.y_m)], linear_mps=0.5, angular_rad_s=1.0)
+    world.command_path(agent, 2, [(mug.x_m, mug.y_m)], linear_speed_m_s=0.5, angular_speed_rad_s=1.0)
     event = _run_until_terminal(world, agent)
     assert event.state.status == "blocked" and event.state.blocked_by == "object"
     pose = world.robot_pose(agent)
@@ -88,11 +90,11 @@ def test_a_blocked_robot_can_back_away(world):
     """In contact with an object ahead every turn sweeps a corner into it; reversing does not."""
     agent = world.observer_id
     mug = world.object_pose("mug")
-    world.command_path(agent, 2, [(mug.x_m, mug.y_m)], linear_mps=0.5, angular_rad_s=1.0)
+    world.command_path(agent, 2, [(mug.x_m, mug.y_m)], linear_speed_m_s=0.5, angular_speed_rad_s=1.0)
     assert _run_until_terminal(world, agent).state.status == "blocked"
     stuck = world.robot_pose(agent)
     behind = (stuck.x_m - 0.2 * math.cos(stuck.yaw_rad), stuck.y_m - 0.2 * math.sin(stuck.yaw_rad))
-    world.command_path(agent, 3, [behind], linear_mps=0.3, angular_rad_s=1.0, reverse=True)
+    world.command_path(agent, 3, [behind], linear_speed_m_s=0.3, angular_speed_rad_s=1.0, reverse=True)
     assert _run_until_terminal(world, agent).state.status == "arrived"
     pose = world.robot_pose(agent)
     assert math.dist((pose.x_m, pose.y_m), behind) < 1e-9
@@ -109,17 +111,17 @@ def test_reverse_segments_turn_the_rear_towards_the_waypoint():
 def test_blocked_by_the_other_robot(world):
     ga = world.robot_pose(world.gesturer_id)
     world.set_robot_pose(world.observer_id, ga.x_m, ga.y_m - 1.2, math.pi / 2)
-    world.command_path(world.observer_id, 3, [(ga.x_m, ga.y_m)], linear_mps=0.5, angular_rad_s=1.0)
+    world.command_path(world.observer_id, 3, [(ga.x_m, ga.y_m)], linear_speed_m_s=0.5, angular_speed_rad_s=1.0)
     event = _run_until_terminal(world, world.observer_id)
     assert event.state.status == "blocked" and event.state.blocked_by == "robot"
 
 
 def test_a_new_command_preempts_the_old(world):
     agent = world.observer_id
-    world.command_path(agent, 10, [(1.5, -0.5)], linear_mps=0.3, angular_rad_s=1.0)
+    world.command_path(agent, 10, [(1.5, -0.5)], linear_speed_m_s=0.3, angular_speed_rad_s=1.0)
     world.step(30)
     world.drain_events()
-    world.command_path(agent, 11, [(1.0, -1.5)], final_yaw_rad=0.0, linear_mps=0.5, angular_rad_s=1.0)
+    world.command_path(agent, 11, [(1.0, -1.5)], final_yaw_rad=0.0, linear_speed_m_s=0.5, angular_speed_rad_s=1.0)
     preempted, accepted = world.drain_events()
     assert (preempted.state.command_id, preempted.state.status) == (10, "preempted")
     assert (accepted.state.command_id, accepted.state.status) == (11, "moving")
@@ -130,7 +132,7 @@ def test_a_new_command_preempts_the_old(world):
 
 def test_stop(world):
     agent = world.observer_id
-    world.command_path(agent, 4, [(1.5, -0.5)], linear_mps=0.3, angular_rad_s=1.0)
+    world.command_path(agent, 4, [(1.5, -0.5)], linear_speed_m_s=0.3, angular_speed_rad_s=1.0)
     world.step(10)
     world.stop(agent)
     here = world.robot_pose(agent)
@@ -142,42 +144,49 @@ def test_stop(world):
 @pytest.mark.parametrize(
     "call, error",
     [
-        (lambda w: w.command_path("nobody", 1, [(0, 0)], linear_mps=0.3, angular_rad_s=1.0), UnknownAgentError),
         (
-            lambda w: w.command_path(w.observer_id, 1, [(math.nan, 0)], linear_mps=0.3, angular_rad_s=1.0),
-            InvalidCommandError,
+            lambda w: w.command_path("nobody", 1, [(0, 0)], linear_speed_m_s=0.3, angular_speed_rad_s=1.0),
+            UnknownAgentError,
         ),
         (
-            lambda w: w.command_path(w.observer_id, 1, [(1.0, -1.0)], linear_mps=math.inf, angular_rad_s=1.0),
+            lambda w: w.command_path(w.observer_id, 1, [(math.nan, 0)], linear_speed_m_s=0.3, angular_speed_rad_s=1.0),
             InvalidCommandError,
         ),
         (
             lambda w: w.command_path(
-                w.observer_id, 1, [(1.0, -1.0)], final_yaw_rad=math.nan, linear_mps=0.3, angular_rad_s=1.0
+                w.observer_id, 1, [(1.0, -1.0)], linear_speed_m_s=math.inf, angular_speed_rad_s=1.0
             ),
             InvalidCommandError,
         ),
         (
-            lambda w: w.command_path(w.observer_id, 1, [(1.0, -1.0)], linear_mps=0.0, angular_rad_s=1.0),
+            lambda w: w.command_path(
+                w.observer_id, 1, [(1.0, -1.0)], final_yaw_rad=math.nan, linear_speed_m_s=0.3, angular_speed_rad_s=1.0
+            ),
             InvalidCommandError,
         ),
         (
-            lambda w: w.command_path(w.observer_id, 1, [(1.0, -1.0)], linear_mps=3.0, angular_rad_s=1.0),
+            lambda w: w.command_path(w.observer_id, 1, [(1.0, -1.0)], linear_speed_m_s=0.0, angular_speed_rad_s=1.0),
             InvalidCommandError,
         ),
         (
-            lambda w: w.command_path(w.observer_id, 1, [(1.0, -1.0), (9.0, 0.0)], linear_mps=0.3, angular_rad_s=1.0),
+            lambda w: w.command_path(w.observer_id, 1, [(1.0, -1.0)], linear_speed_m_s=3.0, angular_speed_rad_s=1.0),
+            InvalidCommandError,
+        ),
+        (
+            lambda w: w.command_path(
+                w.observer_id, 1, [(1.0, -1.0), (9.0, 0.0)], linear_speed_m_s=0.3, angular_speed_rad_s=1.0
+            ),
             OutsideWorkspaceError,
         ),
         (
-            lambda w: w.command_path(w.observer_id, 1, [(1.0, -1.9)], linear_mps=0.3, angular_rad_s=1.0),
+            lambda w: w.command_path(w.observer_id, 1, [(1.0, -1.9)], linear_speed_m_s=0.3, angular_speed_rad_s=1.0),
             OutsideWorkspaceError,
         ),
         (lambda w: w.set_robot_pose(w.gesturer_id, 0.0, 5.0, 0.0), OutsideWorkspaceError),
     ],
 )
 def test_bad_commands_raise_and_change_nothing(world, call, error):
-    world.command_path(world.gesturer_id, 99, [(-1.6, 0.5)], linear_mps=0.2, angular_rad_s=1.0)
+    world.command_path(world.gesturer_id, 99, [(-1.6, 0.5)], linear_speed_m_s=0.2, angular_speed_rad_s=1.0)
     world.step(5)
     world.drain_events()
     before = world.truth()

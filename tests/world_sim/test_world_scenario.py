@@ -152,3 +152,25 @@ def test_round_trip_through_yaml(demo_scenario, tmp_path):
     path = tmp_path / "again.yaml"
     path.write_text(yaml.safe_dump(demo_scenario.model_dump(mode="json")))
     assert load_scenario(path) == demo_scenario
+
+
+def test_old_speed_limit_names_load_the_same_with_a_deprecation_warning(demo_document, demo_scenario):
+    """A scenario written before the speed limits took the protocol's names still loads."""
+    observer = demo_document["observer"]
+    observer["max_linear_mps"] = 0.6
+    observer["max_angular_rad_s"] = 1.2
+    with pytest.warns(DeprecationWarning, match="is deprecated"):
+        old = parse_scenario(copy.deepcopy(demo_document), source="old.yaml")
+    del observer["max_linear_mps"], observer["max_angular_rad_s"]
+    observer["max_linear_speed_m_s"] = 0.6
+    observer["max_angular_speed_rad_s"] = 1.2
+    new = parse_scenario(demo_document, source="new.yaml")
+    assert old == new
+    assert (new.observer.max_linear_speed_m_s, new.observer.max_angular_speed_rad_s) == (0.6, 1.2)
+    assert new != demo_scenario
+
+
+def test_old_and_new_speed_limit_name_together_is_an_error(demo_document):
+    demo_document["gesturer"]["max_linear_mps"] = 0.4
+    demo_document["gesturer"]["max_linear_speed_m_s"] = 0.4
+    _reject(demo_document, "gesturer", "max_linear_mps", "give only max_linear_speed_m_s")

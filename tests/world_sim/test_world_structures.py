@@ -42,7 +42,7 @@ def test_a_robot_is_blocked_by_a_pillar_and_objects_keep_clear_of_it(room_docume
     scenario = parse_scenario(room_document)
     with World.from_scenario(scenario) as world:
         start = world.robot_pose("observer")
-        world.command_path("observer", 1, [(1.5, 0.3), (1.5, 1.6)], linear_mps=0.5, angular_rad_s=1.0)
+        world.command_path("observer", 1, [(1.5, 0.3), (1.5, 1.6)], linear_speed_m_s=0.5, angular_speed_rad_s=1.0)
         world.step(400)
         state = world.motion_state("observer")
         assert state.status == "blocked" and state.blocked_by == "structure", (start, state)

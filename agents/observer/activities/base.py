@@ -31,13 +31,13 @@ from agents.observer.perception.frames import RgbdFrame
 from agents.observer.perception.object_model import ObjectModel
 from agents.observer.perception.params import PerceptionParams
 from agents.observer.perception.pipeline import perceive
-from agents.observer.perception.segmentation import Cluster, PlanarPose
+from agents.observer.perception.segmentation import Cluster
 from agents.observer.telemetry import CloudSeen, Record
 from agents.planning.detection_gp import DetectionModel
 from agents.planning.fov import FovTable
 from agents.runtime.logs import LogLevel
 from protocol.messages import CameraFrame, PickResult, PointingDone
-from protocol.messages.geometry import Point2D
+from protocol.messages.geometry import PlanarPose, Point2D
 
 
 @dataclass(frozen=True)

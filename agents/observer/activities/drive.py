@@ -21,9 +21,9 @@ from typing import Protocol
 from agents.observer.activities.base import Acts, Captured, CaptureFailed, Event, MotionEnded
 from agents.observer.approach import DriveParams, way_back
 from agents.observer.obstacles import ObstacleMemory
-from agents.observer.perception.segmentation import PlanarPose
 from agents.planning.lattice import Pose
 from agents.runtime.logs import LogLevel
+from protocol.messages.geometry import PlanarPose
 
 
 @dataclass(frozen=True)

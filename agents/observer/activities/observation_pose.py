@@ -54,7 +54,9 @@ class ObservationRoute:
             (ga.x_m, ga.y_m, ga.yaw_rad),
             self.intent.arm,
             acts.resources,
-            MotionParams(v_mps=situation.linear_speed_m_s, w_radps=situation.angular_speed_rad_s),
+            MotionParams(
+                linear_speed_m_s=situation.linear_speed_m_s, angular_speed_rad_s=situation.angular_speed_rad_s
+            ),
         )
         if isinstance(planned, NoPlan):
             return NoRoute(f"no observation pose: {planned.reason}")

@@ -36,7 +36,9 @@ class PickRoute:
         situation, target = acts.situation, self.target_xy_m
         me, ga, drive = situation.me, situation.gesturer, acts.resources.drive
         target_zone = Disc(target[0], target[1], drive.pick_distance_m[0] - 0.1)
-        motion = MotionParams(v_mps=situation.linear_speed_m_s, w_radps=situation.angular_speed_rad_s)
+        motion = MotionParams(
+            linear_speed_m_s=situation.linear_speed_m_s, angular_speed_rad_s=situation.angular_speed_rad_s
+        )
         # Everything remembered first; if that leaves no way, only what the newest view showed
         # plus what the base touched: older memories may be objects the experimenter moved
         # away from the camera's blind zone, and a drive into a real one is blocked by the

@@ -21,7 +21,8 @@ from scipy.spatial import cKDTree
 
 from agents.observer.perception.cloud import ColouredCloud
 from agents.observer.perception.frames import PinholeIntrinsics, RgbdFrame
-from agents.observer.perception.segmentation import PlanarPose, Segmentation, cluster_labels
+from agents.observer.perception.segmentation import Segmentation, cluster_labels
+from protocol.messages.geometry import PlanarPose
 
 
 @dataclass(frozen=True)
@@ -206,8 +207,9 @@ def detect_pointing(
         return failed(GestureFailure.ARM_NOT_STRAIGHT, arm, length, linearity)
     end_a = centre + along.min() * direction
     end_b = centre + along.max() * direction
-    radial_a = np.linalg.norm(end_a[:2] - ga_pose.xy_m)
-    radial_b = np.linalg.norm(end_b[:2] - ga_pose.xy_m)
+    ga_xy_m = np.array([ga_pose.x_m, ga_pose.y_m])
+    radial_a = np.linalg.norm(end_a[:2] - ga_xy_m)
+    radial_b = np.linalg.norm(end_b[:2] - ga_xy_m)
     # The hand is the end farther out from the GA's vertical axis; when the arm points almost
     # straight down both ends are equally far out, and the hand is the lower end (the GA
     # points at objects on the floor).

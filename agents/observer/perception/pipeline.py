@@ -22,8 +22,9 @@ from agents.observer.perception.frames import RgbdFrame
 from agents.observer.perception.gesture import GestureDetection, GestureReference, detect_pointing
 from agents.observer.perception.object_model import ModelMatch, ObjectModel, match_histogram, rg_histogram
 from agents.observer.perception.params import PerceptionParams
-from agents.observer.perception.segmentation import Cluster, PlanarPose, Segmentation, segment_scene
+from agents.observer.perception.segmentation import Cluster, Segmentation, segment_scene
 from agents.observer.perception.selection import AmbiguityReason, Selection, select_pointed
+from protocol.messages.geometry import PlanarPose
 
 
 class ObservationOutcome(str, Enum):

@@ -24,19 +24,7 @@ from scipy.spatial import cKDTree
 from agents.observer.perception.cloud import ColouredCloud
 from agents.observer.perception.floor import FloorParams, FloorPlane, refine_floor, remove_floor
 from agents.observer.perception.frames import RgbdFrame
-
-
-@dataclass(frozen=True)
-class PlanarPose:
-    """A robot pose on the floor in the world frame: position in metres, heading in radians."""
-
-    x_m: float
-    y_m: float
-    yaw_rad: float
-
-    @property
-    def xy_m(self) -> np.ndarray:
-        return np.array([self.x_m, self.y_m])
+from protocol.messages.geometry import PlanarPose
 
 
 @dataclass(frozen=True)
@@ -168,7 +156,7 @@ def segment_scene(
         member = labels == label
         points = above.points_m[member]
         if ga_pose is not None:
-            radial = np.linalg.norm(points[:, :2] - ga_pose.xy_m, axis=1)
+            radial = np.linalg.norm(points[:, :2] - np.array([ga_pose.x_m, ga_pose.y_m]), axis=1)
             if radial.min() <= params.ga_core_radius_m:
                 body_parts.append(member)
                 continue
