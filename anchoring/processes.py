@@ -263,7 +263,7 @@ class ManagedProcess:
         with suppress(ProcessLookupError, PermissionError):
             os.killpg(self.popen.pid, signal.SIGKILL)
         self._log.close()
-        return self.popen.returncode
+        return self.popen.wait()  # reaped above: its exit code at once
 
     def terminate(self) -> None:
         """SIGTERM to the process group, without waiting (``stop`` waits and reaps)."""

@@ -28,7 +28,7 @@ def of_kind(
         m = entry.message
         return (
             isinstance(m, Message)
-            and m.kind == kind
+            and getattr(m, "kind", None) == kind
             and (sender is None or m.header.sender == sender)
             and (conversation_id is None or m.header.conversation_id == conversation_id)
             and where(m)
@@ -71,6 +71,7 @@ def expect(
     entry = _await(ctx, peer, match, what, within_s, since, wall_s)
     if entry is None:
         ctx.fail(f"no {what} within {within_s:g} s of simulation time")
+    assert entry is not None  # ctx.fail raised
     return entry.message
 
 

@@ -161,10 +161,11 @@ class Deployment:
     def _watch_iut(self) -> None:
         """The IUT's lockstep reports and task results: not the kit's wake keys, watched."""
         from protocol.codec import DecodeError, decode
-        from protocol.messages import JointState, ProtocolError, TaskResult
+        from protocol.messages import JointState, Message, ProtocolError, TaskResult
 
         assert self.kit is not None
-        keys = self.kit.bus.keys
+        kit = self.kit
+        keys = kit.bus.keys
 
         def on_joints(sample) -> None:
             with contextlib.suppress(DecodeError):  # the world's; a bad one would be the world's fault
@@ -180,11 +181,11 @@ class Deployment:
             try:
                 message = decode(sample.payload, sample.encoding, "tasks")
             except DecodeError as error:
-                self.kit.record(self.kit.now_ns, "<-", sample.key, "undecodable", str(error))
+                kit.record(kit.now_ns, "<-", sample.key, "undecodable", str(error))
                 self.task_results.append(error)
                 return
-            self.kit.record(
-                message.header.stamp_ns if hasattr(message, "header") else self.kit.now_ns,
+            kit.record(
+                message.header.stamp_ns if isinstance(message, Message) else kit.now_ns,
                 "<-",
                 sample.key,
                 getattr(message, "kind", "?"),
@@ -293,6 +294,7 @@ class Deployment:
     def wait_present(self, timeout_s: float) -> None:
         """Until the IUT's liveliness token is there (P-3.1) and the world's first tick came."""
         assert self.kit is not None
+        kit = self.kit
         keys = self.kit.bus.keys
         watcher = self.kit.bus.watch_presence(keys.presence(self.options.agent_id))
         deadline = time.monotonic() + timeout_s * self.options.wall_scale
@@ -312,7 +314,7 @@ class Deployment:
         finally:
             watcher.close()
         self.kit.wait_for(
-            lambda: self.kit.now_ns >= 0 and all(p.shell.tick >= 0 for p in self.kit.participants.values()),
+            lambda: kit.now_ns >= 0 and all(p.shell.tick >= 0 for p in kit.participants.values()),
             "the world's first tick",
             timeout_s,
         )

@@ -305,6 +305,7 @@ def not_found(ctx):
         wall_s=300.0,
     )
     ctx.check(ended is not None, f"accepted {absent!r}, then neither ReadyToPoint nor ConversationEnd (P-5.3)")
+    assert ended is not None  # ctx.check raised
     if ended.kind == "ReadyToPoint":
         ctx.informational(
             f"accepted and got ready to point at {absent!r}, which is not on the floor: a gesturer that does not "
@@ -614,6 +615,7 @@ def no_encoding(ctx):
         )
     if isinstance(reply, ProtocolError):
         ctx.unimplemented(f"decoding by kind without an encoding (MAY, P-2.1): rejected with {reply.code}")
+    assert reply is not None and not isinstance(reply, ProtocolError)  # ctx.fail / ctx.unimplemented raised
     ctx.check(reply.reason == "unknown_symbol", f"decoded by kind but refused {reply.reason!r}")
 
 
@@ -861,6 +863,7 @@ def _aborted_after(ctx, cid, since_ns: int, deadline_s: float, step: str) -> Non
         )
         ctx.non_strict(f"ConversationEnd came more than {DEADLINE_SLACK_S:g} s after the {deadline_s:g} s deadline")
         message = later
+    assert message is not None  # ctx.check raised
     waited_s = (message.header.stamp_ns - since_ns) / 1e9
     ctx.check(
         waited_s >= deadline_s, f"ended {waited_s:.1f} s after {step}, before the {deadline_s:g} s deadline (P-5.10)"

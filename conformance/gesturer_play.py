@@ -125,7 +125,7 @@ class PlayedGesturer:
         shoulder_world = (base2world @ np.array([*arm.shoulder_xyz_m, 1.0]))[:3]
         direction_world = np.asarray(self.objects[symbol].xyz_m) - shoulder_world
         direction_base = base2world[:3, :3].T @ direction_world
-        yaw_rad, pitch_rad = arm_joints_for_direction(arm, direction_base)
+        yaw_rad, pitch_rad = arm_joints_for_direction(arm, direction_base.tolist())
         if not all(joint.within(value) for joint, value in zip(arm.joints, (yaw_rad, pitch_rad))):
             raise ValueError(
                 f"the kit cannot point at {symbol} from {self.pose}: joints {yaw_rad:.2f}, {pitch_rad:.2f} rad"
@@ -156,8 +156,9 @@ class PlayedGesturer:
     def move_arm(self, ctx, joints_rad: tuple[float, float], what: str) -> None:
         self.await_arm(ctx, self.command_arm(ctx, joints_rad), what)
 
-    def rest_joints(self) -> tuple[float, ...]:
-        return self.body.arm(ARM).rest_joints_rad
+    def rest_joints(self) -> tuple[float, float]:
+        yaw_rad, pitch_rad = self.body.arm(ARM).rest_joints_rad  # the yaw-pitch shoulder
+        return yaw_rad, pitch_rad
 
     def rest(self, ctx) -> None:
         if self.arm_raised:

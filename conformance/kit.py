@@ -19,12 +19,16 @@ import time
 from collections.abc import Callable
 from contextlib import contextmanager
 from dataclasses import dataclass, field
+from typing import TypeVar
 
 from agents.runtime.shell import AgentShell
 from conformance.verdicts import CaseEnded, TranscriptLine, Verdict, short_json
 from protocol.bus import Bus, ReplyResult
 from protocol.codec import DecodeError, decode, encode
 from protocol.messages import Message, MotionState, WireModel
+from protocol.messages.foxglove import Log
+
+MessageT = TypeVar("MessageT", bound=Message)
 
 NS_PER_S = 1_000_000_000
 CATCH_UP_WALL_S = 5.0  # how long the kit waits for a tick's Clock it knows is coming
@@ -157,7 +161,7 @@ class Participant:
     def header(self, conversation_id: str = ""):
         return self.shell.header(conversation_id)
 
-    def send(self, to_agent: str, cls: type[Message], conversation_id: str, **fields: object) -> Message:
+    def send(self, to_agent: str, cls: type[MessageT], conversation_id: str, **fields: object) -> MessageT:
         message = cls(header=self.header(conversation_id), **fields)
         self.publish(self.kit.bus.keys.link(to_agent), message)
         return message
@@ -213,6 +217,8 @@ class Kit:
             try:
                 record = decode(sample.payload, sample.encoding, "log")
             except DecodeError:
+                return
+            if not isinstance(record, Log):  # the log family holds foxglove.Log only
                 return
             stamp_ns = record.timestamp.sec * NS_PER_S + record.timestamp.nsec
             self.record(stamp_ns, "..", sample.key, "log", str(record.message)[:300])
@@ -402,7 +408,7 @@ class Kit:
                     self.now_ns,
                     "<-",
                     reply.key,
-                    reply.message.kind if isinstance(reply.message, Message) else "reply",
+                    getattr(reply.message, "kind", "reply"),
                     reply.message.model_dump_json()[:400],
                 )
             else:

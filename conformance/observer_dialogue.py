@@ -185,6 +185,7 @@ def await_task_result(ctx, task_id: str, within_s: float = TASK_RESULT_S) -> Tas
     result = _wait_result(ctx, task_id, within_s, 600.0)
     if result is None:
         ctx.fail(f"no TaskResult of {task_id} within {within_s:g} s of simulation time (P-9.1)")
+    assert result is not None  # ctx.fail raised
     ctx.check(result.header.sender == ctx.iut_id, f"TaskResult from {result.header.sender!r} (P-2.2)")
     return result
 

@@ -15,12 +15,14 @@ import traceback
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import NoReturn
 
 from conformance.deployment import Deployment, RunOptions
 from conformance.kit import Kit, Participant
 from conformance.registry import Case, cases_of, select
 from conformance.report import Report
 from conformance.verdicts import CaseEnded, CaseResult, Findings, Verdict
+from protocol.messages import Replan
 
 
 @dataclass
@@ -55,10 +57,10 @@ class Context:
         return f"conf-{self.case.case_id.replace('.', '-')}-{next(self._ids)}"
 
     # -- verdicts ---------------------------------------------------------------------------------
-    def fail(self, reason: str) -> None:
+    def fail(self, reason: str) -> NoReturn:
         raise CaseEnded(Verdict.FAILED, reason)
 
-    def unimplemented(self, reason: str) -> None:
+    def unimplemented(self, reason: str) -> NoReturn:
         raise CaseEnded(Verdict.UNIMPLEMENTED, reason)
 
     def check(self, condition: bool, reason: str) -> None:
@@ -104,7 +106,11 @@ def run_case(case: Case, deployment: Deployment) -> CaseResult:
         )
     for participant in kit.participants.values():
         for entry in participant.since(marks[participant.agent_id]):
-            if case.role == "gesturer" and entry.kind == "Replan" and entry.message.header.sender == ctx.iut_id:
+            if (
+                case.role == "gesturer"
+                and isinstance(entry.message, Replan)
+                and entry.message.header.sender == ctx.iut_id
+            ):
                 ctx.findings.note(Verdict.FAILED, "the gesturer sent a Replan; only the observer sends it (P-5.17)")
                 break
             if entry.error is not None and entry.key.startswith(kit.bus.keys.link(participant.agent_id)):

@@ -117,7 +117,7 @@ def build_gesturer(client, body: GesturerBody) -> tuple[int, dict[str, int]]:
         LinkSpec("torso", Part("box", body.torso_size_m, (0.0, 0.0, 0.0), GA_WHITE), -1, (0.0, 0.0, torso_z), "fixed"),
         LinkSpec(
             "head",
-            Part("sphere", (body.head_radius_m,) * 3, (0.0, 0.0, 0.0), GA_WHITE),
+            Part("sphere", (body.head_radius_m, body.head_radius_m, body.head_radius_m), (0.0, 0.0, 0.0), GA_WHITE),
             -1,
             (0.0, 0.0, body.head_centre_z_m),
             "fixed",
@@ -134,7 +134,8 @@ def build_gesturer(client, body: GesturerBody) -> tuple[int, dict[str, int]]:
     for side in ARMS:
         arm = body.arm(side)
         yaw_joint, pitch_joint = arm.joints
-        shoulder = Part("sphere", (arm.radius_m * 1.3,) * 3, (0.0, 0.0, 0.0), GA_GREY)
+        shoulder_r = arm.radius_m * 1.3
+        shoulder = Part("sphere", (shoulder_r, shoulder_r, shoulder_r), (0.0, 0.0, 0.0), GA_GREY)
         links.append(LinkSpec(f"{side}_shoulder", shoulder, -1, arm.shoulder_xyz_m, "revolute", yaw_joint.axis))
         joint_index[yaw_joint.name] = len(links) - 1
         # The capsule's length excludes its hemispherical caps, so the tip lands at length_m.
@@ -225,7 +226,8 @@ def _quat_matrix(client, rpy: tuple[float, float, float]) -> tuple[tuple[float, 
 def build_object(client, spec: ObjectSpec) -> tuple[int, tuple[float, float, float]]:
     """An object at the origin; returns its body id and its actual bounding box (x, y, z)."""
     sx, sy, sz = spec.size_m
-    rgba = tuple(spec.color_rgba)
+    r, g, b, a = spec.color_rgba
+    rgba = (r, g, b, a)
     if spec.shape == "box":
         return build_multibody(client, Part("box", spec.size_m, (0.0, 0.0, sz / 2.0), rgba), []), spec.size_m
     if spec.shape == "cylinder":
@@ -234,7 +236,8 @@ def build_object(client, spec: ObjectSpec) -> tuple[int, tuple[float, float, flo
         return build_multibody(client, part, []), (2 * radius, 2 * radius, sz)
     if spec.shape == "sphere":
         radius = min(spec.size_m) / 2.0
-        return build_multibody(client, Part("sphere", (radius,) * 3, (0.0, 0.0, radius), rgba), []), (2 * radius,) * 3
+        ball = Part("sphere", (radius, radius, radius), (0.0, 0.0, radius), rgba)
+        return build_multibody(client, ball, []), (2 * radius, 2 * radius, 2 * radius)
     if spec.shape == "toy_car":
         return _build_toy_car(client, spec.size_m, rgba), spec.size_m
     return _build_mesh_object(client, spec)
@@ -274,6 +277,7 @@ def _build_toy_car(client, size_m: tuple[float, float, float], rgba) -> int:
 def _build_mesh_object(client, spec: ObjectSpec) -> tuple[int, tuple[float, float, float]]:
     """A pybullet_data mesh rotated by ``mesh_rpy_rad``, uniformly scaled to fit inside
     ``size_m``, centred on the base frame and resting on the floor; untextured, one colour."""
+    assert spec.mesh is not None  # a mesh object names its mesh (the scenario checks it)
     path = Path(pybullet_data.getDataPath()) / spec.mesh
     quat, rotation = _quat_matrix(client, spec.mesh_rpy_rad)
     vertices = mesh_vertices(path) @ rotation.T
@@ -309,7 +313,8 @@ def _build_mesh_object(client, spec: ObjectSpec) -> tuple[int, tuple[float, floa
 def build_structure(client, spec: StructureSpec) -> int:
     """A wall segment or pillar, placed at its pose for good (the world never moves it)."""
     sx, sy, sz = spec.size_m
-    rgba = tuple(spec.color_rgba)
+    r, g, b, a = spec.color_rgba
+    rgba = (r, g, b, a)
     if spec.shape == "box":
         part = Part("box", spec.size_m, (0.0, 0.0, sz / 2.0), rgba)
     else:

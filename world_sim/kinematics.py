@@ -20,7 +20,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-ARMS: tuple[str, str] = ("left", "right")
+from protocol.messages.link import Arm
+
+ARMS: tuple[Arm, Arm] = ("left", "right")
 
 
 @dataclass(frozen=True)

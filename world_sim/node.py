@@ -62,6 +62,7 @@ from protocol.messages import (
 from protocol.messages.base import Header
 from protocol.messages.foxglove import CameraCalibration, Pose, Quaternion, Time, Vector3
 from protocol.messages.geometry import Point2D
+from protocol.messages.world import MotionStatus as WireMotionStatus
 from protocol.replies import decode_error_reply
 from world_sim import sim as core
 from world_sim.description import prior_map, robot_description
@@ -445,7 +446,7 @@ class WorldNode:
     def _publish_events(self) -> None:
         for event in self.world.drain_events():
             state = event.state
-            if event.kind == "motion":
+            if isinstance(state, core.MotionState):  # event.kind "motion"
                 self._publish_motion(state)
             elif state.status in ("moving", "done"):
                 self._publish_joints(state)
@@ -460,13 +461,17 @@ class WorldNode:
                 self._publish_joints(joints)
 
     def _publish_motion(self, state: core.MotionState, progress: bool = False) -> None:
-        status, reason = {
+        wire_status: dict[str, tuple[WireMotionStatus, str]] = {
             "moving": ("accepted", ""),
             "arrived": ("arrived", ""),
             "blocked": ("blocked", _collision_reason(state.blocked_by)),
             "preempted": ("preempted", "a new path command"),
             "stopped": ("preempted", "stopped"),
-        }.get(state.status, (state.status, ""))
+        }
+        if state.status not in wire_status:  # "idle": no command yet, nothing to publish
+            raise ValueError(f"motion status {state.status!r} has no MotionState on the wire")
+        status, reason = wire_status[state.status]
+        assert state.command_id is not None  # a command's progress
         if progress:
             status = "moving"
         remaining = max(0.0, state.planned_m - state.driven_m)
@@ -486,6 +491,7 @@ class WorldNode:
         )
 
     def _publish_joints(self, state: core.JointState) -> None:
+        assert state.status in ("moving", "done") and state.command_id is not None  # the callers' guard
         self._publish_state(
             state.agent_id,
             JointState(
@@ -705,7 +711,9 @@ class WorldNode:
             self._reply(
                 request,
                 ProtocolError(
-                    header=self._header(), code="wrong_key", detail=f"expected DescriptionRequest, got {message.kind}"
+                    header=self._header(),
+                    code="wrong_key",
+                    detail=f"expected DescriptionRequest, got {getattr(message, 'kind', '?')}",
                 ),
             )
             return
@@ -727,7 +735,9 @@ class WorldNode:
             self._reply(
                 request,
                 ProtocolError(
-                    header=self._header(), code="wrong_key", detail=f"expected MapRequest, got {message.kind}"
+                    header=self._header(),
+                    code="wrong_key",
+                    detail=f"expected MapRequest, got {getattr(message, 'kind', '?')}",
                 ),
             )
             return

@@ -42,10 +42,12 @@ from protocol.messages.foxglove import (
     FrameTransforms,
     KeyValuePair,
     LinePrimitive,
+    LineType,
     Pose,
     Quaternion,
     SceneEntity,
     SceneEntityDeletion,
+    SceneEntityDeletionType,
     SceneUpdate,
     SpherePrimitive,
     TextPrimitive,
@@ -135,7 +137,11 @@ class SceneViz:
         for entity_id, state, build in self._entity_states(truth, robots, joints):
             if state is None:  # entity that should not be shown now
                 if self._published.pop(entity_id, None) is not None:
-                    deletions.append(SceneEntityDeletion(timestamp=Time.from_ns(stamp_ns), type=0, id=entity_id))
+                    deletions.append(
+                        SceneEntityDeletion(
+                            timestamp=Time.from_ns(stamp_ns), type=SceneEntityDeletionType.MATCHING_ID, id=entity_id
+                        )
+                    )
                 continue
             if self._published.get(entity_id) == state:
                 continue
@@ -239,7 +245,7 @@ class SceneViz:
         )
         corners = [(w.x_min_m, w.y_min_m), (w.x_max_m, w.y_min_m), (w.x_max_m, w.y_max_m), (w.x_min_m, w.y_max_m)]
         bounds = LinePrimitive(
-            type=1,
+            type=LineType.LINE_LOOP,
             pose=_pose(),
             thickness=0.02,
             points=[_vec(x, y, 0.002) for x, y in corners],
@@ -369,7 +375,11 @@ class SceneViz:
     ) -> SceneEntity:
         hand, end = self.pointing_ray_m(side, base, joints_rad)
         line = LinePrimitive(
-            type=0, pose=_pose(), thickness=0.01, points=[_vec(*hand), _vec(*end)], color=Color(r=1.0, g=0.1, b=0.6)
+            type=LineType.LINE_STRIP,
+            pose=_pose(),
+            thickness=0.01,
+            points=[_vec(*hand), _vec(*end)],
+            color=Color(r=1.0, g=0.1, b=0.6),
         )
         return self._entity(
             f"pointing/{agent}/{side}",

@@ -435,8 +435,9 @@ class World:
             )
         for i, (x_m, y_m) in enumerate(points):
             self._check_in_workspace(agent_id, x_m, y_m, robot.footprint_radius_m, f"waypoints[{i}]")
+        xy_m = [(p[0], p[1]) for p in points]  # each a pair: checked above
         segments = plan_segments(
-            robot.pose, points, final_yaw_rad, float(linear_speed_m_s), float(angular_speed_rad_s), reverse
+            robot.pose, xy_m, final_yaw_rad, float(linear_speed_m_s), float(angular_speed_rad_s), reverse
         )
         if robot.path is not None:
             self._emit_motion(robot, "preempted")
@@ -677,6 +678,7 @@ class World:
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
         light = self.lighting
         flags = 0 if segmentation else self._p.ER_NO_SEGMENTATION_MASK
+        assert self._client is not None, "the world is closed"
         _, _, rgba, zbuffer, seg = self._client.getCameraImage(
             intrinsics.width_px,
             intrinsics.height_px,
@@ -793,12 +795,14 @@ class World:
 
     def _place_object(self, obj: _ObjectState) -> None:
         x, y, z, yaw = self._object_world_pose(obj)
+        assert self._client is not None, "the world is closed"
         self._client.resetBasePositionAndOrientation(
             obj.uid, (x, y, z - obj.size_m[2] / 2.0), self._client.getQuaternionFromEuler((0.0, 0.0, yaw))
         )
 
     def _place_robot(self, robot: _RobotState) -> None:
         pose = robot.pose
+        assert self._client is not None, "the world is closed"
         self._client.resetBasePositionAndOrientation(
             robot.uid, (pose.x_m, pose.y_m, 0.0), self._client.getQuaternionFromEuler((0.0, 0.0, pose.yaw_rad))
         )
@@ -813,7 +817,7 @@ class World:
         found: list[tuple[Literal["object", "robot", "structure"], int]] = [
             ("object", o.uid) for o in self._objects.values() if o.carried_by is None
         ]
-        found += [("structure", uid) for uid in self._structure_uids]
+        found.extend(("structure", uid) for uid in self._structure_uids)
         return found + [("robot", r.uid) for r in self._robots.values() if r is not robot]
 
     def _collision(self, robot: _RobotState) -> Literal["object", "robot", "structure"] | None:
@@ -821,15 +825,15 @@ class World:
         return next((kind for kind, uid in self._obstacles(robot) if self._touching(robot.uid, uid)), None)
 
     def _touching(self, uid_a: int, uid_b: int) -> bool:
+        assert self._client is not None, "the world is closed"
         return any(point[8] < 0.0 for point in self._client.getClosestPoints(uid_a, uid_b, 0.0))
 
     def _contact_xy(self, robot: _RobotState) -> tuple[float, float] | None:
         """Where the robot's geometry penetrates something (the deepest point on the robot), m."""
+        assert self._client is not None, "the world is closed"
+        client = self._client
         points = [
-            p
-            for _, uid in self._obstacles(robot)
-            for p in self._client.getClosestPoints(robot.uid, uid, 0.0)
-            if p[8] < 0.0
+            p for _, uid in self._obstacles(robot) for p in client.getClosestPoints(robot.uid, uid, 0.0) if p[8] < 0.0
         ]
         if not points:
             return None

@@ -99,7 +99,7 @@ def solve_arm(arm: ArmKinematics, base: PlanarPose, target_world_m: np.ndarray) 
             (f"{arm.side} arm: target {distance_m:.3f} m from the shoulder, within the arm's {arm.length_m} m",)
         )
     rotation = base_to_world(base.x_m, base.y_m, base.yaw_rad)[:3, :3]
-    positions_rad = arm_joints_for_direction(arm, rotation.T @ to_target)
+    positions_rad = arm_joints_for_direction(arm, (rotation.T @ to_target).tolist())
     problems = [
         f"{arm.side} arm: {joint.name} {math.degrees(value):.1f} deg outside "
         f"[{math.degrees(joint.lower_rad):.1f}, {math.degrees(joint.upper_rad):.1f}] deg"

@@ -331,7 +331,7 @@ class GesturerNode:
         keys, shell = self.bus.keys, self.shell
         if isinstance(intent, SendLink):
             message = shell.send(keys.link(intent.receiver_id), intent.message)
-            self.progress(f"-> {intent.receiver_id}: {message.kind}")
+            self.progress(f"-> {intent.receiver_id}: {getattr(message, 'kind', type(message).__name__)}")
         elif isinstance(intent, CaptureAndLocate):
             self._locate, self._locate_since_ns = intent, shell.now_ns
         elif isinstance(intent, PlanPointingPose):
@@ -459,7 +459,10 @@ class GesturerNode:
             f"{intent.purpose}: at ({base.x_m:.2f}, {base.y_m:.2f}, {base.yaw_rad:.2f}) from "
             f"{len(readings)} readings, saw {seen}",
         )
-        detections = tuple(Detection(o.symbol, tuple(float(v) for v in o.centroid_m)) for o in objects)
+        detections = tuple(
+            Detection(o.symbol, (float(o.centroid_m[0]), float(o.centroid_m[1]), float(o.centroid_m[2])))
+            for o in objects
+        )
         robots = tuple(
             (reading.pose.x_m, reading.pose.y_m)
             for agent, reading in self._latest_pose.items()

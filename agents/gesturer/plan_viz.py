@@ -17,9 +17,9 @@ import numpy as np
 from agents.planning.gesture_plan import PointingPlan
 from agents.planning.grid import GridSpec
 from protocol.messages import Grid, Header, PlanarPose, PlanSummary, Point2D
-from protocol.messages.foxglove import PackedElementField, Pose, Quaternion, Time, Vector2, Vector3
+from protocol.messages.foxglove import NumericType, PackedElementField, Pose, Quaternion, Time, Vector2, Vector3
 
-FLOAT32 = 7
+FLOAT32 = NumericType.FLOAT32
 """Foxglove's NumericType for a 32-bit float."""
 
 PLAN_MAPS: dict[str, str] = {"success": "success", "motion": "t_motion_s", "total_time": "t_total_s"}

@@ -454,6 +454,7 @@ def room_to_back_m(pose: Pose, facing_rad: float, keep_off: Sequence[Disc], driv
     """How far (m) the base, turned to ``facing_rad`` at ``pose``, can back straight up: its
     box (approach.box_clear, checked every 5 cm) touching none of ``keep_off`` nor the map's
     structure, its footprint inside the room."""
+    assert drive.workspace_m is not None, "DriveParams.workspace_m: the prior map's bounds (P-6.8)"
     x0, x1, y0, y1 = drive.workspace_m
     inset = drive.footprint_radius_m
     c, s = -math.cos(facing_rad), -math.sin(facing_rad)

@@ -242,6 +242,7 @@ class ObserverNode:
             except DecodeError as error:
                 self.shell.reply_error(sample, error, sender_of(error))
                 continue
+            assert isinstance(message, io.LinkMessage)  # the link family's models (LINK_MODELS) are these
             self._events.append(io.LinkReceived(message))
             self._guarded(self._drain)  # the policy sees the message first, so the activity acts on the current step
             if isinstance(message, PointingDone) and isinstance(self._activity(), Observe):
@@ -258,7 +259,8 @@ class ObserverNode:
             if isinstance(message, MotionState):
                 pending, activity = self.state.pending, self._activity()
                 if (
-                    activity is not None
+                    pending is not None
+                    and activity is not None
                     and activity.awaits_motion
                     and message.command_id == pending.command_id
                     and motion_over(message)
@@ -371,6 +373,7 @@ class ObserverNode:
         answers at once (a frame, a pick) is the next event, within this pass."""
         while event is not None:
             pending = self.state.pending
+            assert pending is not None and pending.activity is not None, "stepped with no activity running"
             result = pending.activity.step(event, self._situation())
             if result.activity is None and any(isinstance(r, (Capture, Pick)) for r in result.requests):
                 raise RuntimeError(f"an activity that is over asked the world for more: {result.requests}")
@@ -397,6 +400,7 @@ class ObserverNode:
                 elif isinstance(request, Capture):
                     try:
                         frame = self.world.capture()
+                        assert self.world.last_frame_message is not None  # capture keeps the frame it decoded
                         event = Captured(frame, self.world.last_frame_message)
                     except WorldLinkError as error:
                         event = CaptureFailed(str(error))

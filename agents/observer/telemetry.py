@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 
@@ -50,7 +51,7 @@ class DecisionInput:
     """What one perception decision ran on and what it decided (anchoring.PerceptionInput),
     so that `anchoring evaluate` can run it again on a recording."""
 
-    step: str  # "gesture" or "detection"
+    step: Literal["gesture", "detection"]
     symbol: str
     ga_pose: PlanarPose | None
     frames_before: tuple[CameraFrame, ...]

@@ -16,6 +16,8 @@ from protocol.messages.foxglove import (
     CubePrimitive,
     Grid,
     LinePrimitive,
+    LineType,
+    NumericType,
     PackedElementField,
     PointCloud,
     Pose,
@@ -29,7 +31,7 @@ from protocol.messages.foxglove import (
 )
 
 WORLD_FRAME = "world"
-FLOAT32, UINT8 = 7, 1  # foxglove NumericType
+FLOAT32, UINT8 = NumericType.FLOAT32, NumericType.UINT8
 MAX_CLOUD_POINTS = 20_000
 
 
@@ -143,7 +145,7 @@ def scene_message(
         end = origin + ray_length_m * direction
         lines.append(
             LinePrimitive(
-                type=0,
+                type=LineType.LINE_STRIP,
                 pose=_origin(),
                 thickness=0.01,
                 points=[Vector3(x=float(p[0]), y=float(p[1]), z=float(p[2])) for p in (origin, end)],

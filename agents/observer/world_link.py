@@ -29,6 +29,7 @@ def frame_from_message(message: CameraFrame, stamp_ns: int) -> RgbdFrame:
         decoded = decode_camera_frame(message, require_depth=True)
     except FrameError as error:
         raise WorldLinkError(f"camera frame: {error}") from None
+    assert decoded.depth_m is not None  # require_depth=True: a frame without depth raised above
     k = decoded.intrinsics
     intrinsics = PinholeIntrinsics(k.width_px, k.height_px, k.fx_px, k.fy_px, k.cx_px, k.cy_px)
     return RgbdFrame.from_arrays(decoded.rgb, decoded.depth_m, intrinsics, decoded.cam2world, stamp_ns)

@@ -6,6 +6,7 @@ Shared by the gesturer's and the observer's planners.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
 
@@ -29,7 +30,28 @@ class CandidatePose:
     path: list[Pose]
 
 
-def candidate_from_maps(maps, iy: int, ix: int) -> CandidatePose:
+class HasPlanMaps(Protocol):
+    """What candidate_from_maps reads: a plan's grid, motion field and per-cell maps."""
+
+    @property
+    def spec(self) -> GridSpec: ...
+    @property
+    def motion(self) -> MotionField: ...
+    @property
+    def success(self) -> np.ndarray: ...
+    @property
+    def t_motion_s(self) -> np.ndarray: ...
+    @property
+    def t_point_s(self) -> np.ndarray: ...
+    @property
+    def t_total_s(self) -> np.ndarray: ...
+    @property
+    def final_yaw_rad(self) -> np.ndarray: ...
+    @property
+    def arrival_heading_index(self) -> np.ndarray: ...
+
+
+def candidate_from_maps(maps: HasPlanMaps, iy: int, ix: int) -> CandidatePose:
     """The CandidatePose of cell (iy, ix) from any object carrying a plan's maps
     (``spec``, ``motion``, ``success``, ``t_*_s``, ``final_yaw_rad``, ``arrival_heading_index``)."""
     x_m, y_m = maps.spec.cell_center_m(iy, ix)

@@ -41,13 +41,15 @@ import zipfile
 from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
-from typing import Literal
+from typing import Any, Literal, cast
 
 import numpy as np
 from scipy import linalg, optimize
 from scipy.interpolate import RegularGridInterpolator
 from scipy.special import log_ndtr, ndtr
-from threadpoolctl import threadpool_limits  # installed with scikit-learn
+
+# threadpoolctl (installed with scikit-learn) ships no type information; used as a context manager only.
+from threadpoolctl import threadpool_limits  # pyright: ignore[reportMissingTypeStubs]
 
 from agents.planning.lattice import wrap_angle_rad
 
@@ -119,7 +121,10 @@ def load_trials(path: str | Path) -> Trials:
     rows = list(csv.reader(io.StringIO(text)))
     if not rows or tuple(h.strip() for h in rows[0]) != TRIALS_HEADER:
         raise DetectionModelError(f"{path}: first line must be the header {','.join(TRIALS_HEADER)}")
-    d, a, arm, s = [], [], [], []
+    d: list[float] = []
+    a: list[float] = []
+    arm: list[str] = []
+    s: list[bool] = []
     for line_no, row in enumerate(rows[1:], start=2):
         if not row:
             continue
@@ -174,9 +179,9 @@ def synthetic_trials(
     d, a = np.meshgrid(distances_m, directions_rad, indexing="ij")
     d = np.repeat(d.ravel(), trials_per_pose)
     a = np.repeat(a.ravel(), trials_per_pose)
-    parts = []
+    parts: list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = []
     for arm, sign in (("right", 1.0), ("left", -1.0)):
-        off_deg = np.abs(np.rad2deg(wrap_angle_rad(sign * a - np.deg2rad(occlusion_center_deg))))
+        off_deg = np.abs(np.rad2deg(wrap_angle_rad(np.asarray(sign * a - np.deg2rad(occlusion_center_deg)))))
         visible = 1.0 / (1.0 + np.exp(-(off_deg - occlusion_half_width_deg) / 8.0 * 4.0))
         p = 0.05 + 0.90 * visible
         p = np.where(d < 0.15, 0.5 * p, p)
@@ -475,7 +480,7 @@ def fit_detection_model(trials: Trials, mirror: bool = True, source: str = "") -
         sign = np.where(trials.arm == "left", -1.0, 1.0)
         right = fit_gp(trials.distance_m, sign * trials.direction_rad, trials.success)
         return DetectionModel(right=right, left=None, synthetic=trials.synthetic, source=source)
-    gps = {}
+    gps: dict[str, DetectionGp] = {}
     for arm in ARMS:
         part = trials.for_arm(arm) if (trials.arm == arm).any() else None
         if part is None:
@@ -484,7 +489,7 @@ def fit_detection_model(trials: Trials, mirror: bool = True, source: str = "") -
     return DetectionModel(right=gps["right"], left=gps["left"], synthetic=trials.synthetic, source=source)
 
 
-def _gp_to_json(gp: DetectionGp) -> dict:
+def _gp_to_json(gp: DetectionGp) -> dict[str, Any]:
     return {
         "inputs_distance_m_direction_rad": gp.inputs.round(6).tolist(),
         "n_trials": gp.n_trials.tolist(),
@@ -498,7 +503,7 @@ def _gp_to_json(gp: DetectionGp) -> dict:
     }
 
 
-def _gp_from_json(doc: dict, arrays: dict[str, np.ndarray] | None = None) -> DetectionGp:
+def _gp_from_json(doc: dict[str, Any], arrays: dict[str, np.ndarray] | None = None) -> DetectionGp:
     """The GP of a model file's arm: from its kept posterior when given, else fitted (seconds)."""
     inputs = np.asarray(doc["inputs_distance_m_direction_rad"], dtype=float).reshape(-1, 2)
     n_trials = np.asarray(doc["n_trials"], dtype=np.int64)
@@ -526,7 +531,7 @@ def save_posterior(model: DetectionModel, model_path: str | Path) -> Path:
         if gp is not None:
             arrays |= {f"{arm}.{name}": value for name, value in gp.posterior_arrays().items()}
     path = posterior_path(model_path)
-    np.savez_compressed(path, **arrays)
+    np.savez_compressed(path, allow_pickle=False, **arrays)  # plain arrays only, as np.load reads them
     return path
 
 
@@ -558,7 +563,7 @@ def _arm(arrays: dict[str, np.ndarray] | None, arm: str) -> dict[str, np.ndarray
 def save_detection_model(model: DetectionModel, path: str | Path) -> None:
     """Write the model as JSON: training counts and hyperparameters (the posterior is
     recomputed on load in milliseconds)."""
-    doc = {
+    doc: dict[str, Any] = {
         "format": MODEL_FORMAT,
         "version": MODEL_VERSION,
         "synthetic": model.synthetic,
@@ -586,7 +591,10 @@ def load_detection_model(path: str | Path) -> DetectionModel:
         raise DetectionModelError(f"{path}: cannot read: {error.strerror}") from None
     except (json.JSONDecodeError, UnicodeDecodeError) as error:
         raise DetectionModelError(f"{path}: not JSON: {error}") from None
-    if not isinstance(doc, dict) or doc.get("format") != MODEL_FORMAT:
+    if not isinstance(doc, dict):
+        raise DetectionModelError(f"{path}: not a detection model file (format must be {MODEL_FORMAT!r})")
+    doc = cast("dict[str, Any]", doc)  # a JSON object: its keys are strings
+    if doc.get("format") != MODEL_FORMAT:
         raise DetectionModelError(f"{path}: not a detection model file (format must be {MODEL_FORMAT!r})")
     if doc.get("version") != MODEL_VERSION:
         raise DetectionModelError(f"{path}: model file version {doc.get('version')!r}, this code reads {MODEL_VERSION}")

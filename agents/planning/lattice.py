@@ -20,6 +20,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from functools import lru_cache
+from typing import overload
 
 import numpy as np
 from scipy.sparse import csr_matrix
@@ -39,8 +40,12 @@ STAY_INDEX = -1
 start yaw (no lattice move at all)."""
 
 
+@overload
+def wrap_angle_rad(angle_rad: float) -> float: ...
+@overload
+def wrap_angle_rad(angle_rad: np.ndarray) -> np.ndarray: ...
 def wrap_angle_rad(angle_rad: np.ndarray | float) -> np.ndarray | float:
-    """Wrap to [-pi, pi)."""
+    """Wrap to [-pi, pi) (a float in gives a numpy float out, an array an array)."""
     return (np.asarray(angle_rad) + np.pi) % (2.0 * np.pi) - np.pi
 
 
@@ -149,7 +154,8 @@ class MotionField:
         # yaw without passing a lattice heading: heading index STAY_INDEX.
         sy, sx = self.start_cell
         t_direct = (
-            abs(float(wrap_angle_rad(final_yaw_rad[sy, sx] - self.start_pose[2]))) / self.params.angular_speed_rad_s
+            abs(float(wrap_angle_rad(float(final_yaw_rad[sy, sx]) - self.start_pose[2])))
+            / self.params.angular_speed_rad_s
         )
         if t_direct <= t_motion[sy, sx] + t_final_turn[sy, sx]:
             t_motion[sy, sx], t_final_turn[sy, sx], index[sy, sx] = 0.0, t_direct, STAY_INDEX
@@ -174,7 +180,7 @@ class MotionField:
         if not np.isfinite(self.cost_s[iy, ix, heading_index]):
             raise ValueError(f"cell ({iy}, {ix}) with heading index {heading_index} is unreachable")
         source = spec.n_cells * n_h
-        nodes = []
+        nodes: list[int] = []
         node = (iy * spec.nx + ix) * n_h + heading_index
         while node != source:
             nodes.append(node)
@@ -202,7 +208,9 @@ def path_waypoints(path: list[Pose], min_step_m: float = 0.02) -> list[tuple[flo
     without repeats closer than ``min_step_m`` (the lattice's turns in place; the robot turns
     towards each waypoint by itself)."""
     points: list[tuple[float, float]] = []
-    last = (path[0][0], path[0][1]) if path else None
+    if not path:
+        return points
+    last = (path[0][0], path[0][1])
     for x_m, y_m, _ in path[1:]:
         if math.dist(last, (x_m, y_m)) > min_step_m:
             points.append((float(x_m), float(y_m)))
@@ -297,7 +305,8 @@ def motion_field(grid: OccupancyGrid, start_pose: Pose, params: MotionParams = M
     indptr = np.arange(0, 3 * n_nodes + 1, 3, dtype=index_type)
     indptr = np.append(indptr, index_type(n_edges))
     graph = csr_matrix((data, indices, indptr), shape=(n_nodes + 1, n_nodes + 1))
-    dist, pred = dijkstra(graph, directed=True, indices=n_nodes, return_predecessors=True)
+    # A 0-d index array: the same (N,) results as a plain int, in the type scipy's stubs declare.
+    dist, pred = dijkstra(graph, directed=True, indices=np.array(n_nodes), return_predecessors=True)
     return MotionField(
         grid=grid,
         params=params,

@@ -22,8 +22,11 @@ from __future__ import annotations
 from typing import TYPE_CHECKING, Literal, get_args
 
 if TYPE_CHECKING:
+    import numpy as np
+
     from agents.planning.candidates import CandidatePose
     from agents.planning.lattice import Pose
+    from agents.planning.observation_plan import ObservationPlan
 
 GesturerPlanner = Literal["expected-time", "max-probability", "stay"]
 ObserverPlanner = Literal["expected-time", "nearest", "stay"]
@@ -31,7 +34,9 @@ GESTURER_PLANNERS: tuple[str, ...] = get_args(GesturerPlanner)
 OBSERVER_PLANNERS: tuple[str, ...] = get_args(ObserverPlanner)
 
 
-def choose_pointing(expected_time: CandidatePose, max_success: CandidatePose, stay: CandidatePose, planner: str):
+def choose_pointing(
+    expected_time: CandidatePose, max_success: CandidatePose, stay: CandidatePose, planner: str
+) -> CandidatePose:
     """The gesturer's pose under ``planner`` from the plan's three candidates."""
     if planner == "expected-time":
         return expected_time
@@ -42,7 +47,7 @@ def choose_pointing(expected_time: CandidatePose, max_success: CandidatePose, st
     raise ValueError(f"unknown gesturer planner {planner!r}; one of {', '.join(GESTURER_PLANNERS)}")
 
 
-def _argmin(values) -> tuple[int, int] | None:
+def _argmin(values: np.ndarray) -> tuple[int, int] | None:
     import numpy as np
 
     if not np.isfinite(values).any():
@@ -51,7 +56,7 @@ def _argmin(values) -> tuple[int, int] | None:
     return int(iy), int(ix)
 
 
-def choose_observation(plan, planner: str, in_view) -> tuple[CandidatePose, list[Pose]]:
+def choose_observation(plan: ObservationPlan, planner: str, in_view: np.ndarray) -> tuple[CandidatePose, list[Pose]]:
     """The observer's pose and path under ``planner``; ``plan`` is an ObservationPlan and
     ``in_view`` the (ny, nx) cells whose observation heading keeps the gesturer in view.
 

@@ -2,17 +2,11 @@
 
 from __future__ import annotations
 
-from enum import IntEnum
+from protocol.messages.foxglove import LogLevel
 
-
-class LogLevel(IntEnum):
-    """foxglove.Log levels; a policy's LogLine carries one, the shell publishes its number."""
-
-    DEBUG = 1
-    INFO = 2
-    WARNING = 3
-    ERROR = 4
-    FATAL = 5
+__all__ = ["LogLevel", "log_level"]
+# LogLevel is foxglove.Log's own enum (one table): a policy's LogLine carries one and the
+# shell publishes it as it is.
 
 
 def log_level(level: LogLevel | int | str) -> LogLevel:

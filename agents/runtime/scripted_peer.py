@@ -21,11 +21,14 @@ from __future__ import annotations
 import threading
 import time
 from collections.abc import Callable
+from typing import TypeVar
 
 from agents.runtime.shell import AgentShell
 from protocol.bus import Bus, Received
 from protocol.codec import DecodeError
 from protocol.messages import Message, Role, WireModel
+
+MessageT = TypeVar("MessageT", bound=Message)
 
 
 class ScriptedPeer:
@@ -97,7 +100,7 @@ class ScriptedPeer:
         return False
 
     # -- outgoing ----------------------------------------------------------------------------------
-    def send(self, cls: type[Message], conversation_id: str, **fields: object) -> Message:
+    def send(self, cls: type[MessageT], conversation_id: str, **fields: object) -> MessageT:
         """Publish to the peer's link key; a test-driven peer then reports the tick it was
         decided at (P-4.6)."""
         message = cls(header=self.shell.header(conversation_id), **fields)
@@ -140,11 +143,13 @@ class ScriptedPeer:
 
     def _decoded_link(self, sample: Received) -> Message | None:
         try:
-            return sample.decode("link")
+            message = sample.decode("link")
         except DecodeError as error:
             if self.reacting:
                 return None
             raise AssertionError(f"{self.peer_id} sent an undecodable link message: {error}") from None
+        assert isinstance(message, Message), "the link family holds anchoring messages only"
+        return message
 
     def _report(self) -> None:
         if self.holding:
@@ -179,7 +184,9 @@ class ScriptedPeer:
             if time.monotonic() > deadline:
                 self.holding = True
                 self._report()
-                raise TimeoutError(f"no {what} within {timeout_s} s wall; inbox: {[m.kind for m in self.inbox]}")
+                raise TimeoutError(
+                    f"no {what} within {timeout_s} s wall; inbox: {[getattr(m, 'kind', None) for m in self.inbox]}"
+                )
             seen = self.bus.wait_for_input(0.05, seen)
 
     def wait_message(self, kind: str, timeout_s: float = 60.0) -> Message:

@@ -15,7 +15,7 @@
 from __future__ import annotations
 
 from collections import Counter
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import TypeVar
 
@@ -31,6 +31,7 @@ from protocol.messages import (
     IdleUntil,
     InfoRequest,
     Log,
+    Message,
     ProtocolError,
     Role,
     TickAck,
@@ -41,7 +42,7 @@ from protocol.replies import decode_error_reply
 from protocol.timing import CLOCK_JUMP_LIMIT_S
 from protocol.version import PROTOCOL_MINOR, PROTOCOL_VERSION, SUPPORTED_PROTOCOL_VERSIONS
 
-M = TypeVar("M", bound=WireModel)
+M = TypeVar("M", bound=Message)
 
 
 @dataclass
@@ -146,7 +147,7 @@ class AgentShell:
         return stamped
 
     def log(self, level: LogLevel | int | str, text: str) -> None:
-        record = Log(timestamp=Time.from_ns(self.now_ns), level=int(log_level(level)), message=text, name=self.agent_id)
+        record = Log(timestamp=Time.from_ns(self.now_ns), level=log_level(level), message=text, name=self.agent_id)
         self.bus.publish(self.bus.keys.log(self.agent_id), record)
 
     def reply_error(self, sample: Received, error: DecodeError, to_agent: str | None) -> None:
@@ -157,7 +158,7 @@ class AgentShell:
             return
         self.publish(self.bus.keys.link(to_agent), decode_error_reply(self.header(), error))
 
-    def refuse_future(self, messages: list[WireModel]) -> None:
+    def refuse_future(self, messages: Sequence[WireModel]) -> None:
         """Count and log messages the bounded-stamp rule refused (P-4.15): a Clock that arrived
         after each is still before its stamp, so no honest sender stamped it."""
         for message in messages:

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import threading
 import time
+from typing import TypeVar
 
 from protocol.bus import Bus
 from protocol.messages import PriorMap, ProtocolError, RobotDescription, WireModel
@@ -23,11 +24,14 @@ so asking again soon costs little, and the agent is up within this much of the w
 a quarter of RETRY_S, each agent's start-up waited 0.25 s for it on average)."""
 
 
+W = TypeVar("W", bound=WireModel)
+
+
 class StartupError(RuntimeError):
     """The world did not describe the robot or the room; the message says what to check."""
 
 
-def _ask(bus: Bus, key: str, kind: type[WireModel], what: str, timeout_s: float, stop: threading.Event | None):
+def _ask(bus: Bus, key: str, kind: type[W], what: str, timeout_s: float, stop: threading.Event | None) -> W:
     deadline = time.monotonic() + timeout_s
     pause = stop or threading.Event()  # wait between tries, cut short by a stop signal
     while True:

@@ -95,6 +95,7 @@ def correlate(features: np.ndarray, filters: np.ndarray) -> np.ndarray:
             kernel = np.ascontiguousarray(filters[k, :, :, c], dtype=np.float32)
             response = cv2.filter2D(planes[c], cv2.CV_32F, kernel, anchor=(0, 0), borderType=cv2.BORDER_CONSTANT)
             total = response if total is None else cv2.add(total, response)
+        assert total is not None, "a filter has at least one channel"
         out[k] = total[:rows, :cols]
     return out
 
@@ -170,6 +171,7 @@ def correlate_planes(planes: list[np.ndarray], root: np.ndarray) -> np.ndarray:
             planes[c], cv2.CV_32F, np.ascontiguousarray(root[:, :, c]), anchor=(0, 0), borderType=cv2.BORDER_CONSTANT
         )
         total = response if total is None else cv2.add(total, response)
+    assert total is not None, "a filter has at least one channel"
     return total[:rows, :cols]
 
 
@@ -462,7 +464,7 @@ def detect_in_pyramid(
                     Detection(
                         model.symbol,
                         score,
-                        tuple(float(x) for x in box),
+                        (float(box[0]), float(box[1]), float(box[2]), float(box[3])),
                         v,
                         level,
                         score >= model.threshold,
@@ -473,6 +475,7 @@ def detect_in_pyramid(
                 )
     proposals = {symbol: nms(found) for symbol, found in raw.items()}
     if coloured:
+        assert rgb is not None  # checked on entry
         bins = colour_bins(rgb)
         for model in coloured:
             proposals[model.symbol] = rescore_by_colour(proposals[model.symbol], model, bins)

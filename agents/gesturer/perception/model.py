@@ -140,7 +140,7 @@ def save_model(model: ClassModel, path: str | Path) -> Path:
     arrays["meta"] = np.frombuffer(json.dumps(meta).encode("utf-8"), dtype=np.uint8)
     path.parent.mkdir(parents=True, exist_ok=True)
     with path.open("wb") as handle:
-        np.savez_compressed(handle, **arrays)
+        np.savez_compressed(handle, allow_pickle=False, **arrays)  # plain arrays, as np.load reads them
     return path
 
 

@@ -24,8 +24,9 @@ from agents.observer.activities.pick import PickUp
 ActivityIntent = io.PlanObservation | io.ObserveGesture | io.DetectByModel | io.PickUp
 
 
-def activity_for(intent: ActivityIntent) -> Activity:
-    """The activity that carries out ``intent`` (not started yet: step it with Begin)."""
+def activity_for(intent: io.Intent) -> Activity:
+    """The activity that carries out ``intent`` (not started yet: step it with Begin); TypeError
+    for an intent that is not an ActivityIntent."""
     if isinstance(intent, io.PlanObservation):
         return Relocate(intent.request_id, intent)
     if isinstance(intent, io.ObserveGesture):

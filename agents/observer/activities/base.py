@@ -209,7 +209,10 @@ class Step:
 
 
 class Activity(Protocol):
-    request_id: int
+    @property
+    def request_id(self) -> int:
+        """The policy's request this activity carries out (read-only: activities are frozen)."""
+        ...
 
     @property
     def awaits_motion(self) -> bool:

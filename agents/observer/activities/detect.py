@@ -85,7 +85,7 @@ class Scan:
         ga = situation.gesturer
         search = find_object_by_models(frame, models, ga, acts.resources.perception, situation.rng("detection"))
         acts.remember(search.objects, frame)
-        centre = search.target.centroid_m if search.found else None
+        centre = search.target.centroid_m if search.found and search.target is not None else None
         acts.show(
             DecisionInput(
                 "detection", self.symbol, ga, (), captured.wire, "found" if search.found else "not_found", centre
@@ -94,8 +94,10 @@ class Scan:
         acts.show(CandidatesSeen("detection", search.objects, search.index, label=self.symbol if search.found else ""))
         views_left = self.views_left - 1
         if search.found:
+            assert centre is not None and search.index is not None  # found: the target and its index are set
             xy = (float(centre[0]), float(centre[1]))
             match = search.matches[search.index]
+            assert match.model_index is not None  # found: a model matched
             acts.say(
                 LogLevel.INFO,
                 f"found {self.symbol!r} by its model at ({xy[0]:.2f}, {xy[1]:.2f}), distance {match.distance:.3f}",
@@ -137,6 +139,7 @@ class Detect:
                     None, io.DetectionDone(self.request_id, False, detail="no positioning pose of the observer")
                 )
         else:
+            assert self.scan is not None  # begun: the scan was made at Begin
             scan = self.scan.step(event, acts)
         if isinstance(scan, Found):
             done = io.DetectionDone(self.request_id, True, scan.object_xy_m, scan.model_index, scan.distance)

@@ -131,6 +131,7 @@ class Drive:
         if isinstance(route, NoRoute):
             return DriveFailed(route.reason)
         me = acts.situation.me
+        assert me is not None, "a drive starts only once the observer's pose is known"
         if (
             not route.points
             or math.dist(route.points[0], (me.x_m, me.y_m)) < 0.05
@@ -149,6 +150,7 @@ class Drive:
         if isinstance(route, NoRoute):
             return DriveFailed(route.reason)
         me = acts.situation.me
+        assert me is not None, "a drive starts only once the observer's pose is known"
         acts.move(route.points, route.final_yaw_rad)
         return replace(
             self, leg=Leg.DRIVING, route_start=(me.x_m, me.y_m, me.yaw_rad), route_points=tuple(route.points)
@@ -157,6 +159,7 @@ class Drive:
     def _back_away(self, acts: Acts) -> Drive | DriveEnd:
         """Undo a little of what it was doing: turning, turn back; driving, back straight up."""
         me = acts.situation.me
+        assert me is not None, "a drive starts only once the observer's pose is known"
         how, yaw_rad = way_back(self.route_start, self.route_points, (me.x_m, me.y_m, me.yaw_rad))
         recovering = replace(self, recoveries=self.recoveries + 1)
         if how == "turn":
@@ -169,6 +172,7 @@ class Drive:
         """Back straight up ``back_away_m`` (less at the workspace edge), so that turning in
         place no longer sweeps a corner into what it touched."""
         me = acts.situation.me
+        assert me is not None, "a drive starts only once the observer's pose is known"
         back_m = min(acts.params.back_away_m, room_behind_m(me, acts.resources.drive))
         if back_m < acts.params.min_back_away_m:
             return self._look(acts)  # no room behind: plan from here
@@ -180,6 +184,7 @@ class Drive:
 
 def room_behind_m(me: PlanarPose, drive: DriveParams) -> float:
     """How far (m) the base can back straight up before its footprint leaves the workspace."""
+    assert drive.workspace_m is not None, "DriveParams.workspace_m: the prior map's bounds (P-6.8)"
     x0, x1, y0, y1 = drive.workspace_m
     inset = drive.footprint_radius_m
     c, s = -math.cos(me.yaw_rad), -math.sin(me.yaw_rad)

@@ -46,6 +46,7 @@ class ObservationRoute:
     def __call__(self, acts: Acts, obstacles: ObstacleMemory, announce: bool) -> Route | NoRoute:
         situation = acts.situation
         ga, me = situation.pose_of(self.intent.gesturer_id), situation.me
+        assert ga is not None and me is not None, "the observation pose is planned from both robots' poses"
         start = (me.x_m, me.y_m, me.yaw_rad)
         began = situation.wall_s()
         planned = plan_observation_route(
@@ -110,6 +111,7 @@ def plan_observation_route(
     near_ga = [observation_no_go(ga_xy, drive)]
     all_zones = blind_zones(objects, drive) + near_ga
     plan, problem = None, ""
+    grid: OccupancyGrid | None = None
     for zones, leave_m in (
         (all_zones, 0.25),
         (all_zones, drive.blind_radius_m),
@@ -133,6 +135,7 @@ def plan_observation_route(
         break
     if plan is None:
         return NoPlan(problem)
+    assert grid is not None  # a plan was made on one
     x_m, y_m = plan.spec.cell_centers_m()
     in_view = cells_keeping_gesturer_in_view(x_m, y_m, plan.final_yaw_rad, ga_xy, drive.max_view_offset_rad)
     best, path = choose_observation(plan, drive.observation_planner, in_view)

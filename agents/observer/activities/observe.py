@@ -17,6 +17,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, replace
 from enum import Enum
+from typing import cast
 
 import numpy as np
 
@@ -47,7 +48,7 @@ from agents.observer.telemetry import CandidatesSeen, CloudSeen, DecisionInput
 from agents.observer.view import viewing_move
 from agents.planning.grid import Disc
 from agents.runtime.logs import LogLevel
-from protocol.messages import CameraFrame
+from protocol.messages import CameraFrame, ObservationFailure
 
 TARGET_LOOK_HEIGHT_M = 0.05
 """The height (m) the look along the ray wants in view where the ray meets the floor: the
@@ -127,7 +128,7 @@ class Observe:
             intent.attempt,
         )
 
-    def _failed(self, reason: str, detail: str) -> io.GestureObserved:
+    def _failed(self, reason: ObservationFailure, detail: str) -> io.GestureObserved:
         return io.GestureObserved(self.request_id, False, reason, detail=detail)
 
     def _observe(self, during: Captured, acts: Acts) -> Step:
@@ -152,7 +153,7 @@ class Observe:
                 self.before_wire,
                 during.wire,
                 result.outcome.value,
-                result.target.centroid_m if success else None,
+                result.target.centroid_m if success and result.target is not None else None,
                 intent.round,
                 intent.attempt,
             )
@@ -207,6 +208,7 @@ class Observe:
     def _look_along_ray(self, frame: RgbdFrame, acts: Acts) -> Step:
         """The second look; on failure turn back to the observation heading first."""
         situation = acts.situation
+        assert self.first is not None  # the first look is kept while the second is under way
         result = look_along_ray(
             self.first, frame, situation.gesturer, acts.resources.perception, situation.rng("ray_look")
         )
@@ -227,7 +229,8 @@ class Observe:
         success = result.outcome is ObservationOutcome.SUCCESS
         ray = None if result.detection.ray is None else (result.detection.ray.origin_m, result.detection.ray.direction)
         label = f"{intent.symbol} (round {intent.round}, attempt {intent.attempt})"
-        acts.show(CandidatesSeen("gesture", result.objects, result.selection.index if success else None, ray, label))
+        index = result.selection.index if success and result.selection is not None else None
+        acts.show(CandidatesSeen("gesture", result.objects, index, ray, label))
         detail = (
             f"{prefix}{result.outcome.value}; seen in {result.frames_seen}/{result.frames_total} frames, "
             f"confidence {result.detection.confidence:.2f}"
@@ -247,7 +250,9 @@ class Observe:
                 )
         acts.say(LogLevel.INFO, f"gesture round {intent.round} attempt {intent.attempt}: {detail}")
         if not success:
-            return io.GestureObserved(self.request_id, False, result.outcome.value, detail=detail)
+            failure = cast(ObservationFailure, result.outcome.value)  # every outcome but success is one
+            return io.GestureObserved(self.request_id, False, failure, detail=detail)
+        assert result.histogram is not None and result.target is not None  # set on success
         bins = int(result.histogram.shape[0])
         model = ModelPayload({"histogram": np.asarray(result.histogram, dtype=np.float64)}, {"bins": bins})
         centre = result.target.centroid_m

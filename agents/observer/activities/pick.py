@@ -35,6 +35,7 @@ class PickRoute:
     def __call__(self, acts: Acts, obstacles: ObstacleMemory, announce: bool) -> Route | NoRoute:
         situation, target = acts.situation, self.target_xy_m
         me, ga, drive = situation.me, situation.gesturer, acts.resources.drive
+        assert me is not None, "a pick is planned from the observer's pose"
         target_zone = Disc(target[0], target[1], drive.pick_distance_m[0] - 0.1)
         motion = MotionParams(
             linear_speed_m_s=situation.linear_speed_m_s, angular_speed_rad_s=situation.angular_speed_rad_s
@@ -98,6 +99,7 @@ class PickUp:
             return self._picked(event, acts)
         if self.drive is not None:
             return self._driven(self.drive.step(event, acts), acts)
+        assert self.scan is not None  # neither picking nor driving: scanning
         return self._scanned(self.scan.step(event, acts), acts)
 
     def _scanned(self, scan: Scan | Found | NotFound | ScanFailed, acts: Acts) -> Step:

@@ -85,8 +85,9 @@ def frame_to_cloud(frame: RgbdFrame, min_range_m: float, max_range_m: float, str
         width_px, height_px, k.fx_px * scale, k.fy_px * scale, k.cx_px * scale, k.cy_px * scale
     )
     rgbd = o3d.geometry.RGBDImage.create_from_color_and_depth(
-        o3d.geometry.Image(rgb),
-        o3d.geometry.Image(depth),
+        # numpy arrays are buffers; numpy's stubs declare __buffer__ only from Python 3.12 on.
+        o3d.geometry.Image(rgb),  # pyright: ignore[reportCallIssue, reportArgumentType]
+        o3d.geometry.Image(depth),  # pyright: ignore[reportCallIssue, reportArgumentType]
         depth_scale=1.0,
         depth_trunc=max_range_m,
         convert_rgb_to_intensity=False,

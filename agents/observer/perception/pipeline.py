@@ -19,7 +19,7 @@ import numpy as np
 from agents.observer.perception.cloud import frame_to_cloud
 from agents.observer.perception.floor import FloorPlane
 from agents.observer.perception.frames import RgbdFrame
-from agents.observer.perception.gesture import GestureDetection, GestureReference, detect_pointing
+from agents.observer.perception.gesture import GestureDetection, GestureReference, PointingRay, detect_pointing
 from agents.observer.perception.object_model import ModelMatch, ObjectModel, match_histogram, rg_histogram
 from agents.observer.perception.params import PerceptionParams
 from agents.observer.perception.segmentation import Cluster, Segmentation, segment_scene
@@ -127,7 +127,7 @@ def look_along_ray(
     )
 
 
-def ray_floor_point(ray, max_distance_m: float = 4.0) -> np.ndarray | None:
+def ray_floor_point(ray: PointingRay, max_distance_m: float = 4.0) -> np.ndarray | None:
     """Where the pointing ray meets the floor (z = 0), metres, world frame; None when it
     points level or up, or meets the floor farther than ``max_distance_m``."""
     if ray.direction[2] >= -1e-6:

@@ -94,7 +94,7 @@ def merge_fragments(clusters: list[Cluster], max_points: int, gap_m: float) -> l
     pieces: list[list[Cluster]] = [[c] for c in large]
     kept_small: list[Cluster] = []
     for small in (c for c in ordered if c.point_count <= max_points):
-        gaps = [float(tree.query(small.points_m, k=1)[0].min()) for tree in trees]
+        gaps = [float(np.min(tree.query(small.points_m, k=1)[0])) for tree in trees]
         nearest = int(np.argmin(gaps))
         (pieces[nearest] if gaps[nearest] <= gap_m else kept_small).append(small)
     merged = [Cluster(np.vstack([c.points_m for c in group]), np.vstack([c.rgb for c in group])) for group in pieces]
