@@ -28,8 +28,10 @@ def test_ruff_format_is_applied():
 
 @pytest.mark.slow
 def test_pyright_finds_no_type_errors():
-    """One pyright run over the paths [tool.pyright] lists: strict on protocol/ and the pure
-    policies, basic on recordings/, lab/ and tools/ (about 80 s on two busy cores)."""
+    """One pyright run over the paths [tool.pyright] lists: strict on protocol/, the pure
+    policies and the pure cores, basic on the rest of agents/, world_sim/, conformance/,
+    anchoring/, recordings/, lab/ and tools/ (about 50 s of CPU; minutes of wall time when the
+    two cores are shared by many jobs)."""
     # the wrapper would ask PyPI for a newer pyright and warn; tests stay on loopback
     env = {**os.environ, "PYRIGHT_PYTHON_IGNORE_WARNINGS": "1"}
     result = subprocess.run(
