@@ -51,7 +51,6 @@ from protocol.messages import (
     ObjectPlacement,
     PickRequest,
     PickResult,
-    PlanarPose,
     PositioningPose,
     ProtocolError,
     ShuffleObjects,
@@ -63,6 +62,7 @@ from protocol.messages import (
 from protocol.messages.base import Header
 from protocol.messages.foxglove import CameraCalibration, Pose, Quaternion, Time, Vector3
 from protocol.messages.geometry import Point2D
+from protocol.messages.world import MotionStatus as WireMotionStatus
 from protocol.replies import decode_error_reply
 from world_sim import sim as core
 from world_sim.description import prior_map, robot_description
@@ -386,7 +386,7 @@ class WorldNode:
                 PositioningPose(
                     header=self._header(),
                     agent_id=agent,
-                    pose=PlanarPose(x_m=pose.x_m, y_m=pose.y_m, yaw_rad=pose.yaw_rad),
+                    pose=pose.to_wire(),
                     sigma_xy_m=spec.sigma_xy_m,
                     sigma_yaw_rad=spec.sigma_yaw_rad,
                 ),
@@ -456,7 +456,7 @@ class WorldNode:
     def _publish_events(self) -> None:
         for event in self.world.drain_events():
             state = event.state
-            if event.kind == "motion":
+            if isinstance(state, core.MotionState):  # event.kind "motion"
                 self._publish_motion(state)
             elif state.status in ("moving", "done"):
                 self._publish_joints(state)
@@ -471,13 +471,17 @@ class WorldNode:
                 self._publish_joints(joints)
 
     def _publish_motion(self, state: core.MotionState, progress: bool = False) -> None:
-        status, reason = {
+        wire_status: dict[str, tuple[WireMotionStatus, str]] = {
             "moving": ("accepted", ""),
             "arrived": ("arrived", ""),
             "blocked": ("blocked", _collision_reason(state.blocked_by)),
             "preempted": ("preempted", "a new path command"),
             "stopped": ("preempted", "stopped"),
-        }.get(state.status, (state.status, ""))
+        }
+        if state.status not in wire_status:  # "idle": no command yet, nothing to publish
+            raise ValueError(f"motion status {state.status!r} has no MotionState on the wire")
+        status, reason = wire_status[state.status]
+        assert state.command_id is not None  # a command's progress
         if progress:
             status = "moving"
         remaining = max(0.0, state.planned_m - state.driven_m)
@@ -497,6 +501,7 @@ class WorldNode:
         )
 
     def _publish_joints(self, state: core.JointState) -> None:
+        assert state.status in ("moving", "done") and state.command_id is not None  # the callers' guard
         self._publish_state(
             state.agent_id,
             JointState(
@@ -561,8 +566,8 @@ class WorldNode:
                     message.command_id,
                     [(p.x_m, p.y_m) for p in message.waypoints],
                     final_yaw_rad=message.final_yaw_rad,
-                    linear_mps=message.linear_speed_m_s,
-                    angular_rad_s=message.angular_speed_rad_s,
+                    linear_speed_m_s=message.linear_speed_m_s,
+                    angular_speed_rad_s=message.angular_speed_rad_s,
                     reverse=message.reverse,
                 )
             elif isinstance(message, MoveJoints):
@@ -729,7 +734,9 @@ class WorldNode:
             self._reply(
                 request,
                 ProtocolError(
-                    header=self._header(), code="wrong_key", detail=f"expected DescriptionRequest, got {message.kind}"
+                    header=self._header(),
+                    code="wrong_key",
+                    detail=f"expected DescriptionRequest, got {getattr(message, 'kind', '?')}",
                 ),
             )
             return
@@ -751,7 +758,9 @@ class WorldNode:
             self._reply(
                 request,
                 ProtocolError(
-                    header=self._header(), code="wrong_key", detail=f"expected MapRequest, got {message.kind}"
+                    header=self._header(),
+                    code="wrong_key",
+                    detail=f"expected MapRequest, got {getattr(message, 'kind', '?')}",
                 ),
             )
             return
@@ -785,9 +794,7 @@ class WorldNode:
             self._reply(request, ExperimenterResult(header=self._header(), ok=False, reason=_error_reason(error)))
             return
         placements = [
-            ObjectPlacement(symbol=s, pose=PlanarPose(x_m=p.x_m, y_m=p.y_m, yaw_rad=p.yaw_rad))
-            for s in self.world.object_symbols
-            for p in [self.world.object_pose(s)]
+            ObjectPlacement(symbol=s, pose=self.world.object_pose(s).to_wire()) for s in self.world.object_symbols
         ]
         self._reply(request, ExperimenterResult(header=self._header(), ok=True, placements=placements))
         self.bus.publish(self.keys.truth_events(), TruthEvent(header=self._header(), event=event, detail=detail))

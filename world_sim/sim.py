@@ -121,8 +121,8 @@ class _RobotState:
     footprint_radius_m: float
     pose: Pose
     camera: CameraSpec
-    max_linear_mps: float
-    max_angular_rad_s: float
+    max_linear_speed_m_s: float
+    max_angular_speed_rad_s: float
     joints_rad: dict[str, float] = field(default_factory=dict)
     joint_index: dict[str, int] = field(default_factory=dict)
     path: _PathRun | None = None
@@ -176,8 +176,8 @@ class World:
                 g.footprint_radius_m,
                 _start_pose(g.start),
                 g.camera,
-                g.max_linear_mps,
-                g.max_angular_rad_s,
+                g.max_linear_speed_m_s,
+                g.max_angular_speed_rad_s,
                 joint_index=joint_index,
             ),
             o.agent_id: _RobotState(
@@ -187,8 +187,8 @@ class World:
                 o.footprint_radius_m,
                 _start_pose(o.start),
                 o.camera,
-                o.max_linear_mps,
-                o.max_angular_rad_s,
+                o.max_linear_speed_m_s,
+                o.max_angular_speed_rad_s,
             ),
         }
         ga = self._robots[g.agent_id]
@@ -403,8 +403,8 @@ class World:
         waypoints_xy_m: list[tuple[float, float]],
         *,
         final_yaw_rad: float | None = None,
-        linear_mps: float,
-        angular_rad_s: float,
+        linear_speed_m_s: float,
+        angular_speed_rad_s: float,
         reverse: bool = False,
     ) -> float:
         """Follow waypoints: turn in place towards each, drive straight to it; then turn to
@@ -421,17 +421,24 @@ class World:
             raise InvalidCommandError("each waypoint is (x_m, y_m)")
         if len(points) > MAX_WAYPOINTS:
             raise InvalidCommandError(f"at most {MAX_WAYPOINTS} waypoints, got {len(points)}")
-        if not _finite(linear_mps, angular_rad_s) or not _finite(*(c for p in points for c in p)):
+        if not _finite(linear_speed_m_s, angular_speed_rad_s) or not _finite(*(c for p in points for c in p)):
             raise InvalidCommandError("waypoints and speeds must be finite numbers")
         if final_yaw_rad is not None and not _finite(final_yaw_rad):
             raise InvalidCommandError(f"final_yaw_rad must be finite, got {final_yaw_rad!r}")
-        if not 0.0 < linear_mps <= robot.max_linear_mps:
-            raise InvalidCommandError(f"linear_mps must be in (0, {robot.max_linear_mps}], got {linear_mps}")
-        if not 0.0 < angular_rad_s <= robot.max_angular_rad_s:
-            raise InvalidCommandError(f"angular_rad_s must be in (0, {robot.max_angular_rad_s}], got {angular_rad_s}")
+        if not 0.0 < linear_speed_m_s <= robot.max_linear_speed_m_s:
+            raise InvalidCommandError(
+                f"linear_speed_m_s must be in (0, {robot.max_linear_speed_m_s}], got {linear_speed_m_s}"
+            )
+        if not 0.0 < angular_speed_rad_s <= robot.max_angular_speed_rad_s:
+            raise InvalidCommandError(
+                f"angular_speed_rad_s must be in (0, {robot.max_angular_speed_rad_s}], got {angular_speed_rad_s}"
+            )
         for i, (x_m, y_m) in enumerate(points):
             self._check_in_workspace(agent_id, x_m, y_m, robot.footprint_radius_m, f"waypoints[{i}]")
-        segments = plan_segments(robot.pose, points, final_yaw_rad, float(linear_mps), float(angular_rad_s), reverse)
+        xy_m = [(p[0], p[1]) for p in points]  # each a pair: checked above
+        segments = plan_segments(
+            robot.pose, xy_m, final_yaw_rad, float(linear_speed_m_s), float(angular_speed_rad_s), reverse
+        )
         if robot.path is not None:
             self._emit_motion(robot, "preempted")
         plan = PathPlan(tuple(segments), robot.pose)
@@ -671,6 +678,7 @@ class World:
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
         light = self.lighting
         flags = 0 if segmentation else self._p.ER_NO_SEGMENTATION_MASK
+        assert self._client is not None, "the world is closed"
         _, _, rgba, zbuffer, seg = self._client.getCameraImage(
             intrinsics.width_px,
             intrinsics.height_px,
@@ -787,12 +795,14 @@ class World:
 
     def _place_object(self, obj: _ObjectState) -> None:
         x, y, z, yaw = self._object_world_pose(obj)
+        assert self._client is not None, "the world is closed"
         self._client.resetBasePositionAndOrientation(
             obj.uid, (x, y, z - obj.size_m[2] / 2.0), self._client.getQuaternionFromEuler((0.0, 0.0, yaw))
         )
 
     def _place_robot(self, robot: _RobotState) -> None:
         pose = robot.pose
+        assert self._client is not None, "the world is closed"
         self._client.resetBasePositionAndOrientation(
             robot.uid, (pose.x_m, pose.y_m, 0.0), self._client.getQuaternionFromEuler((0.0, 0.0, pose.yaw_rad))
         )
@@ -807,7 +817,7 @@ class World:
         found: list[tuple[Literal["object", "robot", "structure"], int]] = [
             ("object", o.uid) for o in self._objects.values() if o.carried_by is None
         ]
-        found += [("structure", uid) for uid in self._structure_uids]
+        found.extend(("structure", uid) for uid in self._structure_uids)
         return found + [("robot", r.uid) for r in self._robots.values() if r is not robot]
 
     def _collision(self, robot: _RobotState) -> Literal["object", "robot", "structure"] | None:
@@ -815,15 +825,15 @@ class World:
         return next((kind for kind, uid in self._obstacles(robot) if self._touching(robot.uid, uid)), None)
 
     def _touching(self, uid_a: int, uid_b: int) -> bool:
+        assert self._client is not None, "the world is closed"
         return any(point[8] < 0.0 for point in self._client.getClosestPoints(uid_a, uid_b, 0.0))
 
     def _contact_xy(self, robot: _RobotState) -> tuple[float, float] | None:
         """Where the robot's geometry penetrates something (the deepest point on the robot), m."""
+        assert self._client is not None, "the world is closed"
+        client = self._client
         points = [
-            p
-            for _, uid in self._obstacles(robot)
-            for p in self._client.getClosestPoints(robot.uid, uid, 0.0)
-            if p[8] < 0.0
+            p for _, uid in self._obstacles(robot) for p in client.getClosestPoints(robot.uid, uid, 0.0) if p[8] < 0.0
         ]
         if not points:
             return None

@@ -14,13 +14,12 @@ import math
 
 import numpy as np
 
-from agents.gesturer.ik import BasePose
 from agents.planning.gesture_plan import PointingPlan
 from agents.planning.grid import GridSpec
 from protocol.messages import Grid, Header, PlanarPose, PlanSummary, Point2D
-from protocol.messages.foxglove import PackedElementField, Pose, Quaternion, Time, Vector2, Vector3
+from protocol.messages.foxglove import NumericType, PackedElementField, Pose, Quaternion, Time, Vector2, Vector3
 
-FLOAT32 = 7
+FLOAT32 = NumericType.FLOAT32
 """Foxglove's NumericType for a 32-bit float."""
 
 PLAN_MAPS: dict[str, str] = {"success": "success", "motion": "t_motion_s", "total_time": "t_total_s"}
@@ -75,7 +74,7 @@ def _finite_s(value: float) -> float:
 
 
 def plan_summary(
-    header: Header, plan: PointingPlan, symbol: str, round_: int, start: BasePose, plan_time_ms: float
+    header: Header, plan: PointingPlan, symbol: str, round_: int, start: PlanarPose, plan_time_ms: float
 ) -> PlanSummary:
     """The chosen pose, its path, predicted success and times, and the max-success baseline."""
     best, top = plan.best, plan.max_success
@@ -84,7 +83,7 @@ def plan_summary(
         planner="pointing",
         symbol=symbol,
         round=round_,
-        start=PlanarPose(x_m=start.x_m, y_m=start.y_m, yaw_rad=start.yaw_rad),
+        start=start,
         goal=PlanarPose(x_m=best.x_m, y_m=best.y_m, yaw_rad=best.yaw_rad),
         path=[Point2D(x_m=float(x), y_m=float(y)) for x, y, _ in plan.path],
         predicted_success=_clamp01(best.success),

@@ -396,7 +396,7 @@ def pick_approach(
             return NoApproach(constraint, _NO_APPROACH[constraint].format(x=tx, y=ty, n=len(others), lo=lo, hi=hi))
     arrivals = motion_field(free_start(grid, start, objects=solid), start, motion)
     t_motion, t_turn, heading = arrivals.best_arrival(facing)
-    cost = np.where(np.isnan(leg_m), np.inf, t_motion + t_turn + np.nan_to_num(leg_m) / motion.v_mps)
+    cost = np.where(np.isnan(leg_m), np.inf, t_motion + t_turn + np.nan_to_num(leg_m) / motion.linear_speed_m_s)
     turnable = np.where(leg_m == 0.0, cost, np.inf)  # a pose it may turn in: leaving it is easy
     if np.isfinite(turnable).any():
         cost = turnable
@@ -454,6 +454,7 @@ def room_to_back_m(pose: Pose, facing_rad: float, keep_off: Sequence[Disc], driv
     """How far (m) the base, turned to ``facing_rad`` at ``pose``, can back straight up: its
     box (approach.box_clear, checked every 5 cm) touching none of ``keep_off`` nor the map's
     structure, its footprint inside the room."""
+    assert drive.workspace_m is not None, "DriveParams.workspace_m: the prior map's bounds (P-6.8)"
     x0, x1, y0, y1 = drive.workspace_m
     inset = drive.footprint_radius_m
     c, s = -math.cos(facing_rad), -math.sin(facing_rad)

@@ -35,8 +35,11 @@ class PickRoute:
     def __call__(self, acts: Acts, obstacles: ObstacleMemory, announce: bool) -> Route | NoRoute:
         situation, target = acts.situation, self.target_xy_m
         me, ga, drive = situation.me, situation.gesturer, acts.resources.drive
+        assert me is not None, "a pick is planned from the observer's pose"
         target_zone = Disc(target[0], target[1], drive.pick_distance_m[0] - 0.1)
-        motion = MotionParams(v_mps=situation.linear_speed_m_s, w_radps=situation.angular_speed_rad_s)
+        motion = MotionParams(
+            linear_speed_m_s=situation.linear_speed_m_s, angular_speed_rad_s=situation.angular_speed_rad_s
+        )
         # Everything remembered first; if that leaves no way, only what the newest view showed
         # plus what the base touched: older memories may be objects the experimenter moved
         # away from the camera's blind zone, and a drive into a real one is blocked by the
@@ -96,6 +99,7 @@ class PickUp:
             return self._picked(event, acts)
         if self.drive is not None:
             return self._driven(self.drive.step(event, acts), acts)
+        assert self.scan is not None  # neither picking nor driving: scanning
         return self._scanned(self.scan.step(event, acts), acts)
 
     def _scanned(self, scan: Scan | Found | NotFound | ScanFailed, acts: Acts) -> Step:
