@@ -49,7 +49,9 @@ def _operate(args: argparse.Namespace) -> int:
         finally:
             operator.close()
     print(json.dumps([o.__dict__ for o in outcomes], indent=2))
-    pick_ups = sum(t.action == "pick_up" for t in scenario.tasks)
+    from world_sim.scenario import AGENT_ACTIONS
+
+    pick_ups = sum(t.action in AGENT_ACTIONS for t in scenario.tasks)
     return 0 if len(outcomes) == pick_ups and all(o.success and o.picked_correct for o in outcomes) else 1
 
 

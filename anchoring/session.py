@@ -16,6 +16,7 @@ where the wall time went (start-up, running, stopping) and each process's peak m
 from __future__ import annotations
 
 import json
+import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -84,6 +85,9 @@ class TaskOutcome:
     picked_correct: bool | None
     picked_symbol: str | None
     reason: str = ""
+    action: str = "pick_up"
+    placed_symbol: str | None = None  # place, bring and a pick-up's automatic put-down: from truth
+    placed_at_m: tuple[float, float] | None = None
 
 
 def _describe(message) -> str:
@@ -260,10 +264,12 @@ class SessionRunner:
             codes = self._stop_all()
             stopped = time.monotonic()
         unclean = {name: code for name, code in codes.items() if code != 0}
+        from world_sim.scenario import AGENT_ACTIONS
+
         success = (
             bool(outcomes)
             and all(o.success and o.picked_correct for o in outcomes)
-            and len(outcomes) == sum(t.action == "pick_up" for t in scenario.tasks)
+            and len(outcomes) == sum(t.action in AGENT_ACTIONS for t in scenario.tasks)
             and not crashed_before_stop
             and not unclean
             and error is None
@@ -417,7 +423,12 @@ class Operator:
                 self.shuffle(scenario.seed + task.seed_offset)
                 continue
             outcome = self.run_task(
-                scenario.observer.agent_id, f"{self.task_prefix}-{len(outcomes) + 1}", task.symbol, TASK_WALL_TIMEOUT_S
+                scenario.observer.agent_id,
+                f"{self.task_prefix}-{len(outcomes) + 1}",
+                task.symbol,
+                TASK_WALL_TIMEOUT_S,
+                action=task.action,
+                at_m=getattr(task, "at_m", None),
             )
             outcomes.append(outcome)
             if not outcome.success:
@@ -438,20 +449,35 @@ class Operator:
             raise RuntimeError(f"shuffle failed: {result.reason if result else replies}")
         self.say(f"experimenter shuffled the objects (seed {seed})")
 
-    def run_task(self, observer_id: str, task_id: str, symbol: str, timeout_s: float) -> TaskOutcome:
+    def run_task(
+        self,
+        observer_id: str,
+        task_id: str,
+        symbol: str | None,
+        timeout_s: float,
+        *,
+        action: str = "pick_up",
+        at_m: tuple[float, float] | None = None,
+    ) -> TaskOutcome:
+        """Send one task and judge it from truth: a pick-up picked ``symbol``; a place put
+        ``symbol`` (or what was carried) down within PLACE_TOLERANCE_M of ``at_m``; a bring both."""
         from protocol.messages import TaskRequest, TaskResult, TruthEvent
+        from protocol.messages.geometry import Point2D
 
         self.pump()
         for _ in self.truth.drain():
             pass
+        at = None if at_m is None else Point2D(x_m=at_m[0], y_m=at_m[1])
         self.shell.publish(
             self.bus.keys.task(observer_id),
-            TaskRequest(header=self.shell.header(), task_id=task_id, action="pick_up", symbol=symbol),
+            TaskRequest(header=self.shell.header(), task_id=task_id, action=action, symbol=symbol, at=at),
         )
-        self.say(f"task {task_id}: {observer_id}, pick up {symbol!r}")
+        where = "" if at_m is None else f" at ({at_m[0]:.2f}, {at_m[1]:.2f})"
+        self.say(f"task {task_id}: {observer_id}, {action.replace('_', ' ')} {symbol or 'what it carries'!r}{where}")
         deadline = time.monotonic() + timeout_s
         result = None
         picked: str | None = None
+        placed: tuple[str | None, tuple[float, float] | None] | None = None
         while result is None:
             self.next_tick(deadline, f"the result of {task_id}")
             for sample in self.results.drain():
@@ -471,16 +497,21 @@ class Operator:
                 event = sample.decode("truth")
                 if isinstance(event, TruthEvent) and event.event == "pick" and event.agent_id == observer_id:
                     picked = event.symbol
-            elif picked is not None or time.monotonic() > truth_deadline:
+                if isinstance(event, TruthEvent) and event.event == "place" and event.agent_id == observer_id:
+                    placed = (event.symbol, None if event.at is None else (event.at.x_m, event.at.y_m))
+            elif time.monotonic() > truth_deadline or (picked if action == "pick_up" else placed) is not None:
                 break
-        correct = (picked == symbol) if success else None
+        correct = _judged(action, symbol, at_m, picked, placed) if success else None
         self.say(
             f"task {task_id}: {result.outcome}, gesture {'used' if result.used_gesture else 'not used'}, "
             f"{result.attempts} attempts, {result.rounds} rounds, {result.sim_time_s:.1f} s sim; "
             f"picked {picked!r} ({'right' if correct else 'WRONG' if correct is False else 'n/a'} object, from truth)"
         )
         return TaskOutcome(
-            symbol=symbol,
+            action=action,
+            placed_symbol=None if placed is None else placed[0],
+            placed_at_m=None if placed is None else placed[1],
+            symbol=symbol or (None if placed is None else placed[0]) or "",
             success=success,
             used_gesture=result.used_gesture,
             attempts=result.attempts,
@@ -490,6 +521,27 @@ class Operator:
             picked_symbol=picked,
             reason=result.reason,
         )
+
+
+PLACE_TOLERANCE_M = 0.05  # a place lands within this of the asked point (the world puts it exactly there)
+
+
+def _judged(
+    action: str,
+    symbol: str | None,
+    at_m: tuple[float, float] | None,
+    picked: str | None,
+    placed: tuple[str | None, tuple[float, float] | None] | None,
+) -> bool:
+    """Whether truth says the task did what was asked (P-9.2): the right object picked
+    (pick_up, bring), the right one put down at the point (place, bring)."""
+    if action == "pick_up":
+        return picked == symbol
+    if placed is None or (symbol is not None and placed[0] != symbol):
+        return False
+    if at_m is not None and (placed[1] is None or math.dist(placed[1], at_m) > PLACE_TOLERANCE_M):
+        return False
+    return action != "bring" or picked == symbol
 
 
 def write_summary(summary: dict, path: Path | None) -> str:

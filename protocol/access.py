@@ -92,7 +92,7 @@ def _agent(keys: Keys, agent_id: str, peers: tuple[str, ...], observer: bool) ->
             keys.description(agent_id),
             keys.prior_map(),
             keys.camera(agent_id),
-            *((keys.pick(agent_id),) if observer else ()),
+            *((keys.pick(agent_id), keys.place(agent_id)) if observer else ()),
             *(keys.info(peer) for peer in peers),
         ),
         serve=(keys.info(agent_id),),
@@ -118,6 +118,7 @@ def role_grants(deployment: Deployment) -> dict[str, Grants]:
             serve=(
                 f"{r}/world/*/camera",
                 f"{r}/world/*/pick",
+                f"{r}/world/*/place",
                 f"{r}/world/*/description",
                 keys.prior_map(),
                 keys.experimenter(),

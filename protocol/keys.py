@@ -75,6 +75,10 @@ class Keys:
     def pick(self, agent_id: str) -> str:
         return f"{self.root}/world/{self._agent(agent_id)}/pick"
 
+    def place(self, agent_id: str) -> str:
+        """Queryable on the world: put robot ``agent_id``'s carried object down (1.2, P-6.10)."""
+        return f"{self.root}/world/{self._agent(agent_id)}/place"
+
     def description(self, agent_id: str) -> str:
         """Queryable on the world: robot ``agent_id``'s RobotDescription (protocol 1.1, P-6.7)."""
         return f"{self.root}/world/{self._agent(agent_id)}/description"
@@ -179,6 +183,8 @@ class Keys:
                 return "camera"
             case ["world", _, "pick"]:
                 return "pick"
+            case ["world", _, "place"]:
+                return "place"
             case ["world", _, "description"]:
                 return "description"
             case ["world", _, "cmd", "path" | "joints"]:

@@ -265,7 +265,7 @@ def task_reports(data: SessionData, tracks: dict[str, list]) -> list[dict]:
             report["picked_correct"] = picked == task.symbol
         conversations = _conversations(data, request.stamp_ns, end_ns)
         report["conversations"] = [
-            conversation_report(data, cid, items, task.symbol) for cid, items in conversations.items()
+            conversation_report(data, cid, items, task.symbol or "") for cid, items in conversations.items()
         ]
         report["dialogue_attempts"] = sum(c["attempts"] for c in report["conversations"])
         report["dialogue_rounds"] = sum(c["rounds"] for c in report["conversations"])

@@ -51,6 +51,8 @@ from protocol.messages import (
     ObjectPlacement,
     PickRequest,
     PickResult,
+    PlaceRequest,
+    PlaceResult,
     PlanarPose,
     PositioningPose,
     ProtocolError,
@@ -160,6 +162,7 @@ class WorldNode:
         self._own_state: dict[str, deque[bytes]] = {}
         self._camera = {a: self.bus.serve(keys.camera(a)) for a in self.world.agent_ids}
         self._pick = {a: self.bus.serve(keys.pick(a)) for a in self.world.agent_ids}
+        self._place = {a: self.bus.serve(keys.place(a)) for a in self.world.agent_ids}
         self._description = {a: self.bus.serve(keys.description(a)) for a in self.world.agent_ids}
         self._map = self.bus.serve(keys.prior_map())
         self._experimenter = self.bus.serve(keys.experimenter())
@@ -191,6 +194,7 @@ class WorldNode:
             self._map,
             *self._camera.values(),
             *self._pick.values(),
+            *self._place.values(),
             *self._description.values(),
         ):
             with contextlib.suppress(Exception):  # closing must not mask the reason we stop
@@ -276,6 +280,9 @@ class WorldNode:
         for agent, server in self._pick.items():
             for request in server.drain():
                 self._safely(self._on_pick, agent, request, request=request)
+        for agent, server in self._place.items():
+            for request in server.drain():
+                self._safely(self._on_place, agent, request, request=request)
         for request in self._experimenter.drain():
             self._safely(self._on_experimenter, request, request=request)
         for agent, server in self._description.items():
@@ -691,6 +698,61 @@ class WorldNode:
                 self.keys.truth_events(),
                 TruthEvent(
                     header=self._header(), event="pick", agent_id=agent, body_handle=result.object_handle, symbol=symbol
+                ),
+            )
+            self._publish_truth()
+
+    def _on_place(self, agent: str, request: IncomingRequest) -> None:
+        """P-6.10 (1.2): put the carried object down; a success goes to truth with where it landed."""
+        try:
+            message = request.decode("place")
+        except DecodeError as error:
+            self._reply(request, self._bad_input(error))
+            return
+        if not isinstance(message, PlaceRequest):
+            self._reply(
+                request, ProtocolError(header=self._header(), code="invalid", detail="expected a PlaceRequest payload")
+            )
+            return
+        at = None if message.at is None else (message.at.x_m, message.at.y_m)
+        try:
+            result = self.world.place(agent, at)
+        except WorldError as error:
+            self._reply(
+                request,
+                ProtocolError(
+                    header=self._header(),
+                    code="bad_command",
+                    detail=str(error),
+                    in_reply_to_schema=PlaceRequest.SCHEMA_NAME,
+                    in_reply_to_seq=message.header.seq,
+                ),
+            )
+            return
+        landed = None if result.position_m is None else Point2D(x_m=result.position_m[0], y_m=result.position_m[1])
+        self._reply(
+            request,
+            PlaceResult(
+                header=self._header(),
+                command_id=message.command_id,
+                success=result.success,
+                body_handle=result.object_handle,
+                reason=result.reason,
+                at=landed,
+                detail=result.detail[:500],
+            ),
+        )
+        if result.success:
+            symbol = next(o["symbol"] for o in self.world.truth()["objects"] if o["handle"] == result.object_handle)
+            self.bus.publish(
+                self.keys.truth_events(),
+                TruthEvent(
+                    header=self._header(),
+                    event="place",
+                    agent_id=agent,
+                    body_handle=result.object_handle,
+                    symbol=symbol,
+                    at=landed,
                 ),
             )
             self._publish_truth()

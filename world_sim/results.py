@@ -85,6 +85,18 @@ class PickResult:
 
 
 @dataclass(frozen=True)
+class PlaceResult:
+    """Outcome of a put-down (P-6.10): ``position_m`` (x, y) where the object's centre landed."""
+
+    agent_id: str
+    success: bool
+    object_handle: str | None
+    reason: Literal["placed", "not_carrying", "out_of_reach", "occupied", "outside_workspace"]
+    position_m: tuple[float, float] | None = None
+    detail: str = ""
+
+
+@dataclass(frozen=True)
 class WorldEvent:
     """A state change since the last ``drain_events()``: the node publishes these."""
 

@@ -208,6 +208,23 @@ class PickUpTask(_Strict):
     symbol: str
 
 
+class PlaceTask(_Strict):
+    """The observer puts down what it carries (protocol 1.2): at ``at_m`` (x, y world metres),
+    or at a free spot of its choosing when absent; ``symbol``, when given, must be what it carries."""
+
+    action: Literal["place"]
+    symbol: str | None = None
+    at_m: tuple[float, float] | None = None
+
+
+class BringTask(_Strict):
+    """The observer fetches ``symbol`` and puts it down at ``at_m`` (x, y world metres; 1.2)."""
+
+    action: Literal["bring"]
+    symbol: str
+    at_m: tuple[float, float]
+
+
 class ShuffleTask(_Strict):
     """The experimenter moves every object to a seeded new valid layout (not an agent's task).
 
@@ -246,7 +263,8 @@ class LightingSpec(_Strict):
         return value
 
 
-Task = Annotated[PickUpTask | ShuffleTask, Field(discriminator="action")]
+Task = Annotated[PickUpTask | PlaceTask | BringTask | ShuffleTask, Field(discriminator="action")]
+AGENT_ACTIONS = ("pick_up", "place", "bring")  # the tasks sent to the observer (the rest are the experimenter's)
 
 
 class Scenario(_Strict):

@@ -59,13 +59,22 @@ from world_sim.kinematics import (
 )
 from world_sim.layout import Disc, layout_problem, sample_layout
 from world_sim.motion import JointTrajectory, PathPlan, Pose, plan_segments, wrap_angle
-from world_sim.results import CameraFrame, JointState, JointStatus, MotionState, MotionStatus, PickResult, WorldEvent
+from world_sim.results import (
+    CameraFrame,
+    JointState,
+    JointStatus,
+    MotionState,
+    MotionStatus,
+    PickResult,
+    PlaceResult,
+    WorldEvent,
+)
 from world_sim.scenario import CameraSpec, LightingSpec, Scenario
 
 NS_PER_S = 1_000_000_000
 MAX_WAYPOINTS = 10_000
 
-__all__ = ["CameraFrame", "JointState", "MotionState", "PickResult", "World", "WorldEvent"]
+__all__ = ["CameraFrame", "JointState", "MotionState", "PickResult", "PlaceResult", "World", "WorldEvent"]
 
 
 @contextmanager
@@ -488,6 +497,61 @@ class World:
         robot.carrying = obj.symbol
         self._place_object(obj)
         return PickResult(agent_id, True, self._handles[obj.symbol], "picked", position)
+
+    def place(self, agent_id: str, at_xy_m: tuple[float, float] | None = None) -> PlaceResult:
+        """The OA puts the object it carries down on the floor (P-6.10): its centre at
+        ``at_xy_m`` (world, metres), or in front at the middle of the reach band when None.
+        The point must be reachable as a pick is (reach band, half-angle of the heading) and
+        free: inside the workspace, the object touching no robot, object or structure there
+        (pybullet's geometry). Refused with a reason otherwise, and nothing moves."""
+        robot = self._robot(agent_id)
+        if robot.role != "observer":
+            raise InvalidCommandError(f"agent {agent_id!r} cannot place (only the observer has a gripper)")
+        if robot.carrying is None:
+            return PlaceResult(agent_id, False, None, "not_carrying", detail="the gripper is empty")
+        spec = self.scenario.observer
+        if at_xy_m is None:
+            ahead_m = (spec.pick_reach_min_m + spec.pick_reach_max_m) / 2.0
+            at_xy_m = (
+                robot.pose.x_m + ahead_m * math.cos(robot.pose.yaw_rad),
+                robot.pose.y_m + ahead_m * math.sin(robot.pose.yaw_rad),
+            )
+        x_m, y_m = float(at_xy_m[0]), float(at_xy_m[1])
+        if not _finite(x_m, y_m):
+            raise InvalidCommandError(f"place point must be finite, got {at_xy_m!r}")
+        obj = self._objects[robot.carrying]
+        handle = self._handles[obj.symbol]
+        dx, dy = x_m - robot.pose.x_m, y_m - robot.pose.y_m
+        distance = math.hypot(dx, dy)
+        bearing = abs(wrap_angle(math.atan2(dy, dx) - robot.pose.yaw_rad))
+        if not (spec.pick_reach_min_m <= distance <= spec.pick_reach_max_m) or bearing > math.radians(
+            spec.pick_half_angle_deg
+        ):
+            detail = (
+                f"({x_m:.2f}, {y_m:.2f}) is {distance:.2f} m and {math.degrees(bearing):.0f} deg off the heading; "
+                f"reach {spec.pick_reach_min_m}..{spec.pick_reach_max_m} m within {spec.pick_half_angle_deg} deg"
+            )
+            return PlaceResult(agent_id, False, handle, "out_of_reach", detail=detail)
+        if not self.scenario.workspace.contains_disc(x_m, y_m, obj.footprint_radius_m):
+            return PlaceResult(agent_id, False, handle, "outside_workspace", detail=f"({x_m:.2f}, {y_m:.2f})")
+        carried_pose = obj.pose
+        obj.carried_by = None
+        obj.pose = Pose(x_m, y_m, robot.pose.yaw_rad)
+        self._place_object(obj)
+        hit = next(
+            (
+                kind
+                for kind, uid in [*self._obstacles(robot), ("robot", robot.uid)]
+                if uid != obj.uid and self._touching(obj.uid, uid)
+            ),
+            None,
+        )
+        if hit is not None:
+            obj.carried_by, obj.pose = agent_id, carried_pose
+            self._place_object(obj)
+            return PlaceResult(agent_id, False, handle, "occupied", detail=f"the object would touch a {hit} there")
+        robot.carrying = None
+        return PlaceResult(agent_id, True, handle, "placed", (x_m, y_m))
 
     # ------------------------------------------------------------------ objects (experimenter)
 

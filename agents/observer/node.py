@@ -41,6 +41,8 @@ from agents.observer.activities.base import (
     Move,
     Pick,
     PickAnswered,
+    Place,
+    PlaceAnswered,
     Pointed,
     Resources,
     Say,
@@ -372,12 +374,12 @@ class ObserverNode:
         while event is not None:
             pending = self.state.pending
             result = pending.activity.step(event, self._situation())
-            if result.activity is None and any(isinstance(r, (Capture, Pick)) for r in result.requests):
+            if result.activity is None and any(isinstance(r, (Capture, Pick, Place)) for r in result.requests):
                 raise RuntimeError(f"an activity that is over asked the world for more: {result.requests}")
             self.obstacles = result.obstacles
             event, command_id = None, pending.command_id
             for index, request in enumerate(result.requests):
-                if isinstance(request, (Capture, Pick)) and index != len(result.requests) - 1:
+                if isinstance(request, (Capture, Pick, Place)) and index != len(result.requests) - 1:
                     raise RuntimeError(f"{type(request).__name__} must end a step: {result.requests}")
                 if isinstance(request, Say):
                     self._log(request.level, request.text)
@@ -402,6 +404,8 @@ class ObserverNode:
                         event = CaptureFailed(str(error))
                 elif isinstance(request, Pick):
                     event = PickAnswered(self.world.pick())
+                elif isinstance(request, Place):
+                    event = PlaceAnswered(self.world.place(request.at_xy_m))
             self.state = replace(self.state, pending=replace(pending, activity=result.activity, command_id=command_id))
             if result.answer is not None:
                 self._events.append(result.answer)

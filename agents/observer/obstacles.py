@@ -73,6 +73,12 @@ class ObstacleMemory:
             "drive blocked by something unseen; remembered as an obstacle ahead",
         )
 
+    def placed(self, object_xy_m: tuple[float, float], radius_m: float) -> ObstacleMemory:
+        """An object was put down at ``object_xy_m``: remember it as an obstacle (it may lie in
+        the camera's blind zone from here, so no view would show it)."""
+        disc = Disc(object_xy_m[0], object_xy_m[1], radius_m)
+        return ObstacleMemory((*self.known, disc), (*self.latest_view, disc), self.contacts)
+
     def picked(self, object_xy_m: tuple[float, float]) -> ObstacleMemory:
         """The object at ``object_xy_m`` is in the gripper: its old place is free (and in the
         camera's blind zone from there, so no later view would clear it)."""

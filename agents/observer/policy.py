@@ -30,6 +30,7 @@ from protocol.messages import (
     Replan,
     ShowReply,
     ShowRequest,
+    TaskRequest,
     TaskResult,
 )
 
@@ -54,6 +55,8 @@ def step(state: ObserverState, event: io.Event, now_ns: int) -> Outcome:
         return _on_detection(state, event, now_ns)
     if isinstance(event, io.PickDone):
         return _on_pick(state, event, now_ns)
+    if isinstance(event, io.PutDownDone):
+        return _on_put_down(state, event, now_ns)
     if isinstance(event, io.PeerPresent):
         gesturers = dict(state.gesturers) | {event.agent_id: event.symbols}  # a newcomer is least preferred
         return replace(state, gesturers=tuple(gesturers.items())), []
@@ -107,7 +110,7 @@ def _finish_task(state: ObserverState, now_ns: int, outcome: str, reason: str = 
     result = TaskResult(
         header=_header(state, now_ns),
         task_id=task.request.task_id,
-        symbol=task.request.symbol,
+        symbol=task.symbol or None,
         outcome=outcome,
         reason=reason,
         used_gesture=task.used_gesture,
@@ -142,30 +145,46 @@ def _on_task(state: ObserverState, event: io.TaskRequested, now_ns: int) -> Outc
     running = state.task.request.task_id if state.task is not None else None
     if request.task_id == running or request.task_id in state.recent_task_ids:
         return state, [_log(DEBUG, f"ignored repeated TaskRequest {request.task_id}")]
-    if state.task is not None:
+    refusal = _refusal(state, request)
+    if refusal is not None:
         rejection = TaskResult(
             header=_header(state, now_ns),
             task_id=request.task_id,
             symbol=request.symbol,
             outcome="rejected",
-            reason=f"busy with task {state.task.request.task_id}",
+            reason=refusal,
             used_gesture=False,
             attempts=0,
             rounds=0,
             sim_time_s=0.0,
         )
         return state, [io.SendTaskResult(rejection)]
-    state = replace(state, task=TaskProgress(request=request, started_ns=now_ns))
+    symbol = request.symbol if request.symbol is not None else state.carrying
+    state = replace(state, task=TaskProgress(request=request, started_ns=now_ns, symbol=symbol or ""))
     return _replan(state, now_ns, first=True)
+
+
+def _refusal(state: ObserverState, request: TaskRequest) -> str | None:
+    """Why the observer cannot take ``request`` now, or None (P-9.1, P-9.5): busy, or a place
+    of nothing or of another object than the one it carries."""
+    if state.task is not None:
+        return f"busy with task {state.task.request.task_id}"
+    if request.action == "place" and state.carrying is None:
+        return "not_carrying: the gripper is empty, there is nothing to place"
+    if request.action == "place" and request.symbol not in (None, state.carrying):
+        return f"not_carrying: the gripper holds {state.carrying!r}, not {request.symbol!r}"
+    return None
 
 
 def _knowledge(state: ObserverState) -> Knowledge:
     return Knowledge(
         observer_id=state.agent_id,
-        symbol=state.task.request.symbol,
+        symbol=state.task.symbol,
         anchored_symbols=state.anchored_symbols,
         gesturers=state.gesturers,
         refuted=state.task.refuted,
+        carrying=state.carrying,
+        deliver=state.task.request.action in ("place", "bring"),
     )
 
 
@@ -176,7 +195,7 @@ def _replan(state: ObserverState, now_ns: int, first: bool = False) -> Outcome:
     except ValueError as error:
         return _finish_task(state, now_ns, "rejected" if first else "failed", str(error))
     if not plan.found:
-        reason = task.last_failure or f"no plan: {task.request.symbol!r} is not anchored and no gesturer can show it"
+        reason = task.last_failure or f"no plan: {task.symbol!r} is not anchored and no gesturer can show it"
         return _finish_task(state, now_ns, "failed", reason)
     state = replace(state, task=replace(task, plan=plan.steps, step_index=0))
     state, intents = _execute_next(state, now_ns)
@@ -211,6 +230,15 @@ def _execute_next(state: ObserverState, now_ns: int) -> Outcome:
         return (
             _wait(state, Phase.PICKING, now_ns, limits.pick_timeout_s),
             [io.PickUp(request_id, meaning.symbol, task.object_xy_m)],
+        )
+    if meaning.kind in (StepKind.PUT_DOWN, StepKind.PLACE):
+        at = None
+        if meaning.kind is StepKind.PLACE and task.request.at is not None:
+            at = (task.request.at.x_m, task.request.at.y_m)
+        state, request_id = _request(state)
+        return (
+            _wait(state, Phase.PLACING, now_ns, limits.place_timeout_s),
+            [io.PutDown(request_id, meaning.symbol, at)],
         )
     if meaning.kind is StepKind.ASK_GESTURER:
         number = state.conversations_started + 1
@@ -553,8 +581,34 @@ def _on_pick(state: ObserverState, event: io.PickDone, now_ns: int) -> Outcome:
     task = state.task
     if not event.success:
         return _step_failed(state, now_ns, None, f"pick-up failed: {event.reason}")
-    state = replace(state, task=replace(task, step_index=task.step_index + 1, picked_body_handle=event.body_handle))
+    symbol = interpret(task.plan, task.step_index, state.agent_id).symbol
+    state = replace(
+        state,
+        carrying=symbol,
+        carried_handle=event.body_handle,
+        task=replace(task, step_index=task.step_index + 1, picked_body_handle=event.body_handle),
+    )
     return _execute_next(state, now_ns)
+
+
+def _on_put_down(state: ObserverState, event: io.PutDownDone, now_ns: int) -> Outcome:
+    """The gripper is free again; the task's own object (place, bring) keeps its body handle in
+    the result, an object put down to free the gripper does not."""
+    if not _answers_pending(state, event, Phase.PLACING):
+        return state, [_log(DEBUG, f"ignored PutDownDone of request {event.request_id}")]
+    task = state.task
+    if not event.success:
+        return _step_failed(state, now_ns, None, f"put-down failed: {event.reason}")
+    placed = state.carried_handle if task.symbol == state.carrying else task.picked_body_handle
+    where = "" if event.at_xy_m is None else f" at ({event.at_xy_m[0]:.2f}, {event.at_xy_m[1]:.2f})"
+    state = replace(
+        state,
+        carrying=None,
+        carried_handle=None,
+        task=replace(task, step_index=task.step_index + 1, picked_body_handle=placed),
+    )
+    new_state, intents = _execute_next(state, now_ns)
+    return new_state, [_log(INFO, f"put {state.task.plan[task.step_index].args[0]!r} down{where}"), *intents]
 
 
 # ----------------------------------------------------------------------------- time and peers
@@ -581,6 +635,8 @@ def _on_timer(state: ObserverState, now_ns: int) -> Outcome:
         return _step_failed(state, now_ns, meaning.refutes, f"detection took over {limits.detection_timeout_s:g} s")
     if phase is Phase.PICKING:
         return _step_failed(state, now_ns, None, f"pick-up took over {limits.pick_timeout_s:g} s")
+    if phase is Phase.PLACING:
+        return _step_failed(state, now_ns, None, f"put-down took over {limits.place_timeout_s:g} s")
     return replace(state, deadline_ns=None), []
 
 

@@ -121,6 +121,17 @@ class PickDone:
 
 
 @dataclass(frozen=True)
+class PutDownDone:
+    """Result of putting the carried object down (P-6.10): ``at_xy_m`` where it landed (world,
+    metres) on success, else ``reason`` says why not."""
+
+    request_id: int
+    success: bool
+    at_xy_m: tuple[float, float] | None = None
+    reason: str = ""
+
+
+@dataclass(frozen=True)
 class PeerPresent:
     """A gesturer's liveliness token appeared (or its AgentInfo arrived): ``symbols`` it can
     show, None when not known yet."""
@@ -167,6 +178,7 @@ Event = (
     | GestureObserved
     | DetectionDone
     | PickDone
+    | PutDownDone
     | PeerPresent
     | PeerLost
     | TaskAborted
@@ -270,6 +282,17 @@ class PickUp:
 
 
 @dataclass(frozen=True)
+class PutDown:
+    """Put the carried ``symbol`` down: at ``at_xy_m`` (world, metres; driving to reach it), or
+    at a free floor spot the activity chooses when None (to free the gripper); report
+    PutDownDone."""
+
+    request_id: int
+    symbol: str
+    at_xy_m: tuple[float, float] | None
+
+
+@dataclass(frozen=True)
 class LogLine:
     """A log record for ``{r}/{oa}/log``."""
 
@@ -287,5 +310,6 @@ Intent = (
     | RecordMatch
     | DetectByModel
     | PickUp
+    | PutDown
     | LogLine
 )

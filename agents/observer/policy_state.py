@@ -34,6 +34,7 @@ class Phase(Enum):
     OBSERVING = "observing"  # GestureStart seen, waiting for PointingDone and perception
     DETECTING = "detecting"  # detecting the symbol with the stored model
     PICKING = "picking"  # driving to the object and picking it
+    PLACING = "placing"  # driving to a place and putting the carried object down
 
 
 @dataclass(frozen=True)
@@ -51,6 +52,7 @@ class DialogueLimits:
     relocation_timeout_s: float = 600.0
     detection_timeout_s: float = 120.0
     pick_timeout_s: float = 600.0
+    place_timeout_s: float = 600.0
     max_task_replans: int = 3
 
     def __post_init__(self) -> None:
@@ -90,6 +92,7 @@ class TaskProgress:
 
     request: TaskRequest
     started_ns: int
+    symbol: str = ""  # the task's object: the request's symbol, or for a place what is carried
     plan: tuple[PlanStep, ...] = ()
     step_index: int = 0
     refuted: frozenset[Fact] = frozenset()
@@ -124,6 +127,8 @@ class ObserverState:
     domain_text: str = field(repr=False)
     anchored_symbols: frozenset[str] = frozenset()
     gesturers: tuple[tuple[str, frozenset[str] | None], ...] = ()
+    carrying: str | None = None  # the symbol in the gripper (what it picked and has not put down)
+    carried_handle: str | None = None
     phase: Phase = Phase.IDLE
     deadline_ns: int | None = None
     task: TaskProgress | None = None

@@ -15,7 +15,16 @@ from agents.observer.perception.segmentation import PlanarPose
 from agents.runtime.shell import AgentShell
 from protocol.codec import DecodeError
 from protocol.frames import FrameError, decode_camera_frame
-from protocol.messages import CameraFrame, CameraRequest, FollowPath, PickRequest, PickResult, PositioningPose
+from protocol.messages import (
+    CameraFrame,
+    CameraRequest,
+    FollowPath,
+    PickRequest,
+    PickResult,
+    PlaceRequest,
+    PlaceResult,
+    PositioningPose,
+)
 from protocol.messages.geometry import Point2D
 
 
@@ -129,4 +138,25 @@ class WorldLink:
             command_id=self.command_id,
             success=False,
             reason=f"pick request failed: {problems}"[:500],
+        )
+
+    def place(self, at_xy_m: tuple[float, float] | None) -> PlaceResult:
+        """Ask the world to put the carried object down at ``at_xy_m`` (None: in front, P-6.10);
+        a ProtocolError reply (a 1.1 world has no place key: no reply) becomes a failed result."""
+        self.command_id += 1
+        at = None if at_xy_m is None else Point2D(x_m=float(at_xy_m[0]), y_m=float(at_xy_m[1]))
+        request = PlaceRequest(header=self.shell.header(), command_id=self.command_id, at=at)
+        replies = self.shell.bus.request(
+            self.shell.bus.keys.place(self.shell.agent_id), request, self.request_timeout_s
+        )
+        for reply in replies:
+            if isinstance(reply.message, PlaceResult):
+                return reply.message
+        problems = "; ".join(str(r.error or r.message) for r in replies) or "no reply"
+        return PlaceResult(
+            header=request.header,
+            command_id=self.command_id,
+            success=False,
+            reason="request_failed",
+            detail=f"place request failed: {problems}"[:500],
         )

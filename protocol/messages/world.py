@@ -167,6 +167,30 @@ class PickResult(Message):
     reason: str = ""
 
 
+class PlaceRequest(Message):
+    """Query payload (1.2, P-6.10): put the carried object down on the floor at ``at`` (world
+    frame, metres), or in front of the robot when ``at`` is absent. The point must be within the
+    gripper's reach and half-angle, like a pick (P-6.4)."""
+
+    SCHEMA_NAME: ClassVar[str] = "anchoring.PlaceRequest"
+    kind: Literal["PlaceRequest"] = "PlaceRequest"
+    command_id: CommandId
+    at: Point2D | None = Field(default=None, description="floor point (world frame); absent: in front of the robot")
+
+
+class PlaceResult(Message):
+    """Reply to PlaceRequest (1.2). ``at``: where the object's centre landed, on success."""
+
+    SCHEMA_NAME: ClassVar[str] = "anchoring.PlaceResult"
+    kind: Literal["PlaceResult"] = "PlaceResult"
+    command_id: CommandId
+    success: bool
+    body_handle: str | None = None
+    reason: str = Field(description="placed, not_carrying, out_of_reach, occupied or outside_workspace")
+    at: Point2D | None = None
+    detail: str = ""
+
+
 class TruthBody(WireModel):
     """Exact state of one body (ground truth, for the recorder and evaluation only)."""
 
@@ -192,15 +216,17 @@ class TruthState(Message):
 
 
 class TruthEvent(Message):
-    """A ground-truth event: what was picked, what the experimenter moved."""
+    """A ground-truth event: what was picked or put down (1.2: ``place``, with ``at`` where it
+    landed), what the experimenter moved."""
 
     SCHEMA_NAME: ClassVar[str] = "anchoring.TruthEvent"
     kind: Literal["TruthEvent"] = "TruthEvent"
-    event: Literal["pick", "shuffle", "move"]
+    event: Literal["pick", "place", "shuffle", "move"]
     agent_id: AgentId | None = None
     body_handle: str | None = None
     symbol: Symbol | None = None
     detail: str = ""
+    at: Point2D | None = None
 
 
 class ObjectPlacement(WireModel):

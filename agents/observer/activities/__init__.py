@@ -7,6 +7,7 @@ machines (base.py says how they are stepped).
 | ObserveGesture | ``Observe``: reference frame, the frame during, the look along the ray | observe.py |
 | DetectByModel | ``Detect``: views turning in place, matched with the stored models | detect.py |
 | PickUp | ``PickUp``: a scan when the position is unknown, the drive, the pick request | pick.py |
+| PutDown | ``PutDown``: a free spot or the task's point, the drive, the place request | put_down.py |
 
 The drive (turn and look, go, back away) is drive.py, shared by the observation pose and the
 pick. ``activity_for`` makes the activity of an intent; the node steps it with ``Begin``.
@@ -20,8 +21,9 @@ from agents.observer.activities.detect import Detect
 from agents.observer.activities.observation_pose import Relocate
 from agents.observer.activities.observe import Observe
 from agents.observer.activities.pick import PickUp
+from agents.observer.activities.put_down import PutDown
 
-ActivityIntent = io.PlanObservation | io.ObserveGesture | io.DetectByModel | io.PickUp
+ActivityIntent = io.PlanObservation | io.ObserveGesture | io.DetectByModel | io.PickUp | io.PutDown
 
 
 def activity_for(intent: ActivityIntent) -> Activity:
@@ -34,4 +36,6 @@ def activity_for(intent: ActivityIntent) -> Activity:
         return Detect(intent.request_id, intent.symbol)
     if isinstance(intent, io.PickUp):
         return PickUp(intent.request_id, intent.symbol, intent.object_xy_m)
+    if isinstance(intent, io.PutDown):
+        return PutDown(intent.request_id, intent.symbol, intent.at_xy_m)
     raise TypeError(f"not an activity intent: {intent!r}")

@@ -36,7 +36,7 @@ from agents.observer.telemetry import CloudSeen, Record
 from agents.planning.detection_gp import DetectionModel
 from agents.planning.fov import FovTable
 from agents.runtime.logs import LogLevel
-from protocol.messages import CameraFrame, PickResult, PointingDone
+from protocol.messages import CameraFrame, PickResult, PlaceResult, PointingDone
 from protocol.messages.geometry import Point2D
 
 
@@ -150,7 +150,12 @@ class PickAnswered:
     result: PickResult
 
 
-Event = Begin | Captured | CaptureFailed | MotionEnded | Pointed | PickAnswered
+@dataclass(frozen=True)
+class PlaceAnswered:
+    result: PlaceResult
+
+
+Event = Begin | Captured | CaptureFailed | MotionEnded | Pointed | PickAnswered | PlaceAnswered
 
 
 # -- what an activity asks the node to do ---------------------------------------------------------
@@ -180,6 +185,14 @@ class Pick:
 
 
 @dataclass(frozen=True)
+class Place:
+    """Ask the world to put the carried object down at ``at_xy_m`` (world, metres; None: in
+    front); answered with PlaceAnswered."""
+
+    at_xy_m: tuple[float, float] | None
+
+
+@dataclass(frozen=True)
 class Say:
     """A line for the observer's log."""
 
@@ -194,7 +207,7 @@ class Show:
     record: Record
 
 
-Request = Capture | Move | Stop | Pick | Say | Show
+Request = Capture | Move | Stop | Pick | Place | Say | Show
 
 
 @dataclass(frozen=True)
@@ -254,6 +267,9 @@ class Acts:
 
     def pick(self) -> None:
         self.requests.append(Pick())
+
+    def place(self, at_xy_m: tuple[float, float] | None) -> None:
+        self.requests.append(Place(at_xy_m))
 
     def remember(self, clusters: tuple[Cluster, ...] | list[Cluster], frame: RgbdFrame) -> None:
         params = self.resources.perception

@@ -17,11 +17,22 @@
 ; (the pointed-at cluster is found in the OA's own cloud), so point has both
 ; effects. The paper's example problem still yields exactly the paper's plan, and
 ; with the symbol already anchored the plan is detect-object then pick-up.
+;
+; Several tasks in one session (protocol 1.2, issue 15 item 6): the gripper holds
+; one object. hand-empty says it holds none; pick-up needs it, put-down (at a free
+; spot the observer chooses) and place (at the task's point, only for the object
+; the task names as place-target) give it back. So a pick-up while carrying
+; another object plans put-down first, and bring is pick-up then place.
+; (hand-empty ?r) and (placed ?o ?r) break the (?o ?r) naming rule only where the
+; state has no object.
 (define (domain gesture-anchoring)
   (:requirements :strips :typing)
   (:types obj robot)
   (:predicates
     (has ?o - obj ?r - robot)
+    (hand-empty ?r - robot)
+    (place-target ?o - obj ?r - robot)
+    (placed ?o - obj ?r - robot)
     (object-anchored ?o - obj ?r - robot)
     (object-detected ?o - obj ?r - robot)
     (ready-to-point ?o - obj ?r - robot)
@@ -29,8 +40,18 @@
 
   (:action pick-up
     :parameters (?o - obj ?r - robot)
-    :precondition (object-detected ?o ?r)
-    :effect (has ?o ?r))
+    :precondition (and (object-detected ?o ?r) (hand-empty ?r))
+    :effect (and (has ?o ?r) (not (hand-empty ?r))))
+
+  (:action put-down
+    :parameters (?o - obj ?r - robot)
+    :precondition (has ?o ?r)
+    :effect (and (hand-empty ?r) (not (has ?o ?r))))
+
+  (:action place
+    :parameters (?o - obj ?r - robot)
+    :precondition (and (has ?o ?r) (place-target ?o ?r))
+    :effect (and (placed ?o ?r) (hand-empty ?r) (not (has ?o ?r))))
 
   (:action point
     :parameters (?o - obj ?gesturer - robot ?observer - robot)

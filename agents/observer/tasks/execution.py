@@ -20,6 +20,8 @@ class StepKind(Enum):
     ASK_GESTURER = "ask_gesturer"
     DETECT_BY_MODEL = "detect_by_model"
     PICK_UP = "pick_up"
+    PUT_DOWN = "put_down"  # at a free spot, to free the gripper
+    PLACE = "place"  # at the task's point
     UNEXECUTABLE = "unexecutable"
 
 
@@ -44,6 +46,10 @@ def interpret(plan: tuple[PlanStep, ...], index: int, observer_id: str) -> StepM
     symbol = step.args[0]
     if step.action == "pick-up" and step.args[1] == observer_id:
         return StepMeaning(StepKind.PICK_UP, symbol)
+    if step.action == "put-down" and step.args[1] == observer_id:
+        return StepMeaning(StepKind.PUT_DOWN, symbol)
+    if step.action == "place" and step.args[1] == observer_id:
+        return StepMeaning(StepKind.PLACE, symbol)
     if step.action == "detect-object" and step.args[1] == observer_id:
         return StepMeaning(StepKind.DETECT_BY_MODEL, symbol, refutes=Fact("object-anchored", symbol, observer_id))
     gesturer_id = _gesturer_of(step, observer_id)

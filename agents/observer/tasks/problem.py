@@ -2,7 +2,9 @@
 are present and which symbols they can show, and which of those beliefs a failed step refuted.
 
 The problem is the paper's (Sec. VI-A): objects are the task's symbol and the robots; the
-initial state says who has the symbol anchored; the goal is ``(has symbol observer)``.
+initial state says who has the symbol anchored; the goal is ``(has symbol observer)``. Since
+protocol 1.2 the gripper is in it too: ``(hand-empty observer)`` or ``(has carried observer)``,
+and a ``place``/``bring`` task's goal is ``(placed symbol observer)``.
 """
 
 from __future__ import annotations
@@ -24,7 +26,8 @@ class Fact:
     robot: str
 
     def pddl(self) -> str:
-        return f"({self.predicate} {self.obj} {self.robot})"
+        """``obj`` empty: a predicate of the robot alone, ``(hand-empty robot)``."""
+        return f"({self.predicate} {self.obj} {self.robot})" if self.obj else f"({self.predicate} {self.robot})"
 
 
 @dataclass(frozen=True)
@@ -38,6 +41,8 @@ class Knowledge:
     ``refuted``: facts a failed plan step showed false during this task; they are left out of
     the initial state, so replanning takes another way (e.g. a failed detection by the stored
     model makes the planner ask a gesturer again, paper Fig. 11 fallback).
+    ``carrying``: the symbol of the object in the gripper, None when it is empty.
+    ``deliver``: the goal is to put ``symbol`` down at the task's point (place, bring), not to hold it.
     """
 
     observer_id: str
@@ -45,6 +50,8 @@ class Knowledge:
     anchored_symbols: frozenset[str] = frozenset()
     gesturers: tuple[tuple[str, frozenset[str] | None], ...] = ()
     refuted: frozenset[Fact] = field(default_factory=frozenset)
+    carrying: str | None = None
+    deliver: bool = False
 
     def helper(self) -> str | None:
         """The most preferred gesturer believed able to show the symbol.
@@ -68,29 +75,42 @@ class Knowledge:
         own = Fact("object-anchored", self.symbol, self.observer_id)
         if self.symbol in self.anchored_symbols and own not in self.refuted:
             facts.insert(0, own)
+        if self.carrying is None:
+            facts.append(Fact("hand-empty", "", self.observer_id))
+        else:
+            facts.append(Fact("has", self.carrying, self.observer_id))
+        if self.deliver:
+            facts.append(Fact("place-target", self.symbol, self.observer_id))
         return tuple(facts)
 
+    def objects(self) -> tuple[str, ...]:
+        """The PDDL objects of type obj: the task's symbol and what the gripper holds."""
+        if self.carrying is None or self.carrying == self.symbol:
+            return (self.symbol,)
+        return (self.symbol, self.carrying)
+
     def goal(self) -> Fact:
-        return Fact("has", self.symbol, self.observer_id)
+        return Fact("placed" if self.deliver else "has", self.symbol, self.observer_id)
 
 
 def problem_pddl(knowledge: Knowledge, name: str = "observer-task") -> str:
     """The PDDL problem text for ``knowledge``; raises ValueError on names PDDL cannot carry
     or that collide (a symbol spelled like an agent id would be one PDDL object)."""
     every_robot = [knowledge.observer_id, *(gesturer_id for gesturer_id, _ in knowledge.gesturers)]
-    for value in (knowledge.symbol, *every_robot):
+    for value in (*knowledge.objects(), *every_robot):
         if not PDDL_NAME.match(value):
             raise ValueError(f"{value!r} is not a valid PDDL object name (expected {PDDL_NAME.pattern})")
     if len(set(every_robot)) != len(every_robot):
         raise ValueError(f"robot ids must be distinct, got {every_robot}")
     robots = knowledge.robots()
-    if knowledge.symbol in every_robot:
-        raise ValueError(f"symbol {knowledge.symbol!r} is also a robot id; PDDL needs distinct object names")
+    for symbol in knowledge.objects():
+        if symbol in every_robot:
+            raise ValueError(f"symbol {symbol!r} is also a robot id; PDDL needs distinct object names")
     init = "\n    ".join(fact.pddl() for fact in knowledge.initial_facts())
     return (
         f"(define (problem {name})\n"
         f"  (:domain gesture-anchoring)\n"
-        f"  (:objects {knowledge.symbol} - obj {' '.join(robots)} - robot)\n"
+        f"  (:objects {' '.join(knowledge.objects())} - obj {' '.join(robots)} - robot)\n"
         f"  (:init\n    {init})\n"
         f"  (:goal {knowledge.goal().pddl()}))\n"
     )
