@@ -183,9 +183,21 @@ def _knowledge(state: ObserverState) -> Knowledge:
         anchored_symbols=state.anchored_symbols,
         gesturers=state.gesturers,
         refuted=state.task.refuted,
-        carrying=state.carrying,
+        carrying=_believed_carrying(state),
         deliver=state.task.request.action in ("place", "bring"),
     )
+
+
+def _believed_carrying(state: ObserverState) -> str | None:
+    """What the planner takes the gripper to hold. The belief comes from the observer's own
+    picks and put-downs only: the experimenter may have taken the object away since (a move
+    releases it, P-6.4). So a pick-up of the very symbol it believes it holds plans as if the
+    gripper were empty (a pick then tells: ``already_carrying``), and a put-down that finds the
+    gripper empty (``not_carrying``) corrects the belief."""
+    task = state.task
+    if task.request.action == "pick_up" and state.carrying == task.symbol:
+        return None
+    return state.carrying
 
 
 def _replan(state: ObserverState, now_ns: int, first: bool = False) -> Outcome:
@@ -597,6 +609,13 @@ def _on_put_down(state: ObserverState, event: io.PutDownDone, now_ns: int) -> Ou
     if not _answers_pending(state, event, Phase.PLACING):
         return state, [_log(DEBUG, f"ignored PutDownDone of request {event.request_id}")]
     task = state.task
+    if not event.success and event.reason.startswith("not_carrying"):
+        # the experimenter took the object away: the gripper is free, which a put-down wants
+        state = replace(state, carrying=None, carried_handle=None)
+        if interpret(task.plan, task.step_index, state.agent_id).kind is StepKind.PUT_DOWN:
+            state = replace(state, task=replace(task, step_index=task.step_index + 1))
+            new_state, intents = _execute_next(state, now_ns)
+            return new_state, [_log(INFO, "the gripper was empty already (the object was taken away)"), *intents]
     if not event.success:
         return _step_failed(state, now_ns, None, f"put-down failed: {event.reason}")
     placed = state.carried_handle if task.symbol == state.carrying else task.picked_body_handle

@@ -22,11 +22,13 @@ PAPER_PLAN = """(detect-object car ga)
 (pick-up car oa)"""
 
 # Sec. VI-A's problem as the paper writes it, with its "object" type spelled as the domain's
-# "obj" and its "robot-has" spelled "has" (the naming the domain file makes consistent).
+# "obj" and its "robot-has" spelled "has" (the naming the domain file makes consistent), and
+# the observer's empty gripper, which the paper leaves implicit (protocol 1.2's put-down made it
+# a fact of the domain).
 PAPER_PROBLEM = """(define (problem get-car)
   (:domain gesture-anchoring)
   (:objects car - obj ga oa - robot)
-  (:init (object-anchored car ga))
+  (:init (object-anchored car ga) (hand-empty oa))
   (:goal (has car oa)))"""
 
 

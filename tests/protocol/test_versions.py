@@ -17,6 +17,7 @@ from protocol.codec import decode, encode
 from protocol.memory_bus import MemoryBus, MemoryNetwork
 from protocol.messages import MESSAGE_MODELS, AgentInfo, InfoRequest
 from protocol.schemas import COMMITTED_SCHEMA_DIR
+from protocol.version import PROTOCOL_MINOR
 from tests.protocol.strategies import for_model
 
 V1_0 = COMMITTED_SCHEMA_DIR / "1.0"
@@ -34,8 +35,16 @@ def test_1_1_adds_and_removes_nothing_of_1_0():
 
 
 def _uses_1_1_fields(message) -> bool:
-    """The optional fields 1.1 added (P-8.5): the minor version, Foxglove's scene triangles and models."""
+    """The optional fields 1.1 added (P-8.5): the minor version, Foxglove's scene triangles and
+    models; and what 1.2 added (P-8.6): the place and bring tasks, a place's ``at``, a
+    TaskResult without a symbol, the place truth event."""
     if getattr(message, "protocol_minor", None) is not None:
+        return True
+    if message.SCHEMA_NAME == "anchoring.TaskRequest" and (message.action != "pick_up" or message.at is not None):
+        return True
+    if message.SCHEMA_NAME == "anchoring.TaskResult" and message.symbol is None:
+        return True
+    if message.SCHEMA_NAME == "anchoring.TruthEvent" and (message.event == "place" or message.at is not None):
         return True
     entities = getattr(message, "entities", None) or []
     return any(e.triangles is not None or e.models is not None for e in entities)
@@ -102,7 +111,7 @@ def test_the_minor_version_only_goes_to_who_asks():
             assert isinstance(replies[name].message, AgentInfo) and replies[name].message.protocol_minor is None
             assert b"protocol_minor" not in replies[name].payload
             assert not list(validator.iter_errors(json.loads(replies[name].payload)))
-        assert replies["1.1"].message.protocol_minor == 1
+        assert replies["1.1"].message.protocol_minor == PROTOCOL_MINOR
         assert list(validator.iter_errors(json.loads(replies["1.1"].payload)))
     finally:
         shell.close()
