@@ -15,7 +15,7 @@ from dataclasses import replace
 from agents.observer import policy_io as io
 from agents.observer.policy_state import Conversation, ObserverState, Pending, Phase, TaskProgress, seconds_ns
 from agents.observer.tasks.execution import StepKind, interpret
-from agents.observer.tasks.planner import plan_task
+from agents.observer.tasks.planner import PlanStep, plan_task
 from agents.observer.tasks.problem import Fact, Knowledge
 from agents.runtime.logs import LogLevel
 from protocol.messages import (
@@ -209,9 +209,21 @@ def _replan(state: ObserverState, now_ns: int, first: bool = False) -> Outcome:
     if not plan.found:
         reason = task.last_failure or f"no plan: {task.symbol!r} is not anchored and no gesturer can show it"
         return _finish_task(state, now_ns, "failed", reason)
-    state = replace(state, task=replace(task, plan=plan.steps, step_index=0))
+    steps = _put_down_first(plan.steps, state.agent_id)
+    state = replace(state, task=replace(task, plan=steps, step_index=0))
     state, intents = _execute_next(state, now_ns)
-    return state, [_log(INFO, f"plan for {task.request.task_id}: {plan.pddl() or '(goal holds)'}"), *intents]
+    shown = "\n".join(step.pddl() for step in steps) or "(goal holds)"
+    return state, [_log(INFO, f"plan for {task.request.task_id}: {shown}"), *intents]
+
+
+def _put_down_first(steps: tuple[PlanStep, ...], observer_id: str) -> tuple[PlanStep, ...]:
+    """The observer's put-downs moved to the front of the plan. The planner may order one
+    anywhere before the pick-up, even inside the steps one dialogue carries out together
+    (execution.interpret), which would skip it. Moving it first keeps the plan valid: its only
+    precondition, holding the object, is true from the start, and the only step that needs its
+    effect (the empty gripper) is a pick-up, which comes later."""
+    first = tuple(s for s in steps if s.action == "put-down" and s.args[1:] == (observer_id,))
+    return first + tuple(s for s in steps if s not in first)
 
 
 def _step_failed(state: ObserverState, now_ns: int, refutes: Fact | None, reason: str) -> Outcome:

@@ -30,6 +30,7 @@ from protocol.messages import (
     ShowRequest,
     TaskRequest,
 )
+from protocol.messages.geometry import Point2D
 
 NS = 1_000_000_000
 OA, GA, OPERATOR = "observer", "gesturer", "operator"
@@ -147,6 +148,8 @@ class NodeScript:
     drive_ok: list = field(default_factory=list)
     detect_s: float = 1.0
     pick_s: float = 15.0
+    put_down: list = field(default_factory=list)  # True, or the world's reason for refusing
+    put_down_s: float = 10.0
 
 
 class Run:
@@ -184,12 +187,20 @@ class Run:
         heapq.heappush(self._queue, (self.now_ns + int(delay_s * NS), self._order, event))
         self._order += 1
 
-    def task(self, symbol: str = "car", task_id: str = "t1", delay_s: float = 0.0) -> None:
+    def task(
+        self,
+        symbol: str | None = "car",
+        task_id: str = "t1",
+        delay_s: float = 0.0,
+        action: str = "pick_up",
+        at: tuple[float, float] | None = None,
+    ) -> None:
         request = TaskRequest(
             header=Header(sender=OPERATOR, seq=self.operator_seq, stamp_ns=self.now_ns),
             task_id=task_id,
-            action="pick_up",
+            action=action,
             symbol=symbol,
+            at=None if at is None else Point2D(x_m=at[0], y_m=at[1]),
         )
         self.operator_seq += 1
         self.at(delay_s, io.TaskRequested(request))
@@ -273,6 +284,15 @@ class Run:
                 node.pick_s,
                 io.PickDone(intent.request_id, ok, "body-7" if ok else None, "" if ok else "nothing in reach"),
             )
+        elif isinstance(intent, io.PutDown):
+            outcome = node.put_down.pop(0) if node.put_down else True
+            where = intent.at_xy_m or (0.5, 0.5)
+            event = (
+                io.PutDownDone(intent.request_id, True, where)
+                if outcome is True
+                else io.PutDownDone(intent.request_id, False, reason=outcome)
+            )
+            self.at(node.put_down_s, event)
         elif isinstance(intent, io.StoreModel):
             self.stored.append(intent)
 

@@ -159,3 +159,28 @@ def test_several_gesturers_the_most_preferred_able_one_is_asked_whatever_the_has
         for seed in (1, 2, 3)
     }
     assert plans == {PAPER_PLAN.replace("ga", "gb") + "\n"}
+
+
+def _plan(knowledge: Knowledge) -> list[str]:
+    return [step.pddl() for step in plan_task(knowledge).steps]
+
+
+def test_a_pick_up_while_carrying_another_object_plans_a_put_down():
+    knowledge = Knowledge("oa", "duck", frozenset({"duck", "car"}), (("ga", None),), carrying="car")
+    assert _plan(knowledge) == ["(put-down car oa)", "(detect-object duck oa)", "(pick-up duck oa)"]
+
+
+def test_place_and_bring_end_with_the_place_at_the_point():
+    place = Knowledge("oa", "car", frozenset({"car"}), (("ga", None),), carrying="car", deliver=True)
+    assert _plan(place) == ["(place car oa)"]
+    bring = Knowledge("oa", "duck", frozenset({"duck"}), (("ga", None),), carrying="car", deliver=True)
+    steps = _plan(bring)
+    assert steps[-2:] == ["(pick-up duck oa)", "(place duck oa)"] and "(put-down car oa)" in steps
+    assert "(place car oa)" not in steps  # only the task's object goes to the point
+
+
+def test_an_empty_gripper_is_in_the_problem():
+    text = problem_pddl(Knowledge("oa", "car"))
+    assert "(hand-empty oa)" in text
+    carrying = problem_pddl(Knowledge("oa", "car", carrying="duck"))
+    assert "(has duck oa)" in carrying and "car duck - obj" in carrying and "hand-empty" not in carrying
