@@ -28,8 +28,11 @@ def _human_summary(summary: dict) -> str:
     ]
     for task in summary["tasks"]:
         judged = {True: "right object", False: "WRONG object", None: "nothing picked"}[task["picked_correct"]]
+        action = task.get("action", "pick_up").replace("_", " ")
+        where = task.get("placed_at_m")
+        placed = "" if where is None else f" (put {task['placed_symbol']!r} down at ({where[0]:.2f}, {where[1]:.2f}))"
         lines.append(
-            f"  pick up {task['symbol']!r}: {'ok' if task['success'] else 'failed'}, "
+            f"  {action} {task['symbol']!r}{placed}: {'ok' if task['success'] else 'failed'}, "
             f"{'with' if task['used_gesture'] else 'without'} a gesture, {task['attempts']} attempt(s), "
             f"{task['rounds']} round(s), {task['sim_time_s']:.1f} s sim, {judged} (from truth)"
             + (f" - {task['reason']}" if task["reason"] else "")
