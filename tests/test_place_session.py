@@ -15,6 +15,7 @@ from pathlib import Path
 import pytest
 import yaml
 
+from agents.observer.anchor_store import AnchorStore
 from recordings.reader import read_recording
 
 pytestmark = pytest.mark.process
@@ -67,3 +68,7 @@ def test_three_pick_ups_with_put_downs_between_are_right_by_truth(tmp_path):
     assert math.dist((places[1]["at"]["x_m"], places[1]["at"]["y_m"]), BALL_AT) < 0.05
     assert math.dist((places[2]["at"]["x_m"], places[2]["at"]["y_m"]), TEDDY_AT) < 0.05
     assert all(e["agent_id"] == "observer" for e in events)
+    # the anchor store keeps every symbol of the session, each with its own model
+    store = AnchorStore.open(Path(summary["logs"]) / "anchors.json", "observer")
+    assert sorted(store.symbols()) == ["ball", "car", "teddy"]
+    assert all(len(store.models(symbol)) == 1 for symbol in ("ball", "car", "teddy"))

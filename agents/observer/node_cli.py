@@ -76,6 +76,7 @@ def _task(args: argparse.Namespace) -> int:
     from protocol.bus_config import BusConfigError, bus_config_from_args
     from protocol.codec import DecodeError
     from protocol.messages import Header, ProtocolError, TaskRequest, TaskResult
+    from protocol.messages.geometry import Point2D
     from protocol.zenoh_bus import ZenohBus
 
     try:
@@ -86,6 +87,7 @@ def _task(args: argparse.Namespace) -> int:
             task_id=task_id,
             action=args.action.replace("-", "_"),
             symbol=args.symbol,
+            at=None if args.at is None else Point2D(x_m=args.at[0], y_m=args.at[1]),
         )
     except (BusConfigError, ValueError) as error:
         print(f"task: {error}", file=sys.stderr)
@@ -101,7 +103,9 @@ def _task(args: argparse.Namespace) -> int:
                 return 1
             bus.wait_for_input(0.2)
         bus.publish(keys.task(args.observer), request)
-        print(f"task {task_id}: {args.action} {args.symbol} sent to {args.observer}", file=sys.stderr, flush=True)
+        where = "" if args.at is None else f" at ({args.at[0]:g}, {args.at[1]:g})"
+        what = args.symbol or "what it carries"
+        print(f"task {task_id}: {args.action} {what}{where} sent to {args.observer}", file=sys.stderr, flush=True)
         deadline = time.monotonic() + args.timeout_s
         while time.monotonic() < deadline:
             sample = results.get(0.5)
@@ -119,7 +123,8 @@ def _task(args: argparse.Namespace) -> int:
                 print(
                     message.model_dump_json(exclude={"header"})
                     if args.json
-                    else f"{message.outcome}: {args.symbol}, gesture {'used' if message.used_gesture else 'not used'}, "
+                    else f"{message.outcome}: {message.symbol or what}, "
+                    f"gesture {'used' if message.used_gesture else 'not used'}, "
                     f"{message.attempts} attempts, {message.rounds} rounds, {message.sim_time_s:.1f} s sim"
                     + (f", picked {message.picked_body_handle}" if message.picked_body_handle else "")
                     + (f" ({message.reason})" if message.reason else "")
@@ -145,8 +150,21 @@ def register(registry) -> None:
 
     task = registry.add("task", "send a task to an observer and wait for its result", _task)
     task.add_argument("observer", metavar="OBSERVER", help="the observer's agent id, e.g. observer")
-    task.add_argument("action", choices=["pick-up", "pick_up"], help="what to do")
-    task.add_argument("symbol", metavar="SYMBOL", help="the object's symbol, e.g. car")
+    task.add_argument(
+        "action",
+        choices=["pick-up", "pick_up", "place", "bring"],
+        help="what to do: pick up SYMBOL; place what it carries (--at, or a free spot it chooses); bring SYMBOL --at",
+    )
+    task.add_argument(
+        "symbol", metavar="SYMBOL", nargs="?", help="the object's symbol, e.g. car (place: optional, what it carries)"
+    )
+    task.add_argument(
+        "--at",
+        nargs=2,
+        type=float,
+        metavar=("X_M", "Y_M"),
+        help="place, bring: the floor point to put the object down at, world frame, metres",
+    )
     task.add_argument("--task-id", help="default: a fresh random id")
     task.add_argument("--sender", default="operator", help="the operator's agent id in the header (operator)")
     task.add_argument("--timeout-s", type=float, default=600.0, help="wall seconds to wait for the result (600)")
