@@ -4,17 +4,22 @@ the world (conformance/gesturer_play.py), so the observer under test watches rea
 
 Presence, introspection and the handling of malformed input check the same statements as
 the gesturer's cases, so those case functions are registered again for this role; the
-dialogue cases (groups 2 and 5 to 10) are the observer's own (observer_dialogue_cases.py)."""
+dialogue cases (groups 2 and 5 to 10) are the observer's own (observer_dialogue_cases.py), and
+so are the 1.2 task cases (group 13, observer_task_cases.py)."""
 
 from __future__ import annotations
 
 from conformance import gesturer_cases as shared
-from conformance import observer_dialogue_cases  # noqa: F401 - registers the dialogue cases
+from conformance import (
+    observer_dialogue_cases,  # noqa: F401 - registers the dialogue cases
+    observer_task_cases,
+)
 from conformance.common import info
 from conformance.registry import case, registered
 from protocol.messages import AgentInfo
 
 ROLE = "observer"
+TASK_CASES = (observer_task_cases.place_of_nothing, observer_task_cases.bring_without_point)  # 13.x, 1.2
 
 _SHARED = (  # (case id, the gesturer case function): role-independent checks
     ("1.3", shared.info_malformed),

@@ -51,14 +51,14 @@ def case(
     since: str = "1.0",
 ):
     """Decorator: register ``fn(ctx)`` as case ``case_id`` of ``role``; ``since`` the protocol
-    version ("1.0" or "1.1") that made what it checks a requirement."""
+    version ("1.0", "1.1" or "1.2") that made what it checks a requirement."""
     if role not in ROLES or not _ID.match(case_id):
         raise ValueError(f"bad case {role} {case_id}")
     bad = [s for s in statements if not _STATEMENT.match(s)]
     if bad or not statements:
         raise ValueError(f"case {case_id}: statements must be P-x.y, got {statements}")
-    if since not in ("1.0", "1.1"):
-        raise ValueError(f"case {case_id}: since must be '1.0' or '1.1', got {since!r}")
+    if since not in ("1.0", "1.1", "1.2"):
+        raise ValueError(f"case {case_id}: since must be '1.0', '1.1' or '1.2', got {since!r}")
 
     def register(fn: Callable[[Any], None]) -> Callable[[Any], None]:
         if (role, case_id) in _CASES:

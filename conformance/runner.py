@@ -146,10 +146,11 @@ def run(
             if case.opt_in and case.case_id not in (options.cases or "").split(","):
                 report.excluded[case.case_id] = f"{case.opt_in} (run it with --cases {case.case_id})"
                 continue
-            if case.since == "1.1" and deployment.iut_minor < 1:
+            needed = int(case.since.split(".")[1])
+            if deployment.iut_minor < needed:
                 report.excluded[case.case_id] = (
-                    "a protocol 1.1 requirement; the implementation speaks 1.0"
-                    " (no protocol_minor in its AgentInfo, P-8.4)"
+                    f"a protocol {case.since} requirement; the implementation speaks 1.{deployment.iut_minor}"
+                    " (its AgentInfo's protocol_minor, P-8.4)"
                 )
                 continue
             if not deployment.iut_alive() and options.spawn and options.restart:
