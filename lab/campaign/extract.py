@@ -42,14 +42,15 @@ def _first(plans: list[dict], planner: str, start_s: float, end_s: float) -> dic
 
 
 def extract_tasks(mcap_path: Path) -> tuple[list[TaskExtract], str | None]:
-    """The recording's pick-up tasks in order, and the reader's error for a damaged file."""
+    """The recording's observer tasks (pick_up, place, bring) in order, and the reader's error
+    for a damaged file."""
     from recordings.analyze import prediction_reports, robot_tracks, task_reports
     from recordings.reader import read_recording
     from recordings.session_data import load_session
 
     recording = read_recording(mcap_path)
     data = load_session(recording)
-    tasks = [t for t in task_reports(data, robot_tracks(data)) if t["action"] == "pick_up"]
+    tasks = [t for t in task_reports(data, robot_tracks(data)) if t["action"] in ("pick_up", "place", "bring")]
     plans = prediction_reports(data)
     out = []
     for task in tasks:

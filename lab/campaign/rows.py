@@ -24,11 +24,12 @@ SCHEMA = pa.schema(
         ("observer_planner", pa.string()),
         ("session", pa.string()),
         ("task_index", pa.int32()),
+        ("action", pa.string()),  # pick_up, place or bring (protocol 1.2, P-9.5)
         ("symbol", pa.string()),
         # outcome: succeeded | failed | rejected (TaskResult), crashed | hung | interrupted |
         # not_run (an earlier task of the session failed) | no_result
         ("outcome", pa.string()),
-        ("success", pa.bool_()),  # the observer succeeded and truth says it picked the right object
+        ("success", pa.bool_()),  # the observer succeeded and truth agrees (the right object picked / placed there)
         ("picked_correct", pa.bool_()),
         ("picked_symbol", pa.string()),
         ("used_gesture", pa.bool_()),

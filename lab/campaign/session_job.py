@@ -161,10 +161,12 @@ def _outcome_fields(
 
 
 def session_rows(key: SessionKey, scenario, summary: dict, session_dir: Path) -> list[dict]:
-    """One row per pick-up task of the scenario, from the summary and the recording."""
+    """One row per observer task of the scenario (pick_up, place, bring), from the summary and
+    the recording; a place or bring is judged from truth's place event (anchoring.session)."""
     from lab.campaign.extract import extract_tasks
+    from world_sim.scenario import AGENT_ACTIONS
 
-    picks = [t.symbol for t in scenario.tasks if t.action == "pick_up"]
+    picks = [(t.action, t.symbol) for t in scenario.tasks if t.action in AGENT_ACTIONS]
     outcomes = summary.get("tasks", [])
     extracts, _ = ([], None)
     mcap = Path(summary["mcap"]) if summary.get("mcap") else None
@@ -183,8 +185,8 @@ def session_rows(key: SessionKey, scenario, summary: dict, session_dir: Path) ->
     ending_reason = "; ".join(summary.get("crashed", [])) or summary.get("error") or "no TaskResult"
     rows = []
     base = _base_row(key, session_dir, summary, summary.get("wall_time_s", 0.0))
-    for index, symbol in enumerate(picks):
-        row = {**base, "task_index": index + 1, "symbol": symbol}
+    for index, (action, symbol) in enumerate(picks):
+        row = {**base, "task_index": index + 1, "action": action, "symbol": symbol or ""}
         extract = extracts[index] if index < len(extracts) else None
         if index < len(outcomes):
             done = outcomes[index]
@@ -192,13 +194,15 @@ def session_rows(key: SessionKey, scenario, summary: dict, session_dir: Path) ->
             row.update(
                 success=bool(done["success"] and done["picked_correct"]),
                 picked_correct=done["picked_correct"],
+                symbol=symbol or done.get("symbol") or "",
                 picked_symbol=done["picked_symbol"],
                 used_gesture=done["used_gesture"],
                 attempts=done["attempts"],
                 rounds=done["rounds"],
                 time_to_result_s=round(done["sim_time_s"], 3),
             )
-            reason = done["reason"] or ("picked the wrong object (truth)" if done["picked_correct"] is False else "")
+            wrong = "picked the wrong object (truth)" if action == "pick_up" else "not put down right (truth)"
+            reason = done["reason"] or (wrong if done["picked_correct"] is False else "")
             row.update(
                 _outcome_fields(
                     outcome, reason, None, extract.anchored_correct if extract else None, done["picked_correct"]
