@@ -305,3 +305,38 @@ def test_the_world_declares_its_token_and_a_new_epoch_at_every_start(demo_scenar
             node.close()
             assert [e.alive for e in watcher.drain()] == [False]
     assert epochs[0] != epochs[1]
+
+
+def test_place_over_the_bus_answers_and_tells_truth(demo_scenario):
+    """P-6.10 (1.2): PlaceRequest on {r}/world/{a}/place; a refusal keeps the object carried, a
+    put-down answers where it landed and publishes TruthEvent(place) with the symbol and point."""
+    from protocol.messages import PlaceRequest, PlaceResult
+    from protocol.messages.geometry import Point2D
+
+    with NodeThread(
+        demo_scenario, NodeSettings(rate=None, lockstep_enabled=False, max_sim_ns=0, exit_at_max_sim=False)
+    ) as node:
+        client = node.client()
+        events = client.subscribe(client.keys.truth_events())
+        key = client.keys.place("observer")
+        (empty,) = client.request(key, PlaceRequest(header=header("tester"), command_id=1), 10.0)
+        assert isinstance(empty.message, PlaceResult) and empty.message.reason == "not_carrying"
+        (refused,) = client.request(
+            client.keys.place("gesturer"), PlaceRequest(header=header("tester"), command_id=2), 10.0
+        )
+        assert isinstance(refused.message, ProtocolError) and refused.message.code == "bad_command"
+        car = node.world.object_pose("car")
+        node.world.set_robot_pose("observer", car.x_m, car.y_m - 0.5, math.pi / 2)
+        (hit,) = client.request(client.keys.pick("observer"), PickRequest(header=header("tester"), command_id=3), 10.0)
+        assert hit.message.success
+        far = Point2D(x_m=car.x_m, y_m=car.y_m + 1.0)  # 1.5 m ahead: beyond the reach
+        (unreachable,) = client.request(key, PlaceRequest(header=header("tester"), command_id=4, at=far), 10.0)
+        assert not unreachable.message.success and unreachable.message.reason == "out_of_reach"
+        node.world.set_robot_pose("observer", 1.5, -1.5, 2.36)
+        spot = Point2D(x_m=1.5 - 0.35, y_m=-1.5 + 0.35)  # 0.49 m ahead on the heading
+        (placed,) = client.request(key, PlaceRequest(header=header("tester"), command_id=5, at=spot), 10.0)
+        assert placed.message.success and placed.message.at == spot, placed.message
+        assert placed.message.body_handle == node.world.object_handle("car")
+        truth = [m for m in (s.decode("truth") for s in events.drain()) if isinstance(m, TruthEvent)]
+        assert [(m.event, m.symbol) for m in truth] == [("pick", "car"), ("place", "car")]
+        assert truth[-1].at == spot
