@@ -45,7 +45,7 @@ def test_task_ids_carry_the_operators_prefix(monkeypatch):
     operator = Operator(MemoryBus(MemoryNetwork()), lambda _text: None, list, task_prefix="op1a2b3c4d")
     sent: list[str] = []
 
-    def run_task(observer_id, task_id, symbol, timeout_s):
+    def run_task(observer_id, task_id, symbol, timeout_s, action="pick_up", at_m=None):
         sent.append(task_id)
         return TaskOutcome(symbol, True, True, 1, 1, 1.0, True, symbol, "")
 
