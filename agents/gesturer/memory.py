@@ -8,11 +8,22 @@ when looks at its place show it gone: ``misses_to_forget`` looks in a row whose 
 the entry's place (within the detector's reach) without detecting its symbol there (one
 miss may be the detector's, two from anywhere are the object's absence).
 
+Several hypotheses per symbol: the detector scores objects coloured like the target (look-
+alikes) as high as the target itself (measured in the similar-colour family: at 0.8 to 2.3 m the
+best proposal of the target's class lies on a look-alike in about half the views). So every
+detection of a symbol, the best one and the further ones the detector also found above its
+threshold, is kept as its own entry (a gate smaller than the spacing of neighbouring objects),
+with its evidence: the sum over looks of the detection's score margin above the class
+threshold (log-odds; independent looks add). ``of(symbol)`` is the hypothesis with the most
+evidence, ``hypotheses(symbol)`` all of them, and an entry of a symbol at the place of an
+object of another kind seen at least as often is that object, not a hypothesis.
+
 Pure: numpy only. Metres, nanoseconds, world frame.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 
@@ -24,17 +35,20 @@ from agents.gesturer.ik import BasePose
 @dataclass(frozen=True)
 class Detection:
     """One object the detector found in a frame, localized on the floor: its symbol ("" for
-    an object whose kind the caller does not know) and centroid (x, y, z) in metres."""
+    an object whose kind the caller does not know), centroid (x, y, z) in metres and
+    ``margin``, its score above the class's threshold (log-odds, >= 0; 0 when unknown)."""
 
     symbol: str
     xyz_m: tuple[float, float, float]
+    margin: float = 0.0
 
 
 @dataclass(frozen=True)
 class Remembered:
     """One object the GA located: mean centroid (m), 2x2 floor covariance (m^2), when it was
-    last seen (``seen_ns``, simulation time), the GA's pose then, how often it was seen and
-    how many looks at its place in a row missed it."""
+    last seen (``seen_ns``, simulation time), the GA's pose then, how often it was seen, how
+    many looks at its place in a row missed it and ``evidence``, the sum of its detections'
+    score margins (log-odds)."""
 
     symbol: str
     xyz_m: tuple[float, float, float]
@@ -43,15 +57,20 @@ class Remembered:
     seen_from: BasePose
     looks: int = 1
     misses: int = 0
+    evidence: float = 0.0
 
 
 @dataclass(frozen=True)
 class MemoryParams:
     """``gate_m``: a detection within this of an entry of its symbol is that entry;
     ``sigma_base_m`` + ``sigma_per_m`` * range: the spread of one localization;
-    ``misses_to_forget``: looks at its place without it before an entry is dropped."""
+    ``misses_to_forget``: looks at its place without it before an entry is dropped.
 
-    gate_m: float = 0.4
+    The gate is below the 0.22 m or more between neighbouring objects' centres (objects of a
+    size the detector knows cannot stand closer) and above the localization errors measured
+    on look-alike scenes (at most about 0.1 m up to 2.3 m), so two objects are two entries."""
+
+    gate_m: float = 0.2
     sigma_base_m: float = 0.03
     sigma_per_m: float = 0.04
     misses_to_forget: int = 2
@@ -64,9 +83,26 @@ class ObjectMemory:
     entries: tuple[Remembered, ...] = ()
 
     def of(self, symbol: str) -> Remembered | None:
-        """The entry of ``symbol`` seen most often (the latest on a tie), None if none."""
+        """The hypothesis of ``symbol`` with the most evidence (then seen most often, then the
+        latest), None if none."""
+        found = self.hypotheses(symbol)
+        return found[0] if found else None
+
+    def hypotheses(self, symbol: str, claim_radius_m: float = 0.2) -> tuple[Remembered, ...]:
+        """Every entry of ``symbol``, most evidence first, without those lying within
+        ``claim_radius_m`` of an entry of another kind (or unnamed) seen at least as often:
+        the detector fired on that object (unless every entry of the symbol is such)."""
         matches = [e for e in self.entries if e.symbol == symbol]
-        return max(matches, key=lambda e: (e.looks, e.seen_ns)) if matches else None
+        free = [e for e in matches if not self._claimed(e, claim_radius_m)]
+        return tuple(sorted(free or matches, key=lambda e: (-e.evidence, -e.looks, -e.seen_ns)))
+
+    def _claimed(self, entry: Remembered, radius_m: float) -> bool:
+        return any(
+            other.symbol != entry.symbol
+            and other.looks >= entry.looks
+            and math.hypot(other.xyz_m[0] - entry.xyz_m[0], other.xyz_m[1] - entry.xyz_m[1]) <= radius_m
+            for other in self.entries
+        )
 
     def centroids_m(self) -> np.ndarray:
         """(n, 3) centroids of every entry, metres."""
@@ -97,6 +133,7 @@ def _fuse(entry: Remembered, detection: Detection, base: BasePose, now_ns: int, 
         seen_from=base,
         looks=entry.looks + 1,
         misses=0,
+        evidence=entry.evidence + detection.margin,
     )
 
 
@@ -130,6 +167,7 @@ def remember(
                     ((float(covariance[0, 0]), 0.0), (0.0, float(covariance[1, 1]))),
                     now_ns,
                     base,
+                    evidence=detection.margin,
                 )
             )
             matched.add(len(entries) - 1)

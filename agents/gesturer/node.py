@@ -453,13 +453,22 @@ class GesturerNode:
         base = average_pose(readings)
         self._view = view_limit(decoded.camera_matrix, decoded.rgb.shape[0], decoded.cam2world, base) or self._view
         sighting = sighting_of(objects, intent.symbol)
-        seen = ", ".join(f"{o.symbol}@({o.centroid_m[0]:.2f}, {o.centroid_m[1]:.2f})" for o in objects) or "nothing"
+        seen = (
+            ", ".join(
+                f"{o.symbol}{'?' if o.alternative else ''}@({o.centroid_m[0]:.2f}, {o.centroid_m[1]:.2f})"
+                f" {o.margin:+.1f}"
+                for o in objects
+            )
+            or "nothing"
+        )
         self.shell.log(
             "info",
             f"{intent.purpose}: at ({base.x_m:.2f}, {base.y_m:.2f}, {base.yaw_rad:.2f}) from "
             f"{len(readings)} readings, saw {seen}",
         )
-        detections = tuple(Detection(o.symbol, tuple(float(v) for v in o.centroid_m)) for o in objects)
+        detections = tuple(
+            Detection(o.symbol, tuple(float(v) for v in o.centroid_m), max(0.0, o.margin)) for o in objects
+        )
         robots = tuple(
             (reading.pose.x_m, reading.pose.y_m)
             for agent, reading in self._latest_pose.items()

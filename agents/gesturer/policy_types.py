@@ -71,6 +71,13 @@ class PolicyConfig:
     turning (a turn would sweep a corner into it), and plans again, up to
     ``max_bumps_per_round`` times (bumps are not counted as re-plans: each teaches it an
     obstacle).
+
+    Look-alikes (agents/gesturer/memory.py keeps every hypothesis of a symbol): the GA keeps
+    the hypothesis it planned on at the pointing pose unless another one's evidence exceeds
+    it by ``switch_margin`` (log-odds; the detector scores look-alikes as high as the target,
+    so a closer look rarely settles it and switching back and forth costs the re-plans), and
+    re-plans once when the pointing pose shows objects within ``neighbour_radius_m`` of the
+    target that the plan did not count (eq 3 must count every object near the target).
     """
 
     agent_id: str
@@ -88,6 +95,8 @@ class PolicyConfig:
     max_bumps_per_round: int = 6
     back_away_m: float = 0.2
     confirm_tolerance_m: float = 0.15
+    switch_margin: float = 3.0
+    neighbour_radius_m: float = 0.6
     timeouts: DialogueTimeouts = field(default_factory=DialogueTimeouts)
     search_map: SearchMap | None = None
     search: SearchParams = field(default_factory=SearchParams)
@@ -385,6 +394,8 @@ class Conversation:
     ``attempt`` is the last attempt pointed in ``round`` (0 before the first); ``result_seen``
     whether its ObservationResult arrived. ``replied`` is False until the ShowReply went out.
     ``deferred`` holds a PleasePoint or Replan that arrived while the arm was retracting.
+    ``neighbours_replanned``: this round already re-planned for objects near the target that
+    its plan had not counted (once per round).
     """
 
     peer_id: str
@@ -407,6 +418,7 @@ class Conversation:
     bumps: int = 0
     retreats: int = 0
     escape_from: tuple[float, float] | None = None
+    neighbours_replanned: bool = False
 
 
 @dataclass(frozen=True)
