@@ -788,9 +788,10 @@ class GesturerPolicy:
         """Re-detection at the pointing pose: which hypothesis is the target, by its place in
         the map of what was seen, not only by this look's best score (look-alikes score like
         the target). Point at the planned one when it is re-detected, or when this look's
-        detections fell only on objects seen before (look-alikes, other objects) and no other
-        hypothesis has clearly more evidence; re-plan when the target shows up at a new place
-        (it moved) or is gone, or when objects near it appear that the plan did not count."""
+        detections fell on other objects seen before (look-alikes, other kinds) and no other
+        hypothesis has clearly more evidence (``switch_margin``; a switch only while re-plans
+        remain); re-plan when the symbol shows up only at new places (it moved) or is gone, or
+        once when objects near it appear that the plan did not count."""
         conv = s.state.conversation
         assert conv is not None and conv.sighting is not None
         tolerance_m = s.config.confirm_tolerance_m
@@ -809,16 +810,21 @@ class GesturerPolicy:
         at_plan = [h for h in hypotheses if _dist_m(h.xyz_m, planned) <= tolerance_m]
         redetected = any(_dist_m(d.xyz_m, planned) <= tolerance_m for d in seen)
         fresh = [h for h in hypotheses if h.looks == 1 and h.seen_ns == s.now_ns and h not in at_plan]
-        if not redetected and (fresh or not at_plan):
-            # Seen at a place where nothing of its kind was seen before, not at its own: moved.
-            target = fresh[0] if fresh else hypotheses[0]
+        known_seen = any(h.seen_ns == s.now_ns and h.looks > 1 for h in hypotheses)
+        if not redetected and ((fresh and not known_seen) or not at_plan):
+            # Seen only at places where nothing of its kind was seen before, not at its own: moved.
+            target = min(fresh, key=lambda h: _dist_m(h.xyz_m, planned)) if fresh else hypotheses[0]
             moved_m = _dist_m(target.xyz_m, planned)
             sighting = _planning_sighting(memory, event, conv.symbol, target)
             self._replan_locally(s, event.base, sighting, f"target {moved_m:.2f} m from where it was planned")
             return
         current = at_plan[0]
         rival = next((h for h in hypotheses if h is not current), None)
-        if rival is not None and rival.evidence > current.evidence + s.config.switch_margin:
+        if (
+            rival is not None
+            and rival.evidence > current.evidence + s.config.switch_margin
+            and conv.replans < s.config.max_replans_per_round
+        ):
             sighting = _planning_sighting(memory, event, conv.symbol, rival)
             self._replan_locally(
                 s,
