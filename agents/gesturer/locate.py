@@ -47,15 +47,17 @@ SEPARATION_M = 0.15
 
 @dataclass(frozen=True)
 class SeenObject:
-    """One detected object: its symbol, world centroid (3,) in metres, detector score and
-    ``margin`` above the class threshold (log-odds). ``alternative``: not the class's best
-    proposal but a further one above threshold at another place (a look-alike or the target)."""
+    """One detected object: its symbol, world centroid (3,) in metres, detector score,
+    ``margin`` above the class threshold (log-odds) and ``shape``, its HOG (DPM) score.
+    ``alternative``: not the class's best proposal but a further one above threshold at
+    another place (a look-alike or the target)."""
 
     symbol: str
     centroid_m: np.ndarray
     score: float
     margin: float = 0.0
     alternative: bool = False
+    shape: float = 0.0
 
 
 def decode_frame(frame: CameraFrame) -> DecodedFrame:
@@ -78,7 +80,16 @@ def seen_objects(frame: DecodedFrame, models: dict[str, ClassModel], alternative
     for symbol, detection in sorted(result.best.items()):
         centroid = _floor_centroid(frame, models[symbol], detection.box_px)
         if centroid is not None:
-            found.append(SeenObject(symbol, centroid, detection.score, detection.score - models[symbol].threshold))
+            found.append(
+                SeenObject(
+                    symbol,
+                    centroid,
+                    detection.score,
+                    detection.score - models[symbol].threshold,
+                    False,
+                    detection.dpm_score,
+                )
+            )
     if not alternatives:
         return found
     extra: list[SeenObject] = []
@@ -92,7 +103,9 @@ def seen_objects(frame: DecodedFrame, models: dict[str, ClassModel], alternative
                 float(np.hypot(*(o.centroid_m[:2] - centroid[:2]))) <= SEPARATION_M for o in found + extra
             ):
                 continue
-            extra.append(SeenObject(symbol, centroid, proposal.score, proposal.score - model.threshold, True))
+            extra.append(
+                SeenObject(symbol, centroid, proposal.score, proposal.score - model.threshold, True, proposal.dpm_score)
+            )
     return found + extra
 
 

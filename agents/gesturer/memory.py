@@ -14,8 +14,12 @@ best proposal of the target's class lies on a look-alike in about half the views
 detection of a symbol, the best one and the further ones the detector also found above its
 threshold, is kept as its own entry (a gate smaller than the spacing of neighbouring objects),
 with its evidence: the sum over looks of the detection's score margin above the class
-threshold (log-odds; independent looks add). ``of(symbol)`` is the hypothesis with the most
-evidence, ``hypotheses(symbol)`` all of them, and an entry of a symbol at the place of an
+threshold (log-odds; independent looks add), and its shape score: the mean over looks of the
+detection's HOG (DPM) score. Every hypothesis passed the colour stage, so colour cannot tell
+them apart and shape can: on those scenes the HOG score ranked the target above the look-alike
+in about 70 % of the views (mug, block; not the ball), the colour-stage score in about 35 %.
+``of(symbol)`` is the hypothesis with the best shape score (then the most evidence),
+``hypotheses(symbol)`` all of them in that order, and an entry of a symbol at the place of an
 object of another kind seen at least as often is that object, not a hypothesis.
 
 Pure: numpy only. Metres, nanoseconds, world frame.
@@ -36,11 +40,13 @@ from agents.gesturer.ik import BasePose
 class Detection:
     """One object the detector found in a frame, localized on the floor: its symbol ("" for
     an object whose kind the caller does not know), centroid (x, y, z) in metres and
-    ``margin``, its score above the class's threshold (log-odds, >= 0; 0 when unknown)."""
+    ``margin``, its score above the class's threshold (log-odds, >= 0; 0 when unknown), and
+    ``shape``, the detector's HOG (DPM) score (dimensionless; 0 when unknown)."""
 
     symbol: str
     xyz_m: tuple[float, float, float]
     margin: float = 0.0
+    shape: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -48,7 +54,7 @@ class Remembered:
     """One object the GA located: mean centroid (m), 2x2 floor covariance (m^2), when it was
     last seen (``seen_ns``, simulation time), the GA's pose then, how often it was seen, how
     many looks at its place in a row missed it and ``evidence``, the sum of its detections'
-    score margins (log-odds)."""
+    score margins (log-odds); ``shape_sum`` the sum of their HOG scores (``shape_mean``)."""
 
     symbol: str
     xyz_m: tuple[float, float, float]
@@ -58,6 +64,12 @@ class Remembered:
     looks: int = 1
     misses: int = 0
     evidence: float = 0.0
+    shape_sum: float = 0.0
+
+    @property
+    def shape_mean(self) -> float:
+        """The mean HOG score of its detections (dimensionless)."""
+        return self.shape_sum / self.looks
 
 
 @dataclass(frozen=True)
@@ -83,18 +95,18 @@ class ObjectMemory:
     entries: tuple[Remembered, ...] = ()
 
     def of(self, symbol: str) -> Remembered | None:
-        """The hypothesis of ``symbol`` with the most evidence (then seen most often, then the
-        latest), None if none."""
+        """The hypothesis of ``symbol`` with the best shape score (then the most evidence, then
+        seen most often, then the latest), None if none."""
         found = self.hypotheses(symbol)
         return found[0] if found else None
 
     def hypotheses(self, symbol: str, claim_radius_m: float = 0.2) -> tuple[Remembered, ...]:
-        """Every entry of ``symbol``, most evidence first, without those lying within
+        """Every entry of ``symbol``, best shape score first, without those lying within
         ``claim_radius_m`` of an entry of another kind (or unnamed) seen at least as often:
         the detector fired on that object (unless every entry of the symbol is such)."""
         matches = [e for e in self.entries if e.symbol == symbol]
         free = [e for e in matches if not self._claimed(e, claim_radius_m)]
-        return tuple(sorted(free or matches, key=lambda e: (-e.evidence, -e.looks, -e.seen_ns)))
+        return tuple(sorted(free or matches, key=lambda e: (-e.shape_mean, -e.evidence, -e.looks, -e.seen_ns)))
 
     def _claimed(self, entry: Remembered, radius_m: float) -> bool:
         return any(
@@ -134,6 +146,7 @@ def _fuse(entry: Remembered, detection: Detection, base: BasePose, now_ns: int, 
         looks=entry.looks + 1,
         misses=0,
         evidence=entry.evidence + detection.margin,
+        shape_sum=entry.shape_sum + detection.shape,
     )
 
 
@@ -168,6 +181,7 @@ def remember(
                     now_ns,
                     base,
                     evidence=detection.margin,
+                    shape_sum=detection.shape,
                 )
             )
             matched.add(len(entries) - 1)

@@ -456,7 +456,7 @@ class GesturerNode:
         seen = (
             ", ".join(
                 f"{o.symbol}{'?' if o.alternative else ''}@({o.centroid_m[0]:.2f}, {o.centroid_m[1]:.2f})"
-                f" {o.margin:+.1f}"
+                f" {o.margin:+.1f}/{o.shape:+.2f}"
                 for o in objects
             )
             or "nothing"
@@ -467,7 +467,7 @@ class GesturerNode:
             f"{len(readings)} readings, saw {seen}",
         )
         detections = tuple(
-            Detection(o.symbol, tuple(float(v) for v in o.centroid_m), max(0.0, o.margin)) for o in objects
+            Detection(o.symbol, tuple(float(v) for v in o.centroid_m), max(0.0, o.margin), o.shape) for o in objects
         )
         robots = tuple(
             (reading.pose.x_m, reading.pose.y_m)

@@ -576,8 +576,8 @@ class GesturerPolicy:
             elif _dist_m(remembered.xyz_m, event.sighting.target_xyz_m) > s.config.confirm_tolerance_m:
                 s.log(
                     INFO,
-                    f"this look's best {conv.symbol!r} is at {_xy(event.sighting.target_xyz_m)}; the one with the most "
-                    f"evidence ({remembered.evidence:.1f}, {remembered.looks} looks) at {_xy(remembered.xyz_m)}",
+                    f"this look's best {conv.symbol!r} is at {_xy(event.sighting.target_xyz_m)}; the one with the best "
+                    f"shape score ({remembered.shape_mean:.2f}, {remembered.looks} looks) at {_xy(remembered.xyz_m)}",
                 )
             sighting = _planning_sighting(s.state.memory, event, conv.symbol, remembered)
             if not conv.replied:
@@ -789,7 +789,8 @@ class GesturerPolicy:
         the map of what was seen, not only by this look's best score (look-alikes score like
         the target). Point at the planned one when it is re-detected, or when this look's
         detections fell on other objects seen before (look-alikes, other kinds) and no other
-        hypothesis has clearly more evidence (``switch_margin``; a switch only while re-plans
+        hypothesis, seen more than once, has a clearly better shape score without clearly less
+        evidence (``shape_switch_margin``, ``switch_margin``; a switch only while re-plans
         remain); re-plan when the symbol shows up only at new places (it moved) or is gone, or
         once when objects near it appear that the plan did not count."""
         conv = s.state.conversation
@@ -822,7 +823,9 @@ class GesturerPolicy:
         rival = next((h for h in hypotheses if h is not current), None)
         if (
             rival is not None
-            and rival.evidence > current.evidence + s.config.switch_margin
+            and rival.looks > 1
+            and rival.shape_mean > current.shape_mean + s.config.shape_switch_margin
+            and rival.evidence > current.evidence - s.config.switch_margin
             and conv.replans < s.config.max_replans_per_round
         ):
             sighting = _planning_sighting(memory, event, conv.symbol, rival)
@@ -831,7 +834,8 @@ class GesturerPolicy:
                 event.base,
                 sighting,
                 f"target {_dist_m(rival.xyz_m, planned):.2f} m from where it was planned: the {conv.symbol!r} "
-                f"at {_xy(rival.xyz_m)} has more evidence ({rival.evidence:.1f} against {current.evidence:.1f})",
+                f"at {_xy(rival.xyz_m)} has the better shape ({rival.shape_mean:.2f} against "
+                f"{current.shape_mean:.2f} over {rival.looks} looks)",
             )
             return
         if not redetected:
@@ -844,7 +848,8 @@ class GesturerPolicy:
             s.log(
                 INFO,
                 f"{len(hypotheses)} objects look like {conv.symbol!r}: pointing at {_xy(current.xyz_m)} "
-                f"(evidence {current.evidence:.1f}; next {rival.evidence:.1f} at {_xy(rival.xyz_m)})",
+                f"(shape {current.shape_mean:.2f}, evidence {current.evidence:.1f}; next {rival.shape_mean:.2f}, "
+                f"{rival.evidence:.1f} at {_xy(rival.xyz_m)})",
             )
         sighting = _planning_sighting(memory, event, conv.symbol, current)
         unplanned = _unplanned_neighbours(conv.sighting, sighting, s.config.neighbour_radius_m, tolerance_m)

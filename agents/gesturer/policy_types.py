@@ -73,9 +73,10 @@ class PolicyConfig:
     obstacle).
 
     Look-alikes (agents/gesturer/memory.py keeps every hypothesis of a symbol): the GA keeps
-    the hypothesis it planned on at the pointing pose unless another one's evidence exceeds
-    it by ``switch_margin`` (log-odds; the detector scores look-alikes as high as the target,
-    so a closer look rarely settles it and switching back and forth costs the re-plans), and
+    the hypothesis it planned on at the pointing pose unless another one, seen more than once,
+    has a mean HOG score ``shape_switch_margin`` above it and at most ``switch_margin`` less
+    evidence (log-odds; the detector's final score rates look-alikes like the target, so a
+    closer look rarely settles it and switching back and forth costs the re-plans), and
     re-plans once when the pointing pose shows objects within ``neighbour_radius_m`` of the
     target that the plan did not count (eq 3 must count every object near the target).
     """
@@ -96,6 +97,7 @@ class PolicyConfig:
     back_away_m: float = 0.2
     confirm_tolerance_m: float = 0.15
     switch_margin: float = 3.0
+    shape_switch_margin: float = 0.2
     neighbour_radius_m: float = 0.6
     timeouts: DialogueTimeouts = field(default_factory=DialogueTimeouts)
     search_map: SearchMap | None = None

@@ -113,19 +113,38 @@ def test_objects_near_the_target_that_the_plan_did_not_count_make_it_plan_once_m
     assert np.allclose(h.plan_calls[1].sighting.target_xyz_m[:2], TARGET[:2])
 
 
-def test_much_more_evidence_for_another_hypothesis_moves_the_target_to_it():
-    confirm = (Detection("car", LOOK_ALIKE, 9.0),)
-    h = Harness(locate=_sighting, detections=_looks(1, confirm))
+def test_a_clearly_better_shape_over_two_looks_moves_the_target_to_that_hypothesis():
+    """Found with nearly equal shape scores; at the pointing pose the look-alike's HOG score is
+    far better again: over two looks its shape is clearly the target's, so it re-plans to it."""
+
+    def detections(intent: CaptureAndLocate, n: int) -> tuple[Detection, ...]:
+        if n == 1:
+            return (Detection("car", TARGET, 3.0, 0.5), Detection("car", LOOK_ALIKE, 3.0, 0.4))
+        return (Detection("car", LOOK_ALIKE, 3.0, 1.2), Detection("car", TARGET, 3.0, 0.5))
+
+    h = Harness(locate=_sighting, detections=detections)
     h.say(ShowRequest, symbol="car")
     h.advance(60.0)
+    assert np.allclose(h.plan_calls[0].sighting.target_xyz_m[:2], TARGET[:2])
     assert np.allclose(h.plan_calls[1].sighting.target_xyz_m[:2], LOOK_ALIKE[:2], atol=0.05)
+
+
+def test_the_hypothesis_with_the_better_shape_is_the_target():
+    """Every hypothesis passed the colour stage; the HOG (shape) score ranks them."""
+    memory, _ = remember(
+        ObjectMemory(), [Detection("mug", TARGET, 2.0, 0.9), Detection("mug", LOOK_ALIKE, 6.0, 0.3)], HERE, 1, _never
+    )
+    assert memory.of("mug").xyz_m[:2] == TARGET[:2]
+    memory, _ = remember(memory, [Detection("mug", TARGET, 2.0, 0.7)], HERE, 2, _never)
+    assert abs(memory.of("mug").shape_mean - 0.8) < 1e-9
 
 
 def test_a_switch_that_would_end_the_conversation_points_at_the_planned_hypothesis():
     """With no re-plan left, more evidence elsewhere does not end the conversation."""
     from tests.gesturer_agent.harness import config
 
-    h = Harness(config(max_replans_per_round=0), _sighting, _looks(1, (Detection("car", LOOK_ALIKE, 9.0),)))
+    confirm = (Detection("car", LOOK_ALIKE, 3.0, 2.0),)
+    h = Harness(config(max_replans_per_round=0), _sighting, _looks(1, confirm))
     h.say(ShowRequest, symbol="car")
     h.advance(60.0)
     assert h.kinds() == ["ShowReply", "ReadyToPoint"]
