@@ -16,8 +16,8 @@ threshold, is kept as its own entry (a gate smaller than the spacing of neighbou
 with its evidence: the sum over looks of the detection's score margin above the class
 threshold (log-odds; independent looks add), and its shape score: the mean over looks of the
 detection's HOG (DPM) score. Every hypothesis passed the colour stage, so colour cannot tell
-them apart and shape can: on those scenes the HOG score ranked the target above the look-alike
-in about 70 % of the views (mug, block; not the ball), the colour-stage score in about 35 %.
+them apart and shape can: on those scenes the HOG score ranked the target above its best
+look-alike in 28 of 40 views (mug, block; not the ball), the final colour-stage score in 11.
 ``of(symbol)`` is the hypothesis with the best shape score (then the most evidence),
 ``hypotheses(symbol)`` all of them in that order, and an entry of a symbol at the place of an
 object of another kind seen at least as often is that object, not a hypothesis.
