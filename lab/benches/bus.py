@@ -10,8 +10,9 @@ the ratio is the median over ``runs`` separate runs of such blocks (issue 19 ite
 
 ``stages_us`` gives the cost of each stage of the bus's path on its own (medians, this
 process): building the message (``validate``), ``encode``, ``publish`` (the Zenoh put through
-the Bus), the receiving ``callback`` on Zenoh's thread (copy out, inbox, doorbell), ``queue``
-(from the callback's inbox put to the node's thread holding the sample) and ``decode``.
+the Bus), the receiving ``callback`` on Zenoh's thread (the post to the doorbell), ``queue``
+(from that post to the node's thread holding the sample: the wake-up, and the copy out of the
+zenoh.Sample into its inbox) and ``decode``.
 """
 
 from __future__ import annotations
@@ -25,8 +26,7 @@ import time
 import zenoh
 
 from anchoring.processes import free_tcp_port
-from protocol import zenoh_bus
-from protocol.bus import Bus
+from protocol.bus import Bus, Doorbell
 from protocol.bus_config import BusConfig
 from protocol.codec import decode, encode
 from protocol.messages import Header, PleasePoint, TickAck
@@ -69,6 +69,7 @@ def run_peer(connect: str, root: str, stop: threading.Event) -> None:
                 raw_pong.put(sample.payload.to_bytes(), encoding=sample.encoding)
 
         threading.Thread(target=raw_echo, daemon=True).start()
+        threading.Thread(target=_serve_one_way, args=(bus, stop), daemon=True).start()
         token = bus.declare_presence(PEER_ID)
         flood_count = 0
         seen = bus.doorbell.rings
@@ -231,9 +232,11 @@ def _timed(function, n: int) -> list[int]:
 def _stages(bus: ZenohBus, n: int = 2000) -> dict[str, float]:
     """Each stage of the bus's path timed on its own (see the module docstring), medians in us.
 
-    The callback and the queue are timed on real samples from the peer (its echoes of bus-ping)
-    with two probes, for this measurement only: one where the callback starts copying the
-    sample out (zenoh_bus._received) and one where its inbox put returns."""
+    ``callback`` is what Zenoh's thread runs per sample of a subscription, the doorbell's
+    post, timed here on a real sample (Zenoh's taking of the GIL around it is not in it).
+    ``queue`` is the one-way latency through the Bus less that through raw zenoh-python's
+    FIFO channel, the same payload sent by the peer on a trigger and stamped with the
+    system-wide monotonic clock as it is put: what the receiving side of the Bus adds."""
     message = _control_message(1)
     payload, encoding = encode(message)
     key = bus.keys.bench("stage")
@@ -243,39 +246,77 @@ def _stages(bus: ZenohBus, n: int = 2000) -> dict[str, float]:
         "publish": _median_us(_timed(lambda: bus.publish_raw(key, payload, encoding), n)),
         "decode": _median_us(_timed(lambda: decode(payload, encoding, "link"), n)),
     }
-    subscription = bus.subscribe(bus.keys.bench("bus-pong"), capacity=1024)
-    inbox = subscription.inbox
-    put, received = inbox.put, zenoh_bus._received
-    entered: list[int] = []
-    returned: list[int] = []
-
-    def noted_received(sample, arrival):
-        entered.append(time.perf_counter_ns())
-        return received(sample, arrival)
-
-    def noted_put(item) -> None:
-        put(item)
-        returned.append(time.perf_counter_ns())
-
-    callback: list[int] = []
-    queue: list[int] = []
-    inbox.put = noted_put  # type: ignore[method-assign]
-    zenoh_bus._received = noted_received
-    try:
-        for seq in range(n // 4):
-            bus.publish(bus.keys.bench("bus-ping"), _control_message(seq))
-            sample = subscription.get(timeout_s=5.0)
-            taken = time.perf_counter_ns()
-            if sample is None or not returned:
-                raise TimeoutError("bus pong lost")
-            callback.append(returned[-1] - entered[-1])
-            queue.append(taken - returned[-1])
-    finally:
-        zenoh_bus._received = received
-        subscription.close()
-    result["callback"] = _median_us(callback)
-    result["queue"] = _median_us(queue)
+    raw_oneway, bus_oneway, sample = _one_way(bus, n // 4)
+    spare = Doorbell()  # its queue is never taken from: the timing only
+    result["callback"] = _median_us(_timed(lambda: spare.post(sample), n))
+    result["queue"] = round(_median_us(bus_oneway) - _median_us(raw_oneway), 2)
+    result["oneway_raw"] = _median_us(raw_oneway)
+    result["oneway_bus"] = _median_us(bus_oneway)
     return result
+
+
+def _one_way(bus: ZenohBus, n: int) -> tuple[list[int], list[int], zenoh.Sample]:
+    """One-way latencies (ns) of ``n`` raw and ``n`` Bus samples, alternating, and a raw sample."""
+    keys, session = bus.keys, bus.session
+    go = session.declare_publisher(keys.bench("oneway-go"))
+    raw = session.declare_subscriber(keys.bench("raw-oneway"))
+    through_bus = bus.subscribe(keys.bench("bus-oneway"), capacity=1024)
+    raw_ns: list[int] = []
+    bus_ns: list[int] = []
+    try:
+        deadline = time.monotonic() + 20.0
+        while raw.try_recv() is None:  # until the routes to and from the peer are in place
+            if time.monotonic() > deadline:
+                raise TimeoutError("no one-way sample from the peer")
+            go.put(b"raw")
+            time.sleep(0.05)
+        time.sleep(0.1)
+        while raw.try_recv() is not None or through_bus.drain():
+            pass
+        sample = None
+        for _ in range(n):
+            go.put(b"raw")
+            sample = raw.recv()
+            raw_ns.append(time.perf_counter_ns() - int(sample.payload.to_bytes()[:_STAMP_DIGITS]))
+            go.put(b"bus")
+            received = through_bus.get(timeout_s=5.0)
+            taken = time.perf_counter_ns()
+            if received is None:
+                raise TimeoutError("bus one-way sample lost")
+            bus_ns.append(taken - int(received.payload[:_STAMP_DIGITS]))
+        assert sample is not None
+        return raw_ns, bus_ns, sample
+    finally:
+        through_bus.close()
+        raw.undeclare()
+        go.undeclare()
+
+
+_STAMP_DIGITS = 20
+
+
+def _stamped(size: int) -> bytes:
+    """A payload of ``size`` bytes that starts with the monotonic clock now (ns, zero-padded)."""
+    return f"{time.perf_counter_ns():0{_STAMP_DIGITS}d}".encode().ljust(size, b" ")
+
+
+def _serve_one_way(bus: ZenohBus, stop: threading.Event) -> None:
+    """The peer's side of _one_way: on each trigger, a stamped payload on the raw or Bus key."""
+    keys, session = bus.keys, bus.session
+    trigger = session.declare_subscriber(keys.bench("oneway-go"))
+    raw_out = session.declare_publisher(keys.bench("raw-oneway"))
+    bus_key = keys.bench("bus-oneway")
+    size = len(encode(_control_message(0))[0])
+    encoding = zenoh.Encoding("application/octet-stream")
+    while not stop.is_set():
+        try:
+            which = trigger.recv().payload.to_bytes()
+        except Exception:  # noqa: BLE001 - the subscriber is gone at shutdown
+            return
+        if which == b"raw":
+            raw_out.put(_stamped(size), encoding=encoding)
+        else:
+            bus.publish_raw(bus_key, _stamped(size), "application/octet-stream")
 
 
 def _flood(bus: ZenohBus, n: int) -> tuple[float, int]:
