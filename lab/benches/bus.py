@@ -4,7 +4,11 @@ Two OS processes on loopback (this one and a peer spawned from it), Zenoh peer m
 session each. Both paths do their work on an application thread, the way nodes must:
 - raw: zenoh-python's default FIFO channel, ``recv()`` on the app thread, bytes echoed back;
 - bus: Bus.subscribe inbox, decode to the pydantic model, encode it again, publish.
-A third number, raw with the echo inside the Zenoh callback, shows the floor of the transport.
+``overhead_ratio`` is bus against raw. Two more raw numbers: raw with the echo inside the
+Zenoh callback (the floor of the transport), and raw as a raw zenoh-python user writes the
+Bus's round trip (``overhead_ratio_vs_raw_json``: a JSON document built, dumped and parsed by
+the standard library on both sides, no schema: what the Bus adds over doing the same job by
+hand, where ``overhead_ratio`` also counts the JSON work itself).
 Blocks of raw and bus round trips alternate so drift on a shared machine hits both alike, and
 the ratio is the median over ``runs`` separate runs of such blocks (issue 19 item 5).
 
@@ -17,6 +21,7 @@ zenoh.Sample into its inbox) and ``decode``.
 
 from __future__ import annotations
 
+import json
 import statistics
 import subprocess
 import sys
@@ -68,7 +73,20 @@ def run_peer(connect: str, root: str, stop: threading.Event) -> None:
                     return
                 raw_pong.put(sample.payload.to_bytes(), encoding=sample.encoding)
 
+        raw_json_pong = session.declare_publisher(keys.bench("rawjson-pong"))
+        raw_json_ping = session.declare_subscriber(keys.bench("rawjson-ping"))
+
+        def raw_json_echo() -> None:
+            while not stop.is_set():
+                try:
+                    sample = raw_json_ping.recv()
+                except Exception:  # noqa: BLE001 - the subscriber is gone at shutdown
+                    return
+                document = json.loads(sample.payload.to_bytes())
+                raw_json_pong.put(json.dumps(document, separators=(",", ":")).encode(), encoding=sample.encoding)
+
         threading.Thread(target=raw_echo, daemon=True).start()
+        threading.Thread(target=raw_json_echo, daemon=True).start()
         threading.Thread(target=_serve_one_way, args=(bus, stop), daemon=True).start()
         token = bus.declare_presence(PEER_ID)
         flood_count = 0
@@ -104,23 +122,38 @@ def _wait_for_peer(bus: Bus, timeout_s: float) -> None:
     raise TimeoutError("bench peer did not come up")
 
 
-def _raw_round_trips(session: zenoh.Session, keys, n: int, callback_echo: bool) -> list[int]:
-    prefix = "rawcb" if callback_echo else "raw"
+def _raw_round_trips(session: zenoh.Session, keys, n: int, prefix: str) -> list[int]:
+    """``n`` round trips of raw zenoh-python, FIFO channel, ``recv()`` on this thread: ``raw``
+    sends fixed bytes the peer echoes as they are (the transport's floor, beside ``rawcb``
+    whose echo runs in Zenoh's callback); ``rawjson`` is what a raw zenoh-python user writes
+    for the Bus's round trip: a JSON document built and dumped per message, parsed by the
+    peer and dumped back, parsed here (the standard library's json; no schema)."""
     publisher = session.declare_publisher(keys.bench(f"{prefix}-ping"))
     subscriber = session.declare_subscriber(keys.bench(f"{prefix}-pong"))
     try:
         payload, encoding = encode(_control_message(0))
         zenoh_encoding = zenoh.Encoding(encoding)
         samples = []
-        for _ in range(n):
+        for seq in range(n):
             start = time.perf_counter_ns()
-            publisher.put(payload, encoding=zenoh_encoding)
-            subscriber.recv()
+            if prefix == "rawjson":
+                publisher.put(_json_control_message(seq), encoding=zenoh_encoding)
+                json.loads(subscriber.recv().payload.to_bytes())
+            else:
+                publisher.put(payload, encoding=zenoh_encoding)
+                subscriber.recv()
             samples.append(time.perf_counter_ns() - start)
         return samples
     finally:
         subscriber.undeclare()
         publisher.undeclare()
+
+
+def _json_control_message(seq: int) -> bytes:
+    """The bytes of _control_message(seq), as a raw user builds them (same size, same fields)."""
+    header = {"sender": "bench", "conversation_id": "bench", "seq": seq, "stamp_ns": seq, "protocol_version": 1}
+    document = {"header": header, "kind": "PleasePoint", "round": 1, "attempt": 1}
+    return json.dumps(document, separators=(",", ":")).encode()
 
 
 def _bus_round_trips(bus: Bus, n: int, first_seq: int) -> list[int]:
@@ -168,23 +201,29 @@ def run_bench_bus(
         try:
             _wait_for_peer(bus, 20.0)
             _warm_up(bus, 20.0)
-            for callback_echo in (False, True):
-                _raw_round_trips(bus.session, bus.keys, 200, callback_echo)
+            for prefix in ("raw", "rawjson", "rawcb"):
+                _raw_round_trips(bus.session, bus.keys, 200, prefix)
             _bus_round_trips(bus, 200, 0)
             raw: list[int] = []
+            raw_json: list[int] = []
             raw_cb: list[int] = []
             bus_rtt: list[int] = []
             ratios: list[float] = []
+            json_ratios: list[float] = []
             per_block = max(1, round_trips // (blocks * runs))
             for _run in range(runs):
                 run_raw: list[int] = []
+                run_json: list[int] = []
                 run_bus: list[int] = []
                 for _block in range(blocks):
-                    run_raw += _raw_round_trips(bus.session, bus.keys, per_block, callback_echo=False)
+                    run_raw += _raw_round_trips(bus.session, bus.keys, per_block, "raw")
                     run_bus += _bus_round_trips(bus, per_block, len(bus_rtt) + len(run_bus))
-                    raw_cb += _raw_round_trips(bus.session, bus.keys, per_block, callback_echo=True)
+                    run_json += _raw_round_trips(bus.session, bus.keys, per_block, "rawjson")
+                    raw_cb += _raw_round_trips(bus.session, bus.keys, per_block, "rawcb")
                 ratios.append(_percentile_us(run_bus, 0.5) / _percentile_us(run_raw, 0.5))
+                json_ratios.append(_percentile_us(run_bus, 0.5) / _percentile_us(run_json, 0.5))
                 raw += run_raw
+                raw_json += run_json
                 bus_rtt += run_bus
             rate, dropped = _flood(bus, flood_messages)
             stages = _stages(bus)
@@ -205,6 +244,9 @@ def run_bench_bus(
         "overhead_ratio": round(statistics.median(ratios), 3),
         "overhead_ratios": [round(r, 3) for r in ratios],
         "overhead_ratio_pooled": round(bus_p50 / raw_p50, 3),
+        "raw_json_rtt_p50_us": round(_percentile_us(raw_json, 0.5), 1),
+        "overhead_ratio_vs_raw_json": round(statistics.median(json_ratios), 3),
+        "overhead_ratios_vs_raw_json": [round(r, 3) for r in json_ratios],
         "stages_us": stages,
         "raw_callback_rtt_p50_us": round(_percentile_us(raw_cb, 0.5), 1),
         "bus_msgs_per_s": round(rate),
