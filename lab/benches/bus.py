@@ -8,7 +8,9 @@ session each. Both paths do their work on an application thread, the way nodes m
 Zenoh callback (the floor of the transport), and raw as a raw zenoh-python user writes the
 Bus's round trip (``overhead_ratio_vs_raw_json``: a JSON document built, dumped and parsed by
 the standard library on both sides, no schema: what the Bus adds over doing the same job by
-hand, where ``overhead_ratio`` also counts the JSON work itself).
+hand, where ``overhead_ratio`` also counts the JSON work itself). ``cpu_us_per_round_trip`` is
+this process's CPU time (all its threads, Zenoh's included) per round trip of each path: on a
+loaded machine a round trip's wall time grows with the CPU it needs, and this does not.
 Blocks of raw and bus round trips alternate so drift on a shared machine hits both alike, and
 the ratio is the median over ``runs`` separate runs of such blocks (issue 19 item 5).
 
@@ -27,6 +29,7 @@ import subprocess
 import sys
 import threading
 import time
+from collections.abc import Callable
 
 import zenoh
 
@@ -211,14 +214,19 @@ def run_bench_bus(
             ratios: list[float] = []
             json_ratios: list[float] = []
             per_block = max(1, round_trips // (blocks * runs))
+            cpu_ns = {"raw": 0, "rawjson": 0, "bus": 0}
+
             for _run in range(runs):
                 run_raw: list[int] = []
                 run_json: list[int] = []
                 run_bus: list[int] = []
                 for _block in range(blocks):
-                    run_raw += _raw_round_trips(bus.session, bus.keys, per_block, "raw")
-                    run_bus += _bus_round_trips(bus, per_block, len(bus_rtt) + len(run_bus))
-                    run_json += _raw_round_trips(bus.session, bus.keys, per_block, "rawjson")
+                    first_seq = len(bus_rtt) + len(run_bus)
+                    run_raw += _cpu(cpu_ns, "raw", lambda: _raw_round_trips(bus.session, bus.keys, per_block, "raw"))
+                    run_bus += _cpu(cpu_ns, "bus", lambda seq=first_seq: _bus_round_trips(bus, per_block, seq))
+                    run_json += _cpu(
+                        cpu_ns, "rawjson", lambda: _raw_round_trips(bus.session, bus.keys, per_block, "rawjson")
+                    )
                     raw_cb += _raw_round_trips(bus.session, bus.keys, per_block, "rawcb")
                 ratios.append(_percentile_us(run_bus, 0.5) / _percentile_us(run_raw, 0.5))
                 json_ratios.append(_percentile_us(run_bus, 0.5) / _percentile_us(run_json, 0.5))
@@ -248,6 +256,7 @@ def run_bench_bus(
         "overhead_ratio_vs_raw_json": round(statistics.median(json_ratios), 3),
         "overhead_ratios_vs_raw_json": [round(r, 3) for r in json_ratios],
         "stages_us": stages,
+        "cpu_us_per_round_trip": {path: round(ns / 1000 / len(bus_rtt), 1) for path, ns in cpu_ns.items()},
         "raw_callback_rtt_p50_us": round(_percentile_us(raw_cb, 0.5), 1),
         "bus_msgs_per_s": round(rate),
         "bus_flood_dropped": dropped,
@@ -256,6 +265,14 @@ def run_bench_bus(
         "bus_rtt_mean_us": round(statistics.fmean(bus_rtt) / 1000.0, 1),
         "transport": "zenoh peer-to-peer, tcp loopback, two OS processes",
     }
+
+
+def _cpu(cpu_ns: dict[str, int], path: str, run: Callable[[], list[int]]) -> list[int]:
+    """``run()``, its CPU time in this process added to ``cpu_ns[path]``."""
+    started = time.process_time_ns()
+    samples = run()
+    cpu_ns[path] += time.process_time_ns() - started
+    return samples
 
 
 def _median_us(samples_ns: list[int]) -> float:
