@@ -191,7 +191,10 @@ def await_task_result(ctx, task_id: str, within_s: float = TASK_RESULT_S) -> Tas
 
 
 def conversation_over(ctx, cid: str) -> bool:
-    return any(isinstance(e.message, ConversationEnd) and e.conversation_id == cid for e in ctx.peer.inbox)
+    """A ConversationEnd of ``cid`` came in this case (an IUT restarted by an earlier case may
+    reuse its ids, and that instance's ends are not this conversation's)."""
+    inbox = ctx.peer.since(ctx.marks.get(ctx.peer.agent_id, 0))
+    return any(isinstance(e.message, ConversationEnd) and e.conversation_id == cid for e in inbox)
 
 
 def end_conversation(ctx, cid: str, symbol: str) -> None:

@@ -34,6 +34,8 @@ class Context:
     findings: Findings = field(default_factory=Findings)
     _ids: itertools.count = field(default_factory=itertools.count)
     cleanup: list[Callable[[], None]] = field(default_factory=list)
+    marks: dict[str, int] = field(default_factory=dict)
+    """Each participant's inbox length when the case began: what came before is another case's."""
 
     @property
     def kit(self) -> Kit:
@@ -79,7 +81,7 @@ def run_case(case: Case, deployment: Deployment) -> CaseResult:
     assert kit is not None
     kit.transcript = []
     marks = {p.agent_id: p.mark() for p in kit.participants.values()}
-    ctx = Context(case, deployment)
+    ctx = Context(case, deployment, marks=marks)
     deployment.expected_exit = False
     started = time.monotonic()
     try:

@@ -74,6 +74,16 @@ def step(state: ObserverState, event: io.Event, now_ns: int) -> Outcome:
 # ----------------------------------------------------------------------------- helpers
 
 
+def _conversation_id(agent_id: str, number: int, now_ns: int) -> str:
+    """A conversation id unique per observer across its restarts (P-5.1): the count of this
+    instance's conversations alone starts again at 1 after a restart, and a gesturer that
+    remembers the earlier instance's ended ``observer-1`` would take the new one for it. The
+    simulated time in ms, which only grows within a world's epoch, tells the instances apart;
+    the agent id is shortened when needed to keep within the wire's 64 characters."""
+    suffix = f"-{number}-{now_ns // 1_000_000}"
+    return f"{agent_id[: 64 - len(suffix)]}{suffix}"
+
+
 def _header(state: ObserverState, now_ns: int, conversation_id: str = "") -> Header:
     return Header(sender=state.agent_id, conversation_id=conversation_id, seq=0, stamp_ns=now_ns)
 
@@ -266,7 +276,9 @@ def _execute_next(state: ObserverState, now_ns: int) -> Outcome:
         )
     if meaning.kind is StepKind.ASK_GESTURER:
         number = state.conversations_started + 1
-        conversation = Conversation(f"{state.agent_id}-{number}", meaning.gesturer_id, meaning.symbol)
+        conversation = Conversation(
+            _conversation_id(state.agent_id, number, now_ns), meaning.gesturer_id, meaning.symbol
+        )
         state = _wait(
             state,
             Phase.REQUESTING,

@@ -36,31 +36,37 @@ class Run:
     def __init__(self, scenario=None) -> None:
         scenario = scenario or load_scenario(DEMO)
         self.world = NodeThread(scenario, NodeSettings(wait_for=frozenset({"gesturer", "observer"}))).start()
-        settings = load_settings()
-        models = load_models(settings.model_dir)
-        tap_bus = self.world.client()
-        self.tap = tap_bus.subscribe(tap_bus.keys.everything(), capacity=1_000_000)
-        bus = self.world.client()
-        # The body and the map from the world over the bus, as the gesturer process starts (P-6.7, P-6.8).
-        body = body_from_description(fetch_description(bus, "gesturer", timeout_s=30.0))
-        room = fetch_prior_map(bus, timeout_s=30.0)
-        self.node = GesturerNode(
-            bus, settings.policy_config(frozenset(models), body), models, settings.scene_params(room.bounds, body)
-        )
-        self.node.open()
-        self.stop = threading.Event()
-        self.thread = threading.Thread(target=self.node.run, args=(self.stop,), daemon=True)
-        self.thread.start()
-        self.observer = scripted_observer(self.world.client()).open()
+        try:  # a half-built run stops its world: left ticking it would slow every later test
+            settings = load_settings()
+            models = load_models(settings.model_dir)
+            tap_bus = self.world.client()
+            self.tap = tap_bus.subscribe(tap_bus.keys.everything(), capacity=1_000_000)
+            bus = self.world.client()
+            # The body and the map from the world over the bus, as the gesturer process starts (P-6.7, P-6.8).
+            body = body_from_description(fetch_description(bus, "gesturer", timeout_s=30.0))
+            room = fetch_prior_map(bus, timeout_s=30.0)
+            self.node = GesturerNode(
+                bus, settings.policy_config(frozenset(models), body), models, settings.scene_params(room.bounds, body)
+            )
+            self.node.open()
+            self.stop = threading.Event()
+            self.thread = threading.Thread(target=self.node.run, args=(self.stop,), daemon=True)
+            self.thread.start()
+            self.observer = scripted_observer(self.world.client()).open()
+        except BaseException:
+            self.world.stop()
+            raise
 
     def close(self) -> None:
-        self.stop.set()
-        self.thread.join(20.0)
-        assert not self.thread.is_alive()
-        self.node.close()
-        with contextlib.suppress(Exception):  # already closed by a test
-            self.observer.close()
-        self.world.stop()
+        try:
+            self.stop.set()
+            self.thread.join(20.0)
+            assert not self.thread.is_alive()
+            self.node.close()
+            with contextlib.suppress(Exception):  # already closed by a test
+                self.observer.close()
+        finally:
+            self.world.stop()
 
     def gesturer_messages(self) -> list[tuple[str, Message]]:
         out = []

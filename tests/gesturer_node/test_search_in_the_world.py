@@ -32,28 +32,34 @@ class SearchRun:
     def __init__(self, document: dict) -> None:
         self.world = NodeThread(parse_scenario(document), NodeSettings(wait_for=frozenset({"gesturer", "observer"})))
         self.world.start()
-        settings = load_settings()
-        models = load_models(settings.model_dir)
-        bus = self.world.client()
-        body = body_from_description(fetch_description(bus, "gesturer", timeout_s=30.0))
-        room = fetch_prior_map(bus, timeout_s=30.0)
-        structure = structure_discs(room.structures)
-        config = settings.policy_config(frozenset(models), body, settings.search_map(room.bounds, body, structure))
-        self.node = GesturerNode(bus, config, models, settings.scene_params(room.bounds, body, structure))
-        self.node.open()
-        self.stop = threading.Event()
-        self.thread = threading.Thread(target=self.node.run, args=(self.stop,), daemon=True)
-        self.thread.start()
-        self.observer = scripted_observer(self.world.client()).open()
+        try:  # a half-built run stops its world: left ticking it would slow every later test
+            settings = load_settings()
+            models = load_models(settings.model_dir)
+            bus = self.world.client()
+            body = body_from_description(fetch_description(bus, "gesturer", timeout_s=30.0))
+            room = fetch_prior_map(bus, timeout_s=30.0)
+            structure = structure_discs(room.structures)
+            config = settings.policy_config(frozenset(models), body, settings.search_map(room.bounds, body, structure))
+            self.node = GesturerNode(bus, config, models, settings.scene_params(room.bounds, body, structure))
+            self.node.open()
+            self.stop = threading.Event()
+            self.thread = threading.Thread(target=self.node.run, args=(self.stop,), daemon=True)
+            self.thread.start()
+            self.observer = scripted_observer(self.world.client()).open()
+        except BaseException:
+            self.world.stop()
+            raise
 
     def close(self) -> None:
-        self.stop.set()
-        self.thread.join(20.0)
-        assert not self.thread.is_alive()
-        self.node.close()
-        with contextlib.suppress(Exception):
-            self.observer.close()
-        self.world.stop()
+        try:
+            self.stop.set()
+            self.thread.join(20.0)
+            assert not self.thread.is_alive()
+            self.node.close()
+            with contextlib.suppress(Exception):
+                self.observer.close()
+        finally:
+            self.world.stop()
 
 
 def _demo(**gesturer_start) -> dict:

@@ -81,12 +81,22 @@ class Session:
     runners: list[Runner] = field(default_factory=list)
 
     def __enter__(self) -> Session:
+        self.world = None
+        self.recorder = None
+        self.operator_token = None
+        self.observer_runner = None
+        try:
+            return self._start()
+        except BaseException:
+            self.__exit__(None, None, None)  # a half-started session stops what it started
+            raise
+
+    def _start(self) -> Session:
         self.scenario = load_scenario(DEMO)
         # The first tick waits for the operator too: it appears only after sending its first
         # task, so the whole session (task included) runs in lockstep from tick 0.
         waits = frozenset({"observer", "operator"} | ({"gesturer"} if self.with_gesturer else set()))
         self.world = NodeThread(self.scenario, NodeSettings(rate=None, wait_for=waits), seed=self.scenario.seed).start()
-        self.recorder = None
         if self.record_to is not None:
             writer = SessionWriter.create(self.record_to)
             bus = self.world.client()
@@ -94,7 +104,6 @@ class Session:
             ready = bus.watch_presence(bus.keys.presence("recorder"))
             assert ready.get(10.0) is not None, "the recorder did not start"  # it subscribes before its token
             ready.close()
-        self.operator_token = None
         self.operator = self.world.client()
         self.results = self.operator.subscribe(self.operator.keys.task_result("observer"), capacity=64)
         self.truth = self.operator.subscribe(self.operator.keys.truth_state(), capacity=1)
@@ -167,14 +176,19 @@ class Session:
     def __exit__(self, *exc) -> None:
         errors = []
         for runner in [self.observer_runner, *self.runners]:
+            if runner is None:
+                continue
             try:
                 runner.stop()
             except BaseException as error:  # noqa: BLE001 - report all, stop all
                 errors.append(error)
-        if self.operator_token is not None:
-            self.operator_token.close()
-        if self.recorder is not None:  # last: it writes everything the others sent, then the footer
-            self.recorder.stop()
-        self.world.stop()
+        try:
+            if self.operator_token is not None:
+                self.operator_token.close()
+            if self.recorder is not None:  # last: it writes everything the others sent, then the footer
+                self.recorder.stop()
+        finally:
+            if self.world is not None:  # a world left running would tick on through later tests
+                self.world.stop()
         if errors and exc[0] is None:
             raise errors[0]
