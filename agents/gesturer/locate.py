@@ -37,27 +37,13 @@ class DecodedFrame:
     stamp_ns: int
 
 
-ALTERNATIVE_MARGIN = 6.0
-"""A further proposal of a class counts as a hypothesis when it clears the class threshold and
-scores within this of the class's best (log-odds): look-alikes score within about 5 of the
-target (measured on similar-colour scenes), far weaker proposals are not objects."""
-SEPARATION_M = 0.15
-"""A further proposal localized within this of an object already kept is that object."""
-
-
 @dataclass(frozen=True)
 class SeenObject:
-    """One detected object: its symbol, world centroid (3,) in metres, detector score,
-    ``margin`` above the class threshold (log-odds) and ``shape``, its HOG (DPM) score.
-    ``alternative``: not the class's best proposal but a further one above threshold at
-    another place (a look-alike or the target)."""
+    """One detected object: its symbol, world centroid (3,) in metres and detector score."""
 
     symbol: str
     centroid_m: np.ndarray
     score: float
-    margin: float = 0.0
-    alternative: bool = False
-    shape: float = 0.0
 
 
 def decode_frame(frame: CameraFrame) -> DecodedFrame:
@@ -67,65 +53,29 @@ def decode_frame(frame: CameraFrame) -> DecodedFrame:
     return DecodedFrame(decoded.rgb, decoded.camera_matrix, decoded.cam2world, decoded.stamp_ns)
 
 
-def seen_objects(frame: DecodedFrame, models: dict[str, ClassModel], alternatives: bool = True) -> list[SeenObject]:
-    """Every known object the detector finds in the frame, localized on the floor (Sec. IV-A):
-    each class's best detection and, with ``alternatives``, its further proposals above the
-    threshold within ``ALTERNATIVE_MARGIN`` of the best, at places (``SEPARATION_M``) where no
-    other object was found: the objects that look like it (agents/gesturer/memory.py).
+def seen_objects(frame: DecodedFrame, models: dict[str, ClassModel]) -> list[SeenObject]:
+    """Every known object the detector finds in the frame, localized on the floor (Sec. IV-A).
 
     A detection whose box does not meet the floor in front of the camera is dropped.
     """
     result = detect(frame.rgb, models)
     found: list[SeenObject] = []
     for symbol, detection in sorted(result.best.items()):
-        centroid = _floor_centroid(frame, models[symbol], detection.box_px)
-        if centroid is not None:
-            found.append(
-                SeenObject(
-                    symbol,
-                    centroid,
-                    detection.score,
-                    detection.score - models[symbol].threshold,
-                    False,
-                    detection.dpm_score,
-                )
-            )
-    if not alternatives:
-        return found
-    extra: list[SeenObject] = []
-    for symbol, detection in sorted(result.best.items()):
-        model = models[symbol]
-        for proposal in result.proposals[symbol][1:]:
-            if not proposal.above_threshold or proposal.score < detection.score - ALTERNATIVE_MARGIN:
-                continue
-            centroid = _floor_centroid(frame, model, proposal.box_px)
-            if centroid is None or any(
-                float(np.hypot(*(o.centroid_m[:2] - centroid[:2]))) <= SEPARATION_M for o in found + extra
-            ):
-                continue
-            extra.append(
-                SeenObject(symbol, centroid, proposal.score, proposal.score - model.threshold, True, proposal.dpm_score)
-            )
-    return found + extra
-
-
-def _floor_centroid(frame: DecodedFrame, model: ClassModel, box_px: tuple[float, float, float, float]):
-    """The object's centroid (3,) on the floor from its box, None when the box does not meet
-    the floor in front of the camera."""
-    try:
-        return localize_box(box_px, model.height_m, frame.camera_matrix, frame.cam2world).centroid_m
-    except LocalizationError:
-        return None
+        try:
+            estimate = localize_box(detection.box_px, models[symbol].height_m, frame.camera_matrix, frame.cam2world)
+        except LocalizationError:
+            continue
+        found.append(SeenObject(symbol, estimate.centroid_m, detection.score))
+    return found
 
 
 def sighting_of(objects: Sequence[SeenObject], symbol: str) -> Sighting | None:
     """The policy's Sighting of ``symbol`` among ``objects`` (all of them obstacles and
-    distractors, look-alikes included), its target the class's best detection, or None when
-    the target was not detected."""
-    best = [i for i, o in enumerate(objects) if o.symbol == symbol and not o.alternative]
-    if not best:
+    distractors), or None when the target was not detected."""
+    symbols = [o.symbol for o in objects]
+    if symbol not in symbols:
         return None
-    return Sighting(np.array([o.centroid_m for o in objects], dtype=np.float64).reshape(-1, 3), best[0])
+    return Sighting(np.array([o.centroid_m for o in objects], dtype=np.float64).reshape(-1, 3), symbols.index(symbol))
 
 
 def average_pose(readings: Sequence[PositioningPose]) -> PlanarPose:

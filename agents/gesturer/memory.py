@@ -8,26 +8,11 @@ when looks at its place show it gone: ``misses_to_forget`` looks in a row whose 
 the entry's place (within the detector's reach) without detecting its symbol there (one
 miss may be the detector's, two from anywhere are the object's absence).
 
-Several hypotheses per symbol: the detector scores objects coloured like the target (look-
-alikes) as high as the target itself (measured in the similar-colour family: at 0.8 to 2.3 m the
-best proposal of the target's class lies on a look-alike in about half the views). So every
-detection of a symbol, the best one and the further ones the detector also found above its
-threshold, is kept as its own entry (a gate smaller than the spacing of neighbouring objects),
-with its evidence: the sum over looks of the detection's score margin above the class
-threshold (log-odds; independent looks add), and its shape score: the mean over looks of the
-detection's HOG (DPM) score. Every hypothesis passed the colour stage, so colour cannot tell
-them apart and shape can: on those scenes the HOG score ranked the target above its best
-look-alike in 28 of 40 views (mug, block; not the ball), the final colour-stage score in 11.
-``of(symbol)`` is the hypothesis with the best shape score (then the most evidence),
-``hypotheses(symbol)`` all of them in that order, and an entry of a symbol at the place of an
-object of another kind seen at least as often is that object, not a hypothesis.
-
 Pure: numpy only. Metres, nanoseconds, world frame.
 """
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 
@@ -39,22 +24,17 @@ from protocol.messages.geometry import PlanarPose
 @dataclass(frozen=True)
 class Detection:
     """One object the detector found in a frame, localized on the floor: its symbol ("" for
-    an object whose kind the caller does not know), centroid (x, y, z) in metres and
-    ``margin``, its score above the class's threshold (log-odds, >= 0; 0 when unknown), and
-    ``shape``, the detector's HOG (DPM) score (dimensionless; 0 when unknown)."""
+    an object whose kind the caller does not know) and centroid (x, y, z) in metres."""
 
     symbol: str
     xyz_m: tuple[float, float, float]
-    margin: float = 0.0
-    shape: float = 0.0
 
 
 @dataclass(frozen=True)
 class Remembered:
     """One object the GA located: mean centroid (m), 2x2 floor covariance (m^2), when it was
-    last seen (``seen_ns``, simulation time), the GA's pose then, how often it was seen, how
-    many looks at its place in a row missed it and ``evidence``, the sum of its detections'
-    score margins (log-odds); ``shape_sum`` the sum of their HOG scores (``shape_mean``)."""
+    last seen (``seen_ns``, simulation time), the GA's pose then, how often it was seen and
+    how many looks at its place in a row missed it."""
 
     symbol: str
     xyz_m: tuple[float, float, float]
@@ -63,26 +43,15 @@ class Remembered:
     seen_from: PlanarPose
     looks: int = 1
     misses: int = 0
-    evidence: float = 0.0
-    shape_sum: float = 0.0
-
-    @property
-    def shape_mean(self) -> float:
-        """The mean HOG score of its detections (dimensionless)."""
-        return self.shape_sum / self.looks
 
 
 @dataclass(frozen=True)
 class MemoryParams:
     """``gate_m``: a detection within this of an entry of its symbol is that entry;
     ``sigma_base_m`` + ``sigma_per_m`` * range: the spread of one localization;
-    ``misses_to_forget``: looks at its place without it before an entry is dropped.
+    ``misses_to_forget``: looks at its place without it before an entry is dropped."""
 
-    The gate is below the 0.22 m or more between neighbouring objects' centres (objects of a
-    size the detector knows cannot stand closer) and above the localization errors measured
-    on look-alike scenes (at most about 0.1 m up to 2.3 m), so two objects are two entries."""
-
-    gate_m: float = 0.2
+    gate_m: float = 0.4
     sigma_base_m: float = 0.03
     sigma_per_m: float = 0.04
     misses_to_forget: int = 2
@@ -95,26 +64,9 @@ class ObjectMemory:
     entries: tuple[Remembered, ...] = ()
 
     def of(self, symbol: str) -> Remembered | None:
-        """The hypothesis of ``symbol`` with the best shape score (then the most evidence, then
-        seen most often, then the latest), None if none."""
-        found = self.hypotheses(symbol)
-        return found[0] if found else None
-
-    def hypotheses(self, symbol: str, claim_radius_m: float = 0.2) -> tuple[Remembered, ...]:
-        """Every entry of ``symbol``, best shape score first, without those lying within
-        ``claim_radius_m`` of an entry of another kind (or unnamed) seen at least as often:
-        the detector fired on that object (unless every entry of the symbol is such)."""
+        """The entry of ``symbol`` seen most often (the latest on a tie), None if none."""
         matches = [e for e in self.entries if e.symbol == symbol]
-        free = [e for e in matches if not self._claimed(e, claim_radius_m)]
-        return tuple(sorted(free or matches, key=lambda e: (-e.shape_mean, -e.evidence, -e.looks, -e.seen_ns)))
-
-    def _claimed(self, entry: Remembered, radius_m: float) -> bool:
-        return any(
-            other.symbol != entry.symbol
-            and other.looks >= entry.looks
-            and math.hypot(other.xyz_m[0] - entry.xyz_m[0], other.xyz_m[1] - entry.xyz_m[1]) <= radius_m
-            for other in self.entries
-        )
+        return max(matches, key=lambda e: (e.looks, e.seen_ns)) if matches else None
 
     def centroids_m(self) -> np.ndarray:
         """(n, 3) centroids of every entry, metres."""
@@ -145,8 +97,6 @@ def _fuse(entry: Remembered, detection: Detection, base: PlanarPose, now_ns: int
         seen_from=base,
         looks=entry.looks + 1,
         misses=0,
-        evidence=entry.evidence + detection.margin,
-        shape_sum=entry.shape_sum + detection.shape,
     )
 
 
@@ -180,8 +130,6 @@ def remember(
                     ((float(covariance[0, 0]), 0.0), (0.0, float(covariance[1, 1]))),
                     now_ns,
                     base,
-                    evidence=detection.margin,
-                    shape_sum=detection.shape,
                 )
             )
             matched.add(len(entries) - 1)

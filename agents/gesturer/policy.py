@@ -48,7 +48,7 @@ from dataclasses import replace
 import numpy as np
 
 from agents.gesturer.ik import ArmSolution, arm_move_duration_s, solve_pointing
-from agents.gesturer.memory import Detection, ObjectMemory, Remembered, remember
+from agents.gesturer.memory import Detection, ObjectMemory, remember
 from agents.gesturer.policy_types import (
     PREPARING_PHASES,
     ArmFinished,
@@ -533,7 +533,6 @@ class GesturerPolicy:
             replans=0,
             bumps=0,
             retreats=0,
-            neighbours_replanned=False,
             avoid=avoid,
             solution=None,
             deferred=None,
@@ -571,16 +570,10 @@ class GesturerPolicy:
                 return
         if purpose == "confirm":
             self._confirm(s, event)
-        elif remembered is not None:
-            if event.sighting is None:
+        elif event.sighting is not None or remembered is not None:
+            if event.sighting is None and remembered is not None:  # remembered: this branch has one
                 s.log(INFO, f"{conv.symbol!r} not in view; planning from memory (seen at {_xy(remembered.xyz_m)})")
-            elif _dist_m(remembered.xyz_m, event.sighting.target_xyz_m) > s.config.confirm_tolerance_m:
-                s.log(
-                    INFO,
-                    f"this look's best {conv.symbol!r} is at {_xy(event.sighting.target_xyz_m)}; the one with the best "
-                    f"shape score ({remembered.shape_mean:.2f}, {remembered.looks} looks) at {_xy(remembered.xyz_m)}",
-                )
-            sighting = _planning_sighting(s.state.memory, event, conv.symbol, remembered)
+            sighting = event.sighting if event.sighting is not None else _memory_sighting(s.state.memory, conv.symbol)
             if not conv.replied:
                 s.send_peer(ShowReply, symbol=conv.symbol, accepted=True)
                 s.conv(replied=True)
@@ -786,78 +779,33 @@ class GesturerPolicy:
         s.close("failed", f"not_found: {conv.symbol!r} not seen: {why}{where}", send_end=True)
 
     def _confirm(self, s: _Step, event: Located) -> None:
-        """Re-detection at the pointing pose: which hypothesis is the target, by its place in
-        the map of what was seen, not only by this look's best score (look-alikes score like
-        the target). Point at the planned one when it is re-detected, or when this look's
-        detections fell on other objects seen before (look-alikes, other kinds) and no other
-        hypothesis, seen more than once, has a clearly better shape score without clearly less
-        evidence (``shape_switch_margin``, ``switch_margin``; a switch only while re-plans
-        remain); re-plan when the symbol shows up only at new places (it moved) or is gone, or
-        once when objects near it appear that the plan did not count."""
+        """Re-detection at the pointing pose: point, or re-plan if the target moved or is gone."""
         conv = s.state.conversation
         assert conv is not None and conv.sighting is not None
-        tolerance_m = s.config.confirm_tolerance_m
-        planned = conv.sighting.target_xyz_m
-        seen = [d for d in _detections(event, conv.symbol) if d.symbol == conv.symbol]
-        memory = s.state.memory
-        if not seen:
-            if memory.of(conv.symbol) is None:
+        if event.sighting is None:
+            if s.state.memory.of(conv.symbol) is None:
                 s.log(INFO, f"{conv.symbol!r} is not where it was seen (looks at its place missed it): searching")
                 s.conv(sighting=None, plan=None)
                 self._search(s, event)
                 return
             self._replan_locally(s, event.base, conv.sighting, "target not confirmed at the pointing pose")
             return
-        hypotheses = memory.hypotheses(conv.symbol)
-        at_plan = [h for h in hypotheses if _dist_m(h.xyz_m, planned) <= tolerance_m]
-        redetected = any(_dist_m(d.xyz_m, planned) <= tolerance_m for d in seen)
-        fresh = [h for h in hypotheses if h.looks == 1 and h.seen_ns == s.now_ns and h not in at_plan]
-        known_seen = any(h.seen_ns == s.now_ns and h.looks > 1 for h in hypotheses)
-        if not redetected and ((fresh and not known_seen) or not at_plan):
-            # Seen only at places where nothing of its kind was seen before, not at its own: moved.
-            target = min(fresh, key=lambda h: _dist_m(h.xyz_m, planned)) if fresh else hypotheses[0]
-            moved_m = _dist_m(target.xyz_m, planned)
-            sighting = _planning_sighting(memory, event, conv.symbol, target)
-            self._replan_locally(s, event.base, sighting, f"target {moved_m:.2f} m from where it was planned")
-            return
-        current = at_plan[0]
-        rival = next((h for h in hypotheses if h is not current), None)
-        if (
-            rival is not None
-            and rival.looks > 1
-            and rival.shape_mean > current.shape_mean + s.config.shape_switch_margin
-            and rival.evidence > current.evidence - s.config.switch_margin
-            and conv.replans < s.config.max_replans_per_round
+        moved_m = float(np.linalg.norm(event.sighting.target_xyz_m - conv.sighting.target_xyz_m))
+        sighting = event.sighting
+        if moved_m > s.config.confirm_tolerance_m and _on_another_object(
+            conv.sighting, sighting.target_xyz_m, s.config.confirm_tolerance_m
         ):
-            sighting = _planning_sighting(memory, event, conv.symbol, rival)
-            self._replan_locally(
-                s,
-                event.base,
-                sighting,
-                f"target {_dist_m(rival.xyz_m, planned):.2f} m from where it was planned: the {conv.symbol!r} "
-                f"at {_xy(rival.xyz_m)} has the better shape ({rival.shape_mean:.2f} against "
-                f"{current.shape_mean:.2f} over {rival.looks} looks)",
-            )
-            return
-        if not redetected:
+            # The detector's best proposal fell on an object it had seen beside the target
+            # before (a near look at one object can score like another): objects stand
+            # still during a conversation, so the earlier sighting stays the target.
             s.log(
                 WARNING,
-                f"the re-detection of {conv.symbol!r} fell on objects seen before, not at the target: "
-                f"pointing at the hypothesis planned on at {_xy(current.xyz_m)}",
+                f"the re-detection of {conv.symbol!r} fell on another object seen before, "
+                f"{moved_m:.2f} m from the target; pointing at the earlier sighting",
             )
-        if rival is not None:
-            s.log(
-                INFO,
-                f"{len(hypotheses)} objects look like {conv.symbol!r}: pointing at {_xy(current.xyz_m)} "
-                f"(shape {current.shape_mean:.2f}, evidence {current.evidence:.1f}; next {rival.shape_mean:.2f}, "
-                f"{rival.evidence:.1f} at {_xy(rival.xyz_m)})",
-            )
-        sighting = _planning_sighting(memory, event, conv.symbol, current)
-        unplanned = _unplanned_neighbours(conv.sighting, sighting, s.config.neighbour_radius_m, tolerance_m)
-        if unplanned and not conv.neighbours_replanned and conv.replans < s.config.max_replans_per_round:
-            s.conv(neighbours_replanned=True)
-            where = ", ".join(_xy(p) for p in unplanned)
-            self._replan_locally(s, event.base, sighting, f"objects near the target the plan did not count: {where}")
+            sighting = conv.sighting
+        elif moved_m > s.config.confirm_tolerance_m:
+            self._replan_locally(s, event.base, event.sighting, f"target {moved_m:.2f} m from where it was planned")
             return
         solution = solve_pointing(
             s.config.body, event.base, sighting.target_xyz_m, s.config.preferred_arm, s.config.arm_side_tie_m
@@ -1021,44 +969,17 @@ def _detections(event: Located, symbol: str) -> tuple[Detection, ...]:
     )
 
 
-def _dist_m(a: object, b: object) -> float:
-    """Floor distance (m) between two positions (x, y, ...)."""
-    ax, ay = (float(v) for v in list(a)[:2])  # type: ignore[call-overload]
-    bx, by = (float(v) for v in list(b)[:2])  # type: ignore[call-overload]
-    return math.hypot(ax - bx, ay - by)
+def _memory_sighting(memory: ObjectMemory, symbol: str) -> Sighting:
+    """A Sighting from the memory: every remembered object, the target ``symbol``'s entry."""
+    target = memory.of(symbol)
+    assert target is not None
+    return Sighting(memory.centroids_m(), memory.entries.index(target))
 
 
-def _planning_sighting(memory: ObjectMemory, event: Located, symbol: str, target: Remembered) -> Sighting:
-    """What the planner counts (eq 3): the target hypothesis ``target``, every object of this
-    look (look-alikes included) and every other hypothesis of ``symbol`` in the memory; or,
-    when the look saw nothing, every remembered object. Points within 0.15 m of one already
-    counted are that object."""
-    if event.detections is not None:
-        seen = [d.xyz_m for d in event.detections]
-    elif event.sighting is not None:
-        seen = [tuple(float(v) for v in xyz) for xyz in event.sighting.objects_xyz_m]
-    else:
-        seen = [e.xyz_m for e in memory.entries]
-    points: list[tuple[float, ...]] = [tuple(target.xyz_m)]
-    for xyz in seen + [h.xyz_m for h in memory.hypotheses(symbol)]:
-        if all(_dist_m(xyz, p) > 0.15 for p in points):
-            points.append(tuple(float(v) for v in xyz))
-    return Sighting(np.array(points, dtype=np.float64).reshape(-1, 3), 0)
-
-
-def _unplanned_neighbours(
-    planned: Sighting, now: Sighting, radius_m: float, tolerance_m: float
-) -> list[tuple[float, float]]:
-    """Objects of ``now`` within ``radius_m`` of its target that lie farther than
-    ``tolerance_m`` from every object the plan (``planned``) counted."""
-    target = now.target_xyz_m
-    return [
-        (float(p[0]), float(p[1]))
-        for i, p in enumerate(now.objects_xyz_m)
-        if i != now.target_index
-        and _dist_m(p, target) <= radius_m
-        and all(_dist_m(p, q) > tolerance_m for q in planned.objects_xyz_m)
-    ]
+def _on_another_object(sighting: Sighting, xyz_m: np.ndarray, radius_m: float) -> bool:
+    """Whether ``xyz_m`` lies within ``radius_m`` of an object of ``sighting`` other than its target."""
+    others = np.delete(sighting.objects_xyz_m, sighting.target_index, axis=0)
+    return bool(others.size) and bool(np.min(np.linalg.norm(others - xyz_m, axis=1)) <= radius_m)
 
 
 def _kind(message: Message) -> str:

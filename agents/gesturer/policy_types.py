@@ -72,14 +72,6 @@ class PolicyConfig:
     turning (a turn would sweep a corner into it), and plans again, up to
     ``max_bumps_per_round`` times (bumps are not counted as re-plans: each teaches it an
     obstacle).
-
-    Look-alikes (agents/gesturer/memory.py keeps every hypothesis of a symbol): the GA keeps
-    the hypothesis it planned on at the pointing pose unless another one, seen more than once,
-    has a mean HOG score ``shape_switch_margin`` above it and at most ``switch_margin`` less
-    evidence (log-odds; the detector's final score rates look-alikes like the target, so a
-    closer look rarely settles it and switching back and forth costs the re-plans), and
-    re-plans once when the pointing pose shows objects within ``neighbour_radius_m`` of the
-    target that the plan did not count (eq 3 must count every object near the target).
     """
 
     agent_id: str
@@ -97,9 +89,6 @@ class PolicyConfig:
     max_bumps_per_round: int = 6
     back_away_m: float = 0.2
     confirm_tolerance_m: float = 0.15
-    switch_margin: float = 3.0
-    shape_switch_margin: float = 0.2
-    neighbour_radius_m: float = 0.6
     timeouts: DialogueTimeouts = field(default_factory=DialogueTimeouts)
     search_map: SearchMap | None = None
     search: SearchParams = field(default_factory=SearchParams)
@@ -397,8 +386,6 @@ class Conversation:
     ``attempt`` is the last attempt pointed in ``round`` (0 before the first); ``result_seen``
     whether its ObservationResult arrived. ``replied`` is False until the ShowReply went out.
     ``deferred`` holds a PleasePoint or Replan that arrived while the arm was retracting.
-    ``neighbours_replanned``: this round already re-planned for objects near the target that
-    its plan had not counted (once per round).
     """
 
     peer_id: str
@@ -421,7 +408,6 @@ class Conversation:
     bumps: int = 0
     retreats: int = 0
     escape_from: tuple[float, float] | None = None
-    neighbours_replanned: bool = False
 
 
 @dataclass(frozen=True)

@@ -13,7 +13,6 @@ from collections.abc import Callable
 
 import numpy as np
 
-from agents.gesturer.memory import Detection
 from agents.gesturer.policy import NS_PER_S, GesturerPolicy
 from agents.gesturer.policy_types import (
     ArmFinished,
@@ -56,10 +55,7 @@ class Harness:
         self,
         policy_config: PolicyConfig | None = None,
         locate: Callable[[CaptureAndLocate, int], Sighting | None] | None = None,
-        detections: Callable[[CaptureAndLocate, int], tuple[Detection, ...]] | None = None,
     ) -> None:
-        """``locate`` answers each look (its n-th) with a Sighting; ``detections``, when given,
-        with every detection of that look (symbols and score margins) as the node does."""
         self.policy = GesturerPolicy(policy_config or config())
         self.state = self.policy.initial_state()
         self.now_ns = 0
@@ -68,7 +64,6 @@ class Harness:
         self.intents: list[tuple[int, Intent]] = []
         self.locates: list[CaptureAndLocate] = []
         self.locate = locate or (lambda intent, n: Sighting(OBJECTS_XYZ_M, 0))
-        self.detections = detections
         self.plan_calls: list[PlanPointingPose] = []
         self.plan_answer: Callable[[PlanPointingPose], PlanComputed] = lambda intent: PlanComputed(
             intent.request_id, PlannedPose(((GOAL.x_m, GOAL.y_m),), GOAL, 0.8, 12.0)
@@ -96,9 +91,7 @@ class Harness:
             self.sent.append((intent.receiver_id, message))
         elif isinstance(intent, CaptureAndLocate):
             self.locates.append(intent)
-            n = len(self.locates)
-            found = None if self.detections is None else self.detections(intent, n)
-            self._later(0.5, Located(intent.request_id, self.base, self.locate(intent, n), found))
+            self._later(0.5, Located(intent.request_id, self.base, self.locate(intent, len(self.locates))))
         elif isinstance(intent, TurnInPlace):
             self.base = PlanarPose(x_m=self.base.x_m, y_m=self.base.y_m, yaw_rad=intent.final_yaw_rad)
             self._later(1.0, MotionFinished(intent.command_id, "arrived"))
