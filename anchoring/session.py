@@ -21,8 +21,12 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from anchoring.processes import ManagedProcess, WarmLauncher, anchoring_command, start_router, stop_together
+
+if TYPE_CHECKING:
+    from protocol.messages.tasks import TaskAction
 
 TASK_WALL_TIMEOUT_S = 600.0
 STARTUP_WALL_TIMEOUT_S = 120.0
@@ -456,7 +460,7 @@ class Operator:
         symbol: str | None,
         timeout_s: float,
         *,
-        action: str = "pick_up",
+        action: TaskAction = "pick_up",
         at_m: tuple[float, float] | None = None,
     ) -> TaskOutcome:
         """Send one task and judge it from truth: a pick-up picked ``symbol``; a place put

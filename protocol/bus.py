@@ -90,7 +90,10 @@ class Doorbell:
     def _pump_locked(self) -> None:
         posted = self._posted
         moved = False
-        while not posted.empty():  # only the pumping thread takes from it, and nobody pumps now
+        # What is there now and no more: a sender posting as fast as this moves (a world at
+        # full rate into a recorder's bus) would otherwise keep the taker here for good, never
+        # back to its stop flag. Only the pumping thread takes from the queue, nobody pumps now.
+        for _ in range(posted.qsize()):
             self._deliver_locked(posted.get_nowait())
             moved = True
         if moved and self._followers:

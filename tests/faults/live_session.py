@@ -141,7 +141,25 @@ class LiveSession:
         started = time.monotonic()
         self.drop_operator()
         self.operator().wait_for_agents(list(agents), bound_s)
+        self._wait_answering(agents, started + bound_s)
         return time.monotonic() - started
+
+    def _wait_answering(self, agents: Sequence[str], deadline: float) -> None:
+        """Until each agent answers its info queryable (P-8.4): a token seen again says its session
+        is back, an answer that its declarations reached the new router too (a router restart:
+        a link message sent before the peer's subscriber is there again is lost)."""
+        from protocol.messages import AgentInfo, InfoRequest
+        from protocol.version import PROTOCOL_MINOR
+
+        assert self.bus is not None, "start the session first"
+        for agent in agents:
+            while True:
+                request = InfoRequest(header=self.operator().shell.header(), protocol_minor=PROTOCOL_MINOR)
+                replies = self.bus.request(self.bus.keys.info(agent), request, 1.0)
+                if any(isinstance(r.message, AgentInfo) for r in replies):
+                    break
+                if time.monotonic() > deadline:
+                    raise TimeoutError(f"{agent} did not answer its info queryable after the fault")
 
     def presence_changes(self) -> Callable[[], list[tuple[str, bool]]]:
         """From now on, every (agent, alive) change of the agents' tokens; call the result to

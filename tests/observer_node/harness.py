@@ -185,10 +185,14 @@ class Session:
         try:
             if self.operator_token is not None:
                 self.operator_token.close()
-            if self.recorder is not None:  # last: it writes everything the others sent, then the footer
-                self.recorder.stop()
         finally:
-            if self.world is not None:  # a world left running would tick on through later tests
-                self.world.stop()
+            # The world before the recorder: with every participant gone it ticks at full rate,
+            # faster than a recorder writes, and one left running would tick on through later tests.
+            try:
+                if self.world is not None:
+                    self.world.stop()
+            finally:
+                if self.recorder is not None:  # last: it writes everything the others sent, then the footer
+                    self.recorder.stop()
         if errors and exc[0] is None:
             raise errors[0]
