@@ -139,9 +139,18 @@ class LiveSession:
     def wait_until_present(self, agents: Sequence[str], bound_s: float) -> float:
         """Seconds until a fresh operator saw every agent's and the world's token (after a fault)."""
         started = time.monotonic()
-        self.drop_operator()
-        self.operator().wait_for_agents(list(agents), bound_s)
-        self._wait_answering(agents, started + bound_s)
+        deadline = started + bound_s
+        while True:
+            self.drop_operator()
+            try:
+                self.operator().wait_for_agents(list(agents), max(0.0, deadline - time.monotonic()))
+                break
+            except PeerGone:
+                # this process's own session was dropped by the fault too: a fresh operator made
+                # before it is back sees the world's token go, and the next one does not
+                if time.monotonic() > deadline:
+                    raise
+        self._wait_answering(agents, deadline)
         return time.monotonic() - started
 
     def _wait_answering(self, agents: Sequence[str], deadline: float) -> None:
