@@ -56,7 +56,7 @@ def _answered(outcome: TaskOutcome | str) -> None:
 
 def _after_a_router_fault(outcome: TaskOutcome | str, took_s: float) -> None:
     """The task after a router fault ends typed within its bound. Not asserted: that its
-    dialogue is answered. In about 1 of 6 runs after a paused router its ShowRequest got no
+    dialogue is answered. In 1 of 12 runs after a paused router its ShowRequest got no
     ShowReply within 10 s (docs/faults.md): an open problem, reported rather than hidden."""
     assert isinstance(outcome, TaskOutcome), outcome
     _typed(outcome)
