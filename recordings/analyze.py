@@ -29,9 +29,11 @@ import numpy as np
 
 from protocol.messages import (
     ConversationEnd,
+    GestureStart,
     Message,
     ObservationResult,
     PleasePoint,
+    PointingDone,
     ReadyToPoint,
     Replan,
     ShowRequest,
@@ -165,6 +167,36 @@ def _conversations(data: SessionData, start_ns: int, end_ns: int) -> dict[str, l
     return by_id
 
 
+def _gesture_truth(data: SessionData, items: list[Decoded[Message]], round_: int, attempt: int, symbol: str) -> dict:
+    """What the arm truly pointed at when the gesturer said PointingDone for (round, attempt):
+    ``pointed_symbol_truth`` (the object nearest the true ray in angle), ``pointed_angle_deg``
+    and the requested symbol's ``target_angle_deg`` (recordings/gesture_truth.py); None where
+    the recording has no such gesture or no truth."""
+    from recordings.gesture_truth import pointed_object
+    from world_sim.kinematics import default_gesturer_body
+
+    out: dict = {"pointed_symbol_truth": None, "pointed_angle_deg": None, "target_angle_deg": None}
+    done = next(
+        (i for i in only(items, PointingDone) if (i.message.round, i.message.attempt) == (round_, attempt)),
+        None,
+    )
+    start = next(
+        (i.message for i in only(items, GestureStart) if (i.message.round, i.message.attempt) == (round_, attempt)),
+        None,
+    )
+    truth = data.truth_at(done.stamp_ns) if done is not None else None
+    if truth is None or start is None:
+        return out
+    pointed = pointed_object(truth, default_gesturer_body(), start.arm, symbol)
+    if pointed is not None:
+        out.update(
+            pointed_symbol_truth=pointed.symbol,
+            pointed_angle_deg=pointed.angle_deg,
+            target_angle_deg=pointed.target_angle_deg,
+        )
+    return out
+
+
 def conversation_report(data: SessionData, cid: str, items: list[Decoded[Message]], symbol: str) -> dict:
     first = items[0]
     ends = only(items, ConversationEnd)
@@ -172,6 +204,7 @@ def conversation_report(data: SessionData, cid: str, items: list[Decoded[Message
     outcome = end.message.outcome if end else "unfinished"
     attempts = sorted({(i.message.round, i.message.attempt) for i in items if isinstance(i.message, PleasePoint)})
     rounds = max((getattr(i.message, "round", 0) or 0 for i in items), default=0)
+    symbol = next((i.message.symbol for i in items if isinstance(i.message, ShowRequest)), symbol)
     observations = [
         {
             "round": i.message.round,
@@ -179,12 +212,13 @@ def conversation_report(data: SessionData, cid: str, items: list[Decoded[Message
             "success": i.message.success,
             "failure_reason": i.message.failure_reason,
             "sim_s": _s(i.stamp_ns - data.sim_span_ns[0]),
+            **_gesture_truth(data, items, i.message.round, i.message.attempt, symbol),
         }
         for i in only(items, ObservationResult)
     ]
     report = {
         "conversation_id": cid,
-        "symbol": next((i.message.symbol for i in items if isinstance(i.message, ShowRequest)), symbol),
+        "symbol": symbol,
         "outcome": outcome,
         "reason": end.message.reason if end else "",
         "attempts": len(attempts),
@@ -454,6 +488,13 @@ def report_text(report: dict) -> str:
                 f"{c['rounds']} rounds, {c['sim_time_to_end_s']} s sim / {c['wall_time_to_end_s']} s wall; "
                 f"anchored by truth: {c['anchored_symbol_truth']!r} (correct: {c['anchored_correct']})"
             )
+            for o in c["observations"]:
+                if o.get("pointed_symbol_truth") is not None:
+                    lines.append(
+                        f"    gesture {o['round']}.{o['attempt']}: the arm pointed at {o['pointed_symbol_truth']!r} "
+                        f"({o['pointed_angle_deg']} deg off the ray; the target {o['target_angle_deg']} deg); "
+                        f"observed: {'success' if o['success'] else o['failure_reason']}"
+                    )
     for p in report["predictions"]:
         lines.append(
             f"plan {p['agent']} {p['planner']} round {p['round']}: P {p['predicted_success']:.2f} "

@@ -34,6 +34,7 @@ import numpy as np
 from protocol.messages import ObservationResult, PerceptionInput, TruthState
 from protocol.messages.foxglove import SceneUpdate
 from recordings.analyze import ANCHORED_MATCH_RADIUS_M, nearest_object, scene_selection
+from recordings.gesture_truth import most_raised_arm, true_pointing_ray
 from recordings.reader import Recording
 from recordings.session_data import SessionData, load_session, only
 
@@ -88,20 +89,9 @@ class _Truth:
         truth = self.at(stamp_ns)
         if truth is None or self.scene is None:
             return None
-        base = next((b for b in truth.bodies if b.body_kind == "gesturer"), None)
-        if base is None:
-            return None
-        joints = dict(zip(truth.joint_names, truth.joint_positions_rad))
-        best = None
-        for side in ("left", "right"):
-            arm = self.scene.gesturer_body.arm(side)
-            yaw, pitch = (joints.get(n, r) for n, r in zip(arm.joint_names, arm.rest_joints_rad))
-            if best is None or pitch < best[0]:
-                best = (pitch, side, yaw)
-        pitch, side, yaw = best
-        hand, end = self.scene.pointing_ray_m(side, base, (yaw, pitch))
-        direction = end - hand
-        return direction / max(np.linalg.norm(direction), 1e-12)
+        body = self.scene.gesturer_body
+        ray = true_pointing_ray(truth, body, most_raised_arm(truth, body))
+        return None if ray is None else ray[1]
 
     def judge(self, stamp_ns: int, xy_m: tuple[float, float] | None, symbol: str) -> dict:
         if xy_m is None:

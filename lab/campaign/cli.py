@@ -123,6 +123,11 @@ def _report(args: argparse.Namespace) -> int:
     rows = read_rows(out / "rows")
     if not rows:
         return _fail("report", FileNotFoundError(f"no rows under {out / 'rows'}"))
+    if args.reread:
+        try:
+            rows = _reread(out / "rows", rows)
+        except (OSError, ValueError) as error:
+            return _fail("report", error)
     report = write_report(out, rows)
     pairs = report["planner_pairs"]
     if len(pairs) > 1:
@@ -131,6 +136,23 @@ def _report(args: argparse.Namespace) -> int:
         write_comparison(out, rows, ordered)
     print(f"wrote {out / 'report.json'}, {out / 'report.md'} and plots/ from {len(rows)} rows", file=sys.stderr)
     return 0
+
+
+def _reread(rows_dir: Path, rows: list[dict]) -> list[dict]:
+    """Every session's rows derived again from its folder and written back in place."""
+    from lab.campaign.rows import write_rows
+    from lab.campaign.session_job import reread_session
+
+    by_session: dict[str, list[dict]] = {}
+    for row in rows:
+        by_session.setdefault(row["session"], []).append(row)
+    out: list[dict] = []
+    for index, (name, old) in enumerate(sorted(by_session.items()), start=1):
+        print(f"[{index}/{len(by_session)}] re-reading {name}", file=sys.stderr)
+        new = reread_session(old[0])
+        write_rows(rows_dir, name, new)
+        out.extend(new)
+    return out
 
 
 def _bench(args: argparse.Namespace) -> int:
@@ -172,6 +194,12 @@ def register(registry) -> None:
     compare.set_defaults(handler=_compare)
     report = group.add_parser("report", help="rebuild report.json, report.md and plots from DIR's rows")
     report.add_argument("directory", metavar="DIR")
+    report.add_argument(
+        "--reread",
+        action="store_true",
+        help="derive every session's rows again from its folder (summary, scenario, recording) with the current"
+        " extractor and classifier, and write them back",
+    )
     report.set_defaults(handler=_report)
 
     bench = registry.add_bench(

@@ -23,6 +23,7 @@ class TaskExtract:
     picked_correct: bool | None
     time_to_anchor_s: float | None
     anchored_correct: bool | None
+    gesture_pointed_correct: bool | None
     first_attempt_succeeded: bool | None
     task_wall_s: float | None
     ga_predicted_success: float | None
@@ -68,6 +69,7 @@ def extract_tasks(mcap_path: Path) -> tuple[list[TaskExtract], str | None]:
                 picked_correct=task["picked_correct"],
                 time_to_anchor_s=anchored["sim_time_to_anchor_s"] if anchored else None,
                 anchored_correct=anchored["anchored_correct"] if anchored else None,
+                gesture_pointed_correct=_gesture_pointed_correct(task),
                 first_attempt_succeeded=observations[0]["success"] if observations else None,
                 task_wall_s=task["wall_time_s"],
                 ga_predicted_success=pointing["ready_to_point_predicted_success"] if pointing else None,
@@ -79,3 +81,16 @@ def extract_tasks(mcap_path: Path) -> tuple[list[TaskExtract], str | None]:
             )
         )
     return out, recording.error
+
+
+def _gesture_pointed_correct(task: dict) -> bool | None:
+    """Whether truth says the task's decisive gesture pointed at its symbol: the anchoring
+    one when a conversation anchored, else the last gesture watched; None without one."""
+    anchored = [c for c in task["conversations"] if c["outcome"] == "anchored"]
+    conversations = anchored or task["conversations"]
+    gestures = [o for c in conversations for o in c["observations"] if o.get("pointed_symbol_truth") is not None]
+    if anchored:
+        gestures = [o for o in gestures if o["success"]] or gestures
+    if not gestures:
+        return None
+    return gestures[-1]["pointed_symbol_truth"] == task["symbol"]

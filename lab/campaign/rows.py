@@ -38,6 +38,8 @@ SCHEMA = pa.schema(
         ("time_to_anchor_s", pa.float64()),  # simulated, ShowRequest to ConversationEnd(anchored)
         ("time_to_result_s", pa.float64()),  # simulated, TaskRequest to TaskResult
         ("anchored_correct", pa.bool_()),  # truth: the object the observer selected is the symbol's
+        # truth: the decisive gesture's arm pointed at the symbol (recordings/gesture_truth.py)
+        ("gesture_pointed_correct", pa.bool_()),
         ("first_attempt_succeeded", pa.bool_()),
         ("ga_predicted_success", pa.float64()),  # ReadyToPoint.predicted_success, round 1
         ("ga_predicted_t_total_s", pa.float64()),  # the gesturer's PlanSummary, round 1
@@ -89,9 +91,12 @@ def failure_side(
     reason: str,
     anchored_correct: bool | None,
     picked_correct: bool | None = None,
+    gesture_pointed_correct: bool | None = None,
 ) -> str | None:
-    """Which side a failure is on, by the process that died or the words of the reason (a
-    heuristic: the robustness issues 14 and 15 refine it with what their agents report).
+    """Which side a failure is on, as issues 14 and 15 count them: the process that died; the
+    gesturer's when truth says its decisive gesture pointed at another object (whatever the
+    observer then did) or when the reason's head names it; else the observer's. "anchoring"
+    only for a wrong object anchored from a gesture the recording cannot judge (no truth).
     None for a success (succeeded, and truth agrees with what was anchored and picked)."""
     if outcome == "succeeded" and anchored_correct is not False and picked_correct is not False:
         return None
@@ -99,8 +104,10 @@ def failure_side(
         return failed_process
     if outcome in ("hung", "interrupted", "no_result", "not_run"):
         return "session"
+    if gesture_pointed_correct is False:
+        return "gesturer"
     if anchored_correct is False:
-        return "anchoring"  # the wrong object anchored: a gesture at it, or the wrong selection
+        return "observer" if gesture_pointed_correct else "anchoring"
     if outcome == "succeeded":
         return "observer"  # anchored right (or by its stored model), then picked another object
     # The head names what failed; the details after it may mention the gesturer only as a place
@@ -117,7 +124,12 @@ def classified(row: dict) -> dict:
         **row,
         "reason_class": reason_class(row["reason"] or "") if failed else "",
         "failure_side": failure_side(
-            row["outcome"], row["failed_process"], row["reason"] or "", row["anchored_correct"], row["picked_correct"]
+            row["outcome"],
+            row["failed_process"],
+            row["reason"] or "",
+            row["anchored_correct"],
+            row["picked_correct"],
+            row.get("gesture_pointed_correct"),
         )
         if failed or row["outcome"] == "not_run"
         else None,

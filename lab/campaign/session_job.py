@@ -150,13 +150,16 @@ def _outcome_fields(
     failed_process: str | None,
     anchored_correct: bool | None,
     picked_correct: bool | None = None,
+    gesture_pointed_correct: bool | None = None,
 ) -> dict:
     return {
         "outcome": outcome,
         "reason": reason,
         "reason_class": reason_class(reason),
         "failed_process": failed_process,
-        "failure_side": failure_side(outcome, failed_process, reason, anchored_correct, picked_correct),
+        "failure_side": failure_side(
+            outcome, failed_process, reason, anchored_correct, picked_correct, gesture_pointed_correct
+        ),
     }
 
 
@@ -205,7 +208,12 @@ def session_rows(key: SessionKey, scenario, summary: dict, session_dir: Path) ->
             reason = done["reason"] or (wrong if done["picked_correct"] is False else "")
             row.update(
                 _outcome_fields(
-                    outcome, reason, None, extract.anchored_correct if extract else None, done["picked_correct"]
+                    outcome,
+                    reason,
+                    None,
+                    extract.anchored_correct if extract else None,
+                    done["picked_correct"],
+                    extract.gesture_pointed_correct if extract else None,
                 )
             )
         elif index == len(outcomes) and (crashed or summary.get("error") or not outcomes or outcomes[-1]["success"]):
@@ -218,6 +226,7 @@ def session_rows(key: SessionKey, scenario, summary: dict, session_dir: Path) ->
             row.update(
                 time_to_anchor_s=extract.time_to_anchor_s,
                 anchored_correct=extract.anchored_correct,
+                gesture_pointed_correct=extract.gesture_pointed_correct,
                 first_attempt_succeeded=extract.first_attempt_succeeded,
                 task_wall_s=extract.task_wall_s,
                 ga_predicted_success=extract.ga_predicted_success,
@@ -229,6 +238,21 @@ def session_rows(key: SessionKey, scenario, summary: dict, session_dir: Path) ->
             )
         rows.append(row)
     return [_full(row) for row in rows]
+
+
+def reread_session(row: dict) -> list[dict]:
+    """A finished session's rows derived again from what it left in its folder (summary.json,
+    scenario.yaml, the recording), so a campaign written by an older classifier or extractor
+    is judged by the current one without running again. ``row`` is any of its old rows; the
+    worker that ran it is kept. FileNotFoundError when the folder lacks the summary or the
+    scenario."""
+    from world_sim.scenario import load_scenario
+
+    session_dir = Path(row["session_dir"])
+    summary = json.loads((session_dir / "summary.json").read_text(encoding="utf-8"))
+    scenario = load_scenario(session_dir / "scenario.yaml")
+    key = SessionKey(row["family"], row["seed"], row["gesturer_planner"], row["observer_planner"])
+    return [{**new, "worker": row["worker"]} for new in session_rows(key, scenario, summary, session_dir)]
 
 
 def _full(row: dict) -> dict:

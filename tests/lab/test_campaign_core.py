@@ -77,6 +77,14 @@ def test_failure_reasons_lose_their_numbers_and_sides_are_named():
     assert failure_side("succeeded", None, "", True) is None
     assert failure_side("succeeded", None, "picked the wrong object (truth)", True, False) == "observer"
     assert failure_side("hung", None, "hung", None) == "session"
+    # truth on the decisive gesture splits a wrong anchoring, and blames a gesture at another
+    # object for what the observer then could not do
+    assert failure_side("succeeded", None, "", False, None, False) == "gesturer"
+    assert failure_side("succeeded", None, "", False, None, True) == "observer"
+    ambiguous = "no successful observation in 3 rounds (last: ambiguous)"
+    assert failure_side("failed", None, ambiguous, None, None, False) == "gesturer"
+    assert failure_side("failed", None, ambiguous, None, None, True) == "observer"
+    assert failure_side("crashed", "observer", "observer exited with -9", None, None, False) == "observer"
 
 
 def _row(family="demo-like", seed=0, g="expected-time", o="expected-time", success=True, anchor=20.0, **extra):

@@ -65,6 +65,13 @@ def test_a_tiny_campaign_on_a_local_dask_cluster_then_resumed(tmp_path):
         assert (out / "plots" / f"{name}.png").stat().st_size > 0
     assert (out / "report.md").read_text().startswith("# Campaign report")
     _assert_all_stopped(out)
+    # every watched gesture is judged by truth, and re-reading the sessions' folders gives the
+    # very rows the run wrote
+    assert all(r["gesture_pointed_correct"] is not None for r in rows if r["used_gesture"])
+    reread = _campaign("report", str(out), "--reread", timeout_s=120)
+    assert reread.returncode == 0, reread.stderr
+    assert "[2/2] re-reading" in reread.stderr
+    assert pq.read_table(out / "rows.parquet").to_pylist() == rows
     before = {p.name: p.stat().st_mtime_ns for p in (out / "rows").glob("*.parquet")}
 
     resumed = subprocess.Popen(

@@ -82,6 +82,12 @@ def test_analyze_reports_times_predictions_distances_and_messages(session, repor
     for conversation in anchored:
         assert conversation["sim_time_to_anchor_s"] > 0 and conversation["wall_time_to_anchor_s"] > 0
         assert conversation["anchored_symbol_truth"] is not None  # the selection matched a true object
+    for conversation in (c for t in report["tasks"] for c in t["conversations"]):
+        for gesture in conversation["observations"]:  # each gesture the observer watched, judged by the true arm
+            if gesture["failure_reason"] == "timeout":
+                continue  # no PointingDone came
+            assert gesture["pointed_symbol_truth"] is not None
+            assert 0.0 <= gesture["pointed_angle_deg"] <= gesture["target_angle_deg"] <= 180.0
     planners = {(p["agent"], p["planner"]) for p in report["predictions"]}
     if any(t["used_gesture"] for t in report["tasks"]):
         assert ("gesturer", "pointing") in planners and ("observer", "observation") in planners
