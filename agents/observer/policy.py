@@ -11,9 +11,20 @@ step refutes the belief it rested on and the task is replanned, a bounded number
 from __future__ import annotations
 
 from dataclasses import replace
+from typing import NamedTuple
 
 from agents.observer import policy_io as io
-from agents.observer.policy_state import Conversation, ObserverState, Pending, Phase, TaskProgress, seconds_ns
+from agents.observer.policy_state import (
+    Conversation,
+    ObserverState,
+    Pending,
+    Phase,
+    Seen,
+    TaskProgress,
+    Unseen,
+    Verdict,
+    seconds_ns,
+)
 from agents.observer.tasks.execution import StepKind, interpret
 from agents.observer.tasks.planner import PlanStep, plan_task
 from agents.observer.tasks.problem import Fact, Knowledge
@@ -33,45 +44,76 @@ from protocol.messages import (
     TaskRequest,
     TaskResult,
 )
+from protocol.messages.link import Outcome as ConversationOutcome
+from protocol.messages.tasks import TaskOutcome
 
 Outcome = tuple[ObserverState, list[io.Intent]]
 DEBUG, INFO, WARNING, ERROR = LogLevel.DEBUG, LogLevel.INFO, LogLevel.WARNING, LogLevel.ERROR
 RECENT_TASKS = 16  # finished task ids remembered so a repeated TaskRequest is not run twice
+DIALOGUE_PHASES = frozenset(
+    {Phase.REQUESTING, Phase.WAITING_READY, Phase.RELOCATING, Phase.AWAITING_GESTURE, Phase.OBSERVING}
+)
+OWN_STEP_PHASES = frozenset({Phase.DETECTING, Phase.PICKING, Phase.PLACING})
+
+_Answer = io.ObservationPoseReached | io.GestureObserved | io.DetectionDone | io.PickDone | io.PutDownDone
 
 
 def step(state: ObserverState, event: io.Event, now_ns: int) -> Outcome:
     """Advance the observer by one event at simulation time ``now_ns``."""
-    if isinstance(event, io.TaskRequested):
-        return _on_task(state, event, now_ns)
-    if isinstance(event, io.LinkReceived):
-        return _on_link(state, event.message, now_ns)
-    if isinstance(event, io.TimerFired):
-        return _on_timer(state, now_ns)
-    if isinstance(event, io.ObservationPoseReached):
-        return _on_pose_reached(state, event, now_ns)
-    if isinstance(event, io.GestureObserved):
-        return _on_gesture_observed(state, event, now_ns)
-    if isinstance(event, io.DetectionDone):
-        return _on_detection(state, event, now_ns)
-    if isinstance(event, io.PickDone):
-        return _on_pick(state, event, now_ns)
-    if isinstance(event, io.PutDownDone):
-        return _on_put_down(state, event, now_ns)
-    if isinstance(event, io.PeerPresent):
-        gesturers = dict(state.gesturers) | {event.agent_id: event.symbols}  # a newcomer is least preferred
-        return replace(state, gesturers=tuple(gesturers.items())), []
-    if isinstance(event, io.PeerLost):
-        return _on_peer_lost(state, event.agent_id, now_ns)
-    if isinstance(event, io.TaskAborted):
-        return _on_task_aborted(state, event, now_ns)
-    if isinstance(event, io.WorldLost):
-        return _abandon_task(state, now_ns, "world_lost: the world's liveliness token is gone")
-    if isinstance(event, io.StoreFailed):
-        return _abandon_task(state, now_ns, f"store_error: {event.detail}")
-    raise TypeError(f"not an observer policy event: {event!r}")
+    match event:
+        case io.TaskRequested():
+            return _on_task(state, event, now_ns)
+        case io.LinkReceived():
+            return _on_link(state, event.message, now_ns)
+        case io.TimerFired():
+            return _on_timer(state, now_ns)
+        case io.ObservationPoseReached():
+            return _on_pose_reached(state, event, now_ns)
+        case io.GestureObserved():
+            return _on_gesture_observed(state, event, now_ns)
+        case io.DetectionDone():
+            return _on_detection(state, event, now_ns)
+        case io.PickDone():
+            return _on_pick(state, event, now_ns)
+        case io.PutDownDone():
+            return _on_put_down(state, event, now_ns)
+        case io.PeerPresent():
+            gesturers = dict(state.gesturers) | {event.agent_id: event.symbols}  # a newcomer is least preferred
+            return replace(state, gesturers=tuple(gesturers.items())), []
+        case io.PeerLost():
+            return _on_peer_lost(state, event.agent_id, now_ns)
+        case io.TaskAborted():
+            return _on_task_aborted(state, event, now_ns)
+        case io.WorldLost():
+            return _abandon_task(state, now_ns, "world_lost: the world's liveliness token is gone")
+        case io.StoreFailed():
+            return _abandon_task(state, now_ns, f"store_error: {event.detail}")
+        case _:
+            raise TypeError(f"not an observer policy event: {event!r}")
 
 
 # ----------------------------------------------------------------------------- helpers
+#
+# ``state.task`` and ``state.conversation`` are Optional; what is set follows from the phase
+# (a task in every phase but idle, a conversation in the dialogue's phases, and never a
+# conversation without its task). Each handler reads them once, where it takes its event, and
+# passes them on: the helpers take the task and the conversation as arguments, never read them
+# from the state, and store in the state they return whatever they change.
+
+
+class _Dialogue(NamedTuple):
+    """The task and its open conversation, read together."""
+
+    task: TaskProgress
+    conversation: Conversation
+
+
+def _dialogue_of(state: ObserverState) -> _Dialogue | None:
+    """The open dialogue, or None. A conversation is opened by a step of the task
+    (``_execute_next``) and ends no later than the task, so it never stands without one."""
+    if state.task is None or state.conversation is None:
+        return None
+    return _Dialogue(state.task, state.conversation)
 
 
 def _conversation_id(agent_id: str, number: int, now_ns: int) -> str:
@@ -88,18 +130,29 @@ def _header(state: ObserverState, now_ns: int, conversation_id: str = "") -> Hea
     return Header(sender=state.agent_id, conversation_id=conversation_id, seq=0, stamp_ns=now_ns)
 
 
-def _to_gesturer(state: ObserverState, now_ns: int, cls, **fields) -> io.SendLink:
-    conversation = state.conversation
-    return io.SendLink(
-        conversation.gesturer_id, cls(header=_header(state, now_ns, conversation.conversation_id), **fields)
+def _in_dialogue(state: ObserverState, conversation: Conversation, now_ns: int) -> Header:
+    """The header of a message of ``conversation``; send it with ``_to_gesturer``."""
+    return _header(state, now_ns, conversation.conversation_id)
+
+
+def _to_gesturer(conversation: Conversation, message: io.LinkMessage) -> io.SendLink:
+    return io.SendLink(conversation.gesturer_id, message)
+
+
+def _end_conversation(
+    state: ObserverState, conversation: Conversation, now_ns: int, outcome: ConversationOutcome, reason: str = ""
+) -> io.SendLink:
+    end = ConversationEnd(
+        header=_in_dialogue(state, conversation, now_ns), symbol=conversation.symbol, outcome=outcome, reason=reason
     )
+    return _to_gesturer(conversation, end)
 
 
 def _log(level: LogLevel, text: str) -> io.LogLine:
     return io.LogLine(level, text)
 
 
-def _wait(state: ObserverState, phase: Phase, now_ns: int, timeout_s: float | None, **changes) -> ObserverState:
+def _wait(state: ObserverState, phase: Phase, now_ns: int, timeout_s: float | None, **changes: object) -> ObserverState:
     deadline = None if timeout_s is None else now_ns + seconds_ns(timeout_s)
     return replace(state, phase=phase, deadline_ns=deadline, **changes)
 
@@ -111,12 +164,13 @@ def _request(state: ObserverState) -> tuple[ObserverState, int]:
     return replace(state, requests_issued=request_id, pending=Pending(request_id)), request_id
 
 
-def _answers_pending(state: ObserverState, event, phase: Phase) -> bool:
+def _answers_pending(state: ObserverState, event: _Answer, phase: Phase) -> bool:
     return state.phase is phase and event.request_id == state.pending_request_id
 
 
-def _finish_task(state: ObserverState, now_ns: int, outcome: str, reason: str = "") -> Outcome:
-    task = state.task
+def _finish_task(
+    state: ObserverState, task: TaskProgress, now_ns: int, outcome: TaskOutcome, reason: str = ""
+) -> Outcome:
     result = TaskResult(
         header=_header(state, now_ns),
         task_id=task.request.task_id,
@@ -170,8 +224,7 @@ def _on_task(state: ObserverState, event: io.TaskRequested, now_ns: int) -> Outc
         )
         return state, [io.SendTaskResult(rejection)]
     symbol = request.symbol if request.symbol is not None else state.carrying
-    state = replace(state, task=TaskProgress(request=request, started_ns=now_ns, symbol=symbol or ""))
-    return _replan(state, now_ns, first=True)
+    return _replan(state, TaskProgress(request=request, started_ns=now_ns, symbol=symbol or ""), now_ns, first=True)
 
 
 def _refusal(state: ObserverState, request: TaskRequest) -> str | None:
@@ -186,42 +239,39 @@ def _refusal(state: ObserverState, request: TaskRequest) -> str | None:
     return None
 
 
-def _knowledge(state: ObserverState) -> Knowledge:
+def _knowledge(state: ObserverState, task: TaskProgress) -> Knowledge:
     return Knowledge(
         observer_id=state.agent_id,
-        symbol=state.task.symbol,
+        symbol=task.symbol,
         anchored_symbols=state.anchored_symbols,
         gesturers=state.gesturers,
-        refuted=state.task.refuted,
-        carrying=_believed_carrying(state),
-        deliver=state.task.request.action in ("place", "bring"),
+        refuted=task.refuted,
+        carrying=_believed_carrying(state, task),
+        deliver=task.request.action in ("place", "bring"),
     )
 
 
-def _believed_carrying(state: ObserverState) -> str | None:
+def _believed_carrying(state: ObserverState, task: TaskProgress) -> str | None:
     """What the planner takes the gripper to hold. The belief comes from the observer's own
     picks and put-downs only: the experimenter may have taken the object away since (a move
     releases it, P-6.4). So a pick-up of the very symbol it believes it holds plans as if the
     gripper were empty (a pick then tells: ``already_carrying``), and a put-down that finds the
     gripper empty (``not_carrying``) corrects the belief."""
-    task = state.task
     if task.request.action == "pick_up" and state.carrying == task.symbol:
         return None
     return state.carrying
 
 
-def _replan(state: ObserverState, now_ns: int, first: bool = False) -> Outcome:
-    task = state.task
+def _replan(state: ObserverState, task: TaskProgress, now_ns: int, first: bool = False) -> Outcome:
     try:
-        plan = plan_task(_knowledge(state), state.domain_text)
+        plan = plan_task(_knowledge(state, task), state.domain_text)
     except ValueError as error:
-        return _finish_task(state, now_ns, "rejected" if first else "failed", str(error))
+        return _finish_task(state, task, now_ns, "rejected" if first else "failed", str(error))
     if not plan.found:
         reason = task.last_failure or f"no plan: {task.symbol!r} is not anchored and no gesturer can show it"
-        return _finish_task(state, now_ns, "failed", reason)
+        return _finish_task(state, task, now_ns, "failed", reason)
     steps = _put_down_first(plan.steps, state.agent_id)
-    state = replace(state, task=replace(task, plan=steps, step_index=0))
-    state, intents = _execute_next(state, now_ns)
+    state, intents = _execute_next(state, replace(task, plan=steps, step_index=0), now_ns)
     shown = "\n".join(step.pddl() for step in steps) or "(goal holds)"
     return state, [_log(INFO, f"plan for {task.request.task_id}: {shown}"), *intents]
 
@@ -236,21 +286,24 @@ def _put_down_first(steps: tuple[PlanStep, ...], observer_id: str) -> tuple[Plan
     return first + tuple(s for s in steps if s not in first)
 
 
-def _step_failed(state: ObserverState, now_ns: int, refutes: Fact | None, reason: str) -> Outcome:
-    task = state.task
+def _step_failed(state: ObserverState, task: TaskProgress, now_ns: int, refutes: Fact | None, reason: str) -> Outcome:
     refuted = task.refuted | {refutes} if refutes is not None else task.refuted
     task = replace(task, refuted=refuted, replans=task.replans + 1, last_failure=reason, object_xy_m=None)
     state = replace(state, task=task, conversation=None, phase=Phase.IDLE, deadline_ns=None, pending=None)
     if task.replans > state.limits.max_task_replans:
-        return _finish_task(state, now_ns, "failed", f"{reason} (replanned {state.limits.max_task_replans} times)")
-    new_state, intents = _replan(state, now_ns)
+        return _finish_task(
+            state, task, now_ns, "failed", f"{reason} (replanned {state.limits.max_task_replans} times)"
+        )
+    new_state, intents = _replan(state, task, now_ns)
     return new_state, [_log(WARNING, f"step failed: {reason}; replanning"), *intents]
 
 
-def _execute_next(state: ObserverState, now_ns: int) -> Outcome:
-    task = state.task
+def _execute_next(state: ObserverState, task: TaskProgress, now_ns: int) -> Outcome:
+    """Start the plan step ``task`` is at (``task`` becomes the state's), or end the task when
+    the plan is done."""
+    state = replace(state, task=task)
     if task.step_index >= len(task.plan):
-        return _finish_task(state, now_ns, "succeeded")
+        return _finish_task(state, task, now_ns, "succeeded")
     meaning = interpret(task.plan, task.step_index, state.agent_id)
     limits = state.limits
     if meaning.kind is StepKind.DETECT_BY_MODEL:
@@ -274,10 +327,11 @@ def _execute_next(state: ObserverState, now_ns: int) -> Outcome:
             _wait(state, Phase.PLACING, now_ns, limits.place_timeout_s),
             [io.PutDown(request_id, meaning.symbol, at)],
         )
-    if meaning.kind is StepKind.ASK_GESTURER:
+    gesturer_id, dialogue_end = meaning.gesturer_id, meaning.dialogue_end  # set for ASK_GESTURER
+    if meaning.kind is StepKind.ASK_GESTURER and gesturer_id is not None and dialogue_end is not None:
         number = state.conversations_started + 1
         conversation = Conversation(
-            _conversation_id(state.agent_id, number, now_ns), meaning.gesturer_id, meaning.symbol
+            _conversation_id(state.agent_id, number, now_ns), gesturer_id, meaning.symbol, dialogue_end
         )
         state = _wait(
             state,
@@ -288,23 +342,26 @@ def _execute_next(state: ObserverState, now_ns: int) -> Outcome:
             conversations_started=number,
             task=replace(task, rounds=task.rounds + 1),
         )
-        return state, [_to_gesturer(state, now_ns, ShowRequest, symbol=meaning.symbol)]
-    return _step_failed(state, now_ns, None, f"cannot execute plan step {task.plan[task.step_index].pddl()}")
+        request = ShowRequest(header=_in_dialogue(state, conversation, now_ns), symbol=meaning.symbol)
+        return state, [_to_gesturer(conversation, request)]
+    return _step_failed(state, task, now_ns, None, f"cannot execute plan step {task.plan[task.step_index].pddl()}")
 
 
-def _dialogue_refutes(state: ObserverState) -> Fact:
-    conversation = state.conversation
+def _dialogue_refutes(conversation: Conversation) -> Fact:
     return Fact("object-anchored", conversation.symbol, conversation.gesturer_id)
 
 
-def _dialogue_failed(state: ObserverState, now_ns: int, reason: str, notify: str | None) -> Outcome:
+def _dialogue_failed(
+    state: ObserverState,
+    task: TaskProgress,
+    conversation: Conversation,
+    now_ns: int,
+    reason: str,
+    notify: ConversationOutcome | None,
+) -> Outcome:
     """End the conversation (with ConversationEnd(``notify``) unless None) and replan."""
-    intents = (
-        [_to_gesturer(state, now_ns, ConversationEnd, symbol=state.conversation.symbol, outcome=notify, reason=reason)]
-        if notify
-        else []
-    )
-    new_state, more = _step_failed(state, now_ns, _dialogue_refutes(state), reason)
+    intents: list[io.Intent] = [_end_conversation(state, conversation, now_ns, notify, reason)] if notify else []
+    new_state, more = _step_failed(state, task, now_ns, _dialogue_refutes(conversation), reason)
     return new_state, intents + more
 
 
@@ -317,7 +374,7 @@ def _accept_seq(state: ObserverState, sender: str, seq: int) -> tuple[bool, Obse
     return taken, (replace(state, last_seq=seqs) if taken else state)
 
 
-def _out_of_order(state: ObserverState, message, now_ns: int, why: str) -> Outcome:
+def _out_of_order(state: ObserverState, message: io.LinkMessage, now_ns: int, why: str) -> Outcome:
     """P-5.12: answer with ProtocolError(out_of_order) and otherwise ignore."""
     error = ProtocolError(
         header=_header(state, now_ns, message.header.conversation_id),
@@ -347,34 +404,34 @@ def _on_link(state: ObserverState, message: io.LinkMessage, now_ns: int) -> Outc
             detail="an observer does not show objects",
         )
         return state, [io.SendLink(message.header.sender, reply)]
-    conversation = state.conversation
+    dialogue = _dialogue_of(state)
     if (
-        conversation is None
-        or message.header.conversation_id != conversation.conversation_id
-        or message.header.sender != conversation.gesturer_id
+        dialogue is None
+        or message.header.conversation_id != dialogue.conversation.conversation_id
+        or message.header.sender != dialogue.conversation.gesturer_id
     ):
         return state, [_log(DEBUG, f"ignored {message.kind} of conversation {message.header.conversation_id!r}")]
-    if _is_stale(state, message):
+    task, conversation = dialogue
+    if _is_stale(state.phase, conversation, message):
         return state, [_log(DEBUG, f"ignored stale {message.kind} of an older round or attempt")]
     if isinstance(message, ConversationEnd):
         reason = f"gesturer ended the conversation: {message.outcome} {message.reason}".strip()
-        cancel = [io.CancelMotion()] if state.phase is Phase.RELOCATING else []
-        new_state, intents = _step_failed(state, now_ns, _dialogue_refutes(state), reason)
+        cancel: list[io.Intent] = [io.CancelMotion()] if state.phase is Phase.RELOCATING else []
+        new_state, intents = _step_failed(state, task, now_ns, _dialogue_refutes(conversation), reason)
         return new_state, cancel + intents
-    handler = _EXPECTED.get((state.phase, type(message)))
-    if handler is None or not _is_current(conversation, message):
+    handled = _expected(state, task, conversation, message, now_ns) if _is_current(conversation, message) else None
+    if handled is None:
         return _out_of_order(
             state,
             message,
             now_ns,
             f"observer is {state.phase.value} in round {conversation.round}, attempt {conversation.attempt}",
         )
-    return handler(state, message, now_ns)
+    return handled
 
 
-def _is_stale(state: ObserverState, message) -> bool:
+def _is_stale(phase: Phase, conversation: Conversation, message: io.LinkMessage) -> bool:
     """P-5.11: of an older round or attempt, or of a step of this one already acted on."""
-    conversation, phase = state.conversation, state.phase
     if isinstance(message, ReadyToPoint):
         return message.round < conversation.round or (
             message.round == conversation.round and phase is not Phase.WAITING_READY
@@ -390,7 +447,7 @@ def _is_stale(state: ObserverState, message) -> bool:
     return False
 
 
-def _is_current(conversation: Conversation, message) -> bool:
+def _is_current(conversation: Conversation, message: io.LinkMessage) -> bool:
     if isinstance(message, ReadyToPoint):
         return message.round == conversation.round and message.symbol == conversation.symbol
     if isinstance(message, (GestureStart, PointingDone)):
@@ -400,15 +457,36 @@ def _is_current(conversation: Conversation, message) -> bool:
     return True
 
 
-def _on_show_reply(state: ObserverState, message: ShowReply, now_ns: int) -> Outcome:
+def _expected(
+    state: ObserverState, task: TaskProgress, conversation: Conversation, message: io.LinkMessage, now_ns: int
+) -> Outcome | None:
+    """What ``message`` does in the phase that waits for it; None when the phase waits for
+    another message (or none comes this way: an observer's own kinds)."""
+    phase = state.phase
+    match message:
+        case ShowReply() if phase is Phase.REQUESTING:
+            return _on_show_reply(state, task, conversation, message, now_ns)
+        case ReadyToPoint() if phase is Phase.WAITING_READY:
+            return _on_ready(state, conversation, message, now_ns)
+        case GestureStart() if phase is Phase.AWAITING_GESTURE:
+            return _on_gesture_start(state, conversation, message, now_ns)
+        case PointingDone() if phase is Phase.OBSERVING:
+            return _on_pointing_done(state, task, conversation, message, now_ns)
+        case _:
+            return None
+
+
+def _on_show_reply(
+    state: ObserverState, task: TaskProgress, conversation: Conversation, message: ShowReply, now_ns: int
+) -> Outcome:
     if message.accepted:
         return _wait(state, Phase.WAITING_READY, now_ns, state.limits.ready_timeout_s), []
     reason = f"gesturer {message.header.sender} refused {message.symbol!r}: {message.reason} {message.detail}".strip()
-    return _step_failed(state, now_ns, _dialogue_refutes(state), reason)
+    return _step_failed(state, task, now_ns, _dialogue_refutes(conversation), reason)
 
 
-def _on_ready(state: ObserverState, message: ReadyToPoint, now_ns: int) -> Outcome:
-    conversation = replace(state.conversation, arm=message.arm, attempt=1)
+def _on_ready(state: ObserverState, conversation: Conversation, message: ReadyToPoint, now_ns: int) -> Outcome:
+    conversation = replace(conversation, arm=message.arm, attempt=1)
     state, request_id = _request(state)
     state = _wait(state, Phase.RELOCATING, now_ns, state.limits.relocation_timeout_s, conversation=conversation)
     return state, [
@@ -416,8 +494,7 @@ def _on_ready(state: ObserverState, message: ReadyToPoint, now_ns: int) -> Outco
     ]
 
 
-def _on_gesture_start(state: ObserverState, message: GestureStart, now_ns: int) -> Outcome:
-    conversation = state.conversation
+def _on_gesture_start(state: ObserverState, conversation: Conversation, message: GestureStart, now_ns: int) -> Outcome:
     state, request_id = _request(state)
     state = _wait(state, Phase.OBSERVING, now_ns, state.limits.pointing_done_timeout_s)
     return state, [
@@ -433,81 +510,82 @@ def _on_gesture_start(state: ObserverState, message: GestureStart, now_ns: int) 
     ]
 
 
-def _on_pointing_done(state: ObserverState, message: PointingDone, now_ns: int) -> Outcome:
-    conversation = state.conversation
+def _on_pointing_done(
+    state: ObserverState, task: TaskProgress, conversation: Conversation, message: PointingDone, now_ns: int
+) -> Outcome:
     if message.symbol != conversation.symbol:  # it points at something else: not our object
-        state = replace(
-            state,
-            conversation=replace(
-                conversation, pointing_done=True, perception_success=False, perception_failure="ambiguous"
-            ),
-        )
-        return _conclude_attempt(state, now_ns)
+        conversation = replace(conversation, pointing_done=True)
+        return _conclude_attempt(state, task, conversation, Unseen("ambiguous"), now_ns)
     # an arm moved (the gesturer holds it at its pointing pose) while the observer watched:
     # only this makes a task one that used a gesture (P-9.3, issue 15 item 7)
-    state = replace(state, conversation=replace(conversation, pointing_done=True), task=_watched(state.task))
-    if conversation.perception_success is not None:
-        return _conclude_attempt(state, now_ns)
+    task, conversation = replace(task, used_gesture=True), replace(conversation, pointing_done=True)
+    if conversation.verdict is not None:
+        return _conclude_attempt(state, task, conversation, conversation.verdict, now_ns)
+    state = replace(state, task=task, conversation=conversation)
     return _wait(state, Phase.OBSERVING, now_ns, state.limits.perception_timeout_s), []
-
-
-def _watched(task: TaskProgress | None) -> TaskProgress | None:
-    return None if task is None else replace(task, used_gesture=True)
-
-
-_EXPECTED = {
-    (Phase.REQUESTING, ShowReply): _on_show_reply,
-    (Phase.WAITING_READY, ReadyToPoint): _on_ready,
-    (Phase.AWAITING_GESTURE, GestureStart): _on_gesture_start,
-    (Phase.OBSERVING, PointingDone): _on_pointing_done,
-}
 
 
 # ----------------------------------------------------------------------------- attempts
 
 
-def _conclude_attempt(state: ObserverState, now_ns: int) -> Outcome:
+def _conclude_attempt(
+    state: ObserverState, task: TaskProgress, conversation: Conversation, verdict: Verdict, now_ns: int
+) -> Outcome:
     """Send ObservationResult and go on: anchored, next attempt, next round, or failed."""
-    conversation = state.conversation
-    success = bool(conversation.perception_success)
-    failure = None if success else (conversation.perception_failure or "no_gesture_seen")
-    intents: list[io.Intent] = [
-        _to_gesturer(
-            state,
-            now_ns,
-            ObservationResult,
-            round=conversation.round,
-            attempt=conversation.attempt,
-            success=success,
-            failure_reason=failure,
-        )
+    failure = verdict.failure if isinstance(verdict, Unseen) else None
+    result = ObservationResult(
+        header=_in_dialogue(state, conversation, now_ns),
+        round=conversation.round,
+        attempt=conversation.attempt,
+        success=failure is None,
+        failure_reason=failure,
+    )
+    intents: list[io.Intent] = [_to_gesturer(conversation, result)]
+    if isinstance(verdict, Seen):
+        return _anchored(state, task, conversation, verdict, now_ns, intents)
+    intents.append(
+        _log(WARNING, f"attempt {conversation.attempt} of round {conversation.round} failed: {verdict.failure}")
+    )
+    return _next_attempt(state, task, conversation, now_ns, verdict.failure, intents)
+
+
+def _anchored(
+    state: ObserverState,
+    task: TaskProgress,
+    conversation: Conversation,
+    seen: Seen,
+    now_ns: int,
+    intents: list[io.Intent],
+) -> Outcome:
+    """Store the model, end the conversation, and go on with the plan after its ``point``."""
+    intents = [
+        *intents,
+        io.StoreModel(conversation.symbol, seen.model, conversation.gesturer_id, now_ns),
+        _end_conversation(state, conversation, now_ns, "anchored"),
     ]
-    if success:
-        task = state.task
-        intents += [
-            io.StoreModel(conversation.symbol, conversation.perception_model, conversation.gesturer_id, now_ns),
-            _to_gesturer(state, now_ns, ConversationEnd, symbol=conversation.symbol, outcome="anchored"),
-        ]
-        end = interpret(task.plan, task.step_index, state.agent_id).dialogue_end
-        own_anchor = Fact("object-anchored", conversation.symbol, state.agent_id)  # a new model: usable again
-        state = replace(
-            state,
-            conversation=None,
-            anchored_symbols=state.anchored_symbols | {conversation.symbol},
-            task=replace(
-                task, step_index=end + 1, object_xy_m=conversation.perception_xy_m, refuted=task.refuted - {own_anchor}
-            ),
-        )
-        state, more = _execute_next(state, now_ns)
-        return state, intents + more
-    intents.append(_log(WARNING, f"attempt {conversation.attempt} of round {conversation.round} failed: {failure}"))
-    return _next_attempt(state, now_ns, failure, intents)
+    own_anchor = Fact("object-anchored", conversation.symbol, state.agent_id)  # a new model: usable again
+    state = replace(state, conversation=None, anchored_symbols=state.anchored_symbols | {conversation.symbol})
+    task = replace(
+        task,
+        step_index=conversation.dialogue_end + 1,
+        object_xy_m=seen.object_xy_m,
+        refuted=task.refuted - {own_anchor},
+    )
+    state, more = _execute_next(state, task, now_ns)
+    return state, intents + more
 
 
-def _next_attempt(state: ObserverState, now_ns: int, failure: str, intents: list[io.Intent]) -> Outcome:
-    conversation, limits, task = state.conversation, state.limits, state.task
+def _next_attempt(
+    state: ObserverState,
+    task: TaskProgress,
+    conversation: Conversation,
+    now_ns: int,
+    failure: str,
+    intents: list[io.Intent],
+) -> Outcome:
+    limits = state.limits
     if conversation.attempt < limits.attempts_per_round:
-        return _please_point(state, now_ns, replace(conversation, attempt=conversation.attempt + 1), intents)
+        return _please_point(state, task, replace(conversation, attempt=conversation.attempt + 1), now_ns, intents)
     if conversation.round < limits.max_rounds:
         conversation = replace(_fresh_attempt(conversation), round=conversation.round + 1, attempt=1, arm=None)
         state = _wait(
@@ -518,32 +596,24 @@ def _next_attempt(state: ObserverState, now_ns: int, failure: str, intents: list
             conversation=conversation,
             task=replace(task, rounds=task.rounds + 1),
         )
-        return state, intents + [
-            _to_gesturer(
-                state,
-                now_ns,
-                Replan,
-                round=conversation.round,
-                reason=f"{limits.attempts_per_round} attempts failed, last: {failure}",
-            )
-        ]
+        replan = Replan(
+            header=_in_dialogue(state, conversation, now_ns),
+            round=conversation.round,
+            reason=f"{limits.attempts_per_round} attempts failed, last: {failure}",
+        )
+        return state, [*intents, _to_gesturer(conversation, replan)]
     reason = f"no successful observation in {limits.max_rounds} rounds (last: {failure})"
-    new_state, more = _dialogue_failed(state, now_ns, reason, notify="failed")
+    new_state, more = _dialogue_failed(state, task, conversation, now_ns, reason, notify="failed")
     return new_state, intents + more
 
 
 def _fresh_attempt(conversation: Conversation) -> Conversation:
-    return replace(
-        conversation,
-        pointing_done=False,
-        perception_success=None,
-        perception_failure=None,
-        perception_model=None,
-        perception_xy_m=None,
-    )
+    return replace(conversation, pointing_done=False, verdict=None)
 
 
-def _please_point(state: ObserverState, now_ns: int, conversation: Conversation, intents: list[io.Intent]) -> Outcome:
+def _please_point(
+    state: ObserverState, task: TaskProgress, conversation: Conversation, now_ns: int, intents: list[io.Intent]
+) -> Outcome:
     conversation = _fresh_attempt(conversation)
     state = _wait(
         state,
@@ -551,107 +621,103 @@ def _please_point(state: ObserverState, now_ns: int, conversation: Conversation,
         now_ns,
         state.limits.gesture_start_timeout_s,
         conversation=conversation,
-        task=replace(state.task, attempts=state.task.attempts + 1),
+        task=replace(task, attempts=task.attempts + 1),
     )
-    return state, intents + [
-        _to_gesturer(state, now_ns, PleasePoint, round=conversation.round, attempt=conversation.attempt)
-    ]
+    please = PleasePoint(
+        header=_in_dialogue(state, conversation, now_ns), round=conversation.round, attempt=conversation.attempt
+    )
+    return state, [*intents, _to_gesturer(conversation, please)]
 
 
 # ----------------------------------------------------------------------------- local results
 
 
 def _on_pose_reached(state: ObserverState, event: io.ObservationPoseReached, now_ns: int) -> Outcome:
-    if not _answers_pending(state, event, Phase.RELOCATING):
+    dialogue = _dialogue_of(state)
+    if dialogue is None or not _answers_pending(state, event, Phase.RELOCATING):
         return state, [_log(DEBUG, f"ignored ObservationPoseReached of request {event.request_id}")]
+    task, conversation = dialogue
     if event.success:
-        return _please_point(state, now_ns, state.conversation, [])
-    return _round_lost(state, now_ns, f"observation pose not reached: {event.reason}")
+        return _please_point(state, task, conversation, now_ns, [])
+    return _round_lost(state, task, conversation, now_ns, f"observation pose not reached: {event.reason}")
 
 
-def _round_lost(state: ObserverState, now_ns: int, reason: str) -> Outcome:
+def _round_lost(
+    state: ObserverState, task: TaskProgress, conversation: Conversation, now_ns: int, reason: str
+) -> Outcome:
     """No attempt is possible from here: a new round (both relocate), or the dialogue fails."""
-    conversation = state.conversation
-    state = replace(state, conversation=replace(conversation, attempt=state.limits.attempts_per_round))
-    return _next_attempt(state, now_ns, reason, [_log(WARNING, reason)])
+    conversation = replace(conversation, attempt=state.limits.attempts_per_round)
+    return _next_attempt(state, task, conversation, now_ns, reason, [_log(WARNING, reason)])
 
 
 def _on_gesture_observed(state: ObserverState, event: io.GestureObserved, now_ns: int) -> Outcome:
-    conversation = state.conversation
-    if not _answers_pending(state, event, Phase.OBSERVING) or conversation.perception_success is not None:
+    dialogue = _dialogue_of(state)
+    if (
+        dialogue is None
+        or not _answers_pending(state, event, Phase.OBSERVING)
+        or dialogue.conversation.verdict is not None
+    ):
         return state, [_log(DEBUG, f"ignored perception result of request {event.request_id}")]
-    success = event.success and event.model is not None
-    failure = None if success else (event.failure_reason or "no_gesture_seen")
-    state = replace(
-        state,
-        conversation=replace(
-            conversation,
-            perception_success=success,
-            perception_failure=failure,
-            perception_model=event.model,
-            perception_xy_m=event.object_xy_m,
-        ),
+    task, conversation = dialogue
+    verdict: Verdict = (
+        Seen(event.model, event.object_xy_m)
+        if event.success and event.model is not None
+        else Unseen(event.failure_reason or "no_gesture_seen")
     )
-    if state.conversation.pointing_done:
-        return _conclude_attempt(state, now_ns)
-    return state, []
+    conversation = replace(conversation, verdict=verdict)
+    if conversation.pointing_done:
+        return _conclude_attempt(state, task, conversation, verdict, now_ns)
+    return replace(state, conversation=conversation), []
 
 
 def _on_detection(state: ObserverState, event: io.DetectionDone, now_ns: int) -> Outcome:
-    if not _answers_pending(state, event, Phase.DETECTING):
-        return state, [_log(DEBUG, f"ignored DetectionDone of request {event.request_id}")]
     task = state.task
+    if task is None or not _answers_pending(state, event, Phase.DETECTING):
+        return state, [_log(DEBUG, f"ignored DetectionDone of request {event.request_id}")]
     meaning = interpret(task.plan, task.step_index, state.agent_id)
     if not event.found:
         return _step_failed(
-            state, now_ns, meaning.refutes, f"stored model did not find {meaning.symbol!r} {event.detail}".strip()
+            state, task, now_ns, meaning.refutes, f"stored model did not find {meaning.symbol!r} {event.detail}".strip()
         )
-    state = replace(state, task=replace(task, step_index=task.step_index + 1, object_xy_m=event.object_xy_m))
-    new_state, intents = _execute_next(state, now_ns)
+    task = replace(task, step_index=task.step_index + 1, object_xy_m=event.object_xy_m)
+    new_state, intents = _execute_next(state, task, now_ns)
     return new_state, [io.RecordMatch(meaning.symbol, event.model_index, now_ns), *intents]
 
 
 def _on_pick(state: ObserverState, event: io.PickDone, now_ns: int) -> Outcome:
-    if not _answers_pending(state, event, Phase.PICKING):
-        return state, [_log(DEBUG, f"ignored PickDone of request {event.request_id}")]
     task = state.task
+    if task is None or not _answers_pending(state, event, Phase.PICKING):
+        return state, [_log(DEBUG, f"ignored PickDone of request {event.request_id}")]
     if not event.success:
-        return _step_failed(state, now_ns, None, f"pick-up failed: {event.reason}")
+        return _step_failed(state, task, now_ns, None, f"pick-up failed: {event.reason}")
     symbol = interpret(task.plan, task.step_index, state.agent_id).symbol
-    state = replace(
-        state,
-        carrying=symbol,
-        carried_handle=event.body_handle,
-        task=replace(task, step_index=task.step_index + 1, picked_body_handle=event.body_handle),
-    )
-    return _execute_next(state, now_ns)
+    state = replace(state, carrying=symbol, carried_handle=event.body_handle)
+    task = replace(task, step_index=task.step_index + 1, picked_body_handle=event.body_handle)
+    return _execute_next(state, task, now_ns)
 
 
 def _on_put_down(state: ObserverState, event: io.PutDownDone, now_ns: int) -> Outcome:
     """The gripper is free again; the task's own object (place, bring) keeps its body handle in
     the result, an object put down to free the gripper does not."""
-    if not _answers_pending(state, event, Phase.PLACING):
-        return state, [_log(DEBUG, f"ignored PutDownDone of request {event.request_id}")]
     task = state.task
+    if task is None or not _answers_pending(state, event, Phase.PLACING):
+        return state, [_log(DEBUG, f"ignored PutDownDone of request {event.request_id}")]
     if not event.success and event.reason.startswith("not_carrying"):
         # the experimenter took the object away: the gripper is free, which a put-down wants
         state = replace(state, carrying=None, carried_handle=None)
         if interpret(task.plan, task.step_index, state.agent_id).kind is StepKind.PUT_DOWN:
-            state = replace(state, task=replace(task, step_index=task.step_index + 1))
-            new_state, intents = _execute_next(state, now_ns)
+            new_state, intents = _execute_next(state, replace(task, step_index=task.step_index + 1), now_ns)
             return new_state, [_log(INFO, "the gripper was empty already (the object was taken away)"), *intents]
     if not event.success:
-        return _step_failed(state, now_ns, None, f"put-down failed: {event.reason}")
+        return _step_failed(state, task, now_ns, None, f"put-down failed: {event.reason}")
     placed = state.carried_handle if task.symbol == state.carrying else task.picked_body_handle
     where = "" if event.at_xy_m is None else f" at ({event.at_xy_m[0]:.2f}, {event.at_xy_m[1]:.2f})"
-    state = replace(
-        state,
-        carrying=None,
-        carried_handle=None,
-        task=replace(task, step_index=task.step_index + 1, picked_body_handle=placed),
+    state = replace(state, carrying=None, carried_handle=None)
+    put = task.plan[task.step_index]
+    new_state, intents = _execute_next(
+        state, replace(task, step_index=task.step_index + 1, picked_body_handle=placed), now_ns
     )
-    new_state, intents = _execute_next(state, now_ns)
-    return new_state, [_log(INFO, f"put {state.task.plan[task.step_index].args[0]!r} down{where}"), *intents]
+    return new_state, [_log(INFO, f"put {put.args[0]!r} down{where}"), *intents]
 
 
 # ----------------------------------------------------------------------------- time and peers
@@ -660,43 +726,53 @@ def _on_put_down(state: ObserverState, event: io.PutDownDone, now_ns: int) -> Ou
 def _on_timer(state: ObserverState, now_ns: int) -> Outcome:
     if state.deadline_ns is None or now_ns < state.deadline_ns:
         return state, []
+    dialogue, task = _dialogue_of(state), state.task
+    if dialogue is not None and state.phase in DIALOGUE_PHASES:
+        return _dialogue_timed_out(state, dialogue.task, dialogue.conversation, now_ns)
+    if task is not None and state.phase in OWN_STEP_PHASES:
+        return _own_step_timed_out(state, task, now_ns)
+    return replace(state, deadline_ns=None), []
+
+
+def _dialogue_timed_out(state: ObserverState, task: TaskProgress, conversation: Conversation, now_ns: int) -> Outcome:
     phase, limits = state.phase, state.limits
     if phase is Phase.REQUESTING:
-        return _dialogue_failed(state, now_ns, f"no ShowReply within {limits.show_reply_timeout_s:g} s", "aborted")
+        reason = f"no ShowReply within {limits.show_reply_timeout_s:g} s"
+        return _dialogue_failed(state, task, conversation, now_ns, reason, "aborted")
     if phase is Phase.WAITING_READY:
-        return _dialogue_failed(state, now_ns, f"no ReadyToPoint within {limits.ready_timeout_s:g} s", "aborted")
+        reason = f"no ReadyToPoint within {limits.ready_timeout_s:g} s"
+        return _dialogue_failed(state, task, conversation, now_ns, reason, "aborted")
     if phase is Phase.RELOCATING:
-        new_state, intents = _round_lost(
-            state, now_ns, f"observation pose not reached within {limits.relocation_timeout_s:g} s"
-        )
+        reason = f"observation pose not reached within {limits.relocation_timeout_s:g} s"
+        new_state, intents = _round_lost(state, task, conversation, now_ns, reason)
         return new_state, [io.CancelMotion(), *intents]
-    if phase in (Phase.AWAITING_GESTURE, Phase.OBSERVING):  # P-5.10: the attempt failed with timeout
-        conversation = replace(state.conversation, perception_success=False, perception_failure="timeout")
-        return _conclude_attempt(replace(state, conversation=conversation), now_ns)
+    # AWAITING_GESTURE or OBSERVING, P-5.10: the attempt failed with timeout
+    return _conclude_attempt(state, task, conversation, Unseen("timeout"), now_ns)
+
+
+def _own_step_timed_out(state: ObserverState, task: TaskProgress, now_ns: int) -> Outcome:
+    phase, limits = state.phase, state.limits
     if phase is Phase.DETECTING:
-        meaning = interpret(state.task.plan, state.task.step_index, state.agent_id)
-        return _step_failed(state, now_ns, meaning.refutes, f"detection took over {limits.detection_timeout_s:g} s")
+        meaning = interpret(task.plan, task.step_index, state.agent_id)
+        return _step_failed(
+            state, task, now_ns, meaning.refutes, f"detection took over {limits.detection_timeout_s:g} s"
+        )
     if phase is Phase.PICKING:
-        return _step_failed(state, now_ns, None, f"pick-up took over {limits.pick_timeout_s:g} s")
-    if phase is Phase.PLACING:
-        return _step_failed(state, now_ns, None, f"put-down took over {limits.place_timeout_s:g} s")
-    return replace(state, deadline_ns=None), []
+        return _step_failed(state, task, now_ns, None, f"pick-up took over {limits.pick_timeout_s:g} s")
+    return _step_failed(state, task, now_ns, None, f"put-down took over {limits.place_timeout_s:g} s")  # PLACING
 
 
 def _abandon_task(state: ObserverState, now_ns: int, reason: str) -> Outcome:
     """The task cannot go on (the world is gone, P-3.4; the store failed): it fails with
     ``reason``, and an open dialogue is ended for the gesturer."""
-    if state.task is None:
+    task, conversation = state.task, state.conversation
+    if task is None:
         return state, [_log(WARNING, reason)]
     reason = f"{reason} ({state.phase.value})"
     notify: list[io.Intent] = []
-    if state.conversation is not None:
-        notify = [
-            _to_gesturer(
-                state, now_ns, ConversationEnd, symbol=state.conversation.symbol, outcome="aborted", reason=reason
-            )
-        ]
-    new_state, more = _finish_task(state, now_ns, "failed", reason)
+    if conversation is not None:
+        notify = [_end_conversation(state, conversation, now_ns, "aborted", reason)]
+    new_state, more = _finish_task(state, task, now_ns, "failed", reason)
     return new_state, notify + more
 
 
@@ -705,15 +781,16 @@ def _on_peer_lost(state: ObserverState, agent_id: str, now_ns: int) -> Outcome:
     gesturers = tuple((g, s) for g, s in state.gesturers if g != agent_id)
     # a peer that comes back is a new process whose seq starts at 0 again (P-2.2)
     state = replace(state, gesturers=gesturers, last_seq=state.last_seq.forget(agent_id))
-    conversation = state.conversation
-    if conversation is None or conversation.gesturer_id != agent_id:
+    dialogue = _dialogue_of(state)
+    if dialogue is None or dialogue.conversation.gesturer_id != agent_id:
         return state, []
     intents: list[io.Intent] = [io.CancelMotion()] if state.phase is Phase.RELOCATING else []
     new_state, more = _finish_task(
         state,
+        dialogue.task,
         now_ns,
         "failed",
-        f"gesturer {agent_id} lost during the dialogue ({state.phase.value}, round {conversation.round})",
+        f"gesturer {agent_id} lost during the dialogue ({state.phase.value}, round {dialogue.conversation.round})",
     )
     return new_state, intents + more
 
@@ -723,17 +800,15 @@ def _on_task_aborted(state: ObserverState, event: io.TaskAborted, now_ns: int) -
     any drive, and end the task failed with the reason; the observer then serves the next. A
     request that failed while being taken gets its failed TaskResult too."""
     reason = event.reason
-    if state.task is None and event.request is not None and event.request.task_id not in state.recent_task_ids:
-        state = replace(state, task=TaskProgress(request=event.request, started_ns=now_ns))
-    if state.task is None:
+    task, conversation = state.task, state.conversation
+    if task is None and event.request is not None and event.request.task_id not in state.recent_task_ids:
+        task = TaskProgress(request=event.request, started_ns=now_ns)
+    if task is None:
         return replace(state, conversation=None, phase=Phase.IDLE, deadline_ns=None, pending=None), [
             _log(ERROR, f"internal error while idle: {reason}")
         ]
     intents: list[io.Intent] = [io.CancelMotion()]
-    conversation = state.conversation
     if conversation is not None:
-        intents.append(
-            _to_gesturer(state, now_ns, ConversationEnd, symbol=conversation.symbol, outcome="aborted", reason=reason)
-        )
-    new_state, more = _finish_task(state, now_ns, "failed", f"internal error: {reason}")
+        intents.append(_end_conversation(state, conversation, now_ns, "aborted", reason))
+    new_state, more = _finish_task(state, task, now_ns, "failed", f"internal error: {reason}")
     return new_state, intents + more

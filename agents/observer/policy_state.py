@@ -68,20 +68,40 @@ def seconds_ns(seconds: float) -> int:
 
 
 @dataclass(frozen=True)
+class Seen:
+    """Perception saw the gesture and the object it points at: the object's model, and its
+    floor position (world frame, metres) from the observer's own cloud when it has one."""
+
+    model: ModelPayload
+    object_xy_m: tuple[float, float] | None = None
+
+
+@dataclass(frozen=True)
+class Unseen:
+    """The attempt's observation failed, and why (the ObservationResult's ``failure_reason``)."""
+
+    failure: ObservationFailure
+
+
+Verdict = Seen | Unseen
+"""How an attempt went: a model to anchor, or the reason there is none."""
+
+
+@dataclass(frozen=True)
 class Conversation:
-    """The open anchoring dialogue with one gesturer."""
+    """The open anchoring dialogue with one gesturer. It carries out the plan's steps from the
+    task's current one up to ``dialogue_end``, the ``point`` step (execution.interpret).
+    ``verdict`` is perception's on the current attempt, None until it comes."""
 
     conversation_id: str
     gesturer_id: str
     symbol: str
+    dialogue_end: int
     round: int = 1
     attempt: int = 1
     arm: Arm | None = None
     pointing_done: bool = False
-    perception_success: bool | None = None
-    perception_failure: ObservationFailure | None = None
-    perception_model: ModelPayload | None = None
-    perception_xy_m: tuple[float, float] | None = None
+    verdict: Verdict | None = None
 
 
 @dataclass(frozen=True)

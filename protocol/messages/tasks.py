@@ -43,6 +43,9 @@ class TaskRequest(Message):
         return self
 
 
+TaskOutcome = Literal["succeeded", "failed", "rejected"]
+
+
 class TaskResult(Message):
     """Observer -> operator: how the task ended. Whether the right object was picked is for truth."""
 
@@ -50,7 +53,7 @@ class TaskResult(Message):
     kind: Literal["TaskResult"] = "TaskResult"
     task_id: TaskId
     symbol: Symbol | None = Field(default=None, description="the task's object; absent only for a place of nothing")
-    outcome: Literal["succeeded", "failed", "rejected"]
+    outcome: TaskOutcome
     reason: str = ""
     used_gesture: bool
     attempts: NonNegativeInt = Field(description="gestures asked for (PleasePoint) over every conversation of the task")
