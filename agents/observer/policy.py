@@ -731,6 +731,8 @@ def _on_timer(state: ObserverState, now_ns: int) -> Outcome:
         return _dialogue_timed_out(state, dialogue.task, dialogue.conversation, now_ns)
     if task is not None and state.phase in OWN_STEP_PHASES:
         return _own_step_timed_out(state, task, now_ns)
+    if task is not None:  # a dialogue phase without its conversation: never left to hang
+        return _abandon_task(replace(state, deadline_ns=None), now_ns, "deadline passed without an open dialogue")
     return replace(state, deadline_ns=None), []
 
 

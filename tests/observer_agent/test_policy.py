@@ -412,3 +412,16 @@ def test_used_gesture_means_a_gesture_was_watched_not_only_asked_for():
     run.run()
     result = only_result(run)
     assert result.outcome == "succeeded" and result.used_gesture  # the second attempt was watched
+
+
+def test_a_deadline_in_a_dialogue_phase_without_its_conversation_ends_the_task():
+    # A state the policy never makes itself (a dialogue phase, no conversation): its deadline
+    # still ends the task with a reason instead of leaving it waiting for ever.
+    run = _at_phase(Phase.WAITING_READY)
+    run.state = replace(run.state, conversation=None)
+    assert run.state.deadline_ns is not None
+    run.now_ns = run.state.deadline_ns
+    run.feed(io.TimerFired())
+    result = only_result(run)
+    assert result.outcome == "failed" and "without an open dialogue" in result.reason
+    assert run.state.task is None
