@@ -20,6 +20,10 @@ from lab.campaign.rows import classified
 from lab.campaign.stats import brier, percentile, reliability_bins, wilson
 
 
+SIDES = ("gesturer", "observer")
+"""The sides issues 14 and 15 set goals on: the share of sessions with a task failed on each."""
+
+
 def _planners(row: dict) -> str:
     return f"{row['gesturer_planner']}/{row['observer_planner']}"
 
@@ -40,6 +44,16 @@ def group_stats(rows: list[dict]) -> dict:
     sides = Counter(r["failure_side"] or "none" for r in ran if not r["success"])
     attempts = [r["attempts"] for r in ran if r["attempts"] is not None]
     rounds = [r["rounds"] for r in ran if r["rounds"] is not None]
+    side_sessions = {}
+    for side in SIDES:
+        failed = {r["session"] for r in ran if not r["success"] and r["failure_side"] == side}
+        side_low, side_high = wilson(len(failed), len(sessions))
+        side_sessions[side] = {
+            "sessions": len(failed),
+            "rate": round(len(failed) / len(sessions), 4) if sessions else None,
+            "wilson_low": side_low,
+            "wilson_high": side_high,
+        }
     return {
         "sessions": len(sessions),
         "tasks": len(ran),
@@ -59,6 +73,7 @@ def group_stats(rows: list[dict]) -> dict:
         "rounds_mean": round(float(np.mean(rounds)), 3) if rounds else None,
         "reasons": dict(reasons.most_common()),
         "failure_sides": dict(sides.most_common()),
+        "side_sessions": side_sessions,
     }
 
 
@@ -160,6 +175,27 @@ def report_markdown(report: dict) -> str:
     lines += [f"| {reason} | {count} |" for reason, count in report["overall"]["reasons"].items()] or ["| - | 0 |"]
     lines += ["", "| failure side | tasks |", "|---|---|"]
     lines += [f"| {side} | {count} |" for side, count in report["overall"]["failure_sides"].items()] or ["| - | 0 |"]
+    lines += [
+        "",
+        "## Sessions with a failure on each side",
+        "",
+        "Sessions with at least one task failed on that side (`failure_side`, docs/experiments.md), over all the"
+        " family's sessions, 95 % Wilson intervals; issues 14 and 15 aim under 0.02 on every family.",
+        "",
+        "| family | sessions | " + " | ".join(f"{side}-side sessions [95 % CI]" for side in SIDES) + " |",
+        "|---|---|" + "---|" * len(SIDES),
+    ]
+
+    def sides_row(name: str, s: dict) -> str:
+        cells = []
+        for side in SIDES:
+            entry = s["side_sessions"][side]
+            rate = "-" if entry["rate"] is None else f"{entry['rate']:.2f}"
+            cells.append(f"{entry['sessions']} = {rate} [{entry['wilson_low']:.2f}, {entry['wilson_high']:.2f}]")
+        return f"| {name} | {s['sessions']} | " + " | ".join(cells) + " |"
+
+    lines += [sides_row(family, stats) for family, stats in report["families"].items()]
+    lines.append(sides_row("**overall**", report["overall"]))
     lines += [
         "",
         "## The paper's models against the runs",

@@ -127,6 +127,12 @@ def test_report_holds_the_fields_scripts_read_at_every_level():
     assert report["families"]["demo-like"]["planners"]["stay/expected-time"]["tasks"] == 9
     assert sum(overall["reasons"].values()) == overall["tasks"] - overall["successes"]
     assert "| **overall** |" in report_markdown(report)
+    # the issues' measure: sessions (not tasks) with a failure on a side, over all sessions
+    assert overall["sessions"] == 19
+    assert overall["side_sessions"]["gesturer"]["sessions"] == 3 + 4
+    assert overall["side_sessions"]["observer"]["sessions"] == 1
+    assert overall["side_sessions"]["observer"]["rate"] == round(1 / 19, 4)
+    assert "| **overall** | 19 | 7 = 0.37 [" in report_markdown(report)
 
 
 def test_comparison_pairs_the_same_seed_and_task():
