@@ -7,6 +7,7 @@ the bus and the policy's events and intents (agents/gesturer/policy_types.py):
   ProtocolError to their sender, P-7.2); terminal MotionState / JointState on
   ``world/{me}/state/**`` -> ``MotionFinished`` / ``ArmFinished`` (the policy matches the
   command ids); a disappearing liveliness token -> ``PeerLost``; every Clock -> ``Tick``;
+  the world's token gone -> ``WorldLost``, and back with its Clock -> ``WorldBack`` (P-4.17);
 - ``CaptureAndLocate`` -> wait until a few positioning readings were taken while standing
   still, then a camera request on ``world/{me}/camera``, detection and floor localization
   (agents/gesturer/locate.py) -> ``Located``;
@@ -61,6 +62,8 @@ from agents.gesturer.policy_types import (
     StopMotion,
     Tick,
     TurnInPlace,
+    WorldBack,
+    WorldLost,
 )
 from agents.runtime.payload import sender_of
 from agents.runtime.shell import AgentShell
@@ -208,8 +211,10 @@ class GesturerNode:
         for event in self._presence.drain():
             if not event.alive and event.agent_id and event.agent_id != self.agent_id:
                 self._feed(PeerLost(event.agent_id))
-        # Before the first Clock nothing is acted on (P-4.12): no stamp is due at tick -1.
-        released = self._waiting.release(self.shell.now_ns if self.shell.tick >= 0 else -1, self.shell.clock_arrival)
+        self._take_world()
+        # Before the first Clock nothing is acted on (P-4.12): no stamp is due at tick -1; nor
+        # after the world's token came back until its Clock did (P-4.17).
+        released = self._waiting.release(self.shell.release_ns, self.shell.clock_arrival)
         self.shell.refuse_future(released.refused)
         due = released.due
         for message in due:
@@ -224,6 +229,16 @@ class GesturerNode:
         ):
             self._report()  # not while a counted message still waits for its tick; once it is
             # released or refused (with no new Clock) the report is owed
+
+    def _take_world(self) -> None:
+        """WorldLost when the world's token goes (P-3.4), WorldBack once its Clock came again
+        (P-4.17). What was in flight with the world is unknown after a loss: the base's
+        standing still is counted again from the stop the policy sends when the world is back."""
+        if self.shell.world_lost():
+            self._path_command, self._still_since_ns = None, None
+            self._feed(WorldLost())
+        if self.shell.world_back():
+            self._feed(WorldBack())
 
     def _report(self) -> None:
         if self._locate is not None:

@@ -38,6 +38,11 @@ Rules and the statements they implement:
 - A message of the open conversation not expected now gets ProtocolError(out_of_order) and
   is otherwise ignored (P-5.12). A ProtocolError is never answered (P-7.3).
 - Peer lost: retract, stop, idle, nothing sent (P-5.13). One conversation at a time (P-5.14).
+- World lost (P-3.4): the open conversation ends as aborted, told to the peer. What was sent
+  to the world or answered by it around the loss may be gone (a router restarted or paused
+  drops it: a stop, a retract, the MotionState that says the base arrived), so once the world
+  is back (WorldBack, P-4.17) the GA stops its base and sends the arm that may be out to rest:
+  a node that counts its standing still from its last command's end then has one again.
 """
 
 from __future__ import annotations
@@ -78,6 +83,8 @@ from agents.gesturer.policy_types import (
     StopMotion,
     Tick,
     TurnInPlace,
+    WorldBack,
+    WorldLost,
 )
 from agents.gesturer.search import (
     SearchMap,
@@ -283,6 +290,10 @@ class GesturerPolicy:
             self._on_arm(s, event)
         elif isinstance(event, PeerLost):
             self._on_peer_lost(s, event.agent_id)
+        elif isinstance(event, WorldLost):
+            self._on_world_lost(s)
+        elif isinstance(event, WorldBack):
+            self._on_world_back(s)
         elif isinstance(event, ShutdownRequested):
             s.set(shutting_down=True)
             if s.state.conversation is not None:
@@ -471,7 +482,7 @@ class GesturerPolicy:
         s.intents.append(
             MoveArm(command_id, solution.arm, solution.joint_names, solution.positions_rad, duration_s, "point")
         )
-        s.set(phase=Phase.RAISING, pending_id=command_id, arm_out=True)
+        s.set(phase=Phase.RAISING, pending_id=command_id, arm_out=True, raised=(solution.arm, duration_s))
         s.deadline(s.config.timeouts.pointing_done_s - s.config.hold_s, "pointing_done")
 
     def _finish_hold(self, s: _Step) -> None:
@@ -547,6 +558,35 @@ class GesturerPolicy:
         conv = s.state.conversation
         if conv is not None and conv.peer_id == agent_id:
             s.close("aborted", f"peer {agent_id} lost", send_end=False)
+
+    def _on_world_lost(self, s: _Step) -> None:
+        """P-3.4: what depends on the world is over; what to make sure of once it is back."""
+        st = s.state
+        arm = st.raised if st.arm_out else st.resync_arm
+        if st.conversation is not None:
+            s.close("aborted", "world_lost: the world's liveliness token is gone", send_end=True)
+        s.set(resync=True, resync_arm=arm)
+
+    def _on_world_back(self, s: _Step) -> None:
+        """P-4.17: the world is back; stop the base and rest the arm, whatever was lost."""
+        if not s.state.resync:
+            return
+        s.intents.append(StopMotion(s.new_id()))
+        arm = s.state.resync_arm
+        if arm is not None:
+            side, duration_s = arm
+            body_arm = s.config.body.arm(side)
+            command_id = s.new_id()
+            s.intents.append(
+                MoveArm(command_id, side, body_arm.joint_names, tuple(body_arm.rest_joints_rad), duration_s, "retract")
+            )
+            s.set(
+                arm_out=True,
+                retract_id=command_id,
+                retract_deadline_ns=s.now_ns + _ns(duration_s + s.config.timeouts.retract_margin_s),
+            )
+        s.log(INFO, "the world is back: base stopped" + (f", {arm[0]} arm to rest" if arm is not None else ""))
+        s.set(resync=False, resync_arm=None)
 
     # -- command results ------------------------------------------------------------------------
     def _expected(self, s: _Step, phase: Phase, answer_id: int, what: str) -> bool:

@@ -201,11 +201,33 @@ class PeerLost:
 
 
 @dataclass(frozen=True)
+class WorldLost:
+    """The world's liveliness token disappeared (P-3.4): what the GA sent it or it answered
+    around the loss may never arrive (a router restarted or paused drops it)."""
+
+
+@dataclass(frozen=True)
+class WorldBack:
+    """After a WorldLost, the world's token is back and its Clock came again (P-4.17)."""
+
+
+@dataclass(frozen=True)
 class ShutdownRequested:
     """The node is stopping (SIGINT/SIGTERM): refuse new requests, end the open conversation."""
 
 
-Event = LinkReceived | Tick | Located | PlanComputed | MotionFinished | ArmFinished | PeerLost | ShutdownRequested
+Event = (
+    LinkReceived
+    | Tick
+    | Located
+    | PlanComputed
+    | MotionFinished
+    | ArmFinished
+    | PeerLost
+    | WorldLost
+    | WorldBack
+    | ShutdownRequested
+)
 
 # -- intents -----------------------------------------------------------------------------------
 
@@ -419,7 +441,10 @@ class GesturerState:
     ``deadline_ns``/``deadline_step`` the next deadline of the current phase (P-5.10);
     ``hold_until_ns`` ends HOLDING; ``locate_purpose`` what the pending CaptureAndLocate is for;
     ``arm_out`` is True while the arm is not known at rest, ``retract_id`` the running retract
-    and ``retract_deadline_ns`` when to stop waiting for it; ``memory`` every object located
+    and ``retract_deadline_ns`` when to stop waiting for it, ``raised`` the arm last raised and
+    how long its move back to rest takes; ``resync`` is set by a loss of the world (WorldLost)
+    until it is back (WorldBack), ``resync_arm`` the arm that may have been out at the loss
+    (a ``raised``); ``memory`` every object located
     in the session (agents/gesturer/memory.py) and ``contacts`` the unknown obstacles it
     bumped into: both outlive conversations.
     """
@@ -436,6 +461,9 @@ class GesturerState:
     arm_out: bool = False
     retract_id: int | None = None
     retract_deadline_ns: int | None = None
+    raised: tuple[str, float] | None = None
+    resync: bool = False
+    resync_arm: tuple[str, float] | None = None
     shutting_down: bool = False
     memory: ObjectMemory = field(default_factory=ObjectMemory)
     contacts: tuple[Disc, ...] = ()

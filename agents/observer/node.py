@@ -143,6 +143,7 @@ class ObserverNode:
         self._events: deque[io.Event] = deque()
         self._handling: io.Event | None = None  # the event being stepped, for _abort
         self._batches: TickWait[_Batch] = TickWait(in_order=True)
+        self._gone_flushed = False  # what was held when the world's token went was handled (P-3.4)
         self._reported: tuple[int, int, int | None] | None = None
 
     # -- life cycle ------------------------------------------------------------------------------
@@ -170,11 +171,16 @@ class ObserverNode:
         batch = _Batch(self.shell.take("tasks"), self.shell.take("link"), self.shell.take("state"))
         if batch.tasks or batch.link or batch.state:
             self._batches.hold(batch, batch.newest_stamp_ns, batch.last_arrival)
-        # Before the first Clock nothing is acted on (a task may come before tick 0 does, P-4.12, P-4.14).
-        released = self._batches.release(self.shell.now_ns if self.shell.tick >= 0 else -1, self.shell.clock_arrival)
+        # Before the first Clock nothing is acted on (a task may come before tick 0 does, P-4.12, P-4.14),
+        # nor after the world's token came back until its Clock did (P-4.17).
+        released = self._batches.release(self.shell.release_ns, self.shell.clock_arrival)
         due = [refused.until(self.shell.now_ns) for refused in released.refused] + released.due
-        if self.shell.world_gone:  # no Clock will come (P-3.4): what is due now is handled, the rest dropped
+        if self.shell.world_gone and not self._gone_flushed:
+            # No Clock may come (P-3.4): what was held when the world's token went is handled if
+            # due, the rest dropped, and the task ends; what comes after waits for the world's
+            # next Clock, as before the first one (P-4.17: after a router restart it comes).
             due += [held.until(self.shell.now_ns) for held in self._batches.flush()]
+        self._gone_flushed = self.shell.world_gone
         for refused in released.refused:  # the bogus samples go, the rest is handled now (P-4.15)
             self.shell.counters["bad_input.future_stamp"] += refused.size - refused.until(self.shell.now_ns).size
             self._log(

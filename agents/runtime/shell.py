@@ -9,6 +9,10 @@
   guards (P-4.16): a Clock from anyone but the world, one that jumps further ahead than
   CLOCK_JUMP_LIMIT_S, or one of a new epoch while the world's liveliness token stayed, is
   refused; the world's token is watched (P-3.4) and its loss reported once per loss;
+- after such a loss, the tick is the old world's until the world's next Clock comes (P-4.17):
+  ``release_ns`` is then -1, as before the first Clock, so that no wake message is acted on
+  with deadlines taken from a time that is gone (the world may have run on meanwhile), and
+  ``world_back`` reports that Clock once, for what must be made sure of again with the world;
 - typed error replies for bad link input (P-7.2) and a foxglove.Log stream (logs.py levels).
 """
 
@@ -76,6 +80,8 @@ class AgentShell:
     tick_period_ns: int = 0
     epoch: str | None = None
     world_present: bool = False
+    clock_stale: bool = False
+    """The world's token was lost since the last Clock was taken (P-4.17)."""
     counters: Counter = field(default_factory=Counter)
     outbox: Outbox = field(init=False)
 
@@ -90,7 +96,8 @@ class AgentShell:
             name: WakeInbox(self.bus.subscribe(expr, 4096), self._count_wakes) for name, expr in self.wake_keys.items()
         }
         self._world = self.bus.watch_presence(keys.world_presence())
-        self._world_lost_since_epoch = self._world_lost_pending = False
+        self._world_lost_since_epoch = self._world_lost_pending = self._world_back_pending = False
+        self._lost_arrival = 0  # when the world's token last went, in the session's arrival count
         self._info = self.bus.serve(keys.info(self.agent_id))
         self._token = self.bus.declare_presence(self.agent_id)
 
@@ -111,6 +118,22 @@ class AgentShell:
         lost, self._world_lost_pending = self._world_lost_pending, False
         return lost
 
+    def world_back(self) -> bool:
+        """True once after each loss of the world's token, when the world's first Clock since
+        came (P-4.17): what was sent to the world or answered by it around the loss may be lost
+        (a router restarted or paused), so whatever relies on it must be made sure of again."""
+        back, self._world_back_pending = self._world_back_pending, False
+        return back
+
+    @property
+    def release_ns(self) -> int:
+        """The simulation time up to which held wake messages are due: -1 (none) before the
+        first Clock (P-4.12), and after a loss of the world's token until its next Clock
+        (P-4.17: the tick is the old one, and the world may be far ahead when it is back)."""
+        if self.tick < 0 or self.clock_stale:
+            return -1
+        return self.now_ns
+
     @property
     def world_gone(self) -> bool:
         """The world's token went (P-3.4) and has not come back: no Clock will come."""
@@ -122,7 +145,8 @@ class AgentShell:
                 self.world_present = True
             elif self.world_present:
                 self.world_present = False
-                self._world_lost_pending = self._world_lost_since_epoch = True
+                self._world_lost_pending = self._world_lost_since_epoch = self.clock_stale = True
+                self._lost_arrival = event.arrival
                 self.log("error", "the world's liveliness token is gone (P-3.4)")
 
     def take(self, name: str) -> list[Received]:
@@ -204,6 +228,9 @@ class AgentShell:
                 self.tick_period_ns = clock.tick_period_ns
                 self.clock_arrival = max(self.clock_arrival, sample.arrival)
                 answered = True
+                if self.clock_stale and (sample.arrival > self._lost_arrival or not self._lost_arrival):
+                    # the world is heard again since its token went (0: a bus that counts no arrivals)
+                    self.clock_stale, self._world_back_pending = False, True
         return answered
 
     def _clock_refusal(self, clock: Clock) -> tuple[str, str] | None:

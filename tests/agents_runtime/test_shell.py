@@ -133,3 +133,28 @@ def test_the_clock_is_taken_from_the_world_only_and_never_jumps(capsys):
     assert shell.world_lost() and not shell.world_lost()  # once per loss
     world.publish(world.keys.clock(), _clock(0, epoch="00000000000000bb"))
     assert shell.update_clock() and (shell.tick, shell.epoch) == (0, "00000000000000bb")
+
+
+def test_after_the_world_s_token_went_nothing_is_due_until_its_next_clock():
+    """P-4.17: a loss of the world's token (a router restarted or paused) leaves the agent with
+    the old tick while the world may run on; held input is due again (and world_back says so,
+    once) only with a Clock that arrived after the loss, not one that was already in."""
+    net = MemoryNetwork()
+    world, agent_bus = MemoryBus(net), MemoryBus(net)
+    token = world.declare_presence("world", world.keys.world_presence())
+    shell = AgentShell(agent_bus, "gesturer", "gesturer")
+    shell.open()
+    assert shell.release_ns == -1  # before the first Clock (P-4.12)
+    world.publish(world.keys.clock(), _clock(3))
+    assert shell.update_clock() and shell.release_ns == shell.now_ns == 150_000_000
+    assert not shell.world_back()
+    world.publish(world.keys.clock(), _clock(4))  # in before the loss, taken after it
+    token.close()
+    assert shell.update_clock() and shell.tick == 4
+    assert shell.world_lost() and shell.clock_stale and shell.release_ns == -1 and not shell.world_back()
+    token = world.declare_presence("world", world.keys.world_presence())
+    assert not shell.update_clock() and shell.release_ns == -1  # back, but its clock not yet heard
+    world.publish(world.keys.clock(), _clock(2000))  # it ran on meanwhile
+    assert shell.update_clock() and shell.release_ns == shell.now_ns == 100_000_000_000
+    assert shell.world_back() and not shell.world_back()  # once per loss
+    assert not shell.world_lost()

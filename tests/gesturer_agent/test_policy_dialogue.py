@@ -19,6 +19,8 @@ from agents.gesturer.policy_types import (
     Sighting,
     StopMotion,
     TurnInPlace,
+    WorldBack,
+    WorldLost,
 )
 from protocol.messages import (
     ConversationEnd,
@@ -248,6 +250,42 @@ def test_peer_lost_mid_gesture_p5_13():
     # a restarted observer (seq from 0 again) is served
     h.say(ShowRequest, symbol="cup", conversation_id="c2", seq=0)
     assert h.state.phase is Phase.LOCATING and h.state.conversation.conversation_id == "c2"
+
+
+def test_world_lost_mid_gesture_ends_the_conversation_and_once_back_stops_and_rests_p4_17():
+    """P-3.4, P-4.17: the world's token goes mid-gesture (a router restarted): the dialogue ends
+    aborted, told to the peer; the stop and the retract sent meanwhile may be lost, so once the
+    world is back the base is stopped and the pointing arm sent to rest again, once."""
+    h = Harness()
+    ready(h)
+    h.say(PleasePoint, round=1, attempt=1)
+    h.advance(2.5)
+    assert h.state.phase is Phase.HOLDING and h.state.arm_out
+    arm = h.of_type(MoveArm)[-1].arm
+    h.feed(WorldLost())
+    end = h.sent[-1][1]
+    assert end.kind == "ConversationEnd" and end.outcome == "aborted" and "world_lost" in end.reason
+    assert h.state.phase is Phase.IDLE and h.state.resync
+    h.advance(5.0)  # the retract watchdog: the arm is taken as at rest, whatever the world did
+    assert not h.state.arm_out
+    stops, moves = len(h.of_type(StopMotion)), len(h.of_type(MoveArm))
+    h.feed(WorldBack())
+    assert len(h.of_type(StopMotion)) == stops + 1
+    (rest,) = h.of_type(MoveArm)[moves:]
+    assert rest.purpose == "retract" and rest.arm == arm and rest.duration_s > 0
+    assert not h.state.resync and h.state.retract_id == rest.command_id
+    h.feed(WorldBack())  # nothing more to make sure of
+    assert len(h.of_type(StopMotion)) == stops + 1 and len(h.of_type(MoveArm)) == moves + 1
+
+
+def test_world_lost_while_idle_stops_the_base_once_back():
+    """The MotionState that says the base arrived may be lost with the world: a stop once it
+    is back gives the node a command whose end it sees; the arm at rest is left alone."""
+    h = Harness()
+    h.feed(WorldLost())
+    assert h.state.resync and not h.sent
+    h.feed(WorldBack())
+    assert len(h.of_type(StopMotion)) == 1 and not h.of_type(MoveArm) and not h.state.resync
 
 
 def test_peer_ends_conversation_while_driving_stops_the_base():
