@@ -136,22 +136,35 @@ class LiveSession:
             outcome = str(gone)
         return outcome, time.monotonic() - started
 
-    def wait_until_present(self, agents: Sequence[str], bound_s: float) -> float:
-        """Seconds until a fresh operator saw every agent's and the world's token (after a fault)."""
+    def wait_until_present(self, agents: Sequence[str], bound_s: float, steady_s: float = 0.0) -> float:
+        """Seconds until a fresh operator saw every agent's and the world's token (after a fault)
+        and each agent answered; with ``steady_s``, until the tokens then stayed for that long
+        (a router resumed after a pause still drops, within its lease, the sessions it held
+        through the pause: a token seen before that may be one about to go)."""
         started = time.monotonic()
         deadline = started + bound_s
         while True:
             self.drop_operator()
             try:
                 self.operator().wait_for_agents(list(agents), max(0.0, deadline - time.monotonic()))
+                self._wait_answering(agents, deadline)
+                self._steady(steady_s)
                 break
             except PeerGone:
                 # this process's own session was dropped by the fault too: a fresh operator made
                 # before it is back sees the world's token go, and the next one does not
                 if time.monotonic() > deadline:
                     raise
-        self._wait_answering(agents, deadline)
         return time.monotonic() - started
+
+    def _steady(self, steady_s: float) -> None:
+        """PeerGone if a token the operator watches goes within ``steady_s``."""
+        until = time.monotonic() + steady_s
+        while time.monotonic() < until:
+            assert self.bus is not None, "start the session first"
+            seen = self.bus.doorbell.rings
+            self.operator().pump()
+            self.bus.wait_for_input(min(0.1, max(0.0, until - time.monotonic())), seen)
 
     def _wait_answering(self, agents: Sequence[str], deadline: float) -> None:
         """Until each agent answers its info queryable (P-8.4): a token seen again says its session

@@ -6,7 +6,8 @@ a paused router, a restarted router, the store file changed under the observer.
 One session for the module, its tasks one after another; each test's fault leaves the session
 running for the next. Bounds are wall-clock: the lease (1 s) plus a margin for a loaded 2-core
 machine. Nothing here sleeps to wait; the sleeps are the faults themselves (how long a process
-stays stopped)."""
+stays stopped), and after a paused router the wait for everyone's return asks that the tokens
+then stay for one lease (the resumed router drops the sessions it held within its lease)."""
 
 from __future__ import annotations
 
@@ -48,19 +49,24 @@ def _typed(outcome: TaskOutcome | str) -> str:
 
 
 def _answered(outcome: TaskOutcome | str) -> None:
-    """The task after a fault got its dialogue answered: success, or a typed failure that is
-    not the lockstep's (the symptom of issue 18 finding 4 was 'no ShowReply within 10 s')."""
+    """The task after a fault got its dialogue answered and accepted: success, or a typed
+    failure that is neither the lockstep's nor a lost reconnect's. The symptoms were 'no
+    ShowReply within 10 s' (issue 18 finding 4; after a router fault, the first exchange timed
+    from a clock the world had left far behind) and the gesturer's refusal 'not_found: target
+    not seen within 8 s of looking' (its base never counted as standing still again: the
+    MotionState that said it arrived was lost with the router)."""
     assert isinstance(outcome, TaskOutcome), outcome
-    assert "ShowReply" not in outcome.reason and "timeout" not in outcome.reason, _typed(outcome)
+    reason = outcome.reason
+    assert "ShowReply" not in reason and "timeout" not in reason and "refused" not in reason, _typed(outcome)
 
 
-def _after_a_router_fault(outcome: TaskOutcome | str, took_s: float) -> None:
-    """The task after a router fault ends typed within its bound. Not asserted: that its
-    dialogue is answered. In 1 of 12 runs after a paused router its ShowRequest got no
-    ShowReply within 10 s (docs/faults.md): an open problem, reported rather than hidden."""
-    assert isinstance(outcome, TaskOutcome), outcome
-    _typed(outcome)
-    assert took_s < ENDED_S, f"the task after the fault took {took_s:.1f} s, past {ENDED_S:g} s"
+def _after_a_router_fault(outcome: TaskOutcome | str) -> None:
+    """The task after a router fault is answered (as after an agent's stop) and ends typed
+    within an ordinary task's bound (run_task's TASK_WALL_S: it runs a whole dialogue now, up
+    to 3 rounds, 8-18 s measured, where before it was refused or timed out at once). Not
+    asserted: that it succeeds. The same tasks at the same point of the session fail without
+    any fault too, for perception and planning (docs/faults.md)."""
+    _answered(outcome)
 
 
 def _stop_past_the_lease(process) -> None:
@@ -141,10 +147,10 @@ def test_a_router_paused_past_the_lease_ends_the_task_typed_and_the_session_reco
     ended, took_s = _fault_during_task(session, "t-5", "mug", lambda: _stop_past_the_lease(router))
     print(f"router paused {STOPPED_S:g} s: the task ended in {took_s:.1f} s: {ended}")
     assert took_s < ENDED_S, f"the task ended {took_s:.1f} s after it started, past {ENDED_S:g} s"
-    back_s = session.wait_until_present(AGENTS, BACK_S)
+    back_s = session.wait_until_present(AGENTS, BACK_S, steady_s=LEASE_S)
     after, took2_s = session.run_task("t-6", "mug")
     print(f"all back {back_s:.1f} s later; the next task {_typed(after)} in {took2_s:.1f} s")
-    _after_a_router_fault(after, took2_s)
+    _after_a_router_fault(after)
     assert not session.dead()
 
 
@@ -156,5 +162,5 @@ def test_a_restarted_router_ends_the_task_typed_and_the_session_recovers(session
     back_s = session.wait_until_present(AGENTS, BACK_S)
     after, took2_s = session.run_task("t-8", "ball")
     print(f"all back {back_s:.1f} s later; the next task {_typed(after)} in {took2_s:.1f} s")
-    _after_a_router_fault(after, took2_s)
+    _after_a_router_fault(after)
     assert not session.dead()
