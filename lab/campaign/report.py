@@ -19,7 +19,6 @@ import numpy as np
 from lab.campaign.rows import classified
 from lab.campaign.stats import brier, percentile, reliability_bins, wilson
 
-
 SIDES = ("gesturer", "observer")
 """The sides issues 14 and 15 set goals on: the share of sessions with a task failed on each."""
 
