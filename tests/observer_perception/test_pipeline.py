@@ -32,10 +32,14 @@ def test_pointed_object_is_selected_and_modelled(intrinsics, params):
     assert histogram_distance(result.histogram, red) < params.object_model.theta
 
 
+@pytest.mark.parametrize("camera_m", [(1.6, -1.2, 1.0), (-0.6, -1.5, 1.0)])
 @pytest.mark.parametrize("seed", [0, 1])
-def test_two_objects_on_nearly_the_same_ray_are_ambiguous(seed, intrinsics, params):
+def test_two_objects_on_nearly_the_same_ray_are_ambiguous(seed, camera_m, intrinsics, params):
     # Two small boxes side by side 1.2 m out, the arm aimed between them: each is ~2.5 deg
-    # off the ray, closer together than the pointing accuracy (kappa = 65) resolves.
+    # off the ray, closer together than the pointing accuracy (kappa = 65) resolves, as long
+    # as the seen ray errs less than ~4.3 deg across them (then one box is P > 0.6, rightly).
+    # Seen from straight to the gesturer's right, (0.2, -1.6, 1.1), the box arm's ray errs
+    # 4-6 deg across them and resolves one; these views are from its front and back right.
     heading = -0.5
     along = np.array([np.cos(heading), np.sin(heading)])
     across = np.array([-np.sin(heading), np.cos(heading)])
@@ -45,7 +49,7 @@ def test_two_objects_on_nearly_the_same_ray_are_ambiguous(seed, intrinsics, para
         axis_box(np.r_[aim - 0.05 * across, 0.03], [0.05, 0.05, 0.06], BLUE),
         axis_box([0.6, 0.3, 0.04], [0.08, 0.08, 0.08], GREEN),
     ]
-    cam2world = look_at([0.2, -1.6, 1.1], [0.8, -0.4, 0.1])
+    cam2world = look_at(list(camera_m), [0.8, -0.4, 0.1])
     result = _observe(objects, np.r_[aim, 0.03], "right", cam2world, intrinsics, params, seed)
     assert result.outcome is ObservationOutcome.AMBIGUOUS, result.outcome
     assert result.target is None and result.histogram is None

@@ -35,7 +35,13 @@ class GestureParams:
     disocclusion_margin_m: a new point this far behind the reference depth was uncovered, not
     added. min_radial_step_m: ends closer than this in distance from the GA's axis are told
     apart by height instead.
-    expected_arm_length_m and full_confidence_points scale the confidence."""
+    hand_trim_m: the last stretch of the arm before the hand left out of the direction's
+    refit: a fingertip is rounded (a capsule's cap on the simulated gesturer, a hand on a real
+    one) and its visible surface curves back onto the arm's axis, which tilts a line through
+    all the seen points away from the camera; on 356 recorded gestures of three campaigns the
+    median error against the true arm fell from 4.7-6.0 to 2.9-3.5 deg with 2 cm left out
+    (docs/observer.md, "Pointing ray"). expected_arm_length_m and full_confidence_points scale
+    the confidence."""
 
     appear_distance_m: float = 0.025
     arm_tolerance_m: float = 0.03
@@ -48,6 +54,7 @@ class GestureParams:
     full_confidence_points: int = 40
     min_radial_step_m: float = 0.02
     disocclusion_margin_m: float = 0.02
+    hand_trim_m: float = 0.02
 
 
 class GestureFailure(str, Enum):
@@ -218,7 +225,7 @@ def detect_pointing(
     else:
         hand_is_b = end_b[2] < end_a[2]
     hand, shoulder = (end_b, end_a) if hand_is_b else (end_a, end_b)
-    pointing = (hand - shoulder) / np.linalg.norm(hand - shoulder)
+    pointing = _direction_without_the_hand(arm[inliers], hand, shoulder, params)
     confidence = (
         linearity
         * min(1.0, length / params.expected_arm_length_m)
@@ -226,3 +233,20 @@ def detect_pointing(
     )
     ray = PointingRay(origin_m=hand, direction=pointing, shoulder_end_m=shoulder)
     return GestureDetection(True, ray, float(confidence), None, arm, length, linearity, stamp_ns)
+
+
+def _direction_without_the_hand(
+    arm_m: np.ndarray, hand_m: np.ndarray, shoulder_m: np.ndarray, params: GestureParams
+) -> np.ndarray:
+    """Unit direction shoulder to hand of the line refitted on the (K, 3) arm inliers farther
+    than ``params.hand_trim_m`` from the hand along the arm; the whole arm's when fewer than
+    ``params.min_arm_points`` remain."""
+    axis = (hand_m - shoulder_m) / np.linalg.norm(hand_m - shoulder_m)
+    if params.hand_trim_m <= 0.0:
+        return axis
+    kept = arm_m[(hand_m - arm_m) @ axis >= params.hand_trim_m]
+    if kept.shape[0] < params.min_arm_points:
+        return axis
+    _, _, vt = np.linalg.svd(kept - kept.mean(axis=0), full_matrices=False)
+    return vt[0] if vt[0] @ axis >= 0.0 else -vt[0]
+
