@@ -38,8 +38,8 @@ class GestureParams:
     hand_trim_m: the last stretch of the arm before the hand left out of the direction's
     refit: a fingertip is rounded (a capsule's cap on the simulated gesturer, a hand on a real
     one) and its visible surface curves back onto the arm's axis, which tilts a line through
-    all the seen points away from the camera; on 356 recorded gestures of three campaigns the
-    median error against the true arm fell from 4.7-6.0 to 2.9-3.5 deg with 2 cm left out
+    all the seen points away from the camera; on 583 recorded gestures of four campaigns the
+    median error against the true arm fell from 4.7-6.0 to 2.9-3.9 deg with 2 cm left out
     (docs/observer.md, "Pointing ray"). expected_arm_length_m and full_confidence_points scale
     the confidence."""
 
