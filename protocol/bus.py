@@ -1,57 +1,171 @@
 """The Bus interface every process talks through, and the inboxes it fills.
 
-Transports (Zenoh, or the in-process MemoryBus for tests) deliver on their own threads; they
-only put raw samples into bounded inboxes and ring the bus's doorbell. The node's own thread
-waits on the doorbell, drains the inboxes, decodes, and calls its pure core. So no domain code
-ever runs on a transport thread, and a slow node drops old sensor samples instead of stalling
-the transport (bounded queues count what they drop).
+Transports (Zenoh, or the in-process MemoryBus for tests) deliver on their own threads; all
+they do there is post the raw sample to the bus's doorbell, one queue per bus, in the order
+the samples came. The node's own thread waits on the doorbell, and whichever thread waits or
+drains moves what was posted into the bounded inboxes (converting it to a Received there, not
+on the transport's thread), then decodes and calls its pure core. So no domain code ever runs
+on a transport thread, and a slow node drops old sensor samples instead of stalling the
+transport (bounded queues count what they drop).
+
+Why one queue (a C ``queue.SimpleQueue``) rather than a lock and a condition per inbox: a
+transport callback holds the GIL, and every Python-level step in it delays the node thread
+it has just woken (issue 19: callback and queue wake-up were most of the bus's overhead over
+raw Zenoh). One C ``put`` is the only thing a callback does; the node blocks in one C ``get``.
 """
 
 from __future__ import annotations
 
+import itertools
+import queue
 import threading
 import time
 from abc import ABC, abstractmethod
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import ClassVar, Generic, Self, TypeVar
+from typing import Any, ClassVar, Generic, Self, TypeVar, cast
 
 from protocol.codec import DecodeError, decode, encode
 from protocol.keys import Keys
 from protocol.messages import Family, ProtocolError, WireModel
 
 T = TypeVar("T")
+R = TypeVar("R")
+
+_Posted = tuple["Inbox[Any]", Callable[[Any, int, int], Any] | None, Any, int]
+"""A posted item for one inbox: (inbox, convert or None, the raw sample or the item, wall clock
+ns at posting). ``convert(raw, wall_ns, arrival)`` makes the inbox item on the taking thread."""
+
+Route = Callable[[Any, int], "tuple[Inbox[Any], Any] | None"]
+"""How a transport finds the inbox of a sample it posted bare: ``(raw, arrival) -> (inbox,
+item)``, None when no inbox wants it any more (its subscription was closed since)."""
 
 
 class Doorbell:
-    """Rung by transports whenever any inbox of the bus receives something."""
+    """Rung by transports whenever any inbox of the bus receives something.
+
+    Everything posted goes through one FIFO (``post`` from any thread) and is moved into its
+    inbox, in posting order, by one thread at a time: the one blocked in the queue's ``get``
+    (``_pumping``), or, when nobody is, whoever drains, waits or reads a count. So the items
+    in the inboxes are always a prefix of what was posted (a node that drains one inbox and
+    then another sees everything that came before what it took first), and ``arrival``
+    numbers follow the posting order, across keys.
+
+    What was posted waits in the FIFO until a thread takes (a node's loop takes at least
+    once per poll period); the inboxes' bounds apply as it is moved.
+    """
 
     def __init__(self) -> None:
-        self._condition = threading.Condition(threading.Lock())  # not the default RLock: rung per sample
+        self._posted: queue.SimpleQueue[object] = queue.SimpleQueue()
+        self.post: Callable[[object], None] = self._posted.put
+        """Hand one item to the bus from any thread: a ``_Posted`` tuple, or a raw sample the
+        ``route`` finds the inbox for. A C function: a transport may run it as its callback
+        as it is, with no Python frame on the transport's thread (see protocol/zenoh_bus.py)."""
+        self.route: Route = _unroutable
+        self.lock = threading.Lock()
+        """Guards the items and counts of every inbox of this bus, and the fields below."""
+        self._delivered = threading.Condition(self.lock)
         self._rings = 0
+        self._pumping = False  # a thread waits in self._posted.get, outside the lock
+        self._followers = 0  # threads waiting for that thread's deliveries
+        self._arrivals = itertools.count(1)
 
-    def ring(self) -> None:
-        with self._condition:
-            self._rings += 1
-            self._condition.notify_all()
+    def feeder(self, inbox: Inbox[T], convert: Callable[[R, int, int], T]) -> Callable[[R], None]:
+        """A callback a transport runs per raw sample ``R`` for ``inbox``: one post, stamped
+        with the wall clock, and converted by ``convert`` on the taking thread."""
+        post, clock = self._posted.put, time.time_ns
+
+        def feed(raw: R) -> None:
+            post((inbox, convert, raw, clock()))
+
+        return feed
+
+    def settle_locked(self) -> None:
+        """With ``lock`` held: move what was posted into the inboxes, unless the thread blocked
+        on the queue holds an item (it moves everything when it has the lock again)."""
+        if not self._pumping:
+            self._pump_locked()
+
+    def _pump_locked(self) -> None:
+        posted = self._posted
+        moved = False
+        # What is there now and no more: a sender posting as fast as this moves (a world at
+        # full rate into a recorder's bus) would otherwise keep the taker here for good, never
+        # back to its stop flag. Only the pumping thread takes from the queue, nobody pumps now.
+        for _ in range(posted.qsize()):
+            self._deliver_locked(posted.get_nowait())
+            moved = True
+        if moved and self._followers:
+            self._delivered.notify_all()
+
+    def _deliver_locked(self, entry: object) -> None:
+        if type(entry) is tuple:
+            inbox, convert, raw, wall = cast("_Posted", entry)
+            inbox.store_locked(raw if convert is None else convert(raw, wall, next(self._arrivals)))
+        else:
+            routed = self.route(entry, next(self._arrivals))
+            if routed is None:
+                return
+            routed[0].store_locked(routed[1])
+        self._rings += 1
+
+    def await_locked(self, ready: Callable[[], bool], timeout_s: float | None) -> bool:
+        """With ``lock`` held: move posted items until ``ready()`` or the timeout (None: no
+        limit); True if ready. The lock is let go only while blocked."""
+        deadline = None if timeout_s is None else time.monotonic() + timeout_s
+        while True:
+            self.settle_locked()
+            if ready():
+                return True
+            remaining = None if deadline is None else deadline - time.monotonic()
+            if remaining is not None and remaining <= 0:
+                return False
+            if self._pumping:  # another thread blocks on the queue: it delivers and notifies
+                self._followers += 1
+                try:
+                    self._delivered.wait(remaining)
+                finally:
+                    self._followers -= 1
+                continue
+            self._pumping = True
+            self.lock.release()
+            try:
+                try:
+                    entry = self._posted.get(timeout=remaining)
+                except queue.Empty:
+                    entry = None
+            finally:
+                self.lock.acquire()
+                self._pumping = False
+            if entry is not None:
+                self._deliver_locked(entry)
+            self._pump_locked()
+            if self._followers:
+                self._delivered.notify_all()  # what came, or the place on the queue is free
 
     def wait(self, seen: int, timeout_s: float) -> int:
         """Block until the ring count passes ``seen`` or the timeout; return the count."""
-        with self._condition:
-            self._condition.wait_for(lambda: self._rings != seen, timeout=timeout_s)
+        with self.lock:
+            self.await_locked(lambda: self._rings != seen, timeout_s)
             return self._rings
 
     @property
     def rings(self) -> int:
-        with self._condition:
+        """How many items went into this bus's inboxes so far (what is still posted not counted)."""
+        with self.lock:
             return self._rings
+
+
+def _unroutable(raw: object, _arrival: int) -> tuple[Inbox[Any], Any] | None:
+    raise TypeError(f"a bare {type(raw).__name__} was posted to a doorbell without a route")
 
 
 class Inbox(Generic[T]):
     """A bounded thread-safe FIFO. When full, the oldest item is dropped and counted.
 
-    ``capacity=1`` gives latest-wins, what sensor streams want.
+    ``capacity=1`` gives latest-wins, what sensor streams want. Its items and counts are
+    guarded by its doorbell's lock (one per bus).
     """
 
     def __init__(self, capacity: int, doorbell: Doorbell | None = None) -> None:
@@ -59,41 +173,59 @@ class Inbox(Generic[T]):
             raise ValueError("capacity must be at least 1")
         self.capacity = capacity
         self._items: deque[T] = deque()
-        self._condition = threading.Condition(threading.Lock())  # not the default RLock: taken per sample
-        self._doorbell = doorbell
-        self.dropped = 0
-        self.received = 0
+        self._doorbell = doorbell if doorbell is not None else Doorbell()
+        self._dropped = 0
+        self._received = 0
 
     def put(self, item: T) -> None:
-        with self._condition:
-            if len(self._items) >= self.capacity:
-                self._items.popleft()
-                self.dropped += 1
-            self._items.append(item)
-            self.received += 1
-            self._condition.notify_all()
-        if self._doorbell is not None:
-            self._doorbell.ring()
+        """Deliver ``item`` as it is (from any thread; the MemoryBus's sender, a test)."""
+        self._doorbell.post((self, None, item, 0))
+
+    def store_locked(self, item: T) -> None:
+        """With the doorbell's lock held (the doorbell's delivery): append, dropping the oldest."""
+        if len(self._items) >= self.capacity:
+            self._items.popleft()
+            self._dropped += 1
+        self._items.append(item)
+        self._received += 1
 
     def get(self, timeout_s: float | None = None) -> T | None:
         """The oldest item, waiting up to ``timeout_s`` (None: forever); None on timeout."""
-        with self._condition:
-            if not self._condition.wait_for(lambda: bool(self._items), timeout=timeout_s):
+        bell = self._doorbell
+        with bell.lock:
+            if not bell.await_locked(lambda: bool(self._items), timeout_s):
                 return None
             return self._items.popleft()
 
     def drain(self) -> list[T]:
-        with self._condition:
+        bell = self._doorbell
+        with bell.lock:
+            bell.settle_locked()
             items = list(self._items)
             self._items.clear()
             return items
 
+    def _counted(self) -> tuple[int, int, int]:
+        bell = self._doorbell
+        with bell.lock:
+            bell.settle_locked()
+            return len(self._items), self._dropped, self._received
+
+    @property
+    def dropped(self) -> int:
+        """Items dropped so far (the oldest, when full), everything posted until now moved first."""
+        return self._counted()[1]
+
+    @property
+    def received(self) -> int:
+        """Items received so far, dropped ones included (everything posted until now moved first)."""
+        return self._counted()[2]
+
     def __len__(self) -> int:
-        with self._condition:
-            return len(self._items)
+        return self._counted()[0]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, init=False)
 class Received:
     """One raw sample as the transport delivered it; decode it on the node's thread."""
 
@@ -105,6 +237,13 @@ class Received:
     _decoded: ClassVar[tuple[str | Family | None, WireModel | DecodeError] | None] = None
     """The outcome of the last ``decode`` of this sample, set on the instance by ``decode``
     (a class default, not a field: the transport's callback builds one per sample)."""
+
+    def __init__(self, key: str, payload: bytes, encoding: str | None, received_wall_ns: int, arrival: int = 0) -> None:
+        # one dict update, not the frozen dataclass's five object.__setattr__ calls: one
+        # Received is built per sample (1.0 us against 1.5 us; the bus's hot path, issue 19)
+        self.__dict__.update(
+            key=key, payload=payload, encoding=encoding, received_wall_ns=received_wall_ns, arrival=arrival
+        )
 
     def decode(self, family: str | Family | None = None) -> WireModel:
         """The message, or DecodeError (and nothing else).

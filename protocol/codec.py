@@ -59,8 +59,10 @@ def encode(message: WireModel) -> tuple[bytes, str]:
 
     A field without a value (None) is left out rather than sent as null (P-2.5): the schemas
     give every field one type, as Foxglove requires, and an optional field is simply absent.
+    The model's own serializer gives the bytes ``model_dump_json`` would give as text (that
+    decodes them to a str, which would be encoded back here: the bus's hot path, issue 19).
     """
-    return message.model_dump_json(exclude_none=True).encode("utf-8"), encoding_for(message)
+    return message.__pydantic_serializer__.to_json(message, exclude_none=True), encoding_for(message)
 
 
 def schema_name_from_encoding(encoding: str | None) -> str | None:
@@ -177,7 +179,8 @@ def _decode_fast(data: bytes, encoding: str | None, family: str | Family | None)
     if model is None:
         return None
     try:
-        message = model.model_validate_json(data, strict=True)
+        # what model_validate_json calls, without its Python wrapper (the bus's hot path, issue 19)
+        message = cast("WireModel", model.__pydantic_validator__.validate_json(data, strict=True))
     except ValidationError:
         return None
     if isinstance(message, Message) and message.header.protocol_version not in SUPPORTED_PROTOCOL_VERSIONS:

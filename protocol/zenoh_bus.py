@@ -4,8 +4,14 @@ Every subscription is its own Zenoh subscriber on exactly the key expression ask
 process receives only the keys it reads (an agent never sees ``{r}/world/truth/**``, P-1.6, and
 a router ACL can allow it its own keys only). Their callbacks are *direct*
 (``zenoh.handlers.Callback(..., indirect=False)``): they run on Zenoh's receiving thread, in
-the order the samples arrived on the session, and only copy the sample into an inbox and ring
-the doorbell (see protocol/bus.py). zenoh-python's default (indirect) callbacks run each
+the order the samples arrived on the session, and only post the zenoh.Sample to the bus's
+doorbell (see protocol/bus.py); the node's thread copies it out (key, payload bytes once,
+encoding) when it takes it. The callback is the doorbell queue's C ``put`` itself wherever it
+can be (ZenohBus.subscribe): a Python function run by a thread Python did not start gets a
+fresh thread state per call, and its first frame a fresh frame stack (strace: one mmap and one
+munmap per sample), and that, not the work in it, was most of the callback's cost (issue 19: a
+round trip through a Python callback took 1.6 times raw Zenoh's, through the C put 1.13 times,
+both without the codec). zenoh-python's default (indirect) callbacks run each
 subscriber on its own thread and lose the order of one sender's messages across keys
 (measured: 2064 of 10 000 pairs published on two keys arrived the other way round; with direct
 callbacks 0 of 10 000), and the lockstep needs that order (P-4.6, P-4.11). Queries are kept,
@@ -79,11 +85,24 @@ def _encoding_text(encoding: zenoh.Encoding | None) -> str | None:
     return text or None
 
 
-def _received(sample: zenoh.Sample, arrival: int) -> Received:
-    # copied out here: zenoh's sample buffers are not ours to keep past the callback
+def _received(sample: zenoh.Sample, received_wall_ns: int, arrival: int) -> Received:
+    """A sample as the Bus hands it on (on the node's thread: a zenoh.Sample owns its buffers,
+    as those a FIFO channel keeps do, so it may be kept past the callback)."""
     return Received(
-        str(sample.key_expr), sample.payload.to_bytes(), _encoding_text(sample.encoding), wall_ns(), arrival
+        str(sample.key_expr), sample.payload.to_bytes(), _encoding_text(sample.encoding), received_wall_ns, arrival
     )
+
+
+def _presence_event(keys: Keys) -> Callable[[zenoh.Sample, int, int], PresenceEvent]:
+    def event(sample: zenoh.Sample, received_wall_ns: int, arrival: int) -> PresenceEvent:
+        key = str(sample.key_expr)
+        return PresenceEvent(key, keys.agent_of(key), sample.kind == zenoh.SampleKind.PUT, received_wall_ns, arrival)
+
+    return event
+
+
+def _incoming_request(query: zenoh.Query, _received_wall_ns: int, _arrival: int) -> IncomingRequest:
+    return _ZenohIncomingRequest(query)
 
 
 def _direct(callback: Callable[[_T], None]) -> zenoh.handlers.Callback[_T]:
@@ -146,7 +165,10 @@ class ZenohBus(Bus):
         self._encodings: dict[str, zenoh.Encoding] = {}
         self._lock = threading.Lock()
         self._closed = False
-        self._arrivals = itertools.count(1)  # next() is atomic under the GIL; callbacks run one at a time
+        self._routed: dict[int, tuple[zenoh.KeyExpr, Inbox[Received]]] = {}  # under doorbell.lock
+        self._routes: dict[str, Inbox[Received]] = {}  # key -> its routed inbox, as found (a cache)
+        self._handles = itertools.count()
+        self.doorbell.route = self._route
 
     def publish_raw(self, key: str, payload: bytes, encoding: str | None) -> None:
         publisher = self._publishers.get(key)
@@ -165,22 +187,47 @@ class ZenohBus(Bus):
         publisher.put(payload, encoding=zenoh_encoding)  # pyright: ignore[reportUnknownMemberType]
 
     def subscribe(self, key_expr: str, capacity: int = 1024) -> Subscription:
+        """A subscriber whose callback is the doorbell's ``post`` itself (a C function: no
+        Python frame runs on Zenoh's thread, see _route), unless ``key_expr`` overlaps another
+        such subscription of this bus; then a sample matching both comes once per subscriber
+        and could not be told apart by its key, so this one posts with its inbox (a Python
+        callback, Doorbell.feeder)."""
         inbox: Inbox[Received] = Inbox(capacity, self.doorbell)
-
-        def on_sample(sample: zenoh.Sample) -> None:
-            inbox.put(_received(sample, next(self._arrivals)))
-
-        subscriber = self.session.declare_subscriber(key_expr, _direct(on_sample))
+        expr = zenoh.KeyExpr(key_expr)
+        with self.doorbell.lock:
+            routed = not any(expr.intersects(other) for other, _ in self._routed.values())
+            handle = next(self._handles)
+            if routed:
+                self._routed[handle] = (expr, inbox)
+        callback = self.doorbell.post if routed else self.doorbell.feeder(inbox, _received)
+        subscriber = self.session.declare_subscriber(key_expr, _direct(callback))
         self._declared.append(subscriber)
-        return Subscription(key_expr, inbox, lambda: self._undeclare(subscriber))
+
+        def close() -> None:
+            self._undeclare(subscriber)
+            with self.doorbell.lock:
+                if self._routed.pop(handle, None) is not None:
+                    self._routes = {key: kept for key, kept in self._routes.items() if kept is not inbox}
+
+        return Subscription(key_expr, inbox, close)
+
+    def _route(self, sample: zenoh.Sample, arrival: int) -> tuple[Inbox[Received], Received] | None:
+        """The inbox of a sample a routed subscription posted (under the doorbell's lock, on
+        the taking thread): the one routed subscription whose expression matches its key (they
+        do not overlap), and the sample copied out of Zenoh's buffer, stamped now."""
+        key = str(sample.key_expr)
+        inbox = self._routes.get(key)
+        if inbox is None:
+            concrete = zenoh.KeyExpr(key)
+            inbox = next((kept for expr, kept in self._routed.values() if expr.intersects(concrete)), None)
+            if inbox is None:
+                return None  # its subscription was closed after Zenoh called it
+            self._routes[key] = inbox
+        return inbox, Received(key, sample.payload.to_bytes(), _encoding_text(sample.encoding), wall_ns(), arrival)
 
     def serve(self, key_expr: str, capacity: int = 64) -> RequestServer:
         inbox: Inbox[IncomingRequest] = Inbox(capacity, self.doorbell)
-
-        def on_query(query: zenoh.Query) -> None:
-            inbox.put(_ZenohIncomingRequest(query))
-
-        queryable = self.session.declare_queryable(key_expr, on_query)
+        queryable = self.session.declare_queryable(key_expr, self.doorbell.feeder(inbox, _incoming_request))
         self._declared.append(queryable)
         return RequestServer(key_expr, inbox, lambda: self._undeclare(queryable))
 
@@ -212,14 +259,8 @@ class ZenohBus(Bus):
 
     def watch_presence(self, key_expr: str, capacity: int = 256) -> PresenceWatcher:
         inbox: Inbox[PresenceEvent] = Inbox(capacity, self.doorbell)
-        keys = self.keys
-
-        def on_token(sample: zenoh.Sample) -> None:
-            key = str(sample.key_expr)
-            alive = sample.kind == zenoh.SampleKind.PUT
-            inbox.put(PresenceEvent(key, keys.agent_of(key), alive, wall_ns(), next(self._arrivals)))
-
-        subscriber = self.session.liveliness().declare_subscriber(key_expr, _direct(on_token), history=True)
+        feed = self.doorbell.feeder(inbox, _presence_event(self.keys))
+        subscriber = self.session.liveliness().declare_subscriber(key_expr, _direct(feed), history=True)
         self._declared.append(subscriber)
         return PresenceWatcher(key_expr, inbox, lambda: self._undeclare(subscriber))
 

@@ -4,29 +4,37 @@ Two OS processes on loopback (this one and a peer spawned from it), Zenoh peer m
 session each. Both paths do their work on an application thread, the way nodes must:
 - raw: zenoh-python's default FIFO channel, ``recv()`` on the app thread, bytes echoed back;
 - bus: Bus.subscribe inbox, decode to the pydantic model, encode it again, publish.
-A third number, raw with the echo inside the Zenoh callback, shows the floor of the transport.
+``overhead_ratio`` is bus against raw. Two more raw numbers: raw with the echo inside the
+Zenoh callback (the floor of the transport), and raw as a raw zenoh-python user writes the
+Bus's round trip (``overhead_ratio_vs_raw_json``: a JSON document built, dumped and parsed by
+the standard library on both sides, no schema: what the Bus adds over doing the same job by
+hand, where ``overhead_ratio`` also counts the JSON work itself). ``cpu_us_per_round_trip`` is
+this process's CPU time (all its threads, Zenoh's included) per round trip of each path: on a
+loaded machine a round trip's wall time grows with the CPU it needs, and this does not.
 Blocks of raw and bus round trips alternate so drift on a shared machine hits both alike, and
 the ratio is the median over ``runs`` separate runs of such blocks (issue 19 item 5).
 
 ``stages_us`` gives the cost of each stage of the bus's path on its own (medians, this
 process): building the message (``validate``), ``encode``, ``publish`` (the Zenoh put through
-the Bus), the receiving ``callback`` on Zenoh's thread (copy out, inbox, doorbell), ``queue``
-(from the callback's inbox put to the node's thread holding the sample) and ``decode``.
+the Bus), the receiving ``callback`` on Zenoh's thread (the post to the doorbell), ``queue``
+(from that post to the node's thread holding the sample: the wake-up, and the copy out of the
+zenoh.Sample into its inbox) and ``decode``.
 """
 
 from __future__ import annotations
 
+import json
 import statistics
 import subprocess
 import sys
 import threading
 import time
+from collections.abc import Callable
 
 import zenoh
 
 from anchoring.processes import free_tcp_port
-from protocol import zenoh_bus
-from protocol.bus import Bus
+from protocol.bus import Bus, Doorbell
 from protocol.bus_config import BusConfig
 from protocol.codec import decode, encode
 from protocol.messages import Header, PleasePoint, TickAck
@@ -68,7 +76,21 @@ def run_peer(connect: str, root: str, stop: threading.Event) -> None:
                     return
                 raw_pong.put(sample.payload.to_bytes(), encoding=sample.encoding)
 
+        raw_json_pong = session.declare_publisher(keys.bench("rawjson-pong"))
+        raw_json_ping = session.declare_subscriber(keys.bench("rawjson-ping"))
+
+        def raw_json_echo() -> None:
+            while not stop.is_set():
+                try:
+                    sample = raw_json_ping.recv()
+                except Exception:  # noqa: BLE001 - the subscriber is gone at shutdown
+                    return
+                document = json.loads(sample.payload.to_bytes())
+                raw_json_pong.put(json.dumps(document, separators=(",", ":")).encode(), encoding=sample.encoding)
+
         threading.Thread(target=raw_echo, daemon=True).start()
+        threading.Thread(target=raw_json_echo, daemon=True).start()
+        threading.Thread(target=_serve_one_way, args=(bus, stop), daemon=True).start()
         token = bus.declare_presence(PEER_ID)
         flood_count = 0
         seen = bus.doorbell.rings
@@ -103,23 +125,38 @@ def _wait_for_peer(bus: Bus, timeout_s: float) -> None:
     raise TimeoutError("bench peer did not come up")
 
 
-def _raw_round_trips(session: zenoh.Session, keys, n: int, callback_echo: bool) -> list[int]:
-    prefix = "rawcb" if callback_echo else "raw"
+def _raw_round_trips(session: zenoh.Session, keys, n: int, prefix: str) -> list[int]:
+    """``n`` round trips of raw zenoh-python, FIFO channel, ``recv()`` on this thread: ``raw``
+    sends fixed bytes the peer echoes as they are (the transport's floor, beside ``rawcb``
+    whose echo runs in Zenoh's callback); ``rawjson`` is what a raw zenoh-python user writes
+    for the Bus's round trip: a JSON document built and dumped per message, parsed by the
+    peer and dumped back, parsed here (the standard library's json; no schema)."""
     publisher = session.declare_publisher(keys.bench(f"{prefix}-ping"))
     subscriber = session.declare_subscriber(keys.bench(f"{prefix}-pong"))
     try:
         payload, encoding = encode(_control_message(0))
         zenoh_encoding = zenoh.Encoding(encoding)
         samples = []
-        for _ in range(n):
+        for seq in range(n):
             start = time.perf_counter_ns()
-            publisher.put(payload, encoding=zenoh_encoding)
-            subscriber.recv()
+            if prefix == "rawjson":
+                publisher.put(_json_control_message(seq), encoding=zenoh_encoding)
+                json.loads(subscriber.recv().payload.to_bytes())
+            else:
+                publisher.put(payload, encoding=zenoh_encoding)
+                subscriber.recv()
             samples.append(time.perf_counter_ns() - start)
         return samples
     finally:
         subscriber.undeclare()
         publisher.undeclare()
+
+
+def _json_control_message(seq: int) -> bytes:
+    """The bytes of _control_message(seq), as a raw user builds them (same size, same fields)."""
+    header = {"sender": "bench", "conversation_id": "bench", "seq": seq, "stamp_ns": seq, "protocol_version": 1}
+    document = {"header": header, "kind": "PleasePoint", "round": 1, "attempt": 1}
+    return json.dumps(document, separators=(",", ":")).encode()
 
 
 def _bus_round_trips(bus: Bus, n: int, first_seq: int) -> list[int]:
@@ -167,23 +204,34 @@ def run_bench_bus(
         try:
             _wait_for_peer(bus, 20.0)
             _warm_up(bus, 20.0)
-            for callback_echo in (False, True):
-                _raw_round_trips(bus.session, bus.keys, 200, callback_echo)
+            for prefix in ("raw", "rawjson", "rawcb"):
+                _raw_round_trips(bus.session, bus.keys, 200, prefix)
             _bus_round_trips(bus, 200, 0)
             raw: list[int] = []
+            raw_json: list[int] = []
             raw_cb: list[int] = []
             bus_rtt: list[int] = []
             ratios: list[float] = []
+            json_ratios: list[float] = []
             per_block = max(1, round_trips // (blocks * runs))
+            cpu_ns = {"raw": 0, "rawjson": 0, "bus": 0}
+
             for _run in range(runs):
                 run_raw: list[int] = []
+                run_json: list[int] = []
                 run_bus: list[int] = []
                 for _block in range(blocks):
-                    run_raw += _raw_round_trips(bus.session, bus.keys, per_block, callback_echo=False)
-                    run_bus += _bus_round_trips(bus, per_block, len(bus_rtt) + len(run_bus))
-                    raw_cb += _raw_round_trips(bus.session, bus.keys, per_block, callback_echo=True)
+                    first_seq = len(bus_rtt) + len(run_bus)
+                    run_raw += _cpu(cpu_ns, "raw", lambda: _raw_round_trips(bus.session, bus.keys, per_block, "raw"))
+                    run_bus += _cpu(cpu_ns, "bus", lambda seq=first_seq: _bus_round_trips(bus, per_block, seq))
+                    run_json += _cpu(
+                        cpu_ns, "rawjson", lambda: _raw_round_trips(bus.session, bus.keys, per_block, "rawjson")
+                    )
+                    raw_cb += _raw_round_trips(bus.session, bus.keys, per_block, "rawcb")
                 ratios.append(_percentile_us(run_bus, 0.5) / _percentile_us(run_raw, 0.5))
+                json_ratios.append(_percentile_us(run_bus, 0.5) / _percentile_us(run_json, 0.5))
                 raw += run_raw
+                raw_json += run_json
                 bus_rtt += run_bus
             rate, dropped = _flood(bus, flood_messages)
             stages = _stages(bus)
@@ -204,7 +252,11 @@ def run_bench_bus(
         "overhead_ratio": round(statistics.median(ratios), 3),
         "overhead_ratios": [round(r, 3) for r in ratios],
         "overhead_ratio_pooled": round(bus_p50 / raw_p50, 3),
+        "raw_json_rtt_p50_us": round(_percentile_us(raw_json, 0.5), 1),
+        "overhead_ratio_vs_raw_json": round(statistics.median(json_ratios), 3),
+        "overhead_ratios_vs_raw_json": [round(r, 3) for r in json_ratios],
         "stages_us": stages,
+        "cpu_us_per_round_trip": {path: round(ns / 1000 / len(bus_rtt), 1) for path, ns in cpu_ns.items()},
         "raw_callback_rtt_p50_us": round(_percentile_us(raw_cb, 0.5), 1),
         "bus_msgs_per_s": round(rate),
         "bus_flood_dropped": dropped,
@@ -213,6 +265,14 @@ def run_bench_bus(
         "bus_rtt_mean_us": round(statistics.fmean(bus_rtt) / 1000.0, 1),
         "transport": "zenoh peer-to-peer, tcp loopback, two OS processes",
     }
+
+
+def _cpu(cpu_ns: dict[str, int], path: str, run: Callable[[], list[int]]) -> list[int]:
+    """``run()``, its CPU time in this process added to ``cpu_ns[path]``."""
+    started = time.process_time_ns()
+    samples = run()
+    cpu_ns[path] += time.process_time_ns() - started
+    return samples
 
 
 def _median_us(samples_ns: list[int]) -> float:
@@ -231,9 +291,11 @@ def _timed(function, n: int) -> list[int]:
 def _stages(bus: ZenohBus, n: int = 2000) -> dict[str, float]:
     """Each stage of the bus's path timed on its own (see the module docstring), medians in us.
 
-    The callback and the queue are timed on real samples from the peer (its echoes of bus-ping)
-    with two probes, for this measurement only: one where the callback starts copying the
-    sample out (zenoh_bus._received) and one where its inbox put returns."""
+    ``callback`` is what Zenoh's thread runs per sample of a subscription, the doorbell's
+    post, timed here on a real sample (Zenoh's taking of the GIL around it is not in it).
+    ``queue`` is the one-way latency through the Bus less that through raw zenoh-python's
+    FIFO channel, the same payload sent by the peer on a trigger and stamped with the
+    system-wide monotonic clock as it is put: what the receiving side of the Bus adds."""
     message = _control_message(1)
     payload, encoding = encode(message)
     key = bus.keys.bench("stage")
@@ -243,39 +305,77 @@ def _stages(bus: ZenohBus, n: int = 2000) -> dict[str, float]:
         "publish": _median_us(_timed(lambda: bus.publish_raw(key, payload, encoding), n)),
         "decode": _median_us(_timed(lambda: decode(payload, encoding, "link"), n)),
     }
-    subscription = bus.subscribe(bus.keys.bench("bus-pong"), capacity=1024)
-    inbox = subscription.inbox
-    put, received = inbox.put, zenoh_bus._received
-    entered: list[int] = []
-    returned: list[int] = []
-
-    def noted_received(sample, arrival):
-        entered.append(time.perf_counter_ns())
-        return received(sample, arrival)
-
-    def noted_put(item) -> None:
-        put(item)
-        returned.append(time.perf_counter_ns())
-
-    callback: list[int] = []
-    queue: list[int] = []
-    inbox.put = noted_put  # type: ignore[method-assign]
-    zenoh_bus._received = noted_received
-    try:
-        for seq in range(n // 4):
-            bus.publish(bus.keys.bench("bus-ping"), _control_message(seq))
-            sample = subscription.get(timeout_s=5.0)
-            taken = time.perf_counter_ns()
-            if sample is None or not returned:
-                raise TimeoutError("bus pong lost")
-            callback.append(returned[-1] - entered[-1])
-            queue.append(taken - returned[-1])
-    finally:
-        zenoh_bus._received = received
-        subscription.close()
-    result["callback"] = _median_us(callback)
-    result["queue"] = _median_us(queue)
+    raw_oneway, bus_oneway, sample = _one_way(bus, n // 4)
+    spare = Doorbell()  # its queue is never taken from: the timing only
+    result["callback"] = _median_us(_timed(lambda: spare.post(sample), n))
+    result["queue"] = round(_median_us(bus_oneway) - _median_us(raw_oneway), 2)
+    result["oneway_raw"] = _median_us(raw_oneway)
+    result["oneway_bus"] = _median_us(bus_oneway)
     return result
+
+
+def _one_way(bus: ZenohBus, n: int) -> tuple[list[int], list[int], zenoh.Sample]:
+    """One-way latencies (ns) of ``n`` raw and ``n`` Bus samples, alternating, and a raw sample."""
+    keys, session = bus.keys, bus.session
+    go = session.declare_publisher(keys.bench("oneway-go"))
+    raw = session.declare_subscriber(keys.bench("raw-oneway"))
+    through_bus = bus.subscribe(keys.bench("bus-oneway"), capacity=1024)
+    raw_ns: list[int] = []
+    bus_ns: list[int] = []
+    try:
+        deadline = time.monotonic() + 20.0
+        while raw.try_recv() is None:  # until the routes to and from the peer are in place
+            if time.monotonic() > deadline:
+                raise TimeoutError("no one-way sample from the peer")
+            go.put(b"raw")
+            time.sleep(0.05)
+        time.sleep(0.1)
+        while raw.try_recv() is not None or through_bus.drain():
+            pass
+        sample = None
+        for _ in range(n):
+            go.put(b"raw")
+            sample = raw.recv()
+            raw_ns.append(time.perf_counter_ns() - int(sample.payload.to_bytes()[:_STAMP_DIGITS]))
+            go.put(b"bus")
+            received = through_bus.get(timeout_s=5.0)
+            taken = time.perf_counter_ns()
+            if received is None:
+                raise TimeoutError("bus one-way sample lost")
+            bus_ns.append(taken - int(received.payload[:_STAMP_DIGITS]))
+        assert sample is not None
+        return raw_ns, bus_ns, sample
+    finally:
+        through_bus.close()
+        raw.undeclare()
+        go.undeclare()
+
+
+_STAMP_DIGITS = 20
+
+
+def _stamped(size: int) -> bytes:
+    """A payload of ``size`` bytes that starts with the monotonic clock now (ns, zero-padded)."""
+    return f"{time.perf_counter_ns():0{_STAMP_DIGITS}d}".encode().ljust(size, b" ")
+
+
+def _serve_one_way(bus: ZenohBus, stop: threading.Event) -> None:
+    """The peer's side of _one_way: on each trigger, a stamped payload on the raw or Bus key."""
+    keys, session = bus.keys, bus.session
+    trigger = session.declare_subscriber(keys.bench("oneway-go"))
+    raw_out = session.declare_publisher(keys.bench("raw-oneway"))
+    bus_key = keys.bench("bus-oneway")
+    size = len(encode(_control_message(0))[0])
+    encoding = zenoh.Encoding("application/octet-stream")
+    while not stop.is_set():
+        try:
+            which = trigger.recv().payload.to_bytes()
+        except Exception:  # noqa: BLE001 - the subscriber is gone at shutdown
+            return
+        if which == b"raw":
+            raw_out.put(_stamped(size), encoding=encoding)
+        else:
+            bus.publish_raw(bus_key, _stamped(size), "application/octet-stream")
 
 
 def _flood(bus: ZenohBus, n: int) -> tuple[float, int]:

@@ -18,6 +18,9 @@ def test_the_bus_bench_reports_the_median_ratio_and_every_stage():
     assert result["overhead_ratio"] == round(statistics.median(ratios), 3)
     stages = result["stages_us"]
     assert isinstance(stages, dict)
-    assert set(stages) == {"validate", "encode", "publish", "callback", "queue", "decode"}
-    assert all(value > 0 for value in stages.values())
+    costs = {"validate", "encode", "publish", "callback", "decode"}
+    assert set(stages) == costs | {"queue", "oneway_raw", "oneway_bus"}
+    assert all(stages[name] > 0 for name in costs | {"oneway_raw", "oneway_bus"})
+    # queue is what the Bus adds to raw zenoh's one-way latency: a difference of two medians
+    assert stages["queue"] == round(stages["oneway_bus"] - stages["oneway_raw"], 2)
     assert result["bus_flood_dropped"] == 0 and result["round_trips_each"] == 100

@@ -1,0 +1,91 @@
+"""The doorbell's one queue (protocol/bus.py): order across inboxes, who converts, who wakes.
+
+Threads here wait on conditions with deadlines (poll_until), never on sleeps.
+"""
+
+import threading
+
+from protocol.bus import Doorbell, Inbox, poll_until
+
+
+def _arrivals(doorbell: Doorbell, *inboxes: Inbox[tuple[str, int]]) -> list:
+    return [doorbell.feeder(inbox, lambda raw, _wall, arrival: (raw, arrival)) for inbox in inboxes]
+
+
+def test_what_one_inbox_holds_was_posted_before_what_the_next_one_is_taken():
+    """Drain A, then B: B holds everything posted before what A gave (the world's "reports
+    first, wakes after" rule, world_sim/node.py), and arrivals follow the posting order."""
+    doorbell = Doorbell()
+    a: Inbox[tuple[str, int]] = Inbox(10_000, doorbell)
+    b: Inbox[tuple[str, int]] = Inbox(10_000, doorbell)
+    feed_a, feed_b = _arrivals(doorbell, a, b)
+    done = threading.Event()
+
+    def post() -> None:
+        for i in range(2000):
+            (feed_a if i % 3 else feed_b)(f"m{i}")
+        done.set()
+
+    thread = threading.Thread(target=post)
+    thread.start()
+    taken_a: list[tuple[str, int]] = []
+    taken_b: list[tuple[str, int]] = []
+    names_b: set[str] = set()
+    while not done.is_set() or len(taken_a) + len(taken_b) < 2000:
+        first = a.drain()
+        then = b.drain()
+        taken_a += first
+        taken_b += then
+        names_b.update(name for name, _ in then)
+        if first:
+            last_a = int(first[-1][0][1:])
+            assert f"m{(last_a - 1) // 3 * 3}" in names_b  # B's last item posted before it
+    thread.join()
+    everything = sorted(taken_a + taken_b, key=lambda item: item[1])
+    assert [name for name, _ in everything] == [f"m{i}" for i in range(2000)]
+
+
+def test_the_conversion_runs_on_the_taking_thread_not_the_posting_one():
+    doorbell = Doorbell()
+    inbox: Inbox[int] = Inbox(10, doorbell)
+    feed = doorbell.feeder(inbox, lambda _raw, _wall, _arrival: threading.get_ident())
+    poster = threading.Thread(target=lambda: feed("sample"))
+    poster.start()
+    poster.join()
+    assert inbox.get(timeout_s=5.0) == threading.get_ident()
+
+
+def test_a_thread_waiting_on_one_inbox_is_woken_while_another_waits_on_the_queue():
+    doorbell = Doorbell()
+    mine: Inbox[str] = Inbox(10, doorbell)
+    other: Inbox[str] = Inbox(10, doorbell)
+    got: list[str | None] = []
+    waiter = threading.Thread(target=lambda: doorbell.wait(doorbell.rings, 30.0))
+    waiter.start()  # blocks on the queue: the one thread that moves what is posted
+    assert poll_until(lambda: doorbell._pumping, 10.0)
+    follower = threading.Thread(target=lambda: got.append(mine.get(timeout_s=30.0)))
+    follower.start()
+    assert poll_until(lambda: doorbell._followers == 1, 10.0)
+    mine.put("for the follower")
+    follower.join(timeout=30.0)
+    assert got == ["for the follower"]
+    other.put("ends the wait")
+    waiter.join(timeout=30.0)
+    assert not waiter.is_alive() and not follower.is_alive()
+
+
+def test_counts_and_bounds_apply_as_posted_items_are_moved():
+    doorbell = Doorbell()
+    latest: Inbox[int] = Inbox(1, doorbell)
+    for i in range(5):
+        latest.put(i)
+    assert (latest.received, latest.dropped, len(latest)) == (5, 4, 1)
+    assert latest.drain() == [4]
+    assert doorbell.rings == 5
+
+
+def test_a_wait_that_times_out_returns_the_count_it_was_given():
+    doorbell = Doorbell()
+    seen = doorbell.rings
+    assert doorbell.wait(seen, 0.01) == seen
+    assert Inbox(1, doorbell).get(timeout_s=0.01) is None
