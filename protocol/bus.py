@@ -131,10 +131,7 @@ class Doorbell:
             self._pumping = True
             self.lock.release()
             try:
-                try:
-                    entry = self._posted.get(timeout=remaining)
-                except queue.Empty:
-                    entry = None
+                entry = take_posted(self._posted, remaining)
             finally:
                 self.lock.acquire()
                 self._pumping = False
@@ -155,6 +152,36 @@ class Doorbell:
         """How many items went into this bus's inboxes so far (what is still posted not counted)."""
         with self.lock:
             return self._rings
+
+
+def take_posted(posted: queue.SimpleQueue[object], timeout_s: float | None) -> object | None:
+    """The next item of ``posted``, waiting at most ``timeout_s`` seconds (None: no limit); None
+    if nothing came in that time.
+
+    A ``get_nowait`` comes first, and not for speed: CPython 3.11 and 3.12's
+    ``SimpleQueue.get(timeout=t)`` can block past ``t`` until the next put, for good if none
+    comes. When the queue's internal lock is free as the get begins (as it is after a put whose
+    item was taken, which is what the doorbell's pump does), the get takes that lock at once and
+    then re-reads its deadline; if its thread was descheduled for more than ``t`` + 1 us in
+    between, the remaining time is negative, and a negative timeout to the lock's acquire means
+    "wait forever" (3.13's rewrite returns Empty there). On a loaded machine that is how node
+    threads missed their stop once every sender had gone quiet (issue 19 item 5: py-spy showed a
+    get of 51 us still blocked 258 s later; tests/protocol/test_doorbell.py reproduces it). A
+    get_nowait that finds nothing leaves that lock held, so the timed get that follows starts
+    with a timed acquire of the whole ``t``, and a put that wakes it has appended its item
+    before: the get returns it without re-reading the deadline. Only the one thread that pumps
+    takes from the queue, so nothing frees the lock in between. Left: a signal handled during
+    the wait makes the get re-read its deadline, and if that has passed by then, the get waits
+    for the next put (a stop handler that only sets an event takes microseconds).
+    """
+    try:
+        return posted.get_nowait()
+    except queue.Empty:
+        pass
+    try:
+        return posted.get(timeout=timeout_s)
+    except queue.Empty:
+        return None
 
 
 def _unroutable(raw: object, _arrival: int) -> tuple[Inbox[Any], Any] | None:

@@ -3,9 +3,15 @@
 Threads here wait on conditions with deadlines (poll_until), never on sleeps.
 """
 
+import queue
+import subprocess
+import sys
 import threading
+import time
 
-from protocol.bus import Doorbell, Inbox, poll_until
+import pytest
+
+from protocol.bus import Doorbell, Inbox, poll_until, take_posted
 
 
 def _arrivals(doorbell: Doorbell, *inboxes: Inbox[tuple[str, int]]) -> list:
@@ -89,3 +95,53 @@ def test_a_wait_that_times_out_returns_the_count_it_was_given():
     seen = doorbell.rings
     assert doorbell.wait(seen, 0.01) == seen
     assert Inbox(1, doorbell).get(timeout_s=0.01) is None
+
+
+def _late_takes(take, seconds: float) -> tuple[int, int, float]:
+    """Timed takes of 1 us on an empty queue whose lock was just freed (a put, its item taken:
+    the doorbell's pump), for ``seconds``, while a watchdog puts every 0.3 s (a take that waits
+    for a put waits for it). Returns (takes, takes longer than 0.1 s, the longest in s)."""
+    posted: queue.SimpleQueue[object] = queue.SimpleQueue()
+    stop = threading.Event()
+
+    def watchdog() -> None:
+        while not stop.wait(0.3):
+            posted.put("wakes a blocked get")
+
+    thread = threading.Thread(target=watchdog, daemon=True)
+    thread.start()
+    takes = late = 0
+    longest = 0.0
+    end = time.monotonic() + seconds
+    try:
+        while time.monotonic() < end:
+            posted.put(0)
+            posted.get_nowait()
+            started = time.perf_counter()
+            take(posted, 1e-6)
+            took = time.perf_counter() - started
+            takes += 1
+            late += took > 0.1
+            longest = max(longest, took)
+    finally:
+        stop.set()
+        thread.join(5.0)
+    return takes, late, longest
+
+
+@pytest.mark.slow
+def test_a_timed_take_ends_by_its_deadline_on_a_preempted_thread():
+    """CPython 3.11/3.12's SimpleQueue.get(timeout) blocks until the next put when its thread is
+    descheduled past the deadline as the get begins (protocol/bus.py, take_posted); two busy
+    processes make that likely here (on the 2-core machine of issue 19, SimpleQueue.get itself in
+    this loop: 1 or 2 takes per 3 s waited for the watchdog, take_posted 0). A take must never."""
+    hogs = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(2)]
+    try:
+        takes, late, longest = _late_takes(take_posted, 3.0)
+    finally:
+        for hog in hogs:
+            hog.kill()
+        for hog in hogs:
+            hog.wait(10.0)
+    assert takes > 1000
+    assert late == 0, f"{late} of {takes} takes of 1 us waited for a put (longest {longest:.3f} s)"
