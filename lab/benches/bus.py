@@ -42,6 +42,20 @@ from protocol.zenoh_bus import ZenohBus
 
 PEER_ID = "bench-peer"
 
+RATIOS_COMPARE = {
+    "overhead_ratio": (
+        "Bus round trip (pydantic model published, decoded and encoded again by the peer's node"
+        " thread, decoded here) p50 over raw zenoh-python's bytes echo (FIFO channel, recv on an"
+        " app thread, no JSON) p50; median of the runs. The issue's own baseline (its 1.97), goal 1.3"
+    ),
+    "overhead_ratio_vs_raw_json": (
+        "the same Bus round trip p50 over raw zenoh-python doing that job by hand (a JSON document"
+        " built and dumped, parsed and dumped back by the peer, parsed here; stdlib json, no schema)"
+        " p50; median of the runs: what the Bus adds over the same work without it"
+    ),
+}
+"""What each ratio in the JSON compares (the JSON carries it as ``ratios_compare``)."""
+
 
 def _control_message(seq: int, sender: str = "bench") -> PleasePoint:
     return PleasePoint(header=Header(sender=sender, conversation_id="bench", seq=seq, stamp_ns=seq), round=1, attempt=1)
@@ -255,6 +269,7 @@ def run_bench_bus(
         "raw_json_rtt_p50_us": round(_percentile_us(raw_json, 0.5), 1),
         "overhead_ratio_vs_raw_json": round(statistics.median(json_ratios), 3),
         "overhead_ratios_vs_raw_json": [round(r, 3) for r in json_ratios],
+        "ratios_compare": RATIOS_COMPARE,
         "stages_us": stages,
         "cpu_us_per_round_trip": {path: round(ns / 1000 / len(bus_rtt), 1) for path, ns in cpu_ns.items()},
         "raw_callback_rtt_p50_us": round(_percentile_us(raw_cb, 0.5), 1),

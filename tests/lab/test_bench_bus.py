@@ -16,6 +16,7 @@ def test_the_bus_bench_reports_the_median_ratio_and_every_stage():
     ratios = result["overhead_ratios"]
     assert isinstance(ratios, list) and len(ratios) == 5
     assert result["overhead_ratio"] == round(statistics.median(ratios), 3)
+    assert set(result["ratios_compare"]) == {"overhead_ratio", "overhead_ratio_vs_raw_json"}
     stages = result["stages_us"]
     assert isinstance(stages, dict)
     costs = {"validate", "encode", "publish", "callback", "decode"}
