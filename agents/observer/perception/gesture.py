@@ -249,4 +249,3 @@ def _direction_without_the_hand(
         return axis
     _, _, vt = np.linalg.svd(kept - kept.mean(axis=0), full_matrices=False)
     return vt[0] if vt[0] @ axis >= 0.0 else -vt[0]
-
