@@ -117,6 +117,7 @@ PURE_MODULES: tuple[str, ...] = (
     "world_sim.scene_viz",
     "world_sim.description",
     "world_sim.footprints",
+    "world_sim.gripper",
 )
 
 # pybullet_data is allowed: a data-only package (mesh files and their path), no engine.

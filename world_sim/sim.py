@@ -47,6 +47,7 @@ from world_sim.errors import (
     UnknownAgentError,
     UnknownObjectError,
 )
+from world_sim.gripper import picked_index
 from world_sim.kinematics import (
     ARMS,
     GesturerBody,
@@ -476,29 +477,24 @@ class World:
 
     def pick(self, agent_id: str) -> PickResult:
         """The OA picks the object in front of it: centre within the reach band and the
-        half-angle of its heading, nearest first. The object rides on the OA's tray."""
+        half-angle of its heading, nearest first (gripper.picked_index). The object rides on
+        the OA's tray."""
         robot = self._robot(agent_id)
         if robot.role != "observer":
             raise InvalidCommandError(f"agent {agent_id!r} cannot pick (only the observer has a gripper)")
         if robot.carrying is not None:
             return PickResult(agent_id, False, None, "already_carrying")
         spec = self.scenario.observer
-        best: tuple[float, _ObjectState] | None = None
-        for obj in self._objects.values():
-            if obj.carried_by is not None:
-                continue
-            dx, dy = obj.pose.x_m - robot.pose.x_m, obj.pose.y_m - robot.pose.y_m
-            distance = math.hypot(dx, dy)
-            bearing = abs(wrap_angle(math.atan2(dy, dx) - robot.pose.yaw_rad))
-            if (
-                spec.pick_reach_min_m <= distance <= spec.pick_reach_max_m
-                and bearing <= math.radians(spec.pick_half_angle_deg)
-                and (best is None or distance < best[0])
-            ):
-                best = (distance, obj)
-        if best is None:
+        free = [obj for obj in self._objects.values() if obj.carried_by is None]
+        index = picked_index(
+            robot.pose.as_tuple(),
+            [(obj.pose.x_m, obj.pose.y_m) for obj in free],
+            (spec.pick_reach_min_m, spec.pick_reach_max_m),
+            math.radians(spec.pick_half_angle_deg),
+        )
+        if index is None:
             return PickResult(agent_id, False, None, "nothing_in_reach")
-        obj = best[1]
+        obj = free[index]
         position = (obj.pose.x_m, obj.pose.y_m, obj.size_m[2] / 2.0)
         obj.carried_by = agent_id
         robot.carrying = obj.symbol

@@ -333,6 +333,18 @@ class NoApproach:
 
 
 FINAL_LEG_STEP_M = 0.05
+HEADING_STEP_RAD = math.radians(5.0)
+CONE_SPARE_RAD = math.radians(5.0)  # the pick cone's edge kept clear, both ways (perception, yaw)
+REACH_SPARE_M = 0.05  # the same for distances
+
+
+def pick_headings_rad(params: DriveParams) -> np.ndarray:
+    """The heading offsets a pick pose may take from facing the target: every 5 deg up to the
+    gripper's half angle less the spare, so the target stays in the cone the world picks from
+    (0 first)."""
+    limit = max(params.pick_half_angle_rad - CONE_SPARE_RAD, 0.0)
+    steps = int(limit / HEADING_STEP_RAD + 1e-9)
+    return np.array([0.0] + [sign * k * HEADING_STEP_RAD for k in range(1, steps + 1) for sign in (1.0, -1.0)])
 
 
 def pick_approach(
@@ -343,72 +355,102 @@ def pick_approach(
     motion: MotionParams,
     others: Sequence[Disc] = (),
     max_final_leg_m: float = 0.6,
+    target_radius_m: float = 0.0,
 ) -> Approach | NoApproach:
-    """The quickest way to a pose at a pick distance from the target, facing it, where the
-    base as a box (its real footprint, box_clear) touches none of the ``others`` nor the map's
-    structure, and from which none of the ``others`` (known objects) would be picked instead
-    (the world picks the nearest object in reach and within the half angle; 5 cm and 5 deg to
-    spare here).
+    """The quickest way to a pose at a pick distance from the target with the target inside
+    the gripper's cone, where the base as a box (its real footprint, box_clear) touches none
+    of the ``others``, the target (a disc of ``target_radius_m``) nor the map's structure, and
+    from which none of the ``others`` (known objects) would be picked instead. The world picks
+    the nearest object whose centre is within the reach band and the half angle of the
+    heading (world_sim/sim.py, ``pick``); here with 5 cm and 5 deg to spare both ways.
+
+    The heading need not face the target: it may turn up to the half angle less the spare
+    from it (``pick_headings_rad``), as a person turns the gripper away from a neighbour so
+    that only the target is in front of it; the offset costs twice the time of turning by it,
+    so the target is faced squarely when that works as well. Between neighbours every 5 deg
+    of heading changes which of them the box touches and which are in the cone.
 
     ``grid`` (objects grown by the approach disc) says where the robot may drive and turn. In
     clutter the pick pose itself is often inside that grown area although the box fits there:
-    so the route may end in a straight final leg of up to ``max_final_leg_m`` towards the
-    target, from a free cell where it turns to face it, along which the box touches nothing
-    (checked every 5 cm). Such a pose is taken only when no reachable pose in a free cell
-    exists: from a free cell the robot can turn and leave without touching what it knows of,
-    and what it forgot (a restart) it will not hit when it turns. Without such a pose:
+    so the route may end in a straight final leg of up to ``max_final_leg_m`` along the pick
+    heading, from a free cell where it turns to that heading, along which the box touches
+    nothing (checked every 5 cm). Such a pose is taken only when no reachable pose in a free
+    cell exists: from a free cell the robot can turn and leave without touching what it knows
+    of, and what it forgot (a restart) it will not hit when it turns. Without such a pose:
     NoApproach naming the constraint that failed. A start outside the grid (a noisy pose at
     the room's edge) plans from the nearest cell."""
-    if finite_problem((*start, *target_xy_m), "start and target") is not None:
+    if finite_problem((*start, *target_xy_m, target_radius_m), "start and target") is not None:
         return NoApproach("input", f"start {start} or target {target_xy_m} not finite")
     spec = grid.spec
     sx, sy = clamp_into_grid(spec, start[0], start[1])
     start = (sx, sy, float(start[2]))
-    x_m, y_m = spec.cell_centers_m()
     tx, ty = target_xy_m
-    facing = np.arctan2(ty - y_m, tx - x_m)
-    d_turn = np.hypot(x_m - tx, y_m - ty)  # from where it turns to face the target
-    dir_x, dir_y = np.cos(facing), np.sin(facing)
     lo, hi = params.pick_distance_m
-    solid = (*params.static_obstacles, *others)
+    x_all, y_all = spec.cell_centers_m()
+    # Only cells from which a leg can end in the band are candidates (a window round the target).
+    window = np.hypot(x_all - tx, y_all - ty) <= hi + max_final_leg_m + spec.resolution_m
+    cells = np.nonzero(window)
+    x_m, y_m = x_all[cells], y_all[cells]
+    facing = np.arctan2(ty - y_m, tx - x_m)
+    solid = (*params.static_obstacles, *others, Disc(tx, ty, max(target_radius_m, 0.0)))
     x_lo, x_hi, y_lo, y_hi = spec.x_min_m, spec.x_max_m, spec.y_min_m, spec.y_max_m
     steps = round(max_final_leg_m / FINAL_LEG_STEP_M)
-    leg_m = np.full(spec.shape, np.nan)  # the shortest valid final leg from each cell
-    swept_clear = grid.free.copy()  # the box clear all the way from the cell to here
     passable = _passable_for_the_box(grid, solid, params)
+    free = grid.free[cells]
+    cone_rad = params.pick_half_angle_rad - CONE_SPARE_RAD
+    offsets = pick_headings_rad(params)
+    leg_m = np.full((offsets.size, x_m.size), np.nan)  # per offset and cell: the shortest valid final leg
     seen = {"reach": False, "footprint": False, "neighbour": False}
-    for step in range(steps + 1):
-        u = step * FINAL_LEG_STEP_M
-        gx, gy = x_m + u * dir_x, y_m + u * dir_y
-        d_goal = d_turn - u
-        inside = (gx >= x_lo) & (gx < x_hi) & (gy >= y_lo) & (gy < y_hi)
-        iy, ix, _ = spec.cells_of(gx, gy)
-        swept_clear &= inside & passable[iy, ix] & box_clear(gx, gy, facing, solid, params)
-        in_band = inside & (d_goal >= lo) & (d_goal <= hi)
-        seen["reach"] |= bool(in_band.any())
-        ok = in_band & swept_clear
-        seen["footprint"] |= bool(ok.any())
-        ok &= ~_would_pick_another(gx, gy, facing, d_goal, others, params)
-        seen["neighbour"] |= bool(ok.any())
-        leg_m = np.where(np.isnan(leg_m) & ok, u, leg_m)
+    for k, offset in enumerate(offsets):
+        heading = facing + offset
+        dir_x, dir_y = np.cos(heading), np.sin(heading)
+        swept_clear = free.copy()  # the box clear all the way from the cell to here
+        for step in range(steps + 1):
+            u = step * FINAL_LEG_STEP_M
+            gx, gy = x_m + u * dir_x, y_m + u * dir_y
+            d_goal = np.hypot(tx - gx, ty - gy)
+            off_axis = np.abs(wrap_angle_rad(np.arctan2(ty - gy, tx - gx) - heading))
+            inside = (gx >= x_lo) & (gx < x_hi) & (gy >= y_lo) & (gy < y_hi)
+            iy, ix, _ = spec.cells_of(gx, gy)
+            swept_clear &= inside & passable[iy, ix] & box_clear(gx, gy, heading, solid, params)
+            in_band = inside & (d_goal >= lo) & (d_goal <= hi) & (off_axis <= cone_rad)
+            seen["reach"] |= bool(in_band.any())
+            ok = in_band & swept_clear
+            seen["footprint"] |= bool(ok.any())
+            ok &= ~_would_pick_another(gx, gy, heading, d_goal, others, params)
+            seen["neighbour"] |= bool(ok.any())
+            leg_m[k] = np.where(np.isnan(leg_m[k]) & ok, u, leg_m[k])
+            if not swept_clear.any():
+                break
     for constraint in ("reach", "footprint", "neighbour"):
         if not seen[constraint]:
             return NoApproach(constraint, _NO_APPROACH[constraint].format(x=tx, y=ty, n=len(others), lo=lo, hi=hi))
     arrivals = motion_field(free_start(grid, start, objects=solid), start, motion)
-    t_motion, t_turn, heading = arrivals.best_arrival(facing)
-    cost = np.where(np.isnan(leg_m), np.inf, t_motion + t_turn + np.nan_to_num(leg_m) / motion.linear_speed_m_s)
+    cost = np.full(leg_m.shape, np.inf)
+    arrival_heading = np.zeros(leg_m.shape, dtype=np.int64)
+    offset_cost_s = 2.0 * np.abs(offsets) / motion.angular_speed_rad_s
+    for k, offset in enumerate(offsets):
+        if np.isnan(leg_m[k]).all():
+            continue
+        wanted = np.zeros(spec.shape)
+        wanted[cells] = facing + offset
+        t_motion, t_turn, heading_index = arrivals.best_arrival(wrap_angle_rad(wanted))
+        total = t_motion[cells] + t_turn[cells] + np.nan_to_num(leg_m[k]) / motion.linear_speed_m_s
+        cost[k] = np.where(np.isnan(leg_m[k]), np.inf, total + offset_cost_s[k])
+        arrival_heading[k] = heading_index[cells]
     turnable = np.where(leg_m == 0.0, cost, np.inf)  # a pose it may turn in: leaving it is easy
     if np.isfinite(turnable).any():
         cost = turnable
-    iy, ix = np.unravel_index(int(np.argmin(cost)), cost.shape)
-    if not np.isfinite(cost[iy, ix]):
+    k, i = np.unravel_index(int(np.argmin(cost)), cost.shape)
+    if not np.isfinite(cost[k, i]):
         return NoApproach("route", _NO_APPROACH["route"].format(x=tx, y=ty, n=len(others), lo=lo, hi=hi))
-    yaw, u = float(facing[iy, ix]), float(leg_m[iy, ix])
-    path = arrivals.path_to(int(iy), int(ix), int(heading[iy, ix]), yaw)
-    goal = (float(x_m[iy, ix] + u * dir_x[iy, ix]), float(y_m[iy, ix] + u * dir_y[iy, ix]), yaw)
+    yaw, u = float(wrap_angle_rad(facing[i] + offsets[k])), float(leg_m[k, i])
+    iy, ix = int(cells[0][i]), int(cells[1][i])
+    path = arrivals.path_to(iy, ix, int(arrival_heading[k, i]), yaw)
+    goal = (float(x_m[i] + u * math.cos(yaw)), float(y_m[i] + u * math.sin(yaw)), yaw)
     if u > 0.0:
         path = [*path, goal]
-    return Approach(path, goal, float(cost[iy, ix]), u)
+    return Approach(path, goal, float(cost[k, i] - offset_cost_s[k]), u)
 
 
 _NO_APPROACH = {
@@ -441,9 +483,11 @@ def _would_pick_another(
     for other in others:
         d_other = np.hypot(x_m - other.x_m, y_m - other.y_m)
         bearing = np.arctan2(other.y_m - y_m, other.x_m - x_m)
-        in_cone = np.abs(wrap_angle_rad(bearing - facing)) <= params.pick_half_angle_rad + math.radians(5.0)
-        in_reach = (d_other >= params.pick_reach_m[0] - 0.05) & (d_other <= params.pick_reach_m[1] + 0.05)
-        blocked |= in_cone & in_reach & (d_other <= d_target + 0.05)
+        in_cone = np.abs(wrap_angle_rad(bearing - facing)) <= params.pick_half_angle_rad + CONE_SPARE_RAD
+        in_reach = (d_other >= params.pick_reach_m[0] - REACH_SPARE_M) & (
+            d_other <= params.pick_reach_m[1] + REACH_SPARE_M
+        )
+        blocked |= in_cone & in_reach & (d_other <= d_target + REACH_SPARE_M)
     return blocked
 
 

@@ -8,10 +8,11 @@ import math
 import numpy as np
 import pytest
 
-from agents.observer.approach import Approach, NoApproach, box_clear, occupancy, pick_approach
+from agents.observer.approach import CONE_SPARE_RAD, Approach, NoApproach, box_clear, occupancy, pick_approach
 from agents.planning.grid import Disc
 from agents.planning.lattice import MotionParams
 from tests.described import observer_drive
+from world_sim.gripper import picked_index
 
 PARAMS = observer_drive()
 MOTION = MotionParams(linear_speed_m_s=0.5, angular_speed_rad_s=1.0)
@@ -38,13 +39,18 @@ def _clutter(target, count, rng):
 
 
 def _check_goal(approach: Approach, target, others):
+    """In reach, the target in the cone, the box off everything along the final leg, and the
+    world's own pick rule (world_sim/gripper.py) takes the target from the goal."""
     gx, gy, gyaw = approach.goal
     assert PARAMS.pick_distance_m[0] - 1e-6 <= math.dist((gx, gy), target) <= PARAMS.pick_distance_m[1] + 1e-6
-    assert abs(math.remainder(math.atan2(target[1] - gy, target[0] - gx) - gyaw, math.tau)) < math.radians(1.0)
+    off_axis = abs(math.remainder(math.atan2(target[1] - gy, target[0] - gx) - gyaw, math.tau))
+    assert off_axis <= PARAMS.pick_half_angle_rad - CONE_SPARE_RAD + 1e-6
     # the box touches nothing along the straight final leg, goal included
     for u in np.arange(0.0, approach.final_leg_m + 1e-9, 0.05):
         x, y = gx - u * math.cos(gyaw), gy - u * math.sin(gyaw)
         assert box_clear(np.array([x]), np.array([y]), np.array([gyaw]), others, PARAMS)[0]
+    objects = [target, *((d.x_m, d.y_m) for d in others)]
+    assert picked_index(approach.goal, objects, PARAMS.pick_reach_m, PARAMS.pick_half_angle_rad) == 0
 
 
 @pytest.mark.parametrize("seed", range(8))
@@ -77,6 +83,45 @@ def test_a_free_pose_is_preferred_to_a_final_leg():
     approach = _plan(target, others)
     assert isinstance(approach, Approach) and approach.final_leg_m == 0.0
     _check_goal(approach, target, others)
+
+
+def test_turning_the_gripper_away_from_a_neighbour_beside_the_way_in():
+    """Open only towards +x/-y, with a neighbour 0.28 m from the target on that side: from
+    every pose facing the target squarely the neighbour is nearer and inside the cone (the
+    world would pick it), but with the heading turned a little away from it only the target
+    is in the cone. A person turns the gripper; the planner does too."""
+    target = (0.0, 0.0)
+    others = [Disc(x, y, 0.06) for x, y in [(0.22, 0.18), (-0.3, 0.15), (-0.3, -0.15), (0.0, 0.38), (-0.05, -0.36)]]
+    approach = _plan(target, others)
+    assert isinstance(approach, Approach), approach
+    _check_goal(approach, target, others)
+    gx, gy, gyaw = approach.goal
+    assert abs(math.remainder(math.atan2(target[1] - gy, target[0] - gx) - gyaw, math.tau)) > math.radians(2.0)
+
+
+def test_the_target_is_faced_squarely_when_nothing_is_near():
+    approach = _plan((0.0, 0.0), [Disc(0.0, 1.2, 0.06)])
+    assert isinstance(approach, Approach)
+    gx, gy, gyaw = approach.goal
+    assert abs(math.remainder(math.atan2(-gy, -gx) - gyaw, math.tau)) < math.radians(1.0)
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_wherever_it_plans_to_pick_from_the_world_takes_the_target(seed):
+    """Random clutter all round (3-7 objects 0.2-0.7 m from the target): any pose planned
+    passes the world's own pick rule with exact positions; the box fits there."""
+    rng = np.random.default_rng(100 + seed)
+    target, others = (0.0, 0.0), []
+    while len(others) < 3 + seed % 5:
+        r, a = rng.uniform(0.2, 0.7), rng.uniform(-math.pi, math.pi)
+        x, y = r * math.cos(a), r * math.sin(a)
+        if all(math.dist((x, y), (d.x_m, d.y_m)) > 0.18 for d in others):
+            others.append(Disc(x, y, 0.06))
+    approach = _plan(target, others)
+    if isinstance(approach, Approach):
+        _check_goal(approach, target, others)
+    else:
+        assert approach.constraint in ("footprint", "neighbour")
 
 
 def test_a_ring_of_objects_leaves_no_room_for_the_base():

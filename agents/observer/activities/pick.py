@@ -46,10 +46,21 @@ class PickRoute:
         # world and remembered as a contact, so the next plan goes round it.
         for remembered in (obstacles.known, obstacles.latest_view + obstacles.contacts):
             others = [d for d in remembered if math.dist((d.x_m, d.y_m), target) > TARGET_CLEARANCE_M]
+            # the target's own extent from its centre, for the base's box (what was remembered of it)
+            target_radius_m = max(
+                (
+                    math.dist((d.x_m, d.y_m), target) + d.radius_m
+                    for d in remembered
+                    if math.dist((d.x_m, d.y_m), target) <= TARGET_CLEARANCE_M
+                ),
+                default=drive.min_object_radius_m,
+            )
             grid = occupancy(
                 others, None if ga is None else (ga.x_m, ga.y_m), drive, [target_zone], drive.approach_radius_m
             )
-            approach = pick_approach(grid, (me.x_m, me.y_m, me.yaw_rad), target, drive, motion, others)
+            approach = pick_approach(
+                grid, (me.x_m, me.y_m, me.yaw_rad), target, drive, motion, others, target_radius_m=target_radius_m
+            )
             if isinstance(approach, Approach):
                 break
         if isinstance(approach, NoApproach):
