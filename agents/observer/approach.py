@@ -6,7 +6,7 @@ the approach pose for a pick. Pure (numpy and the Planning core); poses are worl
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
 from typing import Literal
 
@@ -309,12 +309,15 @@ def cells_keeping_gesturer_in_view(
 class Approach:
     """A drive to a pose facing the object: ``path`` of poses, the goal, its time (s).
     ``final_leg_m``: the straight drive towards the object that ends the path (0 when the
-    goal is itself a cell the robot may turn in)."""
+    goal is itself a cell the robot may turn in). ``region_seen``: for a pick pose, whether
+    the gripper's cone from the goal has been seen (pick_approach's ``region_clear``; True
+    when not asked)."""
 
     path: list[Pose]
     goal: Pose
     t_motion_s: float
     final_leg_m: float = 0.0
+    region_seen: bool = True
 
 
 PickConstraint = Literal["input", "reach", "footprint", "neighbour", "route"]
@@ -356,6 +359,8 @@ def pick_approach(
     others: Sequence[Disc] = (),
     max_final_leg_m: float = 0.6,
     target_radius_m: float = 0.0,
+    region_clear: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None,
+    unseen_cost_s: float = 8.0,
 ) -> Approach | NoApproach:
     """The quickest way to a pose at a pick distance from the target with the target inside
     the gripper's cone, where the base as a box (its real footprint, box_clear) touches none
@@ -378,7 +383,13 @@ def pick_approach(
     cell exists: from a free cell the robot can turn and leave without touching what it knows
     of, and what it forgot (a restart) it will not hit when it turns. Without such a pose:
     NoApproach naming the constraint that failed. A start outside the grid (a noisy pose at
-    the room's edge) plans from the nearest cell."""
+    the room's edge) plans from the nearest cell.
+
+    ``region_clear(goals, d_targets)``: per goal (N, 3), whether the floor where an object
+    would be picked instead from there has been seen (floor_seen.ConeCheck); with it, the
+    quickest pose whose
+    region was seen is taken when it costs at most ``unseen_cost_s`` more than the quickest
+    (a look from farther away costs about that), else the quickest, ``region_seen`` False."""
     if finite_problem((*start, *target_xy_m, target_radius_m), "start and target") is not None:
         return NoApproach("input", f"start {start} or target {target_xy_m} not finite")
     spec = grid.spec
@@ -444,13 +455,107 @@ def pick_approach(
     k, i = np.unravel_index(int(np.argmin(cost)), cost.shape)
     if not np.isfinite(cost[k, i]):
         return NoApproach("route", _NO_APPROACH["route"].format(x=tx, y=ty, n=len(others), lo=lo, hi=hi))
-    yaw, u = float(wrap_angle_rad(facing[i] + offsets[k])), float(leg_m[k, i])
+
+    def goal_of(k: int, i: int) -> Pose:
+        yaw, u = float(wrap_angle_rad(facing[i] + offsets[k])), float(leg_m[k, i])
+        return (float(x_m[i] + u * math.cos(yaw)), float(y_m[i] + u * math.sin(yaw)), yaw)
+
+    region_seen = True
+    if region_clear is not None:
+        within = np.isfinite(cost) & (cost <= cost[k, i] + unseen_cost_s)
+        ks, js = np.nonzero(within)
+        yaws = wrap_angle_rad(facing[js] + offsets[ks])
+        us = leg_m[ks, js]
+        goals = np.column_stack([x_m[js] + us * np.cos(yaws), y_m[js] + us * np.sin(yaws), yaws])
+        clear = region_clear(goals, np.hypot(goals[:, 0] - tx, goals[:, 1] - ty))
+        if clear.any():
+            best = int(np.argmin(np.where(clear, cost[ks, js], np.inf)))
+            k, i = int(ks[best]), int(js[best])
+        else:
+            region_seen = False
+    goal, u = goal_of(int(k), int(i)), float(leg_m[k, i])
     iy, ix = int(cells[0][i]), int(cells[1][i])
-    path = arrivals.path_to(iy, ix, int(arrival_heading[k, i]), yaw)
-    goal = (float(x_m[i] + u * math.cos(yaw)), float(y_m[i] + u * math.sin(yaw)), yaw)
+    path = arrivals.path_to(iy, ix, int(arrival_heading[k, i]), goal[2])
     if u > 0.0:
         path = [*path, goal]
-    return Approach(path, goal, float(cost[k, i] - offset_cost_s[k]), u)
+    return Approach(path, goal, float(cost[k, i] - offset_cost_s[k]), u, region_seen)
+
+
+SURVEY_MISS_COST_S = 10.0  # a survey pose's cost per unit fraction of the places it would not see
+SURVEY_MAX_RANGE_M = 3.0  # farther, floor pixels are too sparse to show a small object's footprint
+SURVEY_MIN_SEEN = 0.5
+SURVEY_CELLS = 400  # the quickest cells in the distance band whose view is predicted
+SURVEY_POINTS = 48
+
+
+def survey_approach(
+    grid: OccupancyGrid,
+    start: Pose,
+    places_xy_m: np.ndarray,
+    params: DriveParams,
+    motion: MotionParams,
+    known: Sequence[Disc] = (),
+    avoid_xy_m: Sequence[tuple[float, float]] = (),
+) -> Approach | NoApproach:
+    """A pose to look at ``places_xy_m`` (N, 2) from before a pick: the places in the
+    gripper's cone nobody has seen yet (floor_seen.unseen_places). A free, reachable cell
+    facing their centre, from which as many as possible are in the camera's view (farther
+    than the near blind zone, ``blind_radius_m``, nearer than SURVEY_MAX_RANGE_M, inside the
+    field of view) with the sight line passing no ``known`` disc; cost: the drive's time plus
+    SURVEY_MISS_COST_S times the fraction predicted unseen. Cells within 0.3 m of
+    ``avoid_xy_m`` (where it looked from already) are left out. NoApproach("route") when no
+    cell would show at least SURVEY_MIN_SEEN of them. Hand-written 2-D visibility: the
+    occluders are a few discs, the places a few dozen points."""
+    if places_xy_m.shape[0] == 0 or finite_problem((*start, *places_xy_m.ravel()), "start and places") is not None:
+        return NoApproach("input", "no finite places to look at")
+    spec = grid.spec
+    sx, sy = clamp_into_grid(spec, start[0], start[1])
+    start = (sx, sy, float(start[2]))
+    if places_xy_m.shape[0] > SURVEY_POINTS:
+        places_xy_m = places_xy_m[np.linspace(0, places_xy_m.shape[0] - 1, SURVEY_POINTS).astype(int)]
+    focus = places_xy_m.mean(axis=0)
+    spread = float(np.max(np.hypot(*(places_xy_m - focus).T)))
+    arrivals = motion_field(free_start(grid, start, objects=(*params.static_obstacles, *known)), start, motion)
+    x_m, y_m = spec.cell_centers_m()
+    facing = np.arctan2(focus[1] - y_m, focus[0] - x_m)
+    t_motion, t_turn, heading_index = arrivals.best_arrival(facing)
+    t_total = t_motion + t_turn
+    d_focus = np.hypot(x_m - focus[0], y_m - focus[1])
+    near, far = params.blind_radius_m + 0.05, min(params.view.band_from_base_m(0.0)[1], SURVEY_MAX_RANGE_M)
+    ok = grid.free & np.isfinite(t_total) & (d_focus >= near) & (d_focus <= far + spread)
+    for ax, ay in avoid_xy_m:
+        ok &= np.hypot(x_m - ax, y_m - ay) > 0.3
+    if not ok.any():
+        return NoApproach("route", "no free cell to look at the pick region from")
+    cells = np.nonzero(ok)
+    order = np.argsort(t_total[cells], kind="stable")[:SURVEY_CELLS]
+    iy, ix = cells[0][order], cells[1][order]
+    vx, vy, yaw = x_m[iy, ix][:, None], y_m[iy, ix][:, None], facing[iy, ix][:, None]
+    cx, cy = vx + params.view.forward_m * np.cos(yaw), vy + params.view.forward_m * np.sin(yaw)
+    px, py = places_xy_m[:, 0][None, :], places_xy_m[:, 1][None, :]
+    distance = np.hypot(px - vx, py - vy)
+    bearing = np.abs(wrap_angle_rad(np.arctan2(py - cy, px - cx) - yaw))
+    visible = (distance >= near) & (distance <= far) & (bearing <= params.view.half_hfov_rad - math.radians(3.0))
+    for disc in known:
+        if disc.radius_m <= 0.0:
+            continue
+        # the sight line from the camera to a place passes through the disc before the place
+        lx, ly = px - cx, py - cy
+        length2 = np.maximum(lx * lx + ly * ly, 1e-12)
+        t = np.clip(((disc.x_m - cx) * lx + (disc.y_m - cy) * ly) / length2, 0.0, 1.0)
+        miss = np.hypot(cx + t * lx - disc.x_m, cy + t * ly - disc.y_m)
+        own = np.hypot(px - disc.x_m, py - disc.y_m) <= disc.radius_m + 0.05
+        visible &= own | (miss > disc.radius_m)
+    seen_fraction = visible.mean(axis=1)
+    cost = np.where(
+        seen_fraction >= SURVEY_MIN_SEEN, t_total[iy, ix] + SURVEY_MISS_COST_S * (1.0 - seen_fraction), np.inf
+    )
+    best = int(np.argmin(cost))
+    if not np.isfinite(cost[best]):
+        return NoApproach("route", "no reachable pose shows the pick region")
+    goal = (float(vx[best, 0]), float(vy[best, 0]), float(yaw[best, 0]))
+    path = arrivals.path_to(int(iy[best]), int(ix[best]), int(heading_index[iy[best], ix[best]]), goal[2])
+    return Approach(path, goal, float(t_total[iy[best], ix[best]]))
 
 
 _NO_APPROACH = {

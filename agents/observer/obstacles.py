@@ -4,16 +4,19 @@ returns a new memory, which the node keeps from one activity and one task to the
 
 - ``known``: every obstacle remembered, the newest view's objects included;
 - ``latest_view``: the objects of the newest view only;
-- ``contacts``: where blocked drives touched something unseen (the camera's blind zone).
+- ``contacts``: where blocked drives touched something unseen (the camera's blind zone);
+- ``floor``: where the floor was seen free (floor_seen.py), so that a pick knows whether an
+  object nobody saw could be in the gripper's cone.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from agents.observer.approach import DriveParams, cluster_disc, seen_empty
+from agents.observer.floor_seen import FloorSeen
 from agents.observer.perception.frames import RgbdFrame
 from agents.observer.perception.segmentation import Cluster
 from agents.planning.grid import Disc
@@ -28,6 +31,7 @@ class ObstacleMemory:
     known: tuple[Disc, ...] = ()
     latest_view: tuple[Disc, ...] = ()
     contacts: tuple[Disc, ...] = ()
+    floor: FloorSeen = field(default_factory=FloorSeen)
 
     def seen(
         self, clusters: Sequence[Cluster], frame: RgbdFrame, min_object_radius_m: float, range_m: tuple[float, float]
@@ -42,7 +46,7 @@ class ObstacleMemory:
             if all(math.dist((d.x_m, d.y_m), (f.x_m, f.y_m)) > d.radius_m + f.radius_m for f in fresh)
             and not seen_empty(frame, d, range_m[0], range_m[1])
         )
-        return ObstacleMemory(kept + fresh, fresh, self.contacts)
+        return ObstacleMemory(kept + fresh, fresh, self.contacts, self.floor.with_view(frame, range_m[1]))
 
     def touched(self, me: PlanarPose, contact: Point2D | None, drive: DriveParams) -> tuple[ObstacleMemory, str]:
         """A blocked drive touched something unseen: remember an obstacle where the bumper says
@@ -53,7 +57,7 @@ class ObstacleMemory:
             away = math.atan2(contact.y_m - me.y_m, contact.x_m - me.x_m)
             disc = Disc(contact.x_m + 0.05 * math.cos(away), contact.y_m + 0.05 * math.sin(away), 0.06)
             return (
-                ObstacleMemory((*self.known, disc), self.latest_view, (*self.contacts, disc)),
+                ObstacleMemory((*self.known, disc), self.latest_view, (*self.contacts, disc), self.floor),
                 f"drive blocked at ({contact.x_m:.2f}, {contact.y_m:.2f}); remembered as an obstacle there",
             )
         c, s = math.cos(me.yaw_rad), math.sin(me.yaw_rad)
@@ -69,7 +73,7 @@ class ObstacleMemory:
             )
         )
         return (
-            ObstacleMemory(self.known + discs, self.latest_view, self.contacts + discs),
+            ObstacleMemory(self.known + discs, self.latest_view, self.contacts + discs, self.floor),
             "drive blocked by something unseen; remembered as an obstacle ahead",
         )
 
@@ -77,7 +81,7 @@ class ObstacleMemory:
         """An object was put down at ``object_xy_m``: remember it as an obstacle (it may lie in
         the camera's blind zone from here, so no view would show it)."""
         disc = Disc(object_xy_m[0], object_xy_m[1], radius_m)
-        return ObstacleMemory((*self.known, disc), (*self.latest_view, disc), self.contacts)
+        return ObstacleMemory((*self.known, disc), (*self.latest_view, disc), self.contacts, self.floor)
 
     def picked(self, object_xy_m: tuple[float, float]) -> ObstacleMemory:
         """The object at ``object_xy_m`` is in the gripper: its old place is free (and in the
@@ -86,4 +90,4 @@ class ObstacleMemory:
         def away(discs: tuple[Disc, ...]) -> tuple[Disc, ...]:
             return tuple(d for d in discs if math.dist((d.x_m, d.y_m), object_xy_m) > PICKED_RADIUS_M)
 
-        return ObstacleMemory(away(self.known), away(self.latest_view), self.contacts)
+        return ObstacleMemory(away(self.known), away(self.latest_view), self.contacts, self.floor)

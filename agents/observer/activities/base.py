@@ -50,7 +50,8 @@ class ActivityParams:
     ``scan_views`` and ``scan_step_rad``: the views of a detection by the stored models, turning
     in place between them; ``look_heading_tolerance_rad``: a first leg this close to the current
     heading needs no turn to look along it; ``ray_look_min_turn_rad``: a smaller turn towards
-    where the pointing ray meets the floor would show the same view."""
+    where the pointing ray meets the floor would show the same view; ``max_pick_surveys``: looks
+    at the gripper's cone from farther away before a pick, while part of it is unseen."""
 
     max_looks: int = 3
     max_recoveries: int = 2
@@ -58,6 +59,7 @@ class ActivityParams:
     min_back_away_m: float = 0.05
     scan_views: int = 7
     scan_step_rad: float = math.radians(50.0)
+    max_pick_surveys: int = 2
     look_heading_tolerance_rad: float = math.radians(10.0)
     ray_look_min_turn_rad: float = math.radians(10.0)
 

@@ -1,28 +1,152 @@
 """PickUp: drive to the object and ask the world to pick it; answer PickDone (P-6.4).
 
 Without a known position the object is first found by its stored models (detect.Scan). The
-approach pose is the quickest reachable one at a pick distance facing the object, where the
-base touches no known object and from which no other known object would be picked instead
-(approach.pick_approach). The node never judges whether it picked the right object: that is
-for truth (P-9.2).
+approach pose is the quickest reachable one at a pick distance with the object in the
+gripper's cone, where the base touches no known object and from which no other known object
+would be picked instead (approach.pick_approach). The world picks the nearest object in that
+cone, and the camera cannot see the cone from the pick pose (the near blind zone): so when
+part of it has never been seen (floor_seen.py), where an object nobody saw would be picked
+instead, the observer first looks at it from farther away (approach.survey_approach), up to
+``max_pick_surveys`` times, and plans the pick again with what it saw. The node never judges
+whether it picked the right object: that is for truth (P-9.2).
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
 
+import numpy as np
+
 from agents.observer import policy_io as io
-from agents.observer.activities.base import Acts, Begin, Event, PickAnswered, Situation, Step
+from agents.observer.activities.base import (
+    Acts,
+    Begin,
+    Captured,
+    CaptureFailed,
+    Event,
+    PickAnswered,
+    Situation,
+    Step,
+)
 from agents.observer.activities.detect import Found, NotFound, Scan, ScanFailed, start_scan
 from agents.observer.activities.drive import Arrived, Drive, DriveFailed, NoRoute, Route
-from agents.observer.approach import Approach, NoApproach, occupancy, pick_approach
+from agents.observer.approach import (
+    CONE_SPARE_RAD,
+    REACH_SPARE_M,
+    Approach,
+    DriveParams,
+    NoApproach,
+    occupancy,
+    pick_approach,
+    survey_approach,
+)
+from agents.observer.floor_seen import ConeCheck, pick_region_points, unseen_places
 from agents.observer.obstacles import ObstacleMemory
-from agents.planning.grid import Disc
-from agents.planning.lattice import MotionParams, path_waypoints
+from agents.planning.grid import Disc, OccupancyGrid
+from agents.planning.lattice import MotionParams, Pose, path_waypoints
 from agents.runtime.logs import LogLevel
+from protocol.messages.geometry import PlanarPose
 
 TARGET_CLEARANCE_M = 0.15  # remembered obstacles this close to the target are the target
+PICK_LEG_M = 0.6  # the longest straight final leg into a pick pose (approach.pick_approach)
+CONE_SEEN_NOW = "the gripper's cone is seen now (or there is no pick pose)"
+
+
+@dataclass(frozen=True)
+class PickPlan:
+    """A pick pose planned over what is known (or why there is none), with what it was planned
+    over: the other objects, the target's disc and the grid."""
+
+    approach: Approach | NoApproach
+    others: tuple[Disc, ...]
+    target: Disc
+    known: tuple[Disc, ...]
+    motion: MotionParams
+    grid: OccupancyGrid
+
+
+def unseen_in_cone(
+    goal: Pose, d_target_m: float, obstacles: ObstacleMemory, known: Sequence[Disc], drive: DriveParams
+) -> np.ndarray:
+    """(N, 2): the places in the gripper's cone from ``goal`` where an object nobody saw
+    could stand and be picked instead of the target (at ``d_target_m``)."""
+    points = pick_region_points(
+        goal, d_target_m, drive.pick_reach_m[0], drive.pick_half_angle_rad, REACH_SPARE_M, CONE_SPARE_RAD
+    )
+    return unseen_places(points, obstacles.floor, known)
+
+
+def plan_pick(acts: Acts, obstacles: ObstacleMemory, target: tuple[float, float]) -> PickPlan:
+    """The pick pose from here over ``obstacles``, preferring one whose cone has been seen."""
+    situation = acts.situation
+    me, ga, drive = situation.me, situation.gesturer, acts.resources.drive
+    assert me is not None, "a pick is planned from the observer's pose"
+    target_zone = Disc(target[0], target[1], drive.pick_distance_m[0] - 0.1)
+    motion = MotionParams(
+        linear_speed_m_s=situation.linear_speed_m_s, angular_speed_rad_s=situation.angular_speed_rad_s
+    )
+    gesturer = () if ga is None else (Disc(ga.x_m, ga.y_m, drive.gesturer_radius_m + drive.safety_margin_m),)
+    # Everything remembered first; if that leaves no way, only what the newest view showed
+    # plus what the base touched: older memories may be objects the experimenter moved
+    # away from the camera's blind zone, and a drive into a real one is blocked by the
+    # world and remembered as a contact, so the next plan goes round it.
+    plan: PickPlan | None = None
+    for remembered in (obstacles.known, obstacles.latest_view + obstacles.contacts):
+        others = tuple(d for d in remembered if math.dist((d.x_m, d.y_m), target) > TARGET_CLEARANCE_M)
+        # the target's own extent from its centre, for the base's box (what was remembered of it)
+        target_radius_m = max(
+            (
+                math.dist((d.x_m, d.y_m), target) + d.radius_m
+                for d in remembered
+                if math.dist((d.x_m, d.y_m), target) <= TARGET_CLEARANCE_M
+            ),
+            default=drive.min_object_radius_m,
+        )
+        target_disc = Disc(target[0], target[1], target_radius_m)
+        known = (*others, target_disc, *gesturer)
+        grid = occupancy(
+            others, None if ga is None else (ga.x_m, ga.y_m), drive, [target_zone], drive.approach_radius_m
+        )
+
+        far_m = drive.pick_distance_m[1]
+        cone = ConeCheck.build(
+            obstacles.floor,
+            known,
+            target,
+            far_m + PICK_LEG_M + far_m + REACH_SPARE_M,
+            far_m,
+            drive.pick_reach_m[0],
+            drive.pick_half_angle_rad,
+            REACH_SPARE_M,
+            CONE_SPARE_RAD,
+        )
+        approach = pick_approach(
+            grid,
+            (me.x_m, me.y_m, me.yaw_rad),
+            target,
+            drive,
+            motion,
+            others,
+            target_radius_m=target_radius_m,
+            max_final_leg_m=PICK_LEG_M,
+            region_clear=cone.clear,
+        )
+        plan = PickPlan(approach, others, target_disc, known, motion, grid)
+        if isinstance(approach, Approach):
+            break
+    assert plan is not None
+    return plan
+
+
+def no_route(plan: PickPlan, ga: PlanarPose | None) -> NoRoute:
+    assert isinstance(plan.approach, NoApproach)
+    seen = ", ".join(f"({d.x_m:.2f}, {d.y_m:.2f}, r {d.radius_m:.2f})" for d in plan.others)
+    return NoRoute(
+        f"no pick pose ({plan.approach.constraint}): {plan.approach.reason}; obstacles {seen}; "
+        f"gesturer at {'unknown' if ga is None else f'({ga.x_m:.2f}, {ga.y_m:.2f})'}"
+    )
 
 
 @dataclass(frozen=True)
@@ -33,55 +157,67 @@ class PickRoute:
     target_xy_m: tuple[float, float]
 
     def __call__(self, acts: Acts, obstacles: ObstacleMemory, announce: bool) -> Route | NoRoute:
-        situation, target = acts.situation, self.target_xy_m
-        me, ga, drive = situation.me, situation.gesturer, acts.resources.drive
-        assert me is not None, "a pick is planned from the observer's pose"
-        target_zone = Disc(target[0], target[1], drive.pick_distance_m[0] - 0.1)
-        motion = MotionParams(
-            linear_speed_m_s=situation.linear_speed_m_s, angular_speed_rad_s=situation.angular_speed_rad_s
-        )
-        # Everything remembered first; if that leaves no way, only what the newest view showed
-        # plus what the base touched: older memories may be objects the experimenter moved
-        # away from the camera's blind zone, and a drive into a real one is blocked by the
-        # world and remembered as a contact, so the next plan goes round it.
-        for remembered in (obstacles.known, obstacles.latest_view + obstacles.contacts):
-            others = [d for d in remembered if math.dist((d.x_m, d.y_m), target) > TARGET_CLEARANCE_M]
-            # the target's own extent from its centre, for the base's box (what was remembered of it)
-            target_radius_m = max(
-                (
-                    math.dist((d.x_m, d.y_m), target) + d.radius_m
-                    for d in remembered
-                    if math.dist((d.x_m, d.y_m), target) <= TARGET_CLEARANCE_M
-                ),
-                default=drive.min_object_radius_m,
-            )
-            grid = occupancy(
-                others, None if ga is None else (ga.x_m, ga.y_m), drive, [target_zone], drive.approach_radius_m
-            )
-            approach = pick_approach(
-                grid, (me.x_m, me.y_m, me.yaw_rad), target, drive, motion, others, target_radius_m=target_radius_m
-            )
-            if isinstance(approach, Approach):
-                break
+        plan = plan_pick(acts, obstacles, self.target_xy_m)
+        approach = plan.approach
         if isinstance(approach, NoApproach):
-            seen = ", ".join(f"({d.x_m:.2f}, {d.y_m:.2f}, r {d.radius_m:.2f})" for d in others)
-            return NoRoute(
-                f"no pick pose ({approach.constraint}): {approach.reason}; obstacles {seen}; "
-                f"gesturer at {'unknown' if ga is None else f'({ga.x_m:.2f}, {ga.y_m:.2f})'}"
-            )
+            return no_route(plan, acts.situation.gesturer)
         if announce:
+            unseen = "" if approach.region_seen else "; part of the gripper's cone unseen"
             acts.say(
                 LogLevel.INFO,
                 f"driving to pick {self.symbol!r}: goal ({approach.goal[0]:.2f}, {approach.goal[1]:.2f}, "
-                f"{math.degrees(approach.goal[2]):.0f} deg), {approach.t_motion_s:.1f} s",
+                f"{math.degrees(approach.goal[2]):.0f} deg), {approach.t_motion_s:.1f} s{unseen}",
             )
         return Route(tuple(path_waypoints(approach.path)), approach.goal[2])
 
 
 @dataclass(frozen=True)
+class SurveyRoute:
+    """The route planner of the drive to where the pick region is looked at from."""
+
+    target_xy_m: tuple[float, float]
+    avoid_xy_m: tuple[tuple[float, float], ...] = ()
+
+    def __call__(self, acts: Acts, obstacles: ObstacleMemory, announce: bool) -> Route | NoRoute:
+        survey = plan_survey(acts, obstacles, self.target_xy_m, self.avoid_xy_m)
+        if survey is None:
+            return NoRoute(CONE_SEEN_NOW)
+        approach, places = survey
+        if isinstance(approach, NoApproach):
+            return NoRoute(f"no pose to look at the gripper's cone from: {approach.reason}")
+        if announce:
+            acts.say(
+                LogLevel.INFO,
+                f"looking at the gripper's cone first ({places} places unseen): from ({approach.goal[0]:.2f}, "
+                f"{approach.goal[1]:.2f}, {math.degrees(approach.goal[2]):.0f} deg), {approach.t_motion_s:.1f} s",
+            )
+        return Route(tuple(path_waypoints(approach.path)), approach.goal[2])
+
+
+def plan_survey(
+    acts: Acts, obstacles: ObstacleMemory, target: tuple[float, float], avoid: tuple[tuple[float, float], ...]
+) -> tuple[Approach | NoApproach, int] | None:
+    """Where to look at the unseen part of the planned pick pose's cone from, and how many
+    places are unseen; None when the pick pose's cone is seen (or there is no pick pose)."""
+    me, drive = acts.situation.me, acts.resources.drive
+    assert me is not None, "a survey is planned from the observer's pose"
+    plan = plan_pick(acts, obstacles, target)
+    approach = plan.approach
+    if isinstance(approach, NoApproach) or approach.region_seen:
+        return None
+    places = unseen_in_cone(approach.goal, math.dist(approach.goal[:2], target), obstacles, plan.known, drive)
+    if places.shape[0] == 0:
+        return None
+    survey = survey_approach(plan.grid, (me.x_m, me.y_m, me.yaw_rad), places, drive, plan.motion, plan.known, avoid)
+    return survey, int(places.shape[0])
+
+
+@dataclass(frozen=True)
 class PickUp:
-    """The PickUp activity: a scan first when the position is not known, then the drive, then
-    the pick request (``picking``)."""
+    """The PickUp activity: a scan first when the position is not known, then looks at the
+    gripper's cone while part of it is unseen (``survey``, then ``surveying`` for the frame),
+    then the drive, then the pick request (``picking``). ``surveyed_from``: where it looked
+    from already."""
 
     request_id: int
     symbol: str
@@ -89,11 +225,14 @@ class PickUp:
     scan: Scan | None = None
     drive: Drive | None = None
     picking: bool = False
+    survey: Drive | None = None
+    surveying: bool = False
+    surveyed_from: tuple[tuple[float, float], ...] = ()
 
     @property
     def awaits_motion(self) -> bool:
-        part = self.drive or self.scan
-        return not self.picking and part is not None and part.awaits_motion
+        part = self.drive or self.survey or self.scan
+        return not self.picking and not self.surveying and part is not None and part.awaits_motion
 
     def step(self, event: Event, situation: Situation) -> Step:
         acts = Acts(situation)
@@ -108,9 +247,13 @@ class PickUp:
             if not isinstance(event, PickAnswered):
                 return acts.step(self)
             return self._picked(event, acts)
+        if self.surveying:
+            return self._survey_seen(event, acts)
+        if self.survey is not None:
+            return self._surveyed(self.survey.step(event, acts), acts)
         if self.drive is not None:
             return self._driven(self.drive.step(event, acts), acts)
-        assert self.scan is not None  # neither picking nor driving: scanning
+        assert self.scan is not None  # neither picking, surveying nor driving: scanning
         return self._scanned(self.scan.step(event, acts), acts)
 
     def _scanned(self, scan: Scan | Found | NotFound | ScanFailed, acts: Acts) -> Step:
@@ -123,10 +266,42 @@ class PickUp:
         return acts.step(replace(self, scan=scan))
 
     def _approach(self, target_xy_m: tuple[float, float], acts: Acts) -> Step:
-        if acts.situation.me is None:
+        me = acts.situation.me
+        if me is None:
             return acts.step(None, self._done(False, reason="no positioning pose of the observer"))
+        this = replace(self, target_xy_m=target_xy_m, scan=None, survey=None, surveying=False)
+        if len(self.surveyed_from) < acts.params.max_pick_surveys:
+            survey = plan_survey(acts, acts.obstacles, target_xy_m, self.surveyed_from)
+            if survey is not None and isinstance(survey[0], Approach):
+                drive = Drive(SurveyRoute(target_xy_m, self.surveyed_from)).begin(acts)
+                return this._surveyed(drive, acts)
+            if survey is not None:
+                acts.say(LogLevel.INFO, "part of the gripper's cone is unseen and no pose shows it: picking as planned")
         drive = Drive(PickRoute(self.symbol, target_xy_m)).begin(acts)
-        return self._driven(drive, acts, replace(self, target_xy_m=target_xy_m, scan=None))
+        return self._driven(drive, acts, this)
+
+    def _surveyed(self, drive: Drive | Arrived | DriveFailed, acts: Acts) -> Step:
+        if isinstance(drive, Drive):
+            return acts.step(replace(self, survey=drive))
+        me = acts.situation.me
+        assert me is not None and self.target_xy_m is not None
+        looked = replace(self, survey=None, surveyed_from=(*self.surveyed_from, (me.x_m, me.y_m)))
+        if isinstance(drive, DriveFailed):
+            if drive.reason == CONE_SEEN_NOW:  # a look before the drive showed it
+                acts.say(LogLevel.INFO, f"{CONE_SEEN_NOW}; planning the pick")
+            else:
+                acts.say(LogLevel.WARNING, f"no look at the gripper's cone ({drive.reason}); planning the pick")
+            return looked._approach(self.target_xy_m, acts)
+        acts.capture()
+        return acts.step(replace(looked, surveying=True))
+
+    def _survey_seen(self, event: Event, acts: Acts) -> Step:
+        assert self.target_xy_m is not None
+        if isinstance(event, Captured):
+            acts.look(event.frame, acts.situation.gesturer)
+        elif not isinstance(event, CaptureFailed):
+            return acts.step(self)
+        return replace(self, surveying=False)._approach(self.target_xy_m, acts)
 
     def _driven(self, drive: Drive | Arrived | DriveFailed, acts: Acts, this: PickUp | None = None) -> Step:
         this = this or self
