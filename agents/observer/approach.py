@@ -239,6 +239,20 @@ def leavable_occupancy(
     return OccupancyGrid(solid.spec, solid.occupied | avoid.occupied)
 
 
+TURN_STEP_RAD = math.radians(5.0)
+
+
+def turn_clear(pose: Pose, to_yaw_rad: float, discs: Sequence[Disc], params: DriveParams) -> bool:
+    """Whether the base, turning in place at ``pose`` (x_m, y_m, yaw_rad) the short way to
+    ``to_yaw_rad`` as the world turns it, keeps its box (box_clear, with the safety margin)
+    off every one of ``discs``: checked every 5 deg, both ends included."""
+    turn = float(wrap_angle_rad(to_yaw_rad - pose[2]))
+    steps = max(1, math.ceil(abs(turn) / TURN_STEP_RAD))
+    yaws = pose[2] + np.linspace(0.0, turn, steps + 1)
+    xs, ys = np.full(yaws.shape, pose[0]), np.full(yaws.shape, pose[1])
+    return bool(box_clear(xs, ys, yaws, discs, params).all())
+
+
 def way_back(
     start: Pose,
     waypoints_xy_m: Sequence[tuple[float, float]],

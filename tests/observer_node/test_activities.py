@@ -125,3 +125,29 @@ def test_an_observation_pose_needs_both_positioning_poses():
     intent = io.PlanObservation(4, "gesturer", "car", "right", 1)
     step = activity_for(intent).step(Begin(), _situation(PlanarPose(x_m=0.0, y_m=0.0, yaw_rad=0.0)))
     assert step.answer == io.ObservationPoseReached(4, False, "no positioning pose of gesturer") and not step.requests
+
+
+def test_a_blocked_turn_only_route_is_turned_back_and_left_forwards_from_a_contact_behind():
+    """A route that is only a turn (the pose it plans is where it stands) swept a rear corner
+    into an object nobody saw (open-room seed 3: three rounds ended so, each at once). It is
+    undone like any route: turned back, then, as the contact is behind the base centre, it
+    moves forwards away from it (backing up would push into it)."""
+    turning = Drive(_fixed(Route((), -0.8)), Leg.DRIVING, route_start=(0.0, 0.0, -1.2), route_points=())
+    acts = Acts(_situation(PlanarPose(x_m=0.0, y_m=0.0, yaw_rad=-1.23)))
+    back = turning.step(MotionEnded("blocked", "collision with an object", Point2D(x_m=-0.3, y_m=0.2)), acts)
+    assert back.leg is Leg.TURNING_BACK and back.recoveries == 1
+    assert [r for r in acts.requests if isinstance(r, Move)] == [Move((), -1.2)]
+    acts = Acts(_situation(PlanarPose(x_m=0.0, y_m=0.0, yaw_rad=-1.2), acts.obstacles))
+    away = back.step(MotionEnded("arrived"), acts)
+    assert away.leg is Leg.BACKING_UP
+    (move,) = [r for r in acts.requests if isinstance(r, Move)]
+    assert not move.reverse and move.waypoints_xy_m[0][1] < -0.2  # forwards (heading -69 deg), away from it
+
+
+def test_a_drive_blocked_ahead_still_backs_up():
+    driving = Drive(
+        _fixed(Route(((1.0, 0.0),), None)), Leg.DRIVING, route_start=(0.0, 0.0, 0.0), route_points=((1.0, 0.0),)
+    )
+    acts = Acts(_situation(PlanarPose(x_m=0.4, y_m=0.0, yaw_rad=0.0)))
+    driving.step(MotionEnded("blocked", "bumped", Point2D(x_m=0.7, y_m=0.1)), acts)
+    assert [r for r in acts.requests if isinstance(r, Move)] == [Move(((0.4 - 0.25, 0.0),), None, reverse=True)]

@@ -19,6 +19,7 @@ from agents.observer.approach import (
     occupancy,
     pick_approach,
     seen_empty,
+    turn_clear,
     way_back,
 )
 from agents.observer.perception.frames import PinholeIntrinsics, RgbdFrame
@@ -170,3 +171,11 @@ def test_way_back_undoes_what_the_base_was_doing():
     assert how == "turn" and yaw == pytest.approx(1.0)
     how, yaw = way_back(start, [], (0.0, 0.0, 0.5))  # a turn in place only
     assert how == "turn" and yaw == pytest.approx(0.0)
+
+
+def test_a_turn_in_place_is_clear_only_if_the_box_sweeps_past_everything():
+    beside = [Disc(0.0, 0.34, 0.05)]  # 0.1 m off the long side, inside the half diagonal's circle
+    assert turn_clear((0.0, 0.0, 0.0), 0.3, beside, PARAMS)  # a small turn keeps the side to it
+    assert not turn_clear((0.0, 0.0, 0.0), 1.2, beside, PARAMS)  # a large one sweeps the front corner into it
+    assert not turn_clear((0.0, 0.0, 1.2), 0.0, beside, PARAMS)  # either way
+    assert turn_clear((0.0, -0.2, 0.0), math.pi, beside, PARAMS)  # 0.54 m away: any turn

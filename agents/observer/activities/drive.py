@@ -83,6 +83,7 @@ class Drive:
     recoveries: int = 0
     route_start: Pose = (0.0, 0.0, 0.0)
     route_points: tuple[tuple[float, float], ...] = ()
+    contact_xy_m: tuple[float, float] | None = None
 
     @property
     def awaits_motion(self) -> bool:
@@ -113,9 +114,11 @@ class Drive:
         if event.status != "arrived":
             if event.status == "blocked":
                 acts.touched(event.contact)
-                undoable = self.route_points or self.leg is Leg.TURNING_TO_LOOK
-                if undoable and self.recoveries < acts.params.max_recoveries:
-                    return self._back_away(acts)
+                # a route, a turn to look or a route that is only a turn (no waypoints: way_back
+                # turns back to where it began) can all be undone
+                if self.recoveries < acts.params.max_recoveries:
+                    contact = None if event.contact is None else (event.contact.x_m, event.contact.y_m)
+                    return replace(self, contact_xy_m=contact)._back_away(acts)
             return DriveFailed(f"drive {event.status}: {event.reason}".strip())
         if self.leg is Leg.TURNING_TO_LOOK:
             return self._look(acts)
@@ -170,24 +173,35 @@ class Drive:
 
     def _back_up(self, acts: Acts) -> Drive | DriveEnd:
         """Back straight up ``back_away_m`` (less at the workspace edge), so that turning in
-        place no longer sweeps a corner into what it touched."""
+        place no longer sweeps a corner into what it touched; forwards instead when the world
+        said where it touched and that is behind the base centre (a rear corner swept into
+        something while turning: backing would push into it)."""
         me = acts.situation.me
         assert me is not None, "a drive starts only once the observer's pose is known"
-        back_m = min(acts.params.back_away_m, room_behind_m(me, acts.resources.drive))
+        c, s = math.cos(me.yaw_rad), math.sin(me.yaw_rad)
+        forwards = (
+            self.contact_xy_m is not None
+            and (self.contact_xy_m[0] - me.x_m) * c + (self.contact_xy_m[1] - me.y_m) * s < 0.0
+        )
+        sign = 1.0 if forwards else -1.0
+        back_m = min(acts.params.back_away_m, room_behind_m(me, acts.resources.drive, ahead=forwards))
         if back_m < acts.params.min_back_away_m:
             return self._look(acts)  # no room behind: plan from here
-        behind = (me.x_m - back_m * math.cos(me.yaw_rad), me.y_m - back_m * math.sin(me.yaw_rad))
-        acts.move((behind,), None, reverse=True)
-        acts.say(LogLevel.WARNING, f"backing {back_m:.2f} m away from what blocked the drive; planning again")
+        away = (me.x_m + sign * back_m * c, me.y_m + sign * back_m * s)
+        acts.move((away,), None, reverse=not forwards)
+        way = "moving forwards" if forwards else "backing"
+        acts.say(LogLevel.WARNING, f"{way} {back_m:.2f} m away from what blocked the drive; planning again")
         return replace(self, leg=Leg.BACKING_UP)
 
 
-def room_behind_m(me: PlanarPose, drive: DriveParams) -> float:
-    """How far (m) the base can back straight up before its footprint leaves the workspace."""
+def room_behind_m(me: PlanarPose, drive: DriveParams, ahead: bool = False) -> float:
+    """How far (m) the base can back straight up (``ahead``: drive straight on) before its
+    footprint leaves the workspace."""
     assert drive.workspace_m is not None, "DriveParams.workspace_m: the prior map's bounds (P-6.8)"
     x0, x1, y0, y1 = drive.workspace_m
     inset = drive.footprint_radius_m
-    c, s = -math.cos(me.yaw_rad), -math.sin(me.yaw_rad)
+    sign = 1.0 if ahead else -1.0
+    c, s = sign * math.cos(me.yaw_rad), sign * math.sin(me.yaw_rad)
     room = math.inf
     for position, step, low, high in ((me.x_m, c, x0 + inset, x1 - inset), (me.y_m, s, y0 + inset, y1 - inset)):
         if step > 1e-9:

@@ -13,6 +13,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, replace
 
+import numpy as np
+
 from agents.observer import policy_io as io
 from agents.observer.activities.base import Acts, Begin, Captured, CaptureFailed, Event, Resources, Situation, Step
 from agents.observer.activities.drive import Arrived, Drive, DriveFailed, NoRoute, Route
@@ -23,6 +25,7 @@ from agents.observer.approach import (
     leavable_occupancy,
     observation_no_go,
     observation_yaw,
+    turn_clear,
 )
 from agents.observer.obstacles import ObstacleMemory
 from agents.observer.telemetry import ObservationPlanned
@@ -35,6 +38,18 @@ from agents.planning.objective import NoPlan
 from agents.planning.observation_plan import ObservationParams, ObservationPlan, try_plan_observation
 from agents.planning.planners import choose_observation
 from agents.runtime.logs import LogLevel
+
+MAX_CRAMPED_POSES = 4  # poses whose final turn is blocked, passed over before fewer zones
+
+
+def _arrival_yaw(start: Pose, path: list[Pose]) -> float:
+    """The heading the robot arrives with at the end of ``path``: its last leg's (the world
+    turns to face each waypoint, then drives straight), the start's without one."""
+    points = [(start[0], start[1]), *path_waypoints(path)]
+    for (x0, y0), (x1, y1) in zip(reversed(points[:-1]), reversed(points[1:]), strict=True):
+        if math.dist((x0, y0), (x1, y1)) > 1e-6:
+            return math.atan2(y1 - y0, x1 - x0)
+    return start[2]
 
 
 @dataclass(frozen=True)
@@ -101,8 +116,11 @@ def plan_observation_route(
     """Eq 13 from ``start`` over the obstacles known now. Standing inside a no-go zone, the
     robot may leave it; if that leaves no plan, fewer zones: the blind zones around the
     objects the gesturer may point at and the minimum distance to the gesturer first, then
-    that distance only, then none. A start just outside the grid of centre positions (the
-    room shrunk by the footprint; the positioning is noisy) plans from the nearest cell."""
+    that distance only, then none; and fewer zones too while every pose chosen would sweep
+    the base into a known object on its final turn (``approach.turn_clear``: only cells freed
+    for leaving lie so close to one), the first such plan when every relaxation gives one. A start just outside
+    the grid of centre positions (the room shrunk by the footprint; the positioning is noisy)
+    plans from the nearest cell."""
     drive = resources.drive
     sx, sy = clamp_into_grid(grid_spec(drive), start[0], start[1])  # a noisy pose at the room's edge
     start = (sx, sy, start[2])
@@ -110,8 +128,9 @@ def plan_observation_route(
     ga_xy = (ga_pose[0], ga_pose[1])
     near_ga = [observation_no_go(ga_xy, drive)]
     all_zones = blind_zones(objects, drive) + near_ga
-    plan, problem = None, ""
-    grid: OccupancyGrid | None = None
+    problem = ""
+    cramped: list[PlannedObservation] = []  # plans whose final turn would touch a known object
+    solid = (*drive.static_obstacles, *objects)
     for zones, leave_m in (
         (all_zones, 0.25),
         (all_zones, drive.blind_radius_m),
@@ -119,7 +138,7 @@ def plan_observation_route(
         ([], 0.25),
     ):
         grid = leavable_occupancy(objects, ga_xy, drive, zones, start, leave_m)
-        planned = try_plan_observation(
+        plan = try_plan_observation(
             grid,
             start,
             ga_pose,
@@ -128,19 +147,29 @@ def plan_observation_route(
             resources.fov_table,
             ObservationParams(motion=motion),
         )
-        if isinstance(planned, NoPlan):
-            problem = planned.reason
+        if isinstance(plan, NoPlan):
+            problem = plan.reason
             continue
-        plan = planned
-        break
-    if plan is None:
-        return NoPlan(problem)
-    assert grid is not None  # a plan was made on one
-    x_m, y_m = plan.spec.cell_centers_m()
-    in_view = cells_keeping_gesturer_in_view(x_m, y_m, plan.final_yaw_rad, ga_xy, drive.max_view_offset_rad)
-    best, path = choose_observation(plan, drive.observation_planner, in_view)
-    yaw = observation_yaw((best.x_m, best.y_m), ga_xy, best.yaw_rad, drive.max_gesturer_offset_rad)
-    return PlannedObservation(plan, best, path, yaw, grid)
+        x_m, y_m = plan.spec.cell_centers_m()
+        in_view = cells_keeping_gesturer_in_view(x_m, y_m, plan.final_yaw_rad, ga_xy, drive.max_view_offset_rad)
+        # The pose ends in a turn to face the gesturer. Where the grid was freed for leaving
+        # (the start, next to what it touched) that turn may sweep the base's corners into
+        # what is there (measured: the start next to a remembered contact planned three rounds
+        # running, each final turn blocked): the next best pose then, a few times, then fewer
+        # zones; the first such plan only if no relaxation gives a pose it can turn in.
+        for _ in range(MAX_CRAMPED_POSES):
+            best, path = choose_observation(plan, drive.observation_planner, in_view)
+            yaw = observation_yaw((best.x_m, best.y_m), ga_xy, best.yaw_rad, drive.max_gesturer_offset_rad)
+            planned = PlannedObservation(plan, best, path, yaw, grid)
+            if turn_clear((best.x_m, best.y_m, _arrival_yaw(start, path)), yaw, solid, drive):
+                return planned
+            cramped.append(planned)
+            cell = plan.spec.cells_of(np.array(best.x_m), np.array(best.y_m))
+            in_view = in_view.copy()
+            in_view[int(cell[0]), int(cell[1])] = False
+            if not (in_view & np.isfinite(plan.t_total_s)).any():
+                break
+    return cramped[0] if cramped else NoPlan(problem)
 
 
 @dataclass(frozen=True)
