@@ -351,15 +351,24 @@ class NoApproach:
 
 FINAL_LEG_STEP_M = 0.05
 HEADING_STEP_RAD = math.radians(5.0)
-CONE_SPARE_RAD = math.radians(5.0)  # the pick cone's edge kept clear, both ways (perception, yaw)
-REACH_SPARE_M = 0.05  # the same for distances
+REACH_SPARE_M = 0.05  # how far a perceived object centre may be from the true one (both ways)
+CONE_SPARE_RAD = math.radians(2.0)  # the heading's own error, on top of what REACH_SPARE_M makes of a bearing
+
+
+def cone_spare_rad(distance_m: np.ndarray | float) -> np.ndarray:
+    """The angle kept to spare at the pick cone's edge for an object ``distance_m`` away: the
+    bearing error of a centre REACH_SPARE_M off (larger the nearer it is: measured, a ball
+    0.44 m away perceived 4 cm off was 5.7 deg nearer the cone than it looked, and was picked)
+    plus CONE_SPARE_RAD for the heading."""
+    d = np.maximum(np.asarray(distance_m, dtype=np.float64), REACH_SPARE_M)
+    return np.arcsin(np.minimum(REACH_SPARE_M / d, 1.0)) + CONE_SPARE_RAD
 
 
 def pick_headings_rad(params: DriveParams) -> np.ndarray:
     """The heading offsets a pick pose may take from facing the target: every 5 deg up to the
     gripper's half angle less the spare, so the target stays in the cone the world picks from
     (0 first)."""
-    limit = max(params.pick_half_angle_rad - CONE_SPARE_RAD, 0.0)
+    limit = max(params.pick_half_angle_rad - float(cone_spare_rad(params.pick_distance_m[1])), 0.0)
     steps = int(limit / HEADING_STEP_RAD + 1e-9)
     return np.array([0.0] + [sign * k * HEADING_STEP_RAD for k in range(1, steps + 1) for sign in (1.0, -1.0)])
 
@@ -381,7 +390,8 @@ def pick_approach(
     of the ``others``, the target (a disc of ``target_radius_m``) nor the map's structure, and
     from which none of the ``others`` (known objects) would be picked instead. The world picks
     the nearest object whose centre is within the reach band and the half angle of the
-    heading (world_sim/sim.py, ``pick``); here with 5 cm and 5 deg to spare both ways.
+    heading (world_sim/gripper.py); here with 5 cm to spare both ways on distances and on
+    bearings what 5 cm makes of them, plus 2 deg (``cone_spare_rad``).
 
     The heading need not face the target: it may turn up to the half angle less the spare
     from it (``pick_headings_rad``), as a person turns the gripper away from a neighbour so
@@ -422,7 +432,6 @@ def pick_approach(
     steps = round(max_final_leg_m / FINAL_LEG_STEP_M)
     passable = _passable_for_the_box(grid, solid, params)
     free = grid.free[cells]
-    cone_rad = params.pick_half_angle_rad - CONE_SPARE_RAD
     offsets = pick_headings_rad(params)
     leg_m = np.full((offsets.size, x_m.size), np.nan)  # per offset and cell: the shortest valid final leg
     seen = {"reach": False, "footprint": False, "neighbour": False}
@@ -438,7 +447,8 @@ def pick_approach(
             inside = (gx >= x_lo) & (gx < x_hi) & (gy >= y_lo) & (gy < y_hi)
             iy, ix, _ = spec.cells_of(gx, gy)
             swept_clear &= inside & passable[iy, ix] & box_clear(gx, gy, heading, solid, params)
-            in_band = inside & (d_goal >= lo) & (d_goal <= hi) & (off_axis <= cone_rad)
+            in_cone = off_axis <= params.pick_half_angle_rad - cone_spare_rad(d_goal)
+            in_band = inside & (d_goal >= lo) & (d_goal <= hi) & in_cone
             seen["reach"] |= bool(in_band.any())
             ok = in_band & swept_clear
             seen["footprint"] |= bool(ok.any())
@@ -597,12 +607,12 @@ def _would_pick_another(
     x_m: np.ndarray, y_m: np.ndarray, facing: np.ndarray, d_target: np.ndarray, others: Sequence[Disc], params
 ) -> np.ndarray:
     """Per position: some other known object is nearer than the target, in reach and within
-    the half angle (5 cm and 5 deg to spare), so the world would pick it instead."""
+    the half angle (5 cm and ``cone_spare_rad`` to spare), so the world would pick it instead."""
     blocked = np.zeros(np.shape(x_m), dtype=bool)
     for other in others:
         d_other = np.hypot(x_m - other.x_m, y_m - other.y_m)
         bearing = np.arctan2(other.y_m - y_m, other.x_m - x_m)
-        in_cone = np.abs(wrap_angle_rad(bearing - facing)) <= params.pick_half_angle_rad + CONE_SPARE_RAD
+        in_cone = np.abs(wrap_angle_rad(bearing - facing)) <= params.pick_half_angle_rad + cone_spare_rad(d_other)
         in_reach = (d_other >= params.pick_reach_m[0] - REACH_SPARE_M) & (
             d_other <= params.pick_reach_m[1] + REACH_SPARE_M
         )

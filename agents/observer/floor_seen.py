@@ -92,12 +92,15 @@ def _cone_template(
     far_m: float, reach_min_m: float, half_angle_rad: float, spare_m: float, spare_rad: float
 ) -> tuple[np.ndarray, np.ndarray]:
     """(M, 2) points (along, across) on a 5 cm lattice in the pose's frame inside the cone out
-    to ``far_m``, and each one's distance from the pose."""
+    to ``far_m``, and each one's distance from the pose. The cone is widened as the pick
+    planner widens it for a known object (approach.cone_spare_rad): by the bearing a centre
+    ``spare_m`` off makes at that distance, plus ``spare_rad``."""
     along = np.arange(0.0, far_m + 1e-9, SAMPLE_STEP_M)
     across = np.arange(-far_m, far_m + 1e-9, SAMPLE_STEP_M)
     a, c = np.meshgrid(along, across)
     distance, bearing = np.hypot(a, c), np.arctan2(c, a)
-    keep = (distance >= reach_min_m - spare_m) & (distance <= far_m) & (np.abs(bearing) <= half_angle_rad + spare_rad)
+    widen = np.arcsin(np.minimum(spare_m / np.maximum(distance, spare_m), 1.0)) + spare_rad
+    keep = (distance >= reach_min_m - spare_m) & (distance <= far_m) & (np.abs(bearing) <= half_angle_rad + widen)
     return np.column_stack([a[keep], c[keep]]), distance[keep]
 
 
@@ -110,8 +113,9 @@ def pick_region_points(
     spare_rad: float,
 ) -> np.ndarray:
     """(N, 2) points on a 5 cm lattice where an object's centre would be picked instead of
-    the target from ``pose``: in the gripper's cone (``half_angle_rad`` plus ``spare_rad``),
-    from the reach band's near end to the target's distance (``spare_m`` added both ways)."""
+    the target from ``pose``: in the gripper's cone (``half_angle_rad`` widened as
+    ``_cone_template`` says), from the reach band's near end to the target's distance
+    (``spare_m`` added both ways)."""
     template, _ = _cone_template(d_target_m + spare_m, reach_min_m, half_angle_rad, spare_m, spare_rad)
     cos, sin = math.cos(pose[2]), math.sin(pose[2])
     a, c = template[:, 0], template[:, 1]

@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from agents.observer.approach import CONE_SPARE_RAD, Approach, NoApproach, box_clear, occupancy, pick_approach
+from agents.observer.approach import Approach, NoApproach, box_clear, cone_spare_rad, occupancy, pick_approach
 from agents.planning.grid import Disc
 from agents.planning.lattice import MotionParams
 from tests.described import observer_drive
@@ -44,13 +44,19 @@ def _check_goal(approach: Approach, target, others):
     gx, gy, gyaw = approach.goal
     assert PARAMS.pick_distance_m[0] - 1e-6 <= math.dist((gx, gy), target) <= PARAMS.pick_distance_m[1] + 1e-6
     off_axis = abs(math.remainder(math.atan2(target[1] - gy, target[0] - gx) - gyaw, math.tau))
-    assert off_axis <= PARAMS.pick_half_angle_rad - CONE_SPARE_RAD + 1e-6
+    assert off_axis <= PARAMS.pick_half_angle_rad - cone_spare_rad(math.dist((gx, gy), target)) + 1e-6
     # the box touches nothing along the straight final leg, goal included
     for u in np.arange(0.0, approach.final_leg_m + 1e-9, 0.05):
         x, y = gx - u * math.cos(gyaw), gy - u * math.sin(gyaw)
         assert box_clear(np.array([x]), np.array([y]), np.array([gyaw]), others, PARAMS)[0]
     objects = [target, *((d.x_m, d.y_m) for d in others)]
     assert picked_index(approach.goal, objects, PARAMS.pick_reach_m, PARAMS.pick_half_angle_rad) == 0
+    # and still if any one neighbour's centre is 4.5 cm off where it was perceived
+    for index in range(1, len(objects)):
+        for angle in np.linspace(0.0, math.tau, 8, endpoint=False):
+            moved = list(objects)
+            moved[index] = (objects[index][0] + 0.045 * math.cos(angle), objects[index][1] + 0.045 * math.sin(angle))
+            assert picked_index(approach.goal, moved, PARAMS.pick_reach_m, PARAMS.pick_half_angle_rad) == 0
 
 
 @pytest.mark.parametrize("seed", range(8))
@@ -99,6 +105,15 @@ def test_turning_the_gripper_away_from_a_neighbour_beside_the_way_in():
     assert abs(math.remainder(math.atan2(target[1] - gy, target[0] - gx) - gyaw, math.tau)) > math.radians(2.0)
 
 
+def test_the_spare_at_the_cones_edge_grows_as_a_neighbour_is_nearer():
+    """Open-room seed 8: a ball 0.44 m from the pick pose looked 40 deg off the heading (35 deg
+    plus a constant 5 deg to spare) but was 4 cm off, 34.7 deg in truth, and was picked. At
+    0.44 m, 5 cm of position is 6.5 deg of bearing."""
+    assert math.degrees(float(cone_spare_rad(0.44))) > 8.0
+    assert math.degrees(float(cone_spare_rad(0.75))) < 6.0
+    assert float(cone_spare_rad(0.3)) > float(cone_spare_rad(0.5)) > float(cone_spare_rad(0.7))
+
+
 def test_the_target_is_faced_squarely_when_nothing_is_near():
     approach = _plan((0.0, 0.0), [Disc(0.0, 1.2, 0.06)])
     assert isinstance(approach, Approach)
@@ -106,22 +121,25 @@ def test_the_target_is_faced_squarely_when_nothing_is_near():
     assert abs(math.remainder(math.atan2(-gy, -gx) - gyaw, math.tau)) < math.radians(1.0)
 
 
-@pytest.mark.parametrize("seed", range(12))
-def test_wherever_it_plans_to_pick_from_the_world_takes_the_target(seed):
-    """Random clutter all round (3-7 objects 0.2-0.7 m from the target): any pose planned
-    passes the world's own pick rule with exact positions; the box fits there."""
-    rng = np.random.default_rng(100 + seed)
-    target, others = (0.0, 0.0), []
-    while len(others) < 3 + seed % 5:
-        r, a = rng.uniform(0.2, 0.7), rng.uniform(-math.pi, math.pi)
-        x, y = r * math.cos(a), r * math.sin(a)
-        if all(math.dist((x, y), (d.x_m, d.y_m)) > 0.18 for d in others):
-            others.append(Disc(x, y, 0.06))
-    approach = _plan(target, others)
-    if isinstance(approach, Approach):
-        _check_goal(approach, target, others)
-    else:
-        assert approach.constraint in ("footprint", "neighbour")
+@pytest.mark.parametrize("block", range(4))
+def test_wherever_it_plans_to_pick_from_the_world_takes_the_target(block):
+    """Random clutter all round (3-7 objects 0.2-0.7 m from the target, 25 layouts a block):
+    any pose planned passes the world's own pick rule, also with any one neighbour 4.5 cm off
+    where it was perceived; the box fits there. (With a constant 5 deg spare at the cone's edge,
+    4 of the first 200 layouts did not.)"""
+    for seed in range(25 * block, 25 * (block + 1)):
+        rng = np.random.default_rng(100 + seed)
+        target, others = (0.0, 0.0), []
+        while len(others) < 3 + seed % 5:
+            r, a = rng.uniform(0.2, 0.7), rng.uniform(-math.pi, math.pi)
+            x, y = r * math.cos(a), r * math.sin(a)
+            if all(math.dist((x, y), (d.x_m, d.y_m)) > 0.18 for d in others):
+                others.append(Disc(x, y, 0.06))
+        approach = _plan(target, others)
+        if isinstance(approach, Approach):
+            _check_goal(approach, target, others)
+        else:
+            assert approach.constraint in ("footprint", "neighbour")
 
 
 def test_a_ring_of_objects_leaves_no_room_for_the_base():

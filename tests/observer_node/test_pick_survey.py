@@ -27,7 +27,15 @@ from agents.observer.activities.base import (
     Say,
     Situation,
 )
-from agents.observer.approach import Approach, NoApproach, occupancy, pick_approach, survey_approach
+from agents.observer.approach import (
+    CONE_SPARE_RAD,
+    REACH_SPARE_M,
+    Approach,
+    NoApproach,
+    occupancy,
+    pick_approach,
+    survey_approach,
+)
 from agents.observer.floor_seen import FloorSeen, pick_region_points, unseen_places
 from agents.observer.obstacles import ObstacleMemory
 from agents.observer.perception.frames import PinholeIntrinsics
@@ -59,7 +67,9 @@ def _seen(pose, boxes=()) -> FloorSeen:
 
 
 def _cone(goal, d_target):
-    return pick_region_points(goal, d_target, DRIVE.pick_reach_m[0], DRIVE.pick_half_angle_rad, 0.05, math.radians(5))
+    return pick_region_points(
+        goal, d_target, DRIVE.pick_reach_m[0], DRIVE.pick_half_angle_rad, REACH_SPARE_M, CONE_SPARE_RAD
+    )
 
 
 def test_the_floor_is_seen_in_view_not_in_the_blind_zone_nor_behind_an_object():
