@@ -6,7 +6,7 @@ the approach pose for a pick. Pure (numpy and the Planning core); poses are worl
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
 from typing import Literal
 
@@ -239,6 +239,20 @@ def leavable_occupancy(
     return OccupancyGrid(solid.spec, solid.occupied | avoid.occupied)
 
 
+TURN_STEP_RAD = math.radians(5.0)
+
+
+def turn_clear(pose: Pose, to_yaw_rad: float, discs: Sequence[Disc], params: DriveParams) -> bool:
+    """Whether the base, turning in place at ``pose`` (x_m, y_m, yaw_rad) the short way to
+    ``to_yaw_rad`` as the world turns it, keeps its box (box_clear, with the safety margin)
+    off every one of ``discs``: checked every 5 deg, both ends included."""
+    turn = float(wrap_angle_rad(to_yaw_rad - pose[2]))
+    steps = max(1, math.ceil(abs(turn) / TURN_STEP_RAD))
+    yaws = pose[2] + np.linspace(0.0, turn, steps + 1)
+    xs, ys = np.full(yaws.shape, pose[0]), np.full(yaws.shape, pose[1])
+    return bool(box_clear(xs, ys, yaws, discs, params).all())
+
+
 def way_back(
     start: Pose,
     waypoints_xy_m: Sequence[tuple[float, float]],
@@ -309,12 +323,15 @@ def cells_keeping_gesturer_in_view(
 class Approach:
     """A drive to a pose facing the object: ``path`` of poses, the goal, its time (s).
     ``final_leg_m``: the straight drive towards the object that ends the path (0 when the
-    goal is itself a cell the robot may turn in)."""
+    goal is itself a cell the robot may turn in). ``region_seen``: for a pick pose, whether
+    the gripper's cone from the goal has been seen (pick_approach's ``region_clear``; True
+    when not asked)."""
 
     path: list[Pose]
     goal: Pose
     t_motion_s: float
     final_leg_m: float = 0.0
+    region_seen: bool = True
 
 
 PickConstraint = Literal["input", "reach", "footprint", "neighbour", "route"]
@@ -333,6 +350,27 @@ class NoApproach:
 
 
 FINAL_LEG_STEP_M = 0.05
+HEADING_STEP_RAD = math.radians(5.0)
+REACH_SPARE_M = 0.05  # how far a perceived object centre may be from the true one (both ways)
+CONE_SPARE_RAD = math.radians(2.0)  # the heading's own error, on top of what REACH_SPARE_M makes of a bearing
+
+
+def cone_spare_rad(distance_m: np.ndarray | float) -> np.ndarray:
+    """The angle kept to spare at the pick cone's edge for an object ``distance_m`` away: the
+    bearing error of a centre REACH_SPARE_M off (larger the nearer it is: measured, a ball
+    0.44 m away perceived 4 cm off was 5.7 deg nearer the cone than it looked, and was picked)
+    plus CONE_SPARE_RAD for the heading."""
+    d = np.maximum(np.asarray(distance_m, dtype=np.float64), REACH_SPARE_M)
+    return np.arcsin(np.minimum(REACH_SPARE_M / d, 1.0)) + CONE_SPARE_RAD
+
+
+def pick_headings_rad(params: DriveParams) -> np.ndarray:
+    """The heading offsets a pick pose may take from facing the target: every 5 deg up to the
+    gripper's half angle less the spare, so the target stays in the cone the world picks from
+    (0 first)."""
+    limit = max(params.pick_half_angle_rad - float(cone_spare_rad(params.pick_distance_m[1])), 0.0)
+    steps = int(limit / HEADING_STEP_RAD + 1e-9)
+    return np.array([0.0] + [sign * k * HEADING_STEP_RAD for k in range(1, steps + 1) for sign in (1.0, -1.0)])
 
 
 def pick_approach(
@@ -343,72 +381,205 @@ def pick_approach(
     motion: MotionParams,
     others: Sequence[Disc] = (),
     max_final_leg_m: float = 0.6,
+    target_radius_m: float = 0.0,
+    region_clear: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None,
+    unseen_cost_s: float = 8.0,
 ) -> Approach | NoApproach:
-    """The quickest way to a pose at a pick distance from the target, facing it, where the
-    base as a box (its real footprint, box_clear) touches none of the ``others`` nor the map's
-    structure, and from which none of the ``others`` (known objects) would be picked instead
-    (the world picks the nearest object in reach and within the half angle; 5 cm and 5 deg to
-    spare here).
+    """The quickest way to a pose at a pick distance from the target with the target inside
+    the gripper's cone, where the base as a box (its real footprint, box_clear) touches none
+    of the ``others``, the target (a disc of ``target_radius_m``) nor the map's structure, and
+    from which none of the ``others`` (known objects) would be picked instead. The world picks
+    the nearest object whose centre is within the reach band and the half angle of the
+    heading (world_sim/gripper.py); here with 5 cm to spare both ways on distances and on
+    bearings what 5 cm makes of them, plus 2 deg (``cone_spare_rad``).
+
+    The heading need not face the target: it may turn up to the half angle less the spare
+    from it (``pick_headings_rad``), as a person turns the gripper away from a neighbour so
+    that only the target is in front of it; the offset costs twice the time of turning by it,
+    so the target is faced squarely when that works as well. Between neighbours every 5 deg
+    of heading changes which of them the box touches and which are in the cone.
 
     ``grid`` (objects grown by the approach disc) says where the robot may drive and turn. In
     clutter the pick pose itself is often inside that grown area although the box fits there:
-    so the route may end in a straight final leg of up to ``max_final_leg_m`` towards the
-    target, from a free cell where it turns to face it, along which the box touches nothing
-    (checked every 5 cm). Such a pose is taken only when no reachable pose in a free cell
-    exists: from a free cell the robot can turn and leave without touching what it knows of,
-    and what it forgot (a restart) it will not hit when it turns. Without such a pose:
+    so the route may end in a straight final leg of up to ``max_final_leg_m`` along the pick
+    heading, from a free cell where it turns to that heading, along which the box touches
+    nothing (checked every 5 cm). Such a pose is taken only when no reachable pose in a free
+    cell exists: from a free cell the robot can turn and leave without touching what it knows
+    of, and what it forgot (a restart) it will not hit when it turns. Without such a pose:
     NoApproach naming the constraint that failed. A start outside the grid (a noisy pose at
-    the room's edge) plans from the nearest cell."""
-    if finite_problem((*start, *target_xy_m), "start and target") is not None:
+    the room's edge) plans from the nearest cell.
+
+    ``region_clear(goals, d_targets)``: per goal (N, 3), whether the floor where an object
+    would be picked instead from there has been seen (floor_seen.ConeCheck); with it, the
+    quickest pose whose
+    region was seen is taken when it costs at most ``unseen_cost_s`` more than the quickest
+    (a look from farther away costs about that), else the quickest, ``region_seen`` False."""
+    if finite_problem((*start, *target_xy_m, target_radius_m), "start and target") is not None:
         return NoApproach("input", f"start {start} or target {target_xy_m} not finite")
     spec = grid.spec
     sx, sy = clamp_into_grid(spec, start[0], start[1])
     start = (sx, sy, float(start[2]))
-    x_m, y_m = spec.cell_centers_m()
     tx, ty = target_xy_m
-    facing = np.arctan2(ty - y_m, tx - x_m)
-    d_turn = np.hypot(x_m - tx, y_m - ty)  # from where it turns to face the target
-    dir_x, dir_y = np.cos(facing), np.sin(facing)
     lo, hi = params.pick_distance_m
-    solid = (*params.static_obstacles, *others)
+    x_all, y_all = spec.cell_centers_m()
+    # Only cells from which a leg can end in the band are candidates (a window round the target).
+    window = np.hypot(x_all - tx, y_all - ty) <= hi + max_final_leg_m + spec.resolution_m
+    cells = np.nonzero(window)
+    x_m, y_m = x_all[cells], y_all[cells]
+    facing = np.arctan2(ty - y_m, tx - x_m)
+    solid = (*params.static_obstacles, *others, Disc(tx, ty, max(target_radius_m, 0.0)))
     x_lo, x_hi, y_lo, y_hi = spec.x_min_m, spec.x_max_m, spec.y_min_m, spec.y_max_m
     steps = round(max_final_leg_m / FINAL_LEG_STEP_M)
-    leg_m = np.full(spec.shape, np.nan)  # the shortest valid final leg from each cell
-    swept_clear = grid.free.copy()  # the box clear all the way from the cell to here
     passable = _passable_for_the_box(grid, solid, params)
+    free = grid.free[cells]
+    offsets = pick_headings_rad(params)
+    leg_m = np.full((offsets.size, x_m.size), np.nan)  # per offset and cell: the shortest valid final leg
     seen = {"reach": False, "footprint": False, "neighbour": False}
-    for step in range(steps + 1):
-        u = step * FINAL_LEG_STEP_M
-        gx, gy = x_m + u * dir_x, y_m + u * dir_y
-        d_goal = d_turn - u
-        inside = (gx >= x_lo) & (gx < x_hi) & (gy >= y_lo) & (gy < y_hi)
-        iy, ix, _ = spec.cells_of(gx, gy)
-        swept_clear &= inside & passable[iy, ix] & box_clear(gx, gy, facing, solid, params)
-        in_band = inside & (d_goal >= lo) & (d_goal <= hi)
-        seen["reach"] |= bool(in_band.any())
-        ok = in_band & swept_clear
-        seen["footprint"] |= bool(ok.any())
-        ok &= ~_would_pick_another(gx, gy, facing, d_goal, others, params)
-        seen["neighbour"] |= bool(ok.any())
-        leg_m = np.where(np.isnan(leg_m) & ok, u, leg_m)
+    for k, offset in enumerate(offsets):
+        heading = facing + offset
+        dir_x, dir_y = np.cos(heading), np.sin(heading)
+        swept_clear = free.copy()  # the box clear all the way from the cell to here
+        for step in range(steps + 1):
+            u = step * FINAL_LEG_STEP_M
+            gx, gy = x_m + u * dir_x, y_m + u * dir_y
+            d_goal = np.hypot(tx - gx, ty - gy)
+            off_axis = np.abs(wrap_angle_rad(np.arctan2(ty - gy, tx - gx) - heading))
+            inside = (gx >= x_lo) & (gx < x_hi) & (gy >= y_lo) & (gy < y_hi)
+            iy, ix, _ = spec.cells_of(gx, gy)
+            swept_clear &= inside & passable[iy, ix] & box_clear(gx, gy, heading, solid, params)
+            in_cone = off_axis <= params.pick_half_angle_rad - cone_spare_rad(d_goal)
+            in_band = inside & (d_goal >= lo) & (d_goal <= hi) & in_cone
+            seen["reach"] |= bool(in_band.any())
+            ok = in_band & swept_clear
+            seen["footprint"] |= bool(ok.any())
+            ok &= ~_would_pick_another(gx, gy, heading, d_goal, others, params)
+            seen["neighbour"] |= bool(ok.any())
+            leg_m[k] = np.where(np.isnan(leg_m[k]) & ok, u, leg_m[k])
+            if not swept_clear.any():
+                break
     for constraint in ("reach", "footprint", "neighbour"):
         if not seen[constraint]:
             return NoApproach(constraint, _NO_APPROACH[constraint].format(x=tx, y=ty, n=len(others), lo=lo, hi=hi))
     arrivals = motion_field(free_start(grid, start, objects=solid), start, motion)
-    t_motion, t_turn, heading = arrivals.best_arrival(facing)
-    cost = np.where(np.isnan(leg_m), np.inf, t_motion + t_turn + np.nan_to_num(leg_m) / motion.linear_speed_m_s)
+    cost = np.full(leg_m.shape, np.inf)
+    arrival_heading = np.zeros(leg_m.shape, dtype=np.int64)
+    offset_cost_s = 2.0 * np.abs(offsets) / motion.angular_speed_rad_s
+    for k, offset in enumerate(offsets):
+        if np.isnan(leg_m[k]).all():
+            continue
+        wanted = np.zeros(spec.shape)
+        wanted[cells] = facing + offset
+        t_motion, t_turn, heading_index = arrivals.best_arrival(wrap_angle_rad(wanted))
+        total = t_motion[cells] + t_turn[cells] + np.nan_to_num(leg_m[k]) / motion.linear_speed_m_s
+        cost[k] = np.where(np.isnan(leg_m[k]), np.inf, total + offset_cost_s[k])
+        arrival_heading[k] = heading_index[cells]
     turnable = np.where(leg_m == 0.0, cost, np.inf)  # a pose it may turn in: leaving it is easy
     if np.isfinite(turnable).any():
         cost = turnable
-    iy, ix = np.unravel_index(int(np.argmin(cost)), cost.shape)
-    if not np.isfinite(cost[iy, ix]):
+    k, i = np.unravel_index(int(np.argmin(cost)), cost.shape)
+    if not np.isfinite(cost[k, i]):
         return NoApproach("route", _NO_APPROACH["route"].format(x=tx, y=ty, n=len(others), lo=lo, hi=hi))
-    yaw, u = float(facing[iy, ix]), float(leg_m[iy, ix])
-    path = arrivals.path_to(int(iy), int(ix), int(heading[iy, ix]), yaw)
-    goal = (float(x_m[iy, ix] + u * dir_x[iy, ix]), float(y_m[iy, ix] + u * dir_y[iy, ix]), yaw)
+
+    def goal_of(k: int, i: int) -> Pose:
+        yaw, u = float(wrap_angle_rad(facing[i] + offsets[k])), float(leg_m[k, i])
+        return (float(x_m[i] + u * math.cos(yaw)), float(y_m[i] + u * math.sin(yaw)), yaw)
+
+    region_seen = True
+    if region_clear is not None:
+        within = np.isfinite(cost) & (cost <= cost[k, i] + unseen_cost_s)
+        ks, js = np.nonzero(within)
+        yaws = wrap_angle_rad(facing[js] + offsets[ks])
+        us = leg_m[ks, js]
+        goals = np.column_stack([x_m[js] + us * np.cos(yaws), y_m[js] + us * np.sin(yaws), yaws])
+        clear = region_clear(goals, np.hypot(goals[:, 0] - tx, goals[:, 1] - ty))
+        if clear.any():
+            best = int(np.argmin(np.where(clear, cost[ks, js], np.inf)))
+            k, i = int(ks[best]), int(js[best])
+        else:
+            region_seen = False
+    goal, u = goal_of(int(k), int(i)), float(leg_m[k, i])
+    iy, ix = int(cells[0][i]), int(cells[1][i])
+    path = arrivals.path_to(iy, ix, int(arrival_heading[k, i]), goal[2])
     if u > 0.0:
         path = [*path, goal]
-    return Approach(path, goal, float(cost[iy, ix]), u)
+    return Approach(path, goal, float(cost[k, i] - offset_cost_s[k]), u, region_seen)
+
+
+SURVEY_MISS_COST_S = 10.0  # a survey pose's cost per unit fraction of the places it would not see
+SURVEY_MAX_RANGE_M = 3.0  # farther, floor pixels are too sparse to show a small object's footprint
+SURVEY_MIN_SEEN = 0.5
+SURVEY_CELLS = 400  # the quickest cells in the distance band whose view is predicted
+SURVEY_POINTS = 48
+
+
+def survey_approach(
+    grid: OccupancyGrid,
+    start: Pose,
+    places_xy_m: np.ndarray,
+    params: DriveParams,
+    motion: MotionParams,
+    known: Sequence[Disc] = (),
+    avoid_xy_m: Sequence[tuple[float, float]] = (),
+) -> Approach | NoApproach:
+    """A pose to look at ``places_xy_m`` (N, 2) from before a pick: the places in the
+    gripper's cone nobody has seen yet (floor_seen.unseen_places). A free, reachable cell
+    facing their centre, from which as many as possible are in the camera's view (farther
+    than the near blind zone, ``blind_radius_m``, nearer than SURVEY_MAX_RANGE_M, inside the
+    field of view) with the sight line passing no ``known`` disc; cost: the drive's time plus
+    SURVEY_MISS_COST_S times the fraction predicted unseen. Cells within 0.3 m of
+    ``avoid_xy_m`` (where it looked from already) are left out. NoApproach("route") when no
+    cell would show at least SURVEY_MIN_SEEN of them. Hand-written 2-D visibility: the
+    occluders are a few discs, the places a few dozen points."""
+    if places_xy_m.shape[0] == 0 or finite_problem((*start, *places_xy_m.ravel()), "start and places") is not None:
+        return NoApproach("input", "no finite places to look at")
+    spec = grid.spec
+    sx, sy = clamp_into_grid(spec, start[0], start[1])
+    start = (sx, sy, float(start[2]))
+    if places_xy_m.shape[0] > SURVEY_POINTS:
+        places_xy_m = places_xy_m[np.linspace(0, places_xy_m.shape[0] - 1, SURVEY_POINTS).astype(int)]
+    focus = places_xy_m.mean(axis=0)
+    spread = float(np.max(np.hypot(*(places_xy_m - focus).T)))
+    arrivals = motion_field(free_start(grid, start, objects=(*params.static_obstacles, *known)), start, motion)
+    x_m, y_m = spec.cell_centers_m()
+    facing = np.arctan2(focus[1] - y_m, focus[0] - x_m)
+    t_motion, t_turn, heading_index = arrivals.best_arrival(facing)
+    t_total = t_motion + t_turn
+    d_focus = np.hypot(x_m - focus[0], y_m - focus[1])
+    near, far = params.blind_radius_m + 0.05, min(params.view.band_from_base_m(0.0)[1], SURVEY_MAX_RANGE_M)
+    ok = grid.free & np.isfinite(t_total) & (d_focus >= near) & (d_focus <= far + spread)
+    for ax, ay in avoid_xy_m:
+        ok &= np.hypot(x_m - ax, y_m - ay) > 0.3
+    if not ok.any():
+        return NoApproach("route", "no free cell to look at the pick region from")
+    cells = np.nonzero(ok)
+    order = np.argsort(t_total[cells], kind="stable")[:SURVEY_CELLS]
+    iy, ix = cells[0][order], cells[1][order]
+    vx, vy, yaw = x_m[iy, ix][:, None], y_m[iy, ix][:, None], facing[iy, ix][:, None]
+    cx, cy = vx + params.view.forward_m * np.cos(yaw), vy + params.view.forward_m * np.sin(yaw)
+    px, py = places_xy_m[:, 0][None, :], places_xy_m[:, 1][None, :]
+    distance = np.hypot(px - vx, py - vy)
+    bearing = np.abs(wrap_angle_rad(np.arctan2(py - cy, px - cx) - yaw))
+    visible = (distance >= near) & (distance <= far) & (bearing <= params.view.half_hfov_rad - math.radians(3.0))
+    for disc in known:
+        if disc.radius_m <= 0.0:
+            continue
+        # the sight line from the camera to a place passes through the disc before the place
+        lx, ly = px - cx, py - cy
+        length2 = np.maximum(lx * lx + ly * ly, 1e-12)
+        t = np.clip(((disc.x_m - cx) * lx + (disc.y_m - cy) * ly) / length2, 0.0, 1.0)
+        miss = np.hypot(cx + t * lx - disc.x_m, cy + t * ly - disc.y_m)
+        own = np.hypot(px - disc.x_m, py - disc.y_m) <= disc.radius_m + 0.05
+        visible &= own | (miss > disc.radius_m)
+    seen_fraction = visible.mean(axis=1)
+    cost = np.where(
+        seen_fraction >= SURVEY_MIN_SEEN, t_total[iy, ix] + SURVEY_MISS_COST_S * (1.0 - seen_fraction), np.inf
+    )
+    best = int(np.argmin(cost))
+    if not np.isfinite(cost[best]):
+        return NoApproach("route", "no reachable pose shows the pick region")
+    goal = (float(vx[best, 0]), float(vy[best, 0]), float(yaw[best, 0]))
+    path = arrivals.path_to(int(iy[best]), int(ix[best]), int(heading_index[iy[best], ix[best]]), goal[2])
+    return Approach(path, goal, float(t_total[iy[best], ix[best]]))
 
 
 _NO_APPROACH = {
@@ -436,14 +607,16 @@ def _would_pick_another(
     x_m: np.ndarray, y_m: np.ndarray, facing: np.ndarray, d_target: np.ndarray, others: Sequence[Disc], params
 ) -> np.ndarray:
     """Per position: some other known object is nearer than the target, in reach and within
-    the half angle (5 cm and 5 deg to spare), so the world would pick it instead."""
+    the half angle (5 cm and ``cone_spare_rad`` to spare), so the world would pick it instead."""
     blocked = np.zeros(np.shape(x_m), dtype=bool)
     for other in others:
         d_other = np.hypot(x_m - other.x_m, y_m - other.y_m)
         bearing = np.arctan2(other.y_m - y_m, other.x_m - x_m)
-        in_cone = np.abs(wrap_angle_rad(bearing - facing)) <= params.pick_half_angle_rad + math.radians(5.0)
-        in_reach = (d_other >= params.pick_reach_m[0] - 0.05) & (d_other <= params.pick_reach_m[1] + 0.05)
-        blocked |= in_cone & in_reach & (d_other <= d_target + 0.05)
+        in_cone = np.abs(wrap_angle_rad(bearing - facing)) <= params.pick_half_angle_rad + cone_spare_rad(d_other)
+        in_reach = (d_other >= params.pick_reach_m[0] - REACH_SPARE_M) & (
+            d_other <= params.pick_reach_m[1] + REACH_SPARE_M
+        )
+        blocked |= in_cone & in_reach & (d_other <= d_target + REACH_SPARE_M)
     return blocked
 
 
