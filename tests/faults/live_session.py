@@ -111,7 +111,9 @@ class LiveSession:
         return process
 
     def dead(self) -> list[str]:
-        return [f"{n} exited with {p.popen.returncode}" for n, p in self.processes.items() if not p.alive()]
+        # A snapshot: the fault's timer thread swaps the router in this dict meanwhile.
+        running = list(self.processes.items())
+        return [f"{n} exited with {p.popen.returncode}" for n, p in running if not p.alive()]
 
     def operator(self) -> Operator:
         """The session's operator; a new one (with a new token) after the old one saw a loss."""
