@@ -39,7 +39,7 @@ class GestureParams:
     refit: a fingertip is rounded (a capsule's cap on the simulated gesturer, a hand on a real
     one) and its visible surface curves back onto the arm's axis, which tilts a line through
     all the seen points away from the camera; on 583 recorded gestures of four campaigns the
-    median error against the true arm fell from 4.7-6.0 to 2.9-3.9 deg with 2 cm left out
+    median error against the true arm fell from 4.6-5.9 to 2.8-3.8 deg with 2 cm left out
     (docs/observer.md, "Pointing ray"). expected_arm_length_m and full_confidence_points scale
     the confidence."""
 
