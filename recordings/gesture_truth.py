@@ -12,13 +12,12 @@ applied to the true ray and the true centres, so it judges the gesture alone.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from protocol.messages.world import TruthState
-from world_sim.kinematics import GesturerBody, arm_direction
+from world_sim.kinematics import GesturerBody, arm_ray_world
 
 
 @dataclass(frozen=True)
@@ -40,11 +39,7 @@ def true_pointing_ray(truth: TruthState, body: GesturerBody, side: str) -> tuple
     arm = body.arm(side)
     joints = dict(zip(truth.joint_names, truth.joint_positions_rad))
     yaw_rad, pitch_rad = (joints.get(name, rest) for name, rest in zip(arm.joint_names, arm.rest_joints_rad))
-    c, s = math.cos(base.yaw_rad), math.sin(base.yaw_rad)
-    rotation = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-    direction = rotation @ arm_direction(yaw_rad, pitch_rad)
-    shoulder = rotation @ np.asarray(arm.shoulder_xyz_m) + np.array([base.x_m, base.y_m, 0.0])
-    return shoulder + arm.length_m * direction, direction
+    return arm_ray_world(arm, base.x_m, base.y_m, base.yaw_rad, (yaw_rad, pitch_rad))
 
 
 def most_raised_arm(truth: TruthState, body: GesturerBody) -> str:

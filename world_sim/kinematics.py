@@ -185,6 +185,17 @@ def base_to_world(x_m: float, y_m: float, yaw_rad: float) -> np.ndarray:
     return transform
 
 
+def arm_ray_world(
+    arm: ArmSpec, x_m: float, y_m: float, yaw_rad: float, joints_rad: tuple[float, float]
+) -> tuple[np.ndarray, np.ndarray]:
+    """(hand (3,), unit direction (3,)) in the world, metres, of ``arm`` at (yaw, pitch)
+    ``joints_rad`` on a base at the floor pose (``x_m``, ``y_m``, ``yaw_rad``)."""
+    base = base_to_world(x_m, y_m, yaw_rad)
+    direction = base[:3, :3] @ arm_direction(*joints_rad)
+    shoulder = base[:3, :3] @ np.asarray(arm.shoulder_xyz_m) + base[:3, 3]
+    return shoulder + arm.length_m * direction, direction
+
+
 def camera_to_base(mount: CameraMount) -> np.ndarray:
     """4x4 transform of the optical frame (x right, y down, z forward: OpenCV) in the base frame."""
     # Columns are the optical axes expressed in the base frame, before the down-tilt.

@@ -55,7 +55,7 @@ from protocol.messages.foxglove import (
     Vector3,
 )
 from protocol.messages.world import TruthBody, TruthState
-from world_sim.kinematics import GesturerBody, ObserverBody, arm_direction, camera_to_base
+from world_sim.kinematics import GesturerBody, ObserverBody, arm_ray_world, camera_to_base
 from world_sim.scenario import ObjectSpec, Scenario
 
 WORLD_FRAME = "world"
@@ -359,12 +359,7 @@ class SceneViz:
     ) -> tuple[np.ndarray, np.ndarray]:
         """The true pointing ray in the world: (hand (3,), end (3,)), the end on the floor
         (or ``RAY_MAX_LENGTH_M`` from the hand when the arm does not point down)."""
-        arm = self.gesturer_body.arm(side)
-        c, s = math.cos(base.yaw_rad), math.sin(base.yaw_rad)
-        rotation = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-        shoulder = rotation @ np.asarray(arm.shoulder_xyz_m) + np.array([base.x_m, base.y_m, 0.0])
-        direction = rotation @ arm_direction(*joints_rad)
-        hand = shoulder + arm.length_m * direction
+        hand, direction = arm_ray_world(self.gesturer_body.arm(side), base.x_m, base.y_m, base.yaw_rad, joints_rad)
         length = RAY_MAX_LENGTH_M
         if direction[2] < -1e-6:
             length = min(length, hand[2] / -direction[2])
