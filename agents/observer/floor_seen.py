@@ -89,19 +89,33 @@ SAMPLE_STEP_M = 0.05
 
 
 def _cone_template(
-    far_m: float, reach_min_m: float, half_angle_rad: float, spare_m: float, spare_rad: float
+    far_m: float,
+    reach_min_m: float,
+    half_angle_rad: float,
+    spare_m: float,
+    spare_rad: float,
+    footprint_m: float = 0.0,
 ) -> tuple[np.ndarray, np.ndarray]:
     """(M, 2) points (along, across) on a 5 cm lattice in the pose's frame inside the cone out
     to ``far_m``, and each one's distance from the pose. The cone is widened as the pick
     planner widens it for a known object (approach.cone_spare_rad): by the bearing a centre
-    ``spare_m`` off makes at that distance, plus ``spare_rad``."""
+    ``spare_m`` off makes at that distance, plus ``spare_rad``. With ``footprint_m``, the
+    points within it of the pose too (where the base stands and turns; distance -1, so that
+    they count whatever the target's distance)."""
     along = np.arange(0.0, far_m + 1e-9, SAMPLE_STEP_M)
     across = np.arange(-far_m, far_m + 1e-9, SAMPLE_STEP_M)
     a, c = np.meshgrid(along, across)
     distance, bearing = np.hypot(a, c), np.arctan2(c, a)
     widen = np.arcsin(np.minimum(spare_m / np.maximum(distance, spare_m), 1.0)) + spare_rad
     keep = (distance >= reach_min_m - spare_m) & (distance <= far_m) & (np.abs(bearing) <= half_angle_rad + widen)
-    return np.column_stack([a[keep], c[keep]]), distance[keep]
+    points, distances = np.column_stack([a[keep], c[keep]]), distance[keep]
+    if footprint_m > 0.0:
+        side = np.arange(-footprint_m, footprint_m + 1e-9, SAMPLE_STEP_M)
+        fa, fc = np.meshgrid(side, side)
+        inside = np.hypot(fa, fc) <= footprint_m
+        points = np.vstack([points, np.column_stack([fa[inside], fc[inside]])])
+        distances = np.concatenate([distances, np.full(int(inside.sum()), -1.0)])
+    return points, distances
 
 
 def pick_region_points(
@@ -111,12 +125,14 @@ def pick_region_points(
     half_angle_rad: float,
     spare_m: float,
     spare_rad: float,
+    footprint_m: float = 0.0,
 ) -> np.ndarray:
     """(N, 2) points on a 5 cm lattice where an object's centre would be picked instead of
     the target from ``pose``: in the gripper's cone (``half_angle_rad`` widened as
     ``_cone_template`` says), from the reach band's near end to the target's distance
-    (``spare_m`` added both ways)."""
-    template, _ = _cone_template(d_target_m + spare_m, reach_min_m, half_angle_rad, spare_m, spare_rad)
+    (``spare_m`` added both ways); and within ``footprint_m`` of the pose, where an object
+    nobody saw would be hit."""
+    template, _ = _cone_template(d_target_m + spare_m, reach_min_m, half_angle_rad, spare_m, spare_rad, footprint_m)
     cos, sin = math.cos(pose[2]), math.sin(pose[2])
     a, c = template[:, 0], template[:, 1]
     return np.column_stack([pose[0] + a * cos - c * sin, pose[1] + a * sin + c * cos])
@@ -166,6 +182,7 @@ class ConeCheck:
         half_angle_rad: float,
         spare_m: float,
         spare_rad: float,
+        footprint_m: float = 0.0,
     ) -> ConeCheck:
         ix0 = math.floor((centre_xy_m[0] - half_size_m) / CELL_M)
         iy0 = math.floor((centre_xy_m[1] - half_size_m) / CELL_M)
@@ -173,7 +190,9 @@ class ConeCheck:
         iy, ix = np.mgrid[0:n, 0:n]
         x, y = (ix0 + ix + 0.5) * CELL_M, (iy0 + iy + 0.5) * CELL_M
         hidden = _hidden(x, y, floor, known)
-        template, distance = _cone_template(far_m + spare_m, reach_min_m, half_angle_rad, spare_m, spare_rad)
+        template, distance = _cone_template(
+            far_m + spare_m, reach_min_m, half_angle_rad, spare_m, spare_rad, footprint_m
+        )
         return cls(hidden, (ix0, iy0), template, distance, spare_m)
 
     def clear(self, goals: np.ndarray, d_target_m: np.ndarray) -> np.ndarray:

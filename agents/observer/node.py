@@ -304,8 +304,11 @@ class ObserverNode:
         while self._events:
             event = self._events.popleft()
             self._handling = event
-            before = self.state.pending
+            before, task_before = self.state.pending, self.state.task
             self.state, intents = step(self.state, event, self.shell.now_ns)
+            task = self.state.task
+            if task is not None and (task_before is None or task.started_ns != task_before.started_ns):
+                self.obstacles = self.obstacles.new_task()
             self.events_handled += 1
             stopped = False
             for intent in intents:

@@ -77,6 +77,13 @@ class ObstacleMemory:
             "drive blocked by something unseen; remembered as an obstacle ahead",
         )
 
+    def new_task(self) -> ObstacleMemory:
+        """A task begins: the experimenter may have moved objects since the last one, so floor
+        seen free before may hold one now (multi-task seed 5 picked a ball shuffled onto floor
+        seen free a task earlier); the obstacles are kept (a stale one costs a detour at most,
+        and a view clears it)."""
+        return ObstacleMemory(self.known, self.latest_view, self.contacts)
+
     def placed(self, object_xy_m: tuple[float, float], radius_m: float) -> ObstacleMemory:
         """An object was put down at ``object_xy_m``: remember it as an obstacle (it may lie in
         the camera's blind zone from here, so no view would show it)."""

@@ -220,3 +220,21 @@ def test_seen_floor_survives_contacts_picks_and_places():
     acts = Acts(_situation((0.0, 0.0, 0.0), memory))
     acts.remember([], _frame((0.0, 0.0, math.pi)))
     assert acts.obstacles.floor.cells > floor.cells
+
+
+def test_a_new_task_forgets_the_floor_seen_not_the_obstacles():
+    """The experimenter may move objects between tasks: floor seen free before may hold one."""
+    memory = ObstacleMemory(known=(Disc(1.0, 0.0, 0.06),), floor=_seen((0.0, 0.0, 0.0)))
+    fresh = memory.new_task()
+    assert fresh.floor == FloorSeen() and fresh.known == memory.known
+
+
+def test_the_cone_region_includes_where_the_base_stands_and_turns():
+    """Demo-like seed 7: the final turn at a pick pose swept a rear corner into a car nobody
+    had seen. The places that must have been seen include the base's half diagonal round the
+    pose, not only the gripper's cone."""
+    goal = (0.0, 0.0, 0.0)
+    reach_min, half = DRIVE.pick_reach_m[0], DRIVE.pick_half_angle_rad
+    cone = pick_region_points(goal, 0.6, reach_min, half, REACH_SPARE_M, CONE_SPARE_RAD)
+    around = pick_region_points(goal, 0.6, reach_min, half, REACH_SPARE_M, CONE_SPARE_RAD, footprint_m=0.4)
+    assert cone[:, 0].min() >= 0.0 and around[:, 0].min() < -0.3  # behind the base too

@@ -57,12 +57,14 @@ CONE_SEEN_NOW = "the gripper's cone is seen now (or there is no pick pose)"
 @dataclass(frozen=True)
 class PickPlan:
     """A pick pose planned over what is known (or why there is none), with what it was planned
-    over: the other objects, the target's disc and the grid."""
+    over: the other objects, the target's disc, what is known to stand somewhere (``known``:
+    those and the gesturer; ``free`` adds the observer's own footprint) and the grid."""
 
     approach: Approach | NoApproach
     others: tuple[Disc, ...]
     target: Disc
     known: tuple[Disc, ...]
+    free: tuple[Disc, ...]
     motion: MotionParams
     grid: OccupancyGrid
 
@@ -70,10 +72,17 @@ class PickPlan:
 def unseen_in_cone(
     goal: Pose, d_target_m: float, obstacles: ObstacleMemory, known: Sequence[Disc], drive: DriveParams
 ) -> np.ndarray:
-    """(N, 2): the places in the gripper's cone from ``goal`` where an object nobody saw
-    could stand and be picked instead of the target (at ``d_target_m``)."""
+    """(N, 2): the places where an object nobody saw could stand and be picked instead of the
+    target (at ``d_target_m``) from ``goal``, in the gripper's cone, or be hit by the base
+    standing and turning there (its half diagonal plus the safety margin)."""
     points = pick_region_points(
-        goal, d_target_m, drive.pick_reach_m[0], drive.pick_half_angle_rad, REACH_SPARE_M, CONE_SPARE_RAD
+        goal,
+        d_target_m,
+        drive.pick_reach_m[0],
+        drive.pick_half_angle_rad,
+        REACH_SPARE_M,
+        CONE_SPARE_RAD,
+        drive.footprint_radius_m + drive.safety_margin_m,
     )
     return unseen_places(points, obstacles.floor, known)
 
@@ -106,6 +115,8 @@ def plan_pick(acts: Acts, obstacles: ObstacleMemory, target: tuple[float, float]
         )
         target_disc = Disc(target[0], target[1], target_radius_m)
         known = (*others, target_disc, *gesturer)
+        # where it stands nothing else can: its own footprint is not an unseen place
+        free = (*known, Disc(me.x_m, me.y_m, drive.footprint_radius_m))
         grid = occupancy(
             others, None if ga is None else (ga.x_m, ga.y_m), drive, [target_zone], drive.approach_radius_m
         )
@@ -113,7 +124,7 @@ def plan_pick(acts: Acts, obstacles: ObstacleMemory, target: tuple[float, float]
         far_m = drive.pick_distance_m[1]
         cone = ConeCheck.build(
             obstacles.floor,
-            known,
+            free,
             target,
             far_m + PICK_LEG_M + far_m + REACH_SPARE_M,
             far_m,
@@ -121,6 +132,7 @@ def plan_pick(acts: Acts, obstacles: ObstacleMemory, target: tuple[float, float]
             drive.pick_half_angle_rad,
             REACH_SPARE_M,
             CONE_SPARE_RAD,
+            drive.footprint_radius_m + drive.safety_margin_m,
         )
         approach = pick_approach(
             grid,
@@ -133,7 +145,7 @@ def plan_pick(acts: Acts, obstacles: ObstacleMemory, target: tuple[float, float]
             max_final_leg_m=PICK_LEG_M,
             region_clear=cone.clear,
         )
-        plan = PickPlan(approach, others, target_disc, known, motion, grid)
+        plan = PickPlan(approach, others, target_disc, known, free, motion, grid)
         if isinstance(approach, Approach):
             break
     assert plan is not None
@@ -205,7 +217,7 @@ def plan_survey(
     approach = plan.approach
     if isinstance(approach, NoApproach) or approach.region_seen:
         return None
-    places = unseen_in_cone(approach.goal, math.dist(approach.goal[:2], target), obstacles, plan.known, drive)
+    places = unseen_in_cone(approach.goal, math.dist(approach.goal[:2], target), obstacles, plan.free, drive)
     if places.shape[0] == 0:
         return None
     survey = survey_approach(plan.grid, (me.x_m, me.y_m, me.yaw_rad), places, drive, plan.motion, plan.known, avoid)
