@@ -13,6 +13,7 @@ from agents.observer.activities.base import Acts, Begin, Capture, MotionEnded, M
 from agents.observer.activities.drive import Arrived, Drive, DriveFailed, Leg, NoRoute, Route
 from agents.observer.obstacles import ObstacleMemory
 from agents.observer.perception.params import PerceptionParams
+from agents.planning.grid import Disc
 from protocol.messages.geometry import PlanarPose, Point2D
 from tests.described import observer_drive
 
@@ -151,3 +152,17 @@ def test_a_drive_blocked_ahead_still_backs_up():
     acts = Acts(_situation(PlanarPose(x_m=0.4, y_m=0.0, yaw_rad=0.0)))
     driving.step(MotionEnded("blocked", "bumped", Point2D(x_m=0.7, y_m=0.1)), acts)
     assert [r for r in acts.requests if isinstance(r, Move)] == [Move(((0.4 - 0.25, 0.0),), None, reverse=True)]
+
+
+def test_moving_away_from_a_contact_keeps_off_what_it_knows():
+    """Multi-task seed 11: moving forwards away from a contact behind, it drove into the car it
+    had just put down. The move keeps the box off every known object but the one touched: with
+    no room that way it plans from where it stands."""
+    put_down = Disc(0.42, 0.0, 0.06)  # the front edge plus the margin reaches it at once
+    memory = ObstacleMemory(known=(put_down,))
+    turning = Drive(_fixed(Route((), 0.5)), Leg.DRIVING, route_start=(0.0, 0.0, 0.0), route_points=())
+    acts = Acts(_situation(PlanarPose(x_m=0.0, y_m=0.0, yaw_rad=0.0), memory))
+    back = turning.step(MotionEnded("blocked", "collision with an object", Point2D(x_m=-0.3, y_m=0.15)), acts)
+    acts = Acts(_situation(PlanarPose(x_m=0.0, y_m=0.0, yaw_rad=0.0), acts.obstacles))
+    after = back.step(MotionEnded("arrived"), acts)
+    assert after.leg is Leg.LOOKING and acts.requests == [Capture()]  # no move into the car, nor into the contact

@@ -19,8 +19,9 @@ from enum import Enum
 from typing import Protocol
 
 from agents.observer.activities.base import Acts, Captured, CaptureFailed, Event, MotionEnded
-from agents.observer.approach import DriveParams, way_back
+from agents.observer.approach import DriveParams, room_to_back_m, way_back
 from agents.observer.obstacles import ObstacleMemory
+from agents.planning.grid import Disc
 from agents.planning.lattice import Pose
 from agents.runtime.logs import LogLevel
 from protocol.messages.geometry import PlanarPose
@@ -172,26 +173,44 @@ class Drive:
         return recovering._back_up(acts)
 
     def _back_up(self, acts: Acts) -> Drive | DriveEnd:
-        """Back straight up ``back_away_m`` (less at the workspace edge), so that turning in
-        place no longer sweeps a corner into what it touched; forwards instead when the world
-        said where it touched and that is behind the base centre (a rear corner swept into
-        something while turning: backing would push into it)."""
+        """Back straight up ``back_away_m`` so that turning in place no longer sweeps a corner
+        into what it touched; forwards instead when the world said where it touched and that is
+        behind the base centre (a rear corner swept into something while turning: backing would
+        push into it). As far as the base's box keeps off every other known object and inside
+        the room (what it touches now it moves away from: ``_touched``); without a contact point
+        forwards when there is no room behind; with no room, it plans from here."""
         me = acts.situation.me
         assert me is not None, "a drive starts only once the observer's pose is known"
+        drive = acts.resources.drive
         c, s = math.cos(me.yaw_rad), math.sin(me.yaw_rad)
         forwards = (
             self.contact_xy_m is not None
             and (self.contact_xy_m[0] - me.x_m) * c + (self.contact_xy_m[1] - me.y_m) * s < 0.0
         )
-        sign = 1.0 if forwards else -1.0
-        back_m = min(acts.params.back_away_m, room_behind_m(me, acts.resources.drive, ahead=forwards))
-        if back_m < acts.params.min_back_away_m:
-            return self._look(acts)  # no room behind: plan from here
-        away = (me.x_m + sign * back_m * c, me.y_m + sign * back_m * s)
-        acts.move((away,), None, reverse=not forwards)
-        way = "moving forwards" if forwards else "backing"
-        acts.say(LogLevel.WARNING, f"{way} {back_m:.2f} m away from what blocked the drive; planning again")
-        return replace(self, leg=Leg.BACKING_UP)
+        keep_off = [d for d in acts.obstacles.known if not self._touched(d, me, drive)]
+        pose = (me.x_m, me.y_m, me.yaw_rad)
+        # away from the contact when the world said where it is; else back, or on if no room behind
+        for ahead in (forwards,) if self.contact_xy_m is not None else (False, True):
+            facing = me.yaw_rad + (math.pi if ahead else 0.0)  # room_to_back_m backs up from ``facing``
+            room = min(room_to_back_m(pose, facing, keep_off, drive), room_behind_m(me, drive, ahead=ahead))
+            away_m = min(acts.params.back_away_m, room)
+            if away_m >= acts.params.min_back_away_m:
+                sign = 1.0 if ahead else -1.0
+                away = (me.x_m + sign * away_m * c, me.y_m + sign * away_m * s)
+                acts.move((away,), None, reverse=not ahead)
+                way = "moving forwards" if ahead else "backing"
+                acts.say(LogLevel.WARNING, f"{way} {away_m:.2f} m away from what blocked the drive; planning again")
+                return replace(self, leg=Leg.BACKING_UP)
+        return self._look(acts)  # no room either way: plan from here
+
+    def _touched(self, disc: Disc, me: PlanarPose, drive: DriveParams) -> bool:
+        """Whether ``disc`` is what the base touches now: remembered at the world's contact
+        point (within 10 cm of its edge), or without one, a contact within the half diagonal
+        and 10 cm of the base centre (remembered ahead of the base)."""
+        if self.contact_xy_m is not None:
+            return math.dist((disc.x_m, disc.y_m), self.contact_xy_m) <= disc.radius_m + 0.1
+        reach = drive.footprint_radius_m + 0.1 + disc.radius_m
+        return math.dist((disc.x_m, disc.y_m), (me.x_m, me.y_m)) <= reach
 
 
 def room_behind_m(me: PlanarPose, drive: DriveParams, ahead: bool = False) -> float:
