@@ -384,11 +384,13 @@ def pick_approach(
     target_radius_m: float = 0.0,
     region_clear: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None,
     unseen_cost_s: float = 8.0,
+    neighbours: Sequence[Disc] | None = None,
 ) -> Approach | NoApproach:
     """The quickest way to a pose at a pick distance from the target with the target inside
     the gripper's cone, where the base as a box (its real footprint, box_clear) touches none
     of the ``others``, the target (a disc of ``target_radius_m``) nor the map's structure, and
-    from which none of the ``others`` (known objects) would be picked instead. The world picks
+    from which none of the ``neighbours`` (known objects; default ``others``) would be picked
+    instead. The world picks
     the nearest object whose centre is within the reach band and the half angle of the
     heading (world_sim/gripper.py); here with 5 cm to spare both ways on distances and on
     bearings what 5 cm makes of them, plus 2 deg (``cone_spare_rad``).
@@ -421,6 +423,7 @@ def pick_approach(
     start = (sx, sy, float(start[2]))
     tx, ty = target_xy_m
     lo, hi = params.pick_distance_m
+    picked_instead = others if neighbours is None else neighbours
     x_all, y_all = spec.cell_centers_m()
     # Only cells from which a leg can end in the band are candidates (a window round the target).
     window = np.hypot(x_all - tx, y_all - ty) <= hi + max_final_leg_m + spec.resolution_m
@@ -452,7 +455,7 @@ def pick_approach(
             seen["reach"] |= bool(in_band.any())
             ok = in_band & swept_clear
             seen["footprint"] |= bool(ok.any())
-            ok &= ~_would_pick_another(gx, gy, heading, d_goal, others, params)
+            ok &= ~_would_pick_another(gx, gy, heading, d_goal, picked_instead, params)
             seen["neighbour"] |= bool(ok.any())
             leg_m[k] = np.where(np.isnan(leg_m[k]) & ok, u, leg_m[k])
             if not swept_clear.any():

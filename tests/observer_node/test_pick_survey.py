@@ -238,3 +238,19 @@ def test_the_cone_region_includes_where_the_base_stands_and_turns():
     cone = pick_region_points(goal, 0.6, reach_min, half, REACH_SPARE_M, CONE_SPARE_RAD)
     around = pick_region_points(goal, 0.6, reach_min, half, REACH_SPARE_M, CONE_SPARE_RAD, footprint_m=0.4)
     assert cone[:, 0].min() >= 0.0 and around[:, 0].min() < -0.3  # behind the base too
+
+
+def test_objects_not_in_the_newest_view_still_count_as_picked_instead():
+    """Clutter seed 35: no pose over everything remembered, so it planned again with the base
+    kept off the newest view's objects only (older memories may have been moved away); that
+    view was empty, and the second plan, knowing of no neighbour, picked the block in front of
+    the car. Now the remembered neighbours still count: the pick fails, saying which rule."""
+    target = (0.5, 0.5)
+    ring = tuple(
+        Disc(target[0] + 0.2 * math.cos(a), target[1] + 0.2 * math.sin(a), 0.03)
+        for a in np.linspace(0.0, math.tau, 8, endpoint=False)
+    )
+    memory = ObstacleMemory(known=(Disc(*target, 0.06), *ring), latest_view=())
+    step = activity_for(io.PickUp(4, "car", target)).step(Begin(), _situation((-0.5, 0.5, 0.0), memory, surveys=0))
+    assert step.activity is None and isinstance(step.answer, io.PickDone) and not step.answer.success
+    assert "no pick pose (neighbour)" in step.answer.reason

@@ -97,11 +97,15 @@ def plan_pick(acts: Acts, obstacles: ObstacleMemory, target: tuple[float, float]
         linear_speed_m_s=situation.linear_speed_m_s, angular_speed_rad_s=situation.angular_speed_rad_s
     )
     gesturer = () if ga is None else (Disc(ga.x_m, ga.y_m, drive.gesturer_radius_m + drive.safety_margin_m),)
-    # Everything remembered first; if that leaves no way, only what the newest view showed
-    # plus what the base touched: older memories may be objects the experimenter moved
-    # away from the camera's blind zone, and a drive into a real one is blocked by the
-    # world and remembered as a contact, so the next plan goes round it.
+    # Everything remembered first; if that leaves no way, the base may drive over only what
+    # the newest view showed plus what it touched: older memories may be objects the
+    # experimenter moved away from the camera's blind zone, and a drive into a real one is
+    # blocked by the world and remembered as a contact, so the next plan goes round it. But
+    # every object remembered still counts as one that would be picked instead (clutter
+    # seed 35: with the newest view empty, the second plan knew of no neighbour and picked
+    # the block 0.39 m in front of the car where the first had found no pose).
     plan: PickPlan | None = None
+    neighbours = tuple(d for d in obstacles.known if math.dist((d.x_m, d.y_m), target) > TARGET_CLEARANCE_M)
     for remembered in (obstacles.known, obstacles.latest_view + obstacles.contacts):
         others = tuple(d for d in remembered if math.dist((d.x_m, d.y_m), target) > TARGET_CLEARANCE_M)
         # the target's own extent from its centre, for the base's box (what was remembered of it)
@@ -114,7 +118,7 @@ def plan_pick(acts: Acts, obstacles: ObstacleMemory, target: tuple[float, float]
             default=drive.min_object_radius_m,
         )
         target_disc = Disc(target[0], target[1], target_radius_m)
-        known = (*others, target_disc, *gesturer)
+        known = (*neighbours, target_disc, *gesturer)
         # where it stands nothing else can: its own footprint is not an unseen place
         free = (*known, Disc(me.x_m, me.y_m, drive.footprint_radius_m))
         grid = occupancy(
@@ -144,6 +148,7 @@ def plan_pick(acts: Acts, obstacles: ObstacleMemory, target: tuple[float, float]
             target_radius_m=target_radius_m,
             max_final_leg_m=PICK_LEG_M,
             region_clear=cone.clear,
+            neighbours=neighbours,
         )
         plan = PickPlan(approach, others, target_disc, known, free, motion, grid)
         if isinstance(approach, Approach):
