@@ -57,12 +57,14 @@ CONE_SEEN_NOW = "the gripper's cone is seen now (or there is no pick pose)"
 @dataclass(frozen=True)
 class PickPlan:
     """A pick pose planned over what is known (or why there is none), with what it was planned
-    over: the other objects, the target's disc and the grid."""
+    over: the other objects, the target's disc, what is known to stand somewhere (``known``:
+    those and the gesturer; ``free`` adds the observer's own footprint) and the grid."""
 
     approach: Approach | NoApproach
     others: tuple[Disc, ...]
     target: Disc
     known: tuple[Disc, ...]
+    free: tuple[Disc, ...]
     motion: MotionParams
     grid: OccupancyGrid
 
@@ -70,10 +72,17 @@ class PickPlan:
 def unseen_in_cone(
     goal: Pose, d_target_m: float, obstacles: ObstacleMemory, known: Sequence[Disc], drive: DriveParams
 ) -> np.ndarray:
-    """(N, 2): the places in the gripper's cone from ``goal`` where an object nobody saw
-    could stand and be picked instead of the target (at ``d_target_m``)."""
+    """(N, 2): the places where an object nobody saw could stand and be picked instead of the
+    target (at ``d_target_m``) from ``goal``, in the gripper's cone, or be hit by the base
+    standing and turning there (its half diagonal plus the safety margin)."""
     points = pick_region_points(
-        goal, d_target_m, drive.pick_reach_m[0], drive.pick_half_angle_rad, REACH_SPARE_M, CONE_SPARE_RAD
+        goal,
+        d_target_m,
+        drive.pick_reach_m[0],
+        drive.pick_half_angle_rad,
+        REACH_SPARE_M,
+        CONE_SPARE_RAD,
+        drive.footprint_radius_m + drive.safety_margin_m,
     )
     return unseen_places(points, obstacles.floor, known)
 
@@ -88,11 +97,15 @@ def plan_pick(acts: Acts, obstacles: ObstacleMemory, target: tuple[float, float]
         linear_speed_m_s=situation.linear_speed_m_s, angular_speed_rad_s=situation.angular_speed_rad_s
     )
     gesturer = () if ga is None else (Disc(ga.x_m, ga.y_m, drive.gesturer_radius_m + drive.safety_margin_m),)
-    # Everything remembered first; if that leaves no way, only what the newest view showed
-    # plus what the base touched: older memories may be objects the experimenter moved
-    # away from the camera's blind zone, and a drive into a real one is blocked by the
-    # world and remembered as a contact, so the next plan goes round it.
+    # Everything remembered first; if that leaves no way, the base may drive over only what
+    # the newest view showed plus what it touched: older memories may be objects the
+    # experimenter moved away from the camera's blind zone, and a drive into a real one is
+    # blocked by the world and remembered as a contact, so the next plan goes round it. But
+    # every object remembered still counts as one that would be picked instead (clutter
+    # seed 35: with the newest view empty, the second plan knew of no neighbour and picked
+    # the block 0.39 m in front of the car where the first had found no pose).
     plan: PickPlan | None = None
+    neighbours = tuple(d for d in obstacles.known if math.dist((d.x_m, d.y_m), target) > TARGET_CLEARANCE_M)
     for remembered in (obstacles.known, obstacles.latest_view + obstacles.contacts):
         others = tuple(d for d in remembered if math.dist((d.x_m, d.y_m), target) > TARGET_CLEARANCE_M)
         # the target's own extent from its centre, for the base's box (what was remembered of it)
@@ -105,7 +118,9 @@ def plan_pick(acts: Acts, obstacles: ObstacleMemory, target: tuple[float, float]
             default=drive.min_object_radius_m,
         )
         target_disc = Disc(target[0], target[1], target_radius_m)
-        known = (*others, target_disc, *gesturer)
+        known = (*neighbours, target_disc, *gesturer)
+        # where it stands nothing else can: its own footprint is not an unseen place
+        free = (*known, Disc(me.x_m, me.y_m, drive.footprint_radius_m))
         grid = occupancy(
             others, None if ga is None else (ga.x_m, ga.y_m), drive, [target_zone], drive.approach_radius_m
         )
@@ -113,7 +128,7 @@ def plan_pick(acts: Acts, obstacles: ObstacleMemory, target: tuple[float, float]
         far_m = drive.pick_distance_m[1]
         cone = ConeCheck.build(
             obstacles.floor,
-            known,
+            free,
             target,
             far_m + PICK_LEG_M + far_m + REACH_SPARE_M,
             far_m,
@@ -121,6 +136,7 @@ def plan_pick(acts: Acts, obstacles: ObstacleMemory, target: tuple[float, float]
             drive.pick_half_angle_rad,
             REACH_SPARE_M,
             CONE_SPARE_RAD,
+            drive.footprint_radius_m + drive.safety_margin_m,
         )
         approach = pick_approach(
             grid,
@@ -132,8 +148,9 @@ def plan_pick(acts: Acts, obstacles: ObstacleMemory, target: tuple[float, float]
             target_radius_m=target_radius_m,
             max_final_leg_m=PICK_LEG_M,
             region_clear=cone.clear,
+            neighbours=neighbours,
         )
-        plan = PickPlan(approach, others, target_disc, known, motion, grid)
+        plan = PickPlan(approach, others, target_disc, known, free, motion, grid)
         if isinstance(approach, Approach):
             break
     assert plan is not None
@@ -205,7 +222,7 @@ def plan_survey(
     approach = plan.approach
     if isinstance(approach, NoApproach) or approach.region_seen:
         return None
-    places = unseen_in_cone(approach.goal, math.dist(approach.goal[:2], target), obstacles, plan.known, drive)
+    places = unseen_in_cone(approach.goal, math.dist(approach.goal[:2], target), obstacles, plan.free, drive)
     if places.shape[0] == 0:
         return None
     survey = survey_approach(plan.grid, (me.x_m, me.y_m, me.yaw_rad), places, drive, plan.motion, plan.known, avoid)
