@@ -84,19 +84,21 @@ class Doorbell:
     def settle_locked(self) -> None:
         """With ``lock`` held: move what was posted into the inboxes, unless the thread blocked
         on the queue holds an item (it moves everything when it has the lock again)."""
-        if not self._pumping:
+        if not self._pumping and self._posted.qsize():
             self._pump_locked()
 
     def _pump_locked(self) -> None:
         posted = self._posted
-        moved = False
+        count = posted.qsize()
+        if not count:  # the common case of a drain or a wait: one C call, no loop set up
+            return
         # What is there now and no more: a sender posting as fast as this moves (a world at
         # full rate into a recorder's bus) would otherwise keep the taker here for good, never
         # back to its stop flag. Only the pumping thread takes from the queue, nobody pumps now.
-        for _ in range(posted.qsize()):
-            self._deliver_locked(posted.get_nowait())
-            moved = True
-        if moved and self._followers:
+        deliver, take = self._deliver_locked, posted.get_nowait
+        for _ in range(count):
+            deliver(take())
+        if self._followers:
             self._delivered.notify_all()
 
     def _deliver_locked(self, entry: object) -> None:
@@ -228,6 +230,8 @@ class Inbox(Generic[T]):
         bell = self._doorbell
         with bell.lock:
             bell.settle_locked()
+            if not self._items:
+                return []
             items = list(self._items)
             self._items.clear()
             return items
@@ -284,11 +288,13 @@ class Received:
                 outcome: WireModel | DecodeError = decode(self.payload, self.encoding, family)
             except DecodeError as error:
                 outcome = error
-            cached = (family, outcome)
-            object.__setattr__(self, "_decoded", cached)  # a cache, not state: the sample stays as it came
-        if isinstance(cached[1], DecodeError):
-            raise cached[1].with_traceback(None)
-        return cached[1]
+            # a cache, not state: the sample stays as it came (its dict, not the frozen setattr)
+            self.__dict__["_decoded"] = (family, outcome)
+        else:
+            outcome = cached[1]
+        if isinstance(outcome, DecodeError):
+            raise outcome.with_traceback(None)
+        return outcome
 
 
 @dataclass(frozen=True)

@@ -54,6 +54,10 @@ def encoding_for(model: type[WireModel] | WireModel) -> str:
     return f"{JSON_MIME};{model.SCHEMA_NAME}"
 
 
+_ENCODINGS: dict[type[WireModel], str] = {}
+"""encoding_for of each model class encoded so far: ``encode`` formats no string per message."""
+
+
 def encode(message: WireModel) -> tuple[bytes, str]:
     """The JSON bytes of ``message`` and its Zenoh encoding string.
 
@@ -62,7 +66,10 @@ def encode(message: WireModel) -> tuple[bytes, str]:
     The model's own serializer gives the bytes ``model_dump_json`` would give as text (that
     decodes them to a str, which would be encoded back here: the bus's hot path, issue 19).
     """
-    return message.__pydantic_serializer__.to_json(message, exclude_none=True), encoding_for(message)
+    encoding = _ENCODINGS.get(type(message))
+    if encoding is None:
+        encoding = _ENCODINGS.setdefault(type(message), encoding_for(message))
+    return message.__pydantic_serializer__.to_json(message, exclude_none=True), encoding
 
 
 def schema_name_from_encoding(encoding: str | None) -> str | None:
@@ -170,24 +177,6 @@ def _fast_model(encoding: str | None, family: str | Family | None) -> type[WireM
     return model
 
 
-def _decode_fast(data: bytes, encoding: str | None, family: str | Family | None) -> WireModel | None:
-    """The common case in one parse: the encoding names a schema the key may carry, and it validates.
-
-    Anything else returns None, and the careful path below finds out what exactly is wrong.
-    """
-    model = _fast_model(encoding, family)
-    if model is None:
-        return None
-    try:
-        # what model_validate_json calls, without its Python wrapper (the bus's hot path, issue 19)
-        message = cast("WireModel", model.__pydantic_validator__.validate_json(data, strict=True))
-    except ValidationError:
-        return None
-    if isinstance(message, Message) and message.header.protocol_version not in SUPPORTED_PROTOCOL_VERSIONS:
-        return None
-    return message
-
-
 def decode(
     payload: bytes | bytearray | memoryview, encoding: str | None = None, family: str | Family | None = None
 ) -> WireModel:
@@ -198,12 +187,22 @@ def decode(
     """
     document: Any = None
     try:
-        data = bytes(payload)
+        data = payload if type(payload) is bytes else bytes(payload)
         if len(data) > MAX_PAYLOAD_BYTES:
             raise DecodeError("too_large", f"{len(data)} bytes, more than {MAX_PAYLOAD_BYTES}")
-        fast = _decode_fast(data, encoding, family)
-        if fast is not None:
-            return fast
+        # The common case in one parse, inline (the bus's hot path, issue 19): the encoding
+        # names a schema the key may carry, and it validates. Anything else falls through to
+        # the careful path below, which finds out what exactly is wrong.
+        model = _fast_model(encoding, family)
+        if model is not None:
+            try:
+                # what model_validate_json calls, without its Python wrapper
+                message: WireModel = model.__pydantic_validator__.validate_json(data, strict=True)
+            except ValidationError:
+                pass
+            else:
+                if not isinstance(message, Message) or message.header.protocol_version in SUPPORTED_PROTOCOL_VERSIONS:
+                    return message
         try:
             document = json.loads(data)
         except (ValueError, RecursionError) as error:

@@ -26,6 +26,7 @@ import itertools
 import threading
 from collections.abc import Callable
 from pathlib import Path
+from time import time_ns
 from typing import Protocol, TypeVar
 
 import zenoh
@@ -41,7 +42,6 @@ from protocol.bus import (
     ReplyResult,
     RequestServer,
     Subscription,
-    wall_ns,
 )
 from protocol.bus_config import BusConfig, to_zenoh_json5
 from protocol.codec import DecodeError, decode
@@ -166,7 +166,8 @@ class ZenohBus(Bus):
         self._lock = threading.Lock()
         self._closed = False
         self._routed: dict[int, tuple[zenoh.KeyExpr, Inbox[Received]]] = {}  # under doorbell.lock
-        self._routes: dict[str, Inbox[Received]] = {}  # key -> its routed inbox, as found (a cache)
+        self._routes: dict[str, tuple[Inbox[Received], zenoh.Encoding, str | None]] = {}
+        """key -> its routed inbox, as found, and the last encoding on that key with its text (a cache)"""
         self._handles = itertools.count()
         self.doorbell.route = self._route
 
@@ -207,7 +208,7 @@ class ZenohBus(Bus):
             self._undeclare(subscriber)
             with self.doorbell.lock:
                 if self._routed.pop(handle, None) is not None:
-                    self._routes = {key: kept for key, kept in self._routes.items() if kept is not inbox}
+                    self._routes = {key: kept for key, kept in self._routes.items() if kept[0] is not inbox}
 
         return Subscription(key_expr, inbox, close)
 
@@ -216,14 +217,17 @@ class ZenohBus(Bus):
         the taking thread): the one routed subscription whose expression matches its key (they
         do not overlap), and the sample copied out of Zenoh's buffer, stamped now."""
         key = str(sample.key_expr)
-        inbox = self._routes.get(key)
-        if inbox is None:
+        route = self._routes.get(key)
+        encoding = sample.encoding
+        if route is None:
             concrete = zenoh.KeyExpr(key)
             inbox = next((kept for expr, kept in self._routed.values() if expr.intersects(concrete)), None)
             if inbox is None:
                 return None  # its subscription was closed after Zenoh called it
-            self._routes[key] = inbox
-        return inbox, Received(key, sample.payload.to_bytes(), _encoding_text(sample.encoding), wall_ns(), arrival)
+            route = self._routes[key] = (inbox, encoding, _encoding_text(encoding))
+        elif encoding != route[1]:  # a key's encoding rarely changes: comparing costs half of str()
+            route = self._routes[key] = (route[0], encoding, _encoding_text(encoding))
+        return route[0], Received(key, sample.payload.to_bytes(), route[2], time_ns(), arrival)
 
     def serve(self, key_expr: str, capacity: int = 64) -> RequestServer:
         inbox: Inbox[IncomingRequest] = Inbox(capacity, self.doorbell)
