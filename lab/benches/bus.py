@@ -14,6 +14,21 @@ loaded machine a round trip's wall time grows with the CPU it needs, and this do
 Blocks of raw and bus round trips alternate so drift on a shared machine hits both alike, and
 the ratio is the median over ``runs`` separate runs of such blocks (issue 19 item 5).
 
+The floor: ``rawcodec`` is raw zenoh-python doing the Bus's whole job by hand with no Bus (the
+message built and encoded by protocol.codec, decoded with its schema and the link family's
+checks and encoded again by the peer, decoded here; the bytes echo's FIFO channels).
+``overhead_ratio_floor`` (rawcodec over the bytes echo) is what that job costs by itself, so no
+bus that validates what arrives and sends the same JSON gets ``overhead_ratio`` under it, and
+``overhead_ratio_vs_raw_codec`` (the Bus over rawcodec) is what the Bus's own machinery
+(doorbell, inboxes, Received) adds. On the 2-core machine of issue 19 the floor was 1.5-1.6 in
+CPU per round trip and 1.55-2.76 in wall time (at a load of 8-12), above the goal of 1.3: the
+job's Python is about 13 us a round trip (building the message 3.5, encode 1.4 and decode
+3.2 us on each side, against the echo's 1-2 us), and a round trip's wall time grows several
+times what its Python costs (while the app thread works, Zenoh's threads of both processes go
+idle, each wake-up a futex on a virtual CPU), which is also why the standard library's JSON
+(``overhead_ratio_vs_raw_json``) costs as much as the codec. See docs/experiments.md, "The bus
+against raw Zenoh".
+
 ``stages_us`` gives the cost of each stage of the bus's path on its own (medians, this
 process): building the message (``validate``), ``encode``, ``publish`` (the Zenoh put through
 the Bus), the receiving ``callback`` on Zenoh's thread (the post to the doorbell), ``queue``
@@ -52,6 +67,16 @@ RATIOS_COMPARE = {
         "the same Bus round trip p50 over raw zenoh-python doing that job by hand (a JSON document"
         " built and dumped, parsed and dumped back by the peer, parsed here; stdlib json, no schema)"
         " p50; median of the runs: what the Bus adds over the same work without it"
+    ),
+    "overhead_ratio_floor": (
+        "raw zenoh-python doing the Bus's whole job by hand, no Bus (the message built and encoded by"
+        " protocol.codec, decoded with its schema and the link family's checks and encoded again by the"
+        " peer, decoded here; the same FIFO channels as the bytes echo) p50 over the bytes echo p50;"
+        " median of the runs: the floor of overhead_ratio for any bus that does the Bus's job"
+    ),
+    "overhead_ratio_vs_raw_codec": (
+        "the Bus round trip p50 over that by-hand round trip p50; median of the runs: what the Bus's"
+        " own machinery (doorbell, inboxes, Received) adds to the job it does"
     ),
 }
 """What each ratio in the JSON compares (the JSON carries it as ``ratios_compare``)."""
@@ -92,6 +117,8 @@ def run_peer(connect: str, root: str, stop: threading.Event) -> None:
 
         raw_json_pong = session.declare_publisher(keys.bench("rawjson-pong"))
         raw_json_ping = session.declare_subscriber(keys.bench("rawjson-ping"))
+        raw_codec_pong = session.declare_publisher(keys.bench("rawcodec-pong"))
+        raw_codec_ping = session.declare_subscriber(keys.bench("rawcodec-ping"))
 
         def raw_json_echo() -> None:
             while not stop.is_set():
@@ -102,8 +129,24 @@ def run_peer(connect: str, root: str, stop: threading.Event) -> None:
                 document = json.loads(sample.payload.to_bytes())
                 raw_json_pong.put(json.dumps(document, separators=(",", ":")).encode(), encoding=sample.encoding)
 
+        codec_encodings: dict[str, zenoh.Encoding] = {}
+
+        def raw_codec_echo() -> None:
+            while not stop.is_set():
+                try:
+                    sample = raw_codec_ping.recv()
+                except Exception:  # noqa: BLE001 - the subscriber is gone at shutdown
+                    return
+                message = decode(sample.payload.to_bytes(), str(sample.encoding), "link")
+                payload, encoding = encode(message)
+                zenoh_encoding = codec_encodings.get(encoding) or codec_encodings.setdefault(
+                    encoding, zenoh.Encoding(encoding)
+                )
+                raw_codec_pong.put(payload, encoding=zenoh_encoding)
+
         threading.Thread(target=raw_echo, daemon=True).start()
         threading.Thread(target=raw_json_echo, daemon=True).start()
+        threading.Thread(target=raw_codec_echo, daemon=True).start()
         threading.Thread(target=_serve_one_way, args=(bus, stop), daemon=True).start()
         token = bus.declare_presence(PEER_ID)
         flood_count = 0
@@ -144,7 +187,10 @@ def _raw_round_trips(session: zenoh.Session, keys, n: int, prefix: str) -> list[
     sends fixed bytes the peer echoes as they are (the transport's floor, beside ``rawcb``
     whose echo runs in Zenoh's callback); ``rawjson`` is what a raw zenoh-python user writes
     for the Bus's round trip: a JSON document built and dumped per message, parsed by the
-    peer and dumped back, parsed here (the standard library's json; no schema)."""
+    peer and dumped back, parsed here (the standard library's json; no schema); ``rawcodec``
+    does the Bus's whole job by hand, with no Bus: the message built and encoded by the codec,
+    decoded (schema-validated, the link family's checks) and encoded again by the peer,
+    decoded here, over the same FIFO channels (the floor of any bus that does that job)."""
     publisher = session.declare_publisher(keys.bench(f"{prefix}-ping"))
     subscriber = session.declare_subscriber(keys.bench(f"{prefix}-pong"))
     try:
@@ -156,6 +202,10 @@ def _raw_round_trips(session: zenoh.Session, keys, n: int, prefix: str) -> list[
             if prefix == "rawjson":
                 publisher.put(_json_control_message(seq), encoding=zenoh_encoding)
                 json.loads(subscriber.recv().payload.to_bytes())
+            elif prefix == "rawcodec":
+                publisher.put(encode(_control_message(seq))[0], encoding=zenoh_encoding)
+                reply = subscriber.recv()
+                decode(reply.payload.to_bytes(), str(reply.encoding), "link")
             else:
                 publisher.put(payload, encoding=zenoh_encoding)
                 subscriber.recv()
@@ -218,21 +268,25 @@ def run_bench_bus(
         try:
             _wait_for_peer(bus, 20.0)
             _warm_up(bus, 20.0)
-            for prefix in ("raw", "rawjson", "rawcb"):
+            for prefix in ("raw", "rawjson", "rawcodec", "rawcb"):
                 _raw_round_trips(bus.session, bus.keys, 200, prefix)
             _bus_round_trips(bus, 200, 0)
             raw: list[int] = []
             raw_json: list[int] = []
+            raw_codec: list[int] = []
             raw_cb: list[int] = []
             bus_rtt: list[int] = []
             ratios: list[float] = []
             json_ratios: list[float] = []
+            floor_ratios: list[float] = []
+            codec_ratios: list[float] = []
             per_block = max(1, round_trips // (blocks * runs))
-            cpu_ns = {"raw": 0, "rawjson": 0, "bus": 0}
+            cpu_ns = {"raw": 0, "rawjson": 0, "rawcodec": 0, "bus": 0}
 
             for _run in range(runs):
                 run_raw: list[int] = []
                 run_json: list[int] = []
+                run_codec: list[int] = []
                 run_bus: list[int] = []
                 for _block in range(blocks):
                     first_seq = len(bus_rtt) + len(run_bus)
@@ -241,11 +295,17 @@ def run_bench_bus(
                     run_json += _cpu(
                         cpu_ns, "rawjson", lambda: _raw_round_trips(bus.session, bus.keys, per_block, "rawjson")
                     )
+                    run_codec += _cpu(
+                        cpu_ns, "rawcodec", lambda: _raw_round_trips(bus.session, bus.keys, per_block, "rawcodec")
+                    )
                     raw_cb += _raw_round_trips(bus.session, bus.keys, per_block, "rawcb")
                 ratios.append(_percentile_us(run_bus, 0.5) / _percentile_us(run_raw, 0.5))
                 json_ratios.append(_percentile_us(run_bus, 0.5) / _percentile_us(run_json, 0.5))
+                floor_ratios.append(_percentile_us(run_codec, 0.5) / _percentile_us(run_raw, 0.5))
+                codec_ratios.append(_percentile_us(run_bus, 0.5) / _percentile_us(run_codec, 0.5))
                 raw += run_raw
                 raw_json += run_json
+                raw_codec += run_codec
                 bus_rtt += run_bus
             rate, dropped = _flood(bus, flood_messages)
             stages = _stages(bus)
@@ -269,6 +329,11 @@ def run_bench_bus(
         "raw_json_rtt_p50_us": round(_percentile_us(raw_json, 0.5), 1),
         "overhead_ratio_vs_raw_json": round(statistics.median(json_ratios), 3),
         "overhead_ratios_vs_raw_json": [round(r, 3) for r in json_ratios],
+        "raw_codec_rtt_p50_us": round(_percentile_us(raw_codec, 0.5), 1),
+        "overhead_ratio_floor": round(statistics.median(floor_ratios), 3),
+        "overhead_ratios_floor": [round(r, 3) for r in floor_ratios],
+        "overhead_ratio_vs_raw_codec": round(statistics.median(codec_ratios), 3),
+        "overhead_ratios_vs_raw_codec": [round(r, 3) for r in codec_ratios],
         "ratios_compare": RATIOS_COMPARE,
         "stages_us": stages,
         "cpu_us_per_round_trip": {path: round(ns / 1000 / len(bus_rtt), 1) for path, ns in cpu_ns.items()},

@@ -16,7 +16,16 @@ def test_the_bus_bench_reports_the_median_ratio_and_every_stage():
     ratios = result["overhead_ratios"]
     assert isinstance(ratios, list) and len(ratios) == 5
     assert result["overhead_ratio"] == round(statistics.median(ratios), 3)
-    assert set(result["ratios_compare"]) == {"overhead_ratio", "overhead_ratio_vs_raw_json"}
+    assert set(result["ratios_compare"]) == {
+        "overhead_ratio",
+        "overhead_ratio_vs_raw_json",
+        "overhead_ratio_floor",
+        "overhead_ratio_vs_raw_codec",
+    }
+    for name in ("floor", "vs_raw_codec"):
+        runs = result[f"overhead_ratios_{name}"]
+        assert isinstance(runs, list) and len(runs) == 5
+        assert result[f"overhead_ratio_{name}"] == round(statistics.median(runs), 3)
     stages = result["stages_us"]
     assert isinstance(stages, dict)
     costs = {"validate", "encode", "publish", "callback", "decode"}
