@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import json
 from collections.abc import Iterable
-from functools import lru_cache
+from functools import cache, lru_cache
 from typing import Any, cast
 
 from pydantic import ValidationError
@@ -54,8 +54,10 @@ def encoding_for(model: type[WireModel] | WireModel) -> str:
     return f"{JSON_MIME};{model.SCHEMA_NAME}"
 
 
-_ENCODINGS: dict[type[WireModel], str] = {}
-"""encoding_for of each model class encoded so far: ``encode`` formats no string per message."""
+@cache
+def _encoding_of_class(model: type[WireModel]) -> str:
+    """encoding_for, formatted once per model class: ``encode`` formats no string per message."""
+    return encoding_for(model)
 
 
 def encode(message: WireModel) -> tuple[bytes, str]:
@@ -66,10 +68,7 @@ def encode(message: WireModel) -> tuple[bytes, str]:
     The model's own serializer gives the bytes ``model_dump_json`` would give as text (that
     decodes them to a str, which would be encoded back here: the bus's hot path, issue 19).
     """
-    encoding = _ENCODINGS.get(type(message))
-    if encoding is None:
-        encoding = _ENCODINGS.setdefault(type(message), encoding_for(message))
-    return message.__pydantic_serializer__.to_json(message, exclude_none=True), encoding
+    return message.__pydantic_serializer__.to_json(message, exclude_none=True), _encoding_of_class(type(message))
 
 
 def schema_name_from_encoding(encoding: str | None) -> str | None:
