@@ -25,6 +25,7 @@ from agents.observer.approach import (
     leavable_occupancy,
     observation_no_go,
     observation_yaw,
+    occupancy,
     turn_clear,
 )
 from agents.observer.obstacles import ObstacleMemory
@@ -138,6 +139,10 @@ def plan_observation_route(
         ([], 0.25),
     ):
         grid = leavable_occupancy(objects, ga_xy, drive, zones, start, leave_m)
+        # Cells freed for leaving are a way out, never a goal: multi-task seeds 1, 3 and 5
+        # planned the start 0.57-0.73 m from the GA (inside its 0.85 m zone) round after
+        # round and saw no gesture in 21 attempts.
+        goal_ok = ~occupancy([], ga_xy, drive, zones).occupied
         plan = try_plan_observation(
             grid,
             start,
@@ -152,6 +157,12 @@ def plan_observation_route(
             continue
         x_m, y_m = plan.spec.cell_centers_m()
         in_view = cells_keeping_gesturer_in_view(x_m, y_m, plan.final_yaw_rad, ga_xy, drive.max_view_offset_rad)
+        if drive.observation_planner != "stay":
+            reachable_goals = goal_ok & np.isfinite(plan.t_total_s)
+            if not reachable_goals.any():
+                problem = "every reachable cell lies in a no-go zone"
+                continue
+            in_view = in_view & goal_ok if (in_view & reachable_goals).any() else reachable_goals
         # The pose ends in a turn to face the gesturer. Where the grid was freed for leaving
         # (the start, next to what it touched) that turn may sweep the base's corners into
         # what is there (measured: the start next to a remembered contact planned three rounds
@@ -159,12 +170,14 @@ def plan_observation_route(
         # zones; the first such plan only if no relaxation gives a pose it can turn in.
         for _ in range(MAX_CRAMPED_POSES):
             best, path = choose_observation(plan, drive.observation_planner, in_view)
+            cell = plan.spec.cells_of(np.array(best.x_m), np.array(best.y_m))
+            if drive.observation_planner != "stay" and not goal_ok[int(cell[0]), int(cell[1])]:
+                break  # the planner's own optimum, in a cell freed for leaving: fewer zones
             yaw = observation_yaw((best.x_m, best.y_m), ga_xy, best.yaw_rad, drive.max_gesturer_offset_rad)
             planned = PlannedObservation(plan, best, path, yaw, grid)
             if turn_clear((best.x_m, best.y_m, _arrival_yaw(start, path)), yaw, solid, drive):
                 return planned
             cramped.append(planned)
-            cell = plan.spec.cells_of(np.array(best.x_m), np.array(best.y_m))
             in_view = in_view.copy()
             in_view[int(cell[0]), int(cell[1])] = False
             if not (in_view & np.isfinite(plan.t_total_s)).any():
