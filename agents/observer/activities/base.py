@@ -51,7 +51,11 @@ class ActivityParams:
     in place between them; ``look_heading_tolerance_rad``: a first leg this close to the current
     heading needs no turn to look along it; ``ray_look_min_turn_rad``: a smaller turn towards
     where the pointing ray meets the floor would show the same view; ``max_pick_surveys``: looks
-    at the gripper's cone from farther away before a pick, while part of it is unseen."""
+    at the gripper's cone from farther away before a pick, while part of it is unseen;
+    ``ray_doubt_rad``: a candidate selected farther than this off the ray, while where the ray
+    meets the floor is out of view, is checked by a look along the ray (the pointing error's
+    median is 3-4 deg; occluders seeds 4 and 5 selected an object 6.6 and 10.4 deg off the
+    ray, the target lying farther along it, outside the view)."""
 
     max_looks: int = 3
     max_recoveries: int = 2
@@ -62,6 +66,7 @@ class ActivityParams:
     max_pick_surveys: int = 2
     look_heading_tolerance_rad: float = math.radians(10.0)
     ray_look_min_turn_rad: float = math.radians(10.0)
+    ray_doubt_rad: float = math.radians(5.0)
 
 
 @dataclass(frozen=True)

@@ -9,7 +9,9 @@ look where the measured ray meets the floor (backing straight off first when tha
 in the camera's near blind zone, agents/observer/view.py), and selects among that frame's
 candidates with the same ray; if that fails too it goes back to the observation pose and
 heading before answering, so the next attempt sees the gesturer from where the plan put the
-robot.
+robot. A success whose candidate lies more than ``ray_doubt_rad`` off the ray while that
+floor point is out of view is checked the same way: the look along the ray may show the object
+the arm pointed at farther along it; the candidate nearer the ray of the two looks is kept.
 """
 
 from __future__ import annotations
@@ -45,7 +47,7 @@ from agents.observer.perception.pipeline import (
     ray_floor_point,
 )
 from agents.observer.telemetry import CandidatesSeen, CloudSeen, DecisionInput
-from agents.observer.view import viewing_move
+from agents.observer.view import view_problem, viewing_move
 from agents.planning.grid import Disc
 from agents.runtime.logs import LogLevel
 from protocol.messages import CameraFrame, ObservationFailure
@@ -159,12 +161,35 @@ class Observe:
             )
         )
         if result.outcome is ObservationOutcome.TARGET_NOT_IN_VIEW:
-            turned = self._turn_along_ray(result, acts)
+            turned = self._turn_along_ray(result, acts, "no candidate in view")
+            if turned is not None:
+                return acts.step(turned)
+        elif self._doubtful(result, acts):
+            assert result.selection is not None  # a success has its selection
+            doubt = f"the candidate {math.degrees(result.selection.angle_rad):.1f} deg off it, its floor point unseen"
+            turned = self._turn_along_ray(result, acts, doubt)
             if turned is not None:
                 return acts.step(turned)
         return acts.step(None, self._conclude(result, "", acts))
 
-    def _turn_along_ray(self, result: GestureObservation, acts: Acts) -> Observe | None:
+    def _doubtful(self, result: GestureObservation, acts: Acts) -> bool:
+        """A success whose candidate lies more than ``ray_doubt_rad`` off the ray while where
+        the ray meets the floor is out of the current view: what the arm pointed at may lie
+        farther along the ray, unseen."""
+        me, ray = acts.situation.me, result.detection.ray
+        if result.outcome is not ObservationOutcome.SUCCESS or result.selection is None or me is None or ray is None:
+            return False
+        if result.selection.angle_rad <= acts.params.ray_doubt_rad:
+            return False
+        floor = ray_floor_point(ray)
+        if floor is None:
+            return False
+        point = (float(floor[0]), float(floor[1]), TARGET_LOOK_HEIGHT_M)
+        return view_problem(acts.resources.drive.view, (me.x_m, me.y_m, me.yaw_rad), point) is not None
+
+    def _turn_along_ray(
+        self, result: GestureObservation, acts: Acts, why: str = "no candidate in view"
+    ) -> Observe | None:
         """Turn towards where the measured ray meets the floor, if that is off the current
         heading, and back straight off when that point lies in the camera's near blind zone
         (view.viewing_move, as far as the room and what it knows allow); None when neither
@@ -189,7 +214,7 @@ class Observe:
         how = f"backing off {back_m:.2f} m (the near blind zone) to look" if backs else "turning to look"
         acts.say(
             LogLevel.INFO,
-            f"gesture round {intent.round} attempt {intent.attempt}: ray seen, no candidate in view; "
+            f"gesture round {intent.round} attempt {intent.attempt}: ray seen, {why}; "
             f"{how} where it meets the floor ({floor[0]:.2f}, {floor[1]:.2f})",
         )
         if backs:
@@ -213,6 +238,10 @@ class Observe:
             self.first, frame, situation.gesturer, acts.resources.perception, situation.rng("ray_look")
         )
         acts.remember(result.objects, frame)
+        first = self.first
+        if first.outcome is ObservationOutcome.SUCCESS and not _nearer_the_ray(result, first):
+            acts.say(LogLevel.INFO, f"second look along the ray: {result.outcome.value}; the first look's choice kept")
+            return acts.step(None, self._conclude(first, "", acts))
         observed = self._conclude(result, "second look along the ray: ", acts)
         if observed.success:
             return acts.step(None, observed)
@@ -257,3 +286,10 @@ class Observe:
         model = ModelPayload({"histogram": np.asarray(result.histogram, dtype=np.float64)}, {"bins": bins})
         centre = result.target.centroid_m
         return io.GestureObserved(self.request_id, True, None, model, (float(centre[0]), float(centre[1])), detail)
+
+
+def _nearer_the_ray(second: GestureObservation, first: GestureObservation) -> bool:
+    """Whether the second look selected a candidate nearer the (same) ray than the first did."""
+    if second.outcome is not ObservationOutcome.SUCCESS or second.selection is None or first.selection is None:
+        return False
+    return second.selection.angle_rad < first.selection.angle_rad
