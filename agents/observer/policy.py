@@ -490,7 +490,14 @@ def _on_ready(state: ObserverState, conversation: Conversation, message: ReadyTo
     state, request_id = _request(state)
     state = _wait(state, Phase.RELOCATING, now_ns, state.limits.relocation_timeout_s, conversation=conversation)
     return state, [
-        io.PlanObservation(request_id, conversation.gesturer_id, conversation.symbol, message.arm, message.round)
+        io.PlanObservation(
+            request_id,
+            conversation.gesturer_id,
+            conversation.symbol,
+            message.arm,
+            message.round,
+            conversation.unseen_from,
+        )
     ]
 
 
@@ -541,6 +548,8 @@ def _conclude_attempt(
         failure_reason=failure,
     )
     intents: list[io.Intent] = [_to_gesturer(conversation, result)]
+    if failure != "no_gesture_seen":
+        conversation = replace(conversation, arm_seen=True)
     if isinstance(verdict, Seen):
         return _anchored(state, task, conversation, verdict, now_ns, intents)
     intents.append(
@@ -587,7 +596,16 @@ def _next_attempt(
     if conversation.attempt < limits.attempts_per_round:
         return _please_point(state, task, replace(conversation, attempt=conversation.attempt + 1), now_ns, intents)
     if conversation.round < limits.max_rounds:
-        conversation = replace(_fresh_attempt(conversation), round=conversation.round + 1, attempt=1, arm=None)
+        unseen = conversation.spot is not None and not conversation.arm_seen
+        conversation = replace(
+            _fresh_attempt(conversation),
+            round=conversation.round + 1,
+            attempt=1,
+            arm=None,
+            spot=None,
+            arm_seen=False,
+            unseen_from=(*conversation.unseen_from, conversation.spot) if unseen else conversation.unseen_from,
+        )
         state = _wait(
             state,
             Phase.WAITING_READY,
@@ -638,7 +656,7 @@ def _on_pose_reached(state: ObserverState, event: io.ObservationPoseReached, now
         return state, [_log(DEBUG, f"ignored ObservationPoseReached of request {event.request_id}")]
     task, conversation = dialogue
     if event.success:
-        return _please_point(state, task, conversation, now_ns, [])
+        return _please_point(state, task, replace(conversation, spot=event.spot), now_ns, [])
     return _round_lost(state, task, conversation, now_ns, f"observation pose not reached: {event.reason}")
 
 

@@ -73,12 +73,23 @@ class TimerFired:
 
 
 @dataclass(frozen=True)
+class UnseenSpot:
+    """Where the observer stood (``observer_xy_m``) watching the gesturer stand at
+    ``gesturer_xy_m`` (metres, world frame) through a round in which no attempt saw the arm."""
+
+    observer_xy_m: tuple[float, float]
+    gesturer_xy_m: tuple[float, float]
+
+
+@dataclass(frozen=True)
 class ObservationPoseReached:
-    """The observation pose was planned and driven to (``success``), or not, and why."""
+    """The observation pose was planned and driven to (``success``), or not, and why.
+    ``spot``: on arrival, where the observer and the gesturer stood (positioning, metres)."""
 
     request_id: int
     success: bool
     reason: str = ""
+    spot: UnseenSpot | None = None
 
 
 @dataclass(frozen=True)
@@ -215,13 +226,15 @@ class SendTaskResult:
 class PlanObservation:
     """Plan the observation pose for the gesture of ``gesturer_id`` with ``arm`` (GA pose from
     the positioning system, eq 13), drive there, face the gesturer; then report
-    ObservationPoseReached."""
+    ObservationPoseReached. ``unseen_from``: where earlier rounds of the dialogue watched
+    every attempt without seeing the arm (not to be planned again while the GA stands there)."""
 
     request_id: int
     gesturer_id: str
     symbol: str
     arm: Arm
     round: int
+    unseen_from: tuple[UnseenSpot, ...] = ()
 
 
 @dataclass(frozen=True)

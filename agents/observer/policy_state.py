@@ -11,6 +11,7 @@ from enum import Enum
 from typing import TYPE_CHECKING
 
 from agents.observer.anchor_model import ModelPayload
+from agents.observer.policy_io import UnseenSpot
 from agents.observer.tasks.planner import PlanStep, domain_pddl
 from agents.observer.tasks.problem import Fact
 from agents.runtime.sequence import SeqFilter
@@ -102,6 +103,9 @@ class Conversation:
     arm: Arm | None = None
     pointing_done: bool = False
     verdict: Verdict | None = None
+    spot: UnseenSpot | None = None  # where this round watches from, once there
+    arm_seen: bool = False  # some attempt of this round saw the arm
+    unseen_from: tuple[UnseenSpot, ...] = ()  # earlier rounds' spots where no attempt saw it
 
 
 @dataclass(frozen=True)

@@ -264,7 +264,8 @@ class Run:
             self.oa_seq += 1
         elif isinstance(intent, io.PlanObservation):
             ok = node.drive_ok.pop(0) if node.drive_ok else True
-            self.at(node.drive_s, io.ObservationPoseReached(intent.request_id, ok, "" if ok else "blocked"))
+            spot = io.UnseenSpot((0.5 * intent.round, 0.0), (-1.0, 0.0)) if ok else None  # one spot a round
+            self.at(node.drive_s, io.ObservationPoseReached(intent.request_id, ok, "" if ok else "blocked", spot))
         elif isinstance(intent, io.ObserveGesture):
             outcome = node.perception.pop(0) if node.perception else True
             if outcome is True:

@@ -425,3 +425,16 @@ def test_a_deadline_in_a_dialogue_phase_without_its_conversation_ends_the_task()
     result = only_result(run)
     assert result.outcome == "failed" and "without an open dialogue" in result.reason
     assert run.state.task is None
+
+
+def test_a_round_that_never_saw_the_arm_is_not_planned_from_again():
+    """Its spot goes with the next rounds' PlanObservation; a round that saw the arm (an
+    ambiguous pick) does not (multi-task seeds 8 and 9: one pose, three rounds, no arm seen)."""
+    run = Run(node=NodeScript(perception=["no_gesture_seen"] * 3 + ["ambiguous", "no_gesture_seen", "no_gesture_seen"]))
+    run.task()
+    run.run()
+    plans = run.of_type(io.PlanObservation)
+    assert [p.round for p in plans] == [1, 2, 3]
+    round_1 = io.UnseenSpot((0.5, 0.0), (-1.0, 0.0))
+    assert [p.unseen_from for p in plans] == [(), (round_1,), (round_1,)]
+    assert only_result(run).outcome == "succeeded"

@@ -11,6 +11,7 @@ the gesturer stays in view), and the final heading turned towards the gesturer.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -32,7 +33,7 @@ from agents.observer.obstacles import ObstacleMemory
 from agents.observer.telemetry import ObservationPlanned
 from agents.planning.candidates import CandidatePose
 from agents.planning.detection_gp import Arm
-from agents.planning.grid import OccupancyGrid
+from agents.planning.grid import Disc, OccupancyGrid
 from agents.planning.inputs import clamp_into_grid
 from agents.planning.lattice import MotionParams, Pose, path_waypoints
 from agents.planning.objective import NoPlan
@@ -41,6 +42,22 @@ from agents.planning.planners import choose_observation
 from agents.runtime.logs import LogLevel
 
 MAX_CRAMPED_POSES = 4  # poses whose final turn is blocked, passed over before fewer zones
+UNSEEN_RADIUS_M = 0.4
+"""Around a spot from which a whole round saw no arm, the observation pose is not planned
+again while the GA stands where it stood (multi-task seeds 8 and 9: the same pose planned
+three rounds running, 0 of 9 gestures seen); a cell further is a different view."""
+GESTURER_MOVED_M = 0.25
+"""A GA farther than this from where it stood for an unseen spot: that spot's view is new."""
+
+
+def unseen_zones(unseen_from: Sequence[io.UnseenSpot], ga_xy_m: tuple[float, float]) -> list[Disc]:
+    """No-go discs round the spots where a whole round saw no arm of the GA standing where it
+    stands now (within ``GESTURER_MOVED_M``)."""
+    return [
+        Disc(spot.observer_xy_m[0], spot.observer_xy_m[1], UNSEEN_RADIUS_M)
+        for spot in unseen_from
+        if math.dist(spot.gesturer_xy_m, ga_xy_m) <= GESTURER_MOVED_M
+    ]
 
 
 def _arrival_yaw(start: Pose, path: list[Pose]) -> float:
@@ -74,6 +91,7 @@ class ObservationRoute:
             MotionParams(
                 linear_speed_m_s=situation.linear_speed_m_s, angular_speed_rad_s=situation.angular_speed_rad_s
             ),
+            self.intent.unseen_from,
         )
         if isinstance(planned, NoPlan):
             return NoRoute(f"no observation pose: {planned.reason}")
@@ -113,6 +131,7 @@ def plan_observation_route(
     arm: Arm,
     resources: Resources,
     motion: MotionParams,
+    unseen_from: Sequence[io.UnseenSpot] = (),
 ) -> PlannedObservation | NoPlan:
     """Eq 13 from ``start`` over the obstacles known now. Standing inside a no-go zone, the
     robot may leave it; if that leaves no plan, fewer zones: the blind zones around the
@@ -121,13 +140,15 @@ def plan_observation_route(
     the base into a known object on its final turn (``approach.turn_clear``: only cells freed
     for leaving lie so close to one), the first such plan when every relaxation gives one. A start just outside
     the grid of centre positions (the room shrunk by the footprint; the positioning is noisy)
-    plans from the nearest cell."""
+    plans from the nearest cell. ``unseen_from``: spots where a whole round saw no arm; while
+    the GA stands where it stood for one, a zone round it goes with the minimum distance to the
+    GA (``unseen_zones``)."""
     drive = resources.drive
     sx, sy = clamp_into_grid(grid_spec(drive), start[0], start[1])  # a noisy pose at the room's edge
     start = (sx, sy, start[2])
     objects = list(obstacles.known)
     ga_xy = (ga_pose[0], ga_pose[1])
-    near_ga = [observation_no_go(ga_xy, drive)]
+    near_ga = [observation_no_go(ga_xy, drive), *unseen_zones(unseen_from, ga_xy)]
     all_zones = blind_zones(objects, drive) + near_ga
     problem = ""
     cramped: list[PlannedObservation] = []  # plans whose final turn would touch a known object
@@ -139,10 +160,11 @@ def plan_observation_route(
         ([], 0.25),
     ):
         grid = leavable_occupancy(objects, ga_xy, drive, zones, start, leave_m)
-        # Cells freed for leaving are a way out, never a goal: multi-task seeds 1, 3 and 5
-        # planned the start 0.57-0.73 m from the GA (inside its 0.85 m zone) round after
-        # round and saw no gesture in 21 attempts.
-        goal_ok = ~occupancy([], ga_xy, drive, zones).occupied
+        # Cells freed for leaving the GA's zones are a way out, never a goal: multi-task seeds
+        # 1, 3 and 5 planned the start 0.57-0.73 m from the GA (inside its 0.85 m zone) round
+        # after round and saw no gesture in 21 attempts. (A start in an object's blind zone
+        # stays a goal: the object is not the gesturer, demo-like seed 2 watched from there.)
+        goal_ok = ~occupancy([], ga_xy, drive, near_ga if zones else []).occupied
         plan = try_plan_observation(
             grid,
             start,
@@ -160,7 +182,7 @@ def plan_observation_route(
         if drive.observation_planner != "stay":
             reachable_goals = goal_ok & np.isfinite(plan.t_total_s)
             if not reachable_goals.any():
-                problem = "every reachable cell lies in a no-go zone"
+                problem = "every reachable cell lies in the gesturer's zones"
                 continue
             in_view = in_view & goal_ok if (in_view & reachable_goals).any() else reachable_goals
         # The pose ends in a turn to face the gesturer. Where the grid was freed for leaving
@@ -220,10 +242,18 @@ class Relocate:
 
     def _then(self, drive: Drive | Arrived | DriveFailed, acts: Acts) -> Step:
         if isinstance(drive, Arrived):
-            return acts.step(None, self._reached(True))
+            return acts.step(None, self._reached(True, situation=acts.situation))
         if isinstance(drive, DriveFailed):
             return acts.step(None, self._reached(False, drive.reason))
         return acts.step(replace(self, drive=drive))
 
-    def _reached(self, success: bool, reason: str = "") -> io.ObservationPoseReached:
-        return io.ObservationPoseReached(self.request_id, success, reason)
+    def _reached(
+        self, success: bool, reason: str = "", situation: Situation | None = None
+    ) -> io.ObservationPoseReached:
+        """The answer; on arrival with where both robots stand (the policy's ``spot``)."""
+        spot = None
+        if situation is not None:
+            me, ga = situation.me, situation.pose_of(self.intent.gesturer_id)
+            if me is not None and ga is not None:
+                spot = io.UnseenSpot((me.x_m, me.y_m), (ga.x_m, ga.y_m))
+        return io.ObservationPoseReached(self.request_id, success, reason, spot)
