@@ -94,3 +94,29 @@ def test_no_doubt_when_the_ray_is_met_near_the_candidate_or_its_floor_point_is_i
     assert off.outcome is ObservationOutcome.SUCCESS and off.selection is not None
     assert off.selection.angle_rad > math.radians(5.0)
     assert not _observe()._doubtful(off, Acts(_situation(facing)))
+
+
+def _second_look_answer(first: GestureObservation, boxes) -> io.GestureObserved:
+    """The answer after the look along the ray, turning back first when it failed."""
+    observe = _observe()
+    acts = Acts(_situation(ASIDE))
+    turned = observe._turn_along_ray(
+        first, acts, "doubtful", beyond_m=first.target.centroid_m if first.target else None
+    )
+    assert turned is not None
+    (move,) = [r for r in acts.requests if isinstance(r, Move)]
+    pose = (ASIDE[0], ASIDE[1], move.final_yaw_rad)
+    step = turned.step(MotionEnded("arrived"), _situation(pose))
+    step = step.activity.step(Captured(_frame(pose, boxes), None), _situation(pose))
+    if step.answer is None:  # failed: back to the observation heading first
+        step = step.activity.step(MotionEnded("arrived"), _situation(ASIDE))
+    assert isinstance(step.answer, io.GestureObserved)
+    return step.answer
+
+
+def test_an_ambiguous_look_along_the_ray_nearer_it_than_the_first_choice_overrules_it():
+    twin = axis_box([-0.2, -0.15, 0.1], [0.1, 0.1, 0.2], [30, 210, 30])  # on the ray, 0.25 m before the target
+    first = _look_from(ASIDE, [DECOY])
+    assert first.outcome is ObservationOutcome.SUCCESS
+    answer = _second_look_answer(first, [TARGET, twin, DECOY])
+    assert not answer.success and answer.failure_reason == "ambiguous"

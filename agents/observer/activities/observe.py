@@ -165,9 +165,9 @@ class Observe:
             if turned is not None:
                 return acts.step(turned)
         elif self._doubtful(result, acts):
-            assert result.selection is not None  # a success has its selection
+            assert result.selection is not None and result.target is not None  # a success has both
             doubt = f"the candidate {math.degrees(result.selection.angle_rad):.1f} deg off it, its floor point unseen"
-            turned = self._turn_along_ray(result, acts, doubt)
+            turned = self._turn_along_ray(result, acts, doubt, beyond_m=result.target.centroid_m)
             if turned is not None:
                 return acts.step(turned)
         return acts.step(None, self._conclude(result, "", acts))
@@ -188,16 +188,29 @@ class Observe:
         return view_problem(acts.resources.drive.view, (me.x_m, me.y_m, me.yaw_rad), point) is not None
 
     def _turn_along_ray(
-        self, result: GestureObservation, acts: Acts, why: str = "no candidate in view"
+        self,
+        result: GestureObservation,
+        acts: Acts,
+        why: str = "no candidate in view",
+        beyond_m: np.ndarray | None = None,
     ) -> Observe | None:
         """Turn towards where the measured ray meets the floor, if that is off the current
         heading, and back straight off when that point lies in the camera's near blind zone
         (view.viewing_move, as far as the room and what it knows allow); None when neither
-        would change the view."""
+        would change the view. With ``beyond_m`` (a candidate's centre, world frame) the look
+        aims at the ray's floor track halfway between that candidate's foot on the ray and the
+        floor point: what the first view did not show of the ray (occluders seed 4: the
+        target lay there, and a look at the floor point 0.5 m farther left it outside the view)."""
         me = acts.situation.me
-        floor = None if result.detection.ray is None else ray_floor_point(result.detection.ray)
-        if me is None or floor is None:
+        ray = result.detection.ray
+        floor = None if ray is None else ray_floor_point(ray)
+        if me is None or floor is None or ray is None:
             return None
+        if beyond_m is not None:
+            foot_m = float(np.dot(np.asarray(beyond_m) - ray.origin_m, ray.direction))
+            floor_m = float(np.dot(floor - ray.origin_m, ray.direction))
+            if 0.0 < foot_m < floor_m:
+                floor = ray.origin_m + 0.5 * (foot_m + floor_m) * ray.direction
         pose = (me.x_m, me.y_m, me.yaw_rad)
         drive = acts.resources.drive
         move = viewing_move(drive.view, pose, (float(floor[0]), float(floor[1]), TARGET_LOOK_HEIGHT_M))
@@ -215,7 +228,8 @@ class Observe:
         acts.say(
             LogLevel.INFO,
             f"gesture round {intent.round} attempt {intent.attempt}: ray seen, {why}; "
-            f"{how} where it meets the floor ({floor[0]:.2f}, {floor[1]:.2f})",
+            f"{how} {'along it' if beyond_m is not None else 'where it meets the floor'} "
+            f"({floor[0]:.2f}, {floor[1]:.2f})",
         )
         if backs:
             behind = (me.x_m - back_m * math.cos(move.yaw_rad), me.y_m - back_m * math.sin(move.yaw_rad))
@@ -289,7 +303,10 @@ class Observe:
 
 
 def _nearer_the_ray(second: GestureObservation, first: GestureObservation) -> bool:
-    """Whether the second look selected a candidate nearer the (same) ray than the first did."""
-    if second.outcome is not ObservationOutcome.SUCCESS or second.selection is None or first.selection is None:
+    """Whether the second look's best candidate, selected or not (an ambiguous pick reports
+    its best), lies nearer the (same) ray than the first look's selection: then the first is
+    not kept (occluders seed 5: the second look's best was ambiguous and the first's, 8.6 deg
+    off the ray, was kept and wrong); the second look's outcome stands."""
+    if second.selection is None or second.selection.index is None or first.selection is None:
         return False
     return second.selection.angle_rad < first.selection.angle_rad
