@@ -16,6 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from agents.gesturer.perception.detector import Detection as ProposalDetection
 from agents.gesturer.perception.detector import detect
 from agents.gesturer.perception.localization import LocalizationError, localize_box
 from agents.gesturer.perception.model import ClassModel
@@ -24,7 +25,16 @@ from protocol.frames import FrameError, decode_camera_frame
 from protocol.messages import CameraFrame, PositioningPose
 from protocol.messages.geometry import PlanarPose
 
-__all__ = ["DecodedFrame", "FrameError", "SeenObject", "average_pose", "decode_frame", "seen_objects", "sighting_of"]
+__all__ = [
+    "DecodedFrame",
+    "FrameError",
+    "SeenObject",
+    "average_pose",
+    "decode_frame",
+    "seen_objects",
+    "shape_choice",
+    "sighting_of",
+]
 
 
 @dataclass(frozen=True)
@@ -39,11 +49,20 @@ class DecodedFrame:
 
 @dataclass(frozen=True)
 class SeenObject:
-    """One detected object: its symbol, world centroid (3,) in metres and detector score."""
+    """One detected object: its symbol, world centroid (3,) in metres, detector score and
+    ``shape``, its HOG (DPM) score. ``alternative``: not the class's detection but a further
+    proposal of the class above its threshold at another place (a look-alike, or the object
+    itself when the detection fell on a look-alike)."""
 
     symbol: str
     centroid_m: np.ndarray
     score: float
+    shape: float = 0.0
+    alternative: bool = False
+
+
+SEPARATION_M = 0.15
+"""A further proposal localized within this of an object already kept is that object."""
 
 
 def decode_frame(frame: CameraFrame) -> DecodedFrame:
@@ -56,26 +75,68 @@ def decode_frame(frame: CameraFrame) -> DecodedFrame:
 def seen_objects(frame: DecodedFrame, models: dict[str, ClassModel]) -> list[SeenObject]:
     """Every known object the detector finds in the frame, localized on the floor (Sec. IV-A).
 
-    A detection whose box does not meet the floor in front of the camera is dropped.
+    Per class, the detection is ``shape_choice`` among the class's proposals: the final
+    (colour-stage) score says which proposals are the class's objects, their HOG score which
+    of them is the class's shape. The class's further proposals above threshold follow as
+    ``alternative`` objects, each at a place (``SEPARATION_M``) where nothing else was found:
+    the objects that look like it, for the memory to weigh (agents/gesturer/memory.py). A
+    proposal whose box does not meet the floor in front of the camera is dropped.
     """
     result = detect(frame.rgb, models)
     found: list[SeenObject] = []
-    for symbol, detection in sorted(result.best.items()):
-        try:
-            estimate = localize_box(detection.box_px, models[symbol].height_m, frame.camera_matrix, frame.cam2world)
-        except LocalizationError:
-            continue
-        found.append(SeenObject(symbol, estimate.centroid_m, detection.score))
-    return found
+    for symbol in sorted(result.best):
+        detection = shape_choice(result.proposals[symbol])
+        centroid = _floor_centroid(frame, models[symbol], detection.box_px)
+        if centroid is not None:
+            found.append(SeenObject(symbol, centroid, detection.score, detection.dpm_score))
+    extra: list[SeenObject] = []
+    for symbol in sorted(result.best):
+        for proposal in result.proposals[symbol]:
+            if not proposal.above_threshold:
+                continue
+            centroid = _floor_centroid(frame, models[symbol], proposal.box_px)
+            if centroid is None or any(
+                float(np.hypot(*(o.centroid_m[:2] - centroid[:2]))) <= SEPARATION_M for o in found + extra
+            ):
+                continue
+            extra.append(SeenObject(symbol, centroid, proposal.score, proposal.dpm_score, alternative=True))
+    return found + extra
+
+
+def _floor_centroid(frame: DecodedFrame, model: ClassModel, box_px: tuple[float, float, float, float]):
+    """The object's centroid (3,) on the floor from its box; None when the box does not meet
+    the floor in front of the camera."""
+    try:
+        return localize_box(box_px, model.height_m, frame.camera_matrix, frame.cam2world).centroid_m
+    except LocalizationError:
+        return None
+
+
+def shape_choice(proposals: Sequence[ProposalDetection]) -> ProposalDetection:
+    """The proposal above its class's threshold with the best HOG (DPM) score.
+
+    Why: the colour stage clears objects coloured like the class (look-alikes: a blue box next
+    to the blue mug) as surely as the object itself, and then ranks them by colour, which is a
+    coin toss between them; the HOG score ranks the class's shape first far more often. Measured
+    offline on similar-colour seeds 0 to 11 (190 views at 0.8 to 2.3 m from the target, the
+    shipped models, truth only to label the boxes): the best final score lay on the target in
+    111 views, the best HOG score among the proposals above threshold in 156. Raises
+    ValueError when no proposal is above threshold.
+    """
+    above = [p for p in proposals if p.above_threshold]
+    if not above:
+        raise ValueError("shape_choice: no proposal above the threshold")
+    return max(above, key=lambda p: p.dpm_score)
 
 
 def sighting_of(objects: Sequence[SeenObject], symbol: str) -> Sighting | None:
     """The policy's Sighting of ``symbol`` among ``objects`` (all of them obstacles and
-    distractors), or None when the target was not detected."""
-    symbols = [o.symbol for o in objects]
-    if symbol not in symbols:
+    distractors, look-alikes included), its target the class's detection, or None when the
+    target was not detected."""
+    best = [i for i, o in enumerate(objects) if o.symbol == symbol and not o.alternative]
+    if not best:
         return None
-    return Sighting(np.array([o.centroid_m for o in objects], dtype=np.float64).reshape(-1, 3), symbols.index(symbol))
+    return Sighting(np.array([o.centroid_m for o in objects], dtype=np.float64).reshape(-1, 3), best[0])
 
 
 def average_pose(readings: Sequence[PositioningPose]) -> PlanarPose:

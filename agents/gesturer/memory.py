@@ -8,6 +8,18 @@ when looks at its place show it gone: ``misses_to_forget`` looks in a row whose 
 the entry's place (within the detector's reach) without detecting its symbol there (one
 miss may be the detector's, two from anywhere are the object's absence).
 
+Look-alikes: an object coloured like a known one (a blue box beside the blue mug) clears the
+class's detector too, so one symbol may have several entries, one per place (the gate is
+below the spacing of two objects side by side, above the localization error). Which of them
+is the symbol is the trained detector's shape evidence: in every look that found two or
+more of a symbol's places above threshold, each gets its HOG score minus the look's mean
+over them (the comparison within one look cancels light and the score's level), weighted by
+1 m over its range (``shape_weight``: a near look resolves the shape in more pixels, and the
+look from the pointing pose is the nearest), summed over looks (``shape_evidence``).
+``of(symbol)`` is the entry with the most shape evidence, then seen most often, then the
+latest; an entry of a symbol lying at an entry of another kind seen at least as often is
+that other object, not a hypothesis.
+
 Pure: numpy only. Metres, nanoseconds, world frame.
 """
 
@@ -28,6 +40,8 @@ class Detection:
 
     symbol: str
     xyz_m: tuple[float, float, float]
+    shape: float | None = None
+    """The detector's HOG (DPM) score of the detection (dimensionless); None when unknown."""
 
 
 @dataclass(frozen=True)
@@ -43,15 +57,27 @@ class Remembered:
     seen_from: PlanarPose
     looks: int = 1
     misses: int = 0
+    shape_evidence: float = 0.0
+    """Sum over looks of its HOG score minus the mean over the symbol's places in that look,
+    each weighted by ``shape_weight`` of its range (per metre)."""
 
 
 @dataclass(frozen=True)
 class MemoryParams:
     """``gate_m``: a detection within this of an entry of its symbol is that entry;
     ``sigma_base_m`` + ``sigma_per_m`` * range: the spread of one localization;
-    ``misses_to_forget``: looks at its place without it before an entry is dropped."""
+    ``misses_to_forget``: looks at its place without it before an entry is dropped;
+    ``claim_radius_m``: an entry of a symbol this near an entry of another kind seen at least
+    as often is that object.
 
-    gate_m: float = 0.4
+    The gate (0.2 m) is below the distance between the centres of two of the known objects
+    standing side by side (their footprints are 0.12 to 0.2 m across, so about 0.2 m) and
+    above the localization error measured on look-alike scenes (at most about 0.1 m up to
+    2.3 m): two objects are two entries, two looks at one object one. Before it was 0.4 m,
+    and a look-alike 0.22 m from the mug was averaged into the mug's entry."""
+
+    gate_m: float = 0.2
+    claim_radius_m: float = 0.15
     sigma_base_m: float = 0.03
     sigma_per_m: float = 0.04
     misses_to_forget: int = 2
@@ -63,10 +89,27 @@ class ObjectMemory:
 
     entries: tuple[Remembered, ...] = ()
 
-    def of(self, symbol: str) -> Remembered | None:
-        """The entry of ``symbol`` seen most often (the latest on a tie), None if none."""
+    def of(self, symbol: str, claim_radius_m: float = MemoryParams.claim_radius_m) -> Remembered | None:
+        """The hypothesis of ``symbol`` with the most shape evidence (then seen most often,
+        then the latest), None if none (``hypotheses``)."""
+        found = self.hypotheses(symbol, claim_radius_m)
+        return found[0] if found else None
+
+    def hypotheses(self, symbol: str, claim_radius_m: float = MemoryParams.claim_radius_m) -> tuple[Remembered, ...]:
+        """Every entry of ``symbol``, the likeliest first (``of``), without those lying within
+        ``claim_radius_m`` of an entry of another kind seen at least as often (the detector
+        fired on that object), unless every entry of the symbol is such."""
         matches = [e for e in self.entries if e.symbol == symbol]
-        return max(matches, key=lambda e: (e.looks, e.seen_ns)) if matches else None
+        free = [e for e in matches if not self._claimed(e, claim_radius_m)]
+        return tuple(sorted(free or matches, key=lambda e: (-e.shape_evidence, -e.looks, -e.seen_ns)))
+
+    def _claimed(self, entry: Remembered, radius_m: float) -> bool:
+        return any(
+            other.symbol != entry.symbol
+            and other.looks >= entry.looks
+            and float(np.hypot(other.xyz_m[0] - entry.xyz_m[0], other.xyz_m[1] - entry.xyz_m[1])) <= radius_m
+            for other in self.entries
+        )
 
     def centroids_m(self) -> np.ndarray:
         """(n, 3) centroids of every entry, metres."""
@@ -113,7 +156,11 @@ def remember(
     miss and are dropped at ``misses_to_forget``. Returns the memory and the dropped entries."""
     entries = list(memory.entries)
     matched: set[int] = set()
-    for detection in detections:
+    relative = [
+        shape * shape_weight(float(np.hypot(d.xyz_m[0] - base.x_m, d.xyz_m[1] - base.y_m)))
+        for d, shape in zip(detections, _relative_shapes(detections))
+    ]
+    for detection, shape in zip(detections, relative):
         best, best_m = None, params.gate_m
         for i, entry in enumerate(entries):
             if entry.symbol != detection.symbol or i in matched:
@@ -130,11 +177,13 @@ def remember(
                     ((float(covariance[0, 0]), 0.0), (0.0, float(covariance[1, 1]))),
                     now_ns,
                     base,
+                    shape_evidence=shape,
                 )
             )
             matched.add(len(entries) - 1)
         else:
-            entries[best] = _fuse(entries[best], detection, base, now_ns, params)
+            fused = _fuse(entries[best], detection, base, now_ns, params)
+            entries[best] = replace(fused, shape_evidence=fused.shape_evidence + shape)
             matched.add(best)
     kept: list[Remembered] = []
     dropped: list[Remembered] = []
@@ -146,3 +195,26 @@ def remember(
                 continue
         kept.append(entry)
     return ObjectMemory(tuple(kept)), tuple(dropped)
+
+
+def _relative_shapes(detections: Sequence[Detection]) -> list[float]:
+    """Per detection, its HOG score minus the mean over the detections of its symbol in the
+    same look; 0 when it is its symbol's only one or a score is unknown."""
+    by_symbol: dict[str, list[float]] = {}
+    for d in detections:
+        if d.shape is not None:
+            by_symbol.setdefault(d.symbol, []).append(d.shape)
+    result: list[float] = []
+    for d in detections:
+        scores = by_symbol.get(d.symbol, [])
+        if d.shape is None or len(scores) < 2:
+            result.append(0.0)
+        else:
+            result.append(d.shape - sum(scores) / len(scores))
+    return result
+
+
+def shape_weight(range_m: float) -> float:
+    """The weight of one look's shape comparison of an object ``range_m`` away: 1 m over the
+    range, at most 2 (within 0.5 m the camera hardly sees the floor)."""
+    return 1.0 / max(range_m, 0.5)

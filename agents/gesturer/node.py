@@ -468,14 +468,21 @@ class GesturerNode:
         base = average_pose(readings)
         self._view = view_limit(decoded.camera_matrix, decoded.rgb.shape[0], decoded.cam2world, base) or self._view
         sighting = sighting_of(objects, intent.symbol)
-        seen = ", ".join(f"{o.symbol}@({o.centroid_m[0]:.2f}, {o.centroid_m[1]:.2f})" for o in objects) or "nothing"
+        seen = (
+            ", ".join(
+                f"{o.symbol}{'?' if o.alternative else ''}@({o.centroid_m[0]:.2f}, {o.centroid_m[1]:.2f})"
+                f" {o.shape:+.2f}"
+                for o in objects
+            )
+            or "nothing"
+        )
         self.shell.log(
             "info",
             f"{intent.purpose}: at ({base.x_m:.2f}, {base.y_m:.2f}, {base.yaw_rad:.2f}) from "
             f"{len(readings)} readings, saw {seen}",
         )
         detections = tuple(
-            Detection(o.symbol, (float(o.centroid_m[0]), float(o.centroid_m[1]), float(o.centroid_m[2])))
+            Detection(o.symbol, (float(o.centroid_m[0]), float(o.centroid_m[1]), float(o.centroid_m[2])), o.shape)
             for o in objects
         )
         robots = tuple(

@@ -53,7 +53,7 @@ from dataclasses import replace
 import numpy as np
 
 from agents.gesturer.ik import ArmSolution, arm_move_duration_s, solve_pointing
-from agents.gesturer.memory import Detection, ObjectMemory, remember
+from agents.gesturer.memory import Detection, ObjectMemory, Remembered, remember
 from agents.gesturer.policy_types import (
     PREPARING_PHASES,
     ArmFinished,
@@ -610,10 +610,16 @@ class GesturerPolicy:
                 return
         if purpose == "confirm":
             self._confirm(s, event)
-        elif event.sighting is not None or remembered is not None:
-            if event.sighting is None and remembered is not None:  # remembered: this branch has one
+        elif remembered is not None:
+            if event.sighting is None:
                 s.log(INFO, f"{conv.symbol!r} not in view; planning from memory (seen at {_xy(remembered.xyz_m)})")
-            sighting = event.sighting if event.sighting is not None else _memory_sighting(s.state.memory, conv.symbol)
+            elif _dist_m(remembered.xyz_m, event.sighting.target_xyz_m) > s.config.confirm_tolerance_m:
+                s.log(
+                    INFO,
+                    f"this look's {conv.symbol!r} is at {_xy(event.sighting.target_xyz_m)}; the likeliest by shape "
+                    f"(evidence {remembered.shape_evidence:+.2f}, {remembered.looks} looks) at {_xy(remembered.xyz_m)}",
+                )
+            sighting = _planning_sighting(s.state.memory, event, conv.symbol, remembered)
             if not conv.replied:
                 s.send_peer(ShowReply, symbol=conv.symbol, accepted=True)
                 s.conv(replied=True)
@@ -755,28 +761,23 @@ class GesturerPolicy:
 
     def _retreat(self, s: _Step, base: PlanarPose, sighting: Sighting) -> bool:
         """Standing nearer the target than the camera sees the floor, the planner could keep
-        it there, where the confirm look cannot see it: first move straight away from the
-        target to a little beyond that distance, facing it (backing up when it is ahead),
-        then look and plan from there. False when it stands far enough (or has no room)."""
+        it there, where the confirm look cannot see it: first move away from the target to a
+        little beyond that distance, facing it (backing up when it is ahead), then look and
+        plan from there. Straight away from the target when there is room; else the nearest
+        bearing round the target (``_retreat_point``) whose spot is inside the room, off its
+        structure and clear of the objects seen (a GA that had pointed from a corner at one
+        object stands there too close to its neighbour). False when it stands far enough (or
+        no bearing has room)."""
         tx, ty = (float(v) for v in sighting.target_xyz_m[:2])
         near_m = float(self.view.distance_m.min())
         dx, dy = base.x_m - tx, base.y_m - ty
         distance_m = math.hypot(dx, dy)
         if distance_m >= near_m + 0.1 or distance_m < 1e-6:
             return False
-        reach_m = near_m + 0.35
-        to = (tx + reach_m * dx / distance_m, ty + reach_m * dy / distance_m)
-        room = s.config.search_map
-        if room is not None:
-            margin = s.config.body.base.footprint_radius_m + 0.05
-            spec = room.spec
-            inside = (
-                spec.x_min_m + margin <= to[0] <= spec.x_max_m - margin
-                and spec.y_min_m + margin <= to[1] <= spec.y_max_m - margin
-            )
-            if not inside:
-                return False
-        ahead = -dx * math.cos(base.yaw_rad) - dy * math.sin(base.yaw_rad) >= 0.0
+        to = _retreat_point(s.config, base, sighting, near_m + 0.35, s.state.contacts)
+        if to is None:
+            return False
+        ahead = (to[0] - base.x_m) * math.cos(base.yaw_rad) + (to[1] - base.y_m) * math.sin(base.yaw_rad) < 0.0
         command_id = s.new_id()
         s.intents.append(
             Drive(
@@ -819,34 +820,95 @@ class GesturerPolicy:
         s.close("failed", f"not_found: {conv.symbol!r} not seen: {why}{where}", send_end=True)
 
     def _confirm(self, s: _Step, event: Located) -> None:
-        """Re-detection at the pointing pose: point, or re-plan if the target moved or is gone."""
+        """Re-detection at the pointing pose: point, or re-plan if the target moved or is gone.
+
+        Objects stand still during a conversation, and look-alikes clear the detector like the
+        target, so a re-detection at another place is not simply followed. When this look
+        found the planned object too (above the threshold, not the class's detection), the
+        look from the pointing pose compares the two by shape: the GA re-plans towards the
+        other one only when its HOG score leads the planned one's by more than
+        ``shape_switch_margin``, else points at the planned one; with the re-plans used up it
+        points at the hypothesis with the most shape evidence over every look
+        (agents/gesturer/memory.py) instead of giving up. A re-detection on an object of
+        another kind it remembers (as the block model once fired on the car at close range)
+        keeps the planned one; one at a new place with the planned one not found is the
+        target having moved: re-plan. Before, every re-detection 0.15 m or more from the plan
+        was a re-plan, and the estimate jumping between the target and a look-alike used up
+        the re-plans (similar-colour seeds 0, 1 and 7 on main).
+        """
         conv = s.state.conversation
         assert conv is not None and conv.sighting is not None
+        memory = s.state.memory
         if event.sighting is None:
-            if s.state.memory.of(conv.symbol) is None:
+            if memory.of(conv.symbol) is None:
                 s.log(INFO, f"{conv.symbol!r} is not where it was seen (looks at its place missed it): searching")
                 s.conv(sighting=None, plan=None)
                 self._search(s, event)
                 return
             self._replan_locally(s, event.base, conv.sighting, "target not confirmed at the pointing pose")
             return
-        moved_m = float(np.linalg.norm(event.sighting.target_xyz_m - conv.sighting.target_xyz_m))
+        planned = conv.sighting.target_xyz_m
+        moved_m = _dist_m(event.sighting.target_xyz_m, planned)
         sighting = event.sighting
-        if moved_m > s.config.confirm_tolerance_m and _on_another_object(
-            conv.sighting, sighting.target_xyz_m, s.config.confirm_tolerance_m
-        ):
-            # The detector's best proposal fell on an object it had seen beside the target
-            # before (a near look at one object can score like another): objects stand
-            # still during a conversation, so the earlier sighting stays the target.
-            s.log(
-                WARNING,
-                f"the re-detection of {conv.symbol!r} fell on another object seen before, "
-                f"{moved_m:.2f} m from the target; pointing at the earlier sighting",
+        if moved_m > s.config.confirm_tolerance_m:
+            hypotheses = memory.hypotheses(conv.symbol)
+            near = [h for h in hypotheses if _dist_m(h.xyz_m, planned) <= s.config.memory.gate_m]
+            incumbent = min(near, key=lambda h: _dist_m(h.xyz_m, planned)) if near else None
+            best = hypotheses[0] if hypotheses else None
+            found = [d for d in _detections(event, conv.symbol) if d.symbol == conv.symbol]
+            event_shape = max((d.shape for d in found if d.shape is not None), default=0.0)
+            redetected = (
+                None
+                if incumbent is None
+                else max(
+                    (
+                        d.shape if d.shape is not None else event_shape
+                        for d in found
+                        if _dist_m(d.xyz_m, incumbent.xyz_m) <= s.config.memory.gate_m
+                    ),
+                    default=None,
+                )
             )
-            sighting = conv.sighting
-        elif moved_m > s.config.confirm_tolerance_m:
-            self._replan_locally(s, event.base, event.sighting, f"target {moved_m:.2f} m from where it was planned")
-            return
+            on_other = any(
+                e.symbol != conv.symbol
+                and _dist_m(e.xyz_m, event.sighting.target_xyz_m) <= s.config.confirm_tolerance_m
+                for e in memory.entries
+            )
+            if incumbent is not None and on_other:
+                s.log(
+                    WARNING,
+                    f"the re-detection of {conv.symbol!r} fell {moved_m:.2f} m from the target, on another object "
+                    f"seen before; pointing at the one planned on at {_xy(incumbent.xyz_m)}",
+                )
+                sighting = _planning_sighting(memory, event, conv.symbol, incumbent)
+            elif incumbent is None or best is None or redetected is None:
+                self._replan_locally(s, event.base, event.sighting, f"target {moved_m:.2f} m from where it was planned")
+                return
+            else:
+                lead = event_shape - redetected
+                if lead <= s.config.shape_switch_margin:
+                    s.log(
+                        WARNING,
+                        f"the re-detection of {conv.symbol!r} fell {moved_m:.2f} m from the target, on a look-alike "
+                        f"scored alike ({lead:+.2f}); pointing at the one planned on at {_xy(incumbent.xyz_m)}",
+                    )
+                    sighting = _planning_sighting(memory, event, conv.symbol, incumbent)
+                elif conv.replans < s.config.max_replans_per_round:
+                    self._replan_locally(
+                        s,
+                        event.base,
+                        event.sighting,
+                        f"from the pointing pose the {conv.symbol!r} at {_xy(event.sighting.target_xyz_m)} has the "
+                        f"better shape ({lead:+.2f}), {moved_m:.2f} m from where it was planned",
+                    )
+                    return
+                else:
+                    s.log(
+                        WARNING,
+                        f"re-plans used up between {len(hypotheses)} objects that look like {conv.symbol!r}: pointing "
+                        f"at the one with the most shape evidence, at {_xy(best.xyz_m)} ({best.shape_evidence:+.2f})",
+                    )
+                    sighting = _planning_sighting(memory, event, conv.symbol, best)
         solution = solve_pointing(
             s.config.body, event.base, sighting.target_xyz_m, s.config.preferred_arm, s.config.arm_side_tie_m
         )
@@ -1009,17 +1071,68 @@ def _detections(event: Located, symbol: str) -> tuple[Detection, ...]:
     )
 
 
-def _memory_sighting(memory: ObjectMemory, symbol: str) -> Sighting:
-    """A Sighting from the memory: every remembered object, the target ``symbol``'s entry."""
-    target = memory.of(symbol)
-    assert target is not None
-    return Sighting(memory.centroids_m(), memory.entries.index(target))
+def _dist_m(a: object, b: object) -> float:
+    """Floor distance (m) between two positions (x, y, ...)."""
+    ax, ay = (float(v) for v in list(a)[:2])  # type: ignore[call-overload]
+    bx, by = (float(v) for v in list(b)[:2])  # type: ignore[call-overload]
+    return math.hypot(ax - bx, ay - by)
 
 
-def _on_another_object(sighting: Sighting, xyz_m: np.ndarray, radius_m: float) -> bool:
-    """Whether ``xyz_m`` lies within ``radius_m`` of an object of ``sighting`` other than its target."""
-    others = np.delete(sighting.objects_xyz_m, sighting.target_index, axis=0)
-    return bool(others.size) and bool(np.min(np.linalg.norm(others - xyz_m, axis=1)) <= radius_m)
+def _planning_sighting(memory: ObjectMemory, event: Located, symbol: str, target: Remembered) -> Sighting:
+    """What the planner counts (eq 3) with ``target`` (a memory entry of ``symbol``) as the
+    target: every object of this look (look-alikes included) and every other hypothesis of
+    ``symbol``; when the look saw nothing, every remembered object. A point within 0.15 m of
+    one already counted is that object."""
+    if event.detections is not None and event.detections:
+        seen = [d.xyz_m for d in event.detections]
+    elif event.sighting is not None:
+        seen = [tuple(float(v) for v in xyz) for xyz in event.sighting.objects_xyz_m]
+    else:
+        seen = [e.xyz_m for e in memory.entries]
+    points: list[tuple[float, ...]] = [tuple(float(v) for v in target.xyz_m)]
+    for xyz in seen + [h.xyz_m for h in memory.hypotheses(symbol)]:
+        if all(_dist_m(xyz, p) > 0.15 for p in points):
+            points.append(tuple(float(v) for v in xyz))
+    return Sighting(np.array(points, dtype=np.float64).reshape(-1, 3), 0)
+
+
+RETREAT_STEP_RAD = math.radians(20.0)
+"""Bearings round the target tried for a retreat, this far apart, nearest the straight-away one first."""
+
+
+def _retreat_point(
+    config: PolicyConfig,
+    base: PlanarPose,
+    sighting: Sighting,
+    reach_m: float,
+    contacts: tuple[Disc, ...],
+) -> tuple[float, float] | None:
+    """Where to stand ``reach_m`` from the target of ``sighting``: on the bearing from the
+    target nearest the GA's own, among those whose spot is inside the prior map's free floor
+    (``SearchMap.blocked``: bounds and structure grown by the footprint) and at least a
+    footprint radius plus 0.1 m from the sighting's other objects and the bumps; None when
+    none is. Without a map only the straight-away spot is tried."""
+    tx, ty = (float(v) for v in sighting.target_xyz_m[:2])
+    distance_m = max(math.hypot(base.x_m - tx, base.y_m - ty), 1e-9)
+    ux, uy = (base.x_m - tx) / distance_m, (base.y_m - ty) / distance_m
+    room = config.search_map
+    steps = int(math.pi / RETREAT_STEP_RAD) if room is not None else 0
+    others = [
+        (float(p[0]), float(p[1])) for i, p in enumerate(sighting.objects_xyz_m) if i != sighting.target_index
+    ] + [(d.x_m, d.y_m) for d in contacts]
+    clear_m = config.body.base.footprint_radius_m + 0.1
+    for k in range(2 * steps + 1):
+        turn_rad = (k + 1) // 2 * RETREAT_STEP_RAD * (1 if k % 2 else -1)
+        c, si = math.cos(turn_rad), math.sin(turn_rad)
+        to = (tx + reach_m * (c * ux - si * uy), ty + reach_m * (si * ux + c * uy))
+        if room is not None:
+            iy, ix, inside = room.spec.cells_of(np.asarray(to[0]), np.asarray(to[1]))
+            if not bool(inside) or bool(room.blocked[int(iy), int(ix)]):
+                continue
+        if k and any(math.dist(to, o) < clear_m for o in others):
+            continue
+        return to
+    return None
 
 
 def _kind(message: Message) -> str:

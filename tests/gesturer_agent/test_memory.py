@@ -130,3 +130,28 @@ def test_standing_nearer_the_target_than_the_camera_sees_it_backs_away_before_pl
     ((x, y),) = back[0].waypoints_xy_m
     assert x < 0.35 - 0.65 and abs(y) < 1e-9
     assert h.plan_calls and h.plan_calls[0].base.x_m == x  # planned from where it backed to
+
+
+def test_with_no_room_straight_behind_it_retreats_on_another_bearing_round_the_target():
+    """A target 0.35 m ahead and the room's wall 0.5 m behind: backing straight away would
+    leave the room, so it moves to the nearest bearing round the target that is inside the
+    room and clear of the other object, a little beyond what the camera sees, facing the
+    target (before, it stayed where the confirm look could not see the target)."""
+    from agents.gesturer.search import SearchMap
+    from tests.described import gesturer_body
+    from tests.gesturer_agent.harness import config
+
+    body = gesturer_body()
+    room = SearchMap.from_prior_map((-0.5, 3.0, -2.0, 2.0), (), body.base.footprint_radius_m)
+    near = np.array([[0.35, 0.0, 0.05], [2.0, -0.6, 0.05]])
+    h = Harness(config(search_map=room), locate=lambda intent, n: Sighting(near, 0))
+    h.say(ShowRequest, symbol="car")
+    h.advance(40.0)
+    moves = [d for d in h.of_type(Drive) if h.plan_calls and d.command_id < h.plan_calls[0].request_id]
+    assert moves, "no retreat before planning"
+    ((x, y),) = moves[0].waypoints_xy_m
+    iy, ix, inside = room.spec.cells_of(np.asarray(x), np.asarray(y))
+    assert bool(inside) and not room.blocked[int(iy), int(ix)]
+    assert np.hypot(x - 0.35, y) > 0.65 and abs(y) > 0.1
+    assert abs(moves[0].final_yaw_rad - np.arctan2(-y, 0.35 - x)) < 1e-9
+    assert h.plan_calls[0].base.x_m == x and h.plan_calls[0].base.y_m == y
