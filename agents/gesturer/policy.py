@@ -613,13 +613,15 @@ class GesturerPolicy:
         elif remembered is not None:
             if event.sighting is None:
                 s.log(INFO, f"{conv.symbol!r} not in view; planning from memory (seen at {_xy(remembered.xyz_m)})")
-            elif _dist_m(remembered.xyz_m, event.sighting.target_xyz_m) > s.config.confirm_tolerance_m:
-                s.log(
-                    INFO,
-                    f"this look's {conv.symbol!r} is at {_xy(event.sighting.target_xyz_m)}; the likeliest by shape "
-                    f"(evidence {remembered.shape_evidence:+.2f}, {remembered.looks} looks) at {_xy(remembered.xyz_m)}",
+                target = remembered
+            else:
+                # What this look saw is the target (the class's detection, by shape): what the
+                # memory holds from before may have been moved since (a shuffle between tasks).
+                target = (
+                    _entry_at(s.state.memory, conv.symbol, event.sighting.target_xyz_m, s.config.memory.gate_m)
+                    or remembered
                 )
-            sighting = _planning_sighting(s.state.memory, event, conv.symbol, remembered)
+            sighting = _planning_sighting(s.state.memory, event, conv.symbol, target)
             if not conv.replied:
                 s.send_peer(ShowReply, symbol=conv.symbol, accepted=True)
                 s.conv(replied=True)
@@ -844,6 +846,19 @@ class GesturerPolicy:
                 s.log(INFO, f"{conv.symbol!r} is not where it was seen (looks at its place missed it): searching")
                 s.conv(sighting=None, plan=None)
                 self._search(s, event)
+                return
+            planned_entry = _entry_at(memory, conv.symbol, conv.sighting.target_xyz_m, s.config.memory.gate_m)
+            remaining = memory.of(conv.symbol)
+            if planned_entry is None and remaining is not None:
+                # Looks at the planned place missed it and it is forgotten: plan on the place of
+                # the symbol still remembered, not again on the forgotten one.
+                self._replan_locally(
+                    s,
+                    event.base,
+                    _planning_sighting(memory, event, conv.symbol, remaining),
+                    f"target not confirmed at the pointing pose and forgotten there; "
+                    f"remembered at {_xy(remaining.xyz_m)}",
+                )
                 return
             self._replan_locally(s, event.base, conv.sighting, "target not confirmed at the pointing pose")
             return
@@ -1076,6 +1091,12 @@ def _dist_m(a: object, b: object) -> float:
     ax, ay = (float(v) for v in list(a)[:2])  # type: ignore[call-overload]
     bx, by = (float(v) for v in list(b)[:2])  # type: ignore[call-overload]
     return math.hypot(ax - bx, ay - by)
+
+
+def _entry_at(memory: ObjectMemory, symbol: str, xyz_m: object, gate_m: float) -> Remembered | None:
+    """The memory's entry of ``symbol`` nearest ``xyz_m`` within ``gate_m``, None if none."""
+    near = [e for e in memory.entries if e.symbol == symbol and _dist_m(e.xyz_m, xyz_m) <= gate_m]
+    return min(near, key=lambda e: _dist_m(e.xyz_m, xyz_m)) if near else None
 
 
 def _planning_sighting(memory: ObjectMemory, event: Located, symbol: str, target: Remembered) -> Sighting:

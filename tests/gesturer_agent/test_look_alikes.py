@@ -146,3 +146,40 @@ def test_with_the_re_plans_used_up_between_look_alikes_it_points_at_the_likelies
     assert len(h.plan_calls) == 1 + h.policy.config.max_replans_per_round
     assert h.kinds() == ["ShowReply", "ReadyToPoint"], h.kinds()
     assert np.allclose(h.state.conversation.sighting.target_xyz_m[:2], TARGET[:2], atol=0.02)  # type: ignore[union-attr]
+
+
+def test_a_later_request_plans_on_what_this_look_sees_not_on_an_older_place():
+    """The car was pointed at from A (seen twice); for the next request of the session the
+    first look finds it at B (moved between tasks, as a shuffle does): the plan's target is
+    B, not A, which the memory still holds and had seen more often."""
+    from protocol.messages import ConversationEnd
+
+    moved = (-1.0, 1.2, 0.05)
+    h = _harness([(Detection("car", TARGET, 0.7),), (Detection("car", TARGET, 0.7),), (Detection("car", moved, 0.7),)])
+    h.say(ShowRequest, symbol="car")
+    h.advance(30.0)
+    h.say(ConversationEnd, symbol="car", outcome="anchored", reason="")
+    h.say(ShowRequest, symbol="car", conversation_id="c2")
+    h.advance(1.0)
+    assert len(h.plan_calls) == 2
+    assert np.allclose(h.plan_calls[1].sighting.target_xyz_m[:2], moved[:2])
+
+
+def test_a_planned_place_forgotten_at_the_pointing_pose_re_plans_on_the_place_still_remembered():
+    """Planned on A; from the pointing pose nothing of the car is seen, twice, with A in view:
+    A is forgotten, and the next plan is on B (remembered out of view), not on A again (before:
+    two re-plans on the forgotten A, then it gave up)."""
+    from agents.gesturer.search import SearchMap
+    from tests.described import gesturer_body
+    from tests.gesturer_agent.harness import config
+
+    behind = (-1.5, 0.0, 0.05)
+    room = SearchMap.from_prior_map((-2.0, 3.5, -2.0, 2.0), (), gesturer_body().base.footprint_radius_m)
+    h = _harness([(Detection("car", TARGET, 0.7), Detection("car", behind, 0.5)), (Detection("mug", OTHER, 0.3),)])
+    h.policy = type(h.policy)(config(search_map=room))
+    h.state = h.policy.initial_state()
+    h.say(ShowRequest, symbol="car")
+    h.advance(40.0)
+    targets = [tuple(np.round(p.sighting.target_xyz_m[:2], 2)) for p in h.plan_calls]
+    assert targets[0] == TARGET[:2]
+    assert targets[-1] == behind[:2], targets
