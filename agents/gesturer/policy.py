@@ -616,11 +616,10 @@ class GesturerPolicy:
                 target = remembered
             else:
                 # What this look saw is the target (the class's detection, by shape): what the
-                # memory holds from before may have been moved since (a shuffle between tasks).
-                target = (
-                    _entry_at(s.state.memory, conv.symbol, event.sighting.target_xyz_m, s.config.memory.gate_m)
-                    or remembered
-                )
+                # memory holds from before may have been moved since (a shuffle between tasks);
+                # unless it lies on an object of another kind (not a hypothesis of the symbol).
+                seen = _entry_at(s.state.memory, conv.symbol, event.sighting.target_xyz_m, s.config.memory.gate_m)
+                target = seen if seen is not None and seen in s.state.memory.hypotheses(conv.symbol) else remembered
             sighting = _planning_sighting(s.state.memory, event, conv.symbol, target)
             if not conv.replied:
                 s.send_peer(ShowReply, symbol=conv.symbol, accepted=True)

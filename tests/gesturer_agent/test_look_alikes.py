@@ -183,3 +183,14 @@ def test_a_planned_place_forgotten_at_the_pointing_pose_re_plans_on_the_place_st
     targets = [tuple(np.round(p.sighting.target_xyz_m[:2], 2)) for p in h.plan_calls]
     assert targets[0] == TARGET[:2]
     assert targets[-1] == behind[:2], targets
+
+
+def test_a_detection_on_an_object_of_another_kind_is_not_planned_on():
+    """Every class fires on one look-alike (the ball, block and car models alike, as on
+    similar-colour seed 19): the ball seen there twice claims the place, so the car's plan
+    is on its other hypothesis, not on this look's detection."""
+    claimed = (Detection("ball", OTHER, 0.1), Detection("car", OTHER, 0.3), Detection("car", TARGET, 0.25))
+    h = _harness([(Detection("ball", OTHER, 0.1),), claimed])
+    h.say(ShowRequest, symbol="car")  # the first look sees the ball alone: the search turns
+    h.advance(3.0)
+    assert h.plan_calls and np.allclose(h.plan_calls[0].sighting.target_xyz_m[:2], TARGET[:2])
