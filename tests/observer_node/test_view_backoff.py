@@ -140,3 +140,53 @@ def test_backing_off_stops_short_of_what_it_knows_behind_it():
     (move,) = [r for r in acts.requests if isinstance(r, Move)]
     behind = move.waypoints_xy_m[0]
     assert math.dist(behind, me[:2]) < 0.75 - DRIVE.base_half_length_m - wall_behind.radius_m
+
+
+def _ray_through(hand_m, floor_xy) -> GestureObservation:
+    """A first look that saw the arm at ``hand_m`` pointing at ``floor_xy`` and no candidate."""
+    hand = np.asarray(hand_m, dtype=np.float64)
+    direction = np.array([floor_xy[0], floor_xy[1], 0.0]) - hand
+    direction /= np.linalg.norm(direction)
+    ray = PointingRay(hand, direction, hand - 0.4 * direction)
+    detection = GestureDetection(True, ray, 0.8, None, np.zeros((0, 3)), 0.5, 1.0, 0)
+    return GestureObservation(ObservationOutcome.TARGET_NOT_IN_VIEW, detection, None, (), None, None, 1, 1)
+
+
+# the ray's low stretch passes 0.42 m from the base centre, over floor nobody saw; its floor point
+# lies 90 deg to the left: turning in place there sweeps the base's corners over that stretch,
+# where the pointed-at object may stand below the image (demo-like seed 2's second task)
+NEAR_HAND_M = (0.9, -0.5, 0.45)
+NEAR_FLOOR_XY = (0.0, 0.7)
+
+
+def _line_distance_m(xy, a, b) -> float:
+    (ax, ay), (bx, by) = a, b
+    return abs((bx - ax) * (ay - xy[1]) - (ax - xy[0]) * (by - ay)) / math.dist(a, b)
+
+
+def test_the_look_still_turns_in_place_when_it_cannot_back_away_from_the_rays_low_stretch():
+    behind = Disc(-0.5, 0.0, 0.15)  # 0.06 m behind the base's rear edge
+    situation = replace(_situation((0.0, 0.0, 0.0)), obstacles=ObstacleMemory(known=(behind,)))
+    acts = Acts(situation)
+    turned = _observe()._turn_along_ray(_ray_through(NEAR_HAND_M, NEAR_FLOOR_XY), acts)
+    assert turned is not None  # a look that may touch beats no look (multi-task seed 9)
+    (move,) = [r for r in acts.requests if isinstance(r, Move)]
+    # turned where it stands: whatever it backs off then goes along the new heading, not the old
+    assert all(abs(x) < 0.06 for x, _ in move.waypoints_xy_m)
+
+
+def test_the_look_backs_straight_before_turning_near_the_rays_low_stretch():
+    situation = _situation((0.0, 0.0, 0.0))
+    acts = Acts(situation)
+    turned = _observe()._turn_along_ray(_ray_through(NEAR_HAND_M, NEAR_FLOOR_XY), acts)
+    assert turned is not None
+    (move,) = [r for r in acts.requests if isinstance(r, Move)]
+    assert move.reverse
+    first = move.waypoints_xy_m[0]
+    assert first[0] < -0.05 and first[1] == pytest.approx(0.0, abs=1e-9)  # straight back, not yet turned
+    low_start = (0.6, -0.1)  # where the ray comes down to 0.3 m
+    assert _line_distance_m(first, low_start, NEAR_FLOOR_XY) >= DRIVE.footprint_radius_m + 0.1
+    # the way back to the observation pose passes the same straight stretch
+    back = turned._turn_back(io.GestureObserved(1, False, "target_not_in_view"), Acts(situation))
+    (way,) = [r for r in back.requests if isinstance(r, Move)]
+    assert way.waypoints_xy_m[-1] == (0.0, 0.0)

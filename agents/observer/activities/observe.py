@@ -17,6 +17,7 @@ the arm pointed at farther along it; the candidate nearer the ray of the two loo
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from enum import Enum
 from typing import cast
@@ -37,8 +38,10 @@ from agents.observer.activities.base import (
 )
 from agents.observer.anchor_model import ModelPayload
 from agents.observer.approach import room_to_back_m
+from agents.observer.floor_seen import FloorSeen, unseen_places
 from agents.observer.perception.cloud import frame_to_cloud
 from agents.observer.perception.frames import RgbdFrame
+from agents.observer.perception.gesture import PointingRay
 from agents.observer.perception.pipeline import (
     GestureObservation,
     ObservationOutcome,
@@ -49,12 +52,61 @@ from agents.observer.perception.pipeline import (
 from agents.observer.telemetry import CandidatesSeen, CloudSeen, DecisionInput
 from agents.observer.view import view_problem, viewing_move
 from agents.planning.grid import Disc
+from agents.planning.lattice import Pose
 from agents.runtime.logs import LogLevel
 from protocol.messages import CameraFrame, ObservationFailure
 
 TARGET_LOOK_HEIGHT_M = 0.05
 """The height (m) the look along the ray wants in view where the ray meets the floor: the
 lower half of a tabletop-sized object standing there."""
+
+TRACK_HEIGHT_M = 0.3
+"""Below this height (m) the pointing ray can meet what it points at: the tallest object the
+observer picks (0.22 m) with spare. Where that low stretch of the ray passes over floor nobody
+saw free, the pointed-at object may stand, unseen in the near blind zone (view.py)."""
+
+TRACK_STEP_M = 0.05
+TRACK_SPARE_M = 0.15
+"""How far (m) the centre of what the ray meets can lie off its track: the half diagonal of the
+largest object the observer picks (0.12 m) and the measured ray's error."""
+
+
+def turn_hazards(ray: PointingRay, floor_xyz_m: np.ndarray, floor: FloorSeen, known: Sequence[Disc]) -> list[Disc]:
+    """What turning in place could sweep into (world frame, m): the known objects, and a disc
+    at every point of the ray's low stretch (below
+    TRACK_HEIGHT_M, up to where it meets the floor ``floor_xyz_m``) over unseen floor, as wide as
+    TRACK_SPARE_M. Demo-like seed 2: the target stood 0.4 m ahead, below the image, 0.12 m off
+    the ray's track, and the turn to look hit it."""
+    origin, direction = np.asarray(ray.origin_m, dtype=np.float64), np.asarray(ray.direction, dtype=np.float64)
+    end_m = float(np.dot(np.asarray(floor_xyz_m, dtype=np.float64) - origin, direction))
+    if direction[2] < -1e-9:
+        start_m = max(0.0, (TRACK_HEIGHT_M - origin[2]) / direction[2])
+    else:
+        start_m = 0.0
+    points = np.zeros((0, 2))
+    if end_m > start_m:
+        t = np.arange(start_m, end_m + 1e-9, TRACK_STEP_M)
+        points = unseen_places((origin[None, :2] + t[:, None] * direction[None, :2]), floor, ())
+    return [*known, *(Disc(float(x), float(y), TRACK_SPARE_M) for x, y in points)]
+
+
+def sweep_clear(xy_m: Sequence[float], hazards: Sequence[Disc], sweep_radius_m: float) -> bool:
+    """Whether a base turning in place at ``xy_m`` (its half diagonal ``sweep_radius_m``)
+    keeps off every hazard disc."""
+    return all(math.dist(xy_m, (d.x_m, d.y_m)) >= sweep_radius_m + d.radius_m for d in hazards)
+
+
+def clear_to_turn_m(pose: Pose, hazards: Sequence[Disc], sweep_radius_m: float, room_m: float) -> float | None:
+    """The least distance (m, in TRACK_STEP_M steps, at most ``room_m``) to back straight up
+    from ``pose`` before turning in place keeps off every hazard; None when no such distance
+    (the look then turns where it stands: not looking lost multi-task seed 9's task, the ray's
+    low stretch passing beside the base with nothing on it)."""
+    c, s = math.cos(pose[2]), math.sin(pose[2])
+    for step in range(int(room_m / TRACK_STEP_M + 1e-9) + 1):
+        u = step * TRACK_STEP_M
+        if sweep_clear((pose[0] - u * c, pose[1] - u * s), hazards, sweep_radius_m):
+            return u
+    return None
 
 
 class Wait(Enum):
@@ -78,6 +130,7 @@ class Observe:
     first: GestureObservation | None = None  # the first look's result, for the look along the ray
     heading_rad: float = 0.0  # the observation heading to turn back to
     origin_xy_m: tuple[float, float] | None = None  # where it stood before backing off to look
+    via_xy_m: tuple[tuple[float, float], ...] = ()  # where it backed straight to before turning
     answer: io.GestureObserved | None = None  # what to answer after turning back
 
     @property
@@ -213,18 +266,35 @@ class Observe:
                 floor = ray.origin_m + 0.5 * (foot_m + floor_m) * ray.direction
         pose = (me.x_m, me.y_m, me.yaw_rad)
         drive = acts.resources.drive
-        move = viewing_move(drive.view, pose, (float(floor[0]), float(floor[1]), TARGET_LOOK_HEIGHT_M))
+        look_xyz = (float(floor[0]), float(floor[1]), TARGET_LOOK_HEIGHT_M)
+        move = viewing_move(drive.view, pose, look_xyz)
         ga = acts.situation.pose_of(self.intent.gesturer_id)
         keep_off = list(acts.obstacles.known)
         if ga is not None:
             keep_off.append(Disc(ga.x_m, ga.y_m, drive.gesturer_radius_m))
+        turns = abs(math.remainder(move.yaw_rad - me.yaw_rad, math.tau)) >= acts.params.ray_look_min_turn_rad
+        via: tuple[tuple[float, float], ...] = ()
+        if turns:
+            hazards = turn_hazards(ray, floor, acts.obstacles.floor, acts.obstacles.known)
+            if not sweep_clear(pose[:2], hazards, drive.footprint_radius_m):
+                c, s = math.cos(me.yaw_rad), math.sin(me.yaw_rad)
+                behind = [h for h in hazards if (h.x_m - me.x_m) * c + (h.y_m - me.y_m) * s < 0.0]
+                room = room_to_back_m(pose, me.yaw_rad, [*keep_off, *behind], drive)
+                clear_m = clear_to_turn_m(pose, hazards, drive.footprint_radius_m, room)
+                if clear_m is not None and clear_m > 0.0:
+                    via = ((me.x_m - clear_m * math.cos(me.yaw_rad), me.y_m - clear_m * math.sin(me.yaw_rad)),)
+                    pose = (*via[0], me.yaw_rad)
+                    move = viewing_move(drive.view, pose, look_xyz)
         back_m = min(move.back_m, room_to_back_m(pose, move.yaw_rad, keep_off, drive))
         backs = back_m >= acts.params.min_back_away_m
-        turns = abs(math.remainder(move.yaw_rad - me.yaw_rad, math.tau)) >= acts.params.ray_look_min_turn_rad
         if not (turns or backs):
             return None
         intent = self.intent
         how = f"backing off {back_m:.2f} m (the near blind zone) to look" if backs else "turning to look"
+        if via:
+            how = (
+                f"backing straight {math.dist(via[0], (me.x_m, me.y_m)):.2f} m (clear of the ray's low stretch), {how}"
+            )
         acts.say(
             LogLevel.INFO,
             f"gesture round {intent.round} attempt {intent.attempt}: ray seen, {why}; "
@@ -232,8 +302,10 @@ class Observe:
             f"({floor[0]:.2f}, {floor[1]:.2f})",
         )
         if backs:
-            behind = (me.x_m - back_m * math.cos(move.yaw_rad), me.y_m - back_m * math.sin(move.yaw_rad))
-            acts.move((behind,), move.yaw_rad, reverse=True)
+            behind = (pose[0] - back_m * math.cos(move.yaw_rad), pose[1] - back_m * math.sin(move.yaw_rad))
+            acts.move((*via, behind), move.yaw_rad, reverse=True)
+        elif via:
+            acts.move(via, move.yaw_rad, reverse=True)
         else:
             acts.move((), move.yaw_rad)
         return replace(
@@ -241,7 +313,8 @@ class Observe:
             wait=Wait.RAY_TURN,
             first=result,
             heading_rad=me.yaw_rad,
-            origin_xy_m=(me.x_m, me.y_m) if backs else None,
+            origin_xy_m=(me.x_m, me.y_m) if backs or via else None,
+            via_xy_m=via if backs else (),
         )
 
     def _look_along_ray(self, frame: RgbdFrame, acts: Acts) -> Step:
@@ -263,7 +336,8 @@ class Observe:
 
     def _turn_back(self, observed: io.GestureObserved, acts: Acts) -> Step:
         """Back to the observation pose (it came straight back from there: the way is free)."""
-        acts.move(() if self.origin_xy_m is None else (self.origin_xy_m,), self.heading_rad)
+        way = () if self.origin_xy_m is None else (*reversed(self.via_xy_m), self.origin_xy_m)
+        acts.move(way, self.heading_rad)
         return acts.step(replace(self, wait=Wait.RETURN, answer=observed))
 
     def _conclude(self, result: GestureObservation, prefix: str, acts: Acts) -> io.GestureObserved:
