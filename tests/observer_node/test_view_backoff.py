@@ -13,6 +13,7 @@ import pytest
 
 from agents.observer import policy_io as io
 from agents.observer.activities.base import Acts, Capture, Captured, MotionEnded, Move, Resources, Situation
+from agents.observer.activities.drive import DriveFailed
 from agents.observer.activities.observe import Observe
 from agents.observer.obstacles import ObstacleMemory
 from agents.observer.perception.frames import PinholeIntrinsics
@@ -131,15 +132,61 @@ def test_a_failed_look_after_backing_off_drives_back_to_the_observation_pose():
     assert isinstance(done.answer, io.GestureObserved) and not done.answer.success
 
 
-def test_backing_off_stops_short_of_what_it_knows_behind_it():
+def _situation_with(me, known) -> Situation:
+    return replace(_situation(me), obstacles=ObstacleMemory(known=tuple(known)))
+
+
+def _run_until_answer(activity, me, known, max_steps=12):
+    """Step the activity as the world would: each Move ends where it leads, each Capture is a
+    frame rendered from the pose reached. Returns the answer and the poses moved through."""
+    acts = Acts(_situation_with(me, known))
+    poses = [me]
+    step = activity._turn_along_ray(_first_look((0.0, 0.0)), acts)
+    requests, state = acts.requests, step
+    for _ in range(max_steps):
+        assert state is not None
+        move = next((r for r in requests if isinstance(r, Move)), None)
+        if move is not None:
+            xy = move.waypoints_xy_m[-1] if move.waypoints_xy_m else poses[-1][:2]
+            yaw = poses[-1][2] if move.final_yaw_rad is None else move.final_yaw_rad
+            poses.append((*xy, yaw))
+            result = state.step(MotionEnded("arrived"), _situation_with(poses[-1], known))
+        else:
+            assert Capture() in requests
+            result = state.step(Captured(_frame(poses[-1]), None), _situation_with(poses[-1], known))
+        if result.answer is not None:
+            return result.answer, poses
+        requests, state = result.requests, result.activity
+    raise AssertionError("no answer")
+
+
+def test_backing_off_that_a_wall_stops_short_becomes_a_drive_to_a_pose_that_sees_the_target():
+    # multi-task seed 4: a wall 0.75 m behind the base left 0.05-0.15 m to back off, and the
+    # floor point stayed in the near blind zone round after round
     me = (0.6, 0.1, math.pi - 0.3)
     wall_behind = Disc(1.35, 0.1, 0.1)  # 0.75 m behind the base centre
-    situation = replace(_situation(me), obstacles=ObstacleMemory(known=(wall_behind,)))
-    acts = Acts(situation)
-    _observe()._turn_along_ray(_first_look((0.0, 0.0)), acts)
-    (move,) = [r for r in acts.requests if isinstance(r, Move)]
-    behind = move.waypoints_xy_m[0]
-    assert math.dist(behind, me[:2]) < 0.75 - DRIVE.base_half_length_m - wall_behind.radius_m
+    answer, poses = _run_until_answer(_observe(), me, [wall_behind])
+    assert isinstance(answer, io.GestureObserved) and answer.success, answer
+    assert math.dist(answer.object_xy_m, (0.0, 0.0)) < 0.1
+    for pose in poses:  # never into the wall nor onto the target
+        assert math.dist(pose[:2], (wall_behind.x_m, wall_behind.y_m)) > DRIVE.footprint_radius_m + 0.1
+        assert math.dist(pose[:2], (0.0, 0.0)) > DRIVE.footprint_radius_m
+    assert view_problem(DRIVE.view, poses[-1], (0.0, 0.0, 0.05)) is None
+
+
+def test_a_failed_look_after_the_drive_retraces_it_to_the_observation_pose():
+    me = (0.6, 0.1, math.pi - 0.3)
+    wall_behind = Disc(1.35, 0.1, 0.1)
+    acts = Acts(_situation_with(me, [wall_behind]))
+    state = _observe()._turn_along_ray(_first_look((0.0, 0.0)), acts)
+    assert state is not None and state.drive is not None  # driving, not backing
+    away = Acts(_situation_with((0.3, 0.6, 1.0), [wall_behind]))
+    ended = state._driven_state(DriveFailed("blocked"), away)
+    assert ended.answer is not None and not ended.answer.success
+    (move,) = [r for r in away.requests if isinstance(r, Move)]
+    assert move.waypoints_xy_m[-1] == me[:2] and move.final_yaw_rad == pytest.approx(me[2])
+    done = ended.step(MotionEnded("arrived"), _situation(me))
+    assert done.answer == ended.answer
 
 
 def _ray_through(hand_m, floor_xy) -> GestureObservation:

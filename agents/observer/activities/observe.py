@@ -6,10 +6,11 @@ still coming down. On the matching PointingDone the arm is held: the frame durin
 is taken and perceived. When the arm was seen but no candidate lies along the ray (the view
 was chosen to keep the gesturer in sight, the object may be outside it), the robot turns to
 look where the measured ray meets the floor (backing straight off first when that point lies
-in the camera's near blind zone, agents/observer/view.py), and selects among that frame's
-candidates with the same ray; if that fails too it goes back to the observation pose and
-heading before answering, so the next attempt sees the gesturer from where the plan put the
-robot. A success whose candidate lies more than ``ray_doubt_rad`` off the ray while that
+in the camera's near blind zone, agents/observer/view.py; when a wall or an object behind
+stops that short of showing the point, it drives to a planned pose that does, RayViewRoute),
+and selects among that frame's candidates with the same ray; if that fails too it goes back
+to the observation pose and heading before answering, so the next attempt sees the gesturer
+from where the plan put the robot. A success whose candidate lies more than ``ray_doubt_rad`` off the ray while that
 floor point is out of view is checked the same way: the look along the ray may show the object
 the arm pointed at farther along it; the candidate nearer the ray of the two looks is kept.
 """
@@ -36,9 +37,11 @@ from agents.observer.activities.base import (
     Situation,
     Step,
 )
+from agents.observer.activities.drive import Arrived, Drive, DriveFailed, NoRoute, Route
 from agents.observer.anchor_model import ModelPayload
-from agents.observer.approach import room_to_back_m
+from agents.observer.approach import Approach, observation_no_go, occupancy, room_to_back_m, survey_approach
 from agents.observer.floor_seen import FloorSeen, unseen_places
+from agents.observer.obstacles import ObstacleMemory
 from agents.observer.perception.cloud import frame_to_cloud
 from agents.observer.perception.frames import RgbdFrame
 from agents.observer.perception.gesture import PointingRay
@@ -52,7 +55,7 @@ from agents.observer.perception.pipeline import (
 from agents.observer.telemetry import CandidatesSeen, CloudSeen, DecisionInput
 from agents.observer.view import view_problem, viewing_move
 from agents.planning.grid import Disc
-from agents.planning.lattice import Pose
+from agents.planning.lattice import MotionParams, Pose, path_waypoints
 from agents.runtime.logs import LogLevel
 from protocol.messages import CameraFrame, ObservationFailure
 
@@ -109,6 +112,58 @@ def clear_to_turn_m(pose: Pose, hazards: Sequence[Disc], sweep_radius_m: float, 
     return None
 
 
+def low_track_xy_m(ray: PointingRay, floor_xyz_m: np.ndarray) -> np.ndarray:
+    """(N, 2): the floor track (world frame, m, every TRACK_STEP_M) of the ray's low stretch,
+    from where it comes down to TRACK_HEIGHT_M to where it meets the floor ``floor_xyz_m``:
+    where the pointed-at object may stand. At least the floor point itself."""
+    origin, direction = np.asarray(ray.origin_m, dtype=np.float64), np.asarray(ray.direction, dtype=np.float64)
+    end_m = float(np.dot(np.asarray(floor_xyz_m, dtype=np.float64) - origin, direction))
+    start_m = max(0.0, (TRACK_HEIGHT_M - origin[2]) / direction[2]) if direction[2] < -1e-9 else end_m
+    t = np.arange(min(start_m, end_m), end_m + 1e-9, TRACK_STEP_M)
+    points = origin[None, :2] + t[:, None] * direction[None, :2]
+    return np.vstack([points, np.asarray(floor_xyz_m, dtype=np.float64)[None, :2]])
+
+
+@dataclass(frozen=True)
+class RayViewRoute:
+    """The route planner (drive.RoutePlanner) of the drive to a pose that sees the ray's low
+    stretch (``track_xy_m``) when backing straight off cannot (a wall or an object behind the
+    base): approach.survey_approach over the known objects, with the gesturer's keep-away zone
+    and the track where its floor is unseen (TRACK_SPARE_M: what may stand there) closed to
+    the base."""
+
+    track_xy_m: tuple[tuple[float, float], ...]
+    gesturer_id: str
+
+    def __call__(self, acts: Acts, obstacles: ObstacleMemory, announce: bool) -> Route | NoRoute:
+        situation, drive = acts.situation, acts.resources.drive
+        me, ga = situation.me, situation.pose_of(self.gesturer_id)
+        if me is None:
+            return NoRoute("no positioning pose of the observer")
+        ga_xy = None if ga is None else (ga.x_m, ga.y_m)
+        radius_m = drive.approach_radius_m + drive.safety_margin_m + TRACK_SPARE_M
+        places = np.asarray(self.track_xy_m, dtype=np.float64)
+        zones = [Disc(float(x), float(y), radius_m) for x, y in unseen_places(places, obstacles.floor, ())]
+        if ga_xy is not None:
+            zones.append(observation_no_go(ga_xy, drive))
+        known = tuple(obstacles.known)
+        grid = occupancy(known, ga_xy, drive, zones, drive.approach_radius_m)
+        motion = MotionParams(
+            linear_speed_m_s=situation.linear_speed_m_s, angular_speed_rad_s=situation.angular_speed_rad_s
+        )
+        approach = survey_approach(grid, (me.x_m, me.y_m, me.yaw_rad), places, drive, motion, known)
+        if not isinstance(approach, Approach):
+            return NoRoute(f"no pose to look along the ray from: {approach.reason}")
+        if announce:
+            goal = approach.goal
+            acts.say(
+                LogLevel.INFO,
+                f"driving to ({goal[0]:.2f}, {goal[1]:.2f}, {math.degrees(goal[2]):.0f} deg) to look along the ray, "
+                f"{approach.t_motion_s:.1f} s",
+            )
+        return Route(tuple(path_waypoints(approach.path)), approach.goal[2])
+
+
 class Wait(Enum):
     """What the observation waits for."""
 
@@ -116,6 +171,7 @@ class Wait(Enum):
     POINTING = "pointing"  # the matching PointingDone
     DURING = "during"  # the frame during the gesture
     RAY_TURN = "ray_turn"  # the turn towards where the ray meets the floor (and the back-off)
+    RAY_DRIVE = "ray_drive"  # the planned drive to a pose that sees it, when backing off cannot
     RAY_FRAME = "ray_frame"  # the frame of that second look
     RETURN = "return"  # the turn back to the observation heading, then the answer
 
@@ -132,9 +188,12 @@ class Observe:
     origin_xy_m: tuple[float, float] | None = None  # where it stood before backing off to look
     via_xy_m: tuple[tuple[float, float], ...] = ()  # where it backed straight to before turning
     answer: io.GestureObserved | None = None  # what to answer after turning back
+    drive: Drive | None = None  # the drive to a viewing pose (Wait.RAY_DRIVE)
 
     @property
     def awaits_motion(self) -> bool:
+        if self.wait is Wait.RAY_DRIVE:
+            return self.drive is not None and self.drive.awaits_motion
         return self.wait in (Wait.RAY_TURN, Wait.RETURN)
 
     def step(self, event: Event, situation: Situation) -> Step:
@@ -165,6 +224,9 @@ class Observe:
                     acts.touched(event.contact)
                 detail = f"turning to look along the ray: {event.status}"
                 return self._turn_back(self._failed("target_not_in_view", detail), acts)
+        elif self.wait is Wait.RAY_DRIVE:
+            assert self.drive is not None  # set with the wait
+            return self._driven(self.drive.step(event, acts), acts)
         elif self.wait is Wait.RAY_FRAME:
             if isinstance(event, CaptureFailed):
                 return acts.step(None, self._failed("target_not_in_view", f"world: {event.reason}"))
@@ -286,6 +348,12 @@ class Observe:
                     pose = (*via[0], me.yaw_rad)
                     move = viewing_move(drive.view, pose, look_xyz)
         back_m = min(move.back_m, room_to_back_m(pose, move.yaw_rad, keep_off, drive))
+        if move.back_m > back_m:
+            end = (pose[0] - back_m * math.cos(move.yaw_rad), pose[1] - back_m * math.sin(move.yaw_rad), move.yaw_rad)
+            if view_problem(drive.view, end, look_xyz) is not None:
+                driven = self._drive_to_look(result, ray, floor, acts, why)
+                if driven is not None:
+                    return driven
         backs = back_m >= acts.params.min_back_away_m
         if not (turns or backs):
             return None
@@ -317,6 +385,68 @@ class Observe:
             via_xy_m=via if backs else (),
         )
 
+    def _drive_to_look(
+        self, result: GestureObservation, ray: PointingRay, floor: np.ndarray, acts: Acts, why: str
+    ) -> Observe | None:
+        """When backing straight off stops short of showing where the ray meets the floor (a
+        wall or an object behind the base: multi-task seed 4 backed 0.05-0.15 m nine times
+        and never saw the floor point), a planned drive to a pose that sees the ray's low
+        stretch (RayViewRoute); None when there is no such pose (the look then backs off what
+        it can, as before)."""
+        me = acts.situation.me
+        assert me is not None  # checked by the caller
+        track = tuple((float(x), float(y)) for x, y in low_track_xy_m(ray, floor))
+        drive = Drive(RayViewRoute(track, self.intent.gesturer_id)).begin(acts)
+        intent = self.intent
+        where = f"({floor[0]:.2f}, {floor[1]:.2f})"
+        if isinstance(drive, DriveFailed):
+            acts.say(
+                LogLevel.INFO,
+                f"gesture round {intent.round} attempt {intent.attempt}: backing off cannot show where the ray "
+                f"meets the floor {where} and {drive.reason}",
+            )
+            return None
+        acts.say(
+            LogLevel.INFO,
+            f"gesture round {intent.round} attempt {intent.attempt}: ray seen, {why}; backing off cannot show "
+            f"where it meets the floor {where}: driving to a pose that sees it",
+        )
+        state = replace(
+            self, wait=Wait.RAY_DRIVE, drive=None, first=result, heading_rad=me.yaw_rad, origin_xy_m=(me.x_m, me.y_m)
+        )
+        return state._driven_state(drive, acts)
+
+    def _driven_state(self, drive: Drive | Arrived | DriveFailed, acts: Acts) -> Observe:
+        """After a step of the drive to the viewing pose: on, or the look, or (failed) the way
+        back to the observation pose, retracing the route driven."""
+        if isinstance(drive, Drive):
+            return replace(self, drive=drive)
+        me = acts.situation.me
+        way: list[tuple[float, float]] = []
+        if self.drive is not None and self.drive.route_points and self.origin_xy_m is not None:
+            start = (self.drive.route_start[0], self.drive.route_start[1])
+            if math.dist(start, self.origin_xy_m) > 0.05:
+                way.append(start)
+            way.extend(self.drive.route_points[:-1])
+        this = replace(self, drive=None, via_xy_m=tuple(way))
+        if me is not None and self.origin_xy_m is not None and math.dist((me.x_m, me.y_m), self.origin_xy_m) < 0.05:
+            this = replace(this, origin_xy_m=None, via_xy_m=())
+        if isinstance(drive, DriveFailed):
+            observed = self._failed("target_not_in_view", f"driving to look along the ray: {drive.reason}")
+            return replace(this, wait=Wait.RETURN, answer=observed)._returning(acts)
+        acts.capture()
+        return replace(this, wait=Wait.RAY_FRAME)
+
+    def _driven(self, drive: Drive | Arrived | DriveFailed, acts: Acts) -> Step:
+        state = self._driven_state(drive, acts)
+        return acts.step(state)
+
+    def _returning(self, acts: Acts) -> Observe:
+        """The move back to the observation pose (as ``_turn_back``), answering ``answer`` after it."""
+        way = () if self.origin_xy_m is None else (*reversed(self.via_xy_m), self.origin_xy_m)
+        acts.move(way, self.heading_rad)
+        return self
+
     def _look_along_ray(self, frame: RgbdFrame, acts: Acts) -> Step:
         """The second look; on failure turn back to the observation heading first."""
         situation = acts.situation
@@ -335,10 +465,9 @@ class Observe:
         return self._turn_back(observed, acts)
 
     def _turn_back(self, observed: io.GestureObserved, acts: Acts) -> Step:
-        """Back to the observation pose (it came straight back from there: the way is free)."""
-        way = () if self.origin_xy_m is None else (*reversed(self.via_xy_m), self.origin_xy_m)
-        acts.move(way, self.heading_rad)
-        return acts.step(replace(self, wait=Wait.RETURN, answer=observed))
+        """Back to the observation pose (it came straight, or by a planned route, from there:
+        the way is free)."""
+        return acts.step(replace(self, wait=Wait.RETURN, answer=observed)._returning(acts))
 
     def _conclude(self, result: GestureObservation, prefix: str, acts: Acts) -> io.GestureObserved:
         """Show, log and answer a gesture observation's outcome (and its model on success)."""
