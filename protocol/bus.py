@@ -101,10 +101,20 @@ class Doorbell:
         if self._followers:
             self._delivered.notify_all()
 
+    def wake(self) -> None:
+        """Return a thread blocked in ``wait`` (a node loop's ``wait_for_input``) now, as an
+        arriving item would, with nothing delivered: call it after setting a node's stop flag
+        from another thread, so the loop sees the flag at once. A put is also what ends a take
+        CPython left blocked past its timeout (``take_posted``). Not from a signal handler: run
+        inside that thread's interrupted get, the put may leave the queue's lock state wrong."""
+        self._posted.put(_WAKE)
+
     def _deliver_locked(self, entry: object) -> None:
         if type(entry) is tuple:
             inbox, convert, raw, wall = cast("_Posted", entry)
             inbox.store_locked(raw if convert is None else convert(raw, wall, next(self._arrivals)))
+        elif entry is _WAKE:
+            pass  # only the ring below, which a waiter compares; no inbox gets anything
         else:
             routed = self.route(entry, next(self._arrivals))
             if routed is None:
@@ -151,7 +161,7 @@ class Doorbell:
 
     @property
     def rings(self) -> int:
-        """How many items went into this bus's inboxes so far (what is still posted not counted)."""
+        """How many items went into this bus's inboxes so far, and wakes (what is still posted not counted)."""
         with self.lock:
             return self._rings
 
@@ -184,6 +194,10 @@ def take_posted(posted: queue.SimpleQueue[object], timeout_s: float | None) -> o
         return posted.get(timeout=timeout_s)
     except queue.Empty:
         return None
+
+
+_WAKE = object()
+"""What ``Doorbell.wake`` posts: counted as a ring, delivered nowhere."""
 
 
 def _unroutable(raw: object, _arrival: int) -> tuple[Inbox[Any], Any] | None:

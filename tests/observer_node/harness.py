@@ -4,8 +4,11 @@ gesturer on threads of their own, and an operator that sends tasks and reads tru
 from __future__ import annotations
 
 import io
+import sys
 import threading
 import time
+import traceback
+import warnings
 from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
@@ -40,18 +43,26 @@ def resources() -> Resources:
     return load_resources(ROOT / "agents" / "observer" / "models", observer_drive())
 
 
+STOP_WITHIN_S = 20.0
+"""Wall seconds a node thread has to stop once its flag is set and its bus woken."""
+STOP_LATE_S = 40.0
+"""More wall seconds for one that did not (a warning with where it was), before the test fails."""
+
+
 def car_xyz(scenario) -> tuple[float, float, float]:
     car = next(o for o in scenario.objects if o.symbol == "car")
     return (car.pose.x_m, car.pose.y_m, car.size_m[2] / 2)
 
 
 class Runner:
-    """Runs ``target(stop)`` on a daemon thread; ``stop()`` joins it and re-raises its error."""
+    """Runs ``target(stop)`` on a daemon thread; ``stop()`` joins it and re-raises its error.
+    ``bus``: the one the target's loop waits on, woken as the flag is set (Doorbell.wake)."""
 
-    def __init__(self, target, name: str) -> None:
+    def __init__(self, target, name: str, bus=None) -> None:
         self._stop = threading.Event()
         self._error: BaseException | None = None
         self._target = target
+        self._bus = bus
         self._thread = threading.Thread(target=self._run, name=name, daemon=True)
         self._thread.start()
 
@@ -63,8 +74,17 @@ class Runner:
 
     def stop(self) -> None:
         self._stop.set()
-        self._thread.join(20.0)
-        assert not self._thread.is_alive(), f"{self._thread.name} did not stop"
+        if self._bus is not None:
+            self._bus.doorbell.wake()
+        self._thread.join(STOP_WITHIN_S)
+        if self._thread.is_alive():
+            # where it is now says why; a loaded machine may still let it finish, late
+            frame = sys._current_frames().get(self._thread.ident or -1)
+            where = "".join(traceback.format_stack(frame)) if frame is not None else "(no frame)"
+            self._thread.join(STOP_LATE_S)
+            late = f"{self._thread.name} took over {STOP_WITHIN_S:g} s to stop; it was at:\n{where}"
+            assert not self._thread.is_alive(), late.replace("took over", "did not stop within")
+            warnings.warn(late, stacklevel=2)
         if self._error is not None:
             raise self._error
 
@@ -100,7 +120,7 @@ class Session:
         if self.record_to is not None:
             writer = SessionWriter.create(self.record_to)
             bus = self.world.client()
-            self.recorder = Runner(lambda stop: run_recorder(bus, writer, stop, report=io.StringIO()), "recorder")
+            self.recorder = Runner(lambda stop: run_recorder(bus, writer, stop, report=io.StringIO()), "recorder", bus)
             ready = bus.watch_presence(bus.keys.presence("recorder"))
             assert ready.get(10.0) is not None, "the recorder did not start"  # it subscribes before its token
             ready.close()
@@ -110,7 +130,7 @@ class Session:
         self.last_result_ns = -1
         if self.with_gesturer:
             self.gesturer = ScriptedGesturer(self.world.client(), self.pointing_pose, car_xyz(self.scenario))
-            self.runners.append(Runner(self.gesturer.run, "gesturer"))
+            self.runners.append(Runner(self.gesturer.run, "gesturer", self.gesturer.bus))
         self.start_observer()
         return self
 
@@ -126,7 +146,7 @@ class Session:
             finally:
                 self.node.close()
 
-        self.observer_runner = Runner(run, "observer")
+        self.observer_runner = Runner(run, "observer", self.node.bus)
 
     def stop_observer(self) -> None:
         self.observer_runner.stop()

@@ -78,7 +78,9 @@ def test_gesture_then_stored_model_after_restart_and_shuffle(tmp_path):
         assert not second.used_gesture and second.attempts == 0
         assert session.carried_symbol() == "car"  # from truth
         records = AnchorStore.open(store_path, "observer").models("car")
-        assert len(records) == 1 and records[0].match_count == 1 and records[0].anchored_from == "gesturer"
+        # one stored model, matched by this task: once, or more when the way to the pick needed
+        # another look (how many depends on the positioning noise at the tick the task came)
+        assert len(records) == 1 and records[0].match_count >= 1 and records[0].anchored_from == "gesturer"
 
     report = evaluate_recording(read_recording(recording))
     assert report["mode"] == "frames"

@@ -145,3 +145,27 @@ def test_a_timed_take_ends_by_its_deadline_on_a_preempted_thread():
             hog.wait(10.0)
     assert takes > 1000
     assert late == 0, f"{late} of {takes} takes of 1 us waited for a put (longest {longest:.3f} s)"
+
+
+def test_a_wake_returns_a_waiting_loop_at_once_and_delivers_nothing():
+    """What a node's stopper does after setting the stop flag (tests' runners): the loop, blocked
+    in a long wait, returns now, finds no item, and the next wait blocks again."""
+    doorbell = Doorbell()
+    inbox: Inbox[str] = Inbox(10, doorbell)
+    returned: list[float] = []
+    seen = doorbell.rings
+
+    def loop() -> None:
+        started = time.monotonic()
+        doorbell.wait(seen, 600.0)
+        returned.append(time.monotonic() - started)
+
+    thread = threading.Thread(target=loop, daemon=True)
+    thread.start()
+    assert poll_until(lambda: doorbell._pumping, 10.0)  # blocked on the queue, as a node loop is
+    doorbell.wake()
+    thread.join(10.0)
+    assert not thread.is_alive() and returned and returned[0] < 10.0
+    assert inbox.drain() == [] and len(inbox) == 0 and inbox.received == 0
+    assert doorbell.rings == seen + 1
+    assert doorbell.wait(doorbell.rings, 0.05) == seen + 1  # nothing left posted: it waits again

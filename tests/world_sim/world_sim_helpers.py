@@ -44,6 +44,7 @@ class NodeThread:
 
     def stop(self) -> None:
         self._stop.set()
+        self.bus.doorbell.wake()
         self._thread.join(10.0)
         assert not self._thread.is_alive(), "world node thread did not stop"
         self.node.close()
