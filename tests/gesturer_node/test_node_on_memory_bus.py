@@ -60,6 +60,7 @@ class Run:
     def close(self) -> None:
         try:
             self.stop.set()
+            self.node.bus.doorbell.wake()  # the loop sees the flag now, not after its wait
             self.thread.join(20.0)
             assert not self.thread.is_alive()
             self.node.close()
