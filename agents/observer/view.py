@@ -11,6 +11,7 @@ farther (a rectilinear image): the margins cover that.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Literal
 
@@ -133,3 +134,47 @@ def viewing_move(
     back = max(0.0, near + margin_m - distance)
     forward = max(0.0, distance - (far - margin_m)) if math.isfinite(far) else 0.0
     return ViewingMove(yaw, back, forward)
+
+
+STRETCH_BACK_STEP_M = 0.05
+STRETCH_MAX_BACK_M = 2.0
+
+
+def stretch_viewing_move(
+    view: ViewGeometry,
+    pose: Pose,
+    points_xyz_m: Sequence[tuple[float, float, float]],
+    margin_m: float = 0.1,
+    margin_rad: float = math.radians(3.0),
+) -> ViewingMove:
+    """The least move that puts every point of a stretch in view at once: face the middle of
+    its two ends, then back straight up until the nearest point is ``margin_m`` beyond the near
+    blind zone and every point lies ``margin_rad`` inside the field of view (in
+    STRETCH_BACK_STEP_M steps, at most STRETCH_MAX_BACK_M), or come closer when the nearest
+    point is beyond the range. Why a stretch, not one point: the pointed-at object stands
+    somewhere along the ray's low stretch, short of where the ray meets the floor; a look that
+    shows only that floor point left the object below the image (multi-task seeds 1 and 5:
+    0.5-0.8 m from the base while the floor point, 1.0-1.3 m away, was in view)."""
+    if not points_xyz_m:
+        raise ValueError("stretch_viewing_move: no points to look at")
+    x, y, _ = pose
+    (ax, ay, _), (bx, by, _) = points_xyz_m[0], points_xyz_m[-1]
+    yaw = math.atan2(0.5 * (ay + by) - y, 0.5 * (ax + bx) - x)
+    c, s = math.cos(yaw), math.sin(yaw)
+    back = 0.0
+    for px, py, pz in points_xyz_m:
+        ahead = (px - x) * c + (py - y) * s
+        back = max(back, view.band_from_base_m(pz)[0] + margin_m - ahead)
+    step = 0
+    while back + step * STRETCH_BACK_STEP_M <= STRETCH_MAX_BACK_M:
+        u = back + step * STRETCH_BACK_STEP_M
+        end = (x - u * c, y - u * s, yaw)
+        if all(view_problem(view, end, p, margin_rad=margin_rad) != "outside_fov" for p in points_xyz_m):
+            back = u
+            break
+        step += 1
+    nearest = min(points_xyz_m, key=lambda p: (p[0] - x) * c + (p[1] - y) * s)
+    far = view.band_from_base_m(nearest[2])[1]
+    nearest_ahead = (nearest[0] - x) * c + (nearest[1] - y) * s
+    forward = max(0.0, nearest_ahead - (far - margin_m)) if back <= 0.0 and math.isfinite(far) else 0.0
+    return ViewingMove(yaw, max(0.0, back), forward)

@@ -219,7 +219,9 @@ def test_the_look_still_turns_in_place_when_it_cannot_back_away_from_the_rays_lo
     assert turned is not None  # a look that may touch beats no look (multi-task seed 9)
     (move,) = [r for r in acts.requests if isinstance(r, Move)]
     # turned where it stands: whatever it backs off then goes along the new heading, not the old
-    assert all(abs(x) < 0.06 for x, _ in move.waypoints_xy_m)
+    yaw = move.final_yaw_rad
+    assert yaw is not None and abs(math.remainder(yaw, math.tau)) > math.radians(45.0)
+    assert all(abs(-x * math.sin(yaw) + y * math.cos(yaw)) < 0.06 for x, y in move.waypoints_xy_m)
 
 
 def test_the_look_backs_straight_before_turning_near_the_rays_low_stretch():

@@ -39,7 +39,16 @@ from agents.observer.activities.base import (
 )
 from agents.observer.activities.drive import Arrived, Drive, DriveFailed, NoRoute, Route
 from agents.observer.anchor_model import ModelPayload
-from agents.observer.approach import Approach, observation_no_go, occupancy, room_to_back_m, survey_approach
+from agents.observer.approach import (
+    Approach,
+    DriveParams,
+    NoApproach,
+    free_start,
+    observation_no_go,
+    occupancy,
+    room_to_back_m,
+    survey_approach,
+)
 from agents.observer.floor_seen import FloorSeen, unseen_places
 from agents.observer.obstacles import ObstacleMemory
 from agents.observer.perception.cloud import frame_to_cloud
@@ -53,8 +62,8 @@ from agents.observer.perception.pipeline import (
     ray_floor_point,
 )
 from agents.observer.telemetry import CandidatesSeen, CloudSeen, DecisionInput
-from agents.observer.view import view_problem, viewing_move
-from agents.planning.grid import Disc
+from agents.observer.view import stretch_viewing_move, view_problem
+from agents.planning.grid import Disc, OccupancyGrid
 from agents.planning.lattice import MotionParams, Pose, path_waypoints
 from agents.runtime.logs import LogLevel
 from protocol.messages import CameraFrame, ObservationFailure
@@ -67,6 +76,11 @@ TRACK_HEIGHT_M = 0.3
 """Below this height (m) the pointing ray can meet what it points at: the tallest object the
 observer picks (0.22 m) with spare. Where that low stretch of the ray passes over floor nobody
 saw free, the pointed-at object may stand, unseen in the near blind zone (view.py)."""
+
+TARGET_CENTRE_MAX_HEIGHT_M = 0.15
+"""Below this height (m) the pointing ray meets the centre of what it points at: the centres of
+the objects the observer picks lie 0.04-0.11 m up, with spare for the measured ray's error. The
+look along the ray wants that stretch of it in view, not only its floor point."""
 
 TRACK_STEP_M = 0.05
 TRACK_SPARE_M = 0.15
@@ -124,16 +138,39 @@ def low_track_xy_m(ray: PointingRay, floor_xyz_m: np.ndarray) -> np.ndarray:
     return np.vstack([points, np.asarray(floor_xyz_m, dtype=np.float64)[None, :2]])
 
 
+def target_stretch_xyz_m(ray: PointingRay, floor_xyz_m: np.ndarray) -> list[tuple[float, float, float]]:
+    """The points (world frame, m, every TRACK_STEP_M) the look along the ray wants in view:
+    the floor track of the ray from where it comes down to TARGET_CENTRE_MAX_HEIGHT_M to where
+    it meets the floor ``floor_xyz_m``, each at TARGET_LOOK_HEIGHT_M (the lower half of an
+    object standing there). At least the floor point itself."""
+    origin, direction = np.asarray(ray.origin_m, dtype=np.float64), np.asarray(ray.direction, dtype=np.float64)
+    end_m = float(np.dot(np.asarray(floor_xyz_m, dtype=np.float64) - origin, direction))
+    start_m = end_m
+    if direction[2] < -1e-9:
+        start_m = min(end_m, max(0.0, (TARGET_CENTRE_MAX_HEIGHT_M - origin[2]) / direction[2]))
+    t = np.arange(start_m, end_m, TRACK_STEP_M)
+    points = [
+        (float(x), float(y), TARGET_LOOK_HEIGHT_M) for x, y in origin[None, :2] + t[:, None] * direction[None, :2]
+    ]
+    return [*points, (float(floor_xyz_m[0]), float(floor_xyz_m[1]), TARGET_LOOK_HEIGHT_M)]
+
+
 @dataclass(frozen=True)
 class RayViewRoute:
-    """The route planner (drive.RoutePlanner) of the drive to a pose that sees the ray's low
-    stretch (``track_xy_m``) when backing straight off cannot (a wall or an object behind the
-    base): approach.survey_approach over the known objects, with the gesturer's keep-away zone
-    and the track where its floor is unseen (TRACK_SPARE_M: what may stand there) closed to
-    the base."""
+    """The route planner (drive.RoutePlanner) of the drive to a pose that sees the ray's target
+    stretch (``look_xy_m``; the low stretch ``track_xy_m`` when empty) when backing straight off
+    cannot (a wall or an object behind the base): approach.survey_approach over the known
+    objects, with the gesturer's keep-away zone and the low stretch where its floor is unseen
+    (TRACK_SPARE_M: what may stand there) closed to the base. Standing inside those zones (the
+    ray's low stretch often passes beside the observer), the robot may leave them; if that
+    leaves no pose, fewer zones, as the observation pose's planner relaxes its own
+    (observation_pose.plan_observation_route): the zones left within their own width of the
+    start, then the gesturer's zone only, then none (multi-task seed 4: the track's zones round
+    the start left no free cell, nine looks in a row)."""
 
     track_xy_m: tuple[tuple[float, float], ...]
     gesturer_id: str
+    look_xy_m: tuple[tuple[float, float], ...] = ()
 
     def __call__(self, acts: Acts, obstacles: ObstacleMemory, announce: bool) -> Route | NoRoute:
         situation, drive = acts.situation, acts.resources.drive
@@ -142,16 +179,26 @@ class RayViewRoute:
             return NoRoute("no positioning pose of the observer")
         ga_xy = None if ga is None else (ga.x_m, ga.y_m)
         radius_m = drive.approach_radius_m + drive.safety_margin_m + TRACK_SPARE_M
-        places = np.asarray(self.track_xy_m, dtype=np.float64)
-        zones = [Disc(float(x), float(y), radius_m) for x, y in unseen_places(places, obstacles.floor, ())]
-        if ga_xy is not None:
-            zones.append(observation_no_go(ga_xy, drive))
+        track = np.asarray(self.track_xy_m, dtype=np.float64)
+        places = np.asarray(self.look_xy_m or self.track_xy_m, dtype=np.float64)
+        track_zones = [Disc(float(x), float(y), radius_m) for x, y in unseen_places(track, obstacles.floor, ())]
+        ga_zones = [] if ga_xy is None else [observation_no_go(ga_xy, drive)]
         known = tuple(obstacles.known)
-        grid = occupancy(known, ga_xy, drive, zones, drive.approach_radius_m)
         motion = MotionParams(
             linear_speed_m_s=situation.linear_speed_m_s, angular_speed_rad_s=situation.angular_speed_rad_s
         )
-        approach = survey_approach(grid, (me.x_m, me.y_m, me.yaw_rad), places, drive, motion, known)
+        start = (me.x_m, me.y_m, me.yaw_rad)
+        approach: Approach | NoApproach = NoApproach("route", "no zones tried")
+        for zones, leave_m in (
+            ([*track_zones, *ga_zones], 0.0),
+            ([*track_zones, *ga_zones], radius_m + drive.resolution_m),
+            (ga_zones, drive.blind_radius_m),
+            ([], 0.0),
+        ):
+            grid = _leavable_grid(known, ga_xy, drive, zones, start, leave_m)
+            approach = survey_approach(grid, start, places, drive, motion, known)
+            if isinstance(approach, Approach):
+                break
         if not isinstance(approach, Approach):
             return NoRoute(f"no pose to look along the ray from: {approach.reason}")
         if announce:
@@ -162,6 +209,26 @@ class RayViewRoute:
                 f"{approach.t_motion_s:.1f} s",
             )
         return Route(tuple(path_waypoints(approach.path)), approach.goal[2])
+
+
+def _leavable_grid(
+    known: Sequence[Disc],
+    ga_xy_m: tuple[float, float] | None,
+    drive: DriveParams,
+    zones: Sequence[Disc],
+    start: Pose,
+    leave_m: float,
+) -> OccupancyGrid:
+    """The known objects grown by the approach disc (the drive's own), and ``zones`` (areas to
+    keep off, not obstacles) freed within ``leave_m`` of the start so the robot can leave them
+    (0: as they are; survey_approach frees its own start cell)."""
+    grid = occupancy(known, ga_xy_m, drive, (), drive.approach_radius_m)
+    if not zones:
+        return grid
+    avoid = occupancy([], None, drive, zones, drive.approach_radius_m)
+    if leave_m > 0.0:
+        avoid = free_start(avoid, start, leave_m)
+    return OccupancyGrid(grid.spec, grid.occupied | avoid.occupied)
 
 
 class Wait(Enum):
@@ -309,10 +376,12 @@ class Observe:
         why: str = "no candidate in view",
         beyond_m: np.ndarray | None = None,
     ) -> Observe | None:
-        """Turn towards where the measured ray meets the floor, if that is off the current
-        heading, and back straight off when that point lies in the camera's near blind zone
-        (view.viewing_move, as far as the room and what it knows allow); None when neither
-        would change the view. With ``beyond_m`` (a candidate's centre, world frame) the look
+        """Turn towards the ray's target stretch (``target_stretch_xyz_m``: from where it comes
+        down to an object centre's height to where it meets the floor), if that is off the
+        current heading, and back straight off while part of it lies in the camera's near blind
+        zone (view.stretch_viewing_move, as far as the room and what it knows allow; when that
+        is not far enough, a planned drive, ``_drive_to_look``); None when neither would change
+        the view. With ``beyond_m`` (a candidate's centre, world frame) the look
         aims at the ray's floor track halfway between that candidate's foot on the ray and the
         floor point: what the first view did not show of the ray (occluders seed 4: the
         target lay there, and a look at the floor point 0.5 m farther left it outside the view)."""
@@ -329,7 +398,8 @@ class Observe:
         pose = (me.x_m, me.y_m, me.yaw_rad)
         drive = acts.resources.drive
         look_xyz = (float(floor[0]), float(floor[1]), TARGET_LOOK_HEIGHT_M)
-        move = viewing_move(drive.view, pose, look_xyz)
+        stretch = [look_xyz] if beyond_m is not None else target_stretch_xyz_m(ray, floor)
+        move = stretch_viewing_move(drive.view, pose, stretch)
         ga = acts.situation.pose_of(self.intent.gesturer_id)
         keep_off = list(acts.obstacles.known)
         if ga is not None:
@@ -346,11 +416,11 @@ class Observe:
                 if clear_m is not None and clear_m > 0.0:
                     via = ((me.x_m - clear_m * math.cos(me.yaw_rad), me.y_m - clear_m * math.sin(me.yaw_rad)),)
                     pose = (*via[0], me.yaw_rad)
-                    move = viewing_move(drive.view, pose, look_xyz)
+                    move = stretch_viewing_move(drive.view, pose, stretch)
         back_m = min(move.back_m, room_to_back_m(pose, move.yaw_rad, keep_off, drive))
         if move.back_m > back_m:
             end = (pose[0] - back_m * math.cos(move.yaw_rad), pose[1] - back_m * math.sin(move.yaw_rad), move.yaw_rad)
-            if view_problem(drive.view, end, look_xyz) is not None:
+            if any(view_problem(drive.view, end, p) is not None for p in stretch):
                 driven = self._drive_to_look(result, ray, floor, acts, why)
                 if driven is not None:
                     return driven
@@ -396,7 +466,8 @@ class Observe:
         me = acts.situation.me
         assert me is not None  # checked by the caller
         track = tuple((float(x), float(y)) for x, y in low_track_xy_m(ray, floor))
-        drive = Drive(RayViewRoute(track, self.intent.gesturer_id)).begin(acts)
+        look = tuple((x, y) for x, y, _ in target_stretch_xyz_m(ray, floor))
+        drive = Drive(RayViewRoute(track, self.intent.gesturer_id, look)).begin(acts)
         intent = self.intent
         where = f"({floor[0]:.2f}, {floor[1]:.2f})"
         if isinstance(drive, DriveFailed):
