@@ -137,7 +137,9 @@ def viewing_move(
 
 
 STRETCH_BACK_STEP_M = 0.05
+"""The back-off (m) of ``stretch_viewing_move`` grows in these steps while a point is outside the view."""
 STRETCH_MAX_BACK_M = 2.0
+"""At most this far back (m): farther, the room (room_to_back_m) or a planned drive decides."""
 
 
 def stretch_viewing_move(
