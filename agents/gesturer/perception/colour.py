@@ -48,6 +48,9 @@ N_FEATURES = len(FEATURE_NAMES)
 WEIGHT_LEVELS = 255
 """P(class | colour) is quantized to 1/255 for the integral image (8-bit lookup, integer sums)."""
 
+UNSEEN_COLOUR_SHARE = 0.5
+"""Share of a room's pixels assumed to be of any colour, training room or not (``pixel_table_from``)."""
+
 GROWTHS = (0.0, -INNER_SHRINK, RING_GROW)
 """The box, its inner part, the box with its ring: the three windows of ``proposal_features``."""
 
@@ -136,9 +139,20 @@ def region_counts(bins: np.ndarray, box: tuple[float, ...], grow: float) -> np.n
     return np.bincount(bins[y0:y1, x0:x1].ravel(), minlength=N_COLOUR_BINS).astype(np.float64)
 
 
-def pixel_table_from(counts_object: np.ndarray, counts_rest: np.ndarray) -> np.ndarray:
-    """P(class | bin) with equal priors from pixel counts of the class's boxes and of the rest
-    (add-one smoothed)."""
+def pixel_table_from(
+    counts_object: np.ndarray, counts_rest: np.ndarray, unseen_share: float = UNSEEN_COLOUR_SHARE
+) -> np.ndarray:
+    """P(class | bin) with equal priors from pixel counts of the class's boxes and of the rest.
+
+    The object's colours are known from its renders; the rest is one training room, and a room
+    nobody has seen holds colours it did not (a grey or brown box). So the rest's distribution
+    is a mixture: its counts (add-one smoothed) with weight 1 - ``unseen_share``, uniform over
+    the bins with ``unseen_share``. Without that mixture a bin neither the object nor the
+    training room showed got P(class | bin) near 1 for every class (the object's add-one
+    pseudo-count is large against its few pixels, the rest's tiny against millions): the ball,
+    block and mug stages took a grey cylinder for their object (clutter seed 3).
+    """
     p_object = (counts_object + 1.0) / (counts_object.sum() + N_COLOUR_BINS)
-    p_rest = (counts_rest + 1.0) / (counts_rest.sum() + N_COLOUR_BINS)
+    p_seen = (counts_rest + 1.0) / (counts_rest.sum() + N_COLOUR_BINS)
+    p_rest = (1.0 - unseen_share) * p_seen + unseen_share / N_COLOUR_BINS
     return (p_object / (p_object + p_rest)).astype(np.float32)
