@@ -94,6 +94,7 @@ from agents.gesturer.search import (
     fresh_coverage,
     next_view,
     seen_cells,
+    uncovered_near,
     view_template,
 )
 from agents.planning.grid import Disc
@@ -626,6 +627,8 @@ class GesturerPolicy:
                 s.conv(replied=True)
                 s.deadline(s.config.timeouts.ready_to_point_s, "ready_to_point")
                 s.log(INFO, f"accepted {conv.symbol!r}: target at {_xy(sighting.target_xyz_m)}")
+            if event.sighting is not None and self._look_from_further_back(s, event.base, sighting):
+                return
             self._plan(s, event.base, sighting)
         else:
             self._search(s, event)
@@ -794,6 +797,62 @@ class GesturerPolicy:
         assert conv is not None  # a retreat only happens within a conversation
         s.conv(retreats=conv.retreats + 1)
         s.log(INFO, f"{distance_m:.2f} m from the target, nearer than the camera sees: moving back to {_xy(to)}")
+        s.set(phase=Phase.SEARCH_TURNING, pending_id=command_id)
+        return True
+
+    def _look_from_further_back(self, s: _Step, base: PlanarPose, sighting: Sighting) -> bool:
+        """A search found the target, yet floor round the GA under its camera's near limit was
+        never seen: the target may stand there and what was found be an object that looks like
+        it (similar-colour seed 22: the car 0.53 m from the GA's start, never in view; a red
+        cylinder 0.89 m away, the only "car" the circle saw, was pointed at). So, once per
+        conversation, it backs away from what it found, on the line through where it stands
+        (``_retreat_point``: another bearing round it when that spot has no room; the straight
+        drive there clear of the map's structure), far enough
+        that the whole ring under the near limit fits in the field of view (near limit over
+        the sine of half the field of view), looks back at its place and plans on what that
+        look finds, as after any look. Not when the found object would then lie beyond the
+        search's reach, nor when no spot has room, nor once it has driven to a view of the search
+        (those had the floor round it in sight). False when it plans from here."""
+        conv = s.state.conversation
+        assert conv is not None  # a search only runs within a conversation
+        search = conv.search
+        if conv.looked_from_further_back or search is None or search.coverage is None:
+            return False
+        if len(search.places) > 1 or math.dist((base.x_m, base.y_m), search.places[0]) > 0.2:
+            return False  # it drove to a view: the next-best views had the floor round it in sight
+        config = s.config
+        near_m = float(self.view.distance_m.min())
+        back_m = near_m / math.sin(0.5 * config.body.camera.hfov_rad)
+        tx, ty = (float(v) for v in sighting.target_xyz_m[:2])
+        distance_m = math.hypot(base.x_m - tx, base.y_m - ty)
+        if distance_m + back_m > config.search.reach_m:
+            return False
+        inner_m = config.body.base.footprint_radius_m + 0.05
+        if not uncovered_near(
+            search.coverage, _search_map(config), (base.x_m, base.y_m), inner_m, near_m, config.search
+        ):
+            return False
+        to = _retreat_point(config, base, sighting, distance_m + back_m, s.state.contacts)
+        if to is None or not _straight_clear(_search_map(config), (base.x_m, base.y_m), to):
+            return False
+        behind = (to[0] - base.x_m) * math.cos(base.yaw_rad) + (to[1] - base.y_m) * math.sin(base.yaw_rad) < 0.0
+        command_id = s.new_id()
+        s.intents.append(
+            Drive(
+                command_id,
+                (to,),
+                math.atan2(base.y_m - to[1], base.x_m - to[0]),
+                config.linear_speed_m_s,
+                config.angular_speed_rad_s,
+                reverse=behind,
+            )
+        )
+        s.conv(looked_from_further_back=True)
+        s.log(
+            INFO,
+            f"found {conv.symbol!r} at {_xy(sighting.target_xyz_m)} with the floor within {near_m:.2f} m unseen:"
+            f" looking back from {_xy(to)}",
+        )
         s.set(phase=Phase.SEARCH_TURNING, pending_id=command_id)
         return True
 
@@ -1153,6 +1212,17 @@ def _retreat_point(
             continue
         return to
     return None
+
+
+def _straight_clear(
+    room: SearchMap, start: tuple[float, float], end: tuple[float, float], step_m: float = 0.05
+) -> bool:
+    """Whether the straight drive from ``start`` to ``end`` (m) stays on the prior map's free
+    floor (``SearchMap.blocked``: bounds and structure grown by the footprint)."""
+    n = max(1, math.ceil(math.dist(start, end) / step_m))
+    t = np.linspace(0.0, 1.0, n + 1)
+    iy, ix, inside = room.spec.cells_of(start[0] + t * (end[0] - start[0]), start[1] + t * (end[1] - start[1]))
+    return bool(inside.all()) and not bool(room.blocked[iy, ix].any())
 
 
 def _kind(message: Message) -> str:

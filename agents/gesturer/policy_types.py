@@ -436,6 +436,7 @@ class Conversation:
     bumps: int = 0
     retreats: int = 0
     escape_from: tuple[float, float] | None = None
+    looked_from_further_back: bool = False
 
 
 @dataclass(frozen=True)

@@ -303,6 +303,23 @@ def next_view(
     return SearchMove(tuple(path_waypoints(path)), yaw, gain_cells, t_s)
 
 
+def uncovered_near(
+    coverage: np.ndarray,
+    search_map: SearchMap,
+    xy_m: tuple[float, float],
+    inner_m: float,
+    outer_m: float,
+    params: SearchParams,
+) -> bool:
+    """Whether floor a target may stand on lies uncovered between ``inner_m`` and ``outer_m``
+    (metres) of ``xy_m``: round a GA that only turned on the spot, the ring under its camera's
+    near limit, which no look from there sees."""
+    x_m, y_m = search_map.spec.cell_centers_m()
+    distance_m = np.hypot(x_m - xy_m[0], y_m - xy_m[1])
+    ring = (distance_m >= inner_m) & (distance_m <= outer_m) & ~search_map.opaque
+    return bool((uncovered(coverage, params) & ring).any())
+
+
 def covered_fraction(coverage: np.ndarray, search_map: SearchMap, params: SearchParams) -> float:
     """The share of the map's floor (not structure) that is covered, 0..1."""
     floor = ~search_map.opaque
