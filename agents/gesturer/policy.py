@@ -627,7 +627,7 @@ class GesturerPolicy:
                 s.conv(replied=True)
                 s.deadline(s.config.timeouts.ready_to_point_s, "ready_to_point")
                 s.log(INFO, f"accepted {conv.symbol!r}: target at {_xy(sighting.target_xyz_m)}")
-            if event.sighting is not None and self._look_from_further_back(s, event.base, sighting):
+            if event.sighting is not None and self._look_from_further_back(s, event.base, sighting, event.robots_xy_m):
                 return
             self._plan(s, event.base, sighting)
         else:
@@ -800,19 +800,22 @@ class GesturerPolicy:
         s.set(phase=Phase.SEARCH_TURNING, pending_id=command_id)
         return True
 
-    def _look_from_further_back(self, s: _Step, base: PlanarPose, sighting: Sighting) -> bool:
+    def _look_from_further_back(
+        self, s: _Step, base: PlanarPose, sighting: Sighting, robots_xy_m: tuple[tuple[float, float], ...]
+    ) -> bool:
         """A search found the target, yet floor round the GA under its camera's near limit was
         never seen: the target may stand there and what was found be an object that looks like
         it (similar-colour seed 22: the car 0.53 m from the GA's start, never in view; a red
         cylinder 0.89 m away, the only "car" the circle saw, was pointed at). So, once per
-        conversation, it backs away from what it found, on the line through where it stands
-        (``_retreat_point``: another bearing round it when that spot has no room; the straight
-        drive there clear of the map's structure), far enough
-        that the whole ring under the near limit fits in the field of view (near limit over
-        the sine of half the field of view), looks back at its place and plans on what that
-        look finds, as after any look. Not when the found object would then lie beyond the
-        search's reach, nor when no spot has room, nor once it has driven to a view of the search
-        (those had the floor round it in sight). False when it plans from here."""
+        conversation, it backs straight away from what it found, on the line through its place,
+        far enough that the whole ring under the near limit fits in the field of view (near
+        limit over the sine of half the field of view), looks back at its place and plans on
+        what that look finds, as after any look. Not when the found object would then lie
+        beyond the search's reach; not when that straight drive leaves the map's free floor or
+        passes within a footprint of an object seen, a bump or another robot (a spot on another
+        bearing was a drive across the room into the other robot's way: clutter seed 19); not
+        once it has driven to a view of the search (those had the floor round it in sight).
+        False when it plans from here."""
         conv = s.state.conversation
         assert conv is not None  # a search only runs within a conversation
         search = conv.search
@@ -825,17 +828,22 @@ class GesturerPolicy:
         back_m = near_m / math.sin(0.5 * config.body.camera.hfov_rad)
         tx, ty = (float(v) for v in sighting.target_xyz_m[:2])
         distance_m = math.hypot(base.x_m - tx, base.y_m - ty)
-        if distance_m + back_m > config.search.reach_m:
+        if distance_m < 1e-6 or distance_m + back_m > config.search.reach_m:
             return False
         inner_m = config.body.base.footprint_radius_m + 0.05
         if not uncovered_near(
             search.coverage, _search_map(config), (base.x_m, base.y_m), inner_m, near_m, config.search
         ):
             return False
-        to = _retreat_point(config, base, sighting, distance_m + back_m, s.state.contacts)
-        if to is None or not _straight_clear(_search_map(config), (base.x_m, base.y_m), to):
+        ux, uy = (base.x_m - tx) / distance_m, (base.y_m - ty) / distance_m
+        to = (base.x_m + back_m * ux, base.y_m + back_m * uy)
+        discs = [(d.x_m, d.y_m, d.radius_m) for d in s.state.contacts]
+        discs += [(float(p[0]), float(p[1]), 0.1) for p in sighting.objects_xyz_m]
+        discs += [(x, y, ROBOT_RADIUS_M) for x, y in robots_xy_m]
+        footprint_m = config.body.base.footprint_radius_m
+        if not _straight_clear(_search_map(config), (base.x_m, base.y_m), to, discs, footprint_m):
             return False
-        behind = (to[0] - base.x_m) * math.cos(base.yaw_rad) + (to[1] - base.y_m) * math.sin(base.yaw_rad) < 0.0
+        behind = ux * math.cos(base.yaw_rad) + uy * math.sin(base.yaw_rad) < 0.0
         command_id = s.new_id()
         s.intents.append(
             Drive(
@@ -1214,15 +1222,28 @@ def _retreat_point(
     return None
 
 
+ROBOT_RADIUS_M = 0.35
+"""Another robot as an obstacle disc (m), as the search's next views see it."""
+
+
 def _straight_clear(
-    room: SearchMap, start: tuple[float, float], end: tuple[float, float], step_m: float = 0.05
+    room: SearchMap,
+    start: tuple[float, float],
+    end: tuple[float, float],
+    discs: list[tuple[float, float, float]],
+    footprint_m: float,
+    step_m: float = 0.05,
 ) -> bool:
     """Whether the straight drive from ``start`` to ``end`` (m) stays on the prior map's free
-    floor (``SearchMap.blocked``: bounds and structure grown by the footprint)."""
+    floor (``SearchMap.blocked``: bounds and structure grown by the footprint) and more than
+    ``footprint_m`` from every disc (x, y, radius) m."""
     n = max(1, math.ceil(math.dist(start, end) / step_m))
     t = np.linspace(0.0, 1.0, n + 1)
-    iy, ix, inside = room.spec.cells_of(start[0] + t * (end[0] - start[0]), start[1] + t * (end[1] - start[1]))
-    return bool(inside.all()) and not bool(room.blocked[iy, ix].any())
+    xs, ys = start[0] + t * (end[0] - start[0]), start[1] + t * (end[1] - start[1])
+    iy, ix, inside = room.spec.cells_of(xs, ys)
+    if not bool(inside.all()) or bool(room.blocked[iy, ix].any()):
+        return False
+    return all(float(np.min(np.hypot(xs - x, ys - y))) > r + footprint_m for x, y, r in discs)
 
 
 def _kind(message: Message) -> str:
