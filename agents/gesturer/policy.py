@@ -821,7 +821,8 @@ class GesturerPolicy:
         search = conv.search
         if conv.looked_from_further_back or search is None or search.coverage is None:
             return False
-        if len(search.places) > 1 or math.dist((base.x_m, base.y_m), search.places[0]) > 0.2:
+        start_xy_m = search.places[0]
+        if len(search.places) > 1 or math.dist((base.x_m, base.y_m), start_xy_m) > 0.2:
             return False  # it drove to a view: the next-best views had the floor round it in sight
         config = s.config
         near_m = float(self.view.distance_m.min())
