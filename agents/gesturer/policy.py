@@ -809,7 +809,8 @@ class GesturerPolicy:
         cylinder 0.89 m away, the only "car" the circle saw, was pointed at). So, once per
         conversation, it backs straight away from what it found, on the line through its place,
         far enough that the whole ring under the near limit fits in the field of view (near
-        limit over the sine of half the field of view), looks back at its place and plans on
+        limit over the sine of half the field of view; less, down to the near limit, where the
+        floor ends sooner), looks back at its place and plans on
         what that look finds, as after any look. Not when the found object would then lie
         beyond the search's reach; not when that straight drive leaves the map's free floor or
         passes within a footprint of an object seen, a bump or another robot (a spot on another
@@ -837,12 +838,17 @@ class GesturerPolicy:
         ):
             return False
         ux, uy = (base.x_m - tx) / distance_m, (base.y_m - ty) / distance_m
-        to = (base.x_m + back_m * ux, base.y_m + back_m * uy)
         discs = [(d.x_m, d.y_m, d.radius_m) for d in s.state.contacts]
         discs += [(float(p[0]), float(p[1]), 0.1) for p in sighting.objects_xyz_m]
         discs += [(x, y, ROBOT_RADIUS_M) for x, y in robots_xy_m]
         footprint_m = config.body.base.footprint_radius_m
-        if not _straight_clear(_search_map(config), (base.x_m, base.y_m), to, discs, footprint_m):
+        # As far back as the floor allows, down to the near limit (then the ring's side
+        # towards the found object is in view): similar-colour seed 22 had 1 m of room.
+        for step_m in np.linspace(back_m, near_m, 7):
+            to = (base.x_m + float(step_m) * ux, base.y_m + float(step_m) * uy)
+            if _straight_clear(_search_map(config), (base.x_m, base.y_m), to, discs, footprint_m):
+                break
+        else:
             return False
         behind = ux * math.cos(base.yaw_rad) + uy * math.sin(base.yaw_rad) < 0.0
         command_id = s.new_id()

@@ -51,16 +51,17 @@ def _visible(xyz: tuple[float, float, float], base: PlanarPose) -> bool:
     return 0 <= u < pinhole.width_px and 0 <= v < pinhole.height_px
 
 
-def _harness() -> Harness:
-    h = Harness(config(search_map=SearchMap.from_prior_map(BOUNDS, (), 0.15)))
+def _harness(car=CAR, look_alike=LOOK_ALIKE, bounds=BOUNDS) -> Harness:
+    h = Harness(config(search_map=SearchMap.from_prior_map(bounds, (), 0.15)))
     h.base = PlanarPose(x_m=0.0, y_m=0.0, yaw_rad=math.pi)
+    shape = {car: SHAPE[CAR], look_alike: SHAPE[LOOK_ALIKE]}
 
     def execute(intent):
         if isinstance(intent, CaptureAndLocate):
             h.locates.append(intent)
-            seen = [xyz for xyz in (CAR, LOOK_ALIKE) if _visible(xyz, h.base)]
-            seen.sort(key=lambda xyz: -SHAPE[xyz])
-            found = tuple(Detection("car", xyz, SHAPE[xyz]) for xyz in seen)
+            seen = [xyz for xyz in (car, look_alike) if _visible(xyz, h.base)]
+            seen.sort(key=lambda xyz: -shape[xyz])
+            found = tuple(Detection("car", xyz, shape[xyz]) for xyz in seen)
             sighting = Sighting(np.array(seen, dtype=np.float64).reshape(-1, 3), 0) if seen else None
             h._later(0.5, Located(intent.request_id, h.base, sighting, found))
             return
@@ -102,3 +103,19 @@ def test_a_look_alike_found_while_the_floor_at_its_feet_is_unseen_is_checked_fro
     assert len(h.plan_calls) == 1
     target = h.plan_calls[0].sighting.target_xyz_m
     assert np.allclose(target[:2], CAR[:2], atol=1e-6), target
+
+
+def test_with_less_room_behind_it_backs_away_as_far_as_the_floor_allows():
+    """The full back-off (1.28 m) would leave the room (its wall 0.9 m behind the GA); at
+    0.76 m it still sees the car, 0.51 m from its start on the look-alike's side (as on
+    similar-colour seed 22, where the wall was 1.16 m behind it). Before: no look back, the
+    GA planned on the look-alike."""
+    car, look_alike = (-0.1, -0.5, 0.05), (-0.5, -0.7, 0.05)
+    h = _harness(car, look_alike, (-2.0, 2.0, -2.0, 0.9))
+    h.say(ShowRequest, symbol="car")
+    h.advance(200.0)
+    assert h.kinds() == ["ShowReply", "ReadyToPoint"], h.kinds()
+    back = h.of_type(Drive)[0].waypoints_xy_m[-1]
+    assert 0.65 <= math.hypot(*back) < 1.28 and back[1] <= 0.9 - 0.2
+    target = h.plan_calls[0].sighting.target_xyz_m
+    assert np.allclose(target[:2], car[:2], atol=1e-6), target
