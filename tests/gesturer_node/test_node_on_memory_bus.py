@@ -23,7 +23,7 @@ from protocol.codec import decode
 from protocol.kinematics import body_from_description
 from protocol.messages import ConversationEnd, IdleUntil, Message, ObservationResult, PleasePoint, ShowRequest, TickAck
 from tests.described import gesturer_body
-from tests.world_sim.world_sim_helpers import NodeThread
+from tests.world_sim.world_sim_helpers import NodeThread, join_stopped
 from world_sim.node import NodeSettings
 from world_sim.scenario import load_scenario
 
@@ -61,8 +61,7 @@ class Run:
         try:
             self.stop.set()
             self.node.bus.doorbell.wake()  # the loop sees the flag now, not after its wait
-            self.thread.join(20.0)
-            assert not self.thread.is_alive()
+            join_stopped(self.thread)
             self.node.close()
             with contextlib.suppress(Exception):  # already closed by a test
                 self.observer.close()

@@ -20,7 +20,7 @@ from agents.runtime.world_model import fetch_description, fetch_prior_map
 from protocol.kinematics import body_from_description
 from protocol.messages import ConversationEnd, ShowRequest
 from tests.described import demo_scenario
-from tests.world_sim.world_sim_helpers import NodeThread
+from tests.world_sim.world_sim_helpers import NodeThread, join_stopped
 from world_sim.node import NodeSettings
 from world_sim.scenario import parse_scenario
 
@@ -54,8 +54,7 @@ class SearchRun:
         try:
             self.stop.set()
             self.node.bus.doorbell.wake()  # the loop sees the flag now, not after its wait
-            self.thread.join(20.0)
-            assert not self.thread.is_alive()
+            join_stopped(self.thread)
             self.node.close()
             with contextlib.suppress(Exception):
                 self.observer.close()

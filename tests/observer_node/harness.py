@@ -4,11 +4,8 @@ gesturer on threads of their own, and an operator that sends tasks and reads tru
 from __future__ import annotations
 
 import io
-import sys
 import threading
 import time
-import traceback
-import warnings
 from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
@@ -21,7 +18,7 @@ from agents.observer.settings import load_settings
 from protocol.messages import Header, TaskRequest, TaskResult, TruthState
 from recordings.recorder_node import run_recorder
 from recordings.session_writer import SessionWriter
-from tests.world_sim.world_sim_helpers import NodeThread
+from tests.world_sim.world_sim_helpers import NodeThread, join_stopped
 from world_sim.node import NodeSettings
 from world_sim.scenario import load_scenario
 
@@ -41,12 +38,6 @@ def resources() -> Resources:
     from tests.described import observer_drive
 
     return load_resources(ROOT / "agents" / "observer" / "models", observer_drive())
-
-
-STOP_WITHIN_S = 20.0
-"""Wall seconds a node thread has to stop once its flag is set and its bus woken."""
-STOP_LATE_S = 40.0
-"""More wall seconds for one that did not (a warning with where it was), before the test fails."""
 
 
 def car_xyz(scenario) -> tuple[float, float, float]:
@@ -76,15 +67,7 @@ class Runner:
         self._stop.set()
         if self._bus is not None:
             self._bus.doorbell.wake()
-        self._thread.join(STOP_WITHIN_S)
-        if self._thread.is_alive():
-            # where it is now says why; a loaded machine may still let it finish, late
-            frame = sys._current_frames().get(self._thread.ident or -1)
-            where = "".join(traceback.format_stack(frame)) if frame is not None else "(no frame)"
-            self._thread.join(STOP_LATE_S)
-            late = f"{self._thread.name} took over {STOP_WITHIN_S:g} s to stop; it was at:\n{where}"
-            assert not self._thread.is_alive(), late.replace("took over", "did not stop within")
-            warnings.warn(late, stacklevel=2)
+        join_stopped(self._thread)
         if self._error is not None:
             raise self._error
 

@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import sys
 import threading
 import time
+import traceback
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -14,6 +17,26 @@ from protocol.messages import Clock, FollowPath, IdleUntil, PositioningPose, Tic
 from protocol.messages.base import Header
 from world_sim.node import NodeSettings, WorldNode
 from world_sim.sim import World
+
+STOP_WITHIN_S = 20.0
+"""Wall seconds a node thread has to stop once its flag is set and its bus woken."""
+STOP_LATE_S = 40.0
+"""More wall seconds for one that did not (a warning with where it was), before the test fails."""
+
+
+def join_stopped(thread: threading.Thread) -> None:
+    """Join a node thread whose stop flag is set: within STOP_WITHIN_S, or a warning saying where
+    it was then and STOP_LATE_S more, or an AssertionError with that stack. (A node thread once
+    missed 20 s in CI on an idle 2-core machine, not reproduced since: the stack says why.)"""
+    thread.join(STOP_WITHIN_S)
+    if not thread.is_alive():
+        return
+    frame = sys._current_frames().get(thread.ident or -1)
+    where = "".join(traceback.format_stack(frame)) if frame is not None else "(no frame)"
+    thread.join(STOP_LATE_S)
+    late = f"{thread.name} took over {STOP_WITHIN_S:g} s to stop; it was at:\n{where}"
+    assert not thread.is_alive(), late.replace("took over", "did not stop within")
+    warnings.warn(late, stacklevel=2)
 
 
 class NodeThread:
