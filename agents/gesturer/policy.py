@@ -709,7 +709,7 @@ class GesturerPolicy:
         obstacles = s.state.contacts + tuple(
             Disc(float(e.xyz_m[0]), float(e.xyz_m[1]), 0.1) for e in s.state.memory.entries
         )
-        obstacles += tuple(Disc(x, y, 0.35) for x, y in event.robots_xy_m)
+        obstacles += tuple(Disc(x, y, ROBOT_RADIUS_M) for x, y in event.robots_xy_m)
         move = next_view(search.coverage, search_map, self.view, event.base, config.search, self.motion, obstacles)
         if move is None and search.passes < config.search_passes:
             # Covered, yet not found: what it cannot recognise (a low wall, a box) may have hidden
@@ -1230,7 +1230,7 @@ def _retreat_point(
 
 
 ROBOT_RADIUS_M = 0.35
-"""Another robot as an obstacle disc (m), as the search's next views see it."""
+"""Another robot as an obstacle disc (m): for the search's next views and the look from further back."""
 
 
 def _straight_clear(
