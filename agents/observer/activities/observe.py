@@ -61,8 +61,9 @@ from agents.observer.perception.pipeline import (
     observe_gesture,
     ray_floor_point,
 )
+from agents.observer.perception.visibility import points_shown
 from agents.observer.telemetry import CandidatesSeen, CloudSeen, DecisionInput
-from agents.observer.view import stretch_viewing_move, view_problem
+from agents.observer.view import ViewGeometry, stretch_viewing_move, view_problem
 from agents.planning.grid import Disc, OccupancyGrid
 from agents.planning.lattice import MotionParams, Pose, path_waypoints
 from agents.runtime.logs import LogLevel
@@ -83,6 +84,10 @@ the objects the observer picks lie 0.04-0.11 m up, with spare for the measured r
 look along the ray wants that stretch of it in view, not only its floor point."""
 
 TRACK_STEP_M = 0.05
+MAX_EXTRA_LOOKS = 1
+"""Looks along the ray after the second, when that one's choice still lies off the ray (or it
+chose nothing) and a stretch of the ray is still hidden: each a planned drive to a pose that
+shows it."""
 TRACK_SPARE_M = 0.15
 """How far (m) the centre of what the ray meets can lie off its track: the half diagonal of the
 largest object the observer picks (0.12 m) and the measured ray's error."""
@@ -155,6 +160,33 @@ def target_stretch_xyz_m(ray: PointingRay, floor_xyz_m: np.ndarray) -> list[tupl
     return [*points, (float(floor_xyz_m[0]), float(floor_xyz_m[1]), TARGET_LOOK_HEIGHT_M)]
 
 
+BEYOND_FLOOR_MAX_M = 1.5
+"""At most this far (m) past where the measured ray meets the floor does ``beyond_floor_xyz_m`` reach."""
+
+
+def beyond_floor_xyz_m(
+    ray: PointingRay, floor_xyz_m: np.ndarray, spread_rad: float
+) -> list[tuple[float, float, float]]:
+    """The floor track (world frame, m, every TRACK_STEP_M, at TARGET_LOOK_HEIGHT_M) past where
+    the measured ray meets the floor ``floor_xyz_m``, to where a ray ``spread_rad`` less steep
+    would (at most BEYOND_FLOOR_MAX_M farther): a steep measured ray points short of its
+    object (far-facing-away seed 2: 5.6 deg too steep, the car 0.43 m past the floor point
+    and never in view, a ball 14.7 deg off the ray anchored instead)."""
+    origin, direction = np.asarray(ray.origin_m, dtype=np.float64), np.asarray(ray.direction, dtype=np.float64)
+    level_m = float(np.hypot(direction[0], direction[1]))
+    if level_m < 1e-9 or origin[2] <= 0.0:
+        return []
+    heading = direction[:2] / level_m
+    depression_rad = math.atan2(-float(direction[2]), level_m)
+    reach_m = float(np.hypot(*(np.asarray(floor_xyz_m[:2], dtype=np.float64) - origin[:2])))
+    shallower_rad = depression_rad - spread_rad
+    far_m = reach_m + BEYOND_FLOOR_MAX_M
+    if shallower_rad > 1e-6:
+        far_m = min(far_m, float(origin[2]) / math.tan(shallower_rad))
+    steps = np.arange(reach_m + TRACK_STEP_M, far_m + 1e-9, TRACK_STEP_M)
+    return [(float(x), float(y), TARGET_LOOK_HEIGHT_M) for x, y in origin[None, :2] + steps[:, None] * heading[None, :]]
+
+
 @dataclass(frozen=True)
 class RayViewRoute:
     """The route planner (drive.RoutePlanner) of the drive to a pose that sees the ray's target
@@ -171,6 +203,7 @@ class RayViewRoute:
     track_xy_m: tuple[tuple[float, float], ...]
     gesturer_id: str
     look_xy_m: tuple[tuple[float, float], ...] = ()
+    looked_from_xy_m: tuple[tuple[float, float], ...] = ()
 
     def __call__(self, acts: Acts, obstacles: ObstacleMemory, announce: bool) -> Route | NoRoute:
         situation, drive = acts.situation, acts.resources.drive
@@ -196,7 +229,7 @@ class RayViewRoute:
             ([], 0.0),
         ):
             grid = _leavable_grid(known, ga_xy, drive, zones, start, leave_m)
-            approach = survey_approach(grid, start, places, drive, motion, known)
+            approach = survey_approach(grid, start, places, drive, motion, known, self.looked_from_xy_m)
             if isinstance(approach, Approach):
                 break
         if not isinstance(approach, Approach):
@@ -256,6 +289,9 @@ class Observe:
     via_xy_m: tuple[tuple[float, float], ...] = ()  # where it backed straight to before turning
     answer: io.GestureObserved | None = None  # what to answer after turning back
     drive: Drive | None = None  # the drive to a viewing pose (Wait.RAY_DRIVE)
+    hidden_xyz_m: tuple[tuple[float, float, float], ...] = ()  # the ray's target stretch no frame showed yet
+    kept: GestureObservation | None = None  # the best look along the ray so far, before an extra one
+    extra_looks: int = 0  # looks after the second (MAX_EXTRA_LOOKS)
 
     @property
     def awaits_motion(self) -> bool:
@@ -342,27 +378,60 @@ class Observe:
                 intent.attempt,
             )
         )
+        this = replace(self, hidden_xyz_m=self._hidden_in(result, frame, acts))
         if result.outcome is ObservationOutcome.TARGET_NOT_IN_VIEW:
-            turned = self._turn_along_ray(result, acts, "no candidate in view")
+            turned = this._turn_along_ray(result, acts, "no candidate in view")
             if turned is not None:
                 return acts.step(turned)
-        elif self._doubtful(result, acts):
+        elif this._doubtful(result, acts):
             assert result.selection is not None and result.target is not None  # a success has both
-            doubt = f"the candidate {math.degrees(result.selection.angle_rad):.1f} deg off it, its floor point unseen"
-            turned = self._turn_along_ray(result, acts, doubt, beyond_m=result.target.centroid_m)
+            angle_deg = math.degrees(result.selection.angle_rad)
+            doubt = f"the candidate {angle_deg:.1f} deg off it, {len(this.hidden_xyz_m)} points of its stretch unseen"
+            turned = this._turn_along_ray(result, acts, doubt, beyond_m=result.target.centroid_m)
+            me = situation.me
+            if turned is None and this.hidden_xyz_m and me is not None:  # behind something: no turn shows it
+                watching = replace(this, first=result, heading_rad=me.yaw_rad)
+                turned = watching._look_again(result, this.hidden_xyz_m, doubt, acts)
             if turned is not None:
                 return acts.step(turned)
         return acts.step(None, self._conclude(result, "", acts))
 
+    def _hidden_in(
+        self, result: GestureObservation, frame: RgbdFrame, acts: Acts
+    ) -> tuple[tuple[float, float, float], ...]:
+        """The points of the ray's target stretch (``target_stretch_xyz_m``), and of its floor
+        track a pointing error farther (``beyond_floor_xyz_m``, one standard deviation of the
+        selection's vMF, 1 / sqrt(kappa)), that ``frame`` did not show (perception.visibility:
+        out of the image or the depth range, or behind something nearer); () without a ray
+        that meets the floor."""
+        ray = result.detection.ray
+        floor = None if ray is None else ray_floor_point(ray)
+        if ray is None or floor is None:
+            return ()
+        spread_rad = 1.0 / math.sqrt(acts.resources.perception.selection.kappa)
+        stretch = [*target_stretch_xyz_m(ray, floor), *beyond_floor_xyz_m(ray, floor, spread_rad)]
+        return self._still_hidden(stretch, frame, acts)
+
+    @staticmethod
+    def _still_hidden(
+        points: Sequence[tuple[float, float, float]], frame: RgbdFrame, acts: Acts
+    ) -> tuple[tuple[float, float, float], ...]:
+        params = acts.resources.perception
+        shown = points_shown(frame, points, params.min_range_m, params.max_range_m)
+        return tuple(p for p, seen in zip(points, shown) if not seen)
+
     def _doubtful(self, result: GestureObservation, acts: Acts) -> bool:
-        """A success whose candidate lies more than ``ray_doubt_rad`` off the ray while where
-        the ray meets the floor is out of the current view: what the arm pointed at may lie
-        farther along the ray, unseen."""
+        """A success whose candidate lies more than ``ray_doubt_rad`` off the ray while part of
+        the ray's target stretch was not shown (``hidden_xyz_m``: out of view, or behind
+        something) or where the ray meets the floor is out of the current view: what the arm
+        pointed at may lie there, unseen."""
         me, ray = acts.situation.me, result.detection.ray
         if result.outcome is not ObservationOutcome.SUCCESS or result.selection is None or me is None or ray is None:
             return False
         if result.selection.angle_rad <= acts.params.ray_doubt_rad:
             return False
+        if self.hidden_xyz_m:
+            return True
         floor = ray_floor_point(ray)
         if floor is None:
             return False
@@ -381,24 +450,28 @@ class Observe:
         current heading, and back straight off while part of it lies in the camera's near blind
         zone (view.stretch_viewing_move, as far as the room and what it knows allow; when that
         is not far enough, a planned drive, ``_drive_to_look``); None when neither would change
-        the view. With ``beyond_m`` (a candidate's centre, world frame) the look
-        aims at the ray's floor track halfway between that candidate's foot on the ray and the
-        floor point: what the first view did not show of the ray (occluders seed 4: the
-        target lay there, and a look at the floor point 0.5 m farther left it outside the view)."""
+        the view. With ``beyond_m`` (a candidate's centre, world frame: a doubtful
+        success) the look wants in view what the first view did not show of that stretch,
+        wherever along it (occluders seed 4: the target lay between the candidate's foot and
+        the floor point, and a look at the floor point 0.5 m farther left it outside the view;
+        in a later run a look at the one point halfway between, 0.35 m back, still left the
+        target 0.8 m from the base below the image). The log names the point halfway between
+        the candidate's foot and the floor point."""
         me = acts.situation.me
         ray = result.detection.ray
         floor = None if ray is None else ray_floor_point(ray)
         if me is None or floor is None or ray is None:
             return None
+        pose = (me.x_m, me.y_m, me.yaw_rad)
+        drive = acts.resources.drive
+        stretch = target_stretch_xyz_m(ray, floor)
+        aim = floor
         if beyond_m is not None:
             foot_m = float(np.dot(np.asarray(beyond_m) - ray.origin_m, ray.direction))
             floor_m = float(np.dot(floor - ray.origin_m, ray.direction))
             if 0.0 < foot_m < floor_m:
-                floor = ray.origin_m + 0.5 * (foot_m + floor_m) * ray.direction
-        pose = (me.x_m, me.y_m, me.yaw_rad)
-        drive = acts.resources.drive
-        look_xyz = (float(floor[0]), float(floor[1]), TARGET_LOOK_HEIGHT_M)
-        stretch = [look_xyz] if beyond_m is not None else target_stretch_xyz_m(ray, floor)
+                aim = ray.origin_m + 0.5 * (foot_m + floor_m) * ray.direction
+            stretch = _unseen_from(drive.view, pose, stretch) or [(float(aim[0]), float(aim[1]), TARGET_LOOK_HEIGHT_M)]
         move = stretch_viewing_move(drive.view, pose, stretch)
         ga = acts.situation.pose_of(self.intent.gesturer_id)
         keep_off = list(acts.obstacles.known)
@@ -437,7 +510,7 @@ class Observe:
             LogLevel.INFO,
             f"gesture round {intent.round} attempt {intent.attempt}: ray seen, {why}; "
             f"{how} {'along it' if beyond_m is not None else 'where it meets the floor'} "
-            f"({floor[0]:.2f}, {floor[1]:.2f})",
+            f"({aim[0]:.2f}, {aim[1]:.2f})",
         )
         if backs:
             behind = (pose[0] - back_m * math.cos(move.yaw_rad), pose[1] - back_m * math.sin(move.yaw_rad))
@@ -493,7 +566,7 @@ class Observe:
         if isinstance(drive, Drive):
             return replace(self, drive=drive)
         me = acts.situation.me
-        way: list[tuple[float, float]] = []
+        way: list[tuple[float, float]] = list(self.via_xy_m)  # how it came to where this drive began
         if self.drive is not None and self.drive.route_points and self.origin_xy_m is not None:
             start = (self.drive.route_start[0], self.drive.route_start[1])
             if math.dist(start, self.origin_xy_m) > 0.05:
@@ -503,6 +576,10 @@ class Observe:
         if me is not None and self.origin_xy_m is not None and math.dist((me.x_m, me.y_m), self.origin_xy_m) < 0.05:
             this = replace(this, origin_xy_m=None, via_xy_m=())
         if isinstance(drive, DriveFailed):
+            if self.kept is not None:  # an extra look: the best of the earlier ones stands
+                why = f"driving to look along the ray again: {drive.reason}; the earlier look's choice kept"
+                acts.say(LogLevel.INFO, why)
+                return replace(this, wait=Wait.RETURN, answer=self._conclude(self.kept, "", acts))._returning(acts)
             observed = self._failed("target_not_in_view", f"driving to look along the ray: {drive.reason}")
             return replace(this, wait=Wait.RETURN, answer=observed)._returning(acts)
         acts.capture()
@@ -526,14 +603,71 @@ class Observe:
             self.first, frame, situation.gesturer, acts.resources.perception, situation.rng("ray_look")
         )
         acts.remember(result.objects, frame)
-        first = self.first
-        if first.outcome is ObservationOutcome.SUCCESS and not _nearer_the_ray(result, first):
-            acts.say(LogLevel.INFO, f"second look along the ray: {result.outcome.value}; the first look's choice kept")
-            return acts.step(None, self._conclude(first, "", acts))
-        observed = self._conclude(result, "second look along the ray: ", acts)
+        earlier = self.kept or self.first
+        keep = earlier.outcome is ObservationOutcome.SUCCESS and not _nearer_the_ray(result, earlier)
+        choice = earlier if keep else result
+        hidden = self._still_hidden(self.hidden_xyz_m, frame, acts)
+        name = "second look along the ray" if self.extra_looks == 0 else "another look along the ray"
+        if hidden and self.extra_looks < MAX_EXTRA_LOOKS and self._off_the_ray(choice, acts):
+            again = self._look_again(choice, hidden, f"{name}: {result.outcome.value}", acts)
+            if again is not None:
+                return acts.step(again)
+        if keep:
+            acts.say(LogLevel.INFO, f"{name}: {result.outcome.value}; the earlier look's choice kept")
+            return acts.step(None, self._conclude(earlier, "", acts))
+        observed = self._conclude(result, f"{name}: ", acts)
         if observed.success:
             return acts.step(None, observed)
         return self._turn_back(observed, acts)
+
+    def _off_the_ray(self, choice: GestureObservation, acts: Acts) -> bool:
+        """Whether a look's choice leaves room for the pointed-at object elsewhere: none, or
+        one more than ``ray_doubt_rad`` off the ray."""
+        selection = choice.selection
+        if choice.outcome is not ObservationOutcome.SUCCESS or selection is None:
+            return True
+        return selection.angle_rad > acts.params.ray_doubt_rad
+
+    def _look_again(
+        self,
+        choice: GestureObservation,
+        hidden: tuple[tuple[float, float, float], ...],
+        why: str,
+        acts: Acts,
+    ) -> Observe | None:
+        """A planned drive to a pose that shows the stretch of the ray no look has shown
+        (``hidden``: out of view, or behind something: occluders seed 6, the target stood
+        behind a 0.3 m box and the look took a duck 12 deg off the ray), away from where it
+        looked from; the way driven is kept to come back by (``_driven_state``). None when
+        there is no such pose: the looks so far decide."""
+        me, ray = acts.situation.me, self.first.detection.ray if self.first is not None else None
+        floor = None if ray is None else ray_floor_point(ray)
+        if me is None or ray is None or floor is None:
+            return None
+        track = tuple((float(x), float(y)) for x, y in low_track_xy_m(ray, floor))
+        looked = tuple(p for p in (self.origin_xy_m, (me.x_m, me.y_m)) if p is not None)
+        route = RayViewRoute(track, self.intent.gesturer_id, tuple((x, y) for x, y, _ in hidden), looked)
+        drive = Drive(route).begin(acts)
+        intent = self.intent
+        if isinstance(drive, DriveFailed):
+            acts.say(LogLevel.INFO, f"gesture round {intent.round} attempt {intent.attempt}: {why}; {drive.reason}")
+            return None
+        acts.say(
+            LogLevel.INFO,
+            f"gesture round {intent.round} attempt {intent.attempt}: {why}; {len(hidden)} points of the ray's "
+            "stretch still hidden: driving to a pose that shows them",
+        )
+        state = replace(
+            self,
+            wait=Wait.RAY_DRIVE,
+            drive=None,
+            hidden_xyz_m=hidden,
+            kept=choice if choice.outcome is ObservationOutcome.SUCCESS else self.kept,
+            extra_looks=self.extra_looks + 1,
+        )
+        if state.origin_xy_m is None:  # it only turned so far: the observation pose is here
+            state = replace(state, origin_xy_m=(me.x_m, me.y_m), via_xy_m=())
+        return state._driven_state(drive, acts)
 
     def _turn_back(self, observed: io.GestureObserved, acts: Acts) -> Step:
         """Back to the observation pose (it came straight, or by a planned route, from there:
@@ -574,6 +708,13 @@ class Observe:
         model = ModelPayload({"histogram": np.asarray(result.histogram, dtype=np.float64)}, {"bins": bins})
         centre = result.target.centroid_m
         return io.GestureObserved(self.request_id, True, None, model, (float(centre[0]), float(centre[1])), detail)
+
+
+def _unseen_from(
+    view: ViewGeometry, pose: Pose, points_xyz_m: Sequence[tuple[float, float, float]]
+) -> list[tuple[float, float, float]]:
+    """The points (in their order) the camera at ``pose`` does not see (view.view_problem)."""
+    return [p for p in points_xyz_m if view_problem(view, pose, p) is not None]
 
 
 def _nearer_the_ray(second: GestureObservation, first: GestureObservation) -> bool:
