@@ -54,7 +54,7 @@ def plan_in_view(
     """``plan_pointing_pose`` with poses nearer the target than the camera sees excluded
     (unless the GA already stands within that distance, where the planner must start)."""
     sighting = intent.sighting
-    grid = planning_grid(params, sighting.objects_xyz_m, intent.avoid, observer_xy_m, intent.obstacles)
+    grid = planning_grid(params, sighting.objects_xyz_m, observer_xy_m, intent.obstacles)
     if limit is not None:
         target_x, target_y = (float(c) for c in sighting.target_xyz_m[:2])
         radius_m = limit.near_floor_m + VIEW_MARGIN_M

@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from agents.gesturer.policy_types import PlanComputed, PlannedPose, PlanPointingPose
+from agents.gesturer.search import SearchParams
 from agents.planning.gesture_plan import PointingParams, PointingPlan, plan_pointing
 from agents.planning.grid import Disc, GridSpec, OccupancyGrid, build_occupancy
 from agents.planning.lattice import path_waypoints
@@ -30,8 +31,12 @@ class SceneParams:
     """The GA's map and body for planning: the map's bounds (m), grid resolution, radii.
 
     ``object_radius_m`` is the footprint assumed for a detected object; ``observer_radius_m``
-    the observer's footprint; ``avoid_radius_m`` the no-go radius around a failed pose;
-    ``static_discs`` the prior map's structure (agents/planning/static_map.py).
+    the observer's footprint; ``avoid_radius_m`` the radius round a failed pose not to point from;
+    ``static_discs`` the prior map's structure (agents/planning/static_map.py);
+    ``max_pointing_range_m`` the farthest (base centre to target) to point from: at the pointing
+    pose the GA's camera must confirm the target, and beyond the search's ``reach_m`` its
+    detector often does not (multi-task seed 16 and open-room seed 18, seeds 12-23: planned
+    from 3.3 and 4.4 m, not confirmed three times, gave up).
     ``pointing`` carries the speeds, kappa and the pointing origin height (the GA's shoulder,
     from its RobotDescription: GesturerSettings.scene_params passes it).
     """
@@ -46,6 +51,7 @@ class SceneParams:
     observer_radius_m: float = 0.35
     safety_margin_m: float = 0.05
     avoid_radius_m: float = 0.3
+    max_pointing_range_m: float = SearchParams.reach_m
     pointing: PointingParams = field(default_factory=PointingParams)
     static_discs: tuple[Disc, ...] = ()
 
@@ -53,17 +59,17 @@ class SceneParams:
 def planning_grid(
     params: SceneParams,
     objects_xyz_m: np.ndarray,
-    avoid: tuple[PlanarPose, ...] = (),
     observer_xy_m: tuple[float, float] | None = None,
     obstacles: tuple[Disc, ...] = (),
 ) -> OccupancyGrid:
-    """Occupancy for the GA's centre from the map's structure, perceived objects (n, 3), failed
-    poses, the observer and ``obstacles`` it cannot recognise (learnt from bumps)."""
+    """Occupancy for the GA's centre from the map's structure, perceived objects (n, 3), the
+    observer and ``obstacles`` it cannot recognise (learnt from bumps). Failed poses are not
+    in it: the GA may drive through them, it does not point from them (``failed_pose_cells``)."""
     spec = GridSpec.from_bounds(params.x_min_m, params.x_max_m, params.y_min_m, params.y_max_m, params.resolution_m)
     objects = [Disc(float(x), float(y), params.object_radius_m) for x, y, _ in np.asarray(objects_xyz_m, dtype=float)]
     objects += params.static_discs
     objects += obstacles
-    no_go = [Disc(p.x_m, p.y_m, params.avoid_radius_m) for p in avoid]
+    no_go: list[Disc] = []
     if observer_xy_m is not None:
         no_go.append(
             Disc(
@@ -73,6 +79,20 @@ def planning_grid(
             )
         )
     return build_occupancy(spec, objects, params.footprint_radius_m + params.safety_margin_m, no_go)
+
+
+def failed_pose_cells(grid: OccupancyGrid, avoid: tuple[PlanarPose, ...], radius_m: float) -> np.ndarray:
+    """(ny, nx) bool: the cells within ``radius_m`` of a pose that failed (a pointing pose of
+    an earlier round, a pose found unreachable): not to point from, free to drive through.
+    When they were closed to the base instead, a GA still standing at a failed pose could not
+    leave it (the planner frees the start cell only) and pointed from it again: occluders seed
+    1 pointed nine times from one pose, P 0.41-0.42 in rounds 2 and 3, three objects on one
+    line from there; a new round wants a new view."""
+    x_m, y_m = grid.spec.cell_centers_m()
+    cells = np.zeros(grid.occupied.shape, dtype=bool)
+    for pose in avoid:
+        cells |= (x_m - pose.x_m) ** 2 + (y_m - pose.y_m) ** 2 <= radius_m**2
+    return cells
 
 
 def planned_pose(plan: PointingPlan) -> PlannedPose:
@@ -92,7 +112,7 @@ def plan_pointing_pose(
 ) -> tuple[PlanComputed, PointingPlan | None]:
     """Answer a PlanPointingPose: the event for the policy, and the full plan (maps for
     visualization as foxglove.Grid, the max-success and stay baselines), None if it failed."""
-    grid = planning_grid(params, intent.sighting.objects_xyz_m, intent.avoid, observer_xy_m, intent.obstacles)
+    grid = planning_grid(params, intent.sighting.objects_xyz_m, observer_xy_m, intent.obstacles)
     return plan_on_grid(intent, grid, params)
 
 
@@ -102,10 +122,25 @@ def plan_on_grid(
     """``plan_pointing_pose`` over a given occupancy grid (a caller's extra no-go cells)."""
     sighting = intent.sighting
     start = (intent.base.x_m, intent.base.y_m, intent.base.yaw_rad)
-    try:
-        plan = plan_pointing(grid, start, sighting.objects_xyz_m, sighting.target_index, params.pointing)
-    except ValueError as error:
-        return PlanComputed(intent.request_id, None, str(error)), None
+    failed = failed_pose_cells(grid, intent.avoid, params.avoid_radius_m)
+    x_m, y_m = grid.spec.cell_centers_m()
+    target_x, target_y = (float(c) for c in sighting.target_xyz_m[:2])
+    too_far = (x_m - target_x) ** 2 + (y_m - target_y) ** 2 > params.max_pointing_range_m**2
+    plan: PointingPlan | None = None
+    error = "no plan"
+    # The wanted poses first; with none, a farther one, then a failed one, rather than no plan.
+    for no_pointing in (failed | too_far, failed, None):
+        try:
+            plan = plan_pointing(
+                grid, start, sighting.objects_xyz_m, sighting.target_index, params.pointing, no_pointing
+            )
+        except ValueError as problem:
+            error = str(problem)
+            continue
+        if math.isfinite(plan.best.t_total_s):
+            break
+    if plan is None:
+        return PlanComputed(intent.request_id, None, error), None
     if not math.isfinite(plan.best.t_total_s):
         return PlanComputed(intent.request_id, None, "no reachable pose with a chance of success"), None
     return PlanComputed(intent.request_id, planned_pose(plan)), plan

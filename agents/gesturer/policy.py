@@ -601,7 +601,7 @@ class GesturerPolicy:
             return
         conv = s.state.conversation
         assert conv is not None
-        s.conv(base=event.base)
+        s.conv(base=event.base, robots_xy_m=event.robots_xy_m)
         purpose = s.state.locate_purpose
         self._remember(s, event)
         remembered = s.state.memory.of(conv.symbol)
@@ -778,7 +778,9 @@ class GesturerPolicy:
         distance_m = math.hypot(dx, dy)
         if distance_m >= near_m + 0.1 or distance_m < 1e-6:
             return False
-        to = _retreat_point(s.config, base, sighting, near_m + 0.35, s.state.contacts)
+        conv = s.state.conversation
+        robots = () if conv is None else conv.robots_xy_m
+        to = _retreat_point(s.config, base, sighting, near_m + 0.35, s.state.contacts, robots)
         if to is None:
             return False
         ahead = (to[0] - base.x_m) * math.cos(base.yaw_rad) + (to[1] - base.y_m) * math.sin(base.yaw_rad) < 0.0
@@ -1200,11 +1202,14 @@ def _retreat_point(
     sighting: Sighting,
     reach_m: float,
     contacts: tuple[Disc, ...],
+    robots_xy_m: tuple[tuple[float, float], ...] = (),
 ) -> tuple[float, float] | None:
     """Where to stand ``reach_m`` from the target of ``sighting``: on the bearing from the
     target nearest the GA's own, among those whose spot is inside the prior map's free floor
-    (``SearchMap.blocked``: bounds and structure grown by the footprint) and at least a
-    footprint radius plus 0.1 m from the sighting's other objects and the bumps; None when
+    (``SearchMap.blocked``: bounds and structure grown by the footprint), at least a footprint
+    radius plus 0.1 m from the sighting's other objects and the bumps, and as far plus
+    ROBOT_RADIUS_M from the other robots (``robots_xy_m``; multi-task seed 11: the GA backed
+    from the block to 0.40 m of the observer, and every plan from there hit it); None when
     none is. Without a map only the straight-away spot is tried."""
     tx, ty = (float(v) for v in sighting.target_xyz_m[:2])
     distance_m = max(math.hypot(base.x_m - tx, base.y_m - ty), 1e-9)
@@ -1224,6 +1229,8 @@ def _retreat_point(
             if not bool(inside) or bool(room.blocked[int(iy), int(ix)]):
                 continue
         if k and any(math.dist(to, o) < clear_m for o in others):
+            continue
+        if any(math.dist(to, r) < clear_m + ROBOT_RADIUS_M for r in robots_xy_m):
             continue
         return to
     return None

@@ -437,6 +437,7 @@ class Conversation:
     retreats: int = 0
     escape_from: tuple[float, float] | None = None
     looked_from_further_back: bool = False
+    robots_xy_m: tuple[tuple[float, float], ...] = ()  # the other robots at the last look (Located)
 
 
 @dataclass(frozen=True)

@@ -122,13 +122,16 @@ def plan_pointing(
     objects_xyz: np.ndarray,
     target_index: int,
     params: PointingParams = PointingParams(),
+    no_pointing: np.ndarray | None = None,
 ) -> PointingPlan:
     """Plan where the gesturer stands to point at ``objects_xyz[target_index]``.
 
     ``grid`` already holds the occupancy (objects inflated, no-go zones); ``objects_xyz``
     (n, 3) are the object centroids in the grid's frame, metres, as the gesturer perceived
-    them; ``start_pose`` is (x_m, y_m, yaw_rad). Raises ValueError on bad input or if no
-    cell is reachable.
+    them; ``start_pose`` is (x_m, y_m, yaw_rad). ``no_pointing`` (bool, the grid's shape):
+    cells not to point from even when the robot may stand there (the start cell, always free
+    to leave, inside the no-go disc of a pose that failed): their P(s) counts as 0. Raises
+    ValueError on bad input or if no cell is reachable.
     """
     objects_xyz = np.asarray(objects_xyz, dtype=float)
     if objects_xyz.ndim != 2 or objects_xyz.shape[1] != 3 or len(objects_xyz) == 0:
@@ -148,6 +151,8 @@ def plan_pointing(
 
     origins = np.stack([x_m, y_m, np.full_like(x_m, params.shoulder_height_m)], axis=-1)
     success = success_probability(origins, objects_xyz, target_index, params.kappa)
+    if no_pointing is not None:
+        success = np.where(no_pointing, 0.0, success)
     objective = expected_time(success, t_motion, t_point)
 
     maps = PlanMaps(spec, field_, success, t_motion, t_point, objective.t_total_s, final_yaw, heading_index)

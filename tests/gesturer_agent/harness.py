@@ -60,6 +60,7 @@ class Harness:
         self.state = self.policy.initial_state()
         self.now_ns = 0
         self.base = PlanarPose(x_m=0.0, y_m=0.0, yaw_rad=0.0)
+        self.robots_xy_m: tuple[tuple[float, float], ...] = ()  # the other robots every look reports
         self.sent: list[tuple[str, Message]] = []
         self.intents: list[tuple[int, Intent]] = []
         self.locates: list[CaptureAndLocate] = []
@@ -91,7 +92,8 @@ class Harness:
             self.sent.append((intent.receiver_id, message))
         elif isinstance(intent, CaptureAndLocate):
             self.locates.append(intent)
-            self._later(0.5, Located(intent.request_id, self.base, self.locate(intent, len(self.locates))))
+            sighting = self.locate(intent, len(self.locates))
+            self._later(0.5, Located(intent.request_id, self.base, sighting, robots_xy_m=self.robots_xy_m))
         elif isinstance(intent, TurnInPlace):
             self.base = PlanarPose(x_m=self.base.x_m, y_m=self.base.y_m, yaw_rad=intent.final_yaw_rad)
             self._later(1.0, MotionFinished(intent.command_id, "arrived"))

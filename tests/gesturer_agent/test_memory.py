@@ -155,3 +155,26 @@ def test_with_no_room_straight_behind_it_retreats_on_another_bearing_round_the_t
     assert np.hypot(x - 0.35, y) > 0.65 and abs(y) > 0.1
     assert abs(moves[0].final_yaw_rad - np.arctan2(-y, 0.35 - x)) < 1e-9
     assert h.plan_calls[0].base.x_m == x and h.plan_calls[0].base.y_m == y
+
+
+def test_the_retreat_keeps_clear_of_the_other_robot():
+    """Straight away from a target 0.35 m ahead stands the observer (multi-task seed 11: the GA
+    backed to 0.40 m of it and every plan from there hit it): it retreats on another bearing,
+    clear of the robot by its disc and the GA's footprint."""
+    from agents.gesturer.policy import ROBOT_RADIUS_M
+    from agents.gesturer.search import SearchMap
+    from tests.described import gesturer_body
+    from tests.gesturer_agent.harness import config
+
+    body = gesturer_body()
+    room = SearchMap.from_prior_map((-3.0, 3.0, -2.0, 2.0), (), body.base.footprint_radius_m)
+    near = np.array([[0.35, 0.0, 0.05], [2.0, -0.6, 0.05]])
+    h = Harness(config(search_map=room), locate=lambda intent, n: Sighting(near, 0))
+    h.robots_xy_m = ((-0.45, 0.0),)
+    h.say(ShowRequest, symbol="car")
+    h.advance(40.0)
+    moves = [d for d in h.of_type(Drive) if h.plan_calls and d.command_id < h.plan_calls[0].request_id]
+    assert moves, "no retreat before planning"
+    ((x, y),) = moves[0].waypoints_xy_m
+    assert np.hypot(x + 0.45, y) >= ROBOT_RADIUS_M + body.base.footprint_radius_m + 0.1
+    assert np.hypot(x - 0.35, y) > 0.65

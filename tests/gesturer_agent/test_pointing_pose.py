@@ -58,6 +58,46 @@ def test_avoided_pose_and_observer_are_kept_clear():
     assert math.hypot(near_observer.plan.goal.x_m - goal.x_m, near_observer.plan.goal.y_m - goal.y_m) > 0.5
 
 
+@pytest.mark.parametrize("target", range(len(SYMBOLS)))
+def test_a_new_round_leaves_the_failed_pose_it_stands_at(target):
+    """Standing where the last round failed, the GA points from elsewhere: the failed pose is
+    not to point from, and it does not wall the GA in (occluders seed 1 pointed from one pose
+    in all three rounds)."""
+    first, _ = plan_pointing_pose(request(target), PARAMS)
+    failed = first.plan.goal
+    again, plan = plan_pointing_pose(request(target, avoid=[failed], base=failed), PARAMS)
+    assert again.plan is not None and plan is not None, again.reason
+    goal = again.plan.goal
+    assert math.hypot(goal.x_m - failed.x_m, goal.y_m - failed.y_m) > PARAMS.avoid_radius_m
+    assert len(again.plan.waypoints_xy_m) >= 1 and again.plan.predicted_success > 0.0
+
+
+def test_the_failed_pose_again_when_nothing_else_is_free():
+    """A map with room for nothing but the failed pose: pointing from it again beats no plan."""
+    room = SceneParams(-0.45, 0.45, -0.45, 0.45, resolution_m=0.1, avoid_radius_m=1.0)
+    here = PlanarPose(x_m=0.0, y_m=0.0, yaw_rad=0.0)
+    objects = np.array([[0.3, 0.3, 0.05]])
+    event, _ = plan_pointing_pose(PlanPointingPose(1, "car", 2, here, Sighting(objects, 0), (here,)), room)
+    assert event.plan is not None, event.reason
+
+
+def test_a_far_target_is_pointed_at_from_where_the_camera_can_confirm_it():
+    """Seen 3.6 m away with nothing near it, the GA would point from where it stands (P 1, no
+    motion); its camera does not confirm a target that far, so it drives within
+    max_pointing_range_m first."""
+    room = SceneParams(-2.0, 2.0, -2.0, 2.0, resolution_m=0.1)
+    here = PlanarPose(x_m=-1.8, y_m=-1.8, yaw_rad=0.0)
+    objects = np.array([[0.75, 0.75, 0.05]])
+    event, plan = plan_pointing_pose(PlanPointingPose(1, "car", 1, here, Sighting(objects, 0), ()), room)
+    assert event.plan is not None and plan is not None, event.reason
+    assert plan.stay.success > 0.99  # staying would have looked best to eq 3 alone
+    goal = event.plan.goal
+    assert math.hypot(goal.x_m - 0.75, goal.y_m - 0.75) <= room.max_pointing_range_m + 1e-9
+    near = SceneParams(-2.0, 2.0, -2.0, 2.0, resolution_m=0.1, max_pointing_range_m=10.0)
+    stays, _ = plan_pointing_pose(PlanPointingPose(1, "car", 1, here, Sighting(objects, 0), ()), near)
+    assert stays.plan is not None and stays.plan.waypoints_xy_m == ()  # points from its cell
+
+
 def test_no_reachable_pose_is_a_reason_not_a_crash():
     small_map = SceneParams(-0.3, 0.3, -0.3, 0.3, resolution_m=0.1)
     event, plan = plan_pointing_pose(
