@@ -142,7 +142,14 @@ def plan_observation_route(
     the grid of centre positions (the room shrunk by the footprint; the positioning is noisy)
     plans from the nearest cell. ``unseen_from``: spots where a whole round saw no arm; while
     the GA stands where it stood for one, a zone round it goes with the minimum distance to the
-    GA (``unseen_zones``)."""
+    GA (``unseen_zones``).
+
+    Cells with P(D and O) at most LOW_WATCH_SUCCESS are left out first (the planner's
+    ``min_success``), and only when that leaves no plan at all are they planned over: the
+    expected-time objective (eq 13) prices a failed attempt at t_rest, a few seconds of motion,
+    while a round not seen costs three attempts and a relocation, so it chose the start at
+    P 0.01-0.06 over poses of P 0.45-0.5 a few metres away (similar-colour seed 11; multi-task
+    seed 21 of the later seeds, P 0.11-0.19 against 0.7): 0 of 9 gestures seen."""
     drive = resources.drive
     sx, sy = clamp_into_grid(grid_spec(drive), start[0], start[1])  # a noisy pose at the room's edge
     start = (sx, sy, start[2])
@@ -150,61 +157,92 @@ def plan_observation_route(
     ga_xy = (ga_pose[0], ga_pose[1])
     near_ga = [observation_no_go(ga_xy, drive), *unseen_zones(unseen_from, ga_xy)]
     all_zones = blind_zones(objects, drive) + near_ga
-    problem = ""
-    cramped: list[PlannedObservation] = []  # plans whose final turn would touch a known object
-    solid = (*drive.static_obstacles, *objects)
-    for zones, leave_m in (
-        (all_zones, 0.25),
-        (all_zones, drive.blind_radius_m),
-        (near_ga, drive.blind_radius_m),
-        ([], 0.25),
-    ):
-        grid = leavable_occupancy(objects, ga_xy, drive, zones, start, leave_m)
-        # Cells freed for leaving the GA's zones are a way out, never a goal: multi-task seeds
-        # 1, 3 and 5 planned the start 0.57-0.73 m from the GA (inside its 0.85 m zone) round
-        # after round and saw no gesture in 21 attempts. (A start in an object's blind zone
-        # stays a goal: the object is not the gesturer, demo-like seed 2 watched from there.)
-        goal_ok = ~occupancy([], ga_xy, drive, near_ga if zones else []).occupied
-        plan = try_plan_observation(
-            grid,
-            start,
-            ga_pose,
-            arm,
-            resources.detection_model,
-            resources.fov_table,
-            ObservationParams(motion=motion),
+    nothing: list[Disc] = []
+    levels = ((all_zones, 0.25), (all_zones, drive.blind_radius_m), (near_ga, drive.blind_radius_m), (nothing, 0.25))
+    planned: PlannedObservation | NoPlan = NoPlan("no plan")
+    for min_success in (LOW_WATCH_SUCCESS, 0.0):
+        planned = _ObservationTask(objects, ga_pose, near_ga, arm, resources, motion, start, min_success).plan_over(
+            levels
         )
-        if isinstance(plan, NoPlan):
-            problem = plan.reason
-            continue
-        x_m, y_m = plan.spec.cell_centers_m()
-        in_view = cells_keeping_gesturer_in_view(x_m, y_m, plan.final_yaw_rad, ga_xy, drive.max_view_offset_rad)
-        if drive.observation_planner != "stay":
-            reachable_goals = goal_ok & np.isfinite(plan.t_total_s)
-            if not reachable_goals.any():
-                problem = "every reachable cell lies in the gesturer's zones"
+        if isinstance(planned, PlannedObservation):
+            break
+    return planned
+
+
+LOW_WATCH_SUCCESS = 0.2
+"""P(D and O) (eq 9) at or below which a cell is not watched from while another is: about the
+lowest sixth of the poses planned in the campaigns of 24 Dec 2026 (3282 plans: p10 0.11, p25
+0.23, median 0.32)."""
+
+
+@dataclass(frozen=True)
+class _ObservationTask:
+    """The inputs of one observation-pose plan, for planning it over several zone sets."""
+
+    objects: list[Disc]
+    ga_pose: Pose
+    near_ga: list[Disc]
+    arm: Arm
+    resources: Resources
+    motion: MotionParams
+    start: Pose
+    min_success: float = 0.0
+
+    def plan_over(self, levels: Sequence[tuple[list[Disc], float]]) -> PlannedObservation | NoPlan:
+        """The first level (zones, how far from the start they are freed for leaving) that
+        gives a pose whose final turn is clear; else the first cramped pose; else NoPlan."""
+        drive, objects, near_ga, start = self.resources.drive, self.objects, self.near_ga, self.start
+        ga_xy = (self.ga_pose[0], self.ga_pose[1])
+        problem = ""
+        cramped: list[PlannedObservation] = []  # plans whose final turn would touch a known object
+        solid = (*drive.static_obstacles, *objects)
+        for zones, leave_m in levels:
+            grid = leavable_occupancy(objects, ga_xy, drive, zones, start, leave_m)
+            # Cells freed for leaving the GA's zones are a way out, never a goal: multi-task seeds
+            # 1, 3 and 5 planned the start 0.57-0.73 m from the GA (inside its 0.85 m zone) round
+            # after round and saw no gesture in 21 attempts. (A start in an object's blind zone
+            # stays a goal: the object is not the gesturer, demo-like seed 2 watched from there.)
+            goal_ok = ~occupancy([], ga_xy, drive, near_ga if zones else []).occupied
+            plan = try_plan_observation(
+                grid,
+                start,
+                self.ga_pose,
+                self.arm,
+                self.resources.detection_model,
+                self.resources.fov_table,
+                ObservationParams(motion=self.motion, min_success=self.min_success),
+            )
+            if isinstance(plan, NoPlan):
+                problem = plan.reason
                 continue
-            in_view = in_view & goal_ok if (in_view & reachable_goals).any() else reachable_goals
-        # The pose ends in a turn to face the gesturer. Where the grid was freed for leaving
-        # (the start, next to what it touched) that turn may sweep the base's corners into
-        # what is there (measured: the start next to a remembered contact planned three rounds
-        # running, each final turn blocked): the next best pose then, a few times, then fewer
-        # zones; the first such plan only if no relaxation gives a pose it can turn in.
-        for _ in range(MAX_CRAMPED_POSES):
-            best, path = choose_observation(plan, drive.observation_planner, in_view)
-            cell = plan.spec.cells_of(np.array(best.x_m), np.array(best.y_m))
-            if drive.observation_planner != "stay" and not goal_ok[int(cell[0]), int(cell[1])]:
-                break  # the planner's own optimum, in a cell freed for leaving: fewer zones
-            yaw = observation_yaw((best.x_m, best.y_m), ga_xy, best.yaw_rad, drive.max_gesturer_offset_rad)
-            planned = PlannedObservation(plan, best, path, yaw, grid)
-            if turn_clear((best.x_m, best.y_m, _arrival_yaw(start, path)), yaw, solid, drive):
-                return planned
-            cramped.append(planned)
-            in_view = in_view.copy()
-            in_view[int(cell[0]), int(cell[1])] = False
-            if not (in_view & np.isfinite(plan.t_total_s)).any():
-                break
-    return cramped[0] if cramped else NoPlan(problem)
+            x_m, y_m = plan.spec.cell_centers_m()
+            in_view = cells_keeping_gesturer_in_view(x_m, y_m, plan.final_yaw_rad, ga_xy, drive.max_view_offset_rad)
+            if drive.observation_planner != "stay":
+                reachable_goals = goal_ok & np.isfinite(plan.t_total_s)
+                if not reachable_goals.any():
+                    problem = "every reachable cell lies in the gesturer's zones"
+                    continue
+                in_view = in_view & goal_ok if (in_view & reachable_goals).any() else reachable_goals
+            # The pose ends in a turn to face the gesturer. Where the grid was freed for leaving
+            # (the start, next to what it touched) that turn may sweep the base's corners into
+            # what is there (measured: the start next to a remembered contact planned three rounds
+            # running, each final turn blocked): the next best pose then, a few times, then fewer
+            # zones; the first such plan only if no relaxation gives a pose it can turn in.
+            for _ in range(MAX_CRAMPED_POSES):
+                best, path = choose_observation(plan, drive.observation_planner, in_view)
+                cell = plan.spec.cells_of(np.array(best.x_m), np.array(best.y_m))
+                if drive.observation_planner != "stay" and not goal_ok[int(cell[0]), int(cell[1])]:
+                    break  # the planner's own optimum, in a cell freed for leaving: fewer zones
+                yaw = observation_yaw((best.x_m, best.y_m), ga_xy, best.yaw_rad, drive.max_gesturer_offset_rad)
+                planned = PlannedObservation(plan, best, path, yaw, grid)
+                if turn_clear((best.x_m, best.y_m, _arrival_yaw(start, path)), yaw, solid, drive):
+                    return planned
+                cramped.append(planned)
+                in_view = in_view.copy()
+                in_view[int(cell[0]), int(cell[1])] = False
+                if not (in_view & np.isfinite(plan.t_total_s)).any():
+                    break
+        return cramped[0] if cramped else NoPlan(problem)
 
 
 @dataclass(frozen=True)
