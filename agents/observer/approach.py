@@ -523,15 +523,17 @@ def survey_approach(
     motion: MotionParams,
     known: Sequence[Disc] = (),
     avoid_xy_m: Sequence[tuple[float, float]] = (),
+    min_seen: float = SURVEY_MIN_SEEN,
+    miss_cost_s: float = SURVEY_MISS_COST_S,
 ) -> Approach | NoApproach:
     """A pose to look at ``places_xy_m`` (N, 2) from before a pick: the places in the
     gripper's cone nobody has seen yet (floor_seen.unseen_places). A free, reachable cell
     facing their centre, from which as many as possible are in the camera's view (farther
     than the near blind zone, ``blind_radius_m``, nearer than SURVEY_MAX_RANGE_M, inside the
     field of view) with the sight line passing no ``known`` disc; cost: the drive's time plus
-    SURVEY_MISS_COST_S times the fraction predicted unseen. Cells within 0.3 m of
-    ``avoid_xy_m`` (where it looked from already) are left out. NoApproach("route") when no
-    cell would show at least SURVEY_MIN_SEEN of them. Hand-written 2-D visibility: the
+    ``miss_cost_s`` (SURVEY_MISS_COST_S) times the fraction predicted unseen. Cells within 0.3 m
+    of ``avoid_xy_m`` (where it looked from already) are left out. NoApproach("route") when no
+    cell would show at least ``min_seen`` (SURVEY_MIN_SEEN) of them. Hand-written 2-D visibility: the
     occluders are a few discs, the places a few dozen points."""
     if places_xy_m.shape[0] == 0 or finite_problem((*start, *places_xy_m.ravel()), "start and places") is not None:
         return NoApproach("input", "no finite places to look at")
@@ -574,9 +576,7 @@ def survey_approach(
         own = np.hypot(px - disc.x_m, py - disc.y_m) <= disc.radius_m + 0.05
         visible &= own | (miss > disc.radius_m)
     seen_fraction = visible.mean(axis=1)
-    cost = np.where(
-        seen_fraction >= SURVEY_MIN_SEEN, t_total[iy, ix] + SURVEY_MISS_COST_S * (1.0 - seen_fraction), np.inf
-    )
+    cost = np.where(seen_fraction >= min_seen, t_total[iy, ix] + miss_cost_s * (1.0 - seen_fraction), np.inf)
     best = int(np.argmin(cost))
     if not np.isfinite(cost[best]):
         return NoApproach("route", "no reachable pose shows the pick region")

@@ -40,6 +40,8 @@ from agents.observer.activities.base import (
 from agents.observer.activities.drive import Arrived, Drive, DriveFailed, NoRoute, Route
 from agents.observer.anchor_model import ModelPayload
 from agents.observer.approach import (
+    SURVEY_MIN_SEEN,
+    SURVEY_MISS_COST_S,
     Approach,
     DriveParams,
     NoApproach,
@@ -187,6 +189,15 @@ def beyond_floor_xyz_m(
     return [(float(x), float(y), TARGET_LOOK_HEIGHT_M) for x, y in origin[None, :2] + steps[:, None] * heading[None, :]]
 
 
+THOROUGH_MIN_SEEN = 0.9
+THOROUGH_MISS_COST_S = 40.0
+"""The extra look's pose (``RayViewRoute.thorough``) should show nearly all of what no look
+showed (approach.survey_approach's share and cost of what it misses), tried before the survey's
+usual 0.5 and 10 s: with those, occluders seed 4's extra look drove to a pose 0.55 m from the
+target, in the near blind zone, that showed the far part of the stretch and a mug 7.9 deg off
+the ray, anchored instead of the car."""
+
+
 @dataclass(frozen=True)
 class RayViewRoute:
     """The route planner (drive.RoutePlanner) of the drive to a pose that sees the ray's target
@@ -204,6 +215,12 @@ class RayViewRoute:
     gesturer_id: str
     look_xy_m: tuple[tuple[float, float], ...] = ()
     looked_from_xy_m: tuple[tuple[float, float], ...] = ()
+    thorough: bool = False
+
+    def _demands(self) -> tuple[tuple[float, float], ...]:
+        """(share to show, cost s of what is missed) tried in turn at each set of zones."""
+        usual = (SURVEY_MIN_SEEN, SURVEY_MISS_COST_S)
+        return ((THOROUGH_MIN_SEEN, THOROUGH_MISS_COST_S), usual) if self.thorough else (usual,)
 
     def __call__(self, acts: Acts, obstacles: ObstacleMemory, announce: bool) -> Route | NoRoute:
         situation, drive = acts.situation, acts.resources.drive
@@ -229,7 +246,12 @@ class RayViewRoute:
             ([], 0.0),
         ):
             grid = _leavable_grid(known, ga_xy, drive, zones, start, leave_m)
-            approach = survey_approach(grid, start, places, drive, motion, known, self.looked_from_xy_m)
+            for min_seen, miss_cost_s in self._demands():
+                approach = survey_approach(
+                    grid, start, places, drive, motion, known, self.looked_from_xy_m, min_seen, miss_cost_s
+                )
+                if isinstance(approach, Approach):
+                    break
             if isinstance(approach, Approach):
                 break
         if not isinstance(approach, Approach):
@@ -416,9 +438,15 @@ class Observe:
     def _still_hidden(
         points: Sequence[tuple[float, float, float]], frame: RgbdFrame, acts: Acts
     ) -> tuple[tuple[float, float, float], ...]:
+        """``points`` that ``frame`` did not show, each with the floor under it: an object
+        standing there is only segmented with its foot in the image (occluders seed 4: the
+        car's top was in the second look's image and its foot below it; the car was no
+        candidate and the stretch counted as shown)."""
         params = acts.resources.perception
-        shown = points_shown(frame, points, params.min_range_m, params.max_range_m)
-        return tuple(p for p, seen in zip(points, shown) if not seen)
+        feet = [(x, y, 0.0) for x, y, _ in points]
+        shown = points_shown(frame, [*points, *feet], params.min_range_m, params.max_range_m)
+        both = shown[: len(points)] & shown[len(points) :]
+        return tuple(p for p, seen in zip(points, both) if not seen)
 
     def _doubtful(self, result: GestureObservation, acts: Acts) -> bool:
         """A success whose candidate lies more than ``ray_doubt_rad`` off the ray while part of
@@ -646,7 +674,7 @@ class Observe:
             return None
         track = tuple((float(x), float(y)) for x, y in low_track_xy_m(ray, floor))
         looked = tuple(p for p in (self.origin_xy_m, (me.x_m, me.y_m)) if p is not None)
-        route = RayViewRoute(track, self.intent.gesturer_id, tuple((x, y) for x, y, _ in hidden), looked)
+        route = RayViewRoute(track, self.intent.gesturer_id, tuple((x, y) for x, y, _ in hidden), looked, thorough=True)
         drive = Drive(route).begin(acts)
         intent = self.intent
         if isinstance(drive, DriveFailed):
