@@ -223,6 +223,11 @@ class _Step:
         if send_end:
             self.send_peer(ConversationEnd, symbol=conv.symbol, outcome=outcome, reason=reason)
         self.intents.append(ConversationClosed(conv.peer_id, conv.conversation_id, conv.symbol, outcome, reason))  # type: ignore[arg-type]
+        if outcome == "anchored" and conv.sighting is not None:
+            x, y, z = (float(v) for v in conv.sighting.target_xyz_m[:3])
+            xyz = (x, y, z)
+            others = tuple(entry for entry in self.state.anchored if entry[0] != conv.symbol)
+            self.set(anchored=(*others, (conv.symbol, xyz)))
         self.log(INFO, f"conversation {conv.conversation_id} with {conv.peer_id} ended: {outcome} {reason}".rstrip())
         self.set(
             phase=Phase.IDLE,
@@ -621,6 +626,11 @@ class GesturerPolicy:
                 # unless it lies on an object of another kind (not a hypothesis of the symbol).
                 seen = _entry_at(s.state.memory, conv.symbol, event.sighting.target_xyz_m, s.config.memory.gate_m)
                 target = seen if seen is not None and seen in s.state.memory.hypotheses(conv.symbol) else remembered
+            anchored = _anchored_entry(s.state, conv.symbol, event, s.config.memory.gate_m)
+            if anchored is not None and anchored != target:
+                was = f"the one anchored before, still at {_xy(anchored.xyz_m)}"
+                s.log(INFO, f"{conv.symbol!r}: {was}, not {_xy(target.xyz_m)}")
+                target = anchored
             sighting = _planning_sighting(s.state.memory, event, conv.symbol, target)
             if not conv.replied:
                 s.send_peer(ShowReply, symbol=conv.symbol, accepted=True)
@@ -1166,6 +1176,23 @@ def _dist_m(a: object, b: object) -> float:
     ax, ay = (float(v) for v in list(a)[:2])  # type: ignore[call-overload]
     bx, by = (float(v) for v in list(b)[:2])  # type: ignore[call-overload]
     return math.hypot(ax - bx, ay - by)
+
+
+def _anchored_entry(state: GesturerState, symbol: str, event: Located, gate_m: float) -> Remembered | None:
+    """The memory's entry of ``symbol`` where a conversation about it ended anchored, when this
+    look saw something of the kind there again, or saw nothing of the kind at all: the peer
+    knows that object by the name, so a later request for it is about it, whatever a look now
+    scores higher (similar-colour seed 9: after the observer's pick failed, the second
+    conversation pointed at a look-alike scored +0.02 better). A look that shows the place
+    without it (a shuffle) leaves the choice to the look."""
+    xyz = state.anchored_at(symbol)
+    entry = None if xyz is None else _entry_at(state.memory, symbol, xyz, gate_m)
+    if entry is None or event.sighting is None:
+        return entry
+    if event.detections is None:
+        return None
+    again = any(d.symbol == symbol and _dist_m(d.xyz_m, entry.xyz_m) <= gate_m for d in event.detections)
+    return entry if again else None
 
 
 def _entry_at(memory: ObjectMemory, symbol: str, xyz_m: object, gate_m: float) -> Remembered | None:

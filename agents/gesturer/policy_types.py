@@ -475,6 +475,12 @@ class GesturerState:
     shutting_down: bool = False
     memory: ObjectMemory = field(default_factory=ObjectMemory)
     contacts: tuple[Disc, ...] = ()
+    anchored: tuple[tuple[str, tuple[float, float, float]], ...] = ()
+    """(symbol, where the target stood, m) of the conversations that ended anchored, the last
+    per symbol: what the peer now knows by that name."""
+
+    def anchored_at(self, symbol: str) -> tuple[float, float, float] | None:
+        return next((xyz for name, xyz in self.anchored if name == symbol), None)
 
     def seq_of(self, sender: str) -> int | None:
         return self.last_seq.last_of(sender)

@@ -194,3 +194,27 @@ def test_a_detection_on_an_object_of_another_kind_is_not_planned_on():
     h.say(ShowRequest, symbol="car")  # the first look sees the ball alone: the search turns
     h.advance(3.0)
     assert h.plan_calls and np.allclose(h.plan_calls[0].sighting.target_xyz_m[:2], TARGET[:2])
+
+
+def test_a_later_request_for_an_anchored_symbol_points_at_the_same_object_while_it_is_there():
+    """Anchored on the car at TARGET; the next request's first look scores a look-alike first
+    (similar-colour seed 9: +0.02 better; the GA pointed at it, and the observer picked the
+    look-alike) with the anchored car seen again in place: the plan's target stays the car
+    the peer knows by the name."""
+    from protocol.messages import ConversationEnd
+
+    far_look_alike = (0.5, -1.4, 0.05)  # well apart, so the memory holds two hypotheses
+    h = _harness(
+        [
+            (Detection("car", TARGET, 0.7),),
+            (Detection("car", TARGET, 0.7),),
+            (Detection("car", far_look_alike, 0.9), Detection("car", TARGET, 0.6)),
+        ]
+    )
+    h.say(ShowRequest, symbol="car")
+    h.advance(30.0)
+    h.say(ConversationEnd, symbol="car", outcome="anchored", reason="")
+    h.say(ShowRequest, symbol="car", conversation_id="c2")
+    h.advance(1.0)
+    assert len(h.plan_calls) == 2
+    assert np.allclose(h.plan_calls[1].sighting.target_xyz_m[:2], TARGET[:2], atol=0.02)

@@ -632,7 +632,10 @@ class Observe:
         )
         acts.remember(result.objects, frame)
         earlier = self.kept or self.first
-        keep = earlier.outcome is ObservationOutcome.SUCCESS and not _nearer_the_ray(result, earlier)
+        # An earlier look's best, selected or ambiguous, nearer the ray than this one's stands:
+        # demo-like seed 25 (seeds 24-47), the second look was ambiguous between objects near the
+        # ray, the extra one saw neither and took a ball 6 deg off it.
+        keep = _has_best(earlier) and not _nearer_the_ray(result, earlier)
         choice = earlier if keep else result
         hidden = self._still_hidden(self.hidden_xyz_m, frame, acts)
         name = "second look along the ray" if self.extra_looks == 0 else "another look along the ray"
@@ -642,7 +645,8 @@ class Observe:
                 return acts.step(again)
         if keep:
             acts.say(LogLevel.INFO, f"{name}: {result.outcome.value}; the earlier look's choice kept")
-            return acts.step(None, self._conclude(earlier, "", acts))
+            kept = self._conclude(earlier, "", acts)
+            return acts.step(None, kept) if kept.success else self._turn_back(kept, acts)
         observed = self._conclude(result, f"{name}: ", acts)
         if observed.success:
             return acts.step(None, observed)
@@ -690,7 +694,7 @@ class Observe:
             wait=Wait.RAY_DRIVE,
             drive=None,
             hidden_xyz_m=hidden,
-            kept=choice if choice.outcome is ObservationOutcome.SUCCESS else self.kept,
+            kept=choice if _has_best(choice) else self.kept,
             extra_looks=self.extra_looks + 1,
         )
         if state.origin_xy_m is None:  # it only turned so far: the observation pose is here
@@ -743,6 +747,11 @@ def _unseen_from(
 ) -> list[tuple[float, float, float]]:
     """The points (in their order) the camera at ``pose`` does not see (view.view_problem)."""
     return [p for p in points_xyz_m if view_problem(view, pose, p) is not None]
+
+
+def _has_best(look: GestureObservation) -> bool:
+    """Whether a look has a best candidate (selected, or the best of an ambiguous pick)."""
+    return look.selection is not None and look.selection.index is not None
 
 
 def _nearer_the_ray(second: GestureObservation, first: GestureObservation) -> bool:
