@@ -155,6 +155,9 @@ def test_ctrl_c_or_sigterm_stops_every_process_and_leaves_a_readable_recording(t
             [sys.executable, "-m", "anchoring.cli", "demo", "--rate", "1", "--out", str(tmp_path)],
             stdout=log,
             stderr=subprocess.STDOUT,
+            # as from a terminal, even when the tests run with SIGINT ignored (a background job,
+            # `make test &`): an ignored SIGINT is inherited, and Python then never raises Ctrl-C
+            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
         )
     try:
         assert poll_until(lambda: "ShowRequest" in log_path.read_text(), 120.0), log_path.read_text()
