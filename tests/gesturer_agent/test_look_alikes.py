@@ -89,6 +89,21 @@ def _harness(looks: list[tuple[Detection, ...]]) -> Harness:
     return h
 
 
+def _second_request_target(looks: list[tuple[Detection, ...]]) -> np.ndarray:
+    """Serve a request for the car (pointed at, anchored), then a second one of the session:
+    the target (world, m) its first plan is made on."""
+    from protocol.messages import ConversationEnd
+
+    h = _harness(looks)
+    h.say(ShowRequest, symbol="car")
+    h.advance(30.0)
+    h.say(ConversationEnd, symbol="car", outcome="anchored", reason="")
+    h.say(ShowRequest, symbol="car", conversation_id="c2")
+    h.advance(1.0)
+    assert len(h.plan_calls) == 2
+    return np.asarray(h.plan_calls[1].sighting.target_xyz_m)
+
+
 def test_a_re_detection_jumping_to_a_known_look_alike_is_not_chased():
     """First look: the car alone (the look-alike under the threshold). At the pointing pose
     the class's detection is the look-alike (0.72 against the car's 0.70 there), the car
@@ -152,17 +167,9 @@ def test_a_later_request_plans_on_what_this_look_sees_not_on_an_older_place():
     """The car was pointed at from A (seen twice); for the next request of the session the
     first look finds it at B (moved between tasks, as a shuffle does): the plan's target is
     B, not A, which the memory still holds and had seen more often."""
-    from protocol.messages import ConversationEnd
-
     moved = (-1.0, 1.2, 0.05)
-    h = _harness([(Detection("car", TARGET, 0.7),), (Detection("car", TARGET, 0.7),), (Detection("car", moved, 0.7),)])
-    h.say(ShowRequest, symbol="car")
-    h.advance(30.0)
-    h.say(ConversationEnd, symbol="car", outcome="anchored", reason="")
-    h.say(ShowRequest, symbol="car", conversation_id="c2")
-    h.advance(1.0)
-    assert len(h.plan_calls) == 2
-    assert np.allclose(h.plan_calls[1].sighting.target_xyz_m[:2], moved[:2])
+    looks = [(Detection("car", TARGET, 0.7),), (Detection("car", TARGET, 0.7),), (Detection("car", moved, 0.7),)]
+    assert np.allclose(_second_request_target(looks)[:2], moved[:2])
 
 
 def test_a_planned_place_forgotten_at_the_pointing_pose_re_plans_on_the_place_still_remembered():
@@ -201,20 +208,10 @@ def test_a_later_request_for_an_anchored_symbol_points_at_the_same_object_while_
     (similar-colour seed 9: +0.02 better; the GA pointed at it, and the observer picked the
     look-alike) with the anchored car seen again in place: the plan's target stays the car
     the peer knows by the name."""
-    from protocol.messages import ConversationEnd
-
     far_look_alike = (0.5, -1.4, 0.05)  # well apart, so the memory holds two hypotheses
-    h = _harness(
-        [
-            (Detection("car", TARGET, 0.7),),
-            (Detection("car", TARGET, 0.7),),
-            (Detection("car", far_look_alike, 0.9), Detection("car", TARGET, 0.6)),
-        ]
-    )
-    h.say(ShowRequest, symbol="car")
-    h.advance(30.0)
-    h.say(ConversationEnd, symbol="car", outcome="anchored", reason="")
-    h.say(ShowRequest, symbol="car", conversation_id="c2")
-    h.advance(1.0)
-    assert len(h.plan_calls) == 2
-    assert np.allclose(h.plan_calls[1].sighting.target_xyz_m[:2], TARGET[:2], atol=0.02)
+    looks = [
+        (Detection("car", TARGET, 0.7),),
+        (Detection("car", TARGET, 0.7),),
+        (Detection("car", far_look_alike, 0.9), Detection("car", TARGET, 0.6)),
+    ]
+    assert np.allclose(_second_request_target(looks)[:2], TARGET[:2], atol=0.02)

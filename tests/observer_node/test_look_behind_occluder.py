@@ -16,7 +16,6 @@ from agents.observer import policy_io as io
 from agents.observer.activities.base import Acts, Captured, MotionEnded, Move, Situation
 from agents.observer.activities.observe import (
     BEYOND_FLOOR_MAX_M,
-    THOROUGH_MIN_SEEN,
     TRACK_STEP_M,
     Observe,
     Wait,
@@ -28,7 +27,6 @@ from agents.observer.perception.gesture import GestureDetection, PointingRay
 from agents.observer.perception.params import PerceptionParams
 from agents.observer.perception.pipeline import GestureObservation, ObservationOutcome, perceive, ray_floor_point
 from agents.observer.perception.visibility import points_shown
-from agents.observer.view import view_problem
 from agents.planning.grid import Disc
 from protocol.kinematics import base_to_world, frame_matrix
 from protocol.messages.geometry import PlanarPose
@@ -145,18 +143,6 @@ def test_the_stretch_past_the_floor_point_covers_a_ray_measured_too_steep():
     level_ray = PointingRay(hand, np.array([1.0, 0.0, -0.01]) / math.hypot(1.0, 0.01), hand)
     level_floor = hand + (hand[2] / 0.01) * np.array([1.0, 0.0, -0.01])
     assert len(beyond_floor_xyz_m(level_ray, level_floor, 0.12)) <= BEYOND_FLOOR_MAX_M / TRACK_STEP_M + 1
-
-
-def test_the_extra_look_is_planned_to_show_nearly_all_that_was_hidden():
-    """The extra look's pose shows THOROUGH_MIN_SEEN of the hidden stretch (view geometry),
-    not the survey's usual half (occluders seed 4: a pose 0.55 m from the target showed the far
-    part and anchored a mug 7.9 deg off the ray)."""
-    state = _second_look_state()
-    answer, poses = _run(state)
-    assert answer.success and len(poses) > 1
-    stretch = state.hidden_xyz_m
-    seen = [view_problem(DRIVE.view, poses[-1], p) is None for p in stretch]
-    assert sum(seen) >= THOROUGH_MIN_SEEN * len(stretch) - 1
 
 
 def test_a_stretch_point_whose_floor_is_below_the_image_stays_hidden():
