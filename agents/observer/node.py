@@ -12,6 +12,12 @@ fires when simulation time reaches its deadline; then the report to the world:
 a wake message or is a policy deadline. Camera and pick requests are made before that report,
 so simulation time stands still while the observer looks and thinks (P-4.8).
 
+An activity begins only once the observer has a positioning pose of itself: a restarted
+observer may be given a task before the world's first positioning message reaches it (they
+come at the positioning rate, not every tick). Meanwhile it asks for every tick
+(``IdleUntil(now + 1 ns)``), for at most FIRST_POSE_WAIT_S of simulation time; then the
+activity begins anyway and says what it lacks.
+
 One state for the conversation: the policy's ``state.pending`` is the request it waits for
 and holds the activity carrying it out (policy_state.Pending). When the policy drops the
 request (a deadline passed, the task ended), the activity goes with it; a drive of it still
@@ -69,6 +75,11 @@ from protocol.bus import Bus, Received
 from protocol.codec import DecodeError
 from protocol.messages import MotionState, PointingDone, ProtocolError, TaskRequest, WireModel
 from protocol.replies import decode_error_reply
+
+
+FIRST_POSE_WAIT_S = 2.0
+"""Longest wait for the first positioning pose before an activity begins, s of simulation
+time: many positioning periods (the worlds here send 10 per second)."""
 
 
 @dataclass(frozen=True)
@@ -145,6 +156,7 @@ class ObserverNode:
         self._batches: TickWait[_Batch] = TickWait(in_order=True)
         self._gone_flushed = False  # what was held when the world's token went was handled (P-3.4)
         self._reported: tuple[int, int, int | None] | None = None
+        self._begin_waits: tuple[int, int] | None = None  # (request id, until_ns): Begin awaits the own pose
 
     # -- life cycle ------------------------------------------------------------------------------
     def open(self) -> None:
@@ -199,6 +211,7 @@ class ObserverNode:
         woken |= self._take_link(batch.link)
         woken |= self._take_motion(batch.state)
         self._guarded(self._drain)
+        self._guarded(self._begin_when_posed)
         if self.state.deadline_ns is not None and self.shell.now_ns >= self.state.deadline_ns:
             self._events.append(io.TimerFired())
             self._guarded(self._drain)
@@ -209,9 +222,12 @@ class ObserverNode:
     def _report(self, something_happened: bool) -> None:
         """IdleUntil the policy's deadline, after everything decided at this tick (P-4.6);
         again for a re-sent Clock (P-4.10) and whenever wakes were taken in."""
-        report = (self.shell.tick, self.shell.wake_seen, self.state.deadline_ns)
+        until_ns = self.state.deadline_ns
+        if self._begin_waits is not None:  # the next tick may bring the first positioning pose
+            until_ns = self.shell.now_ns + 1 if until_ns is None else min(until_ns, self.shell.now_ns + 1)
+        report = (self.shell.tick, self.shell.wake_seen, until_ns)
         if something_happened or report != self._reported:
-            self.shell.idle_until(self.state.deadline_ns)
+            self.shell.idle_until(until_ns)
             self._reported = report
 
     def _take_presence(self) -> bool:
@@ -253,7 +269,7 @@ class ObserverNode:
             assert isinstance(message, io.LinkMessage)  # the link family's models (LINK_MODELS) are these
             self._events.append(io.LinkReceived(message))
             self._guarded(self._drain)  # the policy sees the message first, so the activity acts on the current step
-            if isinstance(message, PointingDone) and isinstance(self._activity(), Observe):
+            if isinstance(message, PointingDone) and isinstance(self._activity(), Observe) and not self._begin_waits:
                 self._guarded(self._step_activity, Pointed(message))
         return bool(samples)
 
@@ -269,6 +285,7 @@ class ObserverNode:
                 if (
                     pending is not None
                     and activity is not None
+                    and self._begin_waits is None
                     and activity.awaits_motion
                     and message.command_id == pending.command_id
                     and motion_over(message)
@@ -377,6 +394,25 @@ class ObserverNode:
         if pending is None or pending.request_id != getattr(intent, "request_id", None):
             raise RuntimeError(f"{intent!r} is not the request the policy waits for ({pending})")
         self.state = replace(self.state, pending=replace(pending, activity=activity_for(intent), command_id=None))
+        self._begin_waits = None
+        if self.world.pose_of(self.settings.agent_id) is None:
+            self._begin_waits = (pending.request_id, self.shell.now_ns + round(FIRST_POSE_WAIT_S * 1e9))
+            self._log("info", "waiting for the first positioning pose of the observer")
+            return
+        self._step_activity(Begin())
+
+    def _begin_when_posed(self) -> None:
+        """Begin the activity that waits for the own pose, once it came or the wait is over."""
+        if self._begin_waits is None:
+            return
+        request_id, until_ns = self._begin_waits
+        pending = self.state.pending
+        if pending is None or pending.request_id != request_id or pending.activity is None:
+            self._begin_waits = None  # the policy dropped the request meanwhile
+            return
+        if self.world.pose_of(self.settings.agent_id) is None and self.shell.now_ns < until_ns:
+            return
+        self._begin_waits = None
         self._step_activity(Begin())
 
     def _step_activity(self, event: Event | None) -> None:

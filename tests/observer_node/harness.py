@@ -1,5 +1,10 @@
 """In-process harness: the world on a MemoryBus thread, the observer node and a scripted
-gesturer on threads of their own, and an operator that sends tasks and reads truth."""
+gesturer on threads of their own, and an operator that sends tasks and reads truth.
+
+The operator is a lockstep participant, as `anchoring run`'s is (anchoring.session.Operator):
+the world advances only while the test waits for a task's result or for truth, so whatever the
+test does between tasks (stop and restart the observer, move objects) happens at one
+simulation time on every run, however long it takes in wall time."""
 
 from __future__ import annotations
 
@@ -15,7 +20,8 @@ from agents.observer.anchor_store import AnchorStore
 from agents.observer.node import ObserverNode
 from agents.observer.resources import load_resources
 from agents.observer.settings import load_settings
-from protocol.messages import Header, TaskRequest, TaskResult, TruthState
+from anchoring.session import OPERATOR_ID, Operator
+from protocol.messages import TaskRequest, TaskResult, TruthState
 from recordings.recorder_node import run_recorder
 from recordings.session_writer import SessionWriter
 from tests.world_sim.world_sim_helpers import NodeThread, join_stopped
@@ -86,7 +92,7 @@ class Session:
     def __enter__(self) -> Session:
         self.world = None
         self.recorder = None
-        self.operator_token = None
+        self.clock = None
         self.observer_runner = None
         try:
             return self._start()
@@ -96,10 +102,11 @@ class Session:
 
     def _start(self) -> Session:
         self.scenario = load_scenario(DEMO)
-        # The first tick waits for the operator too: it appears only after sending its first
-        # task, so the whole session (task included) runs in lockstep from tick 0.
-        waits = frozenset({"observer", "operator"} | ({"gesturer"} if self.with_gesturer else set()))
-        self.world = NodeThread(self.scenario, NodeSettings(rate=None, wait_for=waits), seed=self.scenario.seed).start()
+        # The first tick waits for the operator too, and the operator acknowledges a tick only
+        # while it waits for something (a result, truth): the whole session runs in lockstep.
+        waits = frozenset({"observer", OPERATOR_ID} | ({"gesturer"} if self.with_gesturer else set()))
+        settings = NodeSettings(rate=None, wait_for=waits, participants=waits | {"gesturer"})
+        self.world = NodeThread(self.scenario, settings, seed=self.scenario.seed).start()
         if self.record_to is not None:
             writer = SessionWriter.create(self.record_to)
             bus = self.world.client()
@@ -111,6 +118,7 @@ class Session:
         self.results = self.operator.subscribe(self.operator.keys.task_result("observer"), capacity=64)
         self.truth = self.operator.subscribe(self.operator.keys.truth_state(), capacity=1)
         self.last_result_ns = -1
+        self.clock = Operator(self.world.client(), say=lambda _line: None, crashed=lambda: [])
         if self.with_gesturer:
             self.gesturer = ScriptedGesturer(self.world.client(), self.pointing_pose, car_xyz(self.scenario))
             self.runners.append(Runner(self.gesturer.run, "gesturer", self.gesturer.bus))
@@ -139,23 +147,19 @@ class Session:
         presence = self.operator.watch_presence(self.operator.keys.presence("observer"))
         assert presence.get(10.0) is not None, "the observer did not appear"
         presence.close()
-        self.operator.publish(
+        self.clock.shell.update_clock()
+        self.clock.shell.publish(
             self.operator.keys.task("observer"),
-            TaskRequest(
-                header=Header(sender="operator", seq=0, stamp_ns=0), task_id=task_id, action="pick_up", symbol=symbol
-            ),
+            TaskRequest(header=self.clock.shell.header(), task_id=task_id, action="pick_up", symbol=symbol),
         )
-        if self.operator_token is None:
-            self.operator_token = self.operator.declare_presence("operator")  # releases the first tick
         deadline = time.monotonic() + timeout_s
-        while time.monotonic() < deadline:
-            sample = self.results.get(0.5)
-            if sample is not None:
+        while True:
+            self.clock.next_tick(deadline, f"the result of {task_id}")
+            for sample in self.results.drain():
                 message = sample.decode("tasks")
                 if isinstance(message, TaskResult) and message.task_id == task_id:
                     self.last_result_ns = message.header.stamp_ns
                     return message
-        raise TimeoutError(f"no TaskResult for {task_id} within {timeout_s} s")
 
     def carried_symbol(self, after_ns: int | None = None) -> str | None:
         """From truth: the symbol of the object the observer carries (None: nothing), in a
@@ -163,18 +167,20 @@ class Session:
         state queued before the pick (or the move) is not taken for the state after it."""
         since_ns = self.last_result_ns if after_ns is None else after_ns
         deadline = time.monotonic() + 10.0
-        while time.monotonic() < deadline:
-            sample = self.truth.get(0.5)
-            if sample is not None:
-                truth = sample.decode("truth")
-                if isinstance(truth, TruthState) and truth.header.stamp_ns > since_ns:
-                    return next((b.symbol for b in truth.bodies if b.held_by == "observer"), None)
-        node = self.world.node
-        blocking = node.lockstep.blocking(node.world.tick_index, node.world.stamp_ns)
-        raise TimeoutError(
-            f"no truth state stamped after {since_ns} ns: the world is at tick {node.world.tick_index}"
-            f" ({node.world.stamp_ns} ns), waiting for {blocking or 'nobody'}"
-        )
+        try:
+            while True:
+                for sample in self.truth.drain():
+                    truth = sample.decode("truth")
+                    if isinstance(truth, TruthState) and truth.header.stamp_ns > since_ns:
+                        return next((b.symbol for b in truth.bodies if b.held_by == "observer"), None)
+                self.clock.next_tick(deadline, f"a truth state stamped after {since_ns} ns")
+        except TimeoutError:
+            node = self.world.node
+            blocking = node.lockstep.blocking(node.world.tick_index, node.world.stamp_ns)
+            raise TimeoutError(
+                f"no truth state stamped after {since_ns} ns: the world is at tick {node.world.tick_index}"
+                f" ({node.world.stamp_ns} ns), waiting for {blocking or 'nobody'}"
+            ) from None
 
     def __exit__(self, *exc) -> None:
         errors = []
@@ -186,8 +192,8 @@ class Session:
             except BaseException as error:  # noqa: BLE001 - report all, stop all
                 errors.append(error)
         try:
-            if self.operator_token is not None:
-                self.operator_token.close()
+            if getattr(self, "clock", None) is not None:
+                self.clock.close()
         finally:
             # The world before the recorder: with every participant gone it ticks at full rate,
             # faster than a recorder writes, and one left running would tick on through later tests.

@@ -93,6 +93,32 @@ def test_gesture_then_stored_model_after_restart_and_shuffle(tmp_path):
     assert report["same_decisions"] and report["identical"] == len(rows)
 
 
+def test_a_restarted_observer_given_a_task_at_once_waits_for_its_first_pose(tmp_path):
+    """The world sends positioning at 10 Hz and ticks at 20 Hz: an observer restarted at one
+    tick may have its next task before its first pose. It waits for the pose (node.py,
+    FIRST_POSE_WAIT_S) and the stored model finds the car; before, the scan ended at once with
+    "no positioning pose of the observer" and the task went to the gesturer, who had left."""
+    with Session(tmp_path / "anchors.json") as session:
+        assert session.task("first").outcome == "succeeded"
+        session.runners.pop().stop()
+        session.stop_observer()
+        session.start_observer()
+        assert poll_until(lambda: _info(session).symbols == ["car"], 10.0)
+        logs = session.operator.subscribe(session.operator.keys.log("observer"), capacity=10_000)
+        placement = ObjectPlacement(symbol="car", pose=PlanarPose(x_m=0.4, y_m=-1.6, yaw_rad=1.0))
+        replies = session.operator.request(
+            session.operator.keys.experimenter(),
+            MoveObjects(header=Header(sender="operator", seq=0, stamp_ns=0), placements=[placement]),
+            10.0,
+        )
+        assert replies and replies[0].message.ok, replies
+        second = session.task("second")  # at the tick of the move: no tick has passed since the restart
+        texts = [str(s.decode("log").message) for s in logs.drain()]
+        assert any("waiting for the first positioning pose" in t for t in texts), "the pose was there: no test"
+        assert second.outcome == "succeeded" and not second.used_gesture, second
+        assert session.carried_symbol() == "car"
+
+
 def test_task_for_an_unknown_symbol_without_gesturer_fails_cleanly(tmp_path):
     with Session(tmp_path / "anchors.json", with_gesturer=False) as session:
         result = session.task("lonely", "teddy", timeout_s=120.0)
