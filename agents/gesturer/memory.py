@@ -6,7 +6,10 @@ refines the entry (a Kalman update of the floor position; the measurement's spre
 the range); one far from every entry of its symbol is a new entry. An entry is dropped only
 when looks at its place show it gone: ``misses_to_forget`` looks in a row whose view covered
 the entry's place (within the detector's reach) without detecting its symbol there (one
-miss may be the detector's, two from anywhere are the object's absence).
+miss may be the detector's, two from anywhere are the object's absence). A look in which
+another object it detected stands in front of the place (``hidden_behind``) did not show the
+place, and is no miss: from the look further back of similar-colour seed 39 the block hid the
+ball, and two such looks made the GA forget the ball and point at a look-alike.
 
 Look-alikes: an object coloured like a known one (a blue box beside the blue mug) clears the
 class's detector too, so one symbol may have several entries, one per place (the gate is
@@ -81,6 +84,9 @@ class MemoryParams:
     sigma_base_m: float = 0.03
     sigma_per_m: float = 0.04
     misses_to_forget: int = 2
+    occluder_half_width_m: float = 0.12
+    """An object detected within this of the line of sight to a place, and nearer than it by
+    more than half the gate, hides the place (two half-footprints of 0.06 to 0.1 m)."""
 
 
 @dataclass(frozen=True)
@@ -188,13 +194,37 @@ def remember(
     kept: list[Remembered] = []
     dropped: list[Remembered] = []
     for i, entry in enumerate(entries):
-        if i not in matched and in_view(entry.xyz_m[0], entry.xyz_m[1]):
+        if (
+            i not in matched
+            and in_view(entry.xyz_m[0], entry.xyz_m[1])
+            and not hidden_behind(entry.xyz_m, detections, base, params)
+        ):
             entry = replace(entry, misses=entry.misses + 1)
             if entry.misses >= params.misses_to_forget:
                 dropped.append(entry)
                 continue
         kept.append(entry)
     return ObjectMemory(tuple(kept)), tuple(dropped)
+
+
+def hidden_behind(
+    xyz_m: Sequence[float], detections: Sequence[Detection], base: PlanarPose, params: MemoryParams = MemoryParams()
+) -> bool:
+    """Whether one of ``detections`` stands between ``base`` and the floor place ``xyz_m``:
+    within ``occluder_half_width_m`` of the line of sight, nearer than the place by more than
+    half of ``gate_m`` (an object at the place itself hides nothing). Heights are not
+    compared: a place that may be hidden is not taken as shown."""
+    sight = np.array([xyz_m[0] - base.x_m, xyz_m[1] - base.y_m], dtype=np.float64)
+    length_m = float(np.hypot(*sight))
+    if length_m <= 0.0:
+        return False
+    for detection in detections:
+        offset = np.array([detection.xyz_m[0] - base.x_m, detection.xyz_m[1] - base.y_m], dtype=np.float64)
+        along_m = float(offset @ sight) / length_m
+        lateral_m = abs(float(sight[0] * offset[1] - sight[1] * offset[0])) / length_m
+        if 0.0 < along_m < length_m - params.gate_m / 2 and lateral_m <= params.occluder_half_width_m:
+            return True
+    return False
 
 
 def _relative_shapes(detections: Sequence[Detection]) -> list[float]:

@@ -76,7 +76,6 @@ from protocol.codec import DecodeError
 from protocol.messages import MotionState, PointingDone, ProtocolError, TaskRequest, WireModel
 from protocol.replies import decode_error_reply
 
-
 FIRST_POSE_WAIT_S = 2.0
 """Longest wait for the first positioning pose before an activity begins, s of simulation
 time: many positioning periods (the worlds here send 10 per second)."""

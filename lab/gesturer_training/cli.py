@@ -29,6 +29,7 @@ def _train(args: argparse.Namespace) -> int:
         svm_c=args.svm_c,
         colour_images=args.colour_images,
         colour_only_from=args.colour_only,
+        look_alikes_per_class=args.look_alikes,
     )
     try:
         summary = train_models(scenario, args.out, plan, log=lambda line: print(line, file=sys.stderr, flush=True))
@@ -63,6 +64,14 @@ def register(registry) -> None:
     )
     train.add_argument(
         "--colour-images", type=int, default=600, help="rendered images the colour stage is fitted on (default 600)"
+    )
+    train.add_argument(
+        "--look-alikes",
+        type=int,
+        default=0,
+        metavar="N",
+        help="N look-alikes per known object (its colour, another shape) in the HOG training renders,"
+        " as hard negatives (default 0)",
     )
     train.add_argument(
         "--colour-only",

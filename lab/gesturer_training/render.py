@@ -39,6 +39,56 @@ class RenderSettings:
     p_empty: float = 0.08
     p_observer_in_view: float = 0.3
     max_objects: int = 6
+    look_alikes_per_class: int = 0
+    """Bodies per known object coloured like it (each channel within ``LOOK_ALIKE_COLOUR``)
+    with another primitive shape: hard negatives for the HOG stage, whose per-cell
+    chromaticity otherwise lets a class fire on anything of its colour about its size (a green
+    box scored like the green ball). 0: none, and the random stream is the one without them."""
+    p_look_alike: float = 1.0
+    """Chance, per known object placed in an image, that one of its look-alikes is put in view
+    too (0.5 with 2 per class made a weaker ball model than 1.0 with 3: docs/perception.md)."""
+
+
+LOOK_ALIKE_COLOUR = 0.06
+"""Largest difference per RGB channel between a look-alike and its object (0..1)."""
+
+
+def with_look_alikes(
+    scenario: Scenario, symbols: list[str], per_class: int, rng: np.random.Generator
+) -> tuple[Scenario, dict[str, list[str]]]:
+    """The scenario with ``per_class`` look-alikes of each of ``symbols`` parked far away, and
+    their names by symbol. A look-alike takes the object's colour (jittered by up to
+    LOOK_ALIKE_COLOUR per channel), a primitive shape the object does not have (in turn), a
+    footprint 0.8 to 1.25 times the object's and a height 0.7 to 1.3 times (a sphere is round)."""
+    objects = list(scenario.objects)
+    names: dict[str, list[str]] = {}
+    for symbol in symbols:
+        spec = next(o for o in scenario.objects if o.symbol == symbol)
+        shapes = [shape for shape in ("box", "cylinder", "sphere") if shape != spec.shape]
+        for k in range(per_class):
+            shape = shapes[k % len(shapes)]
+            side = float(np.mean(spec.size_m[:2]) * rng.uniform(0.8, 1.25))
+            height = side if shape == "sphere" else float(spec.size_m[2] * rng.uniform(0.7, 1.3))
+            jitter = rng.uniform(-LOOK_ALIKE_COLOUR, LOOK_ALIKE_COLOUR, 3)
+            rgb = np.clip(np.asarray(spec.color_rgba[:3]) + jitter, 0.0, 1.0)
+            name = f"look-alike-{symbol}-{k + 1}"
+            names.setdefault(symbol, []).append(name)
+            objects.append(
+                spec.model_copy(
+                    update={
+                        "symbol": name,
+                        "shape": shape,
+                        "mesh": None,
+                        "mesh_rpy_rad": (0.0, 0.0, 0.0),
+                        "size_m": (side, side, height),
+                        "color_rgba": (*(float(c) for c in rgb), 1.0),
+                        "pose": spec.pose.model_copy(
+                            update={"x_m": PARK_FAR_M + 3.0 * len(objects), "y_m": -PARK_FAR_M}
+                        ),
+                    }
+                )
+            )
+    return scenario.model_copy(update={"objects": objects}), names
 
 
 @dataclass(frozen=True)
@@ -59,11 +109,13 @@ def _place_in_view(
     settings: RenderSettings,
     hfov_deg: float,
     rng: np.random.Generator,
+    already: dict[str, tuple[float, float]] | None = None,
 ) -> dict[str, tuple[float, float]]:
-    """Random non-overlapping floor positions within the camera's horizontal field of view."""
+    """Random non-overlapping floor positions within the camera's horizontal field of view,
+    clear of each other and of ``already`` placed objects; returns the new ones."""
     x0, y0, yaw0 = pose
     half = math.radians(hfov_deg / 2.0 - settings.bearing_margin_deg)
-    placed: dict[str, tuple[float, float]] = {}
+    placed: dict[str, tuple[float, float]] = dict(already or {})
     for symbol in symbols:
         radius = 0.5 * math.hypot(*world.object_size_m(symbol)[:2])
         for _ in range(30):
@@ -79,7 +131,7 @@ def _place_in_view(
                 placed[symbol] = (x, y)
                 world.set_object_pose(symbol, x, y, float(rng.uniform(-math.pi, math.pi)), check=False)
                 break
-    return placed
+    return {symbol: xy for symbol, xy in placed.items() if already is None or symbol not in already}
 
 
 def _boxes(frame, world: World, symbols: list[str]) -> tuple[dict, frozenset, dict]:
@@ -107,8 +159,12 @@ def render_samples(
     symbols: list[str] | None = None,
     progress: Callable[[int, int], None] = lambda done, total: None,
 ) -> Iterator[RenderedSample]:
-    """Yield ``count`` labelled renders of the scenario's known objects in random layouts."""
+    """Yield ``count`` labelled renders of the scenario's known objects in random layouts
+    (with their look-alikes, labelled by their own names, when the settings ask for them)."""
     known = list(symbols if symbols is not None else scenario.gesturer.known_symbols)
+    look_alikes: dict[str, list[str]] = {}
+    if settings.look_alikes_per_class > 0:
+        scenario, look_alikes = with_look_alikes(scenario, known, settings.look_alikes_per_class, rng)
     with World.from_scenario(scenario) as world:
         ga, oa = world.gesturer_id, world.observer_id
         everything = list(world.object_symbols)
@@ -131,6 +187,13 @@ def render_samples(
             )
             chosen = list(rng.permutation(known)[:n])
             placed = _place_in_view(world, chosen, pose, settings, hfov, rng)
+            if look_alikes:
+                alike = [
+                    look_alikes[s][int(rng.integers(len(look_alikes[s])))]
+                    for s in placed
+                    if rng.random() < settings.p_look_alike
+                ]
+                placed |= _place_in_view(world, alike, pose, settings, hfov, rng, already=placed)
             if rng.random() < settings.p_observer_in_view:
                 bearing = float(rng.uniform(-0.4, 0.4))
                 dist = float(rng.uniform(1.2, 3.0))
@@ -186,6 +249,9 @@ class TrainPlan:
     colour_only_from: str | None = None
     """Fit only the colour stage onto the HOG stages of the model files in this directory
     (format version 1 or 2; no HOG training)."""
+    look_alikes_per_class: int = 0
+    """Look-alikes per known object in the HOG training renders (``RenderSettings``); the
+    validation and colour-fit renders have none."""
 
 
 _WORKER_DATA: dict = {}
@@ -240,11 +306,11 @@ def train_models(
 
     known = list(scenario.gesturer.known_symbols)
 
-    def rendered(count: int, stream: int) -> list:
+    def rendered(count: int, stream: int, settings: RenderSettings = RenderSettings()) -> list:
         return [
             s.image
             for s in render_samples(
-                scenario, count, np.random.default_rng([plan.seed, stream]), symbols=known, progress=report
+                scenario, count, np.random.default_rng([plan.seed, stream]), settings, symbols=known, progress=report
             )
         ]
 
@@ -255,7 +321,8 @@ def train_models(
         models = load_models(plan.colour_only_from, symbols, hog_only=True)
         log(f"read the HOG stages of {sorted(models)} from {plan.colour_only_from}")
     else:
-        models = _train_hog(scenario, symbols, rendered(plan.train_images, 1), validation, plan, log, started)
+        train = rendered(plan.train_images, 1, RenderSettings(look_alikes_per_class=plan.look_alikes_per_class))
+        models = _train_hog(scenario, symbols, train, validation, plan, log, started)
     models = _fit_colour(models, rendered(plan.colour_images, 4), validation, plan, log)
     written = {}
     for symbol, model in models.items():
@@ -318,6 +385,8 @@ class BenchPlan:
     max_range_m: float = 2.5
     timing_frames: int = 40
     range_images: int = 150
+    look_alike_layouts: int = 60
+    """Similar-colour layouts for ``look_alike_choice`` (lab/gesturer_training/look_alikes.py); 0: none."""
 
 
 def _evaluation_images(scenario: Scenario, count: int, seed: int, settings: RenderSettings) -> list:
@@ -382,8 +451,9 @@ def run_benchmark(
     log: Callable[[str], None] = print,
     figure: str | None = None,
 ) -> dict:
-    """AP per class, localization error and detection time on a fresh rendered test set, and
-    the recall per class by range (``recall_by_range``: bins up to 2.5, 3.5 and 5 m)."""
+    """AP per class, localization error and detection time on a fresh rendered test set, the
+    recall per class by range (``recall_by_range``: bins up to 2.5, 3.5 and 5 m), and where the
+    class's detection lands among objects coloured like it (``look_alike_choice``)."""
     from agents.gesturer.perception.model import load_models
     from lab.gesturer_training.evaluation import RANGE_EDGES_M, evaluate, recall_by_range
 
@@ -403,6 +473,12 @@ def run_benchmark(
         scenario, plan.range_images, plan.seed + 2, RenderSettings(min_range_m=0.6, max_range_m=RANGE_EDGES_M[-1])
     )
     by_range = recall_by_range(far, models)
+    choice = None
+    if plan.look_alike_layouts > 0:
+        from lab.gesturer_training.look_alikes import LookAlikePlan, look_alike_choice
+
+        log(f"{plan.look_alike_layouts} similar-colour layouts for the choice among look-alikes")
+        choice = look_alike_choice(models, LookAlikePlan(layouts=plan.look_alike_layouts), log)
     log("timing")
     detect_ms = _median_detect_ms(test, models, plan.timing_frames)
     dense_ms = _median_dense_ms(test, models, 3)
@@ -419,6 +495,7 @@ def run_benchmark(
         "dense_ms_320": round(dense_ms, 2),
         "cascade_speedup_vs_dense": round(dense_ms / detect_ms, 2),
         "recall_by_range": by_range,
+        "look_alike_choice": choice,
         "n_classes": len(models),
         "n_objects": result.n_objects,
         "n_test_images": len(test),

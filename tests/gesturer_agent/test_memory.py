@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from agents.gesturer.memory import Detection, ObjectMemory, remember
+from agents.gesturer.memory import Detection, ObjectMemory, hidden_behind, remember
 from agents.gesturer.policy_types import Drive, MotionFinished, Sighting, TurnInPlace
 from protocol.messages import ConversationEnd, Replan, ShowRequest
 from protocol.messages.geometry import PlanarPose
@@ -49,6 +49,29 @@ def test_an_entry_is_dropped_only_by_looks_at_its_place_that_miss_it():
     assert memory.of("car") is not None  # one miss may be the detector's
     memory, dropped = remember(memory, [], HERE, 7, _always)
     assert memory.of("car") is None and dropped[0].symbol == "car"
+
+
+def test_a_look_whose_view_of_the_place_another_object_blocks_is_no_miss():
+    """Similar-colour seed 39: from the look further back the block stood in front of the ball;
+    that look and the next counted as misses, and the GA forgot the ball."""
+    ball, block = (2.0, 0.1, 0.06), (1.5, 0.05, 0.07)
+    memory, _ = remember(ObjectMemory(), [Detection("ball", ball)], HERE, 1, _never)
+    for t in (2, 3, 4):
+        memory, dropped = remember(memory, [Detection("block", block)], HERE, t, _always)
+        assert memory.of("ball") is not None and not dropped
+    aside = (1.5, 0.6, 0.07)  # off the line of sight: the place was shown, and the ball is gone
+    memory, _ = remember(memory, [Detection("block", aside)], HERE, 5, _always)
+    memory, dropped = remember(memory, [Detection("block", aside)], HERE, 6, _always)
+    assert memory.of("ball") is None and dropped[0].symbol == "ball"
+
+
+def test_only_what_stands_in_front_of_a_place_hides_it():
+    place = (2.0, 0.0, 0.06)
+    assert hidden_behind(place, [Detection("", (1.0, 0.1, 0.05))], HERE)
+    assert not hidden_behind(place, [Detection("", (1.0, 0.3, 0.05))], HERE)  # beside the line of sight
+    assert not hidden_behind(place, [Detection("", (2.5, 0.0, 0.05))], HERE)  # behind it
+    assert not hidden_behind(place, [Detection("", (1.95, 0.02, 0.05))], HERE)  # at the place itself
+    assert not hidden_behind(place, [Detection("", (-1.0, 0.0, 0.05))], HERE)  # behind the camera
 
 
 def test_a_sighting_survives_a_collision_and_a_replan():

@@ -118,7 +118,7 @@ class Session:
         self.results = self.operator.subscribe(self.operator.keys.task_result("observer"), capacity=64)
         self.truth = self.operator.subscribe(self.operator.keys.truth_state(), capacity=1)
         self.last_result_ns = -1
-        self.clock = Operator(self.world.client(), say=lambda _line: None, crashed=lambda: [])
+        self.clock = Operator(self.world.client(), say=lambda _line: None, crashed=list)
         if self.with_gesturer:
             self.gesturer = ScriptedGesturer(self.world.client(), self.pointing_pose, car_xyz(self.scenario))
             self.runners.append(Runner(self.gesturer.run, "gesturer", self.gesturer.bus))

@@ -166,3 +166,20 @@ def test_moving_away_from_a_contact_keeps_off_what_it_knows():
     acts = Acts(_situation(PlanarPose(x_m=0.0, y_m=0.0, yaw_rad=0.0), acts.obstacles))
     after = back.step(MotionEnded("arrived"), acts)
     assert after.leg is Leg.LOOKING and acts.requests == [Capture()]  # no move into the car, nor into the contact
+
+
+def test_before_a_turn_that_would_sweep_into_a_known_object_it_drives_straight_to_room():
+    """Demo-like seed 24: standing beside the teddy it had bumped, every plan began with a turn
+    in place that swept the base's rear corner into it again (five contacts at one spot). Now
+    it first drives straight away from it (forwards: the teddy is behind the base centre) to
+    where that turn is clear, then plans again."""
+    teddy = Disc(-0.25, 0.3, 0.05)  # beside the rear corner: clear now, swept by a 90 deg turn
+    acts = Acts(_situation(PlanarPose(x_m=0.0, y_m=0.0, yaw_rad=0.0), ObstacleMemory(known=(teddy,))))
+    drive = Drive(_fixed(Route(((0.0, 1.0),), None))).begin(acts)
+    (move,) = [r for r in acts.requests if isinstance(r, Move)]
+    assert not move.reverse and move.waypoints_xy_m[0][0] > 0.0 and move.waypoints_xy_m[0][1] == 0.0
+    assert drive.leg is Leg.BACKING_UP and drive.recoveries == 1
+    after = Acts(_situation(PlanarPose(x_m=move.waypoints_xy_m[0][0], y_m=0.0, yaw_rad=0.0), acts.obstacles))
+    assert drive.step(MotionEnded("arrived"), after).leg is Leg.LOOKING  # a look, then the plan from there
+    clear = Acts(_situation(PlanarPose(x_m=0.0, y_m=0.0, yaw_rad=0.0), ObstacleMemory(known=(Disc(-0.25, 0.9, 0.05),))))
+    assert Drive(_fixed(Route(((0.0, 1.0),), None))).begin(clear).leg is Leg.TURNING_TO_LOOK  # nothing in the way

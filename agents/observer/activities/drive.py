@@ -8,18 +8,25 @@ change the plan and so the first leg: it turns and looks again, up to ``max_look
 until the leg it is about to drive is one it has looked along. A blocked drive leaves the
 base touching what it met, and every other move may sweep a corner into it: it undoes a
 little of what it was doing, where it came from was free (turning: turns back; driving:
-backs straight up), then looks and plans again with the contact known.
+backs straight up), then looks and plans again with the contact known. The route planners
+free the cells round the start (the robot stands there), so a route may begin with a turn in
+place that sweeps the base's box into an object it knows, next to which it stands: before
+such a turn it first drives straight, forwards or back, to where the turn is clear
+(``_room_to_turn``; demo-like seed 24 bumped into the teddy beside it five times so).
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from enum import Enum
 from typing import Protocol
 
+import numpy as np
+
 from agents.observer.activities.base import Acts, Captured, CaptureFailed, Event, MotionEnded
-from agents.observer.approach import DriveParams, room_to_back_m, way_back
+from agents.observer.approach import DriveParams, box_clear, room_to_back_m, turn_clear, way_back
 from agents.observer.obstacles import ObstacleMemory
 from agents.planning.grid import Disc
 from agents.planning.lattice import Pose
@@ -145,6 +152,9 @@ class Drive:
         heading = math.atan2(route.points[0][1] - me.y_m, route.points[0][0] - me.x_m)
         if abs(math.remainder(heading - me.yaw_rad, math.tau)) < acts.params.look_heading_tolerance_rad:
             return self._go(acts)
+        first = self._room_to_turn(acts, heading)
+        if first is not None:
+            return first
         acts.move((), heading)
         start = (me.x_m, me.y_m, me.yaw_rad)  # a blocked turn to look is undone like a route's
         return replace(self, leg=Leg.TURNING_TO_LOOK, looks=self.looks + 1, route_start=start, route_points=())
@@ -155,6 +165,13 @@ class Drive:
             return DriveFailed(route.reason)
         me = acts.situation.me
         assert me is not None, "a drive starts only once the observer's pose is known"
+        if route.points and math.dist(route.points[0], (me.x_m, me.y_m)) >= 0.05:
+            turn_to = math.atan2(route.points[0][1] - me.y_m, route.points[0][0] - me.x_m)
+        else:
+            turn_to = me.yaw_rad if route.final_yaw_rad is None else route.final_yaw_rad
+        first = self._room_to_turn(acts, turn_to)
+        if first is not None:
+            return first
         acts.move(route.points, route.final_yaw_rad)
         return replace(
             self, leg=Leg.DRIVING, route_start=(me.x_m, me.y_m, me.yaw_rad), route_points=tuple(route.points)
@@ -203,6 +220,44 @@ class Drive:
                 return replace(self, leg=Leg.BACKING_UP)
         return self._look(acts)  # no room either way: plan from here
 
+    def _room_to_turn(self, acts: Acts, heading_rad: float) -> Drive | None:
+        """When turning in place to ``heading_rad`` here sweeps the base's box into a known
+        object (``turn_clear``), drive straight first, in steps of ROOM_STEP_M up to
+        MAX_ROOM_M, to the nearest point where that turn is clear and the box keeps off what
+        it knows; away from what is in the way first (back when it is ahead), then the other
+        way; within the room. It counts as a recovery; None: turn at once (the turn is clear,
+        no such point, or no recovery left)."""
+        me = acts.situation.me
+        assert me is not None, "a drive starts only once the observer's pose is known"
+        drive = acts.resources.drive
+        known = acts.obstacles.known
+        pose = (me.x_m, me.y_m, me.yaw_rad)
+        if self.recoveries >= acts.params.max_recoveries or turn_clear(pose, heading_rad, known, drive):
+            return None
+        c, s = math.cos(me.yaw_rad), math.sin(me.yaw_rad)
+        in_the_way = [d for d in known if not turn_clear(pose, heading_rad, (d,), drive)]
+        ahead_first = sum((d.x_m - me.x_m) * c + (d.y_m - me.y_m) * s for d in in_the_way) < 0.0
+        # what the box touches now it moves away from; the rest it must not meet on the way
+        free_now = [d for d in known if _box_clear_at((me.x_m, me.y_m, me.yaw_rad), (d,), drive)]
+        for ahead in (ahead_first, not ahead_first):
+            sign = 1.0 if ahead else -1.0
+            limit_m = min(MAX_ROOM_M, room_behind_m(me, drive, ahead=ahead))
+            for k in range(1, int(limit_m / ROOM_STEP_M + 1e-9) + 1):
+                away_m = k * ROOM_STEP_M
+                x_m, y_m = me.x_m + sign * away_m * c, me.y_m + sign * away_m * s
+                if not _box_clear_at((x_m, y_m, me.yaw_rad), free_now, drive):
+                    break  # the way there meets something it knows
+                if turn_clear((x_m, y_m, me.yaw_rad), heading_rad, known, drive):
+                    acts.move(((x_m, y_m),), None, reverse=not ahead)
+                    way = "forwards" if ahead else "back"
+                    acts.say(
+                        LogLevel.WARNING,
+                        f"turning here to {math.degrees(heading_rad):.0f} deg would sweep the base into what it"
+                        f" knows; moving {way} {away_m:.2f} m first, then planning again",
+                    )
+                    return replace(self, leg=Leg.BACKING_UP, recoveries=self.recoveries + 1)
+        return None
+
     def _touched(self, disc: Disc, me: PlanarPose, drive: DriveParams) -> bool:
         """Whether ``disc`` is what the base touches now: remembered at the world's contact
         point (within 10 cm of its edge), or without one, a contact within the half diagonal
@@ -211,6 +266,18 @@ class Drive:
             return math.dist((disc.x_m, disc.y_m), self.contact_xy_m) <= disc.radius_m + 0.1
         reach = drive.footprint_radius_m + 0.1 + disc.radius_m
         return math.dist((disc.x_m, disc.y_m), (me.x_m, me.y_m)) <= reach
+
+
+def _box_clear_at(pose: Pose, discs: Sequence[Disc], drive: DriveParams) -> bool:
+    """``box_clear`` at one pose (x_m, y_m, yaw_rad)."""
+    x_m, y_m, yaw_rad = (np.array([value]) for value in pose)
+    return bool(box_clear(x_m, y_m, yaw_rad, discs, drive).all())
+
+
+ROOM_STEP_M = 0.05
+"""Step of the straight moves tried before a turn that would sweep into something (m)."""
+MAX_ROOM_M = 0.4
+"""Longest straight move made for room to turn (m): about the base's length."""
 
 
 def room_behind_m(me: PlanarPose, drive: DriveParams, ahead: bool = False) -> float:
