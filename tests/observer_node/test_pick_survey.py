@@ -23,6 +23,9 @@ from agents.observer.activities.base import (
     MotionEnded,
     Move,
     Pick,
+    PickAnswered,
+    Place,
+    PlaceAnswered,
     Resources,
     Say,
     Situation,
@@ -43,7 +46,7 @@ from agents.observer.perception.params import PerceptionParams
 from agents.planning.grid import Disc
 from agents.planning.lattice import MotionParams
 from protocol.kinematics import base_to_world, frame_matrix
-from protocol.messages import CameraFrame
+from protocol.messages import CameraFrame, Header
 from protocol.messages.geometry import PlanarPose
 from tests.described import observer_description, observer_drive
 from tests.observer_perception.synthetic import axis_box, render
@@ -254,3 +257,52 @@ def test_objects_not_in_the_newest_view_still_count_as_picked_instead():
     step = activity_for(io.PickUp(4, "car", target)).step(Begin(), _situation((-0.5, 0.5, 0.0), memory, surveys=0))
     assert step.activity is None and isinstance(step.answer, io.PickDone) and not step.answer.success
     assert "no pick pose (neighbour)" in step.answer.reason
+
+
+HEADER = Header(sender="world", seq=0, stamp_ns=0)
+
+
+def test_a_neighbour_in_the_way_from_every_side_is_put_aside_then_the_target_picked():
+    """Clutter seeds 31, 35 and 41: from every free pick position another object would be
+    picked first. The observer picks the neighbour whose absence leaves a pose, puts it down
+    at a free spot outside the target's pick ring, and then picks the target: at each pick the
+    world's own rule (world_sim/gripper.py) takes the object meant."""
+    from protocol.messages import PickResult, PlaceResult
+    from protocol.messages.geometry import Point2D
+
+    target = (0.5, 0.5)
+    ring = [(target[0] + 0.3 * math.cos(a), target[1] + 0.3 * math.sin(a)) for a in np.linspace(0, math.tau, 6, False)]
+    memory = ObstacleMemory(known=(Disc(*target, 0.06), *(Disc(x, y, 0.04) for x, y in ring)))
+    me, objects = (-0.5, 0.5, 0.0), [target, *ring]
+    step = activity_for(io.PickUp(4, "car", target)).step(Begin(), _situation(me, memory, surveys=0))
+    said, picked, placed_at = [], [], None
+    for _ in range(60):
+        said += [r.text for r in step.requests if isinstance(r, Say)]
+        if step.activity is None:
+            break
+        event = None
+        for request in step.requests:
+            if isinstance(request, Move):
+                if request.waypoints_xy_m:
+                    x, y = request.waypoints_xy_m[-1]
+                    me = (x, y, math.atan2(y - me[1], x - me[0]) + (math.pi if request.reverse else 0.0))
+                if request.final_yaw_rad is not None:
+                    me = (me[0], me[1], request.final_yaw_rad)
+                event = MotionEnded("arrived")
+            elif isinstance(request, Capture):
+                event = Captured(_frame(me), CameraFrame.model_construct())
+            elif isinstance(request, Pick):
+                index = picked_index(me, objects, DRIVE.pick_reach_m, DRIVE.pick_half_angle_rad)
+                picked.append(objects[index])
+                event = PickAnswered(PickResult(header=HEADER, command_id=1, success=True, body_handle="b"))
+            elif isinstance(request, Place):
+                placed_at = request.at_xy_m
+                objects[objects.index(picked[-1])] = placed_at
+                at = Point2D(x_m=placed_at[0], y_m=placed_at[1])
+                event = PlaceAnswered(PlaceResult(header=HEADER, command_id=1, success=True, reason="placed", at=at))
+        assert event is not None, (said, step.requests)
+        step = step.activity.step(event, _situation(me, step.obstacles, surveys=0))
+    assert isinstance(step.answer, io.PickDone) and step.answer.success, said
+    assert any("putting the one at" in line for line in said), said
+    assert len(picked) == 2 and picked[0] in ring and picked[1] == target, picked
+    assert placed_at is not None and math.dist(placed_at, target) > DRIVE.pick_distance_m[1] + DRIVE.footprint_radius_m

@@ -16,6 +16,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -48,6 +49,9 @@ from agents.planning.grid import Disc, OccupancyGrid
 from agents.planning.lattice import MotionParams, Pose, path_waypoints
 from agents.runtime.logs import LogLevel
 from protocol.messages.geometry import PlanarPose
+
+if TYPE_CHECKING:  # put_down drives with this module's PickRoute: imported where used
+    from agents.observer.activities.put_down import PutDown
 
 TARGET_CLEARANCE_M = 0.15  # remembered obstacles this close to the target are the target
 PICK_LEG_M = 0.6  # the longest straight final leg into a pick pose (approach.pick_approach)
@@ -245,14 +249,23 @@ class PickUp:
     survey: Drive | None = None
     surveying: bool = False
     surveyed_from: tuple[tuple[float, float], ...] = ()
+    aside: PickUp | PutDown | None = None
+    moved_aside: int = 0
 
     @property
     def awaits_motion(self) -> bool:
+        if self.aside is not None:
+            return self.aside.awaits_motion
         part = self.drive or self.survey or self.scan
         return not self.picking and not self.surveying and part is not None and part.awaits_motion
 
     def step(self, event: Event, situation: Situation) -> Step:
-        acts = Acts(situation)
+        return self.step_in(event, Acts(situation))
+
+    def step_in(self, event: Event, acts: Acts) -> Step:
+        """``step`` on a step being built (a neighbour's pick inside this one shares it)."""
+        if self.aside is not None:
+            return self._aside_step(self.aside.step_in(event, acts), acts)
         if isinstance(event, Begin):
             if self.target_xy_m is not None:
                 return self._approach(self.target_xy_m, acts)
@@ -323,6 +336,9 @@ class PickUp:
     def _driven(self, drive: Drive | Arrived | DriveFailed, acts: Acts, this: PickUp | None = None) -> Step:
         this = this or self
         if isinstance(drive, DriveFailed):
+            aside = this._move_aside(acts)
+            if aside is not None:
+                return aside
             return acts.step(None, this._done(False, reason=drive.reason))
         if isinstance(drive, Arrived):
             acts.pick()
@@ -341,3 +357,79 @@ class PickUp:
 
     def _done(self, success: bool, body_handle: str | None = None, reason: str = "") -> io.PickDone:
         return io.PickDone(self.request_id, success, body_handle, reason)
+
+    # -- a neighbour in the way ----------------------------------------------------------------------
+    def _move_aside(self, acts: Acts) -> Step | None:
+        """When from every free pick position another object would be picked instead (the
+        ``neighbour`` constraint), pick the neighbour whose absence leaves a pick pose, put it
+        down at a free spot outside the target's pick ring, and plan the pick again; at most
+        MAX_MOVED_ASIDE times. None: no such neighbour (or it is not the constraint that failed)."""
+        target = self.target_xy_m
+        if target is None or self.moved_aside >= MAX_MOVED_ASIDE or acts.situation.me is None:
+            return None
+        plan = plan_pick(acts, acts.obstacles, target)
+        if not isinstance(plan.approach, NoApproach) or plan.approach.constraint != "neighbour":
+            return None
+        neighbour = neighbour_to_move(acts, target)
+        if neighbour is None:
+            return None
+        acts.say(
+            LogLevel.WARNING,
+            f"every pick pose of {self.symbol!r} would pick a neighbour first: putting the one at"
+            f" ({neighbour[0]:.2f}, {neighbour[1]:.2f}) aside",
+        )
+        label = f"the neighbour at ({neighbour[0]:.2f}, {neighbour[1]:.2f})"
+        pick = PickUp(self.request_id, label, neighbour, moved_aside=MAX_MOVED_ASIDE)  # its own neighbours stay
+        this = replace(self, drive=None, moved_aside=self.moved_aside + 1)
+        return this._aside_step(pick.step_in(Begin(), acts), acts)
+
+    def _aside_step(self, step: Step, acts: Acts) -> Step:
+        """Go on with the neighbour's pick, then its put-down, then this pick again."""
+        from agents.observer.activities.put_down import PutDown
+
+        if step.activity is not None:
+            assert isinstance(step.activity, PickUp | PutDown)
+            return acts.step(replace(self, aside=step.activity))
+        answer = step.answer
+        assert self.target_xy_m is not None
+        if isinstance(answer, io.PickDone):
+            if not answer.success:
+                return acts.step(None, self._done(False, reason=f"putting a neighbour aside: {answer.reason}"))
+            drive = acts.resources.drive
+            ring = Disc(self.target_xy_m[0], self.target_xy_m[1], drive.pick_distance_m[1] + drive.footprint_radius_m)
+            put = PutDown(self.request_id, "the neighbour", None, keep_clear=(ring,))
+            return self._aside_step(put.step_in(Begin(), acts), acts)
+        assert isinstance(answer, io.PutDownDone)
+        if not answer.success:
+            return acts.step(None, self._done(False, reason=f"putting a neighbour aside: {answer.reason}"))
+        return replace(self, aside=None)._approach(self.target_xy_m, acts)
+
+
+MAX_MOVED_ASIDE = 2
+"""Neighbours one pick puts aside at most before it gives up."""
+MOVE_ASIDE_RADIUS_M = 0.8
+"""Known objects this near the target (centre to centre, m) may be the neighbour in the way."""
+
+
+def neighbour_to_move(acts: Acts, target: tuple[float, float]) -> tuple[float, float] | None:
+    """The known object near the target (not a contact point) whose absence leaves a pick pose
+    of the target and that has a pick pose itself, nearest the observer first; None if none."""
+    me = acts.situation.me
+    assert me is not None, "a neighbour is chosen from the observer's pose"
+    obstacles = acts.obstacles
+    candidates = sorted(
+        (
+            d
+            for d in obstacles.known
+            if d not in obstacles.contacts
+            and TARGET_CLEARANCE_M < math.dist((d.x_m, d.y_m), target) <= MOVE_ASIDE_RADIUS_M
+        ),
+        key=lambda d: math.dist((d.x_m, d.y_m), (me.x_m, me.y_m)),
+    )
+    for disc in candidates:
+        xy = (disc.x_m, disc.y_m)
+        if isinstance(plan_pick(acts, obstacles.picked(xy), target).approach, Approach) and isinstance(
+            plan_pick(acts, obstacles, xy).approach, Approach
+        ):
+            return xy
+    return None

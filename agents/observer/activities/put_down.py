@@ -88,13 +88,19 @@ class PutDown:
     spot_xy_m: tuple[float, float] | None = None
     drive: Drive | None = None
     placing: bool = False
+    keep_clear: tuple[Disc, ...] = ()
+    """Areas a chosen spot keeps clear of besides the obstacles (the pick ring of the object a
+    neighbour is put aside for)."""
 
     @property
     def awaits_motion(self) -> bool:
         return not self.placing and self.drive is not None and self.drive.awaits_motion
 
     def step(self, event: Event, situation: Situation) -> Step:
-        acts = Acts(situation)
+        return self.step_in(event, Acts(situation))
+
+    def step_in(self, event: Event, acts: Acts) -> Step:
+        """``step`` on a step being built (a PickUp that puts a neighbour aside shares its own)."""
         if isinstance(event, Begin):
             return self._begin(acts)
         if self.placing:
@@ -112,7 +118,8 @@ class PutDown:
         if self.at_xy_m is not None:
             return self._drive_to(self.at_xy_m, acts)
         ga = acts.situation.gesturer
-        spot = free_spot(me, acts.obstacles.known, None if ga is None else (ga.x_m, ga.y_m), acts.resources.drive)
+        keep_off = (*acts.obstacles.known, *self.keep_clear)
+        spot = free_spot(me, keep_off, None if ga is None else (ga.x_m, ga.y_m), acts.resources.drive)
         if spot is None:
             return acts.step(None, self._done(False, reason="no free floor spot near the observer"))
         xy, in_reach = spot
