@@ -6,10 +6,14 @@ refines the entry (a Kalman update of the floor position; the measurement's spre
 the range); one far from every entry of its symbol is a new entry. An entry is dropped only
 when looks at its place show it gone: ``misses_to_forget`` looks in a row whose view covered
 the entry's place (within the detector's reach) without detecting its symbol there (one
-miss may be the detector's, two from anywhere are the object's absence). A look in which
-another object it detected stands in front of the place (``hidden_behind``) did not show the
-place, and is no miss: from the look further back of similar-colour seed 39 the block hid the
-ball, and two such looks made the GA forget the ball and point at a look-alike.
+miss may be the detector's, two from anywhere are the object's absence). While the symbol
+has other entries (look-alikes), a look in which another object it detected stands in front
+of the place (``hidden_behind``) did not show the place, and is no miss: from the look further
+back of similar-colour seed 39 the block hid the ball, and two such looks made the GA forget
+the ball and point at a look-alike. An entry with no rival still counts such a look as a miss:
+the GA cannot point at what it cannot confirm, and forgetting it is what sends it searching
+(multi-task seeds 37 and 39: after a shuffle, the remembered place behind another object was
+re-planned on three times, and the GA gave up).
 
 Look-alikes: an object coloured like a known one (a blue box beside the blue mug) clears the
 class's detector too, so one symbol may have several entries, one per place (the gate is
@@ -193,12 +197,10 @@ def remember(
             matched.add(best)
     kept: list[Remembered] = []
     dropped: list[Remembered] = []
+    rivals = {symbol: sum(e.symbol == symbol for e in entries) for symbol in {e.symbol for e in entries}}
     for i, entry in enumerate(entries):
-        if (
-            i not in matched
-            and in_view(entry.xyz_m[0], entry.xyz_m[1])
-            and not hidden_behind(entry.xyz_m, detections, base, params)
-        ):
+        excused = rivals[entry.symbol] > 1 and hidden_behind(entry.xyz_m, detections, base, params)
+        if i not in matched and in_view(entry.xyz_m[0], entry.xyz_m[1]) and not excused:
             entry = replace(entry, misses=entry.misses + 1)
             if entry.misses >= params.misses_to_forget:
                 dropped.append(entry)

@@ -54,14 +54,24 @@ def test_an_entry_is_dropped_only_by_looks_at_its_place_that_miss_it():
 def test_a_look_whose_view_of_the_place_another_object_blocks_is_no_miss():
     """Similar-colour seed 39: from the look further back the block stood in front of the ball;
     that look and the next counted as misses, and the GA forgot the ball."""
-    ball, block = (2.0, 0.1, 0.06), (1.5, 0.05, 0.07)
-    memory, _ = remember(ObjectMemory(), [Detection("ball", ball)], HERE, 1, _never)
+    ball, alike, block = (2.0, 0.1, 0.06), (1.8, -0.9, 0.06), (1.5, 0.05, 0.07)
+    memory, _ = remember(ObjectMemory(), [Detection("ball", ball), Detection("ball", alike)], HERE, 1, _never)
     for t in (2, 3, 4):
-        memory, dropped = remember(memory, [Detection("block", block)], HERE, t, _always)
-        assert memory.of("ball") is not None and not dropped
+        memory, dropped = remember(memory, [Detection("block", block), Detection("ball", alike)], HERE, t, _always)
+        assert len(memory.hypotheses("ball")) == 2 and not dropped
     aside = (1.5, 0.6, 0.07)  # off the line of sight: the place was shown, and the ball is gone
-    memory, _ = remember(memory, [Detection("block", aside)], HERE, 5, _always)
-    memory, dropped = remember(memory, [Detection("block", aside)], HERE, 6, _always)
+    memory, _ = remember(memory, [Detection("block", aside), Detection("ball", alike)], HERE, 5, _always)
+    memory, dropped = remember(memory, [Detection("block", aside), Detection("ball", alike)], HERE, 6, _always)
+    assert [e.xyz_m[:2] for e in memory.hypotheses("ball")] == [alike[:2]] and dropped[0].symbol == "ball"
+
+
+def test_with_no_rival_a_hidden_place_still_counts_as_missed():
+    """Multi-task seeds 37 and 39: after a shuffle the one entry of the symbol lay behind
+    another object from the pointing pose; kept, it was re-planned on until the GA gave up.
+    Forgotten, the GA searches."""
+    memory, _ = remember(ObjectMemory(), [Detection("ball", (2.0, 0.1, 0.06))], HERE, 1, _never)
+    for t in (2, 3):
+        memory, dropped = remember(memory, [Detection("block", (1.5, 0.05, 0.07))], HERE, t, _always)
     assert memory.of("ball") is None and dropped[0].symbol == "ball"
 
 
