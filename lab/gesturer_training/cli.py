@@ -15,6 +15,9 @@ def _train(args: argparse.Namespace) -> int:
     from lab.gesturer_training.render import TrainPlan, train_models
     from world_sim.scenario import ScenarioError, load_scenario
 
+    if args.look_alikes < 0:
+        print(f"train-detector: --look-alikes must be 0 or more, not {args.look_alikes}", file=sys.stderr)
+        return 2
     try:
         scenario = load_scenario(args.scenario)
     except ScenarioError as error:

@@ -26,6 +26,11 @@ def test_unknown_symbol_is_a_clear_error(tmp_path, capsys):
     assert "unicorn" in capsys.readouterr().err
 
 
+def test_a_negative_look_alike_count_is_a_clear_error(tmp_path, capsys):
+    code = main(["train-detector", "--scenario", "scenarios/demo.yaml", "--out", str(tmp_path), "--look-alikes", "-1"])
+    assert code == 2 and "--look-alikes must be 0 or more" in capsys.readouterr().err
+
+
 def test_bench_with_missing_models_is_a_clear_error(tmp_path, capsys):
     assert main(["bench", "detector", "--models", str(tmp_path), "--json"]) == 2
     assert "no detector model file" in capsys.readouterr().err
