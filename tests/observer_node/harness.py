@@ -21,7 +21,16 @@ from agents.observer.node import ObserverNode
 from agents.observer.resources import load_resources
 from agents.observer.settings import load_settings
 from anchoring.session import OPERATOR_ID, Operator
-from protocol.messages import TaskRequest, TaskResult, TruthState
+from protocol.messages import (
+    ExperimenterResult,
+    Header,
+    MoveObjects,
+    ObjectPlacement,
+    TaskRequest,
+    TaskResult,
+    TruthState,
+)
+from protocol.messages.geometry import PlanarPose
 from recordings.recorder_node import run_recorder
 from recordings.session_writer import SessionWriter
 from tests.world_sim.world_sim_helpers import NodeThread, join_stopped
@@ -160,6 +169,25 @@ class Session:
                 if isinstance(message, TaskResult) and message.task_id == task_id:
                     self.last_result_ns = message.header.stamp_ns
                     return message
+
+    def move_object(self, symbol: str, x_m: float, y_m: float, yaw_rad: float) -> ExperimenterResult:
+        """The experimenter puts ``symbol`` at the pose, at the current tick (the operator has
+        not acknowledged it); the world's answer, checked to be ok."""
+        placement = ObjectPlacement(symbol=symbol, pose=PlanarPose(x_m=x_m, y_m=y_m, yaw_rad=yaw_rad))
+        replies = self.operator.request(
+            self.operator.keys.experimenter(),
+            MoveObjects(header=Header(sender="operator", seq=0, stamp_ns=0), placements=[placement]),
+            10.0,
+        )
+        answer = replies[0].message if replies else None
+        assert isinstance(answer, ExperimenterResult) and answer.ok, replies
+        return answer
+
+    def restart_observer_alone(self) -> None:
+        """The gesturer leaves, the observer is stopped and started again (same anchor store)."""
+        self.runners.pop().stop()
+        self.stop_observer()
+        self.start_observer()
 
     def carried_symbol(self, after_ns: int | None = None) -> str | None:
         """From truth: the symbol of the object the observer carries (None: nothing), in a

@@ -10,9 +10,8 @@ from dataclasses import replace
 
 from agents.observer.anchor_store import AnchorStore
 from protocol.bus import poll_until
-from protocol.messages import AgentInfo, Header, InfoRequest, MoveObjects, ObjectPlacement, PlanSummary
+from protocol.messages import AgentInfo, Header, InfoRequest, PlanSummary
 from protocol.messages.foxglove import Grid, PointCloud, SceneUpdate
-from protocol.messages.geometry import PlanarPose
 from recordings.evaluate import evaluate_recording
 from recordings.reader import read_recording
 
@@ -51,10 +50,8 @@ def test_gesture_then_stored_model_after_restart_and_shuffle(tmp_path):
         assert session.gesturer.received[-1].outcome == "anchored"
 
         # the gesturer leaves; the observer is restarted and still knows the car
-        session.runners.pop().stop()
-        session.stop_observer()
+        session.restart_observer_alone()
         assert AnchorStore.open(store_path, "observer").symbols() == ["car"]
-        session.start_observer()
         assert poll_until(lambda: _info(session).symbols == ["car"], 10.0)
 
         # The experimenter puts the car (it rides on the observer's tray) somewhere else. The
@@ -62,16 +59,10 @@ def test_gesture_then_stored_model_after_restart_and_shuffle(tmp_path):
         # cannot see: its camera is blind within about 1 m (docs/observer.md, "Limits"), and
         # the duck stands 0.7 m in front of it after the first pick.
         before = session.world.world.object_pose("car")
-        placement = ObjectPlacement(symbol="car", pose=PlanarPose(x_m=0.4, y_m=-1.6, yaw_rad=1.0))
-        replies = session.operator.request(
-            session.operator.keys.experimenter(),
-            MoveObjects(header=Header(sender="operator", seq=0, stamp_ns=0), placements=[placement]),
-            10.0,
-        )
-        assert replies and replies[0].message.ok, replies
+        moved = session.move_object("car", 0.4, -1.6, 1.0)
         after = session.world.world.object_pose("car")
         assert math.dist((before.x_m, before.y_m), (after.x_m, after.y_m)) > 0.5
-        assert session.carried_symbol(after_ns=replies[0].message.header.stamp_ns) is None
+        assert session.carried_symbol(after_ns=moved.header.stamp_ns) is None
 
         second = session.task("second")
         assert second.outcome == "succeeded", second
@@ -100,18 +91,10 @@ def test_a_restarted_observer_given_a_task_at_once_waits_for_its_first_pose(tmp_
     "no positioning pose of the observer" and the task went to the gesturer, who had left."""
     with Session(tmp_path / "anchors.json") as session:
         assert session.task("first").outcome == "succeeded"
-        session.runners.pop().stop()
-        session.stop_observer()
-        session.start_observer()
+        session.restart_observer_alone()
         assert poll_until(lambda: _info(session).symbols == ["car"], 10.0)
         logs = session.operator.subscribe(session.operator.keys.log("observer"), capacity=10_000)
-        placement = ObjectPlacement(symbol="car", pose=PlanarPose(x_m=0.4, y_m=-1.6, yaw_rad=1.0))
-        replies = session.operator.request(
-            session.operator.keys.experimenter(),
-            MoveObjects(header=Header(sender="operator", seq=0, stamp_ns=0), placements=[placement]),
-            10.0,
-        )
-        assert replies and replies[0].message.ok, replies
+        session.move_object("car", 0.4, -1.6, 1.0)
         second = session.task("second")  # at the tick of the move: no tick has passed since the restart
         texts = [str(s.decode("log").message) for s in logs.drain()]
         assert any("waiting for the first positioning pose" in t for t in texts), "the pose was there: no test"
@@ -148,13 +131,7 @@ def test_backs_away_from_what_blocked_it_and_plans_again(tmp_path):
         tmp_path / "anchors.json", pointing_pose=(-0.658, 0.239, -0.35), observer_resources=one_look
     ) as session:
         logs = session.operator.subscribe(session.operator.keys.log("observer"), capacity=10_000)
-        block = ObjectPlacement(symbol="block", pose=PlanarPose(x_m=1.5, y_m=-1.0, yaw_rad=0.3))
-        replies = session.operator.request(
-            session.operator.keys.experimenter(),
-            MoveObjects(header=Header(sender="operator", seq=0, stamp_ns=0), placements=[block]),
-            10.0,
-        )
-        assert replies and replies[0].message.ok, replies
+        session.move_object("block", 1.5, -1.0, 0.3)
         result = session.task("first")
         texts = [str(s.decode("log").message) for s in logs.drain()]
     assert any("blocked at" in t for t in texts), "the drive was not blocked: the test no longer provokes a contact"
