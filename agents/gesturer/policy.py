@@ -86,6 +86,7 @@ from agents.gesturer.policy_types import (
     WorldBack,
     WorldLost,
 )
+from agents.gesturer.rivals import rival_view, shows_all
 from agents.gesturer.search import (
     SearchMap,
     after_look,
@@ -616,6 +617,8 @@ class GesturerPolicy:
                 return
         if purpose == "confirm":
             self._confirm(s, event)
+        elif remembered is not None and self._circle_first(s, event):
+            return
         elif remembered is not None:
             if event.sighting is None:
                 s.log(INFO, f"{conv.symbol!r} not in view; planning from memory (seen at {_xy(remembered.xyz_m)})")
@@ -638,6 +641,8 @@ class GesturerPolicy:
                 s.deadline(s.config.timeouts.ready_to_point_s, "ready_to_point")
                 s.log(INFO, f"accepted {conv.symbol!r}: target at {_xy(sighting.target_xyz_m)}")
             if event.sighting is not None and self._look_from_further_back(s, event.base, sighting, event.robots_xy_m):
+                return
+            if self._compare_rivals(s, event):
                 return
             self._plan(s, event.base, sighting)
         else:
@@ -883,6 +888,65 @@ class GesturerPolicy:
         s.set(phase=Phase.SEARCH_TURNING, pending_id=command_id)
         return True
 
+    def _circle_first(self, s: _Step, event: Located) -> bool:
+        """While the first circle of a search runs and the symbol has two or more places that
+        look alike, turn on through the rest of the circle before choosing: the first
+        objects of the kind a circle meets may all be look-alikes (similar-colour seed 47:
+        the circle stopped at the view of two yellow look-alikes, the duck lay in the next
+        view and was never seen). True when it turned on."""
+        conv = s.state.conversation
+        assert conv is not None
+        search = conv.search
+        if search is None or not search.circle or len(s.state.memory.hypotheses(conv.symbol)) < 2:
+            return False
+        places = len(s.state.memory.hypotheses(conv.symbol))
+        s.log(INFO, f"{places} places of {conv.symbol!r} look alike: turning through the rest of the circle first")
+        self._search(s, event)
+        return True
+
+    def _compare_rivals(self, s: _Step, event: Located) -> bool:
+        """Once per conversation, before planning, when the symbol has two or more places
+        that look alike and the last look did not show them all near: drive to the pose
+        soonest reached whose one look shows them side by side, near (agents/gesturer/
+        rivals.py), and look; the class's detection in that look is the target, as after any
+        look. The likeliest ``max_rivals`` places, or the two likeliest when no view holds
+        them all. False when it plans from here (nothing to compare, done, no such pose)."""
+        conv = s.state.conversation
+        assert conv is not None
+        config = s.config
+        rivals = s.state.memory.hypotheses(conv.symbol)[: config.rivals.max_rivals]
+        if conv.compared_rivals or config.search_map is None or len(rivals) < 2:
+            return False
+        s.conv(compared_rivals=True)
+        base = event.base
+        near_m = float(self.view.distance_m.min())
+        hfov_rad = config.body.camera.hfov_rad
+        places = [(float(e.xyz_m[0]), float(e.xyz_m[1])) for e in rivals]
+        if shows_all((base.x_m, base.y_m), base.yaw_rad, places, hfov_rad, near_m, config.rivals):
+            return False  # this look compared them, near
+        obstacles = s.state.contacts + tuple(
+            Disc(float(e.xyz_m[0]), float(e.xyz_m[1]), 0.1) for e in s.state.memory.entries
+        )
+        obstacles += tuple(Disc(x, y, ROBOT_RADIUS_M) for x, y in event.robots_xy_m)
+        search_map = _search_map(config)
+        move = None
+        for count in range(len(places), 1, -1):
+            move = rival_view(places[:count], search_map, base, hfov_rad, near_m, self.motion, obstacles, config.rivals)
+            if move is not None:
+                places = places[:count]
+                break
+        if move is None:
+            s.log(INFO, f"{len(rivals)} places of {conv.symbol!r} look alike; no pose shows two of them near")
+            return False
+        to = move.waypoints_xy_m[-1] if move.waypoints_xy_m else (base.x_m, base.y_m)
+        s.log(
+            INFO,
+            f"{len(rivals)} places of {conv.symbol!r} look alike ({', '.join(_xy(p) for p in places)}):"
+            f" comparing them from {_xy(to)}",
+        )
+        self._search_motion(s, move.waypoints_xy_m, move.yaw_rad)
+        return True
+
     def _search_motion(self, s: _Step, waypoints: tuple[tuple[float, float], ...], yaw_rad: float) -> None:
         command_id = s.new_id()
         if waypoints:
@@ -911,12 +975,16 @@ class GesturerPolicy:
 
         Objects stand still during a conversation, and look-alikes clear the detector like the
         target, so a re-detection at another place is not simply followed. When this look
-        found the planned object too (above the threshold, not the class's detection), the
-        look from the pointing pose compares the two by shape: the GA re-plans towards the
-        other one only when its HOG score leads the planned one's by more than
-        ``shape_switch_margin``, else points at the planned one; with the re-plans used up it
-        points at the hypothesis with the most shape evidence over every look
-        (agents/gesturer/memory.py) instead of giving up. A re-detection on an object of
+        found the planned object too (above the threshold, not the class's detection), or
+        found it on another place of the symbol that earlier looks found too (a rival: the
+        planned place may lie too near to see or outside the view), the two are compared by
+        their shape evidence over every look, this one included (agents/gesturer/memory.py):
+        the GA re-plans towards the other one only when its evidence leads the planned one's
+        by more than ``shape_switch_margin``, else points at the planned one; with the
+        re-plans used up it points at the hypothesis with the most shape evidence instead of
+        giving up. Before, this one look's HOG scores decided; from 0.8 to 1 m they flipped
+        the choice made by a nearer comparing look, and then again (similar-colour seed 35,
+        sixth pass). A re-detection on an object of
         another kind it remembers (as the block model once fired on the car at close range)
         keeps the planned one; one at a new place with the planned one not found is the
         target having moved: re-plan. Before, every re-detection 0.15 m or more from the plan
@@ -969,6 +1037,7 @@ class GesturerPolicy:
                     default=None,
                 )
             )
+            other = _entry_at(memory, conv.symbol, event.sighting.target_xyz_m, s.config.memory.gate_m)
             on_other = any(
                 e.symbol != conv.symbol
                 and _dist_m(e.xyz_m, event.sighting.target_xyz_m) <= s.config.confirm_tolerance_m
@@ -981,16 +1050,17 @@ class GesturerPolicy:
                     f"seen before; pointing at the one planned on at {_xy(incumbent.xyz_m)}",
                 )
                 sighting = _planning_sighting(memory, event, conv.symbol, incumbent)
-            elif incumbent is None or best is None or redetected is None:
+            elif incumbent is None or best is None or (redetected is None and not _seen_before(other, incumbent)):
                 self._replan_locally(s, event.base, event.sighting, f"target {moved_m:.2f} m from where it was planned")
                 return
             else:
-                lead = event_shape - redetected
+                lead = (0.0 if other is None else other.shape_evidence) - incumbent.shape_evidence
                 if lead <= s.config.shape_switch_margin:
                     s.log(
                         WARNING,
                         f"the re-detection of {conv.symbol!r} fell {moved_m:.2f} m from the target, on a look-alike "
-                        f"scored alike ({lead:+.2f}); pointing at the one planned on at {_xy(incumbent.xyz_m)}",
+                        f"with no more shape evidence ({lead:+.2f}); pointing at the one planned on at "
+                        f"{_xy(incumbent.xyz_m)}",
                     )
                     sighting = _planning_sighting(memory, event, conv.symbol, incumbent)
                 elif conv.replans < s.config.max_replans_per_round:
@@ -998,8 +1068,8 @@ class GesturerPolicy:
                         s,
                         event.base,
                         event.sighting,
-                        f"from the pointing pose the {conv.symbol!r} at {_xy(event.sighting.target_xyz_m)} has the "
-                        f"better shape ({lead:+.2f}), {moved_m:.2f} m from where it was planned",
+                        f"from the pointing pose the {conv.symbol!r} at {_xy(event.sighting.target_xyz_m)} has more "
+                        f"shape evidence ({lead:+.2f}), {moved_m:.2f} m from where it was planned",
                     )
                     return
                 else:
@@ -1169,6 +1239,13 @@ def _detections(event: Located, symbol: str) -> tuple[Detection, ...]:
         Detection(symbol if i == event.sighting.target_index else "", tuple(float(v) for v in xyz))  # type: ignore[arg-type]
         for i, xyz in enumerate(event.sighting.objects_xyz_m)
     )
+
+
+def _seen_before(entry: Remembered | None, incumbent: Remembered) -> bool:
+    """Whether ``entry`` (the memory's entry at a confirm look's re-detection) is a place of
+    the symbol other than ``incumbent`` that earlier looks found too: a rival, not the target
+    having moved there."""
+    return entry is not None and entry != incumbent and entry.looks > 1
 
 
 def _dist_m(a: object, b: object) -> float:

@@ -20,6 +20,7 @@ import numpy as np
 
 from agents.gesturer.ik import ArmSolution
 from agents.gesturer.memory import Detection, MemoryParams, ObjectMemory
+from agents.gesturer.rivals import RivalViewParams
 from agents.gesturer.search import SearchMap, SearchParams
 from agents.planning.grid import Disc, GridSpec
 from agents.runtime.logs import LogLevel
@@ -72,11 +73,12 @@ class PolicyConfig:
     turning (a turn would sweep a corner into it), and plans again, up to
     ``max_bumps_per_round`` times (bumps are not counted as re-plans: each teaches it an
     obstacle). ``shape_switch_margin``: at the pointing pose, how far
-    the HOG score of the class's detection must lead that of the planned object, found in
-    the same look, before the GA re-plans towards it: a little hysteresis (the HOG scores of the
-    target and its best look-alike lay within 0.05 of each other in 17 of 134 views measured
-    offline on similar-colour scenes), so that two objects scored alike do not use up the
-    re-plans.
+    the shape evidence of the class's detection (the memory's, over every look) must lead that
+    of the planned object before the GA re-plans towards it: a little hysteresis (the HOG
+    scores of the target and its best look-alike lay within 0.05 of each other in 17 of 134
+    views measured offline on similar-colour scenes), so that two objects scored alike do not
+    use up the re-plans. ``rivals``: the comparing look at a symbol's places that look alike, once per
+    conversation before it plans (agents/gesturer/rivals.py).
     """
 
     agent_id: str
@@ -102,6 +104,7 @@ class PolicyConfig:
     search_passes: int = 2
     memory: MemoryParams = field(default_factory=MemoryParams)
     contact_radius_m: float = 0.1
+    rivals: RivalViewParams = field(default_factory=RivalViewParams)
 
 
 # -- what perception and planning hand back ----------------------------------------------------
@@ -437,6 +440,7 @@ class Conversation:
     retreats: int = 0
     escape_from: tuple[float, float] | None = None
     looked_from_further_back: bool = False
+    compared_rivals: bool = False
     robots_xy_m: tuple[tuple[float, float], ...] = ()  # the other robots at the last look (Located)
 
 

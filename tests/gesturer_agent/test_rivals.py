@@ -1,0 +1,203 @@
+"""Look-alikes compared side by side, near (issue 14, the similar-colour family): before it
+plans, the GA looks once from a pose whose view holds every rival place of the symbol within
+the sure range (agents/gesturer/rivals.py); a search that found rivals turns through the
+rest of its circle first; at the pointing pose a re-detection on a known rival is weighed by
+the shape evidence of every look, not by that one look."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from agents.gesturer.memory import Detection
+from agents.gesturer.policy_types import CaptureAndLocate, Drive, Located, Sighting, TurnInPlace
+from agents.gesturer.rivals import RivalViewParams, _hidden, rival_view, shows_all
+from agents.gesturer.search import SearchMap, circle_headings, view_template
+from agents.planning.grid import Disc
+from agents.planning.lattice import MotionParams
+from protocol.messages import ShowRequest
+from protocol.messages.geometry import PlanarPose
+from tests.described import gesturer_body
+from tests.gesturer_agent.harness import Harness, config
+
+BODY = gesturer_body()
+HFOV_RAD = BODY.camera.hfov_rad
+NEAR_M = float(view_template(BODY, 2.8).distance_m.min())
+ROOM = SearchMap.from_prior_map((-2.5, 3.5, -2.0, 2.0), (), BODY.base.footprint_radius_m)
+MOTION = MotionParams(0.4, 0.5)
+PARAMS = RivalViewParams()
+START = PlanarPose(x_m=-1.8, y_m=0.0, yaw_rad=0.0)
+
+
+def _arrival(move, base: PlanarPose) -> tuple[tuple[float, float], float]:
+    xy = move.waypoints_xy_m[-1] if move.waypoints_xy_m else (base.x_m, base.y_m)
+    return xy, move.yaw_rad
+
+
+def test_the_comparing_view_shows_both_places_within_the_sure_range():
+    rivals = [(2.0, 0.6), (2.0, 0.84)]
+    assert not shows_all((START.x_m, START.y_m), START.yaw_rad, rivals, HFOV_RAD, NEAR_M, PARAMS)  # 3.8 m away
+    move = rival_view(rivals, ROOM, START, HFOV_RAD, NEAR_M, MOTION)
+    assert move is not None
+    xy, yaw_rad = _arrival(move, START)
+    assert shows_all(xy, yaw_rad, rivals, HFOV_RAD, NEAR_M, PARAMS)
+    # the soonest reached: on the near side, not round the back of the places
+    assert xy[0] < 2.0
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_any_view_it_returns_shows_every_place_unhidden(seed: int):
+    """Invariant over seeded layouts: rivals up to 1.1 m apart, objects strewn about; a view,
+    when returned, shows every rival near, in the field of view, with no object in a line of
+    sight, from a cell the base may stand in."""
+    rng = np.random.default_rng(seed)
+    centre = rng.uniform([-1.0, -1.0], [2.5, 1.2])
+    rivals = [tuple(centre + rng.uniform(-0.55, 0.55, 2)) for _ in range(int(rng.integers(2, 4)))]
+    objects = [Disc(float(x), float(y), 0.1) for x, y in rng.uniform([-2.0, -1.6], [3.0, 1.6], (4, 2))]
+    base = PlanarPose(x_m=-2.0, y_m=float(rng.uniform(-1.5, 1.5)), yaw_rad=float(rng.uniform(-math.pi, math.pi)))
+    discs = objects + [Disc(x, y, 0.1) for x, y in rivals]
+    move = rival_view(rivals, ROOM, base, HFOV_RAD, NEAR_M, MOTION, discs)
+    if move is None:
+        return
+    (x_m, y_m), yaw_rad = _arrival(move, base)
+    assert shows_all((x_m, y_m), yaw_rad, rivals, HFOV_RAD, NEAR_M, PARAMS)
+    for rival in rivals:
+        hidden = _hidden(
+            np.array([x_m]), np.array([y_m]), rival, objects, np.asarray(rivals), PARAMS.sight_half_width_m
+        )
+        assert not bool(hidden[0])
+
+
+def test_places_too_far_apart_for_one_view_give_none():
+    """3 m apart: no view within 1.6 m of both holds them in 61 deg."""
+    assert rival_view([(0.0, -1.5), (0.0, 1.5)], ROOM, START, HFOV_RAD, NEAR_M, MOTION) is None
+
+
+def test_an_object_in_the_line_of_sight_moves_the_view_round_it():
+    """An object right in front of the places, on the side the GA comes from: the view it
+    picks looks past it."""
+    rivals = [(1.0, -0.15), (1.0, 0.15)]
+    blocker = Disc(0.3, 0.0, 0.12)
+    plain = rival_view(rivals, ROOM, START, HFOV_RAD, NEAR_M, MOTION)
+    assert plain is not None
+    xy, _ = _arrival(plain, START)
+    assert (
+        _hidden(np.array([xy[0]]), np.array([xy[1]]), rivals[0], [blocker], np.asarray(rivals), 0.12)[0]
+        or (_hidden(np.array([xy[0]]), np.array([xy[1]]), rivals[1], [blocker], np.asarray(rivals), 0.12)[0])
+    ), "the plain view must be one the blocker hides, or the test shows nothing"
+    around = rival_view(rivals, ROOM, START, HFOV_RAD, NEAR_M, MOTION, [blocker])
+    assert around is not None
+    xy, _ = _arrival(around, START)
+    for rival in rivals:
+        assert not _hidden(np.array([xy[0]]), np.array([xy[1]]), rival, [blocker], np.asarray(rivals), 0.12)[0]
+
+
+# -- in the policy -------------------------------------------------------------------------------
+
+TARGET = (2.0, 0.6, 0.05)
+LOOK_ALIKE = (2.0, 0.84, 0.05)
+
+
+def _scripted(looks, policy_config=None) -> Harness:
+    """A harness whose n-th look finds ``looks(n, base)`` (1-based); the sighting's target is
+    the first 'car' of the list (the class's detection)."""
+    h = Harness(policy_config or config(search_map=ROOM))
+
+    def execute(intent):
+        if isinstance(intent, CaptureAndLocate):
+            h.locates.append(intent)
+            found = looks(len(h.locates), h.base)
+            xyz = np.array([d.xyz_m for d in found], dtype=np.float64).reshape(-1, 3)
+            cars = [i for i, d in enumerate(found) if d.symbol == "car"]
+            h._later(0.5, Located(intent.request_id, h.base, Sighting(xyz, cars[0]) if cars else None, found))
+            return
+        Harness._execute(h, intent)
+
+    h._execute = execute  # type: ignore[method-assign]
+    return h
+
+
+def _near(base: PlanarPose) -> bool:
+    places = [TARGET[:2], LOOK_ALIKE[:2]]
+    return shows_all((base.x_m, base.y_m), base.yaw_rad, places, HFOV_RAD, NEAR_M, PARAMS)
+
+
+def test_two_places_seen_from_afar_are_compared_near_and_the_near_look_decides():
+    """From 2.1 m the car's place scores a little above the look-alike's; from the comparing
+    view the look-alike's place is the class's shape by far: the plan is on it. Without the
+    comparing look the GA planned on the far look's choice."""
+    far = (Detection("car", TARGET, 0.55), Detection("car", LOOK_ALIKE, 0.5))
+    near = (Detection("car", LOOK_ALIKE, 0.9), Detection("car", TARGET, 0.3))
+    bases: list[PlanarPose] = []
+
+    def looks(n: int, base: PlanarPose):
+        bases.append(base)
+        return near if _near(base) else far
+
+    h = _scripted(looks)
+    h.say(ShowRequest, symbol="car")
+    h.advance(30.0)
+    assert h.plan_calls, "no plan"
+    assert np.allclose(h.plan_calls[0].sighting.target_xyz_m[:2], LOOK_ALIKE[:2], atol=0.02)
+    assert any(_near(b) for b in bases[:-1]), "no look from a comparing view before the plan"
+    moves = [i for _, i in h.intents if isinstance(i, (Drive, TurnInPlace))]
+    assert moves, "it never moved to compare"
+
+
+def test_one_place_of_the_symbol_is_planned_on_at_once():
+    h = _scripted(lambda n, base: (Detection("car", TARGET, 0.55), Detection("cup", (2.0, -0.6, 0.05), 0.4)))
+    h.say(ShowRequest, symbol="car")
+    h.advance(3.0)
+    assert len(h.locates) == 1 and len(h.plan_calls) == 1
+
+
+def _in_view(objects: tuple[Detection, ...], base: PlanarPose) -> tuple[Detection, ...]:
+    """What a look from ``base`` finds of ``objects``: those within the field of view and
+    2.8 m, the best score first (the class's detection)."""
+    seen = [
+        d
+        for d in objects
+        if math.hypot(d.xyz_m[0] - base.x_m, d.xyz_m[1] - base.y_m) <= 2.8
+        and abs(math.remainder(math.atan2(d.xyz_m[1] - base.y_m, d.xyz_m[0] - base.x_m) - base.yaw_rad, math.tau))
+        <= 0.5 * HFOV_RAD
+    ]
+    return tuple(sorted(seen, key=lambda d: -(d.shape or 0.0)))
+
+
+def test_a_search_that_meets_two_places_turns_through_the_rest_of_its_circle_first():
+    """The circle meets two places of the kind first (two look-alikes, as on similar-colour
+    seed 47); the true one lies in a later view. It turns on through the whole circle before
+    it plans (before: it stopped at the first view of the pair), then plans on the true one."""
+    true_place = (0.2, 1.0, 0.05)
+    objects = (
+        Detection("car", (1.0, 0.2, 0.05), 0.2),
+        Detection("car", (1.0, 0.45, 0.05), 0.1),
+        Detection("car", true_place, 0.6),
+    )
+    h = _scripted(lambda n, base: _in_view(objects, base))
+    h.base = PlanarPose(x_m=0.0, y_m=0.0, yaw_rad=math.pi)
+    h.say(ShowRequest, symbol="car")
+    h.advance(80.0)
+    circle = circle_headings(math.pi, HFOV_RAD, h.policy.config.search.circle_overlap)
+    turns = [i for _, i in h.intents if isinstance(i, TurnInPlace)]
+    assert len(turns) >= len(circle), f"it stopped the circle after {len(turns)} of {len(circle)} turns"
+    assert h.plan_calls
+    assert np.allclose(h.plan_calls[0].sighting.target_xyz_m[:2], true_place[:2], atol=0.05)
+
+
+def test_a_re_detection_on_a_known_rival_with_the_planned_place_unseen_is_not_chased():
+    """Planned on the car (clearly the better shape where both were seen). From the pointing
+    pose only the look-alike is detected: the planned place lies too near to see. The
+    look-alike is a place seen before with less evidence, so the GA points at the car without
+    re-planning (before: 'target moved', re-plans between the two, then it gave up, as on
+    similar-colour seed 35)."""
+    first = (Detection("car", TARGET, 0.7), Detection("car", LOOK_ALIKE, 0.3))
+    confirm = (Detection("car", LOOK_ALIKE, 0.5),)
+    h = _scripted(lambda n, base: first if n == 1 else confirm, config())  # no map: no comparing look
+    h.say(ShowRequest, symbol="car")
+    h.advance(30.0)
+    assert len(h.plan_calls) == 1
+    assert h.kinds() == ["ShowReply", "ReadyToPoint"]
+    assert np.allclose(h.state.conversation.sighting.target_xyz_m[:2], TARGET[:2], atol=0.02)  # type: ignore[union-attr]
