@@ -576,6 +576,7 @@ class WorldNode:
                     linear_speed_m_s=message.linear_speed_m_s,
                     angular_speed_rad_s=message.angular_speed_rad_s,
                     reverse=message.reverse,
+                    in_base_frame=message.frame == "base",
                 )
             elif isinstance(message, MoveJoints):
                 self.world.command_joints(

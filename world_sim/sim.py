@@ -416,9 +416,12 @@ class World:
         linear_speed_m_s: float,
         angular_speed_rad_s: float,
         reverse: bool = False,
+        in_base_frame: bool = False,
     ) -> float:
         """Follow waypoints: turn in place towards each, drive straight to it; then turn to
         ``final_yaw_rad`` if given. ``reverse``: turn the rear towards each and back to it.
+        ``in_base_frame``: the waypoints (x forward, y left) and ``final_yaw_rad`` are relative
+        to the robot's exact pose now (protocol 1.3, P-6.2: a base's odometry), not the world's.
         Pre-empts a running path. Returns the planned duration (s).
 
         Refused (nothing changes): NaN or infinite numbers, non-positive speeds or speeds
@@ -443,6 +446,12 @@ class World:
             raise InvalidCommandError(
                 f"angular_speed_rad_s must be in (0, {robot.max_angular_speed_rad_s}], got {angular_speed_rad_s}"
             )
+        if in_base_frame:
+            here = robot.pose
+            c, s = math.cos(here.yaw_rad), math.sin(here.yaw_rad)
+            points = [(here.x_m + c * p[0] - s * p[1], here.y_m + s * p[0] + c * p[1]) for p in points]
+            if final_yaw_rad is not None:
+                final_yaw_rad = wrap_angle(here.yaw_rad + float(final_yaw_rad))
         for i, (x_m, y_m) in enumerate(points):
             self._check_in_workspace(agent_id, x_m, y_m, robot.footprint_radius_m, f"waypoints[{i}]")
         xy_m = [(p[0], p[1]) for p in points]  # each a pair: checked above

@@ -292,6 +292,8 @@ class ObserverNode:
                     self._guarded(self._step_activity, MotionEnded(message.status, message.reason, message.contact))
             elif isinstance(message, ProtocolError):
                 self._log("warning", f"world rejected a command: {message.code}: {message.detail}")
+                if self.world.refused_base_frame(message):
+                    self._log("warning", "the world takes no base-frame moves (protocol 1.2): sent in the world frame")
         return bool(samples)
 
     # -- surviving a bug ------------------------------------------------------------------------
@@ -440,6 +442,7 @@ class ObserverNode:
                         self.settings.linear_speed_m_s,
                         self.settings.angular_speed_rad_s,
                         reverse=request.reverse,
+                        in_base_frame=request.in_base_frame,
                     )
                 elif isinstance(request, Stop):
                     self.world.stop(self.settings.linear_speed_m_s, self.settings.angular_speed_rad_s)

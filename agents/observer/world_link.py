@@ -8,6 +8,7 @@ simulation time stands still meanwhile. Never reads truth (P-1.6).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 from agents.observer.perception.frames import PinholeIntrinsics, RgbdFrame
@@ -23,6 +24,7 @@ from protocol.messages import (
     PlaceRequest,
     PlaceResult,
     PositioningPose,
+    ProtocolError,
 )
 from protocol.messages.geometry import PlanarPose, Point2D
 
@@ -55,6 +57,10 @@ class WorldLink:
     poses: dict[str, PlanarPose] = field(default_factory=dict)
     command_id: int = 0
     last_frame_message: CameraFrame | None = None  # the newest frame as it came, for PerceptionInput
+    base_frame: bool = True
+    """Whether moves relative to the base go out as such (FollowPath.frame, protocol 1.3);
+    False once a world refused one (a 1.2 world: an unknown field, P-7.2)."""
+    _base_frame_sent: tuple[int, FollowPath] | None = None  # (header.seq, the message) of the last one
 
     def open(self) -> None:
         bus = self.shell.bus
@@ -103,22 +109,60 @@ class WorldLink:
         linear_speed_m_s: float,
         angular_speed_rad_s: float,
         reverse: bool = False,
+        in_base_frame: bool = False,
     ) -> int:
-        """Send a FollowPath (pre-empting any running one); returns its command id."""
+        """Send a FollowPath (pre-empting any running one); returns its command id.
+        ``in_base_frame``: the waypoints and final yaw are relative to the base (P-6.2, 1.3);
+        to a world that refused that, placed in the world frame from the latest positioning
+        pose instead."""
         self.command_id += 1
-        self.shell.publish(
-            self.shell.bus.keys.cmd_path(self.shell.agent_id),
-            FollowPath(
-                header=self.shell.header(),
-                command_id=self.command_id,
-                waypoints=[Point2D(x_m=float(x), y_m=float(y)) for x, y in waypoints_xy_m],
-                final_yaw_rad=None if final_yaw_rad is None else float(final_yaw_rad),
-                linear_speed_m_s=linear_speed_m_s,
-                angular_speed_rad_s=angular_speed_rad_s,
-                reverse=reverse,
-            ),
+        message = FollowPath(
+            header=self.shell.header(),
+            command_id=self.command_id,
+            waypoints=[Point2D(x_m=float(x), y_m=float(y)) for x, y in waypoints_xy_m],
+            final_yaw_rad=None if final_yaw_rad is None else float(final_yaw_rad),
+            linear_speed_m_s=linear_speed_m_s,
+            angular_speed_rad_s=angular_speed_rad_s,
+            reverse=reverse,
+            frame="base" if in_base_frame else None,
         )
+        if in_base_frame and not self.base_frame:
+            message = self._in_world_frame(message)
+        self.shell.publish(self.shell.bus.keys.cmd_path(self.shell.agent_id), message)
+        self._base_frame_sent = (message.header.seq, message) if message.frame == "base" else None
         return self.command_id
+
+    def refused_base_frame(self, error: ProtocolError) -> bool:
+        """Whether ``error`` is the world refusing the last base-frame FollowPath (its field
+        ``frame``: a world of protocol 1.2); then that command goes again, same id, in the world
+        frame, and so do all later ones."""
+        sent = self._base_frame_sent
+        if sent is None or error.field_path != "frame" or error.in_reply_to_seq != sent[0]:
+            return False
+        self.base_frame = False
+        self._base_frame_sent = None
+        again = self._in_world_frame(sent[1])
+        self.shell.publish(self.shell.bus.keys.cmd_path(self.shell.agent_id), again)
+        return True
+
+    def _in_world_frame(self, message: FollowPath) -> FollowPath:
+        """A base-frame FollowPath as one in the world frame, from the latest positioning pose
+        (its noise included: what a 1.2 world allows)."""
+        me = self.pose_of(self.shell.agent_id)
+        if me is None:
+            raise WorldLinkError("a move relative to the base needs the own positioning pose in a 1.2 world")
+        x0, y0, yaw0 = me.x_m, me.y_m, me.yaw_rad
+        c, s = math.cos(yaw0), math.sin(yaw0)
+        return message.model_copy(
+            update={
+                "header": self.shell.header(),
+                "waypoints": [
+                    Point2D(x_m=x0 + c * p.x_m - s * p.y_m, y_m=y0 + s * p.x_m + c * p.y_m) for p in message.waypoints
+                ],
+                "final_yaw_rad": None if message.final_yaw_rad is None else yaw0 + message.final_yaw_rad,
+                "frame": None,
+            }
+        )
 
     def stop(self, linear_speed_m_s: float, angular_speed_rad_s: float) -> int:
         """Pre-empt the running path with an empty one: the robot stays where it is."""

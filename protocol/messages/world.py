@@ -96,6 +96,14 @@ class FollowPath(Message):
     reverse: bool = Field(
         default=False, description="back towards each waypoint (the rear faces it) instead of driving forwards"
     )
+    frame: Literal["base"] | None = Field(
+        default=None,
+        description=(
+            "1.3: absent, the waypoints and final_yaw_rad are in the world frame; 'base', they are relative to the"
+            " robot's own pose at the tick the world accepts the command (x forward, y left, metres; yaw from its"
+            " heading then), as a base's odometry executes a short move, whatever the positioning's noise (P-6.2)"
+        ),
+    )
 
 
 class MoveJoints(Message):

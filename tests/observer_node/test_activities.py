@@ -4,6 +4,7 @@ and how it ends. Perception is not reached here (the tests of a whole session co
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 
@@ -74,7 +75,7 @@ def test_a_blocked_drive_remembers_the_contact_backs_up_and_looks_again():
     assert len(acts.obstacles.contacts) == 1 and acts.obstacles.known == acts.obstacles.contacts
     assert acts.obstacles.contacts[0].x_m > 0.7  # just beyond the contact point
     moves = [r for r in acts.requests if isinstance(r, Move)]
-    assert moves == [Move(((0.4 - 0.25, 0.0),), None, reverse=True)]  # straight back, the way it came
+    assert moves == [Move(((-0.25, 0.0),), None, reverse=True, in_base_frame=True)]  # straight back, the way it came
     assert [r.level for r in acts.requests if isinstance(r, Say)] == [3, 3]
     assert backing.leg is Leg.BACKING_UP and backing.recoveries == 1
     again = Acts(_situation(PlanarPose(x_m=0.15, y_m=0.0, yaw_rad=0.0), acts.obstacles))
@@ -97,7 +98,7 @@ def test_a_blocked_turn_to_look_is_turned_back_then_backed_up_from():
     acts = Acts(_situation(PlanarPose(x_m=0.0, y_m=0.0, yaw_rad=0.0), acts.obstacles))
     backing = back.step(MotionEnded("arrived"), acts)
     assert backing.leg is Leg.BACKING_UP
-    assert [r for r in acts.requests if isinstance(r, Move)] == [Move(((-0.25, 0.0),), None, reverse=True)]
+    assert [r for r in acts.requests if isinstance(r, Move)] == [Move(((-0.25, 0.0),), None, True, in_base_frame=True)]
 
 
 def test_it_gives_up_after_its_recoveries():
@@ -142,7 +143,7 @@ def test_a_blocked_turn_only_route_is_turned_back_and_left_forwards_from_a_conta
     away = back.step(MotionEnded("arrived"), acts)
     assert away.leg is Leg.BACKING_UP
     (move,) = [r for r in acts.requests if isinstance(r, Move)]
-    assert not move.reverse and move.waypoints_xy_m[0][1] < -0.2  # forwards (heading -69 deg), away from it
+    assert not move.reverse and move.in_base_frame and move.waypoints_xy_m[0][0] > 0.2  # forwards, away from it
 
 
 def test_a_drive_blocked_ahead_still_backs_up():
@@ -151,7 +152,7 @@ def test_a_drive_blocked_ahead_still_backs_up():
     )
     acts = Acts(_situation(PlanarPose(x_m=0.4, y_m=0.0, yaw_rad=0.0)))
     driving.step(MotionEnded("blocked", "bumped", Point2D(x_m=0.7, y_m=0.1)), acts)
-    assert [r for r in acts.requests if isinstance(r, Move)] == [Move(((0.4 - 0.25, 0.0),), None, reverse=True)]
+    assert [r for r in acts.requests if isinstance(r, Move)] == [Move(((-0.25, 0.0),), None, True, in_base_frame=True)]
 
 
 def test_moving_away_from_a_contact_keeps_off_what_it_knows():
@@ -177,9 +178,29 @@ def test_before_a_turn_that_would_sweep_into_a_known_object_it_drives_straight_t
     acts = Acts(_situation(PlanarPose(x_m=0.0, y_m=0.0, yaw_rad=0.0), ObstacleMemory(known=(teddy,))))
     drive = Drive(_fixed(Route(((0.0, 1.0),), None))).begin(acts)
     (move,) = [r for r in acts.requests if isinstance(r, Move)]
-    assert not move.reverse and move.waypoints_xy_m[0][0] > 0.0 and move.waypoints_xy_m[0][1] == 0.0
+    assert (
+        not move.reverse and move.in_base_frame and move.waypoints_xy_m[0][0] > 0.0 and move.waypoints_xy_m[0][1] == 0.0
+    )
     assert drive.leg is Leg.BACKING_UP and drive.recoveries == 1
     after = Acts(_situation(PlanarPose(x_m=move.waypoints_xy_m[0][0], y_m=0.0, yaw_rad=0.0), acts.obstacles))
     assert drive.step(MotionEnded("arrived"), after).leg is Leg.LOOKING  # a look, then the plan from there
     clear = Acts(_situation(PlanarPose(x_m=0.0, y_m=0.0, yaw_rad=0.0), ObstacleMemory(known=(Disc(-0.25, 0.9, 0.05),))))
     assert Drive(_fixed(Route(((0.0, 1.0),), None))).begin(clear).leg is Leg.TURNING_TO_LOOK  # nothing in the way
+
+
+def test_a_blocked_move_away_from_an_obstacle_is_remembered_and_planned_from_while_recoveries_remain():
+    """Occluders seed 46: beside a long low wall, the straight move away from one contact met
+    the wall again. Before, the drive failed at once, and every round tried the same move from
+    the same spot. Now the new contact is remembered and it plans again from here; with its
+    recoveries used up the drive fails."""
+    backing = Drive(_fixed(Route(((1.0, 0.0),), None)), Leg.BACKING_UP, recoveries=1)
+    acts = Acts(_situation(PlanarPose(x_m=0.0, y_m=0.0, yaw_rad=0.0)))
+    contact = Point2D(x_m=-0.3, y_m=-0.2)
+    after = backing.step(MotionEnded("blocked", "collision with an object", contact), acts)
+    assert isinstance(after, Drive) and after.leg is Leg.LOOKING
+    assert [r for r in acts.requests if not isinstance(r, Say)] == [Capture()]
+    assert any(math.dist((d.x_m, d.y_m), (-0.3, -0.2)) < 0.15 for d in acts.obstacles.known)
+    spent = replace(backing, recoveries=acts.params.max_recoveries)
+    here = Acts(_situation(PlanarPose(x_m=0.0, y_m=0.0, yaw_rad=0.0)))
+    ended = spent.step(MotionEnded("blocked", "collision with an object", contact), here)
+    assert ended == DriveFailed("backing away from an obstacle: blocked collision with an object")

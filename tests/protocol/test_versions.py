@@ -36,9 +36,12 @@ def test_1_1_adds_and_removes_nothing_of_1_0():
 
 def _uses_1_1_fields(message) -> bool:
     """The optional fields 1.1 added (P-8.5): the minor version, Foxglove's scene triangles and
-    models; and what 1.2 added (P-8.6): the place and bring tasks, a place's ``at``, a
-    TaskResult without a symbol, the place truth event."""
+    models; what 1.2 added (P-8.6): the place and bring tasks, a place's ``at``, a
+    TaskResult without a symbol, the place truth event; and what 1.3 added (P-8.7):
+    FollowPath's ``frame``."""
     if getattr(message, "protocol_minor", None) is not None:
+        return True
+    if message.SCHEMA_NAME == "anchoring.FollowPath" and message.frame is not None:
         return True
     if message.SCHEMA_NAME == "anchoring.TaskRequest" and (message.action != "pick_up" or message.at is not None):
         return True

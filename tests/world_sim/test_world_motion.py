@@ -101,6 +101,47 @@ def test_a_blocked_robot_can_back_away(world):
     assert abs(wrap_angle(pose.yaw_rad - stuck.yaw_rad)) < 1e-9  # backed straight: no turn
 
 
+def test_a_base_frame_move_is_relative_to_the_exact_pose(world):
+    """Protocol 1.3 (P-6.2): waypoints and final yaw in the robot's own frame. A robot that
+    touches the mug backs 0.2 m straight off it, told "(-0.2, 0) behind you", with no turn at
+    all (a world-frame waypoint from a noisy positioning pose begins with a turn of that noise);
+    then a move of (0.3, 0.2) and a final yaw of +90 deg lands there in the frame it had."""
+    agent = world.observer_id
+    mug = world.object_pose("mug")
+    world.command_path(agent, 2, [(mug.x_m, mug.y_m)], linear_speed_m_s=0.5, angular_speed_rad_s=1.0)
+    assert _run_until_terminal(world, agent).state.status == "blocked"
+    stuck = world.robot_pose(agent)
+    world.command_path(
+        agent, 3, [(-0.2, 0.0)], linear_speed_m_s=0.3, angular_speed_rad_s=1.0, reverse=True, in_base_frame=True
+    )
+    assert _run_until_terminal(world, agent).state.status == "arrived"
+    backed = world.robot_pose(agent)
+    c, s = math.cos(stuck.yaw_rad), math.sin(stuck.yaw_rad)
+    assert (backed.x_m, backed.y_m) == pytest.approx((stuck.x_m - 0.2 * c, stuck.y_m - 0.2 * s), abs=1e-9)
+    assert abs(wrap_angle(backed.yaw_rad - stuck.yaw_rad)) < 1e-9
+    world.command_path(
+        agent,
+        4,
+        [(0.0, 0.3)],
+        final_yaw_rad=math.pi / 2,
+        linear_speed_m_s=0.3,
+        angular_speed_rad_s=1.0,
+        in_base_frame=True,
+    )
+    assert _run_until_terminal(world, agent).state.status == "arrived"
+    pose = world.robot_pose(agent)
+    assert (pose.x_m, pose.y_m) == pytest.approx((backed.x_m - 0.3 * s, backed.y_m + 0.3 * c), abs=1e-9)
+    assert abs(wrap_angle(pose.yaw_rad - backed.yaw_rad - math.pi / 2)) < 1e-9
+
+
+def test_a_base_frame_waypoint_outside_the_room_is_refused(world):
+    agent = world.observer_id
+    before = world.robot_pose(agent)
+    with pytest.raises(OutsideWorkspaceError):
+        world.command_path(agent, 5, [(10.0, 0.0)], linear_speed_m_s=0.3, angular_speed_rad_s=1.0, in_base_frame=True)
+    assert world.robot_pose(agent) == before
+
+
 def test_reverse_segments_turn_the_rear_towards_the_waypoint():
     segments = plan_segments(Pose(0.0, 0.0, 0.0), [(0.0, 1.0)], None, 0.5, 1.0, reverse=True)
     assert [s.kind for s in segments] == ["turn", "drive"]

@@ -174,11 +174,16 @@ class Capture:
 @dataclass(frozen=True)
 class Move:
     """A FollowPath (pre-empting any running one) at the observer's speeds; answered with
-    MotionEnded when it is over."""
+    MotionEnded when it is over. ``in_base_frame``: the waypoints (x forward, y left, m) and
+    the final yaw are relative to where the base stands when the world takes it (protocol 1.3):
+    a short straight move away from what the base touches, exactly straight, where a waypoint
+    in the world frame, placed from a noisy positioning pose, begins with a turn of that noise
+    that can sweep a corner into it."""
 
     waypoints_xy_m: tuple[tuple[float, float], ...]
     final_yaw_rad: float | None
     reverse: bool = False
+    in_base_frame: bool = False
 
 
 @dataclass(frozen=True)
@@ -267,10 +272,20 @@ class Acts:
         self.requests.append(Show(record))
 
     def move(
-        self, waypoints_xy_m: Sequence[tuple[float, float]], final_yaw_rad: float | None, reverse: bool = False
+        self,
+        waypoints_xy_m: Sequence[tuple[float, float]],
+        final_yaw_rad: float | None,
+        reverse: bool = False,
+        in_base_frame: bool = False,
     ) -> None:
         points = tuple((float(x), float(y)) for x, y in waypoints_xy_m)
-        self.requests.append(Move(points, None if final_yaw_rad is None else float(final_yaw_rad), reverse))
+        yaw = None if final_yaw_rad is None else float(final_yaw_rad)
+        self.requests.append(Move(points, yaw, reverse, in_base_frame))
+
+    def straight(self, distance_m: float) -> None:
+        """Drive straight ``distance_m`` along the base's own heading (negative: back up),
+        in its base frame (``Move.in_base_frame``)."""
+        self.move(((float(distance_m), 0.0),), None, reverse=distance_m < 0.0, in_base_frame=True)
 
     def capture(self) -> None:
         self.requests.append(Capture())

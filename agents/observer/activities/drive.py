@@ -114,6 +114,14 @@ class Drive:
             return self
         if self.leg in (Leg.TURNING_BACK, Leg.BACKING_UP):
             after = replace(self, looks=0)
+            if event.status == "blocked" and self.recoveries < acts.params.max_recoveries:
+                # Wedged between two things (a long low wall beside the base: occluders seed 46;
+                # multi-task 40): what this leg touched is remembered too, and the plan from here
+                # keeps off both, while recoveries remain. Before, the drive failed at once,
+                # and every round planned the same blocked move from the same spot.
+                acts.touched(event.contact)
+                acts.say(LogLevel.WARNING, "blocked while moving away from an obstacle; planning again from here")
+                return after._look(acts)
             if event.status != "arrived":
                 return DriveFailed(f"backing away from an obstacle: {event.status} {event.reason}".strip())
             if self.leg is Leg.TURNING_BACK:  # now the way it came is straight behind: back up for room to turn
@@ -213,8 +221,7 @@ class Drive:
             away_m = min(acts.params.back_away_m, room)
             if away_m >= acts.params.min_back_away_m:
                 sign = 1.0 if ahead else -1.0
-                away = (me.x_m + sign * away_m * c, me.y_m + sign * away_m * s)
-                acts.move((away,), None, reverse=not ahead)
+                acts.straight(sign * away_m)
                 way = "moving forwards" if ahead else "backing"
                 acts.say(LogLevel.WARNING, f"{way} {away_m:.2f} m away from what blocked the drive; planning again")
                 return replace(self, leg=Leg.BACKING_UP)
@@ -248,7 +255,7 @@ class Drive:
                 if not _box_clear_at((x_m, y_m, me.yaw_rad), free_now, drive):
                     break  # the way there meets something it knows
                 if turn_clear((x_m, y_m, me.yaw_rad), heading_rad, known, drive):
-                    acts.move(((x_m, y_m),), None, reverse=not ahead)
+                    acts.straight(sign * away_m)
                     way = "forwards" if ahead else "back"
                     acts.say(
                         LogLevel.WARNING,
