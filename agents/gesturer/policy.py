@@ -627,8 +627,18 @@ class GesturerPolicy:
                 # What this look saw is the target (the class's detection, by shape): what the
                 # memory holds from before may have been moved since (a shuffle between tasks);
                 # unless it lies on an object of another kind (not a hypothesis of the symbol).
+                # Not when what it saw is a rival seen before with clearly less shape evidence
+                # than the likeliest, whose place this look may not show (similar-colour seed
+                # 30: in round 3 the GA stood 0.36 m from the car, too near to see it, and
+                # re-planned on the look-alike the look found instead).
                 seen = _entry_at(s.state.memory, conv.symbol, event.sighting.target_xyz_m, s.config.memory.gate_m)
-                target = seen if seen is not None and seen in s.state.memory.hypotheses(conv.symbol) else remembered
+                target = remembered
+                if (
+                    seen is not None
+                    and seen in s.state.memory.hypotheses(conv.symbol)
+                    and not _outweighed(seen, remembered, s.config.shape_switch_margin)
+                ):
+                    target = seen
             anchored = _anchored_entry(s.state, conv.symbol, event, s.config.memory.gate_m)
             if anchored is not None and anchored != target:
                 was = f"the one anchored before, still at {_xy(anchored.xyz_m)}"
@@ -1246,6 +1256,12 @@ def _seen_before(entry: Remembered | None, incumbent: Remembered) -> bool:
     the symbol other than ``incumbent`` that earlier looks found too: a rival, not the target
     having moved there."""
     return entry is not None and entry != incumbent and entry.looks > 1
+
+
+def _outweighed(seen: Remembered, likeliest: Remembered, margin: float) -> bool:
+    """Whether ``seen`` (a look's detection of the symbol) is a rival seen before whose shape
+    evidence trails ``likeliest``'s by more than ``margin``."""
+    return _seen_before(seen, likeliest) and likeliest.shape_evidence - seen.shape_evidence > margin
 
 
 def _dist_m(a: object, b: object) -> float:

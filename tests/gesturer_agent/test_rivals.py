@@ -201,3 +201,26 @@ def test_a_re_detection_on_a_known_rival_with_the_planned_place_unseen_is_not_ch
     assert len(h.plan_calls) == 1
     assert h.kinds() == ["ShowReply", "ReadyToPoint"]
     assert np.allclose(h.state.conversation.sighting.target_xyz_m[:2], TARGET[:2], atol=0.02)  # type: ignore[union-attr]
+
+
+def test_a_new_round_does_not_plan_on_a_known_rival_because_the_target_is_too_near_to_see():
+    """Similar-colour seed 30: the car clearly ahead by shape where both were seen; after a
+    Replan the GA's look from where it stands (0.36 m from the car, too near to see it) finds
+    only the look-alike. It plans round 2 on the car, not on the look-alike (before: on it,
+    and the round pointed at it)."""
+    from protocol.messages import ObservationResult, PleasePoint, Replan
+
+    both = (Detection("car", TARGET, 0.7), Detection("car", LOOK_ALIKE, 0.3))
+    h = _scripted(lambda n, base: both if n <= 2 else (Detection("car", LOOK_ALIKE, 0.5),), config())
+    h.say(ShowRequest, symbol="car")
+    h.advance(20.0)
+    assert h.kinds()[-1] == "ReadyToPoint"
+    for attempt in (1, 2, 3):
+        h.say(PleasePoint, round=1, attempt=attempt)
+        h.advance(15.0)
+        h.say(ObservationResult, round=1, attempt=attempt, success=False, failure_reason="ambiguous")
+        h.advance(1.0)
+    h.say(Replan, round=2)
+    h.advance(20.0)
+    assert h.plan_calls[-1].round == 2
+    assert np.allclose(h.plan_calls[-1].sighting.target_xyz_m[:2], TARGET[:2], atol=0.02)
