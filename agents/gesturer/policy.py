@@ -1023,7 +1023,11 @@ class GesturerPolicy:
                     f"remembered at {_xy(remaining.xyz_m)}",
                 )
                 return
-            self._replan_locally(s, event.base, conv.sighting, "target not confirmed at the pointing pose")
+            # Not from here again: the look from here did not show it (multi-task seed 9: the
+            # block hid the mug, and the two re-plans chose this pose again and again).
+            self._replan_locally(
+                s, event.base, conv.sighting, "target not confirmed at the pointing pose", avoid_here=True
+            )
             return
         planned = conv.sighting.target_xyz_m
         moved_m = _dist_m(event.sighting.target_xyz_m, planned)

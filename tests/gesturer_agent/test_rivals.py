@@ -224,3 +224,15 @@ def test_a_new_round_does_not_plan_on_a_known_rival_because_the_target_is_too_ne
     h.advance(20.0)
     assert h.plan_calls[-1].round == 2
     assert np.allclose(h.plan_calls[-1].sighting.target_xyz_m[:2], TARGET[:2], atol=0.02)
+
+
+def test_a_target_not_confirmed_at_the_pointing_pose_is_re_planned_away_from_that_pose():
+    """Multi-task seed 9: from the pointing pose the block hid the mug; each re-plan chose the
+    same pose, the look there again showed nothing of the mug, and the GA gave up. A pose from
+    which the confirm look missed the target is avoided by the re-plan."""
+    h = _scripted(lambda n, base: (Detection("car", TARGET, 0.7),) if n == 1 else (), config())
+    h.say(ShowRequest, symbol="car")
+    h.advance(12.0)
+    assert len(h.plan_calls) >= 2
+    confirmed_from = h.plan_calls[1].base
+    assert confirmed_from in h.plan_calls[1].avoid
