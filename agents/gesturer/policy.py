@@ -731,10 +731,7 @@ class GesturerPolicy:
             self._not_found(s, "no prior map to search beyond the full circle")
             return
         search_map = _search_map(config)
-        obstacles = s.state.contacts + tuple(
-            Disc(float(e.xyz_m[0]), float(e.xyz_m[1]), 0.1) for e in s.state.memory.entries
-        )
-        obstacles += tuple(Disc(x, y, ROBOT_RADIUS_M) for x, y in event.robots_xy_m)
+        obstacles = _known_obstacles(s.state, event)
         move = next_view(search.coverage, search_map, self.view, event.base, config.search, self.motion, obstacles)
         if move is None and search.passes < config.search_passes:
             # Covered, yet not found: what it cannot recognise (a low wall, a box) may have hidden
@@ -907,9 +904,9 @@ class GesturerPolicy:
         conv = s.state.conversation
         assert conv is not None
         search = conv.search
-        if search is None or not search.circle or len(s.state.memory.hypotheses(conv.symbol)) < 2:
-            return False
         places = len(s.state.memory.hypotheses(conv.symbol))
+        if search is None or not search.circle or places < 2:
+            return False
         s.log(INFO, f"{places} places of {conv.symbol!r} look alike: turning through the rest of the circle first")
         self._search(s, event)
         return True
@@ -934,10 +931,7 @@ class GesturerPolicy:
         places = [(float(e.xyz_m[0]), float(e.xyz_m[1])) for e in rivals]
         if shows_all((base.x_m, base.y_m), base.yaw_rad, places, hfov_rad, near_m, config.rivals):
             return False  # this look compared them, near
-        obstacles = s.state.contacts + tuple(
-            Disc(float(e.xyz_m[0]), float(e.xyz_m[1]), 0.1) for e in s.state.memory.entries
-        )
-        obstacles += tuple(Disc(x, y, ROBOT_RADIUS_M) for x, y in event.robots_xy_m)
+        obstacles = _known_obstacles(s.state, event)
         search_map = _search_map(config)
         move = None
         for count in range(len(places), 1, -1):
@@ -1253,6 +1247,13 @@ def _detections(event: Located, symbol: str) -> tuple[Detection, ...]:
         Detection(symbol if i == event.sighting.target_index else "", tuple(float(v) for v in xyz))  # type: ignore[arg-type]
         for i, xyz in enumerate(event.sighting.objects_xyz_m)
     )
+
+
+def _known_obstacles(state: GesturerState, event: Located) -> tuple[Disc, ...]:
+    """What the GA's base must keep off when it drives to a view: what it bumped into, every
+    object it remembers (a 0.1 m disc) and the other robots at the last look."""
+    remembered = tuple(Disc(float(e.xyz_m[0]), float(e.xyz_m[1]), 0.1) for e in state.memory.entries)
+    return state.contacts + remembered + tuple(Disc(x, y, ROBOT_RADIUS_M) for x, y in event.robots_xy_m)
 
 
 def _seen_before(entry: Remembered | None, incumbent: Remembered) -> bool:

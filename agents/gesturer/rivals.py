@@ -2,15 +2,14 @@
 
 A look-alike (an object coloured like a known one) clears the class's detector like the object
 itself, so the memory may hold several places of one symbol (agents/gesturer/memory.py).
-Which of them is the symbol is the detector's shape evidence, and that is weak from afar: the
-HOG scores of a target and its look-alike 2.2 to 2.7 m away lay within 0.1 of each other in
-the failed similar-colour sessions of the sixth pass (seeds 34 and 35), and a look from
-nearer ranked them right far more often (``anchoring bench detector``'s ``look_alike_choice``,
-views 0.8 to 2.3 m from the target). And a look compares only the places it shows together.
-So, before it plans where to point from, the GA looks once from the reachable pose nearest in
-time whose view holds every rival place within the field of view (less a margin), between
-the floor's near limit and ``max_range_m``, with nothing it knows standing in the line of
-sight; the class's detection in that look is the symbol (the policy's choice after any look).
+Which of them is the symbol is the detector's shape evidence, and that is weak from afar: in
+similar-colour seed 34 (sixth pass) the car 2.7 m away scored -0.05 and a red cylinder +0.01,
+and the GA pointed at the cylinder; from 1.2 m (the cylinder 1.6 m) the car scored +0.55,
+the cylinder -0.21. And a look compares only the places it shows together. So, before it
+plans where to point from, the GA looks once from the reachable pose nearest in time whose
+view holds every rival place within the field of view (less a margin), between the floor's
+near limit and ``max_range_m``, with nothing it knows standing in the line of sight; the
+class's detection in that look is the symbol (the policy's choice after any look).
 
 Pure: numpy and the planning library. Metres, radians, seconds, world frame.
 """

@@ -9,7 +9,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import pytest
 
 from agents.gesturer.memory import Detection
 from agents.gesturer.policy_types import CaptureAndLocate, Drive, Located, Sighting, TurnInPlace
@@ -47,27 +46,30 @@ def test_the_comparing_view_shows_both_places_within_the_sure_range():
     assert xy[0] < 2.0
 
 
-@pytest.mark.parametrize("seed", range(12))
-def test_any_view_it_returns_shows_every_place_unhidden(seed: int):
-    """Invariant over seeded layouts: rivals up to 1.1 m apart, objects strewn about; a view,
+def test_any_view_it_returns_shows_every_place_unhidden():
+    """Invariant over 12 seeded layouts: rivals up to 1.1 m apart, objects strewn about; a view,
     when returned, shows every rival near, in the field of view, with no object in a line of
-    sight, from a cell the base may stand in."""
-    rng = np.random.default_rng(seed)
-    centre = rng.uniform([-1.0, -1.0], [2.5, 1.2])
-    rivals = [tuple(centre + rng.uniform(-0.55, 0.55, 2)) for _ in range(int(rng.integers(2, 4)))]
-    objects = [Disc(float(x), float(y), 0.1) for x, y in rng.uniform([-2.0, -1.6], [3.0, 1.6], (4, 2))]
-    base = PlanarPose(x_m=-2.0, y_m=float(rng.uniform(-1.5, 1.5)), yaw_rad=float(rng.uniform(-math.pi, math.pi)))
-    discs = objects + [Disc(x, y, 0.1) for x, y in rivals]
-    move = rival_view(rivals, ROOM, base, HFOV_RAD, NEAR_M, MOTION, discs)
-    if move is None:
-        return
-    (x_m, y_m), yaw_rad = _arrival(move, base)
-    assert shows_all((x_m, y_m), yaw_rad, rivals, HFOV_RAD, NEAR_M, PARAMS)
-    for rival in rivals:
-        hidden = _hidden(
-            np.array([x_m]), np.array([y_m]), rival, objects, np.asarray(rivals), PARAMS.sight_half_width_m
-        )
-        assert not bool(hidden[0])
+    sight. Most layouts have one (the invariant is not checked on nothing)."""
+    found = 0
+    for seed in range(12):
+        rng = np.random.default_rng(seed)
+        centre = rng.uniform([-1.0, -1.0], [2.5, 1.2])
+        rivals = [tuple(centre + rng.uniform(-0.55, 0.55, 2)) for _ in range(int(rng.integers(2, 4)))]
+        objects = [Disc(float(x), float(y), 0.1) for x, y in rng.uniform([-2.0, -1.6], [3.0, 1.6], (4, 2))]
+        base = PlanarPose(x_m=-2.0, y_m=float(rng.uniform(-1.5, 1.5)), yaw_rad=float(rng.uniform(-math.pi, math.pi)))
+        discs = objects + [Disc(x, y, 0.1) for x, y in rivals]
+        move = rival_view(rivals, ROOM, base, HFOV_RAD, NEAR_M, MOTION, discs)
+        if move is None:
+            continue
+        found += 1
+        (x_m, y_m), yaw_rad = _arrival(move, base)
+        assert shows_all((x_m, y_m), yaw_rad, rivals, HFOV_RAD, NEAR_M, PARAMS), seed
+        for rival in rivals:
+            hidden = _hidden(
+                np.array([x_m]), np.array([y_m]), rival, objects, np.asarray(rivals), PARAMS.sight_half_width_m
+            )
+            assert not bool(hidden[0]), seed
+    assert found >= 6, f"only {found} of 12 layouts gave a view"
 
 
 def test_places_too_far_apart_for_one_view_give_none():
