@@ -67,6 +67,7 @@ PURE_MODULES: tuple[str, ...] = (
     "agents.observer.policy_state",
     "agents.observer.anchor_model",
     "agents.observer.approach",
+    "agents.observer.box_route",
     "agents.observer.obstacles",
     "agents.observer.view",
     "agents.observer.telemetry",

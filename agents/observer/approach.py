@@ -455,7 +455,7 @@ def pick_approach(
             seen["reach"] |= bool(in_band.any())
             ok = in_band & swept_clear
             seen["footprint"] |= bool(ok.any())
-            ok &= ~_would_pick_another(gx, gy, heading, d_goal, picked_instead, params)
+            ok &= ~would_pick_another(gx, gy, heading, d_goal, picked_instead, params)
             seen["neighbour"] |= bool(ok.any())
             leg_m[k] = np.where(np.isnan(leg_m[k]) & ok, u, leg_m[k])
             if not swept_clear.any():
@@ -606,7 +606,7 @@ def _passable_for_the_box(grid: OccupancyGrid, solid: Sequence[Disc], params: Dr
     return grid.free | near
 
 
-def _would_pick_another(
+def would_pick_another(
     x_m: np.ndarray, y_m: np.ndarray, facing: np.ndarray, d_target: np.ndarray, others: Sequence[Disc], params
 ) -> np.ndarray:
     """Per position: some other known object is nearer than the target, in reach and within

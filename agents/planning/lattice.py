@@ -249,12 +249,24 @@ def _same_place(a: Pose, b: Pose) -> bool:
     return math.isclose(a[0], b[0], abs_tol=1e-9) and math.isclose(a[1], b[1], abs_tol=1e-9)
 
 
-def motion_field(grid: OccupancyGrid, start_pose: Pose, params: MotionParams = MotionParams()) -> MotionField:
+def motion_field(
+    grid: OccupancyGrid,
+    start_pose: Pose,
+    params: MotionParams = MotionParams(),
+    standing: np.ndarray | None = None,
+) -> MotionField:
     """Single-source time-optimal motion from ``start_pose`` to every (cell, heading).
 
     The start cell counts as free even if the occupancy marks it (a robot that starts inside
     an inflated margin may still drive out of it). Raises ValueError if the start is outside
     the grid or not finite.
+
+    ``standing`` (ny, nx, H) bool, optional: where a long base may stand facing each lattice
+    heading (its box clear). Then ``grid.free`` is only where it may turn in place (the disc
+    its corners sweep is clear): a turn needs that and the box clear at the next heading, a
+    straight move the box clear at both ends and at every cell between, so the base drives
+    along a passage narrower than the disc it turns in. The start cell stands at every
+    heading. Without it a state is free where its cell is, as for a round robot.
     """
     if not all(math.isfinite(v) for v in start_pose):
         raise ValueError(f"start_pose must be finite, got {start_pose}")
@@ -266,13 +278,20 @@ def motion_field(grid: OccupancyGrid, start_pose: Pose, params: MotionParams = M
     ny, nx = spec.shape
     free = grid.free.copy()
     free[start_cell] = True
+    if standing is None:
+        stand = np.broadcast_to(free[..., None], (ny, nx, n_h))
+    else:
+        if standing.shape != (ny, nx, n_h):
+            raise ValueError(f"standing must have shape {(ny, nx, n_h)}, got {standing.shape}")
+        stand = standing.astype(bool, copy=True)
+        stand[start_cell] = True
 
     pad = params.lattice_radius
-    free_pad = np.zeros((ny + 2 * pad, nx + 2 * pad), dtype=bool)
-    free_pad[pad : pad + ny, pad : pad + nx] = free
+    stand_pad = np.zeros((ny + 2 * pad, nx + 2 * pad, n_h), dtype=bool)
+    stand_pad[pad : pad + ny, pad : pad + nx] = stand
 
-    def shifted(dx: int, dy: int) -> np.ndarray:
-        return free_pad[pad + dy : pad + dy + ny, pad + dx : pad + dx + nx]
+    def shifted(dx: int, dy: int, h: int) -> np.ndarray:
+        return stand_pad[pad + dy : pad + dy + ny, pad + dx : pad + dx + nx, h]
 
     n_cells = ny * nx
     n_nodes = n_cells * n_h
@@ -285,12 +304,21 @@ def motion_field(grid: OccupancyGrid, start_pose: Pose, params: MotionParams = M
     h_range = np.arange(n_h, dtype=index_type)
     indices = np.empty(n_edges, dtype=index_type)
     dst = indices[: 3 * n_nodes].reshape(ny, nx, n_h, 3)
-    dst[..., 0] = cell_base[..., None] + (h_range + 1) % n_h
-    dst[..., 1] = cell_base[..., None] + (h_range - 1) % n_h
+    here = cell_base[..., None] + h_range
+    if standing is None:
+        dst[..., 0] = cell_base[..., None] + (h_range + 1) % n_h
+        dst[..., 1] = cell_base[..., None] + (h_range - 1) % n_h
+    else:  # a turn it has no room for is a self-loop, as a blocked forward move is
+        dst[..., 0] = np.where(
+            free[..., None] & np.roll(stand, -1, axis=2), cell_base[..., None] + (h_range + 1) % n_h, here
+        )
+        dst[..., 1] = np.where(
+            free[..., None] & np.roll(stand, 1, axis=2), cell_base[..., None] + (h_range - 1) % n_h, here
+        )
     for h, (dx, dy) in enumerate(offsets):
-        ok = free & shifted(dx, dy)
+        ok = stand[..., h] & shifted(dx, dy, h)
         for sx, sy in _swept_cells(dx, dy):
-            ok &= shifted(sx, sy)
+            ok &= shifted(sx, sy, h)
         dst[..., h, 2] = np.where(ok, cell_base + ((dy * nx + dx) * n_h + h), cell_base + h)
 
     step_ccw_s = ((np.roll(headings, -1) - headings) % (2.0 * np.pi)) / params.angular_speed_rad_s

@@ -43,6 +43,7 @@ from agents.observer.approach import (
     pick_approach,
     survey_approach,
 )
+from agents.observer.box_route import box_pick_approach
 from agents.observer.floor_seen import ConeCheck, pick_region_points, unseen_places
 from agents.observer.obstacles import ObstacleMemory
 from agents.planning.grid import Disc, OccupancyGrid
@@ -154,6 +155,19 @@ def plan_pick(acts: Acts, obstacles: ObstacleMemory, target: tuple[float, float]
             region_clear=cone.clear,
             neighbours=neighbours,
         )
+        if isinstance(approach, NoApproach) and approach.constraint == "route":
+            # the disc it turns in has no way there: the base as a box may still drive through
+            body = () if ga is None else (Disc(ga.x_m, ga.y_m, drive.gesturer_radius_m),)
+            boxed = box_pick_approach(
+                (me.x_m, me.y_m, me.yaw_rad),
+                target,
+                drive,
+                motion,
+                (*drive.static_obstacles, *others, target_disc, *body),
+                neighbours,
+                region_clear=cone.clear,
+            )
+            approach = boxed if isinstance(boxed, Approach) else approach
         plan = PickPlan(approach, others, target_disc, known, free, motion, grid)
         if isinstance(approach, Approach):
             break
