@@ -38,7 +38,8 @@ class DriveParams:
     stopped by the world and remembered as a contact). ``gesturer_radius_m``:
     the GA's footprint, for its no-go buffer. ``pick_distance_m``: the band of centre-to-object
     distances the approach aims at, inside the world's 0.2-0.75 m reach and outside the base's
-    front (0.29 m plus the object's half size). ``max_gesturer_offset_rad``: how far the
+    front (0.29 m plus the object's half size); drive_params keeps its far end REACH_SPARE_M
+    inside the described reach. ``max_gesturer_offset_rad``: how far the
     observation heading may turn from facing the GA (the calibration turned it at most 15 deg;
     beyond about 25 deg the GA leaves the 57 deg field of view). ``observation_planner``: which
     observation pose a plan acts from (agents/planning/planners.py: expected-time, nearest, stay).
@@ -79,8 +80,14 @@ def drive_params(description: RobotDescription, room: PriorMap, base: DriveParam
         raise ValueError(f"the description of {description.agent_id!r} has no gripper; the observer picks objects")
     bounds, body, gripper = room.bounds, description.base, description.gripper
     view = ViewGeometry.of(description.camera)
+    base = base or DriveParams()
+    # the far end REACH_SPARE_M inside the reach: a perceived centre is the visible surface's,
+    # nearer the camera than the true one (measured: a ball perceived 3.4 cm short was out
+    # of reach from a pose planned 0.72 m from it, far-facing-away seed 54)
+    far_m = min(base.pick_distance_m[1], gripper.reach_max_m - REACH_SPARE_M)
     return replace(
-        base or DriveParams(),
+        base,
+        pick_distance_m=(min(base.pick_distance_m[0], far_m), far_m),
         workspace_m=(bounds.x_min_m, bounds.x_max_m, bounds.y_min_m, bounds.y_max_m),
         static_obstacles=structure_discs(room.structures),
         footprint_radius_m=body.footprint_radius_m,

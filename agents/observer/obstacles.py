@@ -6,7 +6,9 @@ returns a new memory, which the node keeps from one activity and one task to the
 - ``latest_view``: the objects of the newest view only;
 - ``contacts``: where blocked drives touched something unseen (the camera's blind zone);
 - ``floor``: where the floor was seen free (floor_seen.py), so that a pick knows whether an
-  object nobody saw could be in the gripper's cone.
+  object nobody saw could be in the gripper's cone;
+- ``this_task``: the obstacles seen, touched or put down since the task began (the
+  experimenter moves objects only between tasks, so these are where they were seen).
 """
 
 from __future__ import annotations
@@ -32,6 +34,7 @@ class ObstacleMemory:
     latest_view: tuple[Disc, ...] = ()
     contacts: tuple[Disc, ...] = ()
     floor: FloorSeen = field(default_factory=FloorSeen)
+    this_task: tuple[Disc, ...] = ()
 
     def seen(
         self, clusters: Sequence[Cluster], frame: RgbdFrame, min_object_radius_m: float, range_m: tuple[float, float]
@@ -46,7 +49,10 @@ class ObstacleMemory:
             if all(math.dist((d.x_m, d.y_m), (f.x_m, f.y_m)) > d.radius_m + f.radius_m for f in fresh)
             and not seen_empty(frame, d, range_m[0], range_m[1])
         )
-        return ObstacleMemory(kept + fresh, fresh, self.contacts, self.floor.with_view(frame, range_m[1]))
+        still = tuple(d for d in self.this_task if d in kept)
+        return ObstacleMemory(
+            kept + fresh, fresh, self.contacts, self.floor.with_view(frame, range_m[1]), still + fresh
+        )
 
     def touched(self, me: PlanarPose, contact: Point2D | None, drive: DriveParams) -> tuple[ObstacleMemory, str]:
         """A blocked drive touched something unseen: remember an obstacle where the bumper says
@@ -57,7 +63,9 @@ class ObstacleMemory:
             away = math.atan2(contact.y_m - me.y_m, contact.x_m - me.x_m)
             disc = Disc(contact.x_m + 0.05 * math.cos(away), contact.y_m + 0.05 * math.sin(away), 0.06)
             return (
-                ObstacleMemory((*self.known, disc), self.latest_view, (*self.contacts, disc), self.floor),
+                ObstacleMemory(
+                    (*self.known, disc), self.latest_view, (*self.contacts, disc), self.floor, (*self.this_task, disc)
+                ),
                 f"drive blocked at ({contact.x_m:.2f}, {contact.y_m:.2f}); remembered as an obstacle there",
             )
         c, s = math.cos(me.yaw_rad), math.sin(me.yaw_rad)
@@ -73,7 +81,9 @@ class ObstacleMemory:
             )
         )
         return (
-            ObstacleMemory(self.known + discs, self.latest_view, self.contacts + discs, self.floor),
+            ObstacleMemory(
+                self.known + discs, self.latest_view, self.contacts + discs, self.floor, self.this_task + discs
+            ),
             "drive blocked by something unseen; remembered as an obstacle ahead",
         )
 
@@ -81,14 +91,16 @@ class ObstacleMemory:
         """A task begins: the experimenter may have moved objects since the last one, so floor
         seen free before may hold one now (multi-task seed 5 picked a ball shuffled onto floor
         seen free a task earlier); the obstacles are kept (a stale one costs a detour at most,
-        and a view clears it)."""
+        and a view clears it), but none is this task's yet."""
         return ObstacleMemory(self.known, self.latest_view, self.contacts)
 
     def placed(self, object_xy_m: tuple[float, float], radius_m: float) -> ObstacleMemory:
         """An object was put down at ``object_xy_m``: remember it as an obstacle (it may lie in
         the camera's blind zone from here, so no view would show it)."""
         disc = Disc(object_xy_m[0], object_xy_m[1], radius_m)
-        return ObstacleMemory((*self.known, disc), (*self.latest_view, disc), self.contacts, self.floor)
+        return ObstacleMemory(
+            (*self.known, disc), (*self.latest_view, disc), self.contacts, self.floor, (*self.this_task, disc)
+        )
 
     def picked(self, object_xy_m: tuple[float, float]) -> ObstacleMemory:
         """The object at ``object_xy_m`` is in the gripper: its old place is free (and in the
@@ -97,4 +109,4 @@ class ObstacleMemory:
         def away(discs: tuple[Disc, ...]) -> tuple[Disc, ...]:
             return tuple(d for d in discs if math.dist((d.x_m, d.y_m), object_xy_m) > PICKED_RADIUS_M)
 
-        return ObstacleMemory(away(self.known), away(self.latest_view), self.contacts, self.floor)
+        return ObstacleMemory(away(self.known), away(self.latest_view), self.contacts, self.floor, away(self.this_task))

@@ -18,7 +18,7 @@ from scipy import ndimage
 from world_sim.scenario import Scenario
 
 GRID_M = 0.05
-PICK_DISTANCES_M = (0.45, 0.55, 0.65)  # inside the observer's approach band (0.42-0.72 m)
+PICK_DISTANCES_M = (0.45, 0.55, 0.65)  # inside the observer's approach band (0.42-0.70 m)
 PICK_BEARINGS = 72
 BASE_HALF_WIDTH_M = 0.22  # the base's half width (0.19 m) and a little: it drives in straight
 CONE_SPARE_RAD = math.radians(5.0)

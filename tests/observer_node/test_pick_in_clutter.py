@@ -173,3 +173,13 @@ def test_a_start_outside_the_grid_plans_from_the_nearest_cell():
 def test_non_finite_input_is_an_input_failure():
     approach = _plan((0.0, 0.0), [], start=(math.nan, 0.0, 0.0))
     assert isinstance(approach, NoApproach) and approach.constraint == "input"
+
+
+def test_the_pick_band_ends_a_spare_inside_the_reach():
+    """Far-facing-away seed 54: a ball perceived 3.4 cm nearer than it was (the visible
+    surface's centre) was out of reach from a pose planned 0.72 m from it, with the reach
+    0.75 m. The band's far end keeps REACH_SPARE_M inside the described reach."""
+    from agents.observer.approach import REACH_SPARE_M
+
+    assert PARAMS.pick_distance_m[1] == pytest.approx(PARAMS.pick_reach_m[1] - REACH_SPARE_M)
+    assert PARAMS.pick_distance_m[0] < PARAMS.pick_distance_m[1]

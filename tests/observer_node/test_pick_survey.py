@@ -35,6 +35,7 @@ from agents.observer.approach import (
     REACH_SPARE_M,
     Approach,
     NoApproach,
+    box_clear,
     occupancy,
     pick_approach,
     survey_approach,
@@ -306,3 +307,50 @@ def test_a_neighbour_in_the_way_from_every_side_is_put_aside_then_the_target_pic
     assert any("putting the one at" in line for line in said), said
     assert len(picked) == 2 and picked[0] in ring and picked[1] == target, picked
     assert placed_at is not None and math.dist(placed_at, target) > DRIVE.pick_distance_m[1] + DRIVE.footprint_radius_m
+
+
+def test_the_memory_keeps_what_this_task_saw_touched_and_put_down():
+    """``this_task``: obstacles from this task's views, contacts and put-downs; a new task
+    starts it empty, a pick takes the picked object out of it, a view showing the floor free
+    where one was takes it out too."""
+    me = PlanarPose(x_m=0.0, y_m=0.0, yaw_rad=0.0)
+    older = Disc(-1.0, 1.5, 0.06)
+    memory = ObstacleMemory(known=(older,)).new_task()
+    assert memory.this_task == ()
+    memory, _ = memory.touched(me, None, DRIVE)
+    memory = memory.placed((0.0, -1.0), 0.06)
+    assert older not in memory.this_task and len(memory.this_task) == 4  # three contact discs, one put down
+    assert memory.picked((0.0, -1.0)).this_task == memory.this_task[:3]
+    assert memory.new_task().this_task == () and older in memory.new_task().known
+    # a view of the floor where the put-down object was (it was taken away): gone from both
+    view = _frame((-1.6, -1.0, 0.0))
+    seen = memory.seen([], view, DRIVE.min_object_radius_m, (DESCRIPTION.camera.min_range_m, 3.0))
+    assert Disc(0.0, -1.0, 0.06) not in seen.known and Disc(0.0, -1.0, 0.06) not in seen.this_task
+
+
+def test_with_no_way_over_everything_the_pick_still_keeps_off_this_tasks_objects():
+    """Multi-task seed 43: with no pose over everything remembered, the fallback kept only the
+    newest view's objects and planned the pick pose onto a duck seen earlier in the same task
+    (then blocked on it). Older memories are left out first; this task's are kept."""
+    from agents.observer.activities.pick import plan_pick
+
+    target = (0.5, 0.5)
+    ring = tuple(
+        Disc(target[0] + 1.1 * math.cos(a), target[1] + 1.1 * math.sin(a), 0.06)
+        for a in np.linspace(0.0, math.tau, 24, endpoint=False)
+    )
+    duck = Disc(-0.05, 0.5, 0.07)  # on the way in from the start, where the quickest pose stands
+    memory = ObstacleMemory(known=ring, latest_view=()).new_task()
+    memory = ObstacleMemory(known=(*memory.known, duck), latest_view=(), this_task=(duck,))
+    acts = Acts(_situation((-1.2, 0.5, 0.0), memory, surveys=0))
+    plan = plan_pick(acts, memory, target)
+    assert isinstance(plan.approach, Approach), plan.approach
+    assert plan.left_out == len(ring) and duck in plan.others
+    gx, gy, gyaw = plan.approach.goal
+    assert box_clear(np.array([gx]), np.array([gy]), np.array([gyaw]), [duck], DRIVE)[0]
+    # over the newest view only the same pose would stand on the duck: the rule bites
+    bare = ObstacleMemory(known=(*ring, duck), latest_view=())
+    blind = plan_pick(Acts(_situation((-1.2, 0.5, 0.0), bare, surveys=0)), bare, target)
+    assert isinstance(blind.approach, Approach) and duck not in blind.others
+    bx, by, byaw = blind.approach.goal
+    assert not box_clear(np.array([bx]), np.array([by]), np.array([byaw]), [duck], DRIVE)[0]

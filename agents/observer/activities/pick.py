@@ -72,6 +72,8 @@ class PickPlan:
     free: tuple[Disc, ...]
     motion: MotionParams
     grid: OccupancyGrid
+    left_out: int = 0
+    """remembered obstacles the plan drove over (only this task's, or the newest view's, kept)"""
 
 
 def unseen_in_cone(
@@ -102,16 +104,22 @@ def plan_pick(acts: Acts, obstacles: ObstacleMemory, target: tuple[float, float]
         linear_speed_m_s=situation.linear_speed_m_s, angular_speed_rad_s=situation.angular_speed_rad_s
     )
     gesturer = () if ga is None else (Disc(ga.x_m, ga.y_m, drive.gesturer_radius_m + drive.safety_margin_m),)
-    # Everything remembered first; if that leaves no way, the base may drive over only what
-    # the newest view showed plus what it touched: older memories may be objects the
-    # experimenter moved away from the camera's blind zone, and a drive into a real one is
-    # blocked by the world and remembered as a contact, so the next plan goes round it. But
-    # every object remembered still counts as one that would be picked instead (clutter
-    # seed 35: with the newest view empty, the second plan knew of no neighbour and picked
-    # the block 0.39 m in front of the car where the first had found no pose).
+    # Everything remembered first; if that leaves no way, the base may drive over what was
+    # remembered before this task, keeping what this task's views showed and what it touched,
+    # and then over all but the newest view and the contacts: older memories may be objects
+    # the experimenter moved away from the camera's blind zone (or a view's mistake), and a
+    # drive into a real one is blocked by the world and remembered as a contact, so the next
+    # plan goes round it. (Keeping only the newest view at once drove over a duck seen in the
+    # same task, then blocked on it: multi-task seed 43.) But every object remembered still
+    # counts as one that would be picked instead (clutter seed 35: with the newest view
+    # empty, the second plan knew of no neighbour and picked the block 0.39 m in front of the
+    # car where the first had found no pose).
     plan: PickPlan | None = None
     neighbours = tuple(d for d in obstacles.known if math.dist((d.x_m, d.y_m), target) > TARGET_CLEARANCE_M)
-    for remembered in (obstacles.known, obstacles.latest_view + obstacles.contacts):
+    this_task = tuple(dict.fromkeys((*obstacles.this_task, *obstacles.latest_view, *obstacles.contacts)))
+    newest = tuple(dict.fromkeys((*obstacles.latest_view, *obstacles.contacts)))
+    passes = {frozenset(memory): memory for memory in (newest, this_task, obstacles.known)}  # each set once
+    for remembered in reversed(passes.values()):
         others = tuple(d for d in remembered if math.dist((d.x_m, d.y_m), target) > TARGET_CLEARANCE_M)
         # the target's own extent from its centre, for the base's box (what was remembered of it)
         target_radius_m = max(
@@ -168,7 +176,8 @@ def plan_pick(acts: Acts, obstacles: ObstacleMemory, target: tuple[float, float]
                 region_clear=cone.clear,
             )
             approach = boxed if isinstance(boxed, Approach) else approach
-        plan = PickPlan(approach, others, target_disc, known, free, motion, grid)
+        left_out = len(obstacles.known) - len(remembered)
+        plan = PickPlan(approach, others, target_disc, known, free, motion, grid, left_out)
         if isinstance(approach, Approach):
             break
     assert plan is not None
@@ -198,6 +207,8 @@ class PickRoute:
             return no_route(plan, acts.situation.gesturer)
         if announce:
             unseen = "" if approach.region_seen else "; part of the gripper's cone unseen"
+            if plan.left_out > 0:
+                unseen += f"; {plan.left_out} older obstacles left out (none found a way)"
             acts.say(
                 LogLevel.INFO,
                 f"driving to pick {self.symbol!r}: goal ({approach.goal[0]:.2f}, {approach.goal[1]:.2f}, "
