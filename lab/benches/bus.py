@@ -22,12 +22,21 @@ bus that validates what arrives and sends the same JSON gets ``overhead_ratio`` 
 ``overhead_ratio_vs_raw_codec`` (the Bus over rawcodec) is what the Bus's own machinery
 (doorbell, inboxes, Received) adds. On the 2-core machine of issue 19 the floor was 1.5-1.6 in
 CPU per round trip and 1.55-2.76 in wall time (at a load of 8-12), above the goal of 1.3: the
-job's Python is about 13 us a round trip (building the message 3.5, encode 1.4 and decode
-3.2 us on each side, against the echo's 1-2 us), and a round trip's wall time grows several
-times what its Python costs (while the app thread works, Zenoh's threads of both processes go
-idle, each wake-up a futex on a virtual CPU), which is also why the standard library's JSON
-(``overhead_ratio_vs_raw_json``) costs as much as the codec. See docs/experiments.md, "The bus
-against raw Zenoh".
+job's Python is about 13 us a round trip in a loop (building the message 3.5, encode 1.4 and
+decode 3.2 us on each side, against the echo's 1-2 us), and a round trip's wall time grows
+several times that. Not because the application thread holds the CPU that long: spinning for
+the job's time (``rawspin``) costs little. The job's code runs cold between waits
+(``job_us_sender_between_waits``, the sender's part timed inside the rawcodec round trips,
+is several times ``job_us_per_side``'s, timed in a loop), which is also why the standard
+library's JSON (``overhead_ratio_vs_raw_json``) costs as much as the codec. See
+docs/experiments.md, "The bus against raw Zenoh".
+
+``rawspin`` is the bytes echo with the job's Python time and none of its work: each side spins
+a pure-Python loop for as long as its part of the job takes it, measured in its own process
+before the runs (here: build, encode and decode; the peer: decode and encode), then echoes the
+bytes. ``overhead_ratio_spin_floor`` (rawspin over the bytes echo) is then what spending that
+CPU time on the application thread costs a round trip by itself, whatever the work is: no
+implementation of the job in Python on these threads gets under it.
 
 ``stages_us`` gives the cost of each stage of the bus's path on its own (medians, this
 process): building the message (``validate``), ``encode``, ``publish`` (the Zenoh put through
@@ -73,6 +82,12 @@ RATIOS_COMPARE = {
         " protocol.codec, decoded with its schema and the link family's checks and encoded again by the"
         " peer, decoded here; the same FIFO channels as the bytes echo) p50 over the bytes echo p50;"
         " median of the runs: the floor of overhead_ratio for any bus that does the Bus's job"
+    ),
+    "overhead_ratio_spin_floor": (
+        "raw zenoh-python's bytes echo with each side first spinning a pure-Python loop for as long as"
+        " its part of the Bus's job takes it (measured in its process: build, encode and decode here,"
+        " decode and encode in the peer) p50 over the bytes echo p50; median of the runs: what the job's"
+        " CPU time alone costs, whatever the code"
     ),
     "overhead_ratio_vs_raw_codec": (
         "the Bus round trip p50 over that by-hand round trip p50; median of the runs: what the Bus's"
@@ -144,6 +159,22 @@ def run_peer(connect: str, root: str, stop: threading.Event) -> None:
                 )
                 raw_codec_pong.put(payload, encoding=zenoh_encoding)
 
+        spin_pong = session.declare_publisher(keys.bench("rawspin-pong"))
+        spin_ping = session.declare_subscriber(keys.bench("rawspin-ping"))
+        message = _control_message(0)
+        payload, encoding = encode(message)
+        peer_job_ns = _job_ns(lambda: encode(decode(payload, encoding, "link")))
+
+        def raw_spin_echo() -> None:
+            while not stop.is_set():
+                try:
+                    sample = spin_ping.recv()
+                except Exception:  # noqa: BLE001 - the subscriber is gone at shutdown
+                    return
+                _spin(peer_job_ns)
+                spin_pong.put(sample.payload.to_bytes(), encoding=sample.encoding)
+
+        threading.Thread(target=raw_spin_echo, daemon=True).start()
         threading.Thread(target=raw_echo, daemon=True).start()
         threading.Thread(target=raw_json_echo, daemon=True).start()
         threading.Thread(target=raw_codec_echo, daemon=True).start()
@@ -182,7 +213,28 @@ def _wait_for_peer(bus: Bus, timeout_s: float) -> None:
     raise TimeoutError("bench peer did not come up")
 
 
-def _raw_round_trips(session: zenoh.Session, keys, n: int, prefix: str) -> list[int]:
+def _spin(duration_ns: int) -> None:
+    """Hold the application thread's CPU (and the GIL) for ``duration_ns`` in Python bytecode."""
+    end = time.perf_counter_ns() + duration_ns
+    while time.perf_counter_ns() < end:
+        pass
+
+
+def _job_ns(job: Callable[[], object], n: int = 2000) -> int:
+    """The median time of ``job`` in this process (ns), after a warm-up."""
+    for _ in range(200):
+        job()
+    return int(statistics.median(_timed(job, n)))
+
+
+def _raw_round_trips(
+    session: zenoh.Session,
+    keys,
+    n: int,
+    prefix: str,
+    spin_ns: int = 0,
+    job_in_round_trip_ns: list[int] | None = None,
+) -> list[int]:
     """``n`` round trips of raw zenoh-python, FIFO channel, ``recv()`` on this thread: ``raw``
     sends fixed bytes the peer echoes as they are (the transport's floor, beside ``rawcb``
     whose echo runs in Zenoh's callback); ``rawjson`` is what a raw zenoh-python user writes
@@ -202,10 +254,19 @@ def _raw_round_trips(session: zenoh.Session, keys, n: int, prefix: str) -> list[
             if prefix == "rawjson":
                 publisher.put(_json_control_message(seq), encoding=zenoh_encoding)
                 json.loads(subscriber.recv().payload.to_bytes())
+            elif prefix == "rawspin":
+                _spin(spin_ns)
+                publisher.put(payload, encoding=zenoh_encoding)
+                subscriber.recv()
             elif prefix == "rawcodec":
-                publisher.put(encode(_control_message(seq))[0], encoding=zenoh_encoding)
+                built = encode(_control_message(seq))[0]
+                job_started = time.perf_counter_ns()
+                publisher.put(built, encoding=zenoh_encoding)
                 reply = subscriber.recv()
+                decoding = time.perf_counter_ns()
                 decode(reply.payload.to_bytes(), str(reply.encoding), "link")
+                if job_in_round_trip_ns is not None:  # this side's job, as it runs between waits
+                    job_in_round_trip_ns.append(job_started - start + time.perf_counter_ns() - decoding)
             else:
                 publisher.put(payload, encoding=zenoh_encoding)
                 subscriber.recv()
@@ -268,8 +329,11 @@ def run_bench_bus(
         try:
             _wait_for_peer(bus, 20.0)
             _warm_up(bus, 20.0)
-            for prefix in ("raw", "rawjson", "rawcodec", "rawcb"):
-                _raw_round_trips(bus.session, bus.keys, 200, prefix)
+            payload, encoding = encode(_control_message(0))
+            job_ns = _job_ns(lambda: decode(encode(_control_message(1))[0], encoding, "link"))
+            peer_job_ns = _job_ns(lambda: encode(decode(payload, encoding, "link")))  # as the peer times its own
+            for prefix in ("raw", "rawjson", "rawcodec", "rawcb", "rawspin"):
+                _raw_round_trips(bus.session, bus.keys, 200, prefix, job_ns)
             _bus_round_trips(bus, 200, 0)
             raw: list[int] = []
             raw_json: list[int] = []
@@ -280,6 +344,9 @@ def run_bench_bus(
             json_ratios: list[float] = []
             floor_ratios: list[float] = []
             codec_ratios: list[float] = []
+            spin_ratios: list[float] = []
+            raw_spin: list[int] = []
+            job_between_waits: list[int] = []
             per_block = max(1, round_trips // (blocks * runs))
             cpu_ns = {"raw": 0, "rawjson": 0, "rawcodec": 0, "bus": 0}
 
@@ -288,6 +355,7 @@ def run_bench_bus(
                 run_json: list[int] = []
                 run_codec: list[int] = []
                 run_bus: list[int] = []
+                run_spin: list[int] = []
                 for _block in range(blocks):
                     first_seq = len(bus_rtt) + len(run_bus)
                     run_raw += _cpu(cpu_ns, "raw", lambda: _raw_round_trips(bus.session, bus.keys, per_block, "raw"))
@@ -296,13 +364,18 @@ def run_bench_bus(
                         cpu_ns, "rawjson", lambda: _raw_round_trips(bus.session, bus.keys, per_block, "rawjson")
                     )
                     run_codec += _cpu(
-                        cpu_ns, "rawcodec", lambda: _raw_round_trips(bus.session, bus.keys, per_block, "rawcodec")
+                        cpu_ns,
+                        "rawcodec",
+                        lambda: _raw_round_trips(bus.session, bus.keys, per_block, "rawcodec", 0, job_between_waits),
                     )
                     raw_cb += _raw_round_trips(bus.session, bus.keys, per_block, "rawcb")
+                    run_spin += _raw_round_trips(bus.session, bus.keys, per_block, "rawspin", job_ns)
                 ratios.append(_percentile_us(run_bus, 0.5) / _percentile_us(run_raw, 0.5))
                 json_ratios.append(_percentile_us(run_bus, 0.5) / _percentile_us(run_json, 0.5))
                 floor_ratios.append(_percentile_us(run_codec, 0.5) / _percentile_us(run_raw, 0.5))
                 codec_ratios.append(_percentile_us(run_bus, 0.5) / _percentile_us(run_codec, 0.5))
+                spin_ratios.append(_percentile_us(run_spin, 0.5) / _percentile_us(run_raw, 0.5))
+                raw_spin += run_spin
                 raw += run_raw
                 raw_json += run_json
                 raw_codec += run_codec
@@ -332,6 +405,11 @@ def run_bench_bus(
         "raw_codec_rtt_p50_us": round(_percentile_us(raw_codec, 0.5), 1),
         "overhead_ratio_floor": round(statistics.median(floor_ratios), 3),
         "overhead_ratios_floor": [round(r, 3) for r in floor_ratios],
+        "raw_spin_rtt_p50_us": round(_percentile_us(raw_spin, 0.5), 1),
+        "overhead_ratio_spin_floor": round(statistics.median(spin_ratios), 3),
+        "overhead_ratios_spin_floor": [round(r, 3) for r in spin_ratios],
+        "job_us_per_side": {"sender": round(job_ns / 1000, 2), "peer": round(peer_job_ns / 1000, 2)},
+        "job_us_sender_between_waits": _median_us(job_between_waits),
         "overhead_ratio_vs_raw_codec": round(statistics.median(codec_ratios), 3),
         "overhead_ratios_vs_raw_codec": [round(r, 3) for r in codec_ratios],
         "ratios_compare": RATIOS_COMPARE,
