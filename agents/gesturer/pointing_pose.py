@@ -62,8 +62,9 @@ def planning_grid(
     observer_xy_m: tuple[float, float] | None = None,
     obstacles: tuple[Disc, ...] = (),
 ) -> OccupancyGrid:
-    """Occupancy for the GA's centre from the map's structure, perceived objects (n, 3), the
-    observer and ``obstacles`` it cannot recognise (learnt from bumps). Failed poses are not
+    """Occupancy for the GA's centre from the map's bounds (a footprint inside them) and
+    structure, perceived objects (n, 3), the observer and ``obstacles`` it cannot recognise
+    (learnt from bumps). Failed poses are not
     in it: the GA may drive through them, it does not point from them (``failed_pose_cells``)."""
     spec = GridSpec.from_bounds(params.x_min_m, params.x_max_m, params.y_min_m, params.y_max_m, params.resolution_m)
     objects = [Disc(float(x), float(y), params.object_radius_m) for x, y, _ in np.asarray(objects_xyz_m, dtype=float)]
@@ -78,7 +79,18 @@ def planning_grid(
                 params.observer_radius_m + params.footprint_radius_m + params.safety_margin_m,
             )
         )
-    return build_occupancy(spec, objects, params.footprint_radius_m + params.safety_margin_m, no_go)
+    grid = build_occupancy(spec, objects, params.footprint_radius_m + params.safety_margin_m, no_go)
+    # the map's bounds keep the GA's centre a footprint inside them, as the world checks a
+    # path (multi-task seed 72: a pose planned 0.05 m from the wall, refused three times)
+    x_m, y_m = spec.cell_centers_m()
+    r = params.footprint_radius_m
+    outside = (
+        (x_m - r < params.x_min_m)
+        | (x_m + r > params.x_max_m)
+        | (y_m - r < params.y_min_m)
+        | (y_m + r > params.y_max_m)
+    )
+    return OccupancyGrid(spec, grid.occupied | outside)
 
 
 def failed_pose_cells(grid: OccupancyGrid, avoid: tuple[PlanarPose, ...], radius_m: float) -> np.ndarray:

@@ -917,25 +917,46 @@ class GesturerPolicy:
         soonest reached whose one look shows them side by side, near (agents/gesturer/
         rivals.py), and look; the class's detection in that look is the target, as after any
         look. The likeliest ``max_rivals`` places, or the two likeliest when no view holds
-        them all. False when it plans from here (nothing to compare, done, no such pose)."""
+        them all; every rival within the preferred range first, then within the sure range.
+        When that look could not tell its two best apart (their scores within
+        ``shape_switch_margin``), once more, the two likeliest only and within the preferred
+        range (similar-colour seed 48: three mugs compared from 1.1-1.5 m scored -0.06, -0.10
+        and -0.38, and the GA pointed at a look-alike). False when it plans from here
+        (nothing to compare, done, no such pose)."""
         conv = s.state.conversation
         assert conv is not None
         config = s.config
         rivals = s.state.memory.hypotheses(conv.symbol)[: config.rivals.max_rivals]
-        if conv.compared_rivals or config.search_map is None or len(rivals) < 2:
+        nearer = replace(config.rivals, max_range_m=config.rivals.preferred_range_m)
+        if config.search_map is None or len(rivals) < 2:
             return False
-        s.conv(compared_rivals=True)
+        if conv.compared_rivals:
+            if conv.compared_closer or not _indecisive(event, conv.symbol, config.shape_switch_margin):
+                return False
+            s.conv(compared_closer=True)
+            rivals, ranges = rivals[:2], (nearer,)
+        else:
+            s.conv(compared_rivals=True)
+            ranges = (nearer, config.rivals)
         base = event.base
         near_m = float(self.view.distance_m.min())
         hfov_rad = config.body.camera.hfov_rad
         places = [(float(e.xyz_m[0]), float(e.xyz_m[1])) for e in rivals]
-        if shows_all((base.x_m, base.y_m), base.yaw_rad, places, hfov_rad, near_m, config.rivals):
+        here = (base.x_m, base.y_m)
+        if shows_all(here, base.yaw_rad, places, hfov_rad, near_m, nearer):
             return False  # this look compared them, near
         obstacles = _known_obstacles(s.state, event)
         search_map = _search_map(config)
         move = None
         for count in range(len(places), 1, -1):
-            move = rival_view(places[:count], search_map, base, hfov_rad, near_m, self.motion, obstacles, config.rivals)
+            # every rival within the preferred range first, then within the sure range
+            for params in ranges:
+                whole = count == len(places) and params is config.rivals
+                if whole and shows_all(here, base.yaw_rad, places, hfov_rad, near_m, params):
+                    return False  # no nearer view of them all; this look showed them all
+                move = rival_view(places[:count], search_map, base, hfov_rad, near_m, self.motion, obstacles, params)
+                if move is not None:
+                    break
             if move is not None:
                 places = places[:count]
                 break
@@ -946,7 +967,7 @@ class GesturerPolicy:
         s.log(
             INFO,
             f"{len(rivals)} places of {conv.symbol!r} look alike ({', '.join(_xy(p) for p in places)}):"
-            f" comparing them from {_xy(to)}",
+            f" comparing them{' again, nearer,' if ranges == (nearer,) else ''} from {_xy(to)}",
         )
         self._search_motion(s, move.waypoints_xy_m, move.yaw_rad)
         return True
@@ -1234,6 +1255,13 @@ def _xy(xyz: object) -> str:
     """A position as "(x, y)" in metres, two decimals."""
     x, y = (float(v) for v in list(xyz)[:2])  # type: ignore[call-overload]
     return f"({x:.2f}, {y:.2f})"
+
+
+def _indecisive(event: Located, symbol: str, margin: float) -> bool:
+    """Whether the look found two or more places of ``symbol`` whose best two HOG scores lie
+    within ``margin`` of each other."""
+    scores = sorted(d.shape for d in _detections(event, symbol) if d.symbol == symbol and d.shape is not None)
+    return len(scores) >= 2 and scores[-1] - scores[-2] <= margin
 
 
 def _detections(event: Located, symbol: str) -> tuple[Detection, ...]:

@@ -441,6 +441,7 @@ class Conversation:
     escape_from: tuple[float, float] | None = None
     looked_from_further_back: bool = False
     compared_rivals: bool = False
+    compared_closer: bool = False  # the second comparing look, after one that could not tell them apart
     robots_xy_m: tuple[tuple[float, float], ...] = ()  # the other robots at the last look (Located)
 
 

@@ -36,17 +36,29 @@ class RivalViewParams:
     ``fov_margin_rad``: how far inside the field of view each must be (its box whole, not cut
     by the image border); ``sight_half_width_m``: an object this near the line of sight, in
     front of a rival, hides it; ``max_rivals``: at most this many places are compared (the
-    likeliest)."""
+    likeliest); ``preferred_range_m``: a comparing look with every rival within this is sought
+    first (measured on 240 renders of similar-colour layouts with the target in view, the
+    class's detection landed on a look-alike in 6 % of the views from under 1.2 m and in 16 %
+    from 1.2 to 1.8 m)."""
 
     max_range_m: float = 1.6
+    preferred_range_m: float = 1.2
     near_margin_m: float = 0.3
     fov_margin_rad: float = 0.1
     sight_half_width_m: float = 0.12
     max_rivals: int = 3
 
     def __post_init__(self) -> None:
-        if self.max_range_m <= 0.0 or self.near_margin_m < 0.0 or self.fov_margin_rad < 0.0:
-            raise ValueError("RivalViewParams: max_range_m > 0, near_margin_m >= 0 and fov_margin_rad >= 0 required")
+        if (
+            self.max_range_m <= 0.0
+            or not 0.0 < self.preferred_range_m <= self.max_range_m
+            or self.near_margin_m < 0.0
+            or self.fov_margin_rad < 0.0
+        ):
+            raise ValueError(
+                "RivalViewParams: 0 < preferred_range_m <= max_range_m, near_margin_m >= 0 and "
+                "fov_margin_rad >= 0 required"
+            )
         if self.max_rivals < 2:
             raise ValueError("RivalViewParams: max_rivals >= 2 (a comparison needs two places)")
 

@@ -129,3 +129,21 @@ def test_policy_with_real_plans_points_at_each_demo_object():
         assert angle_to_target_rad(arm, h.base, solution.positions_rad, OBJECTS[target]) < 1e-9
         side = target_side(h.base, OBJECTS[target], h.policy.config.arm_side_tie_m)
         assert solution.arm == (side or h.policy.config.preferred_arm)
+
+
+def test_the_grid_keeps_the_footprint_inside_the_map():
+    """Multi-task seed 72, round 2: the teddy 0.45 m from the wall with its neighbours along
+    the wall; the plan put the GA's centre 0.05 m from the wall, and the world refused the
+    path three times (it checks the footprint against the map's bounds, P-6.8). Every cell
+    whose centre is nearer a bound than the footprint is closed to the GA."""
+    grid = planning_grid(PARAMS, OBJECTS)
+    x_m, y_m = grid.spec.cell_centers_m()
+    r = PARAMS.footprint_radius_m
+    inside = (
+        (x_m - r >= PARAMS.x_min_m)
+        & (x_m + r <= PARAMS.x_max_m)
+        & (y_m - r >= PARAMS.y_min_m)
+        & (y_m + r <= PARAMS.y_max_m)
+    )
+    assert not (~inside).all() and grid.occupied[~inside].all()
+    assert not grid.occupied[inside].all()
