@@ -1128,9 +1128,26 @@ class GesturerPolicy:
     def _replan_locally(
         self, s: _Step, base: PlanarPose, sighting: Sighting, why: str, avoid_here: bool = False
     ) -> None:
-        """Within a round, up to ``max_replans_per_round`` times; then give up (P-5.3)."""
+        """Within a round, up to ``max_replans_per_round`` times per place planned on; then give
+        up (P-5.3). A re-plan onto a place of the target other than the one whose re-plans
+        are used up (and than those before it) starts that place's own count, for at most
+        ``MAX_BUDGETED_PLACES`` places: after a shuffle the GA planned on where a task
+        before had seen the ball, the two looks from pointing poses showed nothing there,
+        and when the third found the ball 1.27 m away it gave up (multi-task seed 71)."""
         conv = s.state.conversation
         assert conv is not None
+        planned = conv.sighting.target_xyz_m if conv.sighting is not None else None
+        new = sighting.objects_xyz_m[sighting.target_index]
+        gate_m = s.config.memory.gate_m
+        if (
+            conv.replans >= s.config.max_replans_per_round
+            and planned is not None
+            and len(conv.spent_places) < MAX_BUDGETED_PLACES - 1
+            and all(_dist_m(new, p) > gate_m for p in (*conv.spent_places, (float(planned[0]), float(planned[1]))))
+        ):
+            s.conv(replans=0, spent_places=(*conv.spent_places, (float(planned[0]), float(planned[1]))))
+            conv = s.state.conversation
+            assert conv is not None
         if conv.replans >= s.config.max_replans_per_round:
             s.close("failed", f"{why}; gave up after {conv.replans} re-plans", send_end=True)
             return
@@ -1255,6 +1272,10 @@ def _xy(xyz: object) -> str:
     """A position as "(x, y)" in metres, two decimals."""
     x, y = (float(v) for v in list(xyz)[:2])  # type: ignore[call-overload]
     return f"({x:.2f}, {y:.2f})"
+
+
+MAX_BUDGETED_PLACES = 3
+"""Places of the target a round re-plans on, each with its own re-plan count (_replan_locally)."""
 
 
 def _indecisive(event: Located, symbol: str, margin: float) -> bool:

@@ -321,3 +321,40 @@ def test_a_comparing_look_that_cannot_tell_two_places_apart_is_repeated_nearer()
     assert h.plan_calls, "no plan"
     assert any(_within(b, pair, PREFERRED_M) for b in bases[2:]), "no nearer look at the two"
     assert np.allclose(h.plan_calls[0].sighting.target_xyz_m[:2], target[:2], atol=0.02)
+
+
+def test_a_target_found_at_a_new_place_after_its_replans_are_used_up_is_planned_on():
+    """Multi-task seed 71: after a shuffle the GA planned on where a task before had seen the
+    ball; the looks from two pointing poses showed nothing, and when the third look found the
+    ball 1.27 m away the GA gave up (its two re-plans used up). A new place of the target has
+    its own re-plans: it plans there and points."""
+    old, moved = TARGET, (0.9, -0.6, 0.05)
+
+    def looks(n: int, base: PlanarPose):
+        if n == 1:
+            return (Detection("car", old, 0.7),)
+        if n in (2, 3):
+            return ()
+        return (Detection("car", moved, 0.7),)
+
+    h = _scripted(looks, config())  # no map: no comparing look
+    h.say(ShowRequest, symbol="car")
+    h.advance(60.0)
+    assert h.kinds() == ["ShowReply", "ReadyToPoint"], h.kinds()
+    assert np.allclose(h.plan_calls[-1].sighting.target_xyz_m[:2], moved[:2], atol=0.02)
+
+
+def test_a_target_at_a_new_place_at_every_look_ends_the_round_after_three_places():
+    """The re-plans stay bounded: each look finds the car somewhere new; after its re-plans on
+    three places (MAX_BUDGETED_PLACES) the GA gives up, as before it did after the first."""
+    from agents.gesturer.policy import MAX_BUDGETED_PLACES
+
+    def looks(n: int, base: PlanarPose):
+        return (Detection("car", (0.5 + 0.5 * n, -1.0 + 0.25 * (n % 2), 0.05), 0.7),)
+
+    h = _scripted(looks, config())
+    h.say(ShowRequest, symbol="car")
+    h.advance(300.0)
+    assert h.kinds() == ["ShowReply", "ConversationEnd"], h.kinds()
+    replans = h.policy.config.max_replans_per_round
+    assert len(h.plan_calls) <= 1 + MAX_BUDGETED_PLACES * (replans + 1)
