@@ -917,8 +917,7 @@ class GesturerPolicy:
         soonest reached whose one look shows them side by side, near (agents/gesturer/
         rivals.py), and look; the class's detection in that look is the target, as after any
         look. The likeliest ``max_rivals`` places, or the two likeliest when no view holds
-        them all; every rival within the preferred range first, then within the sure range.
-        When that look could not tell its two best apart (their scores within
+        them all. When that look could not tell its two best apart (their scores within
         ``shape_switch_margin``), once more, the two likeliest only and within the preferred
         range (similar-colour seed 48: three mugs compared from 1.1-1.5 m scored -0.06, -0.10
         and -0.38, and the GA pointed at a look-alike). False when it plans from here
@@ -934,29 +933,22 @@ class GesturerPolicy:
             if conv.compared_closer or not _indecisive(event, conv.symbol, config.shape_switch_margin):
                 return False
             s.conv(compared_closer=True)
-            rivals, ranges = rivals[:2], (nearer,)
+            rivals, params = rivals[:2], nearer
         else:
             s.conv(compared_rivals=True)
-            ranges = (nearer, config.rivals)
+            params = config.rivals
         base = event.base
         near_m = float(self.view.distance_m.min())
         hfov_rad = config.body.camera.hfov_rad
         places = [(float(e.xyz_m[0]), float(e.xyz_m[1])) for e in rivals]
         here = (base.x_m, base.y_m)
-        if shows_all(here, base.yaw_rad, places, hfov_rad, near_m, nearer):
+        if shows_all(here, base.yaw_rad, places, hfov_rad, near_m, params):
             return False  # this look compared them, near
         obstacles = _known_obstacles(s.state, event)
         search_map = _search_map(config)
         move = None
         for count in range(len(places), 1, -1):
-            # every rival within the preferred range first, then within the sure range
-            for params in ranges:
-                whole = count == len(places) and params is config.rivals
-                if whole and shows_all(here, base.yaw_rad, places, hfov_rad, near_m, params):
-                    return False  # no nearer view of them all; this look showed them all
-                move = rival_view(places[:count], search_map, base, hfov_rad, near_m, self.motion, obstacles, params)
-                if move is not None:
-                    break
+            move = rival_view(places[:count], search_map, base, hfov_rad, near_m, self.motion, obstacles, params)
             if move is not None:
                 places = places[:count]
                 break
@@ -967,7 +959,7 @@ class GesturerPolicy:
         s.log(
             INFO,
             f"{len(rivals)} places of {conv.symbol!r} look alike ({', '.join(_xy(p) for p in places)}):"
-            f" comparing them{' again, nearer,' if ranges == (nearer,) else ''} from {_xy(to)}",
+            f" comparing them{' again, nearer,' if params is nearer else ''} from {_xy(to)}",
         )
         self._search_motion(s, move.waypoints_xy_m, move.yaw_rad)
         return True

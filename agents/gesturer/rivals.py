@@ -36,10 +36,10 @@ class RivalViewParams:
     ``fov_margin_rad``: how far inside the field of view each must be (its box whole, not cut
     by the image border); ``sight_half_width_m``: an object this near the line of sight, in
     front of a rival, hides it; ``max_rivals``: at most this many places are compared (the
-    likeliest); ``preferred_range_m``: a comparing look with every rival within this is sought
-    first (measured on 240 renders of similar-colour layouts with the target in view, the
-    class's detection landed on a look-alike in 6 % of the views from under 1.2 m and in 16 %
-    from 1.2 to 1.8 m)."""
+    likeliest); ``preferred_range_m``: the farthest a rival may lie in the second comparing
+    look, after one that could not tell the two likeliest apart (measured on 240 renders of
+    similar-colour layouts with the target in view, the class's detection landed on a
+    look-alike in 6 % of the views from under 1.2 m and in 16 % from 1.2 to 1.8 m)."""
 
     max_range_m: float = 1.6
     preferred_range_m: float = 1.2

@@ -245,52 +245,12 @@ def _within(base: PlanarPose, places, range_m: float) -> bool:
     return all(math.hypot(x - base.x_m, y - base.y_m) <= range_m + 1e-9 for x, y in places)
 
 
-def test_the_comparing_look_stands_within_the_preferred_range_when_it_can():
-    """From afar the GA drives to compare; the look it compares from has both places within
-    1.2 m (the detector confused a look-alike for the target in 6 % of views from there, in
-    16 % from 1.2 to 1.8 m), not merely within the sure range of 1.6 m."""
-    assert PARAMS.preferred_range_m == PREFERRED_M
-    far = (Detection("car", TARGET, 0.55), Detection("car", LOOK_ALIKE, 0.5))
-    bases: list[PlanarPose] = []
-
-    def looks(n: int, base: PlanarPose):
-        bases.append(base)
-        return far
-
-    h = _scripted(looks)
-    h.say(ShowRequest, symbol="car")
-    h.advance(30.0)
-    assert len(bases) >= 2
-    places = [TARGET[:2], LOOK_ALIKE[:2]]
-    assert _within(bases[1], places, PREFERRED_M), bases[1]
-    assert _near(bases[1])
-
-
-def test_places_shown_beyond_the_preferred_range_are_compared_nearer():
-    """This look shows both places, 1.4-1.5 m away: within the sure range, beyond the
-    preferred one. The GA drives nearer and compares there (before: it took this look as the
-    comparison)."""
-    start = PlanarPose(x_m=0.6, y_m=0.7, yaw_rad=0.0)
-    places = [TARGET[:2], LOOK_ALIKE[:2]]
-    assert _near(start) and not _within(start, places, PREFERRED_M)
-    bases: list[PlanarPose] = []
-
-    def looks(n: int, base: PlanarPose):
-        bases.append(base)
-        return (Detection("car", TARGET, 0.55), Detection("car", LOOK_ALIKE, 0.5))
-
-    h = _scripted(looks)
-    h.base = start
-    h.say(ShowRequest, symbol="car")
-    h.advance(30.0)
-    assert len(bases) >= 2 and _within(bases[1], places, PREFERRED_M), bases
-
-
 def test_a_comparing_look_that_cannot_tell_two_places_apart_is_repeated_nearer():
     """Similar-colour seed 48: three places compared from 1.1-1.5 m scored within 0.04 of each
     other, and the GA planned on the look's best, a look-alike. When the comparing look's two
     best lie within the switch margin, the GA looks once more at the two likeliest from within
     the preferred range, and that look decides."""
+    assert PARAMS.preferred_range_m == PREFERRED_M
     target, rival, third = (2.0, 0.0, 0.05), (2.0, 0.3, 0.05), (2.9, 0.15, 0.05)
     pair = [target[:2], rival[:2]]
     assert (
