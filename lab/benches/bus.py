@@ -112,8 +112,6 @@ def run_peer(connect: str, root: str, stop: threading.Event) -> None:
     with ZenohBus(BusConfig(mode="peer", connect=[connect], root=root)) as bus:
         keys = bus.keys
         session = bus.session
-        raw_pong = session.declare_publisher(keys.bench("raw-pong"))
-        raw_ping = session.declare_subscriber(keys.bench("raw-ping"))
         raw_cb_pong = session.declare_publisher(keys.bench("rawcb-pong"))
         session.declare_subscriber(
             keys.bench("rawcb-ping"),
@@ -122,62 +120,35 @@ def run_peer(connect: str, root: str, stop: threading.Event) -> None:
         bus_ping = bus.subscribe(keys.bench("bus-ping"), capacity=1024)
         flood = bus.subscribe(keys.bench("flood"), capacity=1_000_000)
 
-        def raw_echo() -> None:
-            while not stop.is_set():
-                try:
-                    sample = raw_ping.recv()
-                except Exception:  # noqa: BLE001 - the subscriber is gone at shutdown
-                    return
-                raw_pong.put(sample.payload.to_bytes(), encoding=sample.encoding)
+        def bytes_back(sample: zenoh.Sample) -> tuple[bytes, zenoh.Encoding]:
+            return sample.payload.to_bytes(), sample.encoding
 
-        raw_json_pong = session.declare_publisher(keys.bench("rawjson-pong"))
-        raw_json_ping = session.declare_subscriber(keys.bench("rawjson-ping"))
-        raw_codec_pong = session.declare_publisher(keys.bench("rawcodec-pong"))
-        raw_codec_ping = session.declare_subscriber(keys.bench("rawcodec-ping"))
-
-        def raw_json_echo() -> None:
-            while not stop.is_set():
-                try:
-                    sample = raw_json_ping.recv()
-                except Exception:  # noqa: BLE001 - the subscriber is gone at shutdown
-                    return
-                document = json.loads(sample.payload.to_bytes())
-                raw_json_pong.put(json.dumps(document, separators=(",", ":")).encode(), encoding=sample.encoding)
+        def json_back(sample: zenoh.Sample) -> tuple[bytes, zenoh.Encoding]:
+            document = json.loads(sample.payload.to_bytes())
+            return json.dumps(document, separators=(",", ":")).encode(), sample.encoding
 
         codec_encodings: dict[str, zenoh.Encoding] = {}
 
-        def raw_codec_echo() -> None:
-            while not stop.is_set():
-                try:
-                    sample = raw_codec_ping.recv()
-                except Exception:  # noqa: BLE001 - the subscriber is gone at shutdown
-                    return
-                message = decode(sample.payload.to_bytes(), str(sample.encoding), "link")
-                payload, encoding = encode(message)
-                zenoh_encoding = codec_encodings.get(encoding) or codec_encodings.setdefault(
-                    encoding, zenoh.Encoding(encoding)
-                )
-                raw_codec_pong.put(payload, encoding=zenoh_encoding)
+        def codec_back(sample: zenoh.Sample) -> tuple[bytes, zenoh.Encoding]:
+            payload, encoding = encode(decode(sample.payload.to_bytes(), str(sample.encoding), "link"))
+            return payload, codec_encodings.get(encoding) or codec_encodings.setdefault(
+                encoding, zenoh.Encoding(encoding)
+            )
 
-        spin_pong = session.declare_publisher(keys.bench("rawspin-pong"))
-        spin_ping = session.declare_subscriber(keys.bench("rawspin-ping"))
-        message = _control_message(0)
-        payload, encoding = encode(message)
+        payload, encoding = encode(_control_message(0))
         peer_job_ns = _job_ns(lambda: encode(decode(payload, encoding, "link")))
 
-        def raw_spin_echo() -> None:
-            while not stop.is_set():
-                try:
-                    sample = spin_ping.recv()
-                except Exception:  # noqa: BLE001 - the subscriber is gone at shutdown
-                    return
-                _spin(peer_job_ns)
-                spin_pong.put(sample.payload.to_bytes(), encoding=sample.encoding)
+        def spin_back(sample: zenoh.Sample) -> tuple[bytes, zenoh.Encoding]:
+            _spin(peer_job_ns)
+            return sample.payload.to_bytes(), sample.encoding
 
-        threading.Thread(target=raw_spin_echo, daemon=True).start()
-        threading.Thread(target=raw_echo, daemon=True).start()
-        threading.Thread(target=raw_json_echo, daemon=True).start()
-        threading.Thread(target=raw_codec_echo, daemon=True).start()
+        for prefix, back in (
+            ("raw", bytes_back),
+            ("rawjson", json_back),
+            ("rawcodec", codec_back),
+            ("rawspin", spin_back),
+        ):
+            _start_echo(session, keys, prefix, back, stop)
         threading.Thread(target=_serve_one_way, args=(bus, stop), daemon=True).start()
         token = bus.declare_presence(PEER_ID)
         flood_count = 0
@@ -200,6 +171,30 @@ def run_peer(connect: str, root: str, stop: threading.Event) -> None:
                 else:
                     flood_count += 1
         token.close()
+
+
+def _start_echo(
+    session: zenoh.Session,
+    keys,
+    prefix: str,
+    back: Callable[[zenoh.Sample], tuple[bytes, zenoh.Encoding]],
+    stop: threading.Event,
+) -> None:
+    """A thread answering each sample on ``{prefix}-ping`` (FIFO channel, ``recv()`` on it)
+    with what ``back`` makes of it, on ``{prefix}-pong``, until ``stop`` or shutdown."""
+    pong = session.declare_publisher(keys.bench(f"{prefix}-pong"))
+    ping = session.declare_subscriber(keys.bench(f"{prefix}-ping"))
+
+    def echo() -> None:
+        while not stop.is_set():
+            try:
+                sample = ping.recv()
+            except Exception:  # noqa: BLE001 - the subscriber is gone at shutdown
+                return
+            payload, encoding = back(sample)
+            pong.put(payload, encoding=encoding)
+
+    threading.Thread(target=echo, daemon=True).start()
 
 
 def _wait_for_peer(bus: Bus, timeout_s: float) -> None:
