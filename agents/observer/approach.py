@@ -43,7 +43,9 @@ class DriveParams:
     observation heading may turn from facing the GA (the calibration turned it at most 15 deg;
     beyond about 25 deg the GA leaves the 57 deg field of view). ``observation_planner``: which
     observation pose a plan acts from (agents/planning/planners.py: expected-time, nearest, stay).
-    ``view``: the camera's geometry (agents/observer/view.py), from the description too."""
+    ``view``: the camera's geometry (agents/observer/view.py), from the description too.
+    ``obstacle_cell_m``: a seen cluster wider than this (in radius) is remembered as a disc per
+    square of this side (:func:`cluster_discs`)."""
 
     workspace_m: tuple[float, float, float, float] | None = None
     static_obstacles: tuple[Disc, ...] = ()
@@ -55,6 +57,7 @@ class DriveParams:
     gesturer_radius_m: float = 0.15
     safety_margin_m: float = 0.05
     min_object_radius_m: float = 0.05
+    obstacle_cell_m: float = 0.2
     pick_distance_m: tuple[float, float] = (0.42, 0.72)
     pick_reach_m: tuple[float, float] = (0.2, 0.75)
     pick_half_angle_rad: float = math.radians(35.0)
@@ -158,6 +161,30 @@ def cluster_disc(cluster: Cluster, min_radius_m: float) -> Disc:
     centre = cluster.centroid_m[:2]
     radius = float(np.max(np.hypot(*(cluster.points_m[:, :2] - centre).T))) if cluster.point_count else 0.0
     return Disc(float(centre[0]), float(centre[1]), max(radius, min_radius_m))
+
+
+def cluster_discs(cluster: Cluster, min_radius_m: float, cell_m: float) -> tuple[Disc, ...]:
+    """The cluster's floor footprint as discs that cover every point (metres, world frame):
+    one disc (:func:`cluster_disc`) when its radius is at most ``cell_m``; a larger cluster (a
+    low wall, furniture) as one disc per occupied square of side ``cell_m``, each through its
+    own points, so that the floor beside a long thin wall stays usable (one disc of a 0.8 m
+    wall's half-length would close 0.4 m on either side of it). Hand-written: binning points
+    on a grid is a few lines of numpy."""
+    if cell_m <= 0:
+        raise ValueError(f"cell_m must be positive, got {cell_m}")
+    whole = cluster_disc(cluster, min_radius_m)
+    if whole.radius_m <= cell_m or cluster.point_count == 0:
+        return (whole,)
+    xy = cluster.points_m[:, :2]
+    cells = np.floor((xy - xy.min(axis=0)) / cell_m).astype(np.int64)
+    _, which = np.unique(cells, axis=0, return_inverse=True)
+    discs = []
+    for index in range(int(which.max()) + 1):
+        member = xy[which.ravel() == index]
+        centre = member.mean(axis=0)
+        radius = float(np.max(np.hypot(*(member - centre).T)))
+        discs.append(Disc(float(centre[0]), float(centre[1]), max(radius, min_radius_m)))
+    return tuple(discs)
 
 
 def grid_spec(params: DriveParams) -> GridSpec:

@@ -17,7 +17,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
-from agents.observer.approach import DriveParams, cluster_disc, seen_empty
+from agents.observer.approach import DriveParams, cluster_discs, seen_empty
 from agents.observer.floor_seen import FloorSeen
 from agents.observer.perception.frames import RgbdFrame
 from agents.observer.perception.segmentation import Cluster
@@ -37,12 +37,19 @@ class ObstacleMemory:
     this_task: tuple[Disc, ...] = ()
 
     def seen(
-        self, clusters: Sequence[Cluster], frame: RgbdFrame, min_object_radius_m: float, range_m: tuple[float, float]
+        self,
+        clusters: Sequence[Cluster],
+        frame: RgbdFrame,
+        min_object_radius_m: float,
+        range_m: tuple[float, float],
+        cell_m: float,
     ) -> ObstacleMemory:
-        """After a view: the objects it shows, plus older ones it neither covers nor shows free
-        space at (objects moved by the experimenter leave no stale obstacle). ``range_m`` is
-        the depth range (min, max) within which the frame can show the floor free."""
-        fresh = tuple(cluster_disc(c, min_object_radius_m) for c in clusters)
+        """After a view: what it shows standing on the floor (objects and anything too large
+        to be one), plus older obstacles it neither covers nor shows free space at (objects
+        moved by the experimenter leave no stale obstacle). ``range_m`` is the depth range
+        (min, max) within which the frame can show the floor free; ``cell_m`` how finely a
+        large cluster is cut into discs (:func:`cluster_discs`)."""
+        fresh = tuple(disc for c in clusters for disc in cluster_discs(c, min_object_radius_m, cell_m))
         kept = tuple(
             d
             for d in self.known

@@ -324,7 +324,9 @@ def test_the_memory_keeps_what_this_task_saw_touched_and_put_down():
     assert memory.new_task().this_task == () and older in memory.new_task().known
     # a view of the floor where the put-down object was (it was taken away): gone from both
     view = _frame((-1.6, -1.0, 0.0))
-    seen = memory.seen([], view, DRIVE.min_object_radius_m, (DESCRIPTION.camera.min_range_m, 3.0))
+    seen = memory.seen(
+        [], view, DRIVE.min_object_radius_m, (DESCRIPTION.camera.min_range_m, 3.0), DRIVE.obstacle_cell_m
+    )
     assert Disc(0.0, -1.0, 0.06) not in seen.known and Disc(0.0, -1.0, 0.06) not in seen.this_task
 
 

@@ -299,7 +299,11 @@ class Acts:
     def remember(self, clusters: tuple[Cluster, ...] | list[Cluster], frame: RgbdFrame) -> None:
         params = self.resources.perception
         self.obstacles = self.obstacles.seen(
-            clusters, frame, self.resources.drive.min_object_radius_m, (params.min_range_m, params.max_range_m)
+            clusters,
+            frame,
+            self.resources.drive.min_object_radius_m,
+            (params.min_range_m, params.max_range_m),
+            self.resources.drive.obstacle_cell_m,
         )
 
     def touched(self, contact: Point2D | None) -> None:
@@ -312,7 +316,7 @@ class Acts:
     def look(self, frame: RgbdFrame, ga: PlanarPose | None, purpose: str = "look") -> None:
         """Segment a frame taken to see the way: remember its objects, show its cloud."""
         segmentation = perceive(frame, ga, self.resources.perception, self.situation.rng(purpose))
-        self.remember(segmentation.objects, frame)
+        self.remember(segmentation.obstacles, frame)
         cloud = segmentation.above_floor
         self.show(CloudSeen(cloud.points_m, cloud.rgb))
 

@@ -11,7 +11,7 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from enum import Enum
 
 import numpy as np
@@ -38,7 +38,8 @@ class ObservationOutcome(str, Enum):
 class GestureObservation:
     """What one gesture gave. ``detection`` is from the during-frame with the most confident
     arm (or the last frame when none saw it); ``objects`` are that frame's candidates and
-    ``selection`` indexes into them. ``target`` and ``histogram`` are set on success only."""
+    ``selection`` indexes into them. ``target`` and ``histogram`` are set on success only.
+    ``large``: that frame's clusters too large to be objects (Segmentation.large)."""
 
     outcome: ObservationOutcome
     detection: GestureDetection
@@ -48,6 +49,12 @@ class GestureObservation:
     histogram: np.ndarray | None
     frames_seen: int
     frames_total: int
+    large: tuple[Cluster, ...] = ()
+
+    @property
+    def obstacles(self) -> tuple[Cluster, ...]:
+        """What the frame shows standing in the way (Segmentation.obstacles)."""
+        return self.objects + self.large
 
 
 def perceive(
@@ -102,10 +109,18 @@ def observe_gesture(
     if not seen:
         segmentation, detection = results[-1]
         return GestureObservation(
-            ObservationOutcome.NO_GESTURE_SEEN, detection, None, segmentation.objects, None, None, 0, len(results)
+            ObservationOutcome.NO_GESTURE_SEEN,
+            detection,
+            None,
+            segmentation.objects,
+            None,
+            None,
+            0,
+            len(results),
+            segmentation.large,
         )
     segmentation, detection = max(seen, key=lambda pair: pair[1].confidence)
-    return _select(detection, segmentation.objects, params, len(seen), len(results))
+    return replace(_select(detection, segmentation.objects, params, len(seen), len(results)), large=segmentation.large)
 
 
 def look_along_ray(
@@ -122,9 +137,10 @@ def look_along_ray(
     if observation.detection.ray is None:
         raise ValueError("look_along_ray: the observation has no pointing ray")
     segmentation = perceive(frame, ga_pose, params, rng)
-    return _select(
+    selected = _select(
         observation.detection, segmentation.objects, params, observation.frames_seen, observation.frames_total
     )
+    return replace(selected, large=segmentation.large)
 
 
 def ray_floor_point(ray: PointingRay, max_distance_m: float = 4.0) -> np.ndarray | None:
@@ -157,13 +173,20 @@ def _select(detection, objects, params: PerceptionParams, frames_seen: int, fram
 @dataclass(frozen=True)
 class ObjectSearch:
     """Result of looking for a symbol by its models in one frame: ``index`` into ``objects``
-    of the best-matching candidate when it is within theta, else None; ``matches`` per object."""
+    of the best-matching candidate when it is within theta, else None; ``matches`` per object;
+    ``large`` the frame's clusters too large to be objects (Segmentation.large)."""
 
     found: bool
     index: int | None
     target: Cluster | None
     matches: tuple[ModelMatch, ...]
     objects: tuple[Cluster, ...]
+    large: tuple[Cluster, ...] = ()
+
+    @property
+    def obstacles(self) -> tuple[Cluster, ...]:
+        """What the frame shows standing in the way (Segmentation.obstacles)."""
+        return self.objects + self.large
 
 
 def find_object_by_models(
@@ -175,7 +198,7 @@ def find_object_by_models(
 ) -> ObjectSearch:
     """Segment the frame and match every object candidate against ``models`` (one symbol's)."""
     segmentation = perceive(frame, ga_pose, params, rng)
-    return match_objects(segmentation.objects, models, params)
+    return replace(match_objects(segmentation.objects, models, params), large=segmentation.large)
 
 
 def match_objects(objects: Sequence[Cluster], models: Sequence[ObjectModel], params: PerceptionParams) -> ObjectSearch:

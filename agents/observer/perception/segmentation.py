@@ -104,12 +104,20 @@ def merge_fragments(clusters: list[Cluster], max_points: int, gap_m: float) -> l
 @dataclass(frozen=True)
 class Segmentation:
     """What one frame shows: the floor as seen, the downsampled above-floor points, object
-    candidates (largest first) and the GA's body (None when it is not in view)."""
+    candidates (largest first), the GA's body (None when it is not in view), and ``large``:
+    clusters with a side longer than any object (low walls, furniture), never candidates but
+    obstacles all the same (occluders seed 46 drove into a 0.61 m wall that was in view)."""
 
     floor: FloorPlane
     above_floor: ColouredCloud
     objects: tuple[Cluster, ...]
     ga_body: Cluster | None
+    large: tuple[Cluster, ...] = ()
+
+    @property
+    def obstacles(self) -> tuple[Cluster, ...]:
+        """Everything seen standing in the way: the object candidates and the large clusters."""
+        return self.objects + self.large
 
 
 def cluster_labels(points_m: np.ndarray, tolerance_m: float, min_points: int) -> np.ndarray:
@@ -152,6 +160,7 @@ def segment_scene(
     labels = cluster_labels(above.points_m, params.cluster_tolerance_m, params.cluster_min_points)
     body_parts: list[np.ndarray] = []
     objects: list[Cluster] = []
+    large: list[Cluster] = []
     for label in range(int(labels.max(initial=-1)) + 1):
         member = labels == label
         points = above.points_m[member]
@@ -163,6 +172,7 @@ def segment_scene(
         if points.shape[0] < params.min_object_points:
             continue
         if np.ptp(points, axis=0).max() > params.max_object_extent_m:
+            large.append(Cluster(points, above.rgb[member]))
             continue
         floating = float(floor.height_m(points).min()) > params.max_object_base_m
         if floating and (frame is None or not frame.touches_border(points)):
@@ -173,4 +183,4 @@ def segment_scene(
     if body_parts:
         member = np.logical_or.reduce(body_parts)
         ga_body = Cluster(above.points_m[member], above.rgb[member])
-    return Segmentation(floor, above, tuple(objects), ga_body)
+    return Segmentation(floor, above, tuple(objects), ga_body, tuple(large))
