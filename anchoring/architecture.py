@@ -58,6 +58,8 @@ PURE_MODULES: tuple[str, ...] = (
     "agents.gesturer.perception.gdt",
     "agents.gesturer.perception.localization",
     "agents.gesturer.perception.model",
+    "agents.gesturer.perception.floor_obstacles",
+    "agents.gesturer.unknown_obstacles",
     # the observer: task planning, dialogue policy, perception, activities, telemetry builders
     "agents.observer.tasks.execution",
     "agents.observer.tasks.planner",

@@ -31,10 +31,11 @@ import threading
 import time
 from collections import deque
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from agents.gesturer.locate import FrameError, average_pose, decode_frame, seen_objects, sighting_of
 from agents.gesturer.memory import Detection
+from agents.gesturer.perception.floor_obstacles import FloorObstacleParams, floor_obstacles
 from agents.gesturer.perception.model import ClassModel
 from agents.gesturer.plan_in_view import ViewLimit, plan_in_view, view_limit
 from agents.gesturer.plan_viz import coverage_grid, plan_grids, plan_summary
@@ -97,11 +98,13 @@ class NodeOptions:
     fewer readings are used (at least one); ``camera_timeout_s``: wall-clock bound on one camera
     request (the world answers at the current tick, P-4.8). A message stamped after the
     current Clock waits for it, and is refused once a later Clock shows it bogus (P-4.15).
+    ``floor``: how a frame's floor is told from what stands on it (perception/floor_obstacles.py).
     """
 
     positioning_samples: int = 8
     positioning_wait_s: float = 2.0
     camera_timeout_s: float = 20.0
+    floor: FloorObstacleParams = field(default_factory=FloorObstacleParams)
 
     def __post_init__(self) -> None:
         if self.positioning_samples < 1:
@@ -490,7 +493,14 @@ class GesturerNode:
             for agent, reading in self._latest_pose.items()
             if agent != self.agent_id
         )
-        return Located(intent.request_id, base, sighting, detections, robots)
+        floor = floor_obstacles(
+            decoded.rgb,
+            decoded.camera_matrix,
+            decoded.cam2world,
+            [(float(o.centroid_m[0]), float(o.centroid_m[1])) for o in objects],
+            self.options.floor,
+        )
+        return Located(intent.request_id, base, sighting, detections, robots, floor)
 
     # -- planning -----------------------------------------------------------------------------------
     def _plan(self, intent: PlanPointingPose) -> None:

@@ -54,6 +54,7 @@ import numpy as np
 
 from agents.gesturer.ik import ArmSolution, arm_move_duration_s, solve_pointing
 from agents.gesturer.memory import Detection, ObjectMemory, Remembered, remember
+from agents.gesturer.perception.floor_obstacles import FloorView
 from agents.gesturer.policy_types import (
     PREPARING_PHASES,
     ArmFinished,
@@ -98,6 +99,7 @@ from agents.gesturer.search import (
     uncovered_near,
     view_template,
 )
+from agents.gesturer.unknown_obstacles import obstacles_after_look
 from agents.planning.grid import Disc
 from agents.planning.lattice import MotionParams
 from agents.runtime.logs import LogLevel
@@ -681,12 +683,32 @@ class GesturerPolicy:
             s.state.memory, _detections(event, conv.symbol), event.base, s.now_ns, in_view, config.memory
         )
         s.set(memory=memory)
+        if event.floor is not None:
+            self._remember_floor(s, event.floor, event.robots_xy_m)
         for entry in dropped:
             s.log(INFO, f"forgot {entry.symbol or 'an object'} at {_xy(entry.xyz_m)}: looks at its place missed it")
         search = conv.search
         if search is not None and search.coverage is not None and event.sighting is None:
             coverage = after_look(search.coverage, _search_map(config), self.view, event.base, config.search)
             s.conv(search=replace(search, coverage=coverage))
+
+    def _remember_floor(self, s: _Step, floor: FloorView, robots_xy_m: tuple[tuple[float, float], ...]) -> None:
+        """What the look shows standing on the floor that it cannot recognise becomes obstacles
+        (agents/gesturer/unknown_obstacles.py); what it shows free is dropped."""
+        search_map = s.config.search_map
+
+        def inside_map(x_m: float, y_m: float) -> bool:
+            if search_map is None:
+                return True
+            return bool(search_map.spec.cells_of(np.asarray(x_m), np.asarray(y_m))[2])
+
+        robots = tuple(Disc(x, y, ROBOT_RADIUS_M + 0.1) for x, y in robots_xy_m)
+        obstacles, added, dropped = obstacles_after_look(
+            s.state.seen_obstacles, floor, inside_map, robots, s.config.seen_obstacles
+        )
+        s.set(seen_obstacles=obstacles)
+        if added or dropped:
+            s.log(DEBUG, f"camera: {added} unknown obstacle discs seen, {dropped} seen gone; {len(obstacles)} kept")
 
     def _search(self, s: _Step, event: Located) -> None:
         """Look for a target not (or no longer) in view: accept first (P-5.3), turn through a
@@ -802,7 +824,7 @@ class GesturerPolicy:
             return False
         conv = s.state.conversation
         robots = () if conv is None else conv.robots_xy_m
-        to = _retreat_point(s.config, base, sighting, near_m + 0.35, s.state.contacts, robots)
+        to = _retreat_point(s.config, base, sighting, near_m + 0.35, s.state.unknown_obstacles, robots)
         if to is None:
             return False
         ahead = (to[0] - base.x_m) * math.cos(base.yaw_rad) + (to[1] - base.y_m) * math.sin(base.yaw_rad) < 0.0
@@ -862,7 +884,7 @@ class GesturerPolicy:
         ):
             return False
         ux, uy = (base.x_m - tx) / distance_m, (base.y_m - ty) / distance_m
-        discs = [(d.x_m, d.y_m, d.radius_m) for d in s.state.contacts]
+        discs = [(d.x_m, d.y_m, d.radius_m) for d in s.state.unknown_obstacles]
         discs += [(float(p[0]), float(p[1]), 0.1) for p in sighting.objects_xyz_m]
         discs += [(x, y, ROBOT_RADIUS_M) for x, y in robots_xy_m]
         footprint_m = config.body.base.footprint_radius_m
@@ -1155,7 +1177,7 @@ class GesturerPolicy:
         request_id = s.new_id()
         s.conv(sighting=sighting)
         s.intents.append(
-            PlanPointingPose(request_id, conv.symbol, conv.round, base, sighting, conv.avoid, s.state.contacts)
+            PlanPointingPose(request_id, conv.symbol, conv.round, base, sighting, conv.avoid, s.state.unknown_obstacles)
         )
         s.set(phase=Phase.PLANNING, pending_id=request_id)
 
@@ -1291,10 +1313,11 @@ def _detections(event: Located, symbol: str) -> tuple[Detection, ...]:
 
 
 def _known_obstacles(state: GesturerState, event: Located) -> tuple[Disc, ...]:
-    """What the GA's base must keep off when it drives to a view: what it bumped into, every
-    object it remembers (a 0.1 m disc) and the other robots at the last look."""
+    """What the GA's base must keep off when it drives to a view: what it bumped into or saw
+    and cannot recognise, every object it remembers (a 0.1 m disc) and the other robots at the last look."""
     remembered = tuple(Disc(float(e.xyz_m[0]), float(e.xyz_m[1]), 0.1) for e in state.memory.entries)
-    return state.contacts + remembered + tuple(Disc(x, y, ROBOT_RADIUS_M) for x, y in event.robots_xy_m)
+    robots = tuple(Disc(x, y, ROBOT_RADIUS_M) for x, y in event.robots_xy_m)
+    return state.unknown_obstacles + remembered + robots
 
 
 def _seen_before(entry: Remembered | None, incumbent: Remembered) -> bool:

@@ -20,8 +20,10 @@ import numpy as np
 
 from agents.gesturer.ik import ArmSolution
 from agents.gesturer.memory import Detection, MemoryParams, ObjectMemory
+from agents.gesturer.perception.floor_obstacles import FloorView
 from agents.gesturer.rivals import RivalViewParams
 from agents.gesturer.search import SearchMap, SearchParams
+from agents.gesturer.unknown_obstacles import SeenObstacleParams
 from agents.planning.grid import Disc, GridSpec
 from agents.runtime.logs import LogLevel
 from agents.runtime.sequence import SeqFilter, with_seq
@@ -78,7 +80,8 @@ class PolicyConfig:
     scores of the target and its best look-alike lay within 0.05 of each other in 17 of 134
     views measured offline on similar-colour scenes), so that two objects scored alike do not
     use up the re-plans. ``rivals``: the comparing look at a symbol's places that look alike, once per
-    conversation before it plans (agents/gesturer/rivals.py).
+    conversation before it plans (agents/gesturer/rivals.py). ``seen_obstacles``: how what
+    its camera shows of unknown things becomes obstacle discs (agents/gesturer/unknown_obstacles.py).
     """
 
     agent_id: str
@@ -105,6 +108,7 @@ class PolicyConfig:
     memory: MemoryParams = field(default_factory=MemoryParams)
     contact_radius_m: float = 0.1
     rivals: RivalViewParams = field(default_factory=RivalViewParams)
+    seen_obstacles: SeenObstacleParams = field(default_factory=SeenObstacleParams)
 
 
 # -- what perception and planning hand back ----------------------------------------------------
@@ -156,7 +160,8 @@ class Located:
     ``detections``: every known object found in the frame with its symbol, for the object
     memory (None: only ``sighting`` is known, its other objects are remembered without a
     symbol); ``robots_xy_m``: where the other robots stood (positioning system, P-6.5), so a
-    search does not drive into them.
+    search does not drive into them; ``floor``: where the frame shows things it cannot
+    recognise standing, and the floor free (agents/gesturer/perception/floor_obstacles.py).
 
     ``base`` is what IK points from at the confirm step: its yaw error goes straight into the
     pointing direction (2 deg sigma in the demo), so a node should average a few positioning
@@ -168,6 +173,7 @@ class Located:
     sighting: Sighting | None
     detections: tuple[Detection, ...] | None = None
     robots_xy_m: tuple[tuple[float, float], ...] = ()
+    floor: FloorView | None = None
 
 
 @dataclass(frozen=True)
@@ -481,9 +487,17 @@ class GesturerState:
     shutting_down: bool = False
     memory: ObjectMemory = field(default_factory=ObjectMemory)
     contacts: tuple[Disc, ...] = ()
+    seen_obstacles: tuple[Disc, ...] = ()
+    """What its camera showed standing on the floor that it cannot recognise
+    (agents/gesturer/unknown_obstacles.py)."""
     anchored: tuple[tuple[str, tuple[float, float, float]], ...] = ()
     """(symbol, where the target stood, m) of the conversations that ended anchored, the last
     per symbol: what the peer now knows by that name."""
+
+    @property
+    def unknown_obstacles(self) -> tuple[Disc, ...]:
+        """Everything it must plan round and has no model of: bumps and what its camera saw."""
+        return self.contacts + self.seen_obstacles
 
     def anchored_at(self, symbol: str) -> tuple[float, float, float] | None:
         return next((xyz for name, xyz in self.anchored if name == symbol), None)

@@ -13,6 +13,7 @@ from collections.abc import Callable
 
 import numpy as np
 
+from agents.gesturer.perception.floor_obstacles import FloorView
 from agents.gesturer.policy import NS_PER_S, GesturerPolicy
 from agents.gesturer.policy_types import (
     ArmFinished,
@@ -61,6 +62,7 @@ class Harness:
         self.now_ns = 0
         self.base = PlanarPose(x_m=0.0, y_m=0.0, yaw_rad=0.0)
         self.robots_xy_m: tuple[tuple[float, float], ...] = ()  # the other robots every look reports
+        self.floor_of: Callable[[CaptureAndLocate], FloorView | None] = lambda intent: None  # each look's floor
         self.sent: list[tuple[str, Message]] = []
         self.intents: list[tuple[int, Intent]] = []
         self.locates: list[CaptureAndLocate] = []
@@ -93,7 +95,8 @@ class Harness:
         elif isinstance(intent, CaptureAndLocate):
             self.locates.append(intent)
             sighting = self.locate(intent, len(self.locates))
-            self._later(0.5, Located(intent.request_id, self.base, sighting, robots_xy_m=self.robots_xy_m))
+            floor = self.floor_of(intent)
+            self._later(0.5, Located(intent.request_id, self.base, sighting, robots_xy_m=self.robots_xy_m, floor=floor))
         elif isinstance(intent, TurnInPlace):
             self.base = PlanarPose(x_m=self.base.x_m, y_m=self.base.y_m, yaw_rad=intent.final_yaw_rad)
             self._later(1.0, MotionFinished(intent.command_id, "arrived"))
