@@ -33,6 +33,8 @@ from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
+import numpy as np
+
 from agents.gesturer.locate import FrameError, average_pose, decode_frame, seen_objects, sighting_of
 from agents.gesturer.memory import Detection
 from agents.gesturer.perception.floor_obstacles import FloorObstacleParams, floor_obstacles
@@ -136,6 +138,7 @@ class GesturerNode:
         self.scene = scene
         self.options = options
         self.progress = progress or (lambda line: None)
+        self._floor_lab: np.ndarray | None = None  # the floor's colour, from the first frame that showed it plain
         keys = bus.keys
         self.shell = AgentShell(
             bus,
@@ -499,7 +502,10 @@ class GesturerNode:
             decoded.cam2world,
             [(float(o.centroid_m[0]), float(o.centroid_m[1])) for o in objects],
             self.options.floor,
+            self._floor_lab,
         )
+        if self._floor_lab is None:
+            self._floor_lab = floor.floor_lab  # the first plain floor sets the colour
         return Located(intent.request_id, base, sighting, detections, robots, floor)
 
     # -- planning -----------------------------------------------------------------------------------

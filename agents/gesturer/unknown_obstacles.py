@@ -19,14 +19,19 @@ from agents.planning.grid import Disc
 @dataclass(frozen=True)
 class SeenObstacleParams:
     """``radius_m``: the disc given to each bottom point, centred ``depth_m`` behind it (the
-    camera sees a thing's near face only); ``spacing_m``: points nearer than this to a disc
-    already made from the same look add nothing; ``max_discs``: the newest kept (older ones
-    are far from where it works now)."""
+    camera sees a thing's near face only; a thing nearer than the camera sees the floor gets
+    its disc on the nearest floor in view, not behind it); ``spacing_m``: points nearer than
+    this to a disc already made from the same look add nothing; ``max_discs``: how many are
+    kept, the newest (a bound on the planners' work; the oldest are dropped first)."""
 
     radius_m: float = 0.08
     depth_m: float = 0.05
     spacing_m: float = 0.08
     max_discs: int = 400
+
+    def __post_init__(self) -> None:
+        if self.radius_m <= 0 or self.depth_m < 0 or self.spacing_m < 0 or self.max_discs < 1:
+            raise ValueError("radius_m must be positive, depth_m and spacing_m not negative, max_discs at least 1")
 
 
 def obstacles_after_look(
@@ -41,23 +46,22 @@ def obstacles_after_look(
     how many were added and how many dropped."""
     origin = floor.cam2world[:3, 3]
     fresh: list[Disc] = []
-    for x_m, y_m in floor.points_xy_m:
+    for (x_m, y_m), under_view in zip(floor.points_xy_m, floor.under_view):
         if not inside_map(float(x_m), float(y_m)):
             continue
         if any(math.dist((x_m, y_m), (r.x_m, r.y_m)) <= r.radius_m for r in robots):
             continue
         away = math.atan2(y_m - origin[1], x_m - origin[0])
-        disc = Disc(
-            float(x_m + params.depth_m * math.cos(away)), float(y_m + params.depth_m * math.sin(away)), params.radius_m
-        )
+        depth_m = 0.0 if under_view else params.depth_m
+        disc = Disc(float(x_m + depth_m * math.cos(away)), float(y_m + depth_m * math.sin(away)), params.radius_m)
         if all(math.dist((disc.x_m, disc.y_m), (d.x_m, d.y_m)) >= params.spacing_m for d in fresh):
             fresh.append(disc)
+    shown_free = [floor.shows_free(d.x_m, d.y_m) for d in obstacles]
     kept = [
         d
-        for d in obstacles
-        if not floor.shows_free(d.x_m, d.y_m)
-        and all(math.dist((d.x_m, d.y_m), (f.x_m, f.y_m)) >= params.spacing_m for f in fresh)
+        for d, free in zip(obstacles, shown_free)
+        if not free and all(math.dist((d.x_m, d.y_m), (f.x_m, f.y_m)) >= params.spacing_m for f in fresh)
     ]
-    dropped = sum(1 for d in obstacles if floor.shows_free(d.x_m, d.y_m))
+    dropped = sum(shown_free)
     merged = (*kept, *fresh)[-params.max_discs :]
     return tuple(merged), len(fresh), dropped

@@ -8,7 +8,10 @@ returns a new memory, which the node keeps from one activity and one task to the
 - ``floor``: where the floor was seen free (floor_seen.py), so that a pick knows whether an
   object nobody saw could be in the gripper's cone;
 - ``this_task``: the obstacles seen, touched or put down since the task began (the
-  experimenter moves objects only between tasks, so these are where they were seen).
+  experimenter moves objects only between tasks, so these are where they were seen);
+- ``large``: those of ``known`` cut from clusters too large to be objects (a low wall,
+  furniture): obstacles, but never pointed at, picked or put aside, so they get no blind zone
+  and are no neighbour to move.
 """
 
 from __future__ import annotations
@@ -35,21 +38,29 @@ class ObstacleMemory:
     contacts: tuple[Disc, ...] = ()
     floor: FloorSeen = field(default_factory=FloorSeen)
     this_task: tuple[Disc, ...] = ()
+    large: tuple[Disc, ...] = ()
+
+    @property
+    def objects(self) -> tuple[Disc, ...]:
+        """What may be an object: every obstacle remembered but the large ones."""
+        return tuple(d for d in self.known if d not in self.large)
 
     def seen(
         self,
-        clusters: Sequence[Cluster],
+        objects: Sequence[Cluster],
+        large: Sequence[Cluster],
         frame: RgbdFrame,
         min_object_radius_m: float,
         range_m: tuple[float, float],
         cell_m: float,
     ) -> ObstacleMemory:
-        """After a view: what it shows standing on the floor (objects and anything too large
-        to be one), plus older obstacles it neither covers nor shows free space at (objects
-        moved by the experimenter leave no stale obstacle). ``range_m`` is the depth range
-        (min, max) within which the frame can show the floor free; ``cell_m`` how finely a
-        large cluster is cut into discs (:func:`cluster_discs`)."""
-        fresh = tuple(disc for c in clusters for disc in cluster_discs(c, min_object_radius_m, cell_m))
+        """After a view: the objects it shows and what is too large to be one (cut into discs
+        of ``cell_m`` squares, :func:`cluster_discs`), plus older obstacles it neither covers
+        nor shows free space at (objects moved by the experimenter leave no stale obstacle).
+        ``range_m`` is the depth range (min, max) within which the frame can show the floor
+        free."""
+        fresh_large = tuple(disc for c in large for disc in cluster_discs(c, min_object_radius_m, cell_m))
+        fresh = tuple(disc for c in objects for disc in cluster_discs(c, min_object_radius_m, cell_m)) + fresh_large
         kept = tuple(
             d
             for d in self.known
@@ -57,8 +68,14 @@ class ObstacleMemory:
             and not seen_empty(frame, d, range_m[0], range_m[1])
         )
         still = tuple(d for d in self.this_task if d in kept)
+        kept_large = tuple(d for d in self.large if d in kept)
         return ObstacleMemory(
-            kept + fresh, fresh, self.contacts, self.floor.with_view(frame, range_m[1]), still + fresh
+            kept + fresh,
+            fresh,
+            self.contacts,
+            self.floor.with_view(frame, range_m[1]),
+            still + fresh,
+            kept_large + fresh_large,
         )
 
     def touched(self, me: PlanarPose, contact: Point2D | None, drive: DriveParams) -> tuple[ObstacleMemory, str]:
@@ -71,7 +88,12 @@ class ObstacleMemory:
             disc = Disc(contact.x_m + 0.05 * math.cos(away), contact.y_m + 0.05 * math.sin(away), 0.06)
             return (
                 ObstacleMemory(
-                    (*self.known, disc), self.latest_view, (*self.contacts, disc), self.floor, (*self.this_task, disc)
+                    (*self.known, disc),
+                    self.latest_view,
+                    (*self.contacts, disc),
+                    self.floor,
+                    (*self.this_task, disc),
+                    self.large,
                 ),
                 f"drive blocked at ({contact.x_m:.2f}, {contact.y_m:.2f}); remembered as an obstacle there",
             )
@@ -89,7 +111,12 @@ class ObstacleMemory:
         )
         return (
             ObstacleMemory(
-                self.known + discs, self.latest_view, self.contacts + discs, self.floor, self.this_task + discs
+                self.known + discs,
+                self.latest_view,
+                self.contacts + discs,
+                self.floor,
+                self.this_task + discs,
+                self.large,
             ),
             "drive blocked by something unseen; remembered as an obstacle ahead",
         )
@@ -99,14 +126,19 @@ class ObstacleMemory:
         seen free before may hold one now (multi-task seed 5 picked a ball shuffled onto floor
         seen free a task earlier); the obstacles are kept (a stale one costs a detour at most,
         and a view clears it), but none is this task's yet."""
-        return ObstacleMemory(self.known, self.latest_view, self.contacts)
+        return ObstacleMemory(self.known, self.latest_view, self.contacts, large=self.large)
 
     def placed(self, object_xy_m: tuple[float, float], radius_m: float) -> ObstacleMemory:
         """An object was put down at ``object_xy_m``: remember it as an obstacle (it may lie in
         the camera's blind zone from here, so no view would show it)."""
         disc = Disc(object_xy_m[0], object_xy_m[1], radius_m)
         return ObstacleMemory(
-            (*self.known, disc), (*self.latest_view, disc), self.contacts, self.floor, (*self.this_task, disc)
+            (*self.known, disc),
+            (*self.latest_view, disc),
+            self.contacts,
+            self.floor,
+            (*self.this_task, disc),
+            self.large,
         )
 
     def picked(self, object_xy_m: tuple[float, float]) -> ObstacleMemory:
@@ -116,4 +148,6 @@ class ObstacleMemory:
         def away(discs: tuple[Disc, ...]) -> tuple[Disc, ...]:
             return tuple(d for d in discs if math.dist((d.x_m, d.y_m), object_xy_m) > PICKED_RADIUS_M)
 
-        return ObstacleMemory(away(self.known), away(self.latest_view), self.contacts, self.floor, away(self.this_task))
+        return ObstacleMemory(
+            away(self.known), away(self.latest_view), self.contacts, self.floor, away(self.this_task), self.large
+        )

@@ -24,17 +24,17 @@ WALL = axis_box([1.5, 0.0, 0.1], [0.08, 0.8, 0.2], [110, 110, 104])  # across th
 SMALL = axis_box([1.0, -0.55, 0.05], [0.1, 0.1, 0.1], [30, 60, 200])  # a known object, detected
 
 
-def _view(boxes, known=(), rgb_floor=None) -> FloorView:
+def _view(boxes, known=(), rgb_floor=None, floor_lab=None) -> FloorView:
     frame = render(list(boxes), CAM2WORLD, INTRINSICS)
     rgb = frame.rgb if rgb_floor is None else rgb_floor(frame.rgb)
-    return floor_obstacles(rgb, K, CAM2WORLD, list(known), FloorObstacleParams())
+    return floor_obstacles(rgb, K, CAM2WORLD, list(known), FloorObstacleParams(), floor_lab)
 
 
 def test_the_bottom_of_a_wall_is_found_where_it_stands():
     view = _view([WALL])
     points = view.points_xy_m
     assert len(points) > 20
-    assert np.all(np.abs(points[:, 0] - 1.46) < 0.06), points[:, 0]
+    assert np.all(np.abs(points[:, 0] - 1.46) < 0.02), points[:, 0]  # the lowest pixel's ray
     assert np.all(np.abs(points[:, 1]) < 0.42)
     assert np.ptp(points[:, 1]) > 0.6  # the whole width of the wall in view
 
@@ -57,14 +57,47 @@ def test_the_floor_before_the_wall_is_seen_free_and_behind_it_is_not():
     assert _view([]).shows_free(1.7, 0.0)  # no wall: the same place is seen free
 
 
-def test_no_plain_floor_in_the_bottom_rows_gives_nothing():
-    def speckled(rgb):
-        noisy = rgb.copy()
-        noisy[-8:, ::2] = (20, 200, 20)
-        return noisy
+def test_specks_shorter_than_a_run_are_not_obstacles():
+    def specks(height_px):
+        def draw(rgb):
+            marked = rgb.copy()
+            for u in range(40, 280, 12):
+                marked[150 : 150 + height_px, u : u + 4] = (20, 20, 20)  # each over one scanned column
+            return marked
 
-    view = _view([WALL], rgb_floor=speckled)
-    assert len(view.points_xy_m) == 0 and not view.shows_free(1.0, 0.0)
+        return draw
+
+    assert len(_view([], rgb_floor=specks(2)).points_xy_m) == 0
+    assert len(_view([], rgb_floor=specks(3)).points_xy_m) > 10
+
+
+def test_no_plain_floor_in_the_bottom_rows_gives_nothing():
+    """Something nearer than the camera sees the floor, across 60 % of the bottom rows (its
+    colour is then their median), or all of them (then it is not the earlier frames' floor)."""
+
+    def covered(share):
+        def draw(rgb):
+            marked = rgb.copy()
+            marked[-40:, : int(share * rgb.shape[1])] = (90, 60, 40)
+            return marked
+
+        return draw
+
+    plain = _view([WALL])
+    assert plain.floor_lab is not None
+    for share, earlier in ((0.6, None), (0.6, plain.floor_lab), (1.0, plain.floor_lab)):
+        view = _view([WALL], rgb_floor=covered(share), floor_lab=earlier)
+        assert len(view.points_xy_m) == 0 and not view.shows_free(1.0, 0.0) and view.floor_lab is None
+    assert len(_view([WALL], rgb_floor=covered(0.05), floor_lab=plain.floor_lab).points_xy_m) > 20
+
+
+def test_a_thing_nearer_than_the_floor_in_view_gets_its_disc_on_the_nearest_floor_seen():
+    near = axis_box([0.45, 0.0, 0.2], [0.04, 0.04, 0.4], [90, 60, 40])  # a pole under the view, a few columns
+    view = _view([near])
+    assert len(view.points_xy_m) > 0 and view.under_view.all()
+    obstacles, *_ = obstacles_after_look((), view, lambda x, y: True, (), SeenObstacleParams())
+    nearest_floor_m = float(np.min(np.hypot(*view.points_xy_m.T)))
+    assert all(math.hypot(d.x_m, d.y_m) <= nearest_floor_m + 0.01 for d in obstacles)  # not pushed behind
 
 
 def test_seen_obstacles_are_added_spaced_kept_behind_and_dropped_where_shown_free():
@@ -83,6 +116,8 @@ def test_seen_obstacles_are_added_spaced_kept_behind_and_dropped_where_shown_fre
     robot = Disc(1.5, 0.0, 0.6)
     beside, *_ = obstacles_after_look((), view, lambda x, y: True, (robot,), params)
     assert all(math.dist((d.x_m, d.y_m), (1.5, 0.0)) > 0.55 for d in beside)
+    few, *_ = obstacles_after_look((hidden,), view, lambda x, y: True, (), SeenObstacleParams(max_discs=3))
+    assert len(few) == 3 and hidden not in few  # the newest kept
 
 
 def test_the_policy_plans_round_what_its_camera_saw():

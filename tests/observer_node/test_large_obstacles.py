@@ -11,7 +11,7 @@ import numpy as np
 from agents.observer.activities.base import Acts
 from agents.observer.approach import cluster_discs, occupancy
 from agents.observer.perception.params import PerceptionParams
-from agents.observer.perception.pipeline import perceive
+from agents.observer.perception.pipeline import find_object_by_models, perceive
 from agents.observer.perception.segmentation import Cluster
 from protocol.kinematics import base_to_world, frame_matrix
 from tests.observer_node.test_view_backoff import DESCRIPTION, DRIVE, INTRINSICS, _situation
@@ -39,7 +39,9 @@ def test_a_wall_longer_than_any_object_is_large_not_a_candidate():
     assert np.linalg.norm(segmentation.objects[0].centroid_m[:2] - [0.0, 0.45]) < 0.06
     assert len(segmentation.large) == 1
     assert np.ptp(segmentation.large[0].points_m[:, 0]) > 0.6
-    assert segmentation.obstacles == segmentation.objects + segmentation.large
+    # a search by stored models hands the obstacle memory the wall too
+    search = find_object_by_models(_frame(), [], None, PerceptionParams(), np.random.default_rng(0))
+    assert len(search.objects) == 1 and len(search.large) == 1
 
 
 def test_a_look_at_the_wall_remembers_it_and_the_route_keeps_the_footprint_off_it():
@@ -47,6 +49,7 @@ def test_a_look_at_the_wall_remembers_it_and_the_route_keeps_the_footprint_off_i
     acts.look(_frame(), None)
     known = acts.obstacles.known
     assert len(known) > 2  # the wall in several discs, and the ball
+    assert len(acts.obstacles.objects) == 1 and len(acts.obstacles.large) == len(known) - 1
     assert all(disc.radius_m <= DRIVE.obstacle_cell_m * math.sqrt(2.0) for disc in known)
     grid = occupancy(known, None, DRIVE)
     # Every place where the base's centre would bring its turning disc onto the wall is closed.

@@ -44,6 +44,7 @@ from agents.observer.floor_seen import FloorSeen, pick_region_points, unseen_pla
 from agents.observer.obstacles import ObstacleMemory
 from agents.observer.perception.frames import PinholeIntrinsics
 from agents.observer.perception.params import PerceptionParams
+from agents.observer.perception.pipeline import ObjectSearch
 from agents.planning.grid import Disc
 from agents.planning.lattice import MotionParams
 from protocol.kinematics import base_to_world, frame_matrix
@@ -222,7 +223,7 @@ def test_seen_floor_survives_contacts_picks_and_places():
     assert touched.floor == floor
     assert memory.picked((1.0, 0.0)).floor == floor and memory.placed((1.0, 0.0), 0.06).floor == floor
     acts = Acts(_situation((0.0, 0.0, 0.0), memory))
-    acts.remember([], _frame((0.0, 0.0, math.pi)))
+    acts.remember(ObjectSearch(False, None, None, (), ()), _frame((0.0, 0.0, math.pi)))  # a view of nothing
     assert acts.obstacles.floor.cells > floor.cells
 
 
@@ -325,7 +326,7 @@ def test_the_memory_keeps_what_this_task_saw_touched_and_put_down():
     # a view of the floor where the put-down object was (it was taken away): gone from both
     view = _frame((-1.6, -1.0, 0.0))
     seen = memory.seen(
-        [], view, DRIVE.min_object_radius_m, (DESCRIPTION.camera.min_range_m, 3.0), DRIVE.obstacle_cell_m
+        [], [], view, DRIVE.min_object_radius_m, (DESCRIPTION.camera.min_range_m, 3.0), DRIVE.obstacle_cell_m
     )
     assert Disc(0.0, -1.0, 0.06) not in seen.known and Disc(0.0, -1.0, 0.06) not in seen.this_task
 

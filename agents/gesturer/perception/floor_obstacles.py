@@ -25,9 +25,12 @@ import numpy as np
 
 @dataclass(frozen=True)
 class FloorObstacleParams:
-    """``reference_rows``: bottom image rows the floor's colour is taken from; a frame whose
-    reference rows vary by more than ``max_reference_spread`` (median absolute deviation, Lab
-    units) does not show a plain floor there and gives nothing. A pixel is not floor when its
+    """``reference_rows``: bottom image rows the floor's colour is taken from (their median).
+    A frame gives nothing when fewer than ``min_reference_share`` of those pixels lie within
+    ``min_colour_distance`` of it (something stands nearer than the camera sees the floor,
+    across much of the image), or when it lies farther than that from the floor colour of
+    earlier frames (something fills the whole bottom of the image: the GA facing a wall from
+    under 0.5 m). A pixel is not floor when its
     Lab distance from the reference exceeds ``min_colour_distance`` (Lab units; the shaded face
     of a grey wall is 70 away in the simulated rooms, anti-aliased floor edges under 10).
     ``min_run_px``: not-floor pixels in a column that make an obstacle's bottom (fewer are
@@ -38,7 +41,7 @@ class FloorObstacleParams:
     obstacle's bottom in its column."""
 
     reference_rows: int = 8
-    max_reference_spread: float = 6.0
+    min_reference_share: float = 0.9
     min_colour_distance: float = 14.0
     min_run_px: int = 3
     column_step_px: int = 4
@@ -46,15 +49,26 @@ class FloorObstacleParams:
     exclusion_m: float = 0.15
     free_margin_px: float = 3.0
 
+    def __post_init__(self) -> None:
+        if self.reference_rows < 1 or self.min_run_px < 1 or self.column_step_px < 1:
+            raise ValueError("reference_rows, min_run_px and column_step_px must be at least 1")
+        if not 0.0 < self.min_reference_share <= 1.0:
+            raise ValueError(f"min_reference_share must be in (0, 1], got {self.min_reference_share}")
+        if self.min_colour_distance <= 0 or self.max_range_m <= 0 or self.exclusion_m < 0 or self.free_margin_px < 0:
+            raise ValueError("min_colour_distance and max_range_m must be positive, the margins not negative")
+
 
 @dataclass(frozen=True)
 class FloorView:
     """What one frame says about the floor: ``points_xy_m`` (N, 2) where unknown things stand
-    (their bottoms, nearest the camera), and per scanned column ``columns_px`` the row of the
-    lowest not-floor pixel (``bottom_row_px``, -1 where the column shows floor up to the
-    horizon or to ``max_range_m``), for :meth:`shows_free`."""
+    (their bottoms, nearest the camera; ``under_view`` (N,) True where that bottom is the
+    image's last row, so the thing stands nearer than the camera sees the floor and the point
+    is the nearest floor in view, not its near face), and per scanned column ``columns_px``
+    the row of the lowest not-floor pixel (``bottom_row_px``, -1 where the column shows floor
+    up to the horizon or to ``max_range_m``), for :meth:`shows_free`."""
 
     points_xy_m: np.ndarray
+    under_view: np.ndarray
     columns_px: np.ndarray
     bottom_row_px: np.ndarray
     camera_matrix: np.ndarray
@@ -62,6 +76,9 @@ class FloorView:
     image_size_px: tuple[int, int]
     max_range_m: float
     free_margin_px: float
+    floor_lab: np.ndarray | None = None
+    """The floor colour this frame was read with (CIE Lab, OpenCV's 8-bit scale); None when
+    the frame gave nothing."""
 
     def shows_free(self, x_m: float, y_m: float) -> bool:
         """True when the floor at (x, y) was in view and seen free in this frame."""
@@ -91,13 +108,16 @@ def floor_obstacles(
     cam2world: np.ndarray,
     known_xy_m: Sequence[tuple[float, float]],
     params: FloorObstacleParams,
+    floor_lab: np.ndarray | None = None,
 ) -> FloorView:
     """Where unknown things stand on the floor in view of an (H, W, 3) uint8 RGB frame.
-    ``known_xy_m``: detected objects' floor centres, whose bottoms are left out."""
+    ``known_xy_m``: detected objects' floor centres, whose bottoms are left out;
+    ``floor_lab``: the floor colour of earlier frames (FloorView.floor_lab), if any."""
     height, width = rgb.shape[:2]
     columns = np.arange(params.column_step_px // 2, width, params.column_step_px)
     empty = FloorView(
         np.zeros((0, 2)),
+        np.zeros(0, dtype=bool),
         np.zeros(0),
         np.zeros(0),
         np.asarray(camera_matrix, float),
@@ -109,8 +129,10 @@ def floor_obstacles(
     lab = cv2.cvtColor(np.ascontiguousarray(rgb), cv2.COLOR_RGB2LAB).astype(np.float32)
     reference_px = lab[height - params.reference_rows :].reshape(-1, 3)
     reference = np.median(reference_px, axis=0)
-    spread = float(np.max(np.median(np.abs(reference_px - reference), axis=0)))
-    if spread > params.max_reference_spread:
+    near = np.linalg.norm(reference_px - reference, axis=1) <= params.min_colour_distance
+    if float(np.mean(near)) < params.min_reference_share:
+        return empty
+    if floor_lab is not None and float(np.linalg.norm(reference - floor_lab)) > params.min_colour_distance:
         return empty
     not_floor = (np.linalg.norm(lab - reference, axis=2) > params.min_colour_distance).astype(np.uint8)
     # A pixel stays only if the run of min_run_px pixels from it upwards is all not-floor.
@@ -124,6 +146,7 @@ def floor_obstacles(
     k = np.asarray(camera_matrix, float)
     rotation, origin = np.asarray(cam2world, float)[:3, :3], np.asarray(cam2world, float)[:3, 3]
     points: list[tuple[float, float]] = []
+    under: list[bool] = []
     for index in np.flatnonzero(any_run):
         u, v = float(columns[index]), bottom[index] + 0.5  # the lowest pixel's lower edge
         direction = rotation @ np.array([(u - k[0, 2]) / k[0, 0], (v - k[1, 2]) / k[1, 1], 1.0])
@@ -137,8 +160,10 @@ def floor_obstacles(
         if any(float(np.hypot(hit[0] - x, hit[1] - y)) <= params.exclusion_m for x, y in known_xy_m):
             continue
         points.append((float(hit[0]), float(hit[1])))
+        under.append(bool(bottom[index] >= height - 1))
     return FloorView(
         np.array(points, dtype=np.float64).reshape(-1, 2),
+        np.array(under, dtype=bool),
         columns.astype(np.float64),
         bottom,
         k,
@@ -146,4 +171,5 @@ def floor_obstacles(
         (width, height),
         params.max_range_m,
         params.free_margin_px,
+        reference,
     )

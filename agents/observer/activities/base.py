@@ -40,6 +40,17 @@ from protocol.messages import CameraFrame, PickResult, PlaceResult, PointingDone
 from protocol.messages.geometry import PlanarPose, Point2D
 
 
+class SeenClusters(Protocol):
+    """What a view's perception hands the obstacle memory (a Segmentation, a GestureObservation,
+    an ObjectSearch): its object candidates and what is too large to be an object."""
+
+    @property
+    def objects(self) -> tuple[Cluster, ...]: ...
+
+    @property
+    def large(self) -> tuple[Cluster, ...]: ...
+
+
 @dataclass(frozen=True)
 class ActivityParams:
     """How the activities go about their work (not what the policy decides).
@@ -296,10 +307,11 @@ class Acts:
     def place(self, at_xy_m: tuple[float, float] | None) -> None:
         self.requests.append(Place(at_xy_m))
 
-    def remember(self, clusters: tuple[Cluster, ...] | list[Cluster], frame: RgbdFrame) -> None:
+    def remember(self, seen: SeenClusters, frame: RgbdFrame) -> None:
         params = self.resources.perception
         self.obstacles = self.obstacles.seen(
-            clusters,
+            seen.objects,
+            seen.large,
             frame,
             self.resources.drive.min_object_radius_m,
             (params.min_range_m, params.max_range_m),
@@ -316,7 +328,7 @@ class Acts:
     def look(self, frame: RgbdFrame, ga: PlanarPose | None, purpose: str = "look") -> None:
         """Segment a frame taken to see the way: remember its objects, show its cloud."""
         segmentation = perceive(frame, ga, self.resources.perception, self.situation.rng(purpose))
-        self.remember(segmentation.obstacles, frame)
+        self.remember(segmentation, frame)
         cloud = segmentation.above_floor
         self.show(CloudSeen(cloud.points_m, cloud.rgb))
 

@@ -84,7 +84,7 @@ class Scan:
         models = situation.models_of(self.symbol)
         ga = situation.gesturer
         search = find_object_by_models(frame, models, ga, acts.resources.perception, situation.rng("detection"))
-        acts.remember(search.obstacles, frame)
+        acts.remember(search, frame)
         centre = search.target.centroid_m if search.found and search.target is not None else None
         acts.show(
             DecisionInput(

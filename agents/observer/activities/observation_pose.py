@@ -156,7 +156,7 @@ def plan_observation_route(
     objects = list(obstacles.known)
     ga_xy = (ga_pose[0], ga_pose[1])
     near_ga = [observation_no_go(ga_xy, drive), *unseen_zones(unseen_from, ga_xy)]
-    all_zones = blind_zones(objects, drive) + near_ga
+    all_zones = blind_zones(obstacles.objects, drive) + near_ga  # nobody points at a wall
     nothing: list[Disc] = []
     levels = ((all_zones, 0.25), (all_zones, drive.blind_radius_m), (near_ga, drive.blind_radius_m), (nothing, 0.25))
     planned: PlannedObservation | NoPlan = NoPlan("no plan")

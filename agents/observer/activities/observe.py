@@ -381,7 +381,7 @@ class Observe:
         params = acts.resources.perception
         frame = during.frame
         result = observe_gesture(list(self.before), [frame], ga, params, situation.rng("gesture"))
-        acts.remember(result.obstacles, frame)
+        acts.remember(result, frame)
         cloud = frame_to_cloud(
             frame, params.min_range_m, params.max_range_m, params.stride_px(frame.intrinsics.width_px)
         )
@@ -630,7 +630,7 @@ class Observe:
         result = look_along_ray(
             self.first, frame, situation.gesturer, acts.resources.perception, situation.rng("ray_look")
         )
-        acts.remember(result.obstacles, frame)
+        acts.remember(result, frame)
         earlier = self.kept or self.first
         # An earlier look's best, selected or ambiguous, nearer the ray than this one's stands:
         # demo-like seed 25 (seeds 24-47), the second look was ambiguous between objects near the

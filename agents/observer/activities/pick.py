@@ -126,7 +126,7 @@ def plan_pick(acts: Acts, obstacles: ObstacleMemory, target: tuple[float, float]
             (
                 math.dist((d.x_m, d.y_m), target) + d.radius_m
                 for d in remembered
-                if math.dist((d.x_m, d.y_m), target) <= TARGET_CLEARANCE_M
+                if math.dist((d.x_m, d.y_m), target) <= TARGET_CLEARANCE_M and d not in obstacles.large
             ),
             default=drive.min_object_radius_m,
         )
@@ -437,7 +437,8 @@ MOVE_ASIDE_RADIUS_M = 0.8
 
 
 def neighbour_to_move(acts: Acts, target: tuple[float, float]) -> tuple[float, float] | None:
-    """The known object near the target (not a contact point) whose absence leaves a pick pose
+    """The known object near the target (not a contact point, nothing too large to be an
+    object) whose absence leaves a pick pose
     of the target and that has a pick pose itself, nearest the observer first; None if none."""
     me = acts.situation.me
     assert me is not None, "a neighbour is chosen from the observer's pose"
@@ -445,7 +446,7 @@ def neighbour_to_move(acts: Acts, target: tuple[float, float]) -> tuple[float, f
     candidates = sorted(
         (
             d
-            for d in obstacles.known
+            for d in obstacles.objects
             if d not in obstacles.contacts
             and TARGET_CLEARANCE_M < math.dist((d.x_m, d.y_m), target) <= MOVE_ASIDE_RADIUS_M
         ),

@@ -51,11 +51,6 @@ class GestureObservation:
     frames_total: int
     large: tuple[Cluster, ...] = ()
 
-    @property
-    def obstacles(self) -> tuple[Cluster, ...]:
-        """What the frame shows standing in the way (Segmentation.obstacles)."""
-        return self.objects + self.large
-
 
 def perceive(
     frame: RgbdFrame,
@@ -182,11 +177,6 @@ class ObjectSearch:
     matches: tuple[ModelMatch, ...]
     objects: tuple[Cluster, ...]
     large: tuple[Cluster, ...] = ()
-
-    @property
-    def obstacles(self) -> tuple[Cluster, ...]:
-        """What the frame shows standing in the way (Segmentation.obstacles)."""
-        return self.objects + self.large
 
 
 def find_object_by_models(

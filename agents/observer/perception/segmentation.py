@@ -105,19 +105,15 @@ def merge_fragments(clusters: list[Cluster], max_points: int, gap_m: float) -> l
 class Segmentation:
     """What one frame shows: the floor as seen, the downsampled above-floor points, object
     candidates (largest first), the GA's body (None when it is not in view), and ``large``:
-    clusters with a side longer than any object (low walls, furniture), never candidates but
-    obstacles all the same (occluders seed 46 drove into a 0.61 m wall that was in view)."""
+    clusters standing on the floor as objects do but with a side longer than any object (low
+    walls, furniture), never candidates but obstacles all the same (occluders seed 46 drove
+    into a 0.61 m wall that was in view)."""
 
     floor: FloorPlane
     above_floor: ColouredCloud
     objects: tuple[Cluster, ...]
     ga_body: Cluster | None
     large: tuple[Cluster, ...] = ()
-
-    @property
-    def obstacles(self) -> tuple[Cluster, ...]:
-        """Everything seen standing in the way: the object candidates and the large clusters."""
-        return self.objects + self.large
 
 
 def cluster_labels(points_m: np.ndarray, tolerance_m: float, min_points: int) -> np.ndarray:
@@ -171,13 +167,11 @@ def segment_scene(
                 continue
         if points.shape[0] < params.min_object_points:
             continue
-        if np.ptp(points, axis=0).max() > params.max_object_extent_m:
-            large.append(Cluster(points, above.rgb[member]))
-            continue
         floating = float(floor.height_m(points).min()) > params.max_object_base_m
         if floating and (frame is None or not frame.touches_border(points)):
             continue
-        objects.append(Cluster(points, above.rgb[member]))
+        too_large = np.ptp(points, axis=0).max() > params.max_object_extent_m
+        (large if too_large else objects).append(Cluster(points, above.rgb[member]))
     objects = merge_fragments(objects, params.fragment_max_points, params.fragment_gap_m)
     ga_body = None
     if body_parts:
