@@ -204,3 +204,26 @@ def test_a_blocked_move_away_from_an_obstacle_is_remembered_and_planned_from_whi
     here = Acts(_situation(PlanarPose(x_m=0.0, y_m=0.0, yaw_rad=0.0)))
     ended = spent.step(MotionEnded("blocked", "collision with an object", contact), here)
     assert ended == DriveFailed("backing away from an obstacle: blocked collision with an object")
+
+
+def test_a_move_away_blocked_at_the_base_side_turns_that_side_away_from_it():
+    """Clutter seed 87: the base's left side hugged a duck whose outline reached past the
+    side's line; backing up and driving on were both blocked at once, fourteen times. A
+    contact beside the base, ahead of its centre on the left, is left by turning right."""
+    me = PlanarPose(x_m=0.0, y_m=0.0, yaw_rad=0.0)
+    backing = Drive(_fixed(Route(((1.0, 0.0),), None)), Leg.BACKING_UP, recoveries=1)
+    acts = Acts(_situation(me))
+    turned = backing.step(MotionEnded("blocked", "collision with an object", Point2D(x_m=0.15, y_m=0.19)), acts)
+    moves = [r for r in acts.requests if isinstance(r, Move)]
+    assert len(moves) == 1 and moves[0].waypoints_xy_m == () and moves[0].final_yaw_rad is not None
+    assert -0.5 < moves[0].final_yaw_rad < -0.2  # right: the left side's front stretch moves outwards
+    assert turned.leg is Leg.BACKING_UP and turned.recoveries == 2
+    behind = Acts(_situation(me))
+    backing.step(MotionEnded("blocked", "collision with an object", Point2D(x_m=-0.15, y_m=0.19)), behind)
+    assert 0.2 < [r for r in behind.requests if isinstance(r, Move)][0].final_yaw_rad < 0.5  # behind the centre: left
+    ahead = Acts(_situation(me))
+    looking = backing.step(MotionEnded("blocked", "collision with an object", Point2D(x_m=0.3, y_m=0.0)), ahead)
+    assert looking.leg is Leg.LOOKING and ahead.requests[-1] == Capture()  # the front face: plan again, as before
+    crowded = Acts(_situation(me, ObstacleMemory(known=(Disc(0.25, -0.33, 0.05),))))  # the turn right sweeps into it
+    backing.step(MotionEnded("blocked", "collision with an object", Point2D(x_m=0.15, y_m=0.19)), crowded)
+    assert not [r for r in crowded.requests if isinstance(r, Move)]

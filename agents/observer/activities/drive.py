@@ -31,7 +31,7 @@ from agents.observer.obstacles import ObstacleMemory
 from agents.planning.grid import Disc
 from agents.planning.lattice import Pose
 from agents.runtime.logs import LogLevel
-from protocol.messages.geometry import PlanarPose
+from protocol.messages.geometry import PlanarPose, Point2D
 
 
 @dataclass(frozen=True)
@@ -120,6 +120,9 @@ class Drive:
                 # keeps off both, while recoveries remain. Before, the drive failed at once,
                 # and every round planned the same blocked move from the same spot.
                 acts.touched(event.contact)
+                beside = after._turn_away(acts, event.contact) if self.leg is Leg.BACKING_UP else None
+                if beside is not None:
+                    return beside
                 acts.say(LogLevel.WARNING, "blocked while moving away from an obstacle; planning again from here")
                 return after._look(acts)
             if event.status != "arrived":
@@ -227,6 +230,40 @@ class Drive:
                 return replace(self, leg=Leg.BACKING_UP)
         return self._look(acts)  # no room either way: plan from here
 
+    def _turn_away(self, acts: Acts, contact: Point2D | None) -> Drive | None:
+        """A straight move blocked by what touches the base's side, between its front and rear
+        corners: an object whose outline reaches past the side's line on both sides of the
+        contact stops the base backing and driving on alike, and every turn towards it sweeps
+        into it (clutter seed 87: the base hugged a duck with its left side and was blocked 14
+        times in a row, moving back 2.5 cm at most). A turn in place moves the side's stretch
+        at the contact sideways by the turn times its distance along the base from the centre,
+        so a turn of TURN_AWAY_RAD the way that moves it outwards frees it; then it plans again.
+        Only if that turn keeps off every other known obstacle; None otherwise (and for a
+        contact on the front or rear face, which a straight move leaves)."""
+        me = acts.situation.me
+        if contact is None or me is None:
+            return None
+        drive = acts.resources.drive
+        c, s = math.cos(me.yaw_rad), math.sin(me.yaw_rad)
+        dx, dy = contact.x_m - me.x_m, contact.y_m - me.y_m
+        along, across = dx * c + dy * s, -dx * s + dy * c
+        on_side = abs(across) >= drive.base_half_width_m - SIDE_TOLERANCE_M
+        if not on_side or abs(along) >= drive.base_half_length_m - SIDE_TOLERANCE_M or abs(along) < SIDE_TOLERANCE_M:
+            return None
+        yaw_rad = me.yaw_rad - math.copysign(TURN_AWAY_RAD, along * across)
+        touching = replace(self, contact_xy_m=(contact.x_m, contact.y_m))
+        others = [d for d in acts.obstacles.known if not touching._touched(d, me, drive)]
+        if not turn_clear((me.x_m, me.y_m, me.yaw_rad), yaw_rad, others, drive):
+            return None
+        acts.move((), yaw_rad)
+        side = "left" if across > 0.0 else "right"
+        acts.say(
+            LogLevel.WARNING,
+            f"blocked by what touches the base's {side} side; turning {math.degrees(yaw_rad - me.yaw_rad):+.0f} deg"
+            " away from it, then planning again",
+        )
+        return replace(touching, leg=Leg.BACKING_UP, recoveries=self.recoveries + 1)
+
     def _room_to_turn(self, acts: Acts, heading_rad: float) -> Drive | None:
         """When turning in place to ``heading_rad`` here sweeps the base's box into a known
         object (``turn_clear``), drive straight first, in steps of ROOM_STEP_M up to
@@ -281,6 +318,12 @@ def _box_clear_at(pose: Pose, discs: Sequence[Disc], drive: DriveParams) -> bool
     return bool(box_clear(x_m, y_m, yaw_rad, discs, drive).all())
 
 
+TURN_AWAY_RAD = math.radians(20.0)
+"""Turn in place that frees the base's side from what touches it (rad): at 0.15 m along the
+side it moves the side 5 cm outwards."""
+SIDE_TOLERANCE_M = 0.03
+"""A contact this near the side's line (m) is on the side; this near a corner or the centre
+it is not one a turn frees."""
 ROOM_STEP_M = 0.05
 """Step of the straight moves tried before a turn that would sweep into something (m)."""
 MAX_ROOM_M = 0.4
