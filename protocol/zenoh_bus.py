@@ -136,12 +136,17 @@ class _ZenohIncomingRequest(IncomingRequest):
 LOCKSTEP_FAMILIES = frozenset({"clock", "lockstep", "link", "tasks", "state", "cmd"})
 
 
-def _congestion_control(family: str | None) -> zenoh.CongestionControl:
+def congestion_control(keys: Keys, key: str) -> zenoh.CongestionControl:
     """P-1.9: what takes part in the lockstep waits for room rather than being dropped: a link
     message the world counted but its receiver never got stalls the clock for good (measured:
     the gesturer's ConversationEnd to the kit, lost on a loaded machine while the world ran
-    free). Sensor, truth and visualization streams may drop."""
-    return zenoh.CongestionControl.BLOCK if family in LOCKSTEP_FAMILIES else zenoh.CongestionControl.DROP
+    free). So do truth events, one per pick, place or shuffle, the recording's only word on
+    what was picked (occluders seed 8 of 25 Dec 2026: the pick's event, between two truth
+    states that both arrived, was not recorded, and the campaign judged a right pick wrong).
+    Sensor, truth-state and visualization streams, sent every tick, may drop."""
+    if keys.family_of(key) in LOCKSTEP_FAMILIES or key == keys.truth_events():
+        return zenoh.CongestionControl.BLOCK
+    return zenoh.CongestionControl.DROP
 
 
 class ZenohBus(Bus):
@@ -176,7 +181,7 @@ class ZenohBus(Bus):
         if publisher is None:
             with self._lock:
                 publisher = self._publishers.get(key) or self.session.declare_publisher(
-                    key, congestion_control=_congestion_control(self.keys.family_of(key))
+                    key, congestion_control=congestion_control(self.keys, key)
                 )
                 self._publishers[key] = publisher
         if encoding is None:

@@ -274,7 +274,7 @@ def task_reports(data: SessionData, tracks: dict[str, list]) -> list[dict]:
             for e in data.truth_events
             if e.message.event == "pick" and e.message.agent_id == agent and request.stamp_ns <= e.stamp_ns <= end_ns
         ]
-        picked = picks[-1].message.symbol if picks else None
+        picked = picks[-1].message.symbol if picks else _carried_symbol(data, agent, request.stamp_ns, end_ns)
         report = {
             "task_id": task.task_id,
             "agent": agent,
@@ -305,6 +305,34 @@ def task_reports(data: SessionData, tracks: dict[str, list]) -> list[dict]:
         report["dialogue_rounds"] = sum(c["rounds"] for c in report["conversations"])
         reports.append(report)
     return reports
+
+
+CARRIED_LIFT_M = 0.1
+"""An object this much higher than at the task's start is off the floor: on a robot's tray."""
+CARRIED_REACH_M = 0.5
+"""... and carried by the robot whose base centre is this near it (m)."""
+
+
+def _carried_symbol(data: SessionData, agent: str | None, start_ns: int, end_ns: int) -> str | None:
+    """What ``agent`` carries at ``end_ns`` by truth's states, when no pick event says so: the
+    object lifted off the floor since ``start_ns`` and near the robot. Truth events are few and
+    a recording may miss one (occluders seed 8 of 25 Dec 2026 recorded the truth states either
+    side of the pick and not its event); None when the states show none or no such robot."""
+    before, after = data.truth_at(start_ns), data.truth_at(end_ns)
+    if before is None or after is None or agent is None:
+        return None
+    robot = next((b for b in after.bodies if b.handle == f"robot-{agent}"), None)
+    if robot is None:
+        return None
+    start_z = {b.handle: b.z_m for b in before.bodies}
+    carried = [
+        b.symbol
+        for b in after.bodies
+        if b.body_kind == "object"
+        and b.z_m - start_z.get(b.handle, b.z_m) > CARRIED_LIFT_M
+        and math.dist((b.x_m, b.y_m), (robot.x_m, robot.y_m)) <= CARRIED_REACH_M
+    ]
+    return carried[0] if len(carried) == 1 else None
 
 
 # -- predictions ----------------------------------------------------------------------------------

@@ -220,7 +220,8 @@ def test_a_move_away_blocked_at_the_base_side_turns_that_side_away_from_it():
     assert turned.leg is Leg.BACKING_UP and turned.recoveries == 2
     behind = Acts(_situation(me))
     backing.step(MotionEnded("blocked", "collision with an object", Point2D(x_m=-0.15, y_m=0.19)), behind)
-    assert 0.2 < [r for r in behind.requests if isinstance(r, Move)][0].final_yaw_rad < 0.5  # behind the centre: left
+    turn_left = next(r for r in behind.requests if isinstance(r, Move)).final_yaw_rad
+    assert turn_left is not None and 0.2 < turn_left < 0.5  # behind the centre: left
     ahead = Acts(_situation(me))
     looking = backing.step(MotionEnded("blocked", "collision with an object", Point2D(x_m=0.3, y_m=0.0)), ahead)
     assert looking.leg is Leg.LOOKING and ahead.requests[-1] == Capture()  # the front face: plan again, as before

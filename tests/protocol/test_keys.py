@@ -4,6 +4,7 @@ import pytest
 import zenoh
 
 from protocol.keys import RESERVED_AGENT_IDS, Keys
+from protocol.zenoh_bus import congestion_control
 
 
 def _all_keys(keys: Keys, agent: str) -> dict[str, str]:
@@ -89,3 +90,14 @@ def test_bad_agent_ids_rejected(bad):
 def test_bad_roots_rejected(bad):
     with pytest.raises(ValueError):
         Keys(bad)
+
+
+def test_lockstep_messages_and_truth_events_wait_for_room_and_streams_may_drop():
+    """P-1.9: a dropped truth event is a pick the recording never shows (occluders seed 8)."""
+    keys = Keys("anchoring")
+    block, drop = zenoh.CongestionControl.BLOCK, zenoh.CongestionControl.DROP
+    assert congestion_control(keys, keys.truth_events()) == block
+    assert congestion_control(keys, keys.link("observer")) == block
+    assert congestion_control(keys, keys.clock()) == block
+    assert congestion_control(keys, keys.truth_state()) == drop
+    assert congestion_control(keys, keys.ips("observer")) == drop

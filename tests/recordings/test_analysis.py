@@ -125,6 +125,19 @@ def test_the_world_publishes_its_scene_for_foxglove(session):
     assert result.returncode == 0, result.stdout + result.stderr
 
 
+def test_a_pick_whose_truth_event_is_missing_is_told_by_the_truth_states(session, report, tmp_path):
+    """Occluders seed 8 (25 Dec 2026): the recording held the truth states either side of the
+    pick but not its event, and a right pick was judged wrong."""
+    recording = read_recording(session["mcap"])
+    events = [m for m in recording.messages if m.key.endswith("/world/truth/events")]
+    assert events
+    kept = [m for m in recording.messages if m not in events]
+    without = analyze_recording(dataclasses.replace(recording, messages=kept), tmp_path)
+    picked = [t["picked_symbol"] for t in report["tasks"] if t["action"] == "pick_up"]
+    assert picked and all(picked)
+    assert [t["picked_symbol"] for t in without["tasks"] if t["action"] == "pick_up"] == picked
+
+
 def test_analyze_cli_and_a_truncated_copy(session, tmp_path):
     result = _anchoring("analyze", session["mcap"], "--out", str(tmp_path / "full"))
     assert result.returncode == 0, result.stderr
