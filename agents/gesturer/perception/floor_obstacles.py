@@ -9,8 +9,8 @@ column, the lowest run of such pixels is the bottom of whatever stands there, an
 through its lowest pixel meets the floor where that thing stands (the floor plane is known,
 z = 0). The floor below it in the column was seen free.
 
-Pure: numpy and OpenCV (colour conversion, a vertical erosion). Hand-written: the column scan
-and the ray-floor intersection, a few lines no library offers in this form. Metres, pixels,
+Pure: numpy and OpenCV (colour conversion, a vertical erosion). Hand-written: the column scan, a
+few lines no library offers in this form (the rays are localization.py's). Metres, pixels,
 world frame (z up, floor z = 0); the camera optical frame is OpenCV's (x right, y down).
 """
 
@@ -21,6 +21,8 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
+
+from agents.gesturer.perception.localization import LocalizationError, intersect_plane_z, pixel_ray
 
 
 @dataclass(frozen=True)
@@ -144,16 +146,17 @@ def floor_obstacles(
     any_run = sampled.any(axis=0)
     bottom = np.where(any_run, height - 1 - np.argmax(sampled[::-1], axis=0), -1).astype(np.float64)
     k = np.asarray(camera_matrix, float)
-    rotation, origin = np.asarray(cam2world, float)[:3, :3], np.asarray(cam2world, float)[:3, 3]
+    cam2world = np.asarray(cam2world, float)
+    origin = cam2world[:3, 3]
     points: list[tuple[float, float]] = []
     under: list[bool] = []
     for index in np.flatnonzero(any_run):
         u, v = float(columns[index]), bottom[index] + 0.5  # the lowest pixel's lower edge
-        direction = rotation @ np.array([(u - k[0, 2]) / k[0, 0], (v - k[1, 2]) / k[1, 1], 1.0])
-        if direction[2] >= -1e-6:
-            bottom[index] = -1.0  # above the horizon: no floor behind it in range
+        try:
+            hit = intersect_plane_z(*pixel_ray(u, v, k, cam2world), 0.0)
+        except LocalizationError:
+            bottom[index] = -1.0  # at or above the horizon: no floor behind it
             continue
-        hit = origin - origin[2] / direction[2] * direction
         if float(np.hypot(*(hit[:2] - origin[:2]))) > params.max_range_m:
             bottom[index] = -1.0
             continue
@@ -167,7 +170,7 @@ def floor_obstacles(
         columns.astype(np.float64),
         bottom,
         k,
-        np.asarray(cam2world, float),
+        cam2world,
         (width, height),
         params.max_range_m,
         params.free_margin_px,
