@@ -68,6 +68,7 @@ from agents.gesturer.policy_types import (
     WorldBack,
     WorldLost,
 )
+from agents.gesturer.unknown_obstacles import unknown_objects
 from agents.runtime.payload import sender_of
 from agents.runtime.shell import AgentShell
 from agents.runtime.status import joints_over, motion_over
@@ -534,6 +535,15 @@ class GesturerNode:
                 "info",
                 f"plan round {intent.round}: goal ({plan.best.x_m:.2f}, {plan.best.y_m:.2f}, "
                 f"{plan.best.yaw_rad:.2f}) success {plan.best.success:.2f} "
-                f"t_total {plan.best.t_total_s:.1f} s ({plan_time_ms:.0f} ms)",
+                f"t_total {plan.best.t_total_s:.1f} s ({plan_time_ms:.0f} ms){_counted(intent, self.scene)}",
             )
         self._feed(event)
+
+
+def _counted(intent: PlanPointingPose, scene: SceneParams) -> str:
+    """For the plan's log line: the unknown things the success model counted as objects."""
+    found = unknown_objects(intent.obstacles, intent.sighting.objects_xyz_m, scene.unknown_objects)
+    if not len(found):
+        return ""
+    places = ", ".join(f"({x:.2f}, {y:.2f})" for x, y, _ in found)
+    return f"; counting {len(found)} unknown thing(s) as objects: {places}"

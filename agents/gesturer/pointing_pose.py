@@ -20,6 +20,7 @@ import numpy as np
 
 from agents.gesturer.policy_types import PlanComputed, PlannedPose, PlanPointingPose
 from agents.gesturer.search import SearchParams
+from agents.gesturer.unknown_obstacles import UnknownObjectParams, unknown_objects
 from agents.planning.gesture_plan import PointingParams, PointingPlan, plan_pointing
 from agents.planning.grid import Disc, GridSpec, OccupancyGrid, build_occupancy
 from agents.planning.lattice import path_waypoints
@@ -39,6 +40,8 @@ class SceneParams:
     from 3.3 and 4.4 m, not confirmed three times, gave up).
     ``pointing`` carries the speeds, kappa and the pointing origin height (the GA's shoulder,
     from its RobotDescription: GesturerSettings.scene_params passes it).
+    ``unknown_objects``: which of the things it cannot recognise count as objects in the
+    success model (agents/gesturer/unknown_obstacles.py).
     """
 
     x_min_m: float
@@ -54,6 +57,7 @@ class SceneParams:
     max_pointing_range_m: float = SearchParams.reach_m
     pointing: PointingParams = field(default_factory=PointingParams)
     static_discs: tuple[Disc, ...] = ()
+    unknown_objects: UnknownObjectParams = field(default_factory=UnknownObjectParams)
 
 
 def planning_grid(
@@ -131,8 +135,14 @@ def plan_pointing_pose(
 def plan_on_grid(
     intent: PlanPointingPose, grid: OccupancyGrid, params: SceneParams
 ) -> tuple[PlanComputed, PointingPlan | None]:
-    """``plan_pointing_pose`` over a given occupancy grid (a caller's extra no-go cells)."""
+    """``plan_pointing_pose`` over a given occupancy grid (a caller's extra no-go cells). The
+    success model (eq 3) counts every object of the sighting and the object-sized unknown
+    things among ``intent.obstacles``: the observer sees those too, and may take one for
+    the target."""
     sighting = intent.sighting
+    objects_xyz_m = np.vstack(
+        [sighting.objects_xyz_m, unknown_objects(intent.obstacles, sighting.objects_xyz_m, params.unknown_objects)]
+    )
     start = (intent.base.x_m, intent.base.y_m, intent.base.yaw_rad)
     failed = failed_pose_cells(grid, intent.avoid, params.avoid_radius_m)
     x_m, y_m = grid.spec.cell_centers_m()
@@ -143,9 +153,7 @@ def plan_on_grid(
     # The wanted poses first; with none, a farther one, then a failed one, rather than no plan.
     for no_pointing in (failed | too_far, failed, None):
         try:
-            plan = plan_pointing(
-                grid, start, sighting.objects_xyz_m, sighting.target_index, params.pointing, no_pointing
-            )
+            plan = plan_pointing(grid, start, objects_xyz_m, sighting.target_index, params.pointing, no_pointing)
         except ValueError as problem:
             error = str(problem)
             continue

@@ -1,9 +1,11 @@
 """The obstacles the GA cannot recognise but has seen (issue 14, item 4): discs on the floor
 from its camera's floor views (agents/gesturer/perception/floor_obstacles.py), kept for the
 session beside what it bumped into, and dropped when a later look shows the floor free there
-(the experimenter may move things between tasks; the other robot moves).
+(the experimenter may move things between tasks; the other robot moves). The object-sized
+ones are also what an observer may take for the target: the pointing planner counts them
+(``unknown_objects``).
 
-Pure. Metres, world frame.
+Pure (numpy, scipy). Metres, world frame.
 """
 
 from __future__ import annotations
@@ -11,6 +13,10 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+
+import numpy as np
+from scipy.cluster.hierarchy import fcluster, linkage
+from scipy.spatial.distance import pdist
 
 from agents.gesturer.perception.floor_obstacles import FloorView
 from agents.planning.grid import Disc
@@ -65,3 +71,49 @@ def obstacles_after_look(
     dropped = sum(shown_free)
     merged = (*kept, *fresh)[-params.max_discs :]
     return tuple(merged), len(fresh), dropped
+
+
+@dataclass(frozen=True)
+class UnknownObjectParams:
+    """When the things the GA cannot recognise count as objects an observer may take for the
+    target (the pointing planner's distractors, eq 3). The obstacle discs are grouped by single
+    linkage at ``link_m`` (above the discs' ``spacing_m``, so the bottom points of one thing
+    join, below the gap between the near faces of two objects 0.22 m apart); a group whose
+    disc centres lie within ``max_extent_m`` of each other is object-sized (a wall or a robot
+    is not: the observer's perception drops clusters wider than 0.6 m), and one whose centre
+    lies within ``known_clear_m`` of an object the GA detected is that object, counted
+    already. In similar-colour seed 54 an undetected brown cylinder stood 0.12 m off the ray
+    to the teddy, and the observer found the gesture ambiguous in all 9 attempts."""
+
+    link_m: float = 0.1
+    max_extent_m: float = 0.3
+    known_clear_m: float = 0.15
+
+    def __post_init__(self) -> None:
+        if self.link_m <= 0 or self.max_extent_m < 0 or self.known_clear_m < 0:
+            raise ValueError("link_m must be positive, max_extent_m and known_clear_m not negative")
+
+
+def unknown_objects(obstacles: Sequence[Disc], known_xyz_m: np.ndarray, params: UnknownObjectParams) -> np.ndarray:
+    """(k, 3) centres of the object-sized groups of ``obstacles`` away from every known object
+    ((n, 3) centroids, metres); each at the median height of the known ones (an object's
+    centroid height is unknown without a model; the known objects are the room's kind)."""
+    known = np.asarray(known_xyz_m, dtype=float).reshape(-1, 3)
+    if not obstacles:
+        return np.zeros((0, 3))
+    centres = np.array([(d.x_m, d.y_m) for d in obstacles], dtype=float)
+    if len(centres) == 1:
+        labels = np.zeros(1, dtype=int)
+    else:
+        labels = fcluster(linkage(centres, method="single"), t=params.link_m, criterion="distance")
+    height_m = float(np.median(known[:, 2])) if len(known) else 0.0
+    found: list[tuple[float, float, float]] = []
+    for label in np.unique(labels):
+        group = centres[labels == label]
+        if len(group) > 1 and pdist(group).max() > params.max_extent_m:
+            continue
+        x_m, y_m = group.mean(axis=0)
+        if len(known) and np.hypot(known[:, 0] - x_m, known[:, 1] - y_m).min() <= params.known_clear_m:
+            continue
+        found.append((float(x_m), float(y_m), height_m))
+    return np.array(found, dtype=float).reshape(-1, 3)

@@ -15,6 +15,8 @@ from agents.gesturer.ik import angle_to_target_rad, target_side
 from agents.gesturer.pointing_pose import SceneParams, plan_pointing_pose, planning_grid
 from agents.gesturer.policy_types import PlanPointingPose, PolicyConfig, Sighting
 from agents.gesturer.settings import GesturerSettings
+from agents.gesturer.unknown_obstacles import UnknownObjectParams, unknown_objects
+from agents.planning.grid import Disc
 from agents.planning.pointing import success_probability
 from protocol.messages import ObservationResult, PleasePoint, ShowRequest
 from protocol.messages.geometry import PlanarPose
@@ -147,3 +149,49 @@ def test_the_grid_keeps_the_footprint_inside_the_map():
     )
     assert not (~inside).all() and grid.occupied[~inside].all()
     assert not grid.occupied[inside].all()
+
+
+def _discs_along(x0_m: float, y0_m: float, x1_m: float, y1_m: float, n: int) -> tuple[Disc, ...]:
+    """Bottom-point discs as the floor scan leaves them, 0.08 m apart, on a segment."""
+    return tuple(
+        Disc(x0_m + (x1_m - x0_m) * k / max(n - 1, 1), y0_m + (y1_m - y0_m) * k / max(n - 1, 1), 0.08) for k in range(n)
+    )
+
+
+def test_object_sized_unknown_things_away_from_known_objects_are_objects():
+    """A pair of discs (one thing seen) away from every detection is one object at its centre,
+    at the known objects' height; a 1 m run of discs (a wall) is not; nor is a pair at a
+    detected object (that object, counted already)."""
+    known = np.array([[0.0, 0.0, 0.06], [1.0, 0.0, 0.10]])
+    params = UnknownObjectParams()
+    thing = _discs_along(0.0, 0.5, 0.08, 0.5, 2)
+    wall = _discs_along(-1.0, -1.0, 0.0, -1.0, 13)
+    at_known = _discs_along(1.0, 0.04, 1.08, 0.04, 2)
+    found = unknown_objects(thing + wall + at_known, known, params)
+    assert found.shape == (1, 3)
+    assert np.allclose(found[0], [0.04, 0.5, 0.08])
+    assert unknown_objects((), known, params).shape == (0, 3)
+    assert unknown_objects(wall, known, UnknownObjectParams(max_extent_m=2.0)).shape == (1, 3)
+
+
+def test_an_unknown_thing_on_the_ray_is_a_distractor_the_planner_points_round():
+    """Similar-colour seed 54: an undetected cylinder 0.12 m off the ray from the pointing pose
+    to the teddy, and the observer found all 9 gestures ambiguous. With the thing the GA's
+    camera saw counted as an object, eq 3 at the poses behind it falls, and the chosen pose
+    has it off the ray."""
+    room = SceneParams(-2.0, 2.0, -2.0, 2.0, resolution_m=0.1)
+    here = PlanarPose(x_m=0.0, y_m=1.6, yaw_rad=-math.pi / 2)
+    target = np.array([[0.0, -0.5, 0.06]])
+    thing = _discs_along(-0.04, 0.1, 0.04, 0.1, 2)  # between the GA and the target
+    blind, _ = plan_pointing_pose(PlanPointingPose(1, "teddy", 1, here, Sighting(target, 0), ()), room)
+    seen, plan = plan_pointing_pose(PlanPointingPose(1, "teddy", 1, here, Sighting(target, 0), (), thing), room)
+    assert blind.plan is not None and seen.plan is not None and plan is not None
+    assert plan.success[plan.spec.cell_of(0.0, 1.0)] < 0.8
+    pair = np.vstack([target, [[0.0, 0.1, 0.06]]])
+
+    def truly(goal: PlanarPose) -> float:
+        origin = np.array([[[goal.x_m, goal.y_m, room.pointing.shoulder_height_m]]])
+        return float(success_probability(origin, pair, 0, room.pointing.kappa)[0, 0])
+
+    assert truly(blind.plan.goal) < 0.8  # without it, the GA points across the thing
+    assert truly(seen.plan.goal) > 0.9
