@@ -100,6 +100,24 @@ def test_floating_fragment_is_no_object_but_an_object_cut_by_the_image_edge_is(i
     assert not segment_scene(cloud, None, SegmentationParams(), np.random.default_rng(0)).objects
 
 
+def test_an_object_whose_foot_a_nearer_wall_hides_is_a_candidate(intrinsics):
+    """Occluders seed 64: the duck's top showed above a low wall and its foot was behind the
+    wall; as a floating cluster it was no candidate, and the ray picked the ball beside it.
+    A floating cluster whose floor something nearer hides is the top of an object."""
+    wall = axis_box([1.0, 0.2, 0.09], [0.05, 0.7, 0.18], [120, 120, 120])
+    behind = axis_box([0.6, 0.2, 0.1], [0.1, 0.1, 0.2], [30, 200, 30])
+    frame = render([wall, behind], look_at([1.8, 0.2, 0.35], [0.5, 0.2, 0.1]), intrinsics)
+    cloud = frame_to_cloud(frame, 0.4, 3.5)
+    seg = segment_scene(cloud, None, SegmentationParams(), np.random.default_rng(0), frame=frame)
+    assert len(seg.large) == 1
+    assert len(seg.objects) == 1
+    top = seg.objects[0]
+    assert top.min_corner_m[2] > SegmentationParams().max_object_base_m  # its foot was not seen
+    assert np.allclose(top.centroid_m[:2], [0.6, 0.2], atol=0.06)
+    strict = SegmentationParams(hidden_foot_share=1.01)
+    assert not segment_scene(cloud, None, strict, np.random.default_rng(0), frame=frame).objects
+
+
 def _blob(centre, count, rng, spread_m=0.03):
     points = np.asarray(centre, dtype=float) + rng.normal(0.0, spread_m, (count, 3))
     return Cluster(points, np.full((count, 3), 0.5))

@@ -24,6 +24,7 @@ from scipy.spatial import cKDTree
 from agents.observer.perception.cloud import ColouredCloud
 from agents.observer.perception.floor import FloorParams, FloorPlane, refine_floor, remove_floor
 from agents.observer.perception.frames import RgbdFrame
+from agents.observer.perception.visibility import OCCLUSION_TOLERANCE_M, points_occluded
 from protocol.messages.geometry import PlanarPose
 
 
@@ -63,7 +64,11 @@ class SegmentationParams:
     cluster_min_points are noise. Object candidates have at least min_object_points, no side
     longer than max_object_extent_m, and their lowest point within max_object_base_m of the
     floor (objects stand on the floor; a floating cluster is a fragment of something else,
-    such as a hand cut off from its arm, unless the image border cuts the object off).
+    such as a hand cut off from its arm, unless the image border cuts the object off, or
+    something nearer hides the floor under it: at least hidden_foot_share of its points'
+    feet lie more than foot_occlusion_m behind the depth reading at their pixels. Occluders
+    seed 64: the duck's top showed above a low wall, its foot behind the wall; it was no
+    candidate, and a ray 5.2 deg from it and 5.7 deg from the ball picked the ball).
     The GA's body is every cluster with a point within
     ga_core_radius_m (horizontally) of the GA's reported position; the radius covers the
     torso plus the positioning error. A candidate of at most fragment_max_points within
@@ -80,6 +85,8 @@ class SegmentationParams:
     ga_core_radius_m: float = 0.2
     fragment_max_points: int = 30
     fragment_gap_m: float = 0.1
+    hidden_foot_share: float = 0.5
+    foot_occlusion_m: float = OCCLUSION_TOLERANCE_M
     floor: FloorParams = field(default_factory=FloorParams)
 
 
@@ -136,6 +143,13 @@ def cluster_labels(points_m: np.ndarray, tolerance_m: float, min_points: int) ->
     return labels.astype(np.int64)
 
 
+def _foot_hidden(frame: RgbdFrame, floor: FloorPlane, points_m: np.ndarray, params: SegmentationParams) -> bool:
+    """Whether something nearer than a floating cluster hid the floor under it in ``frame``
+    (the cluster is the top of an object standing behind it)."""
+    feet = points_m - floor.height_m(points_m)[:, None] * floor.normal
+    return float(points_occluded(frame, feet, params.foot_occlusion_m).mean()) >= params.hidden_foot_share
+
+
 def segment_scene(
     cloud: ColouredCloud,
     ga_pose: PlanarPose | None,
@@ -168,7 +182,9 @@ def segment_scene(
         if points.shape[0] < params.min_object_points:
             continue
         floating = float(floor.height_m(points).min()) > params.max_object_base_m
-        if floating and (frame is None or not frame.touches_border(points)):
+        if floating and (
+            frame is None or not (frame.touches_border(points) or _foot_hidden(frame, floor, points, params))
+        ):
             continue
         too_large = np.ptp(points, axis=0).max() > params.max_object_extent_m
         (large if too_large else objects).append(Cluster(points, above.rgb[member]))
