@@ -121,6 +121,10 @@ class ObjectMemory:
             for other in self.entries
         )
 
+    def without(self, entry: Remembered) -> ObjectMemory:
+        """The memory with ``entry`` dropped (looks at its place showed it gone)."""
+        return ObjectMemory(tuple(e for e in self.entries if e != entry))
+
     def centroids_m(self) -> np.ndarray:
         """(n, 3) centroids of every entry, metres."""
         return np.array([e.xyz_m for e in self.entries], dtype=np.float64).reshape(-1, 3)

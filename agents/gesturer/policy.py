@@ -437,7 +437,11 @@ class GesturerPolicy:
         else:
             s.set(
                 conversation=Conversation(
-                    peer_id=sender, conversation_id=cid, symbol=message.symbol, request_seq=message.header.seq
+                    peer_id=sender,
+                    conversation_id=cid,
+                    symbol=message.symbol,
+                    request_seq=message.header.seq,
+                    opened_ns=s.now_ns,
                 )
             )
             s.deadline(s.config.timeouts.show_reply_budget_s, "show_reply")
@@ -1052,6 +1056,23 @@ class GesturerPolicy:
                     f"remembered at {_xy(remaining.xyz_m)}",
                 )
                 return
+            if conv.replans >= s.config.max_replans_per_round:
+                # Its re-plans used up on a place no look confirms: what the memory holds may
+                # be from before a shuffle. Search the room rather than give up (multi-task
+                # seed 2, task 4: the duck, moved by the shuffle, stood 0.29 m from the GA's
+                # start, too near to see; the GA planned on two places a task before had
+                # seen it at, confirmed neither, and gave up).
+                where = f" at {_xy(planned_entry.xyz_m)}" if planned_entry is not None else ""
+                s.log(
+                    INFO,
+                    f"{conv.symbol!r} not confirmed{where} from {conv.replans + 1} pointing poses: forgotten there; "
+                    "searching the room for it",
+                )
+                if planned_entry is not None:
+                    s.set(memory=memory.without(planned_entry))
+                s.conv(sighting=None, plan=None)
+                self._search(s, event)
+                return
             # Not from here again: the look from here did not show it (multi-task seed 9: the
             # block hid the mug, and the two re-plans chose this pose again and again).
             self._replan_locally(
@@ -1094,6 +1115,19 @@ class GesturerPolicy:
                 )
                 sighting = _planning_sighting(memory, event, conv.symbol, incumbent)
             elif incumbent is None or best is None or (redetected is None and not _seen_before(other, incumbent)):
+                # The planned place seen in this conversation cannot have been left (objects
+                # stand still during one): the new place is a look-alike of it, or it of the
+                # new one. Compare the two near, as before planning, rather than follow the
+                # new one (similar-colour seed 93: the first look's mug was a sphere, the
+                # confirm's a cylinder 0.59 m away; the GA re-planned on the cylinder,
+                # pointed at it, and never looked at the mug between them).
+                if (
+                    incumbent is not None
+                    and incumbent.seen_ns >= conv.opened_ns
+                    and not conv.compared_rivals
+                    and self._compare_rivals(s, event)
+                ):
+                    return
                 self._replan_locally(s, event.base, event.sighting, f"target {moved_m:.2f} m from where it was planned")
                 return
             else:

@@ -450,6 +450,7 @@ class Conversation:
     compared_closer: bool = False  # the second comparing look, after one that could not tell them apart
     spent_places: tuple[tuple[float, float], ...] = ()  # planned places whose re-plans were used up
     robots_xy_m: tuple[tuple[float, float], ...] = ()  # the other robots at the last look (Located)
+    opened_ns: int = 0  # when the ShowRequest arrived (simulation time): objects stand still since
 
 
 @dataclass(frozen=True)

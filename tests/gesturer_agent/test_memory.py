@@ -123,10 +123,12 @@ def test_a_later_request_of_the_session_is_served_from_memory():
     h.say(ConversationEnd, symbol="car", outcome="anchored")
     h.advance(1.0)
     seen["now"] = False
+    plans_before = len(h.plan_calls)
     h.say(ShowRequest, symbol="car", conversation_id="c2")
-    h.advance(30.0)
+    h.advance(3.0)  # the look from where it stands and the plan, no search turn before it
     replies = [m for _, m in h.sent if m.kind == "ShowReply"]
     assert len(replies) == 2 and replies[1].accepted
+    assert len(h.plan_calls) == plans_before + 1
     assert not h.of_type(TurnInPlace)
 
 

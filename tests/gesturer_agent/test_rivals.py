@@ -318,3 +318,30 @@ def test_a_target_at_a_new_place_at_every_look_ends_the_round_after_three_places
     assert h.kinds() == ["ShowReply", "ConversationEnd"], h.kinds()
     replans = h.policy.config.max_replans_per_round
     assert len(h.plan_calls) <= 1 + MAX_BUDGETED_PLACES * (replans + 1)
+
+
+def test_a_confirm_that_finds_the_symbol_elsewhere_compares_the_two_near_before_it_re_plans():
+    """Similar-colour seed 93: the first look's only 'mug' was a sphere, the confirm look's a
+    cylinder 0.59 m away, with the planned place not re-detected; the GA took the target to
+    have moved, re-planned on the cylinder and pointed at it, never looking at the mug between
+    the two. Objects stand still within a conversation: the two places are look-alikes, so it
+    compares them near, and the comparing look's detection (the true car between them) is
+    planned on."""
+    first_place, second_place, true_place = (2.2, -0.3, 0.05), (2.2, 0.3, 0.05), (2.2, 0.0, 0.05)
+    pair = [first_place[:2], second_place[:2]]
+
+    def looks(n: int, base: PlanarPose):
+        if n == 1:
+            return (Detection("car", first_place, 0.3),)
+        if n > 2 and shows_all((base.x_m, base.y_m), base.yaw_rad, pair, HFOV_RAD, NEAR_M, PARAMS):
+            return (Detection("car", true_place, 0.8), Detection("car", second_place, 0.2))
+        return (Detection("car", second_place, 0.35),)
+
+    h = _scripted(looks)
+    h.base = START
+    h.say(ShowRequest, symbol="car")
+    h.advance(60.0)
+    assert len(h.plan_calls) >= 2, "no plan after the confirm"
+    assert np.allclose(h.plan_calls[0].sighting.target_xyz_m[:2], first_place[:2], atol=0.02)
+    assert np.allclose(h.plan_calls[1].sighting.target_xyz_m[:2], true_place[:2], atol=0.05)
+    assert h.kinds()[-1] == "ReadyToPoint"
