@@ -122,7 +122,7 @@ class ObjectMemory:
         )
 
     def without(self, entry: Remembered) -> ObjectMemory:
-        """The memory with ``entry`` dropped (looks at its place showed it gone)."""
+        """The memory with ``entry`` dropped (the caller found it gone from its place)."""
         return ObjectMemory(tuple(e for e in self.entries if e != entry))
 
     def centroids_m(self) -> np.ndarray:

@@ -542,7 +542,7 @@ class GesturerNode:
 
 def _counted(intent: PlanPointingPose, scene: SceneParams) -> str:
     """For the plan's log line: the unknown things the success model counted as objects."""
-    found = unknown_objects(intent.obstacles, intent.sighting.objects_xyz_m, scene.unknown_objects)
+    found = unknown_objects(intent.seen, intent.sighting.objects_xyz_m, scene.unknown_objects)
     if not len(found):
         return ""
     places = ", ".join(f"({x:.2f}, {y:.2f})" for x, y, _ in found)

@@ -8,7 +8,8 @@ when known, and the pointing poses of earlier failed rounds are no-go discs. The
 Planning core's expected-time planner (Sec. IV-C) picks the pose, and its path becomes
 FollowPath waypoints.
 
-Pure: numpy and the planning library only. Lengths in metres, angles in radians, world frame.
+Pure: numpy, scipy (through unknown_obstacles) and the planning library. Lengths in metres,
+angles in radians, world frame.
 """
 
 from __future__ import annotations
@@ -137,11 +138,11 @@ def plan_on_grid(
 ) -> tuple[PlanComputed, PointingPlan | None]:
     """``plan_pointing_pose`` over a given occupancy grid (a caller's extra no-go cells). The
     success model (eq 3) counts every object of the sighting and the object-sized unknown
-    things among ``intent.obstacles``: the observer sees those too, and may take one for
+    things among ``intent.seen``: the observer sees those too, and may take one for
     the target."""
     sighting = intent.sighting
     objects_xyz_m = np.vstack(
-        [sighting.objects_xyz_m, unknown_objects(intent.obstacles, sighting.objects_xyz_m, params.unknown_objects)]
+        [sighting.objects_xyz_m, unknown_objects(intent.seen, sighting.objects_xyz_m, params.unknown_objects)]
     )
     start = (intent.base.x_m, intent.base.y_m, intent.base.yaw_rad)
     failed = failed_pose_cells(grid, intent.avoid, params.avoid_radius_m)

@@ -1030,9 +1030,13 @@ class GesturerPolicy:
         sixth pass). A re-detection on an object of
         another kind it remembers (as the block model once fired on the car at close range)
         keeps the planned one; one at a new place with the planned one not found is the
-        target having moved: re-plan. Before, every re-detection 0.15 m or more from the plan
+        target having moved: re-plan; unless a look of this conversation saw the planned
+        place (objects stand still during one): then the two places are compared near first
+        (``_compare_rivals``). Before, every re-detection 0.15 m or more from the plan
         was a re-plan, and the estimate jumping between the target and a look-alike used up
-        the re-plans (similar-colour seeds 0, 1 and 7 on main).
+        the re-plans (similar-colour seeds 0, 1 and 7 on main). A target no look confirms is
+        re-planned on away from the pose; with the re-plans used up on a place remembered
+        from before this conversation, that place is forgotten and the room searched.
         """
         conv = s.state.conversation
         assert conv is not None and conv.sighting is not None
@@ -1056,21 +1060,21 @@ class GesturerPolicy:
                     f"remembered at {_xy(remaining.xyz_m)}",
                 )
                 return
-            if conv.replans >= s.config.max_replans_per_round:
-                # Its re-plans used up on a place no look confirms: what the memory holds may
-                # be from before a shuffle. Search the room rather than give up (multi-task
-                # seed 2, task 4: the duck, moved by the shuffle, stood 0.29 m from the GA's
-                # start, too near to see; the GA planned on two places a task before had
-                # seen it at, confirmed neither, and gave up).
-                where = f" at {_xy(planned_entry.xyz_m)}" if planned_entry is not None else ""
+            assert planned_entry is not None  # the returns above leave none else
+            if conv.replans >= s.config.max_replans_per_round and planned_entry.seen_ns < conv.opened_ns:
+                # Its re-plans used up on a place remembered from before this conversation
+                # (a shuffle may have moved the object since) that no look confirms: search
+                # the room rather than give up (multi-task seed 2, task 4: the duck stood
+                # 0.29 m from the GA's start, too near to see; the GA planned on two places a
+                # task before had seen it at, confirmed neither, and gave up). Once per such
+                # place: it is forgotten, and what the search finds is seen in this one.
                 s.log(
                     INFO,
-                    f"{conv.symbol!r} not confirmed{where} from {conv.replans + 1} pointing poses: forgotten there; "
-                    "searching the room for it",
+                    f"{conv.symbol!r} not confirmed at {_xy(planned_entry.xyz_m)}, remembered from before this "
+                    f"request, from {conv.replans + 1} pointing poses: forgotten there; searching the room for it",
                 )
-                if planned_entry is not None:
-                    s.set(memory=memory.without(planned_entry))
-                s.conv(sighting=None, plan=None)
+                s.set(memory=memory.without(planned_entry))
+                s.conv(sighting=None, plan=None, replans=0, avoid=conv.avoid + (event.base,), search=None)
                 self._search(s, event)
                 return
             # Not from here again: the look from here did not show it (multi-task seed 9: the
@@ -1211,7 +1215,16 @@ class GesturerPolicy:
         request_id = s.new_id()
         s.conv(sighting=sighting)
         s.intents.append(
-            PlanPointingPose(request_id, conv.symbol, conv.round, base, sighting, conv.avoid, s.state.unknown_obstacles)
+            PlanPointingPose(
+                request_id,
+                conv.symbol,
+                conv.round,
+                base,
+                sighting,
+                conv.avoid,
+                s.state.unknown_obstacles,
+                s.state.seen_obstacles,
+            )
         )
         s.set(phase=Phase.PLANNING, pending_id=request_id)
 

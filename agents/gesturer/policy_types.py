@@ -293,7 +293,9 @@ class PlanPointingPose:
     """Plan where to point from (Planning core) from ``sighting`` seen at ``base``; answer with
     PlanComputed. ``avoid`` are pointing poses of earlier rounds that failed: the planner
     should not return to them (a new round relocates, P-5.8). ``obstacles``: what the GA
-    bumped into but cannot recognise (learnt from MotionState.contact), to plan round."""
+    cannot recognise and must plan round (bumps and what its camera saw); ``seen``: those of
+    them its camera saw, whose object-sized groups are distractors too (a bump is one disc,
+    mostly on a wall or a box, and tells nothing of its size)."""
 
     request_id: int
     symbol: str
@@ -302,6 +304,7 @@ class PlanPointingPose:
     sighting: Sighting
     avoid: tuple[PlanarPose, ...]
     obstacles: tuple[Disc, ...] = ()
+    seen: tuple[Disc, ...] = ()
 
 
 @dataclass(frozen=True)

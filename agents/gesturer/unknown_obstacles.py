@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.cluster.hierarchy import fcluster, linkage
-from scipy.spatial.distance import pdist
+from scipy.spatial.distance import cdist, pdist
 
 from agents.gesturer.perception.floor_obstacles import FloorView
 from agents.planning.grid import Disc
@@ -76,14 +76,19 @@ def obstacles_after_look(
 @dataclass(frozen=True)
 class UnknownObjectParams:
     """When the things the GA cannot recognise count as objects an observer may take for the
-    target (the pointing planner's distractors, eq 3). The obstacle discs are grouped by single
-    linkage at ``link_m`` (above the discs' ``spacing_m``, so the bottom points of one thing
-    join, below the gap between the near faces of two objects 0.22 m apart); a group whose
-    disc centres lie within ``max_extent_m`` of each other is object-sized (a wall or a robot
-    is not: the observer's perception drops clusters wider than 0.6 m), and one whose centre
-    lies within ``known_clear_m`` of an object the GA detected is that object, counted
-    already. In similar-colour seed 54 an undetected brown cylinder stood 0.12 m off the ray
-    to the teddy, and the observer found the gesture ambiguous in all 9 attempts."""
+    target (the pointing planner's distractors, eq 3). The camera's obstacle discs are
+    grouped by single linkage at ``link_m`` (a little above the discs' 0.08 m spacing, so the
+    bottom points of one thing join; below the gap between the near faces of two objects
+    0.22 m apart). A group whose disc centres lie within ``max_extent_m`` of each other is
+    object-sized (the known objects' footprints are at most 0.2 m; a wall or a robot seen
+    whole is larger). A group with a disc within ``known_clear_m`` of an object the GA
+    detected is that object, counted already: its discs lie round its near face, and its
+    detection may be 0.1 m off. In similar-colour seed 54 an undetected brown cylinder stood
+    0.12 m off the ray to the teddy, and the observer found all 9 gestures ambiguous.
+
+    Not told apart: a wall whose middle a detected object hides leaves two short groups
+    beside it, and they count as objects (the observer, seeing the whole wall, does not take
+    it for one)."""
 
     link_m: float = 0.1
     max_extent_m: float = 0.3
@@ -94,16 +99,17 @@ class UnknownObjectParams:
             raise ValueError("link_m must be positive, max_extent_m and known_clear_m not negative")
 
 
-def unknown_objects(obstacles: Sequence[Disc], known_xyz_m: np.ndarray, params: UnknownObjectParams) -> np.ndarray:
-    """(k, 3) centres of the object-sized groups of ``obstacles`` away from every known object
-    ((n, 3) centroids, metres); each at the median height of the known ones (an object's
-    centroid height is unknown without a model; the known objects are the room's kind)."""
+def unknown_objects(seen: Sequence[Disc], known_xyz_m: np.ndarray, params: UnknownObjectParams) -> np.ndarray:
+    """(k, 3) centres of the object-sized groups of the camera's obstacle discs ``seen`` that
+    lie clear of every known object ((n, 3) centroids); metres. Each is at the median height
+    of the known ones (an object's centroid height is unknown without a model; the known
+    objects are the room's kind)."""
     known = np.asarray(known_xyz_m, dtype=float).reshape(-1, 3)
-    if not obstacles:
+    if not seen:
         return np.zeros((0, 3))
-    centres = np.array([(d.x_m, d.y_m) for d in obstacles], dtype=float)
+    centres = np.array([(d.x_m, d.y_m) for d in seen], dtype=float)
     if len(centres) == 1:
-        labels = np.zeros(1, dtype=int)
+        labels = np.ones(1, dtype=int)
     else:
         labels = fcluster(linkage(centres, method="single"), t=params.link_m, criterion="distance")
     height_m = float(np.median(known[:, 2])) if len(known) else 0.0
@@ -112,8 +118,8 @@ def unknown_objects(obstacles: Sequence[Disc], known_xyz_m: np.ndarray, params: 
         group = centres[labels == label]
         if len(group) > 1 and pdist(group).max() > params.max_extent_m:
             continue
-        x_m, y_m = group.mean(axis=0)
-        if len(known) and np.hypot(known[:, 0] - x_m, known[:, 1] - y_m).min() <= params.known_clear_m:
+        if len(known) and cdist(group, known[:, :2]).min() <= params.known_clear_m:
             continue
+        x_m, y_m = group.mean(axis=0)
         found.append((float(x_m), float(y_m), height_m))
     return np.array(found, dtype=float).reshape(-1, 3)

@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 
 from agents.gesturer.memory import Detection, ObjectMemory, hidden_behind, remember
-from agents.gesturer.policy_types import Drive, MotionFinished, Sighting, TurnInPlace
+from agents.gesturer.policy_types import Drive, LogLine, MotionFinished, Sighting, TurnInPlace
 from protocol.messages import ConversationEnd, Replan, ShowRequest
 from protocol.messages.geometry import PlanarPose
 from tests.gesturer_agent.harness import OBJECTS_XYZ_M, Harness
@@ -125,11 +125,14 @@ def test_a_later_request_of_the_session_is_served_from_memory():
     seen["now"] = False
     plans_before = len(h.plan_calls)
     h.say(ShowRequest, symbol="car", conversation_id="c2")
-    h.advance(3.0)  # the look from where it stands and the plan, no search turn before it
+    h.advance(30.0)
     replies = [m for _, m in h.sent if m.kind == "ShowReply"]
     assert len(replies) == 2 and replies[1].accepted
-    assert len(h.plan_calls) == plans_before + 1
-    assert not h.of_type(TurnInPlace)
+    assert len(h.plan_calls) > plans_before  # planned on the remembered place
+    # No search turn until that place, not confirmed from the pointing poses, was given up.
+    texts = [(i, x.text) for i, (_, x) in enumerate(h.intents) if isinstance(x, LogLine)]
+    given_up = min((i for i, t in texts if "forgotten there; searching" in t), default=len(h.intents))
+    assert not [x for i, (_, x) in enumerate(h.intents) if isinstance(x, TurnInPlace) and i < given_up]
 
 
 def test_after_a_bump_it_backs_straight_away_and_plans_round_the_contact():

@@ -160,8 +160,8 @@ def _discs_along(x0_m: float, y0_m: float, x1_m: float, y1_m: float, n: int) -> 
 
 def test_object_sized_unknown_things_away_from_known_objects_are_objects():
     """A pair of discs (one thing seen) away from every detection is one object at its centre,
-    at the known objects' height; a 1 m run of discs (a wall) is not; nor is a pair at a
-    detected object (that object, counted already)."""
+    at the known objects' height, and so is a lone disc; a 1 m run of discs (a wall) is not;
+    nor is a group with a disc at a detected object (that object, counted already)."""
     known = np.array([[0.0, 0.0, 0.06], [1.0, 0.0, 0.10]])
     params = UnknownObjectParams()
     thing = _discs_along(0.0, 0.5, 0.08, 0.5, 2)
@@ -172,6 +172,12 @@ def test_object_sized_unknown_things_away_from_known_objects_are_objects():
     assert np.allclose(found[0], [0.04, 0.5, 0.08])
     assert unknown_objects((), known, params).shape == (0, 3)
     assert unknown_objects(wall, known, UnknownObjectParams(max_extent_m=2.0)).shape == (1, 3)
+    lone = unknown_objects((Disc(0.0, -0.6, 0.08),), known, params)  # one disc: a thing seen far off
+    assert np.allclose(lone, [[0.0, -0.6, 0.08]])
+    # The near face of a detected object localized 0.1 m off: its discs' mean lies 0.16 m
+    # from the detection, its nearest disc within known_clear_m; it is that object.
+    face = _discs_along(0.9, -0.08, 0.9, -0.16, 2)
+    assert unknown_objects(face, known, params).shape == (0, 3)
 
 
 def test_an_unknown_thing_on_the_ray_is_a_distractor_the_planner_points_round():
@@ -184,7 +190,8 @@ def test_an_unknown_thing_on_the_ray_is_a_distractor_the_planner_points_round():
     target = np.array([[0.0, -0.5, 0.06]])
     thing = _discs_along(-0.04, 0.1, 0.04, 0.1, 2)  # between the GA and the target
     blind, _ = plan_pointing_pose(PlanPointingPose(1, "teddy", 1, here, Sighting(target, 0), ()), room)
-    seen, plan = plan_pointing_pose(PlanPointingPose(1, "teddy", 1, here, Sighting(target, 0), (), thing), room)
+    seen, plan = plan_pointing_pose(PlanPointingPose(1, "teddy", 1, here, Sighting(target, 0), (), thing, thing), room)
+    bumped, _ = plan_pointing_pose(PlanPointingPose(1, "teddy", 1, here, Sighting(target, 0), (), thing), room)
     assert blind.plan is not None and seen.plan is not None and plan is not None
     assert plan.success[plan.spec.cell_of(0.0, 1.0)] < 0.8
     pair = np.vstack([target, [[0.0, 0.1, 0.06]]])
@@ -195,3 +202,4 @@ def test_an_unknown_thing_on_the_ray_is_a_distractor_the_planner_points_round():
 
     assert truly(blind.plan.goal) < 0.8  # without it, the GA points across the thing
     assert truly(seen.plan.goal) > 0.9
+    assert bumped.plan is not None and truly(bumped.plan.goal) < 0.8  # a bump is an obstacle only

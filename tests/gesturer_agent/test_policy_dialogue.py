@@ -349,20 +349,82 @@ def test_a_confirm_that_falls_on_another_seen_object_keeps_the_earlier_sighting(
     assert np.allclose(h.state.conversation.sighting.target_xyz_m, OBJECTS_XYZ_M[0])
 
 
-def test_no_sighting_at_pointing_pose_searches_after_its_replans_then_fails_p5_3():
-    """Not confirmed from 1 + max_replans_per_round pointing poses, the target is searched
-    for (the memory may be from before a shuffle); found nowhere (this harness has no map:
-    the circle only), the conversation ends failed with a ``not_found`` reason."""
+def test_no_sighting_at_pointing_pose_gives_up_after_replans_p5_3():
+    """Seen in this conversation, not confirmed from 1 + max_replans_per_round pointing
+    poses: it gives up (the object cannot have left during the conversation)."""
     h = Harness(locate=lambda intent, n: Sighting(OBJECTS_XYZ_M, 0) if intent.purpose == "find" else None)
     h.say(ShowRequest, symbol="car")
+    h.advance(60.0)
+    end = h.sent[-1][1]
+    assert end.kind == "ConversationEnd" and end.outcome == "failed" and "not confirmed" in end.reason
+    assert len(h.plan_calls) == 1 + h.policy.config.max_replans_per_round
+    assert not h.of_type(TurnInPlace)
+
+
+def _served_before(locate) -> Harness:
+    """A harness whose first conversation found the car (OBJECTS_XYZ_M[0]) and anchored it;
+    its later looks answer ``locate(intent, h)``."""
+    first = {"done": False}
+    h = Harness(locate=lambda intent, n: Sighting(OBJECTS_XYZ_M, 0) if not first["done"] else locate(intent, h))
+    h.say(ShowRequest, symbol="car")
+    h.advance(30.0)
+    h.say(ConversationEnd, symbol="car", outcome="anchored")
+    h.advance(1.0)
+    first["done"] = True
+    return h
+
+
+def _logged(h: Harness, text: str) -> int | None:
+    """Index in ``h.intents`` of the first log line containing ``text``."""
+    return next((i for i, (_, x) in enumerate(h.intents) if isinstance(x, LogLine) and text in x.text), None)
+
+
+def test_a_place_from_an_earlier_request_not_confirmed_is_forgotten_and_searched_p5_3():
+    """A later request plans on where an earlier one saw the car (the experimenter may have
+    moved it since). Not confirmed from 1 + max_replans_per_round pointing poses, that place
+    is forgotten and the room searched (this harness has no map: the circle only); found
+    nowhere, the conversation ends failed with a ``not_found`` reason."""
+    h = _served_before(lambda intent, h: None)
+    start = len(h.intents)
+    h.say(ShowRequest, symbol="car", conversation_id="c2")
     h.advance(90.0)
     end = h.sent[-1][1]
     assert end.kind == "ConversationEnd" and end.outcome == "failed" and end.reason.startswith("not_found")
-    assert len(h.plan_calls) == 1 + h.policy.config.max_replans_per_round
-    assert any(
-        "from 3 pointing poses: forgotten there; searching" in i.text for _, i in h.intents if isinstance(i, LogLine)
-    )
-    assert h.of_type(TurnInPlace), "no search turn"
+    tries = 1 + h.policy.config.max_replans_per_round
+    forgot = _logged(h, f"from {tries} pointing poses: forgotten there; searching")
+    assert forgot is not None and forgot > start
+    turns = [i for i, (_, x) in enumerate(h.intents) if isinstance(x, TurnInPlace) and i > start]
+    assert turns and min(turns) > forgot, "a search turn before the place was given up"
+
+
+def test_a_target_moved_since_an_earlier_request_is_found_by_the_search_after_its_replans():
+    """Multi-task seed 2, task 4: the memory held the duck where a task before had seen it;
+    the shuffle had moved it next to the GA. Not confirmed from three pointing poses, the
+    remembered place is forgotten and the search finds the duck and points at it (before:
+    the GA gave up)."""
+    from agents.gesturer.policy_types import PlanComputed, PlannedPose
+    from protocol.messages.geometry import PlanarPose
+
+    moved = np.array([[-1.0, 0.3, 0.05]])
+    searched = {"found": False}
+
+    def locate(intent, h):
+        bearing = math.atan2(moved[0, 1] - h.base.y_m, moved[0, 0] - h.base.x_m)
+        if intent.purpose == "search" and math.cos(h.base.yaw_rad - bearing) > 0.9:
+            searched["found"] = True
+        return Sighting(moved, 0) if searched["found"] else None  # the confirm sees it too, then
+
+    def facing_the_target(intent):  # the plan's pose at the harness's goal, facing the target
+        x_m, y_m = intent.sighting.target_xyz_m[:2]
+        goal = PlanarPose(x_m=1.0, y_m=0.1, yaw_rad=math.atan2(y_m - 0.1, x_m - 1.0))
+        return PlanComputed(intent.request_id, PlannedPose(((goal.x_m, goal.y_m),), goal, 0.8, 12.0))
+
+    h = _served_before(locate)
+    h.plan_answer = facing_the_target
+    h.say(ShowRequest, symbol="car", conversation_id="c2")
+    h.advance(90.0)
+    assert h.kinds()[-1] == "ReadyToPoint", h.kinds()
+    assert np.allclose(h.plan_calls[-1].sighting.target_xyz_m, moved[0])
 
 
 def test_bad_config_is_refused():
@@ -409,36 +471,3 @@ def test_preparation_that_never_ends_fails_by_the_ready_deadline_p5_3_p5_10():
     assert h.of_type(StopMotion) and h.state.phase is Phase.IDLE
     accepted_ns = h.sent[0][1].header.stamp_ns
     assert end.header.stamp_ns - accepted_ns > 900 * NS_PER_S
-
-
-def test_a_target_moved_since_an_earlier_look_is_found_by_the_search_after_its_replans():
-    """Multi-task seed 2, task 4: the memory held the duck where a task before had seen it;
-    the shuffle had moved it next to the GA. Not confirmed from three pointing poses, the
-    remembered place is forgotten and the search finds the duck and points at it (before:
-    the GA gave up)."""
-    from agents.gesturer.policy_types import PlanComputed, PlannedPose
-    from protocol.messages.geometry import PlanarPose
-
-    moved = np.array([[-1.0, 0.3, 0.05]])
-    searched = {"found": False}
-
-    def locate(intent, n):
-        if intent.purpose == "find":
-            return Sighting(OBJECTS_XYZ_M, 0)
-        bearing = math.atan2(moved[0, 1] - h.base.y_m, moved[0, 0] - h.base.x_m)
-        if intent.purpose == "search" and math.cos(h.base.yaw_rad - bearing) > 0.9:
-            searched["found"] = True
-        return Sighting(moved, 0) if searched["found"] else None  # the confirm sees it too, then
-
-    h = Harness(locate=locate)
-
-    def facing_the_target(intent):  # the plan's pose at the harness's goal, facing the target
-        x_m, y_m = intent.sighting.target_xyz_m[:2]
-        goal = PlanarPose(x_m=1.0, y_m=0.1, yaw_rad=math.atan2(y_m - 0.1, x_m - 1.0))
-        return PlanComputed(intent.request_id, PlannedPose(((goal.x_m, goal.y_m),), goal, 0.8, 12.0))
-
-    h.plan_answer = facing_the_target
-    h.say(ShowRequest, symbol="car")
-    h.advance(90.0)
-    assert h.kinds()[-1] == "ReadyToPoint", h.kinds()
-    assert np.allclose(h.plan_calls[-1].sighting.target_xyz_m, moved[0])

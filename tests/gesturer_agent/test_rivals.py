@@ -11,7 +11,7 @@ import math
 import numpy as np
 
 from agents.gesturer.memory import Detection
-from agents.gesturer.policy_types import CaptureAndLocate, Drive, Located, Sighting, TurnInPlace
+from agents.gesturer.policy_types import CaptureAndLocate, Drive, Located, LogLine, Sighting, TurnInPlace
 from agents.gesturer.rivals import RivalViewParams, _hidden, rival_view, shows_all
 from agents.gesturer.search import SearchMap, circle_headings, view_template
 from agents.planning.grid import Disc
@@ -345,3 +345,35 @@ def test_a_confirm_that_finds_the_symbol_elsewhere_compares_the_two_near_before_
     assert np.allclose(h.plan_calls[0].sighting.target_xyz_m[:2], first_place[:2], atol=0.02)
     assert np.allclose(h.plan_calls[1].sighting.target_xyz_m[:2], true_place[:2], atol=0.05)
     assert h.kinds()[-1] == "ReadyToPoint"
+
+
+def test_a_confirm_that_finds_the_symbol_away_from_a_place_of_an_earlier_request_re_plans_there():
+    """The planned place was seen by an earlier request (the experimenter may have moved the
+    object since): a confirm look finding the symbol only at a new place is the target having
+    moved, and the GA re-plans there without a comparing look."""
+    from protocol.messages import ConversationEnd
+
+    old_place, new_place = (2.2, -0.3, 0.05), (2.2, 0.3, 0.05)
+    conversation = {"n": 1}
+
+    def looks(n: int, base: PlanarPose):
+        if conversation["n"] == 1:
+            return (Detection("car", old_place, 0.5),)
+        return () if n == 3 else (Detection("car", new_place, 0.5),)
+
+    h = _scripted(looks)
+    h.base = START
+    h.say(ShowRequest, symbol="car")
+    h.advance(30.0)
+    assert h.kinds()[-1] == "ReadyToPoint"
+    h.say(ConversationEnd, symbol="car", outcome="anchored")
+    h.advance(1.0)
+    conversation["n"] = 2
+    start = len(h.intents)
+    plans_before = len(h.plan_calls)
+    h.say(ShowRequest, symbol="car", conversation_id="c2")
+    h.advance(30.0)
+    texts = [x.text for _, x in h.intents[start:] if isinstance(x, LogLine)]
+    assert not [t for t in texts if "comparing them" in t], texts
+    assert len(h.plan_calls) == plans_before + 2
+    assert np.allclose(h.plan_calls[-1].sighting.target_xyz_m[:2], new_place[:2], atol=0.02)

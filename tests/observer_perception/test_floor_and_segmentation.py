@@ -116,6 +116,10 @@ def test_an_object_whose_foot_a_nearer_wall_hides_is_a_candidate(intrinsics):
     assert np.allclose(top.centroid_m[:2], [0.6, 0.2], atol=0.06)
     strict = SegmentationParams(hidden_foot_share=1.01)
     assert not segment_scene(cloud, None, strict, np.random.default_rng(0), frame=frame).objects
+    # Within the GA's reach it may be the GA's hand cut off from its arm: no candidate.
+    ga = PlanarPose(x_m=0.6, y_m=0.75, yaw_rad=0.0)
+    near_ga = segment_scene(cloud, ga, SegmentationParams(), np.random.default_rng(0), frame=frame)
+    assert near_ga.ga_body is None and not near_ga.objects
 
 
 def _blob(centre, count, rng, spread_m=0.03):

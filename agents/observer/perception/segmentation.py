@@ -66,9 +66,11 @@ class SegmentationParams:
     floor (objects stand on the floor; a floating cluster is a fragment of something else,
     such as a hand cut off from its arm, unless the image border cuts the object off, or
     something nearer hides the floor under it: at least hidden_foot_share of its points'
-    feet lie more than foot_occlusion_m behind the depth reading at their pixels. Occluders
-    seed 64: the duck's top showed above a low wall, its foot behind the wall; it was no
-    candidate, and a ray 5.2 deg from it and 5.7 deg from the ball picked the ball).
+    feet lie more than foot_occlusion_m behind the depth reading at their pixels, and no
+    point of it lies within ga_reach_m (horizontally) of the GA's reported position (there it
+    may be the GA's hand cut off from its arm, above the GA's body that hides the floor).
+    Occluders seed 64: the duck's top showed above a low wall, its foot behind the wall; it
+    was no candidate, and a ray 5.2 deg from it and 5.7 deg from the ball picked the ball).
     The GA's body is every cluster with a point within
     ga_core_radius_m (horizontally) of the GA's reported position; the radius covers the
     torso plus the positioning error. A candidate of at most fragment_max_points within
@@ -87,6 +89,7 @@ class SegmentationParams:
     fragment_gap_m: float = 0.1
     hidden_foot_share: float = 0.5
     foot_occlusion_m: float = OCCLUSION_TOLERANCE_M
+    ga_reach_m: float = 0.6
     floor: FloorParams = field(default_factory=FloorParams)
 
 
@@ -143,9 +146,15 @@ def cluster_labels(points_m: np.ndarray, tolerance_m: float, min_points: int) ->
     return labels.astype(np.int64)
 
 
-def _foot_hidden(frame: RgbdFrame, floor: FloorPlane, points_m: np.ndarray, params: SegmentationParams) -> bool:
-    """Whether something nearer than a floating cluster hid the floor under it in ``frame``
-    (the cluster is the top of an object standing behind it)."""
+def _behind(
+    frame: RgbdFrame, floor: FloorPlane, points_m: np.ndarray, ga_pose: PlanarPose | None, params: SegmentationParams
+) -> bool:
+    """Whether a floating cluster is the top of an object standing behind something nearer:
+    that thing hid the floor under it in ``frame``, and it is beyond the GA's reach."""
+    if ga_pose is not None:
+        radial = np.hypot(points_m[:, 0] - ga_pose.x_m, points_m[:, 1] - ga_pose.y_m)
+        if radial.min() <= params.ga_reach_m:
+            return False
     feet = points_m - floor.height_m(points_m)[:, None] * floor.normal
     return float(points_occluded(frame, feet, params.foot_occlusion_m).mean()) >= params.hidden_foot_share
 
@@ -183,7 +192,7 @@ def segment_scene(
             continue
         floating = float(floor.height_m(points).min()) > params.max_object_base_m
         if floating and (
-            frame is None or not (frame.touches_border(points) or _foot_hidden(frame, floor, points, params))
+            frame is None or not (frame.touches_border(points) or _behind(frame, floor, points, ga_pose, params))
         ):
             continue
         too_large = np.ptp(points, axis=0).max() > params.max_object_extent_m
