@@ -10,7 +10,9 @@ from typing import Literal
 
 ProtocolVersion = Literal[1]  # the type of header.protocol_version; change with PROTOCOL_VERSION
 PROTOCOL_VERSION: ProtocolVersion = 1
-PROTOCOL_MINOR = 3  # 1.3: FollowPath in the robot's base frame (P-8.7); 1.2: put-down and the place and bring tasks
+# 1.4: PerceptionInput's set-aside places (P-8.8); 1.3: FollowPath in the robot's base frame
+# (P-8.7); 1.2: put-down and the place and bring tasks
+PROTOCOL_MINOR = 4
 SUPPORTED_PROTOCOL_VERSIONS: frozenset[int] = frozenset({1})
 
 

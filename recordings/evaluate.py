@@ -145,6 +145,7 @@ def _evaluate_inputs(data: SessionData, truth: _Truth, params, seed: int, stored
         before = [frame_from_message(f, f.header.stamp_ns) for f in message.frames_before]
         during = [frame_from_message(f, f.header.stamp_ns) for f in message.frames_during]
         recorded_xy = None if message.selected_xy_m is None else (message.selected_xy_m.x_m, message.selected_xy_m.y_m)
+        set_aside = tuple((p.x_m, p.y_m) for p in message.set_aside_xy_m or ())
         row = {
             "source": "frames",
             "sim_s": round((item.stamp_ns - t0) / 1e9, 3),
@@ -164,7 +165,7 @@ def _evaluate_inputs(data: SessionData, truth: _Truth, params, seed: int, stored
                 gestures.append(row)
                 continue
             rng = perception_rng(seed, "gesture", message.header.stamp_ns)
-            result = observe_gesture(before, during, ga, params, rng)
+            result = observe_gesture(before, during, ga, params, rng, set_aside)
             xy = None if result.target is None else _xy(result.target.centroid_m)
             outcome = result.outcome.value
             row["re_run"] = {
@@ -198,7 +199,7 @@ def _evaluate_inputs(data: SessionData, truth: _Truth, params, seed: int, stored
                 detections.append(row)
                 continue
             rng = perception_rng(seed, "detection", message.header.stamp_ns)
-            search = find_object_by_models(during[-1], available, ga, params, rng)
+            search = find_object_by_models(during[-1], available, ga, params, rng, set_aside)
             xy = None if search.target is None else _xy(search.target.centroid_m)
             outcome = "found" if search.found else "not_found"
             row["re_run"] = {

@@ -310,7 +310,7 @@ def _execute_next(state: ObserverState, task: TaskProgress, now_ns: int) -> Outc
         state, request_id = _request(state)
         return (
             _wait(state, Phase.DETECTING, now_ns, limits.detection_timeout_s),
-            [io.DetectByModel(request_id, meaning.symbol)],
+            [io.DetectByModel(request_id, meaning.symbol, task.put_down_xy_m)],
         )
     if meaning.kind is StepKind.PICK_UP:
         state, request_id = _request(state)
@@ -469,7 +469,7 @@ def _expected(
         case ReadyToPoint() if phase is Phase.WAITING_READY:
             return _on_ready(state, conversation, message, now_ns)
         case GestureStart() if phase is Phase.AWAITING_GESTURE:
-            return _on_gesture_start(state, conversation, message, now_ns)
+            return _on_gesture_start(state, task, conversation, message, now_ns)
         case PointingDone() if phase is Phase.OBSERVING:
             return _on_pointing_done(state, task, conversation, message, now_ns)
         case _:
@@ -501,7 +501,9 @@ def _on_ready(state: ObserverState, conversation: Conversation, message: ReadyTo
     ]
 
 
-def _on_gesture_start(state: ObserverState, conversation: Conversation, message: GestureStart, now_ns: int) -> Outcome:
+def _on_gesture_start(
+    state: ObserverState, task: TaskProgress, conversation: Conversation, message: GestureStart, now_ns: int
+) -> Outcome:
     state, request_id = _request(state)
     state = _wait(state, Phase.OBSERVING, now_ns, state.limits.pointing_done_timeout_s)
     return state, [
@@ -513,6 +515,7 @@ def _on_gesture_start(state: ObserverState, conversation: Conversation, message:
             message.round,
             message.attempt,
             message.hold_s,
+            task.put_down_xy_m,
         )
     ]
 
@@ -730,8 +733,12 @@ def _on_put_down(state: ObserverState, event: io.PutDownDone, now_ns: int) -> Ou
         return _step_failed(state, task, now_ns, None, f"put-down failed: {event.reason}")
     placed = state.carried_handle if task.symbol == state.carrying else task.picked_body_handle
     where = "" if event.at_xy_m is None else f" at ({event.at_xy_m[0]:.2f}, {event.at_xy_m[1]:.2f})"
+    put_aside = state.carrying != task.symbol and event.at_xy_m is not None
     state = replace(state, carrying=None, carried_handle=None)
     put = task.plan[task.step_index]
+    if put_aside:
+        assert event.at_xy_m is not None  # checked with put_aside
+        task = replace(task, put_down_xy_m=(*task.put_down_xy_m, event.at_xy_m))
     new_state, intents = _execute_next(
         state, replace(task, step_index=task.step_index + 1, picked_body_handle=placed), now_ns
     )

@@ -240,7 +240,7 @@ class PlanObservation:
 @dataclass(frozen=True)
 class ObserveGesture:
     """Observe the gesture that starts now (GestureStart) and is held ``hold_s``; then report
-    GestureObserved for (round, attempt)."""
+    GestureObserved for (round, attempt). ``set_aside_xy_m`` as DetectByModel's."""
 
     request_id: int
     gesturer_id: str
@@ -249,6 +249,7 @@ class ObserveGesture:
     round: int
     attempt: int
     hold_s: float
+    set_aside_xy_m: tuple[tuple[float, float], ...] = ()
 
 
 @dataclass(frozen=True)
@@ -278,10 +279,13 @@ class RecordMatch:
 
 @dataclass(frozen=True)
 class DetectByModel:
-    """Find ``symbol`` in the observer's own cloud with its stored models; report DetectionDone."""
+    """Find ``symbol`` in the observer's own cloud with its stored models; report DetectionDone.
+    ``set_aside_xy_m``: where (world x, y, metres) this task put other objects down; what
+    stands there is not ``symbol``."""
 
     request_id: int
     symbol: str
+    set_aside_xy_m: tuple[tuple[float, float], ...] = ()
 
 
 @dataclass(frozen=True)

@@ -127,6 +127,9 @@ class TaskProgress:
     object_xy_m: tuple[float, float] | None = None
     picked_body_handle: str | None = None
     last_failure: str = ""
+    # where (world x, y, metres) this task put down objects other than its own, to free the
+    # gripper: what stands there is not what the task looks for (policy_io.DetectByModel)
+    put_down_xy_m: tuple[tuple[float, float], ...] = ()
 
 
 @dataclass(frozen=True)

@@ -60,6 +60,7 @@ class DecisionInput:
     selected_m: np.ndarray | None
     round: int | None = None
     attempt: int | None = None
+    set_aside_xy_m: tuple[tuple[float, float], ...] = ()
 
 
 @dataclass(frozen=True)
@@ -111,6 +112,7 @@ def _decision_input(record: DecisionInput, header: Callable[[], Header]) -> list
         frames_during=[record.frame_during],
         decision=record.decision,
         selected_xy_m=None if selected is None else Point2D(x_m=float(selected[0]), y_m=float(selected[1])),
+        set_aside_xy_m=[Point2D(x_m=x, y_m=y) for x, y in record.set_aside_xy_m] or None,
     )
     return [
         ("perception/input", message),

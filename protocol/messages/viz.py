@@ -38,7 +38,9 @@ class PerceptionInput(Message):
     "detection": one look for ``symbol`` by its stored models, the frame in ``frames_during``.
     ``ga_pose`` is the gesturer's positioning pose perception was given (None when unknown);
     ``decision`` the observer's outcome (an ObservationOutcome value, or "found" / "not_found")
-    and ``selected_xy_m`` the centre of the object it chose, if any.
+    and ``selected_xy_m`` the centre of the object it chose, if any. (1.4) ``set_aside_xy_m``:
+    places of objects perception was told are not ``symbol`` (the observer put them down
+    during this task), which it passed over; left out when there are none (P-2.7).
     """
 
     SCHEMA_NAME: ClassVar[str] = "anchoring.PerceptionInput"
@@ -52,3 +54,4 @@ class PerceptionInput(Message):
     frames_during: Annotated[list[CameraFrame], Field(min_length=1, max_length=16)]
     decision: Annotated[str, Field(max_length=64)]
     selected_xy_m: Point2D | None = None
+    set_aside_xy_m: Annotated[list[Point2D], Field(min_length=1, max_length=64)] | None = None

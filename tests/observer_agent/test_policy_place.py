@@ -117,3 +117,31 @@ def test_pick_up_of_the_carried_symbol_plans_a_pick_again():
     run.run(until_results=2)
     assert run.results[1].outcome == "succeeded" and len(run.of_type(io.PickUp)) == 2
     assert GA in dict(run.state.gesturers)
+
+
+def test_what_a_task_put_down_is_set_aside_in_that_tasks_looks_only():
+    """Multi-task seed 86: the duck the observer had just put down was taken for the block.
+    Each task's looks pass over where that task put other objects down (scripted: at
+    (0.5, 0.5)), and a later task's looks do not inherit it."""
+    run = Run()
+    for index, symbol in enumerate(("car", "duck", "ball"), start=1):
+        run.task(symbol, f"t{index}")
+        run.run(until_results=index)
+    assert [r.outcome for r in run.results] == ["succeeded"] * 3
+    looks = run.of_type(io.ObserveGesture)
+    assert [look.symbol for look in looks] == ["car", "duck", "ball"]
+    assert [look.set_aside_xy_m for look in looks] == [(), ((0.5, 0.5),), ((0.5, 0.5),)]
+    assert [p.symbol for p in run.of_type(io.PutDown)] == ["car", "duck"]
+
+
+def test_a_scan_by_model_passes_over_what_the_task_put_down():
+    run = Run()
+    run.task("car", "t1")
+    run.run()
+    run.task("duck", "t2")
+    run.run(until_results=2)
+    run.task("car", "t3")  # anchored: found by its model after the duck is put down
+    run.run(until_results=3)
+    assert run.results[2].outcome == "succeeded"
+    [scan] = [i for i in run.of_type(io.DetectByModel) if i.symbol == "car"][-1:]
+    assert scan.set_aside_xy_m == ((0.5, 0.5),)

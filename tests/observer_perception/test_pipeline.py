@@ -59,6 +59,35 @@ def test_two_objects_on_nearly_the_same_ray_are_ambiguous(seed, camera_m, intrin
     assert alone.outcome is ObservationOutcome.SUCCESS
 
 
+def test_an_object_set_aside_is_passed_over_and_its_neighbour_on_the_ray_taken(intrinsics, params):
+    """Multi-task seed 86: the duck the observer had put down in the task shared the ray with
+    the block (P 0.61 for the duck). Two boxes as above, but 0.26 m apart (an object put down
+    keeps 0.24 m free), the arm aimed between them; one of them set aside."""
+    heading = -0.5
+    along = np.array([np.cos(heading), np.sin(heading)])
+    across = np.array([-np.sin(heading), np.cos(heading)])
+    aim = np.array([0.0, -0.15]) + 1.2 * along
+    red, blue = aim + 0.13 * across, aim - 0.13 * across
+    objects = [
+        axis_box(np.r_[red, 0.03], [0.05, 0.05, 0.06], RED),
+        axis_box(np.r_[blue, 0.03], [0.05, 0.05, 0.06], BLUE),
+        axis_box([0.6, 0.3, 0.04], [0.08, 0.08, 0.08], GREEN),
+    ]
+    cam2world = look_at([1.6, -1.2, 1.0], [0.8, -0.4, 0.1])
+    before, during = gesture_frames(objects, np.r_[aim, 0.03], "right", cam2world, intrinsics, 0)
+    both = observe_gesture(before, during, GA_POSE, params, np.random.default_rng(0))
+    assert both.outcome is ObservationOutcome.AMBIGUOUS
+    aside = ((float(blue[0]) + 0.03, float(blue[1]) - 0.02),)  # where it was put down, not its exact centre
+    result = observe_gesture(before, during, GA_POSE, params, np.random.default_rng(0), aside)
+    assert result.outcome is ObservationOutcome.SUCCESS
+    assert np.linalg.norm(result.target.centroid_m[:2] - red) < 0.05
+    assert len(result.objects) == len(both.objects)  # still a candidate seen, only not selectable
+    assert result.selection.probabilities[result.selection.runner_up_index or 0] < 0.05
+    model = ObjectModel("red", result.histogram)
+    assert match_objects(result.objects, [model], params).found
+    assert not match_objects(result.objects, [model], params, (tuple(map(float, red)),)).found
+
+
 def test_pointing_where_no_object_is_seen_is_target_not_in_view(intrinsics, params):
     objects = default_objects()
     result = _observe(objects, np.array([0.0, 1.6, 0.0]), "left", observer_camera(1.2, -30.0), intrinsics, params)

@@ -3,11 +3,18 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from agents.observer.perception.gesture import PointingRay
-from agents.observer.perception.selection import AmbiguityReason, SelectionParams, SelectionStatus, select_pointed
+from agents.observer.perception.selection import (
+    AmbiguityReason,
+    SelectionParams,
+    SelectionStatus,
+    not_set_aside,
+    select_pointed,
+)
 
 RAY = PointingRay(
     origin_m=np.array([0.15, -0.2, 0.35]),
@@ -49,6 +56,27 @@ def test_a_lone_object_far_off_the_ray_is_not_a_pick():
 def test_no_candidates_is_not_a_pick():
     result = select_pointed(RAY, np.zeros((0, 3)), SelectionParams())
     assert not result.selected and result.reason is AmbiguityReason.NO_CANDIDATES and result.index is None
+
+
+def test_a_candidate_set_aside_gets_no_probability_and_the_next_is_picked():
+    centroids = np.array([_on_ray(0.35, 1.0), _on_ray(0.6, -1.5), _on_ray(0.5, 30.0)])
+    assert not select_pointed(RAY, centroids, SelectionParams()).selected
+    result = select_pointed(RAY, centroids, SelectionParams(), np.array([False, True, True]))
+    assert result.selected and result.index == 1 and result.runner_up_index == 2
+    assert result.probabilities[0] == 0.0 and np.isclose(result.probabilities.sum(), 1.0)
+    assert result.angles_rad.shape == (3,) and result.angles_rad[0] < np.deg2rad(2.0)
+    none = select_pointed(RAY, centroids, SelectionParams(), np.zeros(3, dtype=bool))
+    assert none.reason is AmbiguityReason.NO_CANDIDATES and none.index is None
+    with pytest.raises(ValueError, match="eligible"):
+        select_pointed(RAY, centroids, SelectionParams(), np.ones(2, dtype=bool))
+
+
+def test_set_aside_places_mark_the_candidates_within_the_radius():
+    centroids = np.array([[0.0, 0.0, 0.1], [0.3, 0.0, 0.05], [1.0, 1.0, 0.2]])
+    assert not_set_aside(centroids, (), 0.15).all()
+    assert not_set_aside(centroids, [(0.1, 0.05)], 0.15).tolist() == [False, True, True]
+    assert not_set_aside(centroids, [(0.1, 0.05), (0.95, 1.1)], 0.15).tolist() == [False, True, False]
+    assert not_set_aside(np.zeros((0, 3)), [(0.0, 0.0)], 0.15).shape == (0,)
 
 
 @settings(max_examples=60, deadline=None)

@@ -37,9 +37,11 @@ def test_1_1_adds_and_removes_nothing_of_1_0():
 def _uses_1_1_fields(message) -> bool:
     """The optional fields 1.1 added (P-8.5): the minor version, Foxglove's scene triangles and
     models; what 1.2 added (P-8.6): the place and bring tasks, a place's ``at``, a
-    TaskResult without a symbol, the place truth event; and what 1.3 added (P-8.7):
-    FollowPath's ``frame``."""
+    TaskResult without a symbol, the place truth event; what 1.3 added (P-8.7): FollowPath's
+    ``frame``; and what 1.4 added (P-8.8): PerceptionInput's ``set_aside_xy_m``."""
     if getattr(message, "protocol_minor", None) is not None:
+        return True
+    if message.SCHEMA_NAME == "anchoring.PerceptionInput" and message.set_aside_xy_m is not None:
         return True
     if message.SCHEMA_NAME == "anchoring.FollowPath" and message.frame is not None:
         return True

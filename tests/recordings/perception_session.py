@@ -99,11 +99,15 @@ def _truth(world, seq: int) -> TruthState:
     )
 
 
-def write_perception_session(path: Path, tamper_gesture_decision: str | None = None) -> dict:
+def write_perception_session(
+    path: Path, tamper_gesture_decision: str | None = None, set_aside_target: bool = False
+) -> dict:
     """Write the recording; returns what the observer's perception decided on it.
 
     ``tamper_gesture_decision`` records another gesture decision than perception took (a
     stand-in for "the perception changed since"), so evaluate must report a difference.
+    ``set_aside_target``: the car's place is set aside (as if the observer had put it down in
+    this task, protocol 1.4), in the gesture's perception and in its PerceptionInput.
     """
     from agents.observer.perception.object_model import ObjectModel
     from agents.observer.perception.params import shipped_params
@@ -152,7 +156,8 @@ def write_perception_session(path: Path, tamper_gesture_decision: str | None = N
         ga = positioning_pose(world, gid)
         params = shipped_params()
         rng = np.random.default_rng(0)
-        result = observe_gesture([to_rgbd_frame(before_raw)], [to_rgbd_frame(during_raw)], ga, params, rng)
+        aside = ((float(car[0]), float(car[1])),) if set_aside_target else ()
+        result = observe_gesture([to_rgbd_frame(before_raw)], [to_rgbd_frame(during_raw)], ga, params, rng, aside)
         decision = result.outcome.value
         selected = (
             None
@@ -172,6 +177,7 @@ def write_perception_session(path: Path, tamper_gesture_decision: str | None = N
                 frames_during=[_wire_frame(during_raw, 2)],
                 decision=tamper_gesture_decision or decision,
                 selected_xy_m=selected,
+                set_aside_xy_m=[Point2D(x_m=x, y_m=y) for x, y in aside] or None,
             ),
         )
         add(

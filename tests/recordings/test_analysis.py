@@ -196,11 +196,12 @@ def perception_recordings(tmp_path_factory):
     out = tmp_path_factory.mktemp("perception")
     decided = write_perception_session(out / "same.mcap")
     write_perception_session(out / "changed.mcap", tamper_gesture_decision="ambiguous")
-    return out, decided
+    aside = write_perception_session(out / "aside.mcap", set_aside_target=True)
+    return out, decided, aside
 
 
 def test_evaluate_reruns_the_whole_perception_on_recorded_frames(perception_recordings):
-    out, decided = perception_recordings
+    out, decided, _ = perception_recordings
     report = evaluate_recording(read_recording(out / "same.mcap"))
     assert report["mode"] == "frames" and report["perception_inputs"] == 2
     [gesture] = report["gestures"]
@@ -220,13 +221,24 @@ def test_evaluate_reruns_the_whole_perception_on_recorded_frames(perception_reco
 
 
 def test_evaluate_reports_a_changed_decision(perception_recordings):
-    out, _ = perception_recordings
+    out, _, _ = perception_recordings
     report = evaluate_recording(read_recording(out / "changed.mcap"))
     assert not report["same_decisions"]
     assert report["differing"][0]["recorded"] == "ambiguous"
     result = _anchoring("evaluate", str(out / "changed.mcap"))
     assert result.returncode == 1
     assert "1 differ" in result.stdout
+
+
+def test_evaluate_passes_over_the_recorded_set_aside_places(perception_recordings):
+    """Protocol 1.4: with the car's place set aside the gesture does not anchor the car, and
+    the replay, which reads the places from the PerceptionInput, decides the same."""
+    out, decided, aside = perception_recordings
+    assert decided["gesture"] == "success" and aside["gesture"] != "success"
+    report = evaluate_recording(read_recording(out / "aside.mcap"))
+    [gesture] = report["gestures"]
+    assert gesture["recorded"]["outcome"] == gesture["re_run"]["outcome"] == aside["gesture"]
+    assert report["same_decisions"], report["differing"]
 
 
 def test_scene_viz_updates_only_what_changed():

@@ -34,7 +34,7 @@ def activity_for(intent: io.Intent) -> Activity:
     if isinstance(intent, io.ObserveGesture):
         return Observe(intent.request_id, intent)
     if isinstance(intent, io.DetectByModel):
-        return Detect(intent.request_id, intent.symbol)
+        return Detect(intent.request_id, intent.symbol, set_aside_xy_m=intent.set_aside_xy_m)
     if isinstance(intent, io.PickUp):
         return PickUp(intent.request_id, intent.symbol, intent.object_xy_m)
     if isinstance(intent, io.PutDown):

@@ -42,12 +42,14 @@ ScanEnd = Found | NotFound | ScanFailed
 @dataclass(frozen=True)
 class Scan:
     """The views: ``views_left`` to take, ``heading_rad`` the heading of the next one; while
-    ``turning`` it waits for the turn to the next view, else for that view's frame."""
+    ``turning`` it waits for the turn to the next view, else for that view's frame.
+    ``set_aside_xy_m``: places of objects that are not ``symbol`` (policy_io.DetectByModel)."""
 
     symbol: str
     views_left: int
     heading_rad: float
     turning: bool = False
+    set_aside_xy_m: tuple[tuple[float, float], ...] = ()
 
     @property
     def awaits_motion(self) -> bool:
@@ -83,12 +85,21 @@ class Scan:
         situation, frame = acts.situation, captured.frame
         models = situation.models_of(self.symbol)
         ga = situation.gesturer
-        search = find_object_by_models(frame, models, ga, acts.resources.perception, situation.rng("detection"))
+        search = find_object_by_models(
+            frame, models, ga, acts.resources.perception, situation.rng("detection"), self.set_aside_xy_m
+        )
         acts.remember(search, frame)
         centre = search.target.centroid_m if search.found and search.target is not None else None
         acts.show(
             DecisionInput(
-                "detection", self.symbol, ga, (), captured.wire, "found" if search.found else "not_found", centre
+                "detection",
+                self.symbol,
+                ga,
+                (),
+                captured.wire,
+                "found" if search.found else "not_found",
+                centre,
+                set_aside_xy_m=self.set_aside_xy_m,
             )
         )
         acts.show(CandidatesSeen("detection", search.objects, search.index, label=self.symbol if search.found else ""))
@@ -110,12 +121,12 @@ class Scan:
         return replace(self, views_left=views_left, heading_rad=heading, turning=True)
 
 
-def start_scan(symbol: str, acts: Acts) -> Scan | ScanEnd | None:
+def start_scan(symbol: str, acts: Acts, set_aside_xy_m: tuple[tuple[float, float], ...] = ()) -> Scan | ScanEnd | None:
     """The scan from the current heading; None without a positioning pose of the observer."""
     me = acts.situation.me
     if me is None:
         return None
-    return Scan(symbol, acts.params.scan_views, me.yaw_rad).begin(acts)
+    return Scan(symbol, acts.params.scan_views, me.yaw_rad, set_aside_xy_m=set_aside_xy_m).begin(acts)
 
 
 @dataclass(frozen=True)
@@ -125,6 +136,7 @@ class Detect:
     request_id: int
     symbol: str
     scan: Scan | None = None
+    set_aside_xy_m: tuple[tuple[float, float], ...] = ()
 
     @property
     def awaits_motion(self) -> bool:
@@ -133,7 +145,7 @@ class Detect:
     def step(self, event: Event, situation: Situation) -> Step:
         acts = Acts(situation)
         if isinstance(event, Begin):
-            scan = start_scan(self.symbol, acts)
+            scan = start_scan(self.symbol, acts, self.set_aside_xy_m)
             if scan is None:
                 return acts.step(
                     None, io.DetectionDone(self.request_id, False, detail="no positioning pose of the observer")

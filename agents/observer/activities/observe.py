@@ -63,6 +63,7 @@ from agents.observer.perception.pipeline import (
     observe_gesture,
     ray_floor_point,
 )
+from agents.observer.perception.selection import SelectionParams, not_set_aside
 from agents.observer.perception.visibility import points_shown
 from agents.observer.telemetry import CandidatesSeen, CloudSeen, DecisionInput
 from agents.observer.view import ViewGeometry, stretch_viewing_move, view_problem
@@ -380,7 +381,9 @@ class Observe:
             return acts.step(None, self._failed("no_gesture_seen", "no positioning pose of the gesturer"))
         params = acts.resources.perception
         frame = during.frame
-        result = observe_gesture(list(self.before), [frame], ga, params, situation.rng("gesture"))
+        result = observe_gesture(
+            list(self.before), [frame], ga, params, situation.rng("gesture"), self.intent.set_aside_xy_m
+        )
         acts.remember(result, frame)
         cloud = frame_to_cloud(
             frame, params.min_range_m, params.max_range_m, params.stride_px(frame.intrinsics.width_px)
@@ -398,6 +401,7 @@ class Observe:
                 result.target.centroid_m if success and result.target is not None else None,
                 intent.round,
                 intent.attempt,
+                intent.set_aside_xy_m,
             )
         )
         this = replace(self, hidden_xyz_m=self._hidden_in(result, frame, acts))
@@ -628,7 +632,12 @@ class Observe:
         situation = acts.situation
         assert self.first is not None  # the first look is kept while the second is under way
         result = look_along_ray(
-            self.first, frame, situation.gesturer, acts.resources.perception, situation.rng("ray_look")
+            self.first,
+            frame,
+            situation.gesturer,
+            acts.resources.perception,
+            situation.rng("ray_look"),
+            self.intent.set_aside_xy_m,
         )
         acts.remember(result, frame)
         earlier = self.kept or self.first
@@ -724,6 +733,9 @@ class Observe:
                 f", P {sel.probability:.2f} at {math.degrees(sel.angle_rad):.1f} deg, runner-up P "
                 f"{sel.runner_up_probability:.2f}; {len(result.objects)} candidates"
             )
+            aside = _set_aside_count(result, intent.set_aside_xy_m, acts.resources.perception.selection)
+            if aside:
+                detail += f" ({aside} set aside: put down in this task)"
             if result.detection.ray is not None:
                 origin, direction = result.detection.ray.origin_m, result.detection.ray.direction
                 detail += (
@@ -747,6 +759,14 @@ def _unseen_from(
 ) -> list[tuple[float, float, float]]:
     """The points (in their order) the camera at ``pose`` does not see (view.view_problem)."""
     return [p for p in points_xyz_m if view_problem(view, pose, p) is not None]
+
+
+def _set_aside_count(
+    result: GestureObservation, set_aside_xy_m: Sequence[tuple[float, float]], params: SelectionParams
+) -> int:
+    """How many of a look's candidates the selection passed over as set aside."""
+    centroids = np.array([c.centroid_m for c in result.objects]).reshape(-1, 3)
+    return int(np.count_nonzero(~not_set_aside(centroids, set_aside_xy_m, params.set_aside_radius_m)))
 
 
 def _has_best(look: GestureObservation) -> bool:

@@ -23,7 +23,7 @@ from agents.observer.perception.gesture import GestureDetection, GestureReferenc
 from agents.observer.perception.object_model import ModelMatch, ObjectModel, match_histogram, rg_histogram
 from agents.observer.perception.params import PerceptionParams
 from agents.observer.perception.segmentation import Cluster, Segmentation, segment_scene
-from agents.observer.perception.selection import AmbiguityReason, Selection, select_pointed
+from agents.observer.perception.selection import AmbiguityReason, Selection, not_set_aside, select_pointed
 from protocol.messages.geometry import PlanarPose
 
 
@@ -94,8 +94,11 @@ def observe_gesture(
     ga_pose: PlanarPose,
     params: PerceptionParams,
     rng: np.random.Generator,
+    set_aside_xy_m: Sequence[tuple[float, float]] = (),
 ) -> GestureObservation:
-    """The whole gesture observation: reference, arm per frame, pointed object, its model."""
+    """The whole gesture observation: reference, arm per frame, pointed object, its model.
+    ``set_aside_xy_m``: places (world x, y, metres) of objects known not to be the target,
+    which are candidates the selection passes over (selection.not_set_aside)."""
     if not frames_during:
         raise ValueError("observe_gesture: need at least one frame taken during the gesture")
     reference = gesture_reference(frames_before, ga_pose, params, rng)
@@ -115,7 +118,8 @@ def observe_gesture(
             segmentation.large,
         )
     segmentation, detection = max(seen, key=lambda pair: pair[1].confidence)
-    return replace(_select(detection, segmentation.objects, params, len(seen), len(results)), large=segmentation.large)
+    selected = _select(detection, segmentation.objects, params, len(seen), len(results), set_aside_xy_m)
+    return replace(selected, large=segmentation.large)
 
 
 def look_along_ray(
@@ -124,6 +128,7 @@ def look_along_ray(
     ga_pose: PlanarPose | None,
     params: PerceptionParams,
     rng: np.random.Generator,
+    set_aside_xy_m: Sequence[tuple[float, float]] = (),
 ) -> GestureObservation:
     """A second look for the pointed object, once the observer has turned towards where the
     ray it measured meets the floor: the ray stays (world frame, the arm need not be in
@@ -133,7 +138,12 @@ def look_along_ray(
         raise ValueError("look_along_ray: the observation has no pointing ray")
     segmentation = perceive(frame, ga_pose, params, rng)
     selected = _select(
-        observation.detection, segmentation.objects, params, observation.frames_seen, observation.frames_total
+        observation.detection,
+        segmentation.objects,
+        params,
+        observation.frames_seen,
+        observation.frames_total,
+        set_aside_xy_m,
     )
     return replace(selected, large=segmentation.large)
 
@@ -147,9 +157,17 @@ def ray_floor_point(ray: PointingRay, max_distance_m: float = 4.0) -> np.ndarray
     return None if t_m > max_distance_m else ray.origin_m + t_m * ray.direction
 
 
-def _select(detection, objects, params: PerceptionParams, frames_seen: int, frames_total: int) -> GestureObservation:
+def _select(
+    detection,
+    objects,
+    params: PerceptionParams,
+    frames_seen: int,
+    frames_total: int,
+    set_aside_xy_m: Sequence[tuple[float, float]] = (),
+) -> GestureObservation:
     centroids = np.array([c.centroid_m for c in objects]).reshape(-1, 3)
-    selection = select_pointed(detection.ray, centroids, params.selection)
+    eligible = not_set_aside(centroids, set_aside_xy_m, params.selection.set_aside_radius_m)
+    selection = select_pointed(detection.ray, centroids, params.selection, eligible)
     if not selection.selected:
         outcome = (
             ObservationOutcome.AMBIGUOUS
@@ -185,21 +203,31 @@ def find_object_by_models(
     ga_pose: PlanarPose | None,
     params: PerceptionParams,
     rng: np.random.Generator,
+    set_aside_xy_m: Sequence[tuple[float, float]] = (),
 ) -> ObjectSearch:
-    """Segment the frame and match every object candidate against ``models`` (one symbol's)."""
+    """Segment the frame and match every object candidate against ``models`` (one symbol's),
+    passing over the set-aside places (as ``observe_gesture``)."""
     segmentation = perceive(frame, ga_pose, params, rng)
-    return replace(match_objects(segmentation.objects, models, params), large=segmentation.large)
+    return replace(match_objects(segmentation.objects, models, params, set_aside_xy_m), large=segmentation.large)
 
 
-def match_objects(objects: Sequence[Cluster], models: Sequence[ObjectModel], params: PerceptionParams) -> ObjectSearch:
-    """The candidate nearest to any of ``models``, when within theta."""
+def match_objects(
+    objects: Sequence[Cluster],
+    models: Sequence[ObjectModel],
+    params: PerceptionParams,
+    set_aside_xy_m: Sequence[tuple[float, float]] = (),
+) -> ObjectSearch:
+    """The candidate nearest to any of ``models``, when within theta; a set-aside one is
+    matched (and reported) but never the target."""
     model = params.object_model
     matches = tuple(
         match_histogram(rg_histogram(c.rgb, model.bins, model.min_intensity), models, model.theta) for c in objects
     )
-    if not matches:
-        return ObjectSearch(False, None, None, (), tuple(objects))
-    best = int(np.argmin([m.distance for m in matches]))
+    centroids = np.array([c.centroid_m for c in objects]).reshape(-1, 3)
+    eligible = not_set_aside(centroids, set_aside_xy_m, params.selection.set_aside_radius_m)
+    if not matches or not eligible.any():
+        return ObjectSearch(False, None, None, matches, tuple(objects))
+    best = int(np.argmin([m.distance if ok else np.inf for m, ok in zip(matches, eligible, strict=True)]))
     if not matches[best].matched:
         return ObjectSearch(False, None, None, matches, tuple(objects))
     return ObjectSearch(True, best, objects[best], matches, tuple(objects))

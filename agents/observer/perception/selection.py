@@ -9,10 +9,12 @@ points at nothing the observer sees).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from enum import Enum
 
 import numpy as np
+from scipy.spatial.distance import cdist
 from scipy.special import softmax
 
 from agents.observer.perception.gesture import PointingRay
@@ -22,11 +24,14 @@ from agents.observer.perception.gesture import PointingRay
 class SelectionParams:
     """kappa: vMF concentration (the paper's calibrated pointing accuracy, 65).
     min_probability: below it the pick is ambiguous. max_angle_rad: a candidate farther
-    than this from the ray is not what was pointed at."""
+    than this from the ray is not what was pointed at. set_aside_radius_m: a candidate whose
+    centre lies this near (floor plane) a place the observer set aside is that object (an
+    object it put down keeps a free ring of 0.24 m, agents/observer/activities/put_down.py)."""
 
     kappa: float = 65.0
     min_probability: float = 0.6
     max_angle_rad: float = float(np.deg2rad(15.0))
+    set_aside_radius_m: float = 0.15
 
     def __post_init__(self) -> None:
         if self.kappa <= 0.0:
@@ -35,6 +40,8 @@ class SelectionParams:
             raise ValueError(f"min_probability must be in (0, 1], got {self.min_probability}")
         if not 0.0 < self.max_angle_rad <= np.pi:
             raise ValueError(f"max_angle_rad must be in (0, pi], got {self.max_angle_rad}")
+        if self.set_aside_radius_m < 0.0:
+            raise ValueError(f"set_aside_radius_m must be >= 0, got {self.set_aside_radius_m}")
 
 
 class SelectionStatus(str, Enum):
@@ -71,19 +78,51 @@ class Selection:
         return self.status is SelectionStatus.SELECTED
 
 
-def select_pointed(ray: PointingRay, centroids_m: np.ndarray, params: SelectionParams) -> Selection:
-    """P(candidate | ray) over (M, 3) centroids, and the pick or the reason there is none."""
+def not_set_aside(
+    centroids_m: np.ndarray, set_aside_xy_m: Sequence[tuple[float, float]], radius_m: float
+) -> np.ndarray:
+    """(M,) bool: the candidates (centroids, world, metres) farther than ``radius_m`` on the
+    floor plane from every set-aside place (world x, y, metres): the ones that may be the
+    target. An object the observer put down during the task is not what that task looks for
+    (multi-task seed 86: the duck put down 0.5 m from the block was taken for it, P 0.61)."""
     centroids_m = np.asarray(centroids_m, dtype=np.float64).reshape(-1, 3)
-    if centroids_m.shape[0] == 0:
-        empty = np.zeros(0)
+    if not set_aside_xy_m or centroids_m.shape[0] == 0:
+        return np.ones(centroids_m.shape[0], dtype=bool)
+    distances = cdist(centroids_m[:, :2], np.asarray(set_aside_xy_m, dtype=np.float64).reshape(-1, 2))
+    return distances.min(axis=1) > radius_m
+
+
+def select_pointed(
+    ray: PointingRay, centroids_m: np.ndarray, params: SelectionParams, eligible: np.ndarray | None = None
+) -> Selection:
+    """P(candidate | ray) over (M, 3) centroids, and the pick or the reason there is none.
+
+    ``eligible`` (M,) bool, default all: a candidate known not to be the target (set aside)
+    gets probability 0 and the kernel is normalized over the others; its angle is still given."""
+    centroids_m = np.asarray(centroids_m, dtype=np.float64).reshape(-1, 3)
+    count = centroids_m.shape[0]
+    allowed = np.ones(count, dtype=bool) if eligible is None else np.asarray(eligible, dtype=bool).reshape(-1)
+    if allowed.shape[0] != count:
+        raise ValueError(f"eligible has {allowed.shape[0]} entries for {count} candidates")
+    if not allowed.any():
+        angles = ray.angles_to_rad(centroids_m) if count else np.zeros(0)
         return Selection(
-            SelectionStatus.AMBIGUOUS, AmbiguityReason.NO_CANDIDATES, None, 0.0, float("nan"), None, 0.0, empty, empty
+            SelectionStatus.AMBIGUOUS,
+            AmbiguityReason.NO_CANDIDATES,
+            None,
+            0.0,
+            float("nan"),
+            None,
+            0.0,
+            np.zeros(count),
+            angles,
         )
     angles = ray.angles_to_rad(centroids_m)
-    probabilities = softmax(params.kappa * np.cos(angles))
-    order = np.argsort(-probabilities, kind="stable")
-    best = int(order[0])
-    runner_up = int(order[1]) if order.shape[0] > 1 else None
+    probabilities = np.zeros(count)
+    probabilities[allowed] = softmax(params.kappa * np.cos(angles[allowed]))
+    order = [int(i) for i in np.argsort(-probabilities, kind="stable") if allowed[i]]
+    best = order[0]
+    runner_up = order[1] if len(order) > 1 else None
     runner_up_probability = float(probabilities[runner_up]) if runner_up is not None else 0.0
     reason = None
     if angles[best] > params.max_angle_rad:
