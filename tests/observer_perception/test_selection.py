@@ -71,11 +71,13 @@ def test_a_candidate_set_aside_gets_no_probability_and_the_next_is_picked():
         select_pointed(RAY, centroids, SelectionParams(), np.ones(2, dtype=bool))
 
 
-def test_set_aside_places_mark_the_candidates_within_the_radius():
-    centroids = np.array([[0.0, 0.0, 0.1], [0.3, 0.0, 0.05], [1.0, 1.0, 0.2]])
+def test_each_set_aside_place_takes_the_one_candidate_nearest_it_within_the_radius():
+    centroids = np.array([[0.0, 0.0, 0.1], [0.3, 0.0, 0.05], [1.0, 1.0, 0.2], [0.12, 0.1, 0.1]])
     assert not_set_aside(centroids, (), 0.15).all()
-    assert not_set_aside(centroids, [(0.1, 0.05)], 0.15).tolist() == [False, True, True]
-    assert not_set_aside(centroids, [(0.1, 0.05), (0.95, 1.1)], 0.15).tolist() == [False, True, False]
+    # (0.12, 0.1) is within the radius of the place too, but (0.0, 0.0) is nearer: it stays
+    assert not_set_aside(centroids, [(0.04, 0.03)], 0.15).tolist() == [False, True, True, True]
+    assert not_set_aside(centroids, [(0.04, 0.03), (0.95, 1.1)], 0.15).tolist() == [False, True, False, True]
+    assert not_set_aside(centroids, [(0.6, 0.6)], 0.15).all()  # nothing near the place
     assert not_set_aside(np.zeros((0, 3)), [(0.0, 0.0)], 0.15).shape == (0,)
 
 

@@ -294,6 +294,8 @@ class PickUp:
         if isinstance(event, Begin):
             if self.target_xy_m is not None:
                 return self._approach(self.target_xy_m, acts)
+            # No set-aside places here: the policy sends a PickUp only after a detection or
+            # a gesture located the object (target_xy_m), and those looks had the places.
             scan = start_scan(self.symbol, acts)
             if scan is None:
                 return acts.step(None, self._done(False, reason="no positioning pose of the observer"))

@@ -81,15 +81,21 @@ class Selection:
 def not_set_aside(
     centroids_m: np.ndarray, set_aside_xy_m: Sequence[tuple[float, float]], radius_m: float
 ) -> np.ndarray:
-    """(M,) bool: the candidates (centroids, world, metres) farther than ``radius_m`` on the
-    floor plane from every set-aside place (world x, y, metres): the ones that may be the
-    target. An object the observer put down during the task is not what that task looks for
-    (multi-task seed 86: the duck put down 0.5 m from the block was taken for it, P 0.61)."""
+    """(M,) bool: the candidates (centroids, world, metres) that may be the target: all but,
+    for each set-aside place (world x, y, metres), the one candidate nearest it on the floor
+    plane when that lies within ``radius_m``. An object the observer put down during the task
+    is not what that task looks for (multi-task seed 86: the duck put down 0.5 m from the
+    block was taken for it, P 0.61). One per place: an object nobody had seen may stand right
+    next to the spot, and it must stay a candidate."""
     centroids_m = np.asarray(centroids_m, dtype=np.float64).reshape(-1, 3)
+    eligible = np.ones(centroids_m.shape[0], dtype=bool)
     if not set_aside_xy_m or centroids_m.shape[0] == 0:
-        return np.ones(centroids_m.shape[0], dtype=bool)
+        return eligible
     distances = cdist(centroids_m[:, :2], np.asarray(set_aside_xy_m, dtype=np.float64).reshape(-1, 2))
-    return distances.min(axis=1) > radius_m
+    nearest = distances.argmin(axis=0)
+    within = distances[nearest, np.arange(distances.shape[1])] <= radius_m
+    eligible[nearest[within]] = False
+    return eligible
 
 
 def select_pointed(
