@@ -38,7 +38,10 @@ class SceneParams:
     ``max_pointing_range_m`` the farthest (base centre to target) to point from: at the pointing
     pose the GA's camera must confirm the target, and beyond the search's ``reach_m`` its
     detector often does not (multi-task seed 16 and open-room seed 18, seeds 12-23: planned
-    from 3.3 and 4.4 m, not confirmed three times, gave up).
+    from 3.3 and 4.4 m, not confirmed three times, gave up). ``min_pointing_range_m`` the
+    nearest: under the camera's near limit the confirm look cannot see the target either
+    (multi-task seed 47: planned 0.31, 0.35 and 0.39 m from the block, not confirmed three
+    times, gave up); 0 for none.
     ``pointing`` carries the speeds, kappa and the pointing origin height (the GA's shoulder,
     from its RobotDescription: GesturerSettings.scene_params passes it).
     ``unknown_objects``: which of the things it cannot recognise count as objects in the
@@ -56,6 +59,7 @@ class SceneParams:
     safety_margin_m: float = 0.05
     avoid_radius_m: float = 0.3
     max_pointing_range_m: float = SearchParams.reach_m
+    min_pointing_range_m: float = 0.0
     pointing: PointingParams = field(default_factory=PointingParams)
     static_discs: tuple[Disc, ...] = ()
     unknown_objects: UnknownObjectParams = field(default_factory=UnknownObjectParams)
@@ -148,11 +152,14 @@ def plan_on_grid(
     failed = failed_pose_cells(grid, intent.avoid, params.avoid_radius_m)
     x_m, y_m = grid.spec.cell_centers_m()
     target_x, target_y = (float(c) for c in sighting.target_xyz_m[:2])
-    too_far = (x_m - target_x) ** 2 + (y_m - target_y) ** 2 > params.max_pointing_range_m**2
+    range_sq_m2 = (x_m - target_x) ** 2 + (y_m - target_y) ** 2
+    too_far = range_sq_m2 > params.max_pointing_range_m**2
+    too_near = range_sq_m2 < params.min_pointing_range_m**2
     plan: PointingPlan | None = None
     error = "no plan"
-    # The wanted poses first; with none, a farther one, then a failed one, rather than no plan.
-    for no_pointing in (failed | too_far, failed, None):
+    # The wanted poses first; with none, a farther one, then a nearer or a failed one, rather
+    # than no plan.
+    for no_pointing in (failed | too_far | too_near, failed | too_near, failed, None):
         try:
             plan = plan_pointing(grid, start, objects_xyz_m, sighting.target_index, params.pointing, no_pointing)
         except ValueError as problem:

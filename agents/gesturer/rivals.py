@@ -22,8 +22,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from agents.gesturer.search import SearchMap, SearchMove
-from agents.planning.grid import Disc, OccupancyGrid, build_occupancy
+from agents.gesturer.search import SearchMap, SearchMove, drivable
+from agents.planning.grid import Disc
 from agents.planning.lattice import STAY_INDEX, MotionParams, motion_field, path_waypoints, wrap_angle_rad
 from protocol.messages.geometry import PlanarPose
 
@@ -103,9 +103,8 @@ def rival_view(
     if len(rivals_xy_m) < 2:
         return None
     spec = search_map.spec
-    occupied = search_map.blocked | build_occupancy(spec, tuple(obstacles), search_map.clearance_m).occupied
     try:
-        field = motion_field(OccupancyGrid(spec, occupied), (base.x_m, base.y_m, base.yaw_rad), motion)
+        field = motion_field(drivable(search_map, obstacles, base), (base.x_m, base.y_m, base.yaw_rad), motion)
     except ValueError:
         return None
     ny, nx = spec.shape

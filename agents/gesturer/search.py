@@ -23,11 +23,12 @@ Pure: numpy and the planning library. Metres, radians, seconds, world frame (z u
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
-from agents.planning.grid import Disc, GridSpec, OccupancyGrid, build_occupancy
+from agents.planning.grid import Disc, GridSpec, OccupancyGrid, build_occupancy, free_start
 from agents.planning.lattice import STAY_INDEX, MotionParams, motion_field, path_waypoints
 from protocol.frames import Pinhole
 from protocol.kinematics import RobotBody
@@ -229,6 +230,19 @@ class SearchMove:
     t_s: float
 
 
+def drivable(search_map: SearchMap, obstacles: Sequence[Disc], base: PlanarPose) -> OccupancyGrid:
+    """Where the GA's centre may go: off the map's structure and off ``obstacles`` grown by
+    the clearance, with the way out of a grown disc the GA stands in left open
+    (planning.grid.free_start: only cells no nearer to any obstacle than it is). A bump met
+    in the blind zone leaves the GA inside the contact's grown disc even after it backed up;
+    without the way out nothing was reachable, and the search turned on the spot until its
+    budget ran out (clutter seed 94)."""
+    spec = search_map.spec
+    grown = build_occupancy(spec, tuple(obstacles), search_map.clearance_m)
+    leave = free_start(grown, (base.x_m, base.y_m), search_map.clearance_m + spec.resolution_m, tuple(obstacles))
+    return OccupancyGrid(spec, search_map.blocked | leave.occupied)
+
+
 def next_view(
     coverage: np.ndarray,
     search_map: SearchMap,
@@ -243,8 +257,7 @@ def next_view(
     objects it saw, what it bumped into, other robots); None when no view gains
     ``min_gain_cells``: the reachable room is covered."""
     spec = search_map.spec
-    occupied = search_map.blocked | build_occupancy(spec, obstacles, search_map.clearance_m).occupied
-    grid = OccupancyGrid(spec, occupied)
+    grid = drivable(search_map, obstacles, base)
     try:
         field = motion_field(grid, (base.x_m, base.y_m, base.yaw_rad), motion)
     except ValueError:

@@ -22,7 +22,7 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from agents.gesturer.pointing_pose import SceneParams
 from agents.gesturer.policy_types import DialogueTimeouts, PolicyConfig
-from agents.gesturer.search import SearchMap
+from agents.gesturer.search import SearchMap, SearchParams, view_template
 from agents.planning.gesture_plan import PointingParams
 from agents.planning.grid import Disc
 from agents.planning.lattice import MotionParams
@@ -106,8 +106,11 @@ class GesturerSettings(_Strict):
 
     def scene_params(self, bounds: MapBounds, body: RobotBody, static_discs: tuple[Disc, ...] = ()) -> SceneParams:
         """The planner's inputs: the prior map's ``bounds`` and structure (``static_discs``,
-        agents/planning/static_map.py) and the body's footprint and shoulder height."""
+        agents/planning/static_map.py) and the body's footprint, shoulder height and camera
+        (the nearest pointing pose keeps 0.1 m beyond where its camera first sees the floor,
+        as the retreat does: the confirm look must see the target)."""
         self.check_body(body)
+        near_m = float(view_template(body, SearchParams.reach_m).distance_m.min())
         arm_time_s = 2.0 * math.radians(90.0) / self.arm_speed_rad_s  # raise from hanging, and retract
         return SceneParams(
             bounds.x_min_m,
@@ -128,6 +131,7 @@ class GesturerSettings(_Strict):
                 planner=self.planner,
             ),
             static_discs=static_discs,
+            min_pointing_range_m=near_m + 0.1,
         )
 
     def search_map(self, bounds: MapBounds, body: RobotBody, static_discs: tuple[Disc, ...] = ()) -> SearchMap:

@@ -15,7 +15,7 @@ import numpy as np
 from agents.observer.perception.frames import RgbdFrame
 from agents.observer.perception.segmentation import Cluster
 from agents.observer.view import ViewGeometry
-from agents.planning.grid import Disc, GridSpec, OccupancyGrid, build_occupancy
+from agents.planning.grid import Disc, GridSpec, OccupancyGrid, build_occupancy, free_start
 from agents.planning.inputs import clamp_into_grid, finite_problem
 from agents.planning.lattice import MotionParams, Pose, motion_field, wrap_angle_rad
 from agents.planning.static_map import structure_discs
@@ -231,27 +231,6 @@ def box_clear(
         out_w = np.maximum(np.abs(across) - params.base_half_width_m, 0.0)
         clear &= np.hypot(out_l, out_w) > disc.radius_m + params.safety_margin_m
     return clear
-
-
-def free_start(grid: OccupancyGrid, start: Pose, radius_m: float = 0.25, objects: Sequence[Disc] = ()) -> OccupancyGrid:
-    """The grid with the cells within ``radius_m`` of the start freed: the robot stands there,
-    so it is not inside an obstacle (a noisy cloud or pose, or an object met in the blind zone,
-    can put the start inside an inflated disc) and must be able to leave. With ``objects``
-    (the discs the grid was grown from), only the cells at least as far from all of them as
-    the start is are freed (beyond its own cell): the way out, never a goal nearer to what it
-    stands next to, where turning sweeps the base's corners into it (measured: after a
-    contact the next plan ended 0.23 m from the start, closer to the object, and every turn
-    there was blocked)."""
-    x_m, y_m = grid.spec.cell_centers_m()
-    near = np.hypot(x_m - start[0], y_m - start[1]) <= max(radius_m, grid.spec.resolution_m)
-    if objects:
-
-        def clearance(x, y):
-            return np.min([np.hypot(x - d.x_m, y - d.y_m) - d.radius_m for d in objects], axis=0)
-
-        own = np.hypot(x_m - start[0], y_m - start[1]) <= grid.spec.resolution_m
-        near &= own | (clearance(x_m, y_m) >= clearance(np.float64(start[0]), np.float64(start[1])))
-    return OccupancyGrid(grid.spec, grid.occupied & ~near)
 
 
 def leavable_occupancy(

@@ -9,7 +9,7 @@ the right way up. Cell ``(iy, ix)`` is the square whose centre is
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -143,3 +143,29 @@ def build_occupancy(
         radius_m = disc.radius_m + grow_m
         occupied |= (x_m - disc.x_m) ** 2 + (y_m - disc.y_m) ** 2 <= radius_m**2
     return OccupancyGrid(spec, occupied)
+
+
+def free_start(
+    grid: OccupancyGrid, start: Sequence[float], radius_m: float = 0.25, objects: Sequence[Disc] = ()
+) -> OccupancyGrid:
+    """The grid with the cells within ``radius_m`` of the start (x, y[, yaw], metres) freed:
+    the robot stands there, so it is not inside an obstacle (a noisy cloud or pose, or an object met in the blind zone,
+    can put the start inside an inflated disc) and must be able to leave. With ``objects``
+    (the discs the grid was grown from), only the cells at least as far from all of them as
+    the start is are freed (beyond its own cell): the way out, never a goal nearer to what it
+    stands next to, where turning sweeps the base's corners into it (measured: after a
+    contact the next plan ended 0.23 m from the start, closer to the object, and every turn
+    there was blocked). Both agents plan with it (the observer's drives, the gesturer's search:
+    clutter seed 94, backed 0.2 m from a bump, the GA still stood inside the contact's grown
+    disc and turned on the spot 20 times while the car stood 0.3 m away)."""
+    x_m, y_m = grid.spec.cell_centers_m()
+    near = np.hypot(x_m - start[0], y_m - start[1]) <= max(radius_m, grid.spec.resolution_m)
+    if objects:
+
+        def clearance(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+            return np.min([np.hypot(x - d.x_m, y - d.y_m) - d.radius_m for d in objects], axis=0)
+
+        own = np.hypot(x_m - start[0], y_m - start[1]) <= grid.spec.resolution_m
+        here = clearance(np.array([float(start[0])]), np.array([float(start[1])]))[0]
+        near &= own | (clearance(x_m, y_m) >= here)
+    return OccupancyGrid(grid.spec, grid.occupied & ~near)

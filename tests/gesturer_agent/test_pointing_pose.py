@@ -6,6 +6,7 @@ detector. The agent's code gets only the sighting, never the scenario's objects.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -98,6 +99,24 @@ def test_a_far_target_is_pointed_at_from_where_the_camera_can_confirm_it():
     near = SceneParams(-2.0, 2.0, -2.0, 2.0, resolution_m=0.1, max_pointing_range_m=10.0)
     stays, _ = plan_pointing_pose(PlanPointingPose(1, "car", 1, here, Sighting(objects, 0), ()), near)
     assert stays.plan is not None and stays.plan.waypoints_xy_m == ()  # points from its cell
+
+
+def test_a_near_target_is_pointed_at_from_where_the_camera_can_confirm_it():
+    """Multi-task seed 47: 0.31 m from the block, the GA planned to point from where it stood,
+    then from 0.35 and 0.39 m; the confirm look never saw the block under the camera's near
+    limit, and it gave up. The nearest pose kept is min_pointing_range_m, from the camera."""
+    assert 0.6 < PARAMS.min_pointing_range_m < 1.0  # the described camera's floor limit + 0.1 m
+    here = PlanarPose(x_m=0.75, y_m=0.35, yaw_rad=math.pi / 2)
+    objects = np.array([[0.77, 0.66, 0.05]])
+    intent = PlanPointingPose(1, "block", 1, here, Sighting(objects, 0), ())
+    event, _ = plan_pointing_pose(intent, PARAMS)
+    assert event.plan is not None, event.reason
+    goal = event.plan.goal
+    assert math.hypot(goal.x_m - 0.77, goal.y_m - 0.66) >= PARAMS.min_pointing_range_m - 1e-9
+    anywhere = dataclasses.replace(PARAMS, min_pointing_range_m=0.0)
+    stays, _ = plan_pointing_pose(intent, anywhere)
+    assert stays.plan is not None
+    assert math.hypot(stays.plan.goal.x_m - 0.77, stays.plan.goal.y_m - 0.66) < PARAMS.min_pointing_range_m
 
 
 def test_no_reachable_pose_is_a_reason_not_a_crash():

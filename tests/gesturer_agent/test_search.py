@@ -168,3 +168,36 @@ def test_a_symbol_not_in_the_room_ends_not_found_once_the_room_is_covered():
     assert "covered" in end.reason and "places" in end.reason
     assert len(h.of_type(Drive)) >= 2  # it drove to look, not only turned
     assert h.of_type(ShowSearch)[-1].miss.max() <= 1.0
+
+
+def test_a_ga_inside_a_bumps_grown_disc_can_still_drive_away_to_look():
+    """Clutter seed 94: the GA drove into the car in its blind zone, backed 0.2 m and still
+    stood inside the contact's disc grown by the clearance. Nothing was reachable, so every
+    next view was a turn on the spot, 20 of them, and the car 0.3 m away was never seen. The
+    way out of the disc stays open (planning.grid.free_start), and no farther into it. The
+    pose and the contact are the session's."""
+    from agents.gesturer.search import drivable, next_view
+    from agents.planning.lattice import MotionParams, motion_field
+
+    room = SearchMap.from_prior_map(BOUNDS, (), 0.15)
+    params = SearchParams()
+    template = view_template(_body(), params.reach_m)
+    base = PlanarPose(x_m=0.6859, y_m=0.4931, yaw_rad=-2.357)
+    bump = Disc(0.4914, 0.3023, 0.1)  # 0.27 m away: inside its disc grown by 0.2 m
+    motion = MotionParams(0.4, 0.5)
+    coverage = fresh_coverage(room)
+    for yaw in (base.yaw_rad, *circle_headings(base.yaw_rad, _body().camera.hfov_rad, params.circle_overlap)):
+        coverage = after_look(coverage, room, template, PlanarPose(x_m=base.x_m, y_m=base.y_m, yaw_rad=yaw), params)
+    grid = drivable(room, (bump,), base)
+    assert motion_field(grid, (base.x_m, base.y_m, base.yaw_rad), motion).reachable().sum() > 100
+    iy, ix = room.spec.cell_of(bump.x_m + 0.1, bump.y_m + 0.1)
+    assert grid.occupied[iy, ix]  # nearer the bump: still closed
+    for _ in range(12):  # the search's loop: look where the move says, until it drives
+        move = next_view(coverage, room, template, base, params, motion, (bump,))
+        assert move is not None, "the room cannot be covered from where the GA stands"
+        if move.waypoints_xy_m:
+            break
+        base = PlanarPose(x_m=base.x_m, y_m=base.y_m, yaw_rad=move.yaw_rad)
+        coverage = after_look(coverage, room, template, base, params)
+    assert move.waypoints_xy_m, "it only turned on the spot"
+    assert all(math.dist(p, (bump.x_m, bump.y_m)) >= 0.26 for p in move.waypoints_xy_m)

@@ -45,7 +45,6 @@ from agents.observer.approach import (
     Approach,
     DriveParams,
     NoApproach,
-    free_start,
     observation_no_go,
     occupancy,
     room_to_back_m,
@@ -67,7 +66,7 @@ from agents.observer.perception.selection import SelectionParams, not_set_aside
 from agents.observer.perception.visibility import points_shown
 from agents.observer.telemetry import CandidatesSeen, CloudSeen, DecisionInput
 from agents.observer.view import ViewGeometry, stretch_viewing_move, view_problem
-from agents.planning.grid import Disc, OccupancyGrid
+from agents.planning.grid import Disc, OccupancyGrid, free_start
 from agents.planning.lattice import MotionParams, Pose, path_waypoints
 from agents.runtime.logs import LogLevel
 from protocol.messages import CameraFrame, ObservationFailure
