@@ -64,6 +64,13 @@ class SceneParams:
     static_discs: tuple[Disc, ...] = ()
     unknown_objects: UnknownObjectParams = field(default_factory=UnknownObjectParams)
 
+    def __post_init__(self) -> None:
+        if not 0.0 <= self.min_pointing_range_m <= self.max_pointing_range_m:
+            raise ValueError(
+                f"SceneParams: 0 <= min_pointing_range_m ({self.min_pointing_range_m}) <= max_pointing_range_m"
+                f" ({self.max_pointing_range_m}) required"
+            )
+
 
 def planning_grid(
     params: SceneParams,

@@ -239,8 +239,11 @@ def drivable(search_map: SearchMap, obstacles: Sequence[Disc], base: PlanarPose)
     budget ran out (clutter seed 94)."""
     spec = search_map.spec
     grown = build_occupancy(spec, tuple(obstacles), search_map.clearance_m)
-    leave = free_start(grown, (base.x_m, base.y_m), search_map.clearance_m + spec.resolution_m, tuple(obstacles))
-    return OccupancyGrid(spec, search_map.blocked | leave.occupied)
+    iy, ix = spec.cell_of(base.x_m, base.y_m)
+    if grown.occupied[iy, ix]:  # inside: the way out only, no cell nearer to anything
+        radius_m = search_map.clearance_m + spec.resolution_m
+        grown = free_start(grown, (base.x_m, base.y_m), radius_m, tuple(obstacles), keep_own=False)
+    return OccupancyGrid(spec, search_map.blocked | grown.occupied)
 
 
 def next_view(

@@ -146,7 +146,11 @@ def build_occupancy(
 
 
 def free_start(
-    grid: OccupancyGrid, start: Sequence[float], radius_m: float = 0.25, objects: Sequence[Disc] = ()
+    grid: OccupancyGrid,
+    start: Sequence[float],
+    radius_m: float = 0.25,
+    objects: Sequence[Disc] = (),
+    keep_own: bool = True,
 ) -> OccupancyGrid:
     """The grid with the cells within ``radius_m`` of the start (x, y[, yaw], metres) freed:
     the robot stands there, so it is not inside an obstacle (a noisy cloud or pose, or an object met in the blind zone,
@@ -157,7 +161,10 @@ def free_start(
     contact the next plan ended 0.23 m from the start, closer to the object, and every turn
     there was blocked). Both agents plan with it (the observer's drives, the gesturer's search:
     clutter seed 94, backed 0.2 m from a bump, the GA still stood inside the contact's grown
-    disc and turned on the spot 20 times while the car stood 0.3 m away)."""
+    disc and turned on the spot 20 times while the car stood 0.3 m away). ``keep_own`` False:
+    the cells within a cell width of the start are held to that rule too (the lattice
+    planner frees the start cell itself). The cells freed may lie in another object's grown
+    disc, no nearer to it than the start is to its nearest object."""
     x_m, y_m = grid.spec.cell_centers_m()
     near = np.hypot(x_m - start[0], y_m - start[1]) <= max(radius_m, grid.spec.resolution_m)
     if objects:
@@ -165,7 +172,7 @@ def free_start(
         def clearance(x: np.ndarray, y: np.ndarray) -> np.ndarray:
             return np.min([np.hypot(x - d.x_m, y - d.y_m) - d.radius_m for d in objects], axis=0)
 
-        own = np.hypot(x_m - start[0], y_m - start[1]) <= grid.spec.resolution_m
+        own = (np.hypot(x_m - start[0], y_m - start[1]) <= grid.spec.resolution_m) & keep_own
         here = clearance(np.array([float(start[0])]), np.array([float(start[1])]))[0]
         near &= own | (clearance(x_m, y_m) >= here)
     return OccupancyGrid(grid.spec, grid.occupied & ~near)

@@ -124,7 +124,7 @@ def test_backs_away_from_what_blocked_it_and_plans_again(tmp_path):
     the observation pose and inside the camera's near blind zone, so no look shows it and the
     drive runs into it. Touching it, every move may sweep a corner into it: the observer backs
     up (FollowPath reverse), remembers the block where the world's contact point says, plans
-    round it (never to a pose nearer to it: approach.free_start), and the round goes on
+    round it (never to a pose nearer to it: planning.grid.free_start), and the round goes on
     (before: three rounds failed)."""
     one_look = replace(resources(), params=replace(resources().params, max_looks=1))
     with Session(
