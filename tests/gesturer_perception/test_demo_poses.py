@@ -73,7 +73,9 @@ def _look(world: World, models, pose: PlanarPose):
 
 
 def _error_m(world: World, seen, symbol: str) -> float:
-    found = {o.symbol: o for o in seen}
+    """The class's detection's floor error; its alternatives (further proposals, which the
+    node's ``sighting_of`` skips too) are not it, whatever their order."""
+    found = {o.symbol: o for o in seen if not o.alternative}
     assert symbol in found, f"{symbol} not detected (found {sorted(found)})"
     return float(np.linalg.norm(found[symbol].centroid_m[:2] - world.object_centroid_world(symbol)[:2]))
 
