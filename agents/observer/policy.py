@@ -733,12 +733,10 @@ def _on_put_down(state: ObserverState, event: io.PutDownDone, now_ns: int) -> Ou
         return _step_failed(state, task, now_ns, None, f"put-down failed: {event.reason}")
     placed = state.carried_handle if task.symbol == state.carrying else task.picked_body_handle
     where = "" if event.at_xy_m is None else f" at ({event.at_xy_m[0]:.2f}, {event.at_xy_m[1]:.2f})"
-    put_aside = state.carrying != task.symbol and event.at_xy_m is not None
+    if state.carrying != task.symbol and event.at_xy_m is not None:  # another object, put aside
+        task = replace(task, put_down_xy_m=(*task.put_down_xy_m, event.at_xy_m))
     state = replace(state, carrying=None, carried_handle=None)
     put = task.plan[task.step_index]
-    if put_aside:
-        assert event.at_xy_m is not None  # checked with put_aside
-        task = replace(task, put_down_xy_m=(*task.put_down_xy_m, event.at_xy_m))
     new_state, intents = _execute_next(
         state, replace(task, step_index=task.step_index + 1, picked_body_handle=placed), now_ns
     )

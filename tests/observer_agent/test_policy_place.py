@@ -11,6 +11,13 @@ from tests.observer_agent.scripted import GA, NodeScript, Run
 TABLE = (1.0, 2.0)
 
 
+def _pick_ups(run: Run, *symbols: str) -> None:
+    """One pick-up task per symbol, in turn, each run to its result."""
+    for index, symbol in enumerate(symbols, start=len(run.results) + 1):
+        run.task(symbol, f"t{index}")
+        run.run(until_results=index)
+
+
 def _steps(run: Run) -> list[str]:
     return [type(i).__name__ for i in run.intents if isinstance(i, io.PickUp | io.PutDown | io.DetectByModel)]
 
@@ -35,9 +42,7 @@ def test_a_pick_up_while_carrying_another_object_puts_it_down_first():
 
 def test_three_pick_ups_of_different_symbols_free_the_gripper_each_time():
     run = Run()
-    for index, symbol in enumerate(("car", "duck", "ball"), start=1):
-        run.task(symbol, f"t{index}")
-        run.run(until_results=index)
+    _pick_ups(run, "car", "duck", "ball")
     assert [r.outcome for r in run.results] == ["succeeded"] * 3
     assert [p.symbol for p in run.of_type(io.PutDown)] == ["car", "duck"]
     assert run.state.carrying == "ball"
@@ -124,9 +129,7 @@ def test_what_a_task_put_down_is_set_aside_in_that_tasks_looks_only():
     Each task's looks pass over where that task put other objects down (scripted: at
     (0.5, 0.5)), and a later task's looks do not inherit it."""
     run = Run()
-    for index, symbol in enumerate(("car", "duck", "ball"), start=1):
-        run.task(symbol, f"t{index}")
-        run.run(until_results=index)
+    _pick_ups(run, "car", "duck", "ball")
     assert [r.outcome for r in run.results] == ["succeeded"] * 3
     looks = run.of_type(io.ObserveGesture)
     assert [look.symbol for look in looks] == ["car", "duck", "ball"]
@@ -136,12 +139,7 @@ def test_what_a_task_put_down_is_set_aside_in_that_tasks_looks_only():
 
 def test_a_scan_by_model_passes_over_what_the_task_put_down():
     run = Run()
-    run.task("car", "t1")
-    run.run()
-    run.task("duck", "t2")
-    run.run(until_results=2)
-    run.task("car", "t3")  # anchored: found by its model after the duck is put down
-    run.run(until_results=3)
+    _pick_ups(run, "car", "duck", "car")  # the second car: anchored, found by its model
     assert run.results[2].outcome == "succeeded"
     [scan] = [i for i in run.of_type(io.DetectByModel) if i.symbol == "car"][-1:]
     assert scan.set_aside_xy_m == ((0.5, 0.5),)

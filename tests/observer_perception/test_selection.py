@@ -64,6 +64,7 @@ def test_a_candidate_set_aside_gets_no_probability_and_the_next_is_picked():
     result = select_pointed(RAY, centroids, SelectionParams(), np.array([False, True, True]))
     assert result.selected and result.index == 1 and result.runner_up_index == 2
     assert result.probabilities[0] == 0.0 and np.isclose(result.probabilities.sum(), 1.0)
+    assert result.eligible.tolist() == [False, True, True]
     assert result.angles_rad.shape == (3,) and result.angles_rad[0] < np.deg2rad(2.0)
     none = select_pointed(RAY, centroids, SelectionParams(), np.zeros(3, dtype=bool))
     assert none.reason is AmbiguityReason.NO_CANDIDATES and none.index is None

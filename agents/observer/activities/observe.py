@@ -62,7 +62,6 @@ from agents.observer.perception.pipeline import (
     observe_gesture,
     ray_floor_point,
 )
-from agents.observer.perception.selection import SelectionParams, not_set_aside
 from agents.observer.perception.visibility import points_shown
 from agents.observer.telemetry import CandidatesSeen, CloudSeen, DecisionInput
 from agents.observer.view import ViewGeometry, stretch_viewing_move, view_problem
@@ -732,7 +731,7 @@ class Observe:
                 f", P {sel.probability:.2f} at {math.degrees(sel.angle_rad):.1f} deg, runner-up P "
                 f"{sel.runner_up_probability:.2f}; {len(result.objects)} candidates"
             )
-            aside = _set_aside_count(result, intent.set_aside_xy_m, acts.resources.perception.selection)
+            aside = int(np.count_nonzero(~sel.eligible))
             if aside:
                 detail += f" ({aside} set aside: put down in this task)"
             if result.detection.ray is not None:
@@ -758,14 +757,6 @@ def _unseen_from(
 ) -> list[tuple[float, float, float]]:
     """The points (in their order) the camera at ``pose`` does not see (view.view_problem)."""
     return [p for p in points_xyz_m if view_problem(view, pose, p) is not None]
-
-
-def _set_aside_count(
-    result: GestureObservation, set_aside_xy_m: Sequence[tuple[float, float]], params: SelectionParams
-) -> int:
-    """How many of a look's candidates the selection passed over as set aside."""
-    centroids = np.array([c.centroid_m for c in result.objects]).reshape(-1, 3)
-    return int(np.count_nonzero(~not_set_aside(centroids, set_aside_xy_m, params.set_aside_radius_m)))
 
 
 def _has_best(look: GestureObservation) -> bool:

@@ -24,9 +24,9 @@ from agents.observer.perception.gesture import PointingRay
 class SelectionParams:
     """kappa: vMF concentration (the paper's calibrated pointing accuracy, 65).
     min_probability: below it the pick is ambiguous. max_angle_rad: a candidate farther
-    than this from the ray is not what was pointed at. set_aside_radius_m: a candidate whose
-    centre lies this near (floor plane) a place the observer set aside is that object (an
-    object it put down keeps a free ring of 0.24 m, agents/observer/activities/put_down.py)."""
+    than this from the ray is not what was pointed at. set_aside_radius_m: the candidate
+    nearest a place the observer set aside is that object when its centre lies this near it
+    (floor plane; ``not_set_aside``)."""
 
     kappa: float = 65.0
     min_probability: float = 0.6
@@ -61,7 +61,8 @@ class AmbiguityReason(str, Enum):
 class Selection:
     """index / runner_up_index refer to the candidate list given (None when there is none).
     The best candidate and its probability are reported even when ambiguous, for diagnosis.
-    probabilities, angles_rad: (M,) per candidate."""
+    probabilities, angles_rad, eligible: (M,) per candidate (eligible False: set aside, never
+    picked, probability 0)."""
 
     status: SelectionStatus
     reason: AmbiguityReason | None
@@ -72,6 +73,7 @@ class Selection:
     runner_up_probability: float
     probabilities: np.ndarray
     angles_rad: np.ndarray
+    eligible: np.ndarray
 
     @property
     def selected(self) -> bool:
@@ -122,6 +124,7 @@ def select_pointed(
             0.0,
             np.zeros(count),
             angles,
+            allowed,
         )
     angles = ray.angles_to_rad(centroids_m)
     probabilities = np.zeros(count)
@@ -146,4 +149,5 @@ def select_pointed(
         runner_up_probability,
         probabilities,
         angles,
+        allowed,
     )
