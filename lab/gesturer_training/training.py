@@ -420,6 +420,10 @@ def train_class(
             levels = sorted(
                 {lvl for g in guesses for lvl in range(max(root_levels[0], g - 1), min(root_levels[1], g + 1) + 1)}
             )
+            if not levels:
+                # Only boxes of other objects far larger or smaller than any of the class's
+                # roots: no window of the model fits them (mug seeds 5 and 6 stopped here).
+                continue
             features = feats_of(index, levels)
             for (box, is_positive), guess in zip(work[index], guesses):
                 near = [lvl for lvl in levels if abs(lvl - guess) <= 1]
