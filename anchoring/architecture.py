@@ -58,6 +58,7 @@ PURE_MODULES: tuple[str, ...] = (
     "agents.gesturer.perception.gdt",
     "agents.gesturer.perception.localization",
     "agents.gesturer.perception.model",
+    "agents.gesturer.perception.shape_stage",
     "agents.gesturer.perception.floor_obstacles",
     "agents.gesturer.unknown_obstacles",
     # the observer: task planning, dialogue policy, perception, activities, telemetry builders

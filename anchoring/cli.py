@@ -60,6 +60,7 @@ COMMANDS: dict[str, str] = {
     "evaluate": "recordings.cli",
     "figures": "lab.figures.cli",
     "train-detector": "lab.gesturer_training.cli",
+    "train-shape-stage": "lab.gesturer_training.cli",
     "calibrate": "lab.observer_calibration.cli",
     "planning": "lab.observer_calibration.cli",
     "scenarios": "lab.families.cli",

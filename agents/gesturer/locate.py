@@ -31,6 +31,7 @@ __all__ = [
     "SeenObject",
     "average_pose",
     "decode_frame",
+    "floor_centroid",
     "seen_objects",
     "shape_choice",
     "sighting_of",
@@ -50,9 +51,10 @@ class DecodedFrame:
 @dataclass(frozen=True)
 class SeenObject:
     """One detected object: its symbol, world centroid (3,) in metres, detector score and
-    ``shape``, its HOG (DPM) score. ``alternative``: not the class's detection but a further
-    proposal of the class above its threshold at another place (a look-alike, or the object
-    itself when the detection fell on a look-alike)."""
+    ``shape``, the score that ranked it by shape (``Detection.ranking_shape``).
+    ``alternative``: not the class's detection but a further proposal of the class above its
+    threshold at another place (a look-alike, or the object itself when the detection fell
+    on a look-alike)."""
 
     symbol: str
     centroid_m: np.ndarray
@@ -86,24 +88,24 @@ def seen_objects(frame: DecodedFrame, models: dict[str, ClassModel]) -> list[See
     found: list[SeenObject] = []
     for symbol in sorted(result.best):
         detection = shape_choice(result.proposals[symbol])
-        centroid = _floor_centroid(frame, models[symbol], detection.box_px)
+        centroid = floor_centroid(frame, models[symbol], detection.box_px)
         if centroid is not None:
-            found.append(SeenObject(symbol, centroid, detection.score, detection.dpm_score))
+            found.append(SeenObject(symbol, centroid, detection.score, detection.ranking_shape))
     extra: list[SeenObject] = []
     for symbol in sorted(result.best):
         for proposal in result.proposals[symbol]:
             if not proposal.above_threshold:
                 continue
-            centroid = _floor_centroid(frame, models[symbol], proposal.box_px)
+            centroid = floor_centroid(frame, models[symbol], proposal.box_px)
             if centroid is None or any(
                 float(np.hypot(*(o.centroid_m[:2] - centroid[:2]))) <= SEPARATION_M for o in found + extra
             ):
                 continue
-            extra.append(SeenObject(symbol, centroid, proposal.score, proposal.dpm_score, alternative=True))
+            extra.append(SeenObject(symbol, centroid, proposal.score, proposal.ranking_shape, alternative=True))
     return found + extra
 
 
-def _floor_centroid(frame: DecodedFrame, model: ClassModel, box_px: tuple[float, float, float, float]):
+def floor_centroid(frame: DecodedFrame, model: ClassModel, box_px: tuple[float, float, float, float]):
     """The object's centroid (3,) on the floor from its box; None when the box does not meet
     the floor in front of the camera."""
     try:
@@ -113,7 +115,8 @@ def _floor_centroid(frame: DecodedFrame, model: ClassModel, box_px: tuple[float,
 
 
 def shape_choice(proposals: Sequence[ProposalDetection]) -> ProposalDetection:
-    """The proposal above its class's threshold with the best HOG (DPM) score.
+    """The proposal above its class's threshold with the best shape score (the shape stage's
+    when the class has one, agents/gesturer/perception/shape_stage.py; else the HOG (DPM) score).
 
     Why: the colour stage clears objects coloured like the class (look-alikes: a blue box next
     to the blue mug) as surely as the object itself, and then ranks them by colour, which is a
@@ -126,7 +129,7 @@ def shape_choice(proposals: Sequence[ProposalDetection]) -> ProposalDetection:
     above = [p for p in proposals if p.above_threshold]
     if not above:
         raise ValueError("shape_choice: no proposal above the threshold")
-    return max(above, key=lambda p: p.dpm_score)
+    return max(above, key=lambda p: p.ranking_shape)
 
 
 def sighting_of(objects: Sequence[SeenObject], symbol: str) -> Sighting | None:

@@ -1,6 +1,7 @@
 """`anchoring train-detector --scenario S --out DIR` (see anchoring/cli.py): render, train and
 write the GA's detector models (``--colour-only MODELS`` fits only the colour stage onto
-existing HOG stages). ``anchoring bench detector`` is in lab/benches/cli.py.
+existing HOG stages). `anchoring train-shape-stage --models DIR --out DIR` fits the shape
+stage onto existing models. ``anchoring bench detector`` is in lab/benches/cli.py.
 """
 
 from __future__ import annotations
@@ -43,8 +44,38 @@ def _train(args: argparse.Namespace) -> int:
     return 0
 
 
+def _train_shape(args: argparse.Namespace) -> int:
+    from agents.gesturer.perception.model import ModelFileError
+    from lab.gesturer_training.shape_training import ShapePlan, train_shape_stages
+
+    try:
+        plan = ShapePlan(layouts=args.layouts, first_seed=args.first_seed, views=args.views)
+        summary = train_shape_stages(
+            args.models, args.out, plan, log=lambda line: print(line, file=sys.stderr, flush=True)
+        )
+    except (ValueError, ModelFileError) as error:
+        print(f"train-shape-stage: {error}", file=sys.stderr)
+        return 2
+    print(json.dumps(summary, indent=2))
+    return 0
+
+
 def register(registry) -> None:
-    """Add ``train-detector``."""
+    """Add ``train-detector`` and ``train-shape-stage``."""
+    shape = registry.add(
+        "train-shape-stage",
+        "fit the shape stage (object against look-alikes) onto the GA's detector models",
+        _train_shape,
+    )
+    shape.add_argument("--models", required=True, help="directory of the <symbol>.npz model files to start from")
+    shape.add_argument("--out", required=True, help="directory for the model files with their shape stages")
+    shape.add_argument(
+        "--layouts", type=int, default=400, help="generated similar-colour layouts rendered (default 400)"
+    )
+    shape.add_argument(
+        "--first-seed", type=int, default=3000, help="the layouts' first seed (default 3000: no bench or campaign's)"
+    )
+    shape.add_argument("--views", type=int, default=10, help="GA views per layout (default 10)")
     train = registry.add(
         "train-detector", "render a scenario's known objects and train the GA's detector models", _train
     )

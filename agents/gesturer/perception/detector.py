@@ -14,13 +14,15 @@ Per class, the best few positions of each view and level become proposals, boxes
 by the view's regressor, OpenCV's NMS removes duplicates; a class with a colour stage
 (``colour.py``, an addition to the paper) has its ``COLOUR_TOP_K`` best proposals rescored from
 their pixels. The highest-scoring proposal is the class's detection if it clears the class's
-calibrated threshold.
+calibrated threshold. A class with a shape stage (``shape_stage.py``, also an addition) gives
+each proposal above threshold a shape score, which ranks them against look-alikes
+(``locate.shape_choice``).
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import cv2
 import numpy as np
@@ -30,6 +32,7 @@ from agents.gesturer.perception.colour import COLOUR_TOP_K, colour_bins, proposa
 from agents.gesturer.perception.features import FeaturePyramid, build_pyramid
 from agents.gesturer.perception.gdt import bounded_gdt_2d, gdt_2d
 from agents.gesturer.perception.model import PART_RADIUS, PART_SHAPE, ClassModel, ViewModel
+from agents.gesturer.perception.shape_stage import shape_features
 
 PAD_CELLS = 2
 """Zero cells around each root level so objects cut by the image border are still found."""
@@ -54,6 +57,15 @@ class Detection:
     root_rc: tuple[int, int] = (0, 0)
     parts_rc: tuple[tuple[int, int], ...] = ()
     dpm_score: float = 0.0
+    shape_score: float | None = None
+    """What ranks the class's proposals by shape (``shape_stage``: the DPM score plus the
+    stage's weighted log-odds against look-alikes), set on those above threshold of a class
+    with a shape stage; None otherwise, and the DPM score ranks them (``ranking_shape``)."""
+
+    @property
+    def ranking_shape(self) -> float:
+        """The shape score when the class has a shape stage, else the DPM score."""
+        return self.dpm_score if self.shape_score is None else self.shape_score
 
 
 @dataclass(frozen=True)
@@ -389,6 +401,22 @@ def rescore_by_colour(
     ]
 
 
+def rescore_by_shape(proposals: list[Detection], model: ClassModel, rgb: np.ndarray) -> list[Detection]:
+    """``proposals`` with the shape score of each above-threshold one (``shape_stage``), in
+    the same order; unchanged when ``model`` has no shape stage."""
+    if model.shape is None:
+        return proposals
+    above = [i for i, p in enumerate(proposals) if p.above_threshold]
+    if not above:
+        return proposals
+    boxes = [proposals[i].box_px for i in above]
+    scores = model.shape.shape_scores(shape_features(rgb, boxes), np.array([proposals[i].dpm_score for i in above]))
+    out = list(proposals)
+    for i, score in zip(above, scores):
+        out[i] = replace(proposals[i], shape_score=float(score))
+    return out
+
+
 def detect_in_pyramid(
     pyramid: FeaturePyramid,
     model_list: list[ClassModel],
@@ -479,5 +507,11 @@ def detect_in_pyramid(
         bins = colour_bins(rgb)
         for model in coloured:
             proposals[model.symbol] = rescore_by_colour(proposals[model.symbol], model, bins)
+    shaped = [m for m in model_list if m.shape is not None]
+    if shaped:
+        if rgb is None:
+            raise ValueError(f"detect_in_pyramid: {shaped[0].symbol!r} has a shape stage; pass the rgb image")
+        for model in shaped:
+            proposals[model.symbol] = rescore_by_shape(proposals[model.symbol], model, rgb)
     best = {symbol: found[0] for symbol, found in proposals.items() if found and found[0].above_threshold}
     return DetectionResult(best=best, proposals=proposals)

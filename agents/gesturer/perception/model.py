@@ -13,9 +13,10 @@ stage's score.
 The file holds the arrays plus one JSON metadata string with ``format_version``; reading a
 file of a version this code does not know raises ``ModelVersionError`` telling what to do.
 Version 2 added the optional colour stage and nothing else: a version-1 file reads as a model
-without one (``READABLE_VERSIONS``). ``load_model(path, hog_only=True)`` drops the colour stage
-(and restores the HOG threshold), for ``anchoring train-detector --colour-only``, which fits a
-new colour stage onto existing HOG filters.
+without one (``READABLE_VERSIONS``). Version 3 added the optional shape stage
+(``shape_stage.ShapeStage``) and nothing else. ``load_model(path, hog_only=True)`` drops the
+colour and shape stages (and restores the HOG threshold), for ``anchoring train-detector
+--colour-only``, which fits a new colour stage onto existing HOG filters.
 """
 
 from __future__ import annotations
@@ -28,10 +29,12 @@ import numpy as np
 
 from agents.gesturer.perception.colour import FEATURE_NAMES, N_COLOUR_BINS, ColourStage
 from agents.gesturer.perception.features import N_CHANNELS
+from agents.gesturer.perception.shape_stage import FEATURE_KIND, N_FEATURES, ShapeStage
 
-MODEL_FORMAT_VERSION = 2
-READABLE_VERSIONS = (1, 2)
-"""Versions this code reads: 2 is 1 plus an optional colour stage (same HOG layout)."""
+MODEL_FORMAT_VERSION = 3
+READABLE_VERSIONS = (1, 2, 3)
+"""Versions this code reads: 2 is 1 plus an optional colour stage (same HOG layout), 3 is 2
+plus an optional shape stage."""
 PART_SHAPE = (4, 4)
 """All part filters are 4 x 4 cells at the part level, so one level's parts batch together."""
 PART_RADIUS = 2
@@ -95,6 +98,8 @@ class ClassModel:
     info: dict = field(default_factory=dict)
     colour: ColourStage | None = None
     """The colour stage rescoring the best proposals; None: HOG scores only."""
+    shape: ShapeStage | None = None
+    """The shape stage ranking the proposals above threshold; None: their DPM scores rank them."""
 
 
 def save_model(model: ClassModel, path: str | Path) -> Path:
@@ -123,6 +128,16 @@ def save_model(model: ClassModel, path: str | Path) -> Path:
         for name in ("mean", "scale", "weights"):
             arrays[f"colour_{name}"] = np.asarray(getattr(stage, name), np.float64)
         colour_meta = {"intercept": float(stage.intercept), "features": list(FEATURE_NAMES), "n_bins": N_COLOUR_BINS}
+    shape_meta = None
+    if model.shape is not None:
+        for name in ("mean", "scale", "weights"):
+            arrays[f"shape_{name}"] = np.asarray(getattr(model.shape, name), np.float64)
+        shape_meta = {
+            "intercept": float(model.shape.intercept),
+            "blend": float(model.shape.blend),
+            "features": FEATURE_KIND,
+            "n_features": N_FEATURES,
+        }
     meta = {
         "format_version": MODEL_FORMAT_VERSION,
         "symbol": model.symbol,
@@ -135,6 +150,7 @@ def save_model(model: ClassModel, path: str | Path) -> Path:
         "n_channels": N_CHANNELS,
         "views": views_meta,
         "colour": colour_meta,
+        "shape": shape_meta,
         "info": model.info,
     }
     arrays["meta"] = np.frombuffer(json.dumps(meta).encode("utf-8"), dtype=np.uint8)
@@ -201,6 +217,7 @@ def load_model(path: str | Path, hog_only: bool = False) -> ClassModel:
             phases=int(meta["phases"]),
             info=dict(meta.get("info", {})),
             colour=None if hog_only else _colour_stage(meta.get("colour"), arrays, path),
+            shape=None if hog_only else _shape_stage(meta.get("shape"), arrays, path),
         )
     except (KeyError, IndexError, TypeError, ValueError) as error:
         raise ModelFileError(f"{path}: inconsistent model file ({error!r})") from None
@@ -211,6 +228,26 @@ def _threshold(meta: dict, hog_only: bool) -> float:
     if hog_only and meta.get("colour") is not None:
         return float(meta["info"]["hog_threshold"])
     return float(meta["threshold"])
+
+
+def _shape_stage(shape_meta: dict | None, arrays: dict, path: Path) -> ShapeStage | None:
+    if shape_meta is None:
+        return None
+    if shape_meta["features"] != FEATURE_KIND or int(shape_meta["n_features"]) != N_FEATURES:
+        raise ModelFileError(
+            f"{path}: shape stage over {shape_meta['features']!r} ({shape_meta['n_features']} values); "
+            f"this code computes {FEATURE_KIND!r} ({N_FEATURES})"
+        )
+    stage = ShapeStage(
+        mean=arrays["shape_mean"],
+        scale=arrays["shape_scale"],
+        weights=arrays["shape_weights"],
+        intercept=float(shape_meta["intercept"]),
+        blend=float(shape_meta["blend"]),
+    )
+    if any(getattr(stage, name).shape != (N_FEATURES,) for name in ("mean", "scale", "weights")):
+        raise ModelFileError(f"{path}: shape stage arrays are not of {N_FEATURES} values")
+    return stage
 
 
 def _colour_stage(colour_meta: dict | None, arrays: dict, path: Path) -> ColourStage | None:
