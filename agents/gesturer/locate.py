@@ -61,6 +61,9 @@ class SeenObject:
     score: float
     shape: float = 0.0
     alternative: bool = False
+    look_alike: bool = False
+    """The class's shape stage judged it more likely a look-alike than the class's object
+    (log-odds below 0); False for a class without a shape stage."""
 
 
 SEPARATION_M = 0.15
@@ -78,10 +81,12 @@ def seen_objects(frame: DecodedFrame, models: dict[str, ClassModel]) -> list[See
     """Every known object the detector finds in the frame, localized on the floor (Sec. IV-A).
 
     Per class, the detection is ``shape_choice`` among the class's proposals: the final
-    (colour-stage) score says which proposals are the class's objects, their HOG score which
-    of them is the class's shape. The class's further proposals above threshold follow as
-    ``alternative`` objects, each at a place (``SEPARATION_M``) where nothing else was found:
-    the objects that look like it, for the memory to weigh (agents/gesturer/memory.py). A
+    (colour-stage) score says which proposals are the class's objects, their shape score
+    (``Detection.ranking_shape``) which of them is the class's shape. The class's further
+    proposals above threshold follow as ``alternative`` objects, each at a place
+    (``SEPARATION_M``) where nothing else was found: the objects that look like it, for the
+    memory to weigh (agents/gesturer/memory.py); ``look_alike`` says which ones the shape
+    stage took for look-alikes. A
     proposal whose box does not meet the floor in front of the camera is dropped.
     """
     result = detect(frame.rgb, models)
@@ -90,7 +95,9 @@ def seen_objects(frame: DecodedFrame, models: dict[str, ClassModel]) -> list[See
         detection = shape_choice(result.proposals[symbol])
         centroid = floor_centroid(frame, models[symbol], detection.box_px)
         if centroid is not None:
-            found.append(SeenObject(symbol, centroid, detection.score, detection.ranking_shape))
+            found.append(
+                SeenObject(symbol, centroid, detection.score, detection.ranking_shape, look_alike=_doubted(detection))
+            )
     extra: list[SeenObject] = []
     for symbol in sorted(result.best):
         for proposal in result.proposals[symbol]:
@@ -101,8 +108,21 @@ def seen_objects(frame: DecodedFrame, models: dict[str, ClassModel]) -> list[See
                 float(np.hypot(*(o.centroid_m[:2] - centroid[:2]))) <= SEPARATION_M for o in found + extra
             ):
                 continue
-            extra.append(SeenObject(symbol, centroid, proposal.score, proposal.ranking_shape, alternative=True))
+            extra.append(
+                SeenObject(
+                    symbol,
+                    centroid,
+                    proposal.score,
+                    proposal.ranking_shape,
+                    alternative=True,
+                    look_alike=_doubted(proposal),
+                )
+            )
     return found + extra
+
+
+def _doubted(detection: ProposalDetection) -> bool:
+    return detection.shape_log_odds is not None and detection.shape_log_odds < 0.0
 
 
 def floor_centroid(frame: DecodedFrame, model: ClassModel, box_px: tuple[float, float, float, float]):
@@ -123,8 +143,10 @@ def shape_choice(proposals: Sequence[ProposalDetection]) -> ProposalDetection:
     coin toss between them; the HOG score ranks the class's shape first far more often. Measured
     offline on similar-colour seeds 0 to 11 (190 views at 0.8 to 2.3 m from the target, the
     shipped models, truth only to label the boxes): the best final score lay on the target in
-    111 views, the best HOG score among the proposals above threshold in 156. Raises
-    ValueError when no proposal is above threshold.
+    111 views, the best HOG score among the proposals above threshold in 156. The HOG score
+    still put a look-alike first in 33 % of the mug's views on the bench's similar-colour
+    layouts; the shape stage, in 12.5 % (docs/perception.md). Raises ValueError when no
+    proposal is above threshold.
     """
     above = [p for p in proposals if p.above_threshold]
     if not above:

@@ -19,13 +19,18 @@ Look-alikes: an object coloured like a known one (a blue box beside the blue mug
 class's detector too, so one symbol may have several entries, one per place (the gate is
 below the spacing of two objects side by side, above the localization error). Which of them
 is the symbol is the trained detector's shape evidence: in every look that found two or
-more of a symbol's places above threshold, each gets its HOG score minus the look's mean
+more of a symbol's places above threshold, each gets its shape score (the detector's shape
+stage, else its HOG score: ``Detection.ranking_shape``) minus the look's mean
 over them (the comparison within one look cancels light and the score's level), weighted by
 1 m over its range (``shape_weight``: a near look resolves the shape in more pixels, and the
 look from the pointing pose is the nearest), summed over looks (``shape_evidence``).
 ``of(symbol)`` is the entry with the most shape evidence, then seen most often, then the
 latest; an entry of a symbol lying at an entry of another kind seen at least as often is
-that other object, not a hypothesis.
+that other object, not a hypothesis. Before all that, an entry that some look took for the
+symbol's object comes first (``credible``): the detector's shape stage judges each
+detection on its own as the object or a look-alike of it, and a place only ever judged a
+look-alike is where the GA should point last (similar-colour seeds 38 and 77: the only
+place the circle had met was a look-alike, and the GA planned on it at once).
 
 Pure: numpy only. Metres, nanoseconds, world frame.
 """
@@ -48,7 +53,10 @@ class Detection:
     symbol: str
     xyz_m: tuple[float, float, float]
     shape: float | None = None
-    """The detector's HOG (DPM) score of the detection (dimensionless); None when unknown."""
+    """The detector's shape score of the detection (dimensionless); None when unknown."""
+    look_alike: bool = False
+    """The detector's shape stage judged it more likely an object coloured like the symbol's
+    than the symbol's object (locate.SeenObject.look_alike)."""
 
 
 @dataclass(frozen=True)
@@ -65,8 +73,15 @@ class Remembered:
     looks: int = 1
     misses: int = 0
     shape_evidence: float = 0.0
-    """Sum over looks of its HOG score minus the mean over the symbol's places in that look,
+    """Sum over looks of its shape score minus the mean over the symbol's places in that look,
     each weighted by ``shape_weight`` of its range (per metre)."""
+    object_looks: int = 1
+    """Looks whose detection here the shape stage did not judge a look-alike."""
+
+    @property
+    def credible(self) -> bool:
+        """Some look took it for the symbol's object, not for a look-alike of it."""
+        return self.object_looks > 0
 
 
 @dataclass(frozen=True)
@@ -100,8 +115,9 @@ class ObjectMemory:
     entries: tuple[Remembered, ...] = ()
 
     def of(self, symbol: str, claim_radius_m: float = MemoryParams.claim_radius_m) -> Remembered | None:
-        """The hypothesis of ``symbol`` with the most shape evidence (then seen most often,
-        then the latest), None if none (``hypotheses``)."""
+        """The hypothesis of ``symbol`` that some look took for the object, not a look-alike
+        (``Remembered.credible``), with the most shape evidence (then seen most often, then
+        the latest), None if none (``hypotheses``)."""
         found = self.hypotheses(symbol, claim_radius_m)
         return found[0] if found else None
 
@@ -111,7 +127,7 @@ class ObjectMemory:
         fired on that object), unless every entry of the symbol is such."""
         matches = [e for e in self.entries if e.symbol == symbol]
         free = [e for e in matches if not self._claimed(e, claim_radius_m)]
-        return tuple(sorted(free or matches, key=lambda e: (-e.shape_evidence, -e.looks, -e.seen_ns)))
+        return tuple(sorted(free or matches, key=lambda e: (not e.credible, -e.shape_evidence, -e.looks, -e.seen_ns)))
 
     def _claimed(self, entry: Remembered, radius_m: float) -> bool:
         return any(
@@ -192,12 +208,17 @@ def remember(
                     now_ns,
                     base,
                     shape_evidence=shape,
+                    object_looks=0 if detection.look_alike else 1,
                 )
             )
             matched.add(len(entries) - 1)
         else:
             fused = _fuse(entries[best], detection, base, now_ns, params)
-            entries[best] = replace(fused, shape_evidence=fused.shape_evidence + shape)
+            entries[best] = replace(
+                fused,
+                shape_evidence=fused.shape_evidence + shape,
+                object_looks=fused.object_looks + (0 if detection.look_alike else 1),
+            )
             matched.add(best)
     kept: list[Remembered] = []
     dropped: list[Remembered] = []
@@ -234,7 +255,7 @@ def hidden_behind(
 
 
 def _relative_shapes(detections: Sequence[Detection]) -> list[float]:
-    """Per detection, its HOG score minus the mean over the detections of its symbol in the
+    """Per detection, its shape score minus the mean over the detections of its symbol in the
     same look; 0 when it is its symbol's only one or a score is unknown."""
     by_symbol: dict[str, list[float]] = {}
     for d in detections:

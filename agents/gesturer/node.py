@@ -478,7 +478,7 @@ class GesturerNode:
         seen = (
             ", ".join(
                 f"{o.symbol}{'?' if o.alternative else ''}@({o.centroid_m[0]:.2f}, {o.centroid_m[1]:.2f})"
-                f" {o.shape:+.2f}"
+                f" {o.shape:+.2f}{' look-alike?' if o.look_alike else ''}"
                 for o in objects
             )
             or "nothing"
@@ -489,7 +489,12 @@ class GesturerNode:
             f"{len(readings)} readings, saw {seen}",
         )
         detections = tuple(
-            Detection(o.symbol, (float(o.centroid_m[0]), float(o.centroid_m[1]), float(o.centroid_m[2])), o.shape)
+            Detection(
+                o.symbol,
+                (float(o.centroid_m[0]), float(o.centroid_m[1]), float(o.centroid_m[2])),
+                o.shape,
+                o.look_alike,
+            )
             for o in objects
         )
         robots = tuple(

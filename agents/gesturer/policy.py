@@ -623,51 +623,63 @@ class GesturerPolicy:
                 return
         if purpose == "confirm":
             self._confirm(s, event)
+        elif remembered is not None and not remembered.credible:
+            places = ", ".join(_xy(e.xyz_m) for e in s.state.memory.hypotheses(conv.symbol))
+            s.log(INFO, f"{conv.symbol!r} seen only where it looks like a look-alike ({places}): searching on")
+            self._search(s, event, fallback=remembered)
         elif remembered is not None and self._circle_first(s, event):
             return
         elif remembered is not None:
-            if event.sighting is None:
-                s.log(INFO, f"{conv.symbol!r} not in view; planning from memory (seen at {_xy(remembered.xyz_m)})")
-                target = remembered
-            else:
-                # What this look saw is the target (the class's detection, by shape): what the
-                # memory holds from before may have been moved since (a shuffle between tasks);
-                # unless it lies on an object of another kind (not a hypothesis of the symbol).
-                # Not when what it saw is a rival seen before with clearly less shape evidence
-                # than the likeliest, whose place this look may not show (similar-colour seed
-                # 30: in round 3 the GA stood 0.36 m from the car, too near to see it, and
-                # re-planned on the look-alike the look found instead).
-                seen = _entry_at(s.state.memory, conv.symbol, event.sighting.target_xyz_m, s.config.memory.gate_m)
-                target = remembered
-                if (
-                    seen is not None
-                    and seen in s.state.memory.hypotheses(conv.symbol)
-                    and not _outweighed(seen, remembered, s.config.shape_switch_margin)
-                ):
-                    target = seen
-            anchored = _anchored_entry(s.state, conv.symbol, event, s.config.memory.gate_m)
-            if anchored is not None and anchored != target:
-                was = f"the one anchored before, still at {_xy(anchored.xyz_m)}"
-                s.log(INFO, f"{conv.symbol!r}: {was}, not {_xy(target.xyz_m)}")
-                target = anchored
-            sighting = _planning_sighting(s.state.memory, event, conv.symbol, target)
-            if not conv.replied:
-                s.send_peer(ShowReply, symbol=conv.symbol, accepted=True)
-                s.conv(replied=True)
-                s.deadline(s.config.timeouts.ready_to_point_s, "ready_to_point")
-                s.log(INFO, f"accepted {conv.symbol!r}: target at {_xy(sighting.target_xyz_m)}")
-            if event.sighting is not None and self._look_from_further_back(s, event.base, sighting, event.robots_xy_m):
-                return
-            if self._compare_rivals(s, event):
-                return
-            self._plan(s, event.base, sighting)
+            self._plan_on_memory(s, event, remembered)
         else:
             self._search(s, event)
+
+    def _plan_on_memory(self, s: _Step, event: Located, remembered: Remembered) -> None:
+        """Plan on the symbol's likeliest place ``remembered``, or on what this look saw of it."""
+        conv = s.state.conversation
+        assert conv is not None
+        if event.sighting is None:
+            s.log(INFO, f"{conv.symbol!r} not in view; planning from memory (seen at {_xy(remembered.xyz_m)})")
+            target = remembered
+        else:
+            # What this look saw is the target (the class's detection, by shape): what the
+            # memory holds from before may have been moved since (a shuffle between tasks);
+            # unless it lies on an object of another kind (not a hypothesis of the symbol).
+            # Not when what it saw is a rival seen before with clearly less shape evidence
+            # than the likeliest, whose place this look may not show (similar-colour seed
+            # 30: in round 3 the GA stood 0.36 m from the car, too near to see it, and
+            # re-planned on the look-alike the look found instead).
+            seen = _entry_at(s.state.memory, conv.symbol, event.sighting.target_xyz_m, s.config.memory.gate_m)
+            target = remembered
+            if (
+                seen is not None
+                and seen in s.state.memory.hypotheses(conv.symbol)
+                and (seen.credible or not remembered.credible)
+                and not _outweighed(seen, remembered, s.config.shape_switch_margin)
+            ):
+                target = seen
+        anchored = _anchored_entry(s.state, conv.symbol, event, s.config.memory.gate_m)
+        if anchored is not None and anchored != target:
+            was = f"the one anchored before, still at {_xy(anchored.xyz_m)}"
+            s.log(INFO, f"{conv.symbol!r}: {was}, not {_xy(target.xyz_m)}")
+            target = anchored
+        sighting = _planning_sighting(s.state.memory, event, conv.symbol, target)
+        if not conv.replied:
+            s.send_peer(ShowReply, symbol=conv.symbol, accepted=True)
+            s.conv(replied=True)
+            s.deadline(s.config.timeouts.ready_to_point_s, "ready_to_point")
+            s.log(INFO, f"accepted {conv.symbol!r}: target at {_xy(sighting.target_xyz_m)}")
+        if event.sighting is not None and self._look_from_further_back(s, event.base, sighting, event.robots_xy_m):
+            return
+        if self._compare_rivals(s, event):
+            return
+        self._plan(s, event.base, sighting)
 
     # -- memory and search ----------------------------------------------------------------------
     def _remember(self, s: _Step, event: Located) -> None:
         """Every look updates the one object memory (agents/gesturer/memory.py) and, while a
-        search runs and the target was not seen, its coverage."""
+        search runs and the target was not seen (or only where it looks like a look-alike),
+        its coverage."""
         conv = s.state.conversation
         assert conv is not None
         config = s.config
@@ -692,7 +704,9 @@ class GesturerPolicy:
         for entry in dropped:
             s.log(INFO, f"forgot {entry.symbol or 'an object'} at {_xy(entry.xyz_m)}: looks at its place missed it")
         search = conv.search
-        if search is not None and search.coverage is not None and event.sighting is None:
+        likeliest = memory.of(conv.symbol)
+        found = event.sighting is not None and likeliest is not None and likeliest.credible
+        if search is not None and search.coverage is not None and not found:
             coverage = after_look(search.coverage, _search_map(config), self.view, event.base, config.search)
             s.conv(search=replace(search, coverage=coverage))
 
@@ -714,13 +728,24 @@ class GesturerPolicy:
         if added or dropped:
             s.log(DEBUG, f"camera: {added} unknown obstacle discs seen, {dropped} seen gone; {len(obstacles)} kept")
 
-    def _search(self, s: _Step, event: Located) -> None:
+    def _search(self, s: _Step, event: Located, fallback: Remembered | None = None) -> None:
         """Look for a target not (or no longer) in view: accept first (P-5.3), turn through a
         full circle, then drive to next-best views until found or the reachable room is
-        covered; then ConversationEnd(failed, "not_found ...") with where it looked."""
+        covered; then ConversationEnd(failed, "not_found ...") with where it looked. With a
+        ``fallback`` (the likeliest of places seen that look like look-alikes of the symbol),
+        a search that ends plans on that place instead: the shape stage may be wrong, and a
+        place of the symbol's colour and kind beats none."""
         conv = s.state.conversation
         assert conv is not None
         config = s.config
+
+        def give_up(why: str) -> None:
+            if fallback is None:
+                self._not_found(s, why)
+                return
+            s.log(INFO, f"{why}; of {conv.symbol!r} only look-alikes seen: planning on the likeliest")
+            self._plan_on_memory(s, event, fallback)
+
         search = conv.search
         if search is None:
             coverage = None
@@ -746,7 +771,7 @@ class GesturerPolicy:
             s.intents.append(ShowSearch(conv.symbol, _search_map(config).spec, search.coverage))
         elapsed_s = (s.now_ns - search.started_ns) / NS_PER_S
         if search.views >= config.search.max_views or elapsed_s >= config.search_budget_s:
-            self._not_found(s, f"the search's budget ran out ({search.views} views, {elapsed_s:.0f} s)")
+            give_up(f"the search's budget ran out ({search.views} views, {elapsed_s:.0f} s)")
             return
         if search.circle:
             yaw = search.circle[0]
@@ -754,7 +779,7 @@ class GesturerPolicy:
             self._search_motion(s, (), yaw)
             return
         if search.coverage is None:
-            self._not_found(s, "no prior map to search beyond the full circle")
+            give_up("no prior map to search beyond the full circle")
             return
         search_map = _search_map(config)
         obstacles = _known_obstacles(s.state, event)
@@ -768,7 +793,7 @@ class GesturerPolicy:
             s.conv(search=search)
             move = next_view(coverage, search_map, self.view, event.base, config.search, self.motion, obstacles)
         if move is None:
-            self._not_found(s, f"the reachable room is covered ({search.passes} passes)")
+            give_up(f"the reachable room is covered ({search.passes} passes)")
             return
         s.log(
             DEBUG,

@@ -61,6 +61,9 @@ class Detection:
     """What ranks the class's proposals by shape (``shape_stage``: the DPM score plus the
     stage's weighted log-odds against look-alikes), set on those above threshold of a class
     with a shape stage; None otherwise, and the DPM score ranks them (``ranking_shape``)."""
+    shape_log_odds: float | None = None
+    """The shape stage's log-odds that the proposal is the class's object, not a look-alike
+    (set with ``shape_score``)."""
 
     @property
     def ranking_shape(self) -> float:
@@ -410,10 +413,12 @@ def rescore_by_shape(proposals: list[Detection], model: ClassModel, rgb: np.ndar
     if not above:
         return proposals
     boxes = [proposals[i].box_px for i in above]
-    scores = model.shape.shape_scores(shape_features(rgb, boxes), np.array([proposals[i].dpm_score for i in above]))
+    features = shape_features(rgb, boxes)
+    log_odds = model.shape.log_odds(features)
+    scores = model.shape.shape_scores(features, np.array([proposals[i].dpm_score for i in above]))
     out = list(proposals)
-    for i, score in zip(above, scores):
-        out[i] = replace(proposals[i], shape_score=float(score))
+    for i, score, odds in zip(above, scores, log_odds):
+        out[i] = replace(proposals[i], shape_score=float(score), shape_log_odds=float(odds))
     return out
 
 
