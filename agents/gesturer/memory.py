@@ -32,7 +32,7 @@ detection on its own as the object or a look-alike of it, and a place only ever 
 look-alike is where the GA should point last (similar-colour seeds 38 and 77: the only
 place the circle had met was a look-alike, and the GA planned on it at once).
 
-Pure: numpy only. Metres, nanoseconds, world frame.
+Pure: numpy and scipy. Metres, nanoseconds, world frame.
 """
 
 from __future__ import annotations
@@ -41,6 +41,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 
 import numpy as np
+from scipy.optimize import linear_sum_assignment
 
 from protocol.messages.geometry import PlanarPose
 
@@ -190,14 +191,9 @@ def remember(
         shape * shape_weight(float(np.hypot(d.xyz_m[0] - base.x_m, d.xyz_m[1] - base.y_m)))
         for d, shape in zip(detections, _relative_shapes(detections))
     ]
-    for detection, shape in zip(detections, relative):
-        best, best_m = None, params.gate_m
-        for i, entry in enumerate(entries):
-            if entry.symbol != detection.symbol or i in matched:
-                continue
-            distance_m = float(np.hypot(entry.xyz_m[0] - detection.xyz_m[0], entry.xyz_m[1] - detection.xyz_m[1]))
-            if distance_m <= best_m:
-                best, best_m = i, distance_m
+    assigned = _associate(entries, detections, params.gate_m)
+    for k, (detection, shape) in enumerate(zip(detections, relative)):
+        best = assigned.get(k)
         if best is None:
             covariance = _spread_m2(params, base, detection.xyz_m)
             entries.append(
@@ -232,6 +228,28 @@ def remember(
                 continue
         kept.append(entry)
     return ObjectMemory(tuple(kept)), tuple(dropped)
+
+
+def _associate(entries: Sequence[Remembered], detections: Sequence[Detection], gate_m: float) -> dict[int, int]:
+    """Detection index -> entry index: each detection to at most one entry of its symbol within
+    ``gate_m`` and each entry to at most one detection, the pairs' total floor distance least
+    (scipy's linear_sum_assignment). Matching one detection after another let the class's
+    detection on a look-alike 0.16 m from the target's entry take that entry, and the
+    target's own detection 0.07 m from it became a new entry (similar-colour seed 43)."""
+    if not entries or not detections:
+        return {}
+    entry_xy = np.array([e.xyz_m[:2] for e in entries], dtype=np.float64)
+    detection_xy = np.array([d.xyz_m[:2] for d in detections], dtype=np.float64)
+    distance_m = np.hypot(*(detection_xy[:, None, :] - entry_xy[None, :, :]).transpose(2, 0, 1))
+    same = np.array([[d.symbol == e.symbol for e in entries] for d in detections])
+    allowed = same & (distance_m <= gate_m)
+    if not allowed.any():
+        return {}
+    # a pair beyond the gate costs more than any set of allowed pairs, so it is never chosen
+    # over leaving both unmatched
+    cost = np.where(allowed, distance_m, gate_m * (len(detections) + len(entries) + 1))
+    rows, cols = linear_sum_assignment(cost)
+    return {int(r): int(c) for r, c in zip(rows, cols) if allowed[r, c]}
 
 
 def hidden_behind(

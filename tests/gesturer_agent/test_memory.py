@@ -40,6 +40,35 @@ def test_far_from_its_entry_a_detection_is_a_second_object():
     assert len(memory.entries) == 2
 
 
+def test_each_detection_refines_the_entry_it_lies_nearest_as_a_whole_look():
+    """Similar-colour seed 43: the block's entry at (0.90, 0.575); one look finds the class's
+    detection on a cylinder 0.16 m from it (listed first) and the block itself 0.07 m from it.
+    The block's detection refines the entry; the cylinder becomes an entry of its own. Matched
+    one after another, the cylinder took the block's entry."""
+    memory, _ = remember(ObjectMemory(), [Detection("block", (0.90, 0.575, 0.07))], HERE, 1, _never)
+    look = [Detection("block", (1.05, 0.51, 0.07), 0.42), Detection("block", (0.83, 0.59, 0.07), 0.18)]
+    memory, _ = remember(memory, look, HERE, 2, _always)
+    assert len(memory.entries) == 2
+    refined = next(e for e in memory.entries if e.looks == 2)
+    assert refined.xyz_m[0] < 0.90
+    assert next(e for e in memory.entries if e.looks == 1).xyz_m[:2] == (1.05, 0.51)
+
+
+def test_an_entry_only_ever_taken_for_a_look_alike_comes_after_one_taken_for_the_object():
+    """The shape stage judges each detection: a place no look took for the object is the
+    symbol's likeliest only when no other place was taken for it, whatever its shape evidence."""
+    look = [Detection("mug", (1.0, 0.0, 0.05), 0.9, look_alike=True), Detection("mug", (1.0, 0.5, 0.05), 0.1)]
+    memory, _ = remember(ObjectMemory(), look, HERE, 1, _never)
+    likeliest = memory.of("mug")
+    assert likeliest is not None and likeliest.xyz_m[:2] == (1.0, 0.5) and likeliest.credible
+    alone, _ = remember(ObjectMemory(), look[:1], HERE, 1, _never)
+    doubted = alone.of("mug")
+    assert doubted is not None and not doubted.credible
+    # a later look that takes it for the object makes it credible
+    again, _ = remember(alone, [Detection("mug", (1.0, 0.02, 0.05), 0.5)], HERE, 2, _always)
+    assert again.of("mug").credible and again.of("mug").object_looks == 1
+
+
 def test_an_entry_is_dropped_only_by_looks_at_its_place_that_miss_it():
     memory, _ = remember(ObjectMemory(), [Detection("car", (1.0, 0.0, 0.05))], HERE, 1, _never)
     for t in range(2, 6):
