@@ -377,3 +377,38 @@ def test_a_confirm_that_finds_the_symbol_away_from_a_place_of_an_earlier_request
     assert not [t for t in texts if "comparing them" in t], texts
     assert len(h.plan_calls) == plans_before + 2
     assert np.allclose(h.plan_calls[-1].sighting.target_xyz_m[:2], new_place[:2], atol=0.02)
+
+
+def test_a_place_only_taken_for_a_look_alike_is_no_find_and_the_circle_goes_on():
+    """Similar-colour seed 77: the first place of the kind the circle met was a look-alike,
+    which the shape stage took for one, and the GA planned on it at once; the block lay in
+    the next view. Now the circle goes on, and the plan is on the place taken for the object."""
+    look_alike = (1.0, 0.3, 0.05)
+    true_place = (0.3, 1.0, 0.05)
+    objects = (Detection("car", look_alike, -1.6, look_alike=True), Detection("car", true_place, 0.4))
+    h = _scripted(lambda n, base: _in_view(objects, base))
+    h.base = PlanarPose(x_m=0.0, y_m=0.0, yaw_rad=-0.6)
+    h.say(ShowRequest, symbol="car")
+    h.advance(80.0)
+    logs = [i.text for _, i in h.intents if isinstance(i, LogLine)]
+    assert any("looks like a look-alike" in line for line in logs)
+    assert h.plan_calls
+    assert np.allclose(h.plan_calls[0].sighting.target_xyz_m[:2], true_place[:2], atol=0.05)
+
+
+def test_a_search_that_ends_with_only_look_alikes_points_at_the_likeliest_not_not_found():
+    """The shape stage may be wrong: with nothing but places it took for look-alikes when the
+    search ends (here: no prior map, so the circle is all of it), the GA plans on the likeliest
+    of them rather than ending the conversation not_found."""
+    look_alike = (1.0, 0.3, 0.05)
+    objects = (Detection("car", look_alike, -1.6, look_alike=True),)
+    h = _scripted(lambda n, base: _in_view(objects, base), config())
+    h.base = PlanarPose(x_m=0.0, y_m=0.0, yaw_rad=0.0)
+    h.say(ShowRequest, symbol="car")
+    h.advance(120.0)
+    turns = [i for _, i in h.intents if isinstance(i, TurnInPlace)]
+    assert len(turns) >= 5, "it did not search on past the look-alike"
+    ends = [m for _, m in h.sent if m.kind == "ConversationEnd"]
+    assert not any("not_found" in m.reason for m in ends)  # (the scripted plan's pose shows nothing)
+    assert h.plan_calls
+    assert np.allclose(h.plan_calls[0].sighting.target_xyz_m[:2], look_alike[:2], atol=0.05)

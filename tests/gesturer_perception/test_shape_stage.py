@@ -131,6 +131,9 @@ def test_the_stage_scores_only_proposals_above_threshold_and_keeps_their_order(t
     rescored = rescore_by_shape(proposals, model, image)
     assert [p.box_px for p in rescored] == [p.box_px for p in proposals]
     assert rescored[0].shape_score is not None and rescored[1].shape_score is None
+    odds = rescored[0].shape_log_odds
+    assert odds is not None and rescored[0].shape_score == pytest.approx(1.0 + 0.1 * odds)
+    assert odds > 0.0  # the square is the class: not taken for a look-alike (locate.SeenObject.look_alike)
     assert rescored[1].ranking_shape == 0.5
     assert rescore_by_shape(proposals, tile_model, image) == proposals
 
