@@ -122,6 +122,7 @@ def seen_objects(frame: DecodedFrame, models: dict[str, ClassModel]) -> list[See
 
 
 def _doubted(detection: ProposalDetection) -> bool:
+    """The class's shape stage found the proposal more likely a look-alike than the object."""
     return detection.shape_log_odds is not None and detection.shape_log_odds < 0.0
 
 
@@ -144,7 +145,7 @@ def shape_choice(proposals: Sequence[ProposalDetection]) -> ProposalDetection:
     offline on similar-colour seeds 0 to 11 (190 views at 0.8 to 2.3 m from the target, the
     shipped models, truth only to label the boxes): the best final score lay on the target in
     111 views, the best HOG score among the proposals above threshold in 156. The HOG score
-    still put a look-alike first in 33 % of the mug's views on the bench's similar-colour
+    still put a look-alike first in 31 % of the mug's views on the bench's similar-colour
     layouts; the shape stage, in 12.5 % (docs/perception.md). Raises ValueError when no
     proposal is above threshold.
     """

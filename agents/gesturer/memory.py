@@ -81,7 +81,11 @@ class Remembered:
 
     @property
     def credible(self) -> bool:
-        """Some look took it for the symbol's object, not for a look-alike of it."""
+        """Some look took it for the symbol's object, not for a look-alike of it. One look is
+        enough, however many judged it a look-alike: on the bench's layouts the stage took a
+        look-alike for the object in 1-8 % of its proposals and the object for a look-alike
+        in 1-3 %, and a place wrongly doubted sends the GA searching, where one wrongly
+        believed is weighed by its shape evidence like before."""
         return self.object_looks > 0
 
 
@@ -116,9 +120,9 @@ class ObjectMemory:
     entries: tuple[Remembered, ...] = ()
 
     def of(self, symbol: str, claim_radius_m: float = MemoryParams.claim_radius_m) -> Remembered | None:
-        """The hypothesis of ``symbol`` that some look took for the object, not a look-alike
-        (``Remembered.credible``), with the most shape evidence (then seen most often, then
-        the latest), None if none (``hypotheses``)."""
+        """The likeliest hypothesis of ``symbol`` (``hypotheses``: those some look took for the
+        object first, ``Remembered.credible``; then the most shape evidence, seen most often,
+        the latest), None if the symbol has no entry."""
         found = self.hypotheses(symbol, claim_radius_m)
         return found[0] if found else None
 
@@ -232,10 +236,12 @@ def remember(
 
 def _associate(entries: Sequence[Remembered], detections: Sequence[Detection], gate_m: float) -> dict[int, int]:
     """Detection index -> entry index: each detection to at most one entry of its symbol within
-    ``gate_m`` and each entry to at most one detection, the pairs' total floor distance least
-    (scipy's linear_sum_assignment). Matching one detection after another let the class's
-    detection on a look-alike 0.16 m from the target's entry take that entry, and the
-    target's own detection 0.07 m from it became a new entry (similar-colour seed 43)."""
+    ``gate_m`` and each entry to at most one detection, chosen as a whole (scipy's
+    linear_sum_assignment): each pair is worth the gate less its floor distance, and the sum
+    is greatest, so a pair far inside the gate is not given up for two pairs near its edge.
+    Matching one detection after another let the class's detection on a look-alike 0.16 m
+    from the target's entry take that entry, and the target's own detection 0.07 m from it
+    became a new entry (similar-colour seed 43)."""
     if not entries or not detections:
         return {}
     entry_xy = np.array([e.xyz_m[:2] for e in entries], dtype=np.float64)
@@ -245,9 +251,9 @@ def _associate(entries: Sequence[Remembered], detections: Sequence[Detection], g
     allowed = same & (distance_m <= gate_m)
     if not allowed.any():
         return {}
-    # a pair beyond the gate costs more than any set of allowed pairs, so it is never chosen
-    # over leaving both unmatched
-    cost = np.where(allowed, distance_m, gate_m * (len(detections) + len(entries) + 1))
+    # an allowed pair costs less than nothing (distance - gate < 0), any other pair nothing:
+    # the solver may "choose" those, and they are dropped below
+    cost = np.where(allowed, distance_m - gate_m, 0.0)
     rows, cols = linear_sum_assignment(cost)
     return {int(r): int(c) for r, c in zip(rows, cols) if allowed[r, c]}
 

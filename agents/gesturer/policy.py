@@ -755,7 +755,8 @@ class GesturerPolicy:
                 )
             circle = circle_headings(event.base.yaw_rad, config.body.camera.hfov_rad, config.search.circle_overlap)
             search = SearchProgress(coverage, circle, 1, ((event.base.x_m, event.base.y_m),), s.now_ns)
-            s.log(INFO, f"{conv.symbol!r} not in view: searching (a circle of {len(circle) + 1} views first)")
+            where = "not in view" if fallback is None else "not yet seen where it does not look like a look-alike"
+            s.log(INFO, f"{conv.symbol!r} {where}: searching (a circle of {len(circle) + 1} views first)")
         else:
             search = replace(search, views=search.views + 1)
             place = (event.base.x_m, event.base.y_m)
@@ -1049,7 +1050,7 @@ class GesturerPolicy:
         their shape evidence over every look, this one included (agents/gesturer/memory.py):
         the GA re-plans towards the other one only when its evidence leads the planned one's
         by more than ``shape_switch_margin``, else points at the planned one; with the
-        re-plans used up it points at the hypothesis with the most shape evidence instead of
+        re-plans used up it points at the likeliest hypothesis (memory.ObjectMemory.of) instead of
         giving up. Before, this one look's HOG scores decided; from 0.8 to 1 m they flipped
         the choice made by a nearer comparing look, and then again (similar-colour seed 35,
         sixth pass). A re-detection on an object of
@@ -1182,7 +1183,7 @@ class GesturerPolicy:
                     s.log(
                         WARNING,
                         f"re-plans used up between {len(hypotheses)} objects that look like {conv.symbol!r}: pointing "
-                        f"at the one with the most shape evidence, at {_xy(best.xyz_m)} ({best.shape_evidence:+.2f})",
+                        f"at the likeliest, at {_xy(best.xyz_m)} (shape evidence {best.shape_evidence:+.2f})",
                     )
                     sighting = _planning_sighting(memory, event, conv.symbol, best)
         solution = solve_pointing(

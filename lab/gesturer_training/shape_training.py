@@ -58,7 +58,8 @@ class ShapePlan:
 
 @dataclass
 class Samples:
-    """One class's labelled crops: (n, CROP_PX, CROP_PX) uint8 and (n,) 1 object / 0 look-alike."""
+    """One class's labelled crops, gathered one at a time: each (CROP_PX, CROP_PX) uint8 with
+    its label, 1 on the object or 0 on a look-alike."""
 
     crops: list[np.ndarray]
     labels: list[int]
@@ -158,6 +159,8 @@ def train_shape_stages(
     samples (a class with no crops of both kinds is written without one, and said so).
     Returns a summary per class."""
     models = load_models(models_dir)
+    if not models:
+        raise ValueError(f"no detector model files (*.npz) in {models_dir}")
     samples = shape_samples(models, plan, log)
     summary: dict[str, dict] = {}
     for symbol, model in sorted(models.items()):
@@ -178,6 +181,8 @@ def train_shape_stages(
             entry["shape_stage"] = True
         else:
             entry["shape_stage"] = False
+            info = {k: v for k, v in model.info.items() if k != "shape_stage"}
+            model = replace(model, shape=None, info=info)
             log(f"shape stage: {symbol!r} has {objects} object and {look_alikes} look-alike crops; written without one")
         entry["path"] = str(save_model(model, Path(out_dir) / f"{symbol}.npz"))
         summary[symbol] = entry

@@ -54,6 +54,18 @@ def test_each_detection_refines_the_entry_it_lies_nearest_as_a_whole_look():
     assert next(e for e in memory.entries if e.looks == 1).xyz_m[:2] == (1.05, 0.51)
 
 
+def test_a_pair_far_inside_the_gate_is_not_given_up_for_two_near_its_edge():
+    """Entries at y 0 and 0.21 m, detections at 0.02 and -0.17 m (gate 0.2 m): the detection
+    0.02 m from the first entry refines it; the other is a third object. Pairing as many as
+    possible instead dragged both entries (to 0.11 and -0.08 m) and lost the third object."""
+    two = [Detection("car", (1.0, 0.0, 0.05)), Detection("car", (1.0, 0.21, 0.05))]
+    memory, _ = remember(ObjectMemory(), two, HERE, 1, _never)
+    memory, _ = remember(
+        memory, [Detection("car", (1.0, 0.02, 0.05)), Detection("car", (1.0, -0.17, 0.05))], HERE, 2, _never
+    )
+    assert sorted(round(e.xyz_m[1], 2) for e in memory.entries) == [-0.17, 0.01, 0.21]
+
+
 def test_an_entry_only_ever_taken_for_a_look_alike_comes_after_one_taken_for_the_object():
     """The shape stage judges each detection: a place no look took for the object is the
     symbol's likeliest only when no other place was taken for it, whatever its shape evidence."""

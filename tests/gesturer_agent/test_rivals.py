@@ -412,3 +412,20 @@ def test_a_search_that_ends_with_only_look_alikes_points_at_the_likeliest_not_no
     assert not any("not_found" in m.reason for m in ends)  # (the scripted plan's pose shows nothing)
     assert h.plan_calls
     assert np.allclose(h.plan_calls[0].sighting.target_xyz_m[:2], look_alike[:2], atol=0.05)
+
+
+def test_with_a_map_the_search_past_a_look_alike_covers_the_room_then_plans_on_it():
+    """With the prior map the search goes on past the circle: its coverage grows with each
+    look that showed only the look-alike (before, a look that saw the symbol added nothing,
+    and the search would have driven back to the same views), and when the reachable room is
+    covered the GA plans on the look-alike rather than ending not_found."""
+    look_alike = (1.0, 0.3, 0.05)
+    objects = (Detection("car", look_alike, -1.6, look_alike=True),)
+    h = _scripted(lambda n, base: _in_view(objects, base))
+    h.say(ShowRequest, symbol="car")
+    h.advance(600.0)
+    logs = [i.text for _, i in h.intents if isinstance(i, LogLine)]
+    assert any("only look-alikes seen: planning on the likeliest" in line for line in logs), logs[-5:]
+    assert any("reachable room is covered" in line for line in logs)
+    assert h.plan_calls
+    assert np.allclose(h.plan_calls[0].sighting.target_xyz_m[:2], look_alike[:2], atol=0.05)

@@ -75,9 +75,6 @@ def test_a_fitted_stage_tells_the_class_from_a_look_alike_of_its_colour_on_other
 
     log_odds = stage.log_odds(crop_features(held_out))
     assert np.mean((log_odds > 0) == (truth == 1)) >= 0.9
-    # its score is the DPM score plus the blended log-odds
-    scores = stage.shape_scores(crop_features(held_out[:3]), np.array([1.0, 2.0, 3.0]))
-    np.testing.assert_allclose(scores, [1.0, 2.0, 3.0] + 0.1 * log_odds[:3])
 
 
 def test_fitting_needs_both_kinds_of_crop_and_the_plan_checks_its_numbers():
@@ -162,3 +159,18 @@ def test_detect_applies_the_stage_of_a_class_that_has_one(tile_model):
     above = [p for p in shaped.proposals["tile"] if p.above_threshold]
     assert above and all(p.shape_score is not None for p in above)
     assert all(p.shape_score is None for p in plain.proposals["tile"])
+
+
+def test_a_broken_shape_stage_is_refused_with_the_file_named_once(tile_model, tmp_path):
+    broken = replace(_stage(np.random.default_rng(10)), scale=np.zeros(N_FEATURES))
+    path = save_model(replace(tile_model, shape=broken), tmp_path / "tile.npz")
+    with pytest.raises(ModelFileError) as error:
+        load_model(path)
+    assert "scale <= 0" in str(error.value) and str(error.value).count(str(path)) == 1
+
+
+def test_fitting_shape_stages_onto_no_models_is_an_error(tmp_path):
+    from lab.gesturer_training.shape_training import train_shape_stages
+
+    with pytest.raises(ValueError, match="no detector model files"):
+        train_shape_stages(tmp_path, tmp_path / "out", ShapePlan(layouts=1, views=1), log=lambda _line: None)

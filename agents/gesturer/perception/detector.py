@@ -413,9 +413,8 @@ def rescore_by_shape(proposals: list[Detection], model: ClassModel, rgb: np.ndar
     if not above:
         return proposals
     boxes = [proposals[i].box_px for i in above]
-    features = shape_features(rgb, boxes)
-    log_odds = model.shape.log_odds(features)
-    scores = model.shape.shape_scores(features, np.array([proposals[i].dpm_score for i in above]))
+    log_odds = model.shape.log_odds(shape_features(rgb, boxes))
+    scores = np.array([proposals[i].dpm_score for i in above]) + model.shape.blend * log_odds
     out = list(proposals)
     for i, score, odds in zip(above, scores, log_odds):
         out[i] = replace(proposals[i], shape_score=float(score), shape_log_odds=float(odds))

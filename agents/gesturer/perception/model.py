@@ -163,8 +163,9 @@ def save_model(model: ClassModel, path: str | Path) -> Path:
 def load_model(path: str | Path, hog_only: bool = False) -> ClassModel:
     """Read a model file; ModelVersionError on another format version, ModelFileError otherwise.
 
-    ``hog_only``: read only the HOG stage; a colour stage is dropped and the threshold is the
-    HOG one (what ``--colour-only`` training starts from).
+    ``hog_only``: read only the HOG stage; the colour and shape stages are dropped and the
+    threshold is the HOG one (what ``--colour-only`` training starts from; fit the shape stage
+    again afterwards with `anchoring train-shape-stage`).
     """
     path = Path(path)
     try:
@@ -219,6 +220,8 @@ def load_model(path: str | Path, hog_only: bool = False) -> ClassModel:
             colour=None if hog_only else _colour_stage(meta.get("colour"), arrays, path),
             shape=None if hog_only else _shape_stage(meta.get("shape"), arrays, path),
         )
+    except ModelFileError:
+        raise
     except (KeyError, IndexError, TypeError, ValueError) as error:
         raise ModelFileError(f"{path}: inconsistent model file ({error!r})") from None
 
@@ -236,7 +239,7 @@ def _shape_stage(shape_meta: dict | None, arrays: dict, path: Path) -> ShapeStag
     if shape_meta["features"] != FEATURE_KIND or int(shape_meta["n_features"]) != N_FEATURES:
         raise ModelFileError(
             f"{path}: shape stage over {shape_meta['features']!r} ({shape_meta['n_features']} values); "
-            f"this code computes {FEATURE_KIND!r} ({N_FEATURES})"
+            f"this code computes {FEATURE_KIND!r} ({N_FEATURES}): refit it with `anchoring train-shape-stage`"
         )
     stage = ShapeStage(
         mean=arrays["shape_mean"],
@@ -245,8 +248,11 @@ def _shape_stage(shape_meta: dict | None, arrays: dict, path: Path) -> ShapeStag
         intercept=float(shape_meta["intercept"]),
         blend=float(shape_meta["blend"]),
     )
-    if any(getattr(stage, name).shape != (N_FEATURES,) for name in ("mean", "scale", "weights")):
-        raise ModelFileError(f"{path}: shape stage arrays are not of {N_FEATURES} values")
+    arrays_ok = all(getattr(stage, name).shape == (N_FEATURES,) for name in ("mean", "scale", "weights"))
+    if not arrays_ok or not all(np.isfinite(getattr(stage, n)).all() for n in ("mean", "scale", "weights")):
+        raise ModelFileError(f"{path}: shape stage arrays are not {N_FEATURES} finite values each")
+    if (stage.scale <= 0.0).any() or not np.isfinite([stage.intercept, stage.blend]).all():
+        raise ModelFileError(f"{path}: shape stage with a scale <= 0 or a non-finite intercept or blend")
     return stage
 
 

@@ -19,9 +19,12 @@ This stage looks at each above-threshold proposal once more, at a finer grain:
   by truth: on the object or on a look-alike) gives the log-odds that the proposal is the
   class's object rather than a look-alike;
 - the proposal's shape score is its DPM score plus ``blend`` times that log-odds. The
-  log-odds spread about 5 over a class's proposals, the DPM scores about 0.4: with ``blend``
-  0.1 the stage decides and the DPM score, in the units the GA's memory and margins were set
-  in, breaks near ties.
+  log-odds spread about 5 over a class's proposals (standard deviation), the DPM scores
+  about 0.4: with ``blend`` 0.1 the stage decides, the DPM score breaks near ties, and the
+  shape scores spread about 0.6, near enough the DPM's for the GA's memory and margins
+  (set on DPM scores) to keep their sense, though their spread is about 1.5 times as wide.
+  The log-odds alone, and blends 0.05 to 0.1, put the target first as often
+  (docs/perception.md).
 
 Which proposals are the class's objects is unchanged (the colour stage's score and the class
 threshold): this stage only ranks them. Pure: pixels and boxes in, numbers out.
@@ -54,7 +57,8 @@ N_FEATURES = int(_descriptor().getDescriptorSize())
 class ShapeStage:
     """One class's shape stage: ``mean``, ``scale`` and ``weights`` (N_FEATURES,) and
     ``intercept`` of the logistic regression over standardized features ``(x - mean) /
-    scale``; ``blend``, the weight of its log-odds in the shape score (dimensionless)."""
+    scale``; ``blend``, the weight of its log-odds in a proposal's shape score, DPM score +
+    blend * log-odds (dimensionless; detector.rescore_by_shape)."""
 
     mean: np.ndarray
     scale: np.ndarray
@@ -66,20 +70,17 @@ class ShapeStage:
         """Log-odds (object, not a look-alike) of (n, N_FEATURES) feature rows."""
         return ((features - self.mean) / self.scale) @ self.weights + self.intercept
 
-    def shape_scores(self, features: np.ndarray, dpm_scores: np.ndarray) -> np.ndarray:
-        """The proposals' shape scores: DPM score + ``blend`` * log-odds."""
-        return np.asarray(dpm_scores, dtype=np.float64) + self.blend * self.log_odds(features)
 
-
-def grey_crop(rgb: np.ndarray, box_px: tuple[float, float, float, float]) -> np.ndarray:
+def grey_crop(image: np.ndarray, box_px: tuple[float, float, float, float]) -> np.ndarray:
     """(CROP_PX, CROP_PX) uint8 grey crop of the square round ``box_px`` (x0, y0, x1, y1,
-    pixels) of an (H, W, 3) uint8 RGB image; beyond the image its border pixels repeat."""
+    pixels) of an (H, W, 3) uint8 RGB image or its (H, W) grey image; beyond the image its
+    border pixels repeat."""
     x0, y0, x1, y1 = box_px
     side_px = max(x1 - x0, y1 - y0, 1.0) * (1.0 + 2.0 * CROP_MARGIN)
     scale = CROP_PX / side_px
     cx, cy = 0.5 * (x0 + x1), 0.5 * (y0 + y1)
     warp = np.array([[scale, 0.0, 0.5 * CROP_PX - cx * scale], [0.0, scale, 0.5 * CROP_PX - cy * scale]])
-    grey = cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY)
+    grey = cv2.cvtColor(image, cv2.COLOR_RGB2GRAY) if image.ndim == 3 else image
     return cv2.warpAffine(grey, warp, (CROP_PX, CROP_PX), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
 
 
@@ -96,4 +97,5 @@ def shape_features(rgb: np.ndarray, boxes_px: list[tuple[float, float, float, fl
     """(n, N_FEATURES) shape features of the proposals ``boxes_px`` of one image."""
     if not boxes_px:
         return np.empty((0, N_FEATURES), dtype=np.float32)
-    return crop_features(np.stack([grey_crop(rgb, box) for box in boxes_px]))
+    grey = cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY)
+    return crop_features(np.stack([grey_crop(grey, box) for box in boxes_px]))
