@@ -246,13 +246,21 @@ def test_replay_view_serves_a_recording_with_its_timing_without_a_bus(bridge):
         try:
             assert client.wait_for_channels(lambda c: KEYS.clock() in {x["topic"] for x in c.values()}, 10.0)
             client.subscribe([i for i, c in client.channels.items() if c["topic"] == KEYS.clock()])
-            frames = _until(client, lambda f: any(isinstance(x, MessageData) for x in f))
+            # the recording's first clock is at simulation time 0, which a fast subscriber
+            # receives too: wait for a later one, where 0 (unset) and the clock's time differ
+            frames = _until(client, lambda f: any(_clock_after_start(x) for x in f))
         finally:
             stop.set()
             player.join()
-    (data, *_) = [f for f in frames if isinstance(f, MessageData)]
+    data = next(f for f in frames if _clock_after_start(f))
     clock = decode(data.payload, "application/json;anchoring.Clock")
     assert data.log_time_ns == clock.sim_time_ns > 0  # simulation time, from the recorded clock
+
+
+def _clock_after_start(frame) -> bool:
+    if not isinstance(frame, MessageData):
+        return False
+    return decode(frame.payload, "application/json;anchoring.Clock").sim_time_ns > 0
 
 
 def test_view_commands_say_what_is_wrong_in_one_line(tmp_path, bridge):
