@@ -83,8 +83,8 @@ class Remembered:
     def credible(self) -> bool:
         """Some look took it for the symbol's object, not for a look-alike of it. One look is
         enough, however many judged it a look-alike: on the bench's layouts the stage took a
-        look-alike for the object in 1-8 % of its proposals and the object for a look-alike
-        in 1-3 %, and a place wrongly doubted sends the GA searching, where one wrongly
+        look-alike for the object in 0-8 % of its proposals (per class) and the object for a
+        look-alike in 0-3 %, and a place wrongly doubted sends the GA searching, where one wrongly
         believed is weighed by its shape evidence like before."""
         return self.object_looks > 0
 

@@ -21,8 +21,9 @@ This stage looks at each above-threshold proposal once more, at a finer grain:
 - the proposal's shape score is its DPM score plus ``blend`` times that log-odds. The
   log-odds spread about 5 over a class's proposals (standard deviation), the DPM scores
   about 0.4: with ``blend`` 0.1 the stage decides, the DPM score breaks near ties, and the
-  shape scores spread about 0.6, near enough the DPM's for the GA's memory and margins
-  (set on DPM scores) to keep their sense, though their spread is about 1.5 times as wide.
+  shape scores spread 0.7 to 1.0 per class (standard deviation on the bench's layouts),
+  about twice the DPM's 0.2 to 0.6: the GA's memory and margins, set on DPM scores, keep
+  their sense but were not tuned again.
   The log-odds alone, and blends 0.05 to 0.1, put the target first as often
   (docs/perception.md).
 
