@@ -17,7 +17,7 @@ does not see that, so it is measured on its own.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
 
 import numpy as np
@@ -66,7 +66,33 @@ def _shares(counts: dict[str, int]) -> dict[str, float]:
     return {f"on_{k}": round(counts[k] / n, 4) for k in OUTCOMES}
 
 
-def _layout_outcomes(models: dict[str, ClassModel], seed: int, views: int) -> Iterable[tuple[str, str]]:
+@dataclass(frozen=True)
+class LayoutView:
+    """One rendered GA view of a similar-colour layout: its target symbol and the floor
+    places (m) of the target and of its look-alikes, from truth (labels only), and what the
+    node would decode from the camera; ``target_mask``: the target's pixels (from the world's
+    segmentation, when asked for), else None."""
+
+    target: str
+    target_xy: tuple[float, float]
+    look_alikes_xy: list[tuple[float, float]]
+    decoded: DecodedFrame
+    target_mask: np.ndarray | None
+
+
+def layout_views(
+    models: dict[str, ClassModel],
+    seed: int,
+    rng: np.random.Generator,
+    range_m: tuple[float, float],
+    off_axis_rad: float,
+    tries: int,
+    segmentation: bool = False,
+) -> Iterator[LayoutView]:
+    """Views of generated similar-colour layout ``seed`` (none when its task's symbol has no
+    model): up to ``tries`` GA poses drawn ``range_m`` from the target facing it within
+    ``off_axis_rad`` (poses in collision or outside the room are skipped), each rendered.
+    The caller stops when it has views enough; ``rng`` draws the poses."""
     from lab.families.generate import generate_document
     from world_sim.errors import CollisionError, OutsideWorkspaceError
     from world_sim.scenario import PickUpTask
@@ -77,33 +103,45 @@ def _layout_outcomes(models: dict[str, ClassModel], seed: int, views: int) -> It
     if not isinstance(task, PickUpTask) or task.symbol not in models:
         return
     target = task.symbol
-    rng = np.random.default_rng([seed, 99])
     with World.from_scenario(scenario) as world:
         ga = world.gesturer_id
         world.set_robot_pose(world.observer_id, -60.0, -60.0, 0.0, check=False)  # out of every view
-        target_xy = world.object_centroid_world(target)[:2]
+        target_xy = tuple(world.object_centroid_world(target)[:2])
         look_alikes_xy = [
-            world.object_centroid_world(o.symbol)[:2] for o in scenario.objects if o.symbol.startswith("look-alike")
+            tuple(world.object_centroid_world(o.symbol)[:2])
+            for o in scenario.objects
+            if o.symbol.startswith("look-alike")
         ]
         intrinsics = world.camera_intrinsics(ga)
-        done = 0
-        for _ in range(25 * views):
-            if done >= views:
-                break
-            range_m, bearing = rng.uniform(0.8, 2.3), rng.uniform(-math.pi, math.pi)
-            x_m, y_m = target_xy[0] + range_m * math.cos(bearing), target_xy[1] + range_m * math.sin(bearing)
+        for _ in range(tries):
+            distance_m, bearing = rng.uniform(*range_m), rng.uniform(-math.pi, math.pi)
+            x_m, y_m = target_xy[0] + distance_m * math.cos(bearing), target_xy[1] + distance_m * math.sin(bearing)
             try:
-                world.set_robot_pose(ga, x_m, y_m, bearing + math.pi + rng.uniform(-0.25, 0.25), check=True)
+                world.set_robot_pose(
+                    ga, x_m, y_m, bearing + math.pi + rng.uniform(-off_axis_rad, off_axis_rad), check=True
+                )
             except (OutsideWorkspaceError, CollisionError):
                 continue
             cam2world = world.camera_pose(ga)
-            frame = world.render_view(cam2world, intrinsics, segmentation=True)
-            if not _shows_whole(frame.segmentation == world.object_uid(target)):
-                continue
-            done += 1
-            found = seen_objects(DecodedFrame(frame.rgb, intrinsics.matrix, cam2world, 0), models)
-            best = [o for o in found if o.symbol == target and not o.alternative]
-            yield target, _outcome(best[0].centroid_m[:2] if best else None, target_xy, look_alikes_xy)
+            frame = world.render_view(cam2world, intrinsics, segmentation=segmentation)
+            mask = frame.segmentation == world.object_uid(target) if segmentation else None
+            decoded = DecodedFrame(frame.rgb, intrinsics.matrix, cam2world, 0)
+            yield LayoutView(target, target_xy, look_alikes_xy, decoded, mask)  # type: ignore[arg-type]
+
+
+def _layout_outcomes(models: dict[str, ClassModel], seed: int, views: int) -> Iterable[tuple[str, str]]:
+    rng = np.random.default_rng([seed, 99])
+    done = 0
+    for view in layout_views(models, seed, rng, (0.8, 2.3), 0.25, 25 * views, segmentation=True):
+        assert view.target_mask is not None
+        if not _shows_whole(view.target_mask):
+            continue
+        found = seen_objects(view.decoded, models)
+        best = [o for o in found if o.symbol == view.target and not o.alternative]
+        yield view.target, _outcome(best[0].centroid_m[:2] if best else None, view.target_xy, view.look_alikes_xy)
+        done += 1
+        if done >= views:
+            return
 
 
 def _shows_whole(mask: np.ndarray) -> bool:

@@ -91,59 +91,33 @@ def shape_samples(
     models: dict[str, ClassModel], plan: ShapePlan, log: Callable[[str], None] = lambda _l: None
 ) -> dict[str, Samples]:
     """Per class, the labelled crops of its proposals in the plan's layouts (see the module)."""
-    from agents.gesturer.locate import DecodedFrame, floor_centroid
+    from agents.gesturer.locate import floor_centroid
     from agents.gesturer.perception.detector import detect
-    from lab.families.generate import generate_document
-    from world_sim.errors import CollisionError, OutsideWorkspaceError
-    from world_sim.scenario import PickUpTask
-    from world_sim.sim import World
+    from lab.gesturer_training.look_alikes import layout_views
 
     samples: dict[str, Samples] = {}
     for k, seed in enumerate(range(plan.first_seed, plan.first_seed + plan.layouts)):
-        _, scenario = generate_document("similar-colour", seed)
-        task = scenario.tasks[0]
-        if not isinstance(task, PickUpTask) or task.symbol not in models:
-            continue
-        target = task.symbol
         rng = np.random.default_rng([seed, 7])
-        into = samples.setdefault(target, Samples([], []))
-        with World.from_scenario(scenario) as world:
-            ga = world.gesturer_id
-            world.set_robot_pose(world.observer_id, -60.0, -60.0, 0.0, check=False)  # out of every view
-            target_xy = world.object_centroid_world(target)[:2]
-            look_alikes_xy = [
-                world.object_centroid_world(o.symbol)[:2] for o in scenario.objects if o.symbol.startswith("look-alike")
-            ]
-            intrinsics = world.camera_intrinsics(ga)
-            done = 0
-            for _ in range(20 * plan.views):
-                if done >= plan.views:
-                    break
-                range_m, bearing = rng.uniform(*plan.range_m), rng.uniform(-math.pi, math.pi)
-                x_m, y_m = target_xy[0] + range_m * math.cos(bearing), target_xy[1] + range_m * math.sin(bearing)
-                yaw_rad = bearing + math.pi + rng.uniform(-plan.off_axis_rad, plan.off_axis_rad)
-                try:
-                    world.set_robot_pose(ga, x_m, y_m, yaw_rad, check=True)
-                except (OutsideWorkspaceError, CollisionError):
+        views = layout_views(models, seed, rng, plan.range_m, plan.off_axis_rad, 20 * plan.views)
+        for done, view in enumerate(views, start=1):
+            into = samples.setdefault(view.target, Samples([], []))
+            rgb = view.decoded.rgb
+            for proposal in detect(rgb, models).proposals.get(view.target, []):
+                if not proposal.above_threshold:
                     continue
-                done += 1
-                cam2world = world.camera_pose(ga)
-                frame = world.render_view(cam2world, intrinsics, segmentation=False)
-                decoded = DecodedFrame(frame.rgb, intrinsics.matrix, cam2world, 0)
-                for proposal in detect(frame.rgb, models).proposals.get(target, []):
-                    if not proposal.above_threshold:
-                        continue
-                    centroid = floor_centroid(decoded, models[target], proposal.box_px)
-                    if centroid is None:
-                        continue
-                    if math.dist(centroid[:2], target_xy) <= HIT_M:
-                        label = 1
-                    elif any(math.dist(centroid[:2], xy) <= HIT_M for xy in look_alikes_xy):
-                        label = 0
-                    else:
-                        continue
-                    into.crops.append(grey_crop(frame.rgb, proposal.box_px))
-                    into.labels.append(label)
+                centroid = floor_centroid(view.decoded, models[view.target], proposal.box_px)
+                if centroid is None:
+                    continue
+                if math.dist(centroid[:2], view.target_xy) <= HIT_M:
+                    label = 1
+                elif any(math.dist(centroid[:2], xy) <= HIT_M for xy in view.look_alikes_xy):
+                    label = 0
+                else:
+                    continue
+                into.crops.append(grey_crop(rgb, proposal.box_px))
+                into.labels.append(label)
+            if done >= plan.views:
+                break
         if (k + 1) % 50 == 0 or k + 1 == plan.layouts:
             counts = ", ".join(
                 f"{s} {sum(x.labels)}/{len(x.labels) - sum(x.labels)}" for s, x in sorted(samples.items())
