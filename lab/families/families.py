@@ -237,6 +237,61 @@ def multi_task(rng: np.random.Generator) -> Draw:
     return Draw(DEMO_ROOM, placer, ga, oa, tasks, [f"{len(wanted)} pick-ups, {shuffles} shuffles"])
 
 
+def mixed(rng: np.random.Generator) -> Draw:
+    """The other families' difficulties drawn together, so no agent is tuned to one at a time:
+    a room of 4-8 m a side anywhere near the origin, the known objects in a play area with a
+    look-alike of the first target and fillers among them, a low wall or box in front of the
+    gesturer half the time, robots far and facing away half the time, two or three pick-ups
+    with a shuffle between half the time."""
+    side_x, side_y = float(rng.uniform(4.0, 8.0)), float(rng.uniform(4.0, 8.0))
+    x0, y0 = float(rng.uniform(-10.0, 6.0)), float(rng.uniform(-10.0, 6.0))
+    room = (x0, x0 + side_x, y0, y0 + side_y)
+    placer = Placer(rng, room)
+    cx, cy = float(rng.uniform(x0 + 1.5, x0 + side_x - 1.5)), float(rng.uniform(y0 + 1.5, y0 + side_y - 1.5))
+    symbols = _known(rng, int(rng.integers(4, 7)))
+    first = placer.place_object(KNOWN_OBJECTS[symbols[0]], in_disc(cx, cy, 0.6))
+    for symbol in symbols[1:]:
+        placer.place_object(KNOWN_OBJECTS[symbol], in_disc(cx, cy, 0.9))
+    look_alikes = int(rng.integers(0, 3))
+    for i in range(look_alikes):
+        placer.place_object(look_alike(i + 1, KNOWN_OBJECTS[symbols[0]], rng), in_ring(first.x_m, first.y_m, 0.22, 0.6))
+    fillers = int(rng.integers(0, 3))
+    for i in range(fillers):
+        placer.place_object(filler(i + 1, rng), in_disc(cx, cy, 1.0))
+    far = bool(rng.uniform() < 0.5)
+    sample = far_from(*room, cx, cy, 2.0) if far else in_rect(*room)
+    gx, gy = placer.place_robot(GESTURER_RADIUS_M, sample)
+    ox, oy = placer.place_robot(OBSERVER_RADIUS_M, sample)
+    occluded = bool(rng.uniform() < 0.5)
+    if occluded:
+        towards = math.atan2(cy - gy, cx - gx)
+        fraction = float(rng.uniform(0.35, 0.6))
+        wx, wy = gx + fraction * (cx - gx), gy + fraction * (cy - gy)
+        colour = NEUTRAL_COLOURS[int(rng.integers(len(NEUTRAL_COLOURS)))]
+        if rng.uniform() < 0.6:
+            kind = low_wall(1, float(rng.uniform(0.5, 0.8)), float(rng.uniform(0.18, 0.30)), colour)
+        else:
+            kind = box(1, float(rng.uniform(0.25, 0.35)), float(rng.uniform(0.25, 0.40)), colour)
+        placer.place_object(kind, in_disc(wx, wy, 0.1), yaw_rad=towards + math.pi / 2 + float(rng.normal(0.0, 0.2)))
+
+    def start_yaw(x: float, y: float) -> float:
+        return math.atan2(y - cy, x - cx) + float(rng.uniform(-0.7, 0.7)) if far else _yaw(rng)
+
+    wanted = symbols[: int(rng.integers(2, 4))]
+    tasks, shuffles = [_pick(wanted[0])], 0
+    for symbol in wanted[1:]:
+        if rng.uniform() < 0.5:
+            shuffles += 1
+            tasks.append({"action": "shuffle", "seed_offset": shuffles})
+        tasks.append(_pick(symbol))
+    notes = [
+        f"{side_x:.1f} x {side_y:.1f} m room at ({x0:.1f}, {y0:.1f})",
+        f"look-alikes {look_alikes}, fillers {fillers}, occluders {int(occluded)}",
+        ("robots far, facing away" if far else "robots anywhere") + f", pick-ups {len(wanted)}, shuffles {shuffles}",
+    ]
+    return Draw(room, placer, (gx, gy, start_yaw(gx, gy)), (ox, oy, start_yaw(ox, oy)), tasks, notes)
+
+
 FAMILIES: dict[str, Family] = {
     family.name: family
     for family in (
@@ -254,5 +309,6 @@ FAMILIES: dict[str, Family] = {
         Family("near-target", "the gesturer starts nearer the target than its camera sees the floor", near_target),
         Family("similar-colour", "two or three objects coloured like the target, close to it", similar_colour),
         Family("multi-task", "3-5 pick-ups of different symbols, with and without shuffles between", multi_task),
+        Family("mixed", "the other families' difficulties drawn together in a room of 4-8 m anywhere", mixed),
     )
 }
