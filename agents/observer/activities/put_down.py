@@ -5,8 +5,12 @@ point is in the gripper's reach, as for a pick (pick.PickRoute), then asks the w
 the object there. Without a point (a later pick-up needs the gripper) it chooses a free floor
 spot itself (``free_spot``): in reach from where it stands when one is free, else the nearest
 free one in a ring around it, driven to the same way. A spot is free when it keeps clear of
-every remembered obstacle, of the gesturer, of the map's structure and of the room's edge.
-The object put down is remembered as an obstacle, so later drives go round it.
+every remembered obstacle, of the gesturer, of the map's structure and of the room's edge,
+and when it leaves the robot its way out: the free floor its centre can reach from where it
+stands keeps at least WAY_OUT_KEPT of its cells (multi-task seed 61: the block put back where it
+had been picked, in front of a base standing 0.4 m from the wall, closed the pocket the pick
+had been driven into, and every later plan found no reachable cell). The object put down is
+remembered as an obstacle, so later drives go round it.
 """
 
 from __future__ import annotations
@@ -15,13 +19,16 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
 
+import numpy as np
+from scipy import ndimage
+
 from agents.observer import policy_io as io
 from agents.observer.activities.base import Acts, Begin, Event, PlaceAnswered, Situation, Step
 from agents.observer.activities.drive import Arrived, Drive, DriveFailed
 from agents.observer.activities.pick import PickRoute
-from agents.observer.approach import DriveParams
+from agents.observer.approach import DriveParams, occupancy
 from agents.observer.perception.segmentation import PlanarPose
-from agents.planning.grid import Disc
+from agents.planning.grid import Disc, free_start
 from agents.runtime.logs import LogLevel
 
 PLACED_RADIUS_M = 0.12  # an object put down, remembered as an obstacle of this radius (its size is not known)
@@ -30,6 +37,7 @@ REACH_MARGIN_M = 0.08  # chosen spots stay this far inside the reach band (posit
 ANGLE_MARGIN_RAD = math.radians(12.0)  # and this far inside the half-angle
 RING_RADII_M = (0.8, 1.1, 1.4)  # spots to drive to when none is free in reach
 RING_BEARINGS = 16
+WAY_OUT_KEPT = 0.8  # of the floor cells the robot's centre reaches, what a spot must leave it
 
 
 def spot_is_free(
@@ -48,12 +56,38 @@ def spot_is_free(
     return gesturer_xy_m is None or math.dist(xy_m, gesturer_xy_m) >= drive.footprint_radius_m + room + 0.2
 
 
+def reachable_cells(
+    me: PlanarPose, obstacles: Sequence[Disc], gesturer_xy_m: tuple[float, float] | None, drive: DriveParams
+) -> int:
+    """How many grid cells the robot's centre can reach from ``me`` on the disc occupancy its
+    drives plan on (8-connected, the cells it stands on freed as a drive frees them); 0 when
+    ``me`` is off the grid."""
+    grid = occupancy(obstacles, gesturer_xy_m, drive)
+    grid = free_start(grid, (me.x_m, me.y_m), 0.25, (*drive.static_obstacles, *obstacles))
+    iy, ix, inside = grid.spec.cells_of(np.array([me.x_m]), np.array([me.y_m]))
+    labels, _ = ndimage.label(grid.free, structure=np.ones((3, 3), dtype=bool))
+    label = labels[iy[0], ix[0]] if inside[0] else 0
+    return 0 if label == 0 else int(np.count_nonzero(labels == label))
+
+
 def free_spot(
     me: PlanarPose, obstacles: Sequence[Disc], gesturer_xy_m: tuple[float, float] | None, drive: DriveParams
 ) -> tuple[tuple[float, float], bool] | None:
     """A free floor spot (world, metres) and whether it is in reach from ``me`` already; None
     when there is none near. In reach: straight ahead first, then further to the sides; else
-    the nearest spot of the ring around the robot, nearest to its heading first."""
+    the nearest spot of the ring around the robot, nearest to its heading first. A spot that
+    would take the robot its way out (``WAY_OUT_KEPT``) is not free."""
+    before = reachable_cells(me, obstacles, gesturer_xy_m, drive) if drive.workspace_m is not None else 0
+
+    def usable(xy: tuple[float, float]) -> bool:
+        if not spot_is_free(xy, obstacles, gesturer_xy_m, drive):
+            return False
+        if before == 0:
+            return True
+        grown = Disc(xy[0], xy[1], PLACED_RADIUS_M + drive.resolution_m)  # a cell's slack: the grid is coarse
+        after = reachable_cells(me, (*obstacles, grown), gesturer_xy_m, drive)
+        return after >= WAY_OUT_KEPT * before
+
     low, high = drive.pick_reach_m
     ahead = [low + REACH_MARGIN_M + 0.2, (low + high) / 2.0, high - REACH_MARGIN_M]
     limit = drive.pick_half_angle_rad - ANGLE_MARGIN_RAD
@@ -62,7 +96,7 @@ def free_spot(
         for distance in ahead:
             heading = me.yaw_rad + bearing
             xy = (me.x_m + distance * math.cos(heading), me.y_m + distance * math.sin(heading))
-            if distance <= high and spot_is_free(xy, obstacles, gesturer_xy_m, drive):
+            if distance <= high and usable(xy):
                 return xy, True
     ring = sorted(
         (radius, abs(math.remainder(2.0 * math.pi * k / RING_BEARINGS, 2.0 * math.pi)), k)
@@ -72,7 +106,7 @@ def free_spot(
     for radius, _, k in ring:
         heading = me.yaw_rad + 2.0 * math.pi * k / RING_BEARINGS
         xy = (me.x_m + radius * math.cos(heading), me.y_m + radius * math.sin(heading))
-        if spot_is_free(xy, obstacles, gesturer_xy_m, drive):
+        if usable(xy):
             return xy, False
     return None
 
