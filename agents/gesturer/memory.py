@@ -27,7 +27,8 @@ look from the pointing pose is the nearest), summed over looks (``shape_evidence
 ``of(symbol)`` is the entry with the most shape evidence, then seen most often, then the
 latest; an entry of a symbol lying at an entry of another kind seen at least as often is
 that other object, not a hypothesis. Before all that, an entry that some look took for the
-symbol's object comes first (``credible``): the detector's shape stage judges each
+symbol's object, and that looks judging it a look-alike do not outweigh by range, comes first
+(``credible``): the detector's shape stage judges each
 detection on its own as the object or a look-alike of it, and a place only ever judged a
 look-alike is where the GA should point last (similar-colour seeds 38 and 77: the only
 place the circle had met was a look-alike, and the GA planned on it at once).
@@ -60,6 +61,12 @@ class Detection:
     than the symbol's object (locate.SeenObject.look_alike)."""
 
 
+DOUBT_RATIO = 1.25
+"""How far the look-alike judgements of a place, weighed by range, must outweigh its object
+judgements to doubt it: equal looks from about as far leave it credible (a place wrongly
+doubted costs a search)."""
+
+
 @dataclass(frozen=True)
 class Remembered:
     """One object the GA located: mean centroid (m), 2x2 floor covariance (m^2), when it was
@@ -78,15 +85,23 @@ class Remembered:
     each weighted by ``shape_weight`` of its range (per metre)."""
     object_looks: int = 1
     """Looks whose detection here the shape stage did not judge a look-alike."""
+    object_weight: float = 0.0
+    look_alike_weight: float = 0.0
+    """Sums over looks of ``shape_weight`` of its range (per metre), of the looks whose
+    detection here the shape stage judged the symbol's object and a look-alike of it."""
 
     @property
     def credible(self) -> bool:
-        """Some look took it for the symbol's object, not for a look-alike of it. One look is
-        enough, however many judged it a look-alike: on the bench's layouts the stage took a
-        look-alike for the object in 0-8 % of its proposals (per class) and the object for a
-        look-alike in 0-3 %, and a place wrongly doubted sends the GA searching, where one wrongly
-        believed is weighed by its shape evidence like before."""
-        return self.object_looks > 0
+        """Some look took it for the symbol's object, not for a look-alike of it, and the
+        looks that judged it a look-alike do not outweigh those, each weighed by 1 m over its
+        range, by more than ``DOUBT_RATIO``. One look for the object is enough against as many as near
+        for a look-alike: on the bench's layouts the stage took a look-alike for the object in
+        0-8 % of its proposals (per class) and the object for a look-alike in 0-3 %, and a
+        place wrongly doubted sends the GA searching, where one wrongly believed is weighed
+        by its shape evidence like before. But a judgement from afar is worth less than one
+        from near (mixed seed 6: a look-alike of the duck, taken for it from 2.4 m, then for
+        a look-alike from 0.8 m at the pointing pose, where the GA pointed at it)."""
+        return self.object_looks > 0 and self.look_alike_weight <= DOUBT_RATIO * self.object_weight
 
 
 @dataclass(frozen=True)
@@ -191,13 +206,12 @@ def remember(
     miss and are dropped at ``misses_to_forget``. Returns the memory and the dropped entries."""
     entries = list(memory.entries)
     matched: set[int] = set()
-    relative = [
-        shape * shape_weight(float(np.hypot(d.xyz_m[0] - base.x_m, d.xyz_m[1] - base.y_m)))
-        for d, shape in zip(detections, _relative_shapes(detections))
-    ]
+    weights = [shape_weight(float(np.hypot(d.xyz_m[0] - base.x_m, d.xyz_m[1] - base.y_m))) for d in detections]
+    relative = [shape * weight for shape, weight in zip(_relative_shapes(detections), weights)]
     assigned = _associate(entries, detections, params.gate_m)
     for k, (detection, shape) in enumerate(zip(detections, relative)):
         best = assigned.get(k)
+        as_object, as_look_alike = (0.0, weights[k]) if detection.look_alike else (weights[k], 0.0)
         if best is None:
             covariance = _spread_m2(params, base, detection.xyz_m)
             entries.append(
@@ -209,6 +223,8 @@ def remember(
                     base,
                     shape_evidence=shape,
                     object_looks=0 if detection.look_alike else 1,
+                    object_weight=as_object,
+                    look_alike_weight=as_look_alike,
                 )
             )
             matched.add(len(entries) - 1)
@@ -218,6 +234,8 @@ def remember(
                 fused,
                 shape_evidence=fused.shape_evidence + shape,
                 object_looks=fused.object_looks + (0 if detection.look_alike else 1),
+                object_weight=fused.object_weight + as_object,
+                look_alike_weight=fused.look_alike_weight + as_look_alike,
             )
             matched.add(best)
     kept: list[Remembered] = []

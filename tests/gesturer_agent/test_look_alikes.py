@@ -215,3 +215,39 @@ def test_a_later_request_for_an_anchored_symbol_points_at_the_same_object_while_
         (Detection("car", far_look_alike, 0.9), Detection("car", TARGET, 0.6)),
     ]
     assert np.allclose(_second_request_target(looks)[:2], TARGET[:2], atol=0.02)
+
+
+def test_a_near_look_that_judges_the_place_a_look_alike_outweighs_a_far_one_that_took_it_for_the_object():
+    """credible weighs each look's judgement by 1 m over its range: taken for the object from
+    3.5 m, for a look-alike from 2.5 m, the place is doubted; taken for the object again from
+    near, it is credible again."""
+    place = (3.5, 0.3, 0.05)
+    memory, _ = remember(ObjectMemory(), [Detection("car", place, 0.6)], HERE, 1, _never)
+    assert memory.of("car").credible  # type: ignore[union-attr]
+    nearer = PlanarPose(x_m=1.0, y_m=0.3, yaw_rad=0.0)
+    memory, _ = remember(memory, [Detection("car", place, 0.6, look_alike=True)], nearer, 2, _never)
+    assert not memory.of("car").credible  # type: ignore[union-attr]
+    near = PlanarPose(x_m=2.5, y_m=0.3, yaw_rad=0.0)
+    memory, _ = remember(memory, [Detection("car", place, 0.6)], near, 3, _never)
+    assert memory.of("car").credible  # type: ignore[union-attr]
+
+
+def test_a_planned_place_the_pointing_pose_judges_a_look_alike_is_searched_past_to_the_object():
+    """Mixed seed 6: the first look, from afar, took the duck's look-alike for the duck; the
+    look from the pointing pose, nearer, judged it a look-alike, and the GA pointed at it while
+    the duck stood outside that view. Now the GA searches on from the pointing pose, finds the
+    object judged the symbol's, plans on it and points there."""
+    from agents.gesturer.policy_types import Drive
+
+    planned, real = (3.5, 0.3, 0.05), (1.8, -0.8, 0.05)
+    first = (Detection("car", planned, 0.6),)
+    confirm = (Detection("car", planned, 0.6, look_alike=True),)
+    search = (Detection("car", real, 0.7), Detection("car", planned, 0.6, look_alike=True))
+    h = _harness([first, confirm, search])
+    h.say(ShowRequest, symbol="car")
+    h.advance(60.0)
+    targets = [tuple(np.round(p.sighting.target_xyz_m[:2], 2)) for p in h.plan_calls]
+    assert targets[0] == planned[:2] and targets[-1] == real[:2], targets
+    assert h.kinds() == ["ShowReply", "ReadyToPoint"], h.kinds()
+    assert np.allclose(h.state.conversation.sighting.target_xyz_m[:2], real[:2], atol=0.02)  # type: ignore[union-attr]
+    assert sum(isinstance(i, Drive) for _, i in h.intents) >= 2
