@@ -86,9 +86,10 @@ class Remembered:
     object_looks: int = 1
     """Looks whose detection here the shape stage did not judge a look-alike."""
     object_weight: float = 0.0
+    """Sum over the looks whose detection here the shape stage judged the symbol's object of
+    ``shape_weight`` of its range (per metre); 0 for an entry built without looks."""
     look_alike_weight: float = 0.0
-    """Sums over looks of ``shape_weight`` of its range (per metre), of the looks whose
-    detection here the shape stage judged the symbol's object and a look-alike of it."""
+    """The same sum over the looks that judged it a look-alike of the symbol's object."""
 
     @property
     def credible(self) -> bool:

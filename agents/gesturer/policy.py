@@ -1117,29 +1117,28 @@ class GesturerPolicy:
             moved_m <= s.config.confirm_tolerance_m
             and planned_entry is not None
             and not planned_entry.credible
-            and not conv.searched_on_doubt
+            and not conv.doubted_at_pointing_pose
         ):
             # Looked at from the pointing pose, nearer than before, the planned place now
             # looks like a look-alike (memory.Remembered.credible): search on from here, and
             # plan on it again only when the search finds nothing better (mixed seed 6: the
             # duck's look-alike, taken for it from 2.4 m, was pointed at from 0.8 m although
             # that look judged it a look-alike; the duck stood 35 deg outside the view).
-            s.log(
-                INFO,
-                f"from the pointing pose the {conv.symbol!r} at {_xy(planned_entry.xyz_m)} looks like a look-alike: "
-                "looking for it elsewhere",
+            s.conv(doubted_at_pointing_pose=True)
+            doubted = (
+                f"from the pointing pose the {conv.symbol!r} at {_xy(planned_entry.xyz_m)} looks like a look-alike"
             )
-            s.conv(searched_on_doubt=True)
             likeliest = memory.of(conv.symbol)
             if likeliest is not None and likeliest.credible:
                 self._replan_locally(
                     s,
                     event.base,
                     _planning_sighting(memory, event, conv.symbol, likeliest),
-                    f"the planned place looks like a look-alike; {conv.symbol!r} seen at {_xy(likeliest.xyz_m)}",
+                    f"{doubted}; it is seen at {_xy(likeliest.xyz_m)} too",
                 )
                 return
-            s.conv(sighting=None, plan=None)
+            s.log(INFO, f"{doubted}: looking for it elsewhere")
+            s.conv(sighting=None, plan=None, search=None)  # a fresh circle from here, its own budget
             self._search(s, event, fallback=planned_entry)
             return
         if moved_m > s.config.confirm_tolerance_m:

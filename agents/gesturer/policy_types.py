@@ -450,7 +450,7 @@ class Conversation:
     escape_from: tuple[float, float] | None = None
     looked_from_further_back: bool = False
     compared_rivals: bool = False
-    searched_on_doubt: bool = False  # the pointing pose's look doubted the planned place and searched on
+    doubted_at_pointing_pose: bool = False  # a pointing pose's look doubted the planned place (once per conversation)
     compared_closer: bool = False  # the second comparing look, after one that could not tell them apart
     spent_places: tuple[tuple[float, float], ...] = ()  # planned places whose re-plans were used up
     robots_xy_m: tuple[tuple[float, float], ...] = ()  # the other robots at the last look (Located)

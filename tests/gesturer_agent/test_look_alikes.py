@@ -251,3 +251,24 @@ def test_a_planned_place_the_pointing_pose_judges_a_look_alike_is_searched_past_
     assert h.kinds() == ["ShowReply", "ReadyToPoint"], h.kinds()
     assert np.allclose(h.state.conversation.sighting.target_xyz_m[:2], real[:2], atol=0.02)  # type: ignore[union-attr]
     assert sum(isinstance(i, Drive) for _, i in h.intents) >= 2
+
+
+def test_a_planned_place_the_pointing_pose_judges_a_look_alike_gives_way_to_a_credible_one_known():
+    """As above, with the symbol's other place known and credible (less shape evidence at
+    first): the GA re-plans on that one rather than search, and points there."""
+    planned, other = (3.5, 0.3, 0.05), (3.5, -1.2, 0.05)
+    first = (Detection("car", planned, 0.7), Detection("car", other, 0.5))
+    doubted = (Detection("car", planned, 0.6, look_alike=True),)
+    later = (Detection("car", other, 0.7),)
+    h = _harness([first, doubted, later])
+    h.say(ShowRequest, symbol="car")
+    h.advance(60.0)
+    targets = [tuple(np.round(p.sighting.target_xyz_m[:2], 2)) for p in h.plan_calls]
+    assert targets[0] == planned[:2] and targets[-1] == other[:2], targets
+    assert h.kinds() == ["ShowReply", "ReadyToPoint"], h.kinds()
+    assert np.allclose(h.state.conversation.sighting.target_xyz_m[:2], other[:2], atol=0.02)  # type: ignore[union-attr]
+    from agents.gesturer.policy_types import LogLine
+
+    logs = [i.text for _, i in h.intents if isinstance(i, LogLine)]
+    assert any("looks like a look-alike; it is seen at (3.50, -1.20) too" in m for m in logs), logs
+    assert not any("looking for it elsewhere" in m for m in logs), logs

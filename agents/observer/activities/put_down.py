@@ -6,11 +6,12 @@ the object there. Without a point (a later pick-up needs the gripper) it chooses
 spot itself (``free_spot``): in reach from where it stands when one is free, else the nearest
 free one in a ring around it, driven to the same way. A spot is free when it keeps clear of
 every remembered obstacle, of the gesturer, of the map's structure and of the room's edge,
-and when it leaves the robot its way out: the free floor its centre can reach from where it
-stands keeps at least WAY_OUT_KEPT of its cells (multi-task seed 61: the block put back where it
-had been picked, in front of a base standing 0.4 m from the wall, closed the pocket the pick
-had been driven into, and every later plan found no reachable cell). The object put down is
-remembered as an obstacle, so later drives go round it.
+and when it leaves the robot its way out: put there, it cuts the robot's centre off from at
+most 1 - WAY_OUT_KEPT of the free cells it reaches from where it stands (multi-task seed 61:
+the block put back where it had been picked, in front of a base standing 0.4 m from the
+wall, closed the pocket the pick had been driven into, and every later plan found no
+reachable cell). The object put down is remembered as an obstacle, so later drives go round
+it.
 """
 
 from __future__ import annotations
@@ -56,18 +57,36 @@ def spot_is_free(
     return gesturer_xy_m is None or math.dist(xy_m, gesturer_xy_m) >= drive.footprint_radius_m + room + 0.2
 
 
-def reachable_cells(
+def reachable_region(
     me: PlanarPose, obstacles: Sequence[Disc], gesturer_xy_m: tuple[float, float] | None, drive: DriveParams
-) -> int:
-    """How many grid cells the robot's centre can reach from ``me`` on the disc occupancy its
-    drives plan on (8-connected, the cells it stands on freed as a drive frees them); 0 when
-    ``me`` is off the grid."""
-    grid = occupancy(obstacles, gesturer_xy_m, drive)
-    grid = free_start(grid, (me.x_m, me.y_m), 0.25, (*drive.static_obstacles, *obstacles))
+) -> np.ndarray:
+    """The grid cells (bool (ny, nx) over ``approach.grid_spec``) the robot's centre can reach
+    from ``me`` on the disc occupancy its drives plan on: 8-connected, the cells it stands on
+    freed as a drive frees them (``grid.free_start``); none when ``me`` is off the grid."""
+    grid = free_start(
+        occupancy(obstacles, gesturer_xy_m, drive), (me.x_m, me.y_m), 0.25, (*drive.static_obstacles, *obstacles)
+    )
     iy, ix, inside = grid.spec.cells_of(np.array([me.x_m]), np.array([me.y_m]))
     labels, _ = ndimage.label(grid.free, structure=np.ones((3, 3), dtype=bool))
     label = labels[iy[0], ix[0]] if inside[0] else 0
-    return 0 if label == 0 else int(np.count_nonzero(labels == label))
+    return (labels == label) if label != 0 else np.zeros(grid.spec.shape, dtype=bool)
+
+
+def cut_off_cells(
+    me: PlanarPose,
+    xy_m: tuple[float, float],
+    obstacles: Sequence[Disc],
+    gesturer_xy_m: tuple[float, float] | None,
+    drive: DriveParams,
+    before: np.ndarray,
+) -> int:
+    """How many cells of ``before`` (reachable_region without it) an object put down at
+    ``xy_m`` cuts the robot off from, not counting those it covers itself. The object is grown
+    by a grid cell: the grid is coarse."""
+    placed = Disc(xy_m[0], xy_m[1], PLACED_RADIUS_M + drive.resolution_m)
+    after = reachable_region(me, (*obstacles, placed), gesturer_xy_m, drive)
+    covered = occupancy((placed,), None, drive).occupied
+    return int(np.count_nonzero(before & ~after & ~covered))
 
 
 def free_spot(
@@ -76,17 +95,22 @@ def free_spot(
     """A free floor spot (world, metres) and whether it is in reach from ``me`` already; None
     when there is none near. In reach: straight ahead first, then further to the sides; else
     the nearest spot of the ring around the robot, nearest to its heading first. A spot that
-    would take the robot its way out (``WAY_OUT_KEPT``) is not free."""
-    before = reachable_cells(me, obstacles, gesturer_xy_m, drive) if drive.workspace_m is not None else 0
+    would take away the robot's way out (cut it off from more than 1 - ``WAY_OUT_KEPT`` of the
+    cells it reaches now) is not free; without a workspace or off the grid that is not checked."""
+    before = (
+        reachable_region(me, obstacles, gesturer_xy_m, drive)
+        if drive.workspace_m is not None
+        else np.zeros((0, 0), dtype=bool)
+    )
+    reached = int(np.count_nonzero(before))
 
     def usable(xy: tuple[float, float]) -> bool:
         if not spot_is_free(xy, obstacles, gesturer_xy_m, drive):
             return False
-        if before == 0:
-            return True
-        grown = Disc(xy[0], xy[1], PLACED_RADIUS_M + drive.resolution_m)  # a cell's slack: the grid is coarse
-        after = reachable_cells(me, (*obstacles, grown), gesturer_xy_m, drive)
-        return after >= WAY_OUT_KEPT * before
+        return (
+            reached == 0
+            or cut_off_cells(me, xy, obstacles, gesturer_xy_m, drive, before) <= (1.0 - WAY_OUT_KEPT) * reached
+        )
 
     low, high = drive.pick_reach_m
     ahead = [low + REACH_MARGIN_M + 0.2, (low + high) / 2.0, high - REACH_MARGIN_M]
