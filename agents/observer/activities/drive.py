@@ -326,8 +326,11 @@ SIDE_TOLERANCE_M = 0.03
 it is not one a turn frees."""
 ROOM_STEP_M = 0.05
 """Step of the straight moves tried before a turn that would sweep into something (m)."""
-MAX_ROOM_M = 0.4
-"""Longest straight move made for room to turn (m): about the base's length."""
+MAX_ROOM_M = 0.6
+"""Longest straight move made for room to turn (m): a little more than the base's length
+(0.58 m). It was 0.4 m: in mixed seed 4, wedged among six objects after a pick, the turn the
+base needed was clear 0.45 m back, and it turned into what it knew instead, three rounds in a
+row."""
 
 
 def room_behind_m(me: PlanarPose, drive: DriveParams, ahead: bool = False) -> float:
