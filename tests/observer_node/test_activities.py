@@ -228,3 +228,26 @@ def test_a_move_away_blocked_at_the_base_side_turns_that_side_away_from_it():
     crowded = Acts(_situation(me, ObstacleMemory(known=(Disc(0.25, -0.33, 0.05),))))  # the turn right sweeps into it
     backing.step(MotionEnded("blocked", "collision with an object", Point2D(x_m=0.15, y_m=0.19)), crowded)
     assert not [r for r in crowded.requests if isinstance(r, Move)]
+
+
+def test_wedged_after_a_pick_it_backs_as_far_as_the_turn_needs_beyond_the_base_s_length():
+    """Mixed seed 4: after picking the ball among six objects, facing 32 deg, the turn to -85
+    deg swept the rear corner into a filler behind-left; it was clear 0.45-0.5 m back, but the
+    straight moves tried went 0.4 m only, so the base turned into it, three rounds in a row.
+    Now it backs straight far enough (positions and sizes as in that session)."""
+    me = PlanarPose(x_m=4.48, y_m=4.38, yaw_rad=0.55)
+    known = (
+        Disc(4.17, 4.60, 0.08),  # the filler behind-left
+        Disc(4.50, 4.78, 0.09),  # block
+        Disc(4.94, 4.21, 0.09),  # duck
+        Disc(4.88, 4.62, 0.12),  # the ball, just put down ahead
+    )
+    situation = _situation(me, ObstacleMemory(known=known))
+    room = replace(situation.resources.drive, workspace_m=(2.5, 7.4, 1.2, 6.5))
+    acts = Acts(replace(situation, resources=replace(situation.resources, drive=room)))
+    heading = math.radians(-85.0)
+    drive = Drive(_fixed(Route(((me.x_m + math.cos(heading), me.y_m + math.sin(heading)),), None))).begin(acts)
+    (move,) = [r for r in acts.requests if isinstance(r, Move)]
+    assert move.waypoints_xy_m, f"it turned at once instead of making room: {move}"
+    back_m = -move.waypoints_xy_m[0][0]
+    assert drive.leg is Leg.BACKING_UP and move.in_base_frame and 0.4 < back_m <= 0.6, move
