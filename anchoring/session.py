@@ -31,6 +31,12 @@ if TYPE_CHECKING:
 TASK_WALL_TIMEOUT_S = 600.0
 STARTUP_WALL_TIMEOUT_S = 120.0
 TRUTH_WAIT_S = 10.0
+PROCESS_STOP_GRACE_S = 10.0  # wall seconds from SIGTERM to SIGKILL for the agents, the world, the router
+RECORDER_STOP_GRACE_S = 60.0
+"""The recorder's, longer: on SIGTERM it writes what its inbox still holds, then the summary
+and footer, and on a loaded machine that took more than 10 s (a `make test` beside a
+campaign: the demo's file was cut off, killed at 10 s); a lost recording costs more than a
+wait."""
 OPERATOR_ID = "operator"
 RECORDER_ID = "recorder"  # the recorder's presence token (recordings/recorder_node.py)
 
@@ -150,7 +156,8 @@ class SessionRunner:
         # the recorder, so that its file holds everything they sent, then the router.
         codes = {}
         for names in (("observer", "gesturer", "world", "view"), ("recorder",), ("router",)):
-            codes |= stop_together([p for p in self.processes if p.name in names])
+            grace_s = RECORDER_STOP_GRACE_S if names == ("recorder",) else PROCESS_STOP_GRACE_S
+            codes |= stop_together([p for p in self.processes if p.name in names], grace_s)
         return codes
 
     def _start_view(self, endpoint: str) -> ManagedProcess:
