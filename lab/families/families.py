@@ -16,7 +16,16 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from lab.families.catalog import KNOWN_OBJECTS, KNOWN_SYMBOLS, NEUTRAL_COLOURS, box, filler, look_alike, low_wall
+from lab.families.catalog import (
+    KNOWN_OBJECTS,
+    KNOWN_SYMBOLS,
+    NEUTRAL_COLOURS,
+    ObjectKind,
+    box,
+    filler,
+    look_alike,
+    low_wall,
+)
 from lab.families.placement import Placer, far_from, in_disc, in_rect, in_ring
 
 GESTURER_RADIUS_M = 0.15  # world_sim/scenario.py defaults: the scenario file leaves them out
@@ -64,6 +73,27 @@ def _robots(placer: Placer, rng: np.random.Generator, ga_sample=None, oa_sample=
 
 def _pick(symbol: str) -> dict:
     return {"action": "pick_up", "symbol": symbol}
+
+
+def _picks(rng: np.random.Generator, wanted: list[str]) -> tuple[list[dict], int]:
+    """Pick-ups of ``wanted`` in order, a shuffle before each but the first with probability
+    1/2; the tasks and how many shuffles."""
+    tasks, shuffles = [_pick(wanted[0])], 0
+    for symbol in wanted[1:]:
+        if rng.uniform() < 0.5:
+            shuffles += 1
+            tasks.append({"action": "shuffle", "seed_offset": shuffles})
+        tasks.append(_pick(symbol))
+    return tasks, shuffles
+
+
+def _occluder(rng: np.random.Generator, index: int) -> ObjectKind:
+    """Low wall (probability 0.6; 0.5-0.8 m long, 0.18-0.30 m high) or box (0.25-0.35 m a side,
+    0.25-0.40 m high) number ``index``, in a neutral colour."""
+    colour = NEUTRAL_COLOURS[int(rng.integers(len(NEUTRAL_COLOURS)))]
+    if rng.uniform() < 0.6:
+        return low_wall(index, float(rng.uniform(0.5, 0.8)), float(rng.uniform(0.18, 0.30)), colour)
+    return box(index, float(rng.uniform(0.25, 0.35)), float(rng.uniform(0.25, 0.40)), colour)
 
 
 def _pick_shuffle_pick(symbol: str) -> list[dict]:
@@ -134,12 +164,9 @@ def occluders(rng: np.random.Generator) -> Draw:
         count += 1
         wx = ga_xy[0] + fraction * (area[0] - ga_xy[0]) + float(rng.normal(0.0, 0.1))
         wy = ga_xy[1] + fraction * (area[1] - ga_xy[1]) + float(rng.normal(0.0, 0.1))
-        colour = NEUTRAL_COLOURS[int(rng.integers(len(NEUTRAL_COLOURS)))]
-        if rng.uniform() < 0.6:
-            kind = low_wall(count, float(rng.uniform(0.5, 0.8)), float(rng.uniform(0.18, 0.30)), colour)
-        else:
-            kind = box(count, float(rng.uniform(0.25, 0.35)), float(rng.uniform(0.25, 0.40)), colour)
-        placer.place_object(kind, in_disc(wx, wy, 0.05), yaw_rad=theta + math.pi / 2 + float(rng.normal(0.0, 0.2)))
+        placer.place_object(
+            _occluder(rng, count), in_disc(wx, wy, 0.05), yaw_rad=theta + math.pi / 2 + float(rng.normal(0.0, 0.2))
+        )
     symbols = _known(rng, int(rng.integers(4, 7)))
     for symbol in symbols:
         placer.place_object(KNOWN_OBJECTS[symbol], in_disc(area[0], area[1], 0.7))
@@ -228,12 +255,7 @@ def multi_task(rng: np.random.Generator) -> Draw:
         placer.place_object(KNOWN_OBJECTS[symbol], in_rect(-1.3, 1.3, -1.3, 1.3))
     ga, oa = _robots(placer, rng)
     wanted = [str(s) for s in rng.permutation(symbols)[: int(rng.integers(3, min(5, len(symbols)) + 1))]]
-    tasks, shuffles = [_pick(wanted[0])], 0
-    for symbol in wanted[1:]:
-        if rng.uniform() < 0.5:
-            shuffles += 1
-            tasks.append({"action": "shuffle", "seed_offset": shuffles})
-        tasks.append(_pick(symbol))
+    tasks, shuffles = _picks(rng, wanted)
     return Draw(DEMO_ROOM, placer, ga, oa, tasks, [f"{len(wanted)} pick-ups, {shuffles} shuffles"])
 
 
@@ -267,23 +289,15 @@ def mixed(rng: np.random.Generator) -> Draw:
         towards = math.atan2(cy - gy, cx - gx)
         fraction = float(rng.uniform(0.35, 0.6))
         wx, wy = gx + fraction * (cx - gx), gy + fraction * (cy - gy)
-        colour = NEUTRAL_COLOURS[int(rng.integers(len(NEUTRAL_COLOURS)))]
-        if rng.uniform() < 0.6:
-            kind = low_wall(1, float(rng.uniform(0.5, 0.8)), float(rng.uniform(0.18, 0.30)), colour)
-        else:
-            kind = box(1, float(rng.uniform(0.25, 0.35)), float(rng.uniform(0.25, 0.40)), colour)
-        placer.place_object(kind, in_disc(wx, wy, 0.1), yaw_rad=towards + math.pi / 2 + float(rng.normal(0.0, 0.2)))
+        placer.place_object(
+            _occluder(rng, 1), in_disc(wx, wy, 0.1), yaw_rad=towards + math.pi / 2 + float(rng.normal(0.0, 0.2))
+        )
 
     def start_yaw(x: float, y: float) -> float:
         return math.atan2(y - cy, x - cx) + float(rng.uniform(-0.7, 0.7)) if far else _yaw(rng)
 
     wanted = symbols[: int(rng.integers(2, 4))]
-    tasks, shuffles = [_pick(wanted[0])], 0
-    for symbol in wanted[1:]:
-        if rng.uniform() < 0.5:
-            shuffles += 1
-            tasks.append({"action": "shuffle", "seed_offset": shuffles})
-        tasks.append(_pick(symbol))
+    tasks, shuffles = _picks(rng, wanted)
     notes = [
         f"{side_x:.1f} x {side_y:.1f} m room at ({x0:.1f}, {y0:.1f})",
         f"look-alikes {look_alikes}, fillers {fillers}, occluders {int(occluded)}",

@@ -232,25 +232,32 @@ def test_a_near_look_that_judges_the_place_a_look_alike_outweighs_a_far_one_that
     assert memory.of("car").credible  # type: ignore[union-attr]
 
 
+def _re_planned_and_pointed(looks: list[tuple[Detection, ...]], planned: tuple, final: tuple) -> list[str]:
+    """Serve one request for the car whose looks find ``looks`` in turn: the first plan is on
+    ``planned``, the last on ``final``, where the GA points; the log lines."""
+    from agents.gesturer.policy_types import LogLine
+
+    h = _harness(looks)
+    h.say(ShowRequest, symbol="car")
+    h.advance(60.0)
+    targets = [tuple(np.round(p.sighting.target_xyz_m[:2], 2)) for p in h.plan_calls]
+    assert targets[0] == planned[:2] and targets[-1] == final[:2], targets
+    assert h.kinds() == ["ShowReply", "ReadyToPoint"], h.kinds()
+    assert np.allclose(h.state.conversation.sighting.target_xyz_m[:2], final[:2], atol=0.02)  # type: ignore[union-attr]
+    return [i.text for _, i in h.intents if isinstance(i, LogLine)]
+
+
 def test_a_planned_place_the_pointing_pose_judges_a_look_alike_is_searched_past_to_the_object():
     """Mixed seed 6: the first look, from afar, took the duck's look-alike for the duck; the
     look from the pointing pose, nearer, judged it a look-alike, and the GA pointed at it while
     the duck stood outside that view. Now the GA searches on from the pointing pose, finds the
     object judged the symbol's, plans on it and points there."""
-    from agents.gesturer.policy_types import Drive
-
     planned, real = (3.5, 0.3, 0.05), (1.8, -0.8, 0.05)
     first = (Detection("car", planned, 0.6),)
     confirm = (Detection("car", planned, 0.6, look_alike=True),)
     search = (Detection("car", real, 0.7), Detection("car", planned, 0.6, look_alike=True))
-    h = _harness([first, confirm, search])
-    h.say(ShowRequest, symbol="car")
-    h.advance(60.0)
-    targets = [tuple(np.round(p.sighting.target_xyz_m[:2], 2)) for p in h.plan_calls]
-    assert targets[0] == planned[:2] and targets[-1] == real[:2], targets
-    assert h.kinds() == ["ShowReply", "ReadyToPoint"], h.kinds()
-    assert np.allclose(h.state.conversation.sighting.target_xyz_m[:2], real[:2], atol=0.02)  # type: ignore[union-attr]
-    assert sum(isinstance(i, Drive) for _, i in h.intents) >= 2
+    logs = _re_planned_and_pointed([first, confirm, search], planned, real)
+    assert any("(3.50, 0.30) looks like a look-alike: looking for it elsewhere" in m for m in logs), logs
 
 
 def test_a_planned_place_the_pointing_pose_judges_a_look_alike_gives_way_to_a_credible_one_known():
@@ -260,15 +267,6 @@ def test_a_planned_place_the_pointing_pose_judges_a_look_alike_gives_way_to_a_cr
     first = (Detection("car", planned, 0.7), Detection("car", other, 0.5))
     doubted = (Detection("car", planned, 0.6, look_alike=True),)
     later = (Detection("car", other, 0.7),)
-    h = _harness([first, doubted, later])
-    h.say(ShowRequest, symbol="car")
-    h.advance(60.0)
-    targets = [tuple(np.round(p.sighting.target_xyz_m[:2], 2)) for p in h.plan_calls]
-    assert targets[0] == planned[:2] and targets[-1] == other[:2], targets
-    assert h.kinds() == ["ShowReply", "ReadyToPoint"], h.kinds()
-    assert np.allclose(h.state.conversation.sighting.target_xyz_m[:2], other[:2], atol=0.02)  # type: ignore[union-attr]
-    from agents.gesturer.policy_types import LogLine
-
-    logs = [i.text for _, i in h.intents if isinstance(i, LogLine)]
+    logs = _re_planned_and_pointed([first, doubted, later], planned, other)
     assert any("looks like a look-alike; it is seen at (3.50, -1.20) too" in m for m in logs), logs
     assert not any("looking for it elsewhere" in m for m in logs), logs
