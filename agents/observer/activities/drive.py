@@ -282,14 +282,14 @@ class Drive:
         in_the_way = [d for d in known if not turn_clear(pose, heading_rad, (d,), drive)]
         ahead_first = sum((d.x_m - me.x_m) * c + (d.y_m - me.y_m) * s for d in in_the_way) < 0.0
         # what the box touches now it moves away from; the rest it must not meet on the way
-        free_now = [d for d in known if _box_clear_at((me.x_m, me.y_m, me.yaw_rad), (d,), drive)]
+        free_now = [d for d in known if box_clear_at((me.x_m, me.y_m, me.yaw_rad), (d,), drive)]
         for ahead in (ahead_first, not ahead_first):
             sign = 1.0 if ahead else -1.0
             limit_m = min(MAX_ROOM_M, room_behind_m(me, drive, ahead=ahead))
             for k in range(1, int(limit_m / ROOM_STEP_M + 1e-9) + 1):
                 away_m = k * ROOM_STEP_M
                 x_m, y_m = me.x_m + sign * away_m * c, me.y_m + sign * away_m * s
-                if not _box_clear_at((x_m, y_m, me.yaw_rad), free_now, drive):
+                if not box_clear_at((x_m, y_m, me.yaw_rad), free_now, drive):
                     break  # the way there meets something it knows
                 if turn_clear((x_m, y_m, me.yaw_rad), heading_rad, known, drive):
                     acts.straight(sign * away_m)
@@ -312,7 +312,7 @@ class Drive:
         return math.dist((disc.x_m, disc.y_m), (me.x_m, me.y_m)) <= reach
 
 
-def _box_clear_at(pose: Pose, discs: Sequence[Disc], drive: DriveParams) -> bool:
+def box_clear_at(pose: Pose, discs: Sequence[Disc], drive: DriveParams) -> bool:
     """``box_clear`` at one pose (x_m, y_m, yaw_rad)."""
     x_m, y_m, yaw_rad = (np.array([value]) for value in pose)
     return bool(box_clear(x_m, y_m, yaw_rad, discs, drive).all())

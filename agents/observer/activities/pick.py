@@ -7,8 +7,10 @@ would be picked instead (approach.pick_approach). The world picks the nearest ob
 cone, and the camera cannot see the cone from the pick pose (the near blind zone): so when
 part of it has never been seen (floor_seen.py), where an object nobody saw would be picked
 instead, the observer first looks at it from farther away (approach.survey_approach), up to
-``max_pick_surveys`` times, and plans the pick again with what it saw. The node never judges
-whether it picked the right object: that is for truth (P-9.2).
+``max_pick_surveys`` times, and plans the pick again with what it saw. A pick pose in a pocket
+may leave no room to turn round: the base then backs out the way it came, to where it can,
+before it answers (``back_out_m``), so that whatever comes next starts from there. The node
+never judges whether it picked the right object: that is for truth (P-9.2).
 """
 
 from __future__ import annotations
@@ -27,20 +29,23 @@ from agents.observer.activities.base import (
     Captured,
     CaptureFailed,
     Event,
+    MotionEnded,
     PickAnswered,
     Situation,
     Step,
 )
 from agents.observer.activities.detect import Found, NotFound, Scan, ScanFailed, start_scan
-from agents.observer.activities.drive import Arrived, Drive, DriveFailed, NoRoute, Route
+from agents.observer.activities.drive import ROOM_STEP_M, Arrived, Drive, DriveFailed, NoRoute, Route, box_clear_at
 from agents.observer.approach import (
     CONE_SPARE_RAD,
     REACH_SPARE_M,
     Approach,
     DriveParams,
     NoApproach,
+    box_clear,
     occupancy,
     pick_approach,
+    room_to_back_m,
     survey_approach,
 )
 from agents.observer.box_route import box_pick_approach
@@ -262,8 +267,8 @@ def plan_survey(
 class PickUp:
     """The PickUp activity: a scan first when the position is not known, then looks at the
     gripper's cone while part of it is unseen (``survey``, then ``surveying`` for the frame),
-    then the drive, then the pick request (``picking``). ``surveyed_from``: where it looked
-    from already."""
+    then the drive, then the pick request (``picking``), then backing out of a pocket
+    (``backing_out``). ``surveyed_from``: where it looked from already."""
 
     request_id: int
     symbol: str
@@ -276,9 +281,13 @@ class PickUp:
     surveyed_from: tuple[tuple[float, float], ...] = ()
     aside: PickUp | PutDown | None = None
     moved_aside: int = 0
+    backing_out: str | None = None
+    """the handle of the body picked, while the base backs out of the pick pose"""
 
     @property
     def awaits_motion(self) -> bool:
+        if self.backing_out is not None:
+            return True
         if self.aside is not None:
             return self.aside.awaits_motion
         part = self.drive or self.survey or self.scan
@@ -291,6 +300,12 @@ class PickUp:
         """``step`` on a step being built (a neighbour's pick inside this one shares it)."""
         if self.aside is not None:
             return self._aside_step(self.aside.step_in(event, acts), acts)
+        if self.backing_out is not None:
+            if not isinstance(event, MotionEnded):
+                return acts.step(self)
+            if event.status == "blocked":
+                acts.touched(event.contact)
+            return acts.step(None, self._done(True, self.backing_out))
         if isinstance(event, Begin):
             if self.target_xy_m is not None:
                 return self._approach(self.target_xy_m, acts)
@@ -380,6 +395,14 @@ class PickUp:
         )
         if result.success and self.target_xy_m is not None:
             acts.obstacles = acts.obstacles.picked(self.target_xy_m)
+            back_m = back_out_m(acts)
+            if back_m > 0.0:
+                acts.straight(-back_m)
+                acts.say(
+                    LogLevel.INFO,
+                    f"no room to turn round at the pick pose: backing {back_m:.2f} m the way it came, where it can",
+                )
+                return acts.step(replace(self, backing_out=result.body_handle or ""))
         return acts.step(None, self._done(result.success, result.body_handle, result.reason))
 
     def _done(self, success: bool, body_handle: str | None = None, reason: str = "") -> io.PickDone:
@@ -461,3 +484,42 @@ def neighbour_to_move(acts: Acts, target: tuple[float, float]) -> tuple[float, f
         ):
             return xy
     return None
+
+
+SPIN_STEP_RAD = math.radians(5.0)
+"""Headings checked for room to turn round (rad), as approach.turn_clear checks a turn."""
+
+
+def spin_clear(pose: tuple[float, float, float], discs: Sequence[Disc], drive: DriveParams) -> bool:
+    """Whether the base at ``pose`` (x_m, y_m, yaw_rad) can turn to every heading in place:
+    its box (approach.box_clear, with the safety margin) off every one of ``discs`` and the
+    map's structure at every SPIN_STEP_RAD."""
+    yaws = pose[2] + np.arange(0.0, math.tau, SPIN_STEP_RAD)
+    xs, ys = np.full(yaws.shape, pose[0]), np.full(yaws.shape, pose[1])
+    return bool(box_clear(xs, ys, yaws, (*drive.static_obstacles, *discs), drive).all())
+
+
+def back_out_m(acts: Acts) -> float:
+    """How far (m) to back straight up after a pick for room to turn round: 0 when the base can
+    turn round where it stands; else the shortest ROOM_STEP_M multiple, up to PICK_LEG_M (the
+    straight final leg it came in on, which was free), where it can, keeping off what it knows
+    and the gesturer; 0 when there is no such point. Mixed seed 19: picked in a pocket between
+    four objects, the base stood where no turn was clear, and before it moved the gesturer
+    stopped to point right behind it, on its only way out; every round then failed."""
+    me = acts.situation.me
+    if me is None:
+        return 0.0
+    drive = acts.resources.drive
+    ga = acts.situation.gesturer
+    keep_off = (*acts.obstacles.known, *(() if ga is None else (Disc(ga.x_m, ga.y_m, drive.gesturer_radius_m),)))
+    pose = (me.x_m, me.y_m, me.yaw_rad)
+    if spin_clear(pose, keep_off, drive):
+        return 0.0
+    free_now = [d for d in keep_off if box_clear_at(pose, (d,), drive)]
+    room_m = min(PICK_LEG_M, room_to_back_m(pose, me.yaw_rad, free_now, drive))
+    c, s = math.cos(me.yaw_rad), math.sin(me.yaw_rad)
+    for k in range(1, int(room_m / ROOM_STEP_M + 1e-9) + 1):
+        away_m = k * ROOM_STEP_M
+        if spin_clear((me.x_m - away_m * c, me.y_m - away_m * s, me.yaw_rad), keep_off, drive):
+            return away_m
+    return 0.0
