@@ -516,6 +516,7 @@ def _on_gesture_start(
             message.attempt,
             message.hold_s,
             task.put_down_xy_m,
+            conversation.ambiguous_seen,
         )
     ]
 
@@ -553,6 +554,8 @@ def _conclude_attempt(
     intents: list[io.Intent] = [_to_gesturer(conversation, result)]
     if failure != "no_gesture_seen":
         conversation = replace(conversation, arm_seen=True)
+    if failure == "ambiguous":
+        conversation = replace(conversation, ambiguous_seen=True)
     if isinstance(verdict, Seen):
         return _anchored(state, task, conversation, verdict, now_ns, intents)
     intents.append(
@@ -607,6 +610,7 @@ def _next_attempt(
             arm=None,
             spot=None,
             arm_seen=False,
+            ambiguous_seen=False,
             unseen_from=(*conversation.unseen_from, conversation.spot) if unseen else conversation.unseen_from,
         )
         state = _wait(

@@ -240,7 +240,9 @@ class PlanObservation:
 @dataclass(frozen=True)
 class ObserveGesture:
     """Observe the gesture that starts now (GestureStart) and is held ``hold_s``; then report
-    GestureObserved for (round, attempt). ``set_aside_xy_m`` as DetectByModel's."""
+    GestureObserved for (round, attempt). ``set_aside_xy_m`` as DetectByModel's.
+    ``after_ambiguous``: an earlier attempt of this round (the same pointing pose) was
+    ambiguous, so a pick needs ActivityParams.decisive_probability."""
 
     request_id: int
     gesturer_id: str
@@ -250,6 +252,7 @@ class ObserveGesture:
     attempt: int
     hold_s: float
     set_aside_xy_m: tuple[tuple[float, float], ...] = ()
+    after_ambiguous: bool = False
 
 
 @dataclass(frozen=True)

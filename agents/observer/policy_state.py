@@ -105,6 +105,7 @@ class Conversation:
     verdict: Verdict | None = None
     spot: UnseenSpot | None = None  # where this round watches from, once there
     arm_seen: bool = False  # some attempt of this round saw the arm
+    ambiguous_seen: bool = False  # some attempt of this round was ambiguous
     unseen_from: tuple[UnseenSpot, ...] = ()  # earlier rounds' spots where no attempt saw it
 
 

@@ -438,3 +438,14 @@ def test_a_round_that_never_saw_the_arm_is_not_planned_from_again():
     round_1 = io.UnseenSpot((0.5, 0.0), (-1.0, 0.0))
     assert [p.unseen_from for p in plans] == [(), (round_1,), (round_1,)]
     assert only_result(run).outcome == "succeeded"
+
+
+def test_after_an_ambiguous_attempt_the_round_s_next_gestures_must_be_decisive():
+    """ObserveGesture.after_ambiguous: set from the attempt after an ambiguous one to the end
+    of its round (the same pointing pose), cleared for the next round (mixed seed 94)."""
+    run = Run(node=NodeScript(perception=["no_gesture_seen", "ambiguous", "ambiguous", "no_gesture_seen", True]))
+    run.task()
+    run.run()
+    observed = [(o.round, o.attempt, o.after_ambiguous) for o in run.of_type(io.ObserveGesture)]
+    assert observed == [(1, 1, False), (1, 2, False), (1, 3, True), (2, 1, False), (2, 2, False)]
+    assert only_result(run).outcome == "succeeded"

@@ -66,7 +66,13 @@ class ActivityParams:
     ``ray_doubt_rad``: a candidate selected farther than this off the ray, while where the ray
     meets the floor is out of view, is checked by a look along the ray (the pointing error's
     median is 3-4 deg; occluders seeds 4 and 5 selected an object 6.6 and 10.4 deg off the
-    ray, the target lying farther along it, outside the view)."""
+    ray, the target lying farther along it, outside the view); ``decisive_probability``: after
+    an ambiguous attempt of the round, a gesture from the same pointing pose picks only with at
+    least this probability, or the attempt is ambiguous too. That pose's own error is shared
+    by its gestures, so a pick that just clears the selection's minimum there is little better
+    than a coin's toss: mixed seed 94 and clutter seed 92 took the wrong object so, with P 0.62
+    and 0.66 after attempts ambiguous at P 0.52-0.54. A round whose attempts stay ambiguous
+    ends, and the next one points from elsewhere."""
 
     max_looks: int = 3
     max_recoveries: int = 2
@@ -78,6 +84,7 @@ class ActivityParams:
     look_heading_tolerance_rad: float = math.radians(10.0)
     ray_look_min_turn_rad: float = math.radians(10.0)
     ray_doubt_rad: float = math.radians(5.0)
+    decisive_probability: float = 0.8
 
 
 @dataclass(frozen=True)

@@ -717,6 +717,14 @@ class Observe:
         """Show, log and answer a gesture observation's outcome (and its model on success)."""
         intent = self.intent
         success = result.outcome is ObservationOutcome.SUCCESS
+        decisive = acts.params.decisive_probability
+        undecided = (
+            success
+            and intent.after_ambiguous
+            and result.selection is not None
+            and result.selection.probability < decisive
+        )
+        success = success and not undecided
         ray = None if result.detection.ray is None else (result.detection.ray.origin_m, result.detection.ray.direction)
         label = f"{intent.symbol} (round {intent.round}, attempt {intent.attempt})"
         index = result.selection.index if success and result.selection is not None else None
@@ -741,7 +749,11 @@ class Observe:
                     f"({direction[0]:.2f}, {direction[1]:.2f}, {direction[2]:.2f}); candidates at "
                     + ", ".join(f"({c.centroid_m[0]:.2f}, {c.centroid_m[1]:.2f})" for c in result.objects)
                 )
+        if undecided:
+            detail += f"; taken as ambiguous: an earlier attempt of this round was, and P is below {decisive:.2f}"
         acts.say(LogLevel.INFO, f"gesture round {intent.round} attempt {intent.attempt}: {detail}")
+        if undecided:
+            return io.GestureObserved(self.request_id, False, "ambiguous", detail=detail)
         if not success:
             failure = cast(ObservationFailure, result.outcome.value)  # every outcome but success is one
             return io.GestureObserved(self.request_id, False, failure, detail=detail)
