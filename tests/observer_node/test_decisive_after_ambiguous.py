@@ -29,7 +29,7 @@ def _answer(probability: float, after_ambiguous: bool) -> tuple[io.GestureObserv
 def test_a_pick_that_just_clears_the_minimum_after_an_ambiguous_attempt_is_ambiguous():
     answer, said = _answer(0.62, after_ambiguous=True)
     assert not answer.success and answer.failure_reason == "ambiguous" and answer.model is None
-    assert any("taken as ambiguous" in line for line in said), said
+    assert any(": ambiguous (an earlier attempt of this round was" in line for line in said), said
 
 
 def test_a_decisive_pick_or_one_without_an_ambiguous_attempt_before_stands():

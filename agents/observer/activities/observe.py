@@ -729,8 +729,11 @@ class Observe:
         label = f"{intent.symbol} (round {intent.round}, attempt {intent.attempt})"
         index = result.selection.index if success and result.selection is not None else None
         acts.show(CandidatesSeen("gesture", result.objects, index, ray, label))
+        outcome = result.outcome.value
+        if undecided:
+            outcome = f"ambiguous (an earlier attempt of this round was, and P is below {decisive:.2f})"
         detail = (
-            f"{prefix}{result.outcome.value}; seen in {result.frames_seen}/{result.frames_total} frames, "
+            f"{prefix}{outcome}; seen in {result.frames_seen}/{result.frames_total} frames, "
             f"confidence {result.detection.confidence:.2f}"
         )
         if result.selection is not None:
@@ -749,8 +752,6 @@ class Observe:
                     f"({direction[0]:.2f}, {direction[1]:.2f}, {direction[2]:.2f}); candidates at "
                     + ", ".join(f"({c.centroid_m[0]:.2f}, {c.centroid_m[1]:.2f})" for c in result.objects)
                 )
-        if undecided:
-            detail += f"; taken as ambiguous: an earlier attempt of this round was, and P is below {decisive:.2f}"
         acts.say(LogLevel.INFO, f"gesture round {intent.round} attempt {intent.attempt}: {detail}")
         if undecided:
             return io.GestureObserved(self.request_id, False, "ambiguous", detail=detail)
