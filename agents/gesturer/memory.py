@@ -145,7 +145,12 @@ class ObjectMemory:
     def hypotheses(self, symbol: str, claim_radius_m: float = MemoryParams.claim_radius_m) -> tuple[Remembered, ...]:
         """Every entry of ``symbol``, the likeliest first (``of``), without those lying within
         ``claim_radius_m`` of an entry of another kind seen at least as often (the detector
-        fired on that object), unless every entry of the symbol is such."""
+        fired on that object), unless every entry of the symbol is such. An entry the last
+        look at its place missed claims nothing: that object may have been moved away, and
+        what was seen there since be what stands there now (multi-task seed 5: after a
+        shuffle the duck stood where the teddy had; the teddy's old entry, missed there,
+        claimed the duck seen there, so the duck's old place, hidden behind the teddy now
+        standing beside it, was the only one, and the GA pointed at the teddy)."""
         matches = [e for e in self.entries if e.symbol == symbol]
         free = [e for e in matches if not self._claimed(e, claim_radius_m)]
         return tuple(sorted(free or matches, key=lambda e: (not e.credible, -e.shape_evidence, -e.looks, -e.seen_ns)))
@@ -153,6 +158,7 @@ class ObjectMemory:
     def _claimed(self, entry: Remembered, radius_m: float) -> bool:
         return any(
             other.symbol != entry.symbol
+            and other.misses == 0
             and other.looks >= entry.looks
             and float(np.hypot(other.xyz_m[0] - entry.xyz_m[0], other.xyz_m[1] - entry.xyz_m[1])) <= radius_m
             for other in self.entries

@@ -92,6 +92,29 @@ def test_an_entry_is_dropped_only_by_looks_at_its_place_that_miss_it():
     assert memory.of("car") is None and dropped[0].symbol == "car"
 
 
+def test_an_entry_missed_at_its_place_claims_nothing_seen_there_since():
+    """Multi-task seed 5: the duck was seen four times at A and the teddy at B; after a shuffle
+    one look from the GA's pose sees the duck at B and the teddy beside A (0.18 m), so that A
+    is hidden behind it and the teddy's old entry is missed. That entry no longer claims the
+    duck seen at B: both places are the duck's hypotheses, for the GA to compare. Before, A
+    was the only one, and the GA pointed at it, at the teddy."""
+    ga = PlanarPose(x_m=-0.45, y_m=1.35, yaw_rad=-1.61)
+    a, b = (0.11, -1.22, 0.06), (-0.48, 0.50, 0.1)
+    memory = ObjectMemory()
+    for t in range(1, 5):
+        memory, _ = remember(memory, [Detection("duck", a, 0.8), Detection("teddy", b, 0.8)], ga, t, _always)
+    shuffled = [Detection("duck", (-0.49, 0.51, 0.06), 0.8), Detection("teddy", (0.18, -1.05, 0.1), 0.8)]
+    memory, dropped = remember(memory, shuffled, ga, 5, _always)
+    assert not dropped and [e.symbol for e in memory.entries if e.misses] == ["teddy"]
+    places = {e.xyz_m[:2] for e in memory.hypotheses("duck")}
+    assert places == {a[:2], (-0.49, 0.51)}
+    # an entry not missed still claims what the detector took for another kind on it
+    claimed, _ = remember(memory, [Detection("teddy", (0.18, -1.05, 0.1), 0.8)], ga, 6, _never)
+    fired, _ = remember(claimed, [Detection("duck", (0.25, -0.98, 0.06), 0.8)], ga, 7, _never)
+    assert (0.25, -0.98) in {e.xyz_m[:2] for e in fired.entries}
+    assert (0.25, -0.98) not in {e.xyz_m[:2] for e in fired.hypotheses("duck")}
+
+
 def test_a_look_whose_view_of_the_place_another_object_blocks_is_no_miss():
     """Similar-colour seed 39: from the look further back the block stood in front of the ball;
     that look and the next counted as misses, and the GA forgot the ball."""
