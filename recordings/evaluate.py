@@ -130,12 +130,35 @@ def _same_object(a: tuple[float, float] | None, b: tuple[float, float] | None) -
 
 
 # -- frames: the full pipeline ------------------------------------------------------------------------
+def _after_ambiguous(results: list, stamp_ns: int, sender: str) -> bool:
+    """Whether the attempt a decision stamped ``stamp_ns`` by ``sender`` belongs to came after
+    an ``ambiguous`` attempt of its round: the ObservationResult answering it (the first of
+    the sender's at or after the stamp) has an earlier ambiguous one of the same conversation
+    and round. The observer then takes a pick below ActivityParams.decisive_probability for
+    ambiguous too (docs/observer.md, ObserveGesture)."""
+    answer = next((r for r in results if r.stamp_ns >= stamp_ns and r.message.header.sender == sender), None)
+    if answer is None:
+        return False
+    conversation, round_ = answer.message.header.conversation_id, answer.message.round
+    return any(
+        r.stamp_ns < answer.stamp_ns
+        and r.message.header.sender == sender
+        and r.message.header.conversation_id == conversation
+        and r.message.round == round_
+        and r.message.failure_reason == "ambiguous"
+        for r in results
+    )
+
+
 def _evaluate_inputs(data: SessionData, truth: _Truth, params, seed: int, stored_models: dict) -> tuple[list, list]:
+    from agents.observer.activities.base import ActivityParams
     from agents.observer.perception.object_model import ObjectModel
     from agents.observer.perception.pipeline import ObservationOutcome, find_object_by_models, observe_gesture
     from agents.observer.perception.randomness import perception_rng
     from agents.observer.world_link import frame_from_message
 
+    decisive = ActivityParams().decisive_probability
+    results = only(data.link, ObservationResult)
     models: dict[str, list] = {s: list(m) for s, m in stored_models.items()}
     gestures, detections = [], []
     t0 = data.sim_span_ns[0]
@@ -186,7 +209,13 @@ def _evaluate_inputs(data: SessionData, truth: _Truth, params, seed: int, stored
                         params.selection,
                     )
                 )
-            if result.outcome is ObservationOutcome.SUCCESS and result.histogram is not None:
+            # the model the observer stored: not one of a pick it took for ambiguous after all
+            undecided = (
+                result.selection is not None
+                and result.selection.probability < decisive
+                and _after_ambiguous(results, item.stamp_ns, message.header.sender)
+            )
+            if result.outcome is ObservationOutcome.SUCCESS and result.histogram is not None and not undecided:
                 models.setdefault(message.symbol, []).append(ObjectModel(message.symbol, result.histogram))
             gestures.append(row)
         else:
@@ -218,9 +247,11 @@ def _evaluate_inputs(data: SessionData, truth: _Truth, params, seed: int, stored
 
 # -- scene: the selection step, and truth -------------------------------------------------------------
 def _evaluate_scenes(data: SessionData, truth: _Truth, params) -> tuple[list, list]:
+    from agents.observer.activities.base import ActivityParams
     from agents.observer.perception.gesture import PointingRay
     from agents.observer.perception.selection import select_pointed
 
+    decisive = ActivityParams().decisive_probability
     t0 = data.sim_span_ns[0]
     results = only(data.link, ObservationResult)
     gestures, detections = [], []
@@ -287,17 +318,25 @@ def _evaluate_scenes(data: SessionData, truth: _Truth, params) -> tuple[list, li
             ray = PointingRay(origin_m=origin, direction=direction, shoulder_end_m=origin - 0.1 * direction)
             centres = np.asarray(selection["candidates_m"], dtype=float)
             chosen = select_pointed(ray, centres, params.selection)
-            xy = _xy(centres[chosen.index]) if chosen.selected else None
+            # after an ambiguous attempt of the round the observer takes a pick below the
+            # decisive probability for ambiguous too
+            undecided = (
+                chosen.selected
+                and chosen.probability < decisive
+                and _after_ambiguous(results, item.stamp_ns, agent or "")
+            )
+            selected = chosen.selected and not undecided
+            xy = _xy(centres[chosen.index]) if selected else None
             rerun = {
                 "step": "selection",
                 "outcome": "success"
-                if chosen.selected
+                if selected
                 else (
                     "ambiguous"
-                    if chosen.reason is not None and chosen.reason.value == "low_probability"
+                    if undecided or (chosen.reason is not None and chosen.reason.value == "low_probability")
                     else "target_not_in_view"
                 ),
-                "selected_index": chosen.index if chosen.selected else None,
+                "selected_index": chosen.index if selected else None,
                 "probability": round(chosen.probability, 3),
                 "selected_xy_m": xy,
                 **truth.judge(item.stamp_ns, xy, symbol or ""),
@@ -307,8 +346,8 @@ def _evaluate_scenes(data: SessionData, truth: _Truth, params) -> tuple[list, li
             row["same_outcome"] = recorded_outcome is None or rerun["outcome"] == recorded_outcome
             row["same_object"] = (
                 (chosen.index == selection["selected_index"])
-                if chosen.selected and recorded_xy
-                else (not chosen.selected and recorded_xy is None)
+                if selected and recorded_xy
+                else (not selected and recorded_xy is None)
             )
             row["note"] = "selection re-run on the recorded ray and the candidate boxes' centres (no frames recorded)"
         else:
@@ -319,6 +358,7 @@ def _evaluate_scenes(data: SessionData, truth: _Truth, params) -> tuple[list, li
 
 def evaluate_recording(recording: Recording, seed: int = 0, store_path=None, params=None) -> dict:
     """The evaluation report (see the module doc); ``params`` defaults to the observer's shipped ones."""
+    from agents.observer.activities.base import ActivityParams
     from agents.observer.perception.params import shipped_params
 
     data = load_session(recording)
@@ -366,6 +406,7 @@ def evaluate_recording(recording: Recording, seed: int = 0, store_path=None, par
         "params": {
             "selection_kappa": params.selection.kappa,
             "min_probability": params.selection.min_probability,
+            "decisive_probability": ActivityParams().decisive_probability,
             "object_model_bins": params.object_model.bins,
             "theta": params.object_model.theta,
         },

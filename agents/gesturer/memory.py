@@ -26,8 +26,10 @@ over them (the comparison within one look cancels light and the score's level), 
 look from the pointing pose is the nearest), summed over looks (``shape_evidence``).
 ``of(symbol)`` is the entry with the most shape evidence, then seen most often, then the
 latest; an entry of a symbol lying at an entry of another kind seen at least as often is
-that other object, not a hypothesis. Before all that, an entry that some look took for the
-symbol's object, and that looks judging it a look-alike do not outweigh by range, comes first
+that other object, not a hypothesis, unless the last look at that other entry's place missed
+it (it may have been moved, and what is seen there now stand there). Before all that, an
+entry that some look took for the symbol's object, and that looks judging it a look-alike do
+not outweigh by range, comes first
 (``credible``): the detector's shape stage judges each
 detection on its own as the object or a look-alike of it, and a place only ever judged a
 look-alike is where the GA should point last (similar-colour seeds 38 and 77: the only
@@ -111,7 +113,7 @@ class MemoryParams:
     ``sigma_base_m`` + ``sigma_per_m`` * range: the spread of one localization;
     ``misses_to_forget``: looks at its place without it before an entry is dropped;
     ``claim_radius_m``: an entry of a symbol this near an entry of another kind seen at least
-    as often is that object.
+    as often, and not missed by the last look at its place, is that object.
 
     The gate (0.2 m) is below the distance between the centres of two of the known objects
     standing side by side (their footprints are 0.12 to 0.2 m across, so about 0.2 m) and

@@ -516,7 +516,7 @@ def _on_gesture_start(
             message.attempt,
             message.hold_s,
             task.put_down_xy_m,
-            conversation.ambiguous_seen,
+            after_ambiguous=conversation.ambiguous_seen,
         )
     ]
 

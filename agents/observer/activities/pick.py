@@ -42,11 +42,11 @@ from agents.observer.approach import (
     Approach,
     DriveParams,
     NoApproach,
-    box_clear,
     occupancy,
     pick_approach,
     room_to_back_m,
     survey_approach,
+    turn_clear,
 )
 from agents.observer.box_route import box_pick_approach
 from agents.observer.floor_seen import ConeCheck, pick_region_points, unseen_places
@@ -281,12 +281,14 @@ class PickUp:
     surveyed_from: tuple[tuple[float, float], ...] = ()
     aside: PickUp | PutDown | None = None
     moved_aside: int = 0
-    backing_out: str | None = None
-    """the handle of the body picked, while the base backs out of the pick pose"""
+    backing_out: bool = False
+    """the base backs out of the pick pose before it answers"""
+    picked_handle: str | None = None
+    """the world's handle of the body picked, answered once backed out"""
 
     @property
     def awaits_motion(self) -> bool:
-        if self.backing_out is not None:
+        if self.backing_out:
             return True
         if self.aside is not None:
             return self.aside.awaits_motion
@@ -300,12 +302,12 @@ class PickUp:
         """``step`` on a step being built (a neighbour's pick inside this one shares it)."""
         if self.aside is not None:
             return self._aside_step(self.aside.step_in(event, acts), acts)
-        if self.backing_out is not None:
+        if self.backing_out:
             if not isinstance(event, MotionEnded):
                 return acts.step(self)
             if event.status == "blocked":
                 acts.touched(event.contact)
-            return acts.step(None, self._done(True, self.backing_out))
+            return acts.step(None, self._done(True, self.picked_handle))
         if isinstance(event, Begin):
             if self.target_xy_m is not None:
                 return self._approach(self.target_xy_m, acts)
@@ -402,7 +404,7 @@ class PickUp:
                     LogLevel.INFO,
                     f"no room to turn round at the pick pose: backing {back_m:.2f} m the way it came, where it can",
                 )
-                return acts.step(replace(self, backing_out=result.body_handle or ""))
+                return acts.step(replace(self, backing_out=True, picked_handle=result.body_handle))
         return acts.step(None, self._done(result.success, result.body_handle, result.reason))
 
     def _done(self, success: bool, body_handle: str | None = None, reason: str = "") -> io.PickDone:
@@ -486,24 +488,20 @@ def neighbour_to_move(acts: Acts, target: tuple[float, float]) -> tuple[float, f
     return None
 
 
-SPIN_STEP_RAD = math.radians(5.0)
-"""Headings checked for room to turn round (rad), as approach.turn_clear checks a turn."""
-
-
 def spin_clear(pose: tuple[float, float, float], discs: Sequence[Disc], drive: DriveParams) -> bool:
     """Whether the base at ``pose`` (x_m, y_m, yaw_rad) can turn to every heading in place:
-    its box (approach.box_clear, with the safety margin) off every one of ``discs`` and the
-    map's structure at every SPIN_STEP_RAD."""
-    yaws = pose[2] + np.arange(0.0, math.tau, SPIN_STEP_RAD)
-    xs, ys = np.full(yaws.shape, pose[0]), np.full(yaws.shape, pose[1])
-    return bool(box_clear(xs, ys, yaws, (*drive.static_obstacles, *discs), drive).all())
+    its box (with the safety margin) off every one of ``discs`` and the map's structure. The
+    box is symmetric, so a half turn (approach.turn_clear, every 5 deg) shows every heading."""
+    return turn_clear(pose, pose[2] + math.pi, (*drive.static_obstacles, *discs), drive)
 
 
 def back_out_m(acts: Acts) -> float:
     """How far (m) to back straight up after a pick for room to turn round: 0 when the base can
     turn round where it stands; else the shortest ROOM_STEP_M multiple, up to PICK_LEG_M (the
-    straight final leg it came in on, which was free), where it can, keeping off what it knows
-    and the gesturer; 0 when there is no such point. Mixed seed 19: picked in a pocket between
+    longest straight final leg into a pick pose), where it can, keeping off what it knows and
+    the gesturer and inside the room; 0 when there is no such point. Backing goes straight
+    back along the pick heading: the way it came when the route ended in a straight leg, and
+    otherwise floor beside where it came. Mixed seed 19: picked in a pocket between
     four objects, the base stood where no turn was clear, and before it moved the gesturer
     stopped to point right behind it, on its only way out; every round then failed."""
     me = acts.situation.me
