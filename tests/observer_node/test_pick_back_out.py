@@ -9,17 +9,15 @@ from __future__ import annotations
 import math
 from dataclasses import replace
 
-import numpy as np
-
 from agents.observer import policy_io as io
-from agents.observer.activities.base import Acts, MotionEnded, Move, PickAnswered, Resources, Situation
+from agents.observer.activities.base import Acts, MotionEnded, Move, PickAnswered, Situation
 from agents.observer.activities.pick import PICK_LEG_M, PickUp, back_out_m, spin_clear
 from agents.observer.obstacles import ObstacleMemory
-from agents.observer.perception.params import PerceptionParams
 from agents.planning.grid import Disc
 from protocol.messages import Header, PickResult
 from protocol.messages.geometry import PlanarPose
 from tests.described import observer_drive
+from tests.observer_node.test_activities import _situation as activity_situation
 
 DRIVE = observer_drive()
 HEADER = Header(sender="world", seq=0, stamp_ns=0)
@@ -38,22 +36,14 @@ GESTURER = PlanarPose(x_m=8.45, y_m=-6.05, yaw_rad=-1.27)  # where it pointed fr
 
 
 def _situation(me: PlanarPose, known: tuple[Disc, ...]) -> Situation:
-    room = (3.298, 10.848, -8.698, -4.548)  # the session's room
-    resources = Resources(
-        PerceptionParams(), detection_model=None, fov_table=None, drive=replace(DRIVE, workspace_m=room)
-    )
-    return Situation(
-        now_ns=1_000_000_000,
-        agent_id="observer",
-        tracked_ids=("observer", "gesturer"),
+    """test_activities' situation, in the session's room, with the gesturer where it pointed from."""
+    room = (3.298, 10.848, -8.698, -4.548)
+    situation = activity_situation(me, ObstacleMemory(known=known))
+    drive = replace(situation.resources.drive, workspace_m=room)
+    return replace(
+        situation,
         poses={"observer": me, "gesturer": GESTURER},
-        obstacles=ObstacleMemory(known=known),
-        resources=resources,
-        linear_speed_m_s=0.5,
-        angular_speed_rad_s=1.0,
-        rng=lambda purpose: np.random.default_rng(0),
-        models_of=lambda symbol: [],
-        wall_s=lambda: 0.0,
+        resources=replace(situation.resources, drive=drive),
     )
 
 
